@@ -1,0 +1,516 @@
+//! Stream alignment: turns cumulative wheel angles and localization poses into one observation
+//! per pose interval, `x = encoder motion − localization motion`, over exactly the same interval.
+//!
+//! # How
+//! Each accepted encoder sample carries the encoder odometry integrated up to it (per-step least
+//! squares, composed in SE(2) along constant-velocity arcs). The encoder motion over a pose
+//! interval `[t0, t1]` is `odom(t0)⁻¹ ∘ odom(t1)`, both ends interpolated inside the step that
+//! contains them. Cumulative angles and consecutive poses telescope, so lost samples lose no
+//! displacement: a missing encoder sample only lengthens one step, a missing pose merges two
+//! intervals.
+//!
+//! # What is rejected, and counted in [`Counters`]
+//! Samples: a stamp that does not increase, a non-finite value, a wheel count unlike the
+//! config's, a wheel step faster than `max_wheel_rate_rad_s`. Intervals: longer than
+//! `max_pose_interval_ms`; crossing an encoder gap longer than `max_encoder_gap_ms` (no guessing
+//! across gaps); starting before the oldest encoder sample still held; ending at a pose flagged as
+//! a discontinuity (the flagged pose only starts the next interval). A seq that goes backwards is
+//! a publisher restart: the stream is not differenced across it.
+//!
+//! # Repeated poses
+//! A pose that repeats the previous one exactly is no new estimate: it is merged into the next
+//! interval. Only when the same pose is held for `repeat_hold_ms` is it believed ("the robot has
+//! not moved"), so that a frozen localization while the wheels turn is still seen.
+//!
+//! # Bounded buffers
+//! The encoder history holds `encoder_history` samples; when it is full the oldest is dropped,
+//! and an interval that would need it is rejected (`interval_no_encoder_coverage`). Poses wait
+//! in a queue of `pose_queue` until the encoders cover their stamp; when it is full the oldest
+//! waiting pose is dropped (`pose_queue_overflow`): its interval merges with the next, carrying its
+//! discontinuity flag along.
+
+use crate::config::AlignmentConfig;
+use crate::kinematics::{Kinematics, MAX_WHEELS};
+use crate::ring::Ring;
+use crate::se2::{wrap_angle, Se2};
+use thiserror::Error;
+
+/// One encoder reading: cumulative wheel angles at a time.
+#[derive(Clone, Copy, Debug)]
+pub struct EncoderSample<'a> {
+    /// Time of the measurement (ns, CLOCK_MONOTONIC on a robot).
+    pub stamp_ns: u64,
+    /// +1 per sample at the publisher.
+    pub seq: u64,
+    /// Cumulative angle of each wheel (rad), in the config's wheel order.
+    pub position_rad: &'a [f64],
+}
+
+/// One localization estimate in the map frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoseSample {
+    /// Time the pose refers to (ns).
+    pub stamp_ns: u64,
+    /// +1 per sample at the publisher.
+    pub seq: u64,
+    /// Map x (m).
+    pub x_m: f64,
+    /// Map y (m).
+    pub y_m: f64,
+    /// Heading (rad), any real number.
+    pub theta_rad: f64,
+    /// The localization relocalized: do not difference across this pose.
+    pub discontinuity: bool,
+}
+
+/// Why a sample was rejected.
+#[derive(Clone, Copy, Debug, Error, PartialEq, Eq)]
+pub enum Rejection {
+    /// The stamp is not after the previous accepted one.
+    #[error("stamp does not increase")]
+    StampNotIncreasing,
+    /// A value is NaN or infinite.
+    #[error("non-finite value")]
+    NonFinite,
+    /// The wheel count differs from the config's.
+    #[error("wheel count {got} does not match the config's {expected}")]
+    WheelCount {
+        /// Entries in the sample.
+        got: usize,
+        /// Wheels in the config.
+        expected: usize,
+    },
+    /// A wheel moved faster than `alignment.max_wheel_rate_rad_s` allows.
+    #[error("wheel step faster than the plausible maximum")]
+    ImplausibleStep,
+}
+
+/// Every count the aligner keeps; nothing is dropped without being counted here.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// Encoder samples accepted.
+    pub encoder_accepted: u64,
+    /// Encoder samples whose stamp did not increase.
+    pub encoder_stamp_rejected: u64,
+    /// Encoder samples with a non-finite angle.
+    pub encoder_nonfinite: u64,
+    /// Encoder samples with the wrong wheel count.
+    pub encoder_wheel_count: u64,
+    /// Encoder samples with an implausibly fast step.
+    pub encoder_implausible: u64,
+    /// Encoder samples missing by seq.
+    pub encoder_lost: u64,
+    /// Encoder publisher restarts (seq went backwards).
+    pub encoder_restarts: u64,
+    /// Pose samples accepted.
+    pub pose_accepted: u64,
+    /// Poses whose stamp did not increase.
+    pub pose_stamp_rejected: u64,
+    /// Poses with a non-finite value.
+    pub pose_nonfinite: u64,
+    /// Poses missing by seq.
+    pub pose_lost: u64,
+    /// Pose publisher restarts (seq went backwards).
+    pub pose_restarts: u64,
+    /// Exact repeats merged into the next interval.
+    pub pose_repeats_merged: u64,
+    /// Poses flagged as a discontinuity.
+    pub pose_discontinuities: u64,
+    /// Waiting poses dropped because the queue was full.
+    pub pose_queue_overflow: u64,
+    /// Observations produced.
+    pub observations: u64,
+    /// Intervals longer than `max_pose_interval_ms`.
+    pub interval_too_long: u64,
+    /// Intervals across an encoder gap.
+    pub interval_encoder_gap: u64,
+    /// Intervals starting before the encoder history.
+    pub interval_no_encoder_coverage: u64,
+    /// Intervals whose motion was not finite (absurd values).
+    pub interval_nonfinite: u64,
+}
+
+impl Counters {
+    /// Samples and intervals rejected, all kinds together.
+    pub fn rejected_total(&self) -> u64 {
+        self.encoder_stamp_rejected
+            + self.encoder_nonfinite
+            + self.encoder_wheel_count
+            + self.encoder_implausible
+            + self.pose_stamp_rejected
+            + self.pose_nonfinite
+            + self.interval_too_long
+            + self.interval_encoder_gap
+            + self.interval_no_encoder_coverage
+            + self.interval_nonfinite
+    }
+}
+
+/// One aligned observation over a pose interval.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Observation {
+    /// Interval start (ns).
+    pub t0_ns: u64,
+    /// Interval end (ns).
+    pub t1_ns: u64,
+    /// Encoder motion in the robot frame at `t0`.
+    pub encoder: Se2,
+    /// Localization motion in the robot frame at `t0`.
+    pub localization: Se2,
+    /// `encoder − localization` per dimension (θ wrapped).
+    pub residual: [f64; 3],
+    /// Wheels in use.
+    pub wheel_count: usize,
+    /// Each wheel's travel by its encoder (m).
+    pub wheel_travel_m: [f64; MAX_WHEELS],
+    /// Each wheel's travel implied by the localization motion, `r·(J·log Δloc)` (m).
+    pub wheel_implied_m: [f64; MAX_WHEELS],
+}
+
+#[derive(Clone, Copy, Debug)]
+struct EncEntry {
+    stamp: u64,
+    angles: [f64; MAX_WHEELS],
+    odom: Se2,
+    /// Steps longer than the gap limit up to and including this sample's step.
+    gaps: u64,
+    /// This sample's step (from the previous sample) is longer than the gap limit.
+    step_is_gap: bool,
+}
+
+const EMPTY_ENTRY: EncEntry = EncEntry {
+    stamp: 0,
+    angles: [0.0; MAX_WHEELS],
+    odom: Se2::IDENTITY,
+    gaps: 0,
+    step_is_gap: false,
+};
+
+#[derive(Clone, Copy, Debug)]
+struct PosePoint {
+    stamp: u64,
+    raw: [f64; 3],
+    pose: Se2,
+    discontinuity: bool,
+}
+
+const EMPTY_POSE: PosePoint = PosePoint {
+    stamp: 0,
+    raw: [0.0; 3],
+    pose: Se2::IDENTITY,
+    discontinuity: false,
+};
+
+/// The encoder odometry at a time inside the history.
+struct EncPoint {
+    angles: [f64; MAX_WHEELS],
+    odom: Se2,
+    gaps: u64,
+    in_gap: bool,
+}
+
+/// Aligns the two streams; fixed-size state, no allocation after construction.
+#[derive(Clone, Debug)]
+pub struct Aligner {
+    kin: Kinematics,
+    cfg: AlignmentConfig,
+    enc: Ring<EncEntry>,
+    enc_seq: Option<u64>,
+    pending: Ring<PosePoint>,
+    pose_seq: Option<u64>,
+    last_pose_stamp: Option<u64>,
+    anchor: Option<PosePoint>,
+    counters: Counters,
+}
+
+fn seq_step(prev: &mut Option<u64>, seq: u64, lost: &mut u64, restarts: &mut u64) -> bool {
+    let restarted = match *prev {
+        Some(p) if seq > p => {
+            *lost = lost.saturating_add(seq - p - 1);
+            false
+        }
+        Some(_) => {
+            *restarts += 1;
+            true
+        }
+        None => false,
+    };
+    *prev = Some(seq);
+    restarted
+}
+
+impl Aligner {
+    /// An aligner for the given kinematics and limits; allocates its buffers once.
+    pub fn new(kin: Kinematics, cfg: AlignmentConfig) -> Aligner {
+        Aligner {
+            enc: Ring::new(cfg.encoder_history, EMPTY_ENTRY),
+            pending: Ring::new(cfg.pose_queue, EMPTY_POSE),
+            kin,
+            cfg,
+            enc_seq: None,
+            pose_seq: None,
+            last_pose_stamp: None,
+            anchor: None,
+            counters: Counters::default(),
+        }
+    }
+
+    /// The counters so far.
+    pub fn counters(&self) -> &Counters {
+        &self.counters
+    }
+
+    /// The kinematics in use.
+    pub fn kinematics(&self) -> &Kinematics {
+        &self.kin
+    }
+
+    /// Takes new limits without losing the streams' state (a config reload).
+    ///
+    /// The buffer sizes stay as built; a change of `encoder_history` or `pose_queue` needs a
+    /// restart.
+    pub fn set_limits(&mut self, cfg: &AlignmentConfig) {
+        let keep = (self.cfg.encoder_history, self.cfg.pose_queue);
+        self.cfg = cfg.clone();
+        (self.cfg.encoder_history, self.cfg.pose_queue) = keep;
+    }
+
+    /// Stamp of the newest accepted encoder sample.
+    pub fn last_encoder_stamp(&self) -> Option<u64> {
+        self.enc.back().map(|e| e.stamp)
+    }
+
+    /// Feeds an encoder sample; observations it completes go to `out`.
+    pub fn push_encoder(
+        &mut self,
+        s: &EncoderSample<'_>,
+        out: &mut impl FnMut(&Observation),
+    ) -> Result<(), Rejection> {
+        let c = &mut self.counters;
+        let n = self.kin.wheel_count();
+        if s.position_rad.len() != n {
+            c.encoder_wheel_count += 1;
+            return Err(Rejection::WheelCount {
+                got: s.position_rad.len(),
+                expected: n,
+            });
+        }
+        if !s.position_rad.iter().all(|v| v.is_finite()) {
+            c.encoder_nonfinite += 1;
+            return Err(Rejection::NonFinite);
+        }
+        if let Some(last) = self.enc.back() {
+            if s.stamp_ns <= last.stamp {
+                c.encoder_stamp_rejected += 1;
+                return Err(Rejection::StampNotIncreasing);
+            }
+        }
+        let restarted = seq_step(
+            &mut self.enc_seq,
+            s.seq,
+            &mut c.encoder_lost,
+            &mut c.encoder_restarts,
+        );
+        if restarted {
+            // A restarted publisher may have reset its counters: never difference across it.
+            self.enc.clear();
+        }
+        let mut angles = [0.0; MAX_WHEELS];
+        angles[..n].copy_from_slice(s.position_rad);
+        let entry = match self.enc.back() {
+            None => EncEntry {
+                stamp: s.stamp_ns,
+                angles,
+                ..EMPTY_ENTRY
+            },
+            Some(prev) => {
+                let dt_ns = s.stamp_ns - prev.stamp;
+                let dt = dt_ns as f64 * 1e-9;
+                let mut d = [0.0; MAX_WHEELS];
+                let limit = self.cfg.max_wheel_rate_rad_s * dt;
+                for i in 0..n {
+                    d[i] = angles[i] - prev.angles[i];
+                    // `!(a <= b)` also rejects a NaN difference.
+                    if !(d[i].abs() <= limit) {
+                        c.encoder_implausible += 1;
+                        return Err(Rejection::ImplausibleStep);
+                    }
+                }
+                let m = self.kin.body_from_wheels(&d[..n]);
+                let step_is_gap = dt_ns > self.cfg.max_encoder_gap_ns;
+                EncEntry {
+                    stamp: s.stamp_ns,
+                    angles,
+                    odom: prev.odom.compose(&Se2::exp(m[0], m[1], m[2])),
+                    gaps: prev.gaps + u64::from(step_is_gap),
+                    step_is_gap,
+                }
+            }
+        };
+        c.encoder_accepted += 1;
+        self.enc.push(entry);
+        self.drain_pending(out);
+        Ok(())
+    }
+
+    /// Feeds a pose; observations it completes go to `out`.
+    pub fn push_pose(
+        &mut self,
+        p: &PoseSample,
+        out: &mut impl FnMut(&Observation),
+    ) -> Result<(), Rejection> {
+        let c = &mut self.counters;
+        if !(p.x_m.is_finite() && p.y_m.is_finite() && p.theta_rad.is_finite()) {
+            c.pose_nonfinite += 1;
+            return Err(Rejection::NonFinite);
+        }
+        if let Some(last) = self.last_pose_stamp {
+            if p.stamp_ns <= last {
+                c.pose_stamp_rejected += 1;
+                return Err(Rejection::StampNotIncreasing);
+            }
+        }
+        let restarted = seq_step(
+            &mut self.pose_seq,
+            p.seq,
+            &mut c.pose_lost,
+            &mut c.pose_restarts,
+        );
+        c.pose_accepted += 1;
+        self.last_pose_stamp = Some(p.stamp_ns);
+        let point = PosePoint {
+            stamp: p.stamp_ns,
+            raw: [p.x_m, p.y_m, p.theta_rad],
+            pose: Se2::new(p.x_m, p.y_m, p.theta_rad),
+            discontinuity: p.discontinuity || restarted,
+        };
+        if let Some(dropped) = self.pending.push(point) {
+            c.pose_queue_overflow += 1;
+            if dropped.discontinuity {
+                if let Some(next) = self.pending.get_mut(0) {
+                    next.discontinuity = true;
+                }
+            }
+        }
+        self.drain_pending(out);
+        Ok(())
+    }
+
+    fn drain_pending(&mut self, out: &mut impl FnMut(&Observation)) {
+        let Some(covered_to) = self.enc.back().map(|e| e.stamp) else {
+            return;
+        };
+        while let Some(p) = self.pending.front().copied() {
+            if p.stamp > covered_to {
+                break;
+            }
+            self.pending.pop_front();
+            self.process_pose(p, out);
+        }
+    }
+
+    fn process_pose(&mut self, p: PosePoint, out: &mut impl FnMut(&Observation)) {
+        let Some(anchor) = self.anchor else {
+            self.anchor = Some(p);
+            return;
+        };
+        let c = &mut self.counters;
+        if p.discontinuity {
+            c.pose_discontinuities += 1;
+            self.anchor = Some(p);
+            return;
+        }
+        if p.raw == anchor.raw && p.stamp - anchor.stamp < self.cfg.repeat_hold_ns {
+            c.pose_repeats_merged += 1;
+            return;
+        }
+        self.anchor = Some(p);
+        if p.stamp - anchor.stamp > self.cfg.max_pose_interval_ns {
+            c.interval_too_long += 1;
+            return;
+        }
+        let (Some(e0), Some(e1)) = (self.encoder_at(anchor.stamp), self.encoder_at(p.stamp)) else {
+            self.counters.interval_no_encoder_coverage += 1;
+            return;
+        };
+        if e0.in_gap || e1.in_gap || e0.gaps != e1.gaps {
+            self.counters.interval_encoder_gap += 1;
+            return;
+        }
+        let encoder = Se2::between(&e0.odom, &e1.odom);
+        let localization = Se2::between(&anchor.pose, &p.pose);
+        let n = self.kin.wheel_count();
+        let mut obs = Observation {
+            t0_ns: anchor.stamp,
+            t1_ns: p.stamp,
+            encoder,
+            localization,
+            residual: [
+                encoder.x - localization.x,
+                encoder.y - localization.y,
+                wrap_angle(encoder.theta - localization.theta),
+            ],
+            wheel_count: n,
+            wheel_travel_m: [0.0; MAX_WHEELS],
+            wheel_implied_m: [0.0; MAX_WHEELS],
+        };
+        // The wheels roll along the arc, not the chord: the localization's motion is mapped to
+        // wheel travel through the constant twist that produces it (the SE(2) logarithm).
+        let mut implied = [0.0; MAX_WHEELS];
+        self.kin.wheels_from_body(localization.log(), &mut implied);
+        let radii = self.kin.radii();
+        for i in 0..n {
+            obs.wheel_travel_m[i] = (e1.angles[i] - e0.angles[i]) * radii[i];
+            obs.wheel_implied_m[i] = implied[i] * radii[i];
+        }
+        let finite = encoder.is_finite()
+            && localization.is_finite()
+            && obs.residual.iter().all(|v| v.is_finite())
+            && obs.wheel_travel_m[..n]
+                .iter()
+                .chain(&obs.wheel_implied_m[..n])
+                .all(|v| v.is_finite());
+        if !finite {
+            self.counters.interval_nonfinite += 1;
+            return;
+        }
+        self.counters.observations += 1;
+        out(&obs);
+    }
+
+    /// Encoder odometry and angles at `t`, interpolated inside the step that holds `t`.
+    fn encoder_at(&self, t: u64) -> Option<EncPoint> {
+        let first = self.enc.front()?;
+        if t < first.stamp {
+            return None;
+        }
+        // Index of the first entry with stamp > t; the step ending there holds t.
+        let i = self.enc.partition_point(|e| e.stamp <= t);
+        let a = self.enc.get(i - 1)?;
+        if a.stamp == t || i == self.enc.len() {
+            // Exactly on a sample, or at the newest one (the caller has checked coverage).
+            return (a.stamp == t).then_some(EncPoint {
+                angles: a.angles,
+                odom: a.odom,
+                gaps: a.gaps,
+                in_gap: false,
+            });
+        }
+        let b = self.enc.get(i)?;
+        let n = self.kin.wheel_count();
+        let frac = (t - a.stamp) as f64 / (b.stamp - a.stamp) as f64;
+        let mut angles = a.angles;
+        let mut d = [0.0; MAX_WHEELS];
+        for k in 0..n {
+            d[k] = (b.angles[k] - a.angles[k]) * frac;
+            angles[k] += d[k];
+        }
+        let m = self.kin.body_from_wheels(&d[..n]);
+        Some(EncPoint {
+            angles,
+            odom: a.odom.compose(&Se2::exp(m[0], m[1], m[2])),
+            gaps: a.gaps,
+            in_gap: b.step_is_gap,
+        })
+    }
+}

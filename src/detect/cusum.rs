@@ -1,0 +1,129 @@
+//! Two-sided CUSUM per dimension, its allowance tied to the paper's band.
+//!
+//! `S⁺ ← max(0, S⁺ + x − μ+)`, `S⁻ ← max(0, S⁻ + μ− − x)`; an alarm when either exceeds the
+//! threshold h. Evidence that the mean is inside [μ−, μ+] drains the sums, so the delay after an
+//! onset does not grow with the history before it. h comes from a target false-alarm rate and the
+//! long-run variance of x (see [`crate::tuning::cusum_threshold`]).
+//!
+//! What it reports as a probability: `P_CUSUM = 0.01^(S/h)`, a monotone score that is 1 with
+//! no evidence and crosses 0.01 exactly when the CUSUM alarms. It is not a probability of the
+//! mean; it lets one `min_probability` field rank every detector's evidence.
+
+use crate::config::DetectorConfig;
+
+/// The CUSUM's reference level for its reported score.
+pub const SCORE_AT_ALARM: f64 = 0.01;
+
+/// CUSUM statistic for one dimension.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CusumDim {
+    /// Upper sum S⁺.
+    pub upper: f64,
+    /// Lower sum S⁻.
+    pub lower: f64,
+    /// `SCORE_AT_ALARM^(max(S⁺, S⁻)/h)`.
+    pub score: f64,
+    /// `max(S⁺, S⁻) > h` (or a sum is NaN).
+    pub fired: bool,
+}
+
+/// State of the CUSUM.
+#[derive(Clone, Debug)]
+pub struct Cusum {
+    upper: [f64; 3],
+    lower: [f64; 3],
+    mu_minus: [f64; 3],
+    mu_plus: [f64; 3],
+    h: [f64; 3],
+}
+
+impl Cusum {
+    /// Zeroed sums with the config's parameters.
+    pub fn new(cfg: &DetectorConfig) -> Cusum {
+        Cusum {
+            upper: [0.0; 3],
+            lower: [0.0; 3],
+            mu_minus: cfg.mu_minus,
+            mu_plus: cfg.mu_plus,
+            h: cfg.cusum_threshold,
+        }
+    }
+
+    /// Takes new parameters, keeping the sums.
+    pub fn set_params(&mut self, cfg: &DetectorConfig) {
+        self.mu_minus = cfg.mu_minus;
+        self.mu_plus = cfg.mu_plus;
+        self.h = cfg.cusum_threshold;
+    }
+
+    /// Zeroes the sums.
+    pub fn reset(&mut self) {
+        self.upper = [0.0; 3];
+        self.lower = [0.0; 3];
+    }
+
+    /// The statistic before any evidence.
+    pub fn idle() -> [CusumDim; 3] {
+        [CusumDim {
+            score: 1.0,
+            ..CusumDim::default()
+        }; 3]
+    }
+
+    /// Adds one observation and evaluates.
+    pub fn update(&mut self, x: &[f64; 3]) -> [CusumDim; 3] {
+        let mut out = [CusumDim::default(); 3];
+        for d in 0..3 {
+            // f64::max ignores NaN; keep NaN visible so that it alarms.
+            let up = self.upper[d] + x[d] - self.mu_plus[d];
+            let lo = self.lower[d] + self.mu_minus[d] - x[d];
+            self.upper[d] = if up > 0.0 || up.is_nan() { up } else { 0.0 };
+            self.lower[d] = if lo > 0.0 || lo.is_nan() { lo } else { 0.0 };
+            let s = self.upper[d].max(self.lower[d]);
+            let fired = !(self.upper[d] <= self.h[d] && self.lower[d] <= self.h[d]);
+            out[d] = CusumDim {
+                upper: self.upper[d],
+                lower: self.lower[d],
+                score: if fired && s.is_nan() {
+                    0.0
+                } else {
+                    SCORE_AT_ALARM.powf(s / self.h[d])
+                },
+                fired,
+            };
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+
+    #[test]
+    fn both_sides_and_drain() {
+        let cfg = Config::from_toml(
+            "[robot]\ngeometry = \"differential\"\nwheel_radius_m = 0.1\nhalf_width_m = 0.2\n[detectors.cusum]\nthreshold = [0.01, 0.01, 0.01]\n",
+            "t",
+        )
+        .unwrap()
+        .detectors;
+        let mut c = Cusum::new(&cfg);
+        // 0.003 − 0.001 = 0.002 per step: S⁺ passes 0.01 at step 6.
+        let fired: Vec<bool> = (0..6)
+            .map(|_| c.update(&[0.003, -0.003, 0.0])[0].fired)
+            .collect();
+        assert_eq!(fired, [false, false, false, false, false, true]);
+        let s = c.update(&[0.0, -0.003, 0.0]);
+        assert!((s[1].lower - 0.014).abs() < 1e-12 && s[1].fired);
+        assert!((s[0].upper - 0.011).abs() < 1e-12);
+        // Inside the band the sums drain to 0 and the score returns to 1.
+        for _ in 0..100 {
+            c.update(&[0.0; 3]);
+        }
+        let s = c.update(&[0.0; 3]);
+        assert_eq!((s[0].upper, s[1].lower, s[0].score), (0.0, 0.0, 1.0));
+        assert!(c.update(&[f64::NAN, 0.0, 0.0])[0].fired);
+    }
+}

@@ -1,0 +1,69 @@
+//! # faultmon — a safety monitor for mobile robots
+//!
+//! faultmon watches two redundant sources of the same quantity — the displacement the wheel
+//! encoders report and the displacement the localization reports — and declares a fault when
+//! they stop agreeing, so that the motor controller can stop the robot. The method is Mendoza,
+//! Veloso and Simmons, *Mobile Robot Fault Detection based on Redundant Information
+//! Statistics*: a model of normal execution only, no model of the faults.
+//!
+//! ## Architecture
+//! ```text
+//!  encoder samples ─┐                                   ┌─ paper   (global, the reference)
+//!  (cumulative rad) │   align::Aligner                  ├─ window  (sliding, window-sum variance)
+//!                   ├─► one Observation per pose ─► monitor::Monitor ─┼─ cusum   (two-sided, allowance μ±)
+//!  pose samples ────┘   interval: x = enc − loc         └─ wheel   (per-wheel scale error, isolation)
+//!  (map frame)                                                 │
+//!                                                              ▼
+//!                                                       monitor::Verdict
+//! ```
+//! The core — [`se2`], [`kinematics`], [`align`], [`detect`], [`monitor`], [`normal`],
+//! [`tuning`] — is pure: no I/O, no clock, no allocation after construction, fixed-size state.
+//! Every timestamp arrives with a sample, so a replay of a recording, a simulation at 100× real
+//! time and the live daemon run the same code and get the same verdicts.
+//!
+//! [`config`] reads the TOML file in two stages (raw serde struct → validated [`config::Config`])
+//! and computes the least-squares inverse of the wheel Jacobian once.
+//!
+//! ## Using the core
+//! ```
+//! use faultmon::{align::{EncoderSample, PoseSample}, config::Config, monitor::Monitor};
+//! let cfg = Config::from_toml(r#"
+//!     [robot]
+//!     geometry = "differential"
+//!     wheel_radius_m = 0.1
+//!     half_width_m = 0.25
+//! "#, "example").unwrap();
+//! let mut monitor = Monitor::new(&cfg);
+//! let mut faults = 0;
+//! for k in 0..=100u64 {
+//!     // 1 m/s straight ahead: both wheels turn 10 rad/s; encoders at 100 Hz, poses at 10 Hz.
+//!     let t = k * 10_000_000;
+//!     let a = 0.1 * k as f64;
+//!     monitor.push_encoder(&EncoderSample { stamp_ns: t, seq: k, position_rad: &[a, a] },
+//!                          &mut |v| faults += v.fault as u32).unwrap();
+//!     if k % 10 == 0 {
+//!         let p = PoseSample { stamp_ns: t, seq: k / 10, x_m: 0.01 * k as f64, y_m: 0.0,
+//!                              theta_rad: 0.0, discontinuity: false };
+//!         monitor.push_pose(&p, &mut |v| faults += v.fault as u32).unwrap();
+//!     }
+//! }
+//! assert_eq!(faults, 0);
+//! assert_eq!(monitor.counters().observations, 10);
+//! ```
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+// `!(x <= limit)` is deliberate throughout: NaN must fail every check, and `x > limit` lets it pass.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Per-dimension and per-wheel loops index several parallel fixed-size arrays at once.
+#![allow(clippy::needless_range_loop)]
+
+pub mod align;
+pub mod cli;
+pub mod config;
+pub mod detect;
+pub mod kinematics;
+pub mod monitor;
+pub mod normal;
+pub mod ring;
+pub mod se2;
+pub mod tuning;

@@ -1,0 +1,173 @@
+//! The shipped config, its documentation, and the errors a bad config gets.
+
+use crate::util::{bin, root, shipped_config};
+use faultmon::config::{Config, RawAlignment, RawDetectors, EXIT_CONFIG};
+use std::collections::BTreeSet;
+use std::process::Command;
+
+fn keys(prefix: &str, v: &toml::Value, out: &mut BTreeSet<String>) {
+    if let toml::Value::Table(t) = v {
+        for (k, v) in t {
+            let path = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            out.insert(path.clone());
+            keys(&path, v, out);
+        }
+    }
+}
+
+#[test]
+fn shipped_config_is_valid_and_spells_out_every_default() {
+    let cfg = shipped_config();
+    assert_eq!(cfg.kinematics.wheel_count(), 4);
+    // The file writes every alignment and detector key with its default value: docs cannot drift.
+    let text = std::fs::read_to_string(root().join("config/faultmon.toml")).unwrap();
+    let raw: faultmon::config::RawConfig = toml::from_str(&text).unwrap();
+    assert_eq!(
+        format!("{:?}", raw.alignment),
+        format!("{:?}", RawAlignment::default())
+    );
+    assert_eq!(
+        format!("{:?}", raw.detectors),
+        format!("{:?}", RawDetectors::default())
+    );
+    // Every key the effective config has appears in the shipped file, and nothing else.
+    let mut shipped = BTreeSet::new();
+    keys(
+        "",
+        &toml::from_str::<toml::Value>(&text).unwrap(),
+        &mut shipped,
+    );
+    let mut effective = BTreeSet::new();
+    keys(
+        "",
+        &toml::Value::try_from(&cfg.raw).unwrap(),
+        &mut effective,
+    );
+    assert_eq!(shipped, effective);
+    // Keys of the custom geometry are documented in comments.
+    for k in [
+        "lateral_constrained",
+        "[[robot.wheels]]",
+        "heading_deg",
+        "roller_deg",
+        "radius_m",
+    ] {
+        assert!(text.contains(k), "{k} undocumented");
+    }
+}
+
+#[test]
+fn example_configs_are_valid() {
+    let dir = root().join("config/examples");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            Config::from_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            n += 1;
+        }
+    }
+    assert!(n >= 3, "one example per preset");
+}
+
+const BASE: &str = "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n";
+
+#[test]
+fn every_bad_value_names_its_key_and_range() {
+    let cases: &[(&str, &str, &str)] = &[
+        ("", "[detectors.paper]\nsigma2 = [0.001, 0.0, 0.001]\n", "detectors.paper.sigma2[1] (y)"),
+        ("", "[detectors.paper]\np_thresh = [0.01, 0.01, 1.0]\n", "> 0 and < 1"),
+        ("", "[detectors.band]\nmu_minus = [0.002, -0.001, -0.001]\n", "detectors.band.mu_minus[0] (x)"),
+        ("", "[detectors]\nactive = [\"paper\", \"bogus\"]\n", "detectors.active[1]"),
+        ("", "[detectors]\nactive = []\n", "detectors.active"),
+        ("", "[detectors]\nactive = [\"cusum\", \"cusum\"]\n", "listed twice"),
+        ("", "[alignment]\nmax_pose_interval_ms = -1.0\n", "alignment.max_pose_interval_ms"),
+        ("", "[alignment]\nrepeat_hold_ms = 900.0\n", "≤ alignment.max_pose_interval_ms"),
+        ("", "[alignment]\nencoder_history = 2\n", "between 16 and 1000000"),
+        ("", "[detectors.wheel]\nmargin = 1.5\n", "detectors.wheel.margin"),
+        ("", "[detectors.window]\nwindow_s = nan\n", "detectors.window.window_s"),
+        ("", "[detectors.cusum]\nthreshold = [0.1, 0.1]\n", "threshold"),
+        ("", "[detectors.paper]\nsigma = 1\n", "unknown field `sigma`"),
+        ("[robot]\ngeometry = \"hexapod\"\n", "", "robot.geometry"),
+        ("[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_width_m = 0.2\n", "", "robot.half_length_m"),
+        ("[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.0\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n", "", "robot.wheel_radius_m"),
+        (
+            "[robot]\ngeometry = \"differential\"\nwheel_radius_m = 0.1\nhalf_width_m = 0.2\nhalf_length_m = 0.1\n",
+            "",
+            "robot.half_length_m",
+        ),
+        (
+            "[robot]\ngeometry = \"custom\"\n[[robot.wheels]]\nname = \"a\"\nx_m = 0.0\ny_m = 0.2\nheading_deg = 0.0\nradius_m = 0.1\n[[robot.wheels]]\nname = \"b\"\nx_m = 0.0\ny_m = -0.2\nheading_deg = 0.0\nradius_m = -0.1\n",
+            "",
+            "robot.wheels[1].radius_m",
+        ),
+        (
+            "[robot]\ngeometry = \"custom\"\n[[robot.wheels]]\nname = \"a\"\nx_m = 0.0\ny_m = 0.2\nheading_deg = 0.0\nradius_m = 0.1\n[[robot.wheels]]\nname = \"b\"\nx_m = 0.0\ny_m = -0.2\nheading_deg = 0.0\nradius_m = 0.1\n",
+            "",
+            "determine only 2 of the 3",
+        ),
+        (
+            "[robot]\ngeometry = \"custom\"\nlateral_constrained = true\n[[robot.wheels]]\nname = \"a\"\nx_m = 0.0\ny_m = 0.2\nheading_deg = 0.0\nradius_m = 0.1\n[[robot.wheels]]\nname = \"a\"\nx_m = 0.0\ny_m = -0.2\nheading_deg = 0.0\nradius_m = 0.1\n",
+            "",
+            "wheel 1 ('a') repeats wheel 0 ('a')",
+        ),
+        ("[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\nwheels = []\n", "", "robot.wheels"),
+        ("", "[extra]\nx = 1\n", "unknown field `extra`"),
+    ];
+    for (robot, rest, want) in cases {
+        let text = format!("{}{}", if robot.is_empty() { BASE } else { robot }, rest);
+        let err = Config::from_toml(&text, "case")
+            .expect_err(want)
+            .to_string();
+        assert!(err.contains(want), "expected {want:?} in: {err}");
+    }
+    // The custom layout that the failing cases spoil is itself valid when lateral motion is constrained.
+    let ok = "[robot]\ngeometry = \"custom\"\nlateral_constrained = true\n[[robot.wheels]]\nname = \"a\"\nx_m = 0.0\ny_m = 0.2\nheading_deg = 0.0\nradius_m = 0.1\n[[robot.wheels]]\nname = \"b\"\nx_m = 0.0\ny_m = -0.2\nheading_deg = 0.0\nradius_m = 0.1\n";
+    Config::from_toml(ok, "ok").unwrap();
+}
+
+#[test]
+fn check_config_exits_64_naming_the_key() {
+    let dir = std::env::temp_dir().join(format!("faultmon-cc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        format!("{BASE}[detectors.paper]\np_thresh = [0.01, 2.0, 0.01]\n"),
+    )
+    .unwrap();
+    let out = Command::new(bin())
+        .arg("check-config")
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(EXIT_CONFIG as i32));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("detectors.paper.p_thresh[1]") && err.contains("> 0 and < 1"),
+        "{err}"
+    );
+
+    let missing = Command::new(bin())
+        .arg("check-config")
+        .arg(dir.join("nope.toml"))
+        .output()
+        .unwrap();
+    assert_eq!(missing.status.code(), Some(EXIT_CONFIG as i32));
+
+    let good = Command::new(bin())
+        .arg("check-config")
+        .arg(root().join("config/faultmon.toml"))
+        .output()
+        .unwrap();
+    assert!(good.status.success());
+    let text = String::from_utf8_lossy(&good.stdout);
+    // The effective config is itself a valid config.
+    Config::from_toml(&text, "effective").unwrap();
+    assert!(text.contains("front_left") && text.contains("p_thresh"));
+    std::fs::remove_dir_all(&dir).ok();
+}

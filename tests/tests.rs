@@ -1,0 +1,7 @@
+//! The one integration-test binary (fast to link on 2 cores): every module below is a suite.
+
+#![allow(clippy::needless_range_loop)]
+
+mod config_file;
+mod core_properties;
+mod util;
