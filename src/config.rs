@@ -71,6 +71,125 @@ pub struct RawConfig {
     /// Detector parameters.
     #[serde(default)]
     pub detectors: RawDetectors,
+    /// The daemon: shared-memory domain, services, deadlines.
+    #[serde(default)]
+    pub daemon: RawDaemon,
+}
+
+/// `[daemon]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawDaemon {
+    /// iceoryx2 config file every robot process shares (default: iceoryx2's own lookup).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iceoryx2_config: Option<String>,
+    /// Overrides `global.root-path` of the iceoryx2 config.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iceoryx2_root_path: Option<String>,
+    /// Overrides `global.prefix` of the iceoryx2 config.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iceoryx2_prefix: Option<String>,
+    /// iceoryx2 node name.
+    pub node_name: String,
+    /// Encoder samples come on this service.
+    pub encoder_service: String,
+    /// Pose samples come on this service.
+    pub pose_service: String,
+    /// The safety state goes out on this service.
+    pub safety_service: String,
+    /// Reset requests come on this service.
+    pub reset_service: String,
+    /// Diagnostics go out on this service.
+    pub status_service: String,
+    /// Encoders silent or invalid this long make the state STALE (ms).
+    pub encoder_deadline_ms: f64,
+    /// Poses silent or invalid this long make the state STALE (ms).
+    pub pose_deadline_ms: f64,
+    /// The safety state is republished at least this often (ms).
+    pub heartbeat_ms: f64,
+    /// Inputs are polled at least this often, for publishers that never notify (ms).
+    pub poll_ms: f64,
+    /// The status service is published this often (ms).
+    pub status_ms: f64,
+    /// STALE latches until reset (otherwise it clears when fresh valid data flows again).
+    pub stale_latches: bool,
+    /// A sample stamped further than this in the daemon's future is rejected (ms).
+    pub max_future_ms: f64,
+    /// A reset request older than this is ignored (ms).
+    pub reset_max_age_ms: f64,
+    /// The safety state carries the reset acknowledgement bit this long after a reset (ms).
+    pub reset_ack_ms: f64,
+    /// Subscriber buffer the daemon creates the input services with (samples).
+    pub input_buffer: usize,
+}
+
+impl Default for RawDaemon {
+    fn default() -> Self {
+        RawDaemon {
+            iceoryx2_config: None,
+            iceoryx2_root_path: None,
+            iceoryx2_prefix: None,
+            node_name: "faultmon".into(),
+            encoder_service: "robot/encoders".into(),
+            pose_service: "robot/pose".into(),
+            safety_service: "faultmon/safety".into(),
+            reset_service: "faultmon/reset".into(),
+            status_service: "faultmon/status".into(),
+            encoder_deadline_ms: 100.0,
+            pose_deadline_ms: 500.0,
+            heartbeat_ms: 20.0,
+            poll_ms: 10.0,
+            status_ms: 100.0,
+            stale_latches: false,
+            max_future_ms: 50.0,
+            reset_max_age_ms: 5000.0,
+            reset_ack_ms: 500.0,
+            input_buffer: 256,
+        }
+    }
+}
+
+/// The daemon's settings, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DaemonConfig {
+    /// See [`RawDaemon::iceoryx2_config`].
+    pub iceoryx2_config: Option<PathBuf>,
+    /// See [`RawDaemon::iceoryx2_root_path`].
+    pub iceoryx2_root_path: Option<String>,
+    /// See [`RawDaemon::iceoryx2_prefix`].
+    pub iceoryx2_prefix: Option<String>,
+    /// iceoryx2 node name.
+    pub node_name: String,
+    /// Encoder service name.
+    pub encoder_service: String,
+    /// Pose service name.
+    pub pose_service: String,
+    /// Safety service name.
+    pub safety_service: String,
+    /// Reset service name.
+    pub reset_service: String,
+    /// Status service name.
+    pub status_service: String,
+    /// Encoder deadline (ns).
+    pub encoder_deadline_ns: u64,
+    /// Pose deadline (ns).
+    pub pose_deadline_ns: u64,
+    /// Heartbeat interval (ns).
+    pub heartbeat_ns: u64,
+    /// Poll interval (ns).
+    pub poll_ns: u64,
+    /// Status interval (ns).
+    pub status_ns: u64,
+    /// STALE latches until reset.
+    pub stale_latches: bool,
+    /// Future-stamp tolerance (ns).
+    pub max_future_ns: u64,
+    /// Oldest reset request accepted (ns).
+    pub reset_max_age_ns: u64,
+    /// Reset acknowledgement period (ns).
+    pub reset_ack_ns: u64,
+    /// Input subscriber buffer when the daemon creates the service.
+    pub input_buffer: usize,
 }
 
 /// `[robot]`: the wheel layout.
@@ -252,7 +371,7 @@ pub struct RawCusum {
 impl Default for RawCusum {
     fn default() -> Self {
         RawCusum {
-            threshold: [0.08, 0.08, 0.15],
+            threshold: [0.25, 0.25, 0.1],
         }
     }
 }
@@ -418,6 +537,8 @@ pub struct Config {
     pub alignment: AlignmentConfig,
     /// Detector parameters.
     pub detectors: DetectorConfig,
+    /// Daemon settings.
+    pub daemon: DaemonConfig,
     /// The raw config with every default filled in, for `check-config`.
     pub raw: RawConfig,
 }
@@ -535,12 +656,14 @@ impl Config {
         })?;
         let alignment = validate_alignment(&raw.alignment)?;
         let detectors = validate_detectors(&raw.detectors)?;
+        let daemon = validate_daemon(&raw.daemon)?;
         Ok(Config {
             geometry,
             wheels,
             kinematics,
             alignment,
             detectors,
+            daemon,
             raw,
         })
     }
@@ -795,5 +918,85 @@ fn validate_detectors(d: &RawDetectors) -> Result<DetectorConfig, ConfigError> {
         wheel_margin: w.margin,
         wheel_z: positive("detectors.wheel.z", w.z, 100.0)?,
         wheel_min_travel_m: w.min_travel_m,
+    })
+}
+
+fn service_name(key: &str, v: &str) -> Result<String, ConfigError> {
+    if v.is_empty() || v.len() > 200 || v.chars().any(|c| c.is_control()) {
+        return Err(out_of_range(
+            key,
+            format!("{v:?}"),
+            "a non-empty name of at most 200 printable characters",
+        ));
+    }
+    Ok(v.to_string())
+}
+
+fn validate_daemon(d: &RawDaemon) -> Result<DaemonConfig, ConfigError> {
+    let opt_str = |key: &str, v: &Option<String>| -> Result<Option<String>, ConfigError> {
+        match v {
+            Some(s) => service_name(key, s).map(Some),
+            None => Ok(None),
+        }
+    };
+    if let Some(p) = &d.iceoryx2_prefix {
+        if !p
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '.')
+            || p.is_empty()
+            || p.len() > 64
+        {
+            return Err(out_of_range(
+                "daemon.iceoryx2_prefix",
+                format!("{p:?}"),
+                "1 to 64 characters of [A-Za-z0-9_.-] (it becomes part of file names)",
+            ));
+        }
+    }
+    if let Some(r) = &d.iceoryx2_root_path {
+        if !r.starts_with('/') {
+            return Err(out_of_range(
+                "daemon.iceoryx2_root_path",
+                format!("{r:?}"),
+                "an absolute path",
+            ));
+        }
+    }
+    let heartbeat_ns = ms_to_ns("daemon.heartbeat_ms", d.heartbeat_ms, 1000.0)?;
+    let poll_ns = ms_to_ns("daemon.poll_ms", d.poll_ms, 1000.0)?;
+    let encoder_deadline_ns = ms_to_ns(
+        "daemon.encoder_deadline_ms",
+        d.encoder_deadline_ms,
+        60_000.0,
+    )?;
+    let pose_deadline_ns = ms_to_ns("daemon.pose_deadline_ms", d.pose_deadline_ms, 60_000.0)?;
+    if !(1..=65_536).contains(&d.input_buffer) {
+        return Err(out_of_range(
+            "daemon.input_buffer",
+            d.input_buffer,
+            "between 1 and 65536 samples",
+        ));
+    }
+    let node_name = service_name("daemon.node_name", &d.node_name)?;
+    Ok(DaemonConfig {
+        iceoryx2_config: opt_str("daemon.iceoryx2_config", &d.iceoryx2_config)?.map(PathBuf::from),
+        iceoryx2_root_path: opt_str("daemon.iceoryx2_root_path", &d.iceoryx2_root_path)?,
+        iceoryx2_prefix: d.iceoryx2_prefix.clone(),
+        node_name,
+        encoder_service: service_name("daemon.encoder_service", &d.encoder_service)?,
+        pose_service: service_name("daemon.pose_service", &d.pose_service)?,
+        safety_service: service_name("daemon.safety_service", &d.safety_service)?,
+        reset_service: service_name("daemon.reset_service", &d.reset_service)?,
+        status_service: service_name("daemon.status_service", &d.status_service)?,
+        encoder_deadline_ns,
+        pose_deadline_ns,
+        heartbeat_ns,
+        poll_ns,
+        status_ns: ms_to_ns("daemon.status_ms", d.status_ms, 60_000.0)?,
+        stale_latches: d.stale_latches,
+        max_future_ns: ms_to_ns("daemon.max_future_ms", d.max_future_ms, 60_000.0)?,
+        reset_max_age_ns: ms_to_ns("daemon.reset_max_age_ms", d.reset_max_age_ms, 3_600_000.0)?,
+        reset_ack_ns: ms_to_ns("daemon.reset_ack_ms", d.reset_ack_ms, 60_000.0)?,
+        input_buffer: d.input_buffer,
     })
 }

@@ -60,10 +60,13 @@
 pub mod align;
 pub mod cli;
 pub mod config;
+pub mod contract;
 pub mod detect;
 pub mod kinematics;
 pub mod monitor;
 pub mod normal;
 pub mod ring;
+pub mod safety;
 pub mod se2;
+pub mod sim;
 pub mod tuning;

@@ -1,7 +1,7 @@
 //! The shipped config, its documentation, and the errors a bad config gets.
 
 use crate::util::{bin, root, shipped_config};
-use faultmon::config::{Config, RawAlignment, RawDetectors, EXIT_CONFIG};
+use faultmon::config::{Config, RawAlignment, RawDaemon, RawDetectors, EXIT_CONFIG};
 use std::collections::BTreeSet;
 use std::process::Command;
 
@@ -34,6 +34,7 @@ fn shipped_config_is_valid_and_spells_out_every_default() {
         format!("{:?}", raw.detectors),
         format!("{:?}", RawDetectors::default())
     );
+    assert_eq!(format!("{:?}", raw.daemon), format!("{:?}", RawDaemon::default()));
     // Every key the effective config has appears in the shipped file, and nothing else.
     let mut shipped = BTreeSet::new();
     keys(

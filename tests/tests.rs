@@ -4,4 +4,5 @@
 
 mod config_file;
 mod core_properties;
+mod simulated;
 mod util;

@@ -1,0 +1,294 @@
+//! The safety state machine: OK, FAULT (latched), STALE — pure, every time passed in.
+//!
+//! FAULT latches until a reset (the paper: stop until someone qualified has looked), and stays
+//! FAULT while an input is stale (the staleness bits are added to its cause). STALE is raised
+//! when an input has been silent, or has sent only invalid samples, for longer than its deadline;
+//! before an input's first valid sample it is stale (no news means stop). It clears when fresh
+//! valid data flows again, or latches until reset if configured.
+
+use crate::config::DaemonConfig;
+use crate::contract::{cause, state};
+use crate::monitor::{Verdict, CAUSE_THETA, CAUSE_WHEEL, CAUSE_X, CAUSE_Y};
+
+/// The two inputs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InputKind {
+    /// Wheel encoders.
+    Encoder,
+    /// Localization.
+    Pose,
+}
+
+impl InputKind {
+    fn index(self) -> usize {
+        match self {
+            InputKind::Encoder => 0,
+            InputKind::Pose => 1,
+        }
+    }
+}
+
+/// The state and its cause bits at one instant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SafetySnapshot {
+    /// [`state`] value.
+    pub state: u32,
+    /// [`cause`] bits.
+    pub cause: u32,
+}
+
+impl SafetySnapshot {
+    /// The cause without the bits that come and go by themselves (the reset acknowledgement),
+    /// for deciding what counts as a transition.
+    pub fn essence(&self) -> (u32, u32) {
+        (self.state, self.cause & !cause::RESET_ACK)
+    }
+}
+
+/// Deadlines and latching, from the daemon config.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SafetyLimits {
+    /// Per input: staleness deadline (ns).
+    pub deadline_ns: [u64; 2],
+    /// STALE latches until reset.
+    pub stale_latches: bool,
+    /// How long the reset acknowledgement bit stays set (ns).
+    pub reset_ack_ns: u64,
+}
+
+impl SafetyLimits {
+    /// From the validated daemon config.
+    pub fn from_config(d: &DaemonConfig) -> SafetyLimits {
+        SafetyLimits {
+            deadline_ns: [d.encoder_deadline_ns, d.pose_deadline_ns],
+            stale_latches: d.stale_latches,
+            reset_ack_ns: d.reset_ack_ns,
+        }
+    }
+}
+
+/// The machine.
+#[derive(Clone, Debug)]
+pub struct SafetyMachine {
+    limits: SafetyLimits,
+    fault_cause: u32,
+    latched_stale: u32,
+    last_valid: [Option<u64>; 2],
+    last_any: [Option<u64>; 2],
+    ack_until: Option<u64>,
+    min_probability: f64,
+}
+
+const STALE_BIT: [u32; 2] = [cause::ENCODERS_STALE, cause::POSE_STALE];
+
+impl SafetyMachine {
+    /// A machine with no evidence: every input stale.
+    pub fn new(limits: SafetyLimits) -> SafetyMachine {
+        SafetyMachine {
+            limits,
+            fault_cause: 0,
+            latched_stale: 0,
+            last_valid: [None; 2],
+            last_any: [None; 2],
+            ack_until: None,
+            min_probability: 1.0,
+        }
+    }
+
+    /// New deadlines (a config reload); the state is kept.
+    pub fn set_limits(&mut self, limits: SafetyLimits) {
+        self.limits = limits;
+    }
+
+    /// A sample of `input` arrived at `now`; `valid` when the core accepted it.
+    pub fn on_sample(&mut self, input: InputKind, valid: bool, now_ns: u64) {
+        let i = input.index();
+        self.last_any[i] = Some(now_ns);
+        if valid {
+            self.last_valid[i] = Some(now_ns);
+        }
+    }
+
+    /// A verdict from the core: a fault latches its cause.
+    pub fn on_verdict(&mut self, v: &Verdict) {
+        self.min_probability = v.min_probability;
+        if v.fault {
+            let mut bits = 0;
+            for (from, to) in [
+                (CAUSE_X, cause::FAULT_X),
+                (CAUSE_Y, cause::FAULT_Y),
+                (CAUSE_THETA, cause::FAULT_THETA),
+                (CAUSE_WHEEL, cause::FAULT_WHEEL),
+            ] {
+                if v.cause & from != 0 {
+                    bits |= to;
+                }
+            }
+            self.fault_cause |= bits;
+        }
+    }
+
+    /// The smallest probability of normal at the last evaluation (1.0 before any evidence).
+    pub fn min_probability(&self) -> f64 {
+        self.min_probability
+    }
+
+    /// Clears the latched fault (and latched staleness); the caller resets the core's statistics.
+    pub fn reset(&mut self, now_ns: u64) {
+        self.fault_cause = 0;
+        self.latched_stale = 0;
+        self.min_probability = 1.0;
+        self.ack_until = Some(now_ns.saturating_add(self.limits.reset_ack_ns));
+    }
+
+    fn stale_bits(&mut self, now_ns: u64) -> u32 {
+        let mut bits = 0;
+        for i in 0..2 {
+            let deadline = self.limits.deadline_ns[i];
+            let fresh = |t: Option<u64>| t.is_some_and(|t| now_ns.saturating_sub(t) <= deadline);
+            if !fresh(self.last_valid[i]) {
+                bits |= STALE_BIT[i];
+                if fresh(self.last_any[i]) {
+                    bits |= cause::INVALID_INPUT;
+                }
+                // Only an input that was once valid latches: a daemon starting up is stale
+                // until its inputs arrive, without needing a reset.
+                if self.limits.stale_latches && self.last_valid[i].is_some() {
+                    self.latched_stale |= STALE_BIT[i];
+                }
+            }
+        }
+        bits | self.latched_stale
+    }
+
+    /// The state at `now`.
+    pub fn evaluate(&mut self, now_ns: u64) -> SafetySnapshot {
+        let stale = self.stale_bits(now_ns);
+        let ack = match self.ack_until {
+            Some(t) if now_ns <= t => cause::RESET_ACK,
+            _ => 0,
+        };
+        let state = if self.fault_cause != 0 {
+            state::FAULT
+        } else if stale != 0 {
+            state::STALE
+        } else {
+            state::OK
+        };
+        SafetySnapshot {
+            state,
+            cause: self.fault_cause | stale | ack,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: u64 = 1_000_000;
+
+    fn machine(latch: bool) -> SafetyMachine {
+        SafetyMachine::new(SafetyLimits {
+            deadline_ns: [100 * MS, 500 * MS],
+            stale_latches: latch,
+            reset_ack_ns: 500 * MS,
+        })
+    }
+
+    fn fault_verdict() -> Verdict {
+        let cfg = crate::config::Config::from_toml(
+            "[robot]\ngeometry = \"differential\"\nwheel_radius_m = 0.1\nhalf_width_m = 0.2\n",
+            "t",
+        )
+        .unwrap();
+        let mut m = crate::monitor::Monitor::new(&cfg);
+        let o = crate::align::Observation {
+            t0_ns: 0,
+            t1_ns: 100 * MS,
+            encoder: crate::se2::Se2::new(1.0, 0.0, 0.0),
+            localization: crate::se2::Se2::IDENTITY,
+            residual: [1.0, 0.0, 0.0],
+            wheel_count: 2,
+            wheel_travel_m: [0.0; 8],
+            wheel_implied_m: [0.0; 8],
+        };
+        let v = m.evaluate(&o);
+        assert!(v.fault);
+        v
+    }
+
+    #[test]
+    fn starts_stale_goes_ok_then_stale_on_silence() {
+        let mut s = machine(false);
+        assert_eq!(s.evaluate(0).state, state::STALE);
+        assert_eq!(
+            s.evaluate(0).cause,
+            cause::ENCODERS_STALE | cause::POSE_STALE
+        );
+        s.on_sample(InputKind::Encoder, true, 10 * MS);
+        s.on_sample(InputKind::Pose, true, 10 * MS);
+        assert_eq!(
+            s.evaluate(20 * MS),
+            SafetySnapshot {
+                state: state::OK,
+                cause: 0
+            }
+        );
+        // Encoders silent past 100 ms.
+        assert_eq!(s.evaluate(111 * MS).cause, cause::ENCODERS_STALE);
+        // Encoders sending only invalid samples: stale with the invalid bit.
+        s.on_sample(InputKind::Encoder, false, 120 * MS);
+        assert_eq!(
+            s.evaluate(130 * MS).cause,
+            cause::ENCODERS_STALE | cause::INVALID_INPUT
+        );
+        s.on_sample(InputKind::Encoder, true, 140 * MS);
+        assert_eq!(s.evaluate(150 * MS).state, state::OK);
+    }
+
+    #[test]
+    fn fault_latches_through_staleness_until_reset() {
+        let mut s = machine(false);
+        s.on_sample(InputKind::Encoder, true, 0);
+        s.on_sample(InputKind::Pose, true, 0);
+        s.on_verdict(&fault_verdict());
+        let snap = s.evaluate(10 * MS);
+        assert_eq!((snap.state, snap.cause), (state::FAULT, cause::FAULT_X));
+        // Still FAULT when the pose goes stale, with the stale bit added.
+        let snap = s.evaluate(600 * MS);
+        assert_eq!(snap.state, state::FAULT);
+        assert!(snap.cause & cause::POSE_STALE != 0 && snap.cause & cause::FAULT_X != 0);
+        s.on_sample(InputKind::Encoder, true, 700 * MS);
+        s.on_sample(InputKind::Pose, true, 700 * MS);
+        assert_eq!(s.evaluate(710 * MS).state, state::FAULT);
+        s.reset(720 * MS);
+        assert_eq!(
+            s.evaluate(730 * MS),
+            SafetySnapshot {
+                state: state::OK,
+                cause: cause::RESET_ACK
+            }
+        );
+        assert_eq!(
+            s.evaluate(790 * MS).cause & cause::RESET_ACK,
+            cause::RESET_ACK
+        );
+        s.on_sample(InputKind::Encoder, true, 1200 * MS);
+        s.on_sample(InputKind::Pose, true, 1200 * MS);
+        assert_eq!(s.evaluate(1230 * MS).cause, 0);
+    }
+
+    #[test]
+    fn stale_can_latch() {
+        let mut s = machine(true);
+        s.on_sample(InputKind::Encoder, true, 0);
+        s.on_sample(InputKind::Pose, true, 0);
+        assert_eq!(s.evaluate(50 * MS).state, state::OK);
+        assert_eq!(s.evaluate(150 * MS).state, state::STALE);
+        s.on_sample(InputKind::Encoder, true, 160 * MS);
+        assert_eq!(s.evaluate(170 * MS).state, state::STALE, "latched");
+        s.reset(180 * MS);
+        assert_eq!(s.evaluate(190 * MS).state, state::OK);
+    }
+}

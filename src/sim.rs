@@ -1,0 +1,483 @@
+//! A simulated robot: deterministic from a seed, pure (time is simulated), so that experiments,
+//! tests and the mock shared-memory publishers (`faultmon sim`) all see the same robot.
+//!
+//! The robot of a config drives between random waypoints in a building-sized area: it turns on
+//! the spot towards the next waypoint, then drives with bounded acceleration and speed, steering
+//! as it goes. Encoders are sampled at `encoder_hz` with slip noise and quantization; the
+//! localization at `pose_hz`, `pose_latency_s` late, with a temporally correlated, bounded error
+//! and rare small jumps. Faults start at their onset time.
+
+use crate::config::Config;
+use crate::kinematics::{Kinematics, MAX_WHEELS};
+use crate::se2::{wrap_angle, Se2};
+
+/// Noise and motion parameters. Every field is documented with its default.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimParams {
+    /// PRNG seed (every run with the same seed and parameters is identical).
+    pub seed: u64,
+    /// Encoder sample rate (Hz). Default 100.
+    pub encoder_hz: f64,
+    /// Localization rate (Hz). Default 10.
+    pub pose_hz: f64,
+    /// Localization latency: time from the pose's stamp to its publication (s). Default 0.08.
+    pub pose_latency_s: f64,
+    /// Top speed (m/s). Default 0.75, an indoor service robot's pace.
+    pub max_speed: f64,
+    /// Acceleration limit (m/s²). Default 0.5.
+    pub max_accel: f64,
+    /// Top yaw rate (rad/s). Default 1.0.
+    pub max_yaw_rate: f64,
+    /// Yaw acceleration limit (rad/s²). Default 2.0.
+    pub max_yaw_accel: f64,
+    /// Side of the square area the waypoints are drawn in (m). Default 30.
+    pub area_m: f64,
+    /// Encoder resolution (ticks per wheel revolution). Default 4096.
+    pub ticks_per_rev: f64,
+    /// Slip: relative std of each wheel's travel per encoder step. Default 0.01.
+    pub slip: f64,
+    /// Localization error std in x and y (m), correlated over `pose_noise_tau_s`, clamped at 3σ. Default 0.02.
+    pub pose_noise_m: f64,
+    /// Localization heading error std (rad). Default 0.01.
+    pub pose_noise_rad: f64,
+    /// Correlation time of the localization error (s). Default 0.5.
+    pub pose_noise_tau_s: f64,
+    /// Rate of small localization jumps (per hour). Default 2.
+    pub jumps_per_hour: f64,
+    /// Size of a small jump (m); it decays with the correlation time. Default 0.05.
+    pub jump_m: f64,
+}
+
+impl Default for SimParams {
+    fn default() -> Self {
+        SimParams {
+            seed: 1,
+            encoder_hz: 100.0,
+            pose_hz: 10.0,
+            pose_latency_s: 0.08,
+            max_speed: 0.75,
+            max_accel: 0.5,
+            max_yaw_rate: 1.0,
+            max_yaw_accel: 2.0,
+            area_m: 30.0,
+            ticks_per_rev: 4096.0,
+            slip: 0.01,
+            pose_noise_m: 0.02,
+            pose_noise_rad: 0.01,
+            pose_noise_tau_s: 0.5,
+            jumps_per_hour: 2.0,
+            jump_m: 0.05,
+        }
+    }
+}
+
+/// A fault to inject.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FaultKind {
+    /// One wheel's encoder reports (1 + ε)·d — the paper's fault.
+    Scale {
+        /// Wheel index.
+        wheel: usize,
+        /// Relative error ε.
+        eps: f64,
+    },
+    /// One wheel's encoder is stuck at its value at the onset.
+    Stuck {
+        /// Wheel index.
+        wheel: usize,
+    },
+    /// The robot stops against an unseen obstacle while the wheels keep turning.
+    Collision,
+    /// The localization jumps by `dx_m` (along the map x axis) and stays there.
+    LocalizationJump {
+        /// Jump size (m).
+        dx_m: f64,
+    },
+    /// The localization drifts away along the map x axis.
+    LocalizationDrift {
+        /// Drift rate (m/s).
+        rate_m_s: f64,
+    },
+    /// The localization publishes the same pose from the onset on.
+    PoseFreeze,
+}
+
+/// A fault and its onset.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fault {
+    /// What goes wrong.
+    pub kind: FaultKind,
+    /// When, in simulated seconds from the start.
+    pub onset_s: f64,
+}
+
+/// One output of the simulator, in order of publication time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SimEvent {
+    /// An encoder sample, published at its stamp.
+    Encoder {
+        /// Stamp (ns).
+        stamp_ns: u64,
+        /// Cumulative angles as reported.
+        position_rad: [f64; MAX_WHEELS],
+    },
+    /// A localization estimate.
+    Pose {
+        /// Time the pose refers to (ns).
+        stamp_ns: u64,
+        /// When it is published (ns).
+        publish_ns: u64,
+        /// The estimate.
+        pose: Se2,
+    },
+}
+
+impl SimEvent {
+    /// When the event is published (ns).
+    pub fn publish_ns(&self) -> u64 {
+        match self {
+            SimEvent::Encoder { stamp_ns, .. } => *stamp_ns,
+            SimEvent::Pose { publish_ns, .. } => *publish_ns,
+        }
+    }
+}
+
+/// xoshiro256** with a Gaussian on top: small, fast, and the same on every machine.
+#[derive(Clone, Debug)]
+pub struct Rng {
+    s: [u64; 4],
+    spare: Option<f64>,
+}
+
+impl Rng {
+    /// Seeded through splitmix64.
+    pub fn new(seed: u64) -> Rng {
+        let mut z = seed;
+        let mut next = || {
+            z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut x = z;
+            x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            x ^ (x >> 31)
+        };
+        Rng {
+            s: [next(), next(), next(), next()],
+            spare: None,
+        }
+    }
+
+    /// Next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        let r = self.s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);
+        let t = self.s[1] << 17;
+        self.s[2] ^= self.s[0];
+        self.s[3] ^= self.s[1];
+        self.s[1] ^= self.s[2];
+        self.s[0] ^= self.s[3];
+        self.s[2] ^= t;
+        self.s[3] = self.s[3].rotate_left(45);
+        r
+    }
+
+    /// Uniform in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Standard normal (Box–Muller).
+    pub fn gauss(&mut self) -> f64 {
+        if let Some(s) = self.spare.take() {
+            return s;
+        }
+        let u1 = self.uniform().max(1e-300);
+        let u2 = self.uniform();
+        let r = (-2.0 * u1.ln()).sqrt();
+        let (s, c) = (2.0 * std::f64::consts::PI * u2).sin_cos();
+        self.spare = Some(r * s);
+        r * c
+    }
+}
+
+/// The simulated robot.
+#[derive(Clone, Debug)]
+pub struct Simulator {
+    p: SimParams,
+    kin: Kinematics,
+    faults: Vec<Fault>,
+    rng: Rng,
+    start_ns: u64,
+    step: u64,
+    pose: Se2,
+    speed: f64,
+    yaw_rate: f64,
+    waypoint: (f64, f64),
+    true_angles: [f64; MAX_WHEELS],
+    reported: [f64; MAX_WHEELS],
+    pose_err: [f64; 3],
+    jump: [f64; 2],
+    frozen_pose: Option<Se2>,
+    pending_pose: Option<SimEvent>,
+    encoder_steps_per_pose: u64,
+}
+
+impl Simulator {
+    /// A robot with the config's wheels; stamps start at `start_ns`.
+    pub fn new(cfg: &Config, params: SimParams, faults: Vec<Fault>, start_ns: u64) -> Simulator {
+        let mut rng = Rng::new(params.seed);
+        let half = params.area_m / 2.0;
+        let waypoint = (
+            (rng.uniform() - 0.5) * 2.0 * half,
+            (rng.uniform() - 0.5) * 2.0 * half,
+        );
+        let per_pose = (params.encoder_hz / params.pose_hz).round().max(1.0) as u64;
+        Simulator {
+            kin: cfg.kinematics.clone(),
+            faults,
+            rng,
+            start_ns,
+            step: 0,
+            pose: Se2::IDENTITY,
+            speed: 0.0,
+            yaw_rate: 0.0,
+            waypoint,
+            true_angles: [0.0; MAX_WHEELS],
+            reported: [0.0; MAX_WHEELS],
+            pose_err: [0.0; 3],
+            jump: [0.0; 2],
+            frozen_pose: None,
+            pending_pose: None,
+            encoder_steps_per_pose: per_pose,
+            p: params,
+        }
+    }
+
+    /// Wheels simulated.
+    pub fn wheel_count(&self) -> usize {
+        self.kin.wheel_count()
+    }
+
+    /// The true pose now.
+    pub fn true_pose(&self) -> Se2 {
+        self.pose
+    }
+
+    fn active(&self, t_s: f64) -> impl Iterator<Item = &FaultKind> + '_ {
+        self.faults
+            .iter()
+            .filter(move |f| t_s >= f.onset_s)
+            .map(|f| &f.kind)
+    }
+
+    /// Advances one encoder step; returns the encoder sample and, every pose period, a pose
+    /// (to be published `pose_latency_s` after its stamp). Call [`Simulator::events`] for both
+    /// in publication order.
+    fn advance(&mut self) -> (SimEvent, Option<SimEvent>) {
+        let dt = 1.0 / self.p.encoder_hz;
+        self.step += 1;
+        let t_s = self.step as f64 * dt;
+        let stamp_ns = self.start_ns + (t_s * 1e9).round() as u64;
+
+        // Controller: turn on the spot towards the waypoint, then drive, slowing down near it.
+        let (dx, dy) = (self.waypoint.0 - self.pose.x, self.waypoint.1 - self.pose.y);
+        let dist = dx.hypot(dy);
+        if dist < 0.3 {
+            let half = self.p.area_m / 2.0;
+            self.waypoint = (
+                (self.rng.uniform() - 0.5) * 2.0 * half,
+                (self.rng.uniform() - 0.5) * 2.0 * half,
+            );
+        }
+        let heading_err = wrap_angle(dy.atan2(dx) - self.pose.theta);
+        let want_speed = if heading_err.abs() > 0.4 {
+            0.0
+        } else {
+            self.p
+                .max_speed
+                .min((2.0 * self.p.max_accel * (dist - 0.2).max(0.0)).sqrt())
+        };
+        let want_yaw = (2.0 * heading_err).clamp(-self.p.max_yaw_rate, self.p.max_yaw_rate);
+        let dv = (want_speed - self.speed).clamp(-self.p.max_accel * dt, self.p.max_accel * dt);
+        let dw =
+            (want_yaw - self.yaw_rate).clamp(-self.p.max_yaw_accel * dt, self.p.max_yaw_accel * dt);
+        self.speed += dv;
+        self.yaw_rate += dw;
+
+        let collided = self.active(t_s).any(|f| matches!(f, FaultKind::Collision));
+        let cmd = [self.speed * dt, 0.0, self.yaw_rate * dt];
+        let mut w = [0.0; MAX_WHEELS];
+        self.kin.wheels_from_body(cmd, &mut w);
+        if !collided {
+            self.pose = self.pose.compose(&Se2::exp(cmd[0], cmd[1], cmd[2]));
+        }
+        // Wheels turn as commanded (against the obstacle too); slip perturbs what they report.
+        let n = self.kin.wheel_count();
+        let quantum = 2.0 * std::f64::consts::PI / self.p.ticks_per_rev;
+        let faults: Vec<FaultKind> = self.active(t_s).copied().collect();
+        for i in 0..n {
+            self.true_angles[i] += w[i];
+            let mut d = w[i] * (1.0 + self.p.slip * self.rng.gauss());
+            for f in &faults {
+                match *f {
+                    FaultKind::Scale { wheel, eps } if wheel == i => d *= 1.0 + eps,
+                    FaultKind::Stuck { wheel } if wheel == i => d = 0.0,
+                    _ => {}
+                }
+            }
+            self.reported[i] += d;
+        }
+        let mut position_rad = [0.0; MAX_WHEELS];
+        for i in 0..n {
+            position_rad[i] = (self.reported[i] / quantum).round() * quantum;
+        }
+
+        // Localization error: first-order Gauss–Markov, bounded; rare jumps decaying.
+        let a = (-dt / self.p.pose_noise_tau_s).exp();
+        let b = (1.0 - a * a).sqrt();
+        let sd = [
+            self.p.pose_noise_m,
+            self.p.pose_noise_m,
+            self.p.pose_noise_rad,
+        ];
+        for k in 0..3 {
+            self.pose_err[k] = (a * self.pose_err[k] + b * sd[k] * self.rng.gauss())
+                .clamp(-3.0 * sd[k], 3.0 * sd[k]);
+        }
+        if self.rng.uniform() < self.p.jumps_per_hour * dt / 3600.0 {
+            let ang = self.rng.uniform() * 2.0 * std::f64::consts::PI;
+            self.jump = [self.p.jump_m * ang.cos(), self.p.jump_m * ang.sin()];
+        }
+        self.jump = [self.jump[0] * a, self.jump[1] * a];
+
+        let enc = SimEvent::Encoder {
+            stamp_ns,
+            position_rad,
+        };
+        let pose = if self.step % self.encoder_steps_per_pose == 0 {
+            let mut est = Se2::new(
+                self.pose.x + self.pose_err[0] + self.jump[0],
+                self.pose.y + self.pose_err[1] + self.jump[1],
+                self.pose.theta + self.pose_err[2],
+            );
+            for f in &faults {
+                match *f {
+                    FaultKind::LocalizationJump { dx_m } => est.x += dx_m,
+                    FaultKind::LocalizationDrift { rate_m_s } => {
+                        let since = self
+                            .faults
+                            .iter()
+                            .find(|g| g.kind == *f)
+                            .map_or(0.0, |g| t_s - g.onset_s);
+                        est.x += rate_m_s * since;
+                    }
+                    FaultKind::PoseFreeze => est = *self.frozen_pose.get_or_insert(est),
+                    _ => {}
+                }
+            }
+            let latency = (self.p.pose_latency_s * 1e9).round() as u64;
+            Some(SimEvent::Pose {
+                stamp_ns,
+                publish_ns: stamp_ns + latency,
+                pose: est,
+            })
+        } else {
+            None
+        };
+        (enc, pose)
+    }
+
+    /// Runs the simulation up to `until_ns` of publication time, handing each event to `f` in
+    /// publication order.
+    pub fn run_until(&mut self, until_ns: u64, f: &mut impl FnMut(&SimEvent)) {
+        loop {
+            let next_enc =
+                self.start_ns + (((self.step + 1) as f64 / self.p.encoder_hz) * 1e9).round() as u64;
+            if let Some(p) = self.pending_pose {
+                if p.publish_ns() <= next_enc.min(until_ns) {
+                    self.pending_pose = None;
+                    f(&p);
+                    continue;
+                }
+            }
+            if next_enc > until_ns {
+                return;
+            }
+            let (enc, pose) = self.advance();
+            f(&enc);
+            if let Some(p) = pose {
+                // At most one pose in flight: the latency is shorter than a pose period by config.
+                if let Some(old) = self.pending_pose.replace(p) {
+                    f(&old);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg() -> Config {
+        Config::from_toml(
+            "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n",
+            "t",
+        )
+        .unwrap()
+    }
+
+    fn record(seed: u64, faults: Vec<Fault>) -> Vec<SimEvent> {
+        let p = SimParams {
+            seed,
+            ..SimParams::default()
+        };
+        let mut s = Simulator::new(&cfg(), p, faults, 1_000_000_000);
+        let mut out = vec![];
+        s.run_until(61_000_000_000, &mut |e| out.push(*e));
+        out
+    }
+
+    #[test]
+    fn deterministic_for_a_seed_and_different_across_seeds() {
+        let a = record(7, vec![]);
+        let b = record(7, vec![]);
+        let c = record(8, vec![]);
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+        // 60 s at 100 Hz / 10 Hz, in publication order.
+        assert_eq!(
+            a.iter()
+                .filter(|e| matches!(e, SimEvent::Encoder { .. }))
+                .count(),
+            6000
+        );
+        assert!(
+            a.iter()
+                .filter(|e| matches!(e, SimEvent::Pose { .. }))
+                .count()
+                >= 599
+        );
+        assert!(a.windows(2).all(|w| w[0].publish_ns() <= w[1].publish_ns()));
+    }
+
+    #[test]
+    fn robot_moves_at_indoor_speed_and_collision_stops_it() {
+        let p = SimParams::default();
+        let mut s = Simulator::new(&cfg(), p.clone(), vec![], 0);
+        s.run_until(60_000_000_000, &mut |_| {});
+        let moved = s.true_pose().x.hypot(s.true_pose().y);
+        assert!(moved > 3.0, "{moved}");
+        let mut s = Simulator::new(
+            &cfg(),
+            p,
+            vec![Fault {
+                kind: FaultKind::Collision,
+                onset_s: 10.0,
+            }],
+            0,
+        );
+        s.run_until(10_000_000_000, &mut |_| {});
+        let at = s.true_pose();
+        s.run_until(20_000_000_000, &mut |_| {});
+        assert_eq!(s.true_pose(), at);
+    }
+}
