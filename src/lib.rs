@@ -59,14 +59,22 @@
 
 pub mod align;
 pub mod cli;
+pub mod client;
+pub mod clock;
 pub mod config;
 pub mod contract;
+pub mod daemon;
 pub mod detect;
+pub mod engine;
 pub mod kinematics;
+pub mod logging;
+pub mod mock;
 pub mod monitor;
 pub mod normal;
 pub mod ring;
 pub mod safety;
 pub mod se2;
+pub mod shm;
+pub mod signals;
 pub mod sim;
 pub mod tuning;

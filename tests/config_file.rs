@@ -34,7 +34,10 @@ fn shipped_config_is_valid_and_spells_out_every_default() {
         format!("{:?}", raw.detectors),
         format!("{:?}", RawDetectors::default())
     );
-    assert_eq!(format!("{:?}", raw.daemon), format!("{:?}", RawDaemon::default()));
+    assert_eq!(
+        format!("{:?}", raw.daemon),
+        format!("{:?}", RawDaemon::default())
+    );
     // Every key the effective config has appears in the shipped file, and nothing else.
     let mut shipped = BTreeSet::new();
     keys(

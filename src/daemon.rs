@@ -1,0 +1,266 @@
+//! `faultmon run`: the long-running monitor on iceoryx2 shared memory.
+//!
+//! One node; subscribers on the encoder and pose services and their listeners, a listener on
+//! the reset service, all attached to one WaitSet together with an interval (the poll interval,
+//! which also paces heartbeats and housekeeping). Each wake-up drains every input into the
+//! [`Engine`], publishes a SafetyState when an input was processed, when the state changed, or
+//! when the heartbeat is due, and publishes the status service on its own interval.
+
+use crate::clock::monotonic_ns;
+use crate::config::{Config, ConfigError, EXIT_CONFIG};
+use crate::contract::{EncoderSample, PoseSample, ResetRequest, SafetyState, Status};
+use crate::engine::{state_name, Engine};
+use crate::shm::{
+    self, input_limits, IpcError, PubSubLimits, Receiver, Sender, RESET_LIMITS, SAFETY_LIMITS,
+};
+use crate::signals::Signals;
+use iceoryx2::node::NodeView;
+use iceoryx2::prelude::*;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+use thiserror::Error;
+
+/// Exit code when the shared-memory ports cannot be set up (`EX_UNAVAILABLE`).
+pub const EXIT_IPC: u8 = 69;
+/// Exit code for an internal failure of the loop (`EX_SOFTWARE`).
+pub const EXIT_INTERNAL: u8 = 70;
+
+/// Why the daemon stopped with an error.
+#[derive(Debug, Error)]
+pub enum DaemonError {
+    /// The config file is invalid.
+    #[error("invalid config: {0}")]
+    Config(#[from] ConfigError),
+    /// The shared-memory ports could not be set up or failed.
+    #[error("{0}")]
+    Ipc(#[from] IpcError),
+    /// Signal handlers could not be installed, or the WaitSet failed.
+    #[error("{0}")]
+    Internal(String),
+}
+
+impl DaemonError {
+    /// The process exit code for this error.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            DaemonError::Config(_) => EXIT_CONFIG,
+            DaemonError::Ipc(IpcError::Domain(_)) => EXIT_CONFIG,
+            DaemonError::Ipc(_) => EXIT_IPC,
+            DaemonError::Internal(_) => EXIT_INTERNAL,
+        }
+    }
+}
+
+/// Hooks for the service manager (systemd notify): called from the loop itself.
+pub trait Hooks {
+    /// Every port exists and the config is valid.
+    fn ready(&mut self, _state: &SafetyState) {}
+    /// The loop completed a wake-up and published what was due.
+    fn progress(&mut self, _state: &SafetyState, _now_ns: u64) {}
+    /// The daemon is stopping.
+    fn stopping(&mut self) {}
+}
+
+/// No hooks.
+pub struct NoHooks;
+impl Hooks for NoHooks {}
+
+/// What the daemon needs to start.
+pub struct RunOptions {
+    /// The config file (re-read on SIGHUP).
+    pub config_path: PathBuf,
+}
+
+/// The minimum faultmon needs of a safety or status service someone else created.
+const SINGLE_NEED: PubSubLimits = PubSubLimits {
+    publishers: 1,
+    subscribers: 1,
+    history: 1,
+    buffer: 1,
+};
+
+/// The daemon's ports on the domain.
+struct Ports {
+    safety: Sender<SafetyState>,
+    status: Sender<Status>,
+    encoders: Receiver<EncoderSample>,
+    pose: Receiver<PoseSample>,
+    reset: Receiver<ResetRequest>,
+}
+
+fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Ports, IpcError> {
+    let d = &cfg.daemon;
+    // The safety service first: a second daemon fails here, before touching anything else.
+    let safety = Sender::open(
+        node,
+        &d.safety_service,
+        Some(SINGLE_NEED),
+        SAFETY_LIMITS,
+        true,
+    )?;
+    let status = Sender::open(
+        node,
+        &d.status_service,
+        Some(SINGLE_NEED),
+        SAFETY_LIMITS,
+        true,
+    )?;
+    let encoders = Receiver::open(node, &d.encoder_service, None, input_limits(d.input_buffer))?;
+    let pose = Receiver::open(node, &d.pose_service, None, input_limits(d.input_buffer))?;
+    let reset = Receiver::open(node, &d.reset_service, None, RESET_LIMITS)?;
+    Ok(Ports {
+        safety,
+        status,
+        encoders,
+        pose,
+        reset,
+    })
+}
+
+fn internal(what: &str, e: impl std::fmt::Debug) -> DaemonError {
+    DaemonError::Internal(format!("{what}: {e:?}"))
+}
+
+/// Removes what crashed peers left behind (their ports still count against the services'
+/// limits until then); returns how many dead nodes were found.
+fn cleanup_dead_nodes(cfg: &iceoryx2::config::Config) -> usize {
+    let mut dead = 0;
+    let _ = Node::<ipc::Service>::list(cfg, |state| {
+        if let NodeState::Dead(view) = state {
+            dead += 1;
+            let name = view
+                .details()
+                .as_ref()
+                .map(|d| d.name().to_string())
+                .unwrap_or_default();
+            match view.try_remove_stale_resources() {
+                Ok(_) => {
+                    tracing::warn!(node = %name, "removed the resources of a dead iceoryx2 node")
+                }
+                Err(e) => {
+                    tracing::warn!(node = %name, error = ?e, "could not remove the resources of a dead node")
+                }
+            }
+        }
+        CallbackProgression::Continue
+    });
+    dead
+}
+
+/// Runs the daemon until SIGTERM/SIGINT (or `signals.request_stop()`).
+pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Result<(), DaemonError> {
+    let cfg = Config::from_file(&opts.config_path)?;
+    let domain = shm::domain_config(&cfg.daemon)?;
+    let dead = cleanup_dead_nodes(&domain);
+    let node = shm::node(&domain, &cfg.daemon.node_name)?;
+    let ports = open_ports(&node, &cfg)?;
+    let d = cfg.daemon.clone();
+    tracing::info!(
+        config = %opts.config_path.display(),
+        root_path = %domain.global.root_path(),
+        prefix = %domain.global.prefix,
+        encoders = %d.encoder_service,
+        pose = %d.pose_service,
+        safety = %d.safety_service,
+        wheels = cfg.kinematics.wheel_count(),
+        dead_nodes_cleaned = dead,
+        "faultmon started"
+    );
+
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| internal("create WaitSet", e))?;
+    let _enc_guard = waitset
+        .attach_notification(&ports.encoders.listener)
+        .map_err(|e| internal("attach encoders", e))?;
+    let _pose_guard = waitset
+        .attach_notification(&ports.pose.listener)
+        .map_err(|e| internal("attach pose", e))?;
+    let _reset_guard = waitset
+        .attach_notification(&ports.reset.listener)
+        .map_err(|e| internal("attach reset", e))?;
+    let tick = Duration::from_nanos(d.poll_ns.min(d.heartbeat_ns));
+    let _tick_guard = waitset
+        .attach_interval(tick)
+        .map_err(|e| internal("attach interval", e))?;
+
+    let mut engine = Engine::new(cfg);
+    let now = monotonic_ns();
+    let first = engine.safety_state(now);
+    ports.safety.send(first)?;
+    let mut last_publish = now;
+    let mut last_status = now;
+    hooks.ready(&first);
+    let mut last_state = first;
+
+    loop {
+        let woke = waitset.wait_and_process_once(|_| CallbackProgression::Continue);
+        if let Err(e) = woke {
+            return Err(internal("WaitSet wait", e));
+        }
+        ports.encoders.drain_events();
+        ports.pose.drain_events();
+        ports.reset.drain_events();
+        if signals.stop_requested() {
+            break;
+        }
+        if signals.take_reload() {
+            reload(&opts.config_path, &mut engine);
+        }
+        let now = monotonic_ns();
+        let mut inputs = 0u32;
+        while let Some(s) = ports.encoders.receive()? {
+            engine.on_encoder(&s, now);
+            inputs += 1;
+        }
+        while let Some(p) = ports.pose.receive()? {
+            engine.on_pose(&p, now);
+            inputs += 1;
+        }
+        while let Some(r) = ports.reset.receive()? {
+            engine.on_reset(&r, now);
+            inputs += 1;
+        }
+        let heartbeat_due = now.saturating_sub(last_publish) >= engine.config().daemon.heartbeat_ns;
+        if inputs > 0 || heartbeat_due || engine.changed(now) {
+            last_state = engine.safety_state(now);
+            ports.safety.send(last_state)?;
+            last_publish = now;
+        }
+        let status_ns = engine.config().daemon.status_ns;
+        if now.saturating_sub(last_status) >= status_ns {
+            ports.status.send(engine.status(now, now - last_status))?;
+            last_status = now;
+            if engine.any_stale(now) {
+                // A silent input may be a crashed publisher: free its slot so its restart connects.
+                node.try_cleanup_dead_nodes();
+            }
+        }
+        hooks.progress(&last_state, now);
+    }
+
+    hooks.stopping();
+    let now = monotonic_ns();
+    let last = engine.shutdown_state(now);
+    let _ = ports.safety.send(last);
+    tracing::info!(
+        state = state_name(last.state),
+        "faultmon stopping: published the shutdown state, releasing shared memory"
+    );
+    // Ports, WaitSet and node are dropped on return: every shared-memory resource is released.
+    Ok(())
+}
+
+fn reload(path: &Path, engine: &mut Engine) {
+    match Config::from_file(path) {
+        Ok(new) => match engine.reload(new) {
+            Ok(()) => tracing::info!(config = %path.display(), "config reloaded (SIGHUP)"),
+            Err(why) => tracing::error!(config = %path.display(), "config reload refused: {why}"),
+        },
+        Err(e) => {
+            engine.reload_invalid();
+            tracing::error!(config = %path.display(), "config reload refused, the old config stays in force: {e}");
+        }
+    }
+}

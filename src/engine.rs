@@ -1,0 +1,477 @@
+//! The daemon's logic without its ports: wire samples in, safety states and status out.
+//!
+//! Checks what the wire contract promises (wheel_count ≤ 8, reserved fields 0, known flag bits,
+//! stamps not in the future), feeds the core, keeps the safety state machine, and logs each
+//! transition once with its cause, isolation and numbers. The caller passes the time; the
+//! per-sample path allocates nothing and logs nothing.
+
+use crate::align::EncoderSample as CoreEncoder;
+use crate::align::PoseSample as CorePose;
+use crate::config::Config;
+use crate::contract::{
+    self, cause, counter, state, SafetyState, Status, MAX_WIRE_WHEELS, STATUS_COUNTERS,
+};
+use crate::monitor::{Monitor, Verdict};
+use crate::safety::{InputKind, SafetyLimits, SafetyMachine, SafetySnapshot};
+
+/// Counts the daemon keeps on top of the core's.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct WireCounters {
+    /// Encoder samples refused before the core (wheel_count > 8, reserved ≠ 0, future stamp).
+    pub encoder_refused: u64,
+    /// Pose samples refused before the core (unknown flags, reserved ≠ 0, future stamp).
+    pub pose_refused: u64,
+    /// Of those, for a stamp in the future.
+    pub future_stamps: u64,
+    /// Resets accepted.
+    pub resets: u64,
+    /// Reset requests ignored (repeated, too old, from the future).
+    pub resets_ignored: u64,
+    /// Reloads applied.
+    pub reloads: u64,
+    /// Reloads refused.
+    pub reloads_refused: u64,
+}
+
+/// The daemon's state.
+pub struct Engine {
+    cfg: Config,
+    monitor: Monitor,
+    safety: SafetyMachine,
+    wire: WireCounters,
+    logged: (u32, u32),
+    seq_safety: u64,
+    seq_status: u64,
+    last_input_stamp: u64,
+    last_reset: Option<(u64, u64)>,
+    last_reset_stamp: u64,
+    last_verdict: Option<Verdict>,
+    fault_verdict: Option<Verdict>,
+    rate_base: (u64, u64, u64),
+}
+
+fn cause_names(c: u32) -> String {
+    const NAMES: [(u32, &str); 9] = [
+        (cause::FAULT_X, "x"),
+        (cause::FAULT_Y, "y"),
+        (cause::FAULT_THETA, "theta"),
+        (cause::FAULT_WHEEL, "wheel"),
+        (cause::ENCODERS_STALE, "encoders-stale"),
+        (cause::POSE_STALE, "pose-stale"),
+        (cause::INVALID_INPUT, "invalid-input"),
+        (cause::RESET_ACK, "reset-ack"),
+        (cause::SHUTDOWN, "shutdown"),
+    ];
+    let v: Vec<&str> = NAMES
+        .iter()
+        .filter(|(b, _)| c & b != 0)
+        .map(|(_, n)| *n)
+        .collect();
+    if v.is_empty() {
+        "none".into()
+    } else {
+        v.join("|")
+    }
+}
+
+/// Name of a state value.
+pub fn state_name(s: u32) -> &'static str {
+    match s {
+        state::OK => "OK",
+        state::FAULT => "FAULT",
+        state::STALE => "STALE",
+        _ => "UNKNOWN",
+    }
+}
+
+impl Engine {
+    /// A daemon state with no evidence yet (every input stale).
+    pub fn new(cfg: Config) -> Engine {
+        Engine {
+            monitor: Monitor::new(&cfg),
+            safety: SafetyMachine::new(SafetyLimits::from_config(&cfg.daemon)),
+            cfg,
+            wire: WireCounters::default(),
+            logged: (u32::MAX, 0),
+            seq_safety: 0,
+            seq_status: 0,
+            last_input_stamp: 0,
+            last_reset: None,
+            last_reset_stamp: 0,
+            last_verdict: None,
+            fault_verdict: None,
+            rate_base: (0, 0, 0),
+        }
+    }
+
+    /// The config in force.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// The core (for its counters).
+    pub fn monitor(&self) -> &Monitor {
+        &self.monitor
+    }
+
+    /// The daemon's own counters.
+    pub fn wire_counters(&self) -> &WireCounters {
+        &self.wire
+    }
+
+    fn future(&mut self, stamp: u64, now: u64) -> bool {
+        let f = stamp > now.saturating_add(self.cfg.daemon.max_future_ns);
+        self.wire.future_stamps += u64::from(f);
+        f
+    }
+
+    fn take_verdict(&mut self, v: &Verdict) {
+        self.safety.on_verdict(v);
+        if v.fault && self.fault_verdict.is_none() {
+            self.fault_verdict = Some(*v);
+        }
+        self.last_verdict = Some(*v);
+    }
+
+    /// An encoder sample arrived at `now`.
+    pub fn on_encoder(&mut self, s: &contract::EncoderSample, now: u64) {
+        let n = s.wheel_count as usize;
+        let valid = if n > MAX_WIRE_WHEELS || s._reserved != 0 || self.future(s.stamp_ns, now) {
+            self.wire.encoder_refused += 1;
+            false
+        } else {
+            let core = CoreEncoder {
+                stamp_ns: s.stamp_ns,
+                seq: s.seq,
+                position_rad: &s.position_rad[..n],
+            };
+            let Engine { monitor, .. } = self;
+            let mut fresh: Option<Verdict> = None;
+            let mut faulted: Option<Verdict> = None;
+            let ok = monitor
+                .push_encoder(&core, &mut |v| {
+                    if v.fault && faulted.is_none() {
+                        faulted = Some(*v);
+                    }
+                    fresh = Some(*v);
+                })
+                .is_ok();
+            for v in [faulted, fresh].into_iter().flatten() {
+                self.take_verdict(&v);
+            }
+            ok
+        };
+        self.safety.on_sample(InputKind::Encoder, valid, now);
+        self.last_input_stamp = s.stamp_ns;
+    }
+
+    /// A pose sample arrived at `now`.
+    pub fn on_pose(&mut self, p: &contract::PoseSample, now: u64) {
+        let valid = if p.flags & !contract::POSE_FLAG_DISCONTINUITY != 0
+            || p._reserved != 0
+            || self.future(p.stamp_ns, now)
+        {
+            self.wire.pose_refused += 1;
+            false
+        } else {
+            let core = CorePose {
+                stamp_ns: p.stamp_ns,
+                seq: p.seq,
+                x_m: p.x_m,
+                y_m: p.y_m,
+                theta_rad: p.theta_rad,
+                discontinuity: p.flags & contract::POSE_FLAG_DISCONTINUITY != 0,
+            };
+            let Engine { monitor, .. } = self;
+            let mut fresh: Option<Verdict> = None;
+            let mut faulted: Option<Verdict> = None;
+            let ok = monitor
+                .push_pose(&core, &mut |v| {
+                    if v.fault && faulted.is_none() {
+                        faulted = Some(*v);
+                    }
+                    fresh = Some(*v);
+                })
+                .is_ok();
+            for v in [faulted, fresh].into_iter().flatten() {
+                self.take_verdict(&v);
+            }
+            ok
+        };
+        self.safety.on_sample(InputKind::Pose, valid, now);
+        self.last_input_stamp = p.stamp_ns;
+    }
+
+    /// A reset request arrived; returns whether it acted.
+    pub fn on_reset(&mut self, r: &contract::ResetRequest, now: u64) -> bool {
+        let d = &self.cfg.daemon;
+        let key = (r.stamp_ns, r.seq);
+        let too_old = now.saturating_sub(r.stamp_ns) > d.reset_max_age_ns;
+        let future = r.stamp_ns > now.saturating_add(d.max_future_ns);
+        if self.last_reset == Some(key) || too_old || future {
+            self.wire.resets_ignored += 1;
+            tracing::warn!(
+                stamp_ns = r.stamp_ns,
+                seq = r.seq,
+                "reset request ignored ({})",
+                if too_old {
+                    "older than daemon.reset_max_age_ms"
+                } else if future {
+                    "stamped in the future"
+                } else {
+                    "already acted on"
+                }
+            );
+            return false;
+        }
+        self.last_reset = Some(key);
+        self.last_reset_stamp = r.stamp_ns;
+        self.wire.resets += 1;
+        let before = self.safety.evaluate(now);
+        self.monitor.reset();
+        self.safety.reset(now);
+        self.fault_verdict = None;
+        tracing::info!(
+            was = state_name(before.state),
+            seq = r.seq,
+            "reset accepted: statistics cleared, fault latch released"
+        );
+        true
+    }
+
+    /// Evaluates the state at `now` and logs a transition, once.
+    pub fn snapshot(&mut self, now: u64) -> SafetySnapshot {
+        let snap = self.safety.evaluate(now);
+        let essence = snap.essence();
+        if essence != self.logged {
+            self.log_transition(self.logged, snap);
+            self.logged = essence;
+        }
+        snap
+    }
+
+    fn log_transition(&self, from: (u32, u32), to: SafetySnapshot) {
+        let from_name = if from.0 == u32::MAX {
+            "START"
+        } else {
+            state_name(from.0)
+        };
+        let c = self.monitor.counters();
+        match to.state {
+            state::FAULT if from.0 != state::FAULT => {
+                let v = self.fault_verdict.or(self.last_verdict);
+                let iso = v.and_then(|v| v.isolation).map(|i| {
+                    let names = self.cfg.kinematics.names();
+                    let name = names.get(i.wheel).map_or("?", |s| s.as_str());
+                    format!(
+                        "wheel {name} (#{}) ε̂ {:+.3} [{:+.3}, {:+.3}]{}{}",
+                        i.wheel,
+                        i.scale_error,
+                        i.ci_low,
+                        i.ci_high,
+                        if i.confident { "" } else { " (best guess)" },
+                        if i.wheels_beyond_margin.count_ones() > 1 { "; several wheels beyond margin: the body did not move as the wheels say (collision, stuck, lost localization?)" } else { "" }
+                    )
+                });
+                let (p, mean, n) = v.map_or(([1.0; 3], [0.0; 3], 0), |v| {
+                    (v.paper.map(|d| d.p), v.paper.map(|d| d.mean), v.paper[0].n)
+                });
+                let cusum = v.map_or([0.0; 3], |v| v.cusum.map(|d| d.upper.max(d.lower)));
+                tracing::error!(
+                    from = from_name,
+                    cause = %cause_names(to.cause),
+                    isolation = iso.as_deref().unwrap_or("none"),
+                    min_probability = v.map_or(1.0, |v| v.min_probability),
+                    n,
+                    mean = ?mean,
+                    p_paper = ?p,
+                    cusum = ?cusum,
+                    "FAULT: wheel odometry and localization disagree; motion must stop until reset"
+                );
+            }
+            state::STALE => tracing::warn!(
+                from = from_name,
+                cause = %cause_names(to.cause),
+                encoder_accepted = c.encoder_accepted,
+                pose_accepted = c.pose_accepted,
+                rejected = c.rejected_total() + self.wire.encoder_refused + self.wire.pose_refused,
+                "STALE: an input is missing or invalid beyond its deadline; motion must stop"
+            ),
+            state::OK => tracing::info!(from = from_name, "OK: motion allowed"),
+            _ => {
+                tracing::warn!(from = from_name, state = state_name(to.state), cause = %cause_names(to.cause), "state changed")
+            }
+        }
+    }
+
+    /// Whether the state at `now` differs from the last one logged (a publication is due at once).
+    pub fn changed(&mut self, now: u64) -> bool {
+        self.safety.evaluate(now).essence() != self.logged
+    }
+
+    /// The next safety-state publication at `now`.
+    pub fn safety_state(&mut self, now: u64) -> SafetyState {
+        let snap = self.snapshot(now);
+        self.seq_safety += 1;
+        SafetyState {
+            stamp_ns: now,
+            seq: self.seq_safety,
+            input_stamp_ns: self.last_input_stamp,
+            state: snap.state,
+            cause: snap.cause,
+            min_probability: self.safety.min_probability(),
+        }
+    }
+
+    /// The last publication before exit: STALE with the shutdown bit (a fault stays FAULT), so a
+    /// consumer stops at once instead of waiting for its timeout.
+    pub fn shutdown_state(&mut self, now: u64) -> SafetyState {
+        let mut s = self.safety_state(now);
+        if s.state == state::OK {
+            s.state = state::STALE;
+        }
+        s.cause |= cause::SHUTDOWN;
+        s
+    }
+
+    /// True when an input is stale now (the caller then looks for dead peers to clean up).
+    pub fn any_stale(&mut self, now: u64) -> bool {
+        self.safety.evaluate(now).cause & (cause::ENCODERS_STALE | cause::POSE_STALE) != 0
+    }
+
+    /// The next status publication; `interval_ns` is the time since the previous one (for rates).
+    pub fn status(&mut self, now: u64, interval_ns: u64) -> Status {
+        let snap = self.safety.evaluate(now);
+        let c = *self.monitor.counters();
+        let mut counters = [0u64; STATUS_COUNTERS];
+        counters[counter::ENCODER_ACCEPTED] = c.encoder_accepted;
+        counters[counter::ENCODER_REJECTED] = c.encoder_stamp_rejected
+            + c.encoder_nonfinite
+            + c.encoder_wheel_count
+            + c.encoder_implausible
+            + self.wire.encoder_refused;
+        counters[counter::ENCODER_LOST] = c.encoder_lost;
+        counters[counter::POSE_ACCEPTED] = c.pose_accepted;
+        counters[counter::POSE_REJECTED] =
+            c.pose_stamp_rejected + c.pose_nonfinite + self.wire.pose_refused;
+        counters[counter::POSE_LOST] = c.pose_lost;
+        counters[counter::OBSERVATIONS] = c.observations;
+        counters[counter::INTERVALS_REJECTED] = c.interval_too_long
+            + c.interval_encoder_gap
+            + c.interval_no_encoder_coverage
+            + c.interval_nonfinite;
+        counters[counter::POSE_REPEATS] = c.pose_repeats_merged;
+        counters[counter::POSE_DISCONTINUITIES] = c.pose_discontinuities;
+        counters[counter::RESTARTS] = c.encoder_restarts + c.pose_restarts;
+        counters[counter::RESETS] = self.wire.resets;
+        counters[counter::RESETS_IGNORED] = self.wire.resets_ignored;
+        counters[counter::FUTURE_STAMPS] = self.wire.future_stamps;
+        counters[counter::RELOADS] = self.wire.reloads;
+        counters[counter::RELOADS_REFUSED] = self.wire.reloads_refused;
+        let secs = (interval_ns as f64 * 1e-9).max(1e-9);
+        let rates = (
+            (c.encoder_accepted - self.rate_base.0) as f64 / secs,
+            (c.pose_accepted - self.rate_base.1) as f64 / secs,
+        );
+        self.rate_base = (c.encoder_accepted, c.pose_accepted, 0);
+        let v = self.last_verdict;
+        let mut scale = [f64::NAN; MAX_WIRE_WHEELS];
+        let mut z = [f64::NAN; MAX_WIRE_WHEELS];
+        if let Some(v) = &v {
+            for (i, w) in v.wheels.iter().enumerate().take(MAX_WIRE_WHEELS) {
+                if w.evaluated {
+                    scale[i] = w.scale_error;
+                    z[i] = w.z_excess;
+                }
+            }
+        }
+        self.seq_status += 1;
+        Status {
+            stamp_ns: now,
+            seq: self.seq_status,
+            state: snap.state,
+            cause: snap.cause,
+            n: v.map_or(0, |v| v.paper[0].n),
+            mean: v.map_or([0.0; 3], |v| v.paper.map(|d| d.mean)),
+            p_paper: v.map_or([1.0; 3], |v| v.paper.map(|d| d.p)),
+            p_window: v.map_or([1.0; 3], |v| v.window.map(|d| d.p)),
+            cusum: v.map_or([0.0; 3], |v| v.cusum.map(|d| d.upper.max(d.lower))),
+            wheel_scale_error: scale,
+            wheel_z: z,
+            isolated_wheel: self
+                .fault_verdict
+                .and_then(|v| v.isolation)
+                .map_or(-1, |i| i.wheel as i32),
+            wheel_count: self.cfg.kinematics.wheel_count() as u32,
+            encoder_rate_hz: rates.0,
+            pose_rate_hz: rates.1,
+            last_reset_stamp_ns: self.last_reset_stamp,
+            counters,
+        }
+    }
+
+    /// Applies a reloaded config when only keys that take effect live differ; otherwise names
+    /// the first key that needs a restart and keeps the old config.
+    pub fn reload(&mut self, new: Config) -> Result<(), String> {
+        let (o, n) = (&self.cfg.daemon, &new.daemon);
+        let restart_keys: [(&str, bool); 13] = [
+            (
+                "daemon.iceoryx2_config",
+                o.iceoryx2_config != n.iceoryx2_config,
+            ),
+            (
+                "daemon.iceoryx2_root_path",
+                o.iceoryx2_root_path != n.iceoryx2_root_path,
+            ),
+            (
+                "daemon.iceoryx2_prefix",
+                o.iceoryx2_prefix != n.iceoryx2_prefix,
+            ),
+            ("daemon.node_name", o.node_name != n.node_name),
+            (
+                "daemon.encoder_service",
+                o.encoder_service != n.encoder_service,
+            ),
+            ("daemon.pose_service", o.pose_service != n.pose_service),
+            (
+                "daemon.safety_service",
+                o.safety_service != n.safety_service,
+            ),
+            ("daemon.reset_service", o.reset_service != n.reset_service),
+            (
+                "daemon.status_service",
+                o.status_service != n.status_service,
+            ),
+            ("daemon.heartbeat_ms", o.heartbeat_ns != n.heartbeat_ns),
+            ("daemon.poll_ms", o.poll_ns != n.poll_ns),
+            ("daemon.input_buffer", o.input_buffer != n.input_buffer),
+            ("", false),
+        ];
+        let refused = restart_keys
+            .iter()
+            .find(|(_, differs)| *differs)
+            .map(|(k, _)| (*k).to_string())
+            .or_else(|| {
+                Monitor::reload_compatible(&self.cfg, &new)
+                    .err()
+                    .map(str::to_string)
+            });
+        if let Some(key) = refused {
+            self.wire.reloads_refused += 1;
+            return Err(format!(
+                "{key} changed; it needs a restart (the old config stays in force)"
+            ));
+        }
+        self.monitor.apply(&new);
+        self.safety
+            .set_limits(SafetyLimits::from_config(&new.daemon));
+        self.cfg = new;
+        self.wire.reloads += 1;
+        Ok(())
+    }
+
+    /// Counts a reload refused for being invalid.
+    pub fn reload_invalid(&mut self) {
+        self.wire.reloads_refused += 1;
+    }
+}

@@ -1,0 +1,216 @@
+//! `faultmon sim`: the simulated robot's encoders and poses, published in real time on the
+//! contract's services — the mock publishers of the integration tests and the demo.
+//!
+//! Two processes given the same seed and `--epoch-ns` simulate the same robot, so the encoders
+//! and the pose can come from separate processes, and a publisher restarted mid-run (it
+//! fast-forwards the simulation to the present without publishing) stays consistent with the
+//! other.
+
+use crate::clock::monotonic_ns;
+use crate::config::Config;
+use crate::contract::{EncoderSample, PoseSample, MAX_WIRE_WHEELS};
+use crate::shm::{self, input_limits, IpcError, Sender};
+use crate::signals::Signals;
+use crate::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
+use std::time::Duration;
+
+/// Which streams to publish.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Streams {
+    /// Encoders and pose.
+    Both,
+    /// Encoders only.
+    Encoders,
+    /// Pose only.
+    Pose,
+}
+
+/// Options of a simulated run.
+#[derive(Clone, Debug)]
+pub struct SimOptions {
+    /// Robot noise and rates.
+    pub params: SimParams,
+    /// Faults, onsets relative to the epoch.
+    pub faults: Vec<Fault>,
+    /// Simulated time zero (CLOCK_MONOTONIC ns); `None`: now.
+    pub epoch_ns: Option<u64>,
+    /// Stop after this many seconds from the epoch; `None`: until signalled.
+    pub duration_s: Option<f64>,
+    /// Which streams.
+    pub streams: Streams,
+    /// Notify after each send (a real publisher should; tests turn it off).
+    pub notify: bool,
+}
+
+/// What a run published.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SimReport {
+    /// Encoder samples published.
+    pub encoders: u64,
+    /// Poses published.
+    pub poses: u64,
+}
+
+/// Parses `KIND[:ARGS]@ONSET_S`: `scale:WHEEL:EPS`, `stuck:WHEEL`, `collision`, `jump:DX_M`,
+/// `drift:RATE_M_S`, `freeze`; WHEEL is an index or a wheel name of the config.
+pub fn parse_fault(s: &str, wheel_names: &[String]) -> Result<Fault, String> {
+    let (spec, onset) = s
+        .split_once('@')
+        .ok_or_else(|| format!("fault '{s}': missing '@ONSET_SECONDS'"))?;
+    let onset_s: f64 = onset
+        .parse()
+        .map_err(|_| format!("fault '{s}': onset '{onset}' is not a number of seconds"))?;
+    if !(onset_s.is_finite() && onset_s >= 0.0) {
+        return Err(format!("fault '{s}': onset must be ≥ 0 s"));
+    }
+    let parts: Vec<&str> = spec.split(':').collect();
+    let wheel = |w: &str| -> Result<usize, String> {
+        if let Ok(i) = w.parse::<usize>() {
+            if i < wheel_names.len() {
+                return Ok(i);
+            }
+        }
+        wheel_names.iter().position(|n| n == w).ok_or_else(|| {
+            format!(
+                "fault '{s}': wheel '{w}' is neither an index below {} nor one of {wheel_names:?}",
+                wheel_names.len()
+            )
+        })
+    };
+    let num = |v: &str| -> Result<f64, String> {
+        v.parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("fault '{s}': '{v}' is not a finite number"))
+    };
+    let kind = match parts.as_slice() {
+        ["scale", w, eps] => {
+            let eps = num(eps)?;
+            if eps <= -1.0 {
+                return Err(format!("fault '{s}': ε must be > −1"));
+            }
+            FaultKind::Scale { wheel: wheel(w)?, eps }
+        }
+        ["stuck", w] => FaultKind::Stuck { wheel: wheel(w)? },
+        ["collision"] => FaultKind::Collision,
+        ["jump", dx] => FaultKind::LocalizationJump { dx_m: num(dx)? },
+        ["drift", r] => FaultKind::LocalizationDrift { rate_m_s: num(r)? },
+        ["freeze"] => FaultKind::PoseFreeze,
+        _ => {
+            return Err(format!(
+                "fault '{s}': expected scale:WHEEL:EPS, stuck:WHEEL, collision, jump:DX_M, drift:RATE_M_S or freeze, then @ONSET_S"
+            ))
+        }
+    };
+    Ok(Fault { kind, onset_s })
+}
+
+/// Publishes the simulated robot until the duration ends or a stop is requested.
+pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimReport, IpcError> {
+    let domain = shm::domain_config(&cfg.daemon)?;
+    let name = match opts.streams {
+        Streams::Both => "faultmon-sim",
+        Streams::Encoders => "faultmon-sim-encoders",
+        Streams::Pose => "faultmon-sim-pose",
+    };
+    let node = shm::node(&domain, name)?;
+    let limits = input_limits(cfg.daemon.input_buffer);
+    let enc: Option<Sender<EncoderSample>> = match opts.streams {
+        Streams::Pose => None,
+        _ => Some(Sender::open(
+            &node,
+            &cfg.daemon.encoder_service,
+            None,
+            limits,
+            false,
+        )?),
+    };
+    let pose: Option<Sender<PoseSample>> = match opts.streams {
+        Streams::Encoders => None,
+        _ => Some(Sender::open(
+            &node,
+            &cfg.daemon.pose_service,
+            None,
+            limits,
+            false,
+        )?),
+    };
+    let epoch = opts.epoch_ns.unwrap_or_else(monotonic_ns);
+    let mut sim = Simulator::new(cfg, opts.params.clone(), opts.faults.clone(), epoch);
+    let n = sim.wheel_count();
+    let end = opts.duration_s.map(|d| epoch + (d * 1e9) as u64);
+    let mut report = SimReport::default();
+    let (mut enc_seq, mut pose_seq) = (0u64, 0u64);
+    // Fast-forward to the present without publishing (a restarted publisher rejoins the run).
+    sim.run_until(monotonic_ns(), &mut |e| match e {
+        SimEvent::Encoder { .. } => enc_seq += 1,
+        SimEvent::Pose { .. } => pose_seq += 1,
+    });
+    let mut failure: Option<IpcError> = None;
+    while !signals.stop_requested() && failure.is_none() {
+        let now = monotonic_ns();
+        let until = end.map_or(now, |e| now.min(e));
+        sim.run_until(until, &mut |e| {
+            let sent = match e {
+                SimEvent::Encoder {
+                    stamp_ns,
+                    position_rad,
+                } => {
+                    enc_seq += 1;
+                    enc.as_ref().map(|s| {
+                        let mut p = [0.0; MAX_WIRE_WHEELS];
+                        p[..n].copy_from_slice(&position_rad[..n]);
+                        report.encoders += 1;
+                        let v = EncoderSample {
+                            stamp_ns: *stamp_ns,
+                            seq: enc_seq,
+                            wheel_count: n as u32,
+                            _reserved: 0,
+                            position_rad: p,
+                        };
+                        if opts.notify {
+                            s.send(v)
+                        } else {
+                            s.send_silently(v)
+                        }
+                    })
+                }
+                SimEvent::Pose {
+                    stamp_ns,
+                    pose: est,
+                    ..
+                } => {
+                    pose_seq += 1;
+                    pose.as_ref().map(|s| {
+                        report.poses += 1;
+                        let v = PoseSample {
+                            stamp_ns: *stamp_ns,
+                            seq: pose_seq,
+                            x_m: est.x,
+                            y_m: est.y,
+                            theta_rad: est.theta,
+                            flags: 0,
+                            _reserved: 0,
+                        };
+                        if opts.notify {
+                            s.send(v)
+                        } else {
+                            s.send_silently(v)
+                        }
+                    })
+                }
+            };
+            if let Some(Err(e)) = sent {
+                failure.get_or_insert(e);
+            }
+        });
+        if end.is_some_and(|e| now >= e) {
+            break;
+        }
+        std::thread::sleep(Duration::from_micros(500));
+    }
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(report),
+    }
+}
