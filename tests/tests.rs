@@ -4,5 +4,7 @@
 
 mod config_file;
 mod core_properties;
+mod daemon_e2e;
+mod raw_publisher;
 mod simulated;
 mod util;

@@ -80,3 +80,199 @@ pub fn drive(
     }
     out
 }
+
+/// A private iceoryx2 domain (root path and prefix) and a config file for one test.
+pub struct Domain {
+    /// Root path of the domain.
+    pub root: PathBuf,
+    /// Prefix of the domain.
+    pub prefix: String,
+    /// Config file written for the test.
+    pub config_path: PathBuf,
+    dir: PathBuf,
+}
+
+static NEXT: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+
+impl Domain {
+    /// A fresh domain; `extra` is TOML appended to a config with the CoBot geometry and the
+    /// shipped defaults (a `[daemon]` table is provided: `extra` adds keys to it when it starts
+    /// with keys, or new tables).
+    pub fn new(tag: &str, daemon_extra: &str, extra: &str) -> Domain {
+        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let id = format!("{}_{n}", std::process::id());
+        let dir = std::env::temp_dir().join(format!("faultmon-it-{tag}-{id}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let root = dir.join("iox2");
+        let prefix = format!("fmit{id}_");
+        let d = Domain {
+            root: root.clone(),
+            prefix: prefix.clone(),
+            config_path: dir.join("faultmon.toml"),
+            dir,
+        };
+        d.write_config(daemon_extra, extra);
+        d
+    }
+
+    /// Rewrites the config file (same domain).
+    pub fn write_config(&self, daemon_extra: &str, extra: &str) {
+        let text = format!(
+            "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n\
+             [daemon]\niceoryx2_root_path = \"{}/\"\niceoryx2_prefix = \"{}\"\n{daemon_extra}\n{extra}\n",
+            self.root.display(),
+            self.prefix
+        );
+        std::fs::write(&self.config_path, text).unwrap();
+    }
+
+    /// The config, parsed.
+    pub fn config(&self) -> Config {
+        Config::from_file(&self.config_path).unwrap()
+    }
+
+    /// Files (not directories) left in the root path and in /dev/shm for this domain, except
+    /// iceoryx2's persistent per-domain node counter (`*.global_mgmt`), which it keeps by design.
+    pub fn leftovers(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        fn walk(p: &std::path::Path, out: &mut Vec<String>) {
+            if let Ok(rd) = std::fs::read_dir(p) {
+                for e in rd.flatten() {
+                    let path = e.path();
+                    if path.is_dir() {
+                        walk(&path, out);
+                    } else {
+                        out.push(path.display().to_string());
+                    }
+                }
+            }
+        }
+        walk(&self.root, &mut out);
+        if let Ok(rd) = std::fs::read_dir("/dev/shm") {
+            for e in rd.flatten() {
+                let name = e.file_name().to_string_lossy().to_string();
+                if name.starts_with(&self.prefix) && !name.ends_with(".global_mgmt") {
+                    out.push(format!("/dev/shm/{name}"));
+                }
+            }
+        }
+        out
+    }
+}
+
+impl Drop for Domain {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+        if let Ok(rd) = std::fs::read_dir("/dev/shm") {
+            for e in rd.flatten() {
+                if e.file_name().to_string_lossy().starts_with(&self.prefix) {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
+    }
+}
+
+/// A child process of the test: killed (SIGKILL) when dropped, and by the kernel if the test
+/// process dies first (`FAULTMON_DIE_WITH_PARENT`).
+pub struct Proc {
+    /// The child.
+    pub child: std::process::Child,
+    /// What it is, for messages.
+    pub name: String,
+}
+
+impl Proc {
+    /// Starts `faultmon ARGS`, its stderr going to a file in the domain's directory.
+    pub fn faultmon(name: &str, args: &[&str]) -> Proc {
+        let child = std::process::Command::new(bin())
+            .args(args)
+            .env("FAULTMON_DIE_WITH_PARENT", "1")
+            .env("FAULTMON_LOG", "info")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("start {name}: {e}"));
+        Proc {
+            child,
+            name: name.to_string(),
+        }
+    }
+
+    /// Sends a signal.
+    pub fn signal(&self, sig: rustix::process::Signal) {
+        if let Some(pid) = rustix::process::Pid::from_raw(self.child.id() as i32) {
+            let _ = rustix::process::kill_process(pid, sig);
+        }
+    }
+
+    /// Waits for the exit, at most `timeout`; returns the exit code and stderr.
+    pub fn wait(mut self, timeout: std::time::Duration) -> (Option<i32>, String) {
+        let start = std::time::Instant::now();
+        loop {
+            if let Ok(Some(status)) = self.child.try_wait() {
+                let mut err = String::new();
+                if let Some(mut e) = self.child.stderr.take() {
+                    use std::io::Read;
+                    let _ = e.read_to_string(&mut err);
+                }
+                return (status.code(), err);
+            }
+            if start.elapsed() > timeout {
+                let _ = self.child.kill();
+                let _ = self.child.wait();
+                panic!("{} did not exit within {timeout:?}", self.name);
+            }
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Aborts the whole test binary if a test hangs: CI must never wait forever.
+pub struct HangGuard(std::sync::Arc<std::sync::atomic::AtomicBool>);
+
+impl HangGuard {
+    /// Starts the guard for `secs` seconds.
+    pub fn new(what: &'static str, secs: u64) -> HangGuard {
+        let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let d = std::sync::Arc::clone(&done);
+        std::thread::spawn(move || {
+            let start = std::time::Instant::now();
+            while start.elapsed() < std::time::Duration::from_secs(secs) {
+                if d.load(std::sync::atomic::Ordering::Relaxed) {
+                    return;
+                }
+                std::thread::sleep(std::time::Duration::from_millis(100));
+            }
+            eprintln!("hang guard: {what} still running after {secs} s; aborting the test binary");
+            std::process::exit(101);
+        });
+        HangGuard(done)
+    }
+}
+
+impl Drop for HangGuard {
+    fn drop(&mut self) {
+        self.0.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
+/// Polls `f` every 5 ms until it returns `Some`, at most `timeout`.
+pub fn wait_for<T>(timeout: std::time::Duration, mut f: impl FnMut() -> Option<T>) -> Option<T> {
+    let start = std::time::Instant::now();
+    while start.elapsed() < timeout {
+        if let Some(v) = f() {
+            return Some(v);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    None
+}

@@ -1,0 +1,109 @@
+/* faultmon message contract, v1 — for C and C++ publishers and motor controllers.
+ *
+ * Mirrors src/contract.rs byte for byte: native endianness, no padding beyond what is shown.
+ * Stamps are CLOCK_MONOTONIC nanoseconds. iceoryx2 matches a payload by its type name, size and
+ * alignment (never by fields): use the names below exactly. With the iceoryx2 C++ API, declare
+ *     static constexpr const char* IOX2_TYPE_NAME = "faultmon.SafetyState.v1";
+ * inside the struct (as done below when compiled as C++).
+ */
+#ifndef FAULTMON_H
+#define FAULTMON_H
+
+#include <stdint.h>
+
+#ifdef __cplusplus
+#define FAULTMON_TYPE_NAME(n) static constexpr const char* IOX2_TYPE_NAME = n;
+extern "C" {
+#else
+#define FAULTMON_TYPE_NAME(n)
+#endif
+
+#define FAULTMON_MAX_WHEELS 8
+
+/* Service "robot/encoders" (configurable), type name "faultmon.EncoderSample.v1", 88 bytes. */
+typedef struct faultmon_EncoderSample {
+    FAULTMON_TYPE_NAME("faultmon.EncoderSample.v1")
+    uint64_t stamp_ns;       /* time of the measurement */
+    uint64_t seq;            /* +1 per sample; a gap means samples were lost */
+    uint32_t wheel_count;    /* valid entries of position_rad; must match the config */
+    uint32_t _reserved;      /* 0 */
+    double position_rad[FAULTMON_MAX_WHEELS]; /* cumulative angle per wheel, config order */
+} faultmon_EncoderSample;
+
+/* Service "robot/pose", type name "faultmon.PoseSample.v1", 48 bytes. */
+#define FAULTMON_POSE_FLAG_DISCONTINUITY 1u
+typedef struct faultmon_PoseSample {
+    FAULTMON_TYPE_NAME("faultmon.PoseSample.v1")
+    uint64_t stamp_ns;       /* time the pose refers to (not when it was published) */
+    uint64_t seq;
+    double x_m, y_m, theta_rad; /* map frame; theta any real number */
+    uint32_t flags;          /* bit 0: discontinuity (relocalized); other bits 0 */
+    uint32_t _reserved;      /* 0 */
+} faultmon_PoseSample;
+
+/* Service "faultmon/safety", type name "faultmon.SafetyState.v1", 40 bytes. */
+#define FAULTMON_STATE_OK    0u /* motion allowed */
+#define FAULTMON_STATE_FAULT 1u /* statistical fault, latched until reset */
+#define FAULTMON_STATE_STALE 2u /* an input missing or invalid beyond its deadline */
+#define FAULTMON_CAUSE_FAULT_X        (1u << 0)
+#define FAULTMON_CAUSE_FAULT_Y        (1u << 1)
+#define FAULTMON_CAUSE_FAULT_THETA    (1u << 2)
+#define FAULTMON_CAUSE_ENCODERS_STALE (1u << 3)
+#define FAULTMON_CAUSE_POSE_STALE     (1u << 4)
+#define FAULTMON_CAUSE_INVALID_INPUT  (1u << 5)
+#define FAULTMON_CAUSE_FAULT_WHEEL    (1u << 6)
+#define FAULTMON_CAUSE_RESET_ACK      (1u << 7)
+#define FAULTMON_CAUSE_SHUTDOWN       (1u << 8)
+typedef struct faultmon_SafetyState {
+    FAULTMON_TYPE_NAME("faultmon.SafetyState.v1")
+    uint64_t stamp_ns;       /* daemon's clock when published */
+    uint64_t seq;
+    uint64_t input_stamp_ns; /* stamp of the input whose arrival caused this publication */
+    uint32_t state;          /* FAULTMON_STATE_* */
+    uint32_t cause;          /* FAULTMON_CAUSE_* bits */
+    double min_probability;  /* smallest probability of "normal" of the active detectors */
+} faultmon_SafetyState;
+
+/* Service "faultmon/reset", type name "faultmon.ResetRequest.v1", 16 bytes. */
+typedef struct faultmon_ResetRequest {
+    FAULTMON_TYPE_NAME("faultmon.ResetRequest.v1")
+    uint64_t stamp_ns;
+    uint64_t seq;
+} faultmon_ResetRequest;
+
+/* Service "faultmon/status", type name "faultmon.Status.v1", 416 bytes: diagnostics. */
+#define FAULTMON_STATUS_COUNTERS 16
+typedef struct faultmon_Status {
+    FAULTMON_TYPE_NAME("faultmon.Status.v1")
+    uint64_t stamp_ns;
+    uint64_t seq;
+    uint32_t state;
+    uint32_t cause;
+    uint64_t n;                   /* observations since the last reset */
+    double mean[3];               /* mean residual since reset: x, y, theta */
+    double p_paper[3];            /* the paper's P per dimension */
+    double p_window[3];           /* the sliding window's P */
+    double cusum[3];              /* max(S+, S-) per dimension */
+    double wheel_scale_error[FAULTMON_MAX_WHEELS]; /* NaN: not evaluated */
+    double wheel_z[FAULTMON_MAX_WHEELS];           /* NaN: not evaluated */
+    int32_t isolated_wheel;       /* -1: none */
+    uint32_t wheel_count;
+    double encoder_rate_hz;
+    double pose_rate_hz;
+    uint64_t last_reset_stamp_ns;
+    uint64_t counters[FAULTMON_STATUS_COUNTERS]; /* see README, "Status service" */
+} faultmon_Status;
+
+#ifdef __cplusplus
+}
+#endif
+
+#ifndef __cplusplus
+_Static_assert(sizeof(faultmon_EncoderSample) == 88, "EncoderSample layout");
+_Static_assert(sizeof(faultmon_PoseSample) == 48, "PoseSample layout");
+_Static_assert(sizeof(faultmon_SafetyState) == 40, "SafetyState layout");
+_Static_assert(sizeof(faultmon_ResetRequest) == 16, "ResetRequest layout");
+_Static_assert(sizeof(faultmon_Status) == 416, "Status layout");
+#endif
+
+#endif /* FAULTMON_H */

@@ -1,0 +1,236 @@
+//! End to end across processes: the real `faultmon run`, mock publishers in their own
+//! processes (`faultmon sim`, or a raw publisher written here without the project's types), and
+//! a consumer (this test process through `faultmon::client`, and the `faultmon reset` binary).
+//! Each test has its own iceoryx2 root path and prefix; children die with the test.
+
+use crate::util::{bin, wait_for, Domain, HangGuard, Proc};
+use faultmon::client::SafetyClient;
+use faultmon::clock::monotonic_ns;
+use faultmon::contract::{cause, state, SafetyState};
+use rustix::process::Signal;
+use std::time::{Duration, Instant};
+
+const SECOND: Duration = Duration::from_secs(1);
+
+fn daemon(d: &Domain) -> Proc {
+    Proc::faultmon(
+        "daemon",
+        &["run", "--config", d.config_path.to_str().unwrap()],
+    )
+}
+
+fn sim(d: &Domain, extra: &[&str]) -> Proc {
+    let mut args = vec!["sim", "--config", d.config_path.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    Proc::faultmon("sim", &args)
+}
+
+fn client(d: &Domain) -> SafetyClient {
+    wait_for(5 * SECOND, || {
+        SafetyClient::open(&d.config(), Duration::from_millis(100)).ok()
+    })
+    .expect("open the safety service")
+}
+
+/// Waits until the newest fresh state satisfies `pred`.
+fn wait_state(
+    c: &mut SafetyClient,
+    timeout: Duration,
+    pred: impl Fn(&SafetyState) -> bool,
+) -> Option<SafetyState> {
+    let start = Instant::now();
+    while start.elapsed() < timeout {
+        if let Ok(Some(s)) = c.wait(Duration::from_millis(10)) {
+            if monotonic_ns().saturating_sub(s.stamp_ns) < 200_000_000 && pred(&s) {
+                return Some(s);
+            }
+        }
+    }
+    None
+}
+
+#[test]
+fn fault_reaches_the_consumer_and_stays_until_reset() {
+    let _g = HangGuard::new("fault_reaches_the_consumer_and_stays_until_reset", 120);
+    let d = Domain::new("fault", "", "");
+    let _daemon = daemon(&d);
+    let _sim = sim(&d, &["--seed", "3", "--fault", "scale:1:-0.3@8"]);
+    let mut c = client(&d);
+    let ok = wait_state(&mut c, 5 * SECOND, |s| s.state == state::OK)
+        .expect("normal driving reaches OK");
+    assert_eq!(ok.cause, 0);
+    // Normal driving until the onset at 8 s: no fault, motion allowed.
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(6) {
+        let s = c.wait(Duration::from_millis(10)).unwrap().unwrap();
+        assert_ne!(s.state, state::FAULT, "false alarm before the onset: {s:?}");
+    }
+    let fault =
+        wait_state(&mut c, 25 * SECOND, |s| s.state == state::FAULT).expect("ε = −0.3 detected");
+    assert!(
+        fault.cause & (cause::FAULT_X | cause::FAULT_Y | cause::FAULT_THETA | cause::FAULT_WHEEL)
+            != 0
+    );
+    assert!(!c.motion_allowed(monotonic_ns()));
+    // Latched: FAULT for the next two seconds whatever the statistics do.
+    let t = Instant::now();
+    while t.elapsed() < 2 * SECOND {
+        let s = c.wait(Duration::from_millis(10)).unwrap().unwrap();
+        assert_eq!(s.state, state::FAULT);
+    }
+    let out = std::process::Command::new(bin())
+        .args(["reset", "--config", d.config_path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "reset: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("reset confirmed"));
+    // Statistics cleared: not FAULT right after the reset; the fault persists, so it is found again.
+    let after = wait_state(&mut c, 2 * SECOND, |s| s.cause & cause::RESET_ACK != 0)
+        .expect("reset acknowledged");
+    assert_ne!(after.state, state::FAULT);
+    wait_state(&mut c, 30 * SECOND, |s| s.state == state::FAULT)
+        .expect("the persisting fault is detected again");
+}
+
+#[test]
+fn killed_pose_publisher_goes_stale_within_deadline_and_recovers() {
+    let _g = HangGuard::new("killed_pose_publisher", 90);
+    let d = Domain::new("stale", "", "");
+    let _daemon = daemon(&d);
+    let epoch = monotonic_ns().to_string();
+    let _enc = sim(&d, &["--streams", "encoders", "--epoch-ns", &epoch]);
+    let pose = sim(&d, &["--streams", "pose", "--epoch-ns", &epoch]);
+    let mut c = client(&d);
+    wait_state(&mut c, 5 * SECOND, |s| s.state == state::OK).expect("OK with both publishers");
+    // Hold OK for a second, then kill the pose publisher.
+    std::thread::sleep(SECOND);
+    let killed = Instant::now();
+    pose.signal(Signal::KILL);
+    let stale =
+        wait_state(&mut c, 3 * SECOND, |s| s.state == state::STALE).expect("STALE after the kill");
+    let took = killed.elapsed();
+    assert!(
+        stale.cause & cause::POSE_STALE != 0 && stale.cause & cause::ENCODERS_STALE == 0,
+        "{stale:?}"
+    );
+    // Deadline 500 ms; the last pose may have been 100 ms before the kill; margin for a loaded CI.
+    assert!(
+        took < Duration::from_millis(500 + 400),
+        "STALE after {took:?}"
+    );
+    assert!(!c.motion_allowed(monotonic_ns()));
+    drop(pose);
+    let _pose = sim(&d, &["--streams", "pose", "--epoch-ns", &epoch]);
+    wait_state(&mut c, 5 * SECOND, |s| s.state == state::OK).expect("OK again after the restart");
+}
+
+#[test]
+fn dead_daemon_stops_the_robot_and_a_restarted_one_serves() {
+    let _g = HangGuard::new("dead_daemon", 90);
+    let d = Domain::new("dead", "", "");
+    let first = daemon(&d);
+    let _sim = sim(&d, &[]);
+    let mut c = client(&d);
+    wait_state(&mut c, 5 * SECOND, |s| s.state == state::OK).expect("OK");
+    assert!(c.motion_allowed(monotonic_ns()));
+    let killed = Instant::now();
+    first.signal(Signal::KILL);
+    let stopped = wait_for(2 * SECOND, || {
+        (!c.motion_allowed(monotonic_ns())).then(|| killed.elapsed())
+    })
+    .expect("motion refused");
+    // Client timeout 100 ms after the last state (published every ≤ 20 ms).
+    assert!(stopped < Duration::from_millis(100 + 150), "{stopped:?}");
+    // Stays refused while no monitor runs.
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(!c.motion_allowed(monotonic_ns()));
+    drop(first);
+    let _second = daemon(&d);
+    wait_state(&mut c, 5 * SECOND, |s| s.state == state::OK)
+        .expect("a restarted daemon serves again");
+    assert!(c.motion_allowed(monotonic_ns()));
+}
+
+#[test]
+fn second_daemon_on_the_same_services_is_refused() {
+    let _g = HangGuard::new("second_daemon", 60);
+    let d = Domain::new("second", "", "");
+    let _first = daemon(&d);
+    let mut c = client(&d);
+    wait_state(&mut c, 5 * SECOND, |_| true).expect("first daemon publishing");
+    let (code, err) = daemon(&d).wait(10 * SECOND);
+    assert_eq!(code, Some(69), "{err}");
+    assert!(err.contains("another faultmon is running"), "{err}");
+}
+
+#[test]
+fn bad_config_exits_64_naming_the_key() {
+    let d = Domain::new("badcfg", "heartbeat_ms = 0.0", "");
+    let (code, err) = daemon(&d).wait(10 * SECOND);
+    assert_eq!(code, Some(64));
+    assert!(
+        err.contains("daemon.heartbeat_ms") && err.contains("> 0"),
+        "{err}"
+    );
+}
+
+#[test]
+fn sighup_reloads_thresholds_and_keeps_the_old_config_when_invalid() {
+    let _g = HangGuard::new("sighup", 90);
+    let d = Domain::new("hup", "", "");
+    let dm = daemon(&d);
+    let _sim = sim(&d, &["--seed", "5"]);
+    let mut c = client(&d);
+    wait_state(&mut c, 5 * SECOND, |s| s.state == state::OK).expect("OK");
+    // An invalid file: refused, the old config stays, still OK.
+    std::fs::write(&d.config_path, "[robot]\ngeometry = \"hexapod\"\n").unwrap();
+    dm.signal(Signal::HUP);
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(wait_state(&mut c, SECOND, |s| s.state == state::OK).is_some());
+    // A restart-only key changed: refused too.
+    d.write_config("poll_ms = 5.0", "");
+    dm.signal(Signal::HUP);
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(wait_state(&mut c, SECOND, |s| s.state == state::OK).is_some());
+    // A CUSUM threshold far below normal noise: the same driving now faults.
+    d.write_config("", "[detectors.cusum]\nthreshold = [0.001, 0.001, 0.001]\n");
+    dm.signal(Signal::HUP);
+    wait_state(&mut c, 10 * SECOND, |s| s.state == state::FAULT)
+        .expect("the reloaded threshold takes effect");
+    dm.signal(Signal::TERM);
+    let (code, err) = dm.wait(10 * SECOND);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        err.contains("config reload refused") && err.contains("robot.geometry"),
+        "{err}"
+    );
+    assert!(
+        err.contains("daemon.poll_ms changed; it needs a restart"),
+        "{err}"
+    );
+    assert!(err.contains("config reloaded"), "{err}");
+}
+
+#[test]
+fn sigterm_stops_cleanly_and_leaves_no_files() {
+    let _g = HangGuard::new("sigterm", 60);
+    let d = Domain::new("term", "", "");
+    let dm = daemon(&d);
+    let mut c = client(&d);
+    wait_state(&mut c, 5 * SECOND, |_| true).expect("publishing");
+    drop(c);
+    assert!(
+        !d.leftovers().is_empty(),
+        "the running daemon has its resources"
+    );
+    dm.signal(Signal::TERM);
+    let (code, err) = dm.wait(10 * SECOND);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("faultmon stopping"), "{err}");
+    let left = d.leftovers();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
