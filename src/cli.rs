@@ -6,7 +6,7 @@
 use crate::client::{request_reset, ResetOutcome, SafetyClient};
 use crate::config::{Config, EXIT_CONFIG};
 use crate::contract::{cause, state, SafetyState};
-use crate::daemon::{self, NoHooks, RunOptions, EXIT_IPC};
+use crate::daemon::{self, RunOptions, EXIT_IPC};
 use crate::engine::state_name;
 use crate::mock::{self, SimOptions, Streams};
 use crate::signals::Signals;
@@ -105,6 +105,19 @@ pub enum Command {
         #[arg(long, default_value_t = 2000)]
         timeout_ms: u64,
     },
+    /// Install the binary, the systemd unit, sysusers and tmpfiles files and the configs under a
+    /// root (default /), or remove them.
+    InstallUnit {
+        /// Install under this root instead of / (staging, packaging).
+        #[arg(long, default_value = "/")]
+        root: PathBuf,
+        /// Remove the installed files instead (configs are kept unless --purge).
+        #[arg(long)]
+        uninstall: bool,
+        /// With --uninstall: remove the configs too.
+        #[arg(long)]
+        purge: bool,
+    },
     /// The daemon and a simulated robot together, on a private shared-memory domain: watch the
     /// state change when a fault is injected.
     Demo {
@@ -152,7 +165,8 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             let opts = RunOptions {
                 config_path: config,
             };
-            match daemon::run(&opts, &signals, &mut NoHooks) {
+            let mut hooks = crate::notify::SystemdHooks::from_env();
+            match daemon::run(&opts, &signals, &mut hooks) {
                 Ok(()) => Ok(ExitCode::SUCCESS),
                 Err(e) => {
                     tracing::error!("{e}");
@@ -248,6 +262,29 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             fault,
             duration,
         } => demo(&config, &fault, duration),
+        Command::InstallUnit {
+            root,
+            uninstall,
+            purge,
+        } => {
+            let r = if uninstall {
+                crate::install::uninstall(&root, purge)
+            } else {
+                let exe = std::env::current_exe().map_err(|e| fail(70, e))?;
+                crate::install::install(&root, &exe)
+            };
+            let lines = r.map_err(|e| fail(73, e))?;
+            for l in &lines {
+                println!("{l}");
+            }
+            if !uninstall && root == Path::new("/") {
+                println!("next: systemd-sysusers && systemd-tmpfiles --create && systemctl daemon-reload && systemctl enable --now faultmon");
+                println!("      edit /etc/faultmon/faultmon.toml for this robot first (geometry, thresholds): see README, \"Run it on a robot\"");
+            } else if uninstall && root == Path::new("/") {
+                println!("next: systemctl disable --now faultmon (before), systemctl daemon-reload (after)");
+            }
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 

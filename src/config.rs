@@ -74,6 +74,23 @@ pub struct RawConfig {
     /// The daemon: shared-memory domain, services, deadlines.
     #[serde(default)]
     pub daemon: RawDaemon,
+    /// Real-time options of the daemon, all off by default.
+    #[serde(default)]
+    pub realtime: RawRealtime,
+}
+
+/// `[realtime]`.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawRealtime {
+    /// Lock all current and future memory (mlockall).
+    pub lock_memory: bool,
+    /// SCHED_FIFO priority of the monitor thread, 1 to 99; 0 leaves the default scheduler.
+    pub priority: u8,
+    /// CPUs the monitor thread may run on; empty: any.
+    pub cpu_affinity: Vec<usize>,
+    /// Failing to obtain any of the above is an error (exit 70) instead of a warning.
+    pub required: bool,
 }
 
 /// `[daemon]`.
@@ -539,6 +556,8 @@ pub struct Config {
     pub detectors: DetectorConfig,
     /// Daemon settings.
     pub daemon: DaemonConfig,
+    /// Real-time options.
+    pub realtime: RawRealtime,
     /// The raw config with every default filled in, for `check-config`.
     pub raw: RawConfig,
 }
@@ -657,7 +676,9 @@ impl Config {
         let alignment = validate_alignment(&raw.alignment)?;
         let detectors = validate_detectors(&raw.detectors)?;
         let daemon = validate_daemon(&raw.daemon)?;
+        let realtime = validate_realtime(&raw.realtime)?;
         Ok(Config {
+            realtime,
             geometry,
             wheels,
             kinematics,
@@ -999,4 +1020,24 @@ fn validate_daemon(d: &RawDaemon) -> Result<DaemonConfig, ConfigError> {
         reset_ack_ns: ms_to_ns("daemon.reset_ack_ms", d.reset_ack_ms, 60_000.0)?,
         input_buffer: d.input_buffer,
     })
+}
+
+fn validate_realtime(r: &RawRealtime) -> Result<RawRealtime, ConfigError> {
+    if r.priority > 99 {
+        return Err(out_of_range(
+            "realtime.priority",
+            r.priority,
+            "0 (off) or a SCHED_FIFO priority from 1 to 99",
+        ));
+    }
+    for (i, &c) in r.cpu_affinity.iter().enumerate() {
+        if c >= 1024 {
+            return Err(out_of_range(
+                format!("realtime.cpu_affinity[{i}]"),
+                c,
+                "a CPU index below 1024",
+            ));
+        }
+    }
+    Ok(r.clone())
 }

@@ -185,6 +185,17 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         .attach_interval(tick)
         .map_err(|e| internal("attach interval", e))?;
 
+    let failures = crate::realtime::apply(&cfg.realtime);
+    for f in &failures {
+        tracing::warn!("real-time option not obtained: {f}");
+    }
+    if cfg.realtime.required && !failures.is_empty() {
+        return Err(DaemonError::Internal(format!(
+            "realtime.required = true and {} option(s) could not be obtained: {}",
+            failures.len(),
+            failures.join("; ")
+        )));
+    }
     let mut engine = Engine::new(cfg);
     let now = monotonic_ns();
     let first = engine.safety_state(now);

@@ -7,4 +7,5 @@ mod core_properties;
 mod daemon_e2e;
 mod raw_publisher;
 mod simulated;
+mod systemd;
 mod util;

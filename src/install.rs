@@ -1,0 +1,127 @@
+//! `faultmon install-unit`: puts the binary, the systemd unit, the sysusers and tmpfiles files
+//! and the configs where systemd expects them, under a root (`/` on a robot, a staging directory
+//! for packaging and tests); `--uninstall` removes them again. Every file is embedded in the
+//! binary, so the install needs nothing but the binary itself.
+
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// The unit, as shipped in `systemd/faultmon.service`.
+pub const UNIT: &str = include_str!("../systemd/faultmon.service");
+/// The sysusers.d file.
+pub const SYSUSERS: &str = include_str!("../systemd/faultmon.sysusers");
+/// The tmpfiles.d file.
+pub const TMPFILES: &str = include_str!("../systemd/faultmon.tmpfiles");
+/// The shipped faultmon config.
+pub const CONFIG: &str = include_str!("../config/faultmon.toml");
+/// The iceoryx2 config every robot process shares.
+pub const ICEORYX2_CONFIG: &str = include_str!("../config/iceoryx2-robot.toml");
+
+/// Where each file goes, relative to the root.
+pub const BINARY_PATH: &str = "usr/local/bin/faultmon";
+/// See [`BINARY_PATH`].
+pub const UNIT_PATH: &str = "etc/systemd/system/faultmon.service";
+/// See [`BINARY_PATH`].
+pub const SYSUSERS_PATH: &str = "etc/sysusers.d/faultmon.conf";
+/// See [`BINARY_PATH`].
+pub const TMPFILES_PATH: &str = "etc/tmpfiles.d/faultmon.conf";
+/// See [`BINARY_PATH`].
+pub const CONFIG_PATH: &str = "etc/faultmon/faultmon.toml";
+/// See [`BINARY_PATH`].
+pub const ICEORYX2_CONFIG_PATH: &str = "etc/iceoryx2/iceoryx2.toml";
+
+/// A failed install step.
+#[derive(Debug, Error)]
+#[error("{path}: {source}")]
+pub struct InstallError {
+    /// The file.
+    pub path: PathBuf,
+    /// What went wrong.
+    pub source: std::io::Error,
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> InstallError + '_ {
+    move |source| InstallError {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn write(path: &Path, content: &[u8], mode: u32) -> Result<(), InstallError> {
+    use std::os::unix::fs::PermissionsExt;
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+    }
+    // Write beside, then rename: a running service never sees half a file.
+    let tmp = path.with_extension("faultmon-new");
+    std::fs::write(&tmp, content).map_err(io(&tmp))?;
+    std::fs::set_permissions(&tmp, std::fs::Permissions::from_mode(mode)).map_err(io(&tmp))?;
+    std::fs::rename(&tmp, path).map_err(io(path))
+}
+
+/// The config as installed: the shipped one, reading the shared iceoryx2 config explicitly (a
+/// malformed file is then an error, not iceoryx2's silent fallback to defaults).
+pub fn installed_config() -> String {
+    CONFIG.replace(
+        "# iceoryx2_config = \"/etc/iceoryx2/iceoryx2.toml\"",
+        "iceoryx2_config = \"/etc/iceoryx2/iceoryx2.toml\"",
+    )
+}
+
+/// Installs under `root`, copying the binary from `exe`; configs already present are kept.
+/// Returns one line per action.
+pub fn install(root: &Path, exe: &Path) -> Result<Vec<String>, InstallError> {
+    let mut done = Vec::new();
+    let bin = std::fs::read(exe).map_err(io(exe))?;
+    for (rel, content, mode) in [
+        (BINARY_PATH, bin.as_slice(), 0o755),
+        (UNIT_PATH, UNIT.as_bytes(), 0o644),
+        (SYSUSERS_PATH, SYSUSERS.as_bytes(), 0o644),
+        (TMPFILES_PATH, TMPFILES.as_bytes(), 0o644),
+    ] {
+        let p = root.join(rel);
+        write(&p, content, mode)?;
+        done.push(format!("installed {}", p.display()));
+    }
+    let config = installed_config();
+    for (rel, content, mode) in [
+        (CONFIG_PATH, config.as_str(), 0o644),
+        (ICEORYX2_CONFIG_PATH, ICEORYX2_CONFIG, 0o644),
+    ] {
+        let p = root.join(rel);
+        if p.exists() {
+            done.push(format!("kept existing {}", p.display()));
+        } else {
+            write(&p, content.as_bytes(), mode)?;
+            done.push(format!("installed {}", p.display()));
+        }
+    }
+    Ok(done)
+}
+
+/// Removes what [`install`] put under `root`; the configs only with `purge`.
+pub fn uninstall(root: &Path, purge: bool) -> Result<Vec<String>, InstallError> {
+    let mut done = Vec::new();
+    let mut paths = vec![BINARY_PATH, UNIT_PATH, SYSUSERS_PATH, TMPFILES_PATH];
+    if purge {
+        paths.extend([CONFIG_PATH, ICEORYX2_CONFIG_PATH]);
+    }
+    for rel in paths {
+        let p = root.join(rel);
+        match std::fs::remove_file(&p) {
+            Ok(()) => done.push(format!("removed {}", p.display())),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(io(&p)(e)),
+        }
+    }
+    if purge {
+        let _ = std::fs::remove_dir(root.join("etc/faultmon"));
+    } else {
+        done.push(format!(
+            "kept {} and {} (--purge removes them)",
+            root.join(CONFIG_PATH).display(),
+            root.join(ICEORYX2_CONFIG_PATH).display()
+        ));
+    }
+    Ok(done)
+}
