@@ -105,6 +105,79 @@ pub enum Command {
         #[arg(long, default_value_t = 2000)]
         timeout_ms: u64,
     },
+    /// Replay recorded sessions through the monitor core and print the verdicts over time.
+    Replay {
+        /// The config (geometry, thresholds).
+        #[arg(long, short, default_value = "config/examples/rb-kairos.toml")]
+        config: PathBuf,
+        /// A directory of RB-Kairos sessions, or of one faultmon-CSV recording.
+        #[arg(long, default_value = "../shared/data/rb-kairos")]
+        data: PathBuf,
+        /// Session name (RB-Kairos); repeatable; default: every session in the directory.
+        #[arg(long)]
+        session: Vec<String>,
+        /// Inject a fault: scale:WHEEL:EPS@FRACTION or freeze@FRACTION (onset as a fraction of the session).
+        #[arg(long)]
+        inject: Option<String>,
+        /// Extra localization lag (s) added to the recording delay when mapping pose times.
+        #[arg(long, default_value_t = 0.0)]
+        pose_lag_s: f64,
+        /// Print a summary line every this many seconds.
+        #[arg(long, default_value_t = 5.0)]
+        every: f64,
+    },
+    /// Measure detection on the simulated robot (the paper's Figure 3 and more) and on real
+    /// recordings with injected faults; print the tables, write the figure.
+    Experiment {
+        /// Config of the simulated robot (CoBot omni4 by default).
+        #[arg(long, short, default_value = "config/faultmon.toml")]
+        config: PathBuf,
+        /// Runs (seeds) per case.
+        #[arg(long, default_value_t = 10)]
+        runs: u64,
+        /// Simulated hours of normal driving for the false-alarm count.
+        #[arg(long, default_value_t = 100.0)]
+        fa_hours: f64,
+        /// Onset of the "long history" cases (s).
+        #[arg(long, default_value_t = 3600.0)]
+        long_onset_s: f64,
+        /// Seconds after the onset before a run counts as a miss.
+        #[arg(long, default_value_t = 1800.0)]
+        after_s: f64,
+        /// Real recordings for the injection study (skipped, with a message, when absent).
+        #[arg(long, default_value = "../shared/data/rb-kairos")]
+        real: PathBuf,
+        /// Config for the real recordings.
+        #[arg(long, default_value = "config/examples/rb-kairos.toml")]
+        real_config: PathBuf,
+        /// Where to write the Figure 3 SVG.
+        #[arg(long, default_value = "target/figure3.svg")]
+        svg: PathBuf,
+    },
+    /// Propose detector parameters from recordings of normal driving (prints a config section).
+    Tune {
+        /// The base config (geometry, alignment; detector values are replaced).
+        #[arg(long, short, default_value = "config/examples/rb-kairos.toml")]
+        config: PathBuf,
+        /// A directory of RB-Kairos sessions, or of one faultmon-CSV recording.
+        #[arg(long, default_value = "../shared/data/rb-kairos")]
+        data: PathBuf,
+        /// Session names; default: all.
+        #[arg(long)]
+        session: Vec<String>,
+        /// Target false alarms per hour of driving.
+        #[arg(long, default_value_t = 0.01)]
+        false_alarms_per_hour: f64,
+        /// Also check each session with parameters tuned on the others (leave one session out).
+        #[arg(long)]
+        holdout: bool,
+    },
+    /// Fit a mecanum base's wheel geometry from recordings with odometry (RB-Kairos layout).
+    Calibrate {
+        /// A directory of RB-Kairos sessions.
+        #[arg(long, default_value = "../shared/data/rb-kairos")]
+        data: PathBuf,
+    },
     /// Install the binary, the systemd unit, sysusers and tmpfiles files and the configs under a
     /// root (default /), or remove them.
     InstallUnit {
@@ -262,6 +335,169 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             fault,
             duration,
         } => demo(&config, &fault, duration),
+        Command::Replay {
+            config,
+            data,
+            session,
+            inject,
+            pose_lag_s,
+            every,
+        } => {
+            let cfg = load(&config)?;
+            let recs = crate::replay::load_recordings(&data, &session, pose_lag_s)
+                .map_err(|e| fail(66, e))?;
+            for rec in &recs {
+                let inj = match &inject {
+                    Some(spec) => Some(
+                        crate::replay::parse_injection(spec, rec, cfg.kinematics.names())
+                            .map_err(|e| fail(EXIT_CONFIG, e))?,
+                    ),
+                    None => None,
+                };
+                let rec = inj
+                    .as_ref()
+                    .map_or_else(|| rec.clone(), |i| crate::replay::inject(rec, i));
+                let result = crate::replay::replay(&cfg, &rec);
+                print!(
+                    "{}",
+                    crate::replay::report(&cfg, &rec, &result, inj.as_ref(), every)
+                );
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Experiment {
+            config,
+            runs,
+            fa_hours,
+            long_onset_s,
+            after_s,
+            real,
+            real_config,
+            svg,
+        } => {
+            let cfg = load(&config)?;
+            experiment(&cfg, runs, fa_hours, long_onset_s, after_s, &svg)?;
+            if real.exists() {
+                let rcfg = load(&real_config)?;
+                let recs =
+                    crate::replay::load_recordings(&real, &[], 0.0).map_err(|e| fail(66, e))?;
+                println!("\n### Real RB-Kairos sessions ({} sessions; onsets at 25 % and 50 %; config {})\n", recs.len(), real_config.display());
+                println!("| injected | trials | detected | median delay | slowest | right wheel named | wrong wheel named |");
+                println!("|---|---|---|---|---|---|---|");
+                for r in crate::experiment::real_injection_study(
+                    &rcfg,
+                    &recs,
+                    &[-0.2, -0.4, 0.2],
+                    &[0.25, 0.5],
+                ) {
+                    println!(
+                        "| {} | {} | {} ({:.0} %) | {:.1} s | {:.1} s | {} | {} |",
+                        r.label,
+                        r.trials,
+                        r.detected,
+                        100.0 * r.detected as f64 / r.trials.max(1) as f64,
+                        r.median_s,
+                        r.max_s,
+                        r.right_wheel,
+                        r.wrong_wheel
+                    );
+                }
+                let quiet = recs
+                    .iter()
+                    .filter(|r| {
+                        crate::replay::replay(&rcfg, r)
+                            .verdicts
+                            .iter()
+                            .all(|v| !v.fault)
+                    })
+                    .count();
+                println!(
+                    "\nnormal sessions without a false alarm: {quiet} of {}",
+                    recs.len()
+                );
+            } else {
+                println!("\nreal-data study SKIPPED: {} not found", real.display());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Tune {
+            config,
+            data,
+            session,
+            false_alarms_per_hour,
+            holdout,
+        } => {
+            let cfg = load(&config)?;
+            if !(false_alarms_per_hour.is_finite() && false_alarms_per_hour > 0.0) {
+                return Err(fail(EXIT_CONFIG, "--false-alarms-per-hour must be > 0"));
+            }
+            let recs =
+                crate::replay::load_recordings(&data, &session, 0.0).map_err(|e| fail(66, e))?;
+            let p = crate::tune::propose(&cfg, &recs, false_alarms_per_hour)
+                .map_err(|e| fail(65, e))?;
+            println!("# faultmon tune: {} session(s), {:.3} h of normal driving, target {} false alarms/h", recs.len(), p.hours, false_alarms_per_hour);
+            println!(
+                "# mean x per observation   {:+.3e} {:+.3e} {:+.3e}",
+                p.mean[0], p.mean[1], p.mean[2]
+            );
+            println!(
+                "# variance                 {:.3e} {:.3e} {:.3e}",
+                p.variance[0], p.variance[1], p.variance[2]
+            );
+            println!(
+                "# long-run variance (10 s) {:.3e} {:.3e} {:.3e}",
+                p.long_run_variance[0], p.long_run_variance[1], p.long_run_variance[2]
+            );
+            println!("# margin to a false alarm (max statistic / threshold; < 1 is quiet):");
+            for (name, cu, z) in &p.margins {
+                println!("#   {name:<16} CUSUM {cu:.2}   wheel {z:.2}");
+            }
+            if holdout && recs.len() > 1 {
+                println!("# leave one session out (tuned on the others, replayed on it):");
+                for (k, held) in recs.iter().enumerate() {
+                    let rest: Vec<_> = recs
+                        .iter()
+                        .enumerate()
+                        .filter(|(i, _)| *i != k)
+                        .map(|(_, r)| r.clone())
+                        .collect();
+                    let q = crate::tune::propose(&cfg, &rest, false_alarms_per_hour)
+                        .map_err(|e| fail(65, e))?;
+                    let qc = crate::config::Config::validate(q.raw).map_err(|e| fail(65, e))?;
+                    let r = crate::replay::replay(&qc, held);
+                    let faults = r.verdicts.iter().filter(|v| v.fault).count();
+                    println!(
+                        "#   {:<16} {}",
+                        held.name,
+                        if faults == 0 {
+                            "no false alarm".to_string()
+                        } else {
+                            format!(
+                                "{faults} faulty verdicts (first at {:.1} s)",
+                                r.first_fault(0)
+                                    .map_or(0.0, |v| (v.observation.t1_ns - r.span_ns.0) as f64
+                                        * 1e-9)
+                            )
+                        }
+                    );
+                }
+            }
+            print!("{}", p.detectors_toml());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Calibrate { data } => {
+            let recs = crate::replay::load_recordings(&data, &[], 0.0).map_err(|e| fail(66, e))?;
+            match crate::calibrate::fit_mecanum(&recs) {
+                Some(fit) => {
+                    print!("{}", fit.config_section());
+                    Ok(ExitCode::SUCCESS)
+                }
+                None => Err(fail(
+                    65,
+                    "no four-wheel recording with wheel rates and odometry twist to fit",
+                )),
+            }
+        }
         Command::InstallUnit {
             root,
             uninstall,
@@ -447,4 +683,119 @@ fn demo(config: &Path, fault: &str, duration: f64) -> Result<ExitCode, ExitCode>
     println!("faultmon demo: done (a latched FAULT stays until `faultmon reset`; the simulated fault never heals, so the monitor would find it again)");
     let _ = std::fs::remove_dir_all(&dir);
     r
+}
+
+fn fmt_det(d: &[crate::experiment::Detection]) -> String {
+    let (n, mean, sd, med) = crate::experiment::delay_stats(d);
+    if n == 0 {
+        format!("0/{}", d.len())
+    } else {
+        format!("{n}/{}: {mean:.1} ± {sd:.1} s (median {med:.1})", d.len())
+    }
+}
+
+fn experiment(
+    cfg: &Config,
+    runs: u64,
+    fa_hours: f64,
+    long_onset_s: f64,
+    after_s: f64,
+    svg: &Path,
+) -> Result<(), ExitCode> {
+    use crate::experiment::{false_alarms, sim_fault_run};
+    use crate::sim::FaultKind;
+    let n = cfg.kinematics.wheel_count();
+    let active: Vec<&str> = crate::config::DetectorKind::ALL
+        .iter()
+        .filter(|k| cfg.detectors.is_active(**k))
+        .map(|k| k.name())
+        .collect();
+    let active = active.join("+");
+    println!("### Simulated robot ({} wheels), {runs} runs per case, fault on wheel seed mod {n}, onset 60 s unless said\n", n);
+    println!("| fault | paper's test | default ({active}) | wheel named, ε̂ within ±0.03 |");
+    println!("|---|---|---|---|");
+    let mut fig_paper = Vec::new();
+    let mut fig_default = Vec::new();
+    let run_case = |kind_of: &(dyn Fn(usize) -> FaultKind + Sync), onset: f64, after: f64| {
+        let res: Vec<_> = std::thread::scope(|s| {
+            let hs: Vec<_> = (0..runs)
+                .map(|seed| {
+                    s.spawn(move || {
+                        (
+                            seed,
+                            sim_fault_run(
+                                cfg,
+                                1000 + seed,
+                                kind_of((seed as usize) % n),
+                                onset,
+                                after,
+                            ),
+                        )
+                    })
+                })
+                .collect();
+            hs.into_iter().filter_map(|h| h.join().ok()).collect()
+        });
+        res
+    };
+    for eps in [-0.05, -0.1, -0.2, -0.3, -0.4, -0.01, 0.2] {
+        let res = run_case(&|w| FaultKind::Scale { wheel: w, eps }, 60.0, after_s);
+        let paper: Vec<_> = res.iter().map(|r| r.1 .0).collect();
+        let def: Vec<_> = res.iter().map(|r| r.1 .1).collect();
+        let named = res
+            .iter()
+            .filter(|(seed, (_, d))| {
+                d.delay_s.is_some()
+                    && d.named_wheel == Some(*seed as usize % n)
+                    && (d.eps_hat - eps).abs() <= 0.03
+            })
+            .count();
+        let detected = def.iter().filter(|d| d.delay_s.is_some()).count();
+        println!(
+            "| ε = {eps:+.2} | {} | {} | {named}/{detected} |",
+            fmt_det(&paper),
+            fmt_det(&def)
+        );
+        if eps < -0.04 {
+            let (_, pm, psd, _) = crate::experiment::delay_stats(&paper);
+            let (_, dm, dsd, _) = crate::experiment::delay_stats(&def);
+            fig_paper.push((eps, pm, psd));
+            fig_default.push((eps, dm, dsd));
+        }
+    }
+    for eps in [-0.05, -0.1, -0.2] {
+        let res = run_case(
+            &|w| FaultKind::Scale { wheel: w, eps },
+            long_onset_s,
+            after_s,
+        );
+        let paper: Vec<_> = res.iter().map(|r| r.1 .0).collect();
+        let def: Vec<_> = res.iter().map(|r| r.1 .1).collect();
+        let early = def.iter().map(|d| d.early_alarms).sum::<u32>();
+        println!("| ε = {eps:+.2}, onset after {:.0} s | {} | {} | (false alarms before the onset: {early}) |", long_onset_s, fmt_det(&paper), fmt_det(&def));
+    }
+    let res = run_case(&|_| FaultKind::Collision, 60.0, 60.0);
+    let paper: Vec<_> = res.iter().map(|r| r.1 .0).collect();
+    let def: Vec<_> = res.iter().map(|r| r.1 .1).collect();
+    println!(
+        "| collision (paper: 1.98 s; its ref. [4]: 0.65 s) | {} | {} | |",
+        fmt_det(&paper),
+        fmt_det(&def)
+    );
+    let run_h = if fa_hours.is_finite() { fa_hours.clamp(0.1, 5.0) } else { 5.0 };
+    let (fp, fd) = false_alarms(cfg, fa_hours, run_h, 50_000);
+    println!("| false alarms in {fa_hours:.0} simulated hours of normal driving | {fp} | {fd} | |");
+    let text = crate::experiment::figure_svg(
+        "Time to detection vs. encoder error (simulated CoBot, onset 60 s)",
+        &[
+            ("paper's test (all data since start)", "#c0392b", fig_paper),
+            ("default detectors", "#2471a3", fig_default),
+        ],
+    );
+    if let Some(dir) = svg.parent() {
+        let _ = std::fs::create_dir_all(dir);
+    }
+    std::fs::write(svg, text).map_err(|e| fail(73, format!("{}: {e}", svg.display())))?;
+    println!("\nfigure written to {}", svg.display());
+    Ok(())
 }

@@ -58,6 +58,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod align;
+pub mod calibrate;
 pub mod cli;
 pub mod client;
 pub mod clock;
@@ -66,6 +67,7 @@ pub mod contract;
 pub mod daemon;
 pub mod detect;
 pub mod engine;
+pub mod experiment;
 pub mod install;
 pub mod kinematics;
 pub mod logging;
@@ -74,10 +76,13 @@ pub mod monitor;
 pub mod normal;
 pub mod notify;
 pub mod realtime;
+pub mod recording;
+pub mod replay;
 pub mod ring;
 pub mod safety;
 pub mod se2;
 pub mod shm;
 pub mod signals;
 pub mod sim;
+pub mod tune;
 pub mod tuning;

@@ -157,6 +157,7 @@ impl WheelSpace {
 
     fn evaluate(&mut self) {
         let m = self.chunks.len();
+        let min_chunks = (self.chunks.capacity() / 2).max(3);
         let (s_lo, s_hi) = (s_of_eps(-self.margin), s_of_eps(self.margin));
         for i in 0..self.n {
             let (mut see, mut sre, mut srr) = (0.0, 0.0, 0.0);
@@ -165,7 +166,8 @@ impl WheelSpace {
                 sre += c.r[i] * c.e[i];
                 srr += c.r[i] * c.r[i];
             }
-            if m < 3 || !(see.sqrt() >= self.min_travel_m) || see <= 0.0 {
+            // Too few chunks make the scatter (and so the standard error) meaningless.
+            if m < min_chunks || !(see.sqrt() >= self.min_travel_m) || see <= 0.0 {
                 self.estimates[i] = WheelEstimate::NONE;
                 continue;
             }

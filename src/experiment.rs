@@ -1,0 +1,378 @@
+//! `faultmon experiment`: the evidence. On the simulated robot, the paper's Figure 3 (time to
+//! detection against ε, 10 runs each), the same fault after 60 s and after 1 h of normal driving,
+//! collisions, false alarms over long normal runs, isolation; on real recordings, injected
+//! faults. The paper's test and the default detectors are measured on the same runs (every
+//! detector runs on every observation; `fired` says which alarmed).
+
+use crate::align::{EncoderSample, PoseSample};
+use crate::config::{Config, DetectorKind};
+use crate::monitor::{Monitor, Verdict};
+use crate::recording::Recording;
+use crate::replay::{inject, replay, Injection};
+use crate::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
+
+/// What one run found for one detector set.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Detection {
+    /// Seconds from the onset to the first alarm, if any.
+    pub delay_s: Option<f64>,
+    /// The wheel the wheel-space detector named (confidently) by the end of the run.
+    pub named_wheel: Option<usize>,
+    /// Its ε̂.
+    pub eps_hat: f64,
+    /// Alarms before the onset.
+    pub early_alarms: u32,
+}
+
+/// Scans verdicts for the first alarm of the detectors in `mask` at or after `onset_ns`.
+pub fn detect(verdicts: &[Verdict], mask: u8, onset_ns: u64) -> Detection {
+    let mut d = Detection::default();
+    for v in verdicts {
+        let hit = v.fired & mask != 0;
+        if v.observation.t1_ns < onset_ns {
+            d.early_alarms += u32::from(hit);
+            continue;
+        }
+        if hit && d.delay_s.is_none() {
+            d.delay_s = Some((v.observation.t1_ns - onset_ns) as f64 * 1e-9);
+        }
+        if v.fired & DetectorKind::Wheel.bit() != 0 {
+            if let Some(i) = v.isolation.filter(|i| i.confident) {
+                d.named_wheel = Some(i.wheel);
+                d.eps_hat = i.scale_error;
+            } else {
+                // Isolation is computed only on active faults; fall back to the estimates.
+                let best = v
+                    .wheels
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, w)| w.fired)
+                    .max_by(|a, b| a.1.z_excess.total_cmp(&b.1.z_excess));
+                if let Some((i, w)) = best {
+                    d.named_wheel = Some(i);
+                    d.eps_hat = w.scale_error;
+                }
+            }
+        }
+    }
+    d
+}
+
+/// Runs the simulator through a monitor for `seconds`, calling `each` on every verdict (no
+/// verdict is kept, so hours of simulation cost no memory).
+pub fn simulate(
+    cfg: &Config,
+    seed: u64,
+    faults: Vec<Fault>,
+    seconds: f64,
+    each: &mut impl FnMut(&Verdict),
+) {
+    let params = SimParams {
+        seed,
+        ..SimParams::default()
+    };
+    let start = 1_000_000_000;
+    let mut sim = Simulator::new(cfg, params, faults, start);
+    let mut m = Monitor::new(cfg);
+    let n = sim.wheel_count();
+    let (mut es, mut ps) = (0u64, 0u64);
+    sim.run_until(start + (seconds * 1e9) as u64, &mut |e| match e {
+        SimEvent::Encoder {
+            stamp_ns,
+            position_rad,
+        } => {
+            es += 1;
+            let _ = m.push_encoder(
+                &EncoderSample {
+                    stamp_ns: *stamp_ns,
+                    seq: es,
+                    position_rad: &position_rad[..n],
+                },
+                each,
+            );
+        }
+        SimEvent::Pose { stamp_ns, pose, .. } => {
+            ps += 1;
+            let p = PoseSample {
+                stamp_ns: *stamp_ns,
+                seq: ps,
+                x_m: pose.x,
+                y_m: pose.y,
+                theta_rad: pose.theta,
+                discontinuity: false,
+            };
+            let _ = m.push_pose(&p, each);
+        }
+    });
+}
+
+/// One simulated fault run: detections for the paper's test and for the active detectors.
+pub fn sim_fault_run(
+    cfg: &Config,
+    seed: u64,
+    kind: FaultKind,
+    onset_s: f64,
+    after_s: f64,
+) -> (Detection, Detection) {
+    let onset_ns = 1_000_000_000 + (onset_s * 1e9) as u64;
+    let mut verdicts: Vec<Verdict> = Vec::new();
+    // Keep only what detection needs: verdicts from shortly before the onset on, plus alarms.
+    let keep_from = onset_ns.saturating_sub(1_000_000_000);
+    let mut early_paper = 0;
+    let mut early_active = 0;
+    let active = cfg.detectors.active;
+    simulate(
+        cfg,
+        seed,
+        vec![Fault { kind, onset_s }],
+        onset_s + after_s,
+        &mut |v| {
+            if v.observation.t1_ns >= keep_from {
+                verdicts.push(*v);
+            } else {
+                early_paper += u32::from(v.fired & DetectorKind::Paper.bit() != 0);
+                early_active += u32::from(v.fired & active != 0);
+            }
+        },
+    );
+    let mut p = detect(&verdicts, DetectorKind::Paper.bit(), onset_ns);
+    let mut a = detect(&verdicts, active, onset_ns);
+    p.early_alarms += early_paper;
+    a.early_alarms += early_active;
+    (p, a)
+}
+
+/// Mean, standard deviation and median of the detected delays; and how many were detected.
+pub fn delay_stats(d: &[Detection]) -> (usize, f64, f64, f64) {
+    let mut xs: Vec<f64> = d.iter().filter_map(|d| d.delay_s).collect();
+    xs.sort_by(f64::total_cmp);
+    let n = xs.len();
+    if n == 0 {
+        return (0, f64::NAN, f64::NAN, f64::NAN);
+    }
+    let mean = xs.iter().sum::<f64>() / n as f64;
+    let sd = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n.max(2) - 1) as f64).sqrt();
+    let med = if n % 2 == 1 {
+        xs[n / 2]
+    } else {
+        0.5 * (xs[n / 2 - 1] + xs[n / 2])
+    };
+    (n, mean, sd, med)
+}
+
+/// False alarms of the paper's test and of the active detectors over `hours` of normal
+/// simulated driving split into runs of `run_h` hours; each alarm is followed by a reset, as an
+/// operator would.
+pub fn false_alarms(cfg: &Config, hours: f64, run_h: f64, seed0: u64) -> (u32, u32) {
+    let runs = (hours / run_h).ceil() as u64;
+    let active = cfg.detectors.active;
+    let results: Vec<(u32, u32)> = std::thread::scope(|s| {
+        let workers = std::thread::available_parallelism()
+            .map_or(2, |n| n.get())
+            .min(runs as usize)
+            .max(1);
+        let handles: Vec<_> = (0..workers)
+            .map(|w| {
+                s.spawn(move || {
+                    let mut tot = (0u32, 0u32);
+                    for r in (w as u64..runs).step_by(workers) {
+                        let (mut paper, mut act) = (false, false);
+                        let (mut np, mut na) = (0, 0);
+                        // A latched alarm counts once; the statistics go on (the experiment
+                        // measures alarm episodes, not how long they last).
+                        simulate(cfg, seed0 + r, vec![], run_h * 3600.0, &mut |v| {
+                            let p = v.fired & DetectorKind::Paper.bit() != 0;
+                            let a = v.fired & active != 0;
+                            np += u32::from(p && !paper);
+                            na += u32::from(a && !act);
+                            paper = p;
+                            act = a;
+                        });
+                        tot.0 += np;
+                        tot.1 += na;
+                    }
+                    tot
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or((u32::MAX, u32::MAX)))
+            .collect()
+    });
+    results.iter().fold((0, 0), |a, b| {
+        (a.0.saturating_add(b.0), a.1.saturating_add(b.1))
+    })
+}
+
+/// One row of the real-data injection table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RealRow {
+    /// What was injected.
+    pub label: String,
+    /// Trials.
+    pub trials: usize,
+    /// Detections by the active detectors.
+    pub detected: usize,
+    /// Median delay of those (s).
+    pub median_s: f64,
+    /// Slowest detection (s).
+    pub max_s: f64,
+    /// Detections in which the wheel-space test named the injected wheel.
+    pub right_wheel: usize,
+    /// Detections in which it named another wheel.
+    pub wrong_wheel: usize,
+}
+
+/// Injects each fault of `cases` into every session at each onset fraction; replays; tabulates.
+pub fn real_injection_study(
+    cfg: &Config,
+    recs: &[Recording],
+    eps: &[f64],
+    onsets: &[f64],
+) -> Vec<RealRow> {
+    let n = cfg.kinematics.wheel_count();
+    let active = cfg.detectors.active;
+    let mut rows = Vec::new();
+    let onset_of = |r: &Recording, f: f64| {
+        let (t0, t1) = (
+            r.encoders.first().map_or(0, |e| e.0),
+            r.encoders.last().map_or(0, |e| e.0),
+        );
+        t0 + ((t1 - t0) as f64 * f) as u64
+    };
+    let mut run = |label: String, trials: Vec<(Recording, Injection, Option<usize>)>| {
+        let mut dets = Vec::new();
+        let (mut right, mut wrong) = (0, 0);
+        for (rec, inj, wheel) in &trials {
+            let r = replay(cfg, &inject(rec, inj));
+            let d = detect(&r.verdicts, active, inj.onset_ns());
+            if d.delay_s.is_some() {
+                match (wheel, d.named_wheel) {
+                    (Some(w), Some(named)) if *w == named => right += 1,
+                    (Some(_), Some(_)) => wrong += 1,
+                    _ => {}
+                }
+            }
+            dets.push(d);
+        }
+        let (k, _, _, med) = delay_stats(&dets);
+        let max = dets
+            .iter()
+            .filter_map(|d| d.delay_s)
+            .fold(f64::NAN, f64::max);
+        rows.push(RealRow {
+            label,
+            trials: trials.len(),
+            detected: k,
+            median_s: med,
+            max_s: max,
+            right_wheel: right,
+            wrong_wheel: wrong,
+        });
+    };
+    for &e in eps {
+        let mut trials = Vec::new();
+        for rec in recs {
+            for w in 0..n {
+                for &f in onsets {
+                    trials.push((
+                        rec.clone(),
+                        Injection::Scale {
+                            wheel: w,
+                            eps: e,
+                            onset_ns: onset_of(rec, f),
+                        },
+                        Some(w),
+                    ));
+                }
+            }
+        }
+        run(format!("ε = {e:+.2} on each wheel"), trials);
+    }
+    let mut trials = Vec::new();
+    for rec in recs {
+        for &f in onsets {
+            trials.push((
+                rec.clone(),
+                Injection::FreezePose {
+                    onset_ns: onset_of(rec, f),
+                },
+                None,
+            ));
+        }
+    }
+    run("stuck robot (pose frozen, wheels turn)".into(), trials);
+    rows
+}
+
+/// One plotted series: name, colour, points `(ε, mean delay, standard deviation)`.
+pub type Series<'a> = (&'a str, &'a str, Vec<(f64, f64, f64)>);
+
+/// Figure 3 as SVG: mean time to detection (± one standard deviation) against ε, one series per
+/// detector set. Hand-written SVG: no dependency, deterministic output.
+pub fn figure_svg(title: &str, series: &[Series<'_>]) -> String {
+    use std::fmt::Write as _;
+    let (w, h, ml, mr, mt, mb) = (720.0, 440.0, 70.0, 20.0, 40.0, 60.0);
+    let xs: Vec<f64> = series
+        .iter()
+        .flat_map(|s| s.2.iter().map(|p| p.0))
+        .collect();
+    let ymax = series
+        .iter()
+        .flat_map(|s| s.2.iter().map(|p| p.1 + p.2))
+        .filter(|v| v.is_finite())
+        .fold(1.0, f64::max);
+    let (xmin, xmax) = (
+        xs.iter().copied().fold(f64::INFINITY, f64::min) - 0.02,
+        xs.iter().copied().fold(f64::NEG_INFINITY, f64::max) + 0.02,
+    );
+    let ylog = ymax > 100.0;
+    let ty = |y: f64| {
+        let (lo, hi, v) = if ylog {
+            (-1.0f64, ymax.log10(), y.max(0.1).log10())
+        } else {
+            (0.0, ymax * 1.05, y)
+        };
+        mt + (h - mt - mb) * (1.0 - (v - lo) / (hi - lo))
+    };
+    let tx = |x: f64| ml + (w - ml - mr) * (x - xmin) / (xmax - xmin);
+    let mut s = String::new();
+    let _ = writeln!(s, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">");
+    let _ = writeln!(s, "<rect width=\"100%\" height=\"100%\" fill=\"white\"/><text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">{title}</text>", w / 2.0);
+    let _ = writeln!(s, "<line x1=\"{ml}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/><line x1=\"{ml}\" y1=\"{mt}\" x2=\"{ml}\" y2=\"{}\" stroke=\"black\"/>", h - mb, w - mr, h - mb, h - mb);
+    for &x in &xs {
+        let _ = writeln!(
+            s,
+            "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{x:+.2}</text>",
+            tx(x),
+            h - mb + 18.0
+        );
+    }
+    let ticks: Vec<f64> = if ylog {
+        (-1..=(ymax.log10().ceil() as i32))
+            .map(|e| 10f64.powi(e))
+            .collect()
+    } else {
+        (0..=5).map(|k| ymax * k as f64 / 5.0).collect()
+    };
+    for t in ticks {
+        let _ = writeln!(s, "<text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{t:.1}</text><line x1=\"{ml}\" x2=\"{}\" y1=\"{:.1}\" y2=\"{:.1}\" stroke=\"#ddd\"/>", ml - 6.0, ty(t) + 4.0, w - mr, ty(t), ty(t));
+    }
+    let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">fractional encoder error ε (one wheel)</text>", w / 2.0, h - 15.0);
+    let _ = writeln!(s, "<text transform=\"translate(18 {}) rotate(-90)\" text-anchor=\"middle\">time to detection (s){}</text>", h / 2.0, if ylog { ", log scale" } else { "" });
+    for (k, (name, color, pts)) in series.iter().enumerate() {
+        let dx = (k as f64 - 0.5) * 6.0;
+        for &(x, m, sd) in pts {
+            if !m.is_finite() {
+                continue;
+            }
+            let (cx, cy) = (tx(x) + dx, ty(m));
+            let (y0, y1) = (ty((m - sd).max(0.0)), ty(m + sd));
+            let _ = writeln!(s, "<line x1=\"{cx:.1}\" x2=\"{cx:.1}\" y1=\"{y0:.1}\" y2=\"{y1:.1}\" stroke=\"{color}\"/><circle cx=\"{cx:.1}\" cy=\"{cy:.1}\" r=\"4\" fill=\"{color}\"/>");
+        }
+        let _ = writeln!(s, "<rect x=\"{}\" y=\"{}\" width=\"12\" height=\"12\" fill=\"{color}\"/><text x=\"{}\" y=\"{}\">{name}</text>", w - mr - 260.0, mt + 10.0 + 18.0 * k as f64, w - mr - 242.0, mt + 20.0 + 18.0 * k as f64);
+    }
+    s.push_str("</svg>\n");
+    s
+}

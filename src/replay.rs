@@ -1,0 +1,330 @@
+//! Replays a recording through the same core as the daemon, with optional injected faults, and
+//! reports the verdicts: what `faultmon replay`, `faultmon tune` and the real-data tests use.
+
+use crate::align::{EncoderSample, PoseSample};
+use crate::config::{Config, DetectorKind};
+use crate::kinematics::MAX_WHEELS;
+use crate::monitor::{Monitor, Verdict};
+use crate::recording::Recording;
+
+/// A fault injected into a recording.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Injection {
+    /// From `onset_ns` on, wheel `wheel` reports (1 + ε) of its travel.
+    Scale {
+        /// Wheel index.
+        wheel: usize,
+        /// Relative error.
+        eps: f64,
+        /// Onset (ns, recording time).
+        onset_ns: u64,
+    },
+    /// From `onset_ns` on, the pose stays where it was (the robot "stuck" while the wheels turn).
+    FreezePose {
+        /// Onset (ns).
+        onset_ns: u64,
+    },
+}
+
+impl Injection {
+    /// The onset.
+    pub fn onset_ns(&self) -> u64 {
+        match *self {
+            Injection::Scale { onset_ns, .. } | Injection::FreezePose { onset_ns } => onset_ns,
+        }
+    }
+}
+
+/// Applies an injection to a recording (a copy).
+pub fn inject(rec: &Recording, inj: &Injection) -> Recording {
+    let mut out = rec.clone();
+    match *inj {
+        Injection::Scale {
+            wheel,
+            eps,
+            onset_ns,
+        } => {
+            // Scale the travel after the onset: angle(t) = a(onset) + (1 + ε)(a(t) − a(onset)).
+            let base = rec
+                .encoders
+                .iter()
+                .take_while(|(t, _)| *t <= onset_ns)
+                .last()
+                .map_or(0.0, |(_, a)| a[wheel]);
+            for (t, a) in out.encoders.iter_mut() {
+                if *t > onset_ns {
+                    a[wheel] = base + (1.0 + eps) * (a[wheel] - base);
+                }
+            }
+        }
+        Injection::FreezePose { onset_ns } => {
+            let frozen = rec
+                .poses
+                .iter()
+                .take_while(|p| p.0 <= onset_ns)
+                .last()
+                .map(|p| p.2);
+            if let Some(f) = frozen {
+                for p in out.poses.iter_mut() {
+                    if p.0 > onset_ns {
+                        p.2 = f;
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Everything a replay yields.
+#[derive(Clone, Debug)]
+pub struct ReplayResult {
+    /// Every verdict, in order.
+    pub verdicts: Vec<Verdict>,
+    /// The core's counters at the end.
+    pub counters: crate::align::Counters,
+    /// First and last stamp of the recording.
+    pub span_ns: (u64, u64),
+}
+
+impl ReplayResult {
+    /// The first verdict at or after `from_ns` in which detector `kind` fired (active or not).
+    pub fn first_fire(&self, kind: DetectorKind, from_ns: u64) -> Option<&Verdict> {
+        self.verdicts
+            .iter()
+            .find(|v| v.observation.t1_ns >= from_ns && v.fired & kind.bit() != 0)
+    }
+
+    /// The first fault (by the active detectors) at or after `from_ns`.
+    pub fn first_fault(&self, from_ns: u64) -> Option<&Verdict> {
+        self.verdicts
+            .iter()
+            .find(|v| v.observation.t1_ns >= from_ns && v.fault)
+    }
+}
+
+/// Feeds the recording to a fresh monitor in arrival order (encoders at their stamps, poses at
+/// their arrival), as the daemon would have seen it.
+pub fn replay(cfg: &Config, rec: &Recording) -> ReplayResult {
+    let mut m = Monitor::new(cfg);
+    let n = cfg.kinematics.wheel_count().min(MAX_WHEELS);
+    let mut verdicts = Vec::new();
+    let mut pi = 0;
+    let push_pose = |m: &mut Monitor, k: usize, verdicts: &mut Vec<Verdict>| {
+        let (stamp, _, x, flags) = rec.poses[k];
+        let p = PoseSample {
+            stamp_ns: stamp,
+            seq: k as u64 + 1,
+            x_m: x[0],
+            y_m: x[1],
+            theta_rad: x[2],
+            discontinuity: flags & 1 != 0,
+        };
+        let _ = m.push_pose(&p, &mut |v| verdicts.push(*v));
+    };
+    for (k, (t, a)) in rec.encoders.iter().enumerate() {
+        while pi < rec.poses.len() && rec.poses[pi].1 <= *t {
+            push_pose(&mut m, pi, &mut verdicts);
+            pi += 1;
+        }
+        let s = EncoderSample {
+            stamp_ns: *t,
+            seq: k as u64 + 1,
+            position_rad: &a[..n],
+        };
+        let _ = m.push_encoder(&s, &mut |v| verdicts.push(*v));
+    }
+    while pi < rec.poses.len() {
+        push_pose(&mut m, pi, &mut verdicts);
+        pi += 1;
+    }
+    let first = rec.encoders.first().map_or(0, |e| e.0);
+    let last = rec.encoders.last().map_or(0, |e| e.0);
+    ReplayResult {
+        verdicts,
+        counters: *m.counters(),
+        span_ns: (first, last),
+    }
+}
+
+/// Loads the sessions of `dir`: a faultmon-CSV recording when `dir/encoders.csv` exists, else
+/// RB-Kairos sessions (`names`, or all of them).
+pub fn load_recordings(
+    dir: &std::path::Path,
+    names: &[String],
+    pose_lag_s: f64,
+) -> Result<Vec<Recording>, String> {
+    use crate::recording::{kairos_sessions, read_faultmon, read_kairos};
+    if dir.join("encoders.csv").exists() {
+        return read_faultmon(dir)
+            .map(|r| vec![r])
+            .map_err(|e| e.to_string());
+    }
+    let all = kairos_sessions(dir);
+    if all.is_empty() {
+        return Err(format!(
+            "{}: no recording (neither encoders.csv nor *_wheels.csv)",
+            dir.display()
+        ));
+    }
+    let chosen: Vec<String> = if names.is_empty() {
+        all
+    } else {
+        names.to_vec()
+    };
+    chosen
+        .iter()
+        .map(|n| read_kairos(dir, n, pose_lag_s).map_err(|e| e.to_string()))
+        .collect()
+}
+
+/// Parses `scale:WHEEL:EPS@FRACTION` or `freeze@FRACTION` for a recording.
+pub fn parse_injection(
+    spec: &str,
+    rec: &Recording,
+    wheel_names: &[String],
+) -> Result<Injection, String> {
+    let (kind, frac) = spec
+        .split_once('@')
+        .ok_or_else(|| format!("injection '{spec}': missing '@FRACTION'"))?;
+    let frac: f64 = frac
+        .parse()
+        .ok()
+        .filter(|f: &f64| (0.0..=1.0).contains(f))
+        .ok_or_else(|| {
+            format!("injection '{spec}': the onset is a fraction of the session, 0 to 1")
+        })?;
+    let (t0, t1) = (
+        rec.encoders.first().map_or(0, |e| e.0),
+        rec.encoders.last().map_or(0, |e| e.0),
+    );
+    let onset_ns = t0 + ((t1 - t0) as f64 * frac) as u64;
+    let parts: Vec<&str> = kind.split(':').collect();
+    match parts.as_slice() {
+        ["scale", w, eps] => {
+            let wheel = w
+                .parse::<usize>()
+                .ok()
+                .filter(|i| *i < wheel_names.len())
+                .or_else(|| wheel_names.iter().position(|n| n == w))
+                .ok_or_else(|| {
+                    format!("injection '{spec}': unknown wheel '{w}' (one of {wheel_names:?})")
+                })?;
+            let eps: f64 = eps
+                .parse()
+                .ok()
+                .filter(|e: &f64| e.is_finite() && *e > -1.0)
+                .ok_or_else(|| format!("injection '{spec}': ε must be a number > −1"))?;
+            Ok(Injection::Scale {
+                wheel,
+                eps,
+                onset_ns,
+            })
+        }
+        ["freeze"] => Ok(Injection::FreezePose { onset_ns }),
+        _ => Err(format!(
+            "injection '{spec}': expected scale:WHEEL:EPS@FRACTION or freeze@FRACTION"
+        )),
+    }
+}
+
+/// A human-readable report of one replay: counts, a summary line every `every_s`, the first fault.
+pub fn report(
+    cfg: &Config,
+    rec: &Recording,
+    r: &ReplayResult,
+    inj: Option<&Injection>,
+    every_s: f64,
+) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let (t0, t1) = r.span_ns;
+    let secs = |t: u64| t.saturating_sub(t0) as f64 * 1e-9;
+    let c = &r.counters;
+    let _ = writeln!(
+        s,
+        "session {}: {:.1} s, {} encoder samples, {} poses -> {} observations ({} repeated poses merged, {} intervals rejected, {} samples rejected)",
+        rec.name,
+        secs(t1),
+        c.encoder_accepted,
+        c.pose_accepted,
+        c.observations,
+        c.pose_repeats_merged,
+        c.interval_too_long + c.interval_encoder_gap + c.interval_no_encoder_coverage + c.interval_nonfinite,
+        c.encoder_stamp_rejected + c.encoder_nonfinite + c.encoder_wheel_count + c.encoder_implausible + c.pose_stamp_rejected + c.pose_nonfinite
+    );
+    if let Some(i) = inj {
+        let _ = writeln!(s, "  injected {:?} at {:.1} s", i, secs(i.onset_ns()));
+    }
+    let names = cfg.kinematics.names();
+    let mut next = every_s;
+    for v in &r.verdicts {
+        let t = secs(v.observation.t1_ns);
+        if t >= next {
+            next += every_s;
+            let worst = v
+                .wheels
+                .iter()
+                .take(names.len())
+                .enumerate()
+                .filter(|(_, w)| w.evaluated)
+                .max_by(|a, b| a.1.z_excess.total_cmp(&b.1.z_excess));
+            let _ = writeln!(
+                s,
+                "  {t:6.1} s  P paper {:.2e}  P window {:.2e}  CUSUM/h {:.2}  wheel {}  -> {}",
+                v.paper.iter().map(|d| d.p).fold(1.0, f64::min),
+                v.window.iter().map(|d| d.p).fold(1.0, f64::min),
+                (0..3)
+                    .map(|d| v.cusum[d].upper.max(v.cusum[d].lower)
+                        / cfg.detectors.cusum_threshold[d])
+                    .fold(0.0, f64::max),
+                worst.map_or("-".to_string(), |(i, w)| format!(
+                    "{} ε̂ {:+.3} z {:+.1}",
+                    names[i], w.scale_error, w.z_excess
+                )),
+                if v.fault { "FAULT" } else { "ok" }
+            );
+        }
+    }
+    for kind in DetectorKind::ALL {
+        let from = inj.map_or(t0, |i| i.onset_ns());
+        match r.first_fire(kind, from) {
+            Some(v) => {
+                let iso = v.isolation.map_or(String::new(), |i| {
+                    format!(
+                        ", wheel {} ε̂ {:+.3} [{:+.3}, {:+.3}]",
+                        names.get(i.wheel).map_or("?", |n| n.as_str()),
+                        i.scale_error,
+                        i.ci_low,
+                        i.ci_high
+                    )
+                });
+                let _ = writeln!(
+                    s,
+                    "  {:<6} fired at {:.2} s{}{}",
+                    kind.name(),
+                    secs(v.observation.t1_ns),
+                    if cfg.detectors.is_active(kind) {
+                        ""
+                    } else {
+                        " (inactive)"
+                    },
+                    iso
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "  {:<6} never fired{}",
+                    kind.name(),
+                    if cfg.detectors.is_active(kind) {
+                        ""
+                    } else {
+                        " (inactive)"
+                    }
+                );
+            }
+        }
+    }
+    s
+}

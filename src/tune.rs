@@ -1,0 +1,137 @@
+//! `faultmon tune`: detector parameters from recordings of normal driving, the way the paper
+//! chose its own (measure the variance and the long-term mean of x per dimension, then choose
+//! conservative values), plus thresholds for a target false-alarm rate, and the margin each
+//! session had to a false alarm.
+
+use crate::config::{Config, RawConfig};
+use crate::monitor::Verdict;
+use crate::recording::Recording;
+use crate::replay::replay;
+use crate::tuning::{cusum_threshold, per_test_alpha, summarize, z_for_alpha};
+
+/// What the recordings say, and what to configure.
+#[derive(Clone, Debug)]
+pub struct Proposal {
+    /// The raw config with the proposed detector values.
+    pub raw: RawConfig,
+    /// Hours of driving the proposal is based on.
+    pub hours: f64,
+    /// Mean residual per observation, per dimension.
+    pub mean: [f64; 3],
+    /// Variance of one observation.
+    pub variance: [f64; 3],
+    /// Long-run variance per observation (10 s chunks).
+    pub long_run_variance: [f64; 3],
+    /// Per session: (name, max CUSUM/h, max wheel z / z, min window P / p_thresh as log10 ratio).
+    pub margins: Vec<(String, f64, f64)>,
+}
+
+fn stats(verdicts: &[Verdict]) -> (f64, [f64; 3], f64) {
+    let mut cusum = [0.0f64; 3];
+    let mut z = f64::NEG_INFINITY;
+    for v in verdicts {
+        for d in 0..3 {
+            cusum[d] = cusum[d].max(v.cusum[d].upper.max(v.cusum[d].lower));
+        }
+        for w in v.wheels.iter().filter(|w| w.evaluated) {
+            z = z.max(w.z_excess);
+        }
+    }
+    (z, cusum, 0.0)
+}
+
+/// Proposes detector parameters from `recs` for `per_hour` false alarms per hour, starting from
+/// `base` (its geometry and alignment are kept).
+pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Proposal, String> {
+    // 1. Residuals of normal driving with the base config.
+    let mut residuals = Vec::new();
+    let mut seconds = 0.0;
+    for r in recs {
+        let res = replay(base, r);
+        seconds += res.span_ns.1.saturating_sub(res.span_ns.0) as f64 * 1e-9;
+        residuals.extend(res.verdicts.iter().map(|v| {
+            (
+                v.observation.t1_ns - v.observation.t0_ns,
+                v.observation.residual,
+            )
+        }));
+    }
+    let s = summarize(&residuals, 10_000_000_000)
+        .or_else(|| summarize(&residuals, 1_000_000_000))
+        .ok_or("too little normal driving to tune (fewer than 3 chunks)")?;
+    let obs_per_s = s.observations as f64 / seconds.max(1e-9);
+    let mut raw = base.raw.clone();
+    let d = &mut raw.detectors;
+    // 2. The paper's way: a conservative band around the measured long-term mean, σ² above the
+    //    measured variance (the paper: 0.001 for a measured 0.00005–0.00019).
+    for k in 0..3 {
+        let half = (3.0 * s.mean[k].abs()).max(0.001);
+        d.band.mu_minus[k] = s.mean[k] - half;
+        d.band.mu_plus[k] = s.mean[k] + half;
+        d.paper.sigma2[k] = 5.0 * s.variance[k];
+    }
+    // 3. Thresholds for the target rate: the CUSUM's from its run length, the window's and the
+    //    wheel test's from a per-evaluation α — and never below 1.5× what normal driving reached.
+    let target_obs = 3600.0 * obs_per_s / per_hour;
+    let tmp = Config::validate(raw.clone()).map_err(|e| e.to_string())?;
+    let mut worst_cusum = [0.0f64; 3];
+    let mut worst_z = f64::NEG_INFINITY;
+    for r in recs {
+        let (z, c, _) = stats(&replay(&tmp, r).verdicts);
+        worst_z = worst_z.max(z);
+        for k in 0..3 {
+            worst_cusum[k] = worst_cusum[k].max(c[k]);
+        }
+    }
+    let d = &mut raw.detectors;
+    for k in 0..3 {
+        let h = cusum_threshold(
+            d.band.mu_minus[k],
+            d.band.mu_plus[k],
+            s.mean[k],
+            s.long_run_variance[k],
+            target_obs,
+        );
+        d.cusum.threshold[k] = h.max(1.5 * worst_cusum[k]);
+        d.window.sum_std[k] = (s.long_run_variance[k] * obs_per_s * d.window.window_s)
+            .sqrt()
+            .max(1e-6);
+        d.window.p_thresh[k] = per_test_alpha(per_hour, d.window.window_s, 3);
+    }
+    let wheels = base.kinematics.wheel_count();
+    let z_rate = z_for_alpha(per_test_alpha(per_hour, d.wheel.chunk_s, wheels));
+    d.wheel.z = z_rate.max(worst_z + 1.5).min(100.0);
+    let tuned = Config::validate(raw.clone()).map_err(|e| e.to_string())?;
+    let margins = recs
+        .iter()
+        .map(|r| {
+            let (z, c, _) = stats(&replay(&tuned, r).verdicts);
+            let cu = (0..3)
+                .map(|k| c[k] / tuned.detectors.cusum_threshold[k])
+                .fold(0.0, f64::max);
+            (r.name.clone(), cu, z / tuned.detectors.wheel_z)
+        })
+        .collect();
+    Ok(Proposal {
+        raw,
+        hours: seconds / 3600.0,
+        mean: s.mean,
+        variance: s.variance,
+        long_run_variance: s.long_run_variance,
+        margins,
+    })
+}
+
+impl Proposal {
+    /// The `[detectors]` tables, ready to paste.
+    pub fn detectors_toml(&self) -> String {
+        #[derive(serde::Serialize)]
+        struct Wrap<'a> {
+            detectors: &'a crate::config::RawDetectors,
+        }
+        toml::to_string(&Wrap {
+            detectors: &self.raw.detectors,
+        })
+        .unwrap_or_default()
+    }
+}
