@@ -782,7 +782,11 @@ fn experiment(
         fmt_det(&paper),
         fmt_det(&def)
     );
-    let run_h = if fa_hours.is_finite() { fa_hours.clamp(0.1, 5.0) } else { 5.0 };
+    let run_h = if fa_hours.is_finite() {
+        fa_hours.clamp(0.1, 5.0)
+    } else {
+        5.0
+    };
     let (fp, fd) = false_alarms(cfg, fa_hours, run_h, 50_000);
     println!("| false alarms in {fa_hours:.0} simulated hours of normal driving | {fp} | {fd} | |");
     let text = crate::experiment::figure_svg(

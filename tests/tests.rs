@@ -6,6 +6,7 @@ mod config_file;
 mod core_properties;
 mod daemon_e2e;
 mod raw_publisher;
+mod recordings;
 mod simulated;
 mod systemd;
 mod util;

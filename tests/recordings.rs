@@ -1,0 +1,238 @@
+//! Recordings: a generated one replayed through the CLI gives the known verdicts (golden), and
+//! the real RB-Kairos sessions — when `../shared/data/rb-kairos` is there — calibrate, stay
+//! quiet with the tuned config, and reveal injected faults.
+
+use crate::util::{bin, root};
+use faultmon::config::Config;
+use faultmon::recording::{read_faultmon, write_faultmon, Recording};
+use faultmon::replay::{inject, replay, Injection};
+use faultmon::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
+use std::process::Command;
+
+fn data_dir() -> Option<std::path::PathBuf> {
+    let dir = std::env::var_os("FAULTMON_DATA")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| root().join("../shared/data/rb-kairos"));
+    if dir.join("normal_plan_wheels.csv").exists() {
+        Some(dir)
+    } else {
+        eprintln!(
+            "SKIPPED: real recordings not found at {} (set FAULTMON_DATA)",
+            dir.display()
+        );
+        None
+    }
+}
+
+fn generated(cfg: &Config, faults: Vec<Fault>, seconds: f64) -> Recording {
+    let mut sim = Simulator::new(
+        cfg,
+        SimParams {
+            seed: 21,
+            ..SimParams::default()
+        },
+        faults,
+        1_000_000_000,
+    );
+    let n = sim.wheel_count();
+    let mut rec = Recording {
+        name: "generated".into(),
+        wheel_names: cfg.kinematics.names().to_vec(),
+        encoders: vec![],
+        wheel_rates: vec![],
+        poses: vec![],
+        odom_twist: vec![],
+    };
+    sim.run_until(1_000_000_000 + (seconds * 1e9) as u64, &mut |e| match e {
+        SimEvent::Encoder {
+            stamp_ns,
+            position_rad,
+        } => {
+            let mut a = [0.0; 8];
+            a[..n].copy_from_slice(&position_rad[..n]);
+            rec.encoders.push((*stamp_ns, a));
+        }
+        SimEvent::Pose {
+            stamp_ns,
+            publish_ns,
+            pose,
+        } => rec
+            .poses
+            .push((*stamp_ns, *publish_ns, [pose.x, pose.y, pose.theta], 0)),
+    });
+    rec
+}
+
+#[test]
+fn generated_recording_replays_to_the_known_verdicts() {
+    let cfg = crate::util::shipped_config();
+    let dir = std::env::temp_dir().join(format!("faultmon-rec-{}", std::process::id()));
+    let rec = generated(
+        &cfg,
+        vec![Fault {
+            kind: FaultKind::Scale {
+                wheel: 2,
+                eps: -0.3,
+            },
+            onset_s: 30.0,
+        }],
+        60.0,
+    );
+    write_faultmon(&rec, &dir).unwrap();
+    let back = read_faultmon(&dir).unwrap();
+    assert_eq!(back.encoders.len(), rec.encoders.len());
+    assert_eq!(back.poses.len(), rec.poses.len());
+    // Replayed in-process: quiet for 30 s, then the fault, on back_left (wheel 2).
+    let r = replay(&cfg, &back);
+    let onset = 31_000_000_000;
+    assert!(r
+        .verdicts
+        .iter()
+        .all(|v| v.observation.t1_ns >= onset || !v.fault));
+    let first = r.first_fault(onset).expect("detected");
+    let delay = (first.observation.t1_ns - onset) as f64 * 1e-9;
+    assert!(delay < 5.0, "{delay}");
+    let named = r
+        .verdicts
+        .iter()
+        .rev()
+        .find_map(|v| v.isolation.filter(|i| i.confident))
+        .expect("isolated");
+    assert_eq!(named.wheel, 2);
+    assert!((named.scale_error + 0.3).abs() < 0.03, "{named:?}");
+    // The CLI replay of the same files agrees.
+    let out = Command::new(bin())
+        .args([
+            "replay",
+            "--config",
+            root().join("config/faultmon.toml").to_str().unwrap(),
+            "--data",
+            dir.to_str().unwrap(),
+            "--every",
+            "10",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains(&format!("{} observations", r.counters.observations)),
+        "{text}"
+    );
+    assert!(
+        text.contains("wheel  fired at") && text.contains("back_left"),
+        "{text}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_short_experiment_runs_and_writes_the_figure() {
+    let svg = std::env::temp_dir().join(format!("faultmon-fig-{}.svg", std::process::id()));
+    let out = Command::new(bin())
+        .current_dir(root())
+        .args([
+            "experiment",
+            "--runs",
+            "2",
+            "--fa-hours",
+            "0.2",
+            "--long-onset-s",
+            "300",
+            "--after-s",
+            "200",
+            "--real",
+            "/nonexistent",
+            "--svg",
+        ])
+        .arg(&svg)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    for row in [
+        "| ε = -0.05 |",
+        "| ε = -0.40 |",
+        "| ε = -0.01 | 0/2 | 0/2 |",
+        "collision",
+        "false alarms in 0 simulated hours",
+        "SKIPPED",
+    ] {
+        assert!(text.contains(row), "missing {row:?} in\n{text}");
+    }
+    // ε = −0.2 is found by both, the default well before the paper's test.
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("| ε = -0.20 |"))
+        .unwrap();
+    assert!(line.matches("2/2").count() >= 2, "{line}");
+    let fig = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        fig.starts_with("<svg") && fig.contains("<circle") && fig.trim_end().ends_with("</svg>")
+    );
+    std::fs::remove_file(&svg).ok();
+}
+
+#[test]
+fn real_sessions_calibrate_stay_quiet_and_reveal_injected_faults() {
+    let Some(dir) = data_dir() else { return };
+    let recs = faultmon::replay::load_recordings(&dir, &[], 0.0).unwrap();
+    assert_eq!(recs.len(), 4);
+    // Calibration finds the robot's published geometry (radius ≈ 0.125 m).
+    let fit = faultmon::calibrate::fit_mecanum(&recs).unwrap();
+    assert!(
+        (fit.radius_m - 0.125).abs() < 0.003 && fit.r2.iter().all(|r| *r > 0.99),
+        "{fit:?}"
+    );
+    let cfg = Config::from_file(&root().join("config/examples/rb-kairos.toml")).unwrap();
+    for r in &recs {
+        let res = replay(&cfg, r);
+        assert!(
+            res.verdicts.iter().all(|v| !v.fault),
+            "false alarm on {}",
+            r.name
+        );
+        assert!(
+            res.counters.pose_repeats_merged > 0,
+            "repeated poses are merged"
+        );
+    }
+    // ε = −0.2 on back_right from 25 %: detected, and that wheel named.
+    let r = &recs[2];
+    let t0 = r.encoders[0].0;
+    let onset = t0 + (r.encoders.last().unwrap().0 - t0) / 4;
+    let res = replay(
+        &cfg,
+        &inject(
+            r,
+            &Injection::Scale {
+                wheel: 1,
+                eps: -0.2,
+                onset_ns: onset,
+            },
+        ),
+    );
+    let first = res
+        .first_fault(onset)
+        .expect("ε = −0.2 detected on real data");
+    assert!((first.observation.t1_ns - onset) as f64 * 1e-9 < 25.0);
+    let named = res
+        .verdicts
+        .iter()
+        .rev()
+        .find_map(|v| v.isolation.filter(|i| i.confident))
+        .expect("wheel named");
+    assert_eq!(named.wheel, 1);
+    // The stuck robot: within 1.5 s.
+    let res = replay(&cfg, &inject(r, &Injection::FreezePose { onset_ns: onset }));
+    let first = res.first_fault(onset).expect("stuck robot detected");
+    assert!((first.observation.t1_ns - onset) as f64 * 1e-9 <= 1.5);
+}
