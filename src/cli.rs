@@ -178,6 +178,25 @@ pub enum Command {
         #[arg(long, default_value = "../shared/data/rb-kairos")]
         data: PathBuf,
     },
+    /// The far end of the latency benchmark (benches/e2e.rs); not for robots.
+    #[command(hide = true)]
+    BenchPeer {
+        /// The config (domain).
+        #[arg(long, short)]
+        config: PathBuf,
+        /// `hop` (raw 64-byte payload) or `safety` (SafetyState).
+        #[arg(long)]
+        mode: String,
+        /// Service to subscribe to.
+        #[arg(long)]
+        service: String,
+        /// Latencies to collect.
+        #[arg(long)]
+        count: usize,
+        /// Give up after this many seconds.
+        #[arg(long, default_value_t = 600.0)]
+        timeout_s: f64,
+    },
     /// Install the binary, the systemd unit, sysusers and tmpfiles files and the configs under a
     /// root (default /), or remove them.
     InstallUnit {
@@ -418,6 +437,24 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             } else {
                 println!("\nreal-data study SKIPPED: {} not found", real.display());
             }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::BenchPeer {
+            config,
+            mode,
+            service,
+            count,
+            timeout_s,
+        } => {
+            let cfg = load(&config)?;
+            crate::benchpeer::run(
+                &cfg,
+                &mode,
+                &service,
+                count,
+                Duration::from_secs_f64(timeout_s.clamp(0.1, 3600.0)),
+            )
+            .map_err(|e| fail(EXIT_IPC, e))?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Tune {

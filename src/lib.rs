@@ -58,6 +58,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod align;
+pub mod benchpeer;
 pub mod calibrate;
 pub mod cli;
 pub mod client;

@@ -1,0 +1,456 @@
+//! End-to-end performance of faultmon, against a baseline measured in the same run:
+//! `cargo bench --bench e2e` (or `-- --quick` for a smoke run). Prints one table.
+//!
+//! 1. baseline: the raw iceoryx2 hop between two processes with the daemon's wake-up mechanism
+//!    (publisher → notify → subscriber blocked in a WaitSet), 64-byte payload, at the product
+//!    path's input rate;
+//! 2. product: this process publishes encoder and pose samples at that rate → `faultmon run` →
+//!    a consumer process; latency from a sample's publication to the receipt of the SafetyState
+//!    that takes it into account (`input_stamp_ns`);
+//! 3. core cost per sample, in process;
+//! 4. idle cost of the daemon at 100 Hz encoders / 20 Hz poses: CPU share from /proc, resident memory;
+//! 5. the highest encoder rate sustained without loss (seq gaps counted by the daemon), and the
+//!    core's resident memory after 10 thousand and 10 million observations.
+
+use faultmon::benchpeer::{Hop64, HOP_LIMITS};
+use faultmon::clock::monotonic_ns;
+use faultmon::config::Config;
+use faultmon::contract::{counter, EncoderSample, PoseSample};
+use faultmon::shm::{self, input_limits, Sender};
+use std::io::BufRead;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+struct Opts {
+    samples: usize,
+    rate: f64,
+    idle_s: f64,
+    scale_s: f64,
+    big_obs: u64,
+}
+
+struct Kill(Child);
+impl Drop for Kill {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_faultmon")
+}
+
+fn peer(
+    cfg: &str,
+    mode: &str,
+    service: &str,
+    count: usize,
+) -> (
+    Kill,
+    std::io::Lines<std::io::BufReader<std::process::ChildStdout>>,
+) {
+    let mut c = Command::new(bin())
+        .args([
+            "bench-peer",
+            "--config",
+            cfg,
+            "--mode",
+            mode,
+            "--service",
+            service,
+            "--count",
+            &count.to_string(),
+        ])
+        .env("FAULTMON_DIE_WITH_PARENT", "1")
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("start bench-peer");
+    let out = c.stdout.take().expect("stdout");
+    let mut lines = std::io::BufReader::new(out).lines();
+    let first = lines.next().and_then(Result::ok).unwrap_or_default();
+    assert_eq!(first, "READY", "bench-peer did not start");
+    (Kill(c), lines)
+}
+
+fn latency_line(
+    lines: &mut std::io::Lines<std::io::BufReader<std::process::ChildStdout>>,
+) -> [u64; 5] {
+    for l in lines.map_while(Result::ok) {
+        if let Some(rest) = l.strip_prefix("LATENCY ") {
+            let v: Vec<u64> = rest
+                .split_whitespace()
+                .filter_map(|x| x.parse().ok())
+                .collect();
+            if v.len() == 5 {
+                return [v[0], v[1], v[2], v[3], v[4]];
+            }
+        }
+    }
+    [0; 5]
+}
+
+fn pace(t0: u64, k: u64, period_ns: u64) {
+    let target = t0 + k * period_ns;
+    loop {
+        let now = monotonic_ns();
+        if now >= target {
+            return;
+        }
+        let left = target - now;
+        if left > 200_000 {
+            std::thread::sleep(Duration::from_nanos(left - 100_000));
+        } else {
+            std::hint::spin_loop();
+        }
+    }
+}
+
+/// A robot driving straight ahead at 0.3 m/s: wheel angles and pose at time t (s).
+fn straight(t: f64) -> ([f64; 8], f64) {
+    let rate = 0.3 * std::f64::consts::FRAC_1_SQRT_2 / 0.1;
+    let s = [-1.0, 1.0, -1.0, 1.0];
+    let mut a = [0.0; 8];
+    for i in 0..4 {
+        a[i] = s[i] * rate * t;
+    }
+    (a, 0.3 * t)
+}
+
+struct Inputs {
+    enc: Sender<EncoderSample>,
+    pose: Sender<PoseSample>,
+    t_start: u64,
+    k: u64,
+    kp: u64,
+}
+
+impl Inputs {
+    fn new(
+        node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+        cfg: &Config,
+    ) -> Inputs {
+        let limits = input_limits(cfg.daemon.input_buffer);
+        Inputs {
+            enc: Sender::open(node, &cfg.daemon.encoder_service, None, limits, false)
+                .expect("encoder sender"),
+            pose: Sender::open(node, &cfg.daemon.pose_service, None, limits, false)
+                .expect("pose sender"),
+            t_start: monotonic_ns(),
+            k: 0,
+            kp: 0,
+        }
+    }
+
+    /// One encoder sample stamped now; every `pose_every`-th also a pose stamped now.
+    fn send(&mut self, pose_every: u64) {
+        let now = monotonic_ns();
+        let t = (now - self.t_start) as f64 * 1e-9;
+        let (a, x) = straight(t);
+        self.k += 1;
+        let _ = self.enc.send(EncoderSample {
+            stamp_ns: now,
+            seq: self.k,
+            wheel_count: 4,
+            _reserved: 0,
+            position_rad: a,
+        });
+        if self.k % pose_every == 0 {
+            self.kp += 1;
+            let _ = self.pose.send(PoseSample {
+                stamp_ns: now,
+                seq: self.kp,
+                x_m: x,
+                y_m: 0.0,
+                theta_rad: 0.0,
+                flags: 0,
+                _reserved: 0,
+            });
+        }
+    }
+}
+
+fn proc_cpu_ticks(pid: u32) -> u64 {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+    let after = s.rsplit_once(')').map_or("", |x| x.1);
+    let f: Vec<&str> = after.split_whitespace().collect();
+    // Fields after the command: state is index 0; utime is field 14 overall → index 11 here.
+    f.get(11).and_then(|v| v.parse::<u64>().ok()).unwrap_or(0)
+        + f.get(12).and_then(|v| v.parse::<u64>().ok()).unwrap_or(0)
+}
+
+fn rss_kib(pid: u32) -> u64 {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+    s.lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0)
+}
+
+fn start_daemon(cfg_path: &str) -> Kill {
+    let c = Command::new(bin())
+        .args(["run", "--config", cfg_path])
+        .env("FAULTMON_DIE_WITH_PARENT", "1")
+        .env("FAULTMON_LOG", "warn")
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start daemon");
+    std::thread::sleep(Duration::from_millis(300));
+    Kill(c)
+}
+
+fn us(ns: u64) -> f64 {
+    ns as f64 / 1000.0
+}
+
+fn main() {
+    let quick = std::env::args().any(|a| a == "--quick");
+    let o = if quick {
+        Opts {
+            samples: 2_000,
+            rate: 1000.0,
+            idle_s: 5.0,
+            scale_s: 2.0,
+            big_obs: 200_000,
+        }
+    } else {
+        Opts {
+            samples: 100_000,
+            rate: 1000.0,
+            idle_s: 60.0,
+            scale_s: 30.0,
+            big_obs: 10_000_000,
+        }
+    };
+    let dir = std::env::temp_dir().join(format!("faultmon-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let cfg_path = dir.join("faultmon.toml");
+    std::fs::write(
+        &cfg_path,
+        format!(
+            "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n[daemon]\niceoryx2_root_path = \"{}/iox2/\"\niceoryx2_prefix = \"fmbench{}_\"\ninput_buffer = 4096\n",
+            dir.display(),
+            std::process::id()
+        ),
+    )
+    .expect("write config");
+    let cfg_s = cfg_path.to_str().expect("utf-8 path").to_string();
+    let cfg = Config::from_file(&cfg_path).expect("bench config");
+    let domain = shm::domain_config(&cfg.daemon).expect("domain");
+    let node = shm::node(&domain, "faultmon-bench").expect("node");
+    let period = (1e9 / o.rate) as u64;
+    let mut rows: Vec<String> = Vec::new();
+
+    // 1. Baseline hop.
+    let (_p, mut lines) = peer(&cfg_s, "hop", "bench/hop", o.samples);
+    let hop: Sender<Hop64> =
+        Sender::open(&node, "bench/hop", None, HOP_LIMITS, false).expect("hop sender");
+    for _ in 0..200 {
+        let _ = hop.send(Hop64 {
+            stamp_ns: 0,
+            seq: 0,
+            pad: [0; 6],
+        });
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let t0 = monotonic_ns();
+    for k in 0..o.samples as u64 + 100 {
+        pace(t0, k, period);
+        let _ = hop.send(Hop64 {
+            stamp_ns: monotonic_ns(),
+            seq: k,
+            pad: [0; 6],
+        });
+    }
+    let base = latency_line(&mut lines);
+    drop(hop);
+
+    // 2. Product path.
+    let daemon = start_daemon(&cfg_s);
+    let (_q, mut lines) = peer(&cfg_s, "safety", &cfg.daemon.safety_service, o.samples);
+    let mut inputs = Inputs::new(&node, &cfg);
+    let pose_every = 10;
+    let t0 = monotonic_ns();
+    for k in 0..(o.samples as u64 * 11 / 10) + 200 {
+        pace(t0, k, period);
+        inputs.send(pose_every);
+    }
+    let prod = latency_line(&mut lines);
+    drop(inputs);
+    drop(daemon);
+
+    let fmt = |name: &str, v: &[u64; 5]| {
+        format!(
+            "| {name} | {} | {:.1} | {:.1} | {:.1} | {:.1} |",
+            v[0],
+            us(v[1]),
+            us(v[2]),
+            us(v[3]),
+            us(v[4])
+        )
+    };
+    rows.push(format!("latency, one way, µs, {:.0} Hz inputs:\n\n| path | samples | p50 | p99 | p99.9 | max |\n|---|---|---|---|---|---|", o.rate));
+    rows.push(fmt(
+        "baseline: raw iceoryx2 hop + notify → WaitSet, 64 B",
+        &base,
+    ));
+    rows.push(fmt("product: publisher → faultmon run → consumer", &prod));
+    let r50 = prod[1] as f64 / (2.0 * base[1] as f64).max(1.0);
+    let r99 = prod[2] as f64 / (2.0 * base[2] as f64).max(1.0);
+    rows.push(format!(
+        "\nproduct / (2 × baseline): p50 {r50:.2} (target ≤ 1.5), p99 {r99:.2} (target ≤ 2.0)"
+    ));
+
+    // 3. Core cost (in process, same drive shape).
+    let mut m = faultmon::monitor::Monitor::new(&cfg);
+    let n_core = 200_000u64;
+    let mut sink = |_: &faultmon::monitor::Verdict| {};
+    let t = Instant::now();
+    for k in 1..=n_core {
+        let (a, x) = straight(k as f64 * 0.01);
+        let _ = m.push_encoder(
+            &faultmon::align::EncoderSample {
+                stamp_ns: k * 10_000_000,
+                seq: k,
+                position_rad: &a[..4],
+            },
+            &mut sink,
+        );
+        if k % 10 == 0 {
+            let p = faultmon::align::PoseSample {
+                stamp_ns: k * 10_000_000,
+                seq: k / 10,
+                x_m: x,
+                y_m: 0.0,
+                theta_rad: 0.0,
+                discontinuity: false,
+            };
+            let _ = m.push_pose(&p, &mut sink);
+        }
+    }
+    let ns = t.elapsed().as_nanos() as f64 / (n_core + n_core / 10) as f64;
+    rows.push(format!(
+        "\ncore cost: {ns:.0} ns per input sample (alignment + all four detectors; target ≤ 200)"
+    ));
+
+    // 4. Idle cost at 100 Hz / 20 Hz.
+    let daemon = start_daemon(&cfg_s);
+    let pid = daemon.0.id();
+    let mut inputs = Inputs::new(&node, &cfg);
+    let ticks0 = proc_cpu_ticks(pid);
+    let rss0 = rss_kib(pid);
+    let t0 = monotonic_ns();
+    let steps = (o.idle_s * 100.0) as u64;
+    for k in 0..steps {
+        pace(t0, k, 10_000_000);
+        inputs.send(5);
+    }
+    let cpu = (proc_cpu_ticks(pid) - ticks0) as f64
+        / rustix::param::clock_ticks_per_second() as f64
+        / o.idle_s;
+    let rss1 = rss_kib(pid);
+    rows.push(format!(
+        "idle: daemon CPU {:.2} % of one core at 100 Hz encoders / 20 Hz poses over {:.0} s (target ≤ 1 %); resident {} KiB at start, {} KiB after (target ≤ 16 MiB)",
+        cpu * 100.0,
+        o.idle_s,
+        rss0,
+        rss1
+    ));
+    drop(inputs);
+    drop(daemon);
+
+    // 5. Sustained throughput: the highest of these rates without loss.
+    let mut best = 0.0;
+    for rate in [10_000.0, 50_000.0, 100_000.0, 200_000.0] {
+        let daemon = start_daemon(&cfg_s);
+        let pid = daemon.0.id();
+        let mut status = faultmon::client::StatusClient::open(&cfg).expect("status");
+        let mut inputs = Inputs::new(&node, &cfg);
+        let per = (1e9 / rate) as u64;
+        let t0 = monotonic_ns();
+        let total = (rate * o.scale_s) as u64;
+        let poses_every = (rate / 100.0) as u64;
+        for k in 0..total {
+            // Pace in batches of 100 µs so that sleeping does not dominate at high rates.
+            if k % 16 == 0 {
+                pace(t0, k, per);
+            }
+            inputs.send(poses_every);
+        }
+        let sent = inputs.k;
+        let behind = (monotonic_ns() - t0) as f64 * 1e-9 > o.scale_s * 1.1;
+        std::thread::sleep(Duration::from_millis(300));
+        let st = std::iter::from_fn(|| status.latest().ok().flatten())
+            .take(1)
+            .next();
+        std::thread::sleep(Duration::from_millis(200));
+        let st = status.latest().ok().flatten().or(st);
+        let (acc, lost) = st.map_or((0, u64::MAX), |s| {
+            (
+                s.counters[counter::ENCODER_ACCEPTED],
+                s.counters[counter::ENCODER_LOST],
+            )
+        });
+        let rss = rss_kib(pid);
+        rows.push(format!(
+            "throughput {rate:>7.0}/s for {:.0} s: sent {sent}, accepted {acc}, lost {lost}{}; daemon resident {rss} KiB",
+            o.scale_s,
+            if behind { " (publisher could not keep the rate)" } else { "" }
+        ));
+        drop(inputs);
+        drop(daemon);
+        if lost == 0 && acc == sent && !behind {
+            best = rate;
+        } else {
+            break;
+        }
+    }
+    rows.push(format!(
+        "sustained without loss: {best:.0} encoder samples/s (target ≥ 100000)"
+    ));
+
+    // 6. The core's memory does not grow: resident size of this process after 10 thousand and
+    //    after `big_obs` observations through one monitor (one pose per encoder sample).
+    let mut m = faultmon::monitor::Monitor::new(&cfg);
+    let me = std::process::id();
+    let mut rss_small = 0;
+    for k in 1..=o.big_obs {
+        let (a, x) = straight(k as f64 * 0.01);
+        let _ = m.push_encoder(
+            &faultmon::align::EncoderSample {
+                stamp_ns: k * 10_000_000,
+                seq: k,
+                position_rad: &a[..4],
+            },
+            &mut sink,
+        );
+        let p = faultmon::align::PoseSample {
+            stamp_ns: k * 10_000_000,
+            seq: k,
+            x_m: x,
+            y_m: 0.0,
+            theta_rad: 0.0,
+            discontinuity: false,
+        };
+        let _ = m.push_pose(&p, &mut sink);
+        if k == 10_000 {
+            rss_small = rss_kib(me);
+        }
+    }
+    rows.push(format!(
+        "core memory: resident {rss_small} KiB after 10000 observations, {} KiB after {} ({} observations counted)",
+        rss_kib(me),
+        o.big_obs,
+        m.counters().observations
+    ));
+
+    println!(
+        "\n## faultmon e2e benchmark{}\n",
+        if quick { " (quick)" } else { "" }
+    );
+    for r in rows {
+        println!("{r}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

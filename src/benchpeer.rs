@@ -1,0 +1,120 @@
+//! The far end of the latency benchmark (`benches/e2e.rs`), run as `faultmon bench-peer`: a
+//! process blocked in a WaitSet on one service, stamping each arrival with CLOCK_MONOTONIC and
+//! printing latency percentiles when done. It measures either the raw iceoryx2 hop (a 64-byte
+//! payload whose first word is its send time) or the product path (SafetyStates, latency from
+//! `input_stamp_ns`, each input counted once).
+
+use crate::clock::monotonic_ns;
+use crate::config::Config;
+use crate::contract::SafetyState;
+use crate::shm::{self, IpcError, PubSubLimits, Receiver, SAFETY_LIMITS};
+use iceoryx2::prelude::*;
+use std::time::Duration;
+
+/// The baseline payload: 64 bytes, the first word the send time.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[type_name("faultmon.bench.Hop64")]
+#[repr(C)]
+pub struct Hop64 {
+    /// Send time (CLOCK_MONOTONIC ns).
+    pub stamp_ns: u64,
+    /// Sequence.
+    pub seq: u64,
+    /// Padding to 64 bytes.
+    pub pad: [u64; 6],
+}
+
+/// Limits of the baseline service.
+pub const HOP_LIMITS: PubSubLimits = PubSubLimits {
+    publishers: 1,
+    subscribers: 2,
+    history: 0,
+    buffer: 256,
+};
+
+/// Percentiles of latencies (ns).
+pub fn percentiles(mut v: Vec<u64>) -> (usize, u64, u64, u64, u64) {
+    if v.is_empty() {
+        return (0, 0, 0, 0, 0);
+    }
+    v.sort_unstable();
+    let q = |p: f64| v[((v.len() as f64 - 1.0) * p).round() as usize];
+    (v.len(), q(0.5), q(0.99), q(0.999), v[v.len() - 1])
+}
+
+/// Receives until `count` latencies are collected or `timeout` passes; prints
+/// `LATENCY n p50 p99 p999 max` (ns).
+pub fn run(
+    cfg: &Config,
+    mode: &str,
+    service: &str,
+    count: usize,
+    timeout: Duration,
+) -> Result<(), IpcError> {
+    let domain = shm::domain_config(&cfg.daemon)?;
+    let node = shm::node(&domain, "faultmon-bench-peer")?;
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| IpcError::Port {
+            what: "waitset",
+            service: service.into(),
+            msg: format!("{e:?}"),
+        })?;
+    let mut lat: Vec<u64> = Vec::with_capacity(count);
+    let end = monotonic_ns() + timeout.as_nanos() as u64;
+    println!("READY");
+    match mode {
+        "hop" => {
+            let rx: Receiver<Hop64> = Receiver::open(&node, service, None, HOP_LIMITS)?;
+            let _g = waitset
+                .attach_notification(&rx.listener)
+                .map_err(|e| IpcError::Port {
+                    what: "attach",
+                    service: service.into(),
+                    msg: format!("{e:?}"),
+                })?;
+            while lat.len() < count && monotonic_ns() < end {
+                let _ = waitset.wait_and_process_once_with_timeout(
+                    |_| CallbackProgression::Continue,
+                    Duration::from_millis(100),
+                );
+                rx.drain_events();
+                while let Some(s) = rx.receive()? {
+                    // Warm-up samples (stamp 0) establish the connection and are not counted.
+                    if s.stamp_ns != 0 {
+                        lat.push(monotonic_ns().saturating_sub(s.stamp_ns));
+                    }
+                }
+            }
+        }
+        _ => {
+            let rx: Receiver<SafetyState> = Receiver::open(&node, service, None, SAFETY_LIMITS)?;
+            let _g = waitset
+                .attach_notification(&rx.listener)
+                .map_err(|e| IpcError::Port {
+                    what: "attach",
+                    service: service.into(),
+                    msg: format!("{e:?}"),
+                })?;
+            let mut last_input = 0;
+            while lat.len() < count && monotonic_ns() < end {
+                let _ = waitset.wait_and_process_once_with_timeout(
+                    |_| CallbackProgression::Continue,
+                    Duration::from_millis(100),
+                );
+                rx.drain_events();
+                while let Some(s) = rx.receive()? {
+                    // Heartbeats repeat the last input's stamp: count each input once.
+                    if s.input_stamp_ns > last_input {
+                        last_input = s.input_stamp_ns;
+                        lat.push(monotonic_ns().saturating_sub(s.input_stamp_ns));
+                    }
+                }
+            }
+        }
+    }
+    let (n, p50, p99, p999, max) = percentiles(lat);
+    println!("LATENCY {n} {p50} {p99} {p999} {max}");
+    Ok(())
+}
