@@ -10,8 +10,10 @@
 //! intervals.
 //!
 //! # What is rejected, and counted in [`Counters`]
-//! Samples: a stamp that does not increase, a non-finite value, a wheel count unlike the
-//! config's, a wheel step faster than `max_wheel_rate_rad_s`. Intervals: longer than
+//! Samples: a stamp that does not increase, a non-finite value (or an angle beyond
+//! [`MAX_ABS_ANGLE_RAD`]), a wheel count unlike the config's, a wheel step faster than
+//! `max_wheel_rate_rad_s` (after [`RESYNC_AFTER`] such steps in a row the stream re-anchors on
+//! the new sample: a bad reference must not reject good data forever). Intervals: longer than
 //! `max_pose_interval_ms`; crossing an encoder gap longer than `max_encoder_gap_ms` (no guessing
 //! across gaps); starting before the oldest encoder sample still held; ending at a pose flagged as
 //! a discontinuity (the flagged pose only starts the next interval). A seq that goes backwards is
@@ -102,6 +104,9 @@ pub struct Counters {
     pub encoder_lost: u64,
     /// Encoder publisher restarts (seq went backwards).
     pub encoder_restarts: u64,
+    /// Re-anchorings after several implausible steps in a row (the reference itself was bad,
+    /// or the counters jumped): the stream is not differenced across them.
+    pub encoder_resyncs: u64,
     /// Pose samples accepted.
     pub pose_accepted: u64,
     /// Poses whose stamp did not increase.
@@ -221,7 +226,16 @@ pub struct Aligner {
     last_pose_stamp: Option<u64>,
     anchor: Option<PosePoint>,
     counters: Counters,
+    implausible_run: u32,
 }
+
+/// Largest cumulative wheel angle accepted (rad): about 1.6·10¹¹ turns, far beyond any robot's
+/// life, and small enough that f64 still resolves micro-radians.
+pub const MAX_ABS_ANGLE_RAD: f64 = 1e12;
+
+/// Implausible steps in a row after which the previous sample, not the new ones, is taken to be
+/// wrong: the stream is re-anchored on the new sample.
+pub const RESYNC_AFTER: u32 = 3;
 
 fn seq_step(prev: &mut Option<u64>, seq: u64, lost: &mut u64, restarts: &mut u64) -> bool {
     let restarted = match *prev {
@@ -252,6 +266,7 @@ impl Aligner {
             last_pose_stamp: None,
             anchor: None,
             counters: Counters::default(),
+            implausible_run: 0,
         }
     }
 
@@ -295,7 +310,11 @@ impl Aligner {
                 expected: n,
             });
         }
-        if !s.position_rad.iter().all(|v| v.is_finite()) {
+        if !s
+            .position_rad
+            .iter()
+            .all(|v| v.is_finite() && v.abs() <= MAX_ABS_ANGLE_RAD)
+        {
             c.encoder_nonfinite += 1;
             return Err(Rejection::NonFinite);
         }
@@ -328,14 +347,31 @@ impl Aligner {
                 let dt = dt_ns as f64 * 1e-9;
                 let mut d = [0.0; MAX_WHEELS];
                 let limit = self.cfg.max_wheel_rate_rad_s * dt;
+                let mut plausible = true;
                 for i in 0..n {
                     d[i] = angles[i] - prev.angles[i];
                     // `!(a <= b)` also rejects a NaN difference.
-                    if !(d[i].abs() <= limit) {
-                        c.encoder_implausible += 1;
+                    plausible &= d[i].abs() <= limit;
+                }
+                if !plausible {
+                    c.encoder_implausible += 1;
+                    self.implausible_run += 1;
+                    if self.implausible_run < RESYNC_AFTER {
                         return Err(Rejection::ImplausibleStep);
                     }
+                    // Persistently implausible: the reference is what is wrong. Start afresh
+                    // from this sample (counted as rejected too: it is not differenced).
+                    c.encoder_resyncs += 1;
+                    self.implausible_run = 0;
+                    self.enc.clear();
+                    self.enc.push(EncEntry {
+                        stamp: s.stamp_ns,
+                        angles,
+                        ..EMPTY_ENTRY
+                    });
+                    return Err(Rejection::ImplausibleStep);
                 }
+                self.implausible_run = 0;
                 let m = self.kin.body_from_wheels(&d[..n]);
                 let step_is_gap = dt_ns > self.cfg.max_encoder_gap_ns;
                 EncEntry {

@@ -80,6 +80,9 @@ pub enum Command {
         /// Pose rate (Hz).
         #[arg(long, default_value_t = 10.0)]
         pose_hz: f64,
+        /// Simulated seconds per wall-clock second (the soak runs at 10).
+        #[arg(long, default_value_t = 1.0)]
+        time_scale: f64,
     },
     /// Print every safety-state transition (reference consumer).
     Watch {
@@ -210,6 +213,19 @@ pub enum Command {
         #[arg(long)]
         purge: bool,
     },
+    /// Run the daemon with the simulated robot faster than real time and report observations,
+    /// losses, false alarms, latency and memory (not part of the test suite).
+    Soak {
+        /// The TOML config file.
+        #[arg(long, short, default_value = "config/faultmon.toml")]
+        config: PathBuf,
+        /// Wall-clock minutes.
+        #[arg(long, default_value_t = 10.0)]
+        minutes: f64,
+        /// Simulated seconds per wall-clock second.
+        #[arg(long, default_value_t = 10.0)]
+        speed: f64,
+    },
     /// The daemon and a simulated robot together, on a private shared-memory domain: watch the
     /// state change when a fault is injected.
     Demo {
@@ -276,6 +292,7 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             no_notify,
             encoder_hz,
             pose_hz,
+            time_scale,
         } => {
             crate::logging::init();
             let cfg = load(&config)?;
@@ -312,6 +329,7 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
                     StreamArg::Pose => Streams::Pose,
                 },
                 notify: !no_notify,
+                time_scale,
             };
             tracing::info!(seed, faults = ?opts.faults, "simulated robot publishing");
             let r = mock::run(&cfg, &opts, &signals).map_err(|e| fail(EXIT_IPC, e))?;
@@ -457,6 +475,11 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             .map_err(|e| fail(EXIT_IPC, e))?;
             Ok(ExitCode::SUCCESS)
         }
+        Command::Soak {
+            config,
+            minutes,
+            speed,
+        } => soak(&config, minutes, speed),
         Command::Tune {
             config,
             data,
@@ -677,32 +700,15 @@ fn demo(config: &Path, fault: &str, duration: f64) -> Result<ExitCode, ExitCode>
     let cfg = load(config)?;
     mock::parse_fault(fault, cfg.kinematics.names()).map_err(|e| fail(EXIT_CONFIG, e))?;
     // A private domain, so the demo never meets a real robot's services.
-    let mut raw = cfg.raw.clone();
-    raw.daemon.iceoryx2_prefix = Some(format!("faultmon_demo_{}_", std::process::id()));
-    let dir = std::env::temp_dir().join(format!("faultmon-demo-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).map_err(|e| fail(70, format!("{}: {e}", dir.display())))?;
-    let demo_cfg = dir.join("faultmon.toml");
-    let text = toml::to_string(&raw).map_err(|e| fail(70, e))?;
-    std::fs::write(&demo_cfg, text)
-        .map_err(|e| fail(70, format!("{}: {e}", demo_cfg.display())))?;
-    let cfg = load(&demo_cfg)?;
-    let exe = std::env::current_exe().map_err(|e| fail(70, e))?;
-    let spawn = |args: &[&str]| -> Result<Child, ExitCode> {
-        std::process::Command::new(&exe)
-            .args(args)
-            .env("FAULTMON_DIE_WITH_PARENT", "1")
-            .spawn()
-            .map(Child)
-            .map_err(|e| fail(70, format!("cannot start {}: {e}", exe.display())))
-    };
-    let cfg_arg = demo_cfg.to_string_lossy().to_string();
+    let (dir, path, cfg) = private_domain(config, "demo")?;
+    let p = path.to_string_lossy().to_string();
     println!("faultmon demo: daemon + simulated CoBot on a private shared-memory domain; fault {fault}; {duration} s");
-    println!("(the daemon logs on stderr; the lines below are what a motor controller would read)");
-    let _daemon = spawn(&["run", "--config", &cfg_arg])?;
-    let _sim = spawn(&[
+    println!("(the lines below are what a motor controller would read; the daemon's log: FAULTMON_LOG=info on its stderr)");
+    let _daemon = spawn_self(&["run", "--config", &p])?;
+    let _sim = spawn_self(&[
         "sim",
         "--config",
-        &cfg_arg,
+        &p,
         "--fault",
         fault,
         "--duration",
@@ -839,4 +845,130 @@ fn experiment(
     std::fs::write(svg, text).map_err(|e| fail(73, format!("{}: {e}", svg.display())))?;
     println!("\nfigure written to {}", svg.display());
     Ok(())
+}
+
+/// A private shared-memory domain for a tool's own daemon: a copy of the config with a prefix of
+/// its own, in a temporary directory.
+fn private_domain(config: &Path, tag: &str) -> Result<(PathBuf, PathBuf, Config), ExitCode> {
+    let cfg = load(config)?;
+    let mut raw = cfg.raw.clone();
+    raw.daemon.iceoryx2_prefix = Some(format!("faultmon_{tag}_{}_", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("faultmon-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| fail(70, format!("{}: {e}", dir.display())))?;
+    let path = dir.join("faultmon.toml");
+    let text = toml::to_string(&raw).map_err(|e| fail(70, e))?;
+    std::fs::write(&path, text).map_err(|e| fail(70, format!("{}: {e}", path.display())))?;
+    let cfg = load(&path)?;
+    Ok((dir, path, cfg))
+}
+
+fn spawn_self(args: &[&str]) -> Result<Child, ExitCode> {
+    let exe = std::env::current_exe().map_err(|e| fail(70, e))?;
+    std::process::Command::new(&exe)
+        .args(args)
+        .env("FAULTMON_DIE_WITH_PARENT", "1")
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .map(Child)
+        .map_err(|e| fail(70, format!("cannot start {}: {e}", exe.display())))
+}
+
+fn rss_kib(pid: u32) -> u64 {
+    std::fs::read_to_string(format!("/proc/{pid}/status"))
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("VmRSS:"))
+                .and_then(|v| v.split_whitespace().next())
+                .and_then(|v| v.parse().ok())
+        })
+        .unwrap_or(0)
+}
+
+fn soak(config: &Path, minutes: f64, speed: f64) -> Result<ExitCode, ExitCode> {
+    if !(minutes.is_finite() && minutes > 0.0 && (1.0..=100.0).contains(&speed)) {
+        return Err(fail(
+            EXIT_CONFIG,
+            "--minutes must be > 0 and --speed between 1 and 100",
+        ));
+    }
+    let (dir, path, cfg) = private_domain(config, "soak")?;
+    let p = path.to_string_lossy().to_string();
+    let daemon = spawn_self(&["run", "--config", &p])?;
+    let sim_s = format!("{}", minutes * 60.0 * speed + 5.0);
+    let speed_s = format!("{speed}");
+    let _sim = spawn_self(&[
+        "sim",
+        "--config",
+        &p,
+        "--time-scale",
+        &speed_s,
+        "--duration",
+        &sim_s,
+    ])?;
+    let mut client =
+        SafetyClient::open(&cfg, Duration::from_millis(100)).map_err(|e| fail(EXIT_IPC, e))?;
+    let mut status = crate::client::StatusClient::open(&cfg).map_err(|e| fail(EXIT_IPC, e))?;
+    println!("soak: daemon + simulated robot at {speed}× real time for {minutes} min ({:.1} simulated hours)", minutes * speed / 60.0);
+    let start = crate::clock::monotonic_ns();
+    let end = start + (minutes * 60e9) as u64;
+    let (mut last_input, mut max_age, mut n_states, mut faults, mut last_state) =
+        (0u64, 0u64, 0u64, 0u32, state::STALE);
+    let mut rss_start = 0;
+    let mut last_status = None;
+    while crate::clock::monotonic_ns() < end {
+        if let Some(s) = client
+            .wait(Duration::from_millis(20))
+            .map_err(|e| fail(EXIT_IPC, e))?
+        {
+            let now = crate::clock::monotonic_ns();
+            if s.input_stamp_ns > last_input && now - start > 3_000_000_000 {
+                max_age = max_age.max(now.saturating_sub(s.input_stamp_ns));
+                n_states += 1;
+            }
+            last_input = last_input.max(s.input_stamp_ns);
+            if s.state == state::FAULT && last_state != state::FAULT {
+                faults += 1;
+                println!(
+                    "  false alarm at {:.1} s: {}",
+                    (now - start) as f64 * 1e-9,
+                    describe(&s)
+                );
+                let _ = request_reset(&cfg, Duration::from_secs(2));
+            }
+            last_state = s.state;
+        }
+        if rss_start == 0 && crate::clock::monotonic_ns() - start > 2_000_000_000 {
+            rss_start = rss_kib(daemon.0.id());
+        }
+        if let Ok(Some(st)) = status.latest() {
+            last_status = Some(st);
+        }
+    }
+    let rss_end = rss_kib(daemon.0.id());
+    let st = last_status.ok_or_else(|| fail(1, "no status from the daemon"))?;
+    use crate::contract::counter as k;
+    println!("  observations        {}", st.counters[k::OBSERVATIONS]);
+    println!(
+        "  encoder samples     {} accepted, {} lost, {} rejected",
+        st.counters[k::ENCODER_ACCEPTED],
+        st.counters[k::ENCODER_LOST],
+        st.counters[k::ENCODER_REJECTED]
+    );
+    println!(
+        "  pose samples        {} accepted, {} lost, {} rejected",
+        st.counters[k::POSE_ACCEPTED],
+        st.counters[k::POSE_LOST],
+        st.counters[k::POSE_REJECTED]
+    );
+    println!("  false alarms        {faults}");
+    println!("  safety states       {n_states} taking a new input into account; max age of that input at receipt {:.2} ms (includes the simulated localization latency, {:.1} ms at this speed)", max_age as f64 * 1e-6, 80.0 / speed);
+    println!("  daemon memory       {rss_start} KiB after 2 s, {rss_end} KiB at the end");
+    drop(daemon);
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(if faults == 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }

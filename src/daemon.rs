@@ -37,6 +37,9 @@ pub enum DaemonError {
     /// Signal handlers could not be installed, or the WaitSet failed.
     #[error("{0}")]
     Internal(String),
+    /// The domain's root path disappeared under the running daemon.
+    #[error("the iceoryx2 root path {0} was removed under the running daemon: new peers could no longer meet it; stopping (consumers fail safe; a restart recreates the domain)")]
+    RootPathGone(String),
 }
 
 impl DaemonError {
@@ -47,6 +50,7 @@ impl DaemonError {
             DaemonError::Ipc(IpcError::Domain(_)) => EXIT_CONFIG,
             DaemonError::Ipc(_) => EXIT_IPC,
             DaemonError::Internal(_) => EXIT_INTERNAL,
+            DaemonError::RootPathGone(_) => EXIT_IPC,
         }
     }
 }
@@ -204,6 +208,8 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
     let mut last_status = now;
     hooks.ready(&first);
     let mut last_state = first;
+    let root_path = std::path::PathBuf::from(domain.global.root_path().to_string());
+    let mut failure: Option<DaemonError> = None;
 
     loop {
         let woke = waitset.wait_and_process_once(|_| CallbackProgression::Continue);
@@ -247,6 +253,10 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
                 // A silent input may be a crashed publisher: free its slot so its restart connects.
                 node.try_cleanup_dead_nodes();
             }
+            if !root_path.exists() {
+                failure = Some(DaemonError::RootPathGone(root_path.display().to_string()));
+                break;
+            }
         }
         hooks.progress(&last_state, now);
     }
@@ -260,7 +270,10 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         "faultmon stopping: published the shutdown state, releasing shared memory"
     );
     // Ports, WaitSet and node are dropped on return: every shared-memory resource is released.
-    Ok(())
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
 }
 
 fn reload(path: &Path, engine: &mut Engine) {

@@ -40,6 +40,9 @@ pub struct SimOptions {
     pub streams: Streams,
     /// Notify after each send (a real publisher should; tests turn it off).
     pub notify: bool,
+    /// Simulated seconds per wall-clock second (1: real time; 10: the soak). Stamps are wall
+    /// clock, so the daemon sees a robot whose every rate is this many times higher.
+    pub time_scale: f64,
 }
 
 /// What a run published.
@@ -136,13 +139,21 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
         )?),
     };
     let epoch = opts.epoch_ns.unwrap_or_else(monotonic_ns);
+    let scale = if opts.time_scale.is_finite() && opts.time_scale > 0.0 {
+        opts.time_scale
+    } else {
+        1.0
+    };
+    // Wall clock → simulated clock and back (identity in real time).
+    let to_sim = |wall: u64| epoch + (wall.saturating_sub(epoch) as f64 * scale) as u64;
+    let to_wall = |sim: u64| epoch + (sim.saturating_sub(epoch) as f64 / scale) as u64;
     let mut sim = Simulator::new(cfg, opts.params.clone(), opts.faults.clone(), epoch);
     let n = sim.wheel_count();
-    let end = opts.duration_s.map(|d| epoch + (d * 1e9) as u64);
+    let end = opts.duration_s.map(|d| epoch + (d * 1e9 / scale) as u64);
     let mut report = SimReport::default();
     let (mut enc_seq, mut pose_seq) = (0u64, 0u64);
     // Fast-forward to the present without publishing (a restarted publisher rejoins the run).
-    sim.run_until(monotonic_ns(), &mut |e| match e {
+    sim.run_until(to_sim(monotonic_ns()), &mut |e| match e {
         SimEvent::Encoder { .. } => enc_seq += 1,
         SimEvent::Pose { .. } => pose_seq += 1,
     });
@@ -150,7 +161,7 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
     while !signals.stop_requested() && failure.is_none() {
         let now = monotonic_ns();
         let until = end.map_or(now, |e| now.min(e));
-        sim.run_until(until, &mut |e| {
+        sim.run_until(to_sim(until), &mut |e| {
             let sent = match e {
                 SimEvent::Encoder {
                     stamp_ns,
@@ -184,7 +195,7 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
                     pose.as_ref().map(|s| {
                         report.poses += 1;
                         let v = PoseSample {
-                            stamp_ns: *stamp_ns,
+                            stamp_ns: to_wall(*stamp_ns),
                             seq: pose_seq,
                             x_m: est.x,
                             y_m: est.y,
@@ -207,7 +218,7 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
         if end.is_some_and(|e| now >= e) {
             break;
         }
-        std::thread::sleep(Duration::from_micros(500));
+        std::thread::sleep(Duration::from_micros((500.0 / scale).max(50.0) as u64));
     }
     match failure {
         Some(e) => Err(e),

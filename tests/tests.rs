@@ -5,6 +5,8 @@
 mod config_file;
 mod core_properties;
 mod daemon_e2e;
+mod engine_properties;
+mod faults_survived;
 mod raw_publisher;
 mod recordings;
 mod simulated;

@@ -1,0 +1,161 @@
+//! The daemon's decoding and state logic under arbitrary wire input (proptest): never panics,
+//! never OK on an input it rejected beyond its deadline, every sample counted as accepted or
+//! rejected, and a burst of garbage that stops leaves the monitor working.
+
+use faultmon::config::Config;
+use faultmon::contract::{counter, state, EncoderSample, PoseSample};
+use faultmon::engine::Engine;
+use proptest::prelude::*;
+
+const MS: u64 = 1_000_000;
+
+fn cfg() -> Config {
+    Config::from_toml("[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n", "t").unwrap()
+}
+
+#[derive(Clone, Debug)]
+enum Wire {
+    Enc(EncoderSample),
+    Pose(PoseSample),
+}
+
+fn f() -> impl Strategy<Value = f64> {
+    prop_oneof![4 => -5.0..5.0f64, 1 => proptest::num::f64::ANY, 1 => Just(f64::NAN), 1 => Just(f64::INFINITY), 1 => Just(1e300), 1 => Just(4.9e-324)]
+}
+
+/// Garbage relative to the current time: stamps around now, far past and future, seq anywhere.
+fn wire() -> impl Strategy<Value = (i64, Wire)> {
+    let stamp = prop_oneof![3 => -200i64..100, 1 => Just(i64::MIN / 2), 1 => Just(i64::MAX / 2)];
+    let seq = prop_oneof![3 => 0u64..10, 1 => any::<u64>()];
+    prop_oneof![
+        (
+            stamp.clone(),
+            seq.clone(),
+            prop_oneof![3 => Just(4u32), 1 => any::<u32>(), 1 => Just(0u32), 1 => Just(9u32)],
+            prop_oneof![4 => Just(0u32), 1 => any::<u32>()],
+            prop::array::uniform8(f())
+        )
+            .prop_map(|(d, seq, wheel_count, r, a)| (
+                d,
+                Wire::Enc(EncoderSample {
+                    stamp_ns: 0,
+                    seq,
+                    wheel_count,
+                    _reserved: r,
+                    position_rad: a
+                })
+            )),
+        (
+            stamp,
+            seq,
+            f(),
+            f(),
+            f(),
+            prop_oneof![3 => Just(0u32), 1 => Just(1u32), 1 => any::<u32>()],
+            prop_oneof![4 => Just(0u32), 1 => any::<u32>()]
+        )
+            .prop_map(|(d, seq, x, y, t, flags, r)| (
+                d,
+                Wire::Pose(PoseSample {
+                    stamp_ns: 0,
+                    seq,
+                    x_m: x,
+                    y_m: y,
+                    theta_rad: t,
+                    flags,
+                    _reserved: r
+                })
+            )),
+    ]
+}
+
+/// Clean driving straight ahead at 0.3 m/s, 100 Hz encoders, 10 Hz poses, one step.
+fn clean(e: &mut Engine, k: &mut u64, now: u64, t0: u64) {
+    *k += 1;
+    let t = (now - t0) as f64 * 1e-9;
+    let rate = 0.3 * std::f64::consts::FRAC_1_SQRT_2 / 0.1;
+    let mut a = [0.0; 8];
+    for (i, s) in [-1.0, 1.0, -1.0, 1.0].iter().enumerate() {
+        a[i] = s * rate * t;
+    }
+    e.on_encoder(
+        &EncoderSample {
+            stamp_ns: now,
+            seq: *k,
+            wheel_count: 4,
+            _reserved: 0,
+            position_rad: a,
+        },
+        now,
+    );
+    if *k % 10 == 0 {
+        e.on_pose(
+            &PoseSample {
+                stamp_ns: now,
+                seq: *k / 10,
+                x_m: 0.3 * t,
+                y_m: 0.0,
+                theta_rad: 0.0,
+                flags: 0,
+                _reserved: 0,
+            },
+            now,
+        );
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    #[test]
+    fn garbage_is_counted_never_ok_when_only_rejected_and_the_monitor_recovers(
+        burst in prop::collection::vec(wire(), 1..400),
+    ) {
+        let c = cfg();
+        let deadline = c.daemon.encoder_deadline_ns.max(c.daemon.pose_deadline_ns);
+        let mut e = Engine::new(c);
+        let t0 = 10_000 * MS;
+        let mut now = t0;
+        let mut k = 0;
+        for _ in 0..200 {
+            now += 10 * MS;
+            clean(&mut e, &mut k, now, t0);
+        }
+        prop_assert_eq!(e.snapshot(now).state, state::OK);
+        let (mut enc_fed, mut pose_fed) = (200u64, 20u64);
+        // The burst: 1 ms apart, nothing clean.
+        let mut last_enc_ok = now;
+        let mut last_pose_ok = now;
+        for (delta, w) in &burst {
+            now += MS;
+            let stamp = (now as i64).saturating_add(delta.saturating_mul(MS as i64)).max(0) as u64;
+            let before = e.status(now, MS).counters;
+            match w {
+                Wire::Enc(s) => { enc_fed += 1; e.on_encoder(&EncoderSample { stamp_ns: stamp, ..*s }, now); }
+                Wire::Pose(p) => { pose_fed += 1; e.on_pose(&PoseSample { stamp_ns: stamp, ..*p }, now); }
+            }
+            let after = e.status(now, MS).counters;
+            if after[counter::ENCODER_ACCEPTED] > before[counter::ENCODER_ACCEPTED] { last_enc_ok = now; }
+            if after[counter::POSE_ACCEPTED] > before[counter::POSE_ACCEPTED] { last_pose_ok = now; }
+            let snap = e.snapshot(now);
+            if now - last_enc_ok.min(last_pose_ok) > deadline {
+                prop_assert_ne!(snap.state, state::OK, "OK although an input sent only rejected samples past its deadline");
+            }
+        }
+        let st = e.status(now, MS);
+        prop_assert_eq!(st.counters[counter::ENCODER_ACCEPTED] + st.counters[counter::ENCODER_REJECTED], enc_fed);
+        prop_assert_eq!(st.counters[counter::POSE_ACCEPTED] + st.counters[counter::POSE_REJECTED], pose_fed);
+        // The garbage stops. Clean data flows again; what the garbage did (a jump the monitor read as
+        // a lost localization is a fault, rightly) is released by a reset, and then it is OK.
+        for _ in 0..100 {
+            now += 10 * MS;
+            clean(&mut e, &mut k, now, t0);
+        }
+        e.on_reset(&faultmon::contract::ResetRequest { stamp_ns: now, seq: 1 }, now);
+        for _ in 0..200 {
+            now += 10 * MS;
+            clean(&mut e, &mut k, now, t0);
+        }
+        prop_assert_eq!(e.snapshot(now).state, state::OK, "{:?}", e.status(now, MS).counters);
+    }
+}
