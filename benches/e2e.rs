@@ -206,6 +206,7 @@ fn us(ns: u64) -> f64 {
 
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
+    let only_scale = std::env::args().any(|a| a == "--throughput-only");
     let o = if quick {
         Opts {
             samples: 2_000,
@@ -242,123 +243,125 @@ fn main() {
     let period = (1e9 / o.rate) as u64;
     let mut rows: Vec<String> = Vec::new();
 
-    // 1. Baseline hop.
-    let (_p, mut lines) = peer(&cfg_s, "hop", "bench/hop", o.samples);
-    let hop: Sender<Hop64> =
-        Sender::open(&node, "bench/hop", None, HOP_LIMITS, false).expect("hop sender");
-    for _ in 0..200 {
-        let _ = hop.send(Hop64 {
-            stamp_ns: 0,
-            seq: 0,
-            pad: [0; 6],
-        });
-        std::thread::sleep(Duration::from_millis(1));
-    }
-    let t0 = monotonic_ns();
-    for k in 0..o.samples as u64 + 100 {
-        pace(t0, k, period);
-        let _ = hop.send(Hop64 {
-            stamp_ns: monotonic_ns(),
-            seq: k,
-            pad: [0; 6],
-        });
-    }
-    let base = latency_line(&mut lines);
-    drop(hop);
-
-    // 2. Product path.
-    let daemon = start_daemon(&cfg_s);
-    let (_q, mut lines) = peer(&cfg_s, "safety", &cfg.daemon.safety_service, o.samples);
-    let mut inputs = Inputs::new(&node, &cfg);
-    let pose_every = 10;
-    let t0 = monotonic_ns();
-    for k in 0..(o.samples as u64 * 11 / 10) + 200 {
-        pace(t0, k, period);
-        inputs.send(pose_every);
-    }
-    let prod = latency_line(&mut lines);
-    drop(inputs);
-    drop(daemon);
-
-    let fmt = |name: &str, v: &[u64; 5]| {
-        format!(
-            "| {name} | {} | {:.1} | {:.1} | {:.1} | {:.1} |",
-            v[0],
-            us(v[1]),
-            us(v[2]),
-            us(v[3]),
-            us(v[4])
-        )
-    };
-    rows.push(format!("latency, one way, µs, {:.0} Hz inputs:\n\n| path | samples | p50 | p99 | p99.9 | max |\n|---|---|---|---|---|---|", o.rate));
-    rows.push(fmt(
-        "baseline: raw iceoryx2 hop + notify → WaitSet, 64 B",
-        &base,
-    ));
-    rows.push(fmt("product: publisher → faultmon run → consumer", &prod));
-    let r50 = prod[1] as f64 / (2.0 * base[1] as f64).max(1.0);
-    let r99 = prod[2] as f64 / (2.0 * base[2] as f64).max(1.0);
-    rows.push(format!(
-        "\nproduct / (2 × baseline): p50 {r50:.2} (target ≤ 1.5), p99 {r99:.2} (target ≤ 2.0)"
-    ));
-
-    // 3. Core cost (in process, same drive shape).
-    let mut m = faultmon::monitor::Monitor::new(&cfg);
-    let n_core = 200_000u64;
-    let mut sink = |_: &faultmon::monitor::Verdict| {};
-    let t = Instant::now();
-    for k in 1..=n_core {
-        let (a, x) = straight(k as f64 * 0.01);
-        let _ = m.push_encoder(
-            &faultmon::align::EncoderSample {
-                stamp_ns: k * 10_000_000,
-                seq: k,
-                position_rad: &a[..4],
-            },
-            &mut sink,
-        );
-        if k % 10 == 0 {
-            let p = faultmon::align::PoseSample {
-                stamp_ns: k * 10_000_000,
-                seq: k / 10,
-                x_m: x,
-                y_m: 0.0,
-                theta_rad: 0.0,
-                discontinuity: false,
-            };
-            let _ = m.push_pose(&p, &mut sink);
+    if !only_scale {
+        // 1. Baseline hop.
+        let (_p, mut lines) = peer(&cfg_s, "hop", "bench/hop", o.samples);
+        let hop: Sender<Hop64> =
+            Sender::open(&node, "bench/hop", None, HOP_LIMITS, false).expect("hop sender");
+        for _ in 0..200 {
+            let _ = hop.send(Hop64 {
+                stamp_ns: 0,
+                seq: 0,
+                pad: [0; 6],
+            });
+            std::thread::sleep(Duration::from_millis(1));
         }
-    }
-    let ns = t.elapsed().as_nanos() as f64 / (n_core + n_core / 10) as f64;
-    rows.push(format!(
+        let t0 = monotonic_ns();
+        for k in 0..o.samples as u64 + 100 {
+            pace(t0, k, period);
+            let _ = hop.send(Hop64 {
+                stamp_ns: monotonic_ns(),
+                seq: k,
+                pad: [0; 6],
+            });
+        }
+        let base = latency_line(&mut lines);
+        drop(hop);
+
+        // 2. Product path.
+        let daemon = start_daemon(&cfg_s);
+        let (_q, mut lines) = peer(&cfg_s, "safety", &cfg.daemon.safety_service, o.samples);
+        let mut inputs = Inputs::new(&node, &cfg);
+        let pose_every = 10;
+        let t0 = monotonic_ns();
+        for k in 0..(o.samples as u64 * 11 / 10) + 200 {
+            pace(t0, k, period);
+            inputs.send(pose_every);
+        }
+        let prod = latency_line(&mut lines);
+        drop(inputs);
+        drop(daemon);
+
+        let fmt = |name: &str, v: &[u64; 5]| {
+            format!(
+                "| {name} | {} | {:.1} | {:.1} | {:.1} | {:.1} |",
+                v[0],
+                us(v[1]),
+                us(v[2]),
+                us(v[3]),
+                us(v[4])
+            )
+        };
+        rows.push(format!("latency, one way, µs, {:.0} Hz inputs:\n\n| path | samples | p50 | p99 | p99.9 | max |\n|---|---|---|---|---|---|", o.rate));
+        rows.push(fmt(
+            "baseline: raw iceoryx2 hop + notify → WaitSet, 64 B",
+            &base,
+        ));
+        rows.push(fmt("product: publisher → faultmon run → consumer", &prod));
+        let r50 = prod[1] as f64 / (2.0 * base[1] as f64).max(1.0);
+        let r99 = prod[2] as f64 / (2.0 * base[2] as f64).max(1.0);
+        rows.push(format!(
+            "\nproduct / (2 × baseline): p50 {r50:.2} (target ≤ 1.5), p99 {r99:.2} (target ≤ 2.0)"
+        ));
+
+        // 3. Core cost (in process, same drive shape).
+        let mut m = faultmon::monitor::Monitor::new(&cfg);
+        let n_core = 200_000u64;
+        let mut sink = |_: &faultmon::monitor::Verdict| {};
+        let t = Instant::now();
+        for k in 1..=n_core {
+            let (a, x) = straight(k as f64 * 0.01);
+            let _ = m.push_encoder(
+                &faultmon::align::EncoderSample {
+                    stamp_ns: k * 10_000_000,
+                    seq: k,
+                    position_rad: &a[..4],
+                },
+                &mut sink,
+            );
+            if k % 10 == 0 {
+                let p = faultmon::align::PoseSample {
+                    stamp_ns: k * 10_000_000,
+                    seq: k / 10,
+                    x_m: x,
+                    y_m: 0.0,
+                    theta_rad: 0.0,
+                    discontinuity: false,
+                };
+                let _ = m.push_pose(&p, &mut sink);
+            }
+        }
+        let ns = t.elapsed().as_nanos() as f64 / (n_core + n_core / 10) as f64;
+        rows.push(format!(
         "\ncore cost: {ns:.0} ns per input sample (alignment + all four detectors; target ≤ 200)"
     ));
 
-    // 4. Idle cost at 100 Hz / 20 Hz.
-    let daemon = start_daemon(&cfg_s);
-    let pid = daemon.0.id();
-    let mut inputs = Inputs::new(&node, &cfg);
-    let ticks0 = proc_cpu_ticks(pid);
-    let rss0 = rss_kib(pid);
-    let t0 = monotonic_ns();
-    let steps = (o.idle_s * 100.0) as u64;
-    for k in 0..steps {
-        pace(t0, k, 10_000_000);
-        inputs.send(5);
-    }
-    let cpu = (proc_cpu_ticks(pid) - ticks0) as f64
-        / rustix::param::clock_ticks_per_second() as f64
-        / o.idle_s;
-    let rss1 = rss_kib(pid);
-    rows.push(format!(
+        // 4. Idle cost at 100 Hz / 20 Hz.
+        let daemon = start_daemon(&cfg_s);
+        let pid = daemon.0.id();
+        let mut inputs = Inputs::new(&node, &cfg);
+        let ticks0 = proc_cpu_ticks(pid);
+        let rss0 = rss_kib(pid);
+        let t0 = monotonic_ns();
+        let steps = (o.idle_s * 100.0) as u64;
+        for k in 0..steps {
+            pace(t0, k, 10_000_000);
+            inputs.send(5);
+        }
+        let cpu = (proc_cpu_ticks(pid) - ticks0) as f64
+            / rustix::param::clock_ticks_per_second() as f64
+            / o.idle_s;
+        let rss1 = rss_kib(pid);
+        rows.push(format!(
         "idle: daemon CPU {:.2} % of one core at 100 Hz encoders / 20 Hz poses over {:.0} s (target ≤ 1 %); resident {} KiB at start, {} KiB after (target ≤ 16 MiB)",
         cpu * 100.0,
         o.idle_s,
         rss0,
         rss1
     ));
-    drop(inputs);
-    drop(daemon);
+        drop(inputs);
+        drop(daemon);
+    }
 
     // 5. Sustained throughput: the highest of these rates without loss.
     let mut best = 0.0;
@@ -368,6 +371,7 @@ fn main() {
         let mut status = faultmon::client::StatusClient::open(&cfg).expect("status");
         let mut inputs = Inputs::new(&node, &cfg);
         let per = (1e9 / rate) as u64;
+        let ticks0 = proc_cpu_ticks(pid);
         let t0 = monotonic_ns();
         let total = (rate * o.scale_s) as u64;
         let poses_every = (rate / 100.0) as u64;
@@ -379,7 +383,11 @@ fn main() {
             inputs.send(poses_every);
         }
         let sent = inputs.k;
-        let behind = (monotonic_ns() - t0) as f64 * 1e-9 > o.scale_s * 1.1;
+        let elapsed = (monotonic_ns() - t0) as f64 * 1e-9;
+        let behind = elapsed > o.scale_s * 1.1;
+        let cpu = (proc_cpu_ticks(pid) - ticks0) as f64
+            / rustix::param::clock_ticks_per_second() as f64
+            / elapsed;
         std::thread::sleep(Duration::from_millis(300));
         let st = std::iter::from_fn(|| status.latest().ok().flatten())
             .take(1)
@@ -394,9 +402,10 @@ fn main() {
         });
         let rss = rss_kib(pid);
         rows.push(format!(
-            "throughput {rate:>7.0}/s for {:.0} s: sent {sent}, accepted {acc}, lost {lost}{}; daemon resident {rss} KiB",
+            "throughput {rate:>7.0}/s for {:.0} s: sent {sent}, accepted {acc}, lost {lost}{}; daemon CPU {:.0} % of a core, resident {rss} KiB",
             o.scale_s,
-            if behind { " (publisher could not keep the rate)" } else { "" }
+            if behind { " (publisher could not keep the rate)" } else { "" },
+            cpu * 100.0
         ));
         drop(inputs);
         drop(daemon);

@@ -245,7 +245,10 @@ fn notify_ready_watchdog_from_the_loop_and_stopping() {
         "the safety state is there when READY=1 arrives"
     );
     collect(&sock, ready_at + Duration::from_millis(1500), &mut msgs);
-    assert!(msgs.iter().any(|(_, m)| m.starts_with("STATUS=STALE")), "the state before any input: {msgs:?}");
+    assert!(
+        msgs.iter().any(|(_, m)| m.starts_with("STATUS=STALE")),
+        "the state before any input: {msgs:?}"
+    );
     let pings = msgs
         .iter()
         .filter(|(t, m)| m == "WATCHDOG=1" && *t > ready_at + Duration::from_millis(250))
