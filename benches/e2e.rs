@@ -9,7 +9,8 @@
 //!    that takes it into account (`input_stamp_ns`);
 //! 3. core cost per sample, in process;
 //! 4. idle cost of the daemon at 100 Hz encoders / 20 Hz poses: CPU share from /proc, resident memory;
-//! 5. the highest encoder rate sustained without loss (seq gaps counted by the daemon), and the
+//! 5. the highest encoder rate sustained without loss (seq gaps counted by the daemon; the
+//!    daemon's `input_buffer` is 65536 here, `FAULTMON_BENCH_BUFFER` overrides it), and the
 //!    core's resident memory after 10 thousand and 10 million observations.
 
 use faultmon::benchpeer::{Hop64, HOP_LIMITS};
@@ -230,9 +231,10 @@ fn main() {
     std::fs::write(
         &cfg_path,
         format!(
-            "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n[daemon]\niceoryx2_root_path = \"{}/iox2/\"\niceoryx2_prefix = \"fmbench{}_\"\ninput_buffer = 4096\n",
+            "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n[daemon]\niceoryx2_root_path = \"{}/iox2/\"\niceoryx2_prefix = \"fmbench{}_\"\ninput_buffer = {}\n",
             dir.display(),
-            std::process::id()
+            std::process::id(),
+            std::env::var("FAULTMON_BENCH_BUFFER").ok().and_then(|v| v.parse::<usize>().ok()).unwrap_or(65536)
         ),
     )
     .expect("write config");
@@ -243,6 +245,7 @@ fn main() {
     let period = (1e9 / o.rate) as u64;
     let mut rows: Vec<String> = Vec::new();
 
+    let mut sink = |_: &faultmon::monitor::Verdict| {};
     if !only_scale {
         // 1. Baseline hop.
         let (_p, mut lines) = peer(&cfg_s, "hop", "bench/hop", o.samples);
@@ -307,7 +310,6 @@ fn main() {
         // 3. Core cost (in process, same drive shape).
         let mut m = faultmon::monitor::Monitor::new(&cfg);
         let n_core = 200_000u64;
-        let mut sink = |_: &faultmon::monitor::Verdict| {};
         let t = Instant::now();
         for k in 1..=n_core {
             let (a, x) = straight(k as f64 * 0.01);
