@@ -83,6 +83,9 @@ pub enum Command {
         /// Simulated seconds per wall-clock second (the soak runs at 10).
         #[arg(long, default_value_t = 1.0)]
         time_scale: f64,
+        /// Publish this many interpolated encoder samples per simulated one (a consistent flood).
+        #[arg(long, default_value_t = 1)]
+        oversample: u32,
     },
     /// Print every safety-state transition (reference consumer).
     Watch {
@@ -293,6 +296,7 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             encoder_hz,
             pose_hz,
             time_scale,
+            oversample,
         } => {
             crate::logging::init();
             let cfg = load(&config)?;
@@ -330,6 +334,7 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
                 },
                 notify: !no_notify,
                 time_scale,
+                oversample,
             };
             tracing::info!(seed, faults = ?opts.faults, "simulated robot publishing");
             let r = mock::run(&cfg, &opts, &signals).map_err(|e| fail(EXIT_IPC, e))?;
@@ -962,7 +967,7 @@ fn soak(config: &Path, minutes: f64, speed: f64) -> Result<ExitCode, ExitCode> {
         st.counters[k::POSE_REJECTED]
     );
     println!("  false alarms        {faults}");
-    println!("  safety states       {n_states} taking a new input into account; max age of that input at receipt {:.2} ms (includes the simulated localization latency, {:.1} ms at this speed)", max_age as f64 * 1e-6, 80.0 / speed);
+    println!("  safety states       {n_states} taking a newer input into account; max latency from that input's stamp to receipt {:.2} ms", max_age as f64 * 1e-6);
     println!("  daemon memory       {rss_start} KiB after 2 s, {rss_end} KiB at the end");
     drop(daemon);
     let _ = std::fs::remove_dir_all(&dir);

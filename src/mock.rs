@@ -43,6 +43,9 @@ pub struct SimOptions {
     /// Simulated seconds per wall-clock second (1: real time; 10: the soak). Stamps are wall
     /// clock, so the daemon sees a robot whose every rate is this many times higher.
     pub time_scale: f64,
+    /// Publish this many encoder samples per simulated one, interpolated between them: a flood
+    /// of consistent data (the robot, its noise and the pose stream are unchanged).
+    pub oversample: u32,
 }
 
 /// What a run published.
@@ -158,6 +161,8 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
         SimEvent::Pose { .. } => pose_seq += 1,
     });
     let mut failure: Option<IpcError> = None;
+    // The previous encoder sample (wall stamp, angles), to interpolate an oversampled flood.
+    let mut last_enc: Option<(u64, [f64; crate::kinematics::MAX_WHEELS])> = None;
     while !signals.stop_requested() && failure.is_none() {
         let now = monotonic_ns();
         let until = end.map_or(now, |e| now.min(e));
@@ -167,24 +172,40 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
                     stamp_ns,
                     position_rad,
                 } => {
-                    enc_seq += 1;
-                    enc.as_ref().map(|s| {
+                    let k = opts.oversample.max(1);
+                    let (t1, a1) = (to_wall(*stamp_ns), *position_rad);
+                    let (t0, a0) = last_enc.unwrap_or((t1, a1));
+                    last_enc = Some((t1, a1));
+                    let steps = if t1 > t0 { k } else { 1 };
+                    let mut out = None;
+                    for j in 1..=steps {
+                        enc_seq += 1;
+                        let f = f64::from(j) / f64::from(steps);
                         let mut p = [0.0; MAX_WIRE_WHEELS];
-                        p[..n].copy_from_slice(&position_rad[..n]);
-                        report.encoders += 1;
-                        let v = EncoderSample {
-                            stamp_ns: *stamp_ns,
-                            seq: enc_seq,
-                            wheel_count: n as u32,
-                            _reserved: 0,
-                            position_rad: p,
-                        };
-                        if opts.notify {
-                            s.send(v)
-                        } else {
-                            s.send_silently(v)
+                        for i in 0..n {
+                            p[i] = a0[i] + (a1[i] - a0[i]) * f;
                         }
-                    })
+                        let stamp = t0 + ((t1 - t0) as f64 * f) as u64;
+                        if let Some(s) = enc.as_ref() {
+                            report.encoders += 1;
+                            let v = EncoderSample {
+                                stamp_ns: stamp,
+                                seq: enc_seq,
+                                wheel_count: n as u32,
+                                _reserved: 0,
+                                position_rad: p,
+                            };
+                            let r = if opts.notify {
+                                s.send(v)
+                            } else {
+                                s.send_silently(v)
+                            };
+                            if r.is_err() {
+                                out = Some(r);
+                            }
+                        }
+                    }
+                    out
                 }
                 SimEvent::Pose {
                     stamp_ns,

@@ -132,22 +132,27 @@ fn kills_restarts_floods_and_a_dying_consumer_never_let_the_robot_move_unsafely(
         "OK after both restarts"
     );
 
-    // The daemon killed at some moment, then restarted.
-    std::thread::sleep(Duration::from_millis(137));
-    let k = Instant::now();
-    dm.signal(Signal::KILL);
-    std::thread::sleep(Duration::from_millis(700));
-    drop(dm);
-    forbidden.push((
-        k + Duration::from_millis(100 + 50),
-        Instant::now(),
-        "daemon dead",
-    ));
-    dm = daemon(&d);
-    assert!(
-        wait_allowed(&reads, Duration::from_secs(5)),
-        "OK after the daemon's restart"
-    );
+    // The daemon killed at random moments (seeded by the pid, printed), each time restarted.
+    let mut rng = faultmon::sim::Rng::new(u64::from(std::process::id()));
+    for round in 0..3 {
+        let wait_ms = 50 + (rng.uniform() * 900.0) as u64;
+        eprintln!("daemon kill {round} after {wait_ms} ms of OK");
+        std::thread::sleep(Duration::from_millis(wait_ms));
+        let k = Instant::now();
+        dm.signal(Signal::KILL);
+        std::thread::sleep(Duration::from_millis(300 + (rng.uniform() * 500.0) as u64));
+        drop(dm);
+        forbidden.push((
+            k + Duration::from_millis(100 + 50),
+            Instant::now(),
+            "daemon dead",
+        ));
+        dm = daemon(&d);
+        assert!(
+            wait_allowed(&reads, Duration::from_secs(5)),
+            "OK after the daemon's restart {round}"
+        );
+    }
 
     // A consumer process that dies: the daemon serves on.
     let watcher = Proc::faultmon(
@@ -163,10 +168,10 @@ fn kills_restarts_floods_and_a_dying_consumer_never_let_the_robot_move_unsafely(
         "OK after a consumer died"
     );
 
-    // The encoder publisher floods at 100× its rate (10 kHz): still consistent, still fresh.
+    // The encoder publisher floods at 100× its rate (10 kHz, interpolated): still consistent, still fresh.
     drop(enc);
     let flood_start = Instant::now();
-    enc = sim(&d, "encoders", &epoch, &["--encoder-hz", "10000"]);
+    enc = sim(&d, "encoders", &epoch, &["--oversample", "100"]);
     std::thread::sleep(Duration::from_secs(3));
     let flood_end = Instant::now();
     assert!(
