@@ -591,26 +591,14 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
 
 /// One line for a state.
 pub fn describe(s: &SafetyState) -> String {
-    let mut bits = Vec::new();
-    for (b, n) in [
-        (cause::FAULT_X, "x"),
-        (cause::FAULT_Y, "y"),
-        (cause::FAULT_THETA, "theta"),
-        (cause::FAULT_WHEEL, "wheel"),
-        (cause::ENCODERS_STALE, "encoders-stale"),
-        (cause::POSE_STALE, "pose-stale"),
-        (cause::INVALID_INPUT, "invalid-input"),
-        (cause::RESET_ACK, "reset-ack"),
-        (cause::SHUTDOWN, "shutdown"),
-    ] {
-        if s.cause & b != 0 {
-            bits.push(n);
-        }
-    }
     format!(
         "{} cause=[{}] min_probability={:.3e} seq={}",
         state_name(s.state),
-        bits.join(","),
+        if s.cause == 0 {
+            String::new()
+        } else {
+            cause::names(s.cause, ",")
+        },
         s.min_probability,
         s.seq
     )

@@ -115,10 +115,13 @@ pub enum ResetOutcome {
     Unconfirmed,
 }
 
-/// Sends a reset request and waits until a SafetyState published after it carries the
-/// acknowledgement bit. A request is a fresh decision: the daemon ignores old or repeated ones.
+/// Sends a reset request and waits until the daemon confirms that it acted on *this* request:
+/// the status service names its stamp as the last reset accepted; the SafetyState published
+/// after it is returned. A request is a fresh decision: the daemon ignores old or repeated ones.
 pub fn request_reset(cfg: &Config, timeout: Duration) -> Result<ResetOutcome, IpcError> {
     let mut safety = SafetyClient::open(cfg, timeout)?;
+    let mut status = StatusClient::open(cfg)?;
+    let mut acted = false;
     let domain = shm::domain_config(&cfg.daemon)?;
     let node = shm::node(&domain, &format!("{}-reset", cfg.daemon.node_name))?;
     let sender: Sender<ResetRequest> =
@@ -138,8 +141,11 @@ pub fn request_reset(cfg: &Config, timeout: Duration) -> Result<ResetOutcome, Ip
             sender.send(req)?;
             sent_at = now;
         }
+        if let Some(st) = status.latest()? {
+            acted |= st.last_reset_stamp_ns == req.stamp_ns;
+        }
         if let Some(s) = safety.wait(Duration::from_millis(10))? {
-            if s.stamp_ns >= start && s.cause & crate::contract::cause::RESET_ACK != 0 {
+            if acted && s.stamp_ns >= start && s.cause & crate::contract::cause::RESET_ACK != 0 {
                 return Ok(ResetOutcome::Confirmed(s));
             }
         }

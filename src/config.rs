@@ -28,7 +28,7 @@ pub enum ConfigError {
     /// Not valid TOML, an unknown key, or a value of the wrong type.
     #[error("{origin}: {message}")]
     Syntax {
-        /// File name or "<string>".
+        /// File name, or the origin the caller named.
         origin: String,
         /// The parser's message (it names the key and the line).
         message: String,

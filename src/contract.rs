@@ -82,6 +82,33 @@ pub mod cause {
     pub const RESET_ACK: u32 = 1 << 7;
     /// The daemon is shutting down (the last publication before it exits).
     pub const SHUTDOWN: u32 = 1 << 8;
+
+    /// Every bit with its name, in bit order.
+    pub const NAMES: [(u32, &str); 9] = [
+        (FAULT_X, "x"),
+        (FAULT_Y, "y"),
+        (FAULT_THETA, "theta"),
+        (ENCODERS_STALE, "encoders-stale"),
+        (POSE_STALE, "pose-stale"),
+        (INVALID_INPUT, "invalid-input"),
+        (FAULT_WHEEL, "wheel"),
+        (RESET_ACK, "reset-ack"),
+        (SHUTDOWN, "shutdown"),
+    ];
+
+    /// The names of the bits set in `c`, joined by `sep` (`none` when empty).
+    pub fn names(c: u32, sep: &str) -> String {
+        let v: Vec<&str> = NAMES
+            .iter()
+            .filter(|(b, _)| c & b != 0)
+            .map(|(_, n)| *n)
+            .collect();
+        if v.is_empty() {
+            "none".into()
+        } else {
+            v.join(sep)
+        }
+    }
 }
 
 /// `"faultmon.SafetyState.v1"` on `faultmon/safety` (40 bytes).

@@ -51,27 +51,7 @@ pub struct Engine {
 }
 
 fn cause_names(c: u32) -> String {
-    const NAMES: [(u32, &str); 9] = [
-        (cause::FAULT_X, "x"),
-        (cause::FAULT_Y, "y"),
-        (cause::FAULT_THETA, "theta"),
-        (cause::FAULT_WHEEL, "wheel"),
-        (cause::ENCODERS_STALE, "encoders-stale"),
-        (cause::POSE_STALE, "pose-stale"),
-        (cause::INVALID_INPUT, "invalid-input"),
-        (cause::RESET_ACK, "reset-ack"),
-        (cause::SHUTDOWN, "shutdown"),
-    ];
-    let v: Vec<&str> = NAMES
-        .iter()
-        .filter(|(b, _)| c & b != 0)
-        .map(|(_, n)| *n)
-        .collect();
-    if v.is_empty() {
-        "none".into()
-    } else {
-        v.join("|")
-    }
+    cause::names(c, "|")
 }
 
 /// Name of a state value.
@@ -133,6 +113,23 @@ impl Engine {
         self.last_verdict = Some(*v);
     }
 
+    /// Runs one push into the core, taking the verdicts it yields: the first fault among them
+    /// (so that none is missed when a catch-up completes several intervals) and the newest.
+    fn feed(&mut self, push: impl FnOnce(&mut Monitor, &mut dyn FnMut(&Verdict)) -> bool) -> bool {
+        let mut fresh: Option<Verdict> = None;
+        let mut faulted: Option<Verdict> = None;
+        let ok = push(&mut self.monitor, &mut |v: &Verdict| {
+            if v.fault && faulted.is_none() {
+                faulted = Some(*v);
+            }
+            fresh = Some(*v);
+        });
+        for v in [faulted, fresh].into_iter().flatten() {
+            self.take_verdict(&v);
+        }
+        ok
+    }
+
     /// An encoder sample arrived at `now`.
     pub fn on_encoder(&mut self, s: &contract::EncoderSample, now: u64) {
         let n = s.wheel_count as usize;
@@ -145,21 +142,7 @@ impl Engine {
                 seq: s.seq,
                 position_rad: &s.position_rad[..n],
             };
-            let Engine { monitor, .. } = self;
-            let mut fresh: Option<Verdict> = None;
-            let mut faulted: Option<Verdict> = None;
-            let ok = monitor
-                .push_encoder(&core, &mut |v| {
-                    if v.fault && faulted.is_none() {
-                        faulted = Some(*v);
-                    }
-                    fresh = Some(*v);
-                })
-                .is_ok();
-            for v in [faulted, fresh].into_iter().flatten() {
-                self.take_verdict(&v);
-            }
-            ok
+            self.feed(|m, mut sink| m.push_encoder(&core, &mut sink).is_ok())
         };
         self.safety.on_sample(InputKind::Encoder, valid, now);
         self.last_input_stamp = s.stamp_ns;
@@ -182,21 +165,7 @@ impl Engine {
                 theta_rad: p.theta_rad,
                 discontinuity: p.flags & contract::POSE_FLAG_DISCONTINUITY != 0,
             };
-            let Engine { monitor, .. } = self;
-            let mut fresh: Option<Verdict> = None;
-            let mut faulted: Option<Verdict> = None;
-            let ok = monitor
-                .push_pose(&core, &mut |v| {
-                    if v.fault && faulted.is_none() {
-                        faulted = Some(*v);
-                    }
-                    fresh = Some(*v);
-                })
-                .is_ok();
-            for v in [faulted, fresh].into_iter().flatten() {
-                self.take_verdict(&v);
-            }
-            ok
+            self.feed(|m, mut sink| m.push_pose(&core, &mut sink).is_ok())
         };
         self.safety.on_sample(InputKind::Pose, valid, now);
         self.last_input_stamp = p.stamp_ns;

@@ -24,6 +24,20 @@
 //! [`config`] reads the TOML file in two stages (raw serde struct → validated [`config::Config`])
 //! and computes the least-squares inverse of the wheel Jacobian once.
 //!
+//! ## The daemon around the core
+//! ```text
+//!  robot/encoders ─┐   shm::Receiver    engine::Engine (pure)            shm::Sender
+//!  robot/pose ─────┼─► (iceoryx2, ──►  wire checks → Monitor ──►  ──► faultmon/safety (SafetyState)
+//!  faultmon/reset ─┘    WaitSet)        safety::SafetyMachine            faultmon/status (Status)
+//! ```
+//! [`daemon`] is the only place that waits, reads the clock ([`clock`]) and talks to iceoryx2
+//! ([`shm`]); [`engine`] and [`safety`] hold its logic with the time passed in, so the property
+//! tests and the fuzzer drive exactly what the daemon runs. [`contract`] is the wire format,
+//! [`client`] the motor controller's side, [`notify`] systemd's, [`signals`] the only code that
+//! sees a signal. Around them: [`sim`] and [`mock`] (a simulated robot and its publishers),
+//! [`recording`], [`replay`], [`experiment`], [`tune`], [`calibrate`] (evidence and tuning), and
+//! [`cli`] (a thin `main`).
+//!
 //! ## Using the core
 //! ```
 //! use faultmon::{align::{EncoderSample, PoseSample}, config::Config, monitor::Monitor};

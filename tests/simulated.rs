@@ -1,52 +1,14 @@
 //! The monitor on the simulated robot: normal driving stays quiet, injected faults are found.
 
 use crate::util::shipped_config;
-use faultmon::align::{EncoderSample, PoseSample};
 use faultmon::config::Config;
-use faultmon::monitor::{Monitor, Verdict};
-use faultmon::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
+use faultmon::monitor::Verdict;
+use faultmon::sim::{Fault, FaultKind};
 
-/// Runs `seconds` of simulation through the monitor; returns the verdicts.
+/// Runs `seconds` of simulation through the monitor (the experiment's own driver); returns the verdicts.
 pub fn run(cfg: &Config, seed: u64, faults: Vec<Fault>, seconds: f64) -> Vec<Verdict> {
-    let mut sim = Simulator::new(
-        cfg,
-        SimParams {
-            seed,
-            ..SimParams::default()
-        },
-        faults,
-        1_000_000_000,
-    );
-    let mut m = Monitor::new(cfg);
-    let n = sim.wheel_count();
     let mut out = Vec::new();
-    let (mut es, mut ps) = (0u64, 0u64);
-    sim.run_until(1_000_000_000 + (seconds * 1e9) as u64, &mut |e| match e {
-        SimEvent::Encoder {
-            stamp_ns,
-            position_rad,
-        } => {
-            es += 1;
-            let s = EncoderSample {
-                stamp_ns: *stamp_ns,
-                seq: es,
-                position_rad: &position_rad[..n],
-            };
-            m.push_encoder(&s, &mut |v| out.push(*v)).unwrap();
-        }
-        SimEvent::Pose { stamp_ns, pose, .. } => {
-            ps += 1;
-            let p = PoseSample {
-                stamp_ns: *stamp_ns,
-                seq: ps,
-                x_m: pose.x,
-                y_m: pose.y,
-                theta_rad: pose.theta,
-                discontinuity: false,
-            };
-            m.push_pose(&p, &mut |v| out.push(*v)).unwrap();
-        }
-    });
+    faultmon::experiment::simulate(cfg, seed, faults, seconds, &mut |v| out.push(*v));
     out
 }
 
