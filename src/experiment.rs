@@ -350,7 +350,7 @@ pub fn figure_svg(title: &str, series: &[Series<'_>]) -> String {
         );
     }
     let ticks: Vec<f64> = if ylog {
-        (-1..=(ymax.log10().ceil() as i32))
+        (-1..=(ymax.log10().floor() as i32))
             .map(|e| 10f64.powi(e))
             .collect()
     } else {
