@@ -25,7 +25,7 @@ fn the_per_sample_path_makes_no_allocation() {
     let mut e = Engine::new(cfg);
     let ms = 1_000_000u64;
     let rate = 0.3 * std::f64::consts::FRAC_1_SQRT_2 / 0.1;
-    let mut feed = |e: &mut Engine, k: u64| {
+    let feed = |e: &mut Engine, k: u64| {
         let now = 1_000 * ms + k * 10 * ms;
         let t = k as f64 * 0.01;
         let mut a = [0.0; 8];
