@@ -234,3 +234,49 @@ fn sigterm_stops_cleanly_and_leaves_no_files() {
     let left = d.leftovers();
     assert!(left.is_empty(), "left behind: {left:?}");
 }
+
+#[test]
+fn realtime_options_are_applied_or_refused_clearly() {
+    let _g = HangGuard::new("realtime", 60);
+    // Obtainable here (the tests run as root; elsewhere a warning is logged and the daemon runs).
+    let d = Domain::new(
+        "rt",
+        "",
+        "[realtime]\nlock_memory = true\npriority = 5\ncpu_affinity = [0]\n",
+    );
+    let dm = daemon(&d);
+    let mut c = client(&d);
+    wait_state(&mut c, 5 * SECOND, |_| true).expect("daemon up with real-time options");
+    dm.signal(Signal::TERM);
+    let (code, err) = dm.wait(10 * SECOND);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("monitor thread pinned"), "{err}");
+    assert!(
+        err.contains("memory locked") || err.contains("real-time option not obtained"),
+        "{err}"
+    );
+    assert!(
+        err.contains("runs SCHED_FIFO") || err.contains("realtime.priority 5: SCHED_FIFO refused"),
+        "{err}"
+    );
+    // A CPU that does not exist, required: the daemon refuses to run (exit 70), naming the option.
+    let d = Domain::new(
+        "rt2",
+        "",
+        "[realtime]\ncpu_affinity = [1000]\nrequired = true\n",
+    );
+    let (code, err) = daemon(&d).wait(10 * SECOND);
+    assert_eq!(code, Some(70), "{err}");
+    assert!(
+        err.contains("realtime.cpu_affinity") && err.contains("realtime.required"),
+        "{err}"
+    );
+    // Not required: a warning, and the daemon serves.
+    let d = Domain::new("rt3", "", "[realtime]\ncpu_affinity = [1000]\n");
+    let dm = daemon(&d);
+    let mut c = client(&d);
+    wait_state(&mut c, 5 * SECOND, |_| true).expect("daemon up despite the option");
+    dm.signal(Signal::TERM);
+    let (_, err) = dm.wait(10 * SECOND);
+    assert!(err.contains("real-time option not obtained"), "{err}");
+}
