@@ -86,6 +86,10 @@ pub enum Command {
         /// Publish this many interpolated encoder samples per simulated one (a consistent flood).
         #[arg(long, default_value_t = 1)]
         oversample: u32,
+        /// Instead of publishing, write `--duration` simulated seconds as a faultmon-CSV recording
+        /// into this directory (as fast as the machine goes; for `replay` and `tune`).
+        #[arg(long)]
+        record: Option<PathBuf>,
     },
     /// Print every safety-state transition (reference consumer).
     Watch {
@@ -297,6 +301,7 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             pose_hz,
             time_scale,
             oversample,
+            record,
         } => {
             crate::logging::init();
             let cfg = load(&config)?;
@@ -336,6 +341,13 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
                 time_scale,
                 oversample,
             };
+            if let Some(dir) = record {
+                let secs = duration.unwrap_or(3600.0);
+                let rec = mock::record(&cfg, &opts.params, &opts.faults, secs);
+                crate::recording::write_faultmon(&rec, &dir).map_err(|e| fail(73, format!("{}: {e}", dir.display())))?;
+                println!("recorded {secs} s: {} encoder samples, {} poses in {}", rec.encoders.len(), rec.poses.len(), dir.display());
+                return Ok(ExitCode::SUCCESS);
+            }
             tracing::info!(seed, faults = ?opts.faults, "simulated robot publishing");
             let r = mock::run(&cfg, &opts, &signals).map_err(|e| fail(EXIT_IPC, e))?;
             tracing::info!(

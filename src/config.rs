@@ -371,8 +371,8 @@ impl Default for RawWindow {
     fn default() -> Self {
         RawWindow {
             window_s: 5.0,
-            sum_std: [0.02, 0.02, 0.04],
-            p_thresh: [1e-6; 3],
+            sum_std: [0.0234, 0.0251, 0.0095],
+            p_thresh: [4.6e-6; 3],
         }
     }
 }
@@ -388,7 +388,7 @@ pub struct RawCusum {
 impl Default for RawCusum {
     fn default() -> Self {
         RawCusum {
-            threshold: [0.25, 0.25, 0.1],
+            threshold: [0.173, 0.167, 0.069],
         }
     }
 }
@@ -415,7 +415,7 @@ impl Default for RawWheelSpace {
             chunk_s: 1.0,
             window_chunks: 10,
             margin: 0.05,
-            z: 4.0,
+            z: 4.83,
             min_travel_m: 0.3,
         }
     }

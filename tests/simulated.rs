@@ -72,8 +72,10 @@ fn scaled_wheel_and_collision_are_detected() {
     }
 }
 
-/// The shipped thresholds keep a margin: over 2 simulated hours of normal driving the CUSUM stays
-/// below 75 % of its threshold and the wheel test's excess below 75 % of its z.
+/// The shipped thresholds keep a margin: over 2 simulated hours of normal driving (seeds the
+/// tuning did not see) the CUSUM stays below 90 % of its threshold and the wheel test's excess
+/// below 90 % of its z. (They were set for 0.01 false alarms per hour, so a 2 h maximum is
+/// expected within some tens of percent of them.)
 #[test]
 fn shipped_thresholds_keep_a_margin_on_normal_driving() {
     let cfg = shipped_config();
@@ -91,9 +93,9 @@ fn shipped_thresholds_keep_a_margin_on_normal_driving() {
     eprintln!("2 h normal: CUSUM max {max:?}, wheel z max {zmax:.2}");
     for d in 0..3 {
         assert!(
-            max[d] < 0.75 * cfg.detectors.cusum_threshold[d],
+            max[d] < 0.9 * cfg.detectors.cusum_threshold[d],
             "dim {d}: {max:?}"
         );
     }
-    assert!(zmax < 0.75 * cfg.detectors.wheel_z, "{zmax}");
+    assert!(zmax < 0.9 * cfg.detectors.wheel_z, "{zmax}");
 }
