@@ -344,8 +344,14 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             if let Some(dir) = record {
                 let secs = duration.unwrap_or(3600.0);
                 let rec = mock::record(&cfg, &opts.params, &opts.faults, secs);
-                crate::recording::write_faultmon(&rec, &dir).map_err(|e| fail(73, format!("{}: {e}", dir.display())))?;
-                println!("recorded {secs} s: {} encoder samples, {} poses in {}", rec.encoders.len(), rec.poses.len(), dir.display());
+                crate::recording::write_faultmon(&rec, &dir)
+                    .map_err(|e| fail(73, format!("{}: {e}", dir.display())))?;
+                println!(
+                    "recorded {secs} s: {} encoder samples, {} poses in {}",
+                    rec.encoders.len(),
+                    rec.poses.len(),
+                    dir.display()
+                );
                 return Ok(ExitCode::SUCCESS);
             }
             tracing::info!(seed, faults = ?opts.faults, "simulated robot publishing");

@@ -250,7 +250,12 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
 /// Records `seconds` of the simulated robot (simulated time, no shared memory, as fast as the
 /// machine goes) as a [`Recording`](crate::recording::Recording): `faultmon sim --record DIR`
 /// writes it as faultmon CSV, for `replay` and `tune`.
-pub fn record(cfg: &Config, params: &SimParams, faults: &[Fault], seconds: f64) -> crate::recording::Recording {
+pub fn record(
+    cfg: &Config,
+    params: &SimParams,
+    faults: &[Fault],
+    seconds: f64,
+) -> crate::recording::Recording {
     let start = 1_000_000_000;
     let mut sim = Simulator::new(cfg, params.clone(), faults.to_vec(), start);
     let n = sim.wheel_count();
@@ -263,12 +268,21 @@ pub fn record(cfg: &Config, params: &SimParams, faults: &[Fault], seconds: f64) 
         odom_twist: Vec::new(),
     };
     sim.run_until(start + (seconds * 1e9) as u64, &mut |e| match e {
-        SimEvent::Encoder { stamp_ns, position_rad } => {
+        SimEvent::Encoder {
+            stamp_ns,
+            position_rad,
+        } => {
             let mut a = [0.0; crate::kinematics::MAX_WHEELS];
             a[..n].copy_from_slice(&position_rad[..n]);
             rec.encoders.push((*stamp_ns, a));
         }
-        SimEvent::Pose { stamp_ns, publish_ns, pose } => rec.poses.push((*stamp_ns, *publish_ns, [pose.x, pose.y, pose.theta], 0)),
+        SimEvent::Pose {
+            stamp_ns,
+            publish_ns,
+            pose,
+        } => rec
+            .poses
+            .push((*stamp_ns, *publish_ns, [pose.x, pose.y, pose.theta], 0)),
     });
     rec
 }

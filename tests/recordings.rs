@@ -236,3 +236,58 @@ fn real_sessions_calibrate_stay_quiet_and_reveal_injected_faults() {
     let first = res.first_fault(onset).expect("stuck robot detected");
     assert!((first.observation.t1_ns - onset) as f64 * 1e-9 <= 1.5);
 }
+
+#[test]
+fn sim_records_a_recording_that_tune_and_replay_read() {
+    let dir = std::env::temp_dir().join(format!("faultmon-simrec-{}", std::process::id()));
+    let cfg_path = root().join("config/faultmon.toml");
+    let out = Command::new(bin())
+        .args([
+            "sim",
+            "--config",
+            cfg_path.to_str().unwrap(),
+            "--seed",
+            "9",
+            "--duration",
+            "120",
+            "--record",
+            dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rec = read_faultmon(&dir).unwrap();
+    assert_eq!(rec.encoders.len(), 12_000);
+    assert!(rec.poses.len() >= 1199);
+    // Normal driving: replayed with the shipped config, no fault; tune proposes a config that parses.
+    let r = replay(&crate::util::shipped_config(), &rec);
+    assert!(r.verdicts.iter().all(|v| !v.fault));
+    let out = Command::new(bin())
+        .args([
+            "tune",
+            "--config",
+            cfg_path.to_str().unwrap(),
+            "--data",
+            dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let section: String = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let proposed = format!("[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n{section}\n");
+    Config::from_toml(&proposed, "tuned").unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+}
