@@ -442,8 +442,8 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
                 let recs =
                     crate::replay::load_recordings(&real, &[], 0.0).map_err(|e| fail(66, e))?;
                 println!("\n### Real RB-Kairos sessions ({} sessions; onsets at 25 % and 50 %; config {})\n", recs.len(), real_config.display());
-                println!("| injected | trials | detected | median delay | slowest | right wheel named | wrong wheel named |");
-                println!("|---|---|---|---|---|---|---|");
+                println!("| injected | trials | detected | median delay | slowest | right wheel named | wrong wheel named | wheel travel to detection: median / slowest |");
+                println!("|---|---|---|---|---|---|---|---|");
                 for r in crate::experiment::real_injection_study(
                     &rcfg,
                     &recs,
@@ -451,7 +451,7 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
                     &[0.25, 0.5],
                 ) {
                     println!(
-                        "| {} | {} | {} ({:.0} %) | {:.1} s | {:.1} s | {} | {} |",
+                        "| {} | {} | {} ({:.0} %) | {:.1} s | {:.1} s | {} | {} | {:.2} m, {:.2} rad / {:.2} m, {:.2} rad |",
                         r.label,
                         r.trials,
                         r.detected,
@@ -459,7 +459,11 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
                         r.median_s,
                         r.max_s,
                         r.right_wheel,
-                        r.wrong_wheel
+                        r.wrong_wheel,
+                        r.median_travel.0,
+                        r.median_travel.1,
+                        r.slowest_travel.0,
+                        r.slowest_travel.1
                     );
                 }
                 let quiet = recs

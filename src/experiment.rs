@@ -222,6 +222,33 @@ pub struct RealRow {
     pub right_wheel: usize,
     /// Detections in which it named another wheel.
     pub wrong_wheel: usize,
+    /// Median of how far the wheels drove the robot between the onset and the detection: path
+    /// length (m) and rotation (rad). The evidence a fault leaves grows with the motion, not with
+    /// time, so a robot creeping at the onset is detected later in seconds but not in metres.
+    pub median_travel: (f64, f64),
+    /// The same for the slowest detection.
+    pub slowest_travel: (f64, f64),
+}
+
+/// Path length (m) and rotation (rad) that the wheels report between `t0_ns` and `t1_ns`:
+/// per-step least-squares body motion, summed in absolute value.
+pub fn wheel_travel(cfg: &Config, rec: &Recording, t0_ns: u64, t1_ns: u64) -> (f64, f64) {
+    let n = cfg.kinematics.wheel_count();
+    let (mut path, mut turn) = (0.0, 0.0);
+    for w in rec.encoders.windows(2) {
+        let ((ta, a), (tb, b)) = (&w[0], &w[1]);
+        if *ta < t0_ns || *tb > t1_ns {
+            continue;
+        }
+        let mut d = [0.0; crate::kinematics::MAX_WHEELS];
+        for i in 0..n {
+            d[i] = b[i] - a[i];
+        }
+        let m = cfg.kinematics.body_from_wheels(&d[..n]);
+        path += m[0].hypot(m[1]);
+        turn += m[2].abs();
+    }
+    (path, turn)
 }
 
 /// Injects each fault of `cases` into every session at each onset fraction; replays; tabulates.
@@ -243,10 +270,15 @@ pub fn real_injection_study(
     };
     let mut run = |label: String, trials: Vec<(Recording, Injection, Option<usize>)>| {
         let mut dets = Vec::new();
+        let mut travels = Vec::new();
         let (mut right, mut wrong) = (0, 0);
         for (rec, inj, wheel) in &trials {
             let r = replay(cfg, &inject(rec, inj));
             let d = detect(&r.verdicts, active, inj.onset_ns());
+            if let Some(delay) = d.delay_s {
+                let t1 = inj.onset_ns() + (delay * 1e9) as u64;
+                travels.push((delay, wheel_travel(cfg, rec, inj.onset_ns(), t1)));
+            }
             if d.delay_s.is_some() {
                 match (wheel, d.named_wheel) {
                     (Some(w), Some(named)) if *w == named => right += 1,
@@ -261,6 +293,22 @@ pub fn real_injection_study(
             .iter()
             .filter_map(|d| d.delay_s)
             .fold(f64::NAN, f64::max);
+        let median_of = |mut v: Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            match v.len() {
+                0 => f64::NAN,
+                l if l % 2 == 1 => v[l / 2],
+                l => 0.5 * (v[l / 2 - 1] + v[l / 2]),
+            }
+        };
+        let median_travel = (
+            median_of(travels.iter().map(|t| t.1 .0).collect()),
+            median_of(travels.iter().map(|t| t.1 .1).collect()),
+        );
+        let slowest_travel = travels
+            .iter()
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+            .map_or((f64::NAN, f64::NAN), |t| t.1);
         rows.push(RealRow {
             label,
             trials: trials.len(),
@@ -269,6 +317,8 @@ pub fn real_injection_study(
             max_s: max,
             right_wheel: right,
             wrong_wheel: wrong,
+            median_travel,
+            slowest_travel,
         });
     };
     for &e in eps {

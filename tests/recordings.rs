@@ -131,6 +131,49 @@ fn generated_recording_replays_to_the_known_verdicts() {
 }
 
 #[test]
+fn wheel_travel_to_detection_is_the_path_the_wheels_report() {
+    // 1 m straight ahead in 100 steps, then a full turn on the spot in 100 more: the travel
+    // column of the real-data table must read these back from the encoders alone.
+    let cfg = Config::from_file(&root().join("config/faultmon.toml")).unwrap();
+    let kin = &cfg.kinematics;
+    let n = kin.wheel_count();
+    let mut angles = [0.0; 8];
+    let mut rec = Recording {
+        name: "by hand".into(),
+        wheel_names: kin.names().to_vec(),
+        encoders: vec![(0, angles)],
+        wheel_rates: vec![],
+        poses: vec![],
+        odom_twist: vec![],
+    };
+    let step = |m: [f64; 3], angles: &mut [f64; 8]| {
+        let mut d = [0.0; 8];
+        kin.wheels_from_body(m, &mut d);
+        for i in 0..n {
+            angles[i] += d[i];
+        }
+    };
+    for k in 1..=200u64 {
+        let m = if k <= 100 {
+            [0.01, 0.0, 0.0]
+        } else {
+            [0.0, 0.0, std::f64::consts::TAU / 100.0]
+        };
+        step(m, &mut angles);
+        rec.encoders.push((k * 10_000_000, angles));
+    }
+    let ms = 1_000_000;
+    let (path, turn) = faultmon::experiment::wheel_travel(&cfg, &rec, 0, 1000 * ms);
+    assert!(
+        (path - 1.0).abs() < 1e-9 && turn.abs() < 1e-9,
+        "{path} {turn}"
+    );
+    let (path, turn) = faultmon::experiment::wheel_travel(&cfg, &rec, 500 * ms, 2000 * ms);
+    assert!((path - 0.5).abs() < 1e-9, "{path}");
+    assert!((turn - std::f64::consts::TAU).abs() < 1e-9, "{turn}");
+}
+
+#[test]
 fn a_short_experiment_runs_and_writes_the_figure() {
     let svg = std::env::temp_dir().join(format!("faultmon-fig-{}.svg", std::process::id()));
     let out = Command::new(bin())
