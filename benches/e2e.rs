@@ -7,6 +7,8 @@
 //! 2. product: this process publishes encoder and pose samples at that rate → `faultmon run` →
 //!    a consumer process; latency from a sample's publication to the receipt of the SafetyState
 //!    that takes it into account (`input_stamp_ns`);
+//!    then the same two rows in the daemon's busy-poll mode (`daemon.busy_poll = true`: the
+//!    daemon spins, the raw hop's receiver spins; the consumer stays in a WaitSet);
 //! 3. core cost per sample, in process;
 //! 4. idle cost of the daemon at 100 Hz encoders / 20 Hz poses: CPU share from /proc, resident memory;
 //! 5. the highest encoder rate sustained without loss (seq gaps counted by the daemon; the
@@ -205,6 +207,59 @@ fn us(ns: u64) -> f64 {
     ns as f64 / 1000.0
 }
 
+/// The raw hop: this process publishes 64-byte samples at `period`, a `bench-peer` in `mode`
+/// (`hop`: blocked in a WaitSet; `hop-busy`: spinning) stamps their arrival.
+fn measure_hop(
+    cfg_s: &str,
+    node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+    mode: &str,
+    service: &str,
+    o: &Opts,
+    period: u64,
+) -> [u64; 5] {
+    let (_p, mut lines) = peer(cfg_s, mode, service, o.samples);
+    let hop: Sender<Hop64> =
+        Sender::open(node, service, None, HOP_LIMITS, false).expect("hop sender");
+    for _ in 0..200 {
+        let _ = hop.send(Hop64 {
+            stamp_ns: 0,
+            seq: 0,
+            pad: [0; 6],
+        });
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let t0 = monotonic_ns();
+    for k in 0..o.samples as u64 + 100 {
+        pace(t0, k, period);
+        let _ = hop.send(Hop64 {
+            stamp_ns: monotonic_ns(),
+            seq: k,
+            pad: [0; 6],
+        });
+    }
+    latency_line(&mut lines)
+}
+
+/// The product path: this process publishes encoders at `period` (a pose every tenth) → a
+/// `faultmon run` with the config at `cfg_s` → a `bench-peer` consumer in a WaitSet.
+fn measure_product(
+    cfg_s: &str,
+    cfg: &Config,
+    node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+    o: &Opts,
+    period: u64,
+) -> [u64; 5] {
+    let _daemon = start_daemon(cfg_s);
+    let (_q, mut lines) = peer(cfg_s, "safety", &cfg.daemon.safety_service, o.samples);
+    let mut inputs = Inputs::new(node, cfg);
+    let t0 = monotonic_ns();
+    for k in 0..(o.samples as u64 * 11 / 10) + 200 {
+        pace(t0, k, period);
+        inputs.send(10);
+    }
+    latency_line(&mut lines)
+}
+
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let only_scale = std::env::args().any(|a| a == "--throughput-only");
@@ -228,17 +283,21 @@ fn main() {
     let dir = std::env::temp_dir().join(format!("faultmon-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let cfg_path = dir.join("faultmon.toml");
-    std::fs::write(
-        &cfg_path,
-        format!(
-            "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n[daemon]\niceoryx2_root_path = \"{}/iox2/\"\niceoryx2_prefix = \"fmbench{}_\"\ninput_buffer = {}\n",
-            dir.display(),
-            std::process::id(),
-            std::env::var("FAULTMON_BENCH_BUFFER").ok().and_then(|v| v.parse::<usize>().ok()).unwrap_or(65536)
-        ),
-    )
-    .expect("write config");
+    let cfg_busy_path = dir.join("faultmon-busy.toml");
+    for (path, busy) in [(&cfg_path, false), (&cfg_busy_path, true)] {
+        std::fs::write(
+            path,
+            format!(
+                "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n[daemon]\niceoryx2_root_path = \"{}/iox2/\"\niceoryx2_prefix = \"fmbench{}_\"\ninput_buffer = {}\nbusy_poll = {busy}\n",
+                dir.display(),
+                std::process::id(),
+                std::env::var("FAULTMON_BENCH_BUFFER").ok().and_then(|v| v.parse::<usize>().ok()).unwrap_or(65536)
+            ),
+        )
+        .expect("write config");
+    }
     let cfg_s = cfg_path.to_str().expect("utf-8 path").to_string();
+    let cfg_busy_s = cfg_busy_path.to_str().expect("utf-8 path").to_string();
     let cfg = Config::from_file(&cfg_path).expect("bench config");
     let domain = shm::domain_config(&cfg.daemon).expect("domain");
     let node = shm::node(&domain, "faultmon-bench").expect("node");
@@ -247,43 +306,11 @@ fn main() {
 
     let mut sink = |_: &faultmon::monitor::Verdict| {};
     if !only_scale {
-        // 1. Baseline hop.
-        let (_p, mut lines) = peer(&cfg_s, "hop", "bench/hop", o.samples);
-        let hop: Sender<Hop64> =
-            Sender::open(&node, "bench/hop", None, HOP_LIMITS, false).expect("hop sender");
-        for _ in 0..200 {
-            let _ = hop.send(Hop64 {
-                stamp_ns: 0,
-                seq: 0,
-                pad: [0; 6],
-            });
-            std::thread::sleep(Duration::from_millis(1));
-        }
-        let t0 = monotonic_ns();
-        for k in 0..o.samples as u64 + 100 {
-            pace(t0, k, period);
-            let _ = hop.send(Hop64 {
-                stamp_ns: monotonic_ns(),
-                seq: k,
-                pad: [0; 6],
-            });
-        }
-        let base = latency_line(&mut lines);
-        drop(hop);
-
-        // 2. Product path.
-        let daemon = start_daemon(&cfg_s);
-        let (_q, mut lines) = peer(&cfg_s, "safety", &cfg.daemon.safety_service, o.samples);
-        let mut inputs = Inputs::new(&node, &cfg);
-        let pose_every = 10;
-        let t0 = monotonic_ns();
-        for k in 0..(o.samples as u64 * 11 / 10) + 200 {
-            pace(t0, k, period);
-            inputs.send(pose_every);
-        }
-        let prod = latency_line(&mut lines);
-        drop(inputs);
-        drop(daemon);
+        // 1. Baseline hop; 2. product path — WaitSet wake-ups, then the busy-poll mode.
+        let base = measure_hop(&cfg_s, &node, "hop", "bench/hop", &o, period);
+        let prod = measure_product(&cfg_s, &cfg, &node, &o, period);
+        let base_busy = measure_hop(&cfg_s, &node, "hop-busy", "bench/hop-busy", &o, period);
+        let prod_busy = measure_product(&cfg_busy_s, &cfg, &node, &o, period);
 
         let fmt = |name: &str, v: &[u64; 5]| {
             format!(
@@ -301,10 +328,26 @@ fn main() {
             &base,
         ));
         rows.push(fmt("product: publisher → faultmon run → consumer", &prod));
-        let r50 = prod[1] as f64 / (2.0 * base[1] as f64).max(1.0);
-        let r99 = prod[2] as f64 / (2.0 * base[2] as f64).max(1.0);
+        rows.push(fmt(
+            "busy-poll baseline: raw iceoryx2 hop, receiver spinning, 64 B",
+            &base_busy,
+        ));
+        rows.push(fmt(
+            "busy-poll product: publisher → faultmon run (busy_poll) → consumer in a WaitSet",
+            &prod_busy,
+        ));
+        let ratio = |a: u64, b: u64| a as f64 / (b as f64).max(1.0);
         rows.push(format!(
-            "\nproduct / (2 × baseline): p50 {r50:.2} (target ≤ 1.5), p99 {r99:.2} (target ≤ 2.0)"
+            "\nproduct / (2 × baseline): p50 {:.2} (target ≤ 1.5), p99 {:.2} (target ≤ 2.0)",
+            ratio(prod[1], 2 * base[1]),
+            ratio(prod[2], 2 * base[2])
+        ));
+        rows.push(format!(
+            "busy-poll product / (busy hop + WaitSet hop), its ideal: p50 {:.2}, p99 {:.2}; busy-poll product / product: p50 {:.2}, p99 {:.2}",
+            ratio(prod_busy[1], base_busy[1] + base[1]),
+            ratio(prod_busy[2], base_busy[2] + base[2]),
+            ratio(prod_busy[1], prod[1]),
+            ratio(prod_busy[2], prod[2])
         ));
 
         // 3. Core cost (in process, same drive shape).

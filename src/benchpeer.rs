@@ -1,7 +1,8 @@
 //! The far end of the latency benchmark (`benches/e2e.rs`), run as `faultmon bench-peer`: a
 //! process blocked in a WaitSet on one service, stamping each arrival with CLOCK_MONOTONIC and
 //! printing latency percentiles when done. It measures either the raw iceoryx2 hop (a 64-byte
-//! payload whose first word is its send time) or the product path (SafetyStates, latency from
+//! payload whose first word is its send time; `hop-busy`: spinning instead of the WaitSet) or the
+//! product path (SafetyStates, latency from
 //! `input_stamp_ns`, each input counted once).
 
 use crate::clock::monotonic_ns;
@@ -85,6 +86,24 @@ pub fn run(
                     if s.stamp_ns != 0 {
                         lat.push(monotonic_ns().saturating_sub(s.stamp_ns));
                     }
+                }
+            }
+        }
+        "hop-busy" => {
+            // The busy-poll baseline: no WaitSet, the receiver spins on `receive`.
+            let rx: Receiver<Hop64> = Receiver::open(&node, service, None, HOP_LIMITS)?;
+            let mut spins = 0u32;
+            while lat.len() < count && monotonic_ns() < end {
+                match rx.receive()? {
+                    Some(s) if s.stamp_ns != 0 => {
+                        lat.push(monotonic_ns().saturating_sub(s.stamp_ns));
+                    }
+                    Some(_) => {}
+                    None => std::hint::spin_loop(),
+                }
+                spins = spins.wrapping_add(1);
+                if spins % 65_536 == 0 {
+                    rx.drain_events();
                 }
             }
         }

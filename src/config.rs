@@ -126,6 +126,9 @@ pub struct RawDaemon {
     pub heartbeat_ms: f64,
     /// Inputs are polled at least this often, for publishers that never notify (ms).
     pub poll_ms: f64,
+    /// Spin on the inputs instead of sleeping in the WaitSet: the wake-up of a sleeping thread
+    /// is most of the latency on a VM, so a dedicated core buys it back at 100 % of that core.
+    pub busy_poll: bool,
     /// The status service is published this often (ms).
     pub status_ms: f64,
     /// STALE latches until reset (otherwise it clears when fresh valid data flows again).
@@ -156,6 +159,7 @@ impl Default for RawDaemon {
             pose_deadline_ms: 500.0,
             heartbeat_ms: 20.0,
             poll_ms: 10.0,
+            busy_poll: false,
             status_ms: 100.0,
             stale_latches: false,
             max_future_ms: 50.0,
@@ -195,6 +199,8 @@ pub struct DaemonConfig {
     pub heartbeat_ns: u64,
     /// Poll interval (ns).
     pub poll_ns: u64,
+    /// See [`RawDaemon::busy_poll`].
+    pub busy_poll: bool,
     /// Status interval (ns).
     pub status_ns: u64,
     /// STALE latches until reset.
@@ -1013,6 +1019,7 @@ fn validate_daemon(d: &RawDaemon) -> Result<DaemonConfig, ConfigError> {
         pose_deadline_ns,
         heartbeat_ns,
         poll_ns,
+        busy_poll: d.busy_poll,
         status_ns: ms_to_ns("daemon.status_ms", d.status_ms, 60_000.0)?,
         stale_latches: d.stale_latches,
         max_future_ns: ms_to_ns("daemon.max_future_ms", d.max_future_ms, 60_000.0)?,

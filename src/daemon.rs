@@ -2,7 +2,8 @@
 //!
 //! One node; subscribers on the encoder and pose services and their listeners, a listener on
 //! the reset service, all attached to one WaitSet together with an interval (the poll interval,
-//! which also paces heartbeats and housekeeping). Each wake-up drains every input into the
+//! which also paces heartbeats and housekeeping) — or, with `daemon.busy_poll`, no WaitSet wait
+//! at all: the loop spins on the inputs. Each wake-up (or pass) drains every input into the
 //! [`Engine`], publishes a SafetyState when an input was processed, when the state changed, or
 //! when the heartbeat is due, and publishes the status service on its own interval.
 
@@ -92,6 +93,16 @@ struct Ports {
     reset: Receiver<ResetRequest>,
 }
 
+impl Ports {
+    /// Empties the input listeners: a listener that woke the WaitSet and is not drained wakes it
+    /// again at once.
+    fn drain_events(&self) {
+        self.encoders.drain_events();
+        self.pose.drain_events();
+        self.reset.drain_events();
+    }
+}
+
 fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Ports, IpcError> {
     let d = &cfg.daemon;
     // The safety service first: a second daemon fails here, before touching anything else.
@@ -167,6 +178,7 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         pose = %d.pose_service,
         safety = %d.safety_service,
         wheels = cfg.kinematics.wheel_count(),
+        busy_poll = d.busy_poll,
         dead_nodes_cleaned = dead,
         "faultmon started"
     );
@@ -211,14 +223,19 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
     let root_path = std::path::PathBuf::from(domain.global.root_path().to_string());
     let mut failure: Option<DaemonError> = None;
 
+    let busy = d.busy_poll;
     loop {
-        let woke = waitset.wait_and_process_once(|_| CallbackProgression::Continue);
-        if let Err(e) = woke {
-            return Err(internal("WaitSet wait", e));
+        if busy {
+            // Busy polling: every pass reads the inputs; the notifications that came with them
+            // are drained below, after the samples, to keep the listeners' queues short.
+            std::hint::spin_loop();
+        } else {
+            let woke = waitset.wait_and_process_once(|_| CallbackProgression::Continue);
+            if let Err(e) = woke {
+                return Err(internal("WaitSet wait", e));
+            }
+            ports.drain_events();
         }
-        ports.encoders.drain_events();
-        ports.pose.drain_events();
-        ports.reset.drain_events();
         if signals.stop_requested() {
             break;
         }
@@ -239,6 +256,9 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
             engine.on_reset(&r, now);
             inputs += 1;
         }
+        if busy && inputs > 0 {
+            ports.drain_events();
+        }
         let heartbeat_due = now.saturating_sub(last_publish) >= engine.config().daemon.heartbeat_ns;
         if inputs > 0 || heartbeat_due || engine.changed(now) {
             last_state = engine.safety_state(now);
@@ -249,6 +269,10 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         if now.saturating_sub(last_status) >= status_ns {
             ports.status.send(engine.status(now, now - last_status))?;
             last_status = now;
+            if busy {
+                // Notifications without a sample (a publisher that notifies twice) pile up too.
+                ports.drain_events();
+            }
             if engine.any_stale(now) {
                 // A silent input may be a crashed publisher: free its slot so its restart connects.
                 node.try_cleanup_dead_nodes();

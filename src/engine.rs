@@ -383,7 +383,7 @@ impl Engine {
     /// the first key that needs a restart and keeps the old config.
     pub fn reload(&mut self, new: Config) -> Result<(), String> {
         let (o, n) = (&self.cfg.daemon, &new.daemon);
-        let restart_keys: [(&str, bool); 12] = [
+        let restart_keys: [(&str, bool); 13] = [
             (
                 "daemon.iceoryx2_config",
                 o.iceoryx2_config != n.iceoryx2_config,
@@ -413,6 +413,7 @@ impl Engine {
             ),
             ("daemon.heartbeat_ms", o.heartbeat_ns != n.heartbeat_ns),
             ("daemon.poll_ms", o.poll_ns != n.poll_ns),
+            ("daemon.busy_poll", o.busy_poll != n.busy_poll),
             ("daemon.input_buffer", o.input_buffer != n.input_buffer),
         ];
         let refused = restart_keys

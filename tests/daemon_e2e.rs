@@ -280,3 +280,49 @@ fn realtime_options_are_applied_or_refused_clearly() {
     let (_, err) = dm.wait(10 * SECOND);
     assert!(err.contains("real-time option not obtained"), "{err}");
 }
+
+#[test]
+fn busy_poll_mode_detects_goes_stale_and_stops_on_sigterm() {
+    let _g = HangGuard::new("busy_poll", 90);
+    let d = Domain::new("busy", "busy_poll = true", "");
+    let dm = daemon(&d);
+    let epoch = monotonic_ns().to_string();
+    let _enc = sim(
+        &d,
+        &[
+            "--streams",
+            "encoders",
+            "--epoch-ns",
+            &epoch,
+            "--fault",
+            "scale:1:-0.3@4",
+        ],
+    );
+    let pose = sim(&d, &["--streams", "pose", "--epoch-ns", &epoch]);
+    let mut c = client(&d);
+    wait_state(&mut c, 5 * SECOND, |s| s.state == state::OK).expect("OK while spinning");
+    wait_state(&mut c, 25 * SECOND, |s| s.state == state::FAULT).expect("ε = −0.3 detected");
+    // Staleness is checked on every pass: the pose publisher's death adds its cause bit to the
+    // latched FAULT.
+    pose.signal(Signal::KILL);
+    let stale = wait_state(&mut c, 3 * SECOND, |s| s.cause & cause::POSE_STALE != 0)
+        .expect("pose staleness seen in busy-poll mode");
+    assert_eq!(stale.state, state::FAULT, "the fault stays latched");
+    drop(c);
+    dm.signal(Signal::TERM);
+    let (code, err) = dm.wait(10 * SECOND);
+    assert_eq!(code, Some(0), "{err}");
+    // The log may be coloured on a terminal: compare without the escape sequences.
+    let mut plain = String::new();
+    let mut esc = false;
+    for ch in err.chars() {
+        match (esc, ch) {
+            (false, '\u{1b}') => esc = true,
+            (true, 'm') => esc = false,
+            (false, _) => plain.push(ch),
+            _ => {}
+        }
+    }
+    assert!(plain.contains("busy_poll=true"), "{plain}");
+    assert!(plain.contains("faultmon stopping"), "{plain}");
+}
