@@ -34,7 +34,7 @@
 use crate::config::AlignmentConfig;
 use crate::kinematics::{Kinematics, MAX_WHEELS};
 use crate::ring::Ring;
-use crate::se2::{wrap_angle, Se2};
+use crate::se2::{wrap_angle, Chain, Se2};
 use thiserror::Error;
 
 /// One encoder reading: cumulative wheel angles at a time.
@@ -176,7 +176,7 @@ pub struct Observation {
 struct EncEntry {
     stamp: u64,
     angles: [f64; MAX_WHEELS],
-    odom: Se2,
+    odom: Chain,
     /// Steps longer than the gap limit up to and including this sample's step.
     gaps: u64,
     /// This sample's step (from the previous sample) is longer than the gap limit.
@@ -186,7 +186,7 @@ struct EncEntry {
 const EMPTY_ENTRY: EncEntry = EncEntry {
     stamp: 0,
     angles: [0.0; MAX_WHEELS],
-    odom: Se2::IDENTITY,
+    odom: Chain::IDENTITY,
     gaps: 0,
     step_is_gap: false,
 };
@@ -377,7 +377,7 @@ impl Aligner {
                 EncEntry {
                     stamp: s.stamp_ns,
                     angles,
-                    odom: prev.odom.compose(&Se2::exp(m[0], m[1], m[2])),
+                    odom: prev.odom.then_exp(m[0], m[1], m[2]),
                     gaps: prev.gaps + u64::from(step_is_gap),
                     step_is_gap,
                 }
@@ -527,7 +527,7 @@ impl Aligner {
             // Exactly on a sample, or at the newest one (the caller has checked coverage).
             return (a.stamp == t).then_some(EncPoint {
                 angles: a.angles,
-                odom: a.odom,
+                odom: a.odom.pose(),
                 gaps: a.gaps,
                 in_gap: false,
             });
@@ -544,7 +544,7 @@ impl Aligner {
         let m = self.kin.body_from_wheels(&d[..n]);
         Some(EncPoint {
             angles,
-            odom: a.odom.compose(&Se2::exp(m[0], m[1], m[2])),
+            odom: a.odom.then_exp(m[0], m[1], m[2]).pose(),
             gaps: a.gaps,
             in_gap: b.step_is_gap,
         })

@@ -90,13 +90,7 @@ impl Se2 {
     /// An encoder step is a constant-velocity arc, not a straight line; over a long step (lost
     /// samples) the difference is what keeps the composed motion honest.
     pub fn exp(dx: f64, dy: f64, dtheta: f64) -> Se2 {
-        let (a, b) = if dtheta.abs() < 1e-6 {
-            // Taylor series of sin(θ)/θ and (1 − cos θ)/θ.
-            let t2 = dtheta * dtheta;
-            (1.0 - t2 / 6.0, dtheta / 2.0 - dtheta * t2 / 24.0)
-        } else {
-            (dtheta.sin() / dtheta, (1.0 - dtheta.cos()) / dtheta)
-        };
+        let (a, b) = sinc_cosc(dtheta);
         Se2 {
             x: a * dx - b * dy,
             y: b * dx + a * dy,
@@ -108,12 +102,7 @@ impl Se2 {
     /// (the SE(2) logarithm): what the wheels roll along when the motion is an arc.
     pub fn log(&self) -> [f64; 3] {
         let t = self.theta;
-        let (a, b) = if t.abs() < 1e-6 {
-            let t2 = t * t;
-            (1.0 - t2 / 6.0, t / 2.0 - t * t2 / 24.0)
-        } else {
-            (t.sin() / t, (1.0 - t.cos()) / t)
-        };
+        let (a, b) = sinc_cosc(t);
         let det = a * a + b * b;
         [
             (a * self.x + b * self.y) / det,
@@ -133,9 +122,136 @@ impl Se2 {
     }
 }
 
+/// A pose that carries its heading's cosine and sine, for integrating odometry: each encoder
+/// step composes one small arc onto it, and rotating (cos, sin) by the step's own rotation
+/// (which [`sinc_cosc`] gives for free) replaces the `sin_cos` of the accumulated heading that
+/// [`Se2::compose`] would need per sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Chain {
+    pose: Se2,
+    cos: f64,
+    sin: f64,
+}
+
+impl Chain {
+    /// The origin.
+    pub const IDENTITY: Chain = Chain {
+        pose: Se2::IDENTITY,
+        cos: 1.0,
+        sin: 0.0,
+    };
+
+    /// The pose reached.
+    pub fn pose(&self) -> Se2 {
+        self.pose
+    }
+
+    /// This pose followed by the constant-twist step `(dx, dy, dθ)`: `self ∘ exp(dx, dy, dθ)`.
+    pub fn then_exp(&self, dx: f64, dy: f64, dtheta: f64) -> Chain {
+        let (a, b) = sinc_cosc(dtheta);
+        let (sx, sy) = (a * dx - b * dy, b * dx + a * dy);
+        let (cd, sd) = (1.0 - b * dtheta, a * dtheta);
+        let (c, s) = (self.cos, self.sin);
+        let (nc, ns) = (c * cd - s * sd, s * cd + c * sd);
+        // One Newton step towards |(cos, sin)| = 1 keeps the rounding of a billion steps from
+        // accumulating into the length; the angle's own rounding walks by ~1e-16 per step.
+        let k = 1.5 - 0.5 * (nc * nc + ns * ns);
+        Chain {
+            pose: Se2 {
+                x: self.pose.x + c * sx - s * sy,
+                y: self.pose.y + s * sx + c * sy,
+                theta: wrap_angle(self.pose.theta + dtheta),
+            },
+            cos: nc * k,
+            sin: ns * k,
+        }
+    }
+}
+
+/// `(sin θ / θ, (1 − cos θ) / θ)`. An encoder step turns by a few milliradians, where the
+/// truncated Taylor series is exact to the last bit and costs a fraction of a libm `sin_cos`
+/// (the hottest call of the per-sample path); larger angles take libm.
+#[inline]
+fn sinc_cosc(t: f64) -> (f64, f64) {
+    if t.abs() < 0.1 {
+        // Coefficients ±1/(2k+1)! and ±1/(2k+2)!; next terms θ¹²/13! and θ¹³/14!, below 2e-22
+        // for |θ| < 0.1. Multiplications only: a chain of divisions costs as much as libm.
+        const S: [f64; 6] = [
+            1.0,
+            -1.0 / 6.0,
+            1.0 / 120.0,
+            -1.0 / 5040.0,
+            1.0 / 362_880.0,
+            -1.0 / 39_916_800.0,
+        ];
+        const C: [f64; 6] = [
+            1.0 / 2.0,
+            -1.0 / 24.0,
+            1.0 / 720.0,
+            -1.0 / 40_320.0,
+            1.0 / 3_628_800.0,
+            -1.0 / 479_001_600.0,
+        ];
+        let t2 = t * t;
+        let a = S[0] + t2 * (S[1] + t2 * (S[2] + t2 * (S[3] + t2 * (S[4] + t2 * S[5]))));
+        let b = t * (C[0] + t2 * (C[1] + t2 * (C[2] + t2 * (C[3] + t2 * (C[4] + t2 * C[5])))));
+        (a, b)
+    } else {
+        let (s, c) = t.sin_cos();
+        (s / t, (1.0 - c) / t)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn chain_agrees_with_compose_over_a_long_drive() {
+        let (mut chain, mut pose) = (Chain::IDENTITY, Se2::IDENTITY);
+        for k in 0..1_000_000u32 {
+            let f = f64::from(k) * 1e-4;
+            let (dx, dy, dt) = (
+                0.005 * f.cos(),
+                0.002 * f.sin(),
+                0.004 * (0.7 * f).sin() + 1e-3,
+            );
+            chain = chain.then_exp(dx, dy, dt);
+            pose = pose.compose(&Se2::exp(dx, dy, dt));
+        }
+        let p = chain.pose();
+        assert!(
+            (p.x - pose.x).abs() < 1e-8 && (p.y - pose.y).abs() < 1e-8,
+            "{p:?} {pose:?}"
+        );
+        assert!(wrap_angle(p.theta - pose.theta).abs() < 1e-9);
+        let (s, c) = p.theta.sin_cos();
+        assert!((chain.cos - c).abs() < 1e-9 && (chain.sin - s).abs() < 1e-9);
+    }
+
+    #[test]
+    fn series_matches_libm_where_it_is_used() {
+        for k in -1000..=1000 {
+            let t = k as f64 * 0.0999e-3 * if k % 7 == 0 { 1e-3 } else { 1.0 };
+            let (a, b) = sinc_cosc(t);
+            let (ea, eb) = if t == 0.0 {
+                (1.0, 0.0)
+            } else {
+                (t.sin() / t, (1.0 - t.cos()) / t)
+            };
+            assert!((a - ea).abs() <= 4.5e-16, "{t}: {a} {ea}");
+            // libm's 1 − cos θ loses digits to cancellation; compare with the exact half-angle form.
+            let exact_b = if t == 0.0 {
+                0.0
+            } else {
+                2.0 * (t / 2.0).sin().powi(2) / t
+            };
+            assert!(
+                (b - exact_b).abs() <= 8.9e-16 * exact_b.abs().max(1e-300) + 1e-300,
+                "{t}: {b} {exact_b} {eb}"
+            );
+        }
+    }
 
     fn close(a: &Se2, b: &Se2) -> bool {
         (a.x - b.x).abs() < 1e-12
