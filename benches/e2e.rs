@@ -64,6 +64,9 @@ fn peer(
             service,
             "--count",
             &count.to_string(),
+            // Samples that never arrive must not hold the run: the expected time and a margin.
+            "--timeout-s",
+            &(count as f64 / 1000.0 * 1.5 + 20.0).to_string(),
         ])
         .env("FAULTMON_DIE_WITH_PARENT", "1")
         .stdout(Stdio::piped())
@@ -93,7 +96,22 @@ fn latency_line(
     [0; 5]
 }
 
+/// Waits for the k-th period by sleeping only. A publisher that spins shares a core with the
+/// daemon or the consumer on a 2-core machine, and the scheduler lets a spinning task finish
+/// its slice (milliseconds) before a woken one runs: spinning here measured the scheduler, not
+/// the path (p99 of several ms in the product row). The publish stamp is taken after the wait,
+/// so the sleep's overshoot is no part of any latency.
 fn pace(t0: u64, k: u64, period_ns: u64) {
+    let target = t0 + k * period_ns;
+    let now = monotonic_ns();
+    if target > now {
+        std::thread::sleep(Duration::from_nanos(target - now));
+    }
+}
+
+/// Waits for the k-th period, spinning for the last 200 µs: the throughput runs need the rate
+/// more than a quiet core.
+fn pace_spin(t0: u64, k: u64, period_ns: u64) {
     let target = t0 + k * period_ns;
     loop {
         let now = monotonic_ns();
@@ -263,7 +281,7 @@ fn measure_product(
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let only_scale = std::env::args().any(|a| a == "--throughput-only");
-    let o = if quick {
+    let mut o = if quick {
         Opts {
             samples: 2_000,
             rate: 1000.0,
@@ -280,6 +298,12 @@ fn main() {
             big_obs: 10_000_000,
         }
     };
+    if let Some(n) = std::env::var("FAULTMON_BENCH_SAMPLES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        o.samples = n;
+    }
     let dir = std::env::temp_dir().join(format!("faultmon-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let cfg_path = dir.join("faultmon.toml");
@@ -423,7 +447,7 @@ fn main() {
         for k in 0..total {
             // Pace in batches of 100 µs so that sleeping does not dominate at high rates.
             if k % 16 == 0 {
-                pace(t0, k, per);
+                pace_spin(t0, k, per);
             }
             inputs.send(poses_every);
         }

@@ -133,6 +133,14 @@ pub fn run(
             }
         }
     }
+    if let Some(path) = std::env::var_os("FAULTMON_BENCH_DUMP") {
+        // Every latency in arrival order, for looking at when the slow ones happen.
+        let text: String = lat.iter().map(|l| format!("{l}\n")).collect();
+        let _ = std::fs::write(
+            format!("{}.{mode}.{}", path.to_string_lossy(), std::process::id()),
+            text,
+        );
+    }
     let (n, p50, p99, p999, max) = percentiles(lat);
     println!("LATENCY {n} {p50} {p99} {p999} {max}");
     Ok(())
