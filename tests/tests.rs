@@ -8,6 +8,7 @@ mod daemon_e2e;
 mod engine_properties;
 mod faults_survived;
 mod hot_path;
+mod python_interop;
 mod raw_publisher;
 mod recordings;
 mod simulated;
