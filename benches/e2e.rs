@@ -79,21 +79,34 @@ fn peer(
     (Kill(c), lines)
 }
 
+/// The peer's `LATENCY` figures, and its `LEG1`/`LEG2` figures when it printed them (all zero
+/// otherwise).
 fn latency_line(
     lines: &mut std::io::Lines<std::io::BufReader<std::process::ChildStdout>>,
-) -> [u64; 5] {
+) -> [[u64; 5]; 3] {
+    let mut out = [[0; 5]; 3];
     for l in lines.map_while(Result::ok) {
-        if let Some(rest) = l.strip_prefix("LATENCY ") {
-            let v: Vec<u64> = rest
-                .split_whitespace()
-                .filter_map(|x| x.parse().ok())
-                .collect();
-            if v.len() == 5 {
-                return [v[0], v[1], v[2], v[3], v[4]];
-            }
+        let (slot, rest) = if let Some(r) = l.strip_prefix("LEG1 ") {
+            (1, r)
+        } else if let Some(r) = l.strip_prefix("LEG2 ") {
+            (2, r)
+        } else if let Some(r) = l.strip_prefix("LATENCY ") {
+            (0, r)
+        } else {
+            continue;
+        };
+        let v: Vec<u64> = rest
+            .split_whitespace()
+            .filter_map(|x| x.parse().ok())
+            .collect();
+        if v.len() == 5 {
+            out[slot] = [v[0], v[1], v[2], v[3], v[4]];
+        }
+        if slot == 0 {
+            break;
         }
     }
-    [0; 5]
+    out
 }
 
 /// Waits for the k-th period by sleeping only. A publisher that spins shares a core with the
@@ -255,7 +268,7 @@ fn measure_hop(
             pad: [0; 6],
         });
     }
-    latency_line(&mut lines)
+    latency_line(&mut lines)[0]
 }
 
 /// The product path: this process publishes encoders at `period` (a pose every tenth) → a
@@ -266,7 +279,7 @@ fn measure_product(
     node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
     o: &Opts,
     period: u64,
-) -> [u64; 5] {
+) -> [[u64; 5]; 3] {
     let _daemon = start_daemon(cfg_s);
     let (_q, mut lines) = peer(cfg_s, "safety", &cfg.daemon.safety_service, o.samples);
     let mut inputs = Inputs::new(node, cfg);
@@ -332,9 +345,10 @@ fn main() {
     if !only_scale {
         // 1. Baseline hop; 2. product path — WaitSet wake-ups, then the busy-poll mode.
         let base = measure_hop(&cfg_s, &node, "hop", "bench/hop", &o, period);
-        let prod = measure_product(&cfg_s, &cfg, &node, &o, period);
+        let [prod, leg1, leg2] = measure_product(&cfg_s, &cfg, &node, &o, period);
         let base_busy = measure_hop(&cfg_s, &node, "hop-busy", "bench/hop-busy", &o, period);
-        let prod_busy = measure_product(&cfg_busy_s, &cfg, &node, &o, period);
+        let [prod_busy, leg1_busy, leg2_busy] =
+            measure_product(&cfg_busy_s, &cfg, &node, &o, period);
 
         let fmt = |name: &str, v: &[u64; 5]| {
             format!(
@@ -353,6 +367,11 @@ fn main() {
         ));
         rows.push(fmt("product: publisher → faultmon run → consumer", &prod));
         rows.push(fmt(
+            "  leg 1: publisher → the daemon's publication (its own stamp)",
+            &leg1,
+        ));
+        rows.push(fmt("  leg 2: the daemon's publication → consumer", &leg2));
+        rows.push(fmt(
             "busy-poll baseline: raw iceoryx2 hop, receiver spinning, 64 B",
             &base_busy,
         ));
@@ -360,6 +379,8 @@ fn main() {
             "busy-poll product: publisher → faultmon run (busy_poll) → consumer in a WaitSet",
             &prod_busy,
         ));
+        rows.push(fmt("  leg 1 (busy-poll)", &leg1_busy));
+        rows.push(fmt("  leg 2 (busy-poll)", &leg2_busy));
         let ratio = |a: u64, b: u64| a as f64 / (b as f64).max(1.0);
         rows.push(format!(
             "\nproduct / (2 × baseline): p50 {:.2} (target ≤ 1.5), p99 {:.2} (target ≤ 2.0)",

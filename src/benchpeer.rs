@@ -44,7 +44,8 @@ pub fn percentiles(mut v: Vec<u64>) -> (usize, u64, u64, u64, u64) {
 }
 
 /// Receives until `count` latencies are collected or `timeout` passes; prints
-/// `LATENCY n p50 p99 p999 max` (ns).
+/// `LATENCY n p50 p99 p999 max` (ns); on the product path first `LEG1` (input → the daemon's
+/// publication, from the SafetyState's own stamp) and `LEG2` (that publication → receipt).
 pub fn run(
     cfg: &Config,
     mode: &str,
@@ -63,6 +64,7 @@ pub fn run(
             msg: format!("{e:?}"),
         })?;
     let mut lat: Vec<u64> = Vec::with_capacity(count);
+    let mut split: Vec<(u64, u64)> = Vec::with_capacity(count);
     let end = monotonic_ns() + timeout.as_nanos() as u64;
     println!("READY");
     match mode {
@@ -127,7 +129,13 @@ pub fn run(
                     // Heartbeats repeat the last input's stamp: count each input once.
                     if s.input_stamp_ns > last_input {
                         last_input = s.input_stamp_ns;
-                        lat.push(monotonic_ns().saturating_sub(s.input_stamp_ns));
+                        let now = monotonic_ns();
+                        lat.push(now.saturating_sub(s.input_stamp_ns));
+                        // Where the time went: input → daemon's publication → this receipt.
+                        split.push((
+                            s.stamp_ns.saturating_sub(s.input_stamp_ns),
+                            now.saturating_sub(s.stamp_ns),
+                        ));
                     }
                 }
             }
@@ -135,11 +143,26 @@ pub fn run(
     }
     if let Some(path) = std::env::var_os("FAULTMON_BENCH_DUMP") {
         // Every latency in arrival order, for looking at when the slow ones happen.
-        let text: String = lat.iter().map(|l| format!("{l}\n")).collect();
+        // One line per sample: total, and for the product path its two legs.
+        let text: String = lat
+            .iter()
+            .enumerate()
+            .map(|(i, l)| match split.get(i) {
+                Some((a, b)) => format!("{l} {a} {b}\n"),
+                None => format!("{l}\n"),
+            })
+            .collect();
         let _ = std::fs::write(
             format!("{}.{mode}.{}", path.to_string_lossy(), std::process::id()),
             text,
         );
+    }
+    if !split.is_empty() {
+        // The product path's two legs, to see which wake-up the time goes to.
+        let (n, p50, p99, p999, max) = percentiles(split.iter().map(|x| x.0).collect());
+        println!("LEG1 {n} {p50} {p99} {p999} {max}");
+        let (n, p50, p99, p999, max) = percentiles(split.iter().map(|x| x.1).collect());
+        println!("LEG2 {n} {p50} {p99} {p999} {max}");
     }
     let (n, p50, p99, p999, max) = percentiles(lat);
     println!("LATENCY {n} {p50} {p99} {p999} {max}");
