@@ -44,11 +44,13 @@ fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_faultmon")
 }
 
+/// Starts a `bench-peer` collecting `count` latencies of samples sent at `rate` per second.
 fn peer(
     cfg: &str,
     mode: &str,
     service: &str,
     count: usize,
+    rate: f64,
 ) -> (
     Kill,
     std::io::Lines<std::io::BufReader<std::process::ChildStdout>>,
@@ -66,7 +68,7 @@ fn peer(
             &count.to_string(),
             // Samples that never arrive must not hold the run: the expected time and a margin.
             "--timeout-s",
-            &(count as f64 / 1000.0 * 1.5 + 20.0).to_string(),
+            &(count as f64 / rate * 1.5 + 20.0).to_string(),
         ])
         .env("FAULTMON_DIE_WITH_PARENT", "1")
         .stdout(Stdio::piped())
@@ -109,11 +111,9 @@ fn latency_line(
     out
 }
 
-/// Waits for the k-th period by sleeping only. A publisher that spins shares a core with the
-/// daemon or the consumer on a 2-core machine, and the scheduler lets a spinning task finish
-/// its slice (milliseconds) before a woken one runs: spinning here measured the scheduler, not
-/// the path (p99 of several ms in the product row). The publish stamp is taken after the wait,
-/// so the sleep's overshoot is no part of any latency.
+/// Waits for the k-th period by sleeping only: on a 2-core machine a publisher that spins
+/// competes for a core with the daemon and the consumer it is measuring. The publish stamp is
+/// taken after the wait, so the sleep's overshoot is no part of any latency.
 fn pace(t0: u64, k: u64, period_ns: u64) {
     let target = t0 + k * period_ns;
     let now = monotonic_ns();
@@ -248,7 +248,7 @@ fn measure_hop(
     o: &Opts,
     period: u64,
 ) -> [u64; 5] {
-    let (_p, mut lines) = peer(cfg_s, mode, service, o.samples);
+    let (_p, mut lines) = peer(cfg_s, mode, service, o.samples, o.rate);
     let hop: Sender<Hop64> =
         Sender::open(node, service, None, HOP_LIMITS, false).expect("hop sender");
     for _ in 0..200 {
@@ -281,7 +281,13 @@ fn measure_product(
     period: u64,
 ) -> [[u64; 5]; 3] {
     let _daemon = start_daemon(cfg_s);
-    let (_q, mut lines) = peer(cfg_s, "safety", &cfg.daemon.safety_service, o.samples);
+    let (_q, mut lines) = peer(
+        cfg_s,
+        "safety",
+        &cfg.daemon.safety_service,
+        o.samples,
+        o.rate,
+    );
     let mut inputs = Inputs::new(node, cfg);
     let t0 = monotonic_ns();
     for k in 0..(o.samples as u64 * 11 / 10) + 200 {

@@ -152,12 +152,17 @@ pub fn delay_stats(d: &[Detection]) -> (usize, f64, f64, f64) {
     }
     let mean = xs.iter().sum::<f64>() / n as f64;
     let sd = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n.max(2) - 1) as f64).sqrt();
-    let med = if n % 2 == 1 {
-        xs[n / 2]
-    } else {
-        0.5 * (xs[n / 2 - 1] + xs[n / 2])
-    };
-    (n, mean, sd, med)
+    (n, mean, sd, median(xs))
+}
+
+/// The median (NaN of nothing).
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => f64::NAN,
+        l if l % 2 == 1 => v[l / 2],
+        l => 0.5 * (v[l / 2 - 1] + v[l / 2]),
+    }
 }
 
 /// False alarms of the paper's test and of the active detectors over `hours` of normal
@@ -278,8 +283,6 @@ pub fn real_injection_study(
             if let Some(delay) = d.delay_s {
                 let t1 = inj.onset_ns() + (delay * 1e9) as u64;
                 travels.push((delay, wheel_travel(cfg, rec, inj.onset_ns(), t1)));
-            }
-            if d.delay_s.is_some() {
                 match (wheel, d.named_wheel) {
                     (Some(w), Some(named)) if *w == named => right += 1,
                     (Some(_), Some(_)) => wrong += 1,
@@ -293,17 +296,9 @@ pub fn real_injection_study(
             .iter()
             .filter_map(|d| d.delay_s)
             .fold(f64::NAN, f64::max);
-        let median_of = |mut v: Vec<f64>| {
-            v.sort_by(f64::total_cmp);
-            match v.len() {
-                0 => f64::NAN,
-                l if l % 2 == 1 => v[l / 2],
-                l => 0.5 * (v[l / 2 - 1] + v[l / 2]),
-            }
-        };
         let median_travel = (
-            median_of(travels.iter().map(|t| t.1 .0).collect()),
-            median_of(travels.iter().map(|t| t.1 .1).collect()),
+            median(travels.iter().map(|t| t.1 .0).collect()),
+            median(travels.iter().map(|t| t.1 .1).collect()),
         );
         let slowest_travel = travels
             .iter()

@@ -105,20 +105,26 @@ fn python_publishers_and_reader_meet_the_daemon() {
         wait_line(&|l| l == "READY", Duration::from_secs(10)),
         "python peer not ready"
     );
+    let mut reaches = |want: u32, timeout: Duration| {
+        wait_for(timeout, || {
+            c.poll().ok().flatten().filter(|s| s.state == want)
+        })
+        .is_some()
+    };
     // The daemon understands the Python samples: OK at the Rust consumer and at the Python one.
-    let ok = wait_for(Duration::from_secs(5), || {
-        c.poll().ok().flatten().filter(|s| s.state == state::OK)
-    });
-    assert!(ok.is_some(), "no OK from the Python publishers");
+    assert!(
+        reaches(state::OK, Duration::from_secs(5)),
+        "no OK from the Python publishers"
+    );
     assert!(
         wait_line(&|l| l.starts_with("STATE 0 0"), Duration::from_secs(5)),
         "the Python reader did not read OK: {lines:?}"
     );
     // The wheel fault from 6 s: FAULT at both consumers.
-    let fault = wait_for(Duration::from_secs(20), || {
-        c.poll().ok().flatten().filter(|s| s.state == state::FAULT)
-    });
-    assert!(fault.is_some(), "ε = −0.3 from Python not detected");
+    assert!(
+        reaches(state::FAULT, Duration::from_secs(20)),
+        "ε = −0.3 from Python not detected"
+    );
     assert!(
         wait_line(&|l| l.starts_with("STATE 1 "), Duration::from_secs(5)),
         "the Python reader did not read FAULT: {lines:?}"
