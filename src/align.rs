@@ -16,8 +16,16 @@
 //! the new sample: a bad reference must not reject good data forever). Intervals: longer than
 //! `max_pose_interval_ms`; crossing an encoder gap longer than `max_encoder_gap_ms` (no guessing
 //! across gaps); starting before the oldest encoder sample still held; ending at a pose flagged as
-//! a discontinuity (the flagged pose only starts the next interval). A seq that goes backwards is
-//! a publisher restart: the stream is not differenced across it.
+//! a discontinuity (the flagged pose only starts the next interval).
+//!
+//! # Sequence numbers
+//! Every sample received — accepted or rejected — is accounted by its seq, so that each lands in
+//! exactly one of accepted, rejected, lost (a seq gap). A seq equal to the previous one is a
+//! duplicate and is rejected. A seq that goes backwards is a publisher restart (the stream is not
+//! differenced across it), but at most one per [`MIN_RESTART_INTERVAL_NS`] of sample time: a
+//! publisher that "restarts" more often than that is sending invalid input, and those samples are
+//! rejected. A rejected sample never advances the stream, so a frozen or alternating seq yields no
+//! evidence at all — which the safety machine's evidence deadline turns into STALE.
 //!
 //! # Repeated poses
 //! A pose that repeats the previous one exactly is no new estimate: it is merged into the next
@@ -85,6 +93,10 @@ pub enum Rejection {
     /// A wheel moved faster than `alignment.max_wheel_rate_rad_s` allows.
     #[error("wheel step faster than the plausible maximum")]
     ImplausibleStep,
+    /// The seq repeats the previous one, or went backwards again within
+    /// [`MIN_RESTART_INTERVAL_NS`] of the last restart.
+    #[error("duplicate seq, or publisher restarts too often")]
+    Seq,
 }
 
 /// Every count the aligner keeps; nothing is dropped without being counted here.
@@ -100,6 +112,9 @@ pub struct Counters {
     pub encoder_wheel_count: u64,
     /// Encoder samples with an implausibly fast step.
     pub encoder_implausible: u64,
+    /// Encoder samples with a duplicate seq, or a seq going backwards again too soon after a
+    /// restart.
+    pub encoder_seq_rejected: u64,
     /// Encoder samples missing by seq.
     pub encoder_lost: u64,
     /// Encoder publisher restarts (seq went backwards).
@@ -113,6 +128,8 @@ pub struct Counters {
     pub pose_stamp_rejected: u64,
     /// Poses with a non-finite value.
     pub pose_nonfinite: u64,
+    /// Poses with a duplicate seq, or a seq going backwards again too soon after a restart.
+    pub pose_seq_rejected: u64,
     /// Poses missing by seq.
     pub pose_lost: u64,
     /// Pose publisher restarts (seq went backwards).
@@ -136,14 +153,32 @@ pub struct Counters {
 }
 
 impl Counters {
-    /// Samples and intervals rejected, all kinds together.
-    pub fn rejected_total(&self) -> u64 {
+    /// Encoder samples the core rejected, every reason together.
+    pub fn encoder_rejected(&self) -> u64 {
         self.encoder_stamp_rejected
             + self.encoder_nonfinite
             + self.encoder_wheel_count
             + self.encoder_implausible
-            + self.pose_stamp_rejected
-            + self.pose_nonfinite
+            + self.encoder_seq_rejected
+    }
+
+    /// Pose samples the core rejected, every reason together.
+    pub fn pose_rejected(&self) -> u64 {
+        self.pose_stamp_rejected + self.pose_nonfinite + self.pose_seq_rejected
+    }
+
+    /// Intervals rejected, every reason together.
+    pub fn intervals_rejected(&self) -> u64 {
+        self.interval_too_long
+            + self.interval_encoder_gap
+            + self.interval_no_encoder_coverage
+            + self.interval_nonfinite
+    }
+
+    /// Samples and intervals rejected, all kinds together.
+    pub fn rejected_total(&self) -> u64 {
+        self.encoder_rejected()
+            + self.pose_rejected()
             + self.interval_too_long
             + self.interval_encoder_gap
             + self.interval_no_encoder_coverage
@@ -220,9 +255,9 @@ pub struct Aligner {
     kin: Kinematics,
     cfg: AlignmentConfig,
     enc: Ring<EncEntry>,
-    enc_seq: Option<u64>,
+    enc_seq: SeqTrack,
     pending: Ring<PosePoint>,
-    pose_seq: Option<u64>,
+    pose_seq: SeqTrack,
     last_pose_stamp: Option<u64>,
     anchor: Option<PosePoint>,
     counters: Counters,
@@ -237,20 +272,65 @@ pub const MAX_ABS_ANGLE_RAD: f64 = 1e12;
 /// wrong: the stream is re-anchored on the new sample.
 pub const RESYNC_AFTER: u32 = 3;
 
-fn seq_step(prev: &mut Option<u64>, seq: u64, lost: &mut u64, restarts: &mut u64) -> bool {
-    let restarted = match *prev {
-        Some(p) if seq > p => {
-            *lost = lost.saturating_add(seq - p - 1);
-            false
+/// Shortest sample time between two accepted publisher restarts (seq going backwards): a real
+/// restart takes longer than this; a publisher that restarts more often is sending garbage.
+pub const MIN_RESTART_INTERVAL_NS: u64 = 500_000_000;
+
+/// What a sample's seq says about it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum SeqStep {
+    /// The next sample (possibly after a gap, counted as lost).
+    Next,
+    /// The publisher restarted: do not difference across this sample.
+    Restart,
+    /// A duplicate, or a restart too soon after the last one: reject the sample.
+    Refused,
+}
+
+/// One stream's seq bookkeeping.
+#[derive(Clone, Copy, Debug, Default)]
+struct SeqTrack {
+    prev: Option<u64>,
+    last_restart_stamp: Option<u64>,
+}
+
+impl SeqTrack {
+    /// Classifies a sample the stream may accept; advances the stream unless it is refused.
+    fn step(&mut self, seq: u64, stamp: u64, lost: &mut u64, restarts: &mut u64) -> SeqStep {
+        let step = match self.prev {
+            None => SeqStep::Next,
+            Some(p) if seq > p => {
+                *lost = lost.saturating_add(seq - p - 1);
+                SeqStep::Next
+            }
+            Some(p) if seq == p => SeqStep::Refused,
+            Some(_) => match self.last_restart_stamp {
+                Some(r) if stamp.saturating_sub(r) < MIN_RESTART_INTERVAL_NS => SeqStep::Refused,
+                _ => {
+                    *restarts += 1;
+                    self.last_restart_stamp = Some(stamp);
+                    SeqStep::Restart
+                }
+            },
+        };
+        if step != SeqStep::Refused {
+            self.prev = Some(seq);
         }
-        Some(_) => {
-            *restarts += 1;
-            true
+        step
+    }
+
+    /// A sample refused before the core looked at it (a wire check): only a gap before it is
+    /// counted; it never counts as a restart.
+    fn refused(&mut self, seq: u64, lost: &mut u64) {
+        if let Some(p) = self.prev {
+            if seq > p {
+                *lost = lost.saturating_add(seq - p - 1);
+                self.prev = Some(seq);
+            }
+        } else {
+            self.prev = Some(seq);
         }
-        None => false,
-    };
-    *prev = Some(seq);
-    restarted
+    }
 }
 
 impl Aligner {
@@ -261,8 +341,8 @@ impl Aligner {
             pending: Ring::new(cfg.pose_queue, EMPTY_POSE),
             kin,
             cfg,
-            enc_seq: None,
-            pose_seq: None,
+            enc_seq: SeqTrack::default(),
+            pose_seq: SeqTrack::default(),
             last_pose_stamp: None,
             anchor: None,
             counters: Counters::default(),
@@ -290,6 +370,17 @@ impl Aligner {
         (self.cfg.encoder_history, self.cfg.pose_queue) = keep;
     }
 
+    /// An encoder sample refused before the core (a wire check failed): its seq is accounted,
+    /// so that the samples after it are not counted as lost.
+    pub fn refuse_encoder(&mut self, seq: u64) {
+        self.enc_seq.refused(seq, &mut self.counters.encoder_lost);
+    }
+
+    /// A pose refused before the core; see [`Aligner::refuse_encoder`].
+    pub fn refuse_pose(&mut self, seq: u64) {
+        self.pose_seq.refused(seq, &mut self.counters.pose_lost);
+    }
+
     /// Stamp of the newest accepted encoder sample.
     pub fn last_encoder_stamp(&self) -> Option<u64> {
         self.enc.back().map(|e| e.stamp)
@@ -303,6 +394,21 @@ impl Aligner {
     ) -> Result<(), Rejection> {
         let c = &mut self.counters;
         let n = self.kin.wheel_count();
+        // The seq first: every sample received is accounted for, whatever else is wrong with it.
+        let seq = self.enc_seq.step(
+            s.seq,
+            s.stamp_ns,
+            &mut c.encoder_lost,
+            &mut c.encoder_restarts,
+        );
+        if seq == SeqStep::Refused {
+            c.encoder_seq_rejected += 1;
+            return Err(Rejection::Seq);
+        }
+        if seq == SeqStep::Restart {
+            // A restarted publisher may have reset its counters: never difference across it.
+            self.enc.clear();
+        }
         if s.position_rad.len() != n {
             c.encoder_wheel_count += 1;
             return Err(Rejection::WheelCount {
@@ -323,16 +429,6 @@ impl Aligner {
                 c.encoder_stamp_rejected += 1;
                 return Err(Rejection::StampNotIncreasing);
             }
-        }
-        let restarted = seq_step(
-            &mut self.enc_seq,
-            s.seq,
-            &mut c.encoder_lost,
-            &mut c.encoder_restarts,
-        );
-        if restarted {
-            // A restarted publisher may have reset its counters: never difference across it.
-            self.enc.clear();
         }
         let mut angles = [0.0; MAX_WHEELS];
         angles[..n].copy_from_slice(s.position_rad);
@@ -396,6 +492,14 @@ impl Aligner {
         out: &mut impl FnMut(&Observation),
     ) -> Result<(), Rejection> {
         let c = &mut self.counters;
+        let seq = self
+            .pose_seq
+            .step(p.seq, p.stamp_ns, &mut c.pose_lost, &mut c.pose_restarts);
+        if seq == SeqStep::Refused {
+            c.pose_seq_rejected += 1;
+            return Err(Rejection::Seq);
+        }
+        let restarted = seq == SeqStep::Restart;
         if !(p.x_m.is_finite() && p.y_m.is_finite() && p.theta_rad.is_finite()) {
             c.pose_nonfinite += 1;
             return Err(Rejection::NonFinite);
@@ -406,12 +510,6 @@ impl Aligner {
                 return Err(Rejection::StampNotIncreasing);
             }
         }
-        let restarted = seq_step(
-            &mut self.pose_seq,
-            p.seq,
-            &mut c.pose_lost,
-            &mut c.pose_restarts,
-        );
         c.pose_accepted += 1;
         self.last_pose_stamp = Some(p.stamp_ns);
         let point = PosePoint {

@@ -270,6 +270,9 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
     match cmd {
         Command::CheckConfig { file } => {
             let cfg = load(&file)?;
+            // Exactly what `run` checks before it touches shared memory.
+            crate::shm::domain_config(&cfg.daemon)
+                .map_err(|e| fail(EXIT_CONFIG, format!("invalid config: {e}")))?;
             print!("{}", cfg.to_effective_toml());
             Ok(ExitCode::SUCCESS)
         }
@@ -643,9 +646,11 @@ fn watch(
             .wait(Duration::from_millis(20))
             .map_err(|e| fail(EXIT_IPC, e))?;
         let now = crate::clock::monotonic_ns();
-        let alive = s.is_some_and(|s| now.saturating_sub(s.stamp_ns) <= timeout.as_nanos() as u64);
+        // Judged as a motor controller judges it: the newest state received, stamped neither in
+        // the future nor beyond the timeout, from an established publisher.
+        let alive = client.is_live(now);
         if once {
-            if s.is_some() || now - start > timeout.as_nanos() as u64 * 3 {
+            if alive || now - start > timeout.as_nanos() as u64 * 3 {
                 return match s {
                     Some(s) if alive => {
                         println!("{}", describe(&s));
@@ -656,7 +661,7 @@ fn watch(
                         })
                     }
                     _ => {
-                        println!("NO MONITOR: no fresh safety state (motion not allowed)");
+                        println!("NO MONITOR: no believable safety state (none, older than the timeout, stamped in the future, or from a publisher just changed; motion not allowed)");
                         Ok(ExitCode::from(1))
                     }
                 };
@@ -675,7 +680,7 @@ fn watch(
             _ => {
                 if !dead_reported && now - start > timeout.as_nanos() as u64 {
                     println!(
-                        "{:>9.3} s  NO MONITOR: no safety state for {} ms (motion not allowed)",
+                        "{:>9.3} s  NO MONITOR: no believable safety state within {} ms (motion not allowed)",
                         (now - start) as f64 * 1e-9,
                         timeout.as_millis()
                     );

@@ -26,11 +26,11 @@ pub enum ConfigError {
         source: std::io::Error,
     },
     /// Not valid TOML, an unknown key, or a value of the wrong type.
-    #[error("{origin}: {message}")]
+    #[error("{message}")]
     Syntax {
         /// File name, or the origin the caller named.
         origin: String,
-        /// The parser's message (it names the key and the line).
+        /// One line: `origin:line:column: the parser's message`.
         message: String,
     },
     /// A value outside its allowed range.
@@ -56,6 +56,36 @@ pub enum ConfigError {
 /// Names of the three dimensions, in the order of every per-dimension array.
 pub const DIMS: [&str; 3] = ["x", "y", "theta"];
 
+/// A per-dimension array must have exactly three elements (x, y, θ): serde's fixed-size array
+/// takes the first three of a longer one and drops the rest silently.
+fn exactly_three<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    let v: Vec<f64> = Deserialize::deserialize(d)?;
+    <[f64; 3]>::try_from(v.as_slice()).map_err(|_| {
+        serde::de::Error::custom(format!(
+            "expected exactly 3 numbers (x, y, theta), found {}",
+            v.len()
+        ))
+    })
+}
+
+/// The shortest interval of the daemon's loop (ms): below it the idle daemon would spin.
+pub const MIN_DAEMON_INTERVAL_MS: f64 = 1.0;
+
+/// One line for a TOML error: `origin:line:column: message` (the parser's own text spans
+/// several lines with a source excerpt, which a journal line cannot hold).
+fn toml_error_line(text: &str, origin: &str, e: &toml::de::Error) -> String {
+    let msg = e.message().trim().replace('\n', " ");
+    match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+            format!("{origin}:{line}:{col}: {msg}")
+        }
+        None => format!("{origin}: {msg}"),
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // Raw layer: what the file says.
 
@@ -80,7 +110,7 @@ pub struct RawConfig {
 }
 
 /// `[realtime]`.
-#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RawRealtime {
     /// Lock all current and future memory (mlockall).
@@ -122,6 +152,14 @@ pub struct RawDaemon {
     pub encoder_deadline_ms: f64,
     /// Poses silent or invalid this long make the state STALE (ms).
     pub pose_deadline_ms: f64,
+    /// While both inputs flow, an observation (one aligned pose interval) must complete this
+    /// often, else the state is STALE with the cause `no-evidence` (ms).
+    pub observation_deadline_ms: f64,
+    /// Where a latched FAULT is persisted so that it survives a restart. Empty: the file
+    /// `latch` in `$STATE_DIRECTORY` (systemd's `StateDirectory=`), or nowhere when that is unset.
+    pub state_file: String,
+    /// Start in FAULT after every start, until a reset (the restart interlock).
+    pub restart_interlock: bool,
     /// The safety state is republished at least this often (ms).
     pub heartbeat_ms: f64,
     /// Inputs are polled at least this often, for publishers that never notify (ms).
@@ -157,6 +195,9 @@ impl Default for RawDaemon {
             status_service: "faultmon/status".into(),
             encoder_deadline_ms: 100.0,
             pose_deadline_ms: 500.0,
+            observation_deadline_ms: 1000.0,
+            state_file: String::new(),
+            restart_interlock: false,
             heartbeat_ms: 20.0,
             poll_ms: 10.0,
             busy_poll: false,
@@ -195,6 +236,12 @@ pub struct DaemonConfig {
     pub encoder_deadline_ns: u64,
     /// Pose deadline (ns).
     pub pose_deadline_ns: u64,
+    /// Evidence deadline (ns).
+    pub observation_deadline_ns: u64,
+    /// See [`RawDaemon::state_file`] (`None`: empty in the file).
+    pub state_file: Option<PathBuf>,
+    /// See [`RawDaemon::restart_interlock`].
+    pub restart_interlock: bool,
     /// Heartbeat interval (ns).
     pub heartbeat_ns: u64,
     /// Poll interval (ns).
@@ -328,8 +375,10 @@ impl Default for RawDetectors {
 #[serde(deny_unknown_fields, default)]
 pub struct RawBand {
     /// μ− per dimension (m, m, rad per observation).
+    #[serde(deserialize_with = "exactly_three")]
     pub mu_minus: [f64; 3],
     /// μ+ per dimension.
+    #[serde(deserialize_with = "exactly_three")]
     pub mu_plus: [f64; 3],
 }
 
@@ -347,8 +396,10 @@ impl Default for RawBand {
 #[serde(deny_unknown_fields, default)]
 pub struct RawPaper {
     /// σ² of one observation per dimension.
+    #[serde(deserialize_with = "exactly_three")]
     pub sigma2: [f64; 3],
     /// Fault when P(μ− ≤ μ ≤ μ+) falls below this.
+    #[serde(deserialize_with = "exactly_three")]
     pub p_thresh: [f64; 3],
 }
 
@@ -368,8 +419,10 @@ pub struct RawWindow {
     /// Window length (s).
     pub window_s: f64,
     /// Standard deviation of the sum of x over one window in normal driving.
+    #[serde(deserialize_with = "exactly_three")]
     pub sum_std: [f64; 3],
     /// Fault when the window's P(μ− ≤ μ ≤ μ+) falls below this.
+    #[serde(deserialize_with = "exactly_three")]
     pub p_thresh: [f64; 3],
 }
 
@@ -388,6 +441,7 @@ impl Default for RawWindow {
 #[serde(deny_unknown_fields, default)]
 pub struct RawCusum {
     /// Alarm when either one-sided sum exceeds this (m, m, rad).
+    #[serde(deserialize_with = "exactly_three")]
     pub threshold: [f64; 3],
 }
 
@@ -595,6 +649,20 @@ fn ms_to_ns(key: &str, v: f64, max_ms: f64) -> Result<u64, ConfigError> {
     positive(key, v, max_ms).map(|ms| (ms * 1e6).round() as u64)
 }
 
+/// A daemon interval: at least [`MIN_DAEMON_INTERVAL_MS`], so that no setting makes the idle
+/// daemon spin.
+fn interval_ms(key: &str, v: f64, max_ms: f64) -> Result<u64, ConfigError> {
+    if v.is_finite() && (MIN_DAEMON_INTERVAL_MS..=max_ms).contains(&v) {
+        Ok((v * 1e6).round() as u64)
+    } else {
+        Err(out_of_range(
+            key,
+            v,
+            &format!("must be ≥ {MIN_DAEMON_INTERVAL_MS} and ≤ {max_ms}"),
+        ))
+    }
+}
+
 fn each_dim(
     key: &str,
     vals: [f64; 3],
@@ -662,7 +730,7 @@ impl Config {
     pub fn from_toml(text: &str, origin: &str) -> Result<Config, ConfigError> {
         let raw: RawConfig = toml::from_str(text).map_err(|e| ConfigError::Syntax {
             origin: origin.to_string(),
-            message: e.to_string().trim_end().to_string(),
+            message: toml_error_line(text, origin, &e),
         })?;
         Config::validate(raw)
     }
@@ -681,7 +749,7 @@ impl Config {
         })?;
         let alignment = validate_alignment(&raw.alignment)?;
         let detectors = validate_detectors(&raw.detectors)?;
-        let daemon = validate_daemon(&raw.daemon)?;
+        let daemon = validate_daemon(&raw.daemon, raw.alignment.max_pose_interval_ms)?;
         let realtime = validate_realtime(&raw.realtime)?;
         Ok(Config {
             realtime,
@@ -959,7 +1027,7 @@ fn service_name(key: &str, v: &str) -> Result<String, ConfigError> {
     Ok(v.to_string())
 }
 
-fn validate_daemon(d: &RawDaemon) -> Result<DaemonConfig, ConfigError> {
+fn validate_daemon(d: &RawDaemon, max_pose_interval_ms: f64) -> Result<DaemonConfig, ConfigError> {
     let opt_str = |key: &str, v: &Option<String>| -> Result<Option<String>, ConfigError> {
         match v {
             Some(s) => service_name(key, s).map(Some),
@@ -989,14 +1057,41 @@ fn validate_daemon(d: &RawDaemon) -> Result<DaemonConfig, ConfigError> {
             ));
         }
     }
-    let heartbeat_ns = ms_to_ns("daemon.heartbeat_ms", d.heartbeat_ms, 1000.0)?;
-    let poll_ns = ms_to_ns("daemon.poll_ms", d.poll_ms, 1000.0)?;
-    let encoder_deadline_ns = ms_to_ns(
+    let heartbeat_ns = interval_ms("daemon.heartbeat_ms", d.heartbeat_ms, 1000.0)?;
+    let poll_ns = interval_ms("daemon.poll_ms", d.poll_ms, 1000.0)?;
+    let encoder_deadline_ns = interval_ms(
         "daemon.encoder_deadline_ms",
         d.encoder_deadline_ms,
         60_000.0,
     )?;
-    let pose_deadline_ns = ms_to_ns("daemon.pose_deadline_ms", d.pose_deadline_ms, 60_000.0)?;
+    let pose_deadline_ns = interval_ms("daemon.pose_deadline_ms", d.pose_deadline_ms, 60_000.0)?;
+    let observation_deadline_ns = interval_ms(
+        "daemon.observation_deadline_ms",
+        d.observation_deadline_ms,
+        60_000.0,
+    )?;
+    if d.observation_deadline_ms < max_pose_interval_ms {
+        return Err(out_of_range(
+            "daemon.observation_deadline_ms",
+            d.observation_deadline_ms,
+            &format!("must be ≥ alignment.max_pose_interval_ms ({max_pose_interval_ms}): no observation can take longer than that, so a shorter deadline would never be met; about 2× is the usual choice"),
+        ));
+    }
+    let state_file = if d.state_file.is_empty() {
+        None
+    } else if !d.state_file.starts_with('/')
+        || d.state_file.len() > 4000
+        || d.state_file.chars().any(|c| c.is_control())
+        || d.state_file.ends_with('/')
+    {
+        return Err(out_of_range(
+            "daemon.state_file",
+            format!("{:?}", d.state_file),
+            "empty ($STATE_DIRECTORY/latch) or an absolute file path",
+        ));
+    } else {
+        Some(PathBuf::from(&d.state_file))
+    };
     if !(1..=65_536).contains(&d.input_buffer) {
         return Err(out_of_range(
             "daemon.input_buffer",
@@ -1017,14 +1112,17 @@ fn validate_daemon(d: &RawDaemon) -> Result<DaemonConfig, ConfigError> {
         status_service: service_name("daemon.status_service", &d.status_service)?,
         encoder_deadline_ns,
         pose_deadline_ns,
+        observation_deadline_ns,
+        state_file,
+        restart_interlock: d.restart_interlock,
         heartbeat_ns,
         poll_ns,
         busy_poll: d.busy_poll,
-        status_ns: ms_to_ns("daemon.status_ms", d.status_ms, 60_000.0)?,
+        status_ns: interval_ms("daemon.status_ms", d.status_ms, 60_000.0)?,
         stale_latches: d.stale_latches,
         max_future_ns: ms_to_ns("daemon.max_future_ms", d.max_future_ms, 60_000.0)?,
         reset_max_age_ns: ms_to_ns("daemon.reset_max_age_ms", d.reset_max_age_ms, 3_600_000.0)?,
-        reset_ack_ns: ms_to_ns("daemon.reset_ack_ms", d.reset_ack_ms, 60_000.0)?,
+        reset_ack_ns: interval_ms("daemon.reset_ack_ms", d.reset_ack_ms, 60_000.0)?,
         input_buffer: d.input_buffer,
     })
 }

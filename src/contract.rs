@@ -82,9 +82,18 @@ pub mod cause {
     pub const RESET_ACK: u32 = 1 << 7;
     /// The daemon is shutting down (the last publication before it exits).
     pub const SHUTDOWN: u32 = 1 << 8;
+    /// Both inputs flow, but no observation (one aligned pose interval) completed within
+    /// `observation_deadline_ms`: samples arrive but none of them is evidence (the status
+    /// service's `no_evidence_reason` says which rejection is growing).
+    pub const NO_EVIDENCE: u32 = 1 << 9;
+    /// A FAULT latched before the daemon restarted (read from its state file), or the state
+    /// file could not be read: FAULT until a reset.
+    pub const LATCHED_BEFORE_RESTART: u32 = 1 << 10;
+    /// `restart_interlock = true`: every start is FAULT until a reset.
+    pub const RESTART_INTERLOCK: u32 = 1 << 11;
 
     /// Every bit with its name, in bit order.
-    pub const NAMES: [(u32, &str); 9] = [
+    pub const NAMES: [(u32, &str); 12] = [
         (FAULT_X, "x"),
         (FAULT_Y, "y"),
         (FAULT_THETA, "theta"),
@@ -94,6 +103,9 @@ pub mod cause {
         (FAULT_WHEEL, "wheel"),
         (RESET_ACK, "reset-ack"),
         (SHUTDOWN, "shutdown"),
+        (NO_EVIDENCE, "no-evidence"),
+        (LATCHED_BEFORE_RESTART, "latched-before-restart"),
+        (RESTART_INTERLOCK, "restart-interlock"),
     ];
 
     /// The names of the bits set in `c`, joined by `sep` (`none` when empty).
@@ -136,9 +148,11 @@ pub struct SafetyState {
 #[type_name("faultmon.ResetRequest.v1")]
 #[repr(C)]
 pub struct ResetRequest {
-    /// Sender's clock (ns); requests older than `reset_max_age_ms` are ignored.
+    /// Sender's clock when sent (ns). A request acts only when it is stamped after every
+    /// request that acted before (and after the daemon started), not after the daemon's own
+    /// clock, and not older than `reset_max_age_ms`.
     pub stamp_ns: u64,
-    /// Sender's sequence; each new (stamp, seq) acts once.
+    /// Sender's sequence (for its own bookkeeping and the logs).
     pub seq: u64,
 }
 
@@ -176,14 +190,74 @@ pub mod counter {
     pub const RELOADS: usize = 14;
     /// Config reloads refused.
     pub const RELOADS_REFUSED: usize = 15;
+    /// Samples (encoders + pose) rejected for their seq: a duplicate, or a "restart" too soon
+    /// after the last one (included in the rejected counts above).
+    pub const SEQ_REJECTED: usize = 16;
+    /// Waiting poses dropped because the encoders never covered their stamps (the queue was full).
+    pub const POSE_QUEUE_OVERFLOW: usize = 17;
+    /// Intervals rejected: longer than `max_pose_interval_ms`.
+    pub const INTERVALS_TOO_LONG: usize = 18;
+    /// Intervals rejected: across an encoder gap.
+    pub const INTERVALS_ENCODER_GAP: usize = 19;
+    /// Intervals rejected: not covered by the encoder history.
+    pub const INTERVALS_NO_COVERAGE: usize = 20;
+    /// Writes of the persisted latch (state file) that failed.
+    pub const LATCH_WRITE_FAILURES: usize = 21;
 }
 
 /// Number of [`Status::counters`].
-pub const STATUS_COUNTERS: usize = 16;
+pub const STATUS_COUNTERS: usize = 22;
 
-/// `"faultmon.Status.v1"` on `faultmon/status`: diagnostics, every `status_ms` (416 bytes).
+/// Values of [`Status::no_evidence_reason`]: while the cause has `NO_EVIDENCE`, what grew most
+/// since the last observation completed — why the samples that arrive are not evidence.
+pub mod evidence {
+    /// Evidence is flowing (no `NO_EVIDENCE`).
+    pub const NONE: u32 = 0;
+    /// Encoder samples are being rejected (seq, stamps, values, wheel count, wire checks).
+    pub const ENCODER_REJECTED: u32 = 1;
+    /// Pose samples are being rejected.
+    pub const POSE_REJECTED: u32 = 2;
+    /// Every pose is flagged as a discontinuity.
+    pub const POSE_DISCONTINUITIES: u32 = 3;
+    /// Pose intervals are longer than `alignment.max_pose_interval_ms`.
+    pub const INTERVALS_TOO_LONG: u32 = 4;
+    /// Pose intervals cross encoder gaps.
+    pub const ENCODER_GAPS: u32 = 5;
+    /// The encoder stamps never cover the poses' (encoders lag, or run on another clock).
+    pub const NO_ENCODER_COVERAGE: u32 = 6;
+    /// The pose repeats itself (merged, not yet believed).
+    pub const POSE_REPEATS: u32 = 7;
+    /// The publishers keep restarting.
+    pub const RESTARTS: u32 = 8;
+    /// Nothing is growing: samples arrive but no pose interval completes (waiting).
+    pub const WAITING: u32 = 9;
+
+    /// Every value with its name.
+    pub const NAMES: [(u32, &str); 10] = [
+        (NONE, "none"),
+        (ENCODER_REJECTED, "encoder samples rejected"),
+        (POSE_REJECTED, "pose samples rejected"),
+        (POSE_DISCONTINUITIES, "every pose a discontinuity"),
+        (INTERVALS_TOO_LONG, "pose intervals too long"),
+        (ENCODER_GAPS, "pose intervals across encoder gaps"),
+        (NO_ENCODER_COVERAGE, "encoder stamps never cover the poses"),
+        (POSE_REPEATS, "the pose repeats itself"),
+        (RESTARTS, "publishers restarting"),
+        (WAITING, "no pose interval completes"),
+    ];
+
+    /// The name of a value (`unknown` for any other).
+    pub fn name(v: u32) -> &'static str {
+        NAMES
+            .iter()
+            .find(|(k, _)| *k == v)
+            .map_or("unknown", |(_, n)| n)
+    }
+}
+
+/// `"faultmon.Status.v2"` on `faultmon/status`: diagnostics, every `status_ms` (480 bytes).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("faultmon.Status.v1")]
+#[type_name("faultmon.Status.v2")]
 #[repr(C)]
 pub struct Status {
     /// Daemon's clock (ns).
@@ -220,10 +294,16 @@ pub struct Status {
     pub last_reset_stamp_ns: u64,
     /// See [`counter`].
     pub counters: [u64; STATUS_COUNTERS],
+    /// Daemon's clock when the last observation completed (0: none yet).
+    pub last_observation_ns: u64,
+    /// See [`evidence`]: why there is no evidence, while the cause has `NO_EVIDENCE`.
+    pub no_evidence_reason: u32,
+    /// 0.
+    pub _reserved: u32,
 }
 
 const _: () = assert!(core::mem::size_of::<EncoderSample>() == 88);
 const _: () = assert!(core::mem::size_of::<PoseSample>() == 48);
 const _: () = assert!(core::mem::size_of::<SafetyState>() == 40);
 const _: () = assert!(core::mem::size_of::<ResetRequest>() == 16);
-const _: () = assert!(core::mem::size_of::<Status>() == 416);
+const _: () = assert!(core::mem::size_of::<Status>() == 480);

@@ -38,6 +38,9 @@ pub enum DaemonError {
     /// Signal handlers could not be installed, or the WaitSet failed.
     #[error("{0}")]
     Internal(String),
+    /// The daemon's own service disappeared from the domain (its files were deleted).
+    #[error("the service {0} disappeared from the iceoryx2 domain under the running daemon (its files were deleted): new peers could no longer meet it; stopping (consumers fail safe; a restart recreates the domain)")]
+    ServiceGone(String),
     /// The domain's root path disappeared under the running daemon.
     #[error("the iceoryx2 root path {0} was removed under the running daemon: new peers could no longer meet it; stopping (consumers fail safe; a restart recreates the domain)")]
     RootPathGone(String),
@@ -51,7 +54,7 @@ impl DaemonError {
             DaemonError::Ipc(IpcError::Domain(_)) => EXIT_CONFIG,
             DaemonError::Ipc(_) => EXIT_IPC,
             DaemonError::Internal(_) => EXIT_INTERNAL,
-            DaemonError::RootPathGone(_) => EXIT_IPC,
+            DaemonError::RootPathGone(_) | DaemonError::ServiceGone(_) => EXIT_IPC,
         }
     }
 }
@@ -212,91 +215,209 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
             failures.join("; ")
         )));
     }
-    let mut engine = Engine::new(cfg);
-    let now = monotonic_ns();
-    let first = engine.safety_state(now);
-    ports.safety.send(first)?;
-    let mut last_publish = now;
-    let mut last_status = now;
-    hooks.ready(&first);
-    let mut last_state = first;
-    let root_path = std::path::PathBuf::from(domain.global.root_path().to_string());
-    let mut failure: Option<DaemonError> = None;
-
-    let busy = d.busy_poll;
-    loop {
-        if busy {
-            // Busy polling: every pass reads the inputs; the notifications that came with them
-            // are drained below, after the samples, to keep the listeners' queues short.
-            std::hint::spin_loop();
-        } else {
-            let woke = waitset.wait_and_process_once(|_| CallbackProgression::Continue);
-            if let Err(e) = woke {
-                return Err(internal("WaitSet wait", e));
-            }
-            ports.drain_events();
-        }
-        if signals.stop_requested() {
-            break;
-        }
-        if signals.take_reload() {
-            reload(&opts.config_path, &mut engine);
-        }
-        let now = monotonic_ns();
-        let mut inputs = 0u32;
-        while let Some(s) = ports.encoders.receive()? {
-            engine.on_encoder(&s, now);
-            inputs += 1;
-        }
-        while let Some(p) = ports.pose.receive()? {
-            engine.on_pose(&p, now);
-            inputs += 1;
-        }
-        while let Some(r) = ports.reset.receive()? {
-            engine.on_reset(&r, now);
-            inputs += 1;
-        }
-        if busy && inputs > 0 {
-            ports.drain_events();
-        }
-        let heartbeat_due = now.saturating_sub(last_publish) >= engine.config().daemon.heartbeat_ns;
-        if inputs > 0 || heartbeat_due || engine.changed(now) {
-            last_state = engine.safety_state(now);
-            ports.safety.send(last_state)?;
-            last_publish = now;
-        }
-        let status_ns = engine.config().daemon.status_ns;
-        if now.saturating_sub(last_status) >= status_ns {
-            ports.status.send(engine.status(now, now - last_status))?;
-            last_status = now;
-            if busy {
-                // Notifications without a sample (a publisher that notifies twice) pile up too.
-                ports.drain_events();
-            }
-            if engine.any_stale(now) {
-                // A silent input may be a crashed publisher: free its slot so its restart connects.
-                node.try_cleanup_dead_nodes();
-            }
-            if !root_path.exists() {
-                failure = Some(DaemonError::RootPathGone(root_path.display().to_string()));
-                break;
-            }
-        }
-        hooks.progress(&last_state, now);
-    }
-
+    let state_file = crate::latch::resolve(
+        d.state_file.as_deref(),
+        std::env::var("STATE_DIRECTORY").ok().as_deref(),
+    );
+    let mut engine = Engine::new(cfg, monotonic_ns());
+    let persisted = restore_latch(state_file.as_deref(), &mut engine);
+    let mut run = Running {
+        ports: &ports,
+        node: &node,
+        waitset: &waitset,
+        domain: &domain,
+        state_file,
+        persisted,
+        root_path: std::path::PathBuf::from(domain.global.root_path().to_string()),
+        last_state: None,
+    };
+    let result = run.serve(opts, signals, hooks, &mut engine);
+    // Every exit of the loop, error or not, ends here: tell systemd, publish the last state.
     hooks.stopping();
     let now = monotonic_ns();
     let last = engine.shutdown_state(now);
-    let _ = ports.safety.send(last);
+    let sent = ports.safety.send(last);
     tracing::info!(
         state = state_name(last.state),
+        cause = %crate::contract::cause::names(last.cause, "|"),
+        published = sent.is_ok(),
         "faultmon stopping: published the shutdown state, releasing shared memory"
     );
     // Ports, WaitSet and node are dropped on return: every shared-memory resource is released.
-    match failure {
-        Some(e) => Err(e),
-        None => Ok(()),
+    result
+}
+
+/// Reads the persisted latch at start; returns the cause bits now on disk (0: none).
+fn restore_latch(path: Option<&Path>, engine: &mut Engine) -> u32 {
+    use crate::latch::Loaded;
+    let Some(path) = path else {
+        tracing::warn!("no daemon.state_file and no $STATE_DIRECTORY: a latched FAULT will not survive a restart of the daemon");
+        return 0;
+    };
+    match crate::latch::load(path) {
+        Loaded::Absent => 0,
+        Loaded::Latched { cause, detail } => {
+            tracing::error!(state_file = %path.display(), "a FAULT was latched before this start ({detail}); starting in FAULT until a reset");
+            engine.restore_latch(Some(cause));
+            cause
+        }
+        Loaded::Unreadable(why) => {
+            tracing::error!(state_file = %path.display(), "the state file cannot be read ({why}); starting in FAULT until a reset");
+            engine.restore_latch(None);
+            u32::MAX
+        }
+    }
+}
+
+/// The daemon's loop and what it needs besides the engine.
+struct Running<'a> {
+    ports: &'a Ports,
+    node: &'a Node<ipc::Service>,
+    waitset: &'a WaitSet<ipc::Service>,
+    domain: &'a iceoryx2::config::Config,
+    state_file: Option<PathBuf>,
+    /// Cause bits of the latch as on disk (0: no file; `u32::MAX`: unknown, rewrite it).
+    persisted: u32,
+    root_path: PathBuf,
+    last_state: Option<SafetyState>,
+}
+
+impl Running<'_> {
+    /// Publishes until stopped or an error; the caller publishes the shutdown state either way.
+    fn serve(
+        &mut self,
+        opts: &RunOptions,
+        signals: &Signals,
+        hooks: &mut dyn Hooks,
+        engine: &mut Engine,
+    ) -> Result<(), DaemonError> {
+        let ports = self.ports;
+        let now = monotonic_ns();
+        let first = engine.safety_state(now);
+        ports.safety.send(first)?;
+        self.persist(engine);
+        let mut last_publish = now;
+        let mut last_status = now;
+        hooks.ready(&first);
+        let mut last_state = first;
+        self.last_state = Some(first);
+        let busy = engine.config().daemon.busy_poll;
+        loop {
+            if busy {
+                // Busy polling: every pass reads the inputs; the notifications that came with
+                // them are drained below, after the samples, to keep the listeners' queues short.
+                std::hint::spin_loop();
+            } else {
+                self.waitset
+                    .wait_and_process_once(|_| CallbackProgression::Continue)
+                    .map_err(|e| internal("WaitSet wait", e))?;
+                ports.drain_events();
+            }
+            if signals.stop_requested() {
+                return Ok(());
+            }
+            if signals.take_reload() {
+                reload(&opts.config_path, engine);
+            }
+            let now = monotonic_ns();
+            let mut inputs = 0u32;
+            while let Some(s) = ports.encoders.receive()? {
+                engine.on_encoder(&s, now);
+                inputs += 1;
+            }
+            while let Some(p) = ports.pose.receive()? {
+                engine.on_pose(&p, now);
+                inputs += 1;
+            }
+            while let Some(r) = ports.reset.receive()? {
+                engine.on_reset(&r, now);
+                inputs += 1;
+            }
+            if busy && inputs > 0 {
+                ports.drain_events();
+            }
+            let heartbeat_due =
+                now.saturating_sub(last_publish) >= engine.config().daemon.heartbeat_ns;
+            if inputs > 0 || heartbeat_due || engine.changed(now) {
+                last_state = engine.safety_state(now);
+                ports.safety.send(last_state)?;
+                last_publish = now;
+                self.last_state = Some(last_state);
+            }
+            self.persist(engine);
+            let status_ns = engine.config().daemon.status_ns;
+            if now.saturating_sub(last_status) >= status_ns {
+                ports.status.send(engine.status(now, now - last_status))?;
+                last_status = now;
+                if busy {
+                    // Notifications without a sample (a publisher that notifies twice) pile up.
+                    ports.drain_events();
+                }
+                if engine.any_stale(now) {
+                    // A silent input may be a crashed publisher: free its slot so its restart
+                    // connects.
+                    self.node.try_cleanup_dead_nodes();
+                }
+                self.check_domain(engine)?;
+            }
+            hooks.progress(&last_state, now);
+        }
+    }
+
+    /// Writes or removes the state file when the latch changed (only then: no I/O per sample).
+    fn persist(&mut self, engine: &mut Engine) {
+        let want = engine.latch_record();
+        let want_cause = want.map_or(0, |r| r.cause);
+        if want_cause == self.persisted {
+            return;
+        }
+        let Some(path) = &self.state_file else {
+            self.persisted = want_cause;
+            return;
+        };
+        let written = match &want {
+            Some(rec) => {
+                let unix_s = std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0, |d| d.as_secs());
+                crate::latch::store(path, rec, unix_s)
+            }
+            None => crate::latch::clear(path),
+        };
+        match written {
+            Ok(()) => {
+                tracing::info!(state_file = %path.display(), latched = want.is_some(), "persisted latch updated");
+                self.persisted = want_cause;
+            }
+            Err(e) => {
+                // Retried on the next pass; the latch in memory holds regardless.
+                engine.latch_write_failed();
+                if engine
+                    .wire_counters()
+                    .latch_write_failures
+                    .is_power_of_two()
+                {
+                    tracing::error!(state_file = %path.display(), error = %e, "cannot update the persisted latch: a restart would not remember this FAULT");
+                }
+            }
+        }
+    }
+
+    /// The domain must still hold the daemon's own services: their files deleted under it leave
+    /// it unreachable to every new peer (and to a restarted motor controller).
+    fn check_domain(&self, engine: &Engine) -> Result<(), DaemonError> {
+        if !self.root_path.exists() {
+            return Err(DaemonError::RootPathGone(
+                self.root_path.display().to_string(),
+            ));
+        }
+        let d = &engine.config().daemon;
+        for name in [&d.safety_service, &d.status_service] {
+            if !shm::service_exists(self.domain, name) {
+                return Err(DaemonError::ServiceGone(name.clone()));
+            }
+        }
+        Ok(())
     }
 }
 

@@ -5,11 +5,12 @@
 //! transition once with its cause, isolation and numbers. The caller passes the time; the
 //! per-sample path allocates nothing and logs nothing.
 
+use crate::align::Counters;
 use crate::align::EncoderSample as CoreEncoder;
 use crate::align::PoseSample as CorePose;
 use crate::config::Config;
 use crate::contract::{
-    self, cause, counter, state, SafetyState, Status, MAX_WIRE_WHEELS, STATUS_COUNTERS,
+    self, cause, counter, evidence, state, SafetyState, Status, MAX_WIRE_WHEELS, STATUS_COUNTERS,
 };
 use crate::monitor::{Monitor, Verdict};
 use crate::safety::{InputKind, SafetyLimits, SafetyMachine, SafetySnapshot};
@@ -25,8 +26,10 @@ pub struct WireCounters {
     pub future_stamps: u64,
     /// Resets accepted.
     pub resets: u64,
-    /// Reset requests ignored (repeated, too old, from the future).
+    /// Reset requests ignored (not newer than the last that acted, too old, from the future).
     pub resets_ignored: u64,
+    /// Writes of the persisted latch that failed.
+    pub latch_write_failures: u64,
     /// Reloads applied.
     pub reloads: u64,
     /// Reloads refused.
@@ -43,11 +46,77 @@ pub struct Engine {
     seq_safety: u64,
     seq_status: u64,
     last_input_stamp: u64,
-    last_reset: Option<(u64, u64)>,
+    /// A reset acts only when stamped after this: the newest reset that acted, or the start.
+    newest_reset_stamp: u64,
     last_reset_stamp: u64,
     last_verdict: Option<Verdict>,
     fault_verdict: Option<Verdict>,
-    rate_base: (u64, u64, u64),
+    rate_base: (u64, u64),
+    last_observation_ns: u64,
+    /// The counters (and the daemon's refusals) when the last observation completed: what grew
+    /// since says why there is no evidence.
+    at_last_observation: (Counters, WireCounters),
+}
+
+/// What a latched FAULT leaves in the state file, so that it survives a restart.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LatchRecord {
+    /// The latched cause bits.
+    pub cause: u32,
+    /// Smallest probability of normal when it latched.
+    pub min_probability: f64,
+    /// The isolated wheel, −1 when none.
+    pub isolated_wheel: i32,
+    /// Its ε̂ (NaN when none).
+    pub scale_error: f64,
+    /// Observations since the last reset when it latched.
+    pub observations: u64,
+}
+
+/// Which rejection grew most between two counter snapshots (see [`evidence`]).
+fn evidence_blocker(now: (&Counters, &WireCounters), then: (&Counters, &WireCounters)) -> u32 {
+    let (c, w) = now;
+    let (b, bw) = then;
+    let grew = [
+        (
+            evidence::ENCODER_REJECTED,
+            (c.encoder_rejected() + w.encoder_refused)
+                - (b.encoder_rejected() + bw.encoder_refused),
+        ),
+        (
+            evidence::POSE_REJECTED,
+            (c.pose_rejected() + w.pose_refused) - (b.pose_rejected() + bw.pose_refused),
+        ),
+        (
+            evidence::POSE_DISCONTINUITIES,
+            c.pose_discontinuities - b.pose_discontinuities,
+        ),
+        (
+            evidence::INTERVALS_TOO_LONG,
+            c.interval_too_long - b.interval_too_long,
+        ),
+        (
+            evidence::ENCODER_GAPS,
+            c.interval_encoder_gap - b.interval_encoder_gap,
+        ),
+        (
+            evidence::NO_ENCODER_COVERAGE,
+            (c.interval_no_encoder_coverage + c.pose_queue_overflow)
+                - (b.interval_no_encoder_coverage + b.pose_queue_overflow),
+        ),
+        (
+            evidence::POSE_REPEATS,
+            c.pose_repeats_merged - b.pose_repeats_merged,
+        ),
+        (
+            evidence::RESTARTS,
+            (c.encoder_restarts + c.pose_restarts) - (b.encoder_restarts + b.pose_restarts),
+        ),
+    ];
+    grew.iter()
+        .filter(|(_, n)| *n > 0)
+        .max_by_key(|(_, n)| *n)
+        .map_or(evidence::WAITING, |(k, _)| *k)
 }
 
 fn cause_names(c: u32) -> String {
@@ -65,23 +134,61 @@ pub fn state_name(s: u32) -> &'static str {
 }
 
 impl Engine {
-    /// A daemon state with no evidence yet (every input stale).
-    pub fn new(cfg: Config) -> Engine {
+    /// A daemon state with no evidence yet (every input stale), started at `now_ns`: reset
+    /// requests stamped before it never act. With `daemon.restart_interlock`, it starts in FAULT.
+    pub fn new(cfg: Config, now_ns: u64) -> Engine {
+        let mut safety = SafetyMachine::new(SafetyLimits::from_config(&cfg.daemon));
+        if cfg.daemon.restart_interlock {
+            safety.latch(cause::RESTART_INTERLOCK);
+        }
         Engine {
             monitor: Monitor::new(&cfg),
-            safety: SafetyMachine::new(SafetyLimits::from_config(&cfg.daemon)),
+            safety,
             cfg,
             wire: WireCounters::default(),
             logged: (u32::MAX, 0),
             seq_safety: 0,
             seq_status: 0,
             last_input_stamp: 0,
-            last_reset: None,
+            newest_reset_stamp: now_ns,
             last_reset_stamp: 0,
             last_verdict: None,
             fault_verdict: None,
-            rate_base: (0, 0, 0),
+            rate_base: (0, 0),
+            last_observation_ns: 0,
+            at_last_observation: (Counters::default(), WireCounters::default()),
         }
+    }
+
+    /// A FAULT persisted before the restart (`Some(cause bits)`), or a state file that could not
+    /// be read (`None`): latched as FAULT with `latched-before-restart` until a reset.
+    pub fn restore_latch(&mut self, persisted_cause: Option<u32>) {
+        let keep = cause::FAULT_X | cause::FAULT_Y | cause::FAULT_THETA | cause::FAULT_WHEEL;
+        let bits = persisted_cause.map_or(0, |c| c & keep);
+        self.safety.latch(bits | cause::LATCHED_BEFORE_RESTART);
+    }
+
+    /// The latched FAULT to persist, if any (the restart interlock alone is not persisted: it
+    /// latches at every start anyway).
+    pub fn latch_record(&self) -> Option<LatchRecord> {
+        let c = self.safety.fault_cause();
+        if c & !cause::RESTART_INTERLOCK == 0 {
+            return None;
+        }
+        let v = self.fault_verdict;
+        let iso = v.and_then(|v| v.isolation);
+        Some(LatchRecord {
+            cause: c & !cause::RESTART_INTERLOCK,
+            min_probability: v.map_or(f64::NAN, |v| v.min_probability),
+            isolated_wheel: iso.map_or(-1, |i| i.wheel as i32),
+            scale_error: iso.map_or(f64::NAN, |i| i.scale_error),
+            observations: v.map_or(0, |v| v.paper[0].n),
+        })
+    }
+
+    /// Counts a failed write of the persisted latch.
+    pub fn latch_write_failed(&mut self) {
+        self.wire.latch_write_failures += 1;
     }
 
     /// The config in force.
@@ -113,9 +220,14 @@ impl Engine {
         self.last_verdict = Some(*v);
     }
 
-    /// Runs one push into the core, taking the verdicts it yields: the first fault among them
-    /// (so that none is missed when a catch-up completes several intervals) and the newest.
-    fn feed(&mut self, push: impl FnOnce(&mut Monitor, &mut dyn FnMut(&Verdict)) -> bool) -> bool {
+    /// Runs one push into the core at `now`, taking the verdicts it yields: the first fault among
+    /// them (so that none is missed when a catch-up completes several intervals) and the newest.
+    /// Any verdict is evidence: an observation completed.
+    fn feed(
+        &mut self,
+        now: u64,
+        push: impl FnOnce(&mut Monitor, &mut dyn FnMut(&Verdict)) -> bool,
+    ) -> bool {
         let mut fresh: Option<Verdict> = None;
         let mut faulted: Option<Verdict> = None;
         let ok = push(&mut self.monitor, &mut |v: &Verdict| {
@@ -124,6 +236,11 @@ impl Engine {
             }
             fresh = Some(*v);
         });
+        if fresh.is_some() {
+            self.safety.on_observation(now);
+            self.last_observation_ns = now;
+            self.at_last_observation = (*self.monitor.counters(), self.wire);
+        }
         for v in [faulted, fresh].into_iter().flatten() {
             self.take_verdict(&v);
         }
@@ -135,6 +252,7 @@ impl Engine {
         let n = s.wheel_count as usize;
         let valid = if n > MAX_WIRE_WHEELS || s._reserved != 0 || self.future(s.stamp_ns, now) {
             self.wire.encoder_refused += 1;
+            self.monitor.refuse_encoder(s.seq);
             false
         } else {
             let core = CoreEncoder {
@@ -142,7 +260,7 @@ impl Engine {
                 seq: s.seq,
                 position_rad: &s.position_rad[..n],
             };
-            self.feed(|m, mut sink| m.push_encoder(&core, &mut sink).is_ok())
+            self.feed(now, |m, mut sink| m.push_encoder(&core, &mut sink).is_ok())
         };
         self.safety.on_sample(InputKind::Encoder, valid, now);
         self.last_input_stamp = s.stamp_ns;
@@ -155,6 +273,7 @@ impl Engine {
             || self.future(p.stamp_ns, now)
         {
             self.wire.pose_refused += 1;
+            self.monitor.refuse_pose(p.seq);
             false
         } else {
             let core = CorePose {
@@ -165,35 +284,36 @@ impl Engine {
                 theta_rad: p.theta_rad,
                 discontinuity: p.flags & contract::POSE_FLAG_DISCONTINUITY != 0,
             };
-            self.feed(|m, mut sink| m.push_pose(&core, &mut sink).is_ok())
+            self.feed(now, |m, mut sink| m.push_pose(&core, &mut sink).is_ok())
         };
         self.safety.on_sample(InputKind::Pose, valid, now);
         self.last_input_stamp = p.stamp_ns;
     }
 
-    /// A reset request arrived; returns whether it acted.
+    /// A reset request arrived; returns whether it acted. It acts only when stamped after
+    /// every reset that acted before (and after the daemon started), not after `now`, and not
+    /// older than `reset_max_age_ms`: a replayed or pre-dated request never acts again.
     pub fn on_reset(&mut self, r: &contract::ResetRequest, now: u64) -> bool {
         let d = &self.cfg.daemon;
-        let key = (r.stamp_ns, r.seq);
-        let too_old = now.saturating_sub(r.stamp_ns) > d.reset_max_age_ns;
-        let future = r.stamp_ns > now.saturating_add(d.max_future_ns);
-        if self.last_reset == Some(key) || too_old || future {
+        let why = if r.stamp_ns > now {
+            Some("stamped after the daemon's clock")
+        } else if now - r.stamp_ns > d.reset_max_age_ns {
+            Some("older than daemon.reset_max_age_ms")
+        } else if r.stamp_ns <= self.newest_reset_stamp {
+            Some("not newer than the last reset that acted (or the daemon's start)")
+        } else {
+            None
+        };
+        if let Some(why) = why {
             self.wire.resets_ignored += 1;
             tracing::warn!(
                 stamp_ns = r.stamp_ns,
                 seq = r.seq,
-                "reset request ignored ({})",
-                if too_old {
-                    "older than daemon.reset_max_age_ms"
-                } else if future {
-                    "stamped in the future"
-                } else {
-                    "already acted on"
-                }
+                "reset request ignored ({why})"
             );
             return false;
         }
-        self.last_reset = Some(key);
+        self.newest_reset_stamp = r.stamp_ns;
         self.last_reset_stamp = r.stamp_ns;
         self.wire.resets += 1;
         let before = self.safety.evaluate(now);
@@ -202,6 +322,7 @@ impl Engine {
         self.fault_verdict = None;
         tracing::info!(
             was = state_name(before.state),
+            cause = %cause_names(before.cause),
             seq = r.seq,
             "reset accepted: statistics cleared, fault latch released"
         );
@@ -258,6 +379,15 @@ impl Engine {
                     "FAULT: wheel odometry and localization disagree; motion must stop until reset"
                 );
             }
+            state::STALE if to.cause & cause::NO_EVIDENCE != 0 => tracing::warn!(
+                from = from_name,
+                cause = %cause_names(to.cause),
+                reason = evidence::name(self.no_evidence_reason(to.cause)),
+                encoder_accepted = c.encoder_accepted,
+                pose_accepted = c.pose_accepted,
+                observations = c.observations,
+                "STALE: samples arrive but no observation completed within daemon.observation_deadline_ms; motion must stop"
+            ),
             state::STALE => tracing::warn!(
                 from = from_name,
                 cause = %cause_names(to.cause),
@@ -271,6 +401,15 @@ impl Engine {
                 tracing::warn!(from = from_name, state = state_name(to.state), cause = %cause_names(to.cause), "state changed")
             }
         }
+    }
+
+    /// Why there is no evidence, when `cause` says so (see [`evidence`]).
+    fn no_evidence_reason(&self, cause_bits: u32) -> u32 {
+        if cause_bits & cause::NO_EVIDENCE == 0 {
+            return evidence::NONE;
+        }
+        let (b, bw) = &self.at_last_observation;
+        evidence_blocker((self.monitor.counters(), &self.wire), (b, bw))
     }
 
     /// Whether the state at `now` differs from the last one logged (a publication is due at once).
@@ -314,21 +453,13 @@ impl Engine {
         let c = *self.monitor.counters();
         let mut counters = [0u64; STATUS_COUNTERS];
         counters[counter::ENCODER_ACCEPTED] = c.encoder_accepted;
-        counters[counter::ENCODER_REJECTED] = c.encoder_stamp_rejected
-            + c.encoder_nonfinite
-            + c.encoder_wheel_count
-            + c.encoder_implausible
-            + self.wire.encoder_refused;
+        counters[counter::ENCODER_REJECTED] = c.encoder_rejected() + self.wire.encoder_refused;
         counters[counter::ENCODER_LOST] = c.encoder_lost;
         counters[counter::POSE_ACCEPTED] = c.pose_accepted;
-        counters[counter::POSE_REJECTED] =
-            c.pose_stamp_rejected + c.pose_nonfinite + self.wire.pose_refused;
+        counters[counter::POSE_REJECTED] = c.pose_rejected() + self.wire.pose_refused;
         counters[counter::POSE_LOST] = c.pose_lost;
         counters[counter::OBSERVATIONS] = c.observations;
-        counters[counter::INTERVALS_REJECTED] = c.interval_too_long
-            + c.interval_encoder_gap
-            + c.interval_no_encoder_coverage
-            + c.interval_nonfinite;
+        counters[counter::INTERVALS_REJECTED] = c.intervals_rejected();
         counters[counter::POSE_REPEATS] = c.pose_repeats_merged;
         counters[counter::POSE_DISCONTINUITIES] = c.pose_discontinuities;
         counters[counter::RESTARTS] = c.encoder_restarts + c.pose_restarts;
@@ -337,12 +468,18 @@ impl Engine {
         counters[counter::FUTURE_STAMPS] = self.wire.future_stamps;
         counters[counter::RELOADS] = self.wire.reloads;
         counters[counter::RELOADS_REFUSED] = self.wire.reloads_refused;
+        counters[counter::SEQ_REJECTED] = c.encoder_seq_rejected + c.pose_seq_rejected;
+        counters[counter::POSE_QUEUE_OVERFLOW] = c.pose_queue_overflow;
+        counters[counter::INTERVALS_TOO_LONG] = c.interval_too_long;
+        counters[counter::INTERVALS_ENCODER_GAP] = c.interval_encoder_gap;
+        counters[counter::INTERVALS_NO_COVERAGE] = c.interval_no_encoder_coverage;
+        counters[counter::LATCH_WRITE_FAILURES] = self.wire.latch_write_failures;
         let secs = (interval_ns as f64 * 1e-9).max(1e-9);
         let rates = (
             (c.encoder_accepted - self.rate_base.0) as f64 / secs,
             (c.pose_accepted - self.rate_base.1) as f64 / secs,
         );
-        self.rate_base = (c.encoder_accepted, c.pose_accepted, 0);
+        self.rate_base = (c.encoder_accepted, c.pose_accepted);
         let v = self.last_verdict;
         let mut scale = [f64::NAN; MAX_WIRE_WHEELS];
         let mut z = [f64::NAN; MAX_WIRE_WHEELS];
@@ -376,6 +513,9 @@ impl Engine {
             pose_rate_hz: rates.1,
             last_reset_stamp_ns: self.last_reset_stamp,
             counters,
+            last_observation_ns: self.last_observation_ns,
+            no_evidence_reason: self.no_evidence_reason(snap.cause),
+            _reserved: 0,
         }
     }
 
@@ -383,7 +523,13 @@ impl Engine {
     /// the first key that needs a restart and keeps the old config.
     pub fn reload(&mut self, new: Config) -> Result<(), String> {
         let (o, n) = (&self.cfg.daemon, &new.daemon);
-        let restart_keys: [(&str, bool); 13] = [
+        let restart_keys: [(&str, bool); 16] = [
+            ("daemon.state_file", o.state_file != n.state_file),
+            (
+                "daemon.restart_interlock",
+                o.restart_interlock != n.restart_interlock,
+            ),
+            ("realtime", self.cfg.realtime != new.realtime),
             (
                 "daemon.iceoryx2_config",
                 o.iceoryx2_config != n.iceoryx2_config,

@@ -85,6 +85,7 @@ pub mod engine;
 pub mod experiment;
 pub mod install;
 pub mod kinematics;
+pub mod latch;
 pub mod logging;
 pub mod mock;
 pub mod monitor;

@@ -177,6 +177,16 @@ impl Monitor {
         aligner.push_pose(p, &mut |o| sink(&det.evaluate(o)))
     }
 
+    /// An encoder sample refused before the core (a wire check): see [`Aligner::refuse_encoder`].
+    pub fn refuse_encoder(&mut self, seq: u64) {
+        self.aligner.refuse_encoder(seq);
+    }
+
+    /// A pose refused before the core: see [`Aligner::refuse_pose`].
+    pub fn refuse_pose(&mut self, seq: u64) {
+        self.aligner.refuse_pose(seq);
+    }
+
     /// Runs every detector on one observation (for tools that align by other means).
     pub fn evaluate(&mut self, o: &Observation) -> Verdict {
         self.det.evaluate(o)

@@ -5,6 +5,15 @@
 //! when an input has been silent, or has sent only invalid samples, for longer than its deadline;
 //! before an input's first valid sample it is stale (no news means stop). It clears when fresh
 //! valid data flows again, or latches until reset if configured.
+//!
+//! Valid samples are not evidence by themselves: the evidence is an observation (one aligned
+//! pose interval evaluated by the detectors). While both inputs flow, an observation must
+//! complete within `observation_deadline`, else the state is STALE with
+//! [`cause::NO_EVIDENCE`] — a frozen seq, a discontinuity on every pose, encoders that never
+//! cover the poses: each keeps the samples valid-looking and the evidence absent.
+//!
+//! The invariant every path keeps: the state is OK only when both inputs had a valid sample
+//! and an observation completed within their deadlines, and no fault is latched.
 
 use crate::config::DaemonConfig;
 use crate::contract::{cause, state};
@@ -50,6 +59,8 @@ impl SafetySnapshot {
 pub struct SafetyLimits {
     /// Per input: staleness deadline (ns).
     pub deadline_ns: [u64; 2],
+    /// Longest time without a completed observation while the inputs flow (ns).
+    pub observation_deadline_ns: u64,
     /// STALE latches until reset.
     pub stale_latches: bool,
     /// How long the reset acknowledgement bit stays set (ns).
@@ -61,6 +72,7 @@ impl SafetyLimits {
     pub fn from_config(d: &DaemonConfig) -> SafetyLimits {
         SafetyLimits {
             deadline_ns: [d.encoder_deadline_ns, d.pose_deadline_ns],
+            observation_deadline_ns: d.observation_deadline_ns,
             stale_latches: d.stale_latches,
             reset_ack_ns: d.reset_ack_ns,
         }
@@ -75,6 +87,7 @@ pub struct SafetyMachine {
     latched_stale: u32,
     last_valid: [Option<u64>; 2],
     last_any: [Option<u64>; 2],
+    last_observation: Option<u64>,
     ack_until: Option<u64>,
     min_probability: f64,
 }
@@ -90,6 +103,7 @@ impl SafetyMachine {
             latched_stale: 0,
             last_valid: [None; 2],
             last_any: [None; 2],
+            last_observation: None,
             ack_until: None,
             min_probability: 1.0,
         }
@@ -107,6 +121,22 @@ impl SafetyMachine {
         if valid {
             self.last_valid[i] = Some(now_ns);
         }
+    }
+
+    /// An observation completed at `now` (evidence, whatever its verdict).
+    pub fn on_observation(&mut self, now_ns: u64) {
+        self.last_observation = Some(now_ns);
+    }
+
+    /// Latches a FAULT with `bits` without a verdict: a fault persisted before a restart, or the
+    /// restart interlock. Only a reset clears it.
+    pub fn latch(&mut self, bits: u32) {
+        self.fault_cause |= bits;
+    }
+
+    /// The cause bits of the latched fault (0: none).
+    pub fn fault_cause(&self) -> u32 {
+        self.fault_cause
     }
 
     /// A verdict from the core: a fault latches its cause.
@@ -142,13 +172,14 @@ impl SafetyMachine {
     }
 
     fn stale_bits(&mut self, now_ns: u64) -> u32 {
+        let fresh =
+            |t: Option<u64>, deadline: u64| t.is_some_and(|t| now_ns.saturating_sub(t) <= deadline);
         let mut bits = 0;
         for i in 0..2 {
             let deadline = self.limits.deadline_ns[i];
-            let fresh = |t: Option<u64>| t.is_some_and(|t| now_ns.saturating_sub(t) <= deadline);
-            if !fresh(self.last_valid[i]) {
+            if !fresh(self.last_valid[i], deadline) {
                 bits |= STALE_BIT[i];
-                if fresh(self.last_any[i]) {
+                if fresh(self.last_any[i], deadline) {
                     bits |= cause::INVALID_INPUT;
                 }
                 // Only an input that was once valid latches: a daemon starting up is stale
@@ -156,6 +187,13 @@ impl SafetyMachine {
                 if self.limits.stale_latches && self.last_valid[i].is_some() {
                     self.latched_stale |= STALE_BIT[i];
                 }
+            }
+        }
+        // Inputs flowing but no evidence coming of them.
+        if bits == 0 && !fresh(self.last_observation, self.limits.observation_deadline_ns) {
+            bits |= cause::NO_EVIDENCE;
+            if self.limits.stale_latches && self.last_observation.is_some() {
+                self.latched_stale |= cause::NO_EVIDENCE;
             }
         }
         bits | self.latched_stale
@@ -191,6 +229,7 @@ mod tests {
     fn machine(latch: bool) -> SafetyMachine {
         SafetyMachine::new(SafetyLimits {
             deadline_ns: [100 * MS, 500 * MS],
+            observation_deadline_ns: 1000 * MS,
             stale_latches: latch,
             reset_ack_ns: 500 * MS,
         })
@@ -228,6 +267,7 @@ mod tests {
         );
         s.on_sample(InputKind::Encoder, true, 10 * MS);
         s.on_sample(InputKind::Pose, true, 10 * MS);
+        s.on_observation(10 * MS);
         assert_eq!(
             s.evaluate(20 * MS),
             SafetySnapshot {
@@ -252,6 +292,7 @@ mod tests {
         let mut s = machine(false);
         s.on_sample(InputKind::Encoder, true, 0);
         s.on_sample(InputKind::Pose, true, 0);
+        s.on_observation(0);
         s.on_verdict(&fault_verdict());
         let snap = s.evaluate(10 * MS);
         assert_eq!((snap.state, snap.cause), (state::FAULT, cause::FAULT_X));
@@ -261,6 +302,7 @@ mod tests {
         assert!(snap.cause & cause::POSE_STALE != 0 && snap.cause & cause::FAULT_X != 0);
         s.on_sample(InputKind::Encoder, true, 700 * MS);
         s.on_sample(InputKind::Pose, true, 700 * MS);
+        s.on_observation(700 * MS);
         assert_eq!(s.evaluate(710 * MS).state, state::FAULT);
         s.reset(720 * MS);
         assert_eq!(
@@ -276,6 +318,7 @@ mod tests {
         );
         s.on_sample(InputKind::Encoder, true, 1200 * MS);
         s.on_sample(InputKind::Pose, true, 1200 * MS);
+        s.on_observation(1200 * MS);
         assert_eq!(s.evaluate(1230 * MS).cause, 0);
     }
 
@@ -284,11 +327,52 @@ mod tests {
         let mut s = machine(true);
         s.on_sample(InputKind::Encoder, true, 0);
         s.on_sample(InputKind::Pose, true, 0);
+        s.on_observation(0);
         assert_eq!(s.evaluate(50 * MS).state, state::OK);
         assert_eq!(s.evaluate(150 * MS).state, state::STALE);
         s.on_sample(InputKind::Encoder, true, 160 * MS);
         assert_eq!(s.evaluate(170 * MS).state, state::STALE, "latched");
         s.reset(180 * MS);
         assert_eq!(s.evaluate(190 * MS).state, state::OK);
+    }
+
+    #[test]
+    fn valid_samples_without_observations_are_no_evidence() {
+        let mut s = machine(false);
+        for k in 0..30u64 {
+            s.on_sample(InputKind::Encoder, true, k * 50 * MS);
+            s.on_sample(InputKind::Pose, true, k * 50 * MS);
+            let snap = s.evaluate(k * 50 * MS);
+            assert_eq!(
+                (snap.state, snap.cause),
+                (state::STALE, cause::NO_EVIDENCE),
+                "never OK before the first observation"
+            );
+        }
+        s.on_observation(1500 * MS);
+        assert_eq!(s.evaluate(1500 * MS).state, state::OK);
+        for k in 31..60u64 {
+            s.on_sample(InputKind::Encoder, true, k * 50 * MS);
+            s.on_sample(InputKind::Pose, true, k * 50 * MS);
+        }
+        assert_eq!(
+            s.evaluate(2500 * MS).state,
+            state::OK,
+            "within the deadline"
+        );
+        let snap = s.evaluate(2501 * MS);
+        assert_eq!((snap.state, snap.cause), (state::STALE, cause::NO_EVIDENCE));
+    }
+
+    #[test]
+    fn a_restored_latch_holds_until_reset() {
+        let mut s = machine(false);
+        s.latch(cause::LATCHED_BEFORE_RESTART | cause::FAULT_X);
+        s.on_sample(InputKind::Encoder, true, 0);
+        s.on_sample(InputKind::Pose, true, 0);
+        s.on_observation(0);
+        assert_eq!(s.evaluate(10 * MS).state, state::FAULT);
+        s.reset(20 * MS);
+        assert_eq!(s.evaluate(30 * MS).state, state::OK);
     }
 }

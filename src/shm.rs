@@ -104,29 +104,126 @@ pub const EVENT_NOTIFIERS: usize = 4;
 /// See [`EVENT_NOTIFIERS`].
 pub const EVENT_LISTENERS: usize = 16;
 
+/// Longest `daemon.iceoryx2_root_path` accepted (characters). iceoryx2 builds file paths of
+/// the root path, the prefix (≤ 64) and hashed service names into fixed-capacity strings, and
+/// panics when they overflow (seen from 171 characters of root path with the default prefix);
+/// this bound keeps the longest of them inside the capacity with the longest prefix allowed.
+pub const MAX_ROOT_PATH_LEN: usize = 96;
+
+/// The node names faultmon's own tools derive from `daemon.node_name` (the client, the status
+/// reader, the reset tool): each must be a valid iceoryx2 node name too.
+pub const NODE_NAME_SUFFIXES: [&str; 4] = ["", "-client", "-status", "-reset"];
+
+fn domain_err(key: &str, msg: impl std::fmt::Display) -> IpcError {
+    IpcError::Domain(format!("{key}: {msg}"))
+}
+
+/// Reads an iceoryx2 config file as iceoryx2 would, but first checks it is UTF-8 TOML: iceoryx2's
+/// own parser panics on some malformed files, and a config must never crash the daemon.
+fn iceoryx2_config_file(path: &std::path::Path) -> Result<iceoryx2::config::Config, IpcError> {
+    const KEY: &str = "daemon.iceoryx2_config";
+    let text = std::fs::read(path)
+        .map_err(|e| domain_err(KEY, format!("cannot read {}: {e}", path.display())))?;
+    let text = String::from_utf8(text).map_err(|e| {
+        domain_err(
+            KEY,
+            format!(
+                "{}: not a text file (invalid UTF-8 at byte {})",
+                path.display(),
+                e.utf8_error().valid_up_to()
+            ),
+        )
+    })?;
+    if let Err(e) = text.parse::<toml::Table>() {
+        let line = e.span().map_or(0, |s| {
+            text[..s.start.min(text.len())].matches('\n').count() + 1
+        });
+        return Err(domain_err(
+            KEY,
+            format!(
+                "{}:{line}: not valid TOML: {}",
+                path.display(),
+                e.message().trim()
+            ),
+        ));
+    }
+    let s = path.to_string_lossy();
+    let fp = FilePath::new(s.as_bytes())
+        .map_err(|e| domain_err(KEY, format!("{s}: not a valid file path: {e:?}")))?;
+    iceoryx2::config::Config::from_file(&fp).map_err(|e| domain_err(KEY, format!("{s}: {e:?}")))
+}
+
 /// The iceoryx2 config the daemon's domain uses: the file of `daemon.iceoryx2_config` or
-/// iceoryx2's own lookup, then the root-path and prefix overrides.
+/// iceoryx2's own lookup, then the root-path and prefix overrides. Every name the daemon and its
+/// tools will hand to iceoryx2 (services, nodes) is checked here too, so that `check-config`
+/// refuses exactly what `run` would: every error is a config error (exit 64) naming its key.
 pub fn domain_config(d: &DaemonConfig) -> Result<iceoryx2::config::Config, IpcError> {
     let mut c = match &d.iceoryx2_config {
-        Some(path) => {
-            let s = path.to_string_lossy();
-            let fp = FilePath::new(s.as_bytes())
-                .map_err(|e| IpcError::Domain(format!("{s}: not a valid file path: {e:?}")))?;
-            iceoryx2::config::Config::from_file(&fp)
-                .map_err(|e| IpcError::Domain(format!("{s}: {e:?}")))?
-        }
+        Some(path) => iceoryx2_config_file(path)?,
         None => iceoryx2::config::Config::global_config().clone(),
     };
     if let Some(root) = &d.iceoryx2_root_path {
+        if root.chars().count() > MAX_ROOT_PATH_LEN {
+            return Err(domain_err(
+                "daemon.iceoryx2_root_path",
+                format!(
+                    "{} characters; at most {MAX_ROOT_PATH_LEN} (iceoryx2 builds longer paths under it)",
+                    root.chars().count()
+                ),
+            ));
+        }
         let p = Path::new(root.as_bytes())
-            .map_err(|e| IpcError::Domain(format!("root path {root}: {e:?}")))?;
+            .map_err(|e| domain_err("daemon.iceoryx2_root_path", format!("{root}: {e:?}")))?;
         c.global.set_root_path(&p);
+    }
+    let root_len = c.global.root_path().len();
+    if root_len > MAX_ROOT_PATH_LEN {
+        return Err(domain_err(
+            "daemon.iceoryx2_config",
+            format!("global.root-path is {root_len} characters; at most {MAX_ROOT_PATH_LEN}"),
+        ));
     }
     if let Some(prefix) = &d.iceoryx2_prefix {
         c.global.prefix = FileName::new(prefix.as_bytes())
-            .map_err(|e| IpcError::Domain(format!("prefix {prefix}: {e:?}")))?;
+            .map_err(|e| domain_err("daemon.iceoryx2_prefix", format!("{prefix}: {e:?}")))?;
+    }
+    for (key, name) in [
+        ("daemon.encoder_service", &d.encoder_service),
+        ("daemon.pose_service", &d.pose_service),
+        ("daemon.safety_service", &d.safety_service),
+        ("daemon.reset_service", &d.reset_service),
+        ("daemon.status_service", &d.status_service),
+    ] {
+        ServiceName::new(name).map_err(|e| {
+            domain_err(
+                key,
+                format!("{name:?} is not a valid iceoryx2 service name ({e:?})"),
+            )
+        })?;
+    }
+    for suffix in NODE_NAME_SUFFIXES {
+        let n = format!("{}{suffix}", d.node_name);
+        NodeName::new(&n).map_err(|e| {
+            domain_err(
+                "daemon.node_name",
+                format!("{n:?} is not a valid iceoryx2 node name ({e:?}); faultmon's tools append \"-client\", \"-status\", \"-reset\""),
+            )
+        })?;
     }
     Ok(c)
+}
+
+/// Whether the pub-sub service `name` still exists in the domain (its files may be deleted
+/// under a running daemon).
+pub fn service_exists(cfg: &iceoryx2::config::Config, name: &str) -> bool {
+    let Ok(sn) = ServiceName::new(name) else {
+        return false;
+    };
+    // An error reading the service's details counts as gone: the daemon then stops, fail-safe.
+    matches!(
+        ipc::Service::does_exist(&sn, cfg, MessagingPattern::PublishSubscribe),
+        Ok(true)
+    )
 }
 
 /// A node in the domain. Signal handling stays with faultmon (see `signals`), so that every
@@ -255,6 +352,12 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
         single: bool,
     ) -> Result<Sender<T>, IpcError> {
         let pubsub = open_pubsub::<T>(node, name, need, create)?;
+        if single && !pubsub.static_config().has_safe_overflow() {
+            return Err(IpcError::Service {
+                service: name.to_string(),
+                msg: "was created by another process without safe overflow (enable_safe_overflow = false): a subscriber that stops reading would block the daemon's publication; remove the service and let faultmon or faultmon::client create it".to_string(),
+            });
+        }
         if single && pubsub.static_config().max_publishers() != 1 {
             return Err(IpcError::Service {
                 service: name.to_string(),
@@ -264,19 +367,24 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
                 ),
             });
         }
-        let publisher = pubsub.publisher_builder().create().map_err(|e| {
-            if single {
-                IpcError::AlreadyPublished {
-                    service: name.to_string(),
+        // Never wait for a subscriber: a full buffer loses that subscriber's sample, not the loop.
+        let publisher = pubsub
+            .publisher_builder()
+            .backpressure_strategy(BackpressureStrategy::DiscardData)
+            .create()
+            .map_err(|e| {
+                if single {
+                    IpcError::AlreadyPublished {
+                        service: name.to_string(),
+                    }
+                } else {
+                    IpcError::Port {
+                        what: "create publisher",
+                        service: name.to_string(),
+                        msg: format!("{e:?}"),
+                    }
                 }
-            } else {
-                IpcError::Port {
-                    what: "create publisher",
-                    service: name.to_string(),
-                    msg: format!("{e:?}"),
-                }
-            }
-        })?;
+            })?;
         let event = open_event(node, name)?;
         let notifier = event
             .notifier_builder()
@@ -368,8 +476,13 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
 
     /// The next sample, copied out of shared memory.
     pub fn receive(&self) -> Result<Option<T>, IpcError> {
+        Ok(self.receive_with_origin()?.map(|(v, _)| v))
+    }
+
+    /// The next sample with the id of the publisher that sent it.
+    pub fn receive_with_origin(&self) -> Result<Option<(T, u128)>, IpcError> {
         match self.subscriber.receive() {
-            Ok(Some(s)) => Ok(Some(*s.payload())),
+            Ok(Some(s)) => Ok(Some((*s.payload(), s.header().publisher_id().value()))),
             Ok(None) => Ok(None),
             Err(e) => Err(IpcError::Port {
                 what: "receive",

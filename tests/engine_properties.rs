@@ -1,6 +1,7 @@
 //! The daemon's decoding and state logic under arbitrary wire input (proptest): never panics,
 //! never OK on an input it rejected beyond its deadline, every sample counted as accepted or
-//! rejected, and a burst of garbage that stops leaves the monitor working.
+//! rejected, and a burst of garbage that stops leaves the monitor working; and whatever arrives,
+//! never OK at a time when no observation completed within the evidence deadline.
 
 use faultmon::config::Config;
 use faultmon::contract::{counter, state, EncoderSample, PoseSample};
@@ -113,7 +114,7 @@ proptest! {
     ) {
         let c = cfg();
         let deadline = c.daemon.encoder_deadline_ns.max(c.daemon.pose_deadline_ns);
-        let mut e = Engine::new(c);
+        let mut e = Engine::new(c, 0);
         let t0 = 10_000 * MS;
         let mut now = t0;
         let mut k = 0;
@@ -158,4 +159,163 @@ proptest! {
         }
         prop_assert_eq!(e.snapshot(now).state, state::OK, "{:?}", e.status(now, MS).counters);
     }
+}
+
+/// A hostile or unlucky input pattern, applied for a number of 10 ms steps.
+#[derive(Clone, Copy, Debug)]
+enum Pattern {
+    /// Clean driving.
+    Clean,
+    /// Clean values, but the encoder seq frozen.
+    FrozenEncoderSeq,
+    /// Clean values, the encoder seq alternating backwards and forwards.
+    AlternatingEncoderSeq,
+    /// Clean values, the pose seq frozen.
+    FrozenPoseSeq,
+    /// Every pose flagged as a discontinuity.
+    Discontinuities,
+    /// Encoder stamps lagging the poses by a second.
+    LaggingEncoders,
+    /// Nothing at all.
+    Silence,
+    /// One garbage sample per step.
+    Garbage,
+}
+
+fn pattern() -> impl Strategy<Value = (Pattern, u32)> {
+    (
+        prop_oneof![
+            3 => Just(Pattern::Clean),
+            1 => Just(Pattern::FrozenEncoderSeq),
+            1 => Just(Pattern::AlternatingEncoderSeq),
+            1 => Just(Pattern::FrozenPoseSeq),
+            1 => Just(Pattern::Discontinuities),
+            1 => Just(Pattern::LaggingEncoders),
+            1 => Just(Pattern::Silence),
+            1 => Just(Pattern::Garbage),
+        ],
+        1u32..300,
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn never_ok_without_an_observation_within_the_deadline(
+        patterns in prop::collection::vec(pattern(), 1..12),
+        garbage in prop::collection::vec(wire(), 300),
+    ) {
+        let c = cfg();
+        let deadline = c.daemon.observation_deadline_ns;
+        let mut e = Engine::new(c, 0);
+        let t0 = 10_000 * MS;
+        let mut now = t0;
+        let (mut enc_seq, mut pose_seq) = (0u64, 0u64);
+        let mut last_obs: Option<u64> = None;
+        let mut obs = 0;
+        let rate = 0.3 * std::f64::consts::FRAC_1_SQRT_2 / 0.1;
+        let mut g = garbage.iter().cycle();
+        for &(p, steps) in &patterns {
+            for step in 0..steps {
+                now += 10 * MS;
+                let t = (now - t0) as f64 * 1e-9;
+                let mut a = [0.0; 8];
+                for (i, s) in [-1.0, 1.0, -1.0, 1.0].iter().enumerate() {
+                    a[i] = s * rate * t;
+                }
+                enc_seq += 1;
+                let seq = match p {
+                    Pattern::FrozenEncoderSeq => 42,
+                    Pattern::AlternatingEncoderSeq => 100 - u64::from(step % 2),
+                    _ => enc_seq,
+                };
+                let enc_stamp = if matches!(p, Pattern::LaggingEncoders) { now - 1000 * MS } else { now };
+                match p {
+                    Pattern::Silence => {}
+                    Pattern::Garbage => {
+                        let (d, w) = g.next().unwrap();
+                        let stamp = (now as i64).saturating_add(d.saturating_mul(MS as i64)).max(0) as u64;
+                        match w {
+                            Wire::Enc(s) => e.on_encoder(&EncoderSample { stamp_ns: stamp, ..*s }, now),
+                            Wire::Pose(p) => e.on_pose(&PoseSample { stamp_ns: stamp, ..*p }, now),
+                        }
+                    }
+                    _ => {
+                        e.on_encoder(&EncoderSample { stamp_ns: enc_stamp, seq, wheel_count: 4, _reserved: 0, position_rad: a }, now);
+                        if enc_seq % 10 == 0 {
+                            pose_seq += 1;
+                            e.on_pose(&PoseSample {
+                                stamp_ns: now,
+                                seq: if matches!(p, Pattern::FrozenPoseSeq) { 7 } else { pose_seq },
+                                x_m: 0.3 * t,
+                                y_m: 0.0,
+                                theta_rad: 0.0,
+                                flags: u32::from(matches!(p, Pattern::Discontinuities)),
+                                _reserved: 0,
+                            }, now);
+                        }
+                    }
+                }
+                let n = e.monitor().counters().observations;
+                if n > obs {
+                    obs = n;
+                    last_obs = Some(now);
+                }
+                let snap = e.snapshot(now);
+                if snap.state == state::OK {
+                    prop_assert!(
+                        last_obs.is_some_and(|t| now - t <= deadline),
+                        "OK at {} ms with the last observation at {:?} ({:?})",
+                        (now - t0) / MS, last_obs.map(|t| (t - t0) / MS), p
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn every_sample_is_accepted_rejected_or_lost_exactly_once() {
+    let mut e = Engine::new(cfg(), 0);
+    let t0 = 10_000 * MS;
+    let rate = 0.3 * std::f64::consts::FRAC_1_SQRT_2 / 0.1;
+    let mut sent = 0u64;
+    for k in 1..=1000u64 {
+        let now = t0 + k * 10 * MS;
+        let t = k as f64 * 0.01;
+        let mut a = [0.0; 8];
+        for (i, s) in [-1.0, 1.0, -1.0, 1.0].iter().enumerate() {
+            a[i] = s * rate * t;
+        }
+        sent += 1;
+        // Every 7th never arrives (a buffer overwrote it); every 5th is garbage of some kind.
+        if k % 7 == 0 {
+            continue;
+        }
+        let mut s = EncoderSample {
+            stamp_ns: now,
+            seq: k,
+            wheel_count: 4,
+            _reserved: 0,
+            position_rad: a,
+        };
+        match k % 5 {
+            0 if k % 3 == 0 => s.position_rad[0] = f64::NAN,
+            0 if k % 3 == 1 => s._reserved = 1,
+            0 => s.wheel_count = 9,
+            _ => {}
+        }
+        e.on_encoder(&s, now);
+    }
+    let c = e.status(t0 + 20_000 * MS, MS).counters;
+    assert_eq!(
+        c[counter::ENCODER_ACCEPTED] + c[counter::ENCODER_REJECTED] + c[counter::ENCODER_LOST],
+        sent,
+        "accepted {} rejected {} lost {}",
+        c[counter::ENCODER_ACCEPTED],
+        c[counter::ENCODER_REJECTED],
+        c[counter::ENCODER_LOST]
+    );
+    assert_eq!(c[counter::ENCODER_LOST], 1000 / 7);
 }

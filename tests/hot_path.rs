@@ -22,7 +22,7 @@ fn the_per_sample_path_makes_no_allocation() {
     let c0 = allocations();
     let probe = std::hint::black_box(vec![1u8; 10]);
     assert!(allocations() > c0 && probe.len() == 10);
-    let mut e = Engine::new(cfg);
+    let mut e = Engine::new(cfg, 0);
     let ms = 1_000_000u64;
     let rate = 0.3 * std::f64::consts::FRAC_1_SQRT_2 / 0.1;
     let feed = |e: &mut Engine, k: u64| {
