@@ -54,6 +54,23 @@ typedef struct faultmon_PoseSample {
 #define FAULTMON_CAUSE_FAULT_WHEEL    (1u << 6)
 #define FAULTMON_CAUSE_RESET_ACK      (1u << 7)
 #define FAULTMON_CAUSE_SHUTDOWN       (1u << 8)
+#define FAULTMON_CAUSE_NO_EVIDENCE    (1u << 9)  /* inputs flow, but no observation completes */
+#define FAULTMON_CAUSE_LATCHED_BEFORE_RESTART (1u << 10) /* FAULT persisted across a restart */
+#define FAULTMON_CAUSE_RESTART_INTERLOCK      (1u << 11) /* restart_interlock: FAULT at every start */
+/* How a motor controller judges the safety state (what faultmon::client does; do the same):
+ *  1. Keep the state received LAST (arrival order), never the one with the highest stamp_ns.
+ *  2. Track the publisher: the sample header's publisher id. A state from another publisher
+ *     than the previous one, or whose seq or stamp_ns is not greater than the previous state's,
+ *     restarts the count of states in order at 1; otherwise the count grows by 1.
+ *  3. Motion is allowed at time now (CLOCK_MONOTONIC) only when all hold:
+ *       state == FAULTMON_STATE_OK
+ *       count >= FAULTMON_CLIENT_ESTABLISHED_AFTER
+ *       stamp_ns <= now + FAULTMON_CLIENT_FUTURE_TOLERANCE_NS   (a forged future stamp never
+ *                                                                 looks fresh)
+ *       now - stamp_ns <= your timeout (e.g. 100 ms; a dead or hung monitor)
+ *     Anything else, no state at all, or a failed read: stop. */
+#define FAULTMON_CLIENT_FUTURE_TOLERANCE_NS 5000000ull
+#define FAULTMON_CLIENT_ESTABLISHED_AFTER   2u
 typedef struct faultmon_SafetyState {
     FAULTMON_TYPE_NAME("faultmon.SafetyState.v1")
     uint64_t stamp_ns;       /* daemon's clock when published */
@@ -67,14 +84,26 @@ typedef struct faultmon_SafetyState {
 /* Service "faultmon/reset", type name "faultmon.ResetRequest.v1", 16 bytes. */
 typedef struct faultmon_ResetRequest {
     FAULTMON_TYPE_NAME("faultmon.ResetRequest.v1")
-    uint64_t stamp_ns;
+    uint64_t stamp_ns;       /* sender's clock at send; acts only if newer than every reset
+                                that acted (and the daemon's start), and not after its clock */
     uint64_t seq;
 } faultmon_ResetRequest;
 
-/* Service "faultmon/status", type name "faultmon.Status.v1", 416 bytes: diagnostics. */
-#define FAULTMON_STATUS_COUNTERS 16
+/* Service "faultmon/status", type name "faultmon.Status.v2", 480 bytes: diagnostics. */
+#define FAULTMON_STATUS_COUNTERS 22
+/* no_evidence_reason values (while the cause has FAULTMON_CAUSE_NO_EVIDENCE) */
+#define FAULTMON_EVIDENCE_NONE                 0u
+#define FAULTMON_EVIDENCE_ENCODER_REJECTED     1u
+#define FAULTMON_EVIDENCE_POSE_REJECTED        2u
+#define FAULTMON_EVIDENCE_POSE_DISCONTINUITIES 3u
+#define FAULTMON_EVIDENCE_INTERVALS_TOO_LONG   4u
+#define FAULTMON_EVIDENCE_ENCODER_GAPS         5u
+#define FAULTMON_EVIDENCE_NO_ENCODER_COVERAGE  6u
+#define FAULTMON_EVIDENCE_POSE_REPEATS         7u
+#define FAULTMON_EVIDENCE_RESTARTS             8u
+#define FAULTMON_EVIDENCE_WAITING              9u
 typedef struct faultmon_Status {
-    FAULTMON_TYPE_NAME("faultmon.Status.v1")
+    FAULTMON_TYPE_NAME("faultmon.Status.v2")
     uint64_t stamp_ns;
     uint64_t seq;
     uint32_t state;
@@ -92,6 +121,9 @@ typedef struct faultmon_Status {
     double pose_rate_hz;
     uint64_t last_reset_stamp_ns;
     uint64_t counters[FAULTMON_STATUS_COUNTERS]; /* see README, "Status service" */
+    uint64_t last_observation_ns; /* daemon's clock at the last observation (0: none) */
+    uint32_t no_evidence_reason;  /* FAULTMON_EVIDENCE_* */
+    uint32_t _reserved;           /* 0 */
 } faultmon_Status;
 
 #ifdef __cplusplus
@@ -103,7 +135,7 @@ _Static_assert(sizeof(faultmon_EncoderSample) == 88, "EncoderSample layout");
 _Static_assert(sizeof(faultmon_PoseSample) == 48, "PoseSample layout");
 _Static_assert(sizeof(faultmon_SafetyState) == 40, "SafetyState layout");
 _Static_assert(sizeof(faultmon_ResetRequest) == 16, "ResetRequest layout");
-_Static_assert(sizeof(faultmon_Status) == 416, "Status layout");
+_Static_assert(sizeof(faultmon_Status) == 480, "Status layout");
 #endif
 
 #endif /* FAULTMON_H */

@@ -104,11 +104,13 @@ pub const EVENT_NOTIFIERS: usize = 4;
 /// See [`EVENT_NOTIFIERS`].
 pub const EVENT_LISTENERS: usize = 16;
 
-/// Longest `daemon.iceoryx2_root_path` accepted (characters). iceoryx2 builds file paths of
-/// the root path, the prefix (≤ 64) and hashed service names into fixed-capacity strings, and
-/// panics when they overflow (seen from 171 characters of root path with the default prefix);
-/// this bound keeps the longest of them inside the capacity with the longest prefix allowed.
-pub const MAX_ROOT_PATH_LEN: usize = 96;
+/// Longest root path plus prefix accepted (characters, the root path with its trailing `/`).
+/// iceoryx2 puts each event listener's Unix socket under the root path, named with the prefix
+/// and a 37-character hash, and a Unix socket path holds at most 107 bytes: beyond that the
+/// listener cannot be created (measured here: 71 works, 73 fails); far beyond, iceoryx2 panics
+/// on its fixed-capacity path strings (171 characters of root path). This bound keeps every
+/// path inside both limits.
+pub const MAX_DOMAIN_PATH_LEN: usize = 70;
 
 /// The node names faultmon's own tools derive from `daemon.node_name` (the client, the status
 /// reader, the reset tool): each must be a valid iceoryx2 node name too.
@@ -163,29 +165,35 @@ pub fn domain_config(d: &DaemonConfig) -> Result<iceoryx2::config::Config, IpcEr
         None => iceoryx2::config::Config::global_config().clone(),
     };
     if let Some(root) = &d.iceoryx2_root_path {
-        if root.chars().count() > MAX_ROOT_PATH_LEN {
+        if root.len() > MAX_DOMAIN_PATH_LEN {
             return Err(domain_err(
                 "daemon.iceoryx2_root_path",
-                format!(
-                    "{} characters; at most {MAX_ROOT_PATH_LEN} (iceoryx2 builds longer paths under it)",
-                    root.chars().count()
-                ),
+                format!("{} characters; at most {MAX_DOMAIN_PATH_LEN} together with the prefix (iceoryx2 puts Unix sockets under it)", root.len()),
             ));
         }
         let p = Path::new(root.as_bytes())
             .map_err(|e| domain_err("daemon.iceoryx2_root_path", format!("{root}: {e:?}")))?;
         c.global.set_root_path(&p);
     }
-    let root_len = c.global.root_path().len();
-    if root_len > MAX_ROOT_PATH_LEN {
-        return Err(domain_err(
-            "daemon.iceoryx2_config",
-            format!("global.root-path is {root_len} characters; at most {MAX_ROOT_PATH_LEN}"),
-        ));
-    }
     if let Some(prefix) = &d.iceoryx2_prefix {
         c.global.prefix = FileName::new(prefix.as_bytes())
             .map_err(|e| domain_err("daemon.iceoryx2_prefix", format!("{prefix}: {e:?}")))?;
+    }
+    let root = c.global.root_path().to_string();
+    let len = root.len() + usize::from(!root.ends_with('/')) + c.global.prefix.len();
+    if len > MAX_DOMAIN_PATH_LEN {
+        let key = if d.iceoryx2_root_path.is_some() || d.iceoryx2_config.is_none() {
+            "daemon.iceoryx2_root_path"
+        } else {
+            "daemon.iceoryx2_config"
+        };
+        return Err(domain_err(
+            key,
+            format!(
+                "the root path {root:?} and the prefix {:?} are {len} characters together; at most {MAX_DOMAIN_PATH_LEN} (iceoryx2 puts Unix sockets, of at most 107 bytes, under them)",
+                c.global.prefix.to_string()
+            ),
+        ));
     }
     for (key, name) in [
         ("daemon.encoder_service", &d.encoder_service),

@@ -94,7 +94,15 @@ fn every_bad_value_names_its_key_and_range() {
         ("", "[alignment]\nencoder_history = 2\n", "between 16 and 1000000"),
         ("", "[detectors.wheel]\nmargin = 1.5\n", "detectors.wheel.margin"),
         ("", "[detectors.window]\nwindow_s = nan\n", "detectors.window.window_s"),
-        ("", "[detectors.cusum]\nthreshold = [0.1, 0.1]\n", "threshold"),
+        ("", "[detectors.cusum]\nthreshold = [0.1, 0.1]\n", "detectors.cusum.threshold"),
+        ("", "[detectors.paper]\nsigma2 = [0.001, 0.001, 0.001, 0.001]\n", "expected exactly 3 numbers (x, y, theta), found 4"),
+        ("", "[detectors.paper]\nsigma2 = [0.001, 0.001, 0.001, 0.001]\n", "case:"),
+        ("", "[daemon]\nheartbeat_ms = 1e-9\n", "daemon.heartbeat_ms = 0.000000001 is out of range: must be ≥ 1"),
+        ("", "[daemon]\npoll_ms = 0.5\n", "daemon.poll_ms"),
+        ("", "[daemon]\nstatus_ms = 0.01\n", "daemon.status_ms"),
+        ("", "[daemon]\nobservation_deadline_ms = 300.0\n", "daemon.observation_deadline_ms = 300 is out of range: must be ≥ alignment.max_pose_interval_ms"),
+        ("", "[daemon]\nstate_file = \"relative/latch\"\n", "daemon.state_file"),
+        ("", "[daemon]\nrestart_interlock = 1\n", "restart_interlock"),
         ("", "[detectors.paper]\nsigma = 1\n", "unknown field `sigma`"),
         ("[robot]\ngeometry = \"hexapod\"\n", "", "robot.geometry"),
         ("[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_width_m = 0.2\n", "", "robot.half_length_m"),
@@ -191,7 +199,7 @@ fn c_header_matches_the_rust_layout() {
     let src = dir.join("t.c");
     std::fs::write(
         &src,
-        "#include <stddef.h>\n#include <stdio.h>\n#include \"faultmon.h\"\nint main(void){printf(\"%zu %zu %zu %zu %zu %zu %zu\\n\", sizeof(faultmon_EncoderSample), sizeof(faultmon_PoseSample), sizeof(faultmon_SafetyState), sizeof(faultmon_Status), offsetof(faultmon_SafetyState, min_probability), offsetof(faultmon_Status, counters), offsetof(faultmon_PoseSample, flags));return 0;}\n",
+        "#include <stddef.h>\n#include <stdio.h>\n#include \"faultmon.h\"\nint main(void){printf(\"%zu %zu %zu %zu %zu %zu %zu %zu\\n\", sizeof(faultmon_EncoderSample), sizeof(faultmon_PoseSample), sizeof(faultmon_SafetyState), sizeof(faultmon_Status), offsetof(faultmon_SafetyState, min_probability), offsetof(faultmon_Status, counters), offsetof(faultmon_PoseSample, flags), offsetof(faultmon_Status, no_evidence_reason));return 0;}\n",
     )
     .unwrap();
     let exe = dir.join("t");
@@ -215,7 +223,7 @@ fn c_header_matches_the_rust_layout() {
     let got = String::from_utf8_lossy(&run.stdout).trim().to_string();
     use faultmon::contract::*;
     let want = format!(
-        "{} {} {} {} {} {} {}",
+        "{} {} {} {} {} {} {} {}",
         std::mem::size_of::<EncoderSample>(),
         std::mem::size_of::<PoseSample>(),
         std::mem::size_of::<SafetyState>(),
@@ -223,6 +231,7 @@ fn c_header_matches_the_rust_layout() {
         std::mem::offset_of!(SafetyState, min_probability),
         std::mem::offset_of!(Status, counters),
         std::mem::offset_of!(PoseSample, flags),
+        std::mem::offset_of!(Status, no_evidence_reason),
     );
     assert_eq!(got, want);
     std::fs::remove_dir_all(&dir).ok();

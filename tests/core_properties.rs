@@ -119,8 +119,7 @@ proptest! {
             }
         }
         let c = m.counters();
-        let sample_rejections = c.encoder_stamp_rejected + c.encoder_nonfinite + c.encoder_wheel_count
-            + c.encoder_implausible + c.pose_stamp_rejected + c.pose_nonfinite;
+        let sample_rejections = c.encoder_rejected() + c.pose_rejected();
         prop_assert_eq!(sample_rejections, rejected);
         prop_assert_eq!(c.encoder_accepted + c.pose_accepted + rejected, inputs.len() as u64);
     }

@@ -173,7 +173,7 @@ fn bad_config_exits_64_naming_the_key() {
     let (code, err) = daemon(&d).wait(10 * SECOND);
     assert_eq!(code, Some(64));
     assert!(
-        err.contains("daemon.heartbeat_ms") && err.contains("> 0"),
+        err.contains("daemon.heartbeat_ms") && err.contains("≥ 1"),
         "{err}"
     );
 }

@@ -117,8 +117,11 @@ fn python_publishers_and_reader_meet_the_daemon() {
         "no OK from the Python publishers"
     );
     assert!(
-        wait_line(&|l| l.starts_with("STATE 0 0"), Duration::from_secs(5)),
-        "the Python reader did not read OK: {lines:?}"
+        wait_line(
+            &|l| l.starts_with("STATE 0 0 allowed=1"),
+            Duration::from_secs(5)
+        ),
+        "the Python reader did not judge OK as motion allowed: {lines:?}"
     );
     // The wheel fault from 6 s: FAULT at both consumers.
     assert!(
@@ -126,7 +129,10 @@ fn python_publishers_and_reader_meet_the_daemon() {
         "ε = −0.3 from Python not detected"
     );
     assert!(
-        wait_line(&|l| l.starts_with("STATE 1 "), Duration::from_secs(5)),
+        wait_line(
+            &|l| l.starts_with("STATE 1 ") && l.contains("allowed=0"),
+            Duration::from_secs(5)
+        ),
         "the Python reader did not read FAULT: {lines:?}"
     );
     drop(peer);

@@ -74,6 +74,7 @@ fn shipped_unit_verifies_and_is_hardened() {
         "PrivateTmp=no",
         "ExecStartPre=",
         "ExecReload=",
+        "StateDirectory=faultmon",
     ] {
         assert!(unit_text.contains(must), "{must}");
     }

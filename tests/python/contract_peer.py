@@ -4,8 +4,9 @@ no faultmon code. The integration test `python_interop` runs it beside the real 
 
 It publishes a robot driving straight ahead: encoders at 100 Hz and poses at 10 Hz, each sample
 followed by a notification on the event service of the same name. From `--fault-at` seconds one
-wheel reports (1 + eps) of its travel. It reads `faultmon/safety` and prints `STATE <state>
-<cause>` whenever the state or the cause changes.
+wheel reports (1 + eps) of its travel. It reads `faultmon/safety`, judges each state as the
+contract says a motor controller must (`SafetyJudge`, the algorithm in include/faultmon.h), and
+prints `STATE <state> <cause> allowed=<0|1> <min_probability>` whenever one of them changes.
 """
 
 import argparse
@@ -64,6 +65,43 @@ def now_ns() -> int:
     return time.clock_gettime_ns(time.CLOCK_MONOTONIC)
 
 
+FUTURE_TOLERANCE_NS = 5_000_000
+ESTABLISHED_AFTER = 2
+
+
+class SafetyJudge:
+    """The newest state received (arrival order), from an established publisher, stamped
+    neither in the future nor beyond the timeout: only then is motion allowed."""
+
+    def __init__(self, timeout_ns: int):
+        self.timeout_ns = timeout_ns
+        self.latest = None
+        self.publisher = None
+        self.streak = 0
+
+    def take(self, state: SafetyState, publisher: int) -> None:
+        in_order = (
+            self.publisher == publisher
+            and self.latest is not None
+            and state.seq > self.latest[0]
+            and state.stamp_ns > self.latest[1]
+        )
+        self.streak = self.streak + 1 if in_order else 1
+        self.publisher = publisher
+        self.latest = (state.seq, state.stamp_ns, state.state, state.cause)
+
+    def motion_allowed(self, now: int) -> bool:
+        if self.latest is None:
+            return False
+        _, stamp, st, _ = self.latest
+        return (
+            st == 0
+            and self.streak >= ESTABLISHED_AFTER
+            and stamp <= now + FUTURE_TOLERANCE_NS
+            and now - stamp <= self.timeout_ns
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--root-path", required=True)
@@ -99,6 +137,7 @@ def main() -> None:
     )
     print("READY", flush=True)
 
+    judge = SafetyJudge(timeout_ns=100_000_000)
     t0 = now_ns()
     angles = [0.0] * len(rates)
     last_t = 0.0
@@ -133,10 +172,15 @@ def main() -> None:
             if s is None:
                 break
             st = s.payload().contents
-            key = (st.state, st.cause)
+            header = s.header() if callable(s.header) else s.header
+            pid = header.publisher_id() if callable(header.publisher_id) else header.publisher_id
+            judge.take(st, pid.value() if callable(pid.value) else pid.value)
+            allowed = int(judge.motion_allowed(now_ns()))
+            key = (st.state, st.cause, allowed)
             if key != seen:
                 seen = key
-                print(f"STATE {st.state} {st.cause} {st.min_probability:.3g}", flush=True)
+                print(f"STATE {st.state} {st.cause} allowed={allowed} {st.min_probability:.3g}",
+                      flush=True)
     print("DONE", flush=True)
 
 
