@@ -381,6 +381,11 @@ impl Aligner {
         self.pose_seq.refused(seq, &mut self.counters.pose_lost);
     }
 
+    /// Poses waiting for the encoders to cover their stamps.
+    pub fn pending_poses(&self) -> usize {
+        self.pending.len()
+    }
+
     /// Stamp of the newest accepted encoder sample.
     pub fn last_encoder_stamp(&self) -> Option<u64> {
         self.enc.back().map(|e| e.stamp)

@@ -73,8 +73,13 @@ pub struct LatchRecord {
     pub observations: u64,
 }
 
-/// Which rejection grew most between two counter snapshots (see [`evidence`]).
-fn evidence_blocker(now: (&Counters, &WireCounters), then: (&Counters, &WireCounters)) -> u32 {
+/// Which rejection grew most between two counter snapshots (see [`evidence`]); when none grew,
+/// poses still waiting for encoder coverage say the encoders lag, else it is just waiting.
+fn evidence_blocker(
+    now: (&Counters, &WireCounters),
+    then: (&Counters, &WireCounters),
+    pending_poses: usize,
+) -> u32 {
     let (c, w) = now;
     let (b, bw) = then;
     let grew = [
@@ -116,7 +121,14 @@ fn evidence_blocker(now: (&Counters, &WireCounters), then: (&Counters, &WireCoun
     grew.iter()
         .filter(|(_, n)| *n > 0)
         .max_by_key(|(_, n)| *n)
-        .map_or(evidence::WAITING, |(k, _)| *k)
+        .map_or(
+            if pending_poses > 0 {
+                evidence::NO_ENCODER_COVERAGE
+            } else {
+                evidence::WAITING
+            },
+            |(k, _)| *k,
+        )
 }
 
 fn cause_names(c: u32) -> String {
@@ -409,7 +421,11 @@ impl Engine {
             return evidence::NONE;
         }
         let (b, bw) = &self.at_last_observation;
-        evidence_blocker((self.monitor.counters(), &self.wire), (b, bw))
+        evidence_blocker(
+            (self.monitor.counters(), &self.wire),
+            (b, bw),
+            self.monitor.aligner().pending_poses(),
+        )
     }
 
     /// Whether the state at `now` differs from the last one logged (a publication is due at once).

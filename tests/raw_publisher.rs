@@ -3,40 +3,10 @@
 //! understand the first and poll the second. Garbage from it is rejected, counted on the status
 //! service, and never reads as OK.
 
-use crate::util::{wait_for, Domain, HangGuard, Proc};
+use crate::util::{now_ns, wait_for, Domain, HangGuard, Proc, RawEncoder, RawPose};
 use faultmon::client::{SafetyClient, StatusClient};
 use faultmon::contract::{cause, counter, state};
-use iceoryx2::prelude::*;
 use std::time::{Duration, Instant};
-
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[type_name("faultmon.EncoderSample.v1")]
-#[repr(C)]
-struct RawEncoder {
-    stamp_ns: u64,
-    seq: u64,
-    wheel_count: u32,
-    reserved: u32,
-    position_rad: [f64; 8],
-}
-
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[type_name("faultmon.PoseSample.v1")]
-#[repr(C)]
-struct RawPose {
-    stamp_ns: u64,
-    seq: u64,
-    x_m: f64,
-    y_m: f64,
-    theta_rad: f64,
-    flags: u32,
-    reserved: u32,
-}
-
-fn now_ns() -> u64 {
-    let t = rustix::time::clock_gettime(rustix::time::ClockId::Monotonic);
-    t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64
-}
 
 #[test]
 fn raw_layout_publisher_that_never_notifies_is_understood_and_garbage_is_rejected() {
@@ -53,14 +23,7 @@ fn raw_layout_publisher_that_never_notifies_is_understood_and_garbage_is_rejecte
     let mut status = StatusClient::open(&d.config()).unwrap();
     wait_for(Duration::from_secs(5), || safety.poll().ok().flatten()).expect("daemon up");
 
-    let mut cfg = iceoryx2::config::Config::default();
-    cfg.global
-        .set_root_path(&Path::new(format!("{}/", d.root.display()).as_bytes()).unwrap());
-    cfg.global.prefix = FileName::new(d.prefix.as_bytes()).unwrap();
-    let node = NodeBuilder::new()
-        .config(&cfg)
-        .create::<ipc::Service>()
-        .unwrap();
+    let node = d.raw_node();
     let enc_svc = node
         .service_builder(&"robot/encoders".try_into().unwrap())
         .publish_subscribe::<RawEncoder>()

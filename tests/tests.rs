@@ -7,6 +7,7 @@ mod core_properties;
 mod daemon_e2e;
 mod engine_properties;
 mod faults_survived;
+mod hostile;
 mod hot_path;
 mod python_interop;
 mod raw_publisher;

@@ -4,7 +4,62 @@
 use faultmon::config::Config;
 use faultmon::kinematics::MAX_WHEELS;
 use faultmon::se2::Se2;
+use iceoryx2::prelude::*;
 use std::path::PathBuf;
+
+/// The encoder sample as the README's contract gives it: no faultmon types.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[type_name("faultmon.EncoderSample.v1")]
+#[repr(C)]
+pub struct RawEncoder {
+    pub stamp_ns: u64,
+    pub seq: u64,
+    pub wheel_count: u32,
+    pub reserved: u32,
+    pub position_rad: [f64; 8],
+}
+
+/// The pose sample as the contract gives it.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[type_name("faultmon.PoseSample.v1")]
+#[repr(C)]
+pub struct RawPose {
+    pub stamp_ns: u64,
+    pub seq: u64,
+    pub x_m: f64,
+    pub y_m: f64,
+    pub theta_rad: f64,
+    pub flags: u32,
+    pub reserved: u32,
+}
+
+/// The safety state as the contract gives it (what a forger would publish).
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[type_name("faultmon.SafetyState.v1")]
+#[repr(C)]
+pub struct RawSafety {
+    pub stamp_ns: u64,
+    pub seq: u64,
+    pub input_stamp_ns: u64,
+    pub state: u32,
+    pub cause: u32,
+    pub min_probability: f64,
+}
+
+/// The reset request as the contract gives it.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[type_name("faultmon.ResetRequest.v1")]
+#[repr(C)]
+pub struct RawReset {
+    pub stamp_ns: u64,
+    pub seq: u64,
+}
+
+/// CLOCK_MONOTONIC now (ns), as every robot process stamps.
+pub fn now_ns() -> u64 {
+    let t = rustix::time::clock_gettime(rustix::time::ClockId::Monotonic);
+    t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64
+}
 
 /// The `faultmon` binary cargo built for this test run.
 pub fn bin() -> PathBuf {
@@ -125,6 +180,23 @@ impl Domain {
             self.prefix
         );
         std::fs::write(&self.config_path, text).unwrap();
+    }
+
+    /// A plain iceoryx2 node on this domain (no faultmon code: what a third-party process has).
+    pub fn raw_node(&self) -> Node<ipc::Service> {
+        let mut cfg = iceoryx2::config::Config::default();
+        cfg.global
+            .set_root_path(&Path::new(format!("{}/", self.root.display()).as_bytes()).unwrap());
+        cfg.global.prefix = FileName::new(self.prefix.as_bytes()).unwrap();
+        NodeBuilder::new()
+            .config(&cfg)
+            .create::<ipc::Service>()
+            .unwrap()
+    }
+
+    /// The directory of this domain's files (config, state file, sockets).
+    pub fn dir(&self) -> &std::path::Path {
+        &self.dir
     }
 
     /// The config, parsed.
