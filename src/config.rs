@@ -75,14 +75,32 @@ pub const MIN_DAEMON_INTERVAL_MS: f64 = 1.0;
 /// several lines with a source excerpt, which a journal line cannot hold).
 fn toml_error_line(text: &str, origin: &str, e: &toml::de::Error) -> String {
     let msg = e.message().trim().replace('\n', " ");
-    match e.span() {
-        Some(span) => {
-            let before = &text[..span.start.min(text.len())];
-            let line = before.matches('\n').count() + 1;
-            let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-            format!("{origin}:{line}:{col}: {msg}")
-        }
-        None => format!("{origin}: {msg}"),
+    let Some(span) = e.span() else {
+        return format!("{origin}: {msg}");
+    };
+    let before = &text[..span.start.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    // The dotted key, when the error sits in a `key = value` line: the parser's message for a
+    // value that failed a check does not name it.
+    let line_text = text.lines().nth(line - 1).unwrap_or("");
+    let key = line_text
+        .split_once('=')
+        .map(|(k, _)| k.trim())
+        .filter(|k| !k.is_empty() && !k.starts_with('['));
+    let table = text
+        .lines()
+        .take(line - 1)
+        .filter_map(|l| {
+            let l = l.trim();
+            l.starts_with('[')
+                .then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_string())
+        })
+        .last();
+    match (table, key) {
+        (Some(t), Some(k)) => format!("{origin}:{line}:{col}: {t}.{k}: {msg}"),
+        (None, Some(k)) => format!("{origin}:{line}:{col}: {k}: {msg}"),
+        _ => format!("{origin}:{line}:{col}: {msg}"),
     }
 }
 

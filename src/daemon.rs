@@ -229,7 +229,6 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         state_file,
         persisted,
         root_path: std::path::PathBuf::from(domain.global.root_path().to_string()),
-        last_state: None,
     };
     let result = run.serve(opts, signals, hooks, &mut engine);
     // Every exit of the loop, error or not, ends here: tell systemd, publish the last state.
@@ -279,7 +278,6 @@ struct Running<'a> {
     /// Cause bits of the latch as on disk (0: no file; `u32::MAX`: unknown, rewrite it).
     persisted: u32,
     root_path: PathBuf,
-    last_state: Option<SafetyState>,
 }
 
 impl Running<'_> {
@@ -300,7 +298,6 @@ impl Running<'_> {
         let mut last_status = now;
         hooks.ready(&first);
         let mut last_state = first;
-        self.last_state = Some(first);
         let busy = engine.config().daemon.busy_poll;
         loop {
             if busy {
@@ -342,7 +339,6 @@ impl Running<'_> {
                 last_state = engine.safety_state(now);
                 ports.safety.send(last_state)?;
                 last_publish = now;
-                self.last_state = Some(last_state);
             }
             self.persist(engine);
             let status_ns = engine.config().daemon.status_ns;

@@ -236,3 +236,126 @@ fn c_header_matches_the_rust_layout() {
     assert_eq!(got, want);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `check-config` refuses what `run` would refuse (exit 64, naming the key), and neither panics:
+/// names iceoryx2 rejects, a root path iceoryx2 cannot build paths under, an iceoryx2 config that
+/// is not text; a TOML syntax error is one line with file:line:column.
+#[test]
+fn check_config_and_run_refuse_the_same_domains_without_panicking() {
+    let _g = crate::util::HangGuard::new("config_file::domains", 90);
+    let dir = std::env::temp_dir().join(format!("faultmon-cc-domain-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let binary = dir.join("binary.toml");
+    std::fs::write(&binary, b"\x7fELF\x02\x01\x01\x00\x00\xff\xfe[global]\x00").unwrap();
+    let long_root = format!("/tmp/{}/", "r".repeat(165));
+    let cases: Vec<(String, &str)> = vec![
+        (
+            format!("iceoryx2_root_path = \"{long_root}\""),
+            "daemon.iceoryx2_root_path",
+        ),
+        (
+            format!(
+                "iceoryx2_root_path = \"/tmp/{}/\"\niceoryx2_prefix = \"{}\"",
+                "r".repeat(40),
+                "p".repeat(30)
+            ),
+            "at most 70",
+        ),
+        (
+            format!("iceoryx2_config = \"{}\"", binary.display()),
+            "daemon.iceoryx2_config",
+        ),
+        (
+            format!(
+                "iceoryx2_config = \"{}\"",
+                dir.join("absent.toml").display()
+            ),
+            "daemon.iceoryx2_config",
+        ),
+        (
+            "encoder_service = \"iox2://robot/encoders\"".into(),
+            "daemon.encoder_service",
+        ),
+        (
+            format!("node_name = \"{}\"", "n".repeat(200)),
+            "daemon.node_name",
+        ),
+        (
+            format!("node_name = \"{}\"", "n".repeat(125)),
+            "daemon.node_name",
+        ),
+    ];
+    for (i, (daemon, want)) in cases.iter().enumerate() {
+        let path = dir.join(format!("case{i}.toml"));
+        std::fs::write(&path, format!("{BASE}[daemon]\n{daemon}\n")).unwrap();
+        for cmd in [vec!["check-config"], vec!["run", "--config"]] {
+            let out = Command::new(bin())
+                .args(&cmd)
+                .arg(&path)
+                .env("FAULTMON_DIE_WITH_PARENT", "1")
+                .output()
+                .unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(
+                out.status.code(),
+                Some(EXIT_CONFIG as i32),
+                "{cmd:?} {daemon}: {err}"
+            );
+            assert!(
+                err.contains(want),
+                "{cmd:?} {daemon}: expected {want:?} in {err}"
+            );
+            assert!(!err.contains("panicked"), "{err}");
+        }
+    }
+    // A syntax error: one line, file:line:column and the problem.
+    let path = dir.join("syntax.toml");
+    std::fs::write(&path, format!("{BASE}[daemon]\nheartbeat_ms = = 3\n")).unwrap();
+    let out = Command::new(bin())
+        .arg("check-config")
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(EXIT_CONFIG as i32));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    let line = BASE.lines().count() + 2;
+    assert!(
+        err.contains(&format!("{}:{line}:", path.display())),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 200, ..Default::default() })]
+
+    /// Any root path, prefix, service or node name and any iceoryx2 config file content: a
+    /// clear error or a usable domain, never a panic.
+    #[test]
+    fn any_domain_setting_is_refused_or_usable_never_a_panic(
+        root in "/[a-z/_.\\-]{0,200}",
+        prefix in "[A-Za-z0-9_.\\-]{1,64}",
+        service in "\\PC{1,260}",
+        node in "[a-z\\-]{1,200}",
+        file in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..300),
+        use_file in proptest::prelude::any::<bool>(),
+    ) {
+        let dir = std::env::temp_dir().join(format!("faultmon-pp-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("iox2.toml");
+        std::fs::write(&f, &file).unwrap();
+        let esc = |s: &str| s.replace('\\', "\\\\").replace('"', "\\\"");
+        let text = format!(
+            "{BASE}[daemon]\niceoryx2_root_path = \"{}\"\niceoryx2_prefix = \"{}\"\nencoder_service = \"{}\"\nnode_name = \"{}\"\n{}",
+            esc(&root), esc(&prefix), esc(&service), esc(&node),
+            if use_file { format!("iceoryx2_config = \"{}\"\n", f.display()) } else { String::new() }
+        );
+        if let Ok(cfg) = Config::from_toml(&text, "pp") {
+            if let Ok(domain) = faultmon::shm::domain_config(&cfg.daemon) {
+                let root = domain.global.root_path().to_string();
+                proptest::prop_assert!(root.len() + domain.global.prefix.len() <= 71);
+            }
+        }
+    }
+}

@@ -439,7 +439,9 @@ fn a_forged_future_ok_and_a_kill_never_release_a_latched_fault() {
         "watch did not show the restarted daemon's FAULT: {seen:?}"
     );
     // A reset releases it; the file goes with it; clean driving is OK again.
-    Resetter::open(&d).send(now_ns(), 1);
+    // Kept open while the daemon reads it: a publisher's unread samples go with it.
+    let resetter = Resetter::open(&d);
+    resetter.send(now_ns(), 1);
     let mut ok_again = false;
     robot.drive(3.0, Mode::Clean, 0.0, &mut || {
         ok_again |= c.motion_allowed(now_ns())

@@ -28,16 +28,22 @@ fn u64_at(b: &[u8], i: usize) -> u64 {
 
 fuzz_target!(|data: &[u8]| {
     let cfg = config();
-    let deadline = cfg.daemon.encoder_deadline_ns.max(cfg.daemon.pose_deadline_ns);
-    let mut e = Engine::new(cfg.clone());
+    let deadline = cfg
+        .daemon
+        .encoder_deadline_ns
+        .max(cfg.daemon.pose_deadline_ns);
+    let mut e = Engine::new(cfg.clone(), 0);
     let mut now = 1_000_000_000u64;
     let (mut enc_fed, mut pose_fed) = (0u64, 0u64);
     let (mut last_enc_ok, mut last_pose_ok) = (None::<u64>, None::<u64>);
+    let mut last_obs = None::<u64>;
+    let evidence_deadline = cfg.daemon.observation_deadline_ns;
     // Records of 1 tag byte + 2 bytes of time step + payload bytes.
     let mut i = 0;
     while i + 3 <= data.len() {
         let tag = data[i];
-        now = now.saturating_add(u64::from(u16::from_le_bytes([data[i + 1], data[i + 2]])) * 10_000);
+        now =
+            now.saturating_add(u64::from(u16::from_le_bytes([data[i + 1], data[i + 2]])) * 10_000);
         i += 3;
         let before = e.status(now, 1).counters;
         match tag % 3 {
@@ -75,7 +81,13 @@ fuzz_target!(|data: &[u8]| {
             }
             _ => {
                 let p = &data[i..(i + 16).min(data.len())];
-                e.on_reset(&ResetRequest { stamp_ns: u64_at(p, 0), seq: u64_at(p, 8) }, now);
+                e.on_reset(
+                    &ResetRequest {
+                        stamp_ns: u64_at(p, 0),
+                        seq: u64_at(p, 8),
+                    },
+                    now,
+                );
                 i += 16;
             }
         }
@@ -86,13 +98,33 @@ fuzz_target!(|data: &[u8]| {
         if after[counter::POSE_ACCEPTED] > before[counter::POSE_ACCEPTED] {
             last_pose_ok = Some(now);
         }
+        if after[counter::OBSERVATIONS] > before[counter::OBSERVATIONS] {
+            last_obs = Some(now);
+        }
         let snap = e.snapshot(now);
         let stale = |t: Option<u64>| t.is_none_or(|t| now - t > deadline);
         if stale(last_enc_ok) || stale(last_pose_ok) {
-            assert_ne!(snap.state, state::OK, "OK with an input stale or only rejected");
+            assert_ne!(
+                snap.state,
+                state::OK,
+                "OK with an input stale or only rejected"
+            );
+        }
+        if last_obs.is_none_or(|t| now - t > evidence_deadline) {
+            assert_ne!(
+                snap.state,
+                state::OK,
+                "OK without an observation within the deadline"
+            );
         }
     }
     let c = e.status(now, 1).counters;
-    assert_eq!(c[counter::ENCODER_ACCEPTED] + c[counter::ENCODER_REJECTED], enc_fed);
-    assert_eq!(c[counter::POSE_ACCEPTED] + c[counter::POSE_REJECTED], pose_fed);
+    assert_eq!(
+        c[counter::ENCODER_ACCEPTED] + c[counter::ENCODER_REJECTED],
+        enc_fed
+    );
+    assert_eq!(
+        c[counter::POSE_ACCEPTED] + c[counter::POSE_REJECTED],
+        pose_fed
+    );
 });
