@@ -78,7 +78,10 @@ fn toml_error_line(text: &str, origin: &str, e: &toml::de::Error) -> String {
     let Some(span) = e.span() else {
         return format!("{origin}: {msg}");
     };
-    let before = &text[..span.start.min(text.len())];
+    // Spans are byte offsets; a non-boundary offset must not panic (it falls back to no line).
+    let Some(before) = text.get(..span.start.min(text.len())) else {
+        return format!("{origin}: {msg}");
+    };
     let line = before.matches('\n').count() + 1;
     let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
     // The dotted key, when the error sits in a `key = value` line: the parser's message for a

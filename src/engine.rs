@@ -318,11 +318,16 @@ impl Engine {
         };
         if let Some(why) = why {
             self.wire.resets_ignored += 1;
-            tracing::warn!(
-                stamp_ns = r.stamp_ns,
-                seq = r.seq,
-                "reset request ignored ({why})"
-            );
+            // A flood of requests must not become a flood of log lines: the 1st, 2nd, 4th, 8th…
+            // (the status counter has them all).
+            if self.wire.resets_ignored.is_power_of_two() {
+                tracing::warn!(
+                    stamp_ns = r.stamp_ns,
+                    seq = r.seq,
+                    ignored_so_far = self.wire.resets_ignored,
+                    "reset request ignored ({why})"
+                );
+            }
             return false;
         }
         self.newest_reset_stamp = r.stamp_ns;

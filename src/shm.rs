@@ -137,9 +137,10 @@ fn iceoryx2_config_file(path: &std::path::Path) -> Result<iceoryx2::config::Conf
         )
     })?;
     if let Err(e) = text.parse::<toml::Table>() {
-        let line = e.span().map_or(0, |s| {
-            text[..s.start.min(text.len())].matches('\n').count() + 1
-        });
+        let line = e
+            .span()
+            .and_then(|s| text.get(..s.start.min(text.len())))
+            .map_or(0, |b| b.matches('\n').count() + 1);
         return Err(domain_err(
             KEY,
             format!(
