@@ -7,7 +7,6 @@ use crate::client::{request_reset, ResetOutcome, SafetyClient};
 use crate::config::{Config, EXIT_CONFIG};
 use crate::contract::{cause, state, SafetyState};
 use crate::daemon::{self, RunOptions, EXIT_IPC};
-use crate::engine::state_name;
 use crate::mock::{self, SimOptions, Streams};
 use crate::signals::Signals;
 use crate::sim::SimParams;
@@ -618,7 +617,7 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
 pub fn describe(s: &SafetyState) -> String {
     format!(
         "{} cause=[{}] min_probability={:.3e} seq={}",
-        state_name(s.state),
+        crate::contract::state::name(s.state),
         if s.cause == 0 {
             String::new()
         } else {

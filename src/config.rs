@@ -7,6 +7,10 @@
 //! `config/faultmon.toml` documents every key; a test keeps it in step with this file.
 
 use crate::kinematics::{presets, Kinematics, WheelSpec};
+pub use faultmon_core::params::{
+    AlignmentParams as AlignmentConfig, DetectorKind, DetectorParams as DetectorConfig,
+    MonitorSettings,
+};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -518,110 +522,6 @@ pub enum Geometry {
     Custom,
 }
 
-/// The detectors a config can activate.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DetectorKind {
-    /// The paper's test over all data since the last reset.
-    Paper,
-    /// The paper's statistic over a sliding window, with the variance of a window's sum.
-    Window,
-    /// Two-sided CUSUM per dimension, allowance μ±.
-    Cusum,
-    /// Per-wheel scale error from wheel travel against localization-implied travel.
-    Wheel,
-}
-
-impl DetectorKind {
-    /// All kinds, in the order of [`DetectorKind::bit`].
-    pub const ALL: [DetectorKind; 4] = [
-        DetectorKind::Paper,
-        DetectorKind::Window,
-        DetectorKind::Cusum,
-        DetectorKind::Wheel,
-    ];
-
-    /// The config name.
-    pub fn name(self) -> &'static str {
-        match self {
-            DetectorKind::Paper => "paper",
-            DetectorKind::Window => "window",
-            DetectorKind::Cusum => "cusum",
-            DetectorKind::Wheel => "wheel",
-        }
-    }
-
-    /// A bit per kind, for sets of detectors.
-    pub fn bit(self) -> u8 {
-        match self {
-            DetectorKind::Paper => 1,
-            DetectorKind::Window => 2,
-            DetectorKind::Cusum => 4,
-            DetectorKind::Wheel => 8,
-        }
-    }
-
-    fn parse(s: &str) -> Option<DetectorKind> {
-        DetectorKind::ALL.into_iter().find(|k| k.name() == s)
-    }
-}
-
-/// Alignment limits, in nanoseconds where they are times.
-#[derive(Debug, Clone, PartialEq)]
-pub struct AlignmentConfig {
-    /// See [`RawAlignment::max_pose_interval_ms`].
-    pub max_pose_interval_ns: u64,
-    /// See [`RawAlignment::max_encoder_gap_ms`].
-    pub max_encoder_gap_ns: u64,
-    /// See [`RawAlignment::repeat_hold_ms`].
-    pub repeat_hold_ns: u64,
-    /// See [`RawAlignment::max_wheel_rate_rad_s`].
-    pub max_wheel_rate_rad_s: f64,
-    /// See [`RawAlignment::encoder_history`].
-    pub encoder_history: usize,
-    /// See [`RawAlignment::pose_queue`].
-    pub pose_queue: usize,
-}
-
-/// Detector parameters, validated.
-#[derive(Debug, Clone, PartialEq)]
-pub struct DetectorConfig {
-    /// Bit set of active [`DetectorKind`]s.
-    pub active: u8,
-    /// μ− per dimension.
-    pub mu_minus: [f64; 3],
-    /// μ+ per dimension.
-    pub mu_plus: [f64; 3],
-    /// Paper: σ².
-    pub sigma2: [f64; 3],
-    /// Paper: p_thresh.
-    pub p_thresh: [f64; 3],
-    /// Window length (ns).
-    pub window_ns: u64,
-    /// Window: std of the window sum.
-    pub window_sum_std: [f64; 3],
-    /// Window: p_thresh.
-    pub window_p_thresh: [f64; 3],
-    /// CUSUM: alarm threshold h.
-    pub cusum_threshold: [f64; 3],
-    /// Wheel space: chunk length (ns).
-    pub wheel_chunk_ns: u64,
-    /// Wheel space: chunks per regression window.
-    pub wheel_window_chunks: usize,
-    /// Wheel space: normal scale-error margin.
-    pub wheel_margin: f64,
-    /// Wheel space: standard errors beyond the margin for a fault.
-    pub wheel_z: f64,
-    /// Wheel space: minimum travel before a verdict (m).
-    pub wheel_min_travel_m: f64,
-}
-
-impl DetectorConfig {
-    /// Whether `kind` may declare a fault.
-    pub fn is_active(&self, kind: DetectorKind) -> bool {
-        self.active & kind.bit() != 0
-    }
-}
-
 /// A validated config.
 #[derive(Debug, Clone)]
 pub struct Config {
@@ -961,7 +861,7 @@ fn validate_detectors(d: &RawDetectors) -> Result<DetectorConfig, ConfigError> {
         });
     }
     for (i, name) in d.active.iter().enumerate() {
-        let kind = DetectorKind::parse(name).ok_or_else(|| ConfigError::Invalid {
+        let kind = DetectorKind::from_name(name).ok_or_else(|| ConfigError::Invalid {
             key: format!("detectors.active[{i}]"),
             message: format!(
                 "unknown detector \"{name}\"; one of \"paper\", \"window\", \"cusum\", \"wheel\""
@@ -1166,4 +1066,16 @@ fn validate_realtime(r: &RawRealtime) -> Result<RawRealtime, ConfigError> {
         }
     }
     Ok(r.clone())
+}
+
+impl MonitorSettings for Config {
+    fn kinematics(&self) -> &Kinematics {
+        &self.kinematics
+    }
+    fn alignment(&self) -> &AlignmentConfig {
+        &self.alignment
+    }
+    fn detectors(&self) -> &DetectorConfig {
+        &self.detectors
+    }
 }

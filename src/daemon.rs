@@ -10,7 +10,7 @@
 use crate::clock::monotonic_ns;
 use crate::config::{Config, ConfigError, EXIT_CONFIG};
 use crate::contract::{EncoderSample, PoseSample, ResetRequest, SafetyState, Status};
-use crate::engine::{state_name, Engine};
+use crate::engine::Engine;
 use crate::shm::{
     self, input_limits, IpcError, PubSubLimits, Receiver, Sender, RESET_LIMITS, SAFETY_LIMITS,
 };
@@ -237,7 +237,7 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
     let last = engine.shutdown_state(now);
     let sent = ports.safety.send(last);
     tracing::info!(
-        state = state_name(last.state),
+        state = crate::contract::state::name(last.state),
         cause = %crate::contract::cause::names(last.cause, "|"),
         published = sent.is_ok(),
         "faultmon stopping: published the shutdown state, releasing shared memory"

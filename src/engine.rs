@@ -58,6 +58,36 @@ pub struct Engine {
     at_last_observation: (Counters, WireCounters),
 }
 
+/// Whether `new` can be applied to a monitor built from `old` without a restart: geometry,
+/// buffer sizes and the wheel-space window length are fixed when the monitor is built.
+fn reload_compatible(old: &Config, new: &Config) -> Result<(), &'static str> {
+    if old.wheels != new.wheels
+        || old.kinematics.lateral_constrained() != new.kinematics.lateral_constrained()
+    {
+        return Err("robot");
+    }
+    if old.alignment.encoder_history != new.alignment.encoder_history {
+        return Err("alignment.encoder_history");
+    }
+    if old.alignment.pose_queue != new.alignment.pose_queue {
+        return Err("alignment.pose_queue");
+    }
+    if old.detectors.wheel_window_chunks != new.detectors.wheel_window_chunks {
+        return Err("detectors.wheel.window_chunks");
+    }
+    Ok(())
+}
+
+/// The safety machine's deadlines and latching, from the validated daemon config.
+fn safety_limits(d: &crate::config::DaemonConfig) -> SafetyLimits {
+    SafetyLimits {
+        deadline_ns: [d.encoder_deadline_ns, d.pose_deadline_ns],
+        observation_deadline_ns: d.observation_deadline_ns,
+        stale_latches: d.stale_latches,
+        reset_ack_ns: d.reset_ack_ns,
+    }
+}
+
 /// What a latched FAULT leaves in the state file, so that it survives a restart.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LatchRecord {
@@ -135,21 +165,11 @@ fn cause_names(c: u32) -> String {
     cause::names(c, "|")
 }
 
-/// Name of a state value.
-pub fn state_name(s: u32) -> &'static str {
-    match s {
-        state::OK => "OK",
-        state::FAULT => "FAULT",
-        state::STALE => "STALE",
-        _ => "UNKNOWN",
-    }
-}
-
 impl Engine {
     /// A daemon state with no evidence yet (every input stale), started at `now_ns`: reset
     /// requests stamped before it never act. With `daemon.restart_interlock`, it starts in FAULT.
     pub fn new(cfg: Config, now_ns: u64) -> Engine {
-        let mut safety = SafetyMachine::new(SafetyLimits::from_config(&cfg.daemon));
+        let mut safety = SafetyMachine::new(safety_limits(&cfg.daemon));
         if cfg.daemon.restart_interlock {
             safety.latch(cause::RESTART_INTERLOCK);
         }
@@ -338,7 +358,7 @@ impl Engine {
         self.safety.reset(now);
         self.fault_verdict = None;
         tracing::info!(
-            was = state_name(before.state),
+            was = state::name(before.state),
             cause = %cause_names(before.cause),
             seq = r.seq,
             "reset accepted: statistics cleared, fault latch released"
@@ -361,7 +381,7 @@ impl Engine {
         let from_name = if from.0 == u32::MAX {
             "START"
         } else {
-            state_name(from.0)
+            state::name(from.0)
         };
         let c = self.monitor.counters();
         match to.state {
@@ -415,7 +435,7 @@ impl Engine {
             ),
             state::OK => tracing::info!(from = from_name, "OK: motion allowed"),
             _ => {
-                tracing::warn!(from = from_name, state = state_name(to.state), cause = %cause_names(to.cause), "state changed")
+                tracing::warn!(from = from_name, state = state::name(to.state), cause = %cause_names(to.cause), "state changed")
             }
         }
     }
@@ -587,11 +607,7 @@ impl Engine {
             .iter()
             .find(|(_, differs)| *differs)
             .map(|(k, _)| (*k).to_string())
-            .or_else(|| {
-                Monitor::reload_compatible(&self.cfg, &new)
-                    .err()
-                    .map(str::to_string)
-            });
+            .or_else(|| reload_compatible(&self.cfg, &new).err().map(str::to_string));
         if let Some(key) = refused {
             self.wire.reloads_refused += 1;
             return Err(format!(
@@ -599,8 +615,7 @@ impl Engine {
             ));
         }
         self.monitor.apply(&new);
-        self.safety
-            .set_limits(SafetyLimits::from_config(&new.daemon));
+        self.safety.set_limits(safety_limits(&new.daemon));
         self.cfg = new;
         self.wire.reloads += 1;
         Ok(())

@@ -72,7 +72,7 @@ pub fn simulate(
         ..SimParams::default()
     };
     let start = 1_000_000_000;
-    let mut sim = Simulator::new(cfg, params, faults, start);
+    let mut sim = Simulator::new(&cfg.kinematics, params, faults, start);
     let mut m = Monitor::new(cfg);
     let n = sim.wheel_count();
     let (mut es, mut ps) = (0u64, 0u64);

@@ -71,34 +71,28 @@
 // Per-dimension and per-wheel loops index several parallel fixed-size arrays at once.
 #![allow(clippy::needless_range_loop)]
 
-pub mod align;
 pub mod benchpeer;
 pub mod calibrate;
 pub mod cli;
 pub mod client;
-pub mod clock;
 pub mod config;
-pub mod contract;
+pub use faultmon_client::clock;
+pub use faultmon_contract as contract;
+// The pure core, re-exported under its old paths.
+pub use faultmon_core::{
+    align, detect, kinematics, monitor, normal, params, ring, safety, se2, sim, testing, tuning,
+};
 pub mod daemon;
-pub mod detect;
 pub mod engine;
 pub mod experiment;
 pub mod install;
-pub mod kinematics;
 pub mod latch;
 pub mod logging;
 pub mod mock;
-pub mod monitor;
-pub mod normal;
 pub mod notify;
 pub mod realtime;
 pub mod recording;
 pub mod replay;
-pub mod ring;
-pub mod safety;
-pub mod se2;
 pub mod shm;
 pub mod signals;
-pub mod sim;
 pub mod tune;
-pub mod tuning;

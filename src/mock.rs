@@ -150,7 +150,12 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
     // Wall clock → simulated clock and back (identity in real time).
     let to_sim = |wall: u64| epoch + (wall.saturating_sub(epoch) as f64 * scale) as u64;
     let to_wall = |sim: u64| epoch + (sim.saturating_sub(epoch) as f64 / scale) as u64;
-    let mut sim = Simulator::new(cfg, opts.params.clone(), opts.faults.clone(), epoch);
+    let mut sim = Simulator::new(
+        &cfg.kinematics,
+        opts.params.clone(),
+        opts.faults.clone(),
+        epoch,
+    );
     let n = sim.wheel_count();
     let end = opts.duration_s.map(|d| epoch + (d * 1e9 / scale) as u64);
     let mut report = SimReport::default();
@@ -257,7 +262,7 @@ pub fn record(
     seconds: f64,
 ) -> crate::recording::Recording {
     let start = 1_000_000_000;
-    let mut sim = Simulator::new(cfg, params.clone(), faults.to_vec(), start);
+    let mut sim = Simulator::new(&cfg.kinematics, params.clone(), faults.to_vec(), start);
     let n = sim.wheel_count();
     let mut rec = crate::recording::Recording {
         name: format!("sim-seed{}", params.seed),

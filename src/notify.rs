@@ -7,7 +7,6 @@
 
 use crate::contract::SafetyState;
 use crate::daemon::Hooks;
-use crate::engine::state_name;
 use sd_notify::NotifyState;
 
 /// The notify hooks.
@@ -38,7 +37,11 @@ impl SystemdHooks {
         let key = (s.state, s.cause);
         if self.last_status != Some(key) {
             self.last_status = Some(key);
-            let text = format!("{} (cause bits {:#x})", state_name(s.state), s.cause);
+            let text = format!(
+                "{} (cause bits {:#x})",
+                crate::contract::state::name(s.state),
+                s.cause
+            );
             let _ = sd_notify::notify(&[NotifyState::Status(&text)]);
         }
     }

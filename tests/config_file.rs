@@ -184,59 +184,6 @@ fn check_config_exits_64_naming_the_key() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// The C header compiles, and its struct sizes and offsets are the Rust contract's.
-#[test]
-fn c_header_matches_the_rust_layout() {
-    let Some(cc) = ["cc", "gcc", "clang"]
-        .into_iter()
-        .find(|c| Command::new(c).arg("--version").output().is_ok())
-    else {
-        eprintln!("SKIPPED: no C compiler to check include/faultmon.h");
-        return;
-    };
-    let dir = std::env::temp_dir().join(format!("faultmon-h-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let src = dir.join("t.c");
-    std::fs::write(
-        &src,
-        "#include <stddef.h>\n#include <stdio.h>\n#include \"faultmon.h\"\nint main(void){printf(\"%zu %zu %zu %zu %zu %zu %zu %zu\\n\", sizeof(faultmon_EncoderSample), sizeof(faultmon_PoseSample), sizeof(faultmon_SafetyState), sizeof(faultmon_Status), offsetof(faultmon_SafetyState, min_probability), offsetof(faultmon_Status, counters), offsetof(faultmon_PoseSample, flags), offsetof(faultmon_Status, no_evidence_reason));return 0;}\n",
-    )
-    .unwrap();
-    let exe = dir.join("t");
-    let out = Command::new(cc)
-        .arg("-std=c11")
-        .arg("-Wall")
-        .arg("-Werror")
-        .arg("-I")
-        .arg(root().join("include"))
-        .arg(&src)
-        .arg("-o")
-        .arg(&exe)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let run = Command::new(&exe).output().unwrap();
-    let got = String::from_utf8_lossy(&run.stdout).trim().to_string();
-    use faultmon::contract::*;
-    let want = format!(
-        "{} {} {} {} {} {} {} {}",
-        std::mem::size_of::<EncoderSample>(),
-        std::mem::size_of::<PoseSample>(),
-        std::mem::size_of::<SafetyState>(),
-        std::mem::size_of::<Status>(),
-        std::mem::offset_of!(SafetyState, min_probability),
-        std::mem::offset_of!(Status, counters),
-        std::mem::offset_of!(PoseSample, flags),
-        std::mem::offset_of!(Status, no_evidence_reason),
-    );
-    assert_eq!(got, want);
-    std::fs::remove_dir_all(&dir).ok();
-}
-
 /// `check-config` refuses what `run` would refuse (exit 64, naming the key), and neither panics:
 /// names iceoryx2 rejects, a root path iceoryx2 cannot build paths under, an iceoryx2 config that
 /// is not text; a TOML syntax error is one line with file:line:column.
@@ -358,4 +305,17 @@ proptest::proptest! {
             }
         }
     }
+}
+
+/// The core's own test parameters (`faultmon_core::testing`) are the config's defaults: the core
+/// cannot read a config, so this keeps the two in step.
+#[test]
+fn the_core_s_test_parameters_are_the_config_defaults() {
+    let cfg = Config::from_toml(BASE, "t").unwrap();
+    assert_eq!(cfg.detectors, faultmon::testing::detectors());
+    assert_eq!(cfg.alignment, faultmon::testing::alignment());
+    assert_eq!(
+        cfg.kinematics.jacobian(),
+        faultmon::testing::omni4().jacobian()
+    );
 }

@@ -26,7 +26,7 @@ fn data_dir() -> Option<std::path::PathBuf> {
 
 fn generated(cfg: &Config, faults: Vec<Fault>, seconds: f64) -> Recording {
     let mut sim = Simulator::new(
-        cfg,
+        &cfg.kinematics,
         SimParams {
             seed: 21,
             ..SimParams::default()

@@ -1,19 +1,33 @@
 //! The message contract: the bytes other processes, in any language, exchange with faultmon.
 //!
+//! This crate is what a robot process needs to talk to faultmon and nothing more: the wire types
+//! (with their iceoryx2 derive behind the default feature `iceoryx2`), the state values and cause
+//! bits with their names — defined here once, used by the monitor core's safety state machine
+//! (without iceoryx2) and by every client — and `include/faultmon.h`, the same layout for C and
+//! C++, which `tests/c_header.rs` compiles and compares byte for byte.
+//!
 //! Every type is `#[repr(C)]`, native endianness, with an explicit iceoryx2 type name (iceoryx2
 //! compares the name, size and alignment only — never the fields — so the layout below is the
 //! whole contract; `include/faultmon.h` mirrors it for C and C++). Stamps are CLOCK_MONOTONIC
 //! nanoseconds, shared by every process on the robot. Size checks at the bottom of this file
 //! fail the build if a layout drifts.
 
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+#[cfg(feature = "iceoryx2")]
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Most wheels a sample carries.
 pub const MAX_WIRE_WHEELS: usize = 8;
 
 /// `"faultmon.EncoderSample.v1"` on `robot/encoders` (88 bytes).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("faultmon.EncoderSample.v1")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("faultmon.EncoderSample.v1")
+)]
 #[repr(C)]
 pub struct EncoderSample {
     /// Time of the measurement (CLOCK_MONOTONIC ns).
@@ -29,8 +43,12 @@ pub struct EncoderSample {
 }
 
 /// `"faultmon.PoseSample.v1"` on `robot/pose` (48 bytes).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("faultmon.PoseSample.v1")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("faultmon.PoseSample.v1")
+)]
 #[repr(C)]
 pub struct PoseSample {
     /// Time the pose refers to, not when it was published (ns).
@@ -58,8 +76,18 @@ pub mod state {
     pub const OK: u32 = 0;
     /// Statistical fault, latched until reset.
     pub const FAULT: u32 = 1;
-    /// An input is missing or invalid beyond its deadline.
+    /// An input is missing or invalid beyond its deadline, or no evidence within its deadline.
     pub const STALE: u32 = 2;
+
+    /// The name of a state value (`UNKNOWN` for any other).
+    pub fn name(s: u32) -> &'static str {
+        match s {
+            OK => "OK",
+            FAULT => "FAULT",
+            STALE => "STALE",
+            _ => "UNKNOWN",
+        }
+    }
 }
 
 /// Bits of [`SafetyState::cause`].
@@ -124,8 +152,12 @@ pub mod cause {
 }
 
 /// `"faultmon.SafetyState.v1"` on `faultmon/safety` (40 bytes).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("faultmon.SafetyState.v1")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("faultmon.SafetyState.v1")
+)]
 #[repr(C)]
 pub struct SafetyState {
     /// Daemon's clock when published (ns).
@@ -144,8 +176,12 @@ pub struct SafetyState {
 }
 
 /// `"faultmon.ResetRequest.v1"` on `faultmon/reset` (16 bytes).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("faultmon.ResetRequest.v1")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("faultmon.ResetRequest.v1")
+)]
 #[repr(C)]
 pub struct ResetRequest {
     /// Sender's clock when sent (ns). A request acts only when it is stamped after every
@@ -256,8 +292,12 @@ pub mod evidence {
 }
 
 /// `"faultmon.Status.v2"` on `faultmon/status`: diagnostics, every `status_ms` (480 bytes).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("faultmon.Status.v2")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("faultmon.Status.v2")
+)]
 #[repr(C)]
 pub struct Status {
     /// Daemon's clock (ns).

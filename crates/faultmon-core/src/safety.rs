@@ -15,9 +15,8 @@
 //! The invariant every path keeps: the state is OK only when both inputs had a valid sample
 //! and an observation completed within their deadlines, and no fault is latched.
 
-use crate::config::DaemonConfig;
-use crate::contract::{cause, state};
-use crate::monitor::{Verdict, CAUSE_THETA, CAUSE_WHEEL, CAUSE_X, CAUSE_Y};
+use crate::monitor::Verdict;
+use crate::{cause, state};
 
 /// The two inputs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -65,18 +64,6 @@ pub struct SafetyLimits {
     pub stale_latches: bool,
     /// How long the reset acknowledgement bit stays set (ns).
     pub reset_ack_ns: u64,
-}
-
-impl SafetyLimits {
-    /// From the validated daemon config.
-    pub fn from_config(d: &DaemonConfig) -> SafetyLimits {
-        SafetyLimits {
-            deadline_ns: [d.encoder_deadline_ns, d.pose_deadline_ns],
-            observation_deadline_ns: d.observation_deadline_ns,
-            stale_latches: d.stale_latches,
-            reset_ack_ns: d.reset_ack_ns,
-        }
-    }
 }
 
 /// The machine.
@@ -143,18 +130,8 @@ impl SafetyMachine {
     pub fn on_verdict(&mut self, v: &Verdict) {
         self.min_probability = v.min_probability;
         if v.fault {
-            let mut bits = 0;
-            for (from, to) in [
-                (CAUSE_X, cause::FAULT_X),
-                (CAUSE_Y, cause::FAULT_Y),
-                (CAUSE_THETA, cause::FAULT_THETA),
-                (CAUSE_WHEEL, cause::FAULT_WHEEL),
-            ] {
-                if v.cause & from != 0 {
-                    bits |= to;
-                }
-            }
-            self.fault_cause |= bits;
+            // The verdict's cause bits are the safety state's own (x, y, θ, wheel).
+            self.fault_cause |= v.cause;
         }
     }
 
@@ -236,12 +213,12 @@ mod tests {
     }
 
     fn fault_verdict() -> Verdict {
-        let cfg = crate::config::Config::from_toml(
-            "[robot]\ngeometry = \"differential\"\nwheel_radius_m = 0.1\nhalf_width_m = 0.2\n",
-            "t",
-        )
-        .unwrap();
-        let mut m = crate::monitor::Monitor::new(&cfg);
+        let params = crate::params::MonitorParams {
+            kinematics: crate::testing::differential(),
+            alignment: crate::testing::alignment(),
+            detectors: crate::testing::detectors(),
+        };
+        let mut m = crate::monitor::Monitor::new(&params);
         let o = crate::align::Observation {
             t0_ns: 0,
             t1_ns: 100 * MS,

@@ -17,9 +17,9 @@
 //! Reported probability: the normal upper-tail probability `Q(z_excess)` of the worst wheel,
 //! i.e. how plausible it is that its scale error is still inside the margin.
 
-use crate::config::DetectorConfig;
 use crate::kinematics::MAX_WHEELS;
 use crate::normal::upper_tail;
+use crate::params::DetectorParams;
 use crate::ring::Ring;
 
 /// z of the reported confidence interval (95 %, two-sided).
@@ -95,7 +95,7 @@ fn eps_of_s(s: f64) -> f64 {
 
 impl WheelSpace {
     /// An empty detector for `wheels` wheels; the chunk ring is sized once to the config's window.
-    pub fn new(wheels: usize, cfg: &DetectorConfig) -> WheelSpace {
+    pub fn new(wheels: usize, cfg: &DetectorParams) -> WheelSpace {
         let mut w = WheelSpace {
             n: wheels.min(MAX_WHEELS),
             chunks: Ring::new(cfg.wheel_window_chunks, ZERO_CHUNK),
@@ -112,7 +112,7 @@ impl WheelSpace {
     }
 
     /// Takes new thresholds (the window length stays as built: a change needs a restart).
-    pub fn set_params(&mut self, cfg: &DetectorConfig) {
+    pub fn set_params(&mut self, cfg: &DetectorParams) {
         self.chunk_ns = cfg.wheel_chunk_ns;
         self.margin = cfg.wheel_margin;
         self.z = cfg.wheel_z;
@@ -220,15 +220,9 @@ impl WheelSpace {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::Config;
 
     fn det() -> WheelSpace {
-        let cfg = Config::from_toml(
-            "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n",
-            "t",
-        )
-        .unwrap()
-        .detectors;
+        let cfg = crate::testing::detectors();
         WheelSpace::new(4, &cfg)
     }
 

@@ -8,8 +8,8 @@
 //! With S the window sum over n observations: `Z± = (n·μ± − S)/sum_std`, `P = Φ(Z+) − Φ(Z−)`.
 
 use super::below;
-use crate::config::DetectorConfig;
 use crate::normal::prob_between;
+use crate::params::DetectorParams;
 use crate::ring::Ring;
 
 /// Most observations a window holds; a longer window at a higher pose rate is truncated to the
@@ -50,7 +50,7 @@ pub struct WindowTest {
 
 impl WindowTest {
     /// An empty window with the config's parameters.
-    pub fn new(cfg: &DetectorConfig) -> WindowTest {
+    pub fn new(cfg: &DetectorParams) -> WindowTest {
         let mut w = WindowTest {
             ring: Ring::new(WINDOW_CAPACITY, Entry { t1: 0, x: [0.0; 3] }),
             sums: [0.0; 3],
@@ -66,7 +66,7 @@ impl WindowTest {
     }
 
     /// Takes new parameters, keeping the window's content.
-    pub fn set_params(&mut self, cfg: &DetectorConfig) {
+    pub fn set_params(&mut self, cfg: &DetectorParams) {
         self.window_ns = cfg.window_ns;
         self.mu_minus = cfg.mu_minus;
         self.mu_plus = cfg.mu_plus;
@@ -145,16 +145,14 @@ impl WindowTest {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::Config;
 
     #[test]
     fn old_history_leaves_the_window() {
-        let cfg = Config::from_toml(
-            "[robot]\ngeometry = \"differential\"\nwheel_radius_m = 0.1\nhalf_width_m = 0.2\n[detectors.window]\nwindow_s = 1.0\nsum_std = [0.01, 0.01, 0.01]\n",
-            "t",
-        )
-        .unwrap()
-        .detectors;
+        let cfg = DetectorParams {
+            window_ns: 1_000_000_000,
+            window_sum_std: [0.01; 3],
+            ..crate::testing::detectors()
+        };
         let mut w = WindowTest::new(&cfg);
         let step = 100_000_000; // 10 Hz
                                 // One hour of clean data, then a bias of 0.01 per observation.

@@ -6,8 +6,8 @@
 //! moves X̄ only slowly, so its delay grows with the history before the fault.
 
 use super::{below, CompensatedSum};
-use crate::config::DetectorConfig;
 use crate::normal::prob_between;
+use crate::params::DetectorParams;
 
 /// The paper's statistic for one dimension.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -35,7 +35,7 @@ pub struct PaperTest {
 
 impl PaperTest {
     /// A test with the config's parameters and no evidence.
-    pub fn new(cfg: &DetectorConfig) -> PaperTest {
+    pub fn new(cfg: &DetectorParams) -> PaperTest {
         PaperTest {
             n: 0,
             sums: Default::default(),
@@ -47,7 +47,7 @@ impl PaperTest {
     }
 
     /// Takes new parameters, keeping the evidence.
-    pub fn set_params(&mut self, cfg: &DetectorConfig) {
+    pub fn set_params(&mut self, cfg: &DetectorParams) {
         self.mu_minus = cfg.mu_minus;
         self.mu_plus = cfg.mu_plus;
         self.sigma2 = cfg.sigma2;
@@ -92,15 +92,9 @@ impl PaperTest {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::Config;
 
-    fn cfg() -> DetectorConfig {
-        Config::from_toml(
-            "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n",
-            "t",
-        )
-        .unwrap()
-        .detectors
+    fn cfg() -> DetectorParams {
+        crate::testing::detectors()
     }
 
     #[test]

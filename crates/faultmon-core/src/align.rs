@@ -39,8 +39,8 @@
 //! waiting pose is dropped (`pose_queue_overflow`): its interval merges with the next, carrying its
 //! discontinuity flag along.
 
-use crate::config::AlignmentConfig;
 use crate::kinematics::{Kinematics, MAX_WHEELS};
+use crate::params::AlignmentParams;
 use crate::ring::Ring;
 use crate::se2::{wrap_angle, Chain, Se2};
 use thiserror::Error;
@@ -253,7 +253,7 @@ struct EncPoint {
 #[derive(Clone, Debug)]
 pub struct Aligner {
     kin: Kinematics,
-    cfg: AlignmentConfig,
+    cfg: AlignmentParams,
     enc: Ring<EncEntry>,
     enc_seq: SeqTrack,
     pending: Ring<PosePoint>,
@@ -335,7 +335,7 @@ impl SeqTrack {
 
 impl Aligner {
     /// An aligner for the given kinematics and limits; allocates its buffers once.
-    pub fn new(kin: Kinematics, cfg: AlignmentConfig) -> Aligner {
+    pub fn new(kin: Kinematics, cfg: AlignmentParams) -> Aligner {
         Aligner {
             enc: Ring::new(cfg.encoder_history, EMPTY_ENTRY),
             pending: Ring::new(cfg.pose_queue, EMPTY_POSE),
@@ -364,7 +364,7 @@ impl Aligner {
     ///
     /// The buffer sizes stay as built; a change of `encoder_history` or `pose_queue` needs a
     /// restart.
-    pub fn set_limits(&mut self, cfg: &AlignmentConfig) {
+    pub fn set_limits(&mut self, cfg: &AlignmentParams) {
         let keep = (self.cfg.encoder_history, self.cfg.pose_queue);
         self.cfg = cfg.clone();
         (self.cfg.encoder_history, self.cfg.pose_queue) = keep;

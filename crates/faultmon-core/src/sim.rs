@@ -7,7 +7,6 @@
 //! localization at `pose_hz`, `pose_latency_s` late, with a temporally correlated, bounded error
 //! and rare small jumps. Faults start at their onset time.
 
-use crate::config::Config;
 use crate::kinematics::{Kinematics, MAX_WHEELS};
 use crate::se2::{wrap_angle, Se2};
 
@@ -222,7 +221,12 @@ pub struct Simulator {
 
 impl Simulator {
     /// A robot with the config's wheels; stamps start at `start_ns`.
-    pub fn new(cfg: &Config, params: SimParams, faults: Vec<Fault>, start_ns: u64) -> Simulator {
+    pub fn new(
+        kinematics: &Kinematics,
+        params: SimParams,
+        faults: Vec<Fault>,
+        start_ns: u64,
+    ) -> Simulator {
         let mut rng = Rng::new(params.seed);
         let half = params.area_m / 2.0;
         let waypoint = (
@@ -231,7 +235,7 @@ impl Simulator {
         );
         let per_pose = (params.encoder_hz / params.pose_hz).round().max(1.0) as u64;
         Simulator {
-            kin: cfg.kinematics.clone(),
+            kin: kinematics.clone(),
             faults,
             rng,
             start_ns,
@@ -417,12 +421,8 @@ impl Simulator {
 mod tests {
     use super::*;
 
-    fn cfg() -> Config {
-        Config::from_toml(
-            "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n",
-            "t",
-        )
-        .unwrap()
+    fn cfg() -> Kinematics {
+        crate::testing::omni4()
     }
 
     fn record(seed: u64, faults: Vec<Fault>) -> Vec<SimEvent> {

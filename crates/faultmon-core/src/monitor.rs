@@ -2,21 +2,13 @@
 //! verdicts. The daemon, the replay tool, the experiments and the tests all drive this type.
 
 use crate::align::{Aligner, Counters, EncoderSample, Observation, PoseSample, Rejection};
-use crate::config::{Config, DetectorConfig, DetectorKind};
+use crate::cause::{FAULT_THETA, FAULT_WHEEL, FAULT_X, FAULT_Y};
 use crate::detect::cusum::{Cusum, CusumDim};
 use crate::detect::paper::{PaperDim, PaperTest};
 use crate::detect::wheel::{WheelEstimate, WheelSpace};
 use crate::detect::window::{WindowDim, WindowTest};
 use crate::kinematics::MAX_WHEELS;
-
-/// Cause bit: fault on x.
-pub const CAUSE_X: u32 = 1 << 0;
-/// Cause bit: fault on y.
-pub const CAUSE_Y: u32 = 1 << 1;
-/// Cause bit: fault on θ.
-pub const CAUSE_THETA: u32 = 1 << 2;
-/// Cause bit: the wheel-space detector found a wheel outside its margin.
-pub const CAUSE_WHEEL: u32 = 1 << 6;
+use crate::params::{DetectorKind, DetectorParams, MonitorSettings};
 
 /// Which wheel is most likely at fault, and by how much.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -55,7 +47,8 @@ pub struct Verdict {
     pub fired: u8,
     /// An active detector fired.
     pub fault: bool,
-    /// `CAUSE_*` bits from the active detectors that fired.
+    /// [`cause`](crate::cause) bits (`FAULT_X`, `FAULT_Y`, `FAULT_THETA`, `FAULT_WHEEL`) of the
+    /// active detectors that fired: the same bits the safety state carries.
     pub cause: u32,
     /// The likely wheel, when `fault` and the wheel-space estimates allow it.
     pub isolation: Option<Isolation>,
@@ -73,7 +66,7 @@ pub struct Monitor {
 /// The detectors, apart from the aligner so that the aligner's callback can drive them.
 #[derive(Clone, Debug)]
 struct Detectors {
-    cfg: DetectorConfig,
+    cfg: DetectorParams,
     paper: PaperTest,
     window: WindowTest,
     cusum: Cusum,
@@ -83,23 +76,23 @@ struct Detectors {
 fn dim_bits(fired: [bool; 3]) -> u32 {
     fired
         .iter()
-        .zip([CAUSE_X, CAUSE_Y, CAUSE_THETA])
+        .zip([FAULT_X, FAULT_Y, FAULT_THETA])
         .filter(|(f, _)| **f)
         .fold(0, |a, (_, b)| a | b)
 }
 
 impl Monitor {
     /// Builds the monitor; all of its buffers are allocated here, once.
-    pub fn new(cfg: &Config) -> Monitor {
-        let d = &cfg.detectors;
+    pub fn new(cfg: &impl MonitorSettings) -> Monitor {
+        let d = cfg.detectors();
         Monitor {
-            aligner: Aligner::new(cfg.kinematics.clone(), cfg.alignment.clone()),
+            aligner: Aligner::new(cfg.kinematics().clone(), cfg.alignment().clone()),
             det: Detectors {
                 cfg: d.clone(),
                 paper: PaperTest::new(d),
                 window: WindowTest::new(d),
                 cusum: Cusum::new(d),
-                wheel: WheelSpace::new(cfg.kinematics.wheel_count(), d),
+                wheel: WheelSpace::new(cfg.kinematics().wheel_count(), d),
             },
         }
     }
@@ -107,35 +100,16 @@ impl Monitor {
     /// Applies a reloaded config's thresholds and limits, keeping the evidence.
     ///
     /// Geometry, buffer sizes and the wheel-space window length are fixed at construction; the
-    /// caller must refuse a reload that changes them (see [`Monitor::reload_compatible`]).
-    pub fn apply(&mut self, cfg: &Config) {
-        let d = &cfg.detectors;
-        self.aligner.set_limits(&cfg.alignment);
+    /// caller must refuse a reload that changes them.
+    pub fn apply(&mut self, cfg: &impl MonitorSettings) {
+        let d = cfg.detectors();
+        self.aligner.set_limits(cfg.alignment());
         let det = &mut self.det;
         det.paper.set_params(d);
         det.window.set_params(d);
         det.cusum.set_params(d);
         det.wheel.set_params(d);
         det.cfg = d.clone();
-    }
-
-    /// Whether `new` can be applied to a monitor built from `old` without a restart.
-    pub fn reload_compatible(old: &Config, new: &Config) -> Result<(), &'static str> {
-        if old.wheels != new.wheels
-            || old.kinematics.lateral_constrained() != new.kinematics.lateral_constrained()
-        {
-            return Err("robot");
-        }
-        if old.alignment.encoder_history != new.alignment.encoder_history {
-            return Err("alignment.encoder_history");
-        }
-        if old.alignment.pose_queue != new.alignment.pose_queue {
-            return Err("alignment.pose_queue");
-        }
-        if old.detectors.wheel_window_chunks != new.detectors.wheel_window_chunks {
-            return Err("detectors.wheel.window_chunks");
-        }
-        Ok(())
     }
 
     /// Clears every detector's statistics (the alignment state is kept: the streams go on).
@@ -212,7 +186,7 @@ impl Detectors {
             body(DetectorKind::Cusum, cusum.map(|d| d.fired)),
             (
                 DetectorKind::Wheel,
-                if self.wheel.fired() { CAUSE_WHEEL } else { 0 },
+                if self.wheel.fired() { FAULT_WHEEL } else { 0 },
             ),
         ];
         let probs = [

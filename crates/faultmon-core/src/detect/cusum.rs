@@ -9,7 +9,7 @@
 //! no evidence and crosses 0.01 exactly when the CUSUM alarms. It is not a probability of the
 //! mean; it lets one `min_probability` field rank every detector's evidence.
 
-use crate::config::DetectorConfig;
+use crate::params::DetectorParams;
 
 /// The CUSUM's reference level for its reported score.
 pub const SCORE_AT_ALARM: f64 = 0.01;
@@ -39,7 +39,7 @@ pub struct Cusum {
 
 impl Cusum {
     /// Zeroed sums with the config's parameters.
-    pub fn new(cfg: &DetectorConfig) -> Cusum {
+    pub fn new(cfg: &DetectorParams) -> Cusum {
         Cusum {
             upper: [0.0; 3],
             lower: [0.0; 3],
@@ -50,7 +50,7 @@ impl Cusum {
     }
 
     /// Takes new parameters, keeping the sums.
-    pub fn set_params(&mut self, cfg: &DetectorConfig) {
+    pub fn set_params(&mut self, cfg: &DetectorParams) {
         self.mu_minus = cfg.mu_minus;
         self.mu_plus = cfg.mu_plus;
         self.h = cfg.cusum_threshold;
@@ -99,16 +99,13 @@ impl Cusum {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::Config;
 
     #[test]
     fn both_sides_and_drain() {
-        let cfg = Config::from_toml(
-            "[robot]\ngeometry = \"differential\"\nwheel_radius_m = 0.1\nhalf_width_m = 0.2\n[detectors.cusum]\nthreshold = [0.01, 0.01, 0.01]\n",
-            "t",
-        )
-        .unwrap()
-        .detectors;
+        let cfg = DetectorParams {
+            cusum_threshold: [0.01; 3],
+            ..crate::testing::detectors()
+        };
         let mut c = Cusum::new(&cfg);
         // 0.003 − 0.001 = 0.002 per step: S⁺ passes 0.01 at step 6.
         let fired: Vec<bool> = (0..6)

@@ -1,0 +1,155 @@
+//! Where faultmon lives: the iceoryx2 domain (config file, root path, prefix) and the service
+//! and node names. A motor controller describes it with this small struct, not with a robot
+//! config; the daemon builds it from its `[daemon]` section.
+
+use crate::ports::IpcError;
+use iceoryx2::prelude::*;
+use std::path::PathBuf;
+
+/// The domain and names (the keys of the daemon config's `[daemon]` section, which the error
+/// messages name).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Domain {
+    /// An iceoryx2 config file (`None`: iceoryx2's own lookup).
+    pub iceoryx2_config: Option<PathBuf>,
+    /// Overrides the config's `global.root-path`.
+    pub root_path: Option<String>,
+    /// Overrides the config's `global.prefix`.
+    pub prefix: Option<String>,
+    /// The daemon's node name; the client's nodes append `-client`, `-status`, `-reset`.
+    pub node_name: String,
+    /// Encoder samples.
+    pub encoder_service: String,
+    /// Pose samples.
+    pub pose_service: String,
+    /// The safety state.
+    pub safety_service: String,
+    /// Reset requests.
+    pub reset_service: String,
+    /// Diagnostics.
+    pub status_service: String,
+}
+
+impl Default for Domain {
+    /// faultmon's defaults: iceoryx2's own config lookup, the default services.
+    fn default() -> Domain {
+        Domain {
+            iceoryx2_config: None,
+            root_path: None,
+            prefix: None,
+            node_name: "faultmon".into(),
+            encoder_service: "robot/encoders".into(),
+            pose_service: "robot/pose".into(),
+            safety_service: "faultmon/safety".into(),
+            reset_service: "faultmon/reset".into(),
+            status_service: "faultmon/status".into(),
+        }
+    }
+}
+
+/// Longest root path plus prefix accepted (characters, the root path with its trailing `/`).
+/// iceoryx2 puts each event listener's Unix socket under the root path, named with the prefix
+/// and a 37-character hash, and a Unix socket path holds at most 107 bytes: beyond that the
+/// listener cannot be created (measured here: 71 works, 73 fails); far beyond, iceoryx2 panics
+/// on its fixed-capacity path strings (171 characters of root path). This bound keeps every
+/// path inside both limits.
+pub const MAX_DOMAIN_PATH_LEN: usize = 70;
+
+/// The node names faultmon's own tools derive from `daemon.node_name` (the client, the status
+/// reader, the reset tool): each must be a valid iceoryx2 node name too.
+pub const NODE_NAME_SUFFIXES: [&str; 4] = ["", "-client", "-status", "-reset"];
+
+fn domain_err(key: &str, msg: impl std::fmt::Display) -> IpcError {
+    IpcError::Domain(format!("{key}: {msg}"))
+}
+
+/// Reads an iceoryx2 config file as iceoryx2 would, after checking it is text (iceoryx2's own
+/// parser panics on some binary files). The daemon's config layer also checks it is TOML first.
+fn iceoryx2_config_file(path: &std::path::Path) -> Result<iceoryx2::config::Config, IpcError> {
+    const KEY: &str = "daemon.iceoryx2_config";
+    let text = std::fs::read(path)
+        .map_err(|e| domain_err(KEY, format!("cannot read {}: {e}", path.display())))?;
+    String::from_utf8(text).map_err(|e| {
+        domain_err(
+            KEY,
+            format!(
+                "{}: not a text file (invalid UTF-8 at byte {})",
+                path.display(),
+                e.utf8_error().valid_up_to()
+            ),
+        )
+    })?;
+    let s = path.to_string_lossy();
+    let fp = FilePath::new(s.as_bytes())
+        .map_err(|e| domain_err(KEY, format!("{s}: not a valid file path: {e:?}")))?;
+    iceoryx2::config::Config::from_file(&fp).map_err(|e| domain_err(KEY, format!("{s}: {e:?}")))
+}
+
+impl Domain {
+    /// The iceoryx2 config of this domain: the file of `iceoryx2_config` or iceoryx2's own
+    /// lookup, then the root-path and prefix overrides. Every name faultmon and its tools will
+    /// hand to iceoryx2 (services, nodes) is checked here too, so that a bad name is refused up
+    /// front, naming its config key, instead of failing (or panicking) later inside iceoryx2.
+    pub fn iceoryx2(&self) -> Result<iceoryx2::config::Config, IpcError> {
+        let d = self;
+        let mut c = match &d.iceoryx2_config {
+            Some(path) => iceoryx2_config_file(path)?,
+            None => iceoryx2::config::Config::global_config().clone(),
+        };
+        if let Some(root) = &d.root_path {
+            if root.len() > MAX_DOMAIN_PATH_LEN {
+                return Err(domain_err(
+                "daemon.iceoryx2_root_path",
+                format!("{} characters; at most {MAX_DOMAIN_PATH_LEN} together with the prefix (iceoryx2 puts Unix sockets under it)", root.len()),
+            ));
+            }
+            let p = Path::new(root.as_bytes())
+                .map_err(|e| domain_err("daemon.iceoryx2_root_path", format!("{root}: {e:?}")))?;
+            c.global.set_root_path(&p);
+        }
+        if let Some(prefix) = &d.prefix {
+            c.global.prefix = FileName::new(prefix.as_bytes())
+                .map_err(|e| domain_err("daemon.iceoryx2_prefix", format!("{prefix}: {e:?}")))?;
+        }
+        let root = c.global.root_path().to_string();
+        let len = root.len() + usize::from(!root.ends_with('/')) + c.global.prefix.len();
+        if len > MAX_DOMAIN_PATH_LEN {
+            let key = if d.root_path.is_some() || d.iceoryx2_config.is_none() {
+                "daemon.iceoryx2_root_path"
+            } else {
+                "daemon.iceoryx2_config"
+            };
+            return Err(domain_err(
+            key,
+            format!(
+                "the root path {root:?} and the prefix {:?} are {len} characters together; at most {MAX_DOMAIN_PATH_LEN} (iceoryx2 puts Unix sockets, of at most 107 bytes, under them)",
+                c.global.prefix.to_string()
+            ),
+        ));
+        }
+        for (key, name) in [
+            ("daemon.encoder_service", &d.encoder_service),
+            ("daemon.pose_service", &d.pose_service),
+            ("daemon.safety_service", &d.safety_service),
+            ("daemon.reset_service", &d.reset_service),
+            ("daemon.status_service", &d.status_service),
+        ] {
+            ServiceName::new(name).map_err(|e| {
+                domain_err(
+                    key,
+                    format!("{name:?} is not a valid iceoryx2 service name ({e:?})"),
+                )
+            })?;
+        }
+        for suffix in NODE_NAME_SUFFIXES {
+            let n = format!("{}{suffix}", d.node_name);
+            NodeName::new(&n).map_err(|e| {
+            domain_err(
+                "daemon.node_name",
+                format!("{n:?} is not a valid iceoryx2 node name ({e:?}); faultmon's tools append \"-client\", \"-status\", \"-reset\""),
+            )
+        })?;
+        }
+        Ok(c)
+    }
+}

@@ -1,0 +1,142 @@
+//! The parameters the core runs on: plain values, built and validated by the caller (the config
+//! layer of the daemon, or a test), never read from a file here.
+
+use crate::kinematics::Kinematics;
+
+/// The detectors a config can activate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DetectorKind {
+    /// The paper's test over all data since the last reset.
+    Paper,
+    /// The paper's statistic over a sliding window, with the variance of a window's sum.
+    Window,
+    /// Two-sided CUSUM per dimension, allowance μ±.
+    Cusum,
+    /// Per-wheel scale error from wheel travel against localization-implied travel.
+    Wheel,
+}
+
+impl DetectorKind {
+    /// All kinds, in the order of [`DetectorKind::bit`].
+    pub const ALL: [DetectorKind; 4] = [
+        DetectorKind::Paper,
+        DetectorKind::Window,
+        DetectorKind::Cusum,
+        DetectorKind::Wheel,
+    ];
+
+    /// The config name.
+    pub fn name(self) -> &'static str {
+        match self {
+            DetectorKind::Paper => "paper",
+            DetectorKind::Window => "window",
+            DetectorKind::Cusum => "cusum",
+            DetectorKind::Wheel => "wheel",
+        }
+    }
+
+    /// A bit per kind, for sets of detectors.
+    pub fn bit(self) -> u8 {
+        match self {
+            DetectorKind::Paper => 1,
+            DetectorKind::Window => 2,
+            DetectorKind::Cusum => 4,
+            DetectorKind::Wheel => 8,
+        }
+    }
+
+    /// The kind of a config name.
+    pub fn from_name(s: &str) -> Option<DetectorKind> {
+        DetectorKind::ALL.into_iter().find(|k| k.name() == s)
+    }
+}
+
+/// Alignment limits, in nanoseconds where they are times.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AlignmentParams {
+    /// `alignment.max_pose_interval_ms` of the config file (in ns where it is a time).
+    pub max_pose_interval_ns: u64,
+    /// `alignment.max_encoder_gap_ms` of the config file (in ns where it is a time).
+    pub max_encoder_gap_ns: u64,
+    /// `alignment.repeat_hold_ms` of the config file (in ns where it is a time).
+    pub repeat_hold_ns: u64,
+    /// `alignment.max_wheel_rate_rad_s` of the config file (in ns where it is a time).
+    pub max_wheel_rate_rad_s: f64,
+    /// `alignment.encoder_history` of the config file (in ns where it is a time).
+    pub encoder_history: usize,
+    /// `alignment.pose_queue` of the config file (in ns where it is a time).
+    pub pose_queue: usize,
+}
+
+/// Detector parameters, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectorParams {
+    /// Bit set of active [`DetectorKind`]s.
+    pub active: u8,
+    /// μ− per dimension.
+    pub mu_minus: [f64; 3],
+    /// μ+ per dimension.
+    pub mu_plus: [f64; 3],
+    /// Paper: σ².
+    pub sigma2: [f64; 3],
+    /// Paper: p_thresh.
+    pub p_thresh: [f64; 3],
+    /// Window length (ns).
+    pub window_ns: u64,
+    /// Window: std of the window sum.
+    pub window_sum_std: [f64; 3],
+    /// Window: p_thresh.
+    pub window_p_thresh: [f64; 3],
+    /// CUSUM: alarm threshold h.
+    pub cusum_threshold: [f64; 3],
+    /// Wheel space: chunk length (ns).
+    pub wheel_chunk_ns: u64,
+    /// Wheel space: chunks per regression window.
+    pub wheel_window_chunks: usize,
+    /// Wheel space: normal scale-error margin.
+    pub wheel_margin: f64,
+    /// Wheel space: standard errors beyond the margin for a fault.
+    pub wheel_z: f64,
+    /// Wheel space: minimum travel before a verdict (m).
+    pub wheel_min_travel_m: f64,
+}
+
+impl DetectorParams {
+    /// Whether `kind` may declare a fault.
+    pub fn is_active(&self, kind: DetectorKind) -> bool {
+        self.active & kind.bit() != 0
+    }
+}
+
+/// What a [`Monitor`](crate::monitor::Monitor) is built from: the caller's config implements it.
+pub trait MonitorSettings {
+    /// The wheel geometry.
+    fn kinematics(&self) -> &Kinematics;
+    /// Alignment limits.
+    fn alignment(&self) -> &AlignmentParams;
+    /// Detector parameters.
+    fn detectors(&self) -> &DetectorParams;
+}
+
+/// The three parts together, for callers without a config of their own.
+#[derive(Debug, Clone)]
+pub struct MonitorParams {
+    /// The wheel geometry.
+    pub kinematics: Kinematics,
+    /// Alignment limits.
+    pub alignment: AlignmentParams,
+    /// Detector parameters.
+    pub detectors: DetectorParams,
+}
+
+impl MonitorSettings for MonitorParams {
+    fn kinematics(&self) -> &Kinematics {
+        &self.kinematics
+    }
+    fn alignment(&self) -> &AlignmentParams {
+        &self.alignment
+    }
+    fn detectors(&self) -> &DetectorParams {
+        &self.detectors
+    }
+}
