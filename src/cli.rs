@@ -4,11 +4,12 @@
 //! internal failure, 1 for "not OK" answers of `watch --once` and `reset`.
 
 use crate::client::{request_reset, ResetOutcome, SafetyClient};
-use crate::config::{Config, EXIT_CONFIG};
+use crate::config::Config;
 use crate::contract::{cause, state, SafetyState};
-use crate::daemon::{self, RunOptions, EXIT_IPC};
-use crate::mock::{self, SimOptions, Streams};
-use crate::signals::Signals;
+use crate::daemon::signals::Signals;
+use crate::daemon::{self, RunOptions};
+use crate::exit::Exit;
+use crate::lab::mock::{self, SimOptions, Streams};
 use crate::sim::SimParams;
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
@@ -247,18 +248,18 @@ pub enum Command {
     },
 }
 
-fn fail(code: u8, msg: impl std::fmt::Display) -> ExitCode {
+fn fail(code: Exit, msg: impl std::fmt::Display) -> ExitCode {
     eprintln!("faultmon: {msg}");
-    ExitCode::from(code)
+    code.into()
 }
 
 fn load(path: &Path) -> Result<Config, ExitCode> {
-    Config::from_file(path).map_err(|e| fail(EXIT_CONFIG, format!("invalid config: {e}")))
+    Config::from_file(path).map_err(|e| fail(Exit::Usage, format!("invalid config: {e}")))
 }
 
 /// Entry point used by the binary.
 pub fn main() -> ExitCode {
-    crate::signals::die_with_parent_if_asked();
+    crate::daemon::signals::die_with_parent_if_asked();
     let cli = Cli::parse();
     match run(cli.command) {
         Ok(code) | Err(code) => code,
@@ -271,23 +272,27 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             let cfg = load(&file)?;
             // Exactly what `run` checks before it touches shared memory.
             crate::shm::domain_config(&cfg.daemon)
-                .map_err(|e| fail(EXIT_CONFIG, format!("invalid config: {e}")))?;
+                .map_err(|e| fail(Exit::Usage, format!("invalid config: {e}")))?;
             print!("{}", cfg.to_effective_toml());
-            Ok(ExitCode::SUCCESS)
+            Ok(Exit::Success.into())
         }
         Command::Run { config } => {
             crate::logging::init();
-            let signals = Signals::install()
-                .map_err(|e| fail(70, format!("cannot install signal handlers: {e}")))?;
+            let signals = Signals::install().map_err(|e| {
+                fail(
+                    Exit::Software,
+                    format!("cannot install signal handlers: {e}"),
+                )
+            })?;
             let opts = RunOptions {
                 config_path: config,
             };
-            let mut hooks = crate::notify::SystemdHooks::from_env();
+            let mut hooks = crate::daemon::notify::SystemdHooks::from_env();
             match daemon::run(&opts, &signals, &mut hooks) {
-                Ok(()) => Ok(ExitCode::SUCCESS),
+                Ok(()) => Ok(Exit::Success.into()),
                 Err(e) => {
                     tracing::error!("{e}");
-                    Err(fail(e.exit_code(), e))
+                    Err(fail(e.exit(), e))
                 }
             }
         }
@@ -311,19 +316,23 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             for f in &fault {
                 faults.push(
                     mock::parse_fault(f, cfg.kinematics.names())
-                        .map_err(|e| fail(EXIT_CONFIG, e))?,
+                        .map_err(|e| fail(Exit::Usage, e))?,
                 );
             }
             for (name, v) in [("--encoder-hz", encoder_hz), ("--pose-hz", pose_hz)] {
                 if !(v.is_finite() && v > 0.0 && v <= 100_000.0) {
                     return Err(fail(
-                        EXIT_CONFIG,
+                        Exit::Usage,
                         format!("{name} {v}: must be > 0 and ≤ 100000"),
                     ));
                 }
             }
-            let signals = Signals::install()
-                .map_err(|e| fail(70, format!("cannot install signal handlers: {e}")))?;
+            let signals = Signals::install().map_err(|e| {
+                fail(
+                    Exit::Software,
+                    format!("cannot install signal handlers: {e}"),
+                )
+            })?;
             let opts = SimOptions {
                 params: SimParams {
                     seed,
@@ -346,24 +355,24 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             if let Some(dir) = record {
                 let secs = duration.unwrap_or(3600.0);
                 let rec = mock::record(&cfg, &opts.params, &opts.faults, secs);
-                crate::recording::write_faultmon(&rec, &dir)
-                    .map_err(|e| fail(73, format!("{}: {e}", dir.display())))?;
+                crate::lab::recording::write_faultmon(&rec, &dir)
+                    .map_err(|e| fail(Exit::CantCreate, format!("{}: {e}", dir.display())))?;
                 println!(
                     "recorded {secs} s: {} encoder samples, {} poses in {}",
                     rec.encoders.len(),
                     rec.poses.len(),
                     dir.display()
                 );
-                return Ok(ExitCode::SUCCESS);
+                return Ok(Exit::Success.into());
             }
             tracing::info!(seed, faults = ?opts.faults, "simulated robot publishing");
-            let r = mock::run(&cfg, &opts, &signals).map_err(|e| fail(EXIT_IPC, e))?;
+            let r = mock::run(&cfg, &opts, &signals).map_err(|e| fail(Exit::Unavailable, e))?;
             tracing::info!(
                 encoders = r.encoders,
                 poses = r.poses,
                 "simulated robot stopped"
             );
-            Ok(ExitCode::SUCCESS)
+            Ok(Exit::Success.into())
         }
         Command::Watch {
             config,
@@ -372,8 +381,12 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             duration,
         } => {
             let cfg = load(&config)?;
-            let signals = Signals::install()
-                .map_err(|e| fail(70, format!("cannot install signal handlers: {e}")))?;
+            let signals = Signals::install().map_err(|e| {
+                fail(
+                    Exit::Software,
+                    format!("cannot install signal handlers: {e}"),
+                )
+            })?;
             watch(
                 &cfg,
                 Duration::from_millis(timeout_ms),
@@ -384,12 +397,12 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
         }
         Command::Reset { config, timeout_ms } => {
             let cfg = load(&config)?;
-            match request_reset(&cfg, Duration::from_millis(timeout_ms)).map_err(|e| fail(EXIT_IPC, e))? {
+            match request_reset(&cfg, Duration::from_millis(timeout_ms)).map_err(|e| fail(Exit::Unavailable, e))? {
                 ResetOutcome::Confirmed(s) => {
                     println!("reset confirmed by the daemon; state now {}", describe(&s));
-                    Ok(ExitCode::SUCCESS)
+                    Ok(Exit::Success.into())
                 }
-                ResetOutcome::Unconfirmed => Err(fail(1, format!("no daemon confirmed the reset within {timeout_ms} ms (is faultmon running on this domain? old or repeated requests are ignored)"))),
+                ResetOutcome::Unconfirmed => Err(fail(Exit::NotOk, format!("no daemon confirmed the reset within {timeout_ms} ms (is faultmon running on this domain? old or repeated requests are ignored)"))),
             }
         }
         Command::Demo {
@@ -406,26 +419,26 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             every,
         } => {
             let cfg = load(&config)?;
-            let recs = crate::replay::load_recordings(&data, &session, pose_lag_s)
-                .map_err(|e| fail(66, e))?;
+            let recs = crate::lab::replay::load_recordings(&data, &session, pose_lag_s)
+                .map_err(|e| fail(Exit::NoInput, e))?;
             for rec in &recs {
                 let inj = match &inject {
                     Some(spec) => Some(
-                        crate::replay::parse_injection(spec, rec, cfg.kinematics.names())
-                            .map_err(|e| fail(EXIT_CONFIG, e))?,
+                        crate::lab::replay::parse_injection(spec, rec, cfg.kinematics.names())
+                            .map_err(|e| fail(Exit::Usage, e))?,
                     ),
                     None => None,
                 };
                 let rec = inj
                     .as_ref()
-                    .map_or_else(|| rec.clone(), |i| crate::replay::inject(rec, i));
-                let result = crate::replay::replay(&cfg, &rec);
+                    .map_or_else(|| rec.clone(), |i| crate::lab::replay::inject(rec, i));
+                let result = crate::lab::replay::replay(&cfg, &rec);
                 print!(
                     "{}",
-                    crate::replay::report(&cfg, &rec, &result, inj.as_ref(), every)
+                    crate::lab::replay::report(&cfg, &rec, &result, inj.as_ref(), every)
                 );
             }
-            Ok(ExitCode::SUCCESS)
+            Ok(Exit::Success.into())
         }
         Command::Experiment {
             config,
@@ -441,12 +454,12 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             experiment(&cfg, runs, fa_hours, long_onset_s, after_s, &svg)?;
             if real.exists() {
                 let rcfg = load(&real_config)?;
-                let recs =
-                    crate::replay::load_recordings(&real, &[], 0.0).map_err(|e| fail(66, e))?;
+                let recs = crate::lab::replay::load_recordings(&real, &[], 0.0)
+                    .map_err(|e| fail(Exit::NoInput, e))?;
                 println!("\n### Real RB-Kairos sessions ({} sessions; onsets at 25 % and 50 %; config {})\n", recs.len(), real_config.display());
                 println!("| injected | trials | detected | median delay | slowest | right wheel named | wrong wheel named | wheel travel to detection: median / slowest |");
                 println!("|---|---|---|---|---|---|---|---|");
-                for r in crate::experiment::real_injection_study(
+                for r in crate::lab::experiment::real_injection_study(
                     &rcfg,
                     &recs,
                     &[-0.2, -0.4, 0.2],
@@ -471,7 +484,7 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
                 let quiet = recs
                     .iter()
                     .filter(|r| {
-                        crate::replay::replay(&rcfg, r)
+                        crate::lab::replay::replay(&rcfg, r)
                             .verdicts
                             .iter()
                             .all(|v| !v.fault)
@@ -484,7 +497,7 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             } else {
                 println!("\nreal-data study SKIPPED: {} not found", real.display());
             }
-            Ok(ExitCode::SUCCESS)
+            Ok(Exit::Success.into())
         }
         Command::BenchPeer {
             config,
@@ -501,8 +514,8 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
                 count,
                 Duration::from_secs_f64(timeout_s.clamp(0.1, 3600.0)),
             )
-            .map_err(|e| fail(EXIT_IPC, e))?;
-            Ok(ExitCode::SUCCESS)
+            .map_err(|e| fail(Exit::Unavailable, e))?;
+            Ok(Exit::Success.into())
         }
         Command::Soak {
             config,
@@ -518,12 +531,12 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
         } => {
             let cfg = load(&config)?;
             if !(false_alarms_per_hour.is_finite() && false_alarms_per_hour > 0.0) {
-                return Err(fail(EXIT_CONFIG, "--false-alarms-per-hour must be > 0"));
+                return Err(fail(Exit::Usage, "--false-alarms-per-hour must be > 0"));
             }
-            let recs =
-                crate::replay::load_recordings(&data, &session, 0.0).map_err(|e| fail(66, e))?;
-            let p = crate::tune::propose(&cfg, &recs, false_alarms_per_hour)
-                .map_err(|e| fail(65, e))?;
+            let recs = crate::lab::replay::load_recordings(&data, &session, 0.0)
+                .map_err(|e| fail(Exit::NoInput, e))?;
+            let p = crate::lab::tune::propose(&cfg, &recs, false_alarms_per_hour)
+                .map_err(|e| fail(Exit::DataErr, e))?;
             println!("# faultmon tune: {} session(s), {:.3} h of normal driving, target {} false alarms/h", recs.len(), p.hours, false_alarms_per_hour);
             println!(
                 "# mean x per observation   {:+.3e} {:+.3e} {:+.3e}",
@@ -550,10 +563,11 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
                         .filter(|(i, _)| *i != k)
                         .map(|(_, r)| r.clone())
                         .collect();
-                    let q = crate::tune::propose(&cfg, &rest, false_alarms_per_hour)
-                        .map_err(|e| fail(65, e))?;
-                    let qc = crate::config::Config::validate(q.raw).map_err(|e| fail(65, e))?;
-                    let r = crate::replay::replay(&qc, held);
+                    let q = crate::lab::tune::propose(&cfg, &rest, false_alarms_per_hour)
+                        .map_err(|e| fail(Exit::DataErr, e))?;
+                    let qc = crate::config::Config::validate(q.raw)
+                        .map_err(|e| fail(Exit::DataErr, e))?;
+                    let r = crate::lab::replay::replay(&qc, held);
                     let faults = r.verdicts.iter().filter(|v| v.fault).count();
                     println!(
                         "#   {:<16} {}",
@@ -572,17 +586,18 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
                 }
             }
             print!("{}", p.detectors_toml());
-            Ok(ExitCode::SUCCESS)
+            Ok(Exit::Success.into())
         }
         Command::Calibrate { data } => {
-            let recs = crate::replay::load_recordings(&data, &[], 0.0).map_err(|e| fail(66, e))?;
-            match crate::calibrate::fit_mecanum(&recs) {
+            let recs = crate::lab::replay::load_recordings(&data, &[], 0.0)
+                .map_err(|e| fail(Exit::NoInput, e))?;
+            match crate::lab::calibrate::fit_mecanum(&recs) {
                 Some(fit) => {
                     print!("{}", fit.config_section());
-                    Ok(ExitCode::SUCCESS)
+                    Ok(Exit::Success.into())
                 }
                 None => Err(fail(
-                    65,
+                    Exit::DataErr,
                     "no four-wheel recording with wheel rates and odometry twist to fit",
                 )),
             }
@@ -595,10 +610,10 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             let r = if uninstall {
                 crate::install::uninstall(&root, purge)
             } else {
-                let exe = std::env::current_exe().map_err(|e| fail(70, e))?;
+                let exe = std::env::current_exe().map_err(|e| fail(Exit::Software, e))?;
                 crate::install::install(&root, &exe)
             };
-            let lines = r.map_err(|e| fail(73, e))?;
+            let lines = r.map_err(|e| fail(Exit::CantCreate, e))?;
             for l in &lines {
                 println!("{l}");
             }
@@ -608,7 +623,7 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             } else if uninstall && root == Path::new("/") {
                 println!("next: systemctl disable --now faultmon (before), systemctl daemon-reload (after)");
             }
-            Ok(ExitCode::SUCCESS)
+            Ok(Exit::Success.into())
         }
     }
 }
@@ -635,7 +650,7 @@ fn watch(
     duration: Option<f64>,
     signals: &Signals,
 ) -> Result<ExitCode, ExitCode> {
-    let mut client = SafetyClient::open(cfg, timeout).map_err(|e| fail(EXIT_IPC, e))?;
+    let mut client = SafetyClient::open(cfg, timeout).map_err(|e| fail(Exit::Unavailable, e))?;
     let start = crate::clock::monotonic_ns();
     let end = duration.map(|d| start + (d * 1e9) as u64);
     let mut last: Option<(u32, u32)> = None;
@@ -643,7 +658,7 @@ fn watch(
     loop {
         let s = client
             .wait(Duration::from_millis(20))
-            .map_err(|e| fail(EXIT_IPC, e))?;
+            .map_err(|e| fail(Exit::Unavailable, e))?;
         let now = crate::clock::monotonic_ns();
         // Judged as a motor controller judges it: the newest state received, stamped neither in
         // the future nor beyond the timeout, from an established publisher.
@@ -654,14 +669,14 @@ fn watch(
                     Some(s) if alive => {
                         println!("{}", describe(&s));
                         Ok(if s.state == state::OK {
-                            ExitCode::SUCCESS
+                            Exit::Success.into()
                         } else {
-                            ExitCode::from(1)
+                            Exit::NotOk.into()
                         })
                     }
                     _ => {
                         println!("NO MONITOR: no believable safety state (none, older than the timeout, stamped in the future, or from a publisher just changed; motion not allowed)");
-                        Ok(ExitCode::from(1))
+                        Ok(Exit::NotOk.into())
                     }
                 };
             }
@@ -688,7 +703,7 @@ fn watch(
             }
         }
         if signals.stop_requested() || end.is_some_and(|e| now >= e) {
-            return Ok(ExitCode::SUCCESS);
+            return Ok(Exit::Success.into());
         }
     }
 }
@@ -717,7 +732,7 @@ impl Drop for Child {
 
 fn demo(config: &Path, fault: &str, duration: f64) -> Result<ExitCode, ExitCode> {
     let cfg = load(config)?;
-    mock::parse_fault(fault, cfg.kinematics.names()).map_err(|e| fail(EXIT_CONFIG, e))?;
+    mock::parse_fault(fault, cfg.kinematics.names()).map_err(|e| fail(Exit::Usage, e))?;
     // A private domain, so the demo never meets a real robot's services.
     let (dir, path, cfg) = private_domain(config, "demo")?;
     let p = path.to_string_lossy().to_string();
@@ -733,8 +748,12 @@ fn demo(config: &Path, fault: &str, duration: f64) -> Result<ExitCode, ExitCode>
         "--duration",
         &format!("{duration}"),
     ])?;
-    let signals =
-        Signals::install().map_err(|e| fail(70, format!("cannot install signal handlers: {e}")))?;
+    let signals = Signals::install().map_err(|e| {
+        fail(
+            Exit::Software,
+            format!("cannot install signal handlers: {e}"),
+        )
+    })?;
     let r = watch(
         &cfg,
         Duration::from_millis(100),
@@ -747,8 +766,8 @@ fn demo(config: &Path, fault: &str, duration: f64) -> Result<ExitCode, ExitCode>
     r
 }
 
-fn fmt_det(d: &[crate::experiment::Detection]) -> String {
-    let (n, mean, sd, med) = crate::experiment::delay_stats(d);
+fn fmt_det(d: &[crate::lab::experiment::Detection]) -> String {
+    let (n, mean, sd, med) = crate::lab::experiment::delay_stats(d);
     if n == 0 {
         format!("0/{}", d.len())
     } else {
@@ -764,7 +783,7 @@ fn experiment(
     after_s: f64,
     svg: &Path,
 ) -> Result<(), ExitCode> {
-    use crate::experiment::{false_alarms, sim_fault_run};
+    use crate::lab::experiment::{false_alarms, sim_fault_run};
     use crate::sim::FaultKind;
     let n = cfg.kinematics.wheel_count();
     let active: Vec<&str> = crate::config::DetectorKind::ALL
@@ -819,8 +838,8 @@ fn experiment(
             fmt_det(&def)
         );
         if eps < -0.04 {
-            let (_, pm, psd, _) = crate::experiment::delay_stats(&paper);
-            let (_, dm, dsd, _) = crate::experiment::delay_stats(&def);
+            let (_, pm, psd, _) = crate::lab::experiment::delay_stats(&paper);
+            let (_, dm, dsd, _) = crate::lab::experiment::delay_stats(&def);
             fig_paper.push((eps, pm, psd));
             fig_default.push((eps, dm, dsd));
         }
@@ -851,7 +870,7 @@ fn experiment(
     };
     let (fp, fd) = false_alarms(cfg, fa_hours, run_h, 50_000);
     println!("| false alarms in {fa_hours:.0} simulated hours of normal driving | {fp} | {fd} | |");
-    let text = crate::experiment::figure_svg(
+    let text = crate::lab::experiment::figure_svg(
         "Time to detection vs. encoder error (simulated CoBot, onset 60 s)",
         &[
             ("paper's test (all data since start)", "#c0392b", fig_paper),
@@ -861,7 +880,8 @@ fn experiment(
     if let Some(dir) = svg.parent() {
         let _ = std::fs::create_dir_all(dir);
     }
-    std::fs::write(svg, text).map_err(|e| fail(73, format!("{}: {e}", svg.display())))?;
+    std::fs::write(svg, text)
+        .map_err(|e| fail(Exit::CantCreate, format!("{}: {e}", svg.display())))?;
     println!("\nfigure written to {}", svg.display());
     Ok(())
 }
@@ -873,23 +893,30 @@ fn private_domain(config: &Path, tag: &str) -> Result<(PathBuf, PathBuf, Config)
     let mut raw = cfg.raw.clone();
     raw.daemon.iceoryx2_prefix = Some(format!("faultmon_{tag}_{}_", std::process::id()));
     let dir = std::env::temp_dir().join(format!("faultmon-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).map_err(|e| fail(70, format!("{}: {e}", dir.display())))?;
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| fail(Exit::Software, format!("{}: {e}", dir.display())))?;
     let path = dir.join("faultmon.toml");
-    let text = toml::to_string(&raw).map_err(|e| fail(70, e))?;
-    std::fs::write(&path, text).map_err(|e| fail(70, format!("{}: {e}", path.display())))?;
+    let text = toml::to_string(&raw).map_err(|e| fail(Exit::Software, e))?;
+    std::fs::write(&path, text)
+        .map_err(|e| fail(Exit::Software, format!("{}: {e}", path.display())))?;
     let cfg = load(&path)?;
     Ok((dir, path, cfg))
 }
 
 fn spawn_self(args: &[&str]) -> Result<Child, ExitCode> {
-    let exe = std::env::current_exe().map_err(|e| fail(70, e))?;
+    let exe = std::env::current_exe().map_err(|e| fail(Exit::Software, e))?;
     std::process::Command::new(&exe)
         .args(args)
         .env("FAULTMON_DIE_WITH_PARENT", "1")
         .stderr(std::process::Stdio::null())
         .spawn()
         .map(Child)
-        .map_err(|e| fail(70, format!("cannot start {}: {e}", exe.display())))
+        .map_err(|e| {
+            fail(
+                Exit::Software,
+                format!("cannot start {}: {e}", exe.display()),
+            )
+        })
 }
 
 fn rss_kib(pid: u32) -> u64 {
@@ -907,7 +934,7 @@ fn rss_kib(pid: u32) -> u64 {
 fn soak(config: &Path, minutes: f64, speed: f64) -> Result<ExitCode, ExitCode> {
     if !(minutes.is_finite() && minutes > 0.0 && (1.0..=100.0).contains(&speed)) {
         return Err(fail(
-            EXIT_CONFIG,
+            Exit::Usage,
             "--minutes must be > 0 and --speed between 1 and 100",
         ));
     }
@@ -925,9 +952,10 @@ fn soak(config: &Path, minutes: f64, speed: f64) -> Result<ExitCode, ExitCode> {
         "--duration",
         &sim_s,
     ])?;
-    let mut client =
-        SafetyClient::open(&cfg, Duration::from_millis(100)).map_err(|e| fail(EXIT_IPC, e))?;
-    let mut status = crate::client::StatusClient::open(&cfg).map_err(|e| fail(EXIT_IPC, e))?;
+    let mut client = SafetyClient::open(&cfg, Duration::from_millis(100))
+        .map_err(|e| fail(Exit::Unavailable, e))?;
+    let mut status =
+        crate::client::StatusClient::open(&cfg).map_err(|e| fail(Exit::Unavailable, e))?;
     println!("soak: daemon + simulated robot at {speed}× real time for {minutes} min ({:.1} simulated hours)", minutes * speed / 60.0);
     let start = crate::clock::monotonic_ns();
     let end = start + (minutes * 60e9) as u64;
@@ -938,7 +966,7 @@ fn soak(config: &Path, minutes: f64, speed: f64) -> Result<ExitCode, ExitCode> {
     while crate::clock::monotonic_ns() < end {
         if let Some(s) = client
             .wait(Duration::from_millis(20))
-            .map_err(|e| fail(EXIT_IPC, e))?
+            .map_err(|e| fail(Exit::Unavailable, e))?
         {
             let now = crate::clock::monotonic_ns();
             if s.input_stamp_ns > last_input && now - start > 3_000_000_000 {
@@ -965,7 +993,7 @@ fn soak(config: &Path, minutes: f64, speed: f64) -> Result<ExitCode, ExitCode> {
         }
     }
     let rss_end = rss_kib(daemon.0.id());
-    let st = last_status.ok_or_else(|| fail(1, "no status from the daemon"))?;
+    let st = last_status.ok_or_else(|| fail(Exit::NotOk, "no status from the daemon"))?;
     use crate::contract::counter as k;
     println!("  observations        {}", st.counters[k::OBSERVATIONS]);
     println!(
@@ -986,8 +1014,8 @@ fn soak(config: &Path, minutes: f64, speed: f64) -> Result<ExitCode, ExitCode> {
     drop(daemon);
     let _ = std::fs::remove_dir_all(&dir);
     Ok(if faults == 0 {
-        ExitCode::SUCCESS
+        Exit::Success.into()
     } else {
-        ExitCode::from(1)
+        Exit::NotOk.into()
     })
 }

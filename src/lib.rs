@@ -72,7 +72,6 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod benchpeer;
-pub mod calibrate;
 pub mod cli;
 pub mod client;
 pub mod config;
@@ -83,16 +82,8 @@ pub use faultmon_core::{
     align, detect, kinematics, monitor, normal, params, ring, safety, se2, sim, testing, tuning,
 };
 pub mod daemon;
-pub mod engine;
-pub mod experiment;
+pub mod exit;
 pub mod install;
-pub mod latch;
+pub mod lab;
 pub mod logging;
-pub mod mock;
-pub mod notify;
-pub mod realtime;
-pub mod recording;
-pub mod replay;
 pub mod shm;
-pub mod signals;
-pub mod tune;

@@ -1,7 +1,8 @@
 //! The shipped config, its documentation, and the errors a bad config gets.
 
 use crate::util::{bin, root, shipped_config};
-use faultmon::config::{Config, RawAlignment, RawDaemon, RawDetectors, EXIT_CONFIG};
+use faultmon::config::{Config, RawAlignment, RawDaemon, RawDetectors};
+use faultmon::exit::Exit;
 use std::collections::BTreeSet;
 use std::process::Command;
 
@@ -157,7 +158,7 @@ fn check_config_exits_64_naming_the_key() {
         .arg(&bad)
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(EXIT_CONFIG as i32));
+    assert_eq!(out.status.code(), Some(i32::from(Exit::Usage.code())));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         err.contains("detectors.paper.p_thresh[1]") && err.contains("> 0 and < 1"),
@@ -169,7 +170,7 @@ fn check_config_exits_64_naming_the_key() {
         .arg(dir.join("nope.toml"))
         .output()
         .unwrap();
-    assert_eq!(missing.status.code(), Some(EXIT_CONFIG as i32));
+    assert_eq!(missing.status.code(), Some(i32::from(Exit::Usage.code())));
 
     let good = Command::new(bin())
         .arg("check-config")
@@ -245,7 +246,7 @@ fn check_config_and_run_refuse_the_same_domains_without_panicking() {
             let err = String::from_utf8_lossy(&out.stderr);
             assert_eq!(
                 out.status.code(),
-                Some(EXIT_CONFIG as i32),
+                Some(i32::from(Exit::Usage.code())),
                 "{cmd:?} {daemon}: {err}"
             );
             assert!(
@@ -263,7 +264,7 @@ fn check_config_and_run_refuse_the_same_domains_without_panicking() {
         .arg(&path)
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(EXIT_CONFIG as i32));
+    assert_eq!(out.status.code(), Some(i32::from(Exit::Usage.code())));
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     let line = BASE.lines().count() + 2;

@@ -5,7 +5,7 @@
 
 use faultmon::config::Config;
 use faultmon::contract::{counter, state, EncoderSample, PoseSample};
-use faultmon::engine::Engine;
+use faultmon::daemon::engine::Engine;
 use proptest::prelude::*;
 
 const MS: u64 = 1_000_000;

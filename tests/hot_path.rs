@@ -5,7 +5,7 @@
 use crate::ALLOCATIONS;
 use faultmon::config::Config;
 use faultmon::contract::{EncoderSample, PoseSample};
-use faultmon::engine::Engine;
+use faultmon::daemon::engine::Engine;
 
 fn allocations() -> u64 {
     ALLOCATIONS.with(|c| c.get())

@@ -4,8 +4,8 @@
 
 use crate::util::{bin, root};
 use faultmon::config::Config;
-use faultmon::recording::{read_faultmon, write_faultmon, Recording};
-use faultmon::replay::{inject, replay, Injection};
+use faultmon::lab::recording::{read_faultmon, write_faultmon, Recording};
+use faultmon::lab::replay::{inject, replay, Injection};
 use faultmon::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
 use std::process::Command;
 
@@ -163,12 +163,12 @@ fn wheel_travel_to_detection_is_the_path_the_wheels_report() {
         rec.encoders.push((k * 10_000_000, angles));
     }
     let ms = 1_000_000;
-    let (path, turn) = faultmon::experiment::wheel_travel(&cfg, &rec, 0, 1000 * ms);
+    let (path, turn) = faultmon::lab::experiment::wheel_travel(&cfg, &rec, 0, 1000 * ms);
     assert!(
         (path - 1.0).abs() < 1e-9 && turn.abs() < 1e-9,
         "{path} {turn}"
     );
-    let (path, turn) = faultmon::experiment::wheel_travel(&cfg, &rec, 500 * ms, 2000 * ms);
+    let (path, turn) = faultmon::lab::experiment::wheel_travel(&cfg, &rec, 500 * ms, 2000 * ms);
     assert!((path - 0.5).abs() < 1e-9, "{path}");
     assert!((turn - std::f64::consts::TAU).abs() < 1e-9, "{turn}");
 }
@@ -227,10 +227,10 @@ fn a_short_experiment_runs_and_writes_the_figure() {
 #[test]
 fn real_sessions_calibrate_stay_quiet_and_reveal_injected_faults() {
     let Some(dir) = data_dir() else { return };
-    let recs = faultmon::replay::load_recordings(&dir, &[], 0.0).unwrap();
+    let recs = faultmon::lab::replay::load_recordings(&dir, &[], 0.0).unwrap();
     assert_eq!(recs.len(), 4);
     // Calibration finds the robot's published geometry (radius ≈ 0.125 m).
-    let fit = faultmon::calibrate::fit_mecanum(&recs).unwrap();
+    let fit = faultmon::lab::calibrate::fit_mecanum(&recs).unwrap();
     assert!(
         (fit.radius_m - 0.125).abs() < 0.003 && fit.r2.iter().all(|r| *r > 0.99),
         "{fit:?}"

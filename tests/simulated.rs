@@ -8,7 +8,7 @@ use faultmon::sim::{Fault, FaultKind};
 /// Runs `seconds` of simulation through the monitor (the experiment's own driver); returns the verdicts.
 pub fn run(cfg: &Config, seed: u64, faults: Vec<Fault>, seconds: f64) -> Vec<Verdict> {
     let mut out = Vec::new();
-    faultmon::experiment::simulate(cfg, seed, faults, seconds, &mut |v| out.push(*v));
+    faultmon::lab::experiment::simulate(cfg, seed, faults, seconds, &mut |v| out.push(*v));
     out
 }
 

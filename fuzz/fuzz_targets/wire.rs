@@ -6,7 +6,7 @@
 
 use faultmon::config::Config;
 use faultmon::contract::{counter, state, EncoderSample, PoseSample, ResetRequest};
-use faultmon::engine::Engine;
+use faultmon::daemon::engine::Engine;
 use libfuzzer_sys::fuzz_target;
 use std::sync::OnceLock;
 

@@ -5,7 +5,7 @@
 //! (front/back, left/right); only `l + w` is identifiable, so `l = w`.
 
 use crate::kinematics::MAX_WHEELS;
-use crate::recording::Recording;
+use crate::lab::recording::Recording;
 use nalgebra::DMatrix;
 
 /// The fitted geometry.

@@ -9,8 +9,8 @@
 use crate::clock::monotonic_ns;
 use crate::config::Config;
 use crate::contract::{EncoderSample, PoseSample, MAX_WIRE_WHEELS};
+use crate::daemon::signals::Signals;
 use crate::shm::{self, input_limits, IpcError, Sender};
-use crate::signals::Signals;
 use crate::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
 use std::time::Duration;
 
@@ -253,18 +253,18 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
 }
 
 /// Records `seconds` of the simulated robot (simulated time, no shared memory, as fast as the
-/// machine goes) as a [`Recording`](crate::recording::Recording): `faultmon sim --record DIR`
+/// machine goes) as a [`Recording`](crate::lab::recording::Recording): `faultmon sim --record DIR`
 /// writes it as faultmon CSV, for `replay` and `tune`.
 pub fn record(
     cfg: &Config,
     params: &SimParams,
     faults: &[Fault],
     seconds: f64,
-) -> crate::recording::Recording {
+) -> crate::lab::recording::Recording {
     let start = 1_000_000_000;
     let mut sim = Simulator::new(&cfg.kinematics, params.clone(), faults.to_vec(), start);
     let n = sim.wheel_count();
-    let mut rec = crate::recording::Recording {
+    let mut rec = crate::lab::recording::Recording {
         name: format!("sim-seed{}", params.seed),
         wheel_names: cfg.kinematics.names().to_vec(),
         encoders: Vec::new(),

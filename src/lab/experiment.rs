@@ -6,9 +6,9 @@
 
 use crate::align::{EncoderSample, PoseSample};
 use crate::config::{Config, DetectorKind};
+use crate::lab::recording::Recording;
+use crate::lab::replay::{inject, replay, Injection};
 use crate::monitor::{Monitor, Verdict};
-use crate::recording::Recording;
-use crate::replay::{inject, replay, Injection};
 use crate::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
 
 /// What one run found for one detector set.

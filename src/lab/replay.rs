@@ -4,8 +4,8 @@
 use crate::align::{EncoderSample, PoseSample};
 use crate::config::{Config, DetectorKind};
 use crate::kinematics::MAX_WHEELS;
+use crate::lab::recording::Recording;
 use crate::monitor::{Monitor, Verdict};
-use crate::recording::Recording;
 
 /// A fault injected into a recording.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -154,7 +154,7 @@ pub fn load_recordings(
     names: &[String],
     pose_lag_s: f64,
 ) -> Result<Vec<Recording>, String> {
-    use crate::recording::{kairos_sessions, read_faultmon, read_kairos};
+    use crate::lab::recording::{kairos_sessions, read_faultmon, read_kairos};
     if dir.join("encoders.csv").exists() {
         return read_faultmon(dir)
             .map(|r| vec![r])

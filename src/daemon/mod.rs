@@ -7,24 +7,26 @@
 //! [`Engine`], publishes a SafetyState when an input was processed, when the state changed, or
 //! when the heartbeat is due, and publishes the status service on its own interval.
 
+pub mod engine;
+pub mod latch;
+pub mod notify;
+pub mod realtime;
+pub mod signals;
+
 use crate::clock::monotonic_ns;
-use crate::config::{Config, ConfigError, EXIT_CONFIG};
+use crate::config::{Config, ConfigError};
 use crate::contract::{EncoderSample, PoseSample, ResetRequest, SafetyState, Status};
-use crate::engine::Engine;
+use crate::daemon::engine::Engine;
+use crate::daemon::signals::Signals;
+use crate::exit::Exit;
 use crate::shm::{
     self, input_limits, IpcError, PubSubLimits, Receiver, Sender, RESET_LIMITS, SAFETY_LIMITS,
 };
-use crate::signals::Signals;
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 use thiserror::Error;
-
-/// Exit code when the shared-memory ports cannot be set up (`EX_UNAVAILABLE`).
-pub const EXIT_IPC: u8 = 69;
-/// Exit code for an internal failure of the loop (`EX_SOFTWARE`).
-pub const EXIT_INTERNAL: u8 = 70;
 
 /// Why the daemon stopped with an error.
 #[derive(Debug, Error)]
@@ -48,13 +50,13 @@ pub enum DaemonError {
 
 impl DaemonError {
     /// The process exit code for this error.
-    pub fn exit_code(&self) -> u8 {
+    pub fn exit(&self) -> Exit {
         match self {
-            DaemonError::Config(_) => EXIT_CONFIG,
-            DaemonError::Ipc(IpcError::Domain(_)) => EXIT_CONFIG,
-            DaemonError::Ipc(_) => EXIT_IPC,
-            DaemonError::Internal(_) => EXIT_INTERNAL,
-            DaemonError::RootPathGone(_) | DaemonError::ServiceGone(_) => EXIT_IPC,
+            DaemonError::Config(_) | DaemonError::Ipc(IpcError::Domain(_)) => Exit::Usage,
+            DaemonError::Ipc(_) | DaemonError::RootPathGone(_) | DaemonError::ServiceGone(_) => {
+                Exit::Unavailable
+            }
+            DaemonError::Internal(_) => Exit::Software,
         }
     }
 }
@@ -204,7 +206,7 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         .attach_interval(tick)
         .map_err(|e| internal("attach interval", e))?;
 
-    let failures = crate::realtime::apply(&cfg.realtime);
+    let failures = crate::daemon::realtime::apply(&cfg.realtime);
     for f in &failures {
         tracing::warn!("real-time option not obtained: {f}");
     }
@@ -215,7 +217,7 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
             failures.join("; ")
         )));
     }
-    let state_file = crate::latch::resolve(
+    let state_file = crate::daemon::latch::resolve(
         d.state_file.as_deref(),
         std::env::var("STATE_DIRECTORY").ok().as_deref(),
     );
@@ -248,12 +250,12 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
 
 /// Reads the persisted latch at start; returns the cause bits now on disk (0: none).
 fn restore_latch(path: Option<&Path>, engine: &mut Engine) -> u32 {
-    use crate::latch::Loaded;
+    use crate::daemon::latch::Loaded;
     let Some(path) = path else {
         tracing::warn!("no daemon.state_file and no $STATE_DIRECTORY: a latched FAULT will not survive a restart of the daemon");
         return 0;
     };
-    match crate::latch::load(path) {
+    match crate::daemon::latch::load(path) {
         Loaded::Absent => 0,
         Loaded::Latched { cause, detail } => {
             tracing::error!(state_file = %path.display(), "a FAULT was latched before this start ({detail}); starting in FAULT until a reset");
@@ -376,9 +378,9 @@ impl Running<'_> {
                 let unix_s = std::time::SystemTime::now()
                     .duration_since(std::time::UNIX_EPOCH)
                     .map_or(0, |d| d.as_secs());
-                crate::latch::store(path, rec, unix_s)
+                crate::daemon::latch::store(path, rec, unix_s)
             }
-            None => crate::latch::clear(path),
+            None => crate::daemon::latch::clear(path),
         };
         match written {
             Ok(()) => {

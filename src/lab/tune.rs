@@ -4,9 +4,9 @@
 //! session had to a false alarm.
 
 use crate::config::{Config, RawConfig};
+use crate::lab::recording::Recording;
+use crate::lab::replay::replay;
 use crate::monitor::Verdict;
-use crate::recording::Recording;
-use crate::replay::replay;
 use crate::tuning::{cusum_threshold, per_test_alpha, summarize, z_for_alpha};
 
 /// What the recordings say, and what to configure.

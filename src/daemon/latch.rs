@@ -8,7 +8,7 @@
 //! fsync, rename, fsync of the directory — a power cut leaves the old file or the new one.
 
 use crate::contract::cause;
-use crate::engine::LatchRecord;
+use crate::daemon::engine::LatchRecord;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};

@@ -1,0 +1,258 @@
+//! The TOML config file: a raw serde layer close to the file, validated into typed values.
+//!
+//! Two stages, as ripgrep parses arguments: [`RawConfig`] mirrors the file (unknown keys are
+//! rejected, omitted keys take the documented defaults) and [`Config`] holds what the monitor
+//! runs on, with every cross-field check done and derived values (the kinematic inverse,
+//! nanosecond deadlines) computed once. Every error names the key path and the allowed range.
+//! `config/faultmon.toml` documents every key; a test keeps it in step with this file.
+
+//!
+//! The layer's files: [`raw`] (the serde types, their defaults), [`validate`] (every check, each
+//! naming its key and range), [`effective`] (the effective-config printer of `check-config`);
+//! this file holds the validated types and the entry points.
+
+mod effective;
+pub mod raw;
+mod validate;
+
+pub use raw::*;
+
+use crate::kinematics::{Kinematics, WheelSpec};
+pub use faultmon_core::params::{
+    AlignmentParams as AlignmentConfig, DetectorKind, DetectorParams as DetectorConfig,
+    MonitorSettings,
+};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+use validate::{
+    validate_alignment, validate_daemon, validate_detectors, validate_realtime, validate_robot,
+};
+
+/// Why a config file was refused.
+#[derive(Debug, Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read config file {path}: {source}")]
+    Read {
+        /// The path given.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// Not valid TOML, an unknown key, or a value of the wrong type.
+    #[error("{message}")]
+    Syntax {
+        /// File name, or the origin the caller named.
+        origin: String,
+        /// One line: `origin:line:column: the parser's message`.
+        message: String,
+    },
+    /// A value outside its allowed range.
+    #[error("{key} = {value} is out of range: {allowed}")]
+    OutOfRange {
+        /// Dotted key path, e.g. `detectors.paper.sigma2[1]`.
+        key: String,
+        /// The value as given.
+        value: String,
+        /// The allowed range, in words.
+        allowed: String,
+    },
+    /// A value that is wrong for another reason (a cross-field check, an unknown name).
+    #[error("{key}: {message}")]
+    Invalid {
+        /// Dotted key path.
+        key: String,
+        /// What is wrong and what would be right.
+        message: String,
+    },
+}
+
+/// Names of the three dimensions, in the order of every per-dimension array.
+pub const DIMS: [&str; 3] = ["x", "y", "theta"];
+
+/// The shortest interval of the daemon's loop (ms): below it the idle daemon would spin.
+pub const MIN_DAEMON_INTERVAL_MS: f64 = 1.0;
+
+/// One line for a TOML error: `origin:line:column: message` (the parser's own text spans
+/// several lines with a source excerpt, which a journal line cannot hold).
+fn toml_error_line(text: &str, origin: &str, e: &toml::de::Error) -> String {
+    let msg = e.message().trim().replace('\n', " ");
+    let Some(span) = e.span() else {
+        return format!("{origin}: {msg}");
+    };
+    // Spans are byte offsets; a non-boundary offset must not panic (it falls back to no line).
+    let Some(before) = text.get(..span.start.min(text.len())) else {
+        return format!("{origin}: {msg}");
+    };
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    // The dotted key, when the error sits in a `key = value` line: the parser's message for a
+    // value that failed a check does not name it.
+    let line_text = text.lines().nth(line - 1).unwrap_or("");
+    let key = line_text
+        .split_once('=')
+        .map(|(k, _)| k.trim())
+        .filter(|k| !k.is_empty() && !k.starts_with('['));
+    let table = text
+        .lines()
+        .take(line - 1)
+        .filter_map(|l| {
+            let l = l.trim();
+            l.starts_with('[')
+                .then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_string())
+        })
+        .last();
+    match (table, key) {
+        (Some(t), Some(k)) => format!("{origin}:{line}:{col}: {t}.{k}: {msg}"),
+        (None, Some(k)) => format!("{origin}:{line}:{col}: {k}: {msg}"),
+        _ => format!("{origin}:{line}:{col}: {msg}"),
+    }
+}
+
+/// The daemon's settings, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DaemonConfig {
+    /// See [`RawDaemon::iceoryx2_config`].
+    pub iceoryx2_config: Option<PathBuf>,
+    /// See [`RawDaemon::iceoryx2_root_path`].
+    pub iceoryx2_root_path: Option<String>,
+    /// See [`RawDaemon::iceoryx2_prefix`].
+    pub iceoryx2_prefix: Option<String>,
+    /// iceoryx2 node name.
+    pub node_name: String,
+    /// Encoder service name.
+    pub encoder_service: String,
+    /// Pose service name.
+    pub pose_service: String,
+    /// Safety service name.
+    pub safety_service: String,
+    /// Reset service name.
+    pub reset_service: String,
+    /// Status service name.
+    pub status_service: String,
+    /// Encoder deadline (ns).
+    pub encoder_deadline_ns: u64,
+    /// Pose deadline (ns).
+    pub pose_deadline_ns: u64,
+    /// Evidence deadline (ns).
+    pub observation_deadline_ns: u64,
+    /// See [`RawDaemon::state_file`] (`None`: empty in the file).
+    pub state_file: Option<PathBuf>,
+    /// See [`RawDaemon::restart_interlock`].
+    pub restart_interlock: bool,
+    /// Heartbeat interval (ns).
+    pub heartbeat_ns: u64,
+    /// Poll interval (ns).
+    pub poll_ns: u64,
+    /// See [`RawDaemon::busy_poll`].
+    pub busy_poll: bool,
+    /// Status interval (ns).
+    pub status_ns: u64,
+    /// STALE latches until reset.
+    pub stale_latches: bool,
+    /// Future-stamp tolerance (ns).
+    pub max_future_ns: u64,
+    /// Oldest reset request accepted (ns).
+    pub reset_max_age_ns: u64,
+    /// Reset acknowledgement period (ns).
+    pub reset_ack_ns: u64,
+    /// Input subscriber buffer when the daemon creates the service.
+    pub input_buffer: usize,
+}
+
+// ---------------------------------------------------------------------------------------------
+// Validated layer: what the monitor runs on.
+
+/// The wheel layout family.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Geometry {
+    /// CoBot-style four omni wheels at the corners.
+    Omni4,
+    /// Four mecanum wheels.
+    Mecanum4,
+    /// Two wheels, no lateral motion.
+    Differential,
+    /// Wheels listed one by one.
+    Custom,
+}
+
+/// A validated config.
+#[derive(Debug, Clone)]
+pub struct Config {
+    /// Layout family.
+    pub geometry: Geometry,
+    /// The wheels (presets expanded), in `position_rad` order.
+    pub wheels: Vec<WheelSpec>,
+    /// The kinematic model with its least-squares inverse.
+    pub kinematics: Kinematics,
+    /// Alignment limits.
+    pub alignment: AlignmentConfig,
+    /// Detector parameters.
+    pub detectors: DetectorConfig,
+    /// Daemon settings.
+    pub daemon: DaemonConfig,
+    /// Real-time options.
+    pub realtime: RawRealtime,
+    /// The raw config with every default filled in, for `check-config`.
+    pub raw: RawConfig,
+}
+
+impl Config {
+    /// Reads and validates a config file.
+    pub fn from_file(path: &Path) -> Result<Config, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Config::from_toml(&text, &path.display().to_string())
+    }
+
+    /// Parses and validates TOML text; `origin` names it in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Config, ConfigError> {
+        let raw: RawConfig = toml::from_str(text).map_err(|e| ConfigError::Syntax {
+            origin: origin.to_string(),
+            message: toml_error_line(text, origin, &e),
+        })?;
+        Config::validate(raw)
+    }
+
+    /// Validates a raw config.
+    pub fn validate(raw: RawConfig) -> Result<Config, ConfigError> {
+        let (geometry, wheels, lateral) = validate_robot(&raw.robot)?;
+        let kinematics = Kinematics::new(&wheels, lateral).map_err(|e| ConfigError::Invalid {
+            key: if geometry == Geometry::Custom {
+                "robot.wheels"
+            } else {
+                "robot"
+            }
+            .to_string(),
+            message: e.to_string(),
+        })?;
+        let alignment = validate_alignment(&raw.alignment)?;
+        let detectors = validate_detectors(&raw.detectors)?;
+        let daemon = validate_daemon(&raw.daemon, raw.alignment.max_pose_interval_ms)?;
+        let realtime = validate_realtime(&raw.realtime)?;
+        Ok(Config {
+            realtime,
+            geometry,
+            wheels,
+            kinematics,
+            alignment,
+            detectors,
+            daemon,
+            raw,
+        })
+    }
+}
+
+impl MonitorSettings for Config {
+    fn kinematics(&self) -> &Kinematics {
+        &self.kinematics
+    }
+    fn alignment(&self) -> &AlignmentConfig {
+        &self.alignment
+    }
+    fn detectors(&self) -> &DetectorConfig {
+        &self.detectors
+    }
+}

@@ -1,0 +1,359 @@
+//! The raw layer: what the file says, with the documented defaults. Unknown keys are refused.
+
+use serde::{Deserialize, Serialize};
+
+/// A per-dimension array must have exactly three elements (x, y, θ): serde's fixed-size array
+/// takes the first three of a longer one and drops the rest silently.
+fn exactly_three<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    let v: Vec<f64> = Deserialize::deserialize(d)?;
+    <[f64; 3]>::try_from(v.as_slice()).map_err(|_| {
+        serde::de::Error::custom(format!(
+            "expected exactly 3 numbers (x, y, theta), found {}",
+            v.len()
+        ))
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Raw layer: what the file says.
+
+/// The file as written; every section optional except `[robot]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawConfig {
+    /// Wheel geometry.
+    pub robot: RawRobot,
+    /// How the two streams are aligned.
+    #[serde(default)]
+    pub alignment: RawAlignment,
+    /// Detector parameters.
+    #[serde(default)]
+    pub detectors: RawDetectors,
+    /// The daemon: shared-memory domain, services, deadlines.
+    #[serde(default)]
+    pub daemon: RawDaemon,
+    /// Real-time options of the daemon, all off by default.
+    #[serde(default)]
+    pub realtime: RawRealtime,
+}
+
+/// `[realtime]`.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawRealtime {
+    /// Lock all current and future memory (mlockall).
+    pub lock_memory: bool,
+    /// SCHED_FIFO priority of the monitor thread, 1 to 99; 0 leaves the default scheduler.
+    pub priority: u8,
+    /// CPUs the monitor thread may run on; empty: any.
+    pub cpu_affinity: Vec<usize>,
+    /// Failing to obtain any of the above is an error (exit 70) instead of a warning.
+    pub required: bool,
+}
+
+/// `[daemon]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawDaemon {
+    /// iceoryx2 config file every robot process shares (default: iceoryx2's own lookup).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iceoryx2_config: Option<String>,
+    /// Overrides `global.root-path` of the iceoryx2 config.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iceoryx2_root_path: Option<String>,
+    /// Overrides `global.prefix` of the iceoryx2 config.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iceoryx2_prefix: Option<String>,
+    /// iceoryx2 node name.
+    pub node_name: String,
+    /// Encoder samples come on this service.
+    pub encoder_service: String,
+    /// Pose samples come on this service.
+    pub pose_service: String,
+    /// The safety state goes out on this service.
+    pub safety_service: String,
+    /// Reset requests come on this service.
+    pub reset_service: String,
+    /// Diagnostics go out on this service.
+    pub status_service: String,
+    /// Encoders silent or invalid this long make the state STALE (ms).
+    pub encoder_deadline_ms: f64,
+    /// Poses silent or invalid this long make the state STALE (ms).
+    pub pose_deadline_ms: f64,
+    /// While both inputs flow, an observation (one aligned pose interval) must complete this
+    /// often, else the state is STALE with the cause `no-evidence` (ms).
+    pub observation_deadline_ms: f64,
+    /// Where a latched FAULT is persisted so that it survives a restart. Empty: the file
+    /// `latch` in `$STATE_DIRECTORY` (systemd's `StateDirectory=`), or nowhere when that is unset.
+    pub state_file: String,
+    /// Start in FAULT after every start, until a reset (the restart interlock).
+    pub restart_interlock: bool,
+    /// The safety state is republished at least this often (ms).
+    pub heartbeat_ms: f64,
+    /// Inputs are polled at least this often, for publishers that never notify (ms).
+    pub poll_ms: f64,
+    /// Spin on the inputs instead of sleeping in the WaitSet: the wake-up of a sleeping thread
+    /// is most of the latency on a VM, so a dedicated core buys it back at 100 % of that core.
+    pub busy_poll: bool,
+    /// The status service is published this often (ms).
+    pub status_ms: f64,
+    /// STALE latches until reset (otherwise it clears when fresh valid data flows again).
+    pub stale_latches: bool,
+    /// A sample stamped further than this in the daemon's future is rejected (ms).
+    pub max_future_ms: f64,
+    /// A reset request older than this is ignored (ms).
+    pub reset_max_age_ms: f64,
+    /// The safety state carries the reset acknowledgement bit this long after a reset (ms).
+    pub reset_ack_ms: f64,
+    /// Subscriber buffer the daemon creates the input services with (samples).
+    pub input_buffer: usize,
+}
+
+impl Default for RawDaemon {
+    fn default() -> Self {
+        RawDaemon {
+            iceoryx2_config: None,
+            iceoryx2_root_path: None,
+            iceoryx2_prefix: None,
+            node_name: "faultmon".into(),
+            encoder_service: "robot/encoders".into(),
+            pose_service: "robot/pose".into(),
+            safety_service: "faultmon/safety".into(),
+            reset_service: "faultmon/reset".into(),
+            status_service: "faultmon/status".into(),
+            encoder_deadline_ms: 100.0,
+            pose_deadline_ms: 500.0,
+            observation_deadline_ms: 1000.0,
+            state_file: String::new(),
+            restart_interlock: false,
+            heartbeat_ms: 20.0,
+            poll_ms: 10.0,
+            busy_poll: false,
+            status_ms: 100.0,
+            stale_latches: false,
+            max_future_ms: 50.0,
+            reset_max_age_ms: 5000.0,
+            reset_ack_ms: 500.0,
+            input_buffer: 256,
+        }
+    }
+}
+
+/// `[robot]`: the wheel layout.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRobot {
+    /// `omni4`, `mecanum4`, `differential` or `custom`.
+    pub geometry: String,
+    /// Presets: wheel radius (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wheel_radius_m: Option<f64>,
+    /// `omni4`/`mecanum4`: centre to the front/back axle line (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub half_length_m: Option<f64>,
+    /// `omni4`/`mecanum4`: centre to the left/right wheel line (m); `differential`: half the track.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub half_width_m: Option<f64>,
+    /// `custom`: assume no lateral motion (a differential-like base).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lateral_constrained: Option<bool>,
+    /// `custom`: the wheels, in the order of `position_rad`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wheels: Option<Vec<RawWheel>>,
+}
+
+/// One `[[robot.wheels]]` entry.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawWheel {
+    /// Name for messages and isolation reports.
+    pub name: String,
+    /// Contact point forward of the centre (m).
+    pub x_m: f64,
+    /// Contact point left of the centre (m).
+    pub y_m: f64,
+    /// Drive direction from the robot's x axis (degrees).
+    pub heading_deg: f64,
+    /// Free roller direction from the drive direction (degrees): 90 omni/plain, ±45 mecanum.
+    #[serde(default = "default_roller")]
+    pub roller_deg: f64,
+    /// Rolling radius (m).
+    pub radius_m: f64,
+}
+
+fn default_roller() -> f64 {
+    90.0
+}
+
+/// `[alignment]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawAlignment {
+    /// Longest pose interval that yields an observation (ms).
+    pub max_pose_interval_ms: f64,
+    /// Longest encoder gap inside an interval before the interval is rejected (ms).
+    pub max_encoder_gap_ms: f64,
+    /// How long an exactly repeated pose is merged into the next interval before it is believed (ms).
+    pub repeat_hold_ms: f64,
+    /// Fastest plausible wheel rate (rad/s); a faster step rejects the encoder sample.
+    pub max_wheel_rate_rad_s: f64,
+    /// Encoder samples kept to cover the pose latency.
+    pub encoder_history: usize,
+    /// Poses that may wait for the encoders to catch up.
+    pub pose_queue: usize,
+}
+
+impl Default for RawAlignment {
+    fn default() -> Self {
+        RawAlignment {
+            max_pose_interval_ms: 500.0,
+            max_encoder_gap_ms: 100.0,
+            repeat_hold_ms: 300.0,
+            max_wheel_rate_rad_s: 200.0,
+            encoder_history: 4096,
+            pose_queue: 64,
+        }
+    }
+}
+
+/// `[detectors]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawDetectors {
+    /// Detectors whose alarm is a fault: any of `paper`, `window`, `cusum`, `wheel`.
+    pub active: Vec<String>,
+    /// `[detectors.band]`: the acceptable interval of the mean residual per observation.
+    pub band: RawBand,
+    /// `[detectors.paper]`.
+    pub paper: RawPaper,
+    /// `[detectors.window]`.
+    pub window: RawWindow,
+    /// `[detectors.cusum]`.
+    pub cusum: RawCusum,
+    /// `[detectors.wheel]`.
+    pub wheel: RawWheelSpace,
+}
+
+impl Default for RawDetectors {
+    fn default() -> Self {
+        RawDetectors {
+            active: vec!["cusum".into(), "wheel".into()],
+            band: RawBand::default(),
+            paper: RawPaper::default(),
+            window: RawWindow::default(),
+            cusum: RawCusum::default(),
+            wheel: RawWheelSpace::default(),
+        }
+    }
+}
+
+/// `[detectors.band]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawBand {
+    /// μ− per dimension (m, m, rad per observation).
+    #[serde(deserialize_with = "exactly_three")]
+    pub mu_minus: [f64; 3],
+    /// μ+ per dimension.
+    #[serde(deserialize_with = "exactly_three")]
+    pub mu_plus: [f64; 3],
+}
+
+impl Default for RawBand {
+    fn default() -> Self {
+        RawBand {
+            mu_minus: [-0.001; 3],
+            mu_plus: [0.001; 3],
+        }
+    }
+}
+
+/// `[detectors.paper]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawPaper {
+    /// σ² of one observation per dimension.
+    #[serde(deserialize_with = "exactly_three")]
+    pub sigma2: [f64; 3],
+    /// Fault when P(μ− ≤ μ ≤ μ+) falls below this.
+    #[serde(deserialize_with = "exactly_three")]
+    pub p_thresh: [f64; 3],
+}
+
+impl Default for RawPaper {
+    fn default() -> Self {
+        RawPaper {
+            sigma2: [0.001; 3],
+            p_thresh: [0.01; 3],
+        }
+    }
+}
+
+/// `[detectors.window]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawWindow {
+    /// Window length (s).
+    pub window_s: f64,
+    /// Standard deviation of the sum of x over one window in normal driving.
+    #[serde(deserialize_with = "exactly_three")]
+    pub sum_std: [f64; 3],
+    /// Fault when the window's P(μ− ≤ μ ≤ μ+) falls below this.
+    #[serde(deserialize_with = "exactly_three")]
+    pub p_thresh: [f64; 3],
+}
+
+impl Default for RawWindow {
+    fn default() -> Self {
+        RawWindow {
+            window_s: 5.0,
+            sum_std: [0.0234, 0.0251, 0.0095],
+            p_thresh: [4.6e-6; 3],
+        }
+    }
+}
+
+/// `[detectors.cusum]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawCusum {
+    /// Alarm when either one-sided sum exceeds this (m, m, rad).
+    #[serde(deserialize_with = "exactly_three")]
+    pub threshold: [f64; 3],
+}
+
+impl Default for RawCusum {
+    fn default() -> Self {
+        RawCusum {
+            threshold: [0.173, 0.167, 0.069],
+        }
+    }
+}
+
+/// `[detectors.wheel]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawWheelSpace {
+    /// Residuals are summed over chunks of this length (s).
+    pub chunk_s: f64,
+    /// The scale error is regressed over this many chunks.
+    pub window_chunks: usize,
+    /// A scale error within ±margin is normal.
+    pub margin: f64,
+    /// Fault when the scale error is this many standard errors beyond the margin.
+    pub z: f64,
+    /// No verdict until the window holds this much wheel travel (root of sum of squares, m).
+    pub min_travel_m: f64,
+}
+
+impl Default for RawWheelSpace {
+    fn default() -> Self {
+        RawWheelSpace {
+            chunk_s: 1.0,
+            window_chunks: 10,
+            margin: 0.05,
+            z: 4.83,
+            min_travel_m: 0.3,
+        }
+    }
+}

@@ -1,0 +1,461 @@
+//! Validation: raw values into the typed config, every error naming its key and allowed range.
+
+use super::*;
+use crate::kinematics::presets;
+
+// ---------------------------------------------------------------------------------------------
+// Validation helpers: each names the key and the range.
+
+fn out_of_range(
+    key: impl Into<String>,
+    value: impl std::fmt::Display,
+    allowed: &str,
+) -> ConfigError {
+    ConfigError::OutOfRange {
+        key: key.into(),
+        value: value.to_string(),
+        allowed: allowed.to_string(),
+    }
+}
+
+fn positive(key: &str, v: f64, max: f64) -> Result<f64, ConfigError> {
+    if v.is_finite() && v > 0.0 && v <= max {
+        Ok(v)
+    } else {
+        Err(out_of_range(key, v, &format!("must be > 0 and ≤ {max}")))
+    }
+}
+
+fn ms_to_ns(key: &str, v: f64, max_ms: f64) -> Result<u64, ConfigError> {
+    positive(key, v, max_ms).map(|ms| (ms * 1e6).round() as u64)
+}
+
+/// A daemon interval: at least [`MIN_DAEMON_INTERVAL_MS`], so that no setting makes the idle
+/// daemon spin.
+fn interval_ms(key: &str, v: f64, max_ms: f64) -> Result<u64, ConfigError> {
+    if v.is_finite() && (MIN_DAEMON_INTERVAL_MS..=max_ms).contains(&v) {
+        Ok((v * 1e6).round() as u64)
+    } else {
+        Err(out_of_range(
+            key,
+            v,
+            &format!("must be ≥ {MIN_DAEMON_INTERVAL_MS} and ≤ {max_ms}"),
+        ))
+    }
+}
+
+fn each_dim(
+    key: &str,
+    vals: [f64; 3],
+    check: impl Fn(f64) -> bool,
+    allowed: &str,
+) -> Result<[f64; 3], ConfigError> {
+    for (i, &v) in vals.iter().enumerate() {
+        if !check(v) {
+            return Err(out_of_range(
+                format!("{key}[{i}] ({})", DIMS[i]),
+                v,
+                allowed,
+            ));
+        }
+    }
+    Ok(vals)
+}
+
+fn dims_positive(key: &str, vals: [f64; 3]) -> Result<[f64; 3], ConfigError> {
+    each_dim(
+        key,
+        vals,
+        |v| v.is_finite() && v > 0.0,
+        "must be finite and > 0",
+    )
+}
+
+fn dims_probability(key: &str, vals: [f64; 3]) -> Result<[f64; 3], ConfigError> {
+    each_dim(key, vals, |v| v > 0.0 && v < 1.0, "must be > 0 and < 1")
+}
+
+fn no_key<T>(key: &str, v: &Option<T>, geometry: &str) -> Result<(), ConfigError> {
+    match v {
+        Some(_) => Err(ConfigError::Invalid {
+            key: key.to_string(),
+            message: format!("not used with geometry = \"{geometry}\"; remove it"),
+        }),
+        None => Ok(()),
+    }
+}
+
+fn need(key: &str, v: Option<f64>, geometry: &str, max: f64) -> Result<f64, ConfigError> {
+    match v {
+        Some(v) => positive(key, v, max),
+        None => Err(ConfigError::Invalid {
+            key: key.to_string(),
+            message: format!(
+                "required with geometry = \"{geometry}\" (a length in metres, > 0 and ≤ {max})"
+            ),
+        }),
+    }
+}
+
+pub(super) fn validate_robot(
+    r: &RawRobot,
+) -> Result<(Geometry, Vec<WheelSpec>, bool), ConfigError> {
+    const MAX_LEN: f64 = 10.0;
+    let g = r.geometry.as_str();
+    let geometry = match g {
+        "omni4" => Geometry::Omni4,
+        "mecanum4" => Geometry::Mecanum4,
+        "differential" => Geometry::Differential,
+        "custom" => Geometry::Custom,
+        other => {
+            return Err(ConfigError::Invalid {
+                key: "robot.geometry".into(),
+                message: format!("unknown geometry \"{other}\"; one of \"omni4\", \"mecanum4\", \"differential\", \"custom\""),
+            })
+        }
+    };
+    if geometry == Geometry::Custom {
+        no_key("robot.wheel_radius_m", &r.wheel_radius_m, g)?;
+        no_key("robot.half_length_m", &r.half_length_m, g)?;
+        no_key("robot.half_width_m", &r.half_width_m, g)?;
+        let list = r.wheels.as_ref().ok_or_else(|| ConfigError::Invalid {
+            key: "robot.wheels".into(),
+            message: "required with geometry = \"custom\": one [[robot.wheels]] table per wheel"
+                .into(),
+        })?;
+        if list.is_empty() || list.len() > crate::kinematics::MAX_WHEELS {
+            return Err(out_of_range(
+                "robot.wheels",
+                list.len(),
+                "between 1 and 8 wheels",
+            ));
+        }
+        let mut wheels = Vec::with_capacity(list.len());
+        for (i, w) in list.iter().enumerate() {
+            let key = |f: &str| format!("robot.wheels[{i}].{f}");
+            for (f, v) in [("x_m", w.x_m), ("y_m", w.y_m)] {
+                if !(v.is_finite() && v.abs() <= MAX_LEN) {
+                    return Err(out_of_range(key(f), v, "must be finite, |value| ≤ 10 m"));
+                }
+            }
+            for (f, v) in [("heading_deg", w.heading_deg), ("roller_deg", w.roller_deg)] {
+                if !(v.is_finite() && v.abs() <= 360.0) {
+                    return Err(out_of_range(key(f), v, "must be finite, |value| ≤ 360°"));
+                }
+            }
+            if w.roller_deg.to_radians().sin().abs() < 0.1 {
+                return Err(out_of_range(
+                    key("roller_deg"),
+                    w.roller_deg,
+                    "must not be parallel to the drive direction: |sin(roller_deg)| ≥ 0.1 (90 for omni and plain wheels, ±45 for mecanum)",
+                ));
+            }
+            positive(&key("radius_m"), w.radius_m, 2.0)?;
+            if w.name.trim().is_empty() {
+                return Err(ConfigError::Invalid {
+                    key: key("name"),
+                    message: "must not be empty".into(),
+                });
+            }
+            wheels.push(WheelSpec {
+                name: w.name.clone(),
+                x_m: w.x_m,
+                y_m: w.y_m,
+                heading_rad: w.heading_deg.to_radians(),
+                roller_rad: w.roller_deg.to_radians(),
+                radius_m: w.radius_m,
+            });
+        }
+        return Ok((geometry, wheels, r.lateral_constrained.unwrap_or(false)));
+    }
+    no_key("robot.wheels", &r.wheels, g)?;
+    no_key("robot.lateral_constrained", &r.lateral_constrained, g)?;
+    let radius = need("robot.wheel_radius_m", r.wheel_radius_m, g, 2.0)?;
+    let w = need("robot.half_width_m", r.half_width_m, g, MAX_LEN)?;
+    Ok(match geometry {
+        Geometry::Omni4 => {
+            let l = need("robot.half_length_m", r.half_length_m, g, MAX_LEN)?;
+            (geometry, presets::omni4(radius, l, w), false)
+        }
+        Geometry::Mecanum4 => {
+            let l = need("robot.half_length_m", r.half_length_m, g, MAX_LEN)?;
+            (geometry, presets::mecanum4(radius, l, w), false)
+        }
+        _ => {
+            no_key("robot.half_length_m", &r.half_length_m, g)?;
+            (geometry, presets::differential(radius, w), true)
+        }
+    })
+}
+
+pub(super) fn validate_alignment(a: &RawAlignment) -> Result<AlignmentConfig, ConfigError> {
+    let max_pose_interval_ns = ms_to_ns(
+        "alignment.max_pose_interval_ms",
+        a.max_pose_interval_ms,
+        10_000.0,
+    )?;
+    let max_encoder_gap_ns = ms_to_ns(
+        "alignment.max_encoder_gap_ms",
+        a.max_encoder_gap_ms,
+        10_000.0,
+    )?;
+    let repeat_hold_ns = ms_to_ns("alignment.repeat_hold_ms", a.repeat_hold_ms, 10_000.0)?;
+    if repeat_hold_ns > max_pose_interval_ns {
+        return Err(out_of_range(
+            "alignment.repeat_hold_ms",
+            a.repeat_hold_ms,
+            &format!(
+                "must be ≤ alignment.max_pose_interval_ms ({})",
+                a.max_pose_interval_ms
+            ),
+        ));
+    }
+    let max_wheel_rate_rad_s = positive(
+        "alignment.max_wheel_rate_rad_s",
+        a.max_wheel_rate_rad_s,
+        1e4,
+    )?;
+    if !(16..=1_000_000).contains(&a.encoder_history) {
+        return Err(out_of_range(
+            "alignment.encoder_history",
+            a.encoder_history,
+            "between 16 and 1000000 samples",
+        ));
+    }
+    if !(1..=4096).contains(&a.pose_queue) {
+        return Err(out_of_range(
+            "alignment.pose_queue",
+            a.pose_queue,
+            "between 1 and 4096 poses",
+        ));
+    }
+    Ok(AlignmentConfig {
+        max_pose_interval_ns,
+        max_encoder_gap_ns,
+        repeat_hold_ns,
+        max_wheel_rate_rad_s,
+        encoder_history: a.encoder_history,
+        pose_queue: a.pose_queue,
+    })
+}
+
+pub(super) fn validate_detectors(d: &RawDetectors) -> Result<DetectorConfig, ConfigError> {
+    let mut active = 0u8;
+    if d.active.is_empty() {
+        return Err(ConfigError::Invalid {
+            key: "detectors.active".into(),
+            message:
+                "at least one detector must be active: \"paper\", \"window\", \"cusum\", \"wheel\""
+                    .into(),
+        });
+    }
+    for (i, name) in d.active.iter().enumerate() {
+        let kind = DetectorKind::from_name(name).ok_or_else(|| ConfigError::Invalid {
+            key: format!("detectors.active[{i}]"),
+            message: format!(
+                "unknown detector \"{name}\"; one of \"paper\", \"window\", \"cusum\", \"wheel\""
+            ),
+        })?;
+        if active & kind.bit() != 0 {
+            return Err(ConfigError::Invalid {
+                key: format!("detectors.active[{i}]"),
+                message: format!("\"{name}\" is listed twice"),
+            });
+        }
+        active |= kind.bit();
+    }
+    let finite = |key: &str, v: [f64; 3]| {
+        each_dim(
+            key,
+            v,
+            |x| x.is_finite() && x.abs() <= 1e3,
+            "must be finite, |value| ≤ 1000",
+        )
+    };
+    let mu_minus = finite("detectors.band.mu_minus", d.band.mu_minus)?;
+    let mu_plus = finite("detectors.band.mu_plus", d.band.mu_plus)?;
+    for i in 0..3 {
+        if mu_minus[i] >= mu_plus[i] {
+            return Err(out_of_range(
+                format!("detectors.band.mu_minus[{i}] ({})", DIMS[i]),
+                mu_minus[i],
+                &format!("must be < detectors.band.mu_plus[{i}] ({})", mu_plus[i]),
+            ));
+        }
+    }
+    let w = &d.wheel;
+    let wheel_chunk_ns =
+        (positive("detectors.wheel.chunk_s", w.chunk_s, 60.0)? * 1e9).round() as u64;
+    if !(2..=1000).contains(&w.window_chunks) {
+        return Err(out_of_range(
+            "detectors.wheel.window_chunks",
+            w.window_chunks,
+            "between 2 and 1000",
+        ));
+    }
+    if !(w.margin.is_finite() && w.margin > 0.0 && w.margin < 1.0) {
+        return Err(out_of_range(
+            "detectors.wheel.margin",
+            w.margin,
+            "must be > 0 and < 1",
+        ));
+    }
+    if !(w.min_travel_m.is_finite() && w.min_travel_m >= 0.0 && w.min_travel_m <= 100.0) {
+        return Err(out_of_range(
+            "detectors.wheel.min_travel_m",
+            w.min_travel_m,
+            "must be ≥ 0 and ≤ 100",
+        ));
+    }
+    Ok(DetectorConfig {
+        active,
+        mu_minus,
+        mu_plus,
+        sigma2: dims_positive("detectors.paper.sigma2", d.paper.sigma2)?,
+        p_thresh: dims_probability("detectors.paper.p_thresh", d.paper.p_thresh)?,
+        window_ns: (positive("detectors.window.window_s", d.window.window_s, 600.0)? * 1e9).round()
+            as u64,
+        window_sum_std: dims_positive("detectors.window.sum_std", d.window.sum_std)?,
+        window_p_thresh: dims_probability("detectors.window.p_thresh", d.window.p_thresh)?,
+        cusum_threshold: dims_positive("detectors.cusum.threshold", d.cusum.threshold)?,
+        wheel_chunk_ns,
+        wheel_window_chunks: w.window_chunks,
+        wheel_margin: w.margin,
+        wheel_z: positive("detectors.wheel.z", w.z, 100.0)?,
+        wheel_min_travel_m: w.min_travel_m,
+    })
+}
+
+fn service_name(key: &str, v: &str) -> Result<String, ConfigError> {
+    if v.is_empty() || v.len() > 200 || v.chars().any(|c| c.is_control()) {
+        return Err(out_of_range(
+            key,
+            format!("{v:?}"),
+            "a non-empty name of at most 200 printable characters",
+        ));
+    }
+    Ok(v.to_string())
+}
+
+pub(super) fn validate_daemon(
+    d: &RawDaemon,
+    max_pose_interval_ms: f64,
+) -> Result<DaemonConfig, ConfigError> {
+    let opt_str = |key: &str, v: &Option<String>| -> Result<Option<String>, ConfigError> {
+        match v {
+            Some(s) => service_name(key, s).map(Some),
+            None => Ok(None),
+        }
+    };
+    if let Some(p) = &d.iceoryx2_prefix {
+        if !p
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '.')
+            || p.is_empty()
+            || p.len() > 64
+        {
+            return Err(out_of_range(
+                "daemon.iceoryx2_prefix",
+                format!("{p:?}"),
+                "1 to 64 characters of [A-Za-z0-9_.-] (it becomes part of file names)",
+            ));
+        }
+    }
+    if let Some(r) = &d.iceoryx2_root_path {
+        if !r.starts_with('/') {
+            return Err(out_of_range(
+                "daemon.iceoryx2_root_path",
+                format!("{r:?}"),
+                "an absolute path",
+            ));
+        }
+    }
+    let heartbeat_ns = interval_ms("daemon.heartbeat_ms", d.heartbeat_ms, 1000.0)?;
+    let poll_ns = interval_ms("daemon.poll_ms", d.poll_ms, 1000.0)?;
+    let encoder_deadline_ns = interval_ms(
+        "daemon.encoder_deadline_ms",
+        d.encoder_deadline_ms,
+        60_000.0,
+    )?;
+    let pose_deadline_ns = interval_ms("daemon.pose_deadline_ms", d.pose_deadline_ms, 60_000.0)?;
+    let observation_deadline_ns = interval_ms(
+        "daemon.observation_deadline_ms",
+        d.observation_deadline_ms,
+        60_000.0,
+    )?;
+    if d.observation_deadline_ms < max_pose_interval_ms {
+        return Err(out_of_range(
+            "daemon.observation_deadline_ms",
+            d.observation_deadline_ms,
+            &format!("must be ≥ alignment.max_pose_interval_ms ({max_pose_interval_ms}): no observation can take longer than that, so a shorter deadline would never be met; about 2× is the usual choice"),
+        ));
+    }
+    let state_file = if d.state_file.is_empty() {
+        None
+    } else if !d.state_file.starts_with('/')
+        || d.state_file.len() > 4000
+        || d.state_file.chars().any(|c| c.is_control())
+        || d.state_file.ends_with('/')
+    {
+        return Err(out_of_range(
+            "daemon.state_file",
+            format!("{:?}", d.state_file),
+            "empty ($STATE_DIRECTORY/latch) or an absolute file path",
+        ));
+    } else {
+        Some(PathBuf::from(&d.state_file))
+    };
+    if !(1..=65_536).contains(&d.input_buffer) {
+        return Err(out_of_range(
+            "daemon.input_buffer",
+            d.input_buffer,
+            "between 1 and 65536 samples",
+        ));
+    }
+    let node_name = service_name("daemon.node_name", &d.node_name)?;
+    Ok(DaemonConfig {
+        iceoryx2_config: opt_str("daemon.iceoryx2_config", &d.iceoryx2_config)?.map(PathBuf::from),
+        iceoryx2_root_path: opt_str("daemon.iceoryx2_root_path", &d.iceoryx2_root_path)?,
+        iceoryx2_prefix: d.iceoryx2_prefix.clone(),
+        node_name,
+        encoder_service: service_name("daemon.encoder_service", &d.encoder_service)?,
+        pose_service: service_name("daemon.pose_service", &d.pose_service)?,
+        safety_service: service_name("daemon.safety_service", &d.safety_service)?,
+        reset_service: service_name("daemon.reset_service", &d.reset_service)?,
+        status_service: service_name("daemon.status_service", &d.status_service)?,
+        encoder_deadline_ns,
+        pose_deadline_ns,
+        observation_deadline_ns,
+        state_file,
+        restart_interlock: d.restart_interlock,
+        heartbeat_ns,
+        poll_ns,
+        busy_poll: d.busy_poll,
+        status_ns: interval_ms("daemon.status_ms", d.status_ms, 60_000.0)?,
+        stale_latches: d.stale_latches,
+        max_future_ns: ms_to_ns("daemon.max_future_ms", d.max_future_ms, 60_000.0)?,
+        reset_max_age_ns: ms_to_ns("daemon.reset_max_age_ms", d.reset_max_age_ms, 3_600_000.0)?,
+        reset_ack_ns: interval_ms("daemon.reset_ack_ms", d.reset_ack_ms, 60_000.0)?,
+        input_buffer: d.input_buffer,
+    })
+}
+
+pub(super) fn validate_realtime(r: &RawRealtime) -> Result<RawRealtime, ConfigError> {
+    if r.priority > 99 {
+        return Err(out_of_range(
+            "realtime.priority",
+            r.priority,
+            "0 (off) or a SCHED_FIFO priority from 1 to 99",
+        ));
+    }
+    for (i, &c) in r.cpu_affinity.iter().enumerate() {
+        if c >= 1024 {
+            return Err(out_of_range(
+                format!("realtime.cpu_affinity[{i}]"),
+                c,
+                "a CPU index below 1024",
+            ));
+        }
+    }
+    Ok(r.clone())
+}

@@ -1,0 +1,11 @@
+//! The lab: the tools that drive the core offline — recordings in and out, replay with fault
+//! injection, calibration of a base's geometry, tuning of the thresholds, the detection study
+//! (experiment), and the simulated robot's publishers (mock) for the daemon's demo, soak and
+//! tests. Same core, same verdicts as the daemon.
+
+pub mod calibrate;
+pub mod experiment;
+pub mod mock;
+pub mod recording;
+pub mod replay;
+pub mod tune;
