@@ -15,11 +15,13 @@
 //!    daemon's `input_buffer` is 65536 here, `FAULTMON_BENCH_BUFFER` overrides it), and the
 //!    core's resident memory after 10 thousand and 10 million observations.
 
-use faultmon::benchpeer::{Hop64, HOP_LIMITS};
+#[path = "support/peer.rs"]
+mod peer;
 use faultmon::clock::monotonic_ns;
 use faultmon::config::Config;
 use faultmon::contract::{counter, EncoderSample, PoseSample};
 use faultmon::shm::{self, input_limits, Sender};
+use peer::{Hop64, HOP_LIMITS};
 use std::io::BufRead;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -55,9 +57,9 @@ fn peer(
     Kill,
     std::io::Lines<std::io::BufReader<std::process::ChildStdout>>,
 ) {
-    let mut c = Command::new(bin())
+    let mut c = Command::new(std::env::current_exe().expect("the bench's own path"))
         .args([
-            "bench-peer",
+            "--peer",
             "--config",
             cfg,
             "--mode",
@@ -298,6 +300,14 @@ fn measure_product(
 }
 
 fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if args.iter().any(|a| a == "--peer") {
+        if let Err(e) = peer::main_from_args(&args) {
+            eprintln!("{e}");
+            std::process::exit(1);
+        }
+        return;
+    }
     let quick = std::env::args().any(|a| a == "--quick");
     let only_scale = std::env::args().any(|a| a == "--throughput-only");
     let mut o = if quick {

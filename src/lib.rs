@@ -16,27 +16,38 @@
 //!                                                              ▼
 //!                                                       monitor::Verdict
 //! ```
-//! The core — [`se2`], [`kinematics`], [`align`], [`detect`], [`monitor`], [`normal`],
-//! [`tuning`] — is pure: no I/O, no clock, no allocation after construction, fixed-size state.
-//! Every timestamp arrives with a sample, so a replay of a recording, a simulation at 100× real
-//! time and the live daemon run the same code and get the same verdicts.
+//! ## The layers, and what may depend on what
+//! ```text
+//!  faultmon-contract  wire types · state/cause names · C header      (iceoryx2 derive: optional)
+//!  faultmon-core      pure core (above) · safety · tuning · sim      (contract without iceoryx2)
+//!  faultmon-client    SafetyClient · ports · Domain                  (contract + iceoryx2)
+//!  faultmon (here)    config/ · daemon/ · lab/ · cli/                (all three)
+//! ```
+//! The core — [`se2`], [`kinematics`], [`align`], [`detect`], [`monitor`], [`safety`],
+//! [`normal`], [`tuning`], [`sim`], taking [`params`] — is its own crate with no IPC, config,
+//! CLI, file or clock dependency, so the compiler keeps it pure: no I/O, no clock, no allocation
+//! after construction, fixed-size state. Every timestamp arrives with a sample, so a replay of a
+//! recording, a simulation at 100× real time and the live daemon run the same code and get the
+//! same verdicts. This crate re-exports the core's modules under these paths.
 //!
 //! [`config`] reads the TOML file in two stages (raw serde struct → validated [`config::Config`])
 //! and computes the least-squares inverse of the wheel Jacobian once.
 //!
 //! ## The daemon around the core
 //! ```text
-//!  robot/encoders ─┐   shm::Receiver    engine::Engine (pure)            shm::Sender
+//!  robot/encoders ─┐   shm::Receiver    daemon::engine::Engine (pure)    shm::Sender
 //!  robot/pose ─────┼─► (iceoryx2, ──►  wire checks → Monitor ──►  ──► faultmon/safety (SafetyState)
 //!  faultmon/reset ─┘    WaitSet)        safety::SafetyMachine            faultmon/status (Status)
 //! ```
-//! [`daemon`] is the only place that waits, reads the clock ([`clock`]) and talks to iceoryx2
-//! ([`shm`]); [`engine`] and [`safety`] hold its logic with the time passed in, so the property
-//! tests and the fuzzer drive exactly what the daemon runs. [`contract`] is the wire format,
-//! [`client`] the motor controller's side, [`notify`] systemd's, [`signals`] the only code that
-//! sees a signal. Around them: [`sim`] and [`mock`] (a simulated robot and its publishers),
-//! [`recording`], [`replay`], [`experiment`], [`tune`], [`calibrate`] (evidence and tuning), and
-//! [`cli`] (a thin `main`).
+//! [`daemon`] is the only place that waits, reads the clock ([`clock`]), writes the persisted
+//! latch and talks to iceoryx2 ([`shm`], over `faultmon_client::ports`); [`daemon::engine`] and
+//! [`safety`] hold its logic with the time passed in, so the property tests and the fuzzer drive
+//! exactly what the daemon runs. [`contract`] is the wire format, [`client`] the motor
+//! controller's side, [`daemon::notify`] systemd's, [`daemon::signals`] the only code that sees a
+//! signal. Around them, [`lab`]: the simulated robot's publishers, recordings, replay,
+//! experiments, tuning, calibration, demo and soak. [`watch`] is the reference consumer,
+//! [`install`] the unit installer, [`exit`] every exit code, and [`cli`] (argument types and
+//! dispatch) sits under a three-line `main`.
 //!
 //! ## Using the core
 //! ```
@@ -71,7 +82,6 @@
 // Per-dimension and per-wheel loops index several parallel fixed-size arrays at once.
 #![allow(clippy::needless_range_loop)]
 
-pub mod benchpeer;
 pub mod cli;
 pub mod client;
 pub mod config;
@@ -87,3 +97,4 @@ pub mod install;
 pub mod lab;
 pub mod logging;
 pub mod shm;
+pub mod watch;

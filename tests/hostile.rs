@@ -314,6 +314,16 @@ impl Resetter {
         }
     }
 
+    /// As `faultmon reset` does: while the client still reads a latched FAULT, a fresh request
+    /// every 20 steps of the drive (a request can be lost while a new publisher connects).
+    fn until_released(&self, step: &mut u64, c: &SafetyClient) {
+        let latched = c.latest().is_some_and(|s| s.state == state::FAULT);
+        if latched && *step % 20 == 0 {
+            self.send(now_ns(), *step);
+        }
+        *step += 1;
+    }
+
     fn send(&self, stamp_ns: u64, seq: u64) {
         self.publisher
             .send_copy(RawReset { stamp_ns, seq })
@@ -441,10 +451,11 @@ fn a_forged_future_ok_and_a_kill_never_release_a_latched_fault() {
     // A reset releases it; the file goes with it; clean driving is OK again.
     // Kept open while the daemon reads it: a publisher's unread samples go with it.
     let resetter = Resetter::open(&d);
-    resetter.send(now_ns(), 1);
     let mut ok_again = false;
+    let mut k = 0u64;
     robot.drive(3.0, Mode::Clean, 0.0, &mut || {
-        ok_again |= c.motion_allowed(now_ns())
+        ok_again |= c.motion_allowed(now_ns());
+        resetter.until_released(&mut k, &c);
     });
     assert!(ok_again, "not OK after the reset: {:?}", c.latest());
     assert!(!latch.exists(), "the reset did not remove the state file");
@@ -469,10 +480,11 @@ fn restart_interlock_and_a_corrupt_state_file_start_in_fault() {
         "{s:?}"
     );
     let resetter = Resetter::open(&d);
-    resetter.send(now_ns(), 1);
     let mut ok = false;
+    let mut k = 0u64;
     robot.drive(2.0, Mode::Clean, 0.0, &mut || {
-        ok |= c.motion_allowed(now_ns())
+        ok |= c.motion_allowed(now_ns());
+        resetter.until_released(&mut k, &c);
     });
     assert!(ok, "not OK after the reset: {:?}", c.latest());
     // `systemctl restart`: SIGTERM, start again: FAULT again.

@@ -163,12 +163,18 @@ fn wheel_travel_to_detection_is_the_path_the_wheels_report() {
         rec.encoders.push((k * 10_000_000, angles));
     }
     let ms = 1_000_000;
-    let (path, turn) = faultmon::lab::experiment::wheel_travel(&cfg, &rec, 0, 1000 * ms);
+    let faultmon::lab::experiment::Travel {
+        path_m: path,
+        turn_rad: turn,
+    } = faultmon::lab::experiment::wheel_travel(&cfg, &rec, 0, 1000 * ms);
     assert!(
         (path - 1.0).abs() < 1e-9 && turn.abs() < 1e-9,
         "{path} {turn}"
     );
-    let (path, turn) = faultmon::lab::experiment::wheel_travel(&cfg, &rec, 500 * ms, 2000 * ms);
+    let faultmon::lab::experiment::Travel {
+        path_m: path,
+        turn_rad: turn,
+    } = faultmon::lab::experiment::wheel_travel(&cfg, &rec, 500 * ms, 2000 * ms);
     assert!((path - 0.5).abs() < 1e-9, "{path}");
     assert!((turn - std::f64::consts::TAU).abs() < 1e-9, "{turn}");
 }

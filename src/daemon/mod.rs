@@ -71,10 +71,6 @@ pub trait Hooks {
     fn stopping(&mut self) {}
 }
 
-/// No hooks.
-pub struct NoHooks;
-impl Hooks for NoHooks {}
-
 /// What the daemon needs to start.
 pub struct RunOptions {
     /// The config file (re-read on SIGHUP).

@@ -2,8 +2,9 @@
 //! each state change, WATCHDOG=1 after the loop made progress (never from a side timer, so a hung
 //! loop is restarted), STOPPING=1 at shutdown. Without `NOTIFY_SOCKET` every call is a no-op.
 //!
-//! Test hook: `FAULTMON_TEST_STALL_AFTER_MS=N` makes the loop hang N ms after it is ready, as a
-//! deadlocked loop would, so that a test can see the watchdog pings stop.
+//! Test hook, only in builds with the `test-hooks` feature (the test suite's, never a robot's):
+//! `FAULTMON_TEST_STALL_AFTER_MS=N` makes the loop hang N ms after it is ready, as a deadlocked
+//! loop would, so that a test can see the watchdog pings stop.
 
 use crate::contract::SafetyState;
 use crate::daemon::Hooks;
@@ -25,10 +26,7 @@ impl SystemdHooks {
             watchdog_ns: sd_notify::watchdog_enabled().map(|d| d.as_nanos() as u64 / 2),
             last_ping_ns: 0,
             last_status: None,
-            stall_after_ns: std::env::var("FAULTMON_TEST_STALL_AFTER_MS")
-                .ok()
-                .and_then(|v| v.parse::<u64>().ok())
-                .map(|ms| ms * 1_000_000),
+            stall_after_ns: stall_hook(),
             ready_ns: 0,
         }
     }
@@ -45,6 +43,19 @@ impl SystemdHooks {
             let _ = sd_notify::notify(&[NotifyState::Status(&text)]);
         }
     }
+}
+
+#[cfg(feature = "test-hooks")]
+fn stall_hook() -> Option<u64> {
+    std::env::var("FAULTMON_TEST_STALL_AFTER_MS")
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok())
+        .map(|ms| ms.saturating_mul(1_000_000))
+}
+
+#[cfg(not(feature = "test-hooks"))]
+fn stall_hook() -> Option<u64> {
+    None
 }
 
 impl Hooks for SystemdHooks {

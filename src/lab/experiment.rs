@@ -24,6 +24,26 @@ pub struct Detection {
     pub early_alarms: u32,
 }
 
+/// One simulated fault run: what the paper's test and the active detectors found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FaultRun {
+    /// The simulator's seed.
+    pub seed: u64,
+    /// The paper's test.
+    pub paper: Detection,
+    /// The config's active detectors.
+    pub active: Detection,
+}
+
+/// How far the wheels went between two instants.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Travel {
+    /// Body translation per step, summed in absolute value (m).
+    pub path_m: f64,
+    /// Body rotation per step, summed in absolute value (rad).
+    pub turn_rad: f64,
+}
+
 /// Scans verdicts for the first alarm of the detectors in `mask` at or after `onset_ns`.
 pub fn detect(verdicts: &[Verdict], mask: u8, onset_ns: u64) -> Detection {
     let mut d = Detection::default();
@@ -113,7 +133,7 @@ pub fn sim_fault_run(
     kind: FaultKind,
     onset_s: f64,
     after_s: f64,
-) -> (Detection, Detection) {
+) -> FaultRun {
     let onset_ns = 1_000_000_000 + (onset_s * 1e9) as u64;
     let mut verdicts: Vec<Verdict> = Vec::new();
     // Keep only what detection needs: verdicts from shortly before the onset on, plus alarms.
@@ -139,7 +159,11 @@ pub fn sim_fault_run(
     let mut a = detect(&verdicts, active, onset_ns);
     p.early_alarms += early_paper;
     a.early_alarms += early_active;
-    (p, a)
+    FaultRun {
+        seed,
+        paper: p,
+        active: a,
+    }
 }
 
 /// Mean, standard deviation and median of the detected delays; and how many were detected.
@@ -166,8 +190,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// False alarms of the paper's test and of the active detectors over `hours` of normal
-/// simulated driving split into runs of `run_h` hours; each alarm is followed by a reset, as an
-/// operator would.
+/// simulated driving split into runs of `run_h` hours. An alarm episode counts once; the
+/// statistics run on without a reset (a reset would restart them from zero).
 pub fn false_alarms(cfg: &Config, hours: f64, run_h: f64, seed0: u64) -> (u32, u32) {
     let runs = (hours / run_h).ceil() as u64;
     let active = cfg.detectors.active;
@@ -230,14 +254,14 @@ pub struct RealRow {
     /// Median of how far the wheels drove the robot between the onset and the detection: path
     /// length (m) and rotation (rad). The evidence a fault leaves grows with the motion, not with
     /// time, so a robot creeping at the onset is detected later in seconds but not in metres.
-    pub median_travel: (f64, f64),
+    pub median_travel: Travel,
     /// The same for the slowest detection.
-    pub slowest_travel: (f64, f64),
+    pub slowest_travel: Travel,
 }
 
-/// Path length (m) and rotation (rad) that the wheels report between `t0_ns` and `t1_ns`:
-/// per-step least-squares body motion, summed in absolute value.
-pub fn wheel_travel(cfg: &Config, rec: &Recording, t0_ns: u64, t1_ns: u64) -> (f64, f64) {
+/// The path length and rotation the wheels report between `t0_ns` and `t1_ns`: per-step
+/// least-squares body motion, summed in absolute value.
+pub fn wheel_travel(cfg: &Config, rec: &Recording, t0_ns: u64, t1_ns: u64) -> Travel {
     let n = cfg.kinematics.wheel_count();
     let (mut path, mut turn) = (0.0, 0.0);
     for w in rec.encoders.windows(2) {
@@ -253,7 +277,10 @@ pub fn wheel_travel(cfg: &Config, rec: &Recording, t0_ns: u64, t1_ns: u64) -> (f
         path += m[0].hypot(m[1]);
         turn += m[2].abs();
     }
-    (path, turn)
+    Travel {
+        path_m: path,
+        turn_rad: turn,
+    }
 }
 
 /// Injects each fault of `cases` into every session at each onset fraction; replays; tabulates.
@@ -296,14 +323,17 @@ pub fn real_injection_study(
             .iter()
             .filter_map(|d| d.delay_s)
             .fold(f64::NAN, f64::max);
-        let median_travel = (
-            median(travels.iter().map(|t| t.1 .0).collect()),
-            median(travels.iter().map(|t| t.1 .1).collect()),
+        let median_travel = Travel {
+            path_m: median(travels.iter().map(|t| t.1.path_m).collect()),
+            turn_rad: median(travels.iter().map(|t| t.1.turn_rad).collect()),
+        };
+        let slowest_travel = travels.iter().max_by(|a, b| a.0.total_cmp(&b.0)).map_or(
+            Travel {
+                path_m: f64::NAN,
+                turn_rad: f64::NAN,
+            },
+            |t| t.1,
         );
-        let slowest_travel = travels
-            .iter()
-            .max_by(|a, b| a.0.total_cmp(&b.0))
-            .map_or((f64::NAN, f64::NAN), |t| t.1);
         rows.push(RealRow {
             label,
             trials: trials.len(),

@@ -4,8 +4,12 @@
 //! tests. Same core, same verdicts as the daemon.
 
 pub mod calibrate;
+pub mod demo;
 pub mod experiment;
 pub mod mock;
 pub mod recording;
 pub mod replay;
+pub mod soak;
+pub mod study;
+pub mod supervise;
 pub mod tune;

@@ -22,11 +22,12 @@ pub struct Proposal {
     pub variance: [f64; 3],
     /// Long-run variance per observation (10 s chunks).
     pub long_run_variance: [f64; 3],
-    /// Per session: (name, max CUSUM/h, max wheel z / z, min window P / p_thresh as log10 ratio).
+    /// Per session: (name, max CUSUM/h, max wheel z / z) with the tuned parameters.
     pub margins: Vec<(String, f64, f64)>,
 }
 
-fn stats(verdicts: &[Verdict]) -> (f64, [f64; 3], f64) {
+/// The largest wheel-space z excess and the largest CUSUM statistic per dimension.
+fn stats(verdicts: &[Verdict]) -> (f64, [f64; 3]) {
     let mut cusum = [0.0f64; 3];
     let mut z = f64::NEG_INFINITY;
     for v in verdicts {
@@ -37,7 +38,7 @@ fn stats(verdicts: &[Verdict]) -> (f64, [f64; 3], f64) {
             z = z.max(w.z_excess);
         }
     }
-    (z, cusum, 0.0)
+    (z, cusum)
 }
 
 /// Proposes detector parameters from `recs` for `per_hour` false alarms per hour, starting from
@@ -77,7 +78,7 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
     let mut worst_cusum = [0.0f64; 3];
     let mut worst_z = f64::NEG_INFINITY;
     for r in recs {
-        let (z, c, _) = stats(&replay(&tmp, r).verdicts);
+        let (z, c) = stats(&replay(&tmp, r).verdicts);
         worst_z = worst_z.max(z);
         for k in 0..3 {
             worst_cusum[k] = worst_cusum[k].max(c[k]);
@@ -105,7 +106,7 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
     let margins = recs
         .iter()
         .map(|r| {
-            let (z, c, _) = stats(&replay(&tuned, r).verdicts);
+            let (z, c) = stats(&replay(&tuned, r).verdicts);
             let cu = (0..3)
                 .map(|k| c[k] / tuned.detectors.cusum_threshold[k])
                 .fold(0.0, f64::max);

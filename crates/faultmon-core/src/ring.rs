@@ -31,11 +31,6 @@ impl<T: Copy> Ring<T> {
         self.len == 0
     }
 
-    /// True when the next push evicts.
-    pub fn is_full(&self) -> bool {
-        self.len == self.buf.len()
-    }
-
     /// Capacity.
     pub fn capacity(&self) -> usize {
         self.buf.len()

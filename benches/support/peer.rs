@@ -1,14 +1,15 @@
-//! The far end of the latency benchmark (`benches/e2e.rs`), run as `faultmon bench-peer`: a
+//! The far end of the latency benchmark: `benches/e2e.rs` runs itself again as `e2e --peer ...`
+//! (bench code, not in the shipped binary): a
 //! process blocked in a WaitSet on one service, stamping each arrival with CLOCK_MONOTONIC and
 //! printing latency percentiles when done. It measures either the raw iceoryx2 hop (a 64-byte
 //! payload whose first word is its send time; `hop-busy`: spinning instead of the WaitSet) or the
 //! product path (SafetyStates, latency from
 //! `input_stamp_ns`, each input counted once).
 
-use crate::clock::monotonic_ns;
-use crate::config::Config;
-use crate::contract::SafetyState;
-use crate::shm::{self, IpcError, PubSubLimits, Receiver, SAFETY_LIMITS};
+use faultmon::clock::monotonic_ns;
+use faultmon::config::Config;
+use faultmon::contract::SafetyState;
+use faultmon::shm::{self, IpcError, PubSubLimits, Receiver, SAFETY_LIMITS};
 use iceoryx2::prelude::*;
 use std::time::Duration;
 
@@ -167,4 +168,32 @@ pub fn run(
     let (n, p50, p99, p999, max) = percentiles(lat);
     println!("LATENCY {n} {p50} {p99} {p999} {max}");
     Ok(())
+}
+
+/// `--peer --config FILE --mode MODE --service NAME --count N --timeout-s S`: the peer's
+/// command line (the bench's own arguments when it runs itself as the peer).
+pub fn main_from_args(args: &[String]) -> Result<(), String> {
+    let get = |k: &str| {
+        args.iter()
+            .position(|a| a == k)
+            .and_then(|i| args.get(i + 1))
+            .cloned()
+            .ok_or_else(|| format!("bench peer: missing {k}"))
+    };
+    let cfg = faultmon::config::Config::from_file(std::path::Path::new(&get("--config")?))
+        .map_err(|e| e.to_string())?;
+    let count: usize = get("--count")?
+        .parse()
+        .map_err(|e| format!("--count: {e}"))?;
+    let timeout_s: f64 = get("--timeout-s")?
+        .parse()
+        .map_err(|e| format!("--timeout-s: {e}"))?;
+    run(
+        &cfg,
+        &get("--mode")?,
+        &get("--service")?,
+        count,
+        Duration::from_secs_f64(timeout_s.clamp(0.1, 3600.0)),
+    )
+    .map_err(|e| e.to_string())
 }

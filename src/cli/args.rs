@@ -1,0 +1,217 @@
+//! The command line: argument types only (clap derive); `faultmon --help` prints them.
+
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// faultmon: stops a mobile robot when its wheel odometry and its localization disagree.
+#[derive(Debug, Parser)]
+#[command(name = "faultmon", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Streams `faultmon sim` publishes.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum StreamArg {
+    /// Encoders and pose.
+    Both,
+    /// Encoders only.
+    Encoders,
+    /// Pose only.
+    Pose,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Validate a config file and print the effective config (exit 64 if invalid).
+    CheckConfig {
+        /// The TOML config file.
+        file: PathBuf,
+    },
+    /// Run the monitor daemon on the config's shared-memory services.
+    Run {
+        /// The TOML config file (re-read on SIGHUP).
+        #[arg(long, short, default_value = "config/faultmon.toml")]
+        config: PathBuf,
+    },
+    /// Publish a simulated robot's encoders and poses in real time (mock publishers).
+    Sim {
+        /// The TOML config file (robot geometry, services).
+        #[arg(long, short, default_value = "config/faultmon.toml")]
+        config: PathBuf,
+        /// Simulator seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Inject a fault: scale:WHEEL:EPS@S, stuck:WHEEL@S, collision@S, jump:DX_M@S, drift:RATE@S, freeze@S
+        /// (onset S in seconds from the epoch; WHEEL an index or a name). Repeatable.
+        #[arg(long)]
+        fault: Vec<String>,
+        /// Simulated time zero (CLOCK_MONOTONIC ns), shared by cooperating sim processes.
+        #[arg(long)]
+        epoch_ns: Option<u64>,
+        /// Stop after this many seconds from the epoch.
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Which streams to publish.
+        #[arg(long, value_enum, default_value = "both")]
+        streams: StreamArg,
+        /// Never notify after sending (the daemon must poll).
+        #[arg(long)]
+        no_notify: bool,
+        /// Encoder rate (Hz).
+        #[arg(long, default_value_t = 100.0)]
+        encoder_hz: f64,
+        /// Pose rate (Hz).
+        #[arg(long, default_value_t = 10.0)]
+        pose_hz: f64,
+        /// Simulated seconds per wall-clock second (the soak runs at 10).
+        #[arg(long, default_value_t = 1.0)]
+        time_scale: f64,
+        /// Publish this many interpolated encoder samples per simulated one (a consistent flood).
+        #[arg(long, default_value_t = 1)]
+        oversample: u32,
+        /// Instead of publishing, write `--duration` simulated seconds as a faultmon-CSV recording
+        /// into this directory (as fast as the machine goes; for `replay` and `tune`).
+        #[arg(long)]
+        record: Option<PathBuf>,
+    },
+    /// Print every safety-state transition (reference consumer).
+    Watch {
+        /// The TOML config file (services).
+        #[arg(long, short, default_value = "config/faultmon.toml")]
+        config: PathBuf,
+        /// A state older than this means the monitor is dead (ms).
+        #[arg(long, default_value_t = 100)]
+        timeout_ms: u64,
+        /// Print the current state once and exit: 0 when motion is allowed, 1 otherwise.
+        #[arg(long)]
+        once: bool,
+        /// Stop after this many seconds.
+        #[arg(long)]
+        duration: Option<f64>,
+    },
+    /// Ask the daemon to release a latched fault; waits until it confirms.
+    Reset {
+        /// The TOML config file (services).
+        #[arg(long, short, default_value = "config/faultmon.toml")]
+        config: PathBuf,
+        /// How long to wait for the confirmation (ms).
+        #[arg(long, default_value_t = 2000)]
+        timeout_ms: u64,
+    },
+    /// Replay recorded sessions through the monitor core and print the verdicts over time.
+    Replay {
+        /// The config (geometry, thresholds).
+        #[arg(long, short, default_value = "config/examples/rb-kairos.toml")]
+        config: PathBuf,
+        /// A directory of RB-Kairos sessions, or of one faultmon-CSV recording.
+        #[arg(long, default_value = "../shared/data/rb-kairos")]
+        data: PathBuf,
+        /// Session name (RB-Kairos); repeatable; default: every session in the directory.
+        #[arg(long)]
+        session: Vec<String>,
+        /// Inject a fault: scale:WHEEL:EPS@FRACTION or freeze@FRACTION (onset as a fraction of the session).
+        #[arg(long)]
+        inject: Option<String>,
+        /// Extra localization lag (s) added to the recording delay when mapping pose times.
+        #[arg(long, default_value_t = 0.0)]
+        pose_lag_s: f64,
+        /// Print a summary line every this many seconds.
+        #[arg(long, default_value_t = 5.0)]
+        every: f64,
+    },
+    /// Measure detection on the simulated robot (the paper's Figure 3 and more) and on real
+    /// recordings with injected faults; print the tables, write the figure.
+    Experiment {
+        /// Config of the simulated robot (CoBot omni4 by default).
+        #[arg(long, short, default_value = "config/faultmon.toml")]
+        config: PathBuf,
+        /// Runs (seeds) per case.
+        #[arg(long, default_value_t = 10)]
+        runs: u64,
+        /// Simulated hours of normal driving for the false-alarm count.
+        #[arg(long, default_value_t = 100.0)]
+        fa_hours: f64,
+        /// Onset of the "long history" cases (s).
+        #[arg(long, default_value_t = 3600.0)]
+        long_onset_s: f64,
+        /// Seconds after the onset before a run counts as a miss.
+        #[arg(long, default_value_t = 1800.0)]
+        after_s: f64,
+        /// Real recordings for the injection study (skipped, with a message, when absent).
+        #[arg(long, default_value = "../shared/data/rb-kairos")]
+        real: PathBuf,
+        /// Config for the real recordings.
+        #[arg(long, default_value = "config/examples/rb-kairos.toml")]
+        real_config: PathBuf,
+        /// Where to write the Figure 3 SVG.
+        #[arg(long, default_value = "target/figure3.svg")]
+        svg: PathBuf,
+    },
+    /// Propose detector parameters from recordings of normal driving (prints a config section).
+    Tune {
+        /// The base config (geometry, alignment; detector values are replaced).
+        #[arg(long, short, default_value = "config/examples/rb-kairos.toml")]
+        config: PathBuf,
+        /// A directory of RB-Kairos sessions, or of one faultmon-CSV recording.
+        #[arg(long, default_value = "../shared/data/rb-kairos")]
+        data: PathBuf,
+        /// Session names; default: all.
+        #[arg(long)]
+        session: Vec<String>,
+        /// Target false alarms per hour of driving.
+        #[arg(long, default_value_t = 0.01)]
+        false_alarms_per_hour: f64,
+        /// Also check each session with parameters tuned on the others (leave one session out).
+        #[arg(long)]
+        holdout: bool,
+    },
+    /// Fit a mecanum base's wheel geometry from recordings with odometry (RB-Kairos layout).
+    Calibrate {
+        /// A directory of RB-Kairos sessions.
+        #[arg(long, default_value = "../shared/data/rb-kairos")]
+        data: PathBuf,
+    },
+    /// Install the binary, the systemd unit, sysusers and tmpfiles files and the configs under a
+    /// root (default /), or remove them.
+    InstallUnit {
+        /// Install under this root instead of / (staging, packaging).
+        #[arg(long, default_value = "/")]
+        root: PathBuf,
+        /// Remove the installed files instead (configs are kept unless --purge).
+        #[arg(long)]
+        uninstall: bool,
+        /// With --uninstall: remove the configs too.
+        #[arg(long)]
+        purge: bool,
+    },
+    /// Run the daemon with the simulated robot faster than real time and report observations,
+    /// losses, false alarms, latency and memory (not part of the test suite).
+    Soak {
+        /// The TOML config file.
+        #[arg(long, short, default_value = "config/faultmon.toml")]
+        config: PathBuf,
+        /// Wall-clock minutes.
+        #[arg(long, default_value_t = 10.0)]
+        minutes: f64,
+        /// Simulated seconds per wall-clock second.
+        #[arg(long, default_value_t = 10.0)]
+        speed: f64,
+    },
+    /// The daemon and a simulated robot together, on a private shared-memory domain: watch the
+    /// state change when a fault is injected.
+    Demo {
+        /// The TOML config file.
+        #[arg(long, short, default_value = "config/faultmon.toml")]
+        config: PathBuf,
+        /// The fault to inject (see `sim --fault`).
+        #[arg(long, default_value = "scale:1:-0.3@15")]
+        fault: String,
+        /// Seconds to run.
+        #[arg(long, default_value_t = 30.0)]
+        duration: f64,
+    },
+}

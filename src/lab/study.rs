@@ -1,0 +1,135 @@
+//! `faultmon experiment`: the detection study's driver — the cases, the runs in parallel, the
+//! tables and Figure 3 (the measurements themselves are in `experiment`).
+use crate::config::Config;
+use crate::exit::{fail, Exit};
+use std::path::Path;
+use std::process::ExitCode;
+
+fn fmt_det(d: &[crate::lab::experiment::Detection]) -> String {
+    let (n, mean, sd, med) = crate::lab::experiment::delay_stats(d);
+    if n == 0 {
+        format!("0/{}", d.len())
+    } else {
+        format!("{n}/{}: {mean:.1} ± {sd:.1} s (median {med:.1})", d.len())
+    }
+}
+
+/// Runs the detection study on the simulated robot (and the real recordings when present),
+/// prints the tables and writes Figure 3 to `svg`.
+pub fn experiment(
+    cfg: &Config,
+    runs: u64,
+    fa_hours: f64,
+    long_onset_s: f64,
+    after_s: f64,
+    svg: &Path,
+) -> Result<(), ExitCode> {
+    use crate::lab::experiment::{false_alarms, sim_fault_run};
+    use crate::sim::FaultKind;
+    let n = cfg.kinematics.wheel_count();
+    let active: Vec<&str> = crate::config::DetectorKind::ALL
+        .iter()
+        .filter(|k| cfg.detectors.is_active(**k))
+        .map(|k| k.name())
+        .collect();
+    let active = active.join("+");
+    println!("### Simulated robot ({} wheels), {runs} runs per case, fault on wheel seed mod {n}, onset 60 s unless said\n", n);
+    println!("| fault | paper's test | default ({active}) | wheel named, ε̂ within ±0.03 |");
+    println!("|---|---|---|---|");
+    let mut fig_paper = Vec::new();
+    let mut fig_default = Vec::new();
+    // A run whose thread panicked is an error naming its case, never a smaller denominator.
+    let run_case = |kind_of: &(dyn Fn(usize) -> FaultKind + Sync), onset: f64, after: f64| {
+        let res: Result<Vec<_>, ExitCode> = std::thread::scope(|s| {
+            let hs: Vec<_> = (0..runs)
+                .map(|seed| {
+                    s.spawn(move || {
+                        sim_fault_run(cfg, 1000 + seed, kind_of((seed as usize) % n), onset, after)
+                    })
+                })
+                .collect();
+            hs.into_iter()
+                .enumerate()
+                .map(|(seed, h)| {
+                    h.join().map_err(|_| {
+                        fail(
+                            Exit::Software,
+                            format!(
+                                "experiment: the run of {:?} (onset {onset} s, seed {}) panicked",
+                                kind_of(seed % n),
+                                1000 + seed
+                            ),
+                        )
+                    })
+                })
+                .collect()
+        });
+        res
+    };
+    for eps in [-0.05, -0.1, -0.2, -0.3, -0.4, -0.01, 0.2] {
+        let res = run_case(&|w| FaultKind::Scale { wheel: w, eps }, 60.0, after_s)?;
+        let paper: Vec<_> = res.iter().map(|r| r.paper).collect();
+        let def: Vec<_> = res.iter().map(|r| r.active).collect();
+        let named = res
+            .iter()
+            .filter(|r| {
+                let d = &r.active;
+                d.delay_s.is_some()
+                    && d.named_wheel == Some((r.seed - 1000) as usize % n)
+                    && (d.eps_hat - eps).abs() <= 0.03
+            })
+            .count();
+        let detected = def.iter().filter(|d| d.delay_s.is_some()).count();
+        println!(
+            "| ε = {eps:+.2} | {} | {} | {named}/{detected} |",
+            fmt_det(&paper),
+            fmt_det(&def)
+        );
+        if eps < -0.04 {
+            let (_, pm, psd, _) = crate::lab::experiment::delay_stats(&paper);
+            let (_, dm, dsd, _) = crate::lab::experiment::delay_stats(&def);
+            fig_paper.push((eps, pm, psd));
+            fig_default.push((eps, dm, dsd));
+        }
+    }
+    for eps in [-0.05, -0.1, -0.2] {
+        let res = run_case(
+            &|w| FaultKind::Scale { wheel: w, eps },
+            long_onset_s,
+            after_s,
+        )?;
+        let paper: Vec<_> = res.iter().map(|r| r.paper).collect();
+        let def: Vec<_> = res.iter().map(|r| r.active).collect();
+        let early = def.iter().map(|d| d.early_alarms).sum::<u32>();
+        println!("| ε = {eps:+.2}, onset after {:.0} s | {} | {} | (false alarms before the onset: {early}) |", long_onset_s, fmt_det(&paper), fmt_det(&def));
+    }
+    let res = run_case(&|_| FaultKind::Collision, 60.0, 60.0)?;
+    let paper: Vec<_> = res.iter().map(|r| r.paper).collect();
+    let def: Vec<_> = res.iter().map(|r| r.active).collect();
+    println!(
+        "| collision (paper: 1.98 s; its ref. [4]: 0.65 s) | {} | {} | |",
+        fmt_det(&paper),
+        fmt_det(&def)
+    );
+    let run_h = if fa_hours.is_finite() {
+        fa_hours.clamp(0.1, 5.0)
+    } else {
+        5.0
+    };
+    let (fp, fd) = false_alarms(cfg, fa_hours, run_h, 50_000);
+    println!("| false alarms in {fa_hours:.0} simulated hours of normal driving | {fp} | {fd} | |");
+    let text = crate::lab::experiment::figure_svg(
+        "Time to detection vs. encoder error (simulated CoBot, onset 60 s)",
+        &[
+            ("paper's test (all data since start)", "#c0392b", fig_paper),
+            ("default detectors", "#2471a3", fig_default),
+        ],
+    );
+    if let Some(dir) = svg.parent() {
+        let _ = std::fs::create_dir_all(dir);
+    }
+    std::fs::write(svg, text)
+        .map_err(|e| fail(Exit::CantCreate, format!("{}: {e}", svg.display())))?;
+    println!("\nfigure written to {}", svg.display());
+    Ok(())
+}

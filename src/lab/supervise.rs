@@ -1,0 +1,76 @@
+//! Child processes of the lab's commands (demo, soak): the daemon and the simulated robot on a
+//! private domain, stopped (SIGTERM, then SIGKILL) when dropped.
+use crate::config::Config;
+use crate::exit::{fail, load, Exit};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+
+/// A child process that is killed when dropped.
+pub struct Child(pub std::process::Child);
+
+impl Drop for Child {
+    fn drop(&mut self) {
+        if let Ok(None) = self.0.try_wait() {
+            let pid = rustix::process::Pid::from_raw(self.0.id() as i32);
+            if let Some(pid) = pid {
+                let _ = rustix::process::kill_process(pid, rustix::process::Signal::TERM);
+            }
+            for _ in 0..100 {
+                if let Ok(Some(_)) = self.0.try_wait() {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
+/// A private shared-memory domain for a tool's own daemon: a copy of the config with a prefix of
+/// its own, in a temporary directory.
+pub fn private_domain(config: &Path, tag: &str) -> Result<(PathBuf, PathBuf, Config), ExitCode> {
+    let cfg = load(config)?;
+    let mut raw = cfg.raw.clone();
+    raw.daemon.iceoryx2_prefix = Some(format!("faultmon_{tag}_{}_", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("faultmon-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| fail(Exit::Software, format!("{}: {e}", dir.display())))?;
+    let path = dir.join("faultmon.toml");
+    let text = toml::to_string(&raw).map_err(|e| fail(Exit::Software, e))?;
+    std::fs::write(&path, text)
+        .map_err(|e| fail(Exit::Software, format!("{}: {e}", path.display())))?;
+    let cfg = load(&path)?;
+    Ok((dir, path, cfg))
+}
+
+/// Starts this binary with `args`, stopped when the handle is dropped.
+pub fn spawn_self(args: &[&str]) -> Result<Child, ExitCode> {
+    let exe = std::env::current_exe().map_err(|e| fail(Exit::Software, e))?;
+    std::process::Command::new(&exe)
+        .args(args)
+        .env("FAULTMON_DIE_WITH_PARENT", "1")
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .map(Child)
+        .map_err(|e| {
+            fail(
+                Exit::Software,
+                format!("cannot start {}: {e}", exe.display()),
+            )
+        })
+}
+
+/// Resident memory of a process (KiB), 0 when unknown.
+pub fn rss_kib(pid: u32) -> u64 {
+    std::fs::read_to_string(format!("/proc/{pid}/status"))
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("VmRSS:"))
+                .and_then(|v| v.split_whitespace().next())
+                .and_then(|v| v.parse().ok())
+        })
+        .unwrap_or(0)
+}

@@ -1,0 +1,91 @@
+//! `faultmon watch`: the reference consumer — a line per transition, judged exactly as a motor
+//! controller judges the safety state (`faultmon_client`).
+use crate::client::SafetyClient;
+use crate::config::Config;
+use crate::contract::{cause, state, SafetyState};
+use crate::daemon::signals::Signals;
+use crate::exit::{fail, Exit};
+use std::process::ExitCode;
+use std::time::Duration;
+
+/// One line for a state.
+pub fn describe(s: &SafetyState) -> String {
+    format!(
+        "{} cause=[{}] min_probability={:.3e} seq={}",
+        crate::contract::state::name(s.state),
+        if s.cause == 0 {
+            String::new()
+        } else {
+            cause::names(s.cause, ",")
+        },
+        s.min_probability,
+        s.seq
+    )
+}
+
+/// Prints every transition of the safety state (or, with `once`, the state now: exit 0 only
+/// when motion is allowed), judged as [`SafetyClient::motion_allowed`] judges it.
+pub fn watch(
+    cfg: &Config,
+    timeout: Duration,
+    once: bool,
+    duration: Option<f64>,
+    signals: &Signals,
+) -> Result<ExitCode, ExitCode> {
+    let mut client = SafetyClient::open(cfg, timeout).map_err(|e| fail(Exit::Unavailable, e))?;
+    let start = crate::clock::monotonic_ns();
+    let end = duration.map(|d| start + (d * 1e9) as u64);
+    let mut last: Option<(u32, u32)> = None;
+    let mut dead_reported = false;
+    loop {
+        let s = client
+            .wait(Duration::from_millis(20))
+            .map_err(|e| fail(Exit::Unavailable, e))?;
+        let now = crate::clock::monotonic_ns();
+        // Judged as a motor controller judges it: the newest state received, stamped neither in
+        // the future nor beyond the timeout, from an established publisher.
+        let alive = client.is_live(now);
+        if once {
+            if alive || now - start > timeout.as_nanos() as u64 * 3 {
+                return match s {
+                    Some(s) if alive => {
+                        println!("{}", describe(&s));
+                        Ok(if s.state == state::OK {
+                            Exit::Success.into()
+                        } else {
+                            Exit::NotOk.into()
+                        })
+                    }
+                    _ => {
+                        println!("NO MONITOR: no believable safety state (none, older than the timeout, stamped in the future, or from a publisher just changed; motion not allowed)");
+                        Ok(Exit::NotOk.into())
+                    }
+                };
+            }
+            continue;
+        }
+        match s {
+            Some(s) if alive => {
+                let essence = (s.state, s.cause & !cause::RESET_ACK);
+                if last != Some(essence) || dead_reported {
+                    println!("{:>9.3} s  {}", (now - start) as f64 * 1e-9, describe(&s));
+                    last = Some(essence);
+                    dead_reported = false;
+                }
+            }
+            _ => {
+                if !dead_reported && now - start > timeout.as_nanos() as u64 {
+                    println!(
+                        "{:>9.3} s  NO MONITOR: no believable safety state within {} ms (motion not allowed)",
+                        (now - start) as f64 * 1e-9,
+                        timeout.as_millis()
+                    );
+                    dead_reported = true;
+                }
+            }
+        }
+        if signals.stop_requested() || end.is_some_and(|e| now >= e) {
+            return Ok(Exit::Success.into());
+        }
+    }
+}
