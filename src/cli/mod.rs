@@ -16,6 +16,7 @@ use std::time::Duration;
 
 mod args;
 
+use crate::lab::fault_spec::FaultSpec;
 use crate::lab::{demo::demo, soak::soak, study::experiment};
 use crate::watch::{describe, watch};
 
@@ -79,7 +80,8 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             let mut faults = Vec::new();
             for f in &fault {
                 faults.push(
-                    mock::parse_fault(f, cfg.kinematics.names())
+                    f.parse::<FaultSpec>()
+                        .and_then(|f| f.for_sim(cfg.kinematics.names()))
                         .map_err(|e| fail(Exit::Usage, e))?,
                 );
             }
@@ -188,7 +190,8 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             for rec in &recs {
                 let inj = match &inject {
                     Some(spec) => Some(
-                        crate::lab::replay::parse_injection(spec, rec, cfg.kinematics.names())
+                        spec.parse::<FaultSpec>()
+                            .and_then(|f| f.for_recording(rec, cfg.kinematics.names()))
                             .map_err(|e| fail(Exit::Usage, e))?,
                     ),
                     None => None,

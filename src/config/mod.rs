@@ -7,8 +7,8 @@
 //! `config/faultmon.toml` documents every key; a test keeps it in step with this file.
 
 //!
-//! The layer's files: [`raw`] (the serde types, their defaults), [`validate`] (every check, each
-//! naming its key and range), [`effective`] (the effective-config printer of `check-config`);
+//! The layer's files: [`raw`] (the serde types, their defaults), `validate.rs` (every check, each
+//! naming its key and range), `effective.rs` (the effective-config printer of `check-config`);
 //! this file holds the validated types and the entry points.
 
 mod effective;

@@ -1,7 +1,6 @@
 //! `faultmon demo`: the daemon and the simulated robot together on a private domain, watched.
 use crate::daemon::signals::Signals;
 use crate::exit::{fail, load, Exit};
-use crate::lab::mock;
 use crate::lab::supervise::{private_domain, spawn_self};
 use std::path::Path;
 use std::process::ExitCode;
@@ -11,7 +10,10 @@ use std::time::Duration;
 /// printing what a motor controller reads.
 pub fn demo(config: &Path, fault: &str, duration: f64) -> Result<ExitCode, ExitCode> {
     let cfg = load(config)?;
-    mock::parse_fault(fault, cfg.kinematics.names()).map_err(|e| fail(Exit::Usage, e))?;
+    fault
+        .parse::<crate::lab::fault_spec::FaultSpec>()
+        .and_then(|f| f.for_sim(cfg.kinematics.names()))
+        .map_err(|e| fail(Exit::Usage, e))?;
     // A private domain, so the demo never meets a real robot's services.
     let (dir, path, cfg) = private_domain(config, "demo")?;
     let p = path.to_string_lossy().to_string();

@@ -11,7 +11,7 @@ use crate::config::Config;
 use crate::contract::{EncoderSample, PoseSample, MAX_WIRE_WHEELS};
 use crate::daemon::signals::Signals;
 use crate::shm::{self, input_limits, IpcError, Sender};
-use crate::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
+use crate::sim::{Fault, SimEvent, SimParams, Simulator};
 use std::time::Duration;
 
 /// Which streams to publish.
@@ -55,60 +55,6 @@ pub struct SimReport {
     pub encoders: u64,
     /// Poses published.
     pub poses: u64,
-}
-
-/// Parses `KIND[:ARGS]@ONSET_S`: `scale:WHEEL:EPS`, `stuck:WHEEL`, `collision`, `jump:DX_M`,
-/// `drift:RATE_M_S`, `freeze`; WHEEL is an index or a wheel name of the config.
-pub fn parse_fault(s: &str, wheel_names: &[String]) -> Result<Fault, String> {
-    let (spec, onset) = s
-        .split_once('@')
-        .ok_or_else(|| format!("fault '{s}': missing '@ONSET_SECONDS'"))?;
-    let onset_s: f64 = onset
-        .parse()
-        .map_err(|_| format!("fault '{s}': onset '{onset}' is not a number of seconds"))?;
-    if !(onset_s.is_finite() && onset_s >= 0.0) {
-        return Err(format!("fault '{s}': onset must be ≥ 0 s"));
-    }
-    let parts: Vec<&str> = spec.split(':').collect();
-    let wheel = |w: &str| -> Result<usize, String> {
-        if let Ok(i) = w.parse::<usize>() {
-            if i < wheel_names.len() {
-                return Ok(i);
-            }
-        }
-        wheel_names.iter().position(|n| n == w).ok_or_else(|| {
-            format!(
-                "fault '{s}': wheel '{w}' is neither an index below {} nor one of {wheel_names:?}",
-                wheel_names.len()
-            )
-        })
-    };
-    let num = |v: &str| -> Result<f64, String> {
-        v.parse::<f64>()
-            .ok()
-            .filter(|x| x.is_finite())
-            .ok_or_else(|| format!("fault '{s}': '{v}' is not a finite number"))
-    };
-    let kind = match parts.as_slice() {
-        ["scale", w, eps] => {
-            let eps = num(eps)?;
-            if eps <= -1.0 {
-                return Err(format!("fault '{s}': ε must be > −1"));
-            }
-            FaultKind::Scale { wheel: wheel(w)?, eps }
-        }
-        ["stuck", w] => FaultKind::Stuck { wheel: wheel(w)? },
-        ["collision"] => FaultKind::Collision,
-        ["jump", dx] => FaultKind::LocalizationJump { dx_m: num(dx)? },
-        ["drift", r] => FaultKind::LocalizationDrift { rate_m_s: num(r)? },
-        ["freeze"] => FaultKind::PoseFreeze,
-        _ => {
-            return Err(format!(
-                "fault '{s}': expected scale:WHEEL:EPS, stuck:WHEEL, collision, jump:DX_M, drift:RATE_M_S or freeze, then @ONSET_S"
-            ))
-        }
-    };
-    Ok(Fault { kind, onset_s })
 }
 
 /// Publishes the simulated robot until the duration ends or a stop is requested.

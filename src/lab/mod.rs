@@ -6,6 +6,7 @@
 pub mod calibrate;
 pub mod demo;
 pub mod experiment;
+pub mod fault_spec;
 pub mod mock;
 pub mod recording;
 pub mod replay;

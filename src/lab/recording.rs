@@ -40,7 +40,7 @@ pub enum RecordingError {
 }
 
 /// One recorded session.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Recording {
     /// Session name.
     pub name: String,

@@ -178,56 +178,6 @@ pub fn load_recordings(
         .collect()
 }
 
-/// Parses `scale:WHEEL:EPS@FRACTION` or `freeze@FRACTION` for a recording.
-pub fn parse_injection(
-    spec: &str,
-    rec: &Recording,
-    wheel_names: &[String],
-) -> Result<Injection, String> {
-    let (kind, frac) = spec
-        .split_once('@')
-        .ok_or_else(|| format!("injection '{spec}': missing '@FRACTION'"))?;
-    let frac: f64 = frac
-        .parse()
-        .ok()
-        .filter(|f: &f64| (0.0..=1.0).contains(f))
-        .ok_or_else(|| {
-            format!("injection '{spec}': the onset is a fraction of the session, 0 to 1")
-        })?;
-    let (t0, t1) = (
-        rec.encoders.first().map_or(0, |e| e.0),
-        rec.encoders.last().map_or(0, |e| e.0),
-    );
-    let onset_ns = t0 + ((t1 - t0) as f64 * frac) as u64;
-    let parts: Vec<&str> = kind.split(':').collect();
-    match parts.as_slice() {
-        ["scale", w, eps] => {
-            let wheel = w
-                .parse::<usize>()
-                .ok()
-                .filter(|i| *i < wheel_names.len())
-                .or_else(|| wheel_names.iter().position(|n| n == w))
-                .ok_or_else(|| {
-                    format!("injection '{spec}': unknown wheel '{w}' (one of {wheel_names:?})")
-                })?;
-            let eps: f64 = eps
-                .parse()
-                .ok()
-                .filter(|e: &f64| e.is_finite() && *e > -1.0)
-                .ok_or_else(|| format!("injection '{spec}': ε must be a number > −1"))?;
-            Ok(Injection::Scale {
-                wheel,
-                eps,
-                onset_ns,
-            })
-        }
-        ["freeze"] => Ok(Injection::FreezePose { onset_ns }),
-        _ => Err(format!(
-            "injection '{spec}': expected scale:WHEEL:EPS@FRACTION or freeze@FRACTION"
-        )),
-    }
-}
-
 /// A human-readable report of one replay: counts, a summary line every `every_s`, the first fault.
 pub fn report(
     cfg: &Config,

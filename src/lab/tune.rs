@@ -41,9 +41,20 @@ fn stats(verdicts: &[Verdict]) -> (f64, [f64; 3]) {
     (z, cusum)
 }
 
+/// Why no parameters could be proposed.
+#[derive(Debug, thiserror::Error)]
+pub enum TuneError {
+    /// Not enough normal driving.
+    #[error("too little normal driving to tune (fewer than 3 chunks)")]
+    TooLittleData,
+    /// The proposed values make an invalid config (the data are unlike normal driving).
+    #[error("the proposed parameters are not a valid config: {0}")]
+    Invalid(#[source] crate::config::ConfigError),
+}
+
 /// Proposes detector parameters from `recs` for `per_hour` false alarms per hour, starting from
 /// `base` (its geometry and alignment are kept).
-pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Proposal, String> {
+pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Proposal, TuneError> {
     // 1. Residuals of normal driving with the base config.
     let mut residuals = Vec::new();
     let mut seconds = 0.0;
@@ -59,7 +70,7 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
     }
     let s = summarize(&residuals, 10_000_000_000)
         .or_else(|| summarize(&residuals, 1_000_000_000))
-        .ok_or("too little normal driving to tune (fewer than 3 chunks)")?;
+        .ok_or(TuneError::TooLittleData)?;
     let obs_per_s = s.observations as f64 / seconds.max(1e-9);
     let mut raw = base.raw.clone();
     let d = &mut raw.detectors;
@@ -74,7 +85,7 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
     // 3. Thresholds for the target rate: the CUSUM's from its run length, the window's and the
     //    wheel test's from a per-evaluation α — and never below 1.5× what normal driving reached.
     let target_obs = 3600.0 * obs_per_s / per_hour;
-    let tmp = Config::validate(raw.clone()).map_err(|e| e.to_string())?;
+    let tmp = Config::validate(raw.clone()).map_err(TuneError::Invalid)?;
     let mut worst_cusum = [0.0f64; 3];
     let mut worst_z = f64::NEG_INFINITY;
     for r in recs {
@@ -102,7 +113,7 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
     let wheels = base.kinematics.wheel_count();
     let z_rate = z_for_alpha(per_test_alpha(per_hour, d.wheel.chunk_s, wheels));
     d.wheel.z = z_rate.max(worst_z + 1.5).min(100.0);
-    let tuned = Config::validate(raw.clone()).map_err(|e| e.to_string())?;
+    let tuned = Config::validate(raw.clone()).map_err(TuneError::Invalid)?;
     let margins = recs
         .iter()
         .map(|r| {
