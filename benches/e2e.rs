@@ -23,7 +23,7 @@ use faultmon::contract::{counter, EncoderSample, PoseSample};
 use faultmon::shm::{self, input_limits, Sender};
 use peer::{Hop64, HOP_LIMITS};
 use std::io::BufRead;
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 struct Opts {
@@ -34,13 +34,8 @@ struct Opts {
     big_obs: u64,
 }
 
-struct Kill(Child);
-impl Drop for Kill {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
+/// The library's kill-on-drop child (SIGTERM, then SIGKILL).
+use faultmon::lab::supervise::Child as Kill;
 
 fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_faultmon")

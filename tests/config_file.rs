@@ -1,6 +1,6 @@
 //! The shipped config, its documentation, and the errors a bad config gets.
 
-use crate::util::{bin, root, shipped_config};
+use crate::util::{bin, root, shipped_config, OutputWithin, CHILD_TIMEOUT};
 use faultmon::config::{Config, RawAlignment, RawDaemon, RawDetectors};
 use faultmon::exit::Exit;
 use std::collections::BTreeSet;
@@ -156,7 +156,7 @@ fn check_config_exits_64_naming_the_key() {
     let out = Command::new(bin())
         .arg("check-config")
         .arg(&bad)
-        .output()
+        .output_within(CHILD_TIMEOUT)
         .unwrap();
     assert_eq!(out.status.code(), Some(i32::from(Exit::Usage.code())));
     let err = String::from_utf8_lossy(&out.stderr);
@@ -168,14 +168,14 @@ fn check_config_exits_64_naming_the_key() {
     let missing = Command::new(bin())
         .arg("check-config")
         .arg(dir.join("nope.toml"))
-        .output()
+        .output_within(CHILD_TIMEOUT)
         .unwrap();
     assert_eq!(missing.status.code(), Some(i32::from(Exit::Usage.code())));
 
     let good = Command::new(bin())
         .arg("check-config")
         .arg(root().join("config/faultmon.toml"))
-        .output()
+        .output_within(CHILD_TIMEOUT)
         .unwrap();
     assert!(good.status.success());
     let text = String::from_utf8_lossy(&good.stdout);
@@ -241,7 +241,7 @@ fn check_config_and_run_refuse_the_same_domains_without_panicking() {
                 .args(&cmd)
                 .arg(&path)
                 .env("FAULTMON_DIE_WITH_PARENT", "1")
-                .output()
+                .output_within(CHILD_TIMEOUT)
                 .unwrap();
             let err = String::from_utf8_lossy(&out.stderr);
             assert_eq!(
@@ -262,7 +262,7 @@ fn check_config_and_run_refuse_the_same_domains_without_panicking() {
     let out = Command::new(bin())
         .arg("check-config")
         .arg(&path)
-        .output()
+        .output_within(CHILD_TIMEOUT)
         .unwrap();
     assert_eq!(out.status.code(), Some(i32::from(Exit::Usage.code())));
     let err = String::from_utf8_lossy(&out.stderr);
@@ -319,4 +319,34 @@ fn the_core_s_test_parameters_are_the_config_defaults() {
         cfg.kinematics.jacobian(),
         faultmon::testing::omni4().jacobian()
     );
+}
+
+/// The README lists every exit code the program uses (`faultmon::exit::Exit`).
+#[test]
+fn the_readme_lists_every_exit_code() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let line = readme
+        .lines()
+        .find(|l| l.starts_with("- Exit codes:"))
+        .expect("an exit-code line in the README");
+    let para: String = readme
+        .split(line)
+        .nth(1)
+        .map(|rest| {
+            format!(
+                "{line} {}",
+                rest.lines()
+                    .take_while(|l| l.starts_with("  "))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            )
+        })
+        .unwrap();
+    for e in Exit::ALL {
+        assert!(
+            para.contains(&format!(" {} ", e.code())),
+            "exit code {} ({e:?}) is not in the README: {para}",
+            e.code()
+        );
+    }
 }

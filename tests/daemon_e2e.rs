@@ -3,7 +3,7 @@
 //! a consumer (this test process through `faultmon::client`, and the `faultmon reset` binary).
 //! Each test has its own iceoryx2 root path and prefix; children die with the test.
 
-use crate::util::{bin, wait_for, Domain, HangGuard, Proc};
+use crate::util::{bin, wait_for, Domain, HangGuard, OutputWithin, Proc, CHILD_TIMEOUT};
 use faultmon::client::SafetyClient;
 use faultmon::clock::monotonic_ns;
 use faultmon::contract::{cause, state, SafetyState};
@@ -80,7 +80,7 @@ fn fault_reaches_the_consumer_and_stays_until_reset() {
     }
     let out = std::process::Command::new(bin())
         .args(["reset", "--config", d.config_path.to_str().unwrap()])
-        .output()
+        .output_within(CHILD_TIMEOUT)
         .unwrap();
     assert!(
         out.status.success(),

@@ -319,3 +319,45 @@ fn every_sample_is_accepted_rejected_or_lost_exactly_once() {
     );
     assert_eq!(c[counter::ENCODER_LOST], 1000 / 7);
 }
+
+/// SIGHUP's classification: live keys apply, restart-only keys (every `[realtime]` key among
+/// them) are refused naming the key, and the old config stays in force.
+#[test]
+fn reload_applies_live_keys_and_refuses_restart_only_ones() {
+    use faultmon::daemon::engine::ReloadError;
+    let base = "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n";
+    let with = |extra: &str| Config::from_toml(&format!("{base}{extra}"), "t").unwrap();
+    let mut e = Engine::new(cfg(), 0);
+    assert_eq!(
+        e.reload(with("[detectors.cusum]\nthreshold = [0.2, 0.2, 0.1]\n")),
+        Ok(())
+    );
+    assert_eq!(e.config().detectors.cusum_threshold, [0.2, 0.2, 0.1]);
+    for (extra, key) in [
+        ("[realtime]\nlock_memory = true\n", "realtime"),
+        ("[realtime]\npriority = 10\n", "realtime"),
+        ("[daemon]\nheartbeat_ms = 30.0\n", "daemon.heartbeat_ms"),
+        (
+            "[daemon]\nrestart_interlock = true\n",
+            "daemon.restart_interlock",
+        ),
+        (
+            "[daemon]\nstate_file = \"/var/lib/x/latch\"\n",
+            "daemon.state_file",
+        ),
+        ("[alignment]\npose_queue = 32\n", "alignment.pose_queue"),
+        (
+            "[detectors.wheel]\nwindow_chunks = 12\n",
+            "detectors.wheel.window_chunks",
+        ),
+    ] {
+        assert_eq!(
+            e.reload(with(&format!(
+                "[detectors.cusum]\nthreshold = [0.2, 0.2, 0.1]\n{extra}"
+            ))),
+            Err(ReloadError::NeedsRestart { key }),
+            "{extra}"
+        );
+    }
+    assert_eq!(e.config().detectors.cusum_threshold, [0.2, 0.2, 0.1]);
+}

@@ -30,13 +30,7 @@ fn python_has_iceoryx2() -> bool {
 }
 
 /// Kills the Python peer however the test ends.
-struct Peer(std::process::Child);
-impl Drop for Peer {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
+use faultmon::lab::supervise::Child as Peer;
 
 #[test]
 fn python_publishers_and_reader_meet_the_daemon() {

@@ -2,7 +2,7 @@
 //! the real RB-Kairos sessions — when `../shared/data/rb-kairos` is there — calibrate, stay
 //! quiet with the tuned config, and reveal injected faults.
 
-use crate::util::{bin, root};
+use crate::util::{bin, root, OutputWithin, CHILD_TIMEOUT};
 use faultmon::config::Config;
 use faultmon::lab::recording::{read_faultmon, write_faultmon, Recording};
 use faultmon::lab::replay::{inject, replay, Injection};
@@ -111,7 +111,7 @@ fn generated_recording_replays_to_the_known_verdicts() {
             "--every",
             "10",
         ])
-        .output()
+        .output_within(CHILD_TIMEOUT)
         .unwrap();
     assert!(
         out.status.success(),
@@ -199,7 +199,7 @@ fn a_short_experiment_runs_and_writes_the_figure() {
             "--svg",
         ])
         .arg(&svg)
-        .output()
+        .output_within(CHILD_TIMEOUT)
         .unwrap();
     assert!(
         out.status.success(),
@@ -302,7 +302,7 @@ fn sim_records_a_recording_that_tune_and_replay_read() {
             "--record",
             dir.to_str().unwrap(),
         ])
-        .output()
+        .output_within(CHILD_TIMEOUT)
         .unwrap();
     assert!(
         out.status.success(),
@@ -323,7 +323,7 @@ fn sim_records_a_recording_that_tune_and_replay_read() {
             "--data",
             dir.to_str().unwrap(),
         ])
-        .output()
+        .output_within(CHILD_TIMEOUT)
         .unwrap();
     assert!(
         out.status.success(),

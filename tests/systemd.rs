@@ -2,7 +2,7 @@
 //! and removes, and the daemon speaks the notify protocol from its loop (READY=1 once the ports
 //! exist, WATCHDOG=1 while it makes progress and not when it hangs, STOPPING=1 at SIGTERM).
 
-use crate::util::{bin, root, wait_for, Domain, HangGuard, Proc};
+use crate::util::{bin, root, wait_for, Domain, HangGuard, OutputWithin, Proc, CHILD_TIMEOUT};
 use faultmon::client::SafetyClient;
 use std::os::unix::net::UnixDatagram;
 use std::process::Command;
@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 fn have(tool: &str) -> bool {
     Command::new(tool)
         .arg("--version")
-        .output()
+        .output_within(CHILD_TIMEOUT)
         .is_ok_and(|o| o.status.success())
 }
 
@@ -40,7 +40,7 @@ fn shipped_unit_verifies_and_is_hardened() {
     let out = Command::new("systemd-analyze")
         .arg("verify")
         .arg(&unit)
-        .output()
+        .output_within(CHILD_TIMEOUT)
         .unwrap();
     assert!(
         out.status.success(),
@@ -51,7 +51,7 @@ fn shipped_unit_verifies_and_is_hardened() {
     let out = Command::new("systemd-analyze")
         .args(["security", "--offline=yes"])
         .arg(&unit)
-        .output()
+        .output_within(CHILD_TIMEOUT)
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     let score: f64 = text
@@ -89,7 +89,7 @@ fn install_unit_installs_and_uninstalls_under_a_root() {
     let out = Command::new(bin())
         .args(["install-unit", "--root"])
         .arg(&stage)
-        .output()
+        .output_within(CHILD_TIMEOUT)
         .unwrap();
     assert!(
         out.status.success(),
@@ -147,7 +147,7 @@ fn install_unit_installs_and_uninstalls_under_a_root() {
     let out = Command::new(bin())
         .args(["install-unit", "--root"])
         .arg(&stage)
-        .output()
+        .output_within(CHILD_TIMEOUT)
         .unwrap();
     assert!(String::from_utf8_lossy(&out.stdout).contains("kept existing"));
     assert_eq!(
@@ -157,7 +157,7 @@ fn install_unit_installs_and_uninstalls_under_a_root() {
     let out = Command::new(bin())
         .args(["install-unit", "--uninstall", "--root"])
         .arg(&stage)
-        .output()
+        .output_within(CHILD_TIMEOUT)
         .unwrap();
     assert!(out.status.success());
     assert!(
@@ -171,7 +171,7 @@ fn install_unit_installs_and_uninstalls_under_a_root() {
     Command::new(bin())
         .args(["install-unit", "--uninstall", "--purge", "--root"])
         .arg(&stage)
-        .output()
+        .output_within(CHILD_TIMEOUT)
         .unwrap();
     assert!(!stage.join("etc/faultmon/faultmon.toml").exists());
     std::fs::remove_dir_all(&stage).ok();

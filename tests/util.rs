@@ -348,3 +348,25 @@ pub fn wait_for<T>(timeout: std::time::Duration, mut f: impl FnMut() -> Option<T
     }
     None
 }
+
+/// How long any subprocess a test runs to completion may take before it is killed.
+pub const CHILD_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(120);
+
+/// `Command::output` with a hang guard (`faultmon::lab::supervise::run_ok`): a hung child is
+/// killed and the test fails, instead of CI waiting forever.
+pub trait OutputWithin {
+    /// Runs to completion within `timeout`.
+    fn output_within(
+        &mut self,
+        timeout: std::time::Duration,
+    ) -> std::io::Result<std::process::Output>;
+}
+
+impl OutputWithin for std::process::Command {
+    fn output_within(
+        &mut self,
+        timeout: std::time::Duration,
+    ) -> std::io::Result<std::process::Output> {
+        faultmon::lab::supervise::run_ok(self, timeout).map_err(std::io::Error::other)
+    }
+}

@@ -1,5 +1,7 @@
-//! Child processes of the lab's commands (demo, soak): the daemon and the simulated robot on a
-//! private domain, stopped (SIGTERM, then SIGKILL) when dropped.
+//! Child processes: the daemon and the simulated robot of the lab's commands (demo, soak) on a
+//! private domain, the benchmark's peers and the test suite's subprocesses — one kill-on-drop
+//! handle ([`Child`]: SIGTERM, then SIGKILL) and one bounded run ([`run_ok`]) for all of them,
+//! so that no caller can wait forever on a hung child.
 use crate::config::Config;
 use crate::exit::{fail, load, Exit};
 use std::path::{Path, PathBuf};
@@ -26,6 +28,89 @@ impl Drop for Child {
             let _ = self.0.wait();
         }
     }
+}
+
+/// A command run to completion that did not complete in time (it was killed).
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// It could not be started.
+    #[error("cannot start {program}")]
+    Start {
+        /// The program.
+        program: String,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// It ran longer than allowed and was killed.
+    #[error("{program} did not finish within {after:?}; killed")]
+    TimedOut {
+        /// The program.
+        program: String,
+        /// The time allowed.
+        after: Duration,
+    },
+}
+
+/// Runs `cmd` to completion with its output captured, at most `timeout` (then it is killed):
+/// `Command::output` with a hang guard.
+pub fn run_ok(
+    cmd: &mut std::process::Command,
+    timeout: Duration,
+) -> Result<std::process::Output, RunError> {
+    use std::io::Read;
+    let program = cmd.get_program().to_string_lossy().to_string();
+    let mut child = cmd
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .map_err(|source| RunError::Start {
+            program: program.clone(),
+            source,
+        })?;
+    // Readers drain both pipes while the child runs, so that a full pipe cannot stall it.
+    let pipe = |r: Option<Box<dyn Read + Send>>| {
+        std::thread::spawn(move || {
+            let mut buf = Vec::new();
+            if let Some(mut r) = r {
+                let _ = r.read_to_end(&mut buf);
+            }
+            buf
+        })
+    };
+    let out = pipe(
+        child
+            .stdout
+            .take()
+            .map(|o| Box::new(o) as Box<dyn Read + Send>),
+    );
+    let err = pipe(
+        child
+            .stderr
+            .take()
+            .map(|e| Box::new(e) as Box<dyn Read + Send>),
+    );
+    let start = std::time::Instant::now();
+    let status = loop {
+        if let Ok(Some(status)) = child.try_wait() {
+            break status;
+        }
+        if start.elapsed() > timeout {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(RunError::TimedOut {
+                program,
+                after: timeout,
+            });
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    Ok(std::process::Output {
+        status,
+        stdout: out.join().unwrap_or_default(),
+        stderr: err.join().unwrap_or_default(),
+    })
 }
 
 /// A private shared-memory domain for a tool's own daemon: a copy of the config with a prefix of
