@@ -336,6 +336,7 @@ fn the_readme_lists_every_exit_code() {
             format!(
                 "{line} {}",
                 rest.lines()
+                    .skip(1)
                     .take_while(|l| l.starts_with("  "))
                     .collect::<Vec<_>>()
                     .join(" ")
