@@ -6,7 +6,7 @@ use crate::util::{bin, root, OutputWithin, CHILD_TIMEOUT};
 use faultmon::config::Config;
 use faultmon::lab::recording::{read_faultmon, write_faultmon, Recording};
 use faultmon::lab::replay::{inject, replay, Injection};
-use faultmon::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
+use faultmon::sim::{Fault, FaultKind, SimParams};
 use std::process::Command;
 
 fn data_dir() -> Option<std::path::PathBuf> {
@@ -25,41 +25,13 @@ fn data_dir() -> Option<std::path::PathBuf> {
 }
 
 fn generated(cfg: &Config, faults: Vec<Fault>, seconds: f64) -> Recording {
-    let mut sim = Simulator::new(
-        &cfg.kinematics,
-        SimParams {
-            seed: 21,
-            ..SimParams::default()
-        },
-        faults,
-        1_000_000_000,
-    );
-    let n = sim.wheel_count();
-    let mut rec = Recording {
-        name: "generated".into(),
-        wheel_names: cfg.kinematics.names().to_vec(),
-        encoders: vec![],
-        wheel_rates: vec![],
-        poses: vec![],
-        odom_twist: vec![],
+    // The same recorder as `faultmon sim --record`.
+    let params = SimParams {
+        seed: 21,
+        ..SimParams::default()
     };
-    sim.run_until(1_000_000_000 + (seconds * 1e9) as u64, &mut |e| match e {
-        SimEvent::Encoder {
-            stamp_ns,
-            position_rad,
-        } => {
-            let mut a = [0.0; 8];
-            a[..n].copy_from_slice(&position_rad[..n]);
-            rec.encoders.push((*stamp_ns, a));
-        }
-        SimEvent::Pose {
-            stamp_ns,
-            publish_ns,
-            pose,
-        } => rec
-            .poses
-            .push((*stamp_ns, *publish_ns, [pose.x, pose.y, pose.theta], 0)),
-    });
+    let mut rec = faultmon::lab::mock::record(cfg, &params, &faults, seconds);
+    rec.name = "generated".into();
     rec
 }
 

@@ -231,9 +231,12 @@ pub fn record(
             stamp_ns,
             publish_ns,
             pose,
-        } => rec
-            .poses
-            .push((*stamp_ns, *publish_ns, [pose.x, pose.y, pose.theta], 0)),
+        } => rec.poses.push(crate::lab::recording::RecordedPose {
+            stamp_ns: *stamp_ns,
+            arrival_ns: *publish_ns,
+            pose: [pose.x, pose.y, pose.theta],
+            flags: 0,
+        }),
     });
     rec
 }

@@ -39,6 +39,19 @@ pub enum RecordingError {
     },
 }
 
+/// One recorded pose.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RecordedPose {
+    /// The time the pose refers to (ns).
+    pub stamp_ns: u64,
+    /// When it was published (ns; its stamp when the recording does not say).
+    pub arrival_ns: u64,
+    /// Map x, y (m) and heading (rad).
+    pub pose: [f64; 3],
+    /// The contract's flags (bit 0: discontinuity).
+    pub flags: u32,
+}
+
 /// One recorded session.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Recording {
@@ -50,8 +63,8 @@ pub struct Recording {
     pub encoders: Vec<(u64, [f64; MAX_WHEELS])>,
     /// Wheel rates at the encoder stamps (rad/s), when the recording has them.
     pub wheel_rates: Vec<[f64; MAX_WHEELS]>,
-    /// `(stamp_ns, arrival_ns, [x, y, θ], flags)`.
-    pub poses: Vec<(u64, u64, [f64; 3], u32)>,
+    /// The poses, in stamp order.
+    pub poses: Vec<RecordedPose>,
     /// `(stamp_ns, [vx, vy, wz])` of the base's own odometry, when recorded.
     pub odom_twist: Vec<(u64, [f64; 3])>,
 }
@@ -171,8 +184,12 @@ pub fn read_kairos(dir: &Path, name: &str, pose_lag_s: f64) -> Result<Recording,
         need(&pose_path, line, &row, 4)?;
         let arrival = secs_to_ns(&pose_path, line, row[0])?;
         let stamp = secs_to_ns(&pose_path, line, row[0] - delay)?;
-        rec.poses
-            .push((stamp, arrival, [row[1], row[2], row[3]], 0));
+        rec.poses.push(RecordedPose {
+            stamp_ns: stamp,
+            arrival_ns: arrival,
+            pose: [row[1], row[2], row[3]],
+            flags: 0,
+        });
     }
     if odom_path.exists() {
         for (line, row) in read_rows(&odom_path)? {
@@ -221,8 +238,12 @@ pub fn read_faultmon(dir: &Path) -> Result<Recording, RecordingError> {
         need(&pose_path, line, &row, 6)?;
         let stamp = row[0] as u64;
         let arrival = row.get(6).map_or(stamp, |a| *a as u64);
-        rec.poses
-            .push((stamp, arrival, [row[2], row[3], row[4]], row[5] as u32));
+        rec.poses.push(RecordedPose {
+            stamp_ns: stamp,
+            arrival_ns: arrival,
+            pose: [row[2], row[3], row[4]],
+            flags: row[5] as u32,
+        });
     }
     Ok(rec)
 }
@@ -246,7 +267,8 @@ pub fn write_faultmon(rec: &Recording, dir: &Path) -> std::io::Result<()> {
     }
     std::fs::write(dir.join("encoders.csv"), e)?;
     let mut p = String::from("stamp_ns,seq,x_m,y_m,theta_rad,flags,arrival_ns\n");
-    for (k, (t, arr, x, f)) in rec.poses.iter().enumerate() {
+    for (k, rp) in rec.poses.iter().enumerate() {
+        let (t, arr, x, f) = (rp.stamp_ns, rp.arrival_ns, rp.pose, rp.flags);
         let _ = writeln!(
             p,
             "{t},{},{:e},{:e},{:e},{f},{arr}",

@@ -4,7 +4,7 @@
 use crate::align::{EncoderSample, PoseSample};
 use crate::config::{Config, DetectorKind};
 use crate::kinematics::MAX_WHEELS;
-use crate::lab::recording::Recording;
+use crate::lab::recording::{RecordedPose, Recording};
 use crate::monitor::{Monitor, Verdict};
 
 /// A fault injected into a recording.
@@ -61,13 +61,13 @@ pub fn inject(rec: &Recording, inj: &Injection) -> Recording {
             let frozen = rec
                 .poses
                 .iter()
-                .take_while(|p| p.0 <= onset_ns)
+                .take_while(|p| p.stamp_ns <= onset_ns)
                 .last()
-                .map(|p| p.2);
+                .map(|p| p.pose);
             if let Some(f) = frozen {
                 for p in out.poses.iter_mut() {
-                    if p.0 > onset_ns {
-                        p.2 = f;
+                    if p.stamp_ns > onset_ns {
+                        p.pose = f;
                     }
                 }
             }
@@ -111,7 +111,12 @@ pub fn replay(cfg: &Config, rec: &Recording) -> ReplayResult {
     let mut verdicts = Vec::new();
     let mut pi = 0;
     let push_pose = |m: &mut Monitor, k: usize, verdicts: &mut Vec<Verdict>| {
-        let (stamp, _, x, flags) = rec.poses[k];
+        let RecordedPose {
+            stamp_ns: stamp,
+            pose: x,
+            flags,
+            ..
+        } = rec.poses[k];
         let p = PoseSample {
             stamp_ns: stamp,
             seq: k as u64 + 1,
@@ -123,7 +128,7 @@ pub fn replay(cfg: &Config, rec: &Recording) -> ReplayResult {
         let _ = m.push_pose(&p, &mut |v| verdicts.push(*v));
     };
     for (k, (t, a)) in rec.encoders.iter().enumerate() {
-        while pi < rec.poses.len() && rec.poses[pi].1 <= *t {
+        while pi < rec.poses.len() && rec.poses[pi].arrival_ns <= *t {
             push_pose(&mut m, pi, &mut verdicts);
             pi += 1;
         }
