@@ -62,7 +62,7 @@ pub fn run(
         .map_err(|e| IpcError::Port {
             what: "waitset",
             service: service.into(),
-            msg: format!("{e:?}"),
+            source: e.into(),
         })?;
     let mut lat: Vec<u64> = Vec::with_capacity(count);
     let mut split: Vec<(u64, u64)> = Vec::with_capacity(count);
@@ -76,7 +76,7 @@ pub fn run(
                 .map_err(|e| IpcError::Port {
                     what: "attach",
                     service: service.into(),
-                    msg: format!("{e:?}"),
+                    source: e.into(),
                 })?;
             while lat.len() < count && monotonic_ns() < end {
                 let _ = waitset.wait_and_process_once_with_timeout(
@@ -117,7 +117,7 @@ pub fn run(
                 .map_err(|e| IpcError::Port {
                     what: "attach",
                     service: service.into(),
-                    msg: format!("{e:?}"),
+                    source: e.into(),
                 })?;
             let mut last_input = 0;
             while lat.len() < count && monotonic_ns() < end {

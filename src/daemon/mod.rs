@@ -37,9 +37,18 @@ pub enum DaemonError {
     /// The shared-memory ports could not be set up or failed.
     #[error("{0}")]
     Ipc(#[from] IpcError),
-    /// Signal handlers could not be installed, or the WaitSet failed.
-    #[error("{0}")]
-    Internal(String),
+    /// The WaitSet could not be built or failed.
+    #[error("{what}: {source}")]
+    WaitSet {
+        /// Which step.
+        what: &'static str,
+        /// iceoryx2's error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// `realtime.required = true` and an option could not be obtained.
+    #[error("realtime.required = true and {} option(s) could not be obtained: {}", .0.len(), .0.join("; "))]
+    Realtime(Vec<String>),
     /// The daemon's own service disappeared from the domain (its files were deleted).
     #[error("the service {0} disappeared from the iceoryx2 domain under the running daemon (its files were deleted): new peers could no longer meet it; stopping (consumers fail safe; a restart recreates the domain)")]
     ServiceGone(String),
@@ -56,7 +65,7 @@ impl DaemonError {
             DaemonError::Ipc(_) | DaemonError::RootPathGone(_) | DaemonError::ServiceGone(_) => {
                 Exit::Unavailable
             }
-            DaemonError::Internal(_) => Exit::Software,
+            DaemonError::WaitSet { .. } | DaemonError::Realtime(_) => Exit::Software,
         }
     }
 }
@@ -133,8 +142,11 @@ fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Ports, IpcError
     })
 }
 
-fn internal(what: &str, e: impl std::fmt::Debug) -> DaemonError {
-    DaemonError::Internal(format!("{what}: {e:?}"))
+fn internal(what: &'static str, e: impl std::error::Error + Send + Sync + 'static) -> DaemonError {
+    DaemonError::WaitSet {
+        what,
+        source: Box::new(e),
+    }
 }
 
 /// Removes what crashed peers left behind (their ports still count against the services'
@@ -207,11 +219,7 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         tracing::warn!("real-time option not obtained: {f}");
     }
     if cfg.realtime.required && !failures.is_empty() {
-        return Err(DaemonError::Internal(format!(
-            "realtime.required = true and {} option(s) could not be obtained: {}",
-            failures.len(),
-            failures.join("; ")
-        )));
+        return Err(DaemonError::Realtime(failures));
     }
     let state_file = crate::daemon::latch::resolve(
         d.state_file.as_deref(),

@@ -46,14 +46,15 @@ pub enum IpcError {
         service: String,
     },
     /// A port could not be created, or sending or receiving failed.
-    #[error("{what} on '{service}': {msg}")]
+    #[error("{what} on '{service}': {source}")]
     Port {
         /// Which port operation.
         what: &'static str,
         /// Service name.
         service: String,
         /// iceoryx2's error.
-        msg: String,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
 }
 
@@ -272,7 +273,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
                     IpcError::Port {
                         what: "create publisher",
                         service: name.to_string(),
-                        msg: format!("{e:?}"),
+                        source: e.into(),
                     }
                 }
             })?;
@@ -283,7 +284,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
             .map_err(|e| IpcError::Port {
                 what: "create notifier",
                 service: name.to_string(),
-                msg: format!("{e:?}"),
+                source: e.into(),
             })?;
         Ok(Sender {
             service: name.to_string(),
@@ -299,12 +300,12 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
         let n = self.publisher.send_copy(v).map_err(|e| IpcError::Port {
             what: "send",
             service: self.service.clone(),
-            msg: format!("{e:?}"),
+            source: e.into(),
         })?;
         self.notifier.notify().map_err(|e| IpcError::Port {
             what: "notify",
             service: self.service.clone(),
-            msg: format!("{e:?}"),
+            source: e.into(),
         })?;
         Ok(n)
     }
@@ -314,7 +315,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
         self.publisher.send_copy(v).map_err(|e| IpcError::Port {
             what: "send",
             service: self.service.clone(),
-            msg: format!("{e:?}"),
+            source: e.into(),
         })
     }
 }
@@ -345,7 +346,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
             .map_err(|e| IpcError::Port {
                 what: "create subscriber",
                 service: name.to_string(),
-                msg: format!("{e:?}"),
+                source: e.into(),
             })?;
         let event = open_event(node, name)?;
         let listener = event
@@ -354,7 +355,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
             .map_err(|e| IpcError::Port {
                 what: "create listener",
                 service: name.to_string(),
-                msg: format!("{e:?}"),
+                source: e.into(),
             })?;
         Ok(Receiver {
             service: name.to_string(),
@@ -378,7 +379,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
             Err(e) => Err(IpcError::Port {
                 what: "receive",
                 service: self.service.clone(),
-                msg: format!("{e:?}"),
+                source: e.into(),
             }),
         }
     }
