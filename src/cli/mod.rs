@@ -305,33 +305,16 @@ fn run(cmd: Command) -> Result<ExitCode, ExitCode> {
             }
             if holdout && recs.len() > 1 {
                 println!("# leave one session out (tuned on the others, replayed on it):");
-                for (k, held) in recs.iter().enumerate() {
-                    let rest: Vec<_> = recs
-                        .iter()
-                        .enumerate()
-                        .filter(|(i, _)| *i != k)
-                        .map(|(_, r)| r.clone())
-                        .collect();
-                    let q = crate::lab::tune::propose(&cfg, &rest, false_alarms_per_hour)
-                        .map_err(|e| fail(Exit::DataErr, e))?;
-                    let qc = crate::config::Config::validate(q.raw)
-                        .map_err(|e| fail(Exit::DataErr, e))?;
-                    let r = crate::lab::replay::replay(&qc, held);
-                    let faults = r.verdicts.iter().filter(|v| v.fault).count();
-                    println!(
-                        "#   {:<16} {}",
-                        held.name,
-                        if faults == 0 {
-                            "no false alarm".to_string()
-                        } else {
-                            format!(
-                                "{faults} faulty verdicts (first at {:.1} s)",
-                                r.first_fault(0)
-                                    .map_or(0.0, |v| (v.observation.t1_ns - r.span_ns.0) as f64
-                                        * 1e-9)
-                            )
-                        }
-                    );
+                let rows = crate::lab::tune::holdout(&cfg, &recs, false_alarms_per_hour)
+                    .map_err(|e| fail(Exit::DataErr, e))?;
+                for h in &rows {
+                    match h.first_fault_s {
+                        None => println!("#   {:<16} no false alarm", h.session),
+                        Some(t) => println!(
+                            "#   {:<16} {} faulty verdicts (first at {t:.1} s)",
+                            h.session, h.faulty_verdicts
+                        ),
+                    }
                 }
             }
             print!("{}", p.detectors_toml());

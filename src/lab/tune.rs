@@ -147,3 +147,42 @@ impl Proposal {
         .unwrap_or_default()
     }
 }
+
+/// One session replayed with parameters tuned on the other sessions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Holdout {
+    /// The session held out.
+    pub session: String,
+    /// Verdicts with a fault on it (false alarms: the recordings are normal driving).
+    pub faulty_verdicts: usize,
+    /// Seconds from its start to the first of them.
+    pub first_fault_s: Option<f64>,
+}
+
+/// Leave one session out: for each session, tune on the others and replay it.
+pub fn holdout(
+    base: &Config,
+    recs: &[Recording],
+    per_hour: f64,
+) -> Result<Vec<Holdout>, TuneError> {
+    let mut out = Vec::with_capacity(recs.len());
+    for (k, held) in recs.iter().enumerate() {
+        let rest: Vec<Recording> = recs
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != k)
+            .map(|(_, r)| r.clone())
+            .collect();
+        let tuned =
+            Config::validate(propose(base, &rest, per_hour)?.raw).map_err(TuneError::Invalid)?;
+        let r = replay(&tuned, held);
+        out.push(Holdout {
+            session: held.name.clone(),
+            faulty_verdicts: r.verdicts.iter().filter(|v| v.fault).count(),
+            first_fault_s: r
+                .first_fault(0)
+                .map(|v| (v.observation.t1_ns - r.span_ns.0) as f64 * 1e-9),
+        });
+    }
+    Ok(out)
+}

@@ -9,11 +9,14 @@ use crate::align::Counters;
 use crate::align::EncoderSample as CoreEncoder;
 use crate::align::PoseSample as CorePose;
 use crate::config::Config;
-use crate::contract::{
-    self, cause, counter, evidence, state, SafetyState, Status, MAX_WIRE_WHEELS, STATUS_COUNTERS,
-};
+use crate::contract::{self, cause, evidence, state, SafetyState, MAX_WIRE_WHEELS};
 use crate::monitor::{Monitor, Verdict};
 use crate::safety::{InputKind, SafetyLimits, SafetyMachine, SafetySnapshot};
+
+mod reload;
+mod status;
+
+pub use reload::ReloadError;
 
 /// Counts the daemon keeps on top of the core's.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -58,142 +61,6 @@ pub struct Engine {
     at_last_observation: (Counters, WireCounters),
 }
 
-/// Why a reloaded config was not applied.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum ReloadError {
-    /// A key that takes effect only at start changed.
-    #[error("{key} changed; it needs a restart (the old config stays in force)")]
-    NeedsRestart {
-        /// The first such key, as the config file names it.
-        key: &'static str,
-    },
-}
-
-/// The first key that differs between `old` and `new` and takes effect only at start (`None`:
-/// every change is live). Every field of every section is named here — no `..` — so that a new
-/// key cannot be added without deciding whether it is live.
-fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
-    let Config {
-        geometry,
-        wheels,
-        kinematics,
-        alignment,
-        detectors,
-        daemon,
-        realtime,
-        raw: _,
-    } = new;
-    let crate::config::AlignmentConfig {
-        max_pose_interval_ns: _,
-        max_encoder_gap_ns: _,
-        repeat_hold_ns: _,
-        max_wheel_rate_rad_s: _,
-        encoder_history,
-        pose_queue,
-    } = alignment;
-    let crate::config::DetectorConfig {
-        active: _,
-        mu_minus: _,
-        mu_plus: _,
-        sigma2: _,
-        p_thresh: _,
-        window_ns: _,
-        window_sum_std: _,
-        window_p_thresh: _,
-        cusum_threshold: _,
-        wheel_chunk_ns: _,
-        wheel_window_chunks,
-        wheel_margin: _,
-        wheel_z: _,
-        wheel_min_travel_m: _,
-    } = detectors;
-    let crate::config::DaemonConfig {
-        iceoryx2_config,
-        iceoryx2_root_path,
-        iceoryx2_prefix,
-        node_name,
-        encoder_service,
-        pose_service,
-        safety_service,
-        reset_service,
-        status_service,
-        encoder_deadline_ns: _,
-        pose_deadline_ns: _,
-        observation_deadline_ns: _,
-        state_file,
-        restart_interlock,
-        heartbeat_ns,
-        poll_ns,
-        busy_poll,
-        status_ns: _,
-        stale_latches: _,
-        max_future_ns: _,
-        reset_max_age_ns: _,
-        reset_ack_ns: _,
-        input_buffer,
-    } = daemon;
-    let (o, od) = (old, &old.daemon);
-    [
-        ("robot.geometry", o.geometry != *geometry),
-        ("robot", o.wheels != *wheels),
-        (
-            "robot.lateral_constrained",
-            o.kinematics.lateral_constrained() != kinematics.lateral_constrained(),
-        ),
-        (
-            "alignment.encoder_history",
-            o.alignment.encoder_history != *encoder_history,
-        ),
-        (
-            "alignment.pose_queue",
-            o.alignment.pose_queue != *pose_queue,
-        ),
-        (
-            "detectors.wheel.window_chunks",
-            o.detectors.wheel_window_chunks != *wheel_window_chunks,
-        ),
-        ("realtime", o.realtime != *realtime),
-        (
-            "daemon.iceoryx2_config",
-            od.iceoryx2_config != *iceoryx2_config,
-        ),
-        (
-            "daemon.iceoryx2_root_path",
-            od.iceoryx2_root_path != *iceoryx2_root_path,
-        ),
-        (
-            "daemon.iceoryx2_prefix",
-            od.iceoryx2_prefix != *iceoryx2_prefix,
-        ),
-        ("daemon.node_name", od.node_name != *node_name),
-        (
-            "daemon.encoder_service",
-            od.encoder_service != *encoder_service,
-        ),
-        ("daemon.pose_service", od.pose_service != *pose_service),
-        (
-            "daemon.safety_service",
-            od.safety_service != *safety_service,
-        ),
-        ("daemon.reset_service", od.reset_service != *reset_service),
-        (
-            "daemon.status_service",
-            od.status_service != *status_service,
-        ),
-        ("daemon.state_file", od.state_file != *state_file),
-        (
-            "daemon.restart_interlock",
-            od.restart_interlock != *restart_interlock,
-        ),
-        ("daemon.heartbeat_ms", od.heartbeat_ns != *heartbeat_ns),
-        ("daemon.poll_ms", od.poll_ns != *poll_ns),
-        ("daemon.busy_poll", od.busy_poll != *busy_poll),
-        ("daemon.input_buffer", od.input_buffer != *input_buffer),
-    ]
-    .into_iter()
-    .find_map(|(key, differs)| differs.then_some(key))
-}
-
 /// The safety machine's deadlines and latching, from the validated daemon config.
 fn safety_limits(d: &crate::config::DaemonConfig) -> SafetyLimits {
     SafetyLimits {
@@ -217,64 +84,6 @@ pub struct LatchRecord {
     pub scale_error: f64,
     /// Observations since the last reset when it latched.
     pub observations: u64,
-}
-
-/// Which rejection grew most between two counter snapshots (see [`evidence`]); when none grew,
-/// poses still waiting for encoder coverage say the encoders lag, else it is just waiting.
-fn evidence_blocker(
-    now: (&Counters, &WireCounters),
-    then: (&Counters, &WireCounters),
-    pending_poses: usize,
-) -> u32 {
-    let (c, w) = now;
-    let (b, bw) = then;
-    let grew = [
-        (
-            evidence::ENCODER_REJECTED,
-            (c.encoder_rejected() + w.encoder_refused)
-                - (b.encoder_rejected() + bw.encoder_refused),
-        ),
-        (
-            evidence::POSE_REJECTED,
-            (c.pose_rejected() + w.pose_refused) - (b.pose_rejected() + bw.pose_refused),
-        ),
-        (
-            evidence::POSE_DISCONTINUITIES,
-            c.pose_discontinuities - b.pose_discontinuities,
-        ),
-        (
-            evidence::INTERVALS_TOO_LONG,
-            c.interval_too_long - b.interval_too_long,
-        ),
-        (
-            evidence::ENCODER_GAPS,
-            c.interval_encoder_gap - b.interval_encoder_gap,
-        ),
-        (
-            evidence::NO_ENCODER_COVERAGE,
-            (c.interval_no_encoder_coverage + c.pose_queue_overflow)
-                - (b.interval_no_encoder_coverage + b.pose_queue_overflow),
-        ),
-        (
-            evidence::POSE_REPEATS,
-            c.pose_repeats_merged - b.pose_repeats_merged,
-        ),
-        (
-            evidence::RESTARTS,
-            (c.encoder_restarts + c.pose_restarts) - (b.encoder_restarts + b.pose_restarts),
-        ),
-    ];
-    grew.iter()
-        .filter(|(_, n)| *n > 0)
-        .max_by_key(|(_, n)| *n)
-        .map_or(
-            if pending_poses > 0 {
-                evidence::NO_ENCODER_COVERAGE
-            } else {
-                evidence::WAITING
-            },
-            |(k, _)| *k,
-        )
 }
 
 fn cause_names(c: u32) -> String {
@@ -556,19 +365,6 @@ impl Engine {
         }
     }
 
-    /// Why there is no evidence, when `cause` says so (see [`evidence`]).
-    fn no_evidence_reason(&self, cause_bits: u32) -> u32 {
-        if cause_bits & cause::NO_EVIDENCE == 0 {
-            return evidence::NONE;
-        }
-        let (b, bw) = &self.at_last_observation;
-        evidence_blocker(
-            (self.monitor.counters(), &self.wire),
-            (b, bw),
-            self.monitor.aligner().pending_poses(),
-        )
-    }
-
     /// Whether the state at `now` differs from the last one logged (a publication is due at once).
     pub fn changed(&mut self, now: u64) -> bool {
         self.safety.evaluate(now).essence() != self.logged
@@ -602,92 +398,6 @@ impl Engine {
     /// True when an input is stale now (the caller then looks for dead peers to clean up).
     pub fn any_stale(&mut self, now: u64) -> bool {
         self.safety.evaluate(now).cause & (cause::ENCODERS_STALE | cause::POSE_STALE) != 0
-    }
-
-    /// The next status publication; `interval_ns` is the time since the previous one (for rates).
-    pub fn status(&mut self, now: u64, interval_ns: u64) -> Status {
-        let snap = self.safety.evaluate(now);
-        let c = *self.monitor.counters();
-        let mut counters = [0u64; STATUS_COUNTERS];
-        counters[counter::ENCODER_ACCEPTED] = c.encoder_accepted;
-        counters[counter::ENCODER_REJECTED] = c.encoder_rejected() + self.wire.encoder_refused;
-        counters[counter::ENCODER_LOST] = c.encoder_lost;
-        counters[counter::POSE_ACCEPTED] = c.pose_accepted;
-        counters[counter::POSE_REJECTED] = c.pose_rejected() + self.wire.pose_refused;
-        counters[counter::POSE_LOST] = c.pose_lost;
-        counters[counter::OBSERVATIONS] = c.observations;
-        counters[counter::INTERVALS_REJECTED] = c.intervals_rejected();
-        counters[counter::POSE_REPEATS] = c.pose_repeats_merged;
-        counters[counter::POSE_DISCONTINUITIES] = c.pose_discontinuities;
-        counters[counter::RESTARTS] = c.encoder_restarts + c.pose_restarts;
-        counters[counter::RESETS] = self.wire.resets;
-        counters[counter::RESETS_IGNORED] = self.wire.resets_ignored;
-        counters[counter::FUTURE_STAMPS] = self.wire.future_stamps;
-        counters[counter::RELOADS] = self.wire.reloads;
-        counters[counter::RELOADS_REFUSED] = self.wire.reloads_refused;
-        counters[counter::SEQ_REJECTED] = c.encoder_seq_rejected + c.pose_seq_rejected;
-        counters[counter::POSE_QUEUE_OVERFLOW] = c.pose_queue_overflow;
-        counters[counter::INTERVALS_TOO_LONG] = c.interval_too_long;
-        counters[counter::INTERVALS_ENCODER_GAP] = c.interval_encoder_gap;
-        counters[counter::INTERVALS_NO_COVERAGE] = c.interval_no_encoder_coverage;
-        counters[counter::LATCH_WRITE_FAILURES] = self.wire.latch_write_failures;
-        let secs = (interval_ns as f64 * 1e-9).max(1e-9);
-        let rates = (
-            (c.encoder_accepted - self.rate_base.0) as f64 / secs,
-            (c.pose_accepted - self.rate_base.1) as f64 / secs,
-        );
-        self.rate_base = (c.encoder_accepted, c.pose_accepted);
-        let v = self.last_verdict;
-        let mut scale = [f64::NAN; MAX_WIRE_WHEELS];
-        let mut z = [f64::NAN; MAX_WIRE_WHEELS];
-        if let Some(v) = &v {
-            for (i, w) in v.wheels.iter().enumerate().take(MAX_WIRE_WHEELS) {
-                if w.evaluated {
-                    scale[i] = w.scale_error;
-                    z[i] = w.z_excess;
-                }
-            }
-        }
-        self.seq_status += 1;
-        Status {
-            stamp_ns: now,
-            seq: self.seq_status,
-            state: snap.state,
-            cause: snap.cause,
-            n: v.map_or(0, |v| v.paper[0].n),
-            mean: v.map_or([0.0; 3], |v| v.paper.map(|d| d.mean)),
-            p_paper: v.map_or([1.0; 3], |v| v.paper.map(|d| d.p)),
-            p_window: v.map_or([1.0; 3], |v| v.window.map(|d| d.p)),
-            cusum: v.map_or([0.0; 3], |v| v.cusum.map(|d| d.upper.max(d.lower))),
-            wheel_scale_error: scale,
-            wheel_z: z,
-            isolated_wheel: self
-                .fault_verdict
-                .and_then(|v| v.isolation)
-                .map_or(-1, |i| i.wheel as i32),
-            wheel_count: self.cfg.kinematics.wheel_count() as u32,
-            encoder_rate_hz: rates.0,
-            pose_rate_hz: rates.1,
-            last_reset_stamp_ns: self.last_reset_stamp,
-            counters,
-            last_observation_ns: self.last_observation_ns,
-            no_evidence_reason: self.no_evidence_reason(snap.cause),
-            _reserved: 0,
-        }
-    }
-
-    /// Applies a reloaded config when only keys that take effect live differ; otherwise names
-    /// the first key that needs a restart and keeps the old config.
-    pub fn reload(&mut self, new: Config) -> Result<(), ReloadError> {
-        if let Some(key) = restart_key(&self.cfg, &new) {
-            self.wire.reloads_refused += 1;
-            return Err(ReloadError::NeedsRestart { key });
-        }
-        self.monitor.apply(&new);
-        self.safety.set_limits(safety_limits(&new.daemon));
-        self.cfg = new;
-        self.wire.reloads += 1;
-        Ok(())
     }
 
     /// Counts a reload refused for being invalid.
