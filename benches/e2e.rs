@@ -163,9 +163,15 @@ impl Inputs {
     ) -> Inputs {
         let limits = input_limits(cfg.daemon.input_buffer);
         Inputs {
-            enc: Sender::open(node, &cfg.daemon.encoder_service, None, limits, false)
-                .expect("encoder sender"),
-            pose: Sender::open(node, &cfg.daemon.pose_service, None, limits, false)
+            enc: Sender::open(
+                node,
+                &cfg.daemon.domain.encoder_service,
+                None,
+                limits,
+                false,
+            )
+            .expect("encoder sender"),
+            pose: Sender::open(node, &cfg.daemon.domain.pose_service, None, limits, false)
                 .expect("pose sender"),
             t_start: monotonic_ns(),
             k: 0,
@@ -281,7 +287,7 @@ fn measure_product(
     let (_q, mut lines) = peer(
         cfg_s,
         "safety",
-        &cfg.daemon.safety_service,
+        &cfg.daemon.domain.safety_service,
         o.samples,
         o.rate,
     );

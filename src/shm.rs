@@ -9,23 +9,13 @@ use crate::config::DaemonConfig;
 
 /// The domain description of a daemon config.
 pub fn domain(d: &DaemonConfig) -> Domain {
-    Domain {
-        iceoryx2_config: d.iceoryx2_config.clone(),
-        root_path: d.iceoryx2_root_path.clone(),
-        prefix: d.iceoryx2_prefix.clone(),
-        node_name: d.node_name.clone(),
-        encoder_service: d.encoder_service.clone(),
-        pose_service: d.pose_service.clone(),
-        safety_service: d.safety_service.clone(),
-        reset_service: d.reset_service.clone(),
-        status_service: d.status_service.clone(),
-    }
+    d.domain.clone()
 }
 
 /// The iceoryx2 config of the daemon's domain, every name checked (see [`Domain::iceoryx2`]);
 /// `check-config` and `run` both call this, so they refuse the same configs (exit 64).
 pub fn domain_config(d: &DaemonConfig) -> Result<iceoryx2::config::Config, IpcError> {
-    if let Some(path) = &d.iceoryx2_config {
+    if let Some(path) = &d.domain.iceoryx2_config {
         iceoryx2_config_is_toml(path)?;
     }
     domain(d).iceoryx2()

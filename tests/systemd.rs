@@ -120,7 +120,7 @@ fn install_unit_installs_and_uninstalls_under_a_root() {
     let cfg =
         faultmon::config::Config::from_file(&stage.join("etc/faultmon/faultmon.toml")).unwrap();
     assert_eq!(
-        cfg.daemon.iceoryx2_config.as_deref(),
+        cfg.daemon.domain.iceoryx2_config.as_deref(),
         Some(std::path::Path::new("/etc/iceoryx2/iceoryx2.toml"))
     );
     let iox = std::fs::read_to_string(stage.join("etc/iceoryx2/iceoryx2.toml")).unwrap();

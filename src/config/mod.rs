@@ -112,24 +112,10 @@ fn toml_error_line(text: &str, origin: &str, e: &toml::de::Error) -> String {
 /// The daemon's settings, validated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DaemonConfig {
-    /// See [`RawDaemon::iceoryx2_config`].
-    pub iceoryx2_config: Option<PathBuf>,
-    /// See [`RawDaemon::iceoryx2_root_path`].
-    pub iceoryx2_root_path: Option<String>,
-    /// See [`RawDaemon::iceoryx2_prefix`].
-    pub iceoryx2_prefix: Option<String>,
-    /// iceoryx2 node name.
-    pub node_name: String,
-    /// Encoder service name.
-    pub encoder_service: String,
-    /// Pose service name.
-    pub pose_service: String,
-    /// Safety service name.
-    pub safety_service: String,
-    /// Reset service name.
-    pub reset_service: String,
-    /// Status service name.
-    pub status_service: String,
+    /// The iceoryx2 domain and the service and node names (`iceoryx2_config`,
+    /// `iceoryx2_root_path`, `iceoryx2_prefix`, `node_name`, `*_service`): exactly what a client
+    /// needs to meet the daemon.
+    pub domain: faultmon_client::Domain,
     /// Encoder deadline (ns).
     pub encoder_deadline_ns: u64,
     /// Pose deadline (ns).

@@ -414,15 +414,18 @@ pub(super) fn validate_daemon(
     }
     let node_name = service_name("daemon.node_name", &d.node_name)?;
     Ok(DaemonConfig {
-        iceoryx2_config: opt_str("daemon.iceoryx2_config", &d.iceoryx2_config)?.map(PathBuf::from),
-        iceoryx2_root_path: opt_str("daemon.iceoryx2_root_path", &d.iceoryx2_root_path)?,
-        iceoryx2_prefix: d.iceoryx2_prefix.clone(),
-        node_name,
-        encoder_service: service_name("daemon.encoder_service", &d.encoder_service)?,
-        pose_service: service_name("daemon.pose_service", &d.pose_service)?,
-        safety_service: service_name("daemon.safety_service", &d.safety_service)?,
-        reset_service: service_name("daemon.reset_service", &d.reset_service)?,
-        status_service: service_name("daemon.status_service", &d.status_service)?,
+        domain: faultmon_client::Domain {
+            iceoryx2_config: opt_str("daemon.iceoryx2_config", &d.iceoryx2_config)?
+                .map(PathBuf::from),
+            root_path: opt_str("daemon.iceoryx2_root_path", &d.iceoryx2_root_path)?,
+            prefix: d.iceoryx2_prefix.clone(),
+            node_name,
+            encoder_service: service_name("daemon.encoder_service", &d.encoder_service)?,
+            pose_service: service_name("daemon.pose_service", &d.pose_service)?,
+            safety_service: service_name("daemon.safety_service", &d.safety_service)?,
+            reset_service: service_name("daemon.reset_service", &d.reset_service)?,
+            status_service: service_name("daemon.status_service", &d.status_service)?,
+        },
         encoder_deadline_ns,
         pose_deadline_ns,
         observation_deadline_ns,

@@ -118,21 +118,31 @@ fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Ports, IpcError
     // The safety service first: a second daemon fails here, before touching anything else.
     let safety = Sender::open(
         node,
-        &d.safety_service,
+        &d.domain.safety_service,
         Some(SINGLE_NEED),
         SAFETY_LIMITS,
         true,
     )?;
     let status = Sender::open(
         node,
-        &d.status_service,
+        &d.domain.status_service,
         Some(SINGLE_NEED),
         SAFETY_LIMITS,
         true,
     )?;
-    let encoders = Receiver::open(node, &d.encoder_service, None, input_limits(d.input_buffer))?;
-    let pose = Receiver::open(node, &d.pose_service, None, input_limits(d.input_buffer))?;
-    let reset = Receiver::open(node, &d.reset_service, None, RESET_LIMITS)?;
+    let encoders = Receiver::open(
+        node,
+        &d.domain.encoder_service,
+        None,
+        input_limits(d.input_buffer),
+    )?;
+    let pose = Receiver::open(
+        node,
+        &d.domain.pose_service,
+        None,
+        input_limits(d.input_buffer),
+    )?;
+    let reset = Receiver::open(node, &d.domain.reset_service, None, RESET_LIMITS)?;
     Ok(Ports {
         safety,
         status,
@@ -180,16 +190,16 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
     let cfg = Config::from_file(&opts.config_path)?;
     let domain = shm::domain_config(&cfg.daemon)?;
     let dead = cleanup_dead_nodes(&domain);
-    let node = shm::node(&domain, &cfg.daemon.node_name)?;
+    let node = shm::node(&domain, &cfg.daemon.domain.node_name)?;
     let ports = open_ports(&node, &cfg)?;
     let d = cfg.daemon.clone();
     tracing::info!(
         config = %opts.config_path.display(),
         root_path = %domain.global.root_path(),
         prefix = %domain.global.prefix,
-        encoders = %d.encoder_service,
-        pose = %d.pose_service,
-        safety = %d.safety_service,
+        encoders = %d.domain.encoder_service,
+        pose = %d.domain.pose_service,
+        safety = %d.domain.safety_service,
         wheels = cfg.kinematics.wheel_count(),
         busy_poll = d.busy_poll,
         dead_nodes_cleaned = dead,
@@ -414,7 +424,7 @@ impl Running<'_> {
             ));
         }
         let d = &engine.config().daemon;
-        for name in [&d.safety_service, &d.status_service] {
+        for name in [&d.domain.safety_service, &d.domain.status_service] {
             if !shm::service_exists(self.domain, name) {
                 return Err(DaemonError::ServiceGone(name.clone()));
             }

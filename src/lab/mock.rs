@@ -71,7 +71,7 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
         Streams::Pose => None,
         _ => Some(Sender::open(
             &node,
-            &cfg.daemon.encoder_service,
+            &cfg.daemon.domain.encoder_service,
             None,
             limits,
             false,
@@ -81,7 +81,7 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
         Streams::Encoders => None,
         _ => Some(Sender::open(
             &node,
-            &cfg.daemon.pose_service,
+            &cfg.daemon.domain.pose_service,
             None,
             limits,
             false,

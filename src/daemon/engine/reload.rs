@@ -53,15 +53,18 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
         wheel_min_travel_m: _,
     } = detectors;
     let crate::config::DaemonConfig {
-        iceoryx2_config,
-        iceoryx2_root_path,
-        iceoryx2_prefix,
-        node_name,
-        encoder_service,
-        pose_service,
-        safety_service,
-        reset_service,
-        status_service,
+        domain:
+            faultmon_client::Domain {
+                iceoryx2_config,
+                root_path: iceoryx2_root_path,
+                prefix: iceoryx2_prefix,
+                node_name,
+                encoder_service,
+                pose_service,
+                safety_service,
+                reset_service,
+                status_service,
+            },
         encoder_deadline_ns: _,
         pose_deadline_ns: _,
         observation_deadline_ns: _,
@@ -100,30 +103,36 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
         ("realtime", o.realtime != *realtime),
         (
             "daemon.iceoryx2_config",
-            od.iceoryx2_config != *iceoryx2_config,
+            od.domain.iceoryx2_config != *iceoryx2_config,
         ),
         (
             "daemon.iceoryx2_root_path",
-            od.iceoryx2_root_path != *iceoryx2_root_path,
+            od.domain.root_path != *iceoryx2_root_path,
         ),
         (
             "daemon.iceoryx2_prefix",
-            od.iceoryx2_prefix != *iceoryx2_prefix,
+            od.domain.prefix != *iceoryx2_prefix,
         ),
-        ("daemon.node_name", od.node_name != *node_name),
+        ("daemon.node_name", od.domain.node_name != *node_name),
         (
             "daemon.encoder_service",
-            od.encoder_service != *encoder_service,
+            od.domain.encoder_service != *encoder_service,
         ),
-        ("daemon.pose_service", od.pose_service != *pose_service),
+        (
+            "daemon.pose_service",
+            od.domain.pose_service != *pose_service,
+        ),
         (
             "daemon.safety_service",
-            od.safety_service != *safety_service,
+            od.domain.safety_service != *safety_service,
         ),
-        ("daemon.reset_service", od.reset_service != *reset_service),
+        (
+            "daemon.reset_service",
+            od.domain.reset_service != *reset_service,
+        ),
         (
             "daemon.status_service",
-            od.status_service != *status_service,
+            od.domain.status_service != *status_service,
         ),
         ("daemon.state_file", od.state_file != *state_file),
         (
