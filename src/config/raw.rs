@@ -111,16 +111,19 @@ pub struct RawDaemon {
 
 impl Default for RawDaemon {
     fn default() -> Self {
+        // The names' defaults are the client's, so that a client opened with
+        // `Domain::default()` meets a daemon whose config names none.
+        let names = faultmon_client::Domain::default();
         RawDaemon {
             iceoryx2_config: None,
             iceoryx2_root_path: None,
             iceoryx2_prefix: None,
-            node_name: "faultmon".into(),
-            encoder_service: "robot/encoders".into(),
-            pose_service: "robot/pose".into(),
-            safety_service: "faultmon/safety".into(),
-            reset_service: "faultmon/reset".into(),
-            status_service: "faultmon/status".into(),
+            node_name: names.node_name,
+            encoder_service: names.encoder_service,
+            pose_service: names.pose_service,
+            safety_service: names.safety_service,
+            reset_service: names.reset_service,
+            status_service: names.status_service,
             encoder_deadline_ms: 100.0,
             pose_deadline_ms: 500.0,
             observation_deadline_ms: 1000.0,
