@@ -30,14 +30,7 @@ fn iceoryx2_config_is_toml(path: &std::path::Path) -> Result<(), IpcError> {
         return Err(err(format!("{}: not a text file", path.display())));
     };
     text.parse::<toml::Table>().map(|_| ()).map_err(|e| {
-        let line = e
-            .span()
-            .and_then(|s| text.get(..s.start.min(text.len())))
-            .map_or(0, |b| b.matches('\n').count() + 1);
-        err(format!(
-            "{}:{line}: not valid TOML: {}",
-            path.display(),
-            e.message().trim()
-        ))
+        let where_what = crate::config::toml_error_line(&text, &path.display().to_string(), &e);
+        err(format!("not valid TOML: {where_what}"))
     })
 }

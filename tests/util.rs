@@ -57,8 +57,7 @@ pub struct RawReset {
 
 /// CLOCK_MONOTONIC now (ns), as every robot process stamps.
 pub fn now_ns() -> u64 {
-    let t = rustix::time::clock_gettime(rustix::time::ClockId::Monotonic);
-    t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64
+    faultmon::clock::monotonic_ns()
 }
 
 /// The `faultmon` binary cargo built for this test run.

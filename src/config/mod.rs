@@ -75,7 +75,7 @@ pub const MIN_DAEMON_INTERVAL_MS: f64 = 1.0;
 
 /// One line for a TOML error: `origin:line:column: message` (the parser's own text spans
 /// several lines with a source excerpt, which a journal line cannot hold).
-fn toml_error_line(text: &str, origin: &str, e: &toml::de::Error) -> String {
+pub(crate) fn toml_error_line(text: &str, origin: &str, e: &toml::de::Error) -> String {
     let msg = e.message().trim().replace('\n', " ");
     let Some(span) = e.span() else {
         return format!("{origin}: {msg}");

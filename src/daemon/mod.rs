@@ -378,11 +378,11 @@ impl Running<'_> {
 
     /// Writes or removes the state file when the latch changed (only then: no I/O per sample).
     fn persist(&mut self, engine: &mut Engine) {
-        let want = engine.latch_record();
-        let want_cause = want.map_or(0, |r| r.cause);
+        let want_cause = engine.persisted_cause();
         if want_cause == self.persisted {
             return;
         }
+        let want = engine.latch_record();
         let Some(path) = &self.state_file else {
             self.persisted = want_cause;
             return;

@@ -125,17 +125,22 @@ impl Engine {
         self.safety.latch(bits | cause::LATCHED_BEFORE_RESTART);
     }
 
-    /// The latched FAULT to persist, if any (the restart interlock alone is not persisted: it
-    /// latches at every start anyway).
+    /// The cause bits of the latch to persist (0: none; the restart interlock alone is not
+    /// persisted: it latches at every start anyway). Cheap: the loop asks on every pass.
+    pub fn persisted_cause(&self) -> u32 {
+        self.safety.fault_cause() & !cause::RESTART_INTERLOCK
+    }
+
+    /// The latched FAULT to persist, with its numbers, if any.
     pub fn latch_record(&self) -> Option<LatchRecord> {
-        let c = self.safety.fault_cause();
-        if c & !cause::RESTART_INTERLOCK == 0 {
+        let c = self.persisted_cause();
+        if c == 0 {
             return None;
         }
         let v = self.fault_verdict;
         let iso = v.and_then(|v| v.isolation);
         Some(LatchRecord {
-            cause: c & !cause::RESTART_INTERLOCK,
+            cause: c,
             min_probability: v.map_or(f64::NAN, |v| v.min_probability),
             isolated_wheel: iso.map_or(-1, |i| i.wheel as i32),
             scale_error: iso.map_or(f64::NAN, |i| i.scale_error),
