@@ -23,9 +23,16 @@ pub fn domain_config(d: &DaemonConfig) -> Result<iceoryx2::config::Config, IpcEr
 
 /// iceoryx2's own parser panics on some malformed files: check the syntax first, with the line.
 fn iceoryx2_config_is_toml(path: &std::path::Path) -> Result<(), IpcError> {
-    let err = |msg: String| IpcError::Domain(format!("daemon.iceoryx2_config: {msg}"));
-    let bytes =
-        std::fs::read(path).map_err(|e| err(format!("cannot read {}: {e}", path.display())))?;
+    let err = |what: String| IpcError::Domain {
+        key: "daemon.iceoryx2_config",
+        what,
+        source: None,
+    };
+    let bytes = std::fs::read(path).map_err(|e| IpcError::Domain {
+        key: "daemon.iceoryx2_config",
+        what: format!("cannot read {}", path.display()),
+        source: Some(e.into()),
+    })?;
     let Ok(text) = String::from_utf8(bytes) else {
         return Err(err(format!("{}: not a text file", path.display())));
     };

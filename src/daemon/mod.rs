@@ -47,8 +47,8 @@ pub enum DaemonError {
         source: Box<dyn std::error::Error + Send + Sync>,
     },
     /// `realtime.required = true` and an option could not be obtained.
-    #[error("realtime.required = true and {} option(s) could not be obtained: {}", .0.len(), .0.join("; "))]
-    Realtime(Vec<String>),
+    #[error("realtime.required = true and {} option(s) could not be obtained: {}", .0.len(), join(.0))]
+    Realtime(Vec<crate::daemon::realtime::RealtimeError>),
     /// The daemon's own service disappeared from the domain (its files were deleted).
     #[error("the service {0} disappeared from the iceoryx2 domain under the running daemon (its files were deleted): new peers could no longer meet it; stopping (consumers fail safe; a restart recreates the domain)")]
     ServiceGone(String),
@@ -61,13 +61,22 @@ impl DaemonError {
     /// The process exit code for this error.
     pub fn exit(&self) -> Exit {
         match self {
-            DaemonError::Config(_) | DaemonError::Ipc(IpcError::Domain(_)) => Exit::Usage,
+            DaemonError::Config(_) | DaemonError::Ipc(IpcError::Domain { .. }) => Exit::Usage,
             DaemonError::Ipc(_) | DaemonError::RootPathGone(_) | DaemonError::ServiceGone(_) => {
                 Exit::Unavailable
             }
             DaemonError::WaitSet { .. } | DaemonError::Realtime(_) => Exit::Software,
         }
     }
+}
+
+/// The failures' messages on one line.
+fn join(failures: &[crate::daemon::realtime::RealtimeError]) -> String {
+    failures
+        .iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// Hooks for the service manager (systemd notify): called from the loop itself.

@@ -59,8 +59,25 @@ pub const MAX_DOMAIN_PATH_LEN: usize = 70;
 /// reader, the reset tool): each must be a valid iceoryx2 node name too.
 pub const NODE_NAME_SUFFIXES: [&str; 4] = ["", "-client", "-status", "-reset"];
 
-fn domain_err(key: &str, msg: impl std::fmt::Display) -> IpcError {
-    IpcError::Domain(format!("{key}: {msg}"))
+fn domain_err(key: &'static str, what: impl Into<String>) -> IpcError {
+    IpcError::Domain {
+        key,
+        what: what.into(),
+        source: None,
+    }
+}
+
+/// A domain error with the underlying error (iceoryx2's or the file system's) as its source.
+fn domain_cause(
+    key: &'static str,
+    what: impl Into<String>,
+    source: impl Into<crate::ports::Cause>,
+) -> IpcError {
+    IpcError::Domain {
+        key,
+        what: what.into(),
+        source: Some(source.into()),
+    }
 }
 
 /// Reads an iceoryx2 config file as iceoryx2 would, after checking it is text (iceoryx2's own
@@ -68,7 +85,7 @@ fn domain_err(key: &str, msg: impl std::fmt::Display) -> IpcError {
 fn iceoryx2_config_file(path: &std::path::Path) -> Result<iceoryx2::config::Config, IpcError> {
     const KEY: &str = "daemon.iceoryx2_config";
     let text = std::fs::read(path)
-        .map_err(|e| domain_err(KEY, format!("cannot read {}: {e}", path.display())))?;
+        .map_err(|e| domain_cause(KEY, format!("cannot read {}", path.display()), e))?;
     String::from_utf8(text).map_err(|e| {
         domain_err(
             KEY,
@@ -81,8 +98,8 @@ fn iceoryx2_config_file(path: &std::path::Path) -> Result<iceoryx2::config::Conf
     })?;
     let s = path.to_string_lossy();
     let fp = FilePath::new(s.as_bytes())
-        .map_err(|e| domain_err(KEY, format!("{s}: not a valid file path: {e:?}")))?;
-    iceoryx2::config::Config::from_file(&fp).map_err(|e| domain_err(KEY, format!("{s}: {e:?}")))
+        .map_err(|e| domain_cause(KEY, format!("{s}: not a valid file path"), e))?;
+    iceoryx2::config::Config::from_file(&fp).map_err(|e| domain_cause(KEY, s.to_string(), e))
 }
 
 impl Domain {
@@ -104,12 +121,12 @@ impl Domain {
             ));
             }
             let p = Path::new(root.as_bytes())
-                .map_err(|e| domain_err("daemon.iceoryx2_root_path", format!("{root}: {e:?}")))?;
+                .map_err(|e| domain_cause("daemon.iceoryx2_root_path", root.clone(), e))?;
             c.global.set_root_path(&p);
         }
         if let Some(prefix) = &d.prefix {
             c.global.prefix = FileName::new(prefix.as_bytes())
-                .map_err(|e| domain_err("daemon.iceoryx2_prefix", format!("{prefix}: {e:?}")))?;
+                .map_err(|e| domain_cause("daemon.iceoryx2_prefix", prefix.clone(), e))?;
         }
         let root = c.global.root_path().to_string();
         let len = root.len() + usize::from(!root.ends_with('/')) + c.global.prefix.len();
@@ -135,18 +152,20 @@ impl Domain {
             ("daemon.status_service", &d.status_service),
         ] {
             ServiceName::new(name).map_err(|e| {
-                domain_err(
+                domain_cause(
                     key,
-                    format!("{name:?} is not a valid iceoryx2 service name ({e:?})"),
+                    format!("{name:?} is not a valid iceoryx2 service name"),
+                    e,
                 )
             })?;
         }
         for suffix in NODE_NAME_SUFFIXES {
             let n = format!("{}{suffix}", d.node_name);
             NodeName::new(&n).map_err(|e| {
-            domain_err(
+            domain_cause(
                 "daemon.node_name",
-                format!("{n:?} is not a valid iceoryx2 node name ({e:?}); faultmon's tools append \"-client\", \"-status\", \"-reset\""),
+                format!("{n:?} is not a valid iceoryx2 node name (faultmon's tools append \"-client\", \"-status\", \"-reset\")"),
+                e,
             )
         })?;
         }

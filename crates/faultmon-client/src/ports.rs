@@ -20,24 +20,36 @@ pub type Event = event_factory::PortFactory<ipc::Service>;
 /// Failures of the port layer. Each names the service or file involved.
 #[derive(Debug, Error)]
 pub enum IpcError {
-    /// The iceoryx2 config (file, root path or prefix) is unusable.
-    #[error("iceoryx2 domain: {0}")]
-    Domain(String),
+    /// The iceoryx2 config (file, root path or prefix) or a name handed to iceoryx2 is unusable.
+    #[error("iceoryx2 domain: {key}: {what}{}", cause_suffix(.source.as_deref()))]
+    Domain {
+        /// The config key at fault (`daemon.iceoryx2_root_path`, …).
+        key: &'static str,
+        /// What is wrong with its value.
+        what: String,
+        /// The underlying error (iceoryx2's or the file system's), when there is one.
+        #[source]
+        source: Option<Cause>,
+    },
     /// The node could not be created.
-    #[error("cannot create iceoryx2 node '{name}': {msg} (is the root path writable, and do all robot processes run as the same user?)")]
+    #[error("cannot create iceoryx2 node '{name}': {source} (is the root path writable, and do all robot processes run as the same user?)")]
     Node {
         /// Node name.
         name: String,
         /// iceoryx2's error.
-        msg: String,
+        #[source]
+        source: Cause,
     },
     /// A service could not be opened or created.
-    #[error("service '{service}': {msg}")]
+    #[error("service '{service}': {what}{}", cause_suffix(.source.as_deref()))]
     Service {
         /// Service name.
         service: String,
-        /// What failed.
-        msg: String,
+        /// What failed, and what it means for faultmon.
+        what: String,
+        /// iceoryx2's error, when there is one.
+        #[source]
+        source: Option<Cause>,
     },
     /// Another publisher holds a single-publisher service.
     #[error("service '{service}' already has its one publisher: another faultmon is running on these services (or a process impersonating it); stop it first")]
@@ -54,8 +66,36 @@ pub enum IpcError {
         service: String,
         /// iceoryx2's error.
         #[source]
-        source: Box<dyn std::error::Error + Send + Sync>,
+        source: Cause,
     },
+}
+
+/// An underlying error kept as the source of an [`IpcError`].
+pub type Cause = Box<dyn std::error::Error + Send + Sync>;
+
+impl IpcError {
+    /// A [`IpcError::Service`] failure with iceoryx2's error as its source.
+    fn service(service: &str, what: impl Into<String>, source: impl Into<Cause>) -> IpcError {
+        IpcError::Service {
+            service: service.to_string(),
+            what: what.into(),
+            source: Some(source.into()),
+        }
+    }
+
+    /// A [`IpcError::Service`] refusal of faultmon's own (no underlying error).
+    fn refused(service: &str, what: impl Into<String>) -> IpcError {
+        IpcError::Service {
+            service: service.to_string(),
+            what: what.into(),
+            source: None,
+        }
+    }
+}
+
+/// `": <cause>"`, or nothing: the messages stay one line with the cause at the end.
+fn cause_suffix(source: Option<&(dyn std::error::Error + Send + Sync)>) -> String {
+    source.map(|e| format!(": {e}")).unwrap_or_default()
 }
 
 /// Limits a service is created with.
@@ -121,24 +161,21 @@ pub fn service_exists(cfg: &iceoryx2::config::Config, name: &str) -> bool {
 /// A node in the domain. Signal handling stays with faultmon (see `signals`), so that every
 /// resource is released on SIGTERM.
 pub fn node(cfg: &iceoryx2::config::Config, name: &str) -> Result<Node<ipc::Service>, IpcError> {
-    let err = |msg: String| IpcError::Node {
+    let err = |source: Cause| IpcError::Node {
         name: name.to_string(),
-        msg,
+        source,
     };
-    let node_name = NodeName::new(name).map_err(|e| err(format!("{e:?}")))?;
+    let node_name = NodeName::new(name).map_err(|e| err(e.into()))?;
     NodeBuilder::new()
         .name(&node_name)
         .config(cfg)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
-        .map_err(|e| err(format!("{e:?}")))
+        .map_err(|e| err(e.into()))
 }
 
 fn service_name(name: &str) -> Result<ServiceName, IpcError> {
-    ServiceName::new(name).map_err(|e| IpcError::Service {
-        service: name.to_string(),
-        msg: format!("invalid service name: {e:?}"),
-    })
+    ServiceName::new(name).map_err(|e| IpcError::service(name, "invalid service name", e))
 }
 
 /// Opens the pub-sub service `name`, requiring `need` of an existing one (nothing when `None`),
@@ -150,10 +187,6 @@ pub fn open_pubsub<T: Debug + ZeroCopySend>(
     create: PubSubLimits,
 ) -> Result<PubSub<T>, IpcError> {
     let sn = service_name(name)?;
-    let fail = |msg: String| IpcError::Service {
-        service: name.to_string(),
-        msg,
-    };
     for _ in 0..20 {
         let mut b = node.service_builder(&sn).publish_subscribe::<T>();
         if let Some(n) = need {
@@ -166,7 +199,7 @@ pub fn open_pubsub<T: Debug + ZeroCopySend>(
         match b.open() {
             Ok(s) => return Ok(s),
             Err(iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError::DoesNotExist) => {}
-            Err(e) => return Err(fail(format!("cannot open: {e:?} (its creator's limits or payload type differ from faultmon's)"))),
+            Err(e) => return Err(IpcError::service(name, "cannot open (its creator's limits or payload type differ from faultmon's)", e)),
         }
         let created = node
             .service_builder(&sn)
@@ -183,26 +216,23 @@ pub fn open_pubsub<T: Debug + ZeroCopySend>(
             | Err(iceoryx2::service::builder::publish_subscribe::PublishSubscribeCreateError::IsBeingCreatedByAnotherInstance) => {
                 std::thread::sleep(std::time::Duration::from_millis(5));
             }
-            Err(e) => return Err(fail(format!("cannot create: {e:?}"))),
+            Err(e) => return Err(IpcError::service(name, "cannot create", e)),
         }
     }
-    Err(fail(
-        "kept changing between open and create; giving up".into(),
+    Err(IpcError::refused(
+        name,
+        "kept changing between open and create; giving up",
     ))
 }
 
 /// Opens or creates the event service `name` (same name as its pub-sub service).
 pub fn open_event(node: &Node<ipc::Service>, name: &str) -> Result<Event, IpcError> {
     let sn = service_name(name)?;
-    let fail = |msg: String| IpcError::Service {
-        service: name.to_string(),
-        msg,
-    };
     for _ in 0..20 {
         match node.service_builder(&sn).event().open() {
             Ok(s) => return Ok(s),
             Err(iceoryx2::service::builder::event::EventOpenError::DoesNotExist) => {}
-            Err(e) => return Err(fail(format!("cannot open event service: {e:?}"))),
+            Err(e) => return Err(IpcError::service(name, "cannot open the event service", e)),
         }
         match node
             .service_builder(&sn)
@@ -216,11 +246,12 @@ pub fn open_event(node: &Node<ipc::Service>, name: &str) -> Result<Event, IpcErr
             | Err(iceoryx2::service::builder::event::EventCreateError::IsBeingCreatedByAnotherInstance) => {
                 std::thread::sleep(std::time::Duration::from_millis(5));
             }
-            Err(e) => return Err(fail(format!("cannot create event service: {e:?}"))),
+            Err(e) => return Err(IpcError::service(name, "cannot create the event service", e)),
         }
     }
-    Err(fail(
-        "event service kept changing between open and create; giving up".into(),
+    Err(IpcError::refused(
+        name,
+        "event service kept changing between open and create; giving up",
     ))
 }
 
@@ -245,19 +276,19 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
     ) -> Result<Sender<T>, IpcError> {
         let pubsub = open_pubsub::<T>(node, name, need, create)?;
         if single && !pubsub.static_config().has_safe_overflow() {
-            return Err(IpcError::Service {
-                service: name.to_string(),
-                msg: "was created by another process without safe overflow (enable_safe_overflow = false): a subscriber that stops reading would block the daemon's publication; remove the service and let faultmon or faultmon::client create it".to_string(),
-            });
+            return Err(IpcError::refused(
+                name,
+                "was created by another process without safe overflow (enable_safe_overflow = false): a subscriber that stops reading would block the daemon's publication; remove the service and let faultmon or faultmon::client create it",
+            ));
         }
         if single && pubsub.static_config().max_publishers() != 1 {
-            return Err(IpcError::Service {
-                service: name.to_string(),
-                msg: format!(
+            return Err(IpcError::refused(
+                name,
+                format!(
                     "was created by another process admitting {} publishers; it must admit exactly one (let faultmon or faultmon::client create it)",
                     pubsub.static_config().max_publishers()
                 ),
-            });
+            ));
         }
         // Never wait for a subscriber: a full buffer loses that subscriber's sample, not the loop.
         let publisher = pubsub
