@@ -52,15 +52,3 @@ impl From<Exit> for std::process::ExitCode {
         std::process::ExitCode::from(e.code())
     }
 }
-
-/// Prints `faultmon: msg` on stderr and returns the code (for the commands' error paths).
-pub fn fail(code: Exit, msg: impl std::fmt::Display) -> std::process::ExitCode {
-    eprintln!("faultmon: {msg}");
-    code.into()
-}
-
-/// Loads a config, or fails with [`Exit::Usage`] naming what is wrong.
-pub fn load(path: &std::path::Path) -> Result<crate::config::Config, std::process::ExitCode> {
-    crate::config::Config::from_file(path)
-        .map_err(|e| fail(Exit::Usage, format!("invalid config: {e}")))
-}

@@ -125,3 +125,28 @@ pub fn uninstall(root: &Path, purge: bool) -> Result<Vec<String>, InstallError> 
     }
     Ok(done)
 }
+
+/// `faultmon install-unit`: installs this binary's files under `root` (or removes them) and
+/// prints what was done and what the administrator does next.
+pub fn install_unit(root: &Path, remove: bool, purge: bool) -> Result<(), InstallError> {
+    let lines = if remove {
+        uninstall(root, purge)?
+    } else {
+        let exe = std::env::current_exe().map_err(io(Path::new("/proc/self/exe")))?;
+        install(root, &exe)?
+    };
+    for l in &lines {
+        println!("{l}");
+    }
+    if root == Path::new("/") {
+        if remove {
+            println!(
+                "next: systemctl disable --now faultmon (before), systemctl daemon-reload (after)"
+            );
+        } else {
+            println!("next: systemd-sysusers && systemd-tmpfiles --create && systemctl daemon-reload && systemctl enable --now faultmon");
+            println!("      edit /etc/faultmon/faultmon.toml for this robot first (geometry, thresholds): see README, \"Run it on a robot\"");
+        }
+    }
+    Ok(())
+}

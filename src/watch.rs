@@ -4,8 +4,8 @@ use crate::client::SafetyClient;
 use crate::config::Config;
 use crate::contract::{cause, state, SafetyState};
 use crate::daemon::signals::Signals;
-use crate::exit::{fail, Exit};
-use std::process::ExitCode;
+use crate::exit::Exit;
+use crate::shm::IpcError;
 use std::time::Duration;
 
 /// One line for a state.
@@ -31,16 +31,14 @@ pub fn watch(
     once: bool,
     duration: Option<f64>,
     signals: &Signals,
-) -> Result<ExitCode, ExitCode> {
-    let mut client = SafetyClient::open(cfg, timeout).map_err(|e| fail(Exit::Unavailable, e))?;
+) -> Result<Exit, IpcError> {
+    let mut client = SafetyClient::open(cfg, timeout)?;
     let start = crate::clock::monotonic_ns();
     let end = duration.map(|d| start + (d * 1e9) as u64);
     let mut last: Option<(u32, u32)> = None;
     let mut dead_reported = false;
     loop {
-        let s = client
-            .wait(Duration::from_millis(20))
-            .map_err(|e| fail(Exit::Unavailable, e))?;
+        let s = client.wait(Duration::from_millis(20))?;
         let now = crate::clock::monotonic_ns();
         // Judged as a motor controller judges it: the newest state received, stamped neither in
         // the future nor beyond the timeout, from an established publisher.
@@ -51,14 +49,14 @@ pub fn watch(
                     Some(s) if alive => {
                         println!("{}", describe(&s));
                         Ok(if s.state == state::OK {
-                            Exit::Success.into()
+                            Exit::Success
                         } else {
-                            Exit::NotOk.into()
+                            Exit::NotOk
                         })
                     }
                     _ => {
                         println!("NO MONITOR: no believable safety state (none, older than the timeout, stamped in the future, or from a publisher just changed; motion not allowed)");
-                        Ok(Exit::NotOk.into())
+                        Ok(Exit::NotOk)
                     }
                 };
             }
@@ -85,7 +83,26 @@ pub fn watch(
             }
         }
         if signals.stop_requested() || end.is_some_and(|e| now >= e) {
-            return Ok(Exit::Success.into());
+            return Ok(Exit::Success);
         }
     }
+}
+
+/// `faultmon reset`: asks the daemon to release a latched fault and waits for its
+/// confirmation; [`Exit::NotOk`] when none came within `timeout`.
+pub fn reset(cfg: &Config, timeout: Duration) -> Result<Exit, IpcError> {
+    use crate::client::{request_reset, ResetOutcome};
+    Ok(match request_reset(cfg, timeout)? {
+        ResetOutcome::Confirmed(s) => {
+            println!("reset confirmed by the daemon; state now {}", describe(&s));
+            Exit::Success
+        }
+        ResetOutcome::Unconfirmed => {
+            eprintln!(
+                "faultmon: no daemon confirmed the reset within {} ms (is faultmon running on this domain? old or repeated requests are ignored)",
+                timeout.as_millis()
+            );
+            Exit::NotOk
+        }
+    })
 }

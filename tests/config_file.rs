@@ -351,3 +351,73 @@ fn the_readme_lists_every_exit_code() {
         );
     }
 }
+
+/// Every way a command line can be wrong exits 64 with one line naming what is wrong — the
+/// argument parser's own errors included (its default, 2, is not in the unit's
+/// `RestartPreventExitStatus`, so a bad `ExecStart` would restart forever) — and each lab
+/// tool's failure carries the code its error type assigns.
+#[test]
+fn bad_command_lines_exit_64_naming_the_argument() {
+    let cfg = root().join("config/faultmon.toml");
+    let cfg = cfg.to_str().unwrap();
+    let usage = Some(i32::from(Exit::Usage.code()));
+    for (args, needle) in [
+        (vec!["run", "--no-such-flag"], "--no-such-flag"),
+        (vec!["no-such-command"], "no-such-command"),
+        (vec!["sim", "--config", cfg, "--fault", "scale:1:-0.1"], "@"),
+        (
+            vec!["sim", "--config", cfg, "--fault", "scale:nowheel:-0.1@5"],
+            "nowheel",
+        ),
+        (
+            vec![
+                "sim",
+                "--config",
+                cfg,
+                "--encoder-hz",
+                "0",
+                "--duration",
+                "1",
+            ],
+            "--encoder-hz 0",
+        ),
+        (
+            vec!["soak", "--config", cfg, "--speed", "1000"],
+            "--speed 1000",
+        ),
+        (
+            vec!["tune", "--config", cfg, "--false-alarms-per-hour=-1"],
+            "--false-alarms-per-hour",
+        ),
+        (vec!["replay", "--inject", "collision"], "collision"),
+    ] {
+        let out = Command::new(bin())
+            .args(&args)
+            .output_within(CHILD_TIMEOUT)
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), usage, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    // `--help` is an answer, not an error.
+    let help = Command::new(bin())
+        .arg("--help")
+        .output_within(CHILD_TIMEOUT)
+        .unwrap();
+    assert!(help.status.success());
+    // A directory without a recording is "no input" (66), naming the directory.
+    let empty = std::env::temp_dir().join(format!("faultmon-norec-{}", std::process::id()));
+    std::fs::create_dir_all(&empty).unwrap();
+    let out = Command::new(bin())
+        .args(["calibrate", "--data", empty.to_str().unwrap()])
+        .output_within(CHILD_TIMEOUT)
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        out.status.code(),
+        Some(i32::from(Exit::NoInput.code())),
+        "{err}"
+    );
+    assert!(err.contains("no recording"), "{err}");
+    std::fs::remove_dir_all(&empty).ok();
+}

@@ -1,5 +1,6 @@
 //! The command line: argument types only (clap derive); `faultmon --help` prints them.
 
+use crate::lab::fault_spec::FaultSpec;
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
@@ -48,7 +49,7 @@ pub enum Command {
         /// Inject a fault: scale:WHEEL:EPS@S, stuck:WHEEL@S, collision@S, jump:DX_M@S, drift:RATE@S, freeze@S
         /// (onset S in seconds from the epoch; WHEEL an index or a name). Repeatable.
         #[arg(long)]
-        fault: Vec<String>,
+        fault: Vec<FaultSpec>,
         /// Simulated time zero (CLOCK_MONOTONIC ns), shared by cooperating sim processes.
         #[arg(long)]
         epoch_ns: Option<u64>,
@@ -115,7 +116,7 @@ pub enum Command {
         session: Vec<String>,
         /// Inject a fault: scale:WHEEL:EPS@FRACTION or freeze@FRACTION (onset as a fraction of the session).
         #[arg(long)]
-        inject: Option<String>,
+        inject: Option<FaultSpec>,
         /// Extra localization lag (s) added to the recording delay when mapping pose times.
         #[arg(long, default_value_t = 0.0)]
         pose_lag_s: f64,
@@ -209,7 +210,7 @@ pub enum Command {
         config: PathBuf,
         /// The fault to inject (see `sim --fault`).
         #[arg(long, default_value = "scale:1:-0.3@15")]
-        fault: String,
+        fault: FaultSpec,
         /// Seconds to run.
         #[arg(long, default_value_t = 30.0)]
         duration: f64,

@@ -150,3 +150,12 @@ impl MecanumFit {
         s
     }
 }
+
+/// `faultmon calibrate`: fits the geometry from the sessions of `data` and prints the
+/// `[kinematics]` section.
+pub fn calibrate(data: &std::path::Path) -> Result<(), crate::lab::error::LabError> {
+    let recs = crate::lab::replay::load_recordings(data, &[], 0.0)?;
+    let fit = fit_mecanum(&recs).ok_or(crate::lab::error::LabError::NothingToFit)?;
+    print!("{}", fit.config_section());
+    Ok(())
+}

@@ -1,19 +1,18 @@
 //! `faultmon demo`: the daemon and the simulated robot together on a private domain, watched.
-use crate::daemon::signals::Signals;
-use crate::exit::{fail, load, Exit};
+use crate::exit::Exit;
+use crate::lab::error::{load, signals, LabError};
+use crate::lab::fault_spec::FaultSpec;
 use crate::lab::supervise::{private_domain, spawn_self};
 use std::path::Path;
-use std::process::ExitCode;
 use std::time::Duration;
 
 /// Runs the daemon and the simulated robot with `fault` for `duration` s on a private domain,
 /// printing what a motor controller reads.
-pub fn demo(config: &Path, fault: &str, duration: f64) -> Result<ExitCode, ExitCode> {
+pub fn demo(config: &Path, fault: &FaultSpec, duration: f64) -> Result<Exit, LabError> {
     let cfg = load(config)?;
-    fault
-        .parse::<crate::lab::fault_spec::FaultSpec>()
-        .and_then(|f| f.for_sim(cfg.kinematics.names()))
-        .map_err(|e| fail(Exit::Usage, e))?;
+    // Checked here, so that a bad spec is this command's error, not its child's.
+    fault.for_sim(cfg.kinematics.names())?;
+    let fault = fault.to_string();
     // A private domain, so the demo never meets a real robot's services.
     let (dir, path, cfg) = private_domain(config, "demo")?;
     let p = path.to_string_lossy().to_string();
@@ -25,16 +24,11 @@ pub fn demo(config: &Path, fault: &str, duration: f64) -> Result<ExitCode, ExitC
         "--config",
         &p,
         "--fault",
-        fault,
+        &fault,
         "--duration",
         &format!("{duration}"),
     ])?;
-    let signals = Signals::install().map_err(|e| {
-        fail(
-            Exit::Software,
-            format!("cannot install signal handlers: {e}"),
-        )
-    })?;
+    let signals = signals()?;
     let r = crate::watch::watch(
         &cfg,
         Duration::from_millis(100),
@@ -44,5 +38,5 @@ pub fn demo(config: &Path, fault: &str, duration: f64) -> Result<ExitCode, ExitC
     );
     println!("faultmon demo: done (a latched FAULT stays until `faultmon reset`; the simulated fault never heals, so the monitor would find it again)");
     let _ = std::fs::remove_dir_all(&dir);
-    r
+    Ok(r?)
 }

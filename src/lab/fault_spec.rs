@@ -64,6 +64,13 @@ pub struct FaultSpec {
     text: String,
 }
 
+impl std::fmt::Display for FaultSpec {
+    /// The spec as given (a child process is handed it unchanged).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.text)
+    }
+}
+
 /// What is wrong with a fault specification; each names the spec as given.
 #[derive(Clone, Debug, PartialEq, Error)]
 pub enum FaultSpecError {

@@ -10,6 +10,8 @@ use crate::clock::monotonic_ns;
 use crate::config::Config;
 use crate::contract::{EncoderSample, PoseSample, MAX_WIRE_WHEELS};
 use crate::daemon::signals::Signals;
+use crate::lab::error::LabError;
+use crate::lab::fault_spec::FaultSpec;
 use crate::shm::{self, input_limits, IpcError, Sender};
 use crate::sim::{Fault, SimEvent, SimParams, Simulator};
 use std::time::Duration;
@@ -55,6 +57,90 @@ pub struct SimReport {
     pub encoders: u64,
     /// Poses published.
     pub poses: u64,
+}
+
+/// What `faultmon sim` was asked for, as given (checked by [`sim`]).
+#[derive(Clone, Debug)]
+pub struct SimRequest {
+    /// Simulator seed.
+    pub seed: u64,
+    /// Faults to inject ([`FaultSpec`]s, onsets from the epoch).
+    pub faults: Vec<FaultSpec>,
+    /// Simulated time zero (CLOCK_MONOTONIC ns); `None`: now.
+    pub epoch_ns: Option<u64>,
+    /// Seconds from the epoch to stop after; `None`: until signalled (one hour when recording).
+    pub duration_s: Option<f64>,
+    /// Which streams.
+    pub streams: Streams,
+    /// Notify after each send.
+    pub notify: bool,
+    /// Encoder rate (Hz).
+    pub encoder_hz: f64,
+    /// Pose rate (Hz).
+    pub pose_hz: f64,
+    /// Simulated seconds per wall-clock second.
+    pub time_scale: f64,
+    /// Encoder samples published per simulated one.
+    pub oversample: u32,
+    /// Write the run to this directory as faultmon CSV instead of publishing it.
+    pub record: Option<std::path::PathBuf>,
+}
+
+/// `faultmon sim`: checks the request against the config, then publishes the simulated robot
+/// until stopped (or records it, as fast as the machine goes).
+pub fn sim(cfg: &Config, req: &SimRequest, signals: &Signals) -> Result<(), LabError> {
+    let faults = req
+        .faults
+        .iter()
+        .map(|f| f.for_sim(cfg.kinematics.names()))
+        .collect::<Result<Vec<_>, _>>()?;
+    for (flag, v) in [("--encoder-hz", req.encoder_hz), ("--pose-hz", req.pose_hz)] {
+        if !(v.is_finite() && v > 0.0 && v <= 100_000.0) {
+            return Err(LabError::Argument {
+                flag,
+                value: v.to_string(),
+                allowed: "must be > 0 and ≤ 100000",
+            });
+        }
+    }
+    let opts = SimOptions {
+        params: SimParams {
+            seed: req.seed,
+            encoder_hz: req.encoder_hz,
+            pose_hz: req.pose_hz,
+            ..SimParams::default()
+        },
+        faults,
+        epoch_ns: req.epoch_ns,
+        duration_s: req.duration_s,
+        streams: req.streams,
+        notify: req.notify,
+        time_scale: req.time_scale,
+        oversample: req.oversample,
+    };
+    if let Some(dir) = &req.record {
+        let secs = req.duration_s.unwrap_or(3600.0);
+        let rec = record(cfg, &opts.params, &opts.faults, secs);
+        crate::lab::recording::write_faultmon(&rec, dir).map_err(|source| LabError::Write {
+            path: dir.clone(),
+            source,
+        })?;
+        println!(
+            "recorded {secs} s: {} encoder samples, {} poses in {}",
+            rec.encoders.len(),
+            rec.poses.len(),
+            dir.display()
+        );
+        return Ok(());
+    }
+    tracing::info!(seed = req.seed, faults = ?opts.faults, "simulated robot publishing");
+    let r = run(cfg, &opts, signals)?;
+    tracing::info!(
+        encoders = r.encoders,
+        poses = r.poses,
+        "simulated robot stopped"
+    );
+    Ok(())
 }
 
 /// Publishes the simulated robot until the duration ends or a stop is requested.

@@ -5,6 +5,7 @@
 
 pub mod calibrate;
 pub mod demo;
+pub mod error;
 pub mod experiment;
 pub mod fault_spec;
 pub mod mock;

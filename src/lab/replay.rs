@@ -4,6 +4,8 @@
 use crate::align::{EncoderSample, PoseSample};
 use crate::config::{Config, DetectorKind};
 use crate::kinematics::MAX_WHEELS;
+use crate::lab::error::LabError;
+use crate::lab::fault_spec::FaultSpec;
 use crate::lab::recording::{RecordedPose, Recording};
 use crate::monitor::{Monitor, Verdict};
 
@@ -158,29 +160,47 @@ pub fn load_recordings(
     dir: &std::path::Path,
     names: &[String],
     pose_lag_s: f64,
-) -> Result<Vec<Recording>, String> {
+) -> Result<Vec<Recording>, LabError> {
     use crate::lab::recording::{kairos_sessions, read_faultmon, read_kairos};
     if dir.join("encoders.csv").exists() {
-        return read_faultmon(dir)
-            .map(|r| vec![r])
-            .map_err(|e| e.to_string());
+        return Ok(vec![read_faultmon(dir)?]);
     }
     let all = kairos_sessions(dir);
     if all.is_empty() {
-        return Err(format!(
-            "{}: no recording (neither encoders.csv nor *_wheels.csv)",
-            dir.display()
-        ));
+        return Err(LabError::NoRecording(dir.to_path_buf()));
     }
     let chosen: Vec<String> = if names.is_empty() {
         all
     } else {
         names.to_vec()
     };
-    chosen
+    Ok(chosen
         .iter()
-        .map(|n| read_kairos(dir, n, pose_lag_s).map_err(|e| e.to_string()))
-        .collect()
+        .map(|n| read_kairos(dir, n, pose_lag_s))
+        .collect::<Result<_, _>>()?)
+}
+
+/// `faultmon replay`: every session of `data` (or those named) through the monitor, with
+/// `inject` applied to each, reported with a summary line every `every_s`.
+pub fn replay_sessions(
+    cfg: &Config,
+    data: &std::path::Path,
+    sessions: &[String],
+    inject: Option<&FaultSpec>,
+    pose_lag_s: f64,
+    every_s: f64,
+) -> Result<(), LabError> {
+    for rec in &load_recordings(data, sessions, pose_lag_s)? {
+        let inj = inject
+            .map(|spec| spec.for_recording(rec, cfg.kinematics.names()))
+            .transpose()?;
+        let rec = inj
+            .as_ref()
+            .map_or_else(|| rec.clone(), |i| self::inject(rec, i));
+        let result = replay(cfg, &rec);
+        print!("{}", report(cfg, &rec, &result, inj.as_ref(), every_s));
+    }
+    Ok(())
 }
 
 /// A human-readable report of one replay: counts, a summary line every `every_s`, the first fault.

@@ -2,20 +2,28 @@
 //! observations, losses, false alarms, latency and memory.
 use crate::client::{request_reset, SafetyClient};
 use crate::contract::state;
-use crate::exit::{fail, Exit};
+use crate::exit::Exit;
+use crate::lab::error::LabError;
 use crate::lab::supervise::{private_domain, rss_kib, spawn_self};
 use crate::watch::describe;
 use std::path::Path;
-use std::process::ExitCode;
 use std::time::Duration;
 
 /// Runs the daemon with the simulated robot at `speed`× real time for `minutes` and reports.
-pub fn soak(config: &Path, minutes: f64, speed: f64) -> Result<ExitCode, ExitCode> {
-    if !(minutes.is_finite() && minutes > 0.0 && (1.0..=100.0).contains(&speed)) {
-        return Err(fail(
-            Exit::Usage,
-            "--minutes must be > 0 and --speed between 1 and 100",
-        ));
+pub fn soak(config: &Path, minutes: f64, speed: f64) -> Result<Exit, LabError> {
+    if !(minutes.is_finite() && minutes > 0.0) {
+        return Err(LabError::Argument {
+            flag: "--minutes",
+            value: minutes.to_string(),
+            allowed: "must be > 0",
+        });
+    }
+    if !(1.0..=100.0).contains(&speed) {
+        return Err(LabError::Argument {
+            flag: "--speed",
+            value: speed.to_string(),
+            allowed: "must be between 1 and 100",
+        });
     }
     let (dir, path, cfg) = private_domain(config, "soak")?;
     let p = path.to_string_lossy().to_string();
@@ -31,10 +39,8 @@ pub fn soak(config: &Path, minutes: f64, speed: f64) -> Result<ExitCode, ExitCod
         "--duration",
         &sim_s,
     ])?;
-    let mut client = SafetyClient::open(&cfg, Duration::from_millis(100))
-        .map_err(|e| fail(Exit::Unavailable, e))?;
-    let mut status =
-        crate::client::StatusClient::open(&cfg).map_err(|e| fail(Exit::Unavailable, e))?;
+    let mut client = SafetyClient::open(&cfg, Duration::from_millis(100))?;
+    let mut status = crate::client::StatusClient::open(&cfg)?;
     println!("soak: daemon + simulated robot at {speed}× real time for {minutes} min ({:.1} simulated hours)", minutes * speed / 60.0);
     let start = crate::clock::monotonic_ns();
     let end = start + (minutes * 60e9) as u64;
@@ -43,10 +49,7 @@ pub fn soak(config: &Path, minutes: f64, speed: f64) -> Result<ExitCode, ExitCod
     let mut rss_start = 0;
     let mut last_status = None;
     while crate::clock::monotonic_ns() < end {
-        if let Some(s) = client
-            .wait(Duration::from_millis(20))
-            .map_err(|e| fail(Exit::Unavailable, e))?
-        {
+        if let Some(s) = client.wait(Duration::from_millis(20))? {
             let now = crate::clock::monotonic_ns();
             if s.input_stamp_ns > last_input && now - start > 3_000_000_000 {
                 max_age = max_age.max(now.saturating_sub(s.input_stamp_ns));
@@ -72,7 +75,7 @@ pub fn soak(config: &Path, minutes: f64, speed: f64) -> Result<ExitCode, ExitCod
         }
     }
     let rss_end = rss_kib(daemon.0.id());
-    let st = last_status.ok_or_else(|| fail(Exit::NotOk, "no status from the daemon"))?;
+    let st = last_status.ok_or(LabError::NoStatus)?;
     use crate::contract::counter as k;
     println!("  observations        {}", st.counters[k::OBSERVATIONS]);
     println!(
@@ -93,8 +96,8 @@ pub fn soak(config: &Path, minutes: f64, speed: f64) -> Result<ExitCode, ExitCod
     drop(daemon);
     let _ = std::fs::remove_dir_all(&dir);
     Ok(if faults == 0 {
-        Exit::Success.into()
+        Exit::Success
     } else {
-        Exit::NotOk.into()
+        Exit::NotOk
     })
 }

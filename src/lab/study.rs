@@ -1,9 +1,8 @@
 //! `faultmon experiment`: the detection study's driver — the cases, the runs in parallel, the
 //! tables and Figure 3 (the measurements themselves are in `experiment`).
 use crate::config::Config;
-use crate::exit::{fail, Exit};
+use crate::lab::error::LabError;
 use std::path::Path;
-use std::process::ExitCode;
 
 fn fmt_det(d: &[crate::lab::experiment::Detection]) -> String {
     let (n, mean, sd, med) = crate::lab::experiment::delay_stats(d);
@@ -23,7 +22,7 @@ pub fn experiment(
     long_onset_s: f64,
     after_s: f64,
     svg: &Path,
-) -> Result<(), ExitCode> {
+) -> Result<(), LabError> {
     use crate::lab::experiment::{false_alarms, sim_fault_run};
     use crate::sim::FaultKind;
     let n = cfg.kinematics.wheel_count();
@@ -40,7 +39,7 @@ pub fn experiment(
     let mut fig_default = Vec::new();
     // A run whose thread panicked is an error naming its case, never a smaller denominator.
     let run_case = |kind_of: &(dyn Fn(usize) -> FaultKind + Sync), onset: f64, after: f64| {
-        let res: Result<Vec<_>, ExitCode> = std::thread::scope(|s| {
+        let res: Result<Vec<_>, LabError> = std::thread::scope(|s| {
             let hs: Vec<_> = (0..runs)
                 .map(|seed| {
                     s.spawn(move || {
@@ -51,15 +50,12 @@ pub fn experiment(
             hs.into_iter()
                 .enumerate()
                 .map(|(seed, h)| {
-                    h.join().map_err(|_| {
-                        fail(
-                            Exit::Software,
-                            format!(
-                                "experiment: the run of {:?} (onset {onset} s, seed {}) panicked",
-                                kind_of(seed % n),
-                                1000 + seed
-                            ),
-                        )
+                    h.join().map_err(|_| LabError::RunPanicked {
+                        case: format!(
+                            "{:?} (onset {onset} s, seed {})",
+                            kind_of(seed % n),
+                            1000 + seed
+                        ),
                     })
                 })
                 .collect()
@@ -128,8 +124,56 @@ pub fn experiment(
     if let Some(dir) = svg.parent() {
         let _ = std::fs::create_dir_all(dir);
     }
-    std::fs::write(svg, text)
-        .map_err(|e| fail(Exit::CantCreate, format!("{}: {e}", svg.display())))?;
+    std::fs::write(svg, text).map_err(|source| LabError::Write {
+        path: svg.to_path_buf(),
+        source,
+    })?;
     println!("\nfigure written to {}", svg.display());
+    Ok(())
+}
+
+/// The real-data part of `faultmon experiment`: faults injected into the RB-Kairos sessions of
+/// `data` (replayed with `cfg`), and the false alarms of the sessions as recorded.
+pub fn real_study(cfg: &Config, data: &Path, config_name: &Path) -> Result<(), LabError> {
+    let recs = crate::lab::replay::load_recordings(data, &[], 0.0)?;
+    println!(
+        "\n### Real RB-Kairos sessions ({} sessions; onsets at 25 % and 50 %; config {})\n",
+        recs.len(),
+        config_name.display()
+    );
+    println!("| injected | trials | detected | median delay | slowest | right wheel named | wrong wheel named | wheel travel to detection: median / slowest |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for r in
+        crate::lab::experiment::real_injection_study(cfg, &recs, &[-0.2, -0.4, 0.2], &[0.25, 0.5])
+    {
+        println!(
+            "| {} | {} | {} ({:.0} %) | {:.1} s | {:.1} s | {} | {} | {:.2} m, {:.2} rad / {:.2} m, {:.2} rad |",
+            r.label,
+            r.trials,
+            r.detected,
+            100.0 * r.detected as f64 / r.trials.max(1) as f64,
+            r.median_s,
+            r.max_s,
+            r.right_wheel,
+            r.wrong_wheel,
+            r.median_travel.path_m,
+            r.median_travel.turn_rad,
+            r.slowest_travel.path_m,
+            r.slowest_travel.turn_rad
+        );
+    }
+    let quiet = recs
+        .iter()
+        .filter(|r| {
+            crate::lab::replay::replay(cfg, r)
+                .verdicts
+                .iter()
+                .all(|v| !v.fault)
+        })
+        .count();
+    println!(
+        "\nnormal sessions without a false alarm: {quiet} of {}",
+        recs.len()
+    );
     Ok(())
 }

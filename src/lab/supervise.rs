@@ -3,9 +3,8 @@
 //! handle ([`Child`]: SIGTERM, then SIGKILL) and one bounded run ([`run_ok`]) for all of them,
 //! so that no caller can wait forever on a hung child.
 use crate::config::Config;
-use crate::exit::{fail, load, Exit};
+use crate::lab::error::{load, LabError};
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 use std::time::Duration;
 
 /// A child process that is killed when dropped.
@@ -115,35 +114,42 @@ pub fn run_ok(
 
 /// A private shared-memory domain for a tool's own daemon: a copy of the config with a prefix of
 /// its own, in a temporary directory.
-pub fn private_domain(config: &Path, tag: &str) -> Result<(PathBuf, PathBuf, Config), ExitCode> {
+pub fn private_domain(config: &Path, tag: &str) -> Result<(PathBuf, PathBuf, Config), LabError> {
     let cfg = load(config)?;
     let mut raw = cfg.raw.clone();
     raw.daemon.iceoryx2_prefix = Some(format!("faultmon_{tag}_{}_", std::process::id()));
     let dir = std::env::temp_dir().join(format!("faultmon-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir)
-        .map_err(|e| fail(Exit::Software, format!("{}: {e}", dir.display())))?;
+    let scratch = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| LabError::Scratch { path, source }
+    };
+    std::fs::create_dir_all(&dir).map_err(scratch(&dir))?;
     let path = dir.join("faultmon.toml");
-    let text = toml::to_string(&raw).map_err(|e| fail(Exit::Software, e))?;
-    std::fs::write(&path, text)
-        .map_err(|e| fail(Exit::Software, format!("{}: {e}", path.display())))?;
+    // The config was just parsed from TOML: it serializes back.
+    let text = toml::to_string(&raw).map_err(|e| LabError::Scratch {
+        path: path.clone(),
+        source: std::io::Error::other(e),
+    })?;
+    std::fs::write(&path, text).map_err(scratch(&path))?;
     let cfg = load(&path)?;
     Ok((dir, path, cfg))
 }
 
 /// Starts this binary with `args`, stopped when the handle is dropped.
-pub fn spawn_self(args: &[&str]) -> Result<Child, ExitCode> {
-    let exe = std::env::current_exe().map_err(|e| fail(Exit::Software, e))?;
+pub fn spawn_self(args: &[&str]) -> Result<Child, LabError> {
+    let exe = std::env::current_exe().map_err(|source| LabError::Spawn {
+        program: PathBuf::from("faultmon"),
+        source,
+    })?;
     std::process::Command::new(&exe)
         .args(args)
         .env("FAULTMON_DIE_WITH_PARENT", "1")
         .stderr(std::process::Stdio::null())
         .spawn()
         .map(Child)
-        .map_err(|e| {
-            fail(
-                Exit::Software,
-                format!("cannot start {}: {e}", exe.display()),
-            )
+        .map_err(|source| LabError::Spawn {
+            program: exe.clone(),
+            source,
         })
 }
 

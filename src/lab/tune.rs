@@ -4,6 +4,7 @@
 //! session had to a false alarm.
 
 use crate::config::{Config, RawConfig};
+use crate::lab::error::LabError;
 use crate::lab::recording::Recording;
 use crate::lab::replay::replay;
 use crate::monitor::Verdict;
@@ -22,8 +23,19 @@ pub struct Proposal {
     pub variance: [f64; 3],
     /// Long-run variance per observation (10 s chunks).
     pub long_run_variance: [f64; 3],
-    /// Per session: (name, max CUSUM/h, max wheel z / z) with the tuned parameters.
-    pub margins: Vec<(String, f64, f64)>,
+    /// Per session, how close normal driving came to a false alarm with the tuned parameters.
+    pub margins: Vec<Margin>,
+}
+
+/// How close one session of normal driving came to a false alarm (< 1 is quiet).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Margin {
+    /// The session.
+    pub session: String,
+    /// The largest CUSUM statistic over its threshold, over the dimensions.
+    pub cusum: f64,
+    /// The largest wheel-space z excess over the wheel test's z.
+    pub wheel: f64,
 }
 
 /// The largest wheel-space z excess and the largest CUSUM statistic per dimension.
@@ -121,7 +133,11 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
             let cu = (0..3)
                 .map(|k| c[k] / tuned.detectors.cusum_threshold[k])
                 .fold(0.0, f64::max);
-            (r.name.clone(), cu, z / tuned.detectors.wheel_z)
+            Margin {
+                session: r.name.clone(),
+                cusum: cu,
+                wheel: z / tuned.detectors.wheel_z,
+            }
         })
         .collect();
     Ok(Proposal {
@@ -185,4 +201,61 @@ pub fn holdout(
         });
     }
     Ok(out)
+}
+
+/// `faultmon tune`: proposes the `[detectors]` tables from the sessions of `data` and prints
+/// them with what the recordings measured (and, with `holdout`, each session replayed with the
+/// values tuned on the others).
+pub fn tune(
+    cfg: &Config,
+    data: &std::path::Path,
+    sessions: &[String],
+    per_hour: f64,
+    holdout_rows: bool,
+) -> Result<(), LabError> {
+    if !(per_hour.is_finite() && per_hour > 0.0) {
+        return Err(LabError::Argument {
+            flag: "--false-alarms-per-hour",
+            value: per_hour.to_string(),
+            allowed: "must be > 0",
+        });
+    }
+    let recs = crate::lab::replay::load_recordings(data, sessions, 0.0)?;
+    let p = propose(cfg, &recs, per_hour)?;
+    println!(
+        "# faultmon tune: {} session(s), {:.3} h of normal driving, target {per_hour} false alarms/h",
+        recs.len(),
+        p.hours
+    );
+    let row = |label: &str, fmt: &dyn Fn(f64) -> String, v: [f64; 3]| {
+        println!("# {label:<25}{} {} {}", fmt(v[0]), fmt(v[1]), fmt(v[2]));
+    };
+    row("mean x per observation", &|v| format!("{v:+.3e}"), p.mean);
+    row("variance", &|v| format!("{v:.3e}"), p.variance);
+    row(
+        "long-run variance (10 s)",
+        &|v| format!("{v:.3e}"),
+        p.long_run_variance,
+    );
+    println!("# margin to a false alarm (max statistic / threshold; < 1 is quiet):");
+    for m in &p.margins {
+        println!(
+            "#   {:<16} CUSUM {:.2}   wheel {:.2}",
+            m.session, m.cusum, m.wheel
+        );
+    }
+    if holdout_rows && recs.len() > 1 {
+        println!("# leave one session out (tuned on the others, replayed on it):");
+        for h in &holdout(cfg, &recs, per_hour)? {
+            match h.first_fault_s {
+                None => println!("#   {:<16} no false alarm", h.session),
+                Some(t) => println!(
+                    "#   {:<16} {} faulty verdicts (first at {t:.1} s)",
+                    h.session, h.faulty_verdicts
+                ),
+            }
+        }
+    }
+    print!("{}", p.detectors_toml());
+    Ok(())
 }

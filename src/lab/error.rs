@@ -1,0 +1,119 @@
+//! The lab tools' one error type: every way `sim`, `replay`, `tune`, `calibrate`, `experiment`,
+//! `demo` and `soak` can fail, each with its cause kept as the source and its exit code decided
+//! here, once (the CLI only prints it and exits).
+
+use crate::exit::Exit;
+use std::path::PathBuf;
+use thiserror::Error;
+
+/// Why a lab tool could not do its job.
+#[derive(Debug, Error)]
+pub enum LabError {
+    /// The config file is invalid.
+    #[error("invalid config: {0}")]
+    Config(#[from] crate::config::ConfigError),
+    /// A command-line value is out of its range.
+    #[error("{flag} {value}: {allowed}")]
+    Argument {
+        /// The option (`--encoder-hz`, …).
+        flag: &'static str,
+        /// The value given.
+        value: String,
+        /// What is allowed.
+        allowed: &'static str,
+    },
+    /// A fault specification (`--fault`, `--inject`) is invalid.
+    #[error(transparent)]
+    FaultSpec(#[from] crate::lab::fault_spec::FaultSpecError),
+    /// A recording cannot be read.
+    #[error(transparent)]
+    Recording(#[from] crate::lab::recording::RecordingError),
+    /// A directory holds no recording faultmon can read.
+    #[error("{}: no recording (neither encoders.csv nor *_wheels.csv)", .0.display())]
+    NoRecording(PathBuf),
+    /// `tune` could not propose parameters.
+    #[error(transparent)]
+    Tune(#[from] crate::lab::tune::TuneError),
+    /// `calibrate` found nothing to fit.
+    #[error("no four-wheel recording with wheel rates and odometry twist to fit")]
+    NothingToFit,
+    /// The shared-memory ports of a tool could not be set up or were lost.
+    #[error(transparent)]
+    Ipc(#[from] crate::shm::IpcError),
+    /// The signal handlers could not be installed.
+    #[error("cannot install signal handlers: {0}")]
+    Signals(#[source] std::io::Error),
+    /// A child process (the tool's own daemon or simulated robot) could not be started.
+    #[error("cannot start {program}: {source}")]
+    Spawn {
+        /// The program.
+        program: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A scratch file of the tool (its private domain's config) could not be written.
+    #[error("{}: {source}", .path.display())]
+    Scratch {
+        /// The file or directory.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// An output file could not be written.
+    #[error("{}: {source}", .path.display())]
+    Write {
+        /// The file or directory.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// One run of the experiment panicked: the tables would silently lose a run.
+    #[error("experiment: the run of {case} panicked")]
+    RunPanicked {
+        /// The case and seed.
+        case: String,
+    },
+    /// The daemon a tool started published no status.
+    #[error("no status from the daemon")]
+    NoStatus,
+}
+
+impl LabError {
+    /// The exit code of this failure.
+    pub fn exit(&self) -> Exit {
+        match self {
+            LabError::Config(_) | LabError::Argument { .. } | LabError::FaultSpec(_) => Exit::Usage,
+            LabError::Recording(_) | LabError::NoRecording(_) => Exit::NoInput,
+            LabError::Tune(_) | LabError::NothingToFit => Exit::DataErr,
+            LabError::Ipc(e) => ipc_exit(e),
+            LabError::Signals(_)
+            | LabError::Spawn { .. }
+            | LabError::Scratch { .. }
+            | LabError::RunPanicked { .. } => Exit::Software,
+            LabError::Write { .. } => Exit::CantCreate,
+            LabError::NoStatus => Exit::NotOk,
+        }
+    }
+}
+
+/// The exit code of a port-layer failure: a domain the config describes badly is a usage error
+/// (as for the daemon), every other failure means the shared memory is unavailable.
+pub fn ipc_exit(e: &crate::shm::IpcError) -> Exit {
+    match e {
+        crate::shm::IpcError::Domain { .. } => Exit::Usage,
+        _ => Exit::Unavailable,
+    }
+}
+
+/// Loads a config for a lab tool.
+pub fn load(path: &std::path::Path) -> Result<crate::config::Config, LabError> {
+    Ok(crate::config::Config::from_file(path)?)
+}
+
+/// The signal handlers, for a tool that runs until stopped.
+pub fn signals() -> Result<crate::daemon::signals::Signals, LabError> {
+    crate::daemon::signals::Signals::install().map_err(LabError::Signals)
+}
