@@ -4,7 +4,7 @@
 
 use crate::util::{bin, root, OutputWithin, CHILD_TIMEOUT};
 use faultmon::config::Config;
-use faultmon::lab::recording::{read_faultmon, write_faultmon, Recording};
+use faultmon::lab::recording::{read_faultmon, write_faultmon, RecordedEncoders, Recording};
 use faultmon::lab::replay::{inject, replay, Injection};
 use faultmon::sim::{Fault, FaultKind, SimParams};
 use std::process::Command;
@@ -113,7 +113,10 @@ fn wheel_travel_to_detection_is_the_path_the_wheels_report() {
     let mut rec = Recording {
         name: "by hand".into(),
         wheel_names: kin.names().to_vec(),
-        encoders: vec![(0, angles)],
+        encoders: vec![RecordedEncoders {
+            stamp_ns: 0,
+            angles_rad: angles,
+        }],
         wheel_rates: vec![],
         poses: vec![],
         odom_twist: vec![],
@@ -132,7 +135,10 @@ fn wheel_travel_to_detection_is_the_path_the_wheels_report() {
             [0.0, 0.0, std::f64::consts::TAU / 100.0]
         };
         step(m, &mut angles);
-        rec.encoders.push((k * 10_000_000, angles));
+        rec.encoders.push(RecordedEncoders {
+            stamp_ns: k * 10_000_000,
+            angles_rad: angles,
+        });
     }
     let ms = 1_000_000;
     let faultmon::lab::experiment::Travel {
@@ -228,8 +234,8 @@ fn real_sessions_calibrate_stay_quiet_and_reveal_injected_faults() {
     }
     // ε = −0.2 on back_right from 25 %: detected, and that wheel named.
     let r = &recs[2];
-    let t0 = r.encoders[0].0;
-    let onset = t0 + (r.encoders.last().unwrap().0 - t0) / 4;
+    let (t0, t1) = r.span_ns();
+    let onset = t0 + (t1 - t0) / 4;
     let res = replay(
         &cfg,
         &inject(

@@ -5,7 +5,7 @@
 //! (front/back, left/right); only `l + w` is identifiable, so `l = w`.
 
 use crate::kinematics::MAX_WHEELS;
-use crate::lab::recording::Recording;
+use crate::lab::recording::{RecordedTwist, Recording};
 use nalgebra::DMatrix;
 
 /// The fitted geometry.
@@ -47,11 +47,15 @@ pub fn fit_mecanum(recs: &[Recording]) -> Option<MecanumFit> {
     let mut rows: Vec<[f64; 4]> = Vec::new();
     let mut targets: Vec<[f64; 3]> = Vec::new();
     for rec in recs {
-        let xs: Vec<u64> = rec.encoders.iter().map(|e| e.0).collect();
+        let xs: Vec<u64> = rec.encoders.iter().map(|e| e.stamp_ns).collect();
         if rec.wheel_rates.len() != xs.len() {
             return None;
         }
-        for (t, tw) in &rec.odom_twist {
+        for RecordedTwist {
+            stamp_ns: t,
+            twist: tw,
+        } in &rec.odom_twist
+        {
             let mut r = [0.0; 4];
             let mut ok = true;
             for (i, ri) in r.iter_mut().enumerate() {

@@ -265,8 +265,13 @@ pub fn wheel_travel(cfg: &Config, rec: &Recording, t0_ns: u64, t1_ns: u64) -> Tr
     let n = cfg.kinematics.wheel_count();
     let (mut path, mut turn) = (0.0, 0.0);
     for w in rec.encoders.windows(2) {
-        let ((ta, a), (tb, b)) = (&w[0], &w[1]);
-        if *ta < t0_ns || *tb > t1_ns {
+        let (ta, a, tb, b) = (
+            w[0].stamp_ns,
+            &w[0].angles_rad,
+            w[1].stamp_ns,
+            &w[1].angles_rad,
+        );
+        if ta < t0_ns || tb > t1_ns {
             continue;
         }
         let mut d = [0.0; crate::kinematics::MAX_WHEELS];
@@ -294,10 +299,7 @@ pub fn real_injection_study(
     let active = cfg.detectors.active;
     let mut rows = Vec::new();
     let onset_of = |r: &Recording, f: f64| {
-        let (t0, t1) = (
-            r.encoders.first().map_or(0, |e| e.0),
-            r.encoders.last().map_or(0, |e| e.0),
-        );
+        let (t0, t1) = r.span_ns();
         t0 + ((t1 - t0) as f64 * f) as u64
     };
     let mut run = |label: String, trials: Vec<(Recording, Injection, Option<usize>)>| {

@@ -236,10 +236,7 @@ impl FaultSpec {
                 allowed: "a fraction of the session, 0 to 1",
             });
         }
-        let (t0, t1) = (
-            rec.encoders.first().map_or(0, |e| e.0),
-            rec.encoders.last().map_or(0, |e| e.0),
-        );
+        let (t0, t1) = rec.span_ns();
         let onset_ns = t0 + (t1.saturating_sub(t0) as f64 * self.at) as u64;
         match &self.kind {
             SpecKind::Scale { wheel, eps } => Ok(Injection::Scale {

@@ -311,7 +311,10 @@ pub fn record(
         } => {
             let mut a = [0.0; crate::kinematics::MAX_WHEELS];
             a[..n].copy_from_slice(&position_rad[..n]);
-            rec.encoders.push((*stamp_ns, a));
+            rec.encoders.push(crate::lab::recording::RecordedEncoders {
+                stamp_ns: *stamp_ns,
+                angles_rad: a,
+            });
         }
         SimEvent::Pose {
             stamp_ns,

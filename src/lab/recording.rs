@@ -52,6 +52,24 @@ pub struct RecordedPose {
     pub flags: u32,
 }
 
+/// One recorded encoder sample.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RecordedEncoders {
+    /// Sensor time (ns).
+    pub stamp_ns: u64,
+    /// Cumulative wheel angles (rad), in the order of [`Recording::wheel_names`].
+    pub angles_rad: [f64; MAX_WHEELS],
+}
+
+/// One sample of the base's own odometry twist (for `calibrate`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RecordedTwist {
+    /// Sensor time (ns).
+    pub stamp_ns: u64,
+    /// Body-frame `[vx (m/s), vy (m/s), ωz (rad/s)]`.
+    pub twist: [f64; 3],
+}
+
 /// One recorded session.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Recording {
@@ -59,14 +77,24 @@ pub struct Recording {
     pub name: String,
     /// Wheel names in the order of the angles.
     pub wheel_names: Vec<String>,
-    /// `(stamp_ns, cumulative angles)`.
-    pub encoders: Vec<(u64, [f64; MAX_WHEELS])>,
+    /// The encoder samples, in stamp order.
+    pub encoders: Vec<RecordedEncoders>,
     /// Wheel rates at the encoder stamps (rad/s), when the recording has them.
     pub wheel_rates: Vec<[f64; MAX_WHEELS]>,
     /// The poses, in stamp order.
     pub poses: Vec<RecordedPose>,
-    /// `(stamp_ns, [vx, vy, wz])` of the base's own odometry, when recorded.
-    pub odom_twist: Vec<(u64, [f64; 3])>,
+    /// The base's own odometry, when recorded.
+    pub odom_twist: Vec<RecordedTwist>,
+}
+
+impl Recording {
+    /// The first and last encoder stamps (ns; 0 when there are none).
+    pub fn span_ns(&self) -> (u64, u64) {
+        (
+            self.encoders.first().map_or(0, |e| e.stamp_ns),
+            self.encoders.last().map_or(0, |e| e.stamp_ns),
+        )
+    }
 }
 
 /// The RB-Kairos wheel order.
@@ -175,8 +203,10 @@ pub fn read_kairos(dir: &Path, name: &str, pose_lag_s: f64) -> Result<Recording,
         prev = Some((t, rates));
         let mut r = [0.0; MAX_WHEELS];
         r[..4].copy_from_slice(&rates);
-        rec.encoders
-            .push((secs_to_ns(&wheels_path, line, t)?, angles));
+        rec.encoders.push(RecordedEncoders {
+            stamp_ns: secs_to_ns(&wheels_path, line, t)?,
+            angles_rad: angles,
+        });
         rec.wheel_rates.push(r);
     }
     let delay = KAIROS_RECORDING_DELAY_S + pose_lag_s;
@@ -194,10 +224,10 @@ pub fn read_kairos(dir: &Path, name: &str, pose_lag_s: f64) -> Result<Recording,
     if odom_path.exists() {
         for (line, row) in read_rows(&odom_path)? {
             need(&odom_path, line, &row, 8)?;
-            rec.odom_twist.push((
-                secs_to_ns(&odom_path, line, row[1])?,
-                [row[5], row[6], row[7]],
-            ));
+            rec.odom_twist.push(RecordedTwist {
+                stamp_ns: secs_to_ns(&odom_path, line, row[1])?,
+                twist: [row[5], row[6], row[7]],
+            });
         }
     }
     Ok(rec)
@@ -232,7 +262,10 @@ pub fn read_faultmon(dir: &Path) -> Result<Recording, RecordingError> {
         if rec.wheel_names.is_empty() {
             rec.wheel_names = (0..n).map(|i| format!("wheel{i}")).collect();
         }
-        rec.encoders.push((row[0] as u64, a));
+        rec.encoders.push(RecordedEncoders {
+            stamp_ns: row[0] as u64,
+            angles_rad: a,
+        });
     }
     for (line, row) in read_rows(&pose_path)? {
         need(&pose_path, line, &row, 6)?;
@@ -258,9 +291,9 @@ pub fn write_faultmon(rec: &Recording, dir: &Path) -> std::io::Result<()> {
         let _ = write!(e, ",pos_{i}");
     }
     e.push('\n');
-    for (k, (t, a)) in rec.encoders.iter().enumerate() {
-        let _ = write!(e, "{t},{}", k + 1);
-        for v in &a[..n] {
+    for (k, s) in rec.encoders.iter().enumerate() {
+        let _ = write!(e, "{},{}", s.stamp_ns, k + 1);
+        for v in &s.angles_rad[..n] {
             let _ = write!(e, ",{v:e}");
         }
         e.push('\n');

@@ -50,13 +50,12 @@ pub fn inject(rec: &Recording, inj: &Injection) -> Recording {
             let base = rec
                 .encoders
                 .iter()
-                .take_while(|(t, _)| *t <= onset_ns)
+                .take_while(|s| s.stamp_ns <= onset_ns)
                 .last()
-                .map_or(0.0, |(_, a)| a[wheel]);
-            for (t, a) in out.encoders.iter_mut() {
-                if *t > onset_ns {
-                    a[wheel] = base + (1.0 + eps) * (a[wheel] - base);
-                }
+                .map_or(0.0, |s| s.angles_rad[wheel]);
+            for s in out.encoders.iter_mut().filter(|s| s.stamp_ns > onset_ns) {
+                let a = &mut s.angles_rad[wheel];
+                *a = base + (1.0 + eps) * (*a - base);
             }
         }
         Injection::FreezePose { onset_ns } => {
@@ -129,15 +128,15 @@ pub fn replay(cfg: &Config, rec: &Recording) -> ReplayResult {
         };
         let _ = m.push_pose(&p, &mut |v| verdicts.push(*v));
     };
-    for (k, (t, a)) in rec.encoders.iter().enumerate() {
-        while pi < rec.poses.len() && rec.poses[pi].arrival_ns <= *t {
+    for (k, e) in rec.encoders.iter().enumerate() {
+        while pi < rec.poses.len() && rec.poses[pi].arrival_ns <= e.stamp_ns {
             push_pose(&mut m, pi, &mut verdicts);
             pi += 1;
         }
         let s = EncoderSample {
-            stamp_ns: *t,
+            stamp_ns: e.stamp_ns,
             seq: k as u64 + 1,
-            position_rad: &a[..n],
+            position_rad: &e.angles_rad[..n],
         };
         let _ = m.push_encoder(&s, &mut |v| verdicts.push(*v));
     }
@@ -145,8 +144,7 @@ pub fn replay(cfg: &Config, rec: &Recording) -> ReplayResult {
         push_pose(&mut m, pi, &mut verdicts);
         pi += 1;
     }
-    let first = rec.encoders.first().map_or(0, |e| e.0);
-    let last = rec.encoders.last().map_or(0, |e| e.0);
+    let (first, last) = rec.span_ns();
     ReplayResult {
         verdicts,
         counters: *m.counters(),
