@@ -9,62 +9,48 @@ use faultmon::align::{EncoderSample, PoseSample};
 use faultmon::config::Config;
 use faultmon::kinematics::MAX_WHEELS;
 use faultmon::monitor::Monitor;
-use faultmon::se2::Se2;
+use faultmon_core::testing::{drive_with, Drive};
 use std::hint::black_box;
 use std::time::Instant;
 
-struct Stream {
-    enc: Vec<(u64, [f64; MAX_WHEELS])>,
-    poses: Vec<(u64, Se2)>,
-}
-
-fn stream(cfg: &Config, seconds: u64) -> Stream {
-    let k = &cfg.kinematics;
-    let (mut pose, mut angles) = (Se2::IDENTITY, [0.0; MAX_WHEELS]);
-    let mut s = Stream {
-        enc: vec![],
-        poses: vec![],
+/// A continuously curving drive (x, y and θ all moving), every wheel reporting 1 % more than
+/// it turned so that the statistics move: the core's own test generator.
+fn stream(cfg: &Config, seconds: u32) -> Drive {
+    let twist = |i: u32| {
+        let phase = f64::from(i) * 0.002;
+        [
+            0.5 * phase.cos(),
+            0.2 * phase.sin(),
+            0.4 * (phase * 0.7).sin(),
+        ]
     };
-    let dt = 0.01;
-    for i in 0..seconds * 100 {
-        let t = i * 10_000_000;
-        let phase = i as f64 * 0.002;
-        let m = [
-            0.5 * phase.cos() * dt,
-            0.2 * phase.sin() * dt,
-            0.4 * (phase * 0.7).sin() * dt,
-        ];
-        let mut w = [0.0; MAX_WHEELS];
-        k.wheels_from_body(m, &mut w);
-        for (a, d) in angles.iter_mut().zip(w) {
-            *a += d * 1.01; // a little mismatch so the statistics move
-        }
-        pose = pose.compose(&Se2::exp(m[0], m[1], m[2]));
-        s.enc.push((t, angles));
-        if i % 10 == 0 {
-            s.poses.push((t, pose));
-        }
-    }
-    s
+    drive_with(
+        &cfg.kinematics,
+        seconds * 100,
+        100,
+        10,
+        twist,
+        [1.01; MAX_WHEELS],
+    )
 }
 
-fn run(cfg: &Config, s: &Stream) -> u64 {
+fn run(cfg: &Config, s: &Drive) -> u64 {
     let mut m = Monitor::new(cfg);
     let mut faults = 0u64;
     let mut sink = |v: &faultmon::monitor::Verdict| faults += v.fault as u64;
     let mut pi = 0;
-    for (k, (t, a)) in s.enc.iter().enumerate() {
+    for (k, e) in s.encoders.iter().enumerate() {
         let _ = m.push_encoder(
             &EncoderSample {
-                stamp_ns: *t,
+                stamp_ns: e.stamp_ns,
                 seq: k as u64,
-                position_rad: &a[..4],
+                position_rad: &e.angles_rad[..4],
             },
             &mut sink,
         );
         // Poses arrive 50 ms after their stamp.
-        while pi < s.poses.len() && s.poses[pi].0 + 50_000_000 <= *t {
-            let (pt, p) = s.poses[pi];
+        while pi < s.poses.len() && s.poses[pi].stamp_ns + 50_000_000 <= e.stamp_ns {
+            let (pt, p) = (s.poses[pi].stamp_ns, s.poses[pi].pose);
             let _ = m.push_pose(
                 &PoseSample {
                     stamp_ns: pt,
@@ -89,7 +75,7 @@ fn bench(c: &mut Criterion) {
     )
     .expect("bench config");
     let s = stream(&cfg, 600);
-    let inputs = (s.enc.len() + s.poses.len()) as u64;
+    let inputs = (s.encoders.len() + s.poses.len()) as u64;
     let mut g = c.benchmark_group("core");
     g.throughput(Throughput::Elements(inputs));
     g.bench_function("10 min drive, 100 Hz enc + 10 Hz pose", |b| {

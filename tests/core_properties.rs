@@ -145,7 +145,8 @@ fn replay(
 ) -> Vec<Verdict> {
     let mut out = Vec::new();
     let mut pi = 0;
-    for (k, (t, a)) in d.encoders.iter().enumerate() {
+    for (k, e) in d.encoders.iter().enumerate() {
+        let (t, a) = (&e.stamp_ns, &e.angles_rad);
         let lost = lose[k % lose.len()] && k > 0 && !lose[(k - 1) % lose.len()];
         if !lost {
             m.push_encoder(
@@ -159,9 +160,9 @@ fn replay(
             .unwrap();
         }
         // Deliver every pose whose stamp is `latency` samples old by now.
-        let horizon = d.encoders[k.saturating_sub(latency)].0;
-        while pi < d.poses.len() && (d.poses[pi].0 <= horizon || k + 1 == d.encoders.len()) {
-            let (pt, p) = d.poses[pi];
+        let horizon = d.encoders[k.saturating_sub(latency)].stamp_ns;
+        while pi < d.poses.len() && (d.poses[pi].stamp_ns <= horizon || k + 1 == d.encoders.len()) {
+            let (pt, p) = (d.poses[pi].stamp_ns, d.poses[pi].pose);
             if !(lose[(pi * 7) % lose.len()] && pi % 3 == 1) {
                 m.push_pose(
                     &PoseSample {
@@ -198,7 +199,7 @@ proptest! {
     ) {
         let cfg = config(robot, ALL_ACTIVE);
         let pose_every = ((pose_every_s * enc_hz as f64) as u32).max(1);
-        let d = drive(&cfg, &segs, enc_hz, pose_every, None);
+        let d = drive(&cfg.kinematics, &segs, enc_hz, pose_every, None);
         let mut m = Monitor::new(&cfg);
         let n = cfg.kinematics.wheel_count();
         let verdicts = replay(&mut m, &d, (latency_s * enc_hz as f64) as usize, &lose, n);
@@ -224,7 +225,7 @@ proptest! {
         let mut all = vec![(200, [0.5, 0.0, 0.0]), (200, [-0.5, 0.0, 0.0]), (100, [0.0, 0.3, 0.8])];
         all.extend(segs);
         all.push((1500, [0.4, 0.0, 0.3]));
-        let d = drive(&cfg, &all, 100, 10, Some((wheel, eps)));
+        let d = drive(&cfg.kinematics, &all, 100, 10, Some((wheel, eps)));
         let mut m = Monitor::new(&cfg);
         let verdicts = replay(&mut m, &d, 5, &[false], n);
         let first = verdicts.iter().find(|v| v.fault);
@@ -246,7 +247,7 @@ fn lost_samples_lose_no_displacement() {
     // run agrees, because cumulative angles and consecutive poses telescope.
     let cfg = config(OMNI, "");
     let segs = [(300, [0.5, 0.1, 0.0]), (300, [0.2, -0.1, 0.5])];
-    let d = drive(&cfg, &segs, 100, 10, None);
+    let d = drive(&cfg.kinematics, &segs, 100, 10, None);
     let sum = |verdicts: &[Verdict]| {
         verdicts
             .iter()
@@ -284,13 +285,14 @@ fn lost_samples_lose_no_displacement() {
 #[test]
 fn repeated_poses_merge_until_held_and_frozen_localization_is_seen() {
     let cfg = config(OMNI, "");
-    let d = drive(&cfg, &[(400, [0.5, 0.0, 0.0])], 100, 10, None);
+    let d = drive(&cfg.kinematics, &[(400, [0.5, 0.0, 0.0])], 100, 10, None);
     let mut m = Monitor::new(&cfg);
     let mut verdicts: Vec<Verdict> = Vec::new();
     // Every second pose repeats its predecessor: merged, no spurious residual.
-    let mut last = d.poses[0].1;
+    let mut last = d.poses[0].pose;
     let mut pi = 0;
-    for (k, (t, a)) in d.encoders.iter().enumerate() {
+    for (k, e) in d.encoders.iter().enumerate() {
+        let (t, a) = (&e.stamp_ns, &e.angles_rad);
         m.push_encoder(
             &EncoderSample {
                 stamp_ns: *t,
@@ -300,14 +302,14 @@ fn repeated_poses_merge_until_held_and_frozen_localization_is_seen() {
             &mut |v| verdicts.push(*v),
         )
         .unwrap();
-        while pi < d.poses.len() && d.poses[pi].0 <= *t {
-            let (pt, mut p) = d.poses[pi];
+        while pi < d.poses.len() && d.poses[pi].stamp_ns <= *t {
+            let (pt, mut p) = (d.poses[pi].stamp_ns, d.poses[pi].pose);
             if pi % 2 == 1 && pi < 20 {
                 p = last; // repeat
             }
             // From pose 20 on the localization freezes entirely while the wheels keep turning.
             if pi >= 20 {
-                p = d.poses[20].1;
+                p = d.poses[20].pose;
             }
             last = p;
             m.push_pose(
@@ -329,14 +331,14 @@ fn repeated_poses_merge_until_held_and_frozen_localization_is_seen() {
     assert!(c.pose_repeats_merged >= 9, "{c:?}");
     let before: Vec<_> = verdicts
         .iter()
-        .filter(|v| v.observation.t1_ns <= d.poses[20].0)
+        .filter(|v| v.observation.t1_ns <= d.poses[20].stamp_ns)
         .collect();
     assert!(before
         .iter()
         .all(|v| !v.fault && v.observation.residual.iter().all(|r| r.abs() < 1e-9)));
     // The frozen pose is believed after repeat_hold (300 ms) and the robot "stuck" is a fault
     // within about a second and a half of the freeze.
-    let freeze = d.poses[20].0;
+    let freeze = d.poses[20].stamp_ns;
     let first = verdicts
         .iter()
         .find(|v| v.fault)

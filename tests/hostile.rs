@@ -261,7 +261,7 @@ fn encoders_that_never_cover_the_poses_are_no_evidence() {
 /// Lines a child prints, collected by a thread.
 fn lines_of(p: &mut Proc) -> std::sync::mpsc::Receiver<(Instant, String)> {
     let (tx, rx) = std::sync::mpsc::channel();
-    let out = p.child.stdout.take().expect("piped stdout");
+    let out = p.child.0.stdout.take().expect("piped stdout");
     std::thread::spawn(move || {
         for l in std::io::BufReader::new(out).lines().map_while(Result::ok) {
             if tx.send((Instant::now(), l)).is_err() {
@@ -273,18 +273,14 @@ fn lines_of(p: &mut Proc) -> std::sync::mpsc::Receiver<(Instant, String)> {
 }
 
 fn watch(d: &Domain) -> Proc {
-    let child = std::process::Command::new(bin())
-        .args(["watch", "--config", d.config_path.to_str().unwrap()])
-        .args(["--timeout-ms", "100", "--duration", "40"])
-        .env("FAULTMON_DIE_WITH_PARENT", "1")
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    Proc {
-        child,
-        name: "watch".into(),
-    }
+    Proc::spawn(
+        "watch",
+        std::process::Command::new(bin())
+            .args(["watch", "--config", d.config_path.to_str().unwrap()])
+            .args(["--timeout-ms", "100", "--duration", "40"])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null()),
+    )
 }
 
 /// An operator tool's reset publisher, written from the contract; kept open, as `faultmon
@@ -366,8 +362,8 @@ fn a_forged_future_ok_and_a_kill_never_release_a_latched_fault() {
         latch.display()
     );
     // kill -9, what Restart=on-failure recovers from.
-    let _ = daemon1.child.kill();
-    let _ = daemon1.child.wait();
+    let _ = daemon1.child.0.kill();
+    let _ = daemon1.child.0.wait();
     // A forger publishes one OK stamped u64::MAX, and goes.
     {
         let node = d.raw_node();
@@ -658,18 +654,14 @@ fn deleting_the_domain_s_files_stops_the_daemon_and_says_so() {
     let sock = UnixDatagram::bind(&sock_path).unwrap();
     sock.set_read_timeout(Some(Duration::from_millis(50)))
         .unwrap();
-    let child = std::process::Command::new(bin())
-        .args(["run", "--config", d.config_path.to_str().unwrap()])
-        .env("NOTIFY_SOCKET", &sock_path)
-        .env("FAULTMON_DIE_WITH_PARENT", "1")
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let dm = Proc {
-        child,
-        name: "daemon".into(),
-    };
+    let dm = Proc::spawn(
+        "daemon",
+        std::process::Command::new(bin())
+            .args(["run", "--config", d.config_path.to_str().unwrap()])
+            .env("NOTIFY_SOCKET", &sock_path)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped()),
+    );
     let mut c = client(&d);
     wait_for(5 * SECOND, || c.poll().ok().flatten()).expect("daemon up");
     // The contents of the root path go, not the directory itself.

@@ -200,10 +200,7 @@ fn notify_daemon(d: &Domain, sock_path: &std::path::Path, stall_ms: Option<u64>)
     if let Some(ms) = stall_ms {
         cmd.env("FAULTMON_TEST_STALL_AFTER_MS", ms.to_string());
     }
-    Proc {
-        child: cmd.spawn().unwrap(),
-        name: "daemon (notify)".into(),
-    }
+    Proc::spawn("daemon (notify)", &mut cmd)
 }
 
 #[test]

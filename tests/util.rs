@@ -2,8 +2,6 @@
 #![allow(dead_code)]
 
 use faultmon::config::Config;
-use faultmon::kinematics::MAX_WHEELS;
-use faultmon::se2::Se2;
 use iceoryx2::prelude::*;
 use std::path::PathBuf;
 
@@ -75,65 +73,9 @@ pub fn shipped_config() -> Config {
     Config::from_file(&root().join("config/faultmon.toml")).expect("shipped config is valid")
 }
 
-/// A generated drive: piecewise-constant body twists, integrated exactly.
-pub struct Drive {
-    /// Encoder samples: (stamp, cumulative angles).
-    pub encoders: Vec<(u64, [f64; MAX_WHEELS])>,
-    /// Poses: (stamp, pose).
-    pub poses: Vec<(u64, Se2)>,
-}
-
-/// Integrates `segments` of (duration in encoder steps, twist per second) at `enc_hz`, poses
-/// every `pose_every` encoder steps; wheel `faulty` reports `(1 + eps)` of its travel.
-pub fn drive(
-    cfg: &Config,
-    segments: &[(u32, [f64; 3])],
-    enc_hz: u32,
-    pose_every: u32,
-    faulty: Option<(usize, f64)>,
-) -> Drive {
-    let k = &cfg.kinematics;
-    let n = k.wheel_count();
-    let dt_ns = 1_000_000_000 / enc_hz as u64;
-    let dt = dt_ns as f64 * 1e-9;
-    let mut pose = Se2::new(1.0, -2.0, 0.3);
-    let mut angles = [0.0; MAX_WHEELS];
-    let mut reported = [0.0; MAX_WHEELS];
-    let mut t = 5_000_000_000u64;
-    let mut step = 0u32;
-    let mut out = Drive {
-        encoders: vec![(t, reported)],
-        poses: vec![(t, pose)],
-    };
-    for &(steps, twist) in segments {
-        let twist = if k.lateral_constrained() {
-            [twist[0], 0.0, twist[2]]
-        } else {
-            twist
-        };
-        let m = [twist[0] * dt, twist[1] * dt, twist[2] * dt];
-        let mut w = [0.0; MAX_WHEELS];
-        k.wheels_from_body(m, &mut w);
-        for _ in 0..steps {
-            t += dt_ns;
-            step += 1;
-            pose = pose.compose(&Se2::exp(m[0], m[1], m[2]));
-            for i in 0..n {
-                angles[i] += w[i];
-                let scale = match faulty {
-                    Some((f, eps)) if f == i => 1.0 + eps,
-                    _ => 1.0,
-                };
-                reported[i] += w[i] * scale;
-            }
-            out.encoders.push((t, reported));
-            if step % pose_every == 0 {
-                out.poses.push((t, pose));
-            }
-        }
-    }
-    out
-}
+/// The generated drives of the tests and the benchmarks: one
+/// generator, in the core's test support.
+pub use faultmon_core::testing::{drive, Drive};
 
 /// A private iceoryx2 domain (root path and prefix) and a config file for one test.
 pub struct Domain {
@@ -245,65 +187,59 @@ impl Drop for Domain {
     }
 }
 
-/// A child process of the test: killed (SIGKILL) when dropped, and by the kernel if the test
-/// process dies first (`FAULTMON_DIE_WITH_PARENT`).
+/// A child process of the test: stopped when dropped (the library's one kill-on-drop handle,
+/// SIGTERM then SIGKILL), and by the kernel if the test process dies first
+/// (`FAULTMON_DIE_WITH_PARENT`).
 pub struct Proc {
     /// The child.
-    pub child: std::process::Child,
+    pub child: faultmon::lab::supervise::Child,
     /// What it is, for messages.
     pub name: String,
 }
 
 impl Proc {
-    /// Starts `faultmon ARGS`, its stderr going to a file in the domain's directory.
+    /// Starts `faultmon ARGS`, its stderr piped for [`Proc::wait`].
     pub fn faultmon(name: &str, args: &[&str]) -> Proc {
-        let child = std::process::Command::new(bin())
-            .args(args)
+        Proc::spawn(
+            name,
+            std::process::Command::new(bin())
+                .args(args)
+                .env("FAULTMON_LOG", "info")
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::piped()),
+        )
+    }
+
+    /// Starts `cmd` as the test's child (it dies with the test process).
+    pub fn spawn(name: &str, cmd: &mut std::process::Command) -> Proc {
+        let child = cmd
             .env("FAULTMON_DIE_WITH_PARENT", "1")
-            .env("FAULTMON_LOG", "info")
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::piped())
             .spawn()
             .unwrap_or_else(|e| panic!("start {name}: {e}"));
         Proc {
-            child,
+            child: faultmon::lab::supervise::Child(child),
             name: name.to_string(),
         }
     }
 
     /// Sends a signal.
     pub fn signal(&self, sig: rustix::process::Signal) {
-        if let Some(pid) = rustix::process::Pid::from_raw(self.child.id() as i32) {
-            let _ = rustix::process::kill_process(pid, sig);
-        }
+        self.child.signal(sig);
     }
 
-    /// Waits for the exit, at most `timeout`; returns the exit code and stderr.
+    /// Waits for the exit, at most `timeout` (a hung child is killed and the test fails);
+    /// returns the exit code and stderr.
     pub fn wait(mut self, timeout: std::time::Duration) -> (Option<i32>, String) {
-        let start = std::time::Instant::now();
-        loop {
-            if let Ok(Some(status)) = self.child.try_wait() {
-                let mut err = String::new();
-                if let Some(mut e) = self.child.stderr.take() {
-                    use std::io::Read;
-                    let _ = e.read_to_string(&mut err);
-                }
-                return (status.code(), err);
-            }
-            if start.elapsed() > timeout {
-                let _ = self.child.kill();
-                let _ = self.child.wait();
-                panic!("{} did not exit within {timeout:?}", self.name);
-            }
-            std::thread::sleep(std::time::Duration::from_millis(10));
+        let status = self
+            .child
+            .wait_within(&self.name, timeout)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let mut err = String::new();
+        if let Some(mut e) = self.child.0.stderr.take() {
+            use std::io::Read;
+            let _ = e.read_to_string(&mut err);
         }
-    }
-}
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
+        (status.code(), err)
     }
 }
 

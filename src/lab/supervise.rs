@@ -29,6 +29,38 @@ impl Drop for Child {
     }
 }
 
+impl Child {
+    /// Sends `sig` to the child (nothing when it has exited).
+    pub fn signal(&self, sig: rustix::process::Signal) {
+        if let Some(pid) = rustix::process::Pid::from_raw(self.0.id() as i32) {
+            let _ = rustix::process::kill_process(pid, sig);
+        }
+    }
+
+    /// Waits for the child to exit, at most `timeout` (then it is killed and this is an error).
+    pub fn wait_within(
+        &mut self,
+        program: &str,
+        timeout: Duration,
+    ) -> Result<std::process::ExitStatus, RunError> {
+        let start = std::time::Instant::now();
+        loop {
+            if let Ok(Some(status)) = self.0.try_wait() {
+                return Ok(status);
+            }
+            if start.elapsed() > timeout {
+                let _ = self.0.kill();
+                let _ = self.0.wait();
+                return Err(RunError::TimedOut {
+                    program: program.to_string(),
+                    after: timeout,
+                });
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
 /// A command run to completion that did not complete in time (it was killed).
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {

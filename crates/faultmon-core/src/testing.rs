@@ -57,3 +57,113 @@ pub fn omni4_params() -> crate::params::MonitorParams {
         detectors: detectors(),
     }
 }
+
+/// One generated encoder sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DriveEncoder {
+    /// Sensor time (ns).
+    pub stamp_ns: u64,
+    /// Cumulative angles as the encoders report them (rad).
+    pub angles_rad: [f64; crate::kinematics::MAX_WHEELS],
+}
+
+/// One generated pose (the true pose: localization without noise).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DrivePose {
+    /// Sensor time (ns).
+    pub stamp_ns: u64,
+    /// The pose.
+    pub pose: crate::se2::Se2,
+}
+
+/// A generated drive: noise-free encoders and poses of one motion.
+#[derive(Clone, Debug, Default)]
+pub struct Drive {
+    /// Encoder samples, the first at the start.
+    pub encoders: Vec<DriveEncoder>,
+    /// Poses, the first at the start.
+    pub poses: Vec<DrivePose>,
+}
+
+/// Integrates `steps` encoder periods at `enc_hz`, the body twist (per second) of step `i`
+/// given by `twist(i)`, with a pose every `pose_every` steps; wheel `i` reports `scale[i]` of
+/// its travel (1 everywhere: a consistent drive). Starts at 5 s, pose (1, −2, 0.3). The one
+/// generator of the tests, the benchmarks and the property tests, so they drive alike.
+pub fn drive_with(
+    kin: &Kinematics,
+    steps: u32,
+    enc_hz: u32,
+    pose_every: u32,
+    mut twist: impl FnMut(u32) -> [f64; 3],
+    scale: [f64; crate::kinematics::MAX_WHEELS],
+) -> Drive {
+    use crate::kinematics::MAX_WHEELS;
+    use crate::se2::Se2;
+    let n = kin.wheel_count();
+    let dt_ns = 1_000_000_000 / u64::from(enc_hz.max(1));
+    let dt = dt_ns as f64 * 1e-9;
+    let mut pose = Se2::new(1.0, -2.0, 0.3);
+    let mut reported = [0.0; MAX_WHEELS];
+    let mut t = 5_000_000_000u64;
+    let mut out = Drive {
+        encoders: vec![DriveEncoder {
+            stamp_ns: t,
+            angles_rad: reported,
+        }],
+        poses: vec![DrivePose { stamp_ns: t, pose }],
+    };
+    for i in 0..steps {
+        let v = twist(i);
+        let v = if kin.lateral_constrained() {
+            [v[0], 0.0, v[2]]
+        } else {
+            v
+        };
+        let m = [v[0] * dt, v[1] * dt, v[2] * dt];
+        let mut w = [0.0; MAX_WHEELS];
+        kin.wheels_from_body(m, &mut w);
+        t += dt_ns;
+        pose = pose.compose(&Se2::exp(m[0], m[1], m[2]));
+        for k in 0..n {
+            reported[k] += w[k] * scale[k];
+        }
+        out.encoders.push(DriveEncoder {
+            stamp_ns: t,
+            angles_rad: reported,
+        });
+        if (i + 1) % pose_every.max(1) == 0 {
+            out.poses.push(DrivePose { stamp_ns: t, pose });
+        }
+    }
+    out
+}
+
+/// [`drive_with`] over `segments` of (encoder steps, twist per second); wheel `faulty.0`
+/// reports `1 + faulty.1` of its travel.
+pub fn drive(
+    kin: &Kinematics,
+    segments: &[(u32, [f64; 3])],
+    enc_hz: u32,
+    pose_every: u32,
+    faulty: Option<(usize, f64)>,
+) -> Drive {
+    let mut scale = [1.0; crate::kinematics::MAX_WHEELS];
+    if let Some((w, eps)) = faulty {
+        if let Some(s) = scale.get_mut(w) {
+            *s = 1.0 + eps;
+        }
+    }
+    let steps: u32 = segments.iter().map(|s| s.0).sum();
+    // The twist of step i: the segment it falls in.
+    let twist = |i: u32| {
+        let mut left = i;
+        for &(n, v) in segments {
+            if left < n {
+                return v;
+            }
+            left -= n;
+        }
+        [0.0; 3]
+    };
+    drive_with(kin, steps, enc_hz, pose_every, twist, scale)
+}
