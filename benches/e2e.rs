@@ -20,7 +20,7 @@ mod peer;
 use faultmon::clock::monotonic_ns;
 use faultmon::config::Config;
 use faultmon::contract::{counter, EncoderSample, PoseSample};
-use faultmon::shm::{self, input_limits, Sender};
+use faultmon::shm::{self, input_limits, Publishers, Sender};
 use peer::{Hop64, HOP_LIMITS};
 use std::io::BufRead;
 use std::process::{Command, Stdio};
@@ -168,11 +168,17 @@ impl Inputs {
                 &cfg.daemon.domain.encoder_service,
                 None,
                 limits,
-                false,
+                Publishers::Shared,
             )
             .expect("encoder sender"),
-            pose: Sender::open(node, &cfg.daemon.domain.pose_service, None, limits, false)
-                .expect("pose sender"),
+            pose: Sender::open(
+                node,
+                &cfg.daemon.domain.pose_service,
+                None,
+                limits,
+                Publishers::Shared,
+            )
+            .expect("pose sender"),
             t_start: monotonic_ns(),
             k: 0,
             kp: 0,
@@ -253,7 +259,7 @@ fn measure_hop(
 ) -> [u64; 5] {
     let (_p, mut lines) = peer(cfg_s, mode, service, o.samples, o.rate);
     let hop: Sender<Hop64> =
-        Sender::open(node, service, None, HOP_LIMITS, false).expect("hop sender");
+        Sender::open(node, service, None, HOP_LIMITS, Publishers::Shared).expect("hop sender");
     for _ in 0..200 {
         let _ = hop.send(Hop64 {
             stamp_ns: 0,

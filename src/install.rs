@@ -99,8 +99,27 @@ pub fn install(root: &Path, exe: &Path) -> Result<Vec<String>, InstallError> {
     Ok(done)
 }
 
-/// Removes what [`install`] put under `root`; the configs only with `purge`.
-pub fn uninstall(root: &Path, purge: bool) -> Result<Vec<String>, InstallError> {
+/// What `uninstall` does with the configs (an administrator's edits).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Configs {
+    /// Leave them.
+    Keep,
+    /// Remove them too.
+    Purge,
+}
+
+/// What `install-unit` does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Action {
+    /// Install (configs already present are kept).
+    Install,
+    /// Remove what was installed.
+    Uninstall(Configs),
+}
+
+/// Removes what [`install`] put under `root`; the configs only with [`Configs::Purge`].
+pub fn uninstall(root: &Path, configs: Configs) -> Result<Vec<String>, InstallError> {
+    let purge = configs == Configs::Purge;
     let mut done = Vec::new();
     let mut paths = vec![BINARY_PATH, UNIT_PATH, SYSUSERS_PATH, TMPFILES_PATH];
     if purge {
@@ -128,13 +147,15 @@ pub fn uninstall(root: &Path, purge: bool) -> Result<Vec<String>, InstallError> 
 
 /// `faultmon install-unit`: installs this binary's files under `root` (or removes them) and
 /// prints what was done and what the administrator does next.
-pub fn install_unit(root: &Path, remove: bool, purge: bool) -> Result<(), InstallError> {
-    let lines = if remove {
-        uninstall(root, purge)?
-    } else {
-        let exe = std::env::current_exe().map_err(io(Path::new("/proc/self/exe")))?;
-        install(root, &exe)?
+pub fn install_unit(root: &Path, action: Action) -> Result<(), InstallError> {
+    let lines = match action {
+        Action::Uninstall(configs) => uninstall(root, configs)?,
+        Action::Install => {
+            let exe = std::env::current_exe().map_err(io(Path::new("/proc/self/exe")))?;
+            install(root, &exe)?
+        }
     };
+    let remove = action != Action::Install;
     for l in &lines {
         println!("{l}");
     }

@@ -23,15 +23,27 @@ pub fn describe(s: &SafetyState) -> String {
     )
 }
 
-/// Prints every transition of the safety state (or, with `once`, the state now: exit 0 only
-/// when motion is allowed), judged as [`SafetyClient::motion_allowed`] judges it.
+/// How long `watch` watches.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Watch {
+    /// The state now, once: [`Exit::Success`] only when motion is allowed.
+    Once,
+    /// Every transition, for this many seconds (`None`: until stopped).
+    Follow(Option<f64>),
+}
+
+/// Prints every transition of the safety state (or, with [`Watch::Once`], the state now),
+/// judged as [`SafetyClient::motion_allowed`] judges it.
 pub fn watch(
     cfg: &Config,
     timeout: Duration,
-    once: bool,
-    duration: Option<f64>,
+    mode: Watch,
     signals: &Signals,
 ) -> Result<Exit, IpcError> {
+    let (once, duration) = match mode {
+        Watch::Once => (true, None),
+        Watch::Follow(d) => (false, d),
+    };
     let mut client = SafetyClient::open(cfg, timeout)?;
     let start = crate::clock::monotonic_ns();
     let end = duration.map(|d| start + (d * 1e9) as u64);

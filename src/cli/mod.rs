@@ -6,6 +6,7 @@ use crate::daemon::{self, RunOptions};
 use crate::exit::Exit;
 use crate::lab::error::{load, signals, LabError};
 use crate::lab::{calibrate, demo, mock, replay, soak, study, tune};
+use crate::watch::Watch;
 use clap::Parser;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -123,13 +124,12 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
         } => {
             let cfg = load(&config)?;
             let timeout = Duration::from_millis(timeout_ms);
-            return Ok(crate::watch::watch(
-                &cfg,
-                timeout,
-                once,
-                duration,
-                &signals()?,
-            )?);
+            let mode = if once {
+                Watch::Once
+            } else {
+                Watch::Follow(duration)
+            };
+            return Ok(crate::watch::watch(&cfg, timeout, mode, &signals()?)?);
         }
         Command::Reset { config, timeout_ms } => {
             let cfg = load(&config)?;
@@ -185,6 +185,11 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
             holdout,
         } => {
             let cfg = load(&config)?;
+            let holdout = if holdout {
+                tune::LeaveOneOut::Run
+            } else {
+                tune::LeaveOneOut::Skip
+            };
             tune::tune(&cfg, &data, &session, false_alarms_per_hour, holdout)?;
         }
         Command::Calibrate { data } => calibrate::calibrate(&data)?,
@@ -192,7 +197,15 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
             root,
             uninstall,
             purge,
-        } => crate::install::install_unit(&root, uninstall, purge)?,
+        } => {
+            use crate::install::{Action, Configs};
+            let action = match (uninstall, purge) {
+                (false, _) => Action::Install,
+                (true, false) => Action::Uninstall(Configs::Keep),
+                (true, true) => Action::Uninstall(Configs::Purge),
+            };
+            crate::install::install_unit(&root, action)?;
+        }
     }
     Ok(Exit::Success)
 }

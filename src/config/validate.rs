@@ -1,7 +1,7 @@
 //! Validation: raw values into the typed config, every error naming its key and allowed range.
 
 use super::*;
-use crate::kinematics::presets;
+use crate::kinematics::{presets, Lateral};
 
 // ---------------------------------------------------------------------------------------------
 // Validation helpers: each names the key and the range.
@@ -99,7 +99,7 @@ fn need(key: &str, v: Option<f64>, geometry: &str, max: f64) -> Result<f64, Conf
 
 pub(super) fn validate_robot(
     r: &RawRobot,
-) -> Result<(Geometry, Vec<WheelSpec>, bool), ConfigError> {
+) -> Result<(Geometry, Vec<WheelSpec>, Lateral), ConfigError> {
     const MAX_LEN: f64 = 10.0;
     let g = r.geometry.as_str();
     let geometry = match g {
@@ -166,7 +166,12 @@ pub(super) fn validate_robot(
                 radius_m: w.radius_m,
             });
         }
-        return Ok((geometry, wheels, r.lateral_constrained.unwrap_or(false)));
+        let lateral = if r.lateral_constrained.unwrap_or(false) {
+            Lateral::Constrained
+        } else {
+            Lateral::Free
+        };
+        return Ok((geometry, wheels, lateral));
     }
     no_key("robot.wheels", &r.wheels, g)?;
     no_key("robot.lateral_constrained", &r.lateral_constrained, g)?;
@@ -175,15 +180,19 @@ pub(super) fn validate_robot(
     Ok(match geometry {
         Geometry::Omni4 => {
             let l = need("robot.half_length_m", r.half_length_m, g, MAX_LEN)?;
-            (geometry, presets::omni4(radius, l, w), false)
+            (geometry, presets::omni4(radius, l, w), Lateral::Free)
         }
         Geometry::Mecanum4 => {
             let l = need("robot.half_length_m", r.half_length_m, g, MAX_LEN)?;
-            (geometry, presets::mecanum4(radius, l, w), false)
+            (geometry, presets::mecanum4(radius, l, w), Lateral::Free)
         }
         _ => {
             no_key("robot.half_length_m", &r.half_length_m, g)?;
-            (geometry, presets::differential(radius, w), true)
+            (
+                geometry,
+                presets::differential(radius, w),
+                Lateral::Constrained,
+            )
         }
     })
 }

@@ -20,7 +20,8 @@ use crate::daemon::engine::Engine;
 use crate::daemon::signals::Signals;
 use crate::exit::Exit;
 use crate::shm::{
-    self, input_limits, IpcError, PubSubLimits, Receiver, Sender, RESET_LIMITS, SAFETY_LIMITS,
+    self, input_limits, IpcError, PubSubLimits, Publishers, Receiver, Sender, RESET_LIMITS,
+    SAFETY_LIMITS,
 };
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
@@ -130,14 +131,14 @@ fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Ports, IpcError
         &d.domain.safety_service,
         Some(SINGLE_NEED),
         SAFETY_LIMITS,
-        true,
+        Publishers::One,
     )?;
     let status = Sender::open(
         node,
         &d.domain.status_service,
         Some(SINGLE_NEED),
         SAFETY_LIMITS,
-        true,
+        Publishers::One,
     )?;
     let encoders = Receiver::open(
         node,

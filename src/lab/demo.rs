@@ -32,8 +32,7 @@ pub fn demo(config: &Path, fault: &FaultSpec, duration: f64) -> Result<Exit, Lab
     let r = crate::watch::watch(
         &cfg,
         Duration::from_millis(100),
-        false,
-        Some(duration),
+        crate::watch::Watch::Follow(Some(duration)),
         &signals,
     );
     println!("faultmon demo: done (a latched FAULT stays until `faultmon reset`; the simulated fault never heals, so the monitor would find it again)");

@@ -12,7 +12,7 @@ use crate::contract::{EncoderSample, PoseSample, MAX_WIRE_WHEELS};
 use crate::daemon::signals::Signals;
 use crate::lab::error::LabError;
 use crate::lab::fault_spec::FaultSpec;
-use crate::shm::{self, input_limits, IpcError, Sender};
+use crate::shm::{self, input_limits, IpcError, Publishers, Sender};
 use crate::sim::{Fault, SimEvent, SimParams, Simulator};
 use std::time::Duration;
 
@@ -160,7 +160,7 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
             &cfg.daemon.domain.encoder_service,
             None,
             limits,
-            false,
+            Publishers::Shared,
         )?),
     };
     let pose: Option<Sender<PoseSample>> = match opts.streams {
@@ -170,7 +170,7 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
             &cfg.daemon.domain.pose_service,
             None,
             limits,
-            false,
+            Publishers::Shared,
         )?),
     };
     let epoch = opts.epoch_ns.unwrap_or_else(monotonic_ns);

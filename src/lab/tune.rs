@@ -203,6 +203,15 @@ pub fn holdout(
     Ok(out)
 }
 
+/// Whether `tune` also replays each session with the values tuned on the others.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LeaveOneOut {
+    /// Tune on all sessions but one, replay that one; for each session.
+    Run,
+    /// Only the proposal.
+    Skip,
+}
+
 /// `faultmon tune`: proposes the `[detectors]` tables from the sessions of `data` and prints
 /// them with what the recordings measured (and, with `holdout`, each session replayed with the
 /// values tuned on the others).
@@ -211,7 +220,7 @@ pub fn tune(
     data: &std::path::Path,
     sessions: &[String],
     per_hour: f64,
-    holdout_rows: bool,
+    leave_one_out: LeaveOneOut,
 ) -> Result<(), LabError> {
     if !(per_hour.is_finite() && per_hour > 0.0) {
         return Err(LabError::Argument {
@@ -244,7 +253,7 @@ pub fn tune(
             m.session, m.cusum, m.wheel
         );
     }
-    if holdout_rows && recs.len() > 1 {
+    if leave_one_out == LeaveOneOut::Run && recs.len() > 1 {
         println!("# leave one session out (tuned on the others, replayed on it):");
         for h in &holdout(cfg, &recs, per_hour)? {
             match h.first_fault_s {

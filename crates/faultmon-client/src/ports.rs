@@ -264,16 +264,26 @@ pub struct Sender<T: Debug + ZeroCopySend + 'static> {
     _event: Event,
 }
 
+/// Who may publish on a service a [`Sender`] opens.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Publishers {
+    /// Exactly one publisher, this one, on a service with safe overflow: the daemon's safety and
+    /// status services, where a second publisher would be a forger.
+    One,
+    /// Any number up to the service's limit (inputs, reset requests).
+    Shared,
+}
+
 impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
-    /// Opens (or creates) the service pair `name` and a publisher and notifier on it. With
-    /// `single`, the service must admit exactly one publisher (the safety and status services).
+    /// Opens (or creates) the service pair `name` and a publisher and notifier on it.
     pub fn open(
         node: &Node<ipc::Service>,
         name: &str,
         need: Option<PubSubLimits>,
         create: PubSubLimits,
-        single: bool,
+        publishers: Publishers,
     ) -> Result<Sender<T>, IpcError> {
+        let single = publishers == Publishers::One;
         let pubsub = open_pubsub::<T>(node, name, need, create)?;
         if single && !pubsub.static_config().has_safe_overflow() {
             return Err(IpcError::refused(

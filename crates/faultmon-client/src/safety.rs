@@ -10,7 +10,7 @@
 //! just changed: all answer "no". The C header documents the same algorithm for other languages.
 
 use crate::domain::Domain;
-use crate::ports::{self, IpcError, Receiver, Sender, RESET_LIMITS, SAFETY_LIMITS};
+use crate::ports::{self, IpcError, Publishers, Receiver, Sender, RESET_LIMITS, SAFETY_LIMITS};
 use faultmon_contract::{cause, state, ResetRequest, SafetyState, Status};
 use iceoryx2::prelude::*;
 use std::time::Duration;
@@ -173,8 +173,13 @@ pub fn request_reset(
     let mut status = StatusClient::open(d.clone())?;
     let mut acted = false;
     let node = ports::node(&d.iceoryx2()?, &format!("{}-reset", d.node_name))?;
-    let sender: Sender<ResetRequest> =
-        Sender::open(&node, &d.reset_service, None, RESET_LIMITS, false)?;
+    let sender: Sender<ResetRequest> = Sender::open(
+        &node,
+        &d.reset_service,
+        None,
+        RESET_LIMITS,
+        Publishers::Shared,
+    )?;
     let start = crate::clock::monotonic_ns();
     let req = ResetRequest {
         stamp_ns: start,

@@ -135,15 +135,19 @@ fn finite_or(
     }
 }
 
+/// Whether the base can move sideways, which decides what the least squares solves for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Lateral {
+    /// Holonomic (omni, mecanum): (dx, dy, dθ).
+    Free,
+    /// A differential drive, whose wheels cannot slide sideways: (dx, dθ), dy = 0.
+    Constrained,
+}
+
 impl Kinematics {
     /// Validates the layout and computes the least-squares inverse.
-    ///
-    /// With `lateral_constrained` (a differential drive, whose wheels cannot slide sideways) the
-    /// least squares solves for (dx, dθ) only and reports dy = 0.
-    pub fn new(
-        wheels: &[WheelSpec],
-        lateral_constrained: bool,
-    ) -> Result<Kinematics, KinematicsError> {
+    pub fn new(wheels: &[WheelSpec], lateral: Lateral) -> Result<Kinematics, KinematicsError> {
+        let lateral_constrained = lateral == Lateral::Constrained;
         let n = wheels.len();
         if n == 0 || n > MAX_WHEELS {
             return Err(KinematicsError::WheelCount { count: n });
@@ -386,7 +390,7 @@ mod tests {
     #[test]
     fn mecanum_rows_match_the_textbook() {
         // r = 0.1, l + w = 0.5: r·ω = vx ∓ vy ∓ 0.5·ω, divided by r.
-        let k = Kinematics::new(&mecanum4(0.1, 0.3, 0.2), false).unwrap();
+        let k = Kinematics::new(&mecanum4(0.1, 0.3, 0.2), Lateral::Free).unwrap();
         assert_rows(
             &k,
             &[
@@ -406,7 +410,7 @@ mod tests {
         // Corners at (±0.2, ±0.2), r = 0.05; drive directions ±45°/±135°, rotation arm 0.2·√2.
         let h = std::f64::consts::FRAC_1_SQRT_2 / 0.05;
         let arm = (0.2 * std::f64::consts::SQRT_2) / 0.05;
-        let k = Kinematics::new(&omni4(0.05, 0.2, 0.2), false).unwrap();
+        let k = Kinematics::new(&omni4(0.05, 0.2, 0.2), Lateral::Free).unwrap();
         assert_rows(
             &k,
             &[[-h, h, arm], [h, h, arm], [-h, -h, arm], [h, -h, arm]],
@@ -418,13 +422,13 @@ mod tests {
 
     #[test]
     fn differential_rows_by_hand() {
-        let k = Kinematics::new(&differential(0.1, 0.25), true).unwrap();
+        let k = Kinematics::new(&differential(0.1, 0.25), Lateral::Constrained).unwrap();
         assert_rows(&k, &[[10.0, 0.0, -2.5], [10.0, 0.0, 2.5]]);
         // Right wheel forward 2.5 rad, left back 2.5 rad: turn on the spot by 1 rad.
         let m = k.body_from_wheels(&[-2.5, 2.5]);
         assert!(m[0].abs() < 1e-12 && m[1] == 0.0 && (m[2] - 1.0).abs() < 1e-12);
         // Without the constraint a differential drive cannot see lateral motion.
-        let e = Kinematics::new(&differential(0.1, 0.25), false).unwrap_err();
+        let e = Kinematics::new(&differential(0.1, 0.25), Lateral::Free).unwrap_err();
         assert!(
             matches!(
                 e,
@@ -442,14 +446,18 @@ mod tests {
     #[test]
     fn round_trip_every_preset() {
         let layouts = [
-            (omni4(0.1, 0.25, 0.2), false),
-            (mecanum4(0.125, 0.25, 0.21), false),
-            (differential(0.08, 0.2), true),
+            (omni4(0.1, 0.25, 0.2), Lateral::Free),
+            (mecanum4(0.125, 0.25, 0.21), Lateral::Free),
+            (differential(0.08, 0.2), Lateral::Constrained),
         ];
         for (wheels, lat) in layouts {
             let k = Kinematics::new(&wheels, lat).unwrap();
             for m in [[0.3, -0.2, 0.7], [-1.0, 0.5, -0.1], [0.0, 0.0, 2.0]] {
-                let m = if lat { [m[0], 0.0, m[2]] } else { m };
+                let m = if lat == Lateral::Constrained {
+                    [m[0], 0.0, m[2]]
+                } else {
+                    m
+                };
                 let mut w = [0.0; MAX_WHEELS];
                 k.wheels_from_body(m, &mut w);
                 let back = k.body_from_wheels(&w);
@@ -464,18 +472,18 @@ mod tests {
     fn bad_layouts_name_the_wheel() {
         let mut w = omni4(0.1, 0.2, 0.2);
         w[2].radius_m = 0.0;
-        let e = Kinematics::new(&w, false).unwrap_err().to_string();
+        let e = Kinematics::new(&w, Lateral::Free).unwrap_err().to_string();
         assert!(e.contains("back_left") && e.contains("radius"), "{e}");
 
         let mut w = omni4(0.1, 0.2, 0.2);
         w[3] = w[1].clone();
         w[3].name = "spare".into();
-        let e = Kinematics::new(&w, false).unwrap_err().to_string();
+        let e = Kinematics::new(&w, Lateral::Free).unwrap_err().to_string();
         assert!(e.contains("spare") && e.contains("front_right"), "{e}");
 
         let mut w = mecanum4(0.1, 0.2, 0.2);
         w[1].name = "front_left".into();
-        let e = Kinematics::new(&w, false).unwrap_err().to_string();
+        let e = Kinematics::new(&w, Lateral::Free).unwrap_err().to_string();
         assert!(e.contains("same name"), "{e}");
 
         // Four wheels all driving forward along x see neither dy nor dθ apart.
@@ -487,7 +495,7 @@ mod tests {
         w.iter_mut()
             .enumerate()
             .for_each(|(i, x)| x.x_m = i as f64 * 0.1);
-        let e = Kinematics::new(&w, false).unwrap_err();
+        let e = Kinematics::new(&w, Lateral::Free).unwrap_err();
         assert!(
             matches!(e, KinematicsError::RankDeficient { rank: 1, .. }),
             "{e}"
@@ -495,12 +503,12 @@ mod tests {
 
         let mut w = mecanum4(0.1, 0.2, 0.2);
         w[0].roller_rad = 0.0;
-        assert!(Kinematics::new(&w, false)
+        assert!(Kinematics::new(&w, Lateral::Free)
             .unwrap_err()
             .to_string()
             .contains("front_left"));
         assert!(matches!(
-            Kinematics::new(&[], false),
+            Kinematics::new(&[], Lateral::Free),
             Err(KinematicsError::WheelCount { count: 0 })
         ));
     }

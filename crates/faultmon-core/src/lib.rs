@@ -12,10 +12,10 @@
 //! experiments and the tests all drive the same code and get the same verdicts.
 //!
 //! ```
-//! use faultmon_core::{align::{EncoderSample, PoseSample}, kinematics::{presets, Kinematics}, monitor::Monitor};
+//! use faultmon_core::{align::{EncoderSample, PoseSample}, kinematics::{presets, Kinematics, Lateral}, monitor::Monitor};
 //! use faultmon_core::params::MonitorParams;
 //! let params = MonitorParams {
-//!     kinematics: Kinematics::new(&presets::differential(0.1, 0.25), true).unwrap(),
+//!     kinematics: Kinematics::new(&presets::differential(0.1, 0.25), Lateral::Constrained).unwrap(),
 //!     alignment: faultmon_core::testing::alignment(),
 //!     detectors: faultmon_core::testing::detectors(),
 //! };

@@ -27,6 +27,16 @@ pub enum InputKind {
     Pose,
 }
 
+/// What the core made of one input sample: only accepted samples count as valid evidence that
+/// the input is alive (a stream of rejected ones goes STALE at its deadline).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Judged {
+    /// The sample was valid and taken into the alignment.
+    Accepted,
+    /// The sample was refused (malformed, duplicate, out of order, …).
+    Rejected,
+}
+
 impl InputKind {
     fn index(self) -> usize {
         match self {
@@ -101,11 +111,11 @@ impl SafetyMachine {
         self.limits = limits;
     }
 
-    /// A sample of `input` arrived at `now`; `valid` when the core accepted it.
-    pub fn on_sample(&mut self, input: InputKind, valid: bool, now_ns: u64) {
+    /// A sample of `input` arrived at `now`, and the core judged it so.
+    pub fn on_sample(&mut self, input: InputKind, judged: Judged, now_ns: u64) {
         let i = input.index();
         self.last_any[i] = Some(now_ns);
-        if valid {
+        if judged == Judged::Accepted {
             self.last_valid[i] = Some(now_ns);
         }
     }
@@ -242,8 +252,8 @@ mod tests {
             s.evaluate(0).cause,
             cause::ENCODERS_STALE | cause::POSE_STALE
         );
-        s.on_sample(InputKind::Encoder, true, 10 * MS);
-        s.on_sample(InputKind::Pose, true, 10 * MS);
+        s.on_sample(InputKind::Encoder, Judged::Accepted, 10 * MS);
+        s.on_sample(InputKind::Pose, Judged::Accepted, 10 * MS);
         s.on_observation(10 * MS);
         assert_eq!(
             s.evaluate(20 * MS),
@@ -255,20 +265,20 @@ mod tests {
         // Encoders silent past 100 ms.
         assert_eq!(s.evaluate(111 * MS).cause, cause::ENCODERS_STALE);
         // Encoders sending only invalid samples: stale with the invalid bit.
-        s.on_sample(InputKind::Encoder, false, 120 * MS);
+        s.on_sample(InputKind::Encoder, Judged::Rejected, 120 * MS);
         assert_eq!(
             s.evaluate(130 * MS).cause,
             cause::ENCODERS_STALE | cause::INVALID_INPUT
         );
-        s.on_sample(InputKind::Encoder, true, 140 * MS);
+        s.on_sample(InputKind::Encoder, Judged::Accepted, 140 * MS);
         assert_eq!(s.evaluate(150 * MS).state, state::OK);
     }
 
     #[test]
     fn fault_latches_through_staleness_until_reset() {
         let mut s = machine(false);
-        s.on_sample(InputKind::Encoder, true, 0);
-        s.on_sample(InputKind::Pose, true, 0);
+        s.on_sample(InputKind::Encoder, Judged::Accepted, 0);
+        s.on_sample(InputKind::Pose, Judged::Accepted, 0);
         s.on_observation(0);
         s.on_verdict(&fault_verdict());
         let snap = s.evaluate(10 * MS);
@@ -277,8 +287,8 @@ mod tests {
         let snap = s.evaluate(600 * MS);
         assert_eq!(snap.state, state::FAULT);
         assert!(snap.cause & cause::POSE_STALE != 0 && snap.cause & cause::FAULT_X != 0);
-        s.on_sample(InputKind::Encoder, true, 700 * MS);
-        s.on_sample(InputKind::Pose, true, 700 * MS);
+        s.on_sample(InputKind::Encoder, Judged::Accepted, 700 * MS);
+        s.on_sample(InputKind::Pose, Judged::Accepted, 700 * MS);
         s.on_observation(700 * MS);
         assert_eq!(s.evaluate(710 * MS).state, state::FAULT);
         s.reset(720 * MS);
@@ -293,8 +303,8 @@ mod tests {
             s.evaluate(790 * MS).cause & cause::RESET_ACK,
             cause::RESET_ACK
         );
-        s.on_sample(InputKind::Encoder, true, 1200 * MS);
-        s.on_sample(InputKind::Pose, true, 1200 * MS);
+        s.on_sample(InputKind::Encoder, Judged::Accepted, 1200 * MS);
+        s.on_sample(InputKind::Pose, Judged::Accepted, 1200 * MS);
         s.on_observation(1200 * MS);
         assert_eq!(s.evaluate(1230 * MS).cause, 0);
     }
@@ -302,12 +312,12 @@ mod tests {
     #[test]
     fn stale_can_latch() {
         let mut s = machine(true);
-        s.on_sample(InputKind::Encoder, true, 0);
-        s.on_sample(InputKind::Pose, true, 0);
+        s.on_sample(InputKind::Encoder, Judged::Accepted, 0);
+        s.on_sample(InputKind::Pose, Judged::Accepted, 0);
         s.on_observation(0);
         assert_eq!(s.evaluate(50 * MS).state, state::OK);
         assert_eq!(s.evaluate(150 * MS).state, state::STALE);
-        s.on_sample(InputKind::Encoder, true, 160 * MS);
+        s.on_sample(InputKind::Encoder, Judged::Accepted, 160 * MS);
         assert_eq!(s.evaluate(170 * MS).state, state::STALE, "latched");
         s.reset(180 * MS);
         assert_eq!(s.evaluate(190 * MS).state, state::OK);
@@ -317,8 +327,8 @@ mod tests {
     fn valid_samples_without_observations_are_no_evidence() {
         let mut s = machine(false);
         for k in 0..30u64 {
-            s.on_sample(InputKind::Encoder, true, k * 50 * MS);
-            s.on_sample(InputKind::Pose, true, k * 50 * MS);
+            s.on_sample(InputKind::Encoder, Judged::Accepted, k * 50 * MS);
+            s.on_sample(InputKind::Pose, Judged::Accepted, k * 50 * MS);
             let snap = s.evaluate(k * 50 * MS);
             assert_eq!(
                 (snap.state, snap.cause),
@@ -329,8 +339,8 @@ mod tests {
         s.on_observation(1500 * MS);
         assert_eq!(s.evaluate(1500 * MS).state, state::OK);
         for k in 31..60u64 {
-            s.on_sample(InputKind::Encoder, true, k * 50 * MS);
-            s.on_sample(InputKind::Pose, true, k * 50 * MS);
+            s.on_sample(InputKind::Encoder, Judged::Accepted, k * 50 * MS);
+            s.on_sample(InputKind::Pose, Judged::Accepted, k * 50 * MS);
         }
         assert_eq!(
             s.evaluate(2500 * MS).state,
@@ -345,8 +355,8 @@ mod tests {
     fn a_restored_latch_holds_until_reset() {
         let mut s = machine(false);
         s.latch(cause::LATCHED_BEFORE_RESTART | cause::FAULT_X);
-        s.on_sample(InputKind::Encoder, true, 0);
-        s.on_sample(InputKind::Pose, true, 0);
+        s.on_sample(InputKind::Encoder, Judged::Accepted, 0);
+        s.on_sample(InputKind::Pose, Judged::Accepted, 0);
         s.on_observation(0);
         assert_eq!(s.evaluate(10 * MS).state, state::FAULT);
         s.reset(20 * MS);

@@ -2,7 +2,7 @@
 //! that names only its robot gets (the config layer is their authority; a test of the `faultmon`
 //! crate keeps these equal to its defaults).
 
-use crate::kinematics::{presets, Kinematics};
+use crate::kinematics::{presets, Kinematics, Lateral};
 use crate::params::{AlignmentParams, DetectorKind, DetectorParams};
 
 const MS: u64 = 1_000_000;
@@ -41,12 +41,12 @@ pub fn detectors() -> DetectorParams {
 
 /// The CoBot-like omni4 base of the tests: radius 0.1 m, wheels at (±0.2, ±0.2) m.
 pub fn omni4() -> Kinematics {
-    Kinematics::new(&presets::omni4(0.1, 0.2, 0.2), false).expect("a valid preset")
+    Kinematics::new(&presets::omni4(0.1, 0.2, 0.2), Lateral::Free).expect("a valid preset")
 }
 
 /// A differential base: radius 0.1 m, half width 0.2 m.
 pub fn differential() -> Kinematics {
-    Kinematics::new(&presets::differential(0.1, 0.2), true).expect("a valid preset")
+    Kinematics::new(&presets::differential(0.1, 0.2), Lateral::Constrained).expect("a valid preset")
 }
 
 /// Monitor parameters of the omni4 base with the defaults.

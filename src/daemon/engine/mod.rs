@@ -11,7 +11,7 @@ use crate::align::PoseSample as CorePose;
 use crate::config::Config;
 use crate::contract::{self, cause, evidence, state, SafetyState, MAX_WIRE_WHEELS};
 use crate::monitor::{Monitor, Verdict};
-use crate::safety::{InputKind, SafetyLimits, SafetyMachine, SafetySnapshot};
+use crate::safety::{InputKind, Judged, SafetyLimits, SafetyMachine, SafetySnapshot};
 
 mod reload;
 mod status;
@@ -224,7 +224,8 @@ impl Engine {
             };
             self.feed(now, |m, mut sink| m.push_encoder(&core, &mut sink).is_ok())
         };
-        self.safety.on_sample(InputKind::Encoder, valid, now);
+        self.safety
+            .on_sample(InputKind::Encoder, judged(valid), now);
         self.last_input_stamp = s.stamp_ns;
     }
 
@@ -248,7 +249,7 @@ impl Engine {
             };
             self.feed(now, |m, mut sink| m.push_pose(&core, &mut sink).is_ok())
         };
-        self.safety.on_sample(InputKind::Pose, valid, now);
+        self.safety.on_sample(InputKind::Pose, judged(valid), now);
         self.last_input_stamp = p.stamp_ns;
     }
 
@@ -408,5 +409,14 @@ impl Engine {
     /// Counts a reload refused for being invalid.
     pub fn reload_invalid(&mut self) {
         self.wire.reloads_refused += 1;
+    }
+}
+
+/// The safety machine's word for the core's answer.
+fn judged(accepted: bool) -> Judged {
+    if accepted {
+        Judged::Accepted
+    } else {
+        Judged::Rejected
     }
 }

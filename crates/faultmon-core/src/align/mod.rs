@@ -48,8 +48,8 @@ mod samples;
 mod seq;
 
 pub use samples::{Counters, EncoderSample, Observation, PoseSample, Rejection};
-pub use seq::{MAX_ABS_ANGLE_RAD, MIN_RESTART_INTERVAL_NS, RESYNC_AFTER};
 use seq::{SeqStep, SeqTrack};
+pub use seq::{MAX_ABS_ANGLE_RAD, MIN_RESTART_INTERVAL_NS, RESYNC_AFTER};
 
 #[derive(Clone, Copy, Debug)]
 struct EncEntry {

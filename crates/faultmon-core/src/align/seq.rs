@@ -33,7 +33,13 @@ pub(super) struct SeqTrack {
 
 impl SeqTrack {
     /// Classifies a sample the stream may accept; advances the stream unless it is refused.
-    pub(super) fn step(&mut self, seq: u64, stamp: u64, lost: &mut u64, restarts: &mut u64) -> SeqStep {
+    pub(super) fn step(
+        &mut self,
+        seq: u64,
+        stamp: u64,
+        lost: &mut u64,
+        restarts: &mut u64,
+    ) -> SeqStep {
         let step = match self.prev {
             None => SeqStep::Next,
             Some(p) if seq > p => {
