@@ -326,3 +326,61 @@ fn busy_poll_mode_detects_goes_stale_and_stops_on_sigterm() {
     assert!(plain.contains("busy_poll=true"), "{plain}");
     assert!(plain.contains("faultmon stopping"), "{plain}");
 }
+
+/// The telemetry service, next to each status: the thresholds in force, the wheels' intervals
+/// and the daemon's own latency, consistent with each other and with the config.
+#[test]
+fn telemetry_carries_the_thresholds_and_the_daemon_s_latency() {
+    let _g = HangGuard::new(
+        "telemetry_carries_the_thresholds_and_the_daemon_s_latency",
+        60,
+    );
+    let d = Domain::new("telemetry", "", "");
+    let _daemon = daemon(&d);
+    let _sim = sim(&d, &["--seed", "4"]);
+    let cfg = d.config();
+    let mut c = client(&d);
+    wait_state(&mut c, 5 * SECOND, |s| s.state == state::OK).expect("normal driving reaches OK");
+    let mut tel = faultmon::client::TelemetryClient::open(&cfg).unwrap();
+    let mut status = faultmon::client::StatusClient::open(&cfg).unwrap();
+    // Drive long enough for the wheel test's window (10 chunks of 1 s and 0.3 m of travel).
+    let mut paired = None;
+    let mut last_status = None;
+    let start = Instant::now();
+    while start.elapsed() < 20 * SECOND {
+        let _ = c.wait(Duration::from_millis(20));
+        if let Some(s) = status.latest().unwrap() {
+            last_status = Some(s);
+        }
+        if let Some(t) = tel.latest().unwrap() {
+            if last_status.is_some_and(|s| s.seq == t.status_seq && s.stamp_ns == t.stamp_ns)
+                && t.wheel_ci_low[..4].iter().all(|v| v.is_finite())
+            {
+                paired = Some(t);
+                break;
+            }
+        }
+    }
+    let t = paired.expect("a telemetry sample paired with its status, wheels evaluated");
+    let det = &cfg.detectors;
+    assert_eq!(t.cusum_threshold, det.cusum_threshold);
+    assert_eq!(t.mu_minus, det.mu_minus);
+    assert_eq!(t.mu_plus, det.mu_plus);
+    assert_eq!(t.wheel_margin, det.wheel_margin);
+    assert_eq!(t.active_detectors, u32::from(det.active));
+    for w in 0..4 {
+        assert!(t.wheel_ci_low[w] <= t.wheel_ci_high[w], "wheel {w}: {t:?}");
+    }
+    assert!(t.wheel_ci_low[4..].iter().all(|v| v.is_nan()));
+    // Latency: every input of ~10 s at 110 inputs/s was measured, the figures are ordered and
+    // plausible for a daemon on this machine (well under the heartbeat).
+    assert!(t.latency_count > 500, "{t:?}");
+    assert!(t.latency_p50_ns <= t.latency_p99_ns && t.latency_p99_ns <= t.latency_max_ns);
+    assert!(
+        t.latency_p50_ns > 0 && t.latency_p50_ns < 50_000_000,
+        "{t:?}"
+    );
+    assert!(t.interval_latency_count > 0 && t.interval_latency_count <= t.latency_count);
+    assert!(t.interval_latency_max_ns <= t.latency_max_ns);
+    assert!(t.wakeups_per_s > 10.0, "{t:?}");
+}

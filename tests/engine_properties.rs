@@ -361,3 +361,43 @@ fn reload_applies_live_keys_and_refuses_restart_only_ones() {
     }
     assert_eq!(e.config().detectors.cusum_threshold, [0.2, 0.2, 0.1]);
 }
+
+/// A SafetyState names the newest stamp among the inputs its evaluation processed — not the
+/// last one drained (the daemon drains encoders before poses, and a pose is older than the
+/// encoder sample beside it) — keeps it on a heartbeat, and never names a stamp refused as
+/// being in the future; so every sample of a stream stamped at or before `input_stamp_ns` is
+/// covered by that state.
+#[test]
+fn input_stamp_is_the_newest_input_of_the_batch() {
+    let mut e = Engine::new(cfg(), 0);
+    let now = 10_000 * MS;
+    let enc = |seq: u64, stamp: u64| EncoderSample {
+        stamp_ns: stamp,
+        seq,
+        wheel_count: 4,
+        _reserved: 0,
+        position_rad: [0.0; 8],
+    };
+    let pose = |seq: u64, stamp: u64| PoseSample {
+        stamp_ns: stamp,
+        seq,
+        x_m: 0.0,
+        y_m: 0.0,
+        theta_rad: 0.0,
+        flags: 0,
+        _reserved: 0,
+    };
+    // One wake-up: an encoder sample, then a pose 40 ms older.
+    e.on_encoder(&enc(1, now - 10 * MS), now);
+    e.on_pose(&pose(1, now - 50 * MS), now);
+    assert_eq!(e.safety_state(now).input_stamp_ns, now - 10 * MS);
+    // A heartbeat names what the previous publication covered.
+    assert_eq!(e.safety_state(now + 50 * MS).input_stamp_ns, now - 10 * MS);
+    // A batch of older stamps only (a lagging pose stream) names its own newest.
+    e.on_pose(&pose(2, now - 20 * MS), now + 60 * MS);
+    assert_eq!(e.safety_state(now + 60 * MS).input_stamp_ns, now - 20 * MS);
+    // A forged stamp far in the future is refused and named by no state.
+    e.on_encoder(&enc(2, u64::MAX), now + 70 * MS);
+    e.on_encoder(&enc(3, now + 65 * MS), now + 70 * MS);
+    assert_eq!(e.safety_state(now + 70 * MS).input_stamp_ns, now + 65 * MS);
+}

@@ -76,6 +76,8 @@ pub struct RawDaemon {
     pub reset_service: String,
     /// Diagnostics go out on this service.
     pub status_service: String,
+    /// Thresholds and the daemon's latency go out on this service, next to each status.
+    pub telemetry_service: String,
     /// Encoders silent or invalid this long make the state STALE (ms).
     pub encoder_deadline_ms: f64,
     /// Poses silent or invalid this long make the state STALE (ms).
@@ -124,6 +126,7 @@ impl Default for RawDaemon {
             safety_service: names.safety_service,
             reset_service: names.reset_service,
             status_service: names.status_service,
+            telemetry_service: names.telemetry_service,
             encoder_deadline_ms: 100.0,
             pose_deadline_ms: 500.0,
             observation_deadline_ms: 1000.0,

@@ -434,6 +434,7 @@ pub(super) fn validate_daemon(
             safety_service: service_name("daemon.safety_service", &d.safety_service)?,
             reset_service: service_name("daemon.reset_service", &d.reset_service)?,
             status_service: service_name("daemon.status_service", &d.status_service)?,
+            telemetry_service: service_name("daemon.telemetry_service", &d.telemetry_service)?,
         },
         encoder_deadline_ns,
         pose_deadline_ns,

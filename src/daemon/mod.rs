@@ -9,14 +9,16 @@
 
 pub mod engine;
 pub mod latch;
+pub mod latency;
 pub mod notify;
 pub mod realtime;
 pub mod signals;
 
 use crate::clock::monotonic_ns;
 use crate::config::{Config, ConfigError};
-use crate::contract::{EncoderSample, PoseSample, ResetRequest, SafetyState, Status};
+use crate::contract::{EncoderSample, PoseSample, ResetRequest, SafetyState, Status, Telemetry};
 use crate::daemon::engine::Engine;
+use crate::daemon::latency::LoopTiming;
 use crate::daemon::signals::Signals;
 use crate::exit::Exit;
 use crate::shm::{
@@ -108,6 +110,7 @@ const SINGLE_NEED: PubSubLimits = PubSubLimits {
 struct Ports {
     safety: Sender<SafetyState>,
     status: Sender<Status>,
+    telemetry: Sender<Telemetry>,
     encoders: Receiver<EncoderSample>,
     pose: Receiver<PoseSample>,
     reset: Receiver<ResetRequest>,
@@ -140,6 +143,13 @@ fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Ports, IpcError
         SAFETY_LIMITS,
         Publishers::One,
     )?;
+    let telemetry = Sender::open(
+        node,
+        &d.domain.telemetry_service,
+        Some(SINGLE_NEED),
+        SAFETY_LIMITS,
+        Publishers::One,
+    )?;
     let encoders = Receiver::open(
         node,
         &d.domain.encoder_service,
@@ -156,6 +166,7 @@ fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Ports, IpcError
     Ok(Ports {
         safety,
         status,
+        telemetry,
         encoders,
         pose,
         reset,
@@ -325,6 +336,8 @@ impl Running<'_> {
         hooks.ready(&first);
         let mut last_state = first;
         let busy = engine.config().daemon.busy_poll;
+        // Fixed-size, allocated once here: the loop records into it without allocating.
+        let mut timing = LoopTiming::default();
         loop {
             if busy {
                 // Busy polling: every pass reads the inputs; the notifications that came with
@@ -343,6 +356,7 @@ impl Running<'_> {
                 reload(&opts.config_path, engine);
             }
             let now = monotonic_ns();
+            timing.wake();
             let mut inputs = 0u32;
             while let Some(s) = ports.encoders.receive()? {
                 engine.on_encoder(&s, now);
@@ -364,12 +378,16 @@ impl Running<'_> {
             if inputs > 0 || heartbeat_due || engine.changed(now) {
                 last_state = engine.safety_state(now);
                 ports.safety.send(last_state)?;
+                timing.published(inputs, now, monotonic_ns());
                 last_publish = now;
             }
             self.persist(engine);
             let status_ns = engine.config().daemon.status_ns;
             if now.saturating_sub(last_status) >= status_ns {
-                ports.status.send(engine.status(now, now - last_status))?;
+                let status = engine.status(now, now - last_status);
+                ports.status.send(status)?;
+                let figures = timing.take_interval(now - last_status);
+                ports.telemetry.send(engine.telemetry(&status, &figures))?;
                 last_status = now;
                 if busy {
                     // Notifications without a sample (a publisher that notifies twice) pile up.
@@ -434,7 +452,11 @@ impl Running<'_> {
             ));
         }
         let d = &engine.config().daemon;
-        for name in [&d.domain.safety_service, &d.domain.status_service] {
+        for name in [
+            &d.domain.safety_service,
+            &d.domain.status_service,
+            &d.domain.telemetry_service,
+        ] {
             if !shm::service_exists(self.domain, name) {
                 return Err(DaemonError::ServiceGone(name.clone()));
             }

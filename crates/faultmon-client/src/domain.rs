@@ -28,6 +28,8 @@ pub struct Domain {
     pub reset_service: String,
     /// Diagnostics.
     pub status_service: String,
+    /// Thresholds and the daemon's latency, next to each status.
+    pub telemetry_service: String,
 }
 
 impl Default for Domain {
@@ -43,6 +45,7 @@ impl Default for Domain {
             safety_service: "faultmon/safety".into(),
             reset_service: "faultmon/reset".into(),
             status_service: "faultmon/status".into(),
+            telemetry_service: "faultmon/telemetry".into(),
         }
     }
 }
@@ -150,6 +153,7 @@ impl Domain {
             ("daemon.safety_service", &d.safety_service),
             ("daemon.reset_service", &d.reset_service),
             ("daemon.status_service", &d.status_service),
+            ("daemon.telemetry_service", &d.telemetry_service),
         ] {
             ServiceName::new(name).map_err(|e| {
                 domain_cause(

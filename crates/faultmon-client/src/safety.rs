@@ -11,8 +11,9 @@
 
 use crate::domain::Domain;
 use crate::ports::{self, IpcError, Publishers, Receiver, Sender, RESET_LIMITS, SAFETY_LIMITS};
-use faultmon_contract::{cause, state, ResetRequest, SafetyState, Status};
+use faultmon_contract::{cause, state, ResetRequest, SafetyState, Status, Telemetry};
 use iceoryx2::prelude::*;
+use std::fmt::Debug;
 use std::time::Duration;
 
 /// A state stamped this far after the reader's clock is refused: the daemon stamps with the
@@ -123,26 +124,46 @@ impl SafetyClient {
     }
 }
 
-/// A subscriber to the status (diagnostics) service.
-pub struct StatusClient {
-    receiver: Receiver<Status>,
+/// A subscriber to one of the daemon's diagnostics services, keeping only the newest sample:
+/// [`StatusClient`] and [`TelemetryClient`].
+pub struct Latest<T: Debug + ZeroCopySend + Copy + 'static> {
+    receiver: Receiver<T>,
     _node: Node<ipc::Service>,
 }
 
-impl StatusClient {
+/// A subscriber to the status (diagnostics) service.
+pub type StatusClient = Latest<Status>;
+/// A subscriber to the telemetry service (thresholds, wheel intervals, the daemon's latency).
+pub type TelemetryClient = Latest<Telemetry>;
+
+impl Latest<Status> {
     /// Opens the status service of the config's domain.
     pub fn open(domain: impl Into<Domain>) -> Result<StatusClient, IpcError> {
         let d: Domain = domain.into();
+        Latest::open_service(&d, &d.status_service)
+    }
+}
+
+impl Latest<Telemetry> {
+    /// Opens the telemetry service of the config's domain.
+    pub fn open(domain: impl Into<Domain>) -> Result<TelemetryClient, IpcError> {
+        let d: Domain = domain.into();
+        Latest::open_service(&d, &d.telemetry_service)
+    }
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Latest<T> {
+    fn open_service(d: &Domain, service: &str) -> Result<Latest<T>, IpcError> {
         let node = ports::node(&d.iceoryx2()?, &format!("{}-status", d.node_name))?;
-        let receiver = Receiver::open(&node, &d.status_service, None, SAFETY_LIMITS)?;
-        Ok(StatusClient {
+        let receiver = Receiver::open(&node, service, None, SAFETY_LIMITS)?;
+        Ok(Latest {
             receiver,
             _node: node,
         })
     }
 
-    /// The newest pending status, if any.
-    pub fn latest(&mut self) -> Result<Option<Status>, IpcError> {
+    /// The newest pending sample, if any.
+    pub fn latest(&mut self) -> Result<Option<T>, IpcError> {
         self.receiver.drain_events();
         let mut last = None;
         while let Some(s) = self.receiver.receive()? {

@@ -75,7 +75,7 @@ typedef struct faultmon_SafetyState {
     FAULTMON_TYPE_NAME("faultmon.SafetyState.v1")
     uint64_t stamp_ns;       /* daemon's clock when published */
     uint64_t seq;
-    uint64_t input_stamp_ns; /* stamp of the input whose arrival caused this publication */
+    uint64_t input_stamp_ns; /* newest stamp among the inputs this publication processed */
     uint32_t state;          /* FAULTMON_STATE_* */
     uint32_t cause;          /* FAULTMON_CAUSE_* bits */
     double min_probability;  /* smallest probability of "normal" of the active detectors */
@@ -126,6 +126,37 @@ typedef struct faultmon_Status {
     uint32_t _reserved;           /* 0 */
 } faultmon_Status;
 
+/* Service "faultmon/telemetry", type name "faultmon.Telemetry.v1", 368 bytes: published right
+   after each Status (same stamp_ns; status_seq = its seq). Thresholds for dashboards and the
+   daemon's own latency (wake-up with an input -> the SafetyState including it sent), from a
+   fixed-bucket histogram: percentiles are bucket upper edges (at most 12.5 % high), max exact. */
+typedef struct faultmon_Telemetry {
+    FAULTMON_TYPE_NAME("faultmon.Telemetry.v1")
+    uint64_t stamp_ns;
+    uint64_t status_seq;
+    uint64_t latency_count;          /* since start */
+    uint64_t latency_p50_ns;
+    uint64_t latency_p99_ns;
+    uint64_t latency_max_ns;
+    uint64_t interval_latency_count; /* over the last status interval */
+    uint64_t interval_latency_p50_ns;
+    uint64_t interval_latency_p99_ns;
+    uint64_t interval_latency_max_ns;
+    uint64_t batched_inputs;         /* inputs that shared a wake-up with another */
+    double wakeups_per_s;
+    uint32_t active_detectors;       /* bit 0 paper, 1 window, 2 cusum, 3 wheel */
+    uint32_t _reserved;              /* 0 */
+    double mu_minus[3];
+    double mu_plus[3];
+    double p_thresh[3];
+    double window_p_thresh[3];
+    double cusum_threshold[3];
+    double wheel_margin;
+    double wheel_z;
+    double wheel_ci_low[FAULTMON_MAX_WHEELS];  /* NaN: not evaluated */
+    double wheel_ci_high[FAULTMON_MAX_WHEELS]; /* NaN: not evaluated */
+} faultmon_Telemetry;
+
 #ifdef __cplusplus
 }
 #endif
@@ -136,6 +167,7 @@ _Static_assert(sizeof(faultmon_PoseSample) == 48, "PoseSample layout");
 _Static_assert(sizeof(faultmon_SafetyState) == 40, "SafetyState layout");
 _Static_assert(sizeof(faultmon_ResetRequest) == 16, "ResetRequest layout");
 _Static_assert(sizeof(faultmon_Status) == 480, "Status layout");
+_Static_assert(sizeof(faultmon_Telemetry) == 368, "Telemetry layout");
 #endif
 
 #endif /* FAULTMON_H */

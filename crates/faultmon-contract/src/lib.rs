@@ -164,8 +164,9 @@ pub struct SafetyState {
     pub stamp_ns: u64,
     /// +1 per publication.
     pub seq: u64,
-    /// Stamp of the input sample whose arrival caused this publication (on a heartbeat: of the
-    /// last input processed); what latency is measured from.
+    /// The newest stamp among the input samples this publication's evaluation processed (on a
+    /// heartbeat: the previous publication's); a state covers every sample of a stream stamped at
+    /// or before it. What latency is measured from.
     pub input_stamp_ns: u64,
     /// [`state`]: 0 OK, 1 FAULT, 2 STALE.
     pub state: u32,
@@ -342,8 +343,77 @@ pub struct Status {
     pub _reserved: u32,
 }
 
+/// `"faultmon.Telemetry.v1"` on `faultmon/telemetry` (368 bytes): what a dashboard needs next
+/// to each [`Status`] — the thresholds the statistics are compared with, the wheels' intervals,
+/// and the daemon's own processing latency. Published right after the status it belongs to
+/// (same `stamp_ns`, `status_seq` = its `seq`). A separate service, so that [`Status`] v2
+/// consumers keep working unchanged: a layout is never changed in place (a change is a new type
+/// name, `…v2`, published beside the old one).
+///
+/// Latency is measured by the daemon from the wake-up that brought an input to the moment the
+/// SafetyState that includes it was sent, for every input (each input of a batch counts with
+/// its batch's latency), in a fixed-bucket histogram (relative resolution 1/8: a percentile is
+/// the upper edge of its bucket, at most 12.5 % above the true value; `max` is exact).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("faultmon.Telemetry.v1")
+)]
+#[repr(C)]
+pub struct Telemetry {
+    /// The [`Status::stamp_ns`] this belongs to.
+    pub stamp_ns: u64,
+    /// The [`Status::seq`] this belongs to.
+    pub status_seq: u64,
+    /// Inputs whose latency was measured since the daemon started.
+    pub latency_count: u64,
+    /// Median latency since start (ns).
+    pub latency_p50_ns: u64,
+    /// 99th percentile since start (ns).
+    pub latency_p99_ns: u64,
+    /// Largest latency since start (ns).
+    pub latency_max_ns: u64,
+    /// Inputs measured over the last status interval.
+    pub interval_latency_count: u64,
+    /// Median latency over the last status interval (ns; 0 without inputs).
+    pub interval_latency_p50_ns: u64,
+    /// 99th percentile over the last status interval (ns).
+    pub interval_latency_p99_ns: u64,
+    /// Largest latency over the last status interval (ns).
+    pub interval_latency_max_ns: u64,
+    /// Inputs since start that arrived in a wake-up together with another input (one
+    /// SafetyState covers them all).
+    pub batched_inputs: u64,
+    /// The loop's wake-ups per second over the last status interval.
+    pub wakeups_per_s: f64,
+    /// The active detectors (bit 0 paper, 1 window, 2 cusum, 3 wheel).
+    pub active_detectors: u32,
+    /// 0.
+    pub _reserved: u32,
+    /// The acceptable band's lower end μ− per dimension (x, y, θ).
+    pub mu_minus: [f64; 3],
+    /// The acceptable band's upper end μ+ per dimension.
+    pub mu_plus: [f64; 3],
+    /// The paper's test fires when its P falls below this, per dimension.
+    pub p_thresh: [f64; 3],
+    /// The window's test fires when its P falls below this, per dimension.
+    pub window_p_thresh: [f64; 3],
+    /// The CUSUM fires when its statistic exceeds this, per dimension.
+    pub cusum_threshold: [f64; 3],
+    /// The wheel test's margin: |ε| inside it is tolerated.
+    pub wheel_margin: f64,
+    /// The wheel test fires at this many standard errors beyond the margin.
+    pub wheel_z: f64,
+    /// Lower end of each wheel's 95 % interval of ε (NaN: not evaluated).
+    pub wheel_ci_low: [f64; MAX_WIRE_WHEELS],
+    /// Upper end of each wheel's 95 % interval of ε (NaN: not evaluated).
+    pub wheel_ci_high: [f64; MAX_WIRE_WHEELS],
+}
+
 const _: () = assert!(core::mem::size_of::<EncoderSample>() == 88);
 const _: () = assert!(core::mem::size_of::<PoseSample>() == 48);
 const _: () = assert!(core::mem::size_of::<SafetyState>() == 40);
 const _: () = assert!(core::mem::size_of::<ResetRequest>() == 16);
 const _: () = assert!(core::mem::size_of::<Status>() == 480);
+const _: () = assert!(core::mem::size_of::<Telemetry>() == 368);

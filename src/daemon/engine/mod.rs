@@ -49,6 +49,8 @@ pub struct Engine {
     seq_safety: u64,
     seq_status: u64,
     last_input_stamp: u64,
+    /// The newest stamp among the inputs processed since the last safety-state publication.
+    batch_newest: Option<u64>,
     /// A reset acts only when stamped after this: the newest reset that acted, or the start.
     newest_reset_stamp: u64,
     last_reset_stamp: u64,
@@ -107,6 +109,7 @@ impl Engine {
             seq_safety: 0,
             seq_status: 0,
             last_input_stamp: 0,
+            batch_newest: None,
             newest_reset_stamp: now_ns,
             last_reset_stamp: 0,
             last_verdict: None,
@@ -226,7 +229,7 @@ impl Engine {
         };
         self.safety
             .on_sample(InputKind::Encoder, judged(valid), now);
-        self.last_input_stamp = s.stamp_ns;
+        self.processed(s.stamp_ns, now);
     }
 
     /// A pose sample arrived at `now`.
@@ -250,7 +253,7 @@ impl Engine {
             self.feed(now, |m, mut sink| m.push_pose(&core, &mut sink).is_ok())
         };
         self.safety.on_sample(InputKind::Pose, judged(valid), now);
-        self.last_input_stamp = p.stamp_ns;
+        self.processed(p.stamp_ns, now);
     }
 
     /// A reset request arrived; returns whether it acted. It acts only when stamped after
@@ -376,8 +379,20 @@ impl Engine {
         self.safety.evaluate(now).essence() != self.logged
     }
 
-    /// The next safety-state publication at `now`.
+    /// An input stamped `stamp` was processed at `now`: the next publication covers it. A stamp
+    /// refused as being in the future names nothing.
+    fn processed(&mut self, stamp: u64, now: u64) {
+        if stamp <= now.saturating_add(self.cfg.daemon.max_future_ns) {
+            self.batch_newest = Some(self.batch_newest.map_or(stamp, |t| t.max(stamp)));
+        }
+    }
+
+    /// The next safety-state publication at `now`. Its `input_stamp_ns` is the newest stamp among
+    /// the inputs processed since the previous one (unchanged on a heartbeat).
     pub fn safety_state(&mut self, now: u64) -> SafetyState {
+        if let Some(t) = self.batch_newest.take() {
+            self.last_input_stamp = t;
+        }
         let snap = self.snapshot(now);
         self.seq_safety += 1;
         SafetyState {

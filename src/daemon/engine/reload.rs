@@ -64,6 +64,7 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
                 safety_service,
                 reset_service,
                 status_service,
+                telemetry_service,
             },
         encoder_deadline_ns: _,
         pose_deadline_ns: _,
@@ -133,6 +134,10 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
         (
             "daemon.status_service",
             od.domain.status_service != *status_service,
+        ),
+        (
+            "daemon.telemetry_service",
+            od.domain.telemetry_service != *telemetry_service,
         ),
         ("daemon.state_file", od.state_file != *state_file),
         (

@@ -3,7 +3,10 @@
 
 use super::{Engine, WireCounters};
 use crate::align::Counters;
-use crate::contract::{cause, counter, evidence, Status, MAX_WIRE_WHEELS, STATUS_COUNTERS};
+use crate::contract::{
+    cause, counter, evidence, Status, Telemetry, MAX_WIRE_WHEELS, STATUS_COUNTERS,
+};
+use crate::daemon::latency::Figures;
 
 /// Which rejection grew most between two counter snapshots (see [`evidence`]); when none grew,
 /// poses still waiting for encoder coverage say the encoders lag, else it is just waiting.
@@ -146,6 +149,47 @@ impl Engine {
             last_observation_ns: self.last_observation_ns,
             no_evidence_reason: self.no_evidence_reason(snap.cause),
             _reserved: 0,
+        }
+    }
+
+    /// The telemetry publication that goes with `status`: the thresholds in force, the wheels'
+    /// intervals of the newest verdict, and the loop's own figures.
+    pub fn telemetry(&self, status: &Status, timing: &Figures) -> Telemetry {
+        let d = &self.cfg.detectors;
+        let mut low = [f64::NAN; MAX_WIRE_WHEELS];
+        let mut high = [f64::NAN; MAX_WIRE_WHEELS];
+        if let Some(v) = &self.last_verdict {
+            for (i, w) in v.wheels.iter().enumerate().take(MAX_WIRE_WHEELS) {
+                if w.evaluated {
+                    low[i] = w.ci_low;
+                    high[i] = w.ci_high;
+                }
+            }
+        }
+        Telemetry {
+            stamp_ns: status.stamp_ns,
+            status_seq: status.seq,
+            latency_count: timing.since_start.count,
+            latency_p50_ns: timing.since_start.p50_ns,
+            latency_p99_ns: timing.since_start.p99_ns,
+            latency_max_ns: timing.since_start.max_ns,
+            interval_latency_count: timing.interval.count,
+            interval_latency_p50_ns: timing.interval.p50_ns,
+            interval_latency_p99_ns: timing.interval.p99_ns,
+            interval_latency_max_ns: timing.interval.max_ns,
+            batched_inputs: timing.batched_inputs,
+            wakeups_per_s: timing.wakeups_per_s,
+            active_detectors: u32::from(d.active),
+            _reserved: 0,
+            mu_minus: d.mu_minus,
+            mu_plus: d.mu_plus,
+            p_thresh: d.p_thresh,
+            window_p_thresh: d.window_p_thresh,
+            cusum_threshold: d.cusum_threshold,
+            wheel_margin: d.wheel_margin,
+            wheel_z: d.wheel_z,
+            wheel_ci_low: low,
+            wheel_ci_high: high,
         }
     }
 }
