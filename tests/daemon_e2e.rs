@@ -383,4 +383,9 @@ fn telemetry_carries_the_thresholds_and_the_daemon_s_latency() {
     assert!(t.interval_latency_count > 0 && t.interval_latency_count <= t.latency_count);
     assert!(t.interval_latency_max_ns <= t.latency_max_ns);
     assert!(t.wakeups_per_s > 10.0, "{t:?}");
+    // The sim stamps when it sends: the input age is the hop plus the processing, so at least
+    // the processing, and ordered like it.
+    assert!(t.input_age_p50_ns <= t.input_age_p99_ns && t.input_age_p99_ns <= t.input_age_max_ns);
+    assert!(t.input_age_max_ns >= t.latency_max_ns / 2, "{t:?}");
+    assert!(t.input_age_p50_ns < 50_000_000, "{t:?}");
 }

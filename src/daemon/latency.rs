@@ -111,18 +111,46 @@ impl Histogram {
     }
 }
 
-/// What the loop measures about itself: latency since start and over the status interval,
-/// wake-ups, batched inputs.
-#[derive(Clone, Debug, Default)]
+/// Input stamps one wake-up can hold for the age figures; beyond, the rest of a batch counts
+/// with the oldest stamp held (an over-estimate, never an under-estimate).
+pub const BATCH_STAMPS: usize = 4096;
+
+/// What the loop measures about itself: the processing latency (wake-up → SafetyState sent) and
+/// the input age at publication (input stamp → SafetyState sent), since start and over the
+/// status interval; wake-ups; batched inputs.
+#[derive(Clone, Debug)]
 pub struct LoopTiming {
-    /// Since the daemon started.
+    /// Processing latency since the daemon started.
     pub since_start: Histogram,
-    /// Since the last status publication.
+    /// Processing latency since the last status publication.
     pub interval: Histogram,
+    /// Input age at publication since start.
+    pub age_since_start: Histogram,
+    /// Input age at publication since the last status publication.
+    pub age_interval: Histogram,
     /// Wake-ups since the last status publication.
     pub wakeups: u64,
     /// Inputs since start that shared their wake-up with another input.
     pub batched_inputs: u64,
+    /// The stamps of this wake-up's inputs (capacity [`BATCH_STAMPS`], reserved once).
+    batch: Vec<u64>,
+    /// Inputs of this wake-up beyond the capacity.
+    overflow: u64,
+}
+
+impl Default for LoopTiming {
+    fn default() -> LoopTiming {
+        LoopTiming {
+            since_start: Histogram::default(),
+            interval: Histogram::default(),
+            age_since_start: Histogram::default(),
+            age_interval: Histogram::default(),
+            wakeups: 0,
+            batched_inputs: 0,
+            batch: Vec::with_capacity(BATCH_STAMPS),
+            overflow: 0,
+        }
+    }
 }
 
 impl LoopTiming {
@@ -131,19 +159,41 @@ impl LoopTiming {
         self.wakeups += 1;
     }
 
-    /// `inputs` inputs that arrived in the wake-up at `woke_ns` are covered by the SafetyState
-    /// sent at `sent_ns`.
-    pub fn published(&mut self, inputs: u32, woke_ns: u64, sent_ns: u64) {
-        if inputs == 0 {
+    /// An input stamped `stamp_ns` was taken in this wake-up. Never allocates.
+    pub fn input(&mut self, stamp_ns: u64) {
+        if self.batch.len() < self.batch.capacity() {
+            self.batch.push(stamp_ns);
+        } else {
+            self.overflow += 1;
+        }
+    }
+
+    /// The inputs taken since the last call, which arrived in the wake-up at `woke_ns`, are
+    /// covered by the SafetyState sent at `sent_ns`.
+    pub fn published(&mut self, woke_ns: u64, sent_ns: u64) {
+        let n = self.batch.len() as u64 + self.overflow;
+        if n == 0 {
             return;
         }
-        let n = u64::from(inputs);
         let v = sent_ns.saturating_sub(woke_ns);
         self.since_start.record(v, n);
         self.interval.record(v, n);
-        if inputs > 1 {
+        for &t in &self.batch {
+            let age = sent_ns.saturating_sub(t);
+            self.age_since_start.record(age, 1);
+            self.age_interval.record(age, 1);
+        }
+        if self.overflow > 0 {
+            let oldest = self.batch.iter().copied().min().unwrap_or(woke_ns);
+            let age = sent_ns.saturating_sub(oldest);
+            self.age_since_start.record(age, self.overflow);
+            self.age_interval.record(age, self.overflow);
+        }
+        if n > 1 {
             self.batched_inputs += n;
         }
+        self.batch.clear();
+        self.overflow = 0;
     }
 
     /// The figures for a status interval of `interval_ns`; starts the next interval.
@@ -151,10 +201,13 @@ impl LoopTiming {
         let f = Figures {
             since_start: self.since_start.summary(),
             interval: self.interval.summary(),
+            age_since_start: self.age_since_start.summary(),
+            age_interval: self.age_interval.summary(),
             wakeups_per_s: self.wakeups as f64 / (interval_ns as f64 * 1e-9).max(1e-9),
             batched_inputs: self.batched_inputs,
         };
         self.interval.clear();
+        self.age_interval.clear();
         self.wakeups = 0;
         f
     }
@@ -163,10 +216,14 @@ impl LoopTiming {
 /// The latency figures of one status interval, for the telemetry service.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Figures {
-    /// Since start.
+    /// Processing latency since start.
     pub since_start: Summary,
-    /// Over the interval.
+    /// Processing latency over the interval.
     pub interval: Summary,
+    /// Input age at publication since start.
+    pub age_since_start: Summary,
+    /// Input age at publication over the interval.
+    pub age_interval: Summary,
     /// Wake-ups per second over the interval.
     pub wakeups_per_s: f64,
     /// Inputs since start that shared a wake-up with another.
@@ -209,17 +266,36 @@ mod tests {
         assert!((500_000..=562_500).contains(&s.p50_ns), "{s:?}");
         assert!((990_000..=1_000_000).contains(&s.p99_ns), "{s:?}");
         let mut t = LoopTiming::default();
-        t.published(3, 1_000, 51_000);
-        t.published(1, 2_000, 12_000);
+        for stamp in [500, 900, 990] {
+            t.input(stamp);
+        }
+        t.published(1_000, 51_000);
+        t.input(1_990);
+        t.published(2_000, 12_000);
         t.wake();
         t.wake();
         let f = t.take_interval(1_000_000_000);
         assert_eq!(f.interval.count, 4);
         assert_eq!(f.interval.max_ns, 50_000);
+        assert_eq!(f.age_interval.count, 4);
+        assert_eq!(f.age_interval.max_ns, 50_500);
         assert_eq!(f.batched_inputs, 3);
         assert!((f.wakeups_per_s - 2.0).abs() < 1e-9);
         let g = t.take_interval(1_000_000_000);
         assert_eq!(g.interval, Summary::default());
         assert_eq!(g.since_start.count, 4);
+    }
+
+    #[test]
+    fn a_flood_beyond_the_batch_capacity_is_counted_at_its_oldest_stamp() {
+        let mut t = LoopTiming::default();
+        for k in 0..(BATCH_STAMPS as u64 + 10) {
+            t.input(1_000 + k);
+        }
+        t.published(10_000, 20_000);
+        let f = t.take_interval(1_000_000_000);
+        assert_eq!(f.age_since_start.count, BATCH_STAMPS as u64 + 10);
+        assert_eq!(f.age_since_start.max_ns, 19_000);
+        assert_eq!(f.since_start.count, BATCH_STAMPS as u64 + 10);
     }
 }

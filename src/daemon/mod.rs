@@ -360,14 +360,17 @@ impl Running<'_> {
             let mut inputs = 0u32;
             while let Some(s) = ports.encoders.receive()? {
                 engine.on_encoder(&s, now);
+                timing.input(s.stamp_ns);
                 inputs += 1;
             }
             while let Some(p) = ports.pose.receive()? {
                 engine.on_pose(&p, now);
+                timing.input(p.stamp_ns);
                 inputs += 1;
             }
             while let Some(r) = ports.reset.receive()? {
                 engine.on_reset(&r, now);
+                timing.input(r.stamp_ns);
                 inputs += 1;
             }
             if busy && inputs > 0 {
@@ -378,7 +381,7 @@ impl Running<'_> {
             if inputs > 0 || heartbeat_due || engine.changed(now) {
                 last_state = engine.safety_state(now);
                 ports.safety.send(last_state)?;
-                timing.published(inputs, now, monotonic_ns());
+                timing.published(now, monotonic_ns());
                 last_publish = now;
             }
             self.persist(engine);

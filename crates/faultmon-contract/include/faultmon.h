@@ -126,10 +126,11 @@ typedef struct faultmon_Status {
     uint32_t _reserved;           /* 0 */
 } faultmon_Status;
 
-/* Service "faultmon/telemetry", type name "faultmon.Telemetry.v1", 368 bytes: published right
+/* Service "faultmon/telemetry", type name "faultmon.Telemetry.v1", 416 bytes: published right
    after each Status (same stamp_ns; status_seq = its seq). Thresholds for dashboards and the
-   daemon's own latency (wake-up with an input -> the SafetyState including it sent), from a
-   fixed-bucket histogram: percentiles are bucket upper edges (at most 12.5 % high), max exact. */
+   daemon's own latency (wake-up with an input -> the SafetyState including it sent) and the
+   input age (input stamp -> that state sent), from fixed-bucket histograms: percentiles are
+   bucket upper edges (at most 12.5 % high), max exact. */
 typedef struct faultmon_Telemetry {
     FAULTMON_TYPE_NAME("faultmon.Telemetry.v1")
     uint64_t stamp_ns;
@@ -142,6 +143,12 @@ typedef struct faultmon_Telemetry {
     uint64_t interval_latency_p50_ns;
     uint64_t interval_latency_p99_ns;
     uint64_t interval_latency_max_ns;
+    uint64_t input_age_p50_ns;       /* input stamp -> state sent, since start */
+    uint64_t input_age_p99_ns;
+    uint64_t input_age_max_ns;
+    uint64_t interval_input_age_p50_ns; /* over the last status interval */
+    uint64_t interval_input_age_p99_ns;
+    uint64_t interval_input_age_max_ns;
     uint64_t batched_inputs;         /* inputs that shared a wake-up with another */
     double wakeups_per_s;
     uint32_t active_detectors;       /* bit 0 paper, 1 window, 2 cusum, 3 wheel */
@@ -167,7 +174,7 @@ _Static_assert(sizeof(faultmon_PoseSample) == 48, "PoseSample layout");
 _Static_assert(sizeof(faultmon_SafetyState) == 40, "SafetyState layout");
 _Static_assert(sizeof(faultmon_ResetRequest) == 16, "ResetRequest layout");
 _Static_assert(sizeof(faultmon_Status) == 480, "Status layout");
-_Static_assert(sizeof(faultmon_Telemetry) == 368, "Telemetry layout");
+_Static_assert(sizeof(faultmon_Telemetry) == 416, "Telemetry layout");
 #endif
 
 #endif /* FAULTMON_H */

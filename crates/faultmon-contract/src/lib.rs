@@ -343,17 +343,18 @@ pub struct Status {
     pub _reserved: u32,
 }
 
-/// `"faultmon.Telemetry.v1"` on `faultmon/telemetry` (368 bytes): what a dashboard needs next
+/// `"faultmon.Telemetry.v1"` on `faultmon/telemetry` (416 bytes): what a dashboard needs next
 /// to each [`Status`] — the thresholds the statistics are compared with, the wheels' intervals,
 /// and the daemon's own processing latency. Published right after the status it belongs to
 /// (same `stamp_ns`, `status_seq` = its `seq`). A separate service, so that [`Status`] v2
 /// consumers keep working unchanged: a layout is never changed in place (a change is a new type
 /// name, `…v2`, published beside the old one).
 ///
-/// Latency is measured by the daemon from the wake-up that brought an input to the moment the
+/// Latency is the daemon's own: from the wake-up that brought an input to the moment the
 /// SafetyState that includes it was sent, for every input (each input of a batch counts with
-/// its batch's latency), in a fixed-bucket histogram (relative resolution 1/8: a percentile is
-/// the upper edge of its bucket, at most 12.5 % above the true value; `max` is exact).
+/// its batch's latency). The input age adds what came before the wake-up: from the input's
+/// stamp to that send. Both are fixed-bucket histograms (relative resolution 1/8: a percentile
+/// is the upper edge of its bucket, at most 12.5 % above the true value; `max` is exact).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(
     feature = "iceoryx2",
@@ -382,6 +383,20 @@ pub struct Telemetry {
     pub interval_latency_p99_ns: u64,
     /// Largest latency over the last status interval (ns).
     pub interval_latency_max_ns: u64,
+    /// Median input age at publication since start (ns): from an input's stamp to the moment
+    /// the SafetyState that includes it was sent (for a publisher that stamps when it sends,
+    /// publication → state sent: the IPC hop plus the daemon's processing).
+    pub input_age_p50_ns: u64,
+    /// 99th percentile of the input age since start (ns).
+    pub input_age_p99_ns: u64,
+    /// Largest input age since start (ns).
+    pub input_age_max_ns: u64,
+    /// Median input age over the last status interval (ns).
+    pub interval_input_age_p50_ns: u64,
+    /// 99th percentile of the input age over the last status interval (ns).
+    pub interval_input_age_p99_ns: u64,
+    /// Largest input age over the last status interval (ns).
+    pub interval_input_age_max_ns: u64,
     /// Inputs since start that arrived in a wake-up together with another input (one
     /// SafetyState covers them all).
     pub batched_inputs: u64,
@@ -416,4 +431,4 @@ const _: () = assert!(core::mem::size_of::<PoseSample>() == 48);
 const _: () = assert!(core::mem::size_of::<SafetyState>() == 40);
 const _: () = assert!(core::mem::size_of::<ResetRequest>() == 16);
 const _: () = assert!(core::mem::size_of::<Status>() == 480);
-const _: () = assert!(core::mem::size_of::<Telemetry>() == 368);
+const _: () = assert!(core::mem::size_of::<Telemetry>() == 416);
