@@ -6,7 +6,10 @@
 //!    path's input rate;
 //! 2. product: this process publishes encoder and pose samples at that rate → `faultmon run` →
 //!    a consumer process; latency from a sample's publication to the receipt of the SafetyState
-//!    that takes it into account (`input_stamp_ns`);
+//!    that takes it into account — every sample sent, each credited to the first state whose
+//!    `input_stamp_ns` (the newest stamp its evaluation processed) reaches it, so samples that
+//!    arrived in one wake-up are all measured (and counted as batched); the daemon's own
+//!    published figures (telemetry) are checked against the bench's leg 1;
 //!    then the same two rows in the daemon's busy-poll mode (`daemon.busy_poll = true`: the
 //!    daemon spins, the raw hop's receiver spins; the consumer stays in a WaitSet);
 //! 3. core cost per sample, in process;
@@ -48,11 +51,16 @@ fn peer(
     service: &str,
     count: usize,
     rate: f64,
+    states: Option<&std::path::Path>,
 ) -> (
     Kill,
     std::io::Lines<std::io::BufReader<std::process::ChildStdout>>,
 ) {
-    let mut c = Command::new(std::env::current_exe().expect("the bench's own path"))
+    let mut cmd = Command::new(std::env::current_exe().expect("the bench's own path"));
+    if let Some(p) = states {
+        cmd.arg("--states").arg(p);
+    }
+    let mut c = cmd
         .args([
             "--peer",
             "--config",
@@ -154,6 +162,8 @@ struct Inputs {
     t_start: u64,
     k: u64,
     kp: u64,
+    /// The stamp of every sample sent (encoders and poses), when recording.
+    sent: Vec<u64>,
 }
 
 impl Inputs {
@@ -182,6 +192,7 @@ impl Inputs {
             t_start: monotonic_ns(),
             k: 0,
             kp: 0,
+            sent: Vec::new(),
         }
     }
 
@@ -191,6 +202,9 @@ impl Inputs {
         let t = (now - self.t_start) as f64 * 1e-9;
         let (a, x) = straight(t);
         self.k += 1;
+        if self.sent.capacity() > self.sent.len() {
+            self.sent.push(now);
+        }
         let _ = self.enc.send(EncoderSample {
             stamp_ns: now,
             seq: self.k,
@@ -200,6 +214,9 @@ impl Inputs {
         });
         if self.k % pose_every == 0 {
             self.kp += 1;
+            if self.sent.capacity() > self.sent.len() {
+                self.sent.push(now);
+            }
             let _ = self.pose.send(PoseSample {
                 stamp_ns: now,
                 seq: self.kp,
@@ -257,7 +274,7 @@ fn measure_hop(
     o: &Opts,
     period: u64,
 ) -> [u64; 5] {
-    let (_p, mut lines) = peer(cfg_s, mode, service, o.samples, o.rate);
+    let (_p, mut lines) = peer(cfg_s, mode, service, o.samples, o.rate, None);
     let hop: Sender<Hop64> =
         Sender::open(node, service, None, HOP_LIMITS, Publishers::Shared).expect("hop sender");
     for _ in 0..200 {
@@ -280,6 +297,61 @@ fn measure_hop(
     latency_line(&mut lines)[0]
 }
 
+/// What the product path measured, every sample credited to the first SafetyState covering it.
+struct Product {
+    /// Publication → receipt of that state: n, p50, p99, p99.9, max (ns).
+    total: [u64; 5],
+    /// Publication → the daemon's wake-up (the state's own stamp).
+    leg1: [u64; 5],
+    /// The daemon's wake-up → receipt.
+    leg2: [u64; 5],
+    /// Samples that shared their state with another sample.
+    batched: usize,
+    /// Samples sent after the consumer stopped (no state covers them).
+    uncredited: usize,
+    /// The per-state measure of the earlier benches (only the input a state names).
+    per_state: [u64; 5],
+    /// What the daemon published about itself at the end.
+    telemetry: Option<faultmon::contract::Telemetry>,
+}
+
+fn five(v: Vec<u64>) -> [u64; 5] {
+    let (n, a, b, c, d) = peer::percentiles(v);
+    [n as u64, a, b, c, d]
+}
+
+/// Credits each sent stamp (ascending) to the first received state (in receipt order) whose
+/// `input_stamp_ns`, or an earlier state's, reaches it: the state whose evaluation included it.
+fn credit(sent: &[u64], states: &[(u64, u64, u64)]) -> ([Vec<u64>; 3], usize, usize) {
+    let mut out = [Vec::new(), Vec::new(), Vec::new()];
+    let (mut batched, mut uncredited) = (0, 0);
+    let mut j = 0;
+    let mut covered = 0u64;
+    let mut per_state = 0usize;
+    for &t in sent {
+        while j < states.len() && covered.max(states[j].0) < t {
+            covered = covered.max(states[j].0);
+            j += 1;
+            per_state = 0;
+        }
+        let Some(&(input, stamp, received)) = states.get(j) else {
+            uncredited += 1;
+            continue;
+        };
+        covered = covered.max(input);
+        per_state += 1;
+        if per_state == 2 {
+            batched += 2;
+        } else if per_state > 2 {
+            batched += 1;
+        }
+        out[0].push(received.saturating_sub(t));
+        out[1].push(stamp.saturating_sub(t));
+        out[2].push(received.saturating_sub(stamp));
+    }
+    (out, batched, uncredited)
+}
+
 /// The product path: this process publishes encoders at `period` (a pose every tenth) → a
 /// `faultmon run` with the config at `cfg_s` → a `bench-peer` consumer in a WaitSet.
 fn measure_product(
@@ -288,22 +360,61 @@ fn measure_product(
     node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
     o: &Opts,
     period: u64,
-) -> [[u64; 5]; 3] {
+) -> Product {
     let _daemon = start_daemon(cfg_s);
+    let states_path = std::env::temp_dir().join(format!(
+        "faultmon-bench-states-{}-{}",
+        std::process::id(),
+        monotonic_ns()
+    ));
     let (_q, mut lines) = peer(
         cfg_s,
         "safety",
         &cfg.daemon.domain.safety_service,
-        o.samples,
+        // Batches make fewer states than samples: the peer stops when they stop coming.
+        o.samples * 3,
         o.rate,
+        Some(&states_path),
     );
     let mut inputs = Inputs::new(node, cfg);
+    let n = (o.samples as u64 * 11 / 10) + 200;
+    inputs.sent = Vec::with_capacity(n as usize * 2);
     let t0 = monotonic_ns();
-    for k in 0..(o.samples as u64 * 11 / 10) + 200 {
+    for k in 0..n {
         pace(t0, k, period);
         inputs.send(10);
     }
-    latency_line(&mut lines)
+    // The daemon's own figures once every sample is in (a status interval later).
+    std::thread::sleep(Duration::from_millis(300));
+    let telemetry = faultmon::client::TelemetryClient::open(cfg)
+        .ok()
+        .and_then(|mut t| {
+            std::thread::sleep(Duration::from_millis(250));
+            t.latest().ok().flatten()
+        });
+    let per_state = latency_line(&mut lines)[0];
+    let states: Vec<(u64, u64, u64)> = std::fs::read_to_string(&states_path)
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| {
+            let v: Vec<u64> = l
+                .split_whitespace()
+                .filter_map(|x| x.parse().ok())
+                .collect();
+            (v.len() == 3).then(|| (v[0], v[1], v[2]))
+        })
+        .collect();
+    let _ = std::fs::remove_file(&states_path);
+    let ([total, leg1, leg2], batched, uncredited) = credit(&inputs.sent, &states);
+    Product {
+        total: five(total),
+        leg1: five(leg1),
+        leg2: five(leg2),
+        batched,
+        uncredited,
+        per_state,
+        telemetry,
+    }
 }
 
 fn main() {
@@ -368,10 +479,11 @@ fn main() {
     if !only_scale {
         // 1. Baseline hop; 2. product path — WaitSet wake-ups, then the busy-poll mode.
         let base = measure_hop(&cfg_s, &node, "hop", "bench/hop", &o, period);
-        let [prod, leg1, leg2] = measure_product(&cfg_s, &cfg, &node, &o, period);
+        let product = measure_product(&cfg_s, &cfg, &node, &o, period);
+        let (prod, leg1, leg2) = (product.total, product.leg1, product.leg2);
         let base_busy = measure_hop(&cfg_s, &node, "hop-busy", "bench/hop-busy", &o, period);
-        let [prod_busy, leg1_busy, leg2_busy] =
-            measure_product(&cfg_busy_s, &cfg, &node, &o, period);
+        let busy = measure_product(&cfg_busy_s, &cfg, &node, &o, period);
+        let (prod_busy, leg1_busy, leg2_busy) = (busy.total, busy.leg1, busy.leg2);
 
         let fmt = |name: &str, v: &[u64; 5]| {
             format!(
@@ -404,6 +516,39 @@ fn main() {
         ));
         rows.push(fmt("  leg 1 (busy-poll)", &leg1_busy));
         rows.push(fmt("  leg 2 (busy-poll)", &leg2_busy));
+        rows.push(fmt(
+            "  earlier measure: only the input a state names (WaitSet)",
+            &product.per_state,
+        ));
+        for (name, p) in [("WaitSet", &product), ("busy-poll", &busy)] {
+            rows.push(format!(
+                "\n{name}: every sample credited to the first state covering it; {} of {} shared their state with another sample (batched), {} sent after the consumer stopped",
+                p.batched, p.total[0] as usize + p.uncredited, p.uncredited
+            ));
+            match &p.telemetry {
+                Some(t) => {
+                    // The daemon's input age is leg 1 (to its wake-up) plus its processing.
+                    let want50 = p.leg1[1] + t.latency_p50_ns;
+                    let want99 = p.leg1[2] + t.latency_p99_ns;
+                    rows.push(format!(
+                        "{name}: the daemon's published figures over {} inputs: processing p50 {:.1} / p99 {:.1} / max {:.1} µs; input age p50 {:.1} / p99 {:.1} µs against the bench's leg 1 + processing {:.1} / {:.1} µs (ratio {:.2} / {:.2}; the histogram's resolution is 12.5 %); {} batched, {:.0} wake-ups/s at the end",
+                        t.latency_count,
+                        us(t.latency_p50_ns),
+                        us(t.latency_p99_ns),
+                        us(t.latency_max_ns),
+                        us(t.input_age_p50_ns),
+                        us(t.input_age_p99_ns),
+                        us(want50),
+                        us(want99),
+                        t.input_age_p50_ns as f64 / (want50 as f64).max(1.0),
+                        t.input_age_p99_ns as f64 / (want99 as f64).max(1.0),
+                        t.batched_inputs,
+                        t.wakeups_per_s
+                    ));
+                }
+                None => rows.push(format!("{name}: no telemetry from the daemon")),
+            }
+        }
         let ratio = |a: u64, b: u64| a as f64 / (b as f64).max(1.0);
         rows.push(format!(
             "\nproduct / (2 × baseline): p50 {:.2} (target ≤ 1.5), p99 {:.2} (target ≤ 2.0)",

@@ -53,6 +53,7 @@ pub fn run(
     service: &str,
     count: usize,
     timeout: Duration,
+    states_file: Option<&std::path::Path>,
 ) -> Result<(), IpcError> {
     let domain = shm::domain_config(&cfg.daemon)?;
     let node = shm::node(&domain, "faultmon-bench-peer")?;
@@ -120,7 +121,15 @@ pub fn run(
                     source: e.into(),
                 })?;
             let mut last_input = 0;
-            while lat.len() < count && monotonic_ns() < end {
+            // Every state that covers a newer input: (input_stamp_ns, stamp_ns, received),
+            // for the bench to credit each sample it sent to the first state covering it.
+            let mut states: Vec<(u64, u64, u64)> = Vec::with_capacity(count + 16);
+            let mut last_new = monotonic_ns();
+            // Batches make fewer states than samples: stop after 1 s without a new one.
+            while lat.len() < count
+                && monotonic_ns() < end
+                && (states.is_empty() || monotonic_ns() - last_new < 1_000_000_000)
+            {
                 let _ = waitset.wait_and_process_once_with_timeout(
                     |_| CallbackProgression::Continue,
                     Duration::from_millis(100),
@@ -132,6 +141,8 @@ pub fn run(
                         last_input = s.input_stamp_ns;
                         let now = monotonic_ns();
                         lat.push(now.saturating_sub(s.input_stamp_ns));
+                        states.push((s.input_stamp_ns, s.stamp_ns, now));
+                        last_new = now;
                         // Where the time went: input → daemon's publication → this receipt.
                         split.push((
                             s.stamp_ns.saturating_sub(s.input_stamp_ns),
@@ -139,6 +150,13 @@ pub fn run(
                         ));
                     }
                 }
+            }
+            if let Some(path) = states_file {
+                let text: String = states
+                    .iter()
+                    .map(|(i, s, r)| format!("{i} {s} {r}\n"))
+                    .collect();
+                let _ = std::fs::write(path, text);
             }
         }
     }
@@ -194,6 +212,10 @@ pub fn main_from_args(args: &[String]) -> Result<(), String> {
         &get("--service")?,
         count,
         Duration::from_secs_f64(timeout_s.clamp(0.1, 3600.0)),
+        args.iter()
+            .position(|a| a == "--states")
+            .and_then(|i| args.get(i + 1))
+            .map(std::path::Path::new),
     )
     .map_err(|e| e.to_string())
 }
