@@ -97,4 +97,5 @@ pub mod install;
 pub mod lab;
 pub mod logging;
 pub mod shm;
+pub mod top;
 pub mod watch;

@@ -401,3 +401,61 @@ fn input_stamp_is_the_newest_input_of_the_batch() {
     e.on_encoder(&enc(3, now + 65 * MS), now + 70 * MS);
     assert_eq!(e.safety_state(now + 70 * MS).input_stamp_ns, now + 65 * MS);
 }
+
+/// The wheel a latched FAULT names is the wheel test's once it fires: the body-space detectors
+/// fire first, when the wheel test's window has too little evidence and its best guess may be
+/// another wheel; the status (and the latch) must not keep that guess.
+#[test]
+fn the_named_wheel_follows_the_wheel_test_once_it_fires() {
+    use faultmon::contract::cause;
+    let cfg = cfg();
+    let mut e = Engine::new(cfg.clone(), 0);
+    // A turning drive that exercises every wheel, front_right (1) reporting 30 % short.
+    let d = faultmon_core::testing::drive(
+        &cfg.kinematics,
+        &[
+            (500, [0.3, 0.0, 0.0]),
+            (500, [0.0, 0.3, 0.4]),
+            (1500, [0.3, -0.1, -0.3]),
+        ],
+        100,
+        10,
+        Some((1, -0.3)),
+    );
+    let mut pi = 0;
+    for (k, s) in d.encoders.iter().enumerate() {
+        let now = s.stamp_ns;
+        e.on_encoder(
+            &EncoderSample {
+                stamp_ns: now,
+                seq: k as u64 + 1,
+                wheel_count: 4,
+                _reserved: 0,
+                position_rad: s.angles_rad,
+            },
+            now,
+        );
+        while pi < d.poses.len() && d.poses[pi].stamp_ns <= now {
+            let p = d.poses[pi].pose;
+            e.on_pose(
+                &PoseSample {
+                    stamp_ns: d.poses[pi].stamp_ns,
+                    seq: pi as u64 + 1,
+                    x_m: p.x,
+                    y_m: p.y,
+                    theta_rad: p.theta,
+                    flags: 0,
+                    _reserved: 0,
+                },
+                now,
+            );
+            pi += 1;
+        }
+    }
+    let now = d.encoders.last().unwrap().stamp_ns;
+    let st = e.status(now, 100 * MS);
+    assert_eq!(st.state, faultmon::contract::state::FAULT, "{st:?}");
+    assert!(st.cause & cause::FAULT_WHEEL != 0, "the wheel test fired: {st:?}");
+    assert_eq!(st.isolated_wheel, 1, "{st:?}");
+    assert_eq!(e.latch_record().map(|r| r.isolated_wheel), Some(1));
+}

@@ -14,6 +14,7 @@ mod raw_publisher;
 mod recordings;
 mod simulated;
 mod systemd;
+mod top;
 mod util;
 
 /// Counts this thread's heap allocations (the hot-path test reads it); otherwise the system

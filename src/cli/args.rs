@@ -94,6 +94,16 @@ pub enum Command {
         #[arg(long)]
         duration: Option<f64>,
     },
+    /// A live terminal dashboard of the monitor (ratatui): the state, each detector against its
+    /// threshold, the wheels, the inputs and the daemon's latency. Keys: q quit, r reset, p pause.
+    Top {
+        /// The TOML config file (services, wheel names).
+        #[arg(long, short, default_value = "config/faultmon.toml")]
+        config: PathBuf,
+        /// A state older than this means the monitor is dead (ms).
+        #[arg(long, default_value_t = 100)]
+        timeout_ms: u64,
+    },
     /// Ask the daemon to release a latched fault; waits until it confirms.
     Reset {
         /// The TOML config file (services).

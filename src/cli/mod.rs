@@ -51,6 +51,8 @@ enum Failure {
     Ipc(#[from] crate::shm::IpcError),
     #[error(transparent)]
     Install(#[from] crate::install::InstallError),
+    #[error(transparent)]
+    Top(#[from] crate::top::TopError),
 }
 
 impl Failure {
@@ -60,6 +62,8 @@ impl Failure {
             Failure::Daemon(e) => e.exit(),
             Failure::Ipc(e) => crate::lab::error::ipc_exit(e),
             Failure::Install(_) => Exit::CantCreate,
+            Failure::Top(crate::top::TopError::Ipc(e)) => crate::lab::error::ipc_exit(e),
+            Failure::Top(crate::top::TopError::Terminal(_)) => Exit::Software,
         }
     }
 }
@@ -130,6 +134,10 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
                 Watch::Follow(duration)
             };
             return Ok(crate::watch::watch(&cfg, timeout, mode, &signals()?)?);
+        }
+        Command::Top { config, timeout_ms } => {
+            let cfg = load(&config)?;
+            crate::top::top(&cfg, Duration::from_millis(timeout_ms), &signals()?)?;
         }
         Command::Reset { config, timeout_ms } => {
             let cfg = load(&config)?;

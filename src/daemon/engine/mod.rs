@@ -10,7 +10,7 @@ use crate::align::EncoderSample as CoreEncoder;
 use crate::align::PoseSample as CorePose;
 use crate::config::Config;
 use crate::contract::{self, cause, evidence, state, SafetyState, MAX_WIRE_WHEELS};
-use crate::monitor::{Monitor, Verdict};
+use crate::monitor::{Isolation, Monitor, Verdict};
 use crate::safety::{InputKind, Judged, SafetyLimits, SafetyMachine, SafetySnapshot};
 
 mod reload;
@@ -56,6 +56,10 @@ pub struct Engine {
     last_reset_stamp: u64,
     last_verdict: Option<Verdict>,
     fault_verdict: Option<Verdict>,
+    /// The wheel named for the latched fault: the first fault verdict's, replaced once by a
+    /// later one where the wheel test itself fired when the first was only a best guess behind a
+    /// body-space alarm (which fires first, before the wheel test's window has the evidence).
+    isolation: Option<Isolation>,
     rate_base: (u64, u64),
     last_observation_ns: u64,
     /// The counters (and the daemon's refusals) when the last observation completed: what grew
@@ -114,6 +118,7 @@ impl Engine {
             last_reset_stamp: 0,
             last_verdict: None,
             fault_verdict: None,
+            isolation: None,
             rate_base: (0, 0),
             last_observation_ns: 0,
             at_last_observation: (Counters::default(), WireCounters::default()),
@@ -141,7 +146,7 @@ impl Engine {
             return None;
         }
         let v = self.fault_verdict;
-        let iso = v.and_then(|v| v.isolation);
+        let iso = self.isolation;
         Some(LatchRecord {
             cause: c,
             min_probability: v.map_or(f64::NAN, |v| v.min_probability),
@@ -181,6 +186,26 @@ impl Engine {
         self.safety.on_verdict(v);
         if v.fault && self.fault_verdict.is_none() {
             self.fault_verdict = Some(*v);
+        }
+        if v.fault {
+            match (self.isolation, v.isolation) {
+                (None, Some(i)) => self.isolation = Some(i),
+                (Some(cur), Some(i)) if i.confident && !cur.confident => {
+                    let names = self.cfg.kinematics.names();
+                    let name = |w: usize| names.get(w).map_or("?", String::as_str);
+                    tracing::warn!(
+                        "isolation confirmed by the wheel test: wheel {} (#{}) ε̂ {:+.3} [{:+.3}, {:+.3}] (the first guess was {})",
+                        name(i.wheel),
+                        i.wheel,
+                        i.scale_error,
+                        i.ci_low,
+                        i.ci_high,
+                        name(cur.wheel)
+                    );
+                    self.isolation = Some(i);
+                }
+                _ => {}
+            }
         }
         self.last_verdict = Some(*v);
     }
@@ -291,6 +316,7 @@ impl Engine {
         self.monitor.reset();
         self.safety.reset(now);
         self.fault_verdict = None;
+        self.isolation = None;
         tracing::info!(
             was = state::name(before.state),
             cause = %cause_names(before.cause),
@@ -321,7 +347,7 @@ impl Engine {
         match to.state {
             state::FAULT if from.0 != state::FAULT => {
                 let v = self.fault_verdict.or(self.last_verdict);
-                let iso = v.and_then(|v| v.isolation).map(|i| {
+                let iso = self.isolation.or(v.and_then(|v| v.isolation)).map(|i| {
                     let names = self.cfg.kinematics.names();
                     let name = names.get(i.wheel).map_or("?", |s| s.as_str());
                     format!(

@@ -137,10 +137,7 @@ impl Engine {
             cusum: v.map_or([0.0; 3], |v| v.cusum.map(|d| d.upper.max(d.lower))),
             wheel_scale_error: scale,
             wheel_z: z,
-            isolated_wheel: self
-                .fault_verdict
-                .and_then(|v| v.isolation)
-                .map_or(-1, |i| i.wheel as i32),
+            isolated_wheel: self.isolation.map_or(-1, |i| i.wheel as i32),
             wheel_count: self.cfg.kinematics.wheel_count() as u32,
             encoder_rate_hz: rates.0,
             pose_rate_hz: rates.1,

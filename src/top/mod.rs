@@ -1,0 +1,131 @@
+//! `faultmon top`: a live terminal dashboard on the safety, status and telemetry services
+//! (ratatui on its crossterm backend), about 10 frames a second. It reads; the only thing it
+//! ever writes is an explicit, confirmed reset request.
+//!
+//! [`model`] holds what is known (pure, times passed in), [`view`] draws it; this module is the
+//! terminal loop: keys `q` quit, `r` reset (asks, then waits for the daemon's confirmation like
+//! `faultmon reset`, off the drawing loop), `p` pause.
+
+pub mod model;
+pub mod view;
+
+use crate::client::{request_reset, ResetOutcome, SafetyClient, StatusClient, TelemetryClient};
+use crate::clock::monotonic_ns;
+use crate::config::Config;
+use crate::daemon::signals::Signals;
+use crate::shm::IpcError;
+use model::{Dashboard, Prompt};
+use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind};
+use std::sync::mpsc;
+use std::time::Duration;
+
+/// Why the dashboard stopped other than by `q`.
+#[derive(Debug, thiserror::Error)]
+pub enum TopError {
+    /// The services could not be opened or read.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// The terminal could not be set up, drawn or read.
+    #[error("terminal: {0}")]
+    Terminal(#[source] std::io::Error),
+}
+
+/// One frame's worth of reading: the newest of everything.
+fn read(
+    d: &mut Dashboard,
+    safety: &mut SafetyClient,
+    status: &mut StatusClient,
+    tel: &mut TelemetryClient,
+) -> Result<(), IpcError> {
+    // Reads every pending state (the newest received is kept).
+    safety.poll()?;
+    let now = monotonic_ns();
+    d.on_safety(safety.latest(), safety.is_live(now), now);
+    if let Some(s) = status.latest()? {
+        d.on_status(s, now);
+    }
+    if let Some(t) = tel.latest()? {
+        d.on_telemetry(t);
+    }
+    Ok(())
+}
+
+/// Runs the dashboard until `q` (or a stop signal).
+pub fn top(cfg: &Config, timeout: Duration, signals: &Signals) -> Result<(), TopError> {
+    let mut safety = SafetyClient::open(cfg, timeout)?;
+    let mut status = StatusClient::open(cfg)?;
+    let mut tel = TelemetryClient::open(cfg)?;
+    let mut d = Dashboard::new(
+        cfg.kinematics.names().to_vec(),
+        timeout.as_nanos() as u64,
+        monotonic_ns(),
+    );
+    let mut terminal = ratatui::try_init().map_err(TopError::Terminal)?;
+    let result = (|| -> Result<(), TopError> {
+        let (reset_tx, reset_rx) = mpsc::channel::<String>();
+        let mut frozen = d.clone();
+        loop {
+            read(&mut d, &mut safety, &mut status, &mut tel)?;
+            if let Ok(m) = reset_rx.try_recv() {
+                d.prompt = Prompt::Message(m);
+            }
+            if !d.paused {
+                frozen = d.clone();
+            }
+            frozen.paused = d.paused;
+            frozen.prompt = d.prompt.clone();
+            let now = if d.paused {
+                frozen_now(&frozen)
+            } else {
+                monotonic_ns()
+            };
+            terminal
+                .draw(|f| view::draw(f, &frozen, now))
+                .map_err(TopError::Terminal)?;
+            if signals.stop_requested() {
+                return Ok(());
+            }
+            if !event::poll(Duration::from_millis(100)).map_err(TopError::Terminal)? {
+                continue;
+            }
+            let Event::Key(k) = event::read().map_err(TopError::Terminal)? else {
+                continue;
+            };
+            if k.kind != KeyEventKind::Press {
+                continue;
+            }
+            match (&d.prompt, k.code) {
+                (_, KeyCode::Char('q')) => return Ok(()),
+                (Prompt::ConfirmReset, KeyCode::Char('y')) => {
+                    d.prompt = Prompt::ResetSent;
+                    let cfg = cfg.clone();
+                    let tx = reset_tx.clone();
+                    std::thread::spawn(move || {
+                        let m = match request_reset(&cfg, Duration::from_secs(2)) {
+                            Ok(ResetOutcome::Confirmed(s)) => format!(
+                                "reset confirmed by the daemon; state now {}",
+                                crate::watch::describe(&s)
+                            ),
+                            Ok(ResetOutcome::Unconfirmed) => {
+                                "no daemon confirmed the reset within 2 s".to_string()
+                            }
+                            Err(e) => format!("reset not sent: {e}"),
+                        };
+                        let _ = tx.send(m);
+                    });
+                }
+                (Prompt::ConfirmReset, _) => d.prompt = Prompt::Message("reset cancelled".into()),
+                (_, KeyCode::Char('r')) => d.prompt = Prompt::ConfirmReset,
+                (_, KeyCode::Char('p')) => d.paused = !d.paused,
+                _ => {}
+            }
+        }
+    })();
+    ratatui::restore();
+    result
+}
+
+/// The time a paused dashboard shows: when its newest status arrived (or its start).
+fn frozen_now(d: &Dashboard) -> u64 {
+    d.status.as_ref().map_or(d.started_ns, |(_, at)| *at)
+}

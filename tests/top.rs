@@ -1,0 +1,289 @@
+//! `faultmon top`: the drawing from a synthetic dashboard (ratatui's test backend, asserting on
+//! the cells a person reads), and the real dashboard end to end under tmux — the real daemon, the
+//! simulated robot with a wheel fault, keys sent, the pane captured.
+
+use crate::util::{bin, wait_for, Domain, HangGuard, OutputWithin, Proc};
+use faultmon::contract::{cause, state, SafetyState, Status, Telemetry, STATUS_COUNTERS};
+use faultmon::top::model::Dashboard;
+use faultmon::top::view::{self, BAR_FULL, BAR_WIDTH};
+use ratatui::backend::TestBackend;
+use ratatui::buffer::Buffer;
+use ratatui::style::Color;
+use ratatui::Terminal;
+use std::process::Command;
+use std::time::Duration;
+
+const MS: u64 = 1_000_000;
+
+fn names() -> Vec<String> {
+    ["front_left", "front_right", "back_left", "back_right"]
+        .map(String::from)
+        .to_vec()
+}
+
+fn status(now: u64) -> Status {
+    let mut wheel_scale_error = [f64::NAN; 8];
+    wheel_scale_error[..4].copy_from_slice(&[0.004, -0.3, 0.01, -0.002]);
+    Status {
+        stamp_ns: now - 20 * MS,
+        seq: 41,
+        state: state::FAULT,
+        cause: cause::FAULT_WHEEL | cause::FAULT_X,
+        n: 1234,
+        mean: [2e-4, -1e-5, 3e-5],
+        p_paper: [0.5, 0.9, 0.8],
+        p_window: [1e-7, 0.3, 0.2],
+        cusum: [0.5, 0.05, 2.0],
+        wheel_scale_error,
+        wheel_z: [f64::NAN; 8],
+        isolated_wheel: 1,
+        wheel_count: 4,
+        encoder_rate_hz: 100.0,
+        pose_rate_hz: 10.0,
+        last_reset_stamp_ns: 0,
+        counters: [0; STATUS_COUNTERS],
+        last_observation_ns: now - 30 * MS,
+        no_evidence_reason: 0,
+        _reserved: 0,
+    }
+}
+
+fn telemetry(now: u64) -> Telemetry {
+    let mut low = [f64::NAN; 8];
+    let mut high = [f64::NAN; 8];
+    low[..4].copy_from_slice(&[-0.02, -0.33, -0.01, -0.03]);
+    high[..4].copy_from_slice(&[0.03, -0.27, 0.03, 0.02]);
+    Telemetry {
+        stamp_ns: now - 20 * MS,
+        status_seq: 41,
+        latency_count: 1000,
+        latency_p50_ns: 20_000,
+        latency_p99_ns: 60_000,
+        latency_max_ns: 900_000,
+        interval_latency_count: 110,
+        interval_latency_p50_ns: 21_000,
+        interval_latency_p99_ns: 55_000,
+        interval_latency_max_ns: 70_000,
+        input_age_p50_ns: 40_000,
+        input_age_p99_ns: 120_000,
+        input_age_max_ns: 1_000_000,
+        interval_input_age_p50_ns: 41_000,
+        interval_input_age_p99_ns: 110_000,
+        interval_input_age_max_ns: 130_000,
+        batched_inputs: 12,
+        wakeups_per_s: 100.0,
+        active_detectors: 0b1100,
+        _reserved: 0,
+        mu_minus: [-0.001; 3],
+        mu_plus: [0.001; 3],
+        p_thresh: [0.01; 3],
+        window_p_thresh: [4.6e-6; 3],
+        // x at half its threshold, y at a tenth, θ beyond it.
+        cusum_threshold: [1.0, 0.5, 1.0],
+        wheel_margin: 0.05,
+        wheel_z: 4.83,
+        wheel_ci_low: low,
+        wheel_ci_high: high,
+    }
+}
+
+fn render(d: &Dashboard, now: u64, w: u16, h: u16) -> Buffer {
+    let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
+    t.draw(|f| view::draw(f, d, now)).unwrap();
+    t.backend().buffer().clone()
+}
+
+fn row(b: &Buffer, y: u16) -> String {
+    (0..b.area.width).map(|x| b[(x, y)].symbol()).collect()
+}
+
+fn find_row(b: &Buffer, needle: &str) -> Option<u16> {
+    (0..b.area.height).find(|y| row(b, *y).contains(needle))
+}
+
+#[test]
+fn the_dashboard_shows_the_state_each_bar_and_each_wheel() {
+    let now = 100_000 * MS;
+    let mut d = Dashboard::new(names(), 100 * MS, now - 10_000 * MS);
+    let s = SafetyState {
+        stamp_ns: now - 5 * MS,
+        seq: 99,
+        input_stamp_ns: now - 6 * MS,
+        state: state::FAULT,
+        cause: cause::FAULT_WHEEL | cause::FAULT_X,
+        min_probability: 1e-7,
+    };
+    d.on_safety(Some(s), true, now);
+    d.on_status(status(now), now - 20 * MS);
+    d.on_telemetry(telemetry(now));
+    let b = render(&d, now, 80, 24);
+    let text: Vec<String> = (0..24).map(|y| row(&b, y)).collect();
+    let all = text.join("\n");
+    // The state, big and red, with its cause and the isolated wheel.
+    let y = find_row(&b, " FAULT ").unwrap_or_else(|| panic!("no FAULT in\n{all}"));
+    let x = row(&b, y).find(" FAULT ").unwrap();
+    let x = row(&b, y)[..x].chars().count() as u16;
+    assert_eq!(b[(x + 2, y)].bg, Color::Red, "{all}");
+    assert!(all.contains("cause: x, wheel"), "{all}");
+    assert!(
+        all.contains("isolated wheel: front_right ε̂ -0.300 [-0.330, -0.270]"),
+        "{all}"
+    );
+    // The CUSUM bars: x half full, y a tenth, θ full (and red).
+    let bar_of = |dim: &str| -> usize {
+        let y = find_row(&b, &format!("  {dim}  ")).unwrap_or_else(|| panic!("{dim}\n{all}"));
+        row(&b, y).chars().filter(|c| *c == BAR_FULL).count()
+    };
+    assert_eq!(bar_of("x"), BAR_WIDTH / 2, "{all}");
+    assert_eq!(
+        bar_of("y"),
+        (BAR_WIDTH as f64 * 0.1).round() as usize,
+        "{all}"
+    );
+    assert_eq!(bar_of("θ"), BAR_WIDTH, "{all}");
+    // The wheels: front_right's interval lies beyond the margin, its ε̂ off the axis (<).
+    let y = find_row(&b, "  front_right ").unwrap();
+    let r = row(&b, y);
+    assert!(r.contains('<') && r.contains("ε̂ -0.300"), "{r}");
+    let y = find_row(&b, "  front_left ").unwrap();
+    let r = row(&b, y);
+    assert!(r.contains('●') && r.contains('│') && r.contains('═'), "{r}");
+    // The daemon's latency and the footer's keys.
+    assert!(all.contains("daemon latency p50 21 µs"), "{all}");
+    assert!(all.contains("q quit"), "{all}");
+}
+
+#[test]
+fn no_daemon_is_said_plainly() {
+    let now = 100_000 * MS;
+    let mut d = Dashboard::new(names(), 100 * MS, now - 10_000 * MS);
+    d.on_safety(None, false, now);
+    let all: Vec<String> = {
+        let b = render(&d, now, 80, 24);
+        (0..24).map(|y| row(&b, y)).collect()
+    };
+    let all = all.join("\n");
+    assert!(all.contains("NO MONITOR"), "{all}");
+    assert!(all.contains("no daemon / no status received"), "{all}");
+    // A status that stopped coming is named with its age.
+    d.on_status(status(now), now - 2_000 * MS);
+    let b = render(&d, now, 80, 24);
+    let all: String = (0..24).map(|y| row(&b, y) + "\n").collect();
+    assert!(
+        all.contains("no daemon / status stale for 2000 ms"),
+        "{all}"
+    );
+}
+
+/// tmux on a server of this test's own (never the user's).
+fn tmux() -> Command {
+    let mut c = Command::new("tmux");
+    c.args(["-L", &format!("faultmon-test-{}", std::process::id())]);
+    c
+}
+
+/// The pane of a tmux session.
+fn capture(session: &str) -> String {
+    tmux()
+        .args(["capture-pane", "-p", "-t", session])
+        .output_within(Duration::from_secs(10))
+        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+        .unwrap_or_default()
+}
+
+/// Stops this test's tmux server when dropped.
+struct Tmux;
+
+impl Drop for Tmux {
+    fn drop(&mut self) {
+        let _ = tmux()
+            .args(["kill-server"])
+            .output_within(Duration::from_secs(10));
+    }
+}
+
+/// The real dashboard in a real terminal: OK while the robot drives, FAULT with the right wheel
+/// after a scale fault on `front_right`, "stale" within its timeout when the daemon is killed,
+/// and `q` exits 0.
+#[test]
+fn top_under_tmux_shows_ok_then_the_fault_then_a_dead_daemon() {
+    if Command::new("tmux").arg("-V").output().is_err() {
+        eprintln!("SKIPPED: tmux is not installed (.ci/run installs it)");
+        return;
+    }
+    let _g = HangGuard::new("top_under_tmux", 120);
+    let d = Domain::new("top", "", "");
+    let cfg = d.config_path.to_str().unwrap().to_string();
+    let mut daemon = Proc::faultmon("daemon", &["run", "--config", &cfg]);
+    let _sim = Proc::faultmon(
+        "sim",
+        &[
+            "sim",
+            "--config",
+            &cfg,
+            "--seed",
+            "3",
+            "--fault",
+            "scale:1:-0.3@8",
+        ],
+    );
+    let session = format!("faultmon-top-{}", std::process::id());
+    let _tmux = Tmux;
+    let exit_file = d.dir().join("top-exit");
+    let script = format!(
+        "FAULTMON_DIE_WITH_PARENT=0 {} top --config {cfg} --timeout-ms 200; echo $? > {}; sleep 30",
+        bin().display(),
+        exit_file.display()
+    );
+    let out = tmux()
+        .args([
+            "new-session",
+            "-d",
+            "-s",
+            &session,
+            "-x",
+            "100",
+            "-y",
+            "32",
+            &script,
+        ])
+        .output_within(Duration::from_secs(10))
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let seen = |what: &str, secs: u64| {
+        wait_for(Duration::from_secs(secs), || {
+            let p = capture(&session);
+            p.contains(what).then_some(p)
+        })
+    };
+    seen("  OK  ", 15).unwrap_or_else(|| panic!("no OK:\n{}", capture(&session)));
+    let pane = seen("  FAULT  ", 40).unwrap_or_else(|| panic!("no FAULT:\n{}", capture(&session)));
+    let pane = if pane.contains("isolated wheel: front_right") {
+        pane
+    } else {
+        seen("isolated wheel: front_right", 10)
+            .unwrap_or_else(|| panic!("wheel not named:\n{}", capture(&session)))
+    };
+    assert!(pane.contains("wheel"), "{pane}");
+    // The daemon dies: within its timeout the pane says there is no monitor.
+    let _ = daemon.child.0.kill();
+    let _ = daemon.child.0.wait();
+    let pane = seen("NO MONITOR", 5)
+        .unwrap_or_else(|| panic!("dead daemon not shown:\n{}", capture(&session)));
+    assert!(seen("no daemon / status stale", 5).is_some(), "{pane}");
+    // q quits with 0.
+    let _ = tmux()
+        .args(["send-keys", "-t", &session, "q"])
+        .output_within(Duration::from_secs(10));
+    let code = wait_for(Duration::from_secs(10), || {
+        std::fs::read_to_string(&exit_file)
+            .ok()
+            .filter(|s| !s.trim().is_empty())
+    })
+    .unwrap_or_else(|| panic!("top did not exit on q:\n{}", capture(&session)));
+    assert_eq!(code.trim(), "0");
+}
