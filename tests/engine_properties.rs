@@ -455,7 +455,10 @@ fn the_named_wheel_follows_the_wheel_test_once_it_fires() {
     let now = d.encoders.last().unwrap().stamp_ns;
     let st = e.status(now, 100 * MS);
     assert_eq!(st.state, faultmon::contract::state::FAULT, "{st:?}");
-    assert!(st.cause & cause::FAULT_WHEEL != 0, "the wheel test fired: {st:?}");
+    assert!(
+        st.cause & cause::FAULT_WHEEL != 0,
+        "the wheel test fired: {st:?}"
+    );
     assert_eq!(st.isolated_wheel, 1, "{st:?}");
     assert_eq!(e.latch_record().map(|r| r.isolated_wheel), Some(1));
 }

@@ -201,10 +201,22 @@ fn a_short_experiment_runs_and_writes_the_figure() {
         .find(|l| l.starts_with("| ε = -0.20 |"))
         .unwrap();
     assert!(line.matches("2/2").count() >= 2, "{line}");
+    // Figure 3 (error bars per ε, both sets, a legend) and the representative runs beside it.
     let fig = std::fs::read_to_string(&svg).unwrap();
     assert!(
-        fig.starts_with("<svg") && fig.contains("<circle") && fig.trim_end().ends_with("</svg>")
+        fig.starts_with("<svg")
+            && fig.contains("default detectors")
+            && fig.contains("all data since start")
+            && fig.matches("<line").count() > 10
+            && fig.trim_end().ends_with("</svg>"),
+        "{fig}"
     );
+    for run in ["run-scale-0.1.svg", "run-collision.svg"] {
+        let p = svg.with_file_name(run);
+        let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        assert!(text.contains("<polyline"), "{run}");
+        std::fs::remove_file(&p).ok();
+    }
     std::fs::remove_file(&svg).ok();
 }
 
@@ -316,5 +328,69 @@ fn sim_records_a_recording_that_tune_and_replay_read() {
         .join("\n");
     let proposed = format!("[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n{section}\n");
     Config::from_toml(&proposed, "tuned").unwrap();
+
+    // The run drawn, as a person would look at it: a PNG of the promised size with a figure on
+    // it, and the same as SVG; an unknown extension is refused before any work (exit 64).
+    let png = dir.join("run.png");
+    let svg = dir.join("run.svg");
+    for plot in [&png, &svg] {
+        let out = Command::new(bin())
+            .args(["replay", "--config", cfg_path.to_str().unwrap()])
+            .args([
+                "--data",
+                dir.to_str().unwrap(),
+                "--inject",
+                "scale:1:-0.3@0.5",
+            ])
+            .arg("--plot")
+            .arg(plot)
+            .output_within(CHILD_TIMEOUT)
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let img = image::open(&png).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), faultmon::lab::plot::REPLAY_SIZE);
+    let mut colours = std::collections::HashSet::new();
+    let mut ink = 0usize;
+    for p in img.pixels() {
+        colours.insert(p.0);
+        ink += usize::from(p.0 != [255, 255, 255]);
+    }
+    let area = img.width() as usize * img.height() as usize;
+    assert!(
+        colours.len() > 20,
+        "{} colours: not a figure",
+        colours.len()
+    );
+    assert!(
+        ink > area / 50 && ink < area / 2,
+        "{ink} of {area} pixels drawn"
+    );
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        text.starts_with("<svg")
+            && text.contains("<polyline")
+            && text.contains("statistic / threshold")
+    );
+    let out = Command::new(bin())
+        .args(["replay", "--config", cfg_path.to_str().unwrap()])
+        .args(["--data", dir.to_str().unwrap(), "--plot", "run.pdf"])
+        .output_within(CHILD_TIMEOUT)
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(64),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains(".svg or .png"));
+    assert!(
+        String::from_utf8_lossy(&out.stdout).is_empty(),
+        "refused before any work"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

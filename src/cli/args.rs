@@ -133,6 +133,10 @@ pub enum Command {
         /// Print a summary line every this many seconds.
         #[arg(long, default_value_t = 5.0)]
         every: f64,
+        /// Draw each session's run to this file (.svg or .png; with several sessions, the
+        /// session's name is added before the extension).
+        #[arg(long)]
+        plot: Option<PathBuf>,
     },
     /// Measure detection on the simulated robot (the paper's Figure 3 and more) and on real
     /// recordings with injected faults; print the tables, write the figure.
@@ -159,8 +163,8 @@ pub enum Command {
         #[arg(long, default_value = "config/examples/rb-kairos.toml")]
         real_config: PathBuf,
         /// Where to write the Figure 3 SVG.
-        #[arg(long, default_value = "target/figure3.svg")]
-        svg: PathBuf,
+        #[arg(long, alias = "svg", default_value = "target/figure3.svg")]
+        figure: PathBuf,
     },
     /// Propose detector parameters from recordings of normal driving (prints a config section).
     Tune {

@@ -158,9 +158,16 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
             inject,
             pose_lag_s,
             every,
+            plot,
         } => {
             let cfg = load(&config)?;
-            replay::replay_sessions(&cfg, &data, &session, inject.as_ref(), pose_lag_s, every)?;
+            let opts = replay::ReplayOptions {
+                inject,
+                pose_lag_s,
+                every_s: every,
+                plot,
+            };
+            replay::replay_sessions(&cfg, &data, &session, &opts)?;
         }
         Command::Experiment {
             config,
@@ -170,10 +177,10 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
             after_s,
             real,
             real_config,
-            svg,
+            figure,
         } => {
             let cfg = load(&config)?;
-            study::experiment(&cfg, runs, fa_hours, long_onset_s, after_s, &svg)?;
+            study::experiment(&cfg, runs, fa_hours, long_onset_s, after_s, &figure)?;
             if real.exists() {
                 study::real_study(&load(&real_config)?, &real, &real_config)?;
             } else {

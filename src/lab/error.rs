@@ -70,6 +70,9 @@ pub enum LabError {
         #[source]
         source: std::io::Error,
     },
+    /// A figure could not be drawn.
+    #[error(transparent)]
+    Plot(#[from] crate::lab::plot::PlotError),
     /// One run of the experiment panicked: the tables would silently lose a run.
     #[error("experiment: the run of {case} panicked")]
     RunPanicked {
@@ -94,6 +97,8 @@ impl LabError {
             | LabError::Scratch { .. }
             | LabError::RunPanicked { .. } => Exit::Software,
             LabError::Write { .. } => Exit::CantCreate,
+            LabError::Plot(crate::lab::plot::PlotError::Format(_)) => Exit::Usage,
+            LabError::Plot(_) => Exit::CantCreate,
             LabError::NoStatus => Exit::NotOk,
         }
     }

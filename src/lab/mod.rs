@@ -9,6 +9,7 @@ pub mod error;
 pub mod experiment;
 pub mod fault_spec;
 pub mod mock;
+pub mod plot;
 pub mod recording;
 pub mod replay;
 pub mod soak;

@@ -178,27 +178,75 @@ pub fn load_recordings(
         .collect::<Result<_, _>>()?)
 }
 
-/// `faultmon replay`: every session of `data` (or those named) through the monitor, with
-/// `inject` applied to each, reported with a summary line every `every_s`.
+/// What `faultmon replay` does with each session.
+#[derive(Clone, Debug, Default)]
+pub struct ReplayOptions {
+    /// A fault to inject into each session.
+    pub inject: Option<FaultSpec>,
+    /// Extra localization lag (s) when mapping RB-Kairos pose times.
+    pub pose_lag_s: f64,
+    /// A summary line every this many seconds.
+    pub every_s: f64,
+    /// Draw each run to this file (.svg or .png).
+    pub plot: Option<std::path::PathBuf>,
+}
+
+/// `faultmon replay`: every session of `data` (or those named) through the monitor, with the
+/// injection applied to each, reported with a summary line every `every_s` (and drawn).
 pub fn replay_sessions(
     cfg: &Config,
     data: &std::path::Path,
     sessions: &[String],
-    inject: Option<&FaultSpec>,
-    pose_lag_s: f64,
-    every_s: f64,
+    opts: &ReplayOptions,
 ) -> Result<(), LabError> {
-    for rec in &load_recordings(data, sessions, pose_lag_s)? {
-        let inj = inject
+    if let Some(p) = &opts.plot {
+        crate::lab::plot::format_of(p)?;
+    }
+    let recs = load_recordings(data, sessions, opts.pose_lag_s)?;
+    for rec in &recs {
+        let inj = opts
+            .inject
+            .as_ref()
             .map(|spec| spec.for_recording(rec, cfg.kinematics.names()))
             .transpose()?;
         let rec = inj
             .as_ref()
             .map_or_else(|| rec.clone(), |i| self::inject(rec, i));
         let result = replay(cfg, &rec);
-        print!("{}", report(cfg, &rec, &result, inj.as_ref(), every_s));
+        print!("{}", report(cfg, &rec, &result, inj.as_ref(), opts.every_s));
+        if let Some(path) = &opts.plot {
+            let path = if recs.len() > 1 {
+                with_session(path, &rec.name)
+            } else {
+                path.clone()
+            };
+            let title = match &opts.inject {
+                Some(spec) => format!("{}: {spec} injected", rec.name),
+                None => rec.name.clone(),
+            };
+            crate::lab::plot::replay_figure(
+                &path,
+                &title,
+                cfg,
+                &result,
+                inj.as_ref().map(Injection::onset_ns),
+            )?;
+            println!("figure written to {}", path.display());
+        }
     }
     Ok(())
+}
+
+/// `dir/name.ext` → `dir/name-session.ext`.
+fn with_session(path: &std::path::Path, session: &str) -> std::path::PathBuf {
+    let stem = path
+        .file_stem()
+        .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+    let name = match path.extension() {
+        Some(e) => format!("{stem}-{session}.{}", e.to_string_lossy()),
+        None => format!("{stem}-{session}"),
+    };
+    path.with_file_name(name)
 }
 
 /// A human-readable report of one replay: counts, a summary line every `every_s`, the first fault.

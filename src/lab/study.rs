@@ -14,16 +14,18 @@ fn fmt_det(d: &[crate::lab::experiment::Detection]) -> String {
 }
 
 /// Runs the detection study on the simulated robot (and the real recordings when present),
-/// prints the tables and writes Figure 3 to `svg`.
+/// prints the tables and writes Figure 3 to `figure` (SVG or PNG by its extension), with the
+/// figures of a few representative runs beside it.
 pub fn experiment(
     cfg: &Config,
     runs: u64,
     fa_hours: f64,
     long_onset_s: f64,
     after_s: f64,
-    svg: &Path,
+    figure: &Path,
 ) -> Result<(), LabError> {
     use crate::lab::experiment::{false_alarms, sim_fault_run};
+    crate::lab::plot::format_of(figure)?;
     use crate::sim::FaultKind;
     let n = cfg.kinematics.wheel_count();
     let active: Vec<&str> = crate::config::DetectorKind::ALL
@@ -114,21 +116,57 @@ pub fn experiment(
     };
     let (fp, fd) = false_alarms(cfg, fa_hours, run_h, 50_000);
     println!("| false alarms in {fa_hours:.0} simulated hours of normal driving | {fp} | {fd} | |");
-    let text = crate::lab::experiment::figure_svg(
+    use crate::lab::plot::{figure3, replay_figure, DelaySeries};
+    use plotters::style::RGBColor;
+    figure3(
+        figure,
         "Time to detection vs. encoder error (simulated CoBot, onset 60 s)",
         &[
-            ("paper's test (all data since start)", "#c0392b", fig_paper),
-            ("default detectors", "#2471a3", fig_default),
+            DelaySeries {
+                name: "paper's test (all data since start)".into(),
+                color: RGBColor(0xc0, 0x39, 0x2b),
+                points: fig_paper,
+            },
+            DelaySeries {
+                name: "default detectors".into(),
+                color: RGBColor(0x24, 0x71, 0xa3),
+                points: fig_default,
+            },
         ],
-    );
-    if let Some(dir) = svg.parent() {
-        let _ = std::fs::create_dir_all(dir);
+    )?;
+    println!("\nfigure written to {}", figure.display());
+    // A few representative runs beside it, each as `replay --plot` draws a run.
+    let ext = figure.extension().and_then(|e| e.to_str()).unwrap_or("svg");
+    for (slug, title, kind) in [
+        (
+            "scale-0.1",
+            "Simulated CoBot, seed 1000: ε = −0.1 on front_right from 60 s",
+            FaultKind::Scale {
+                wheel: 1,
+                eps: -0.1,
+            },
+        ),
+        (
+            "collision",
+            "Simulated CoBot, seed 1000: collision at 60 s",
+            FaultKind::Collision,
+        ),
+    ] {
+        let mut verdicts = Vec::new();
+        let faults = vec![crate::sim::Fault {
+            kind,
+            onset_s: 60.0,
+        }];
+        crate::lab::experiment::simulate(cfg, 1000, faults, 90.0, &mut |v| verdicts.push(*v));
+        let run = crate::lab::replay::ReplayResult {
+            verdicts,
+            counters: crate::align::Counters::default(),
+            span_ns: (1_000_000_000, 91_000_000_000),
+        };
+        let path = figure.with_file_name(format!("run-{slug}.{ext}"));
+        replay_figure(&path, title, cfg, &run, Some(61_000_000_000))?;
+        println!("figure written to {}", path.display());
     }
-    std::fs::write(svg, text).map_err(|source| LabError::Write {
-        path: svg.to_path_buf(),
-        source,
-    })?;
-    println!("\nfigure written to {}", svg.display());
     Ok(())
 }
 
