@@ -93,8 +93,10 @@ impl Dashboard {
             Some(s) if self.live => (true, s.state, s.cause & !cause::RESET_ACK),
             _ => (false, 0, 0),
         };
-        // "No monitor" is only news once the timeout has passed since start.
-        let waiting = !seen.0 && now_ns.saturating_sub(self.started_ns) < self.timeout_ns;
+        // Before anything was seen, "no monitor" is only news once the timeout has passed.
+        let waiting = self.last_seen.is_none()
+            && !seen.0
+            && now_ns.saturating_sub(self.started_ns) < self.timeout_ns;
         if self.last_seen != Some(seen) && !waiting {
             let what = if seen.0 {
                 let c = seen.2;
