@@ -99,3 +99,93 @@ fn shipped_thresholds_keep_a_margin_on_normal_driving() {
     }
     assert!(zmax < 0.9 * cfg.detectors.wheel_z, "{zmax}");
 }
+
+/// The motion profiles drive as named: differential-like almost never moves sideways in the
+/// body frame; holonomic strafes in every direction (its body-frame direction of travel turns
+/// all the way round), which a scaled wheel's body-frame bias follows; a differential base
+/// drives differential-like whatever is asked. And the shipped config stays quiet on a holonomic
+/// CoBot, while the sequential wheel test, fed the same chunks, finds a scaled wheel.
+#[test]
+fn motion_profiles_drive_as_named() {
+    use faultmon::sim::{MotionProfile, SimEvent, SimParams, Simulator};
+    let cfg = shipped_config();
+    let sideways = |kin: &faultmon::kinematics::Kinematics, profile: MotionProfile| {
+        let params = SimParams {
+            seed: 5,
+            profile,
+            ..SimParams::default()
+        };
+        let mut sim = Simulator::new(kin, params, vec![], 0);
+        let (mut last, mut side, mut moving) = (sim.true_pose(), 0u32, 0u32);
+        let mut quadrants = [false; 4];
+        let mut encoders = 0u64;
+        // Ten minutes, the true body-frame motion every 0.1 s.
+        for step in 1..=6000u64 {
+            sim.run_until(step * 100_000_000, &mut |e| {
+                encoders += u64::from(matches!(e, SimEvent::Encoder { .. }));
+            });
+            let p = sim.true_pose();
+            let m = last.inverse().compose(&p);
+            let d = m.x.hypot(m.y);
+            if d > 0.01 {
+                moving += 1;
+                side += u32::from(m.y.abs() > 0.5 * d);
+                let q = (m.y.atan2(m.x) + std::f64::consts::PI) / std::f64::consts::FRAC_PI_2;
+                quadrants[(q as usize).min(3)] = true;
+            }
+            last = p;
+        }
+        assert!(encoders > 50_000);
+        (side as f64 / moving.max(1) as f64, quadrants)
+    };
+    let (diff, _) = sideways(&cfg.kinematics, MotionProfile::DifferentialLike);
+    let (holo, quadrants) = sideways(&cfg.kinematics, MotionProfile::Holonomic);
+    let (mixed, _) = sideways(&cfg.kinematics, MotionProfile::Mixed);
+    assert!(diff < 0.02, "differential-like moved sideways {diff}");
+    assert!(
+        holo > 0.3 && quadrants.iter().all(|q| *q),
+        "holonomic {holo} {quadrants:?}"
+    );
+    assert!(mixed > 0.05 && mixed < holo, "mixed {mixed}");
+    let dd = faultmon::kinematics::Kinematics::new(
+        &faultmon::kinematics::presets::differential(0.1, 0.25),
+        faultmon::kinematics::Lateral::Constrained,
+    )
+    .unwrap();
+    let (d2, _) = sideways(&dd, MotionProfile::Holonomic);
+    assert!(d2 < 0.02, "a differential base strafed: {d2}");
+
+    let holonomic = |seed, faults, seconds| {
+        let mut out = Vec::new();
+        let params = SimParams {
+            seed,
+            profile: MotionProfile::Holonomic,
+            ..SimParams::default()
+        };
+        faultmon::lab::experiment::simulate_with(&cfg, params, faults, seconds, &mut |v| {
+            out.push(*v)
+        });
+        out
+    };
+    let v = holonomic(21, vec![], 1800.0);
+    assert!(
+        v.iter().all(|v| !v.fault),
+        "false alarm on the holonomic CoBot"
+    );
+    let v = holonomic(
+        22,
+        vec![Fault {
+            kind: FaultKind::Scale {
+                wheel: 3,
+                eps: -0.2,
+            },
+            onset_s: 60.0,
+        }],
+        200.0,
+    );
+    let seq = v
+        .iter()
+        .find(|v| v.observation.t1_ns > 61_000_000_000 && v.wheels[3].seq_fired)
+        .expect("the sequential wheel test finds ε = −0.2 on a strafing robot");
+    assert!((0..3).all(|i| !seq.wheels[i].seq_fired), "{:?}", seq.wheels);
+}

@@ -269,6 +269,18 @@ fn top_under_tmux_shows_ok_then_the_fault_then_a_dead_daemon() {
             .unwrap_or_else(|| panic!("wheel not named:\n{}", capture(&session)))
     };
     assert!(pane.contains("wheel"), "{pane}");
+    // r asks first; y sends the reset and waits for the daemon's confirmation.
+    let keys = |k: &str| {
+        let _ = tmux()
+            .args(["send-keys", "-t", &session, k])
+            .output_within(Duration::from_secs(10));
+    };
+    keys("r");
+    seen("send a reset to the daemon? y / n", 5)
+        .unwrap_or_else(|| panic!("no confirmation asked:\n{}", capture(&session)));
+    keys("y");
+    seen("reset confirmed by the daemon", 10)
+        .unwrap_or_else(|| panic!("reset not confirmed:\n{}", capture(&session)));
     // The daemon dies: within its timeout the pane says there is no monitor.
     let _ = daemon.child.0.kill();
     let _ = daemon.child.0.wait();
@@ -276,9 +288,7 @@ fn top_under_tmux_shows_ok_then_the_fault_then_a_dead_daemon() {
         .unwrap_or_else(|| panic!("dead daemon not shown:\n{}", capture(&session)));
     assert!(seen("no daemon / status stale", 5).is_some(), "{pane}");
     // q quits with 0.
-    let _ = tmux()
-        .args(["send-keys", "-t", &session, "q"])
-        .output_within(Duration::from_secs(10));
+    keys("q");
     let code = wait_for(Duration::from_secs(10), || {
         std::fs::read_to_string(&exit_file)
             .ok()

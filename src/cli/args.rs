@@ -46,6 +46,9 @@ pub enum Command {
         /// Simulator seed.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// How the simulated robot drives: differential-like, holonomic or mixed.
+        #[arg(long, default_value = "differential-like")]
+        profile: crate::sim::MotionProfile,
         /// Inject a fault: scale:WHEEL:EPS@S, stuck:WHEEL@S, collision@S, jump:DX_M@S, drift:RATE@S, freeze@S
         /// (onset S in seconds from the epoch; WHEEL an index or a name). Repeatable.
         #[arg(long)]
@@ -162,7 +165,10 @@ pub enum Command {
         /// Config for the real recordings.
         #[arg(long, default_value = "config/examples/rb-kairos.toml")]
         real_config: PathBuf,
-        /// Where to write the Figure 3 SVG.
+        /// How the simulated robot drives: differential-like, holonomic or mixed.
+        #[arg(long, default_value = "differential-like")]
+        profile: crate::sim::MotionProfile,
+        /// Where to write Figure 3 (.svg or .png).
         #[arg(long, alias = "svg", default_value = "target/figure3.svg")]
         figure: PathBuf,
     },

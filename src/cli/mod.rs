@@ -88,6 +88,7 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
         Command::Sim {
             config,
             seed,
+            profile,
             fault,
             epoch_ns,
             duration,
@@ -103,6 +104,7 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
             let cfg = load(&config)?;
             let request = mock::SimRequest {
                 seed,
+                profile,
                 faults: fault,
                 epoch_ns,
                 duration_s: duration,
@@ -178,9 +180,18 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
             real,
             real_config,
             figure,
+            profile,
         } => {
             let cfg = load(&config)?;
-            study::experiment(&cfg, runs, fa_hours, long_onset_s, after_s, &figure)?;
+            study::experiment(
+                &cfg,
+                profile,
+                runs,
+                fa_hours,
+                long_onset_s,
+                after_s,
+                &figure,
+            )?;
             if real.exists() {
                 study::real_study(&load(&real_config)?, &real, &real_config)?;
             } else {

@@ -226,7 +226,8 @@ impl Default for RawAlignment {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RawDetectors {
-    /// Detectors whose alarm is a fault: any of `paper`, `window`, `cusum`, `wheel`.
+    /// Detectors whose alarm is a fault: any of `paper`, `window`, `cusum`, `wheel`,
+    /// `wheel-seq`.
     pub active: Vec<String>,
     /// `[detectors.band]`: the acceptable interval of the mean residual per observation.
     pub band: RawBand,
@@ -350,6 +351,12 @@ pub struct RawWheelSpace {
     pub z: f64,
     /// No verdict until the window holds this much wheel travel (root of sum of squares, m).
     pub min_travel_m: f64,
+    /// `wheel-seq`: standard deviation of one chunk's residual in normal driving (m).
+    pub seq_noise_m: f64,
+    /// `wheel-seq`: the smallest scale error worth stopping for, |ε| > margin.
+    pub seq_min_eps: f64,
+    /// `wheel-seq`: alarm threshold on the log-likelihood ratio.
+    pub seq_threshold: f64,
 }
 
 impl Default for RawWheelSpace {
@@ -360,6 +367,9 @@ impl Default for RawWheelSpace {
             margin: 0.05,
             z: 4.83,
             min_travel_m: 0.3,
+            seq_noise_m: 0.03,
+            seq_min_eps: 0.1,
+            seq_threshold: 16.0,
         }
     }
 }

@@ -9,7 +9,7 @@ use crate::config::{Config, DetectorKind};
 use crate::lab::recording::Recording;
 use crate::lab::replay::{inject, replay, Injection};
 use crate::monitor::{Monitor, Verdict};
-use crate::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
+use crate::sim::{Fault, FaultKind, MotionProfile, SimEvent, SimParams, Simulator};
 
 /// What one run found for one detector set.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -91,6 +91,17 @@ pub fn simulate(
         seed,
         ..SimParams::default()
     };
+    simulate_with(cfg, params, faults, seconds, each);
+}
+
+/// [`simulate`] with every simulator parameter given (the motion profile, the noise).
+pub fn simulate_with(
+    cfg: &Config,
+    params: SimParams,
+    faults: Vec<Fault>,
+    seconds: f64,
+    each: &mut impl FnMut(&Verdict),
+) {
     let start = 1_000_000_000;
     let mut sim = Simulator::new(&cfg.kinematics, params, faults, start);
     let mut m = Monitor::new(cfg);
@@ -129,6 +140,7 @@ pub fn simulate(
 /// One simulated fault run: detections for the paper's test and for the active detectors.
 pub fn sim_fault_run(
     cfg: &Config,
+    profile: MotionProfile,
     seed: u64,
     kind: FaultKind,
     onset_s: f64,
@@ -141,9 +153,13 @@ pub fn sim_fault_run(
     let mut early_paper = 0;
     let mut early_active = 0;
     let active = cfg.detectors.active;
-    simulate(
+    simulate_with(
         cfg,
-        seed,
+        SimParams {
+            seed,
+            profile,
+            ..SimParams::default()
+        },
         vec![Fault { kind, onset_s }],
         onset_s + after_s,
         &mut |v| {
@@ -192,7 +208,13 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// False alarms of the paper's test and of the active detectors over `hours` of normal
 /// simulated driving split into runs of `run_h` hours. An alarm episode counts once; the
 /// statistics run on without a reset (a reset would restart them from zero).
-pub fn false_alarms(cfg: &Config, hours: f64, run_h: f64, seed0: u64) -> (u32, u32) {
+pub fn false_alarms(
+    cfg: &Config,
+    profile: MotionProfile,
+    hours: f64,
+    run_h: f64,
+    seed0: u64,
+) -> (u32, u32) {
     let runs = (hours / run_h).ceil() as u64;
     let active = cfg.detectors.active;
     let results: Vec<(u32, u32)> = std::thread::scope(|s| {
@@ -209,7 +231,12 @@ pub fn false_alarms(cfg: &Config, hours: f64, run_h: f64, seed0: u64) -> (u32, u
                         let (mut np, mut na) = (0, 0);
                         // A latched alarm counts once; the statistics go on (the experiment
                         // measures alarm episodes, not how long they last).
-                        simulate(cfg, seed0 + r, vec![], run_h * 3600.0, &mut |v| {
+                        let params = SimParams {
+                            seed: seed0 + r,
+                            profile,
+                            ..SimParams::default()
+                        };
+                        simulate_with(cfg, params, vec![], run_h * 3600.0, &mut |v| {
                             let p = v.fired & DetectorKind::Paper.bit() != 0;
                             let a = v.fired & active != 0;
                             np += u32::from(p && !paper);

@@ -64,6 +64,8 @@ pub struct SimReport {
 pub struct SimRequest {
     /// Simulator seed.
     pub seed: u64,
+    /// How the robot drives.
+    pub profile: crate::sim::MotionProfile,
     /// Faults to inject ([`FaultSpec`]s, onsets from the epoch).
     pub faults: Vec<FaultSpec>,
     /// Simulated time zero (CLOCK_MONOTONIC ns); `None`: now.
@@ -106,6 +108,7 @@ pub fn sim(cfg: &Config, req: &SimRequest, signals: &Signals) -> Result<(), LabE
     let opts = SimOptions {
         params: SimParams {
             seed: req.seed,
+            profile: req.profile,
             encoder_hz: req.encoder_hz,
             pose_hz: req.pose_hz,
             ..SimParams::default()

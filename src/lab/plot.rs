@@ -187,7 +187,8 @@ struct RunSeries {
 }
 
 /// Each detector's statistic over its threshold, 1 at the alarm: the CUSUM's max(S⁺, S⁻)/h, the
-/// P tests' log P / log p_thresh, the wheel test's z excess over its z (worst dimension or wheel).
+/// P tests' log P / log p_thresh, the wheel test's z excess over its z, the sequential wheel
+/// test's log-likelihood ratio over its threshold (worst dimension or wheel).
 fn run_series(cfg: &Config, r: &ReplayResult) -> RunSeries {
     let d = &cfg.detectors;
     let t0 = r.span_ns.0;
@@ -234,6 +235,12 @@ fn run_series(cfg: &Config, r: &ReplayResult) -> RunSeries {
                                 .filter(|w| w.evaluated)
                                 .map(|w| w.z_excess / d.wheel_z)
                         })
+                        .into_iter()
+                        .flatten(),
+                )
+                .chain(
+                    (*name == "wheel-seq")
+                        .then(|| v.wheels[..n].iter().map(|w| w.seq / d.wheel_seq_threshold))
                         .into_iter()
                         .flatten(),
                 )

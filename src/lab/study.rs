@@ -18,6 +18,7 @@ fn fmt_det(d: &[crate::lab::experiment::Detection]) -> String {
 /// figures of a few representative runs beside it.
 pub fn experiment(
     cfg: &Config,
+    profile: crate::sim::MotionProfile,
     runs: u64,
     fa_hours: f64,
     long_onset_s: f64,
@@ -34,7 +35,7 @@ pub fn experiment(
         .map(|k| k.name())
         .collect();
     let active = active.join("+");
-    println!("### Simulated robot ({} wheels), {runs} runs per case, fault on wheel seed mod {n}, onset 60 s unless said\n", n);
+    println!("### Simulated robot ({} wheels, motion profile {}), {runs} runs per case, fault on wheel seed mod {n}, onset 60 s unless said\n", n, profile.name());
     println!("| fault | paper's test | default ({active}) | wheel named, ε̂ within ±0.03 |");
     println!("|---|---|---|---|");
     let mut fig_paper = Vec::new();
@@ -45,7 +46,14 @@ pub fn experiment(
             let hs: Vec<_> = (0..runs)
                 .map(|seed| {
                     s.spawn(move || {
-                        sim_fault_run(cfg, 1000 + seed, kind_of((seed as usize) % n), onset, after)
+                        sim_fault_run(
+                            cfg,
+                            profile,
+                            1000 + seed,
+                            kind_of((seed as usize) % n),
+                            onset,
+                            after,
+                        )
                     })
                 })
                 .collect();
@@ -114,7 +122,7 @@ pub fn experiment(
     } else {
         5.0
     };
-    let (fp, fd) = false_alarms(cfg, fa_hours, run_h, 50_000);
+    let (fp, fd) = false_alarms(cfg, profile, fa_hours, run_h, 50_000);
     println!("| false alarms in {fa_hours:.0} simulated hours of normal driving | {fp} | {fd} | |");
     use crate::lab::plot::{figure3, replay_figure, DelaySeries};
     use plotters::style::RGBColor;
@@ -157,7 +165,14 @@ pub fn experiment(
             kind,
             onset_s: 60.0,
         }];
-        crate::lab::experiment::simulate(cfg, 1000, faults, 90.0, &mut |v| verdicts.push(*v));
+        let params = crate::sim::SimParams {
+            seed: 1000,
+            profile,
+            ..crate::sim::SimParams::default()
+        };
+        crate::lab::experiment::simulate_with(cfg, params, faults, 90.0, &mut |v| {
+            verdicts.push(*v)
+        });
         let run = crate::lab::replay::ReplayResult {
             verdicts,
             counters: crate::align::Counters::default(),
@@ -181,9 +196,12 @@ pub fn real_study(cfg: &Config, data: &Path, config_name: &Path) -> Result<(), L
     );
     println!("| injected | trials | detected | median delay | slowest | right wheel named | wrong wheel named | wheel travel to detection: median / slowest |");
     println!("|---|---|---|---|---|---|---|---|");
-    for r in
-        crate::lab::experiment::real_injection_study(cfg, &recs, &[-0.2, -0.4, 0.2], &[0.25, 0.5])
-    {
+    for r in crate::lab::experiment::real_injection_study(
+        cfg,
+        &recs,
+        &[-0.05, -0.1, -0.2, -0.4, 0.2],
+        &[0.25, 0.5],
+    ) {
         println!(
             "| {} | {} | {} ({:.0} %) | {:.1} s | {:.1} s | {} | {} | {:.2} m, {:.2} rad / {:.2} m, {:.2} rad |",
             r.label,

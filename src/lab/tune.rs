@@ -23,6 +23,8 @@ pub struct Proposal {
     pub variance: [f64; 3],
     /// Long-run variance per observation (10 s chunks).
     pub long_run_variance: [f64; 3],
+    /// The wheels' chunk noise and normal mismatch.
+    pub wheel_noise: crate::tuning::WheelNoise,
     /// Per session, how close normal driving came to a false alarm with the tuned parameters.
     pub margins: Vec<Margin>,
 }
@@ -36,21 +38,36 @@ pub struct Margin {
     pub cusum: f64,
     /// The largest wheel-space z excess over the wheel test's z.
     pub wheel: f64,
+    /// The sequential wheel test's largest statistic over its threshold.
+    pub wheel_seq: f64,
 }
 
-/// The largest wheel-space z excess and the largest CUSUM statistic per dimension.
-fn stats(verdicts: &[Verdict]) -> (f64, [f64; 3]) {
-    let mut cusum = [0.0f64; 3];
-    let mut z = f64::NEG_INFINITY;
+/// The largest statistics normal driving reached: the wheel-space z excess, the CUSUM per
+/// dimension, the sequential wheel test.
+#[derive(Clone, Copy, Debug, Default)]
+struct Worst {
+    z: f64,
+    cusum: [f64; 3],
+    seq: f64,
+}
+
+fn stats(verdicts: &[Verdict]) -> Worst {
+    let mut w = Worst {
+        z: f64::NEG_INFINITY,
+        ..Worst::default()
+    };
     for v in verdicts {
         for d in 0..3 {
-            cusum[d] = cusum[d].max(v.cusum[d].upper.max(v.cusum[d].lower));
+            w.cusum[d] = w.cusum[d].max(v.cusum[d].upper.max(v.cusum[d].lower));
         }
-        for w in v.wheels.iter().filter(|w| w.evaluated) {
-            z = z.max(w.z_excess);
+        for e in &v.wheels {
+            w.seq = w.seq.max(e.seq);
+            if e.evaluated {
+                w.z = w.z.max(e.z_excess);
+            }
         }
     }
-    (z, cusum)
+    w
 }
 
 /// Why no parameters could be proposed.
@@ -84,6 +101,18 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
         .or_else(|| summarize(&residuals, 1_000_000_000))
         .ok_or(TuneError::TooLittleData)?;
     let obs_per_s = s.observations as f64 / seconds.max(1e-9);
+    let wheels = base.kinematics.wheel_count();
+    let noise = {
+        let mut chunks = Vec::new();
+        for r in recs {
+            chunks.extend(replay(base, r).verdicts.iter().map(|v| {
+                let o = &v.observation;
+                (o.t1_ns - o.t0_ns, o.wheel_travel_m, o.wheel_implied_m)
+            }));
+        }
+        crate::tuning::wheel_noise(chunks.into_iter(), wheels, base.detectors.wheel_chunk_ns)
+            .ok_or(TuneError::TooLittleData)?
+    };
     let mut raw = base.raw.clone();
     let d = &mut raw.detectors;
     // 2. The paper's way: a conservative band around the measured long-term mean, σ² above the
@@ -94,17 +123,25 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
         d.band.mu_plus[k] = s.mean[k] + half;
         d.paper.sigma2[k] = 5.0 * s.variance[k];
     }
+    // The sequential wheel test: the measured chunk noise (never below a millimetre), and the
+    //    smallest fault worth stopping for kept as configured but beyond the margin.
+    d.wheel.seq_noise_m = noise.sigma_m.max(1e-3);
+    d.wheel.seq_min_eps = d.wheel.seq_min_eps.max(d.wheel.margin + 0.01).min(0.99);
+    d.wheel.seq_threshold =
+        crate::tuning::wheel_seq_threshold(per_hour, d.wheel.chunk_s, wheels).min(1000.0);
     // 3. Thresholds for the target rate: the CUSUM's from its run length, the window's and the
     //    wheel test's from a per-evaluation α — and never below 1.5× what normal driving reached.
     let target_obs = 3600.0 * obs_per_s / per_hour;
     let tmp = Config::validate(raw.clone()).map_err(TuneError::Invalid)?;
     let mut worst_cusum = [0.0f64; 3];
     let mut worst_z = f64::NEG_INFINITY;
+    let mut worst_seq = 0.0f64;
     for r in recs {
-        let (z, c) = stats(&replay(&tmp, r).verdicts);
-        worst_z = worst_z.max(z);
+        let w = stats(&replay(&tmp, r).verdicts);
+        worst_z = worst_z.max(w.z);
+        worst_seq = worst_seq.max(w.seq);
         for k in 0..3 {
-            worst_cusum[k] = worst_cusum[k].max(c[k]);
+            worst_cusum[k] = worst_cusum[k].max(w.cusum[k]);
         }
     }
     let d = &mut raw.detectors;
@@ -122,21 +159,22 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
             .max(1e-6);
         d.window.p_thresh[k] = per_test_alpha(per_hour, d.window.window_s, 3);
     }
-    let wheels = base.kinematics.wheel_count();
     let z_rate = z_for_alpha(per_test_alpha(per_hour, d.wheel.chunk_s, wheels));
     d.wheel.z = z_rate.max(worst_z + 1.5).min(100.0);
+    d.wheel.seq_threshold = d.wheel.seq_threshold.max(1.5 * worst_seq).min(1000.0);
     let tuned = Config::validate(raw.clone()).map_err(TuneError::Invalid)?;
     let margins = recs
         .iter()
         .map(|r| {
-            let (z, c) = stats(&replay(&tuned, r).verdicts);
+            let w = stats(&replay(&tuned, r).verdicts);
             let cu = (0..3)
-                .map(|k| c[k] / tuned.detectors.cusum_threshold[k])
+                .map(|k| w.cusum[k] / tuned.detectors.cusum_threshold[k])
                 .fold(0.0, f64::max);
             Margin {
                 session: r.name.clone(),
                 cusum: cu,
-                wheel: z / tuned.detectors.wheel_z,
+                wheel: w.z / tuned.detectors.wheel_z,
+                wheel_seq: w.seq / tuned.detectors.wheel_seq_threshold,
             }
         })
         .collect();
@@ -146,6 +184,7 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
         mean: s.mean,
         variance: s.variance,
         long_run_variance: s.long_run_variance,
+        wheel_noise: noise,
         margins,
     })
 }
@@ -246,11 +285,19 @@ pub fn tune(
         &|v| format!("{v:.3e}"),
         p.long_run_variance,
     );
+    println!(
+        "# wheel chunks: {} of {:.1} s; residual sd {:.4} m per chunk; largest normal |ε̂| {:.3} (margin {}: the smallest fault worth stopping for, detectors.wheel.seq_min_eps, must lie beyond it)",
+        p.wheel_noise.chunks,
+        cfg.raw.detectors.wheel.chunk_s,
+        p.wheel_noise.sigma_m,
+        p.wheel_noise.max_abs_eps,
+        p.raw.detectors.wheel.margin
+    );
     println!("# margin to a false alarm (max statistic / threshold; < 1 is quiet):");
     for m in &p.margins {
         println!(
-            "#   {:<16} CUSUM {:.2}   wheel {:.2}",
-            m.session, m.cusum, m.wheel
+            "#   {:<16} CUSUM {:.2}   wheel {:.2}   wheel-seq {:.2}",
+            m.session, m.cusum, m.wheel, m.wheel_seq
         );
     }
     if leave_one_out == LeaveOneOut::Run && recs.len() > 1 {

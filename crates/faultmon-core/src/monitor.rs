@@ -188,12 +188,21 @@ impl Detectors {
                 DetectorKind::Wheel,
                 if self.wheel.fired() { FAULT_WHEEL } else { 0 },
             ),
+            (
+                DetectorKind::WheelSeq,
+                if self.wheel.seq_fired() {
+                    FAULT_WHEEL
+                } else {
+                    0
+                },
+            ),
         ];
         let probs = [
             (DetectorKind::Paper, min3(paper.map(|d| d.p))),
             (DetectorKind::Window, min3(window.map(|d| d.p))),
             (DetectorKind::Cusum, min3(cusum.map(|d| d.score))),
             (DetectorKind::Wheel, self.wheel.probability()),
+            (DetectorKind::WheelSeq, self.wheel.seq_probability()),
         ];
         let mut fired = 0u8;
         let mut cause = 0u32;
@@ -221,7 +230,10 @@ impl Detectors {
             fault,
             cause,
             isolation: if fault {
-                isolate(&wheels[..est.len()])
+                isolate(
+                    &wheels[..est.len()],
+                    self.cfg.is_active(DetectorKind::WheelSeq),
+                )
             } else {
                 None
             },
@@ -236,17 +248,20 @@ fn min3(p: [f64; 3]) -> f64 {
 }
 
 /// The wheel with the largest excess over its margin among the evaluated ones.
-fn isolate(est: &[WheelEstimate]) -> Option<Isolation> {
+fn isolate(est: &[WheelEstimate], seq_active: bool) -> Option<Isolation> {
     let mut best: Option<(usize, &WheelEstimate)> = None;
     let mut beyond = 0u8;
+    // A wheel the sequential test (when active) has fired for comes first; then the largest
+    // excess over the margin.
+    let rank = |e: &WheelEstimate| (seq_active && e.seq_fired, e.z_excess);
     for (i, e) in est.iter().enumerate() {
         if !e.evaluated {
             continue;
         }
-        if e.z_excess > 0.0 {
+        if e.z_excess > 0.0 || (seq_active && e.seq_fired) {
             beyond |= 1 << i;
         }
-        if best.is_none_or(|(_, b)| e.z_excess > b.z_excess) {
+        if best.is_none_or(|(_, b)| rank(e) > rank(b)) {
             best = Some((i, e));
         }
     }
@@ -256,6 +271,6 @@ fn isolate(est: &[WheelEstimate]) -> Option<Isolation> {
         ci_low: e.ci_low,
         ci_high: e.ci_high,
         wheels_beyond_margin: beyond,
-        confident: e.fired,
+        confident: e.fired || (seq_active && e.seq_fired),
     })
 }

@@ -14,15 +14,19 @@ pub enum DetectorKind {
     Cusum,
     /// Per-wheel scale error from wheel travel against localization-implied travel.
     Wheel,
+    /// Per-wheel sequential test (a log-likelihood CUSUM on the same chunks) that the scale error
+    /// lies beyond the margin: sign-invariant, so direction changes do not cancel it.
+    WheelSeq,
 }
 
 impl DetectorKind {
     /// All kinds, in the order of [`DetectorKind::bit`].
-    pub const ALL: [DetectorKind; 4] = [
+    pub const ALL: [DetectorKind; 5] = [
         DetectorKind::Paper,
         DetectorKind::Window,
         DetectorKind::Cusum,
         DetectorKind::Wheel,
+        DetectorKind::WheelSeq,
     ];
 
     /// The config name.
@@ -32,6 +36,7 @@ impl DetectorKind {
             DetectorKind::Window => "window",
             DetectorKind::Cusum => "cusum",
             DetectorKind::Wheel => "wheel",
+            DetectorKind::WheelSeq => "wheel-seq",
         }
     }
 
@@ -42,6 +47,7 @@ impl DetectorKind {
             DetectorKind::Window => 2,
             DetectorKind::Cusum => 4,
             DetectorKind::Wheel => 8,
+            DetectorKind::WheelSeq => 16,
         }
     }
 
@@ -99,6 +105,12 @@ pub struct DetectorParams {
     pub wheel_z: f64,
     /// Wheel space: minimum travel before a verdict (m).
     pub wheel_min_travel_m: f64,
+    /// Sequential wheel test: standard deviation of one chunk's residual in normal driving (m).
+    pub wheel_seq_noise_m: f64,
+    /// Sequential wheel test: the smallest |ε| worth stopping for (beyond the margin).
+    pub wheel_seq_min_eps: f64,
+    /// Sequential wheel test: alarm threshold on the log-likelihood ratio.
+    pub wheel_seq_threshold: f64,
 }
 
 impl DetectorParams {

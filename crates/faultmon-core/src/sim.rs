@@ -1,18 +1,67 @@
 //! A simulated robot: deterministic from a seed, pure (time is simulated), so that experiments,
 //! tests and the mock shared-memory publishers (`faultmon sim`) all see the same robot.
 //!
-//! The robot of a config drives between random waypoints in a building-sized area: it turns on
-//! the spot towards the next waypoint, then drives with bounded acceleration and speed, steering
-//! as it goes. Encoders are sampled at `encoder_hz` with slip noise and quantization; the
+//! The robot of a config drives between random waypoints in a building-sized area, in one of
+//! three [`MotionProfile`]s: `differential-like` (it turns on the spot towards the next waypoint,
+//! then drives with bounded acceleration and speed, steering as it goes), `holonomic` (it drives
+//! straight to each waypoint in the world frame while turning to a random heading: strafing in
+//! every direction), or `mixed` (a coin toss at each waypoint). A base whose lateral motion is
+//! constrained always drives differential-like. Encoders are sampled at `encoder_hz` with slip noise and quantization; the
 //! localization at `pose_hz`, `pose_latency_s` late, with a temporally correlated, bounded error
 //! and rare small jumps. Faults start at their onset time.
 
 use crate::kinematics::{Kinematics, MAX_WHEELS};
 use crate::se2::{wrap_angle, Se2};
 
+/// How the simulated robot drives between waypoints.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MotionProfile {
+    /// Turn on the spot towards the waypoint, then drive forward, steering: the body-frame
+    /// motion is almost always forward, like a differential base's.
+    #[default]
+    DifferentialLike,
+    /// Straight to the waypoint in the world frame while turning to a random heading: the
+    /// body-frame direction of travel changes all the time (a holonomic base strafing).
+    Holonomic,
+    /// Either, drawn at each waypoint.
+    Mixed,
+}
+
+impl MotionProfile {
+    /// Every profile, with its name.
+    pub const ALL: [(MotionProfile, &'static str); 3] = [
+        (MotionProfile::DifferentialLike, "differential-like"),
+        (MotionProfile::Holonomic, "holonomic"),
+        (MotionProfile::Mixed, "mixed"),
+    ];
+
+    /// The profile's name (as the command line spells it).
+    pub fn name(self) -> &'static str {
+        MotionProfile::ALL
+            .iter()
+            .find(|(p, _)| *p == self)
+            .map_or("?", |(_, n)| n)
+    }
+}
+
+impl std::str::FromStr for MotionProfile {
+    type Err = String;
+    fn from_str(s: &str) -> Result<MotionProfile, String> {
+        MotionProfile::ALL
+            .iter()
+            .find(|(_, n)| *n == s)
+            .map(|(p, _)| *p)
+            .ok_or_else(|| {
+                format!("unknown motion profile {s:?}: differential-like, holonomic or mixed")
+            })
+    }
+}
+
 /// Noise and motion parameters. Every field is documented with its default.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimParams {
+    /// How the robot drives. Default `differential-like`.
+    pub profile: MotionProfile,
     /// PRNG seed (every run with the same seed and parameters is identical).
     pub seed: u64,
     /// Encoder sample rate (Hz). Default 100.
@@ -50,6 +99,7 @@ pub struct SimParams {
 impl Default for SimParams {
     fn default() -> Self {
         SimParams {
+            profile: MotionProfile::DifferentialLike,
             seed: 1,
             encoder_hz: 100.0,
             pose_hz: 10.0,
@@ -209,6 +259,12 @@ pub struct Simulator {
     pose: Se2,
     speed: f64,
     yaw_rate: f64,
+    /// World-frame velocity on a holonomic leg (m/s).
+    vel: (f64, f64),
+    /// The heading a holonomic leg turns to.
+    target_heading: f64,
+    /// The current leg is driven holonomically.
+    holonomic_leg: bool,
     waypoint: (f64, f64),
     true_angles: [f64; MAX_WHEELS],
     reported: [f64; MAX_WHEELS],
@@ -234,7 +290,17 @@ impl Simulator {
             (rng.uniform() - 0.5) * 2.0 * half,
         );
         let per_pose = (params.encoder_hz / params.pose_hz).round().max(1.0) as u64;
+        let holonomic_leg = !kinematics.lateral_constrained()
+            && match params.profile {
+                MotionProfile::DifferentialLike => false,
+                MotionProfile::Holonomic => true,
+                MotionProfile::Mixed => rng.uniform() < 0.5,
+            };
+        let target_heading = (rng.uniform() - 0.5) * 2.0 * std::f64::consts::PI;
         Simulator {
+            vel: (0.0, 0.0),
+            target_heading,
+            holonomic_leg,
             kin: kinematics.clone(),
             faults,
             rng,
@@ -281,33 +347,8 @@ impl Simulator {
         let t_s = self.step as f64 * dt;
         let stamp_ns = self.start_ns + (t_s * 1e9).round() as u64;
 
-        // Controller: turn on the spot towards the waypoint, then drive, slowing down near it.
-        let (dx, dy) = (self.waypoint.0 - self.pose.x, self.waypoint.1 - self.pose.y);
-        let dist = dx.hypot(dy);
-        if dist < 0.3 {
-            let half = self.p.area_m / 2.0;
-            self.waypoint = (
-                (self.rng.uniform() - 0.5) * 2.0 * half,
-                (self.rng.uniform() - 0.5) * 2.0 * half,
-            );
-        }
-        let heading_err = wrap_angle(dy.atan2(dx) - self.pose.theta);
-        let want_speed = if heading_err.abs() > 0.4 {
-            0.0
-        } else {
-            self.p
-                .max_speed
-                .min((2.0 * self.p.max_accel * (dist - 0.2).max(0.0)).sqrt())
-        };
-        let want_yaw = (2.0 * heading_err).clamp(-self.p.max_yaw_rate, self.p.max_yaw_rate);
-        let dv = (want_speed - self.speed).clamp(-self.p.max_accel * dt, self.p.max_accel * dt);
-        let dw =
-            (want_yaw - self.yaw_rate).clamp(-self.p.max_yaw_accel * dt, self.p.max_yaw_accel * dt);
-        self.speed += dv;
-        self.yaw_rate += dw;
-
+        let cmd = self.control(dt);
         let collided = self.active(t_s).any(|f| matches!(f, FaultKind::Collision));
-        let cmd = [self.speed * dt, 0.0, self.yaw_rate * dt];
         let mut w = [0.0; MAX_WHEELS];
         self.kin.wheels_from_body(cmd, &mut w);
         if !collided {
@@ -387,6 +428,77 @@ impl Simulator {
             None
         };
         (enc, pose)
+    }
+
+    /// The controller's body-frame motion for one step of `dt`, within the acceleration limits.
+    fn control(&mut self, dt: f64) -> [f64; 3] {
+        let (dx, dy) = (self.waypoint.0 - self.pose.x, self.waypoint.1 - self.pose.y);
+        let dist = dx.hypot(dy);
+        if dist < 0.3 {
+            let half = self.p.area_m / 2.0;
+            self.waypoint = (
+                (self.rng.uniform() - 0.5) * 2.0 * half,
+                (self.rng.uniform() - 0.5) * 2.0 * half,
+            );
+            self.target_heading = (self.rng.uniform() - 0.5) * 2.0 * std::f64::consts::PI;
+            let holonomic = !self.kin.lateral_constrained()
+                && match self.p.profile {
+                    MotionProfile::DifferentialLike => false,
+                    MotionProfile::Holonomic => true,
+                    MotionProfile::Mixed => self.rng.uniform() < 0.5,
+                };
+            // Carry the velocity over from one way of driving to the other.
+            let (c, s) = (self.pose.theta.cos(), self.pose.theta.sin());
+            if holonomic && !self.holonomic_leg {
+                self.vel = (self.speed * c, self.speed * s);
+            } else if !holonomic && self.holonomic_leg {
+                self.speed = (self.vel.0 * c + self.vel.1 * s).max(0.0);
+            }
+            self.holonomic_leg = holonomic;
+        }
+        let want_speed = self
+            .p
+            .max_speed
+            .min((2.0 * self.p.max_accel * (dist - 0.2).max(0.0)).sqrt());
+        let target = if self.holonomic_leg {
+            self.target_heading
+        } else {
+            dy.atan2(dx)
+        };
+        let heading_err = wrap_angle(target - self.pose.theta);
+        let want_yaw = (2.0 * heading_err).clamp(-self.p.max_yaw_rate, self.p.max_yaw_rate);
+        let dw =
+            (want_yaw - self.yaw_rate).clamp(-self.p.max_yaw_accel * dt, self.p.max_yaw_accel * dt);
+        self.yaw_rate += dw;
+        if self.holonomic_leg {
+            // Straight at the waypoint in the world frame, whatever the heading.
+            let (ux, uy) = if dist > 1e-9 {
+                (dx / dist, dy / dist)
+            } else {
+                (0.0, 0.0)
+            };
+            let (wx, wy) = (ux * want_speed - self.vel.0, uy * want_speed - self.vel.1);
+            let dv = wx.hypot(wy);
+            let lim = self.p.max_accel * dt;
+            let k = if dv > lim { lim / dv } else { 1.0 };
+            self.vel = (self.vel.0 + wx * k, self.vel.1 + wy * k);
+            let (c, s) = (self.pose.theta.cos(), self.pose.theta.sin());
+            let (bx, by) = (
+                c * self.vel.0 + s * self.vel.1,
+                -s * self.vel.0 + c * self.vel.1,
+            );
+            [bx * dt, by * dt, self.yaw_rate * dt]
+        } else {
+            // Turn on the spot towards the waypoint, then drive, slowing down near it.
+            let want = if heading_err.abs() > 0.4 {
+                0.0
+            } else {
+                want_speed
+            };
+            let dv = (want - self.speed).clamp(-self.p.max_accel * dt, self.p.max_accel * dt);
+            self.speed += dv;
+            [self.speed * dt, 0.0, self.yaw_rate * dt]
+        }
     }
 
     /// Runs the simulation up to `until_ns` of publication time, handing each event to `f` in

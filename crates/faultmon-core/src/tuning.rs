@@ -129,6 +129,88 @@ pub fn z_for_alpha(alpha: f64) -> f64 {
     upper_quantile(alpha)
 }
 
+/// The per-chunk residual noise of each wheel in normal driving: what the sequential wheel
+/// test's `seq_noise_m` is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WheelNoise {
+    /// Chunks measured.
+    pub chunks: usize,
+    /// Standard deviation of a chunk's residual about the wheel's own fitted scale, pooled over
+    /// the wheels (m).
+    pub sigma_m: f64,
+    /// The largest |ε̂| of any wheel fitted over all the chunks (the robot's own normal
+    /// mismatch, e.g. a wheel radius a little off).
+    pub max_abs_eps: f64,
+}
+
+/// Sums `(dt_ns, wheel travel, implied travel)` of consecutive observations into chunks of
+/// `chunk_ns`, as the wheel-space detector does, fits each wheel's scale on its own travel and
+/// measures the scatter. `None` with fewer than 10 chunks.
+pub fn wheel_noise(
+    obs: impl Iterator<
+        Item = (
+            u64,
+            [f64; crate::kinematics::MAX_WHEELS],
+            [f64; crate::kinematics::MAX_WHEELS],
+        ),
+    >,
+    wheels: usize,
+    chunk_ns: u64,
+) -> Option<WheelNoise> {
+    use crate::kinematics::MAX_WHEELS;
+    let n = wheels.min(MAX_WHEELS);
+    let (mut see, mut sre, mut srr) = (
+        [0.0f64; MAX_WHEELS],
+        [0.0f64; MAX_WHEELS],
+        [0.0f64; MAX_WHEELS],
+    );
+    let (mut e, mut r) = ([0.0f64; MAX_WHEELS], [0.0f64; MAX_WHEELS]);
+    let (mut acc, mut chunks) = (0u64, 0usize);
+    for (dt, travel, implied) in obs {
+        for i in 0..n {
+            e[i] += travel[i];
+            r[i] += travel[i] - implied[i];
+        }
+        acc = acc.saturating_add(dt);
+        if acc >= chunk_ns {
+            if (0..n).all(|i| e[i].is_finite() && r[i].is_finite()) {
+                for i in 0..n {
+                    see[i] += e[i] * e[i];
+                    sre[i] += r[i] * e[i];
+                    srr[i] += r[i] * r[i];
+                }
+                chunks += 1;
+            }
+            e = [0.0; MAX_WHEELS];
+            r = [0.0; MAX_WHEELS];
+            acc = 0;
+        }
+    }
+    if chunks < 10 || n == 0 {
+        return None;
+    }
+    let (mut var, mut max_abs_eps) = (0.0, 0.0f64);
+    for i in 0..n {
+        let s = if see[i] > 0.0 { sre[i] / see[i] } else { 0.0 };
+        var += ((srr[i] - s * sre[i]) / (chunks - 1) as f64).max(0.0);
+        if s < 1.0 {
+            max_abs_eps = max_abs_eps.max((s / (1.0 - s)).abs());
+        }
+    }
+    Some(WheelNoise {
+        chunks,
+        sigma_m: (var / n as f64).sqrt(),
+        max_abs_eps,
+    })
+}
+
+/// The sequential wheel test's threshold for `per_hour` false alarms: its log-likelihood ratio
+/// exceeds `h` about once in `e^h` chunks, and it runs two sides per wheel, so
+/// `h = ln(2 · wheels · chunks per hour / per_hour)`.
+pub fn wheel_seq_threshold(per_hour: f64, chunk_s: f64, wheels: usize) -> f64 {
+    (2.0 * wheels.max(1) as f64 * (3600.0 / chunk_s.max(1e-3)) / per_hour.max(1e-12)).ln()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

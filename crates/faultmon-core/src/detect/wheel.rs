@@ -40,6 +40,10 @@ pub struct WheelEstimate {
     pub z_excess: f64,
     /// `z_excess > z`.
     pub fired: bool,
+    /// The sequential test's statistic, max(S⁺, S⁻) (log-likelihood ratio; 0 with no evidence).
+    pub seq: f64,
+    /// `seq > seq_threshold` (the sequential test fired for this wheel).
+    pub seq_fired: bool,
 }
 
 impl WheelEstimate {
@@ -51,6 +55,8 @@ impl WheelEstimate {
         ci_high: f64::INFINITY,
         z_excess: f64::NEG_INFINITY,
         fired: false,
+        seq: 0.0,
+        seq_fired: false,
     };
 }
 
@@ -77,6 +83,11 @@ pub struct WheelSpace {
     margin: f64,
     z: f64,
     min_travel_m: f64,
+    /// Sequential test: (S⁺, S⁻) per wheel.
+    seq: [(f64, f64); MAX_WHEELS],
+    seq_noise_m: f64,
+    seq_min_eps: f64,
+    seq_threshold: f64,
 }
 
 /// ε → s = ε/(1 + ε).
@@ -106,6 +117,10 @@ impl WheelSpace {
             margin: 0.0,
             z: 0.0,
             min_travel_m: 0.0,
+            seq: [(0.0, 0.0); MAX_WHEELS],
+            seq_noise_m: 0.0,
+            seq_min_eps: 0.0,
+            seq_threshold: 0.0,
         };
         w.set_params(cfg);
         w
@@ -117,6 +132,9 @@ impl WheelSpace {
         self.margin = cfg.wheel_margin;
         self.z = cfg.wheel_z;
         self.min_travel_m = cfg.wheel_min_travel_m;
+        self.seq_noise_m = cfg.wheel_seq_noise_m;
+        self.seq_min_eps = cfg.wheel_seq_min_eps;
+        self.seq_threshold = cfg.wheel_seq_threshold;
     }
 
     /// Forgets every chunk.
@@ -125,6 +143,7 @@ impl WheelSpace {
         self.current = ZERO_CHUNK;
         self.current_ns = 0;
         self.estimates = [WheelEstimate::NONE; MAX_WHEELS];
+        self.seq = [(0.0, 0.0); MAX_WHEELS];
     }
 
     /// The estimates of the last completed chunk.
@@ -149,10 +168,54 @@ impl WheelSpace {
             return false;
         }
         self.chunks.push(self.current);
+        let chunk = self.current;
         self.current = ZERO_CHUNK;
         self.current_ns = 0;
         self.evaluate();
+        self.sequential(&chunk);
         true
+    }
+
+    /// The sequential test on one completed chunk. Per wheel, `y = r·sgn(e) = s·|e| + noise`
+    /// whatever the direction of travel; two log-likelihood-ratio CUSUMs test the margin's edge
+    /// `s = s(±margin)` against a fault of `s(±min_eps)`, each chunk weighted by its travel:
+    /// `g⁺ = δ⁺|e|/σ² · (y − (s⁺ + δ⁺/2)|e|)`, `S⁺ = max(0, S⁺ + g⁺)`, and the mirror image
+    /// below. A wheel that stands still adds nothing; a fault inside the margin drifts the
+    /// statistic down, so the delay does not grow with the history before the fault.
+    fn sequential(&mut self, c: &Chunk) {
+        let var = self.seq_noise_m * self.seq_noise_m;
+        let (s_lo, s_hi) = (s_of_eps(-self.margin), s_of_eps(self.margin));
+        let d_hi = s_of_eps(self.seq_min_eps) - s_hi;
+        let d_lo = s_lo - s_of_eps(-self.seq_min_eps);
+        for i in 0..self.n {
+            let (up, down) = &mut self.seq[i];
+            let (e, r) = (c.e[i], c.r[i]);
+            if var > 0.0 && d_hi > 0.0 && d_lo > 0.0 && e != 0.0 {
+                let a = e.abs();
+                let y = r * e.signum();
+                let g_up = d_hi * a / var * (y - (s_hi + d_hi / 2.0) * a);
+                let g_down = -d_lo * a / var * (y - (s_lo - d_lo / 2.0) * a);
+                // NaN (absurd sums) sticks: a fault, never a pass.
+                *up = if up.is_nan() || g_up.is_nan() {
+                    f64::NAN
+                } else {
+                    (*up + g_up).max(0.0)
+                };
+                *down = if down.is_nan() || g_down.is_nan() {
+                    f64::NAN
+                } else {
+                    (*down + g_down).max(0.0)
+                };
+            }
+            let stat = if up.is_nan() || down.is_nan() {
+                f64::NAN
+            } else {
+                up.max(*down)
+            };
+            let est = &mut self.estimates[i];
+            est.seq = stat;
+            est.seq_fired = !(stat <= self.seq_threshold);
+        }
     }
 
     fn evaluate(&mut self) {
@@ -190,6 +253,8 @@ impl WheelSpace {
                 z_excess,
                 // NaN (absurd sums) is a fault, never a pass.
                 fired: !(z_excess <= self.z),
+                seq: 0.0,
+                seq_fired: false,
             };
         }
     }
@@ -214,6 +279,25 @@ impl WheelSpace {
     /// True when any wheel's estimate is a fault.
     pub fn fired(&self) -> bool {
         self.estimates[..self.n].iter().any(|e| e.fired)
+    }
+
+    /// True when the sequential test fired for any wheel.
+    pub fn seq_fired(&self) -> bool {
+        self.estimates[..self.n].iter().any(|e| e.seq_fired)
+    }
+
+    /// The sequential test's "probability of normal": `exp(−max S)`, the likelihood ratio's
+    /// bound (0 for NaN).
+    pub fn seq_probability(&self) -> f64 {
+        let worst = self.estimates[..self.n]
+            .iter()
+            .map(|e| e.seq)
+            .fold(0.0, |a: f64, b| if b.is_nan() || b > a { b } else { a });
+        if worst.is_nan() {
+            0.0
+        } else {
+            (-worst).exp()
+        }
     }
 }
 
@@ -267,5 +351,77 @@ mod tests {
             .estimates()
             .iter()
             .all(|e| e.fired && e.scale_error == f64::INFINITY));
+    }
+
+    /// Chunks of alternating direction (the body-frame bias of a scaled wheel changes sign),
+    /// `noise` of pseudo-random residual per chunk; wheel 1 reports (1 + ε)·d from chunk `onset`.
+    fn alternating(w: &mut WheelSpace, chunks: usize, onset: usize, eps: f64) -> Option<usize> {
+        let mut fired_at = None;
+        for c in 0..chunks {
+            let d = if (c / 3) % 2 == 0 { 0.3 } else { -0.3 };
+            let noise = 0.02 * (((c * 7919) % 17) as f64 - 8.0) / 8.0;
+            let mut travel = [d; MAX_WHEELS];
+            if c >= onset {
+                travel[1] = (1.0 + eps) * d;
+            }
+            let mut implied = [d; MAX_WHEELS];
+            implied[1] += noise;
+            // One chunk = ten intervals of 0.1 s.
+            for _ in 0..10 {
+                let t = travel.map(|v| v / 10.0);
+                let i = implied.map(|v| v / 10.0);
+                w.update(100_000_000, &t, &i);
+            }
+            if fired_at.is_none() && w.seq_fired() {
+                fired_at = Some(c);
+            }
+        }
+        fired_at
+    }
+
+    #[test]
+    fn the_sequential_test_is_sign_invariant_and_quiet_in_normal_driving() {
+        // Normal: the statistic stays at or near 0 however long it runs.
+        let mut w = det();
+        assert_eq!(alternating(&mut w, 2000, usize::MAX, 0.0), None);
+        assert!(
+            w.estimates().iter().all(|e| e.seq < 1.0),
+            "{:?}",
+            w.estimates()
+        );
+        // A scale error beyond the margin on a robot that keeps reversing: found, on that wheel.
+        let mut w = det();
+        let at = alternating(&mut w, 400, 20, -0.2).expect("ε = −0.2 found");
+        assert!(at > 20 && at < 80, "{at}");
+        let e = w.estimates();
+        assert!(
+            e[1].seq_fired && !e[0].seq_fired && !e[2].seq_fired,
+            "{e:?}"
+        );
+        // Inside the margin: never.
+        let mut w = det();
+        assert_eq!(alternating(&mut w, 2000, 20, -0.03), None);
+    }
+
+    #[test]
+    fn the_sequential_delay_does_not_grow_with_the_history_before_the_fault() {
+        let delay = |history: usize| {
+            let mut w = det();
+            alternating(&mut w, history + 400, history, -0.2).map(|c| c - history)
+        };
+        let short = delay(20).expect("found after 20 chunks");
+        let long = delay(3600).expect("found after an hour");
+        assert!(long.abs_diff(short) <= 2, "{short} vs {long}");
+    }
+
+    #[test]
+    fn absurd_sums_fire_the_sequential_test() {
+        let mut w = det();
+        let mut t = [0.05; MAX_WHEELS];
+        t[0] = f64::NAN;
+        for _ in 0..10 {
+            w.update(100_000_000, &t, &[0.05; MAX_WHEELS]);
+        }
+        assert!(w.estimates()[0].seq_fired && w.seq_probability() == 0.0);
     }
 }
