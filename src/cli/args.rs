@@ -168,6 +168,11 @@ pub enum Command {
         /// How the simulated robot drives: differential-like, holonomic or mixed.
         #[arg(long, default_value = "differential-like")]
         profile: crate::sim::MotionProfile,
+        /// Instead of the one robot of `--config`: the CoBot omni base in every motion profile and
+        /// at half and twice its noise, a mecanum and a differential base, each tuned first on
+        /// one simulated hour of its own normal driving (see README, "More than one robot").
+        #[arg(long)]
+        suite: bool,
         /// Where to write Figure 3 (.svg or .png).
         #[arg(long, alias = "svg", default_value = "target/figure3.svg")]
         figure: PathBuf,

@@ -181,17 +181,24 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
             real_config,
             figure,
             profile,
+            suite,
         } => {
             let cfg = load(&config)?;
-            study::experiment(
-                &cfg,
-                profile,
+            let size = study::Study {
                 runs,
                 fa_hours,
                 long_onset_s,
                 after_s,
-                &figure,
-            )?;
+            };
+            if suite {
+                crate::lab::suite::suite(&cfg, &size)?;
+            } else {
+                let robot = crate::sim::SimParams {
+                    profile,
+                    ..crate::sim::SimParams::default()
+                };
+                study::experiment(&cfg, &robot, &size, Some(&figure))?;
+            }
             if real.exists() {
                 study::real_study(&load(&real_config)?, &real, &real_config)?;
             } else {

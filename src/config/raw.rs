@@ -351,6 +351,8 @@ pub struct RawWheelSpace {
     pub z: f64,
     /// No verdict until the window holds this much wheel travel (root of sum of squares, m).
     pub min_travel_m: f64,
+    /// `wheel-seq`: a scale error within ±seq_margin is normal (the long-run mismatch).
+    pub seq_margin: f64,
     /// `wheel-seq`: standard deviation of one chunk's residual in normal driving (m).
     pub seq_noise_m: f64,
     /// `wheel-seq`: the smallest scale error worth stopping for, |ε| > margin.
@@ -367,6 +369,7 @@ impl Default for RawWheelSpace {
             margin: 0.05,
             z: 4.83,
             min_travel_m: 0.3,
+            seq_margin: 0.05,
             seq_noise_m: 0.03,
             seq_min_eps: 0.1,
             seq_threshold: 16.0,

@@ -316,12 +316,22 @@ pub(super) fn validate_detectors(d: &RawDetectors) -> Result<DetectorConfig, Con
             "must be ≥ 0 and ≤ 100",
         ));
     }
+    if !(w.seq_margin.is_finite() && w.seq_margin > 0.0 && w.seq_margin < 1.0) {
+        return Err(out_of_range(
+            "detectors.wheel.seq_margin",
+            w.seq_margin,
+            "must be > 0 and < 1",
+        ));
+    }
     let seq_noise_m = positive("detectors.wheel.seq_noise_m", w.seq_noise_m, 10.0)?;
-    if !(w.seq_min_eps.is_finite() && w.seq_min_eps > w.margin && w.seq_min_eps < 1.0) {
+    if !(w.seq_min_eps.is_finite() && w.seq_min_eps > w.seq_margin && w.seq_min_eps < 1.0) {
         return Err(out_of_range(
             "detectors.wheel.seq_min_eps",
             w.seq_min_eps,
-            &format!("must be > detectors.wheel.margin ({}) and < 1", w.margin),
+            &format!(
+                "must be > detectors.wheel.seq_margin ({}) and < 1",
+                w.seq_margin
+            ),
         ));
     }
     let seq_threshold = positive("detectors.wheel.seq_threshold", w.seq_threshold, 1000.0)?;
@@ -341,6 +351,7 @@ pub(super) fn validate_detectors(d: &RawDetectors) -> Result<DetectorConfig, Con
         wheel_margin: w.margin,
         wheel_z: positive("detectors.wheel.z", w.z, 100.0)?,
         wheel_min_travel_m: w.min_travel_m,
+        wheel_seq_margin: w.seq_margin,
         wheel_seq_noise_m: seq_noise_m,
         wheel_seq_min_eps: w.seq_min_eps,
         wheel_seq_threshold: seq_threshold,

@@ -9,7 +9,7 @@ use crate::config::{Config, DetectorKind};
 use crate::lab::recording::Recording;
 use crate::lab::replay::{inject, replay, Injection};
 use crate::monitor::{Monitor, Verdict};
-use crate::sim::{Fault, FaultKind, MotionProfile, SimEvent, SimParams, Simulator};
+use crate::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
 
 /// What one run found for one detector set.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -140,7 +140,7 @@ pub fn simulate_with(
 /// One simulated fault run: detections for the paper's test and for the active detectors.
 pub fn sim_fault_run(
     cfg: &Config,
-    profile: MotionProfile,
+    robot: &SimParams,
     seed: u64,
     kind: FaultKind,
     onset_s: f64,
@@ -157,8 +157,7 @@ pub fn sim_fault_run(
         cfg,
         SimParams {
             seed,
-            profile,
-            ..SimParams::default()
+            ..robot.clone()
         },
         vec![Fault { kind, onset_s }],
         onset_s + after_s,
@@ -210,7 +209,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// statistics run on without a reset (a reset would restart them from zero).
 pub fn false_alarms(
     cfg: &Config,
-    profile: MotionProfile,
+    robot: &SimParams,
     hours: f64,
     run_h: f64,
     seed0: u64,
@@ -233,8 +232,7 @@ pub fn false_alarms(
                         // measures alarm episodes, not how long they last).
                         let params = SimParams {
                             seed: seed0 + r,
-                            profile,
-                            ..SimParams::default()
+                            ..robot.clone()
                         };
                         simulate_with(cfg, params, vec![], run_h * 3600.0, &mut |v| {
                             let p = v.fired & DetectorKind::Paper.bit() != 0;

@@ -14,5 +14,6 @@ pub mod recording;
 pub mod replay;
 pub mod soak;
 pub mod study;
+pub mod suite;
 pub mod supervise;
 pub mod tune;

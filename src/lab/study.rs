@@ -13,20 +13,38 @@ fn fmt_det(d: &[crate::lab::experiment::Detection]) -> String {
     }
 }
 
-/// Runs the detection study on the simulated robot (and the real recordings when present),
-/// prints the tables and writes Figure 3 to `figure` (SVG or PNG by its extension), with the
-/// figures of a few representative runs beside it.
+/// The size of a detection study.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Study {
+    /// Runs (seeds) per case.
+    pub runs: u64,
+    /// Simulated hours of normal driving for the false-alarm count.
+    pub fa_hours: f64,
+    /// Onset of the "long history" cases (s).
+    pub long_onset_s: f64,
+    /// Seconds after the onset before a run counts as a miss.
+    pub after_s: f64,
+}
+
+/// Runs the detection study on the simulated robot `robot` (its motion profile and noise),
+/// prints the table and, with a `figure` path, writes Figure 3 there (SVG or PNG by its
+/// extension) with the figures of a few representative runs beside it.
 pub fn experiment(
     cfg: &Config,
-    profile: crate::sim::MotionProfile,
-    runs: u64,
-    fa_hours: f64,
-    long_onset_s: f64,
-    after_s: f64,
-    figure: &Path,
+    robot: &crate::sim::SimParams,
+    study: &Study,
+    figure: Option<&Path>,
 ) -> Result<(), LabError> {
     use crate::lab::experiment::{false_alarms, sim_fault_run};
-    crate::lab::plot::format_of(figure)?;
+    let Study {
+        runs,
+        fa_hours,
+        long_onset_s,
+        after_s,
+    } = *study;
+    if let Some(f) = figure {
+        crate::lab::plot::format_of(f)?;
+    }
     use crate::sim::FaultKind;
     let n = cfg.kinematics.wheel_count();
     let active: Vec<&str> = crate::config::DetectorKind::ALL
@@ -35,7 +53,7 @@ pub fn experiment(
         .map(|k| k.name())
         .collect();
     let active = active.join("+");
-    println!("### Simulated robot ({} wheels, motion profile {}), {runs} runs per case, fault on wheel seed mod {n}, onset 60 s unless said\n", n, profile.name());
+    println!("### Simulated robot ({} wheels, motion profile {}), {runs} runs per case, fault on wheel seed mod {n}, onset 60 s unless said\n", n, robot.profile.name());
     println!("| fault | paper's test | default ({active}) | wheel named, ε̂ within ±0.03 |");
     println!("|---|---|---|---|");
     let mut fig_paper = Vec::new();
@@ -48,7 +66,7 @@ pub fn experiment(
                     s.spawn(move || {
                         sim_fault_run(
                             cfg,
-                            profile,
+                            robot,
                             1000 + seed,
                             kind_of((seed as usize) % n),
                             onset,
@@ -122,8 +140,11 @@ pub fn experiment(
     } else {
         5.0
     };
-    let (fp, fd) = false_alarms(cfg, profile, fa_hours, run_h, 50_000);
+    let (fp, fd) = false_alarms(cfg, robot, fa_hours, run_h, 50_000);
     println!("| false alarms in {fa_hours:.0} simulated hours of normal driving | {fp} | {fd} | |");
+    let Some(figure) = figure else {
+        return Ok(());
+    };
     use crate::lab::plot::{figure3, replay_figure, DelaySeries};
     use plotters::style::RGBColor;
     figure3(
@@ -167,8 +188,7 @@ pub fn experiment(
         }];
         let params = crate::sim::SimParams {
             seed: 1000,
-            profile,
-            ..crate::sim::SimParams::default()
+            ..robot.clone()
         };
         crate::lab::experiment::simulate_with(cfg, params, faults, 90.0, &mut |v| {
             verdicts.push(*v)

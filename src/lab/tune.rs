@@ -123,10 +123,20 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
         d.band.mu_plus[k] = s.mean[k] + half;
         d.paper.sigma2[k] = 5.0 * s.variance[k];
     }
+    // The sequential wheel test's margin from the data: the robot's own long-run mismatch (the
+    //    largest |ε̂| any wheel's fit over all of normal driving reads: a radius a little off,
+    //    mecanum slip) with half again on top and a 1 % floor. The window test keeps its
+    //    configured margin: a 10-chunk window reads more than the long-run mismatch (noise,
+    //    jumps), which a margin from the fit alone made false alarms of in the holonomic suite.
+    d.wheel.seq_margin = (1.5 * noise.max_abs_eps + 0.01).clamp(0.01, 0.5);
     // The sequential wheel test: the measured chunk noise (never below a millimetre), and the
     //    smallest fault worth stopping for kept as configured but beyond the margin.
     d.wheel.seq_noise_m = noise.sigma_m.max(1e-3);
-    d.wheel.seq_min_eps = d.wheel.seq_min_eps.max(d.wheel.margin + 0.01).min(0.99);
+    // The window wheel test needs enough travel that one localization jump (a few chunk noises)
+    //    cannot read as a scale error: 20 chunk noises of travel at least (the holonomic suite
+    //    raised one false alarm per 100 h from a 5 cm jump over 0.3 m of slow travel).
+    d.wheel.min_travel_m = d.wheel.min_travel_m.max(20.0 * noise.sigma_m).min(100.0);
+    d.wheel.seq_min_eps = d.wheel.seq_min_eps.max(d.wheel.seq_margin + 0.01).min(0.99);
     d.wheel.seq_threshold =
         crate::tuning::wheel_seq_threshold(per_hour, d.wheel.chunk_s, wheels).min(1000.0);
     // 3. Thresholds for the target rate: the CUSUM's from its run length, the window's and the
@@ -286,12 +296,12 @@ pub fn tune(
         p.long_run_variance,
     );
     println!(
-        "# wheel chunks: {} of {:.1} s; residual sd {:.4} m per chunk; largest normal |ε̂| {:.3} (margin {}: the smallest fault worth stopping for, detectors.wheel.seq_min_eps, must lie beyond it)",
+        "# wheel chunks: {} of {:.1} s; residual sd {:.4} m per chunk; largest normal |ε̂| {:.3} → seq_margin {:.3} (the smallest fault worth stopping for, detectors.wheel.seq_min_eps, must lie beyond it)",
         p.wheel_noise.chunks,
         cfg.raw.detectors.wheel.chunk_s,
         p.wheel_noise.sigma_m,
         p.wheel_noise.max_abs_eps,
-        p.raw.detectors.wheel.margin
+        p.raw.detectors.wheel.seq_margin
     );
     println!("# margin to a false alarm (max statistic / threshold; < 1 is quiet):");
     for m in &p.margins {

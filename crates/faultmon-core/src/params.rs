@@ -105,6 +105,8 @@ pub struct DetectorParams {
     pub wheel_z: f64,
     /// Wheel space: minimum travel before a verdict (m).
     pub wheel_min_travel_m: f64,
+    /// Sequential wheel test: its margin (the robot's long-run normal mismatch, in ε).
+    pub wheel_seq_margin: f64,
     /// Sequential wheel test: standard deviation of one chunk's residual in normal driving (m).
     pub wheel_seq_noise_m: f64,
     /// Sequential wheel test: the smallest |ε| worth stopping for (beyond the margin).

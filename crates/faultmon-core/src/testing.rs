@@ -36,6 +36,7 @@ pub fn detectors() -> DetectorParams {
         wheel_margin: 0.05,
         wheel_z: 4.83,
         wheel_min_travel_m: 0.3,
+        wheel_seq_margin: 0.05,
         wheel_seq_noise_m: 0.03,
         wheel_seq_min_eps: 0.1,
         wheel_seq_threshold: 16.0,

@@ -51,6 +51,7 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
         wheel_margin: _,
         wheel_z: _,
         wheel_min_travel_m: _,
+        wheel_seq_margin: _,
         wheel_seq_noise_m: _,
         wheel_seq_min_eps: _,
         wheel_seq_threshold: _,

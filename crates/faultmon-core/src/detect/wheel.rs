@@ -85,6 +85,7 @@ pub struct WheelSpace {
     min_travel_m: f64,
     /// Sequential test: (S⁺, S⁻) per wheel.
     seq: [(f64, f64); MAX_WHEELS],
+    seq_margin: f64,
     seq_noise_m: f64,
     seq_min_eps: f64,
     seq_threshold: f64,
@@ -118,6 +119,7 @@ impl WheelSpace {
             z: 0.0,
             min_travel_m: 0.0,
             seq: [(0.0, 0.0); MAX_WHEELS],
+            seq_margin: 0.0,
             seq_noise_m: 0.0,
             seq_min_eps: 0.0,
             seq_threshold: 0.0,
@@ -132,6 +134,7 @@ impl WheelSpace {
         self.margin = cfg.wheel_margin;
         self.z = cfg.wheel_z;
         self.min_travel_m = cfg.wheel_min_travel_m;
+        self.seq_margin = cfg.wheel_seq_margin;
         self.seq_noise_m = cfg.wheel_seq_noise_m;
         self.seq_min_eps = cfg.wheel_seq_min_eps;
         self.seq_threshold = cfg.wheel_seq_threshold;
@@ -178,13 +181,13 @@ impl WheelSpace {
 
     /// The sequential test on one completed chunk. Per wheel, `y = r·sgn(e) = s·|e| + noise`
     /// whatever the direction of travel; two log-likelihood-ratio CUSUMs test the margin's edge
-    /// `s = s(±margin)` against a fault of `s(±min_eps)`, each chunk weighted by its travel:
+    /// `s = s(±seq_margin)` against a fault of `s(±min_eps)`, each chunk weighted by its travel:
     /// `g⁺ = δ⁺|e|/σ² · (y − (s⁺ + δ⁺/2)|e|)`, `S⁺ = max(0, S⁺ + g⁺)`, and the mirror image
     /// below. A wheel that stands still adds nothing; a fault inside the margin drifts the
     /// statistic down, so the delay does not grow with the history before the fault.
     fn sequential(&mut self, c: &Chunk) {
         let var = self.seq_noise_m * self.seq_noise_m;
-        let (s_lo, s_hi) = (s_of_eps(-self.margin), s_of_eps(self.margin));
+        let (s_lo, s_hi) = (s_of_eps(-self.seq_margin), s_of_eps(self.seq_margin));
         let d_hi = s_of_eps(self.seq_min_eps) - s_hi;
         let d_lo = s_lo - s_of_eps(-self.seq_min_eps);
         for i in 0..self.n {
