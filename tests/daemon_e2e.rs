@@ -372,6 +372,12 @@ fn telemetry_carries_the_thresholds_and_the_daemon_s_latency() {
         assert!(t.wheel_ci_low[w] <= t.wheel_ci_high[w], "wheel {w}: {t:?}");
     }
     assert!(t.wheel_ci_low[4..].iter().all(|v| v.is_nan()));
+    assert_eq!(t.wheel_seq_threshold, det.wheel_seq_threshold);
+    assert_eq!(t.wheel_seq_margin, det.wheel_seq_margin);
+    assert!(
+        t.wheel_seq.iter().all(|v| v.is_finite() && *v >= 0.0),
+        "{t:?}"
+    );
     // Latency: every input of ~10 s at 110 inputs/s was measured, the figures are ordered and
     // plausible for a daemon on this machine (well under the heartbeat).
     assert!(t.latency_count > 500, "{t:?}");

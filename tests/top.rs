@@ -72,7 +72,7 @@ fn telemetry(now: u64) -> Telemetry {
         interval_input_age_max_ns: 130_000,
         batched_inputs: 12,
         wakeups_per_s: 100.0,
-        active_detectors: 0b1100,
+        active_detectors: 0b11100,
         _reserved: 0,
         mu_minus: [-0.001; 3],
         mu_plus: [0.001; 3],
@@ -84,6 +84,9 @@ fn telemetry(now: u64) -> Telemetry {
         wheel_z: 4.83,
         wheel_ci_low: low,
         wheel_ci_high: high,
+        wheel_seq: [0.5, 20.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0],
+        wheel_seq_threshold: 15.0,
+        wheel_seq_margin: 0.03,
     }
 }
 
@@ -145,6 +148,8 @@ fn the_dashboard_shows_the_state_each_bar_and_each_wheel() {
     let y = find_row(&b, "  front_right ").unwrap();
     let r = row(&b, y);
     assert!(r.contains('<') && r.contains("ε̂ -0.300"), "{r}");
+    // Its sequential statistic, over the threshold, is shown as a ratio.
+    assert!(r.contains("seq 1.33"), "{r}");
     let y = find_row(&b, "  front_left ").unwrap();
     let r = row(&b, y);
     assert!(r.contains('●') && r.contains('│') && r.contains('═'), "{r}");

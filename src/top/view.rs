@@ -253,11 +253,18 @@ fn wheel_lines(
             (t.wheel_ci_low[i], t.wheel_ci_high[i])
         });
         let isolated = status.is_some_and(|s| s.isolated_wheel == i as i32);
-        let text = if eps.is_finite() {
+        let mut text = if eps.is_finite() {
             format!("ε̂ {eps:+.3} [{lo:+.3}, {hi:+.3}]")
         } else {
             "not evaluated yet".to_string()
         };
+        // The sequential wheel test, when active: its statistic over its threshold.
+        if let Some(t) = tel.filter(|t| t.active_detectors & 16 != 0) {
+            text.push_str(&format!(
+                " seq {:.2}",
+                t.wheel_seq[i] / t.wheel_seq_threshold
+            ));
+        }
         let outside = lo > margin || hi < -margin;
         lines.push(Line::from(vec![
             Span::styled(

@@ -126,7 +126,7 @@ typedef struct faultmon_Status {
     uint32_t _reserved;           /* 0 */
 } faultmon_Status;
 
-/* Service "faultmon/telemetry", type name "faultmon.Telemetry.v1", 416 bytes: published right
+/* Service "faultmon/telemetry", type name "faultmon.Telemetry.v1", 496 bytes: published right
    after each Status (same stamp_ns; status_seq = its seq). Thresholds for dashboards and the
    daemon's own latency (wake-up with an input -> the SafetyState including it sent) and the
    input age (input stamp -> that state sent), from fixed-bucket histograms: percentiles are
@@ -151,7 +151,7 @@ typedef struct faultmon_Telemetry {
     uint64_t interval_input_age_max_ns;
     uint64_t batched_inputs;         /* inputs that shared a wake-up with another */
     double wakeups_per_s;
-    uint32_t active_detectors;       /* bit 0 paper, 1 window, 2 cusum, 3 wheel */
+    uint32_t active_detectors;       /* bit 0 paper, 1 window, 2 cusum, 3 wheel, 4 wheel-seq */
     uint32_t _reserved;              /* 0 */
     double mu_minus[3];
     double mu_plus[3];
@@ -162,6 +162,9 @@ typedef struct faultmon_Telemetry {
     double wheel_z;
     double wheel_ci_low[FAULTMON_MAX_WHEELS];  /* NaN: not evaluated */
     double wheel_ci_high[FAULTMON_MAX_WHEELS]; /* NaN: not evaluated */
+    double wheel_seq[FAULTMON_MAX_WHEELS];     /* wheel-seq statistic per wheel */
+    double wheel_seq_threshold;
+    double wheel_seq_margin;
 } faultmon_Telemetry;
 
 #ifdef __cplusplus
@@ -174,7 +177,7 @@ _Static_assert(sizeof(faultmon_PoseSample) == 48, "PoseSample layout");
 _Static_assert(sizeof(faultmon_SafetyState) == 40, "SafetyState layout");
 _Static_assert(sizeof(faultmon_ResetRequest) == 16, "ResetRequest layout");
 _Static_assert(sizeof(faultmon_Status) == 480, "Status layout");
-_Static_assert(sizeof(faultmon_Telemetry) == 416, "Telemetry layout");
+_Static_assert(sizeof(faultmon_Telemetry) == 496, "Telemetry layout");
 #endif
 
 #endif /* FAULTMON_H */

@@ -343,7 +343,7 @@ pub struct Status {
     pub _reserved: u32,
 }
 
-/// `"faultmon.Telemetry.v1"` on `faultmon/telemetry` (416 bytes): what a dashboard needs next
+/// `"faultmon.Telemetry.v1"` on `faultmon/telemetry` (496 bytes): what a dashboard needs next
 /// to each [`Status`] — the thresholds the statistics are compared with, the wheels' intervals,
 /// and the daemon's own processing latency. Published right after the status it belongs to
 /// (same `stamp_ns`, `status_seq` = its `seq`). A separate service, so that [`Status`] v2
@@ -402,7 +402,7 @@ pub struct Telemetry {
     pub batched_inputs: u64,
     /// The loop's wake-ups per second over the last status interval.
     pub wakeups_per_s: f64,
-    /// The active detectors (bit 0 paper, 1 window, 2 cusum, 3 wheel).
+    /// The active detectors (bit 0 paper, 1 window, 2 cusum, 3 wheel, 4 wheel-seq).
     pub active_detectors: u32,
     /// 0.
     pub _reserved: u32,
@@ -424,6 +424,13 @@ pub struct Telemetry {
     pub wheel_ci_low: [f64; MAX_WIRE_WHEELS],
     /// Upper end of each wheel's 95 % interval of ε (NaN: not evaluated).
     pub wheel_ci_high: [f64; MAX_WIRE_WHEELS],
+    /// The sequential wheel test (`wheel-seq`): its statistic per wheel, max(S⁺, S⁻)
+    /// (log-likelihood ratio; 0 with no evidence).
+    pub wheel_seq: [f64; MAX_WIRE_WHEELS],
+    /// `wheel-seq` fires when a wheel's statistic exceeds this.
+    pub wheel_seq_threshold: f64,
+    /// `wheel-seq`'s margin: |ε| inside it is tolerated by that test.
+    pub wheel_seq_margin: f64,
 }
 
 const _: () = assert!(core::mem::size_of::<EncoderSample>() == 88);
@@ -431,4 +438,4 @@ const _: () = assert!(core::mem::size_of::<PoseSample>() == 48);
 const _: () = assert!(core::mem::size_of::<SafetyState>() == 40);
 const _: () = assert!(core::mem::size_of::<ResetRequest>() == 16);
 const _: () = assert!(core::mem::size_of::<Status>() == 480);
-const _: () = assert!(core::mem::size_of::<Telemetry>() == 416);
+const _: () = assert!(core::mem::size_of::<Telemetry>() == 496);

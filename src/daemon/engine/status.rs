@@ -155,8 +155,11 @@ impl Engine {
         let d = &self.cfg.detectors;
         let mut low = [f64::NAN; MAX_WIRE_WHEELS];
         let mut high = [f64::NAN; MAX_WIRE_WHEELS];
+        let mut seq = [0.0; MAX_WIRE_WHEELS];
+        let n = self.cfg.kinematics.wheel_count().min(MAX_WIRE_WHEELS);
         if let Some(v) = &self.last_verdict {
-            for (i, w) in v.wheels.iter().enumerate().take(MAX_WIRE_WHEELS) {
+            for (i, w) in v.wheels.iter().enumerate().take(n) {
+                seq[i] = w.seq;
                 if w.evaluated {
                     low[i] = w.ci_low;
                     high[i] = w.ci_high;
@@ -193,6 +196,9 @@ impl Engine {
             wheel_z: d.wheel_z,
             wheel_ci_low: low,
             wheel_ci_high: high,
+            wheel_seq: seq,
+            wheel_seq_threshold: d.wheel_seq_threshold,
+            wheel_seq_margin: d.wheel_seq_margin,
         }
     }
 }
