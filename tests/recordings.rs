@@ -394,3 +394,41 @@ fn sim_records_a_recording_that_tune_and_replay_read() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The shipped CoBot thresholds are what their provenance says: `faultmon tune` on one simulated
+/// hour of normal driving, seed 300, 0.01 false alarms per hour (rounded in the file). Keeps the
+/// simulator's differential-like robot — and so the README's tables — from drifting unnoticed.
+#[test]
+fn the_shipped_thresholds_are_tune_on_their_recording() {
+    let cfg = crate::util::shipped_config();
+    let params = SimParams {
+        seed: 300,
+        ..SimParams::default()
+    };
+    let rec = faultmon::lab::mock::record(&cfg, &params, &[], 3600.0);
+    let p = faultmon::lab::tune::propose(&cfg, &[rec], 0.01).unwrap();
+    let (got, shipped) = (&p.raw.detectors, &cfg.raw.detectors);
+    for k in 0..3 {
+        // The file holds them rounded to 3 and 4 decimals.
+        for (what, g, s, half) in [
+            (
+                "cusum.threshold",
+                got.cusum.threshold[k],
+                shipped.cusum.threshold[k],
+                5e-4,
+            ),
+            (
+                "window.sum_std",
+                got.window.sum_std[k],
+                shipped.window.sum_std[k],
+                5e-5,
+            ),
+        ] {
+            assert!(
+                (g - s).abs() <= half,
+                "{what}[{k}]: tune gives {g}, shipped {s}"
+            );
+        }
+    }
+    assert!((got.wheel.z - shipped.wheel.z).abs() < 0.01);
+}

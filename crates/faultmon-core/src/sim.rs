@@ -296,7 +296,13 @@ impl Simulator {
                 MotionProfile::Holonomic => true,
                 MotionProfile::Mixed => rng.uniform() < 0.5,
             };
-        let target_heading = (rng.uniform() - 0.5) * 2.0 * std::f64::consts::PI;
+        // Only the profiles that need them draw these, so a differential-like run is the same
+        // random stream (the same robot) as before profiles existed.
+        let target_heading = if params.profile == MotionProfile::DifferentialLike {
+            0.0
+        } else {
+            (rng.uniform() - 0.5) * 2.0 * std::f64::consts::PI
+        };
         Simulator {
             vel: (0.0, 0.0),
             target_heading,
@@ -440,7 +446,9 @@ impl Simulator {
                 (self.rng.uniform() - 0.5) * 2.0 * half,
                 (self.rng.uniform() - 0.5) * 2.0 * half,
             );
-            self.target_heading = (self.rng.uniform() - 0.5) * 2.0 * std::f64::consts::PI;
+            if self.p.profile != MotionProfile::DifferentialLike {
+                self.target_heading = (self.rng.uniform() - 0.5) * 2.0 * std::f64::consts::PI;
+            }
             let holonomic = !self.kin.lateral_constrained()
                 && match self.p.profile {
                     MotionProfile::DifferentialLike => false,
