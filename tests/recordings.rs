@@ -396,7 +396,8 @@ fn sim_records_a_recording_that_tune_and_replay_read() {
 }
 
 /// The shipped CoBot thresholds are what their provenance says: `faultmon tune` on one simulated
-/// hour of normal driving, seed 300, 0.01 false alarms per hour (rounded in the file). Keeps the
+/// hour of normal driving, seed 300, 0.01 false alarms per hour (rounded in the file), with
+/// `wheel-seq` active. Keeps the
 /// simulator's differential-like robot — and so the README's tables — from drifting unnoticed.
 #[test]
 fn the_shipped_thresholds_are_tune_on_their_recording() {
@@ -431,4 +432,23 @@ fn the_shipped_thresholds_are_tune_on_their_recording() {
         }
     }
     assert!((got.wheel.z - shipped.wheel.z).abs() < 0.01);
+    let w = (&got.wheel, &shipped.wheel);
+    for (what, g, s, half) in [
+        (
+            "wheel.min_travel_m",
+            w.0.min_travel_m,
+            w.1.min_travel_m,
+            5e-3,
+        ),
+        ("wheel.seq_margin", w.0.seq_margin, w.1.seq_margin, 5e-3),
+        ("wheel.seq_noise_m", w.0.seq_noise_m, w.1.seq_noise_m, 5e-5),
+        (
+            "wheel.seq_threshold",
+            w.0.seq_threshold,
+            w.1.seq_threshold,
+            0.05,
+        ),
+    ] {
+        assert!((g - s).abs() <= half, "{what}: tune gives {g}, shipped {s}");
+    }
 }

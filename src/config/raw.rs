@@ -244,7 +244,7 @@ pub struct RawDetectors {
 impl Default for RawDetectors {
     fn default() -> Self {
         RawDetectors {
-            active: vec!["cusum".into(), "wheel".into()],
+            active: vec!["cusum".into(), "wheel".into(), "wheel-seq".into()],
             band: RawBand::default(),
             paper: RawPaper::default(),
             window: RawWindow::default(),
@@ -368,11 +368,11 @@ impl Default for RawWheelSpace {
             window_chunks: 10,
             margin: 0.05,
             z: 4.83,
-            min_travel_m: 0.3,
-            seq_margin: 0.05,
-            seq_noise_m: 0.03,
+            min_travel_m: 0.53,
+            seq_margin: 0.01,
+            seq_noise_m: 0.0266,
             seq_min_eps: 0.1,
-            seq_threshold: 16.0,
+            seq_threshold: 14.9,
         }
     }
 }

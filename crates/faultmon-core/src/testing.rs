@@ -19,10 +19,13 @@ pub fn alignment() -> AlignmentParams {
     }
 }
 
-/// The default detector parameters (CUSUM and the wheel-space test active).
+/// The default detector parameters (CUSUM, the wheel-space test and the sequential wheel test
+/// active).
 pub fn detectors() -> DetectorParams {
     DetectorParams {
-        active: DetectorKind::Cusum.bit() | DetectorKind::Wheel.bit(),
+        active: DetectorKind::Cusum.bit()
+            | DetectorKind::Wheel.bit()
+            | DetectorKind::WheelSeq.bit(),
         mu_minus: [-0.001; 3],
         mu_plus: [0.001; 3],
         sigma2: [0.001; 3],
@@ -35,11 +38,11 @@ pub fn detectors() -> DetectorParams {
         wheel_window_chunks: 10,
         wheel_margin: 0.05,
         wheel_z: 4.83,
-        wheel_min_travel_m: 0.3,
-        wheel_seq_margin: 0.05,
-        wheel_seq_noise_m: 0.03,
+        wheel_min_travel_m: 0.53,
+        wheel_seq_margin: 0.01,
+        wheel_seq_noise_m: 0.0266,
         wheel_seq_min_eps: 0.1,
-        wheel_seq_threshold: 16.0,
+        wheel_seq_threshold: 14.9,
     }
 }
 

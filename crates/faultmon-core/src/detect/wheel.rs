@@ -401,7 +401,7 @@ mod tests {
             e[1].seq_fired && !e[0].seq_fired && !e[2].seq_fired,
             "{e:?}"
         );
-        // Inside the margin: never.
+        // Short of the midpoint between seq_margin and seq_min_eps: never accumulates.
         let mut w = det();
         assert_eq!(alternating(&mut w, 2000, 20, -0.03), None);
     }
