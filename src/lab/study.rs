@@ -135,6 +135,14 @@ pub fn experiment(
         fmt_det(&paper),
         fmt_det(&def)
     );
+    let res = run_case(&|_| FaultKind::PoseFreeze, 60.0, 60.0)?;
+    let paper: Vec<_> = res.iter().map(|r| r.paper).collect();
+    let def: Vec<_> = res.iter().map(|r| r.active).collect();
+    println!(
+        "| pose frozen (wheels turn) | {} | {} | |",
+        fmt_det(&paper),
+        fmt_det(&def)
+    );
     let run_h = if fa_hours.is_finite() {
         fa_hours.clamp(0.1, 5.0)
     } else {
