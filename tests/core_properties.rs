@@ -206,7 +206,16 @@ proptest! {
         for v in &verdicts {
             prop_assert!(!v.fault && v.fired == 0, "fault on consistent data: {:?}", v);
         }
-        prop_assert!(m.counters().observations > 0 || d.poses.len() < 3);
+        // Not vacuous: it observed, or the counters say why not (a lost pose made an interval
+        // too long, a repeated pose was merged and never held long enough, too few poses).
+        let c = m.counters();
+        prop_assert!(
+            c.observations > 0
+                || d.poses.len() < 3
+                || c.intervals_rejected() > 0
+                || c.pose_repeats_merged > 0,
+            "no observation and no reason: {c:?}"
+        );
     }
 
     /// Completeness: a constant scale error on one wheel is eventually detected, and the

@@ -255,7 +255,9 @@ fn isolate(est: &[WheelEstimate], seq_active: bool) -> Option<Isolation> {
     // excess over the margin.
     let rank = |e: &WheelEstimate| (seq_active && e.seq_fired, e.z_excess);
     for (i, e) in est.iter().enumerate() {
-        if !e.evaluated {
+        // A wheel the window test has no verdict on yet still counts when the sequential test
+        // fired on it (its estimate is then the best there is).
+        if !(e.evaluated || seq_active && e.seq_fired) {
             continue;
         }
         if e.z_excess > 0.0 || (seq_active && e.seq_fired) {
@@ -271,6 +273,8 @@ fn isolate(est: &[WheelEstimate], seq_active: bool) -> Option<Isolation> {
         ci_low: e.ci_low,
         ci_high: e.ci_high,
         wheels_beyond_margin: beyond,
-        confident: e.fired || (seq_active && e.seq_fired),
+        // Confident when a wheel test fired on it and there is an estimate of its ε (the
+        // sequential test can fire before the window holds enough chunks for one).
+        confident: e.fired || (seq_active && e.seq_fired && e.ci_low.is_finite()),
     })
 }

@@ -233,10 +233,13 @@ impl WheelSpace {
                 srr += c.r[i] * c.r[i];
             }
             // Too few chunks make the scatter (and so the standard error) meaningless.
-            if m < min_chunks || !(see.sqrt() >= self.min_travel_m) || see <= 0.0 {
+            if m < min_chunks || see <= 0.0 || see.is_nan() {
                 self.estimates[i] = WheelEstimate::NONE;
                 continue;
             }
+            // Below the travel floor the window test gives no verdict, but the estimate is kept
+            // (unevaluated) for the isolation when the sequential test fires on this wheel.
+            let evaluated = see.sqrt() >= self.min_travel_m;
             let s = sre / see;
             let var = ((srr - s * sre) / (m - 1) as f64).max(0.0);
             let se = (var / see).sqrt();
@@ -249,13 +252,13 @@ impl WheelSpace {
                 f64::NEG_INFINITY
             };
             self.estimates[i] = WheelEstimate {
-                evaluated: true,
+                evaluated,
                 scale_error: eps_of_s(s),
                 ci_low: eps_of_s(s - CI_Z * se),
                 ci_high: eps_of_s(s + CI_Z * se),
                 z_excess,
                 // NaN (absurd sums) is a fault, never a pass.
-                fired: !(z_excess <= self.z),
+                fired: evaluated && !(z_excess <= self.z),
                 seq: 0.0,
                 seq_fired: false,
             };
