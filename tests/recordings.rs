@@ -2,7 +2,7 @@
 //! the real RB-Kairos sessions — when `../shared/data/rb-kairos` is there — calibrate, stay
 //! quiet with the tuned config, and reveal injected faults.
 
-use crate::util::{bin, root, OutputWithin, CHILD_TIMEOUT};
+use crate::util::{bin, root, succeeds, OutputWithin, CHILD_TIMEOUT};
 use faultmon::config::Config;
 use faultmon::lab::recording::{read_faultmon, write_faultmon, RecordedEncoders, Recording};
 use faultmon::lab::replay::{inject, replay, Injection};
@@ -73,23 +73,15 @@ fn generated_recording_replays_to_the_known_verdicts() {
     assert_eq!(named.wheel, 2);
     assert!((named.scale_error + 0.3).abs() < 0.03, "{named:?}");
     // The CLI replay of the same files agrees.
-    let out = Command::new(bin())
-        .args([
-            "replay",
-            "--config",
-            root().join("config/faultmon.toml").to_str().unwrap(),
-            "--data",
-            dir.to_str().unwrap(),
-            "--every",
-            "10",
-        ])
-        .output_within(CHILD_TIMEOUT)
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = succeeds(Command::new(bin()).args([
+        "replay",
+        "--config",
+        root().join("config/faultmon.toml").to_str().unwrap(),
+        "--data",
+        dir.to_str().unwrap(),
+        "--every",
+        "10",
+    ]));
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
         text.contains(&format!("{} observations", r.counters.observations)),
@@ -160,29 +152,24 @@ fn wheel_travel_to_detection_is_the_path_the_wheels_report() {
 #[test]
 fn a_short_experiment_runs_and_writes_the_figure() {
     let svg = std::env::temp_dir().join(format!("faultmon-fig-{}.svg", std::process::id()));
-    let out = Command::new(bin())
-        .current_dir(root())
-        .args([
-            "experiment",
-            "--runs",
-            "2",
-            "--fa-hours",
-            "0.2",
-            "--long-onset-s",
-            "300",
-            "--after-s",
-            "200",
-            "--real",
-            "/nonexistent",
-            "--svg",
-        ])
-        .arg(&svg)
-        .output_within(CHILD_TIMEOUT)
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = succeeds(
+        Command::new(bin())
+            .current_dir(root())
+            .args([
+                "experiment",
+                "--runs",
+                "2",
+                "--fa-hours",
+                "0.2",
+                "--long-onset-s",
+                "300",
+                "--after-s",
+                "200",
+                "--real",
+                "/nonexistent",
+                "--svg",
+            ])
+            .arg(&svg),
     );
     let text = String::from_utf8_lossy(&out.stdout);
     for row in [
@@ -280,46 +267,30 @@ fn real_sessions_calibrate_stay_quiet_and_reveal_injected_faults() {
 fn sim_records_a_recording_that_tune_and_replay_read() {
     let dir = std::env::temp_dir().join(format!("faultmon-simrec-{}", std::process::id()));
     let cfg_path = root().join("config/faultmon.toml");
-    let out = Command::new(bin())
-        .args([
-            "sim",
-            "--config",
-            cfg_path.to_str().unwrap(),
-            "--seed",
-            "9",
-            "--duration",
-            "120",
-            "--record",
-            dir.to_str().unwrap(),
-        ])
-        .output_within(CHILD_TIMEOUT)
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeeds(Command::new(bin()).args([
+        "sim",
+        "--config",
+        cfg_path.to_str().unwrap(),
+        "--seed",
+        "9",
+        "--duration",
+        "120",
+        "--record",
+        dir.to_str().unwrap(),
+    ]));
     let rec = read_faultmon(&dir).unwrap();
     assert_eq!(rec.encoders.len(), 12_000);
     assert!(rec.poses.len() >= 1199);
     // Normal driving: replayed with the shipped config, no fault; tune proposes a config that parses.
     let r = replay(&crate::util::shipped_config(), &rec);
     assert!(r.verdicts.iter().all(|v| !v.fault));
-    let out = Command::new(bin())
-        .args([
-            "tune",
-            "--config",
-            cfg_path.to_str().unwrap(),
-            "--data",
-            dir.to_str().unwrap(),
-        ])
-        .output_within(CHILD_TIMEOUT)
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = succeeds(Command::new(bin()).args([
+        "tune",
+        "--config",
+        cfg_path.to_str().unwrap(),
+        "--data",
+        dir.to_str().unwrap(),
+    ]));
     let text = String::from_utf8_lossy(&out.stdout);
     let section: String = text
         .lines()
@@ -334,22 +305,17 @@ fn sim_records_a_recording_that_tune_and_replay_read() {
     let png = dir.join("run.png");
     let svg = dir.join("run.svg");
     for plot in [&png, &svg] {
-        let out = Command::new(bin())
-            .args(["replay", "--config", cfg_path.to_str().unwrap()])
-            .args([
-                "--data",
-                dir.to_str().unwrap(),
-                "--inject",
-                "scale:1:-0.3@0.5",
-            ])
-            .arg("--plot")
-            .arg(plot)
-            .output_within(CHILD_TIMEOUT)
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
+        succeeds(
+            Command::new(bin())
+                .args(["replay", "--config", cfg_path.to_str().unwrap()])
+                .args([
+                    "--data",
+                    dir.to_str().unwrap(),
+                    "--inject",
+                    "scale:1:-0.3@0.5",
+                ])
+                .arg("--plot")
+                .arg(plot),
         );
     }
     let img = image::open(&png).unwrap().to_rgb8();

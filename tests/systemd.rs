@@ -2,7 +2,9 @@
 //! and removes, and the daemon speaks the notify protocol from its loop (READY=1 once the ports
 //! exist, WATCHDOG=1 while it makes progress and not when it hangs, STOPPING=1 at SIGTERM).
 
-use crate::util::{bin, root, wait_for, Domain, HangGuard, OutputWithin, Proc, CHILD_TIMEOUT};
+use crate::util::{
+    bin, root, succeeds, wait_for, Domain, HangGuard, OutputWithin, Proc, CHILD_TIMEOUT,
+};
 use faultmon::client::SafetyClient;
 use std::os::unix::net::UnixDatagram;
 use std::process::Command;
@@ -86,15 +88,10 @@ fn shipped_unit_verifies_and_is_hardened() {
 fn install_unit_installs_and_uninstalls_under_a_root() {
     let stage = std::env::temp_dir().join(format!("faultmon-stage-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&stage);
-    let out = Command::new(bin())
-        .args(["install-unit", "--root"])
-        .arg(&stage)
-        .output_within(CHILD_TIMEOUT)
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeeds(
+        Command::new(bin())
+            .args(["install-unit", "--root"])
+            .arg(&stage),
     );
     for (rel, src) in [
         (

@@ -284,6 +284,20 @@ pub fn wait_for<T>(timeout: std::time::Duration, mut f: impl FnMut() -> Option<T
     None
 }
 
+/// Runs `cmd` to completion within [`CHILD_TIMEOUT`]; fails the test, with the command and its
+/// stderr, unless it exited successfully. Its output.
+pub fn succeeds(cmd: &mut std::process::Command) -> std::process::Output {
+    let out = cmd
+        .output_within(CHILD_TIMEOUT)
+        .unwrap_or_else(|e| panic!("{cmd:?}: {e}"));
+    assert!(
+        out.status.success(),
+        "{cmd:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 /// How long any subprocess a test runs to completion may take before it is killed.
 pub const CHILD_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(120);
 
