@@ -84,35 +84,31 @@ pub enum TuneError {
 /// Proposes detector parameters from `recs` for `per_hour` false alarms per hour, starting from
 /// `base` (its geometry and alignment are kept).
 pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Proposal, TuneError> {
-    // 1. Residuals of normal driving with the base config.
+    // 1. Residuals of normal driving with the base config, and the wheels' travel per
+    //    observation (one replay of each recording serves both).
     let mut residuals = Vec::new();
+    let mut wheel_travel = Vec::new();
     let mut seconds = 0.0;
     for r in recs {
         let res = replay(base, r);
         seconds += res.span_ns.1.saturating_sub(res.span_ns.0) as f64 * 1e-9;
-        residuals.extend(res.verdicts.iter().map(|v| {
-            (
-                v.observation.t1_ns - v.observation.t0_ns,
-                v.observation.residual,
-            )
-        }));
+        for v in &res.verdicts {
+            let o = &v.observation;
+            residuals.push((o.t1_ns - o.t0_ns, o.residual));
+            wheel_travel.push((o.t1_ns - o.t0_ns, o.wheel_travel_m, o.wheel_implied_m));
+        }
     }
     let s = summarize(&residuals, 10_000_000_000)
         .or_else(|| summarize(&residuals, 1_000_000_000))
         .ok_or(TuneError::TooLittleData)?;
     let obs_per_s = s.observations as f64 / seconds.max(1e-9);
     let wheels = base.kinematics.wheel_count();
-    let noise = {
-        let mut chunks = Vec::new();
-        for r in recs {
-            chunks.extend(replay(base, r).verdicts.iter().map(|v| {
-                let o = &v.observation;
-                (o.t1_ns - o.t0_ns, o.wheel_travel_m, o.wheel_implied_m)
-            }));
-        }
-        crate::tuning::wheel_noise(chunks.into_iter(), wheels, base.detectors.wheel_chunk_ns)
-            .ok_or(TuneError::TooLittleData)?
-    };
+    let noise = crate::tuning::wheel_noise(
+        wheel_travel.into_iter(),
+        wheels,
+        base.detectors.wheel_chunk_ns,
+    )
+    .ok_or(TuneError::TooLittleData)?;
     let mut raw = base.raw.clone();
     let d = &mut raw.detectors;
     // 2. The paper's way: a conservative band around the measured long-term mean, σ² above the

@@ -291,7 +291,7 @@ fn input_lines(
     status: Option<&Status>,
     tel: Option<&Telemetry>,
 ) -> Vec<Line<'static>> {
-    let mut first = match status {
+    let first = match status {
         Some(s) => format!(
             "  encoders {:.1} Hz · poses {:.1} Hz · observations {:.1}/s ({} since start)",
             s.encoder_rate_hz,
@@ -301,7 +301,6 @@ fn input_lines(
         ),
         None => "  no status".to_string(),
     };
-    first.truncate(first.len().min(200));
     let losses: Vec<String> = d
         .losses()
         .iter()
