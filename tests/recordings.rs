@@ -112,6 +112,7 @@ fn wheel_travel_to_detection_is_the_path_the_wheels_report() {
         wheel_rates: vec![],
         poses: vec![],
         odom_twist: vec![],
+        poses_dropped: 0,
     };
     let step = |m: [f64; 3], angles: &mut [f64; 8]| {
         let mut d = [0.0; 8];
@@ -210,7 +211,15 @@ fn a_short_experiment_runs_and_writes_the_figure() {
 #[test]
 fn real_sessions_calibrate_stay_quiet_and_reveal_injected_faults() {
     let Some(dir) = data_dir() else { return };
-    let recs = faultmon::lab::replay::load_recordings(&dir, &[], 0.0).unwrap();
+    let cfg = Config::from_file(&root().join("config/examples/rb-kairos.toml")).unwrap();
+    let recs = faultmon::lab::replay::load_recordings(
+        &cfg,
+        &faultmon::lab::replay::Source::Dir(dir),
+        &[],
+        0.0,
+        faultmon::lab::bag::Purpose::Monitor,
+    )
+    .unwrap();
     assert_eq!(recs.len(), 4);
     // Calibration finds the robot's published geometry (radius ≈ 0.125 m).
     let fit = faultmon::lab::calibrate::fit_mecanum(&recs).unwrap();
@@ -218,7 +227,6 @@ fn real_sessions_calibrate_stay_quiet_and_reveal_injected_faults() {
         (fit.radius_m - 0.125).abs() < 0.003 && fit.r2.iter().all(|r| *r > 0.99),
         "{fit:?}"
     );
-    let cfg = Config::from_file(&root().join("config/examples/rb-kairos.toml")).unwrap();
     for r in &recs {
         let res = replay(&cfg, r);
         assert!(

@@ -2,6 +2,7 @@
 
 #![allow(clippy::needless_range_loop)]
 
+mod bags;
 mod config_file;
 mod core_properties;
 mod daemon_e2e;

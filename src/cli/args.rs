@@ -1,7 +1,7 @@
 //! The command line: argument types only (clap derive); `faultmon --help` prints them.
 
 use crate::lab::fault_spec::FaultSpec;
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
 /// faultmon: stops a mobile robot when its wheel odometry and its localization disagree.
@@ -22,6 +22,34 @@ pub enum StreamArg {
     Encoders,
     /// Pose only.
     Pose,
+}
+
+/// Where recordings come from: `--data` (CSV), or rosbag2 bags with the config's
+/// `[recording.ros]` mapping and these overrides.
+#[derive(Debug, Clone, Args)]
+pub struct BagArgs {
+    /// A rosbag2 bag (a directory with metadata.yaml, or one .mcap file) instead of --data;
+    /// repeatable, one session each.
+    #[arg(long)]
+    pub bag: Vec<PathBuf>,
+    /// Overrides recording.ros.joint_states_topic.
+    #[arg(long)]
+    pub joint_states_topic: Option<String>,
+    /// Overrides recording.ros.pose_topic (`/tf` for the transform chain).
+    #[arg(long)]
+    pub pose_topic: Option<String>,
+    /// Overrides recording.ros.odom_topic.
+    #[arg(long)]
+    pub odom_topic: Option<String>,
+    /// Overrides recording.ros.map_frame.
+    #[arg(long)]
+    pub map_frame: Option<String>,
+    /// Overrides recording.ros.base_frame.
+    #[arg(long)]
+    pub base_frame: Option<String>,
+    /// WHEEL=JOINT: the joint of a wheel, as in [recording.ros.joints]; repeatable.
+    #[arg(long)]
+    pub joint: Vec<String>,
 }
 
 /// Subcommands.
@@ -124,6 +152,9 @@ pub enum Command {
         /// A directory of RB-Kairos sessions, or of one faultmon-CSV recording.
         #[arg(long, default_value = "../shared/data/rb-kairos")]
         data: PathBuf,
+        /// rosbag2 input.
+        #[command(flatten)]
+        bags: BagArgs,
         /// Session name (RB-Kairos); repeatable; default: every session in the directory.
         #[arg(long)]
         session: Vec<String>,
@@ -162,6 +193,9 @@ pub enum Command {
         /// Real recordings for the injection study (skipped, with a message, when absent).
         #[arg(long, default_value = "../shared/data/rb-kairos")]
         real: PathBuf,
+        /// rosbag2 input for the real-data study, instead of --real.
+        #[command(flatten)]
+        bags: BagArgs,
         /// Config for the real recordings.
         #[arg(long, default_value = "config/examples/rb-kairos.toml")]
         real_config: PathBuf,
@@ -185,6 +219,9 @@ pub enum Command {
         /// A directory of RB-Kairos sessions, or of one faultmon-CSV recording.
         #[arg(long, default_value = "../shared/data/rb-kairos")]
         data: PathBuf,
+        /// rosbag2 input.
+        #[command(flatten)]
+        bags: BagArgs,
         /// Session names; default: all.
         #[arg(long)]
         session: Vec<String>,
@@ -195,11 +232,18 @@ pub enum Command {
         #[arg(long)]
         holdout: bool,
     },
-    /// Fit a mecanum base's wheel geometry from recordings with odometry (RB-Kairos layout).
+    /// Fit a mecanum base's wheel geometry from recordings with odometry (RB-Kairos layout or a
+    /// bag with nav_msgs/Odometry).
     Calibrate {
+        /// The config: wheel names, and the mapping of a bag.
+        #[arg(long, short, default_value = "config/examples/rb-kairos.toml")]
+        config: PathBuf,
         /// A directory of RB-Kairos sessions.
         #[arg(long, default_value = "../shared/data/rb-kairos")]
         data: PathBuf,
+        /// rosbag2 input (with the base's odometry on recording.ros.odom_topic).
+        #[command(flatten)]
+        bags: BagArgs,
     },
     /// Install the binary, the systemd unit, sysusers and tmpfiles files and the configs under a
     /// root (default /), or remove them.

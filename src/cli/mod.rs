@@ -13,7 +13,59 @@ use std::time::Duration;
 
 mod args;
 
-pub use args::{Cli, Command, StreamArg};
+pub use args::{BagArgs, Cli, Command, StreamArg};
+
+impl BagArgs {
+    /// The source these arguments and `data` name: the bags, mapped by the config's
+    /// `[recording.ros]` with the overrides applied (and validated like the file), or `data`.
+    pub fn source(
+        &self,
+        cfg: &crate::config::Config,
+        data: std::path::PathBuf,
+    ) -> Result<replay::Source, LabError> {
+        let mapping_flags = self.joint_states_topic.is_some()
+            || self.pose_topic.is_some()
+            || self.odom_topic.is_some()
+            || self.map_frame.is_some()
+            || self.base_frame.is_some()
+            || !self.joint.is_empty();
+        if self.bag.is_empty() {
+            if mapping_flags {
+                return Err(LabError::Argument {
+                    flag: "--pose-topic/--joint/…",
+                    value: "given".into(),
+                    allowed: "map the topics of a bag: give the bag with --bag",
+                });
+            }
+            return Ok(replay::Source::Dir(data));
+        }
+        let mut raw = cfg.recording.clone();
+        let ros = &mut raw.ros;
+        for (slot, v) in [
+            (&mut ros.joint_states_topic, &self.joint_states_topic),
+            (&mut ros.pose_topic, &self.pose_topic),
+            (&mut ros.odom_topic, &self.odom_topic),
+            (&mut ros.map_frame, &self.map_frame),
+            (&mut ros.base_frame, &self.base_frame),
+        ] {
+            if let Some(v) = v {
+                slot.clone_from(v);
+            }
+        }
+        for j in &self.joint {
+            let Some((wheel, joint)) = j.split_once('=') else {
+                return Err(LabError::Argument {
+                    flag: "--joint",
+                    value: j.clone(),
+                    allowed: "WHEEL=JOINT, e.g. front_left=front_left_wheel_joint",
+                });
+            };
+            ros.joints.insert(wheel.to_string(), joint.to_string());
+        }
+        let checked = crate::config::Config::check_recording(&raw, &cfg.wheels)?;
+        Ok(replay::Source::Bags(self.bag.clone(), checked.ros))
+    }
+}
 
 /// Entry point used by the binary.
 pub fn main() -> ExitCode {
@@ -156,6 +208,7 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
         Command::Replay {
             config,
             data,
+            bags,
             session,
             inject,
             pose_lag_s,
@@ -169,7 +222,7 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
                 every_s: every,
                 plot,
             };
-            replay::replay_sessions(&cfg, &data, &session, &opts)?;
+            replay::replay_sessions(&cfg, &bags.source(&cfg, data)?, &session, &opts)?;
         }
         Command::Experiment {
             config,
@@ -178,6 +231,7 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
             long_onset_s,
             after_s,
             real,
+            bags,
             real_config,
             figure,
             profile,
@@ -199,8 +253,10 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
                 };
                 study::experiment(&cfg, &robot, &size, Some(&figure))?;
             }
-            if real.exists() {
-                study::real_study(&load(&real_config)?, &real, &real_config)?;
+            let real_cfg = load(&real_config)?;
+            let source = bags.source(&real_cfg, real.clone())?;
+            if !bags.bag.is_empty() || real.exists() {
+                study::real_study(&real_cfg, &source, &real_config)?;
             } else {
                 println!("\nreal-data study SKIPPED: {} not found", real.display());
             }
@@ -213,6 +269,7 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
         Command::Tune {
             config,
             data,
+            bags,
             session,
             false_alarms_per_hour,
             holdout,
@@ -223,9 +280,13 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
             } else {
                 tune::LeaveOneOut::Skip
             };
-            tune::tune(&cfg, &data, &session, false_alarms_per_hour, holdout)?;
+            let source = bags.source(&cfg, data)?;
+            tune::tune(&cfg, &source, &session, false_alarms_per_hour, holdout)?;
         }
-        Command::Calibrate { data } => calibrate::calibrate(&data)?,
+        Command::Calibrate { config, data, bags } => {
+            let cfg = load(&config)?;
+            calibrate::calibrate(&cfg, &bags.source(&cfg, data)?)?;
+        }
         Command::InstallUnit {
             root,
             uninstall,

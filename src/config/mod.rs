@@ -25,7 +25,8 @@ pub use faultmon_core::params::{
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 use validate::{
-    validate_alignment, validate_daemon, validate_detectors, validate_realtime, validate_robot,
+    validate_alignment, validate_daemon, validate_detectors, validate_realtime, validate_recording,
+    validate_robot,
 };
 
 /// Why a config file was refused.
@@ -179,6 +180,8 @@ pub struct Config {
     pub daemon: DaemonConfig,
     /// Real-time options.
     pub realtime: RawRealtime,
+    /// How recordings of the robot's own stack are read (validated: every joint names a wheel).
+    pub recording: RawRecording,
     /// The raw config with every default filled in, for `check-config`.
     pub raw: RawConfig,
 }
@@ -218,8 +221,10 @@ impl Config {
         let detectors = validate_detectors(&raw.detectors)?;
         let daemon = validate_daemon(&raw.daemon, raw.alignment.max_pose_interval_ms)?;
         let realtime = validate_realtime(&raw.realtime)?;
+        let recording = validate_recording(&raw.recording, &wheels)?;
         Ok(Config {
             realtime,
+            recording,
             geometry,
             wheels,
             kinematics,
@@ -228,6 +233,17 @@ impl Config {
             daemon,
             raw,
         })
+    }
+}
+
+impl Config {
+    /// Validates a `[recording]` section for these wheels, as the file's is (the command line's
+    /// overrides of the mapping go through here).
+    pub fn check_recording(
+        r: &RawRecording,
+        wheels: &[WheelSpec],
+    ) -> Result<RawRecording, ConfigError> {
+        validate_recording(r, wheels)
     }
 }
 

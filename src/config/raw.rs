@@ -35,6 +35,53 @@ pub struct RawConfig {
     /// Real-time options of the daemon, all off by default.
     #[serde(default)]
     pub realtime: RawRealtime,
+    /// How the lab tools read recordings made by the robot's own stack (rosbag2).
+    #[serde(default)]
+    pub recording: RawRecording,
+}
+
+/// `[recording]`.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawRecording {
+    /// The rosbag2 topic mapping.
+    pub ros: RawRos,
+}
+
+/// `[recording.ros]`: where a ROS 2 robot's bag keeps the wheels and the localization. The
+/// defaults are the nav2 conventions, so that a nav2 robot needs no mapping at all.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawRos {
+    /// `sensor_msgs/msg/JointState` topic of the wheels.
+    pub joint_states_topic: String,
+    /// The localization: a `PoseWithCovarianceStamped`, `PoseStamped` or `Odometry` topic, or
+    /// `/tf` (then the pose is the chain `map_frame` → `base_frame`).
+    pub pose_topic: String,
+    /// With `pose_topic = "/tf"`: the static transforms' topic.
+    pub tf_static_topic: String,
+    /// With `/tf`: the fixed frame of the localization.
+    pub map_frame: String,
+    /// With `/tf`: the robot's base frame.
+    pub base_frame: String,
+    /// `nav_msgs/msg/Odometry` of the base controller, for `calibrate`; empty: none.
+    pub odom_topic: String,
+    /// Joint name of each configured wheel whose joint is named otherwise (wheel = "joint").
+    pub joints: std::collections::BTreeMap<String, String>,
+}
+
+impl Default for RawRos {
+    fn default() -> Self {
+        RawRos {
+            joint_states_topic: "/joint_states".into(),
+            pose_topic: "/amcl_pose".into(),
+            tf_static_topic: "/tf_static".into(),
+            map_frame: "map".into(),
+            base_frame: "base_link".into(),
+            odom_topic: "/odom".into(),
+            joints: Default::default(),
+        }
+    }
 }
 
 /// `[realtime]`.

@@ -155,10 +155,19 @@ impl MecanumFit {
     }
 }
 
-/// `faultmon calibrate`: fits the geometry from the sessions of `data` and prints the
-/// `[kinematics]` section.
-pub fn calibrate(data: &std::path::Path) -> Result<(), crate::lab::error::LabError> {
-    let recs = crate::lab::replay::load_recordings(data, &[], 0.0)?;
+/// `faultmon calibrate`: fits the geometry from the sessions of `source` (the wheel names, and
+/// a bag's mapping, from `cfg`) and prints the `[kinematics]` section.
+pub fn calibrate(
+    cfg: &crate::config::Config,
+    source: &crate::lab::replay::Source,
+) -> Result<(), crate::lab::error::LabError> {
+    let recs = crate::lab::replay::load_recordings(
+        cfg,
+        source,
+        &[],
+        0.0,
+        crate::lab::bag::Purpose::Calibrate,
+    )?;
     let fit = fit_mecanum(&recs).ok_or(crate::lab::error::LabError::NothingToFit)?;
     print!("{}", fit.config_section());
     Ok(())

@@ -28,6 +28,9 @@ pub enum LabError {
     /// A recording cannot be read.
     #[error(transparent)]
     Recording(#[from] crate::lab::recording::RecordingError),
+    /// A rosbag2 bag cannot be read or lacks what the mapping names.
+    #[error(transparent)]
+    Bag(Box<crate::lab::bag::BagError>),
     /// A directory holds no recording faultmon can read.
     #[error("{}: no recording (neither encoders.csv nor *_wheels.csv)", .0.display())]
     NoRecording(PathBuf),
@@ -84,12 +87,24 @@ pub enum LabError {
     NoStatus,
 }
 
+impl From<crate::lab::bag::BagError> for LabError {
+    fn from(e: crate::lab::bag::BagError) -> Self {
+        LabError::Bag(Box::new(e))
+    }
+}
+
 impl LabError {
     /// The exit code of this failure.
     pub fn exit(&self) -> Exit {
         match self {
             LabError::Config(_) | LabError::Argument { .. } | LabError::FaultSpec(_) => Exit::Usage,
             LabError::Recording(_) | LabError::NoRecording(_) => Exit::NoInput,
+            LabError::Bag(e) => match **e {
+                crate::lab::bag::BagError::Open { .. } | crate::lab::bag::BagError::NotABag(_) => {
+                    Exit::NoInput
+                }
+                _ => Exit::DataErr,
+            },
             LabError::Tune(_) | LabError::NothingToFit => Exit::DataErr,
             LabError::Ipc(e) => ipc_exit(e),
             LabError::Signals(_)

@@ -306,6 +306,7 @@ pub fn record(
         wheel_rates: Vec::new(),
         poses: Vec::new(),
         odom_twist: Vec::new(),
+        poses_dropped: 0,
     };
     sim.run_until(start + (seconds * 1e9) as u64, &mut |e| match e {
         SimEvent::Encoder {

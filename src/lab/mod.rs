@@ -3,6 +3,7 @@
 //! (experiment), and the simulated robot's publishers (mock) for the daemon's demo, soak and
 //! tests. Same core, same verdicts as the daemon.
 
+pub mod bag;
 pub mod calibrate;
 pub mod demo;
 pub mod error;

@@ -85,6 +85,9 @@ pub struct Recording {
     pub poses: Vec<RecordedPose>,
     /// The base's own odometry, when recorded.
     pub odom_twist: Vec<RecordedTwist>,
+    /// Localization samples the reader could not turn into poses (a `/tf` stamp outside the
+    /// chain's other transforms), reported with the counts.
+    pub poses_dropped: usize,
 }
 
 impl Recording {
@@ -95,6 +98,26 @@ impl Recording {
             self.encoders.last().map_or(0, |e| e.stamp_ns),
         )
     }
+}
+
+/// Integrates wheel rates into cumulative angles (trapezoid over the stamps, in ns so that every
+/// reader of the same rates gets the same angles); `prev` carries the last sample. A stamp that
+/// does not advance adds nothing: the core rejects it.
+pub fn integrate_rates(
+    angles: &mut [f64; MAX_WHEELS],
+    prev: &mut Option<(u64, [f64; MAX_WHEELS])>,
+    t_ns: u64,
+    rates: &[f64; MAX_WHEELS],
+) {
+    if let Some((pt, pr)) = *prev {
+        if t_ns > pt {
+            let dt = (t_ns - pt) as f64 * 1e-9;
+            for i in 0..MAX_WHEELS {
+                angles[i] += 0.5 * (rates[i] + pr[i]) * dt;
+            }
+        }
+    }
+    *prev = Some((t_ns, *rates));
 }
 
 /// The RB-Kairos wheel order.
@@ -185,26 +208,18 @@ pub fn read_kairos(dir: &Path, name: &str, pose_lag_s: f64) -> Result<Recording,
         wheel_rates: Vec::new(),
         poses: Vec::new(),
         odom_twist: Vec::new(),
+        poses_dropped: 0,
     };
     let mut angles = [0.0; MAX_WHEELS];
-    let mut prev: Option<(f64, [f64; 4])> = None;
+    let mut prev = None;
     for (line, row) in read_rows(&wheels_path)? {
         need(&wheels_path, line, &row, 9)?;
-        let t = row[0];
-        let rates = [row[5], row[6], row[7], row[8]];
-        if let Some((pt, pr)) = prev {
-            let dt = t - pt;
-            if dt > 0.0 {
-                for i in 0..4 {
-                    angles[i] += 0.5 * (rates[i] + pr[i]) * dt;
-                }
-            }
-        }
-        prev = Some((t, rates));
+        let t = secs_to_ns(&wheels_path, line, row[0])?;
         let mut r = [0.0; MAX_WHEELS];
-        r[..4].copy_from_slice(&rates);
+        r[..4].copy_from_slice(&row[5..9]);
+        integrate_rates(&mut angles, &mut prev, t, &r);
         rec.encoders.push(RecordedEncoders {
-            stamp_ns: secs_to_ns(&wheels_path, line, t)?,
+            stamp_ns: t,
             angles_rad: angles,
         });
         rec.wheel_rates.push(r);
@@ -246,6 +261,7 @@ pub fn read_faultmon(dir: &Path) -> Result<Recording, RecordingError> {
         wheel_rates: Vec::new(),
         poses: Vec::new(),
         odom_twist: Vec::new(),
+        poses_dropped: 0,
     };
     for (line, row) in read_rows(&enc_path)? {
         need(&enc_path, line, &row, 3)?;

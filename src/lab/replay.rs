@@ -152,14 +152,58 @@ pub fn replay(cfg: &Config, rec: &Recording) -> ReplayResult {
     }
 }
 
-/// Loads the sessions of `dir`: a faultmon-CSV recording when `dir/encoders.csv` exists, else
-/// RB-Kairos sessions (`names`, or all of them).
+/// Where the lab tools read recordings from.
+#[derive(Clone, Debug)]
+pub enum Source {
+    /// A directory of RB-Kairos sessions, or of one faultmon-CSV recording.
+    Dir(std::path::PathBuf),
+    /// rosbag2 bags (directories or `.mcap` files), one session each, mapped by the
+    /// `[recording.ros]` section (with the command line's overrides).
+    Bags(Vec<std::path::PathBuf>, crate::config::RawRos),
+}
+
+impl Source {
+    /// What a report names the source by.
+    pub fn describe(&self) -> String {
+        match self {
+            Source::Dir(d) => d.display().to_string(),
+            Source::Bags(b, _) => b
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+        }
+    }
+}
+
+/// Loads the sessions of `source` for the robot of `cfg`: a faultmon-CSV recording when
+/// `dir/encoders.csv` exists, else RB-Kairos sessions (`names`, or all of them), or each bag.
+/// `purpose` says which topics a bag must have.
 pub fn load_recordings(
-    dir: &std::path::Path,
+    cfg: &Config,
+    source: &Source,
     names: &[String],
     pose_lag_s: f64,
+    purpose: crate::lab::bag::Purpose,
 ) -> Result<Vec<Recording>, LabError> {
     use crate::lab::recording::{kairos_sessions, read_faultmon, read_kairos};
+    let dir = match source {
+        Source::Dir(dir) => dir,
+        Source::Bags(bags, ros) => {
+            if !names.is_empty() {
+                return Err(LabError::Argument {
+                    flag: "--session",
+                    value: names.join(","),
+                    allowed: "names RB-Kairos sessions; with --bag each bag is one session",
+                });
+            }
+            let wheels = cfg.kinematics.names();
+            return Ok(bags
+                .iter()
+                .map(|b| crate::lab::bag::read_bag(b, ros, wheels, pose_lag_s, purpose))
+                .collect::<Result<_, _>>()?);
+        }
+    };
     if dir.join("encoders.csv").exists() {
         return Ok(vec![read_faultmon(dir)?]);
     }
@@ -191,18 +235,24 @@ pub struct ReplayOptions {
     pub plot: Option<std::path::PathBuf>,
 }
 
-/// `faultmon replay`: every session of `data` (or those named) through the monitor, with the
+/// `faultmon replay`: every session of `source` (or those named) through the monitor, with the
 /// injection applied to each, reported with a summary line every `every_s` (and drawn).
 pub fn replay_sessions(
     cfg: &Config,
-    data: &std::path::Path,
+    source: &Source,
     sessions: &[String],
     opts: &ReplayOptions,
 ) -> Result<(), LabError> {
     if let Some(p) = &opts.plot {
         crate::lab::plot::format_of(p)?;
     }
-    let recs = load_recordings(data, sessions, opts.pose_lag_s)?;
+    let recs = load_recordings(
+        cfg,
+        source,
+        sessions,
+        opts.pose_lag_s,
+        crate::lab::bag::Purpose::Monitor,
+    )?;
     for rec in &recs {
         let inj = opts
             .inject
@@ -274,6 +324,13 @@ pub fn report(
         c.interval_too_long + c.interval_encoder_gap + c.interval_no_encoder_coverage + c.interval_nonfinite,
         c.encoder_stamp_rejected + c.encoder_nonfinite + c.encoder_wheel_count + c.encoder_implausible + c.pose_stamp_rejected + c.pose_nonfinite
     );
+    if rec.poses_dropped > 0 {
+        let _ = writeln!(
+            s,
+            "  {} localization stamps gave no pose (outside the other transforms of the chain)",
+            rec.poses_dropped
+        );
+    }
     if let Some(i) = inj {
         let _ = writeln!(s, "  injected {:?} at {:.1} s", i, secs(i.onset_ns()));
     }

@@ -215,11 +215,22 @@ pub fn experiment(
 
 /// The real-data part of `faultmon experiment`: faults injected into the RB-Kairos sessions of
 /// `data` (replayed with `cfg`), and the false alarms of the sessions as recorded.
-pub fn real_study(cfg: &Config, data: &Path, config_name: &Path) -> Result<(), LabError> {
-    let recs = crate::lab::replay::load_recordings(data, &[], 0.0)?;
+pub fn real_study(
+    cfg: &Config,
+    source: &crate::lab::replay::Source,
+    config_name: &Path,
+) -> Result<(), LabError> {
+    let recs = crate::lab::replay::load_recordings(
+        cfg,
+        source,
+        &[],
+        0.0,
+        crate::lab::bag::Purpose::Monitor,
+    )?;
     println!(
-        "\n### Real RB-Kairos sessions ({} sessions; onsets at 25 % and 50 %; config {})\n",
+        "\n### Real sessions ({} sessions from {}; onsets at 25 % and 50 %; config {})\n",
         recs.len(),
+        source.describe(),
         config_name.display()
     );
     println!("| injected | trials | detected | median delay | slowest | right wheel named | wrong wheel named | wheel travel to detection: median / slowest |");

@@ -262,7 +262,7 @@ pub enum LeaveOneOut {
 /// values tuned on the others).
 pub fn tune(
     cfg: &Config,
-    data: &std::path::Path,
+    source: &crate::lab::replay::Source,
     sessions: &[String],
     per_hour: f64,
     leave_one_out: LeaveOneOut,
@@ -274,7 +274,13 @@ pub fn tune(
             allowed: "must be > 0",
         });
     }
-    let recs = crate::lab::replay::load_recordings(data, sessions, 0.0)?;
+    let recs = crate::lab::replay::load_recordings(
+        cfg,
+        source,
+        sessions,
+        0.0,
+        crate::lab::bag::Purpose::Monitor,
+    )?;
     let p = propose(cfg, &recs, per_hour)?;
     println!(
         "# faultmon tune: {} session(s), {:.3} h of normal driving, target {per_hour} false alarms/h",

@@ -26,6 +26,8 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
         detectors,
         daemon,
         realtime,
+        // Read by the lab tools only: the daemon never reads a recording.
+        recording: _,
         raw: _,
     } = new;
     let crate::config::AlignmentConfig {

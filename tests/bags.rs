@@ -1,0 +1,451 @@
+//! rosbag2 (MCAP) recordings as input. The real RB-Kairos sessions, written as bags by
+//! `tests/python/kairos_to_bag.py` (the `rosbags` package) — JointState with the robot's joint
+//! names shuffled, the pose as `/amcl_pose` in one bag and as the `/tf` chain in another — must
+//! replay, tune and calibrate exactly as their CSVs do. Every bad input gets its message and exit
+//! code, on a bag written here from the simulated robot (no data or Python needed for those).
+
+use crate::util::{bin, root, shipped_config, succeeds, OutputWithin, CHILD_TIMEOUT};
+use faultmon::lab::bag::msgs::{self, names};
+use faultmon::lab::recording::Recording;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("faultmon-bag-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn kairos() -> Option<PathBuf> {
+    let dir = std::env::var_os("FAULTMON_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join("../shared/data/rb-kairos"));
+    if dir.join("normal_plan_wheels.csv").exists() {
+        Some(dir)
+    } else {
+        eprintln!(
+            "SKIPPED: real recordings not found at {} (set FAULTMON_DATA)",
+            dir.display()
+        );
+        None
+    }
+}
+
+fn python_has_rosbags() -> bool {
+    let ok = Command::new("python3")
+        .args(["-c", "import rosbags, numpy"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !ok {
+        assert!(
+            std::env::var("FAULTMON_REQUIRE_PYTHON").as_deref() != Ok("1"),
+            "FAULTMON_REQUIRE_PYTHON=1 but python3 cannot import rosbags (pip install rosbags==0.11.9)"
+        );
+        eprintln!("SKIPPED: python3 cannot import rosbags (pip install rosbags==0.11.9)");
+    }
+    ok
+}
+
+const SESSIONS: [&str; 4] = [
+    "normal_plan",
+    "normal_plan_1",
+    "window_plan",
+    "window_plan_1",
+];
+
+fn faultmon(args: &[&str]) -> String {
+    let out = succeeds(Command::new(bin()).current_dir(root()).args(args));
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// `faultmon ARGS` with the bags after `--bag` each.
+fn with_bags(args: &[&str], bags: &[PathBuf], extra: &[&str]) -> String {
+    let mut a: Vec<String> = args.iter().map(|s| s.to_string()).collect();
+    for b in bags {
+        a.push("--bag".into());
+        a.push(b.display().to_string());
+    }
+    a.extend(extra.iter().map(|s| s.to_string()));
+    faultmon(&a.iter().map(String::as_str).collect::<Vec<_>>())
+}
+
+#[test]
+fn kairos_bags_replay_tune_and_calibrate_exactly_as_their_csvs() {
+    let Some(data) = kairos() else { return };
+    if !python_has_rosbags() {
+        return;
+    }
+    let dir = scratch("kairos");
+    let mut amcl = Vec::new();
+    let mut tf = Vec::new();
+    for (k, s) in SESSIONS.iter().enumerate() {
+        for (mode, list) in [("amcl", &mut amcl), ("tf", &mut tf)] {
+            let out = dir.join(mode).join(s);
+            std::fs::create_dir_all(out.parent().unwrap()).unwrap();
+            succeeds(
+                Command::new("python3")
+                    .arg(root().join("tests/python/kairos_to_bag.py"))
+                    .args([&data, Path::new(s), &out])
+                    .args(["--pose", mode, "--seed", &k.to_string()]),
+            );
+            assert!(out.join("metadata.yaml").exists());
+            list.push(out);
+        }
+    }
+    let d = data.display().to_string();
+    let csv = |args: &[&str], extra: &[&str]| {
+        let mut a = args.to_vec();
+        a.extend(["--data", &d]);
+        a.extend(extra);
+        faultmon(&a)
+    };
+    for inject in [&[][..], &["--inject", "scale:back_right:-0.2@0.25"][..]] {
+        let want = csv(&["replay"], inject);
+        assert_eq!(want.matches("session ").count(), 4, "{want}");
+        assert_eq!(with_bags(&["replay"], &amcl, inject), want, "/amcl_pose");
+        let mut tf_args = inject.to_vec();
+        tf_args.extend(["--pose-topic", "/tf"]);
+        assert_eq!(with_bags(&["replay"], &tf, &tf_args), want, "/tf");
+    }
+    // The injected fault is found in each session (the output above is the CSV's to the letter).
+    let inj = csv(&["replay"], &["--inject", "scale:back_right:-0.2@0.25"]);
+    assert!(inj.matches("wheel-seq fired at").count() >= 3, "{inj}");
+    // Tune prints its proposal to 17 digits, where a yaw that went through a quaternion and back
+    // differs in the last one: the same proposal to 1e-9.
+    let tune = csv(&["tune"], &[]);
+    assert!(tune.contains("[detectors"), "{tune}");
+    same_numbers(&with_bags(&["tune"], &amcl, &[]), &tune);
+    same_numbers(&with_bags(&["tune"], &tf, &["--pose-topic", "/tf"]), &tune);
+    let cal = csv(&["calibrate"], &[]);
+    assert!(cal.contains("radius 0.12"), "{cal}");
+    assert_eq!(with_bags(&["calibrate"], &amcl, &[]), cal);
+    assert_eq!(with_bags(&["calibrate"], &tf, &[]), cal);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `a` and `b` are the same text but for numbers, which agree to 1e-9 (relative).
+fn same_numbers(a: &str, b: &str) {
+    let split = |s: &str| -> Vec<String> {
+        s.split(|c: char| c.is_whitespace() || c == ',' || c == '[' || c == ']')
+            .filter(|t| !t.is_empty())
+            .map(str::to_string)
+            .collect()
+    };
+    let (ta, tb) = (split(a), split(b));
+    assert_eq!(ta.len(), tb.len(), "{a}\n---\n{b}");
+    for (x, y) in ta.iter().zip(&tb) {
+        match (x.parse::<f64>(), y.parse::<f64>()) {
+            (Ok(u), Ok(v)) => assert!(
+                (u - v).abs() <= 1e-9 * u.abs().max(v.abs()),
+                "{x} vs {y}\n{a}\n---\n{b}"
+            ),
+            _ => assert_eq!(x, y, "{a}\n---\n{b}"),
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// A bag written here, from the simulated robot: every bad input, and the position path.
+
+/// A channel of a bag being written.
+struct Bag {
+    w: mcap::Writer<std::io::BufWriter<std::fs::File>>,
+    channels: std::collections::BTreeMap<String, u16>,
+}
+
+impl Bag {
+    fn create(path: &Path) -> Bag {
+        let f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+        Bag {
+            w: mcap::Writer::new(f).unwrap(),
+            channels: Default::default(),
+        }
+    }
+
+    fn write<T: serde::Serialize>(&mut self, topic: &str, ty: &str, log_ns: u64, m: &T) {
+        let id = match self.channels.get(topic) {
+            Some(id) => *id,
+            None => {
+                let schema = self.w.add_schema(ty, "ros2msg", b"").unwrap();
+                let id = self
+                    .w
+                    .add_channel(schema, topic, "cdr", &Default::default())
+                    .unwrap();
+                self.channels.insert(topic.to_string(), id);
+                id
+            }
+        };
+        let data = msgs::encode(m).unwrap();
+        self.w
+            .write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: id,
+                    sequence: 0,
+                    log_time: log_ns,
+                    publish_time: log_ns,
+                },
+                &data,
+            )
+            .unwrap();
+    }
+
+    fn finish(mut self) {
+        self.w.finish().unwrap();
+    }
+}
+
+fn header(ns: u64, frame: &str) -> msgs::Header {
+    msgs::Header {
+        stamp: msgs::Time::from_ns(ns),
+        frame_id: frame.into(),
+    }
+}
+
+/// Writes `rec` as a bag: JointState with positions (names reversed, plus a caster joint),
+/// `/amcl_pose`, and `/tf` (map → odom identity, odom → base_link the pose); `backwards` makes
+/// that many JointState stamps go back by 15 ms (behind the sample before).
+fn write_bag(rec: &Recording, path: &Path, backwards: usize) {
+    let mut b = Bag::create(path);
+    let n = rec.wheel_names.len();
+    let (mut e, mut p) = (0, 0);
+    while e < rec.encoders.len() || p < rec.poses.len() {
+        let take_pose = e >= rec.encoders.len()
+            || (p < rec.poses.len() && rec.poses[p].arrival_ns <= rec.encoders[e].stamp_ns);
+        if take_pose {
+            let rp = &rec.poses[p];
+            let pose = msgs::Pose {
+                position: msgs::Vector3 {
+                    x: rp.pose[0],
+                    y: rp.pose[1],
+                    z: 0.0,
+                },
+                orientation: msgs::Quaternion::from_yaw(rp.pose[2]),
+            };
+            let m = msgs::PoseWithCovarianceStamped {
+                header: header(rp.stamp_ns, "map"),
+                pose: msgs::PoseWithCovariance {
+                    pose,
+                    covariance: Default::default(),
+                },
+            };
+            b.write("/amcl_pose", names::POSE_COV, rp.arrival_ns, &m);
+            let tf = |parent: &str, child: &str, t: msgs::Transform| msgs::TransformStamped {
+                header: header(rp.stamp_ns, parent),
+                child_frame_id: child.into(),
+                transform: t,
+            };
+            let m = msgs::TfMessage {
+                transforms: vec![
+                    tf("map", "odom", msgs::Transform::default()),
+                    tf(
+                        "odom",
+                        "base_link",
+                        msgs::Transform {
+                            translation: pose.position,
+                            rotation: pose.orientation,
+                        },
+                    ),
+                ],
+            };
+            b.write("/tf", names::TF, rp.arrival_ns, &m);
+            p += 1;
+        } else {
+            let s = &rec.encoders[e];
+            let mut stamp = s.stamp_ns;
+            if e > 10 && e % 50 == 0 && e / 50 <= backwards {
+                stamp -= 15_000_000;
+            }
+            let mut name: Vec<String> = rec.wheel_names.iter().rev().cloned().collect();
+            let mut position: Vec<f64> = s.angles_rad[..n].iter().rev().copied().collect();
+            name.push("caster_joint".into());
+            position.push(0.0);
+            let m = msgs::JointState {
+                header: header(stamp, ""),
+                name,
+                position,
+                velocity: vec![],
+                effort: vec![],
+            };
+            b.write("/joint_states", names::JOINT_STATE, s.stamp_ns, &m);
+            e += 1;
+        }
+    }
+    b.finish();
+}
+
+fn sim_bag(dir: &Path, backwards: usize) -> (Recording, PathBuf) {
+    let cfg = shipped_config();
+    let params = faultmon::sim::SimParams {
+        seed: 5,
+        ..Default::default()
+    };
+    let rec = faultmon::lab::mock::record(&cfg, &params, &[], 20.0);
+    let path = dir.join(if backwards > 0 {
+        "back.mcap"
+    } else {
+        "sim.mcap"
+    });
+    write_bag(&rec, &path, backwards);
+    (rec, path)
+}
+
+#[test]
+fn a_bag_reads_back_what_was_written_by_position_and_through_tf() {
+    let dir = scratch("roundtrip");
+    let (rec, path) = sim_bag(&dir, 0);
+    let cfg = shipped_config();
+    let ros = cfg.recording.ros.clone();
+    let names = cfg.kinematics.names();
+    let odo = faultmon::lab::bag::Purpose::Monitor;
+    let back = faultmon::lab::bag::read_bag(&path, &ros, names, 0.0, odo).unwrap();
+    assert_eq!(back.encoders, rec.encoders, "positions, matched by name");
+    assert_eq!(back.poses.len(), rec.poses.len());
+    for (a, b) in back.poses.iter().zip(&rec.poses) {
+        assert_eq!((a.stamp_ns, a.arrival_ns), (b.stamp_ns, b.arrival_ns));
+        for d in 0..3 {
+            let diff = (a.pose[d] - b.pose[d]).abs();
+            let diff = if d == 2 {
+                faultmon::se2::wrap_angle(diff).abs()
+            } else {
+                diff
+            };
+            assert!(diff < 1e-9, "{a:?} {b:?}");
+        }
+    }
+    let tf_ros = faultmon::config::RawRos {
+        pose_topic: "/tf".into(),
+        ..ros.clone()
+    };
+    let via_tf = faultmon::lab::bag::read_bag(&path, &tf_ros, names, 0.0, odo).unwrap();
+    assert_eq!(via_tf.poses.len(), rec.poses.len());
+    assert!(via_tf
+        .poses
+        .iter()
+        .zip(&back.poses)
+        .all(|(a, b)| (a.pose[0] - b.pose[0]).abs() < 1e-9 && a.stamp_ns == b.stamp_ns));
+    // The CLI replays it like the simulated run it is: quiet, every pose interval observed.
+    let out = faultmon_at(&["replay", "-c", "config/faultmon.toml", "--bag"], &path);
+    assert!(
+        out.contains("0 samples rejected") && !out.contains("FAULT"),
+        "{out}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn faultmon_at(args: &[&str], bag: &Path) -> String {
+    let mut a = args.to_vec();
+    let b = bag.display().to_string();
+    a.push(&b);
+    faultmon(&a)
+}
+
+/// Runs `faultmon ARGS` expecting failure: its exit code and stderr.
+fn fails(args: &[&str]) -> (i32, String) {
+    let out = Command::new(bin())
+        .current_dir(root())
+        .args(args)
+        .output_within(CHILD_TIMEOUT)
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "{args:?} succeeded: {err}");
+    (out.status.code().unwrap_or(-1), err)
+}
+
+#[test]
+fn every_bad_bag_gets_its_message_and_exit_code() {
+    let dir = scratch("bad");
+    let (_, good) = sim_bag(&dir, 0);
+    let g = good.display().to_string();
+    let c = ["-c", "config/faultmon.toml"];
+    let run = |extra: &[&str]| {
+        let mut a = vec!["replay"];
+        a.extend(c);
+        a.extend(["--bag", &g]);
+        a.extend(extra);
+        fails(&a)
+    };
+    // No such topic: the bag's topics are listed with their types.
+    let (code, err) = run(&["--pose-topic", "/pose"]);
+    assert_eq!(code, 65, "{err}");
+    assert!(
+        err.contains("no messages on /pose")
+            && err.contains("/amcl_pose [geometry_msgs/msg/PoseWithCovarianceStamped")
+            && err.contains("/joint_states [sensor_msgs/msg/JointState"),
+        "{err}"
+    );
+    // A topic of another type.
+    let (code, err) = run(&["--pose-topic", "/joint_states"]);
+    assert_eq!(code, 65, "{err}");
+    assert!(
+        err.contains("/joint_states is sensor_msgs/msg/JointState, expected"),
+        "{err}"
+    );
+    let (code, err) = run(&["--joint-states-topic", "/amcl_pose"]);
+    assert_eq!(code, 65, "{err}");
+    assert!(err.contains("expected sensor_msgs/msg/JointState"), "{err}");
+    // A configured joint missing from the messages.
+    let (code, err) = run(&["--joint", "front_left=fl_wheel_joint"]);
+    assert_eq!(code, 65, "{err}");
+    assert!(
+        err.contains("no joint \"fl_wheel_joint\" (wheel front_left)")
+            && err.contains("caster_joint"),
+        "{err}"
+    );
+    // A joint mapped for a wheel the robot does not have: a usage error.
+    let (code, err) = run(&["--joint", "middle=m_joint"]);
+    assert_eq!(code, 64, "{err}");
+    assert!(err.contains("recording.ros.joints.middle"), "{err}");
+    // A frame chain that never connects.
+    let (code, err) = run(&["--pose-topic", "/tf", "--map-frame", "world"]);
+    assert_eq!(code, 65, "{err}");
+    assert!(
+        err.contains("no transform chain world -> base_link")
+            && err.contains("base_link <- odom <- map"),
+        "{err}"
+    );
+    // A truncated file, and one that is no MCAP at all.
+    let bytes = std::fs::read(&good).unwrap();
+    let cut = dir.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let junk = dir.join("junk.mcap");
+    std::fs::write(&junk, b"stamp_ns,seq\n1,2\n").unwrap();
+    for f in [&cut, &junk] {
+        let f = f.display().to_string();
+        let (code, err) = fails(&["replay", "-c", "config/faultmon.toml", "--bag", &f]);
+        assert_eq!(code, 65, "{err}");
+        assert!(err.contains("not a readable MCAP file"), "{err}");
+    }
+    // Missing, a directory that is no bag, and a sqlite3 bag.
+    let (code, err) = fails(&["replay", "--bag", "/nonexistent/bag"]);
+    assert_eq!(code, 66, "{err}");
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let (code, err) = fails(&["replay", "--bag", &empty.display().to_string()]);
+    assert_eq!(code, 66, "{err}");
+    assert!(err.contains("not a rosbag2 bag"), "{err}");
+    let db3 = dir.join("old");
+    std::fs::create_dir_all(&db3).unwrap();
+    std::fs::write(db3.join("old_0.db3"), b"SQLite format 3\0").unwrap();
+    let (code, err) = fails(&["replay", "--bag", &db3.display().to_string()]);
+    assert_eq!(code, 65, "{err}");
+    assert!(err.contains("ros2 bag convert"), "{err}");
+    // Calibrate needs the base's odometry: its absence lists what the bag has.
+    let (code, err) = fails(&["calibrate", "-c", "config/faultmon.toml", "--bag", &g]);
+    assert_eq!(code, 65, "{err}");
+    assert!(
+        err.contains("no messages on /odom") && err.contains("/tf ["),
+        "{err}"
+    );
+    // Mapping flags without a bag, and --session with bags: refused, not ignored.
+    let (code, err) = fails(&["replay", "--pose-topic", "/tf"]);
+    assert_eq!(code, 64, "{err}");
+    let (code, err) = run(&["--session", "normal_plan"]);
+    assert_eq!(code, 64, "{err}");
+    assert!(err.contains("--session"), "{err}");
+    // Stamps going backwards are kept and counted by the core, as live.
+    let (_, back) = sim_bag(&dir, 3);
+    let out = faultmon_at(&["replay", "-c", "config/faultmon.toml", "--bag"], &back);
+    assert!(out.contains("3 samples rejected"), "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
