@@ -62,10 +62,16 @@ fn write(path: &Path, content: &[u8], mode: u32) -> Result<(), InstallError> {
 /// The config as installed: the shipped one, reading the shared iceoryx2 config explicitly (a
 /// malformed file is then an error, not iceoryx2's silent fallback to defaults).
 pub fn installed_config() -> String {
-    CONFIG.replace(
-        "# iceoryx2_config = \"/etc/iceoryx2/iceoryx2.toml\"",
-        "iceoryx2_config = \"/etc/iceoryx2/iceoryx2.toml\"",
-    )
+    CONFIG
+        .replace(
+            "# iceoryx2_config = \"/etc/iceoryx2/iceoryx2.toml\"",
+            "iceoryx2_config = \"/etc/iceoryx2/iceoryx2.toml\"",
+        )
+        // On a robot the flight recorder is on, writing to the unit's StateDirectory.
+        .replace(
+            "# false: off (the library's default). `faultmon install-unit` installs this file with true.\nenabled = false",
+            "# false: off (the library's default). `faultmon install-unit` installs this file with true.\nenabled = true",
+        )
 }
 
 /// Installs under `root`, copying the binary from `exe`; configs already present are kept.

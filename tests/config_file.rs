@@ -130,6 +130,16 @@ fn every_bad_value_names_its_key_and_range() {
         ),
         ("[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\nwheels = []\n", "", "robot.wheels"),
         ("", "[extra]\nx = 1\n", "unknown field `extra`"),
+        ("", "[recorder]\npre_s = 0.0\n", "recorder.pre_s = 0 is out of range: must be > 0 and ≤ 600"),
+        ("", "[recorder]\npost_s = 61.0\n", "recorder.post_s = 61 is out of range: must be ≥ 0 and ≤ 60"),
+        ("", "[recorder]\nmax_files = 0\n", "recorder.max_files = 0 is out of range"),
+        ("", "[recorder]\nmax_bytes = 100\n", "recorder.max_bytes = 100 is out of range: must be ≥ 4096"),
+        ("", "[recorder]\nmax_input_hz = 10000.0\npre_s = 600.0\n", "at most 2000000"),
+        ("", "[recorder]\ndirectory = \"relative\"\n", "recorder.directory"),
+        ("", "[recorder]\nbytes = 1\n", "unknown field `bytes`"),
+        ("", "[recording.ros]\njoints = { middle = \"j\" }\n", "recording.ros.joints.middle: no wheel is named \"middle\""),
+        ("", "[recording.ros]\npose_topic = \"\"\n", "recording.ros.pose_topic"),
+        ("", "[daemon]\nrecorder_service = \"\"\n", "daemon.recorder_service"),
     ];
     for (robot, rest, want) in cases {
         let text = format!("{}{}", if robot.is_empty() { BASE } else { robot }, rest);

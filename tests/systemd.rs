@@ -120,6 +120,11 @@ fn install_unit_installs_and_uninstalls_under_a_root() {
         cfg.daemon.domain.iceoryx2_config.as_deref(),
         Some(std::path::Path::new("/etc/iceoryx2/iceoryx2.toml"))
     );
+    // On a robot the flight recorder is on, into the unit's StateDirectory (the library's
+    // default, and the shipped file's, is off).
+    assert!(cfg.recorder.enabled && cfg.recorder.directory.is_none());
+    assert!(!faultmon::config::RawRecorder::default().enabled);
+    assert!(!shipped_config_text_enables_the_recorder());
     let iox = std::fs::read_to_string(stage.join("etc/iceoryx2/iceoryx2.toml")).unwrap();
     let tmpfiles = std::fs::read_to_string(stage.join("etc/tmpfiles.d/faultmon.conf")).unwrap();
     assert!(
@@ -287,4 +292,12 @@ fn a_hung_loop_stops_the_watchdog_pings() {
         .count();
     assert!(before >= 3, "pings while the loop runs: {msgs:?}");
     assert_eq!(after, 0, "no ping from a hung loop: {msgs:?}");
+}
+
+fn shipped_config_text_enables_the_recorder() -> bool {
+    let text = std::fs::read_to_string(root().join("config/faultmon.toml")).unwrap();
+    toml::from_str::<faultmon::config::RawConfig>(&text)
+        .unwrap()
+        .recorder
+        .enabled
 }

@@ -12,6 +12,7 @@ mod hostile;
 mod hot_path;
 mod python_interop;
 mod raw_publisher;
+mod recorder;
 mod recordings;
 mod simulated;
 mod systemd;

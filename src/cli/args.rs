@@ -155,6 +155,10 @@ pub enum Command {
         /// rosbag2 input.
         #[command(flatten)]
         bags: BagArgs,
+        /// A flight recording (.mcap) the daemon wrote: replayed through the daemon's engine with
+        /// its recorded config; exit 0 when it reproduces the recorded transition, 1 when not.
+        #[arg(long, conflicts_with_all = ["bag", "session", "inject", "plot"])]
+        recording: Option<PathBuf>,
         /// Session name (RB-Kairos); repeatable; default: every session in the directory.
         #[arg(long)]
         session: Vec<String>,

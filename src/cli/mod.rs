@@ -206,9 +206,14 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
             duration,
         } => return Ok(demo::demo(&config, &fault, duration)?),
         Command::Replay {
+            recording: Some(file),
+            ..
+        } => return Ok(crate::lab::black_box::replay_recording(&file)?),
+        Command::Replay {
             config,
             data,
             bags,
+            recording: None,
             session,
             inject,
             pose_lag_s,

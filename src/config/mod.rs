@@ -25,8 +25,8 @@ pub use faultmon_core::params::{
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 use validate::{
-    validate_alignment, validate_daemon, validate_detectors, validate_realtime, validate_recording,
-    validate_robot,
+    validate_alignment, validate_daemon, validate_detectors, validate_realtime, validate_recorder,
+    validate_recording, validate_robot,
 };
 
 /// Why a config file was refused.
@@ -163,6 +163,25 @@ pub enum Geometry {
     Custom,
 }
 
+/// The flight recorder's validated settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecorderConfig {
+    /// On (and a directory to write to).
+    pub enabled: bool,
+    /// The directory given (`None`: `$STATE_DIRECTORY/recordings`, resolved at start).
+    pub directory: Option<PathBuf>,
+    /// Kept before a transition (ns).
+    pub pre_ns: u64,
+    /// Recorded after it (ns).
+    pub post_ns: u64,
+    /// Files kept.
+    pub max_files: u64,
+    /// Bytes kept.
+    pub max_bytes: u64,
+    /// Entries of each input's ring: (pre + post) × max_input_hz.
+    pub input_capacity: usize,
+}
+
 /// A validated config.
 #[derive(Debug, Clone)]
 pub struct Config {
@@ -180,6 +199,8 @@ pub struct Config {
     pub daemon: DaemonConfig,
     /// Real-time options.
     pub realtime: RawRealtime,
+    /// The flight recorder.
+    pub recorder: RecorderConfig,
     /// How recordings of the robot's own stack are read (validated: every joint names a wheel).
     pub recording: RawRecording,
     /// The raw config with every default filled in, for `check-config`.
@@ -222,7 +243,9 @@ impl Config {
         let daemon = validate_daemon(&raw.daemon, raw.alignment.max_pose_interval_ms)?;
         let realtime = validate_realtime(&raw.realtime)?;
         let recording = validate_recording(&raw.recording, &wheels)?;
+        let recorder = validate_recorder(&raw.recorder)?;
         Ok(Config {
+            recorder,
             realtime,
             recording,
             geometry,

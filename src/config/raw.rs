@@ -35,9 +35,46 @@ pub struct RawConfig {
     /// Real-time options of the daemon, all off by default.
     #[serde(default)]
     pub realtime: RawRealtime,
+    /// The flight recorder: what the daemon saw around every stop, written as MCAP.
+    #[serde(default)]
+    pub recorder: RawRecorder,
     /// How the lab tools read recordings made by the robot's own stack (rosbag2).
     #[serde(default)]
     pub recording: RawRecording,
+}
+
+/// `[recorder]`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawRecorder {
+    /// Write a recording at every transition into FAULT or STALE and at every reset.
+    pub enabled: bool,
+    /// Where (empty: `recordings` in `$STATE_DIRECTORY`; without it the recorder stays off).
+    pub directory: String,
+    /// Seconds kept before the transition.
+    pub pre_s: f64,
+    /// Seconds recorded after it.
+    pub post_s: f64,
+    /// At most this many recordings are kept (the oldest go first).
+    pub max_files: u64,
+    /// At most this many bytes of recordings are kept.
+    pub max_bytes: u64,
+    /// The rings are sized for this many samples per second of each input.
+    pub max_input_hz: f64,
+}
+
+impl Default for RawRecorder {
+    fn default() -> Self {
+        RawRecorder {
+            enabled: false,
+            directory: String::new(),
+            pre_s: 30.0,
+            post_s: 5.0,
+            max_files: 100,
+            max_bytes: 1 << 30,
+            max_input_hz: 200.0,
+        }
+    }
 }
 
 /// `[recording]`.
@@ -125,6 +162,8 @@ pub struct RawDaemon {
     pub status_service: String,
     /// Thresholds and the daemon's latency go out on this service, next to each status.
     pub telemetry_service: String,
+    /// The flight recorder's counters go out on this service, next to each status.
+    pub recorder_service: String,
     /// Encoders silent or invalid this long make the state STALE (ms).
     pub encoder_deadline_ms: f64,
     /// Poses silent or invalid this long make the state STALE (ms).
@@ -174,6 +213,7 @@ impl Default for RawDaemon {
             reset_service: names.reset_service,
             status_service: names.status_service,
             telemetry_service: names.telemetry_service,
+            recorder_service: names.recorder_service,
             encoder_deadline_ms: 100.0,
             pose_deadline_ms: 500.0,
             observation_deadline_ms: 1000.0,

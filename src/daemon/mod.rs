@@ -12,11 +12,14 @@ pub mod latch;
 pub mod latency;
 pub mod notify;
 pub mod realtime;
+pub mod recorder;
 pub mod signals;
 
 use crate::clock::monotonic_ns;
 use crate::config::{Config, ConfigError};
-use crate::contract::{EncoderSample, PoseSample, ResetRequest, SafetyState, Status, Telemetry};
+use crate::contract::{
+    EncoderSample, PoseSample, RecorderStatus, ResetRequest, SafetyState, Status, Telemetry,
+};
 use crate::daemon::engine::Engine;
 use crate::daemon::latency::LoopTiming;
 use crate::daemon::signals::Signals;
@@ -111,6 +114,7 @@ struct Ports {
     safety: Sender<SafetyState>,
     status: Sender<Status>,
     telemetry: Sender<Telemetry>,
+    recorder: Sender<RecorderStatus>,
     encoders: Receiver<EncoderSample>,
     pose: Receiver<PoseSample>,
     reset: Receiver<ResetRequest>,
@@ -150,6 +154,13 @@ fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Ports, IpcError
         SAFETY_LIMITS,
         Publishers::One,
     )?;
+    let recorder = Sender::open(
+        node,
+        &d.domain.recorder_service,
+        Some(SINGLE_NEED),
+        SAFETY_LIMITS,
+        Publishers::One,
+    )?;
     let encoders = Receiver::open(
         node,
         &d.domain.encoder_service,
@@ -167,6 +178,7 @@ fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Ports, IpcError
         safety,
         status,
         telemetry,
+        recorder,
         encoders,
         pose,
         reset,
@@ -256,7 +268,10 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         d.state_file.as_deref(),
         std::env::var("STATE_DIRECTORY").ok().as_deref(),
     );
-    let mut engine = Engine::new(cfg, monotonic_ns());
+    let start_ns = monotonic_ns();
+    let recorder = start_recorder(&cfg, start_ns)?;
+    let mut engine = Engine::new(cfg, start_ns);
+    engine.tap_verdicts(recorder.is_some());
     let persisted = restore_latch(state_file.as_deref(), &mut engine);
     let mut run = Running {
         ports: &ports,
@@ -266,6 +281,7 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         state_file,
         persisted,
         root_path: std::path::PathBuf::from(domain.global.root_path().to_string()),
+        recorder,
     };
     let result = run.serve(opts, signals, hooks, &mut engine);
     // Every exit of the loop, error or not, ends here: tell systemd, publish the last state.
@@ -279,8 +295,42 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         published = sent.is_ok(),
         "faultmon stopping: published the shutdown state, releasing shared memory"
     );
+    if let Some(rec) = run.recorder.take() {
+        // Open windows are closed now and written (within the stop budget systemd gives).
+        rec.finish(now, &engine.counters(), Duration::from_secs(2));
+    }
     // Ports, WaitSet and node are dropped on return: every shared-memory resource is released.
     result
+}
+
+/// The flight recorder, when `[recorder]` enables it and it has a directory: the configured
+/// one, else `recordings` in systemd's `$STATE_DIRECTORY`.
+fn start_recorder(
+    cfg: &Config,
+    start_ns: u64,
+) -> Result<Option<crate::daemon::recorder::Recorder>, DaemonError> {
+    let r = &cfg.recorder;
+    if !r.enabled {
+        return Ok(None);
+    }
+    let dir = r.directory.clone().or_else(|| {
+        std::env::var_os("STATE_DIRECTORY")
+            .filter(|s| !s.is_empty())
+            .map(|s| PathBuf::from(s).join("recordings"))
+    });
+    let Some(dir) = dir else {
+        tracing::warn!("recorder.enabled = true but recorder.directory is empty and $STATE_DIRECTORY is unset: the flight recorder is off");
+        return Ok(None);
+    };
+    tracing::info!(
+        directory = %dir.display(),
+        pre_s = r.pre_ns as f64 * 1e-9,
+        post_s = r.post_ns as f64 * 1e-9,
+        "flight recorder on"
+    );
+    crate::daemon::recorder::Recorder::start(cfg, dir, start_ns)
+        .map(Some)
+        .map_err(|e| internal("start the flight recorder", e))
 }
 
 /// Reads the persisted latch at start; returns the cause bits now on disk (0: none).
@@ -315,6 +365,8 @@ struct Running<'a> {
     /// Cause bits of the latch as on disk (0: no file; `u32::MAX`: unknown, rewrite it).
     persisted: u32,
     root_path: PathBuf,
+    /// The flight recorder, when on.
+    recorder: Option<crate::daemon::recorder::Recorder>,
 }
 
 impl Running<'_> {
@@ -330,6 +382,9 @@ impl Running<'_> {
         let now = monotonic_ns();
         let first = engine.safety_state(now);
         ports.safety.send(first)?;
+        if let Some(rec) = self.recorder.as_mut() {
+            rec.state(&first, engine.isolation_now());
+        }
         self.persist(engine);
         let mut last_publish = now;
         let mut last_status = now;
@@ -354,24 +409,40 @@ impl Running<'_> {
             }
             if signals.take_reload() {
                 reload(&opts.config_path, engine);
+                if let Some(rec) = self.recorder.as_mut() {
+                    rec.set_config(engine.config());
+                }
             }
             let now = monotonic_ns();
             timing.wake();
             let mut inputs = 0u32;
+            let mut rec = self.recorder.as_mut();
             while let Some(s) = ports.encoders.receive()? {
                 engine.on_encoder(&s, now);
                 timing.input(s.stamp_ns);
                 inputs += 1;
+                if let Some(r) = rec.as_deref_mut() {
+                    r.encoder(&s, now);
+                    engine.take_verdicts(|v| r.verdict(v, now));
+                }
             }
             while let Some(p) = ports.pose.receive()? {
                 engine.on_pose(&p, now);
                 timing.input(p.stamp_ns);
                 inputs += 1;
+                if let Some(r) = rec.as_deref_mut() {
+                    r.pose(&p, now);
+                    engine.take_verdicts(|v| r.verdict(v, now));
+                }
             }
-            while let Some(r) = ports.reset.receive()? {
-                engine.on_reset(&r, now);
+            while let Some((r, publisher)) = ports.reset.receive_with_origin()? {
+                let iso = engine.isolation_now();
+                let accepted = engine.on_reset(&r, now);
                 timing.input(r.stamp_ns);
                 inputs += 1;
+                if let Some(rec) = rec.as_deref_mut() {
+                    rec.reset(&r, publisher, accepted, now, iso);
+                }
             }
             if busy && inputs > 0 {
                 ports.drain_events();
@@ -383,6 +454,12 @@ impl Running<'_> {
                 ports.safety.send(last_state)?;
                 timing.published(now, monotonic_ns());
                 last_publish = now;
+                if let Some(r) = rec.as_deref_mut() {
+                    r.state(&last_state, engine.isolation_now());
+                }
+            }
+            if let Some(r) = rec {
+                r.poll(now, || engine.counters());
             }
             self.persist(engine);
             let status_ns = engine.config().daemon.status_ns;
@@ -391,6 +468,18 @@ impl Running<'_> {
                 ports.status.send(status)?;
                 let figures = timing.take_interval(now - last_status);
                 ports.telemetry.send(engine.telemetry(&status, &figures))?;
+                let recorded = match self.recorder.as_mut() {
+                    Some(r) => {
+                        r.status(&status);
+                        r.publication(&status)
+                    }
+                    None => RecorderStatus {
+                        stamp_ns: status.stamp_ns,
+                        status_seq: status.seq,
+                        ..RecorderStatus::default()
+                    },
+                };
+                ports.recorder.send(recorded)?;
                 last_status = now;
                 if busy {
                     // Notifications without a sample (a publisher that notifies twice) pile up.
@@ -459,6 +548,7 @@ impl Running<'_> {
             &d.domain.safety_service,
             &d.domain.status_service,
             &d.domain.telemetry_service,
+            &d.domain.recorder_service,
         ] {
             if !shm::service_exists(self.domain, name) {
                 return Err(DaemonError::ServiceGone(name.clone()));

@@ -31,6 +31,14 @@ pub enum LabError {
     /// A rosbag2 bag cannot be read or lacks what the mapping names.
     #[error(transparent)]
     Bag(Box<crate::lab::bag::BagError>),
+    /// A flight recording cannot be read.
+    #[error("{}: {msg}", .path.display())]
+    BlackBox {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        msg: String,
+    },
     /// A directory holds no recording faultmon can read.
     #[error("{}: no recording (neither encoders.csv nor *_wheels.csv)", .0.display())]
     NoRecording(PathBuf),
@@ -99,6 +107,7 @@ impl LabError {
         match self {
             LabError::Config(_) | LabError::Argument { .. } | LabError::FaultSpec(_) => Exit::Usage,
             LabError::Recording(_) | LabError::NoRecording(_) => Exit::NoInput,
+            LabError::BlackBox { .. } => Exit::DataErr,
             LabError::Bag(e) => match **e {
                 crate::lab::bag::BagError::Open { .. } | crate::lab::bag::BagError::NotABag(_) => {
                     Exit::NoInput

@@ -4,6 +4,7 @@
 //! tests. Same core, same verdicts as the daemon.
 
 pub mod bag;
+pub mod black_box;
 pub mod calibrate;
 pub mod demo;
 pub mod error;

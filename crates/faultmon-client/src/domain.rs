@@ -30,6 +30,8 @@ pub struct Domain {
     pub status_service: String,
     /// Thresholds and the daemon's latency, next to each status.
     pub telemetry_service: String,
+    /// The flight recorder's counters, next to each status.
+    pub recorder_service: String,
 }
 
 impl Default for Domain {
@@ -46,6 +48,7 @@ impl Default for Domain {
             reset_service: "faultmon/reset".into(),
             status_service: "faultmon/status".into(),
             telemetry_service: "faultmon/telemetry".into(),
+            recorder_service: "faultmon/recorder".into(),
         }
     }
 }
@@ -154,6 +157,7 @@ impl Domain {
             ("daemon.reset_service", &d.reset_service),
             ("daemon.status_service", &d.status_service),
             ("daemon.telemetry_service", &d.telemetry_service),
+            ("daemon.recorder_service", &d.recorder_service),
         ] {
             ServiceName::new(name).map_err(|e| {
                 domain_cause(

@@ -11,7 +11,9 @@
 
 use crate::domain::Domain;
 use crate::ports::{self, IpcError, Publishers, Receiver, Sender, RESET_LIMITS, SAFETY_LIMITS};
-use faultmon_contract::{cause, state, ResetRequest, SafetyState, Status, Telemetry};
+use faultmon_contract::{
+    cause, state, RecorderStatus, ResetRequest, SafetyState, Status, Telemetry,
+};
 use iceoryx2::prelude::*;
 use std::fmt::Debug;
 use std::time::Duration;
@@ -135,6 +137,16 @@ pub struct Latest<T: Debug + ZeroCopySend + Copy + 'static> {
 pub type StatusClient = Latest<Status>;
 /// A subscriber to the telemetry service (thresholds, wheel intervals, the daemon's latency).
 pub type TelemetryClient = Latest<Telemetry>;
+/// A subscriber to the flight recorder's counters.
+pub type RecorderClient = Latest<RecorderStatus>;
+
+impl Latest<RecorderStatus> {
+    /// Opens the recorder service of the config's domain.
+    pub fn open(domain: impl Into<Domain>) -> Result<RecorderClient, IpcError> {
+        let d: Domain = domain.into();
+        Latest::open_service(&d, &d.recorder_service)
+    }
+}
 
 impl Latest<Status> {
     /// Opens the status service of the config's domain.

@@ -167,6 +167,22 @@ typedef struct faultmon_Telemetry {
     double wheel_seq_margin;
 } faultmon_Telemetry;
 
+/* Service "faultmon/recorder", type name "faultmon.RecorderStatus.v1", 72 bytes: the flight
+   recorder's counters, published right after each Status (same stamp_ns; status_seq = its seq). */
+typedef struct faultmon_RecorderStatus {
+    FAULTMON_TYPE_NAME("faultmon.RecorderStatus.v1")
+    uint64_t stamp_ns;
+    uint64_t status_seq;
+    uint32_t enabled;          /* 1: on, with a directory */
+    uint32_t pending;          /* windows still open (waiting for post_s) */
+    uint64_t files_written;
+    uint64_t recordings_lost;  /* writer busy, window not kept, or file > max_bytes */
+    uint64_t write_failures;   /* directory not writable, disk full, ... */
+    uint64_t files_removed;    /* retention: max_files, max_bytes */
+    uint64_t bytes_on_disk;
+    uint64_t ring_overwrites;  /* samples that fell out of the rings before a window closed */
+} faultmon_RecorderStatus;
+
 #ifdef __cplusplus
 }
 #endif
@@ -178,6 +194,7 @@ _Static_assert(sizeof(faultmon_SafetyState) == 40, "SafetyState layout");
 _Static_assert(sizeof(faultmon_ResetRequest) == 16, "ResetRequest layout");
 _Static_assert(sizeof(faultmon_Status) == 480, "Status layout");
 _Static_assert(sizeof(faultmon_Telemetry) == 496, "Telemetry layout");
+_Static_assert(sizeof(faultmon_RecorderStatus) == 72, "RecorderStatus layout");
 #endif
 
 #endif /* FAULTMON_H */

@@ -433,6 +433,42 @@ pub struct Telemetry {
     pub wheel_seq_margin: f64,
 }
 
+/// `"faultmon.RecorderStatus.v1"` on `faultmon/recorder` (72 bytes): the flight recorder's
+/// counters, published right after each [`Status`] (same `stamp_ns`, `status_seq` = its `seq`).
+/// Every recording the recorder could not write is counted here; none is lost silently.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("faultmon.RecorderStatus.v1")
+)]
+#[repr(C)]
+pub struct RecorderStatus {
+    /// The [`Status::stamp_ns`] this belongs to.
+    pub stamp_ns: u64,
+    /// The [`Status::seq`] this belongs to.
+    pub status_seq: u64,
+    /// 1 when the recorder is on (enabled, with a directory), else 0.
+    pub enabled: u32,
+    /// Recordings whose window is still open (waiting for `post_s`).
+    pub pending: u32,
+    /// Recordings written since start.
+    pub files_written: u64,
+    /// Transitions and resets whose recording was not written: the writer was still busy with
+    /// the one before, the window could not be kept, or the file alone exceeds `max_bytes`.
+    pub recordings_lost: u64,
+    /// Writes that failed (directory missing or not writable, disk full, …).
+    pub write_failures: u64,
+    /// Old recordings removed to stay within `max_files` and `max_bytes`.
+    pub files_removed: u64,
+    /// Bytes of recordings in the directory after the last write.
+    pub bytes_on_disk: u64,
+    /// Samples that fell out of the rings before a window closed (`max_input_hz` too low for
+    /// the inputs): the recordings of those windows start later than `pre_s`.
+    pub ring_overwrites: u64,
+}
+
+const _: () = assert!(core::mem::size_of::<RecorderStatus>() == 72);
 const _: () = assert!(core::mem::size_of::<EncoderSample>() == 88);
 const _: () = assert!(core::mem::size_of::<PoseSample>() == 48);
 const _: () = assert!(core::mem::size_of::<SafetyState>() == 40);

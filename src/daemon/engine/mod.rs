@@ -65,6 +65,36 @@ pub struct Engine {
     /// The counters (and the daemon's refusals) when the last observation completed: what grew
     /// since says why there is no evidence.
     at_last_observation: (Counters, WireCounters),
+    /// The verdicts of the current pass, for the flight recorder (when it taps them).
+    tap: VerdictTap,
+}
+
+/// Verdicts kept for the flight recorder until the loop takes them: fixed-size, so that tapping
+/// allocates nothing; a pass that completes more intervals than it holds (a long catch-up)
+/// counts the rest as missed.
+pub struct VerdictTap {
+    on: bool,
+    buf: [Option<Verdict>; VerdictTap::CAPACITY],
+    len: usize,
+    /// Verdicts that did not fit.
+    pub missed: u64,
+}
+
+impl VerdictTap {
+    /// Verdicts held per pass.
+    pub const CAPACITY: usize = 16;
+
+    fn push(&mut self, v: &Verdict) {
+        if !self.on {
+            return;
+        }
+        if self.len < Self::CAPACITY {
+            self.buf[self.len] = Some(*v);
+            self.len += 1;
+        } else {
+            self.missed += 1;
+        }
+    }
 }
 
 /// The safety machine's deadlines and latching, from the validated daemon config.
@@ -122,7 +152,31 @@ impl Engine {
             rate_base: (0, 0),
             last_observation_ns: 0,
             at_last_observation: (Counters::default(), WireCounters::default()),
+            tap: VerdictTap {
+                on: false,
+                buf: [None; VerdictTap::CAPACITY],
+                len: 0,
+                missed: 0,
+            },
         }
+    }
+
+    /// Keeps every verdict until [`Engine::take_verdicts`] (the flight recorder's tap).
+    pub fn tap_verdicts(&mut self, on: bool) {
+        self.tap.on = on;
+    }
+
+    /// Hands the verdicts since the last call to `f`, oldest first.
+    pub fn take_verdicts(&mut self, mut f: impl FnMut(&Verdict)) {
+        for v in self.tap.buf[..self.tap.len].iter().flatten() {
+            f(v);
+        }
+        self.tap.len = 0;
+    }
+
+    /// Verdicts the tap could not hold.
+    pub fn verdicts_missed(&self) -> u64 {
+        self.tap.missed
     }
 
     /// A FAULT persisted before the restart (`Some(cause bits)`), or a state file that could not
@@ -159,6 +213,12 @@ impl Engine {
     /// Counts a failed write of the persisted latch.
     pub fn latch_write_failed(&mut self) {
         self.wire.latch_write_failures += 1;
+    }
+
+    /// The wheel named for the latched fault, −1 when none, and its ε̂ (NaN when none).
+    pub fn isolation_now(&self) -> (i32, f64) {
+        self.isolation
+            .map_or((-1, f64::NAN), |i| (i.wheel as i32, i.scale_error))
     }
 
     /// The config in force.
@@ -220,11 +280,13 @@ impl Engine {
     ) -> bool {
         let mut fresh: Option<Verdict> = None;
         let mut faulted: Option<Verdict> = None;
+        let tap = &mut self.tap;
         let ok = push(&mut self.monitor, &mut |v: &Verdict| {
             if v.fault && faulted.is_none() {
                 faulted = Some(*v);
             }
             fresh = Some(*v);
+            tap.push(v);
         });
         if fresh.is_some() {
             self.safety.on_observation(now);

@@ -28,6 +28,7 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
         realtime,
         // Read by the lab tools only: the daemon never reads a recording.
         recording: _,
+        recorder,
         raw: _,
     } = new;
     let crate::config::AlignmentConfig {
@@ -71,6 +72,7 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
                 reset_service,
                 status_service,
                 telemetry_service,
+                recorder_service,
             },
         encoder_deadline_ns: _,
         pose_deadline_ns: _,
@@ -145,6 +147,11 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
             "daemon.telemetry_service",
             od.domain.telemetry_service != *telemetry_service,
         ),
+        (
+            "daemon.recorder_service",
+            od.domain.recorder_service != *recorder_service,
+        ),
+        ("recorder", o.recorder != *recorder),
         ("daemon.state_file", od.state_file != *state_file),
         (
             "daemon.restart_interlock",

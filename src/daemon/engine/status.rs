@@ -84,29 +84,7 @@ impl Engine {
     pub fn status(&mut self, now: u64, interval_ns: u64) -> Status {
         let snap = self.safety.evaluate(now);
         let c = *self.monitor.counters();
-        let mut counters = [0u64; STATUS_COUNTERS];
-        counters[counter::ENCODER_ACCEPTED] = c.encoder_accepted;
-        counters[counter::ENCODER_REJECTED] = c.encoder_rejected() + self.wire.encoder_refused;
-        counters[counter::ENCODER_LOST] = c.encoder_lost;
-        counters[counter::POSE_ACCEPTED] = c.pose_accepted;
-        counters[counter::POSE_REJECTED] = c.pose_rejected() + self.wire.pose_refused;
-        counters[counter::POSE_LOST] = c.pose_lost;
-        counters[counter::OBSERVATIONS] = c.observations;
-        counters[counter::INTERVALS_REJECTED] = c.intervals_rejected();
-        counters[counter::POSE_REPEATS] = c.pose_repeats_merged;
-        counters[counter::POSE_DISCONTINUITIES] = c.pose_discontinuities;
-        counters[counter::RESTARTS] = c.encoder_restarts + c.pose_restarts;
-        counters[counter::RESETS] = self.wire.resets;
-        counters[counter::RESETS_IGNORED] = self.wire.resets_ignored;
-        counters[counter::FUTURE_STAMPS] = self.wire.future_stamps;
-        counters[counter::RELOADS] = self.wire.reloads;
-        counters[counter::RELOADS_REFUSED] = self.wire.reloads_refused;
-        counters[counter::SEQ_REJECTED] = c.encoder_seq_rejected + c.pose_seq_rejected;
-        counters[counter::POSE_QUEUE_OVERFLOW] = c.pose_queue_overflow;
-        counters[counter::INTERVALS_TOO_LONG] = c.interval_too_long;
-        counters[counter::INTERVALS_ENCODER_GAP] = c.interval_encoder_gap;
-        counters[counter::INTERVALS_NO_COVERAGE] = c.interval_no_encoder_coverage;
-        counters[counter::LATCH_WRITE_FAILURES] = self.wire.latch_write_failures;
+        let counters = self.counters();
         let secs = (interval_ns as f64 * 1e-9).max(1e-9);
         let rates = (
             (c.encoder_accepted - self.rate_base.0) as f64 / secs,
@@ -147,6 +125,35 @@ impl Engine {
             no_evidence_reason: self.no_evidence_reason(snap.cause),
             _reserved: 0,
         }
+    }
+
+    /// The status counters now (see [`counter`]).
+    pub fn counters(&self) -> [u64; STATUS_COUNTERS] {
+        let c = self.monitor.counters();
+        let mut counters = [0u64; STATUS_COUNTERS];
+        counters[counter::ENCODER_ACCEPTED] = c.encoder_accepted;
+        counters[counter::ENCODER_REJECTED] = c.encoder_rejected() + self.wire.encoder_refused;
+        counters[counter::ENCODER_LOST] = c.encoder_lost;
+        counters[counter::POSE_ACCEPTED] = c.pose_accepted;
+        counters[counter::POSE_REJECTED] = c.pose_rejected() + self.wire.pose_refused;
+        counters[counter::POSE_LOST] = c.pose_lost;
+        counters[counter::OBSERVATIONS] = c.observations;
+        counters[counter::INTERVALS_REJECTED] = c.intervals_rejected();
+        counters[counter::POSE_REPEATS] = c.pose_repeats_merged;
+        counters[counter::POSE_DISCONTINUITIES] = c.pose_discontinuities;
+        counters[counter::RESTARTS] = c.encoder_restarts + c.pose_restarts;
+        counters[counter::RESETS] = self.wire.resets;
+        counters[counter::RESETS_IGNORED] = self.wire.resets_ignored;
+        counters[counter::FUTURE_STAMPS] = self.wire.future_stamps;
+        counters[counter::RELOADS] = self.wire.reloads;
+        counters[counter::RELOADS_REFUSED] = self.wire.reloads_refused;
+        counters[counter::SEQ_REJECTED] = c.encoder_seq_rejected + c.pose_seq_rejected;
+        counters[counter::POSE_QUEUE_OVERFLOW] = c.pose_queue_overflow;
+        counters[counter::INTERVALS_TOO_LONG] = c.interval_too_long;
+        counters[counter::INTERVALS_ENCODER_GAP] = c.interval_encoder_gap;
+        counters[counter::INTERVALS_NO_COVERAGE] = c.interval_no_encoder_coverage;
+        counters[counter::LATCH_WRITE_FAILURES] = self.wire.latch_write_failures;
+        counters
     }
 
     /// The telemetry publication that goes with `status`: the thresholds in force, the wheels'

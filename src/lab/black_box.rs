@@ -1,0 +1,144 @@
+//! `faultmon replay --recording FILE.mcap`: a flight recording fed back through the daemon's own
+//! engine, with the config it was recorded with, at the arrival times it was recorded with; every
+//! safety state the daemon published is compared with the one the replay publishes at the same
+//! instant, and the recorded transition must come out the same — same state, same cause, at the
+//! same input stamp. A recording that does not start at the daemon's start or a reset lacks the
+//! statistics before it: then the replay is reported, but cannot promise the same states.
+
+use crate::config::Config;
+use crate::contract::{cause, state, SafetyState};
+use crate::daemon::engine::Engine;
+use crate::daemon::recorder::file::{self, Input};
+use crate::exit::Exit;
+use crate::lab::error::LabError;
+use std::path::Path;
+
+/// What a replay of a recording found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reproduction {
+    /// States compared.
+    pub states: usize,
+    /// Of those, identical in state, cause and input stamp.
+    pub identical: usize,
+    /// The first that differed: (recorded, replayed).
+    pub first_difference: Option<(SafetyState, SafetyState)>,
+    /// The recorded transition came out the same.
+    pub transition_reproduced: bool,
+    /// The recording holds every input since the statistics were last cleared.
+    pub complete_history: bool,
+}
+
+fn same(a: &SafetyState, b: &SafetyState) -> bool {
+    a.state == b.state && a.cause == b.cause && a.input_stamp_ns == b.input_stamp_ns
+}
+
+/// Replays recording `rec` (read by [`file::read`]) through a fresh engine.
+pub fn reproduce(rec: &file::Recorded, origin: &str) -> Result<Reproduction, LabError> {
+    let cfg = Config::from_toml(&rec.config_toml, origin)?;
+    let start = if rec.complete_history && rec.daemon_start_ns >= rec.from_ns {
+        rec.daemon_start_ns
+    } else {
+        rec.from_ns
+    };
+    let mut engine = Engine::new(cfg, start);
+    if let Some(first) = rec.states.first() {
+        if first.cause & cause::LATCHED_BEFORE_RESTART != 0 {
+            engine.restore_latch(Some(first.cause));
+        }
+    }
+    let mut out = Reproduction {
+        states: 0,
+        identical: 0,
+        first_difference: None,
+        transition_reproduced: false,
+        complete_history: rec.complete_history,
+    };
+    let mut k = 0;
+    let feed = |engine: &mut Engine, k: &mut usize, until: u64| {
+        while let Some((at, input)) = rec.inputs.get(*k).filter(|(at, _)| *at <= until) {
+            match input {
+                Input::Encoder(s) => engine.on_encoder(s, *at),
+                Input::Pose(p) => engine.on_pose(p, *at),
+                Input::Reset(r) => {
+                    engine.on_reset(&r.request, *at);
+                }
+            }
+            *k += 1;
+        }
+    };
+    for recorded in &rec.states {
+        feed(&mut engine, &mut k, recorded.stamp_ns);
+        let replayed = engine.safety_state(recorded.stamp_ns);
+        out.states += 1;
+        if same(recorded, &replayed) {
+            out.identical += 1;
+        } else if out.first_difference.is_none() {
+            out.first_difference = Some((*recorded, replayed));
+        }
+        let is_trigger = match file::trigger_of(&rec.trigger) {
+            Some(crate::daemon::recorder::Trigger::Reset) => {
+                recorded.stamp_ns >= rec.event_at_ns && !out.transition_reproduced
+            }
+            _ => recorded.stamp_ns == rec.event_at_ns,
+        };
+        if is_trigger && same(recorded, &replayed) {
+            out.transition_reproduced = true;
+        }
+    }
+    Ok(out)
+}
+
+/// `faultmon replay --recording FILE`: prints what the recording holds and whether the replay
+/// reproduces it; exit 0 when the transition is reproduced, 1 when not.
+pub fn replay_recording(path: &Path) -> Result<Exit, LabError> {
+    let rec = file::read(path).map_err(|e| LabError::BlackBox {
+        path: path.to_path_buf(),
+        msg: e.to_string(),
+    })?;
+    let r = reproduce(&rec, &path.display().to_string())?;
+    let secs = |t: u64| t.saturating_sub(rec.from_ns) as f64 * 1e-9;
+    println!(
+        "recording {}: {} at {:.3} s into the window ({} -> {}, cause {}, input stamp {} ns); {} inputs, {} states",
+        path.display(),
+        rec.trigger,
+        secs(rec.event_at_ns),
+        rec.states
+            .iter()
+            .rev()
+            .find(|s| s.stamp_ns < rec.event_at_ns)
+            .map_or("START", |s| state::name(s.state)),
+        rec.event_state,
+        cause::names(rec.event_cause, "|"),
+        rec.event_input_stamp_ns,
+        rec.inputs.len(),
+        rec.states.len()
+    );
+    if !r.complete_history {
+        println!("  the window starts after the daemon's start and after the last reset: the statistics before it are not in the file, so the replay may differ");
+    }
+    println!(
+        "  replayed with the recorded config: {} of {} published states identical (state, cause, input stamp)",
+        r.identical, r.states
+    );
+    if let Some((a, b)) = r.first_difference {
+        println!(
+            "  first difference at {:.3} s: recorded {} {} input {} / replayed {} {} input {}",
+            secs(a.stamp_ns),
+            state::name(a.state),
+            cause::names(a.cause, "|"),
+            a.input_stamp_ns,
+            state::name(b.state),
+            cause::names(b.cause, "|"),
+            b.input_stamp_ns
+        );
+    }
+    if r.transition_reproduced {
+        println!(
+            "  the recorded transition is reproduced: same state, same cause, same input stamp"
+        );
+        Ok(Exit::Success)
+    } else {
+        println!("  the recorded transition is NOT reproduced");
+        Ok(Exit::NotOk)
+    }
+}
