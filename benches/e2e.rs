@@ -354,6 +354,62 @@ fn credit(sent: &[u64], states: &[(u64, u64, u64)]) -> ([Vec<u64>; 3], usize, us
 
 /// The product path: this process publishes encoders at `period` (a pose every tenth) → a
 /// `faultmon run` with the config at `cfg_s` → a `bench-peer` consumer in a WaitSet.
+/// The recorder's A/B: on, off, on after the first (off) product run.
+struct RecorderAb {
+    on: [Product; 2],
+    off2: Product,
+    files: usize,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn recorder_ab(
+    cfg_s: &str,
+    cfg_rec_s: &str,
+    cfg: &Config,
+    node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+    o: &Opts,
+    period: u64,
+    _off1: [u64; 5],
+) -> RecorderAb {
+    let on1 = measure_product(cfg_rec_s, cfg, node, o, period);
+    let off2 = measure_product(cfg_s, cfg, node, o, period);
+    let on2 = measure_product(cfg_rec_s, cfg, node, o, period);
+    let dir = std::path::Path::new(cfg_rec_s)
+        .parent()
+        .map(|d| d.join("recordings"));
+    let files = dir
+        .and_then(|d| std::fs::read_dir(d).ok())
+        .map_or(0, |rd| rd.count());
+    RecorderAb {
+        on: [on1, on2],
+        off2,
+        files,
+    }
+}
+
+/// The recorder's cost: the product path's ratios to the hop, off against on, each the mean of
+/// two interleaved runs.
+fn recorder_line(ab: &RecorderAb, off1: [u64; 5], base: &[u64; 5], base2: &[u64; 5]) -> String {
+    let hop = |i: usize| (base[i] + base2[i]) as f64 / 2.0;
+    let mean = |a: u64, b: u64| (a + b) as f64 / 2.0;
+    let off = |i: usize| mean(off1[i], ab.off2.total[i]) / hop(i).max(1.0);
+    let on = |i: usize| mean(ab.on[0].total[i], ab.on[1].total[i]) / hop(i).max(1.0);
+    format!(
+        "flight recorder (mean of two interleaved runs each, over the mean hop): product / hop p50 {:.2} off, {:.2} on ({:+.1} %); p99 {:.2} off, {:.2} on ({:+.1} %) (target: no worse than +5 %); runs p99 off {:.1}, {:.1} / on {:.1}, {:.1} µs; {} recordings written (the STALE at each run's end)",
+        off(1),
+        on(1),
+        100.0 * (on(1) / off(1) - 1.0),
+        off(2),
+        on(2),
+        100.0 * (on(2) / off(2) - 1.0),
+        us(off1[2]),
+        us(ab.off2.total[2]),
+        us(ab.on[0].total[2]),
+        us(ab.on[1].total[2]),
+        ab.files
+    )
+}
+
 fn measure_product(
     cfg_s: &str,
     cfg: &Config,
@@ -455,11 +511,20 @@ fn main() {
     std::fs::create_dir_all(&dir).expect("temp dir");
     let cfg_path = dir.join("faultmon.toml");
     let cfg_busy_path = dir.join("faultmon-busy.toml");
-    for (path, busy) in [(&cfg_path, false), (&cfg_busy_path, true)] {
+    let cfg_rec_path = dir.join("faultmon-recorder.toml");
+    let recorder = format!(
+        "[recorder]\nenabled = true\ndirectory = \"{}/recordings\"\n",
+        dir.display()
+    );
+    for (path, busy, extra) in [
+        (&cfg_path, false, ""),
+        (&cfg_busy_path, true, ""),
+        (&cfg_rec_path, false, recorder.as_str()),
+    ] {
         std::fs::write(
             path,
             format!(
-                "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n[daemon]\niceoryx2_root_path = \"{}/iox2/\"\niceoryx2_prefix = \"fmbench{}_\"\ninput_buffer = {}\nbusy_poll = {busy}\n",
+                "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n[daemon]\niceoryx2_root_path = \"{}/iox2/\"\niceoryx2_prefix = \"fmbench{}_\"\ninput_buffer = {}\nbusy_poll = {busy}\n{extra}",
                 dir.display(),
                 std::process::id(),
                 std::env::var("FAULTMON_BENCH_BUFFER").ok().and_then(|v| v.parse::<usize>().ok()).unwrap_or(65536)
@@ -467,6 +532,7 @@ fn main() {
         )
         .expect("write config");
     }
+    let cfg_rec_s = cfg_rec_path.to_str().expect("utf-8 path").to_string();
     let cfg_s = cfg_path.to_str().expect("utf-8 path").to_string();
     let cfg_busy_s = cfg_busy_path.to_str().expect("utf-8 path").to_string();
     let cfg = Config::from_file(&cfg_path).expect("bench config");
@@ -476,11 +542,26 @@ fn main() {
     let mut rows: Vec<String> = Vec::new();
 
     let mut sink = |_: &faultmon::monitor::Verdict| {};
+    if std::env::args().any(|a| a == "--recorder-only") {
+        let base = measure_hop(&cfg_s, &node, "hop", "bench/hop", &o, period);
+        let off1 = measure_product(&cfg_s, &cfg, &node, &o, period);
+        let ab = recorder_ab(&cfg_s, &cfg_rec_s, &cfg, &node, &o, period, off1.total);
+        let base2 = measure_hop(&cfg_s, &node, "hop", "bench/hop2", &o, period);
+        println!("{}", recorder_line(&ab, off1.total, &base, &base2));
+        let _ = std::fs::remove_dir_all(&dir);
+        return;
+    }
     if !only_scale {
         // 1. Baseline hop; 2. product path — WaitSet wake-ups, then the busy-poll mode.
         let base = measure_hop(&cfg_s, &node, "hop", "bench/hop", &o, period);
         let product = measure_product(&cfg_s, &cfg, &node, &o, period);
         let (prod, leg1, leg2) = (product.total, product.leg1, product.leg2);
+        // The same path with the flight recorder on (rings, verdict tap, the recorder service),
+        // interleaved with a second run with it off (p99 moves by tens of percent from run to
+        // run on a shared machine), then the baseline hop again.
+        let ab = recorder_ab(&cfg_s, &cfg_rec_s, &cfg, &node, &o, period, product.total);
+        let recorded = &ab.on[0];
+        let base_again = measure_hop(&cfg_s, &node, "hop", "bench/hop2", &o, period);
         let base_busy = measure_hop(&cfg_s, &node, "hop-busy", "bench/hop-busy", &o, period);
         let busy = measure_product(&cfg_busy_s, &cfg, &node, &o, period);
         let (prod_busy, leg1_busy, leg2_busy) = (busy.total, busy.leg1, busy.leg2);
@@ -506,6 +587,13 @@ fn main() {
             &leg1,
         ));
         rows.push(fmt("  leg 2: the daemon's publication → consumer", &leg2));
+        rows.push(fmt(
+            "product with the flight recorder on ([recorder] enabled)",
+            &recorded.total,
+        ));
+        rows.push(fmt("product, recorder off, second run", &ab.off2.total));
+        rows.push(fmt("product, recorder on, second run", &ab.on[1].total));
+        rows.push(fmt("baseline again, after it", &base_again));
         rows.push(fmt(
             "busy-poll baseline: raw iceoryx2 hop, receiver spinning, 64 B",
             &base_busy,
@@ -555,6 +643,7 @@ fn main() {
             ratio(prod[1], 2 * base[1]),
             ratio(prod[2], 2 * base[2])
         ));
+        rows.push(recorder_line(&ab, prod, &base, &base_again));
         rows.push(format!(
             "busy-poll product / (busy hop + WaitSet hop), its ideal: p50 {:.2}, p99 {:.2}; busy-poll product / product: p50 {:.2}, p99 {:.2}",
             ratio(prod_busy[1], base_busy[1] + base[1]),

@@ -443,6 +443,17 @@ fn every_bad_bag_gets_its_message_and_exit_code() {
     let (code, err) = run(&["--session", "normal_plan"]);
     assert_eq!(code, 64, "{err}");
     assert!(err.contains("--session"), "{err}");
+    // `replay --recording` on what is not a flight recording: a bag (MCAP, other channels), junk,
+    // nothing.
+    let (code, err) = fails(&["replay", "--recording", &g]);
+    assert_eq!(code, 65, "{err}");
+    assert!(err.contains("not a faultmon flight recording"), "{err}");
+    let (code, err) = fails(&["replay", "--recording", &junk.display().to_string()]);
+    assert_eq!(code, 65, "{err}");
+    let (code, _) = fails(&["replay", "--recording", "/nonexistent.mcap"]);
+    assert_eq!(code, 66);
+    let (code, err) = fails(&["replay", "--recording", &g, "--bag", &g]);
+    assert_eq!(code, 64, "{err}");
     // Stamps going backwards are kept and counted by the core, as live.
     let (_, back) = sim_bag(&dir, 3);
     let out = faultmon_at(&["replay", "-c", "config/faultmon.toml", "--bag"], &back);

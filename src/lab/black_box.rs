@@ -91,9 +91,17 @@ pub fn reproduce(rec: &file::Recorded, origin: &str) -> Result<Reproduction, Lab
 /// `faultmon replay --recording FILE`: prints what the recording holds and whether the replay
 /// reproduces it; exit 0 when the transition is reproduced, 1 when not.
 pub fn replay_recording(path: &Path) -> Result<Exit, LabError> {
-    let rec = file::read(path).map_err(|e| LabError::BlackBox {
-        path: path.to_path_buf(),
-        msg: e.to_string(),
+    let rec = file::read(path).map_err(|e| match e {
+        file::FileError::Io(source) => {
+            LabError::Recording(crate::lab::recording::RecordingError::Read {
+                path: path.to_path_buf(),
+                source,
+            })
+        }
+        e => LabError::BlackBox {
+            path: path.to_path_buf(),
+            msg: e.to_string(),
+        },
     })?;
     let r = reproduce(&rec, &path.display().to_string())?;
     let secs = |t: u64| t.saturating_sub(rec.from_ns) as f64 * 1e-9;

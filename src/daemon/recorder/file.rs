@@ -643,6 +643,10 @@ pub fn read(path: &Path) -> Result<Recorded, FileError> {
     let mut by_topic: BTreeMap<String, Vec<Value>> = BTreeMap::new();
     for m in mcap::MessageStream::new(&buf)? {
         let m = m?;
+        if !topic::ALL.contains(&m.channel.topic.as_str()) {
+            // Another program's channel (a file merged with other data): not ours to read.
+            continue;
+        }
         let t = m.channel.topic.clone();
         let index = by_topic.get(&t).map_or(0, Vec::len);
         let v: Value = serde_json::from_slice(&m.data).map_err(|e| FileError::Message {

@@ -112,6 +112,17 @@ pub struct Window {
     pub config: Arc<file::RecordedConfig>,
 }
 
+/// A buffer whose pages are touched at start ([`ring::prefault`]).
+trait Prefault {
+    fn prefault(&mut self);
+}
+
+impl<T> Prefault for Vec<T> {
+    fn prefault(&mut self) {
+        ring::prefault(self);
+    }
+}
+
 /// A window waiting for its end.
 #[derive(Clone, Copy, Debug)]
 struct Pending {
@@ -214,6 +225,17 @@ impl Recorder {
             verdicts: Vec::with_capacity(rings.verdicts.capacity()),
             config: config.clone(),
         });
+        let mut buffer = buffer;
+        for touch in [
+            &mut buffer.encoders as &mut dyn Prefault,
+            &mut buffer.poses,
+            &mut buffer.resets,
+            &mut buffer.states,
+            &mut buffer.statuses,
+            &mut buffer.verdicts,
+        ] {
+            touch.prefault();
+        }
         let (jobs, returned, shared, handle) =
             writer::spawn(dir, r.max_files, r.max_bytes).map_err(RecorderError::Thread)?;
         Ok(Recorder {

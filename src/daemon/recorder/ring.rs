@@ -20,12 +20,24 @@ pub struct Ring<T: Copy> {
     pub overwritten: u64,
 }
 
+/// Touches every page of `v`'s spare capacity now, so that filling it later takes no page
+/// fault on the monitor's thread (the memory is resident from the start, as `mlockall` would
+/// make it).
+pub fn prefault<T>(v: &mut Vec<T>) {
+    for x in v.spare_capacity_mut() {
+        *x = std::mem::MaybeUninit::zeroed();
+    }
+    std::hint::black_box(v.spare_capacity_mut());
+}
+
 impl<T: Copy> Ring<T> {
-    /// A ring of `cap` entries (at least 1), allocated now.
+    /// A ring of `cap` entries (at least 1), allocated and touched now.
     pub fn new(cap: usize) -> Ring<T> {
         let cap = cap.max(1);
+        let mut buf = Vec::with_capacity(cap);
+        prefault(&mut buf);
         Ring {
-            buf: Vec::with_capacity(cap),
+            buf,
             cap,
             head: 0,
             overwritten: 0,
