@@ -184,6 +184,37 @@ fn retain(dir: &Path, newest: &Path, max_files: u64, max_bytes: u64, s: &Shared)
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
+    #[test]
+    fn retention_removes_the_oldest_beyond_either_limit_never_the_newest() {
+        let dir = std::env::temp_dir().join(format!("faultmon-retain-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let name = |i: u32| dir.join(format!("faultmon-2026121{i}T000000.000Z-fault-{i:04}.mcap"));
+        for i in 1..=5 {
+            std::fs::write(name(i), vec![0u8; 1000]).unwrap();
+        }
+        // Not a recording: never touched.
+        std::fs::write(dir.join("notes.txt"), b"keep").unwrap();
+        let s = Shared::default();
+        retain(&dir, &name(5), 3, 1 << 20, &s);
+        let left: Vec<bool> = (1..=5).map(|i| name(i).exists()).collect();
+        assert_eq!(left, [false, false, true, true, true]);
+        assert_eq!(s.snapshot().files_removed, 2);
+        // max_bytes: 2500 bytes keep two files of 1000; the newest stays even when alone over.
+        retain(&dir, &name(5), 100, 2500, &s);
+        assert_eq!(
+            (name(3).exists(), name(4).exists(), name(5).exists()),
+            (false, true, true)
+        );
+        assert_eq!(s.snapshot().bytes_on_disk, 2000);
+        retain(&dir, &name(5), 100, 500, &s);
+        assert!(name(5).exists() && !name(4).exists());
+        assert!(dir.join("notes.txt").exists());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
     #[test]
     fn utc_names_are_calendar_times() {
         assert_eq!(super::utc_name(0), "19700101T000000.000Z");
