@@ -96,6 +96,7 @@ pub mod exit;
 pub mod install;
 pub mod lab;
 pub mod logging;
+pub mod mcap_read;
 pub mod shm;
 pub mod top;
 pub mod watch;

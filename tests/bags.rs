@@ -121,6 +121,11 @@ fn kairos_bags_replay_tune_and_calibrate_exactly_as_their_csvs() {
     assert!(cal.contains("radius 0.12"), "{cal}");
     assert_eq!(with_bags(&["calibrate"], &amcl, &[]), cal);
     assert_eq!(with_bags(&["calibrate"], &tf, &[]), cal);
+    // The experiment's real-data study runs on the bags as on the CSVs.
+    let cfg = faultmon::config::Config::from_file(&root().join("config/examples/rb-kairos.toml"))
+        .unwrap();
+    let source = faultmon::lab::replay::Source::Bags(amcl.clone(), cfg.recording.ros.clone());
+    faultmon::lab::study::real_study(&cfg, &source, Path::new("rb-kairos.toml")).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -459,4 +464,160 @@ fn every_bad_bag_gets_its_message_and_exit_code() {
     let out = faultmon_at(&["replay", "-c", "config/faultmon.toml", "--bag"], &back);
     assert!(out.contains("3 samples rejected"), "{out}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Corrupt input never panics: a valid bag and a valid flight recording with bytes flipped,
+// truncated or spliced are read to an error (or, where the damage missed what is read, a
+// recording), never a panic.
+
+mod corrupt {
+    use super::*;
+    use proptest::prelude::*;
+    use std::sync::OnceLock;
+
+    /// A small bag, a small flight recording (written by the recorder's own writer), and the
+    /// directory for the damaged copies.
+    fn sources() -> &'static (Vec<u8>, Vec<u8>, PathBuf) {
+        static SOURCES: OnceLock<(Vec<u8>, Vec<u8>, PathBuf)> = OnceLock::new();
+        SOURCES.get_or_init(|| {
+            use faultmon::contract::{state, EncoderSample, PoseSample, SafetyState};
+            use faultmon::daemon::recorder::{file, ring::Timed, Event, Trigger, Window};
+            let dir = scratch("corrupt");
+            let cfg = shipped_config();
+            let params = faultmon::sim::SimParams {
+                seed: 9,
+                ..Default::default()
+            };
+            let rec = faultmon::lab::mock::record(&cfg, &params, &[], 2.0);
+            let path = dir.join("small.mcap");
+            write_bag(&rec, &path, 0);
+            let st = |t: u64, s: u32| SafetyState {
+                stamp_ns: t,
+                seq: t,
+                input_stamp_ns: t,
+                state: s,
+                cause: 0,
+                min_probability: f64::NAN,
+            };
+            let w = Window {
+                event: Event {
+                    trigger: Trigger::Fault,
+                    at_ns: 1_500_000_000,
+                    from: st(1_400_000_000, state::OK),
+                    to: st(1_500_000_000, state::FAULT),
+                    isolated_wheel: 2,
+                    scale_error: -0.3,
+                    reset: None,
+                },
+                from_ns: 1_000_000_000,
+                to_ns: 3_000_000_000,
+                daemon_start_ns: 1_000_000_000,
+                complete_history: true,
+                counters_at_close: [1; faultmon::contract::STATUS_COUNTERS],
+                ring_overwrites: 0,
+                encoders: rec
+                    .encoders
+                    .iter()
+                    .enumerate()
+                    .map(|(k, e)| Timed {
+                        at_ns: e.stamp_ns,
+                        value: EncoderSample {
+                            stamp_ns: e.stamp_ns,
+                            seq: k as u64 + 1,
+                            wheel_count: 4,
+                            _reserved: 0,
+                            position_rad: e.angles_rad,
+                        },
+                    })
+                    .collect(),
+                poses: rec
+                    .poses
+                    .iter()
+                    .enumerate()
+                    .map(|(k, p)| Timed {
+                        at_ns: p.arrival_ns,
+                        value: PoseSample {
+                            stamp_ns: p.stamp_ns,
+                            seq: k as u64 + 1,
+                            x_m: p.pose[0],
+                            y_m: f64::INFINITY,
+                            theta_rad: p.pose[2],
+                            flags: 0,
+                            _reserved: 0,
+                        },
+                    })
+                    .collect(),
+                resets: vec![],
+                states: vec![
+                    Timed {
+                        at_ns: 1_400_000_000,
+                        value: st(1_400_000_000, state::OK),
+                    },
+                    Timed {
+                        at_ns: 1_500_000_000,
+                        value: st(1_500_000_000, state::FAULT),
+                    },
+                ],
+                statuses: vec![],
+                verdicts: vec![],
+                config: std::sync::Arc::new(file::RecordedConfig::of(&cfg)),
+            };
+            let recording = dir.join("recording.mcap");
+            file::write(&recording, &w, 0).unwrap();
+            // Written and read back: the NaN and the ∞ survive JSON.
+            let back = file::read(&recording).unwrap();
+            assert_eq!(back.states.len(), 2);
+            assert!(back.states[0].min_probability.is_nan());
+            assert!(back.inputs.iter().any(|(_, i)| matches!(
+                i,
+                file::Input::Pose(p) if p.y_m == f64::INFINITY
+            )));
+            assert_eq!(back.event_input_stamp_ns, 1_500_000_000);
+            (
+                std::fs::read(&path).unwrap(),
+                std::fs::read(&recording).unwrap(),
+                dir,
+            )
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+        #[test]
+        fn damaged_bags_and_recordings_are_errors_never_panics(
+            flips in proptest::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 0..8),
+            cut in any::<prop::sample::Index>(),
+            truncate in any::<bool>(),
+            case in 0u32..1_000_000,
+        ) {
+            let (bag, recording, dir) = sources();
+            let mut bytes = if case % 2 == 0 { bag.clone() } else { recording.clone() };
+            for (at, b) in &flips {
+                let i = at.index(bytes.len());
+                bytes[i] ^= b | 1;
+            }
+            if truncate {
+                bytes.truncate(cut.index(bytes.len()));
+            }
+            let path = dir.join(format!("damaged-{case}-{}.mcap", std::process::id()));
+            std::fs::write(&path, &bytes).unwrap();
+            let cfg = shipped_config();
+            for pose_topic in ["/amcl_pose", "/tf"] {
+                let ros = faultmon::config::RawRos {
+                    pose_topic: pose_topic.into(),
+                    ..cfg.recording.ros.clone()
+                };
+                let _ = faultmon::lab::bag::read_bag(
+                    &path,
+                    &ros,
+                    cfg.kinematics.names(),
+                    0.0,
+                    faultmon::lab::bag::Purpose::Monitor,
+                );
+            }
+            let _ = faultmon::daemon::recorder::file::read(&path);
+            std::fs::remove_file(&path).ok();
+        }
+    }
 }

@@ -641,20 +641,26 @@ fn u32k(v: &Value, k: &str, t: &str, i: usize) -> Result<u32, FileError> {
 pub fn read(path: &Path) -> Result<Recorded, FileError> {
     let buf = std::fs::read(path)?;
     let mut by_topic: BTreeMap<String, Vec<Value>> = BTreeMap::new();
-    for m in mcap::MessageStream::new(&buf)? {
-        let m = m?;
-        if !topic::ALL.contains(&m.channel.topic.as_str()) {
+    let mut bad: Option<FileError> = None;
+    crate::mcap_read::for_each_message(&buf, |m| {
+        if bad.is_some() || !topic::ALL.contains(&m.topic) {
             // Another program's channel (a file merged with other data): not ours to read.
-            continue;
+            return;
         }
-        let t = m.channel.topic.clone();
-        let index = by_topic.get(&t).map_or(0, Vec::len);
-        let v: Value = serde_json::from_slice(&m.data).map_err(|e| FileError::Message {
-            topic: t.clone(),
-            index,
-            msg: format!("not JSON: {e}"),
-        })?;
-        by_topic.entry(t).or_default().push(v);
+        let index = by_topic.get(m.topic).map_or(0, Vec::len);
+        match serde_json::from_slice::<Value>(m.data) {
+            Ok(v) => by_topic.entry(m.topic.to_string()).or_default().push(v),
+            Err(e) => {
+                bad = Some(FileError::Message {
+                    topic: m.topic.to_string(),
+                    index,
+                    msg: format!("not JSON: {e}"),
+                })
+            }
+        }
+    })?;
+    if let Some(e) = bad {
+        return Err(e);
     }
     let take = |t: &'static str| by_topic.get(t).cloned().ok_or(FileError::Missing(t));
     // A stream without a message in the window has no message to show its channel by.

@@ -168,11 +168,11 @@ fn files(path: &Path) -> Result<Vec<PathBuf>, BagError> {
 }
 
 /// The ROS type name as the schema gives it, with the `/msg/` a ROS 1 style name lacks.
-fn type_name(schema: Option<&mcap::Schema>) -> String {
+fn type_name(schema: &str) -> String {
     match schema {
-        Some(s) if s.name.matches('/').count() == 1 => s.name.replacen('/', "/msg/", 1),
-        Some(s) => s.name.clone(),
-        None => "(no schema)".to_string(),
+        "" => "(no schema)".to_string(),
+        s if s.matches('/').count() == 1 => s.replacen('/', "/msg/", 1),
+        s => s.to_string(),
     }
 }
 
@@ -197,21 +197,20 @@ impl Contents {
                 path: file.clone(),
                 msg: e.to_string(),
             };
-            for m in mcap::MessageStream::new(&buf).map_err(corrupt)? {
-                let m = m.map_err(corrupt)?;
-                let topic = &m.channel.topic;
+            crate::mcap_read::for_each_message(&buf, |m| {
                 let entry = c
                     .types
-                    .entry(topic.clone())
-                    .or_insert_with(|| (type_name(m.channel.schema.as_deref()), 0));
+                    .entry(m.topic.to_string())
+                    .or_insert_with(|| (type_name(m.schema), 0));
                 entry.1 += 1;
-                if wanted.contains(&topic.as_str()) {
+                if wanted.contains(&m.topic) {
                     c.messages
-                        .entry(topic.clone())
+                        .entry(m.topic.to_string())
                         .or_default()
-                        .push((m.log_time, m.data.into_owned()));
+                        .push((m.log_time, m.data.to_vec()));
                 }
-            }
+            })
+            .map_err(corrupt)?;
         }
         Ok(c)
     }
