@@ -44,11 +44,29 @@ def main():
             if "properties" not in json.loads(sc.data):
                 fail(f"{t}: the schema has no properties")
         msgs = {t: [] for t in TOPICS}
+        offset = None
         for _schema, channel, message in reader.iter_messages():
-            msgs[channel.topic].append((message.log_time, json.loads(message.data)))
+            m = json.loads(message.data)
+            # Each message's own instant on the daemon's clock; the log time is it + the offset.
+            at = m.get("arrival_ns", m.get("made_ns", m.get("stamp_ns", m.get("at_ns", m.get("from_ns")))))
+            if channel.topic == "/faultmon/window":
+                at = m["to_ns"]
+            if at is not None:
+                if offset is None:
+                    offset = message.log_time - at
+                elif message.log_time - at != offset:
+                    fail(f"{channel.topic}: log time {message.log_time} is not its instant {at} + {offset}")
+            msgs[channel.topic].append((at, m))
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
     if "faultmon" not in meta or "wall_clock_offset_ns" not in meta["faultmon"]:
         fail(f"metadata: {meta}")
+    if int(meta["faultmon"]["wall_clock_offset_ns"]) != offset:
+        fail(f"the log times are offset by {offset}, the metadata says {meta['faultmon']}")
+    # The log times are wall-clock: within a day of now.
+    import time
+    first = min(t for ms in msgs.values() for t, _ in ms if t is not None) + offset
+    if abs(first - time.time_ns()) > 86_400 * 10**9:
+        fail(f"log time {first} is not wall-clock")
     window = msgs["/faultmon/window"][0][1]
     event = msgs["/faultmon/event"][0][1]
     if not window["complete_history"]:

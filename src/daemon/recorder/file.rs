@@ -1,7 +1,9 @@
 //! A recording as a file: standard MCAP, one channel per stream, JSON messages each with its
 //! JSON Schema, so that Foxglove lists the channels and plots any field against time without
-//! code. Log times are the daemon's CLOCK_MONOTONIC (arrival for inputs, the stamp for what the
-//! daemon published); the metadata record `faultmon` gives the offset to wall-clock time.
+//! code. Log times are wall-clock (UTC, ns: what Foxglove's timeline shows): the daemon's
+//! CLOCK_MONOTONIC instant of each message (arrival for inputs, the stamp for what the daemon
+//! published) plus the offset the metadata record `faultmon` gives (`wall_clock_offset_ns`).
+//! Every field inside the messages stays on the daemon's monotonic clock, as it was.
 //!
 //! Non-finite numbers, which JSON cannot carry, are written as the strings `"NaN"`,
 //! `"Infinity"` and `"-Infinity"`: a sample that arrived with a NaN is kept as it arrived.
@@ -274,6 +276,7 @@ fn schemas() -> BTreeMap<&'static str, (&'static str, String)> {
             schema(
                 "faultmon.Observation",
                 &[
+                    ("made_ns", "int"),
                     ("t0_ns", "int"),
                     ("t1_ns", "int"),
                     ("residual", "nums"),
@@ -407,8 +410,8 @@ pub fn write(path: &Path, w: &Window, wall_offset_ns: u64) -> Result<(), FileErr
                 &mcap::records::MessageHeader {
                     channel_id: ids[t],
                     sequence: seq,
-                    log_time: at,
-                    publish_time: at,
+                    log_time: at.wrapping_add(wall_offset_ns),
+                    publish_time: at.wrapping_add(wall_offset_ns),
                 },
                 &data,
             )?;
@@ -491,7 +494,7 @@ pub fn write(path: &Path, w: &Window, wall_offset_ns: u64) -> Result<(), FileErr
             topic::OBSERVATIONS,
             e.at_ns,
             json!({
-                "t0_ns": v.observation.t0_ns, "t1_ns": v.observation.t1_ns,
+                "made_ns": e.at_ns, "t0_ns": v.observation.t0_ns, "t1_ns": v.observation.t1_ns,
                 "residual": nums(&v.observation.residual),
                 "paper_p": nums(&v.paper.map(|x| x.p)), "paper_p_thresh": nums(&d.p_thresh),
                 "window_p": nums(&v.window.map(|x| x.p)), "window_p_thresh": nums(&d.window_p_thresh),
@@ -539,7 +542,7 @@ pub fn write(path: &Path, w: &Window, wall_offset_ns: u64) -> Result<(), FileErr
     );
     meta.insert(
         "clock".to_string(),
-        "CLOCK_MONOTONIC of the robot computer (ns)".to_string(),
+        "message fields: CLOCK_MONOTONIC of the robot computer (ns); log times: that + wall_clock_offset_ns (UTC)".to_string(),
     );
     meta.insert(
         "faultmon_version".to_string(),
