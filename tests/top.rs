@@ -119,9 +119,20 @@ fn the_dashboard_shows_the_state_each_bar_and_each_wheel() {
     d.on_safety(Some(s), true, now);
     d.on_status(status(now), now - 20 * MS);
     d.on_telemetry(telemetry(now));
+    d.on_recorder(faultmon::contract::RecorderStatus {
+        enabled: 1,
+        files_written: 3,
+        recordings_lost: 1,
+        ..Default::default()
+    });
     let b = render(&d, now, 80, 24);
     let text: Vec<String> = (0..24).map(|y| row(&b, y)).collect();
     let all = text.join("\n");
+    // The flight recorder's counters.
+    assert!(
+        all.contains("black box 3 files · 1 lost · 0 failed"),
+        "{all}"
+    );
     // The state, big and red, with its cause and the isolated wheel.
     let y = find_row(&b, " FAULT ").unwrap_or_else(|| panic!("no FAULT in\n{all}"));
     let x = row(&b, y).find(" FAULT ").unwrap();

@@ -1,4 +1,4 @@
-//! `faultmon top`: a live terminal dashboard on the safety, status and telemetry services
+//! `faultmon top`: a live terminal dashboard on the safety, status, telemetry and recorder services
 //! (ratatui on its crossterm backend), about 10 frames a second. It reads; the only thing it
 //! ever writes is an explicit, confirmed reset request.
 //!
@@ -9,7 +9,9 @@
 pub mod model;
 pub mod view;
 
-use crate::client::{request_reset, ResetOutcome, SafetyClient, StatusClient, TelemetryClient};
+use crate::client::{
+    request_reset, RecorderClient, ResetOutcome, SafetyClient, StatusClient, TelemetryClient,
+};
 use crate::clock::monotonic_ns;
 use crate::config::Config;
 use crate::daemon::signals::Signals;
@@ -36,6 +38,7 @@ fn read(
     safety: &mut SafetyClient,
     status: &mut StatusClient,
     tel: &mut TelemetryClient,
+    rec: &mut RecorderClient,
 ) -> Result<(), IpcError> {
     // Reads every pending state (the newest received is kept).
     safety.poll()?;
@@ -47,6 +50,9 @@ fn read(
     if let Some(t) = tel.latest()? {
         d.on_telemetry(t);
     }
+    if let Some(r) = rec.latest()? {
+        d.on_recorder(r);
+    }
     Ok(())
 }
 
@@ -55,6 +61,7 @@ pub fn top(cfg: &Config, timeout: Duration, signals: &Signals) -> Result<(), Top
     let mut safety = SafetyClient::open(cfg, timeout)?;
     let mut status = StatusClient::open(cfg)?;
     let mut tel = TelemetryClient::open(cfg)?;
+    let mut rec = RecorderClient::open(cfg)?;
     let mut d = Dashboard::new(
         cfg.kinematics.names().to_vec(),
         timeout.as_nanos() as u64,
@@ -65,7 +72,7 @@ pub fn top(cfg: &Config, timeout: Duration, signals: &Signals) -> Result<(), Top
         let (reset_tx, reset_rx) = mpsc::channel::<String>();
         let mut frozen = d.clone();
         loop {
-            read(&mut d, &mut safety, &mut status, &mut tel)?;
+            read(&mut d, &mut safety, &mut status, &mut tel, &mut rec)?;
             if let Ok(m) = reset_rx.try_recv() {
                 d.prompt = Prompt::Message(m);
             }

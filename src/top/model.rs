@@ -3,7 +3,9 @@
 //! transitions, and the operator's prompt. Pure: every time is passed in, so the view can be
 //! tested from a synthetic dashboard.
 
-use crate::contract::{cause, counter, state, SafetyState, Status, Telemetry, STATUS_COUNTERS};
+use crate::contract::{
+    cause, counter, state, RecorderStatus, SafetyState, Status, Telemetry, STATUS_COUNTERS,
+};
 use std::collections::VecDeque;
 
 /// Transitions kept for the list.
@@ -55,6 +57,8 @@ pub struct Dashboard {
     pub status: Option<(Status, u64)>,
     /// The newest telemetry.
     pub telemetry: Option<Telemetry>,
+    /// The flight recorder's newest counters.
+    pub recorder: Option<RecorderStatus>,
     /// Counter rates between the last two statuses.
     pub rates: Option<Rates>,
     /// The last transitions, newest last.
@@ -77,6 +81,7 @@ impl Dashboard {
             live: false,
             status: None,
             telemetry: None,
+            recorder: None,
             rates: None,
             transitions: VecDeque::with_capacity(TRANSITIONS),
             paused: false,
@@ -141,6 +146,11 @@ impl Dashboard {
     /// A telemetry sample arrived.
     pub fn on_telemetry(&mut self, t: Telemetry) {
         self.telemetry = Some(t);
+    }
+
+    /// The flight recorder's counters arrived.
+    pub fn on_recorder(&mut self, r: RecorderStatus) {
+        self.recorder = Some(r);
     }
 
     /// Age of the newest status at `now` (ns), `None` without one.

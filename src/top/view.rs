@@ -306,6 +306,15 @@ fn input_lines(
         .iter()
         .map(|(n, v)| format!("{n} {v:.1}/s"))
         .collect();
+    // The black box: is it keeping what a stop would need?
+    let black_box = match &d.recorder {
+        Some(r) if r.enabled == 0 => "  black box off".to_string(),
+        Some(r) => format!(
+            "  black box {} files · {} lost · {} failed · {} pending",
+            r.files_written, r.recordings_lost, r.write_failures, r.pending
+        ),
+        None => "  black box: no recorder service".to_string(),
+    };
     let latency = match tel {
         Some(t) => format!(
             "  daemon latency p50 {} · p99 {} · max {} · input age p99 {} · {:.0} wake-ups/s",
@@ -321,6 +330,7 @@ fn input_lines(
         Line::from(first),
         Line::from(format!("  {}", losses.join(" · "))),
         Line::from(latency),
+        Line::from(black_box),
     ]
 }
 
@@ -340,7 +350,7 @@ pub fn draw(f: &mut Frame, d: &Dashboard, now: u64) {
         Constraint::Length(4),
         Constraint::Length(5),
         Constraint::Length(wheels + 1),
-        Constraint::Length(4),
+        Constraint::Length(5),
         Constraint::Min(2),
         Constraint::Length(1),
     ])
