@@ -542,6 +542,9 @@ pub(super) fn validate_recording(
     Ok(r.clone())
 }
 
+/// The most samples per input the recorder's rings may hold.
+const MAX_RECORDER_SAMPLES: usize = 200_000;
+
 pub(super) fn validate_recorder(r: &RawRecorder) -> Result<RecorderConfig, ConfigError> {
     let pre = positive("recorder.pre_s", r.pre_s, 600.0)?;
     if !(r.post_s.is_finite() && (0.0..=60.0).contains(&r.post_s)) {
@@ -580,14 +583,16 @@ pub(super) fn validate_recorder(r: &RawRecorder) -> Result<RecorderConfig, Confi
     } else {
         Some(PathBuf::from(&r.directory))
     };
-    // Each entry of the largest ring is ~100 bytes: 600 s × 10 kHz would be 600 MB per input,
+    // Per sample of capacity the rings and the hand-off buffer hold about 2.4 kB (an encoder
+    // and a pose sample, two states, a 928-byte verdict; twice): 200 000 samples are ~480 MB,
     // more than a robot computer should lend a recorder.
     let capacity = ((pre + r.post_s) * hz).ceil();
-    if capacity > 2_000_000.0 {
+    if capacity > MAX_RECORDER_SAMPLES as f64 {
         return Err(ConfigError::Invalid {
             key: "recorder.max_input_hz".into(),
             message: format!(
-                "(pre_s + post_s) × max_input_hz = {capacity} samples per input; at most 2000000"
+                "(pre_s + post_s) × max_input_hz = {capacity} samples per input, about {:.0} MB of rings; at most {MAX_RECORDER_SAMPLES}",
+                capacity * 2.4e-3
             ),
         });
     }
