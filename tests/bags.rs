@@ -17,20 +17,7 @@ fn scratch(tag: &str) -> PathBuf {
     d
 }
 
-fn kairos() -> Option<PathBuf> {
-    let dir = std::env::var_os("FAULTMON_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root().join("../shared/data/rb-kairos"));
-    if dir.join("normal_plan_wheels.csv").exists() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "SKIPPED: real recordings not found at {} (set FAULTMON_DATA)",
-            dir.display()
-        );
-        None
-    }
-}
+use crate::util::kairos_data as kairos;
 
 fn python_has_rosbags() -> bool {
     let ok = Command::new("python3")

@@ -9,20 +9,7 @@ use faultmon::lab::replay::{inject, replay, Injection};
 use faultmon::sim::{Fault, FaultKind, SimParams};
 use std::process::Command;
 
-fn data_dir() -> Option<std::path::PathBuf> {
-    let dir = std::env::var_os("FAULTMON_DATA")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| root().join("../shared/data/rb-kairos"));
-    if dir.join("normal_plan_wheels.csv").exists() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "SKIPPED: real recordings not found at {} (set FAULTMON_DATA)",
-            dir.display()
-        );
-        None
-    }
-}
+use crate::util::kairos_data as data_dir;
 
 fn generated(cfg: &Config, faults: Vec<Fault>, seconds: f64) -> Recording {
     // The same recorder as `faultmon sim --record`.

@@ -319,3 +319,20 @@ impl OutputWithin for std::process::Command {
         faultmon::lab::supervise::run_ok(self, timeout).map_err(std::io::Error::other)
     }
 }
+
+/// The real RB-Kairos recordings (`../shared/data/rb-kairos`, or `$FAULTMON_DATA`); `None`,
+/// saying the test skipped, when they are absent.
+pub fn kairos_data() -> Option<PathBuf> {
+    let dir = std::env::var_os("FAULTMON_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join("../shared/data/rb-kairos"));
+    if dir.join("normal_plan_wheels.csv").exists() {
+        Some(dir)
+    } else {
+        eprintln!(
+            "SKIPPED: real recordings not found at {} (set FAULTMON_DATA)",
+            dir.display()
+        );
+        None
+    }
+}
