@@ -20,18 +20,7 @@ fn scratch(tag: &str) -> PathBuf {
 use crate::util::kairos_data as kairos;
 
 fn python_has_rosbags() -> bool {
-    let ok = Command::new("python3")
-        .args(["-c", "import rosbags, numpy"])
-        .status()
-        .is_ok_and(|s| s.success());
-    if !ok {
-        assert!(
-            std::env::var("FAULTMON_REQUIRE_PYTHON").as_deref() != Ok("1"),
-            "FAULTMON_REQUIRE_PYTHON=1 but python3 cannot import rosbags (pip install rosbags==0.11.9)"
-        );
-        eprintln!("SKIPPED: python3 cannot import rosbags (pip install rosbags==0.11.9)");
-    }
-    ok
+    crate::util::python_has("rosbags, numpy", "rosbags==0.11.9")
 }
 
 const SESSIONS: [&str; 4] = [

@@ -12,21 +12,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 fn python_has_iceoryx2() -> bool {
-    let ok = Command::new("python3")
-        .args(["-c", "import iceoryx2"])
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    if !ok {
-        assert!(
-            std::env::var("FAULTMON_REQUIRE_PYTHON").as_deref() != Ok("1"),
-            "FAULTMON_REQUIRE_PYTHON=1 but python3 cannot import iceoryx2 (pip install iceoryx2==0.10.0)"
-        );
-        eprintln!(
-            "SKIPPED: python3 cannot import iceoryx2 (pip install iceoryx2==0.10.0 to run it)"
-        );
-    }
-    ok
+    crate::util::python_has("iceoryx2", "iceoryx2==0.10.0")
 }
 
 /// Kills the Python peer however the test ends.

@@ -58,20 +58,7 @@ fn wait_fault(c: &mut SafetyClient, timeout: Duration) -> Instant {
 }
 
 fn python_has_mcap() -> bool {
-    let ok = Command::new("python3")
-        .args(["-c", "import mcap"])
-        .status()
-        .is_ok_and(|s| s.success());
-    if !ok {
-        assert!(
-            std::env::var("FAULTMON_REQUIRE_PYTHON").as_deref() != Ok("1"),
-            "FAULTMON_REQUIRE_PYTHON=1 but python3 cannot import mcap (pip install mcap==1.3.0)"
-        );
-        eprintln!(
-            "SKIPPED: the independent reader: python3 cannot import mcap (pip install mcap==1.3.0)"
-        );
-    }
-    ok
+    crate::util::python_has("mcap", "mcap==1.3.0")
 }
 
 /// The independent reader's verdict on `file`.

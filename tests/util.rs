@@ -336,3 +336,22 @@ pub fn kairos_data() -> Option<PathBuf> {
         None
     }
 }
+
+/// Whether `python3` can import `modules` (comma-separated). When it cannot, the test skips,
+/// saying so and how to install `pip` — unless `FAULTMON_REQUIRE_PYTHON=1` (CI sets it after
+/// installing them), where the absence is a failure.
+pub fn python_has(modules: &str, pip: &str) -> bool {
+    let ok = std::process::Command::new("python3")
+        .args(["-c", &format!("import {modules}")])
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !ok {
+        assert!(
+            std::env::var("FAULTMON_REQUIRE_PYTHON").as_deref() != Ok("1"),
+            "FAULTMON_REQUIRE_PYTHON=1 but python3 cannot import {modules} (pip install {pip})"
+        );
+        eprintln!("SKIPPED: python3 cannot import {modules} (pip install {pip} to run it)");
+    }
+    ok
+}
