@@ -524,6 +524,7 @@ mod corrupt {
                         },
                     })
                     .collect(),
+                imu: vec![],
                 resets: vec![],
                 states: vec![
                     Timed {

@@ -54,6 +54,28 @@ fn shipped_config_is_valid_and_spells_out_every_default() {
     );
     assert_eq!(shipped, effective);
     // Keys of the custom geometry are documented in comments.
+    // The [imu] section is documented commented out (the shipped robot has none): uncommented, it
+    // is exactly the defaults, key for key.
+    let block: String = text
+        .lines()
+        .skip_while(|l| *l != "# [imu]")
+        .take_while(|l| l.starts_with('#'))
+        .filter_map(|l| l.strip_prefix("# ").or(l.strip_prefix('#')))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let imu: faultmon::config::RawConfig = toml::from_str(&format!("{BASE}{block}"))
+        .unwrap_or_else(|e| panic!("the commented [imu] block: {e}\n{block}"));
+    assert_eq!(imu.imu, Some(faultmon::config::RawImu::default()));
+    let mut documented = BTreeSet::new();
+    keys(
+        "",
+        &toml::from_str::<toml::Value>(&block).unwrap(),
+        &mut documented,
+    );
+    let mut all = BTreeSet::new();
+    keys("", &toml::Value::try_from(&imu).unwrap(), &mut all);
+    all.retain(|k| k.starts_with("imu"));
+    assert_eq!(documented, all, "every [imu] key documented");
     for k in [
         "lateral_constrained",
         "[[robot.wheels]]",
@@ -141,6 +163,17 @@ fn every_bad_value_names_its_key_and_range() {
         ("", "[recording.ros]\njoints = { middle = \"j\" }\n", "recording.ros.joints.middle: no wheel is named \"middle\""),
         ("", "[recording.ros]\npose_topic = \"\"\n", "recording.ros.pose_topic"),
         ("", "[daemon]\nrecorder_service = \"\"\n", "daemon.recorder_service"),
+        ("", "[detectors]\nwarn_fraction = 0.0\n", "detectors.warn_fraction = 0 is out of range: must be > 0 and ≤ 1"),
+        ("", "[detectors]\nactive = [\"cusum\", \"heading\"]\n", "\"heading\" needs an IMU"),
+        ("", "[imu]\ndeadline_ms = 0.5\n", "imu.deadline_ms = 0.5 is out of range: must be ≥ 1"),
+        ("", "[imu]\nmax_wait_ms = 900.0\n", "imu.max_wait_ms = 900 is out of range: must be > 0 and ≤ alignment.max_pose_interval_ms (500)"),
+        ("", "[imu]\nhistory = 3\n", "imu.history = 3 is out of range"),
+        ("", "[imu]\ngyro_bias_rad_s = 0.5\n", "imu.gyro_bias_rad_s = 0.5 is out of range: |value| must be ≤ imu.bias_limit_rad_s (0.02)"),
+        ("", "[imu]\ngyro_scale = 0.0\n", "imu.gyro_scale"),
+        ("", "[imu]\nbias_tau_still_s = -1.0\n", "imu.bias_tau_still_s"),
+        ("", "[imu.heading]\nthreshold = [0.05, 0.0, 0.05]\n", "imu.heading.threshold[1] (localization-gyro) = 0 is out of range"),
+        ("", "[imu.heading]\nmu_minus = [0.01, -0.001, -0.001]\n", "imu.heading.mu_minus[0] (encoders-gyro)"),
+        ("", "[imu]\ngyro = 1\n", "unknown field `gyro`"),
     ];
     for (robot, rest, want) in cases {
         let text = format!("{}{}", if robot.is_empty() { BASE } else { robot }, rest);
@@ -326,6 +359,14 @@ fn the_core_s_test_parameters_are_the_config_defaults() {
     let cfg = Config::from_toml(BASE, "t").unwrap();
     assert_eq!(cfg.detectors, faultmon::testing::detectors());
     assert_eq!(cfg.alignment, faultmon::testing::alignment());
+    assert!(cfg.imu.is_none(), "no [imu]: no IMU");
+    let with = Config::from_toml(&format!("{BASE}[imu]\n"), "t").unwrap();
+    let imu = with.imu.as_ref().unwrap();
+    assert_eq!(imu.heading, faultmon::testing::heading());
+    assert_eq!(imu.service, "robot/imu");
+    assert_eq!(with.daemon.domain.imu_service, "robot/imu");
+    let off = Config::from_toml(&format!("{BASE}[imu]\nservice = \"\"\n"), "t").unwrap();
+    assert!(off.imu.is_none(), "an empty service: no IMU");
     assert_eq!(
         cfg.kinematics.jacobian(),
         faultmon::testing::omni4().jacobian()

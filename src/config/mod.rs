@@ -20,13 +20,13 @@ pub use raw::*;
 use crate::kinematics::{Kinematics, WheelSpec};
 pub use faultmon_core::params::{
     AlignmentParams as AlignmentConfig, DetectorKind, DetectorParams as DetectorConfig,
-    MonitorSettings,
+    HeadingParams, MonitorSettings,
 };
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 use validate::{
-    validate_alignment, validate_daemon, validate_detectors, validate_realtime, validate_recorder,
-    validate_recording, validate_robot,
+    validate_alignment, validate_daemon, validate_detectors, validate_imu, validate_realtime,
+    validate_recorder, validate_recording, validate_robot,
 };
 
 /// Why a config file was refused.
@@ -182,6 +182,17 @@ pub struct RecorderConfig {
     pub input_capacity: usize,
 }
 
+/// The IMU's validated settings (`[imu]` present with a service).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImuConfig {
+    /// The service IMU samples come on.
+    pub service: String,
+    /// Silent or invalid this long: STALE (ns).
+    pub deadline_ns: u64,
+    /// The gyro's model and the heading test, as the core takes them.
+    pub heading: HeadingParams,
+}
+
 /// A validated config.
 #[derive(Debug, Clone)]
 pub struct Config {
@@ -201,6 +212,8 @@ pub struct Config {
     pub realtime: RawRealtime,
     /// The flight recorder.
     pub recorder: RecorderConfig,
+    /// The IMU, when one is configured.
+    pub imu: Option<ImuConfig>,
     /// How recordings of the robot's own stack are read (validated: every joint names a wheel).
     pub recording: RawRecording,
     /// The raw config with every default filled in, for `check-config`.
@@ -240,11 +253,20 @@ impl Config {
         })?;
         let alignment = validate_alignment(&raw.alignment)?;
         let detectors = validate_detectors(&raw.detectors)?;
-        let daemon = validate_daemon(&raw.daemon, raw.alignment.max_pose_interval_ms)?;
+        let mut daemon = validate_daemon(&raw.daemon, raw.alignment.max_pose_interval_ms)?;
+        let imu = validate_imu(
+            &raw.imu,
+            detectors.active,
+            raw.alignment.max_pose_interval_ms,
+        )?;
+        if let Some(i) = &imu {
+            daemon.domain.imu_service = i.service.clone();
+        }
         let realtime = validate_realtime(&raw.realtime)?;
         let recording = validate_recording(&raw.recording, &wheels)?;
         let recorder = validate_recorder(&raw.recorder)?;
         Ok(Config {
+            imu,
             recorder,
             realtime,
             recording,
@@ -279,5 +301,8 @@ impl MonitorSettings for Config {
     }
     fn detectors(&self) -> &DetectorConfig {
         &self.detectors
+    }
+    fn heading(&self) -> Option<&HeadingParams> {
+        self.imu.as_ref().map(|i| &i.heading)
     }
 }

@@ -41,6 +41,94 @@ pub struct RawConfig {
     /// How the lab tools read recordings made by the robot's own stack (rosbag2).
     #[serde(default)]
     pub recording: RawRecording,
+    /// The IMU, the optional third source (absent, or `service = ""`: no IMU).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub imu: Option<RawImu>,
+}
+
+/// `[imu]`: the gyro as a third redundant source of the heading change.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawImu {
+    /// IMU samples (`faultmon.ImuSample.v1`) come on this service; empty: no IMU.
+    pub service: String,
+    /// The IMU silent or invalid this long makes the state STALE (ms).
+    pub deadline_ms: f64,
+    /// A step between two IMU samples longer than this is a gap, not integrated across (ms).
+    pub max_gap_ms: f64,
+    /// An observation waits at most this long (encoder time) for the gyro to cover it; then it
+    /// is evaluated without the gyro, and counted (ms).
+    pub max_wait_ms: f64,
+    /// |ω| beyond this on any axis is implausible: the sample is rejected (rad/s).
+    pub max_rate_rad_s: f64,
+    /// IMU samples held for the interval lookups.
+    pub history: usize,
+    /// The gyro's yaw rate × this = the robot's yaw rate (`faultmon tune` estimates it).
+    pub gyro_scale: f64,
+    /// The bias the online estimate starts from (rad/s; `faultmon tune` estimates it).
+    pub gyro_bias_rad_s: f64,
+    /// The online bias estimate stays within ± this (rad/s).
+    pub bias_limit_rad_s: f64,
+    /// Time constant of the bias estimate while the wheels stand still (s).
+    pub bias_tau_still_s: f64,
+    /// Time constant of the bias estimate from the encoder–gyro residual while driving (s).
+    pub bias_tau_moving_s: f64,
+    /// Every wheel travelled less than this over an interval: standing still (m).
+    pub still_travel_m: f64,
+    /// A source is named when its support reaches this (in units of the pairs' thresholds).
+    pub attribution_margin: f64,
+    /// An interval's x or y residual beyond this many standard deviations (`detectors.paper.sigma2`)
+    /// is a jump no wheel can make.
+    pub jump_z: f64,
+    /// The pairwise heading CUSUMs.
+    pub heading: RawHeading,
+}
+
+impl Default for RawImu {
+    fn default() -> Self {
+        RawImu {
+            service: faultmon_client::Domain::default().imu_service,
+            deadline_ms: 100.0,
+            max_gap_ms: 100.0,
+            max_wait_ms: 50.0,
+            max_rate_rad_s: 35.0,
+            history: 4096,
+            gyro_scale: 1.0,
+            gyro_bias_rad_s: 0.0,
+            bias_limit_rad_s: 0.02,
+            bias_tau_still_s: 2.0,
+            bias_tau_moving_s: 120.0,
+            still_travel_m: 1e-4,
+            attribution_margin: 0.5,
+            jump_z: 6.0,
+            heading: RawHeading::default(),
+        }
+    }
+}
+
+/// `[imu.heading]`: per pair — encoders−gyro, localization−gyro, encoders−localization.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawHeading {
+    /// CUSUM allowance, lower end per pair (rad per pose interval).
+    #[serde(deserialize_with = "exactly_three")]
+    pub mu_minus: [f64; 3],
+    /// CUSUM allowance, upper end per pair.
+    #[serde(deserialize_with = "exactly_three")]
+    pub mu_plus: [f64; 3],
+    /// CUSUM alarm threshold per pair (rad).
+    #[serde(deserialize_with = "exactly_three")]
+    pub threshold: [f64; 3],
+}
+
+impl Default for RawHeading {
+    fn default() -> Self {
+        RawHeading {
+            mu_minus: [-0.001; 3],
+            mu_plus: [0.001; 3],
+            threshold: [0.05, 0.05, 0.069],
+        }
+    }
 }
 
 /// `[recorder]`.
@@ -164,6 +252,8 @@ pub struct RawDaemon {
     pub telemetry_service: String,
     /// The flight recorder's counters go out on this service, next to each status.
     pub recorder_service: String,
+    /// The heading test's diagnostics go out on this service, next to each status.
+    pub heading_service: String,
     /// Encoders silent or invalid this long make the state STALE (ms).
     pub encoder_deadline_ms: f64,
     /// Poses silent or invalid this long make the state STALE (ms).
@@ -214,6 +304,7 @@ impl Default for RawDaemon {
             status_service: names.status_service,
             telemetry_service: names.telemetry_service,
             recorder_service: names.recorder_service,
+            heading_service: names.heading_service,
             encoder_deadline_ms: 100.0,
             pose_deadline_ms: 500.0,
             observation_deadline_ms: 1000.0,
@@ -314,8 +405,11 @@ impl Default for RawAlignment {
 #[serde(deny_unknown_fields, default)]
 pub struct RawDetectors {
     /// Detectors whose alarm is a fault: any of `paper`, `window`, `cusum`, `wheel`,
-    /// `wheel-seq`.
+    /// `wheel-seq`, and `heading` (only with `[imu]`).
     pub active: Vec<String>,
+    /// The warning bit: an active detector past this fraction of its threshold (in log
+    /// probability for the P tests), while the state is still OK.
+    pub warn_fraction: f64,
     /// `[detectors.band]`: the acceptable interval of the mean residual per observation.
     pub band: RawBand,
     /// `[detectors.paper]`.
@@ -332,6 +426,7 @@ impl Default for RawDetectors {
     fn default() -> Self {
         RawDetectors {
             active: vec!["cusum".into(), "wheel".into(), "wheel-seq".into()],
+            warn_fraction: 0.5,
             band: RawBand::default(),
             paper: RawPaper::default(),
             window: RawWindow::default(),

@@ -254,7 +254,7 @@ pub(super) fn validate_detectors(d: &RawDetectors) -> Result<DetectorConfig, Con
         return Err(ConfigError::Invalid {
             key: "detectors.active".into(),
             message:
-                "at least one detector must be active: \"paper\", \"window\", \"cusum\", \"wheel\""
+                "at least one detector must be active: \"paper\", \"window\", \"cusum\", \"wheel\", \"wheel-seq\""
                     .into(),
         });
     }
@@ -262,7 +262,7 @@ pub(super) fn validate_detectors(d: &RawDetectors) -> Result<DetectorConfig, Con
         let kind = DetectorKind::from_name(name).ok_or_else(|| ConfigError::Invalid {
             key: format!("detectors.active[{i}]"),
             message: format!(
-                "unknown detector \"{name}\"; one of \"paper\", \"window\", \"cusum\", \"wheel\""
+                "unknown detector \"{name}\"; one of \"paper\", \"window\", \"cusum\", \"wheel\", \"wheel-seq\", \"heading\""
             ),
         })?;
         if active & kind.bit() != 0 {
@@ -355,7 +355,140 @@ pub(super) fn validate_detectors(d: &RawDetectors) -> Result<DetectorConfig, Con
         wheel_seq_noise_m: seq_noise_m,
         wheel_seq_min_eps: w.seq_min_eps,
         wheel_seq_threshold: seq_threshold,
+        warn_fraction: if d.warn_fraction > 0.0 && d.warn_fraction <= 1.0 {
+            d.warn_fraction
+        } else {
+            return Err(out_of_range(
+                "detectors.warn_fraction",
+                d.warn_fraction,
+                "must be > 0 and ≤ 1 (1: a warning only at the threshold itself)",
+            ));
+        },
     })
+}
+
+/// `[imu]`: `None` when absent or its service is empty.
+pub(super) fn validate_imu(
+    i: &Option<RawImu>,
+    active: u8,
+    max_pose_interval_ms: f64,
+) -> Result<Option<ImuConfig>, ConfigError> {
+    let Some(i) = i.as_ref().filter(|i| !i.service.is_empty()) else {
+        if active & DetectorKind::Heading.bit() != 0 {
+            return Err(ConfigError::Invalid {
+                key: "detectors.active".into(),
+                message: "\"heading\" needs an IMU: add an [imu] section with its service".into(),
+            });
+        }
+        return Ok(None);
+    };
+    let service = service_name("imu.service", &i.service)?;
+    let deadline_ns = interval_ms("imu.deadline_ms", i.deadline_ms, 60_000.0)?;
+    let max_gap_ns = ms_to_ns("imu.max_gap_ms", i.max_gap_ms, 10_000.0)?;
+    let max_wait_ns = ms_to_ns(
+        "imu.max_wait_ms",
+        i.max_wait_ms,
+        max_pose_interval_ms.max(1.0),
+    )
+    .map_err(|_| {
+        out_of_range(
+            "imu.max_wait_ms",
+            i.max_wait_ms,
+            &format!("must be > 0 and ≤ alignment.max_pose_interval_ms ({max_pose_interval_ms})"),
+        )
+    })?;
+    if !(16..=1_000_000).contains(&i.history) {
+        return Err(out_of_range(
+            "imu.history",
+            i.history,
+            "between 16 and 1000000 samples",
+        ));
+    }
+    let bias_limit = positive("imu.bias_limit_rad_s", i.bias_limit_rad_s, 1.0)?;
+    if !(i.gyro_bias_rad_s.abs() <= bias_limit) {
+        return Err(out_of_range(
+            "imu.gyro_bias_rad_s",
+            i.gyro_bias_rad_s,
+            &format!("|value| must be ≤ imu.bias_limit_rad_s ({bias_limit})"),
+        ));
+    }
+    let gyro_scale = positive("imu.gyro_scale", i.gyro_scale, 10.0)?;
+    if gyro_scale < 0.1 {
+        return Err(out_of_range(
+            "imu.gyro_scale",
+            gyro_scale,
+            "must be ≥ 0.1 and ≤ 10",
+        ));
+    }
+    let h = &i.heading;
+    let finite = |key: &str, v: [f64; 3]| {
+        each_pair(
+            key,
+            v,
+            |x| x.is_finite() && x.abs() <= 10.0,
+            "must be finite, |value| ≤ 10",
+        )
+    };
+    let mu_minus = finite("imu.heading.mu_minus", h.mu_minus)?;
+    let mu_plus = finite("imu.heading.mu_plus", h.mu_plus)?;
+    for k in 0..3 {
+        if mu_minus[k] >= mu_plus[k] {
+            return Err(out_of_range(
+                format!(
+                    "imu.heading.mu_minus[{k}] ({})",
+                    crate::contract::pair::NAMES[k]
+                ),
+                mu_minus[k],
+                &format!("must be < imu.heading.mu_plus[{k}] ({})", mu_plus[k]),
+            ));
+        }
+    }
+    let threshold = each_pair(
+        "imu.heading.threshold",
+        h.threshold,
+        |x| x.is_finite() && x > 0.0 && x <= 100.0,
+        "must be > 0 and ≤ 100",
+    )?;
+    let secs = |key: &str, v: f64| positive(key, v, 86_400.0).map(|s| (s * 1e9).round() as u64);
+    Ok(Some(ImuConfig {
+        service,
+        deadline_ns,
+        heading: HeadingParams {
+            history: i.history,
+            max_gap_ns,
+            max_rate_rad_s: positive("imu.max_rate_rad_s", i.max_rate_rad_s, 1000.0)?,
+            max_wait_ns,
+            gyro_scale,
+            initial_bias_rad_s: i.gyro_bias_rad_s,
+            bias_limit_rad_s: bias_limit,
+            bias_tau_still_ns: secs("imu.bias_tau_still_s", i.bias_tau_still_s)?,
+            bias_tau_moving_ns: secs("imu.bias_tau_moving_s", i.bias_tau_moving_s)?,
+            still_travel_m: positive("imu.still_travel_m", i.still_travel_m, 1.0)?,
+            mu_minus,
+            mu_plus,
+            cusum_threshold: threshold,
+            attribution_margin: positive("imu.attribution_margin", i.attribution_margin, 100.0)?,
+            jump_z: positive("imu.jump_z", i.jump_z, 1000.0)?,
+        },
+    }))
+}
+
+fn each_pair(
+    key: &str,
+    vals: [f64; 3],
+    check: impl Fn(f64) -> bool,
+    allowed: &str,
+) -> Result<[f64; 3], ConfigError> {
+    for (k, &v) in vals.iter().enumerate() {
+        if !check(v) {
+            return Err(out_of_range(
+                format!("{key}[{k}] ({})", crate::contract::pair::NAMES[k]),
+                v,
+                allowed,
+            ));
+        }
+    }
+    Ok(vals)
 }
 
 fn service_name(key: &str, v: &str) -> Result<String, ConfigError> {
@@ -459,6 +592,9 @@ pub(super) fn validate_daemon(
             status_service: service_name("daemon.status_service", &d.status_service)?,
             telemetry_service: service_name("daemon.telemetry_service", &d.telemetry_service)?,
             recorder_service: service_name("daemon.recorder_service", &d.recorder_service)?,
+            // The daemon subscribes to it only with [imu]; `Config::validate` sets it from there.
+            imu_service: faultmon_client::Domain::default().imu_service,
+            heading_service: service_name("daemon.heading_service", &d.heading_service)?,
         },
         encoder_deadline_ns,
         pose_deadline_ns,

@@ -18,7 +18,8 @@ pub mod signals;
 use crate::clock::monotonic_ns;
 use crate::config::{Config, ConfigError};
 use crate::contract::{
-    EncoderSample, PoseSample, RecorderStatus, ResetRequest, SafetyState, Status, Telemetry,
+    EncoderSample, HeadingStatus, ImuSample, PoseSample, RecorderStatus, ResetRequest, SafetyState,
+    Status, Telemetry,
 };
 use crate::daemon::engine::Engine;
 use crate::daemon::latency::LoopTiming;
@@ -115,8 +116,11 @@ struct Ports {
     status: Sender<Status>,
     telemetry: Sender<Telemetry>,
     recorder: Sender<RecorderStatus>,
+    heading: Sender<HeadingStatus>,
     encoders: Receiver<EncoderSample>,
     pose: Receiver<PoseSample>,
+    /// Only with `[imu]`.
+    imu: Option<Receiver<ImuSample>>,
     reset: Receiver<ResetRequest>,
 }
 
@@ -126,6 +130,9 @@ impl Ports {
     fn drain_events(&self) {
         self.encoders.drain_events();
         self.pose.drain_events();
+        if let Some(imu) = &self.imu {
+            imu.drain_events();
+        }
         self.reset.drain_events();
     }
 }
@@ -161,6 +168,22 @@ fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Ports, IpcError
         SAFETY_LIMITS,
         Publishers::One,
     )?;
+    let heading = Sender::open(
+        node,
+        &d.domain.heading_service,
+        Some(SINGLE_NEED),
+        SAFETY_LIMITS,
+        Publishers::One,
+    )?;
+    let imu = match &cfg.imu {
+        Some(i) => Some(Receiver::open(
+            node,
+            &i.service,
+            None,
+            input_limits(d.input_buffer),
+        )?),
+        None => None,
+    };
     let encoders = Receiver::open(
         node,
         &d.domain.encoder_service,
@@ -179,8 +202,10 @@ fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Ports, IpcError
         status,
         telemetry,
         recorder,
+        heading,
         encoders,
         pose,
+        imu,
         reset,
     })
 }
@@ -232,6 +257,7 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         prefix = %domain.global.prefix,
         encoders = %d.domain.encoder_service,
         pose = %d.domain.pose_service,
+        imu = cfg.imu.as_ref().map_or("none", |i| i.service.as_str()),
         safety = %d.domain.safety_service,
         wheels = cfg.kinematics.wheel_count(),
         busy_poll = d.busy_poll,
@@ -249,6 +275,14 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
     let _pose_guard = waitset
         .attach_notification(&ports.pose.listener)
         .map_err(|e| internal("attach pose", e))?;
+    let _imu_guard = match &ports.imu {
+        Some(imu) => Some(
+            waitset
+                .attach_notification(&imu.listener)
+                .map_err(|e| internal("attach imu", e))?,
+        ),
+        None => None,
+    };
     let _reset_guard = waitset
         .attach_notification(&ports.reset.listener)
         .map_err(|e| internal("attach reset", e))?;
@@ -435,6 +469,17 @@ impl Running<'_> {
                     engine.take_verdicts(|v| r.verdict(v, now));
                 }
             }
+            if let Some(imu) = &ports.imu {
+                while let Some(s) = imu.receive()? {
+                    engine.on_imu(&s, now);
+                    timing.input(s.stamp_ns);
+                    inputs += 1;
+                    if let Some(r) = rec.as_deref_mut() {
+                        r.imu(&s, now);
+                        engine.take_verdicts(|v| r.verdict(v, now));
+                    }
+                }
+            }
             while let Some((r, publisher)) = ports.reset.receive_with_origin()? {
                 let iso = engine.isolation_now();
                 let accepted = engine.on_reset(&r, now);
@@ -480,6 +525,9 @@ impl Running<'_> {
                     },
                 };
                 ports.recorder.send(recorded)?;
+                ports
+                    .heading
+                    .send(engine.heading_status(&status, now - last_status))?;
                 last_status = now;
                 if busy {
                     // Notifications without a sample (a publisher that notifies twice) pile up.
@@ -549,6 +597,7 @@ impl Running<'_> {
             &d.domain.status_service,
             &d.domain.telemetry_service,
             &d.domain.recorder_service,
+            &d.domain.heading_service,
         ] {
             if !shm::service_exists(self.domain, name) {
                 return Err(DaemonError::ServiceGone(name.clone()));

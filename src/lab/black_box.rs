@@ -59,6 +59,7 @@ pub fn reproduce(rec: &file::Recorded, origin: &str) -> Result<Reproduction, Lab
             match input {
                 Input::Encoder(s) => engine.on_encoder(s, *at),
                 Input::Pose(p) => engine.on_pose(p, *at),
+                Input::Imu(s) => engine.on_imu(s, *at),
                 Input::Reset(r) => {
                     engine.on_reset(&r.request, *at);
                 }

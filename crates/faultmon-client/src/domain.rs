@@ -32,6 +32,10 @@ pub struct Domain {
     pub telemetry_service: String,
     /// The flight recorder's counters, next to each status.
     pub recorder_service: String,
+    /// IMU samples (the optional third source; `[imu].service` of the daemon's config).
+    pub imu_service: String,
+    /// The heading test's diagnostics, next to each status.
+    pub heading_service: String,
 }
 
 impl Default for Domain {
@@ -49,6 +53,8 @@ impl Default for Domain {
             status_service: "faultmon/status".into(),
             telemetry_service: "faultmon/telemetry".into(),
             recorder_service: "faultmon/recorder".into(),
+            imu_service: "robot/imu".into(),
+            heading_service: "faultmon/heading".into(),
         }
     }
 }

@@ -41,6 +41,19 @@ typedef struct faultmon_PoseSample {
     uint32_t _reserved;      /* 0 */
 } faultmon_PoseSample;
 
+/* Service "robot/imu" (optional, [imu] in the config), type name "faultmon.ImuSample.v1",
+   72 bytes. Robot frame, z up; only angular_velocity_rad_s[2] (yaw rate) is used, but every
+   value must be finite. */
+typedef struct faultmon_ImuSample {
+    FAULTMON_TYPE_NAME("faultmon.ImuSample.v1")
+    uint64_t stamp_ns;       /* time of the measurement */
+    uint64_t seq;            /* +1 per sample */
+    double angular_velocity_rad_s[3];   /* x, y, z (rad/s) */
+    double linear_acceleration_m_s2[3]; /* x, y, z (m/s^2, gravity included) */
+    uint32_t flags;          /* no bit defined: 0 */
+    uint32_t _reserved;      /* 0 */
+} faultmon_ImuSample;
+
 /* Service "faultmon/safety", type name "faultmon.SafetyState.v1", 40 bytes. */
 #define FAULTMON_STATE_OK    0u /* motion allowed */
 #define FAULTMON_STATE_FAULT 1u /* statistical fault, latched until reset */
@@ -57,6 +70,13 @@ typedef struct faultmon_PoseSample {
 #define FAULTMON_CAUSE_NO_EVIDENCE    (1u << 9)  /* inputs flow, but no observation completes */
 #define FAULTMON_CAUSE_LATCHED_BEFORE_RESTART (1u << 10) /* FAULT persisted across a restart */
 #define FAULTMON_CAUSE_RESTART_INTERLOCK      (1u << 11) /* restart_interlock: FAULT at every start */
+#define FAULTMON_CAUSE_IMU_STALE              (1u << 12) /* [imu] configured, silent or invalid */
+#define FAULTMON_CAUSE_FAULT_HEADING          (1u << 13) /* the pairwise heading test fired */
+#define FAULTMON_CAUSE_SOURCE_ENCODERS        (1u << 14) /* attribution of a FAULT ... */
+#define FAULTMON_CAUSE_SOURCE_LOCALIZATION    (1u << 15)
+#define FAULTMON_CAUSE_SOURCE_IMU             (1u << 16)
+#define FAULTMON_CAUSE_SOURCE_AMBIGUOUS       (1u << 17) /* ... (faultmon/heading says why) */
+#define FAULTMON_CAUSE_WARNING                (1u << 18) /* advisory, only with STATE_OK: may slow down */
 /* How a motor controller judges the safety state (what faultmon::client does; do the same):
  *  1. Keep the state received LAST (arrival order), never the one with the highest stamp_ns.
  *  2. Track the publisher: the sample header's publisher id. A state from another publisher
@@ -183,6 +203,32 @@ typedef struct faultmon_RecorderStatus {
     uint64_t ring_overwrites;  /* samples that fell out of the rings before a window closed */
 } faultmon_RecorderStatus;
 
+/* Service "faultmon/heading", type name "faultmon.HeadingStatus.v1", 136 bytes: the third
+   source's diagnostics, published right after each Status (same stamp_ns; status_seq = its seq).
+   Pair index: 0 encoders-gyro, 1 localization-gyro, 2 encoders-localization. */
+#define FAULTMON_AMBIGUOUS_NONE            0u
+#define FAULTMON_AMBIGUOUS_ALL_DISAGREE    1u
+#define FAULTMON_AMBIGUOUS_NONE_STANDS_OUT 2u
+#define FAULTMON_AMBIGUOUS_NO_GYRO         3u
+typedef struct faultmon_HeadingStatus {
+    FAULTMON_TYPE_NAME("faultmon.HeadingStatus.v1")
+    uint64_t stamp_ns;
+    uint64_t status_seq;
+    uint32_t configured;       /* 1: [imu] configured (else every field below is 0) */
+    uint32_t bias_frozen;      /* 1: bias not adapted (a fault or warning since the last reset) */
+    double gyro_bias_rad_s;    /* online estimate, robot frame */
+    double gyro_scale;         /* imu.gyro_scale */
+    double imu_rate_hz;
+    double pair_score[3];      /* pairwise CUSUM / threshold (1.0 = alarm) */
+    double pair_residual[3];   /* newest interval's heading residuals (rad) */
+    uint32_t attribution;      /* FAULTMON_CAUSE_SOURCE_* bits of the latched fault */
+    uint32_t ambiguous_reason; /* FAULTMON_AMBIGUOUS_* */
+    uint64_t imu_accepted;
+    uint64_t imu_rejected;
+    uint64_t imu_lost;
+    uint64_t intervals_without_gyro;
+} faultmon_HeadingStatus;
+
 #ifdef __cplusplus
 }
 #endif
@@ -195,6 +241,8 @@ _Static_assert(sizeof(faultmon_ResetRequest) == 16, "ResetRequest layout");
 _Static_assert(sizeof(faultmon_Status) == 480, "Status layout");
 _Static_assert(sizeof(faultmon_Telemetry) == 496, "Telemetry layout");
 _Static_assert(sizeof(faultmon_RecorderStatus) == 72, "RecorderStatus layout");
+_Static_assert(sizeof(faultmon_ImuSample) == 72, "ImuSample layout");
+_Static_assert(sizeof(faultmon_HeadingStatus) == 136, "HeadingStatus layout");
 #endif
 
 #endif /* FAULTMON_H */

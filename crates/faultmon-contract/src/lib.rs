@@ -70,6 +70,31 @@ pub struct PoseSample {
 /// `PoseSample::flags` bit 0.
 pub const POSE_FLAG_DISCONTINUITY: u32 = 1;
 
+/// `"faultmon.ImuSample.v1"` on `robot/imu` (72 bytes): the optional third source. Only the
+/// gyro's z (yaw rate) is used; every value must be finite all the same (a sample that is not
+/// is refused, not half-used). Robot frame, z up, counter-clockwise positive.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("faultmon.ImuSample.v1")
+)]
+#[repr(C)]
+pub struct ImuSample {
+    /// Time of the measurement (CLOCK_MONOTONIC ns).
+    pub stamp_ns: u64,
+    /// +1 per sample.
+    pub seq: u64,
+    /// Angular velocity about x, y, z of the robot frame (rad/s).
+    pub angular_velocity_rad_s: [f64; 3],
+    /// Linear acceleration along x, y, z (m/s², gravity included).
+    pub linear_acceleration_m_s2: [f64; 3],
+    /// No bit is defined yet: 0 (a sample with another value is refused).
+    pub flags: u32,
+    /// 0.
+    pub _reserved: u32,
+}
+
 /// State values of [`SafetyState::state`].
 pub mod state {
     /// Motion allowed.
@@ -119,9 +144,30 @@ pub mod cause {
     pub const LATCHED_BEFORE_RESTART: u32 = 1 << 10;
     /// `restart_interlock = true`: every start is FAULT until a reset.
     pub const RESTART_INTERLOCK: u32 = 1 << 11;
+    /// The IMU (configured in `[imu]`) is silent or invalid beyond `imu.deadline_ms`.
+    pub const IMU_STALE: u32 = 1 << 12;
+    /// The heading test (encoders, localization and gyro compared pairwise) fired.
+    pub const FAULT_HEADING: u32 = 1 << 13;
+    /// Attribution (with FAULT, when an IMU is configured): the encoders disagree with the gyro
+    /// and the localization, which agree with each other (a wheel: see the status service).
+    pub const SOURCE_ENCODERS: u32 = 1 << 14;
+    /// Attribution: the localization disagrees with the encoders and the gyro, which agree (also
+    /// a translation-only jump or drift that no single wheel explains).
+    pub const SOURCE_LOCALIZATION: u32 = 1 << 15;
+    /// Attribution: the gyro disagrees with the encoders and the localization, which agree.
+    pub const SOURCE_IMU: u32 = 1 << 16;
+    /// Attribution: no single source stands out (the heading service says why).
+    pub const SOURCE_AMBIGUOUS: u32 = 1 << 17;
+    /// Advisory, only while the state is OK: an active detector has passed
+    /// `detectors.warn_fraction` of its threshold, or a wheel's ε interval has left its margin
+    /// without being significant yet. A motor controller may slow down; motion is still allowed.
+    pub const WARNING: u32 = 1 << 18;
+
+    /// The attribution bits together.
+    pub const SOURCES: u32 = SOURCE_ENCODERS | SOURCE_LOCALIZATION | SOURCE_IMU | SOURCE_AMBIGUOUS;
 
     /// Every bit with its name, in bit order.
-    pub const NAMES: [(u32, &str); 12] = [
+    pub const NAMES: [(u32, &str); 19] = [
         (FAULT_X, "x"),
         (FAULT_Y, "y"),
         (FAULT_THETA, "theta"),
@@ -134,6 +180,13 @@ pub mod cause {
         (NO_EVIDENCE, "no-evidence"),
         (LATCHED_BEFORE_RESTART, "latched-before-restart"),
         (RESTART_INTERLOCK, "restart-interlock"),
+        (IMU_STALE, "imu-stale"),
+        (FAULT_HEADING, "heading"),
+        (SOURCE_ENCODERS, "source-encoders"),
+        (SOURCE_LOCALIZATION, "source-localization"),
+        (SOURCE_IMU, "source-imu"),
+        (SOURCE_AMBIGUOUS, "source-ambiguous"),
+        (WARNING, "warning"),
     ];
 
     /// The names of the bits set in `c`, joined by `sep` (`none` when empty).
@@ -468,6 +521,97 @@ pub struct RecorderStatus {
     pub ring_overwrites: u64,
 }
 
+/// Values of [`HeadingStatus::ambiguous_reason`]: why an attribution is `source-ambiguous`.
+pub mod ambiguous {
+    /// Not ambiguous (or no attribution).
+    pub const NONE: u32 = 0;
+    /// All three pairs disagree: more than one source is wrong, or the robot was moved.
+    pub const ALL_DISAGREE: u32 = 1;
+    /// Some pairs disagree, but no source is the odd one out by a clear margin.
+    pub const NONE_STANDS_OUT: u32 = 2;
+    /// The interval the fault fired on had no gyro coverage, and no heading evidence yet.
+    pub const NO_GYRO: u32 = 3;
+
+    /// Every value with its name.
+    pub const NAMES: [(u32, &str); 4] = [
+        (NONE, "none"),
+        (ALL_DISAGREE, "all three pairs disagree"),
+        (NONE_STANDS_OUT, "no source stands out"),
+        (NO_GYRO, "no gyro evidence"),
+    ];
+
+    /// The name of a value (`unknown` for any other).
+    pub fn name(v: u32) -> &'static str {
+        NAMES
+            .iter()
+            .find(|(k, _)| *k == v)
+            .map_or("unknown", |(_, n)| n)
+    }
+}
+
+/// Indices of the pairwise heading residuals in [`HeadingStatus`].
+pub mod pair {
+    /// Encoders − gyro.
+    pub const ENCODERS_GYRO: usize = 0;
+    /// Localization − gyro.
+    pub const LOCALIZATION_GYRO: usize = 1;
+    /// Encoders − localization.
+    pub const ENCODERS_LOCALIZATION: usize = 2;
+    /// Their names, in index order.
+    pub const NAMES: [&str; 3] = [
+        "encoders-gyro",
+        "localization-gyro",
+        "encoders-localization",
+    ];
+}
+
+/// `"faultmon.HeadingStatus.v1"` on `faultmon/heading` (136 bytes): the third source's
+/// diagnostics, published right after each [`Status`] (same `stamp_ns`, `status_seq` = its
+/// `seq`) — whether an IMU is configured, its rate and counters, the gyro bias estimate, the
+/// three pairwise statistics, and the attribution of the latched fault.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("faultmon.HeadingStatus.v1")
+)]
+#[repr(C)]
+pub struct HeadingStatus {
+    /// The [`Status::stamp_ns`] this belongs to.
+    pub stamp_ns: u64,
+    /// The [`Status::seq`] this belongs to.
+    pub status_seq: u64,
+    /// 1 when `[imu]` is configured, else 0 (then every other field is 0).
+    pub configured: u32,
+    /// The bias estimate is frozen (a fault or a warning since the last reset) = 1.
+    pub bias_frozen: u32,
+    /// The gyro's z bias as estimated online (rad/s, in the robot frame after `imu.gyro_scale`).
+    pub gyro_bias_rad_s: f64,
+    /// `imu.gyro_scale` in force.
+    pub gyro_scale: f64,
+    /// IMU samples per second over the last status interval.
+    pub imu_rate_hz: f64,
+    /// The pairwise CUSUM statistic max(S⁺, S⁻) divided by its threshold, per [`pair`]
+    /// (1.0 = alarm level; 0 with no evidence).
+    pub pair_score: [f64; 3],
+    /// The newest interval's pairwise heading residuals (rad), per [`pair`].
+    pub pair_residual: [f64; 3],
+    /// The latched fault's attribution: [`cause`] `SOURCE_*` bits (0: none).
+    pub attribution: u32,
+    /// See [`ambiguous`].
+    pub ambiguous_reason: u32,
+    /// IMU samples accepted.
+    pub imu_accepted: u64,
+    /// IMU samples rejected (stamp, seq, values, flags, future), core and wire checks together.
+    pub imu_rejected: u64,
+    /// IMU samples lost (seq gaps).
+    pub imu_lost: u64,
+    /// Observations evaluated without the gyro (the IMU did not cover the interval in time).
+    pub intervals_without_gyro: u64,
+}
+
+const _: () = assert!(core::mem::size_of::<ImuSample>() == 72);
+const _: () = assert!(core::mem::size_of::<HeadingStatus>() == 136);
 const _: () = assert!(core::mem::size_of::<RecorderStatus>() == 72);
 const _: () = assert!(core::mem::size_of::<EncoderSample>() == 88);
 const _: () = assert!(core::mem::size_of::<PoseSample>() == 48);

@@ -18,6 +18,7 @@
 //!     kinematics: Kinematics::new(&presets::differential(0.1, 0.25), Lateral::Constrained).unwrap(),
 //!     alignment: faultmon_core::testing::alignment(),
 //!     detectors: faultmon_core::testing::detectors(),
+//!     heading: None,
 //! };
 //! let mut monitor = Monitor::new(&params);
 //! let mut faults = 0;
@@ -56,5 +57,5 @@ pub mod sim;
 pub mod testing;
 pub mod tuning;
 
-/// The state values and cause bits (defined in the contract, used here without its IPC derive).
-pub use faultmon_contract::{cause, state};
+/// The state values, cause bits and ambiguity reasons (defined in the contract, used here without its IPC derive).
+pub use faultmon_contract::{ambiguous, cause, state};

@@ -1,14 +1,22 @@
 //! The monitor: the aligner and every detector behind one interface that takes samples and gives
 //! verdicts. The daemon, the replay tool, the experiments and the tests all drive this type.
 
-use crate::align::{Aligner, Counters, EncoderSample, Observation, PoseSample, Rejection};
-use crate::cause::{FAULT_THETA, FAULT_WHEEL, FAULT_X, FAULT_Y};
-use crate::detect::cusum::{Cusum, CusumDim};
+use crate::align::{
+    Aligner, Counters, EncoderSample, GyroCounters, GyroTrack, ImuSample, Observation, PoseSample,
+    Rejection,
+};
+use crate::cause::{FAULT_HEADING, FAULT_THETA, FAULT_WHEEL, FAULT_X, FAULT_Y};
+use crate::detect::cusum::{Cusum, CusumDim, SCORE_AT_ALARM};
+use crate::detect::heading::{Attribution, BodyEvidence, HeadingEval, HeadingTest};
 use crate::detect::paper::{PaperDim, PaperTest};
 use crate::detect::wheel::{WheelEstimate, WheelSpace};
 use crate::detect::window::{WindowDim, WindowTest};
 use crate::kinematics::MAX_WHEELS;
 use crate::params::{DetectorKind, DetectorParams, MonitorSettings};
+use crate::ring::Ring;
+
+/// Observations held while they wait for the gyro to cover them.
+pub const GYRO_WAIT_CAPACITY: usize = 32;
 
 /// Which wheel is most likely at fault, and by how much.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -54,6 +62,13 @@ pub struct Verdict {
     pub isolation: Option<Isolation>,
     /// Smallest "probability of normal" among the active detectors (see each detector's docs).
     pub min_probability: f64,
+    /// The heading test's evaluation, when an IMU is configured.
+    pub heading: Option<HeadingEval>,
+    /// Which source is to blame, when `fault` and an IMU is configured.
+    pub attribution: Option<Attribution>,
+    /// No fault, but an active detector passed `warn_fraction` of its threshold, or a wheel's
+    /// ε interval left its margin without being significant yet.
+    pub warning: bool,
 }
 
 /// The monitor core. Pure: no I/O, no clock; every stamp comes in with the samples.
@@ -61,6 +76,11 @@ pub struct Verdict {
 pub struct Monitor {
     aligner: Aligner,
     det: Detectors,
+    /// The gyro stream, when an IMU is configured.
+    gyro: Option<GyroTrack>,
+    /// Observations the gyro does not cover yet, oldest first.
+    waiting: Ring<Observation>,
+    max_wait_ns: u64,
 }
 
 /// The detectors, apart from the aligner so that the aligner's callback can drive them.
@@ -71,6 +91,7 @@ struct Detectors {
     window: WindowTest,
     cusum: Cusum,
     wheel: WheelSpace,
+    heading: Option<HeadingTest>,
 }
 
 fn dim_bits(fired: [bool; 3]) -> u32 {
@@ -85,6 +106,7 @@ impl Monitor {
     /// Builds the monitor; all of its buffers are allocated here, once.
     pub fn new(cfg: &impl MonitorSettings) -> Monitor {
         let d = cfg.detectors();
+        let h = cfg.heading();
         Monitor {
             aligner: Aligner::new(cfg.kinematics().clone(), cfg.alignment().clone()),
             det: Detectors {
@@ -93,7 +115,11 @@ impl Monitor {
                 window: WindowTest::new(d),
                 cusum: Cusum::new(d),
                 wheel: WheelSpace::new(cfg.kinematics().wheel_count(), d),
+                heading: h.map(HeadingTest::new),
             },
+            gyro: h.map(GyroTrack::new),
+            waiting: Ring::new(GYRO_WAIT_CAPACITY, EMPTY_OBSERVATION),
+            max_wait_ns: h.map_or(0, |h| h.max_wait_ns),
         }
     }
 
@@ -110,6 +136,16 @@ impl Monitor {
         det.cusum.set_params(d);
         det.wheel.set_params(d);
         det.cfg = d.clone();
+        // Whether there is an IMU is fixed at construction (a reload that changes it is refused).
+        if let Some(h) = cfg.heading() {
+            if let Some(t) = det.heading.as_mut() {
+                t.set_params(h);
+            }
+            if let Some(g) = self.gyro.as_mut() {
+                g.set_limits(h);
+            }
+            self.max_wait_ns = h.max_wait_ns;
+        }
     }
 
     /// Clears every detector's statistics (the alignment state is kept: the streams go on).
@@ -119,6 +155,9 @@ impl Monitor {
         det.window.reset();
         det.cusum.reset();
         det.wheel.reset();
+        if let Some(h) = det.heading.as_mut() {
+            h.reset();
+        }
     }
 
     /// Counts of accepted, rejected and lost samples and intervals.
@@ -131,14 +170,37 @@ impl Monitor {
         &self.aligner
     }
 
+    /// The gyro stream's counters, when an IMU is configured.
+    pub fn gyro_counters(&self) -> Option<&GyroCounters> {
+        self.gyro.as_ref().map(GyroTrack::counters)
+    }
+
+    /// The heading test, when an IMU is configured.
+    pub fn heading(&self) -> Option<&HeadingTest> {
+        self.det.heading.as_ref()
+    }
+
+    /// Observations waiting for the gyro.
+    pub fn waiting_for_gyro(&self) -> usize {
+        self.waiting.len()
+    }
+
     /// Feeds an encoder sample; each observation it completes yields a verdict to `sink`.
     pub fn push_encoder(
         &mut self,
         s: &EncoderSample<'_>,
         sink: &mut impl FnMut(&Verdict),
     ) -> Result<(), Rejection> {
-        let Monitor { aligner, det } = self;
-        aligner.push_encoder(s, &mut |o| sink(&det.evaluate(o)))
+        let Monitor {
+            aligner,
+            det,
+            gyro,
+            waiting,
+            ..
+        } = self;
+        let r = aligner.push_encoder(s, &mut |o| route(det, gyro, waiting, o, sink));
+        self.expire_waiting(sink);
+        r
     }
 
     /// Feeds a pose; each observation it completes yields a verdict to `sink`.
@@ -147,8 +209,62 @@ impl Monitor {
         p: &PoseSample,
         sink: &mut impl FnMut(&Verdict),
     ) -> Result<(), Rejection> {
-        let Monitor { aligner, det } = self;
-        aligner.push_pose(p, &mut |o| sink(&det.evaluate(o)))
+        let Monitor {
+            aligner,
+            det,
+            gyro,
+            waiting,
+            ..
+        } = self;
+        let r = aligner.push_pose(p, &mut |o| route(det, gyro, waiting, o, sink));
+        self.expire_waiting(sink);
+        r
+    }
+
+    /// Feeds an IMU sample (ignored, `Ok`, when no IMU is configured); the observations it
+    /// covers yield their verdicts to `sink`.
+    pub fn push_imu(
+        &mut self,
+        s: &ImuSample,
+        sink: &mut impl FnMut(&Verdict),
+    ) -> Result<(), Rejection> {
+        let Some(g) = self.gyro.as_mut() else {
+            return Ok(());
+        };
+        g.push(s)?;
+        let newest = g.newest_stamp().unwrap_or(0);
+        while let Some(o) = self.waiting.front().copied() {
+            if o.t1_ns > newest {
+                break;
+            }
+            self.waiting.pop_front();
+            evaluate_with_gyro(&mut self.det, g, &o, sink);
+        }
+        Ok(())
+    }
+
+    /// An IMU sample refused before the core (a wire check): its seq is accounted.
+    pub fn refuse_imu(&mut self, seq: u64) {
+        if let Some(g) = self.gyro.as_mut() {
+            g.refuse(seq);
+        }
+    }
+
+    /// Evaluates, without the gyro, the waiting observations the encoders have passed by more
+    /// than `imu.max_wait_ms`: a lagging or silent IMU delays the verdicts by a bounded time.
+    fn expire_waiting(&mut self, sink: &mut impl FnMut(&Verdict)) {
+        let (Some(g), Some(newest)) = (self.gyro.as_mut(), self.aligner.last_encoder_stamp())
+        else {
+            return;
+        };
+        while let Some(o) = self.waiting.front().copied() {
+            if o.t1_ns.saturating_add(self.max_wait_ns) >= newest {
+                break;
+            }
+            self.waiting.pop_front();
+            g.count_without_gyro();
+            sink(&self.det.evaluate(&o, None));
+        }
     }
 
     /// An encoder sample refused before the core (a wire check): see [`Aligner::refuse_encoder`].
@@ -161,14 +277,63 @@ impl Monitor {
         self.aligner.refuse_pose(seq);
     }
 
-    /// Runs every detector on one observation (for tools that align by other means).
+    /// Runs every detector on one observation (for tools that align by other means), without
+    /// the gyro.
     pub fn evaluate(&mut self, o: &Observation) -> Verdict {
-        self.det.evaluate(o)
+        self.det.evaluate(o, None)
     }
 }
 
+const EMPTY_OBSERVATION: Observation = Observation {
+    t0_ns: 0,
+    t1_ns: 0,
+    encoder: crate::se2::Se2::IDENTITY,
+    localization: crate::se2::Se2::IDENTITY,
+    residual: [0.0; 3],
+    wheel_count: 0,
+    wheel_travel_m: [0.0; MAX_WHEELS],
+    wheel_implied_m: [0.0; MAX_WHEELS],
+};
+
+/// One observation from the aligner: evaluated now when there is no IMU or the gyro covers it
+/// (and nothing older waits), else queued for the gyro. A full queue evaluates its oldest
+/// without the gyro (counted).
+fn route(
+    det: &mut Detectors,
+    gyro: &mut Option<GyroTrack>,
+    waiting: &mut Ring<Observation>,
+    o: &Observation,
+    sink: &mut impl FnMut(&Verdict),
+) {
+    let Some(g) = gyro.as_mut() else {
+        sink(&det.evaluate(o, None));
+        return;
+    };
+    if waiting.is_empty() && g.newest_stamp().is_some_and(|t| t >= o.t1_ns) {
+        evaluate_with_gyro(det, g, o, sink);
+        return;
+    }
+    if let Some(oldest) = waiting.push(*o) {
+        g.count_without_gyro();
+        sink(&det.evaluate(&oldest, None));
+    }
+}
+
+fn evaluate_with_gyro(
+    det: &mut Detectors,
+    g: &mut GyroTrack,
+    o: &Observation,
+    sink: &mut impl FnMut(&Verdict),
+) {
+    let integral = g.integral(o.t0_ns, o.t1_ns);
+    if integral.is_none() {
+        g.count_without_gyro();
+    }
+    sink(&det.evaluate(o, integral));
+}
+
 impl Detectors {
-    fn evaluate(&mut self, o: &Observation) -> Verdict {
+    fn evaluate(&mut self, o: &Observation, gyro: Option<f64>) -> Verdict {
         let x = &o.residual;
         let paper = self.paper.update(x);
         let window = self.window.update(o.t1_ns, x);
@@ -178,6 +343,9 @@ impl Detectors {
         let mut wheels = [WheelEstimate::NONE; MAX_WHEELS];
         let est = self.wheel.estimates();
         wheels[..est.len()].copy_from_slice(est);
+        let heading = self.heading.as_mut().map(|h| h.update(o, gyro));
+        let heading_fired = heading.is_some_and(|h| h.fired);
+        let heading_max = heading.map_or(0.0, |h| h.score.iter().fold(0.0, |a: f64, &b| a.max(b)));
 
         let body = |k: DetectorKind, f: [bool; 3]| (k, dim_bits(f));
         let per_kind = [
@@ -196,6 +364,10 @@ impl Detectors {
                     0
                 },
             ),
+            (
+                DetectorKind::Heading,
+                if heading_fired { FAULT_HEADING } else { 0 },
+            ),
         ];
         let probs = [
             (DetectorKind::Paper, min3(paper.map(|d| d.p))),
@@ -203,6 +375,14 @@ impl Detectors {
             (DetectorKind::Cusum, min3(cusum.map(|d| d.score))),
             (DetectorKind::Wheel, self.wheel.probability()),
             (DetectorKind::WheelSeq, self.wheel.seq_probability()),
+            (
+                DetectorKind::Heading,
+                if heading.is_some() {
+                    SCORE_AT_ALARM.powf(heading_max)
+                } else {
+                    1.0
+                },
+            ),
         ];
         let mut fired = 0u8;
         let mut cause = 0u32;
@@ -220,6 +400,33 @@ impl Detectors {
             .map(|(_, p)| *p)
             .fold(1.0, |a: f64, p| if p.is_nan() { 0.0 } else { a.min(p) });
         let fault = cause != 0;
+        let isolation = if fault {
+            isolate(
+                &wheels[..est.len()],
+                self.cfg.is_active(DetectorKind::WheelSeq),
+            )
+        } else {
+            None
+        };
+        let warning = !fault && self.warns(&paper, &window, &cusum, &wheels, heading_max);
+        let attribution = match self.heading.as_mut() {
+            Some(h) => {
+                let a = fault.then(|| {
+                    let sd = self.cfg.sigma2.map(f64::sqrt);
+                    h.attribute(&BodyEvidence {
+                        translation_z: (o.residual[0].abs() / sd[0])
+                            .max(o.residual[1].abs() / sd[1]),
+                        single_wheel: isolation.is_some_and(|i| {
+                            i.wheels_beyond_margin.count_ones() == 1
+                                || (i.confident && i.wheels_beyond_margin.count_ones() == 0)
+                        }),
+                    })
+                });
+                h.adapt(o, fault, !warning);
+                a
+            }
+            None => None,
+        };
         Verdict {
             observation: *o,
             paper,
@@ -229,16 +436,41 @@ impl Detectors {
             fired,
             fault,
             cause,
-            isolation: if fault {
-                isolate(
-                    &wheels[..est.len()],
-                    self.cfg.is_active(DetectorKind::WheelSeq),
-                )
-            } else {
-                None
-            },
+            isolation,
             min_probability,
+            heading,
+            attribution,
+            warning,
         }
+    }
+
+    /// Whether an active detector has passed `warn_fraction` of its threshold (in log
+    /// probability for the P tests), or a wheel's ε interval has left its margin.
+    fn warns(
+        &self,
+        paper: &[PaperDim; 3],
+        window: &[WindowDim; 3],
+        cusum: &[CusumDim; 3],
+        wheels: &[WheelEstimate; MAX_WHEELS],
+        heading_max: f64,
+    ) -> bool {
+        let c = &self.cfg;
+        let f = c.warn_fraction;
+        let on = |k| c.is_active(k);
+        let p_warn = |p: f64, th: f64| p < th.powf(f);
+        let wheels = &wheels[..self.wheel.estimates().len()];
+        (on(DetectorKind::Paper) && (0..3).any(|d| p_warn(paper[d].p, c.p_thresh[d])))
+            || (on(DetectorKind::Window)
+                && (0..3).any(|d| p_warn(window[d].p, c.window_p_thresh[d])))
+            || (on(DetectorKind::Cusum)
+                && (0..3).any(|d| cusum[d].upper.max(cusum[d].lower) > f * c.cusum_threshold[d]))
+            || (on(DetectorKind::Wheel)
+                && wheels.iter().any(|w| {
+                    w.evaluated && (w.ci_low > c.wheel_margin || w.ci_high < -c.wheel_margin)
+                }))
+            || (on(DetectorKind::WheelSeq)
+                && wheels.iter().any(|w| w.seq > f * c.wheel_seq_threshold))
+            || (on(DetectorKind::Heading) && heading_max > f)
     }
 }
 

@@ -17,16 +17,19 @@ pub enum DetectorKind {
     /// Per-wheel sequential test (a log-likelihood CUSUM on the same chunks) that the scale error
     /// lies beyond the margin: sign-invariant, so direction changes do not cancel it.
     WheelSeq,
+    /// The pairwise heading test (encoders, localization, gyro): needs `[imu]`.
+    Heading,
 }
 
 impl DetectorKind {
     /// All kinds, in the order of [`DetectorKind::bit`].
-    pub const ALL: [DetectorKind; 5] = [
+    pub const ALL: [DetectorKind; 6] = [
         DetectorKind::Paper,
         DetectorKind::Window,
         DetectorKind::Cusum,
         DetectorKind::Wheel,
         DetectorKind::WheelSeq,
+        DetectorKind::Heading,
     ];
 
     /// The config name.
@@ -37,6 +40,7 @@ impl DetectorKind {
             DetectorKind::Cusum => "cusum",
             DetectorKind::Wheel => "wheel",
             DetectorKind::WheelSeq => "wheel-seq",
+            DetectorKind::Heading => "heading",
         }
     }
 
@@ -48,6 +52,7 @@ impl DetectorKind {
             DetectorKind::Cusum => 4,
             DetectorKind::Wheel => 8,
             DetectorKind::WheelSeq => 16,
+            DetectorKind::Heading => 32,
         }
     }
 
@@ -113,6 +118,8 @@ pub struct DetectorParams {
     pub wheel_seq_min_eps: f64,
     /// Sequential wheel test: alarm threshold on the log-likelihood ratio.
     pub wheel_seq_threshold: f64,
+    /// The warning level, a fraction of each threshold (in log-probability for the P tests).
+    pub warn_fraction: f64,
 }
 
 impl DetectorParams {
@@ -120,6 +127,46 @@ impl DetectorParams {
     pub fn is_active(&self, kind: DetectorKind) -> bool {
         self.active & kind.bit() != 0
     }
+}
+
+/// The third source: the gyro, its calibration and bias model, and the pairwise heading test.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeadingParams {
+    /// Gyro samples held (the integrated yaw history the pose intervals are looked up in).
+    pub history: usize,
+    /// A step between gyro samples longer than this is a gap: no interval across it (ns).
+    pub max_gap_ns: u64,
+    /// Largest plausible |ω| on any axis (rad/s); a sample beyond it is rejected.
+    pub max_rate_rad_s: f64,
+    /// How long an observation may wait for the gyro to cover it, in encoder time (ns); after
+    /// that it is evaluated without the gyro (counted).
+    pub max_wait_ns: u64,
+    /// The gyro's relative scale: heading change = scale·∫ω − bias·Δt.
+    pub gyro_scale: f64,
+    /// The bias the online estimate starts from (rad/s).
+    pub initial_bias_rad_s: f64,
+    /// |bias| is kept within this (rad/s); a larger true bias shows as a gyro fault.
+    pub bias_limit_rad_s: f64,
+    /// Time constant of the bias estimate while the wheels stand still (ns).
+    pub bias_tau_still_ns: u64,
+    /// Time constant of the bias estimate from the encoder–gyro residual while driving (ns).
+    pub bias_tau_moving_ns: u64,
+    /// Each wheel travelled less than this over an interval: standing still (m).
+    pub still_travel_m: f64,
+    /// CUSUM allowance per pair (encoders−gyro, localization−gyro, encoders−localization),
+    /// lower end (rad per interval).
+    pub mu_minus: [f64; 3],
+    /// CUSUM allowance per pair, upper end.
+    pub mu_plus: [f64; 3],
+    /// CUSUM alarm threshold per pair (rad).
+    pub cusum_threshold: [f64; 3],
+    /// A source is attributed when its support (the lesser score of its two pairs minus the score
+    /// of the pair without it, in units of the thresholds) reaches this, and exceeds the
+    /// runner-up's by half of it.
+    pub attribution_margin: f64,
+    /// A pose-interval residual in x or y beyond this many single-interval standard deviations is
+    /// a jump (which wheels cannot make): with no heading evidence it names the localization.
+    pub jump_z: f64,
 }
 
 /// What a [`Monitor`](crate::monitor::Monitor) is built from: the caller's config implements it.
@@ -130,6 +177,10 @@ pub trait MonitorSettings {
     fn alignment(&self) -> &AlignmentParams;
     /// Detector parameters.
     fn detectors(&self) -> &DetectorParams;
+    /// The gyro and the heading test, when an IMU is configured.
+    fn heading(&self) -> Option<&HeadingParams> {
+        None
+    }
 }
 
 /// The three parts together, for callers without a config of their own.
@@ -141,6 +192,8 @@ pub struct MonitorParams {
     pub alignment: AlignmentParams,
     /// Detector parameters.
     pub detectors: DetectorParams,
+    /// The gyro, when there is one.
+    pub heading: Option<HeadingParams>,
 }
 
 impl MonitorSettings for MonitorParams {
@@ -152,5 +205,8 @@ impl MonitorSettings for MonitorParams {
     }
     fn detectors(&self) -> &DetectorParams {
         &self.detectors
+    }
+    fn heading(&self) -> Option<&HeadingParams> {
+        self.heading.as_ref()
     }
 }

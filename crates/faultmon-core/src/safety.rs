@@ -12,19 +12,23 @@
 //! [`cause::NO_EVIDENCE`] — a frozen seq, a discontinuity on every pose, encoders that never
 //! cover the poses: each keeps the samples valid-looking and the evidence absent.
 //!
-//! The invariant every path keeps: the state is OK only when both inputs had a valid sample
-//! and an observation completed within their deadlines, and no fault is latched.
+//! The invariant every path keeps: the state is OK only when every configured input (encoders,
+//! pose, and the IMU when there is one) had a valid sample and an observation completed within
+//! their deadlines, and no fault is latched. The warning bit is advisory and appears only with
+//! OK; the attribution bits only with FAULT.
 
 use crate::monitor::Verdict;
 use crate::{cause, state};
 
-/// The two inputs.
+/// The inputs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum InputKind {
     /// Wheel encoders.
     Encoder,
     /// Localization.
     Pose,
+    /// The IMU (only when configured: [`SafetyLimits::imu_deadline_ns`]).
+    Imu,
 }
 
 /// What the core made of one input sample: only accepted samples count as valid evidence that
@@ -42,6 +46,7 @@ impl InputKind {
         match self {
             InputKind::Encoder => 0,
             InputKind::Pose => 1,
+            InputKind::Imu => 2,
         }
     }
 }
@@ -68,6 +73,9 @@ impl SafetySnapshot {
 pub struct SafetyLimits {
     /// Per input: staleness deadline (ns).
     pub deadline_ns: [u64; 2],
+    /// The IMU's deadline (ns) when one is configured; `None`: there is no IMU, and it is never
+    /// stale.
+    pub imu_deadline_ns: Option<u64>,
     /// Longest time without a completed observation while the inputs flow (ns).
     pub observation_deadline_ns: u64,
     /// STALE latches until reset.
@@ -82,14 +90,16 @@ pub struct SafetyMachine {
     limits: SafetyLimits,
     fault_cause: u32,
     latched_stale: u32,
-    last_valid: [Option<u64>; 2],
-    last_any: [Option<u64>; 2],
+    last_valid: [Option<u64>; 3],
+    last_any: [Option<u64>; 3],
     last_observation: Option<u64>,
     ack_until: Option<u64>,
     min_probability: f64,
+    attribution: u32,
+    warning: bool,
 }
 
-const STALE_BIT: [u32; 2] = [cause::ENCODERS_STALE, cause::POSE_STALE];
+const STALE_BIT: [u32; 3] = [cause::ENCODERS_STALE, cause::POSE_STALE, cause::IMU_STALE];
 
 impl SafetyMachine {
     /// A machine with no evidence: every input stale.
@@ -98,11 +108,13 @@ impl SafetyMachine {
             limits,
             fault_cause: 0,
             latched_stale: 0,
-            last_valid: [None; 2],
-            last_any: [None; 2],
+            last_valid: [None; 3],
+            last_any: [None; 3],
             last_observation: None,
             ack_until: None,
             min_probability: 1.0,
+            attribution: 0,
+            warning: false,
         }
     }
 
@@ -139,10 +151,17 @@ impl SafetyMachine {
     /// A verdict from the core: a fault latches its cause.
     pub fn on_verdict(&mut self, v: &Verdict) {
         self.min_probability = v.min_probability;
+        self.warning = v.warning;
         if v.fault {
-            // The verdict's cause bits are the safety state's own (x, y, θ, wheel).
+            // The verdict's cause bits are the safety state's own (x, y, θ, wheel, heading).
             self.fault_cause |= v.cause;
         }
+    }
+
+    /// The attribution of the latched fault (`cause::SOURCE_*` bits), replacing the previous
+    /// one; shown only while a fault is latched, cleared by a reset.
+    pub fn set_attribution(&mut self, bits: u32) {
+        self.attribution = bits & cause::SOURCES;
     }
 
     /// The smallest probability of normal at the last evaluation (1.0 before any evidence).
@@ -155,6 +174,8 @@ impl SafetyMachine {
         self.fault_cause = 0;
         self.latched_stale = 0;
         self.min_probability = 1.0;
+        self.attribution = 0;
+        self.warning = false;
         self.ack_until = Some(now_ns.saturating_add(self.limits.reset_ack_ns));
     }
 
@@ -162,8 +183,15 @@ impl SafetyMachine {
         let fresh =
             |t: Option<u64>, deadline: u64| t.is_some_and(|t| now_ns.saturating_sub(t) <= deadline);
         let mut bits = 0;
-        for i in 0..2 {
-            let deadline = self.limits.deadline_ns[i];
+        let deadlines = [
+            Some(self.limits.deadline_ns[0]),
+            Some(self.limits.deadline_ns[1]),
+            self.limits.imu_deadline_ns,
+        ];
+        for i in 0..3 {
+            let Some(deadline) = deadlines[i] else {
+                continue;
+            };
             if !fresh(self.last_valid[i], deadline) {
                 bits |= STALE_BIT[i];
                 if fresh(self.last_any[i], deadline) {
@@ -200,9 +228,15 @@ impl SafetyMachine {
         } else {
             state::OK
         };
+        let extra = match state {
+            state::FAULT => self.attribution,
+            // Advisory only while motion is allowed.
+            state::OK if self.warning => cause::WARNING,
+            _ => 0,
+        };
         SafetySnapshot {
             state,
-            cause: self.fault_cause | stale | ack,
+            cause: self.fault_cause | stale | ack | extra,
         }
     }
 }
@@ -216,6 +250,7 @@ mod tests {
     fn machine(latch: bool) -> SafetyMachine {
         SafetyMachine::new(SafetyLimits {
             deadline_ns: [100 * MS, 500 * MS],
+            imu_deadline_ns: None,
             observation_deadline_ns: 1000 * MS,
             stale_latches: latch,
             reset_ack_ns: 500 * MS,
@@ -227,6 +262,7 @@ mod tests {
             kinematics: crate::testing::differential(),
             alignment: crate::testing::alignment(),
             detectors: crate::testing::detectors(),
+            heading: None,
         };
         let mut m = crate::monitor::Monitor::new(&params);
         let o = crate::align::Observation {

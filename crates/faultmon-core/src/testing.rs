@@ -43,6 +43,28 @@ pub fn detectors() -> DetectorParams {
         wheel_seq_noise_m: 0.0266,
         wheel_seq_min_eps: 0.1,
         wheel_seq_threshold: 14.9,
+        warn_fraction: 0.5,
+    }
+}
+
+/// The default gyro and heading-test parameters (the config layer's defaults).
+pub fn heading() -> crate::params::HeadingParams {
+    crate::params::HeadingParams {
+        history: 4096,
+        max_gap_ns: 100 * MS,
+        max_wait_ns: 50 * MS,
+        max_rate_rad_s: 35.0,
+        gyro_scale: 1.0,
+        initial_bias_rad_s: 0.0,
+        bias_limit_rad_s: 0.02,
+        bias_tau_still_ns: 2_000 * MS,
+        bias_tau_moving_ns: 120_000 * MS,
+        still_travel_m: 1e-4,
+        mu_minus: [-0.001; 3],
+        mu_plus: [0.001; 3],
+        cusum_threshold: [0.05, 0.05, 0.069],
+        attribution_margin: 0.5,
+        jump_z: 6.0,
     }
 }
 
@@ -62,6 +84,7 @@ pub fn omni4_params() -> crate::params::MonitorParams {
         kinematics: omni4(),
         alignment: alignment(),
         detectors: detectors(),
+        heading: None,
     }
 }
 

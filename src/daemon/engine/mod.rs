@@ -7,9 +7,11 @@
 
 use crate::align::Counters;
 use crate::align::EncoderSample as CoreEncoder;
+use crate::align::ImuSample as CoreImu;
 use crate::align::PoseSample as CorePose;
 use crate::config::Config;
 use crate::contract::{self, cause, evidence, state, SafetyState, MAX_WIRE_WHEELS};
+use crate::detect::heading::Attribution;
 use crate::monitor::{Isolation, Monitor, Verdict};
 use crate::safety::{InputKind, Judged, SafetyLimits, SafetyMachine, SafetySnapshot};
 
@@ -25,6 +27,8 @@ pub struct WireCounters {
     pub encoder_refused: u64,
     /// Pose samples refused before the core (unknown flags, reserved ≠ 0, future stamp).
     pub pose_refused: u64,
+    /// IMU samples refused before the core (flags or reserved ≠ 0, future stamp).
+    pub imu_refused: u64,
     /// Of those, for a stamp in the future.
     pub future_stamps: u64,
     /// Resets accepted.
@@ -60,7 +64,11 @@ pub struct Engine {
     /// later one where the wheel test itself fired when the first was only a best guess behind a
     /// body-space alarm (which fires first, before the wheel test's window has the evidence).
     isolation: Option<Isolation>,
+    /// The source blamed for the latched fault: the first fault verdict's, replaced once by a
+    /// definite one when the first was ambiguous (the heading evidence grows after the alarm).
+    attribution: Option<Attribution>,
     rate_base: (u64, u64),
+    imu_rate_base: u64,
     last_observation_ns: u64,
     /// The counters (and the daemon's refusals) when the last observation completed: what grew
     /// since says why there is no evidence.
@@ -98,9 +106,11 @@ impl VerdictTap {
 }
 
 /// The safety machine's deadlines and latching, from the validated daemon config.
-fn safety_limits(d: &crate::config::DaemonConfig) -> SafetyLimits {
+fn safety_limits(cfg: &Config) -> SafetyLimits {
+    let d = &cfg.daemon;
     SafetyLimits {
         deadline_ns: [d.encoder_deadline_ns, d.pose_deadline_ns],
+        imu_deadline_ns: cfg.imu.as_ref().map(|i| i.deadline_ns),
         observation_deadline_ns: d.observation_deadline_ns,
         stale_latches: d.stale_latches,
         reset_ack_ns: d.reset_ack_ns,
@@ -130,7 +140,7 @@ impl Engine {
     /// A daemon state with no evidence yet (every input stale), started at `now_ns`: reset
     /// requests stamped before it never act. With `daemon.restart_interlock`, it starts in FAULT.
     pub fn new(cfg: Config, now_ns: u64) -> Engine {
-        let mut safety = SafetyMachine::new(safety_limits(&cfg.daemon));
+        let mut safety = SafetyMachine::new(safety_limits(&cfg));
         if cfg.daemon.restart_interlock {
             safety.latch(cause::RESTART_INTERLOCK);
         }
@@ -149,7 +159,9 @@ impl Engine {
             last_verdict: None,
             fault_verdict: None,
             isolation: None,
+            attribution: None,
             rate_base: (0, 0),
+            imu_rate_base: 0,
             last_observation_ns: 0,
             at_last_observation: (Counters::default(), WireCounters::default()),
             tap: VerdictTap {
@@ -215,6 +227,11 @@ impl Engine {
         self.wire.latch_write_failures += 1;
     }
 
+    /// The source blamed for the latched fault, if any.
+    pub fn attribution_now(&self) -> Option<Attribution> {
+        self.attribution
+    }
+
     /// The wheel named for the latched fault, −1 when none, and its ε̂ (NaN when none).
     pub fn isolation_now(&self) -> (i32, f64) {
         self.isolation
@@ -244,6 +261,24 @@ impl Engine {
 
     fn take_verdict(&mut self, v: &Verdict) {
         self.safety.on_verdict(v);
+        if let Some(a) = v.attribution.filter(|_| v.fault) {
+            let replace = match self.attribution {
+                None => true,
+                Some(Attribution::Ambiguous(_)) => !matches!(a, Attribution::Ambiguous(_)),
+                Some(_) => false,
+            };
+            if replace {
+                if let Some(first) = self.attribution {
+                    tracing::warn!(
+                        "attribution settled: {} (the first was {})",
+                        a.describe(),
+                        first.describe()
+                    );
+                }
+                self.attribution = Some(a);
+                self.safety.set_attribution(a.bit());
+            }
+        }
         if v.fault && self.fault_verdict.is_none() {
             self.fault_verdict = Some(*v);
         }
@@ -343,6 +378,26 @@ impl Engine {
         self.processed(p.stamp_ns, now);
     }
 
+    /// An IMU sample arrived at `now` (only when `[imu]` is configured: the daemon subscribes to
+    /// nothing else).
+    pub fn on_imu(&mut self, s: &contract::ImuSample, now: u64) {
+        let valid = if s.flags != 0 || s._reserved != 0 || self.future(s.stamp_ns, now) {
+            self.wire.imu_refused += 1;
+            self.monitor.refuse_imu(s.seq);
+            false
+        } else {
+            let core = CoreImu {
+                stamp_ns: s.stamp_ns,
+                seq: s.seq,
+                angular_velocity_rad_s: s.angular_velocity_rad_s,
+                linear_acceleration_m_s2: s.linear_acceleration_m_s2,
+            };
+            self.feed(now, |m, mut sink| m.push_imu(&core, &mut sink).is_ok())
+        };
+        self.safety.on_sample(InputKind::Imu, judged(valid), now);
+        self.processed(s.stamp_ns, now);
+    }
+
     /// A reset request arrived; returns whether it acted. It acts only when stamped after
     /// every reset that acted before (and after the daemon started), not after `now`, and not
     /// older than `reset_max_age_ms`: a replayed or pre-dated request never acts again.
@@ -379,6 +434,7 @@ impl Engine {
         self.safety.reset(now);
         self.fault_verdict = None;
         self.isolation = None;
+        self.attribution = None;
         tracing::info!(
             was = state::name(before.state),
             cause = %cause_names(before.cause),
@@ -426,16 +482,24 @@ impl Engine {
                     (v.paper.map(|d| d.p), v.paper.map(|d| d.mean), v.paper[0].n)
                 });
                 let cusum = v.map_or([0.0; 3], |v| v.cusum.map(|d| d.upper.max(d.lower)));
+                let source = match self.attribution {
+                    Some(a) => a.describe(),
+                    None if self.cfg.imu.is_some() => "not attributed (no fault verdict)",
+                    None => "not attributed (no [imu]: two sources cannot say which)",
+                };
+                let pair_score = v.and_then(|v| v.heading).map(|h| h.score);
                 tracing::error!(
                     from = from_name,
                     cause = %cause_names(to.cause),
+                    source,
+                    pair_score = ?pair_score,
                     isolation = iso.as_deref().unwrap_or("none"),
                     min_probability = v.map_or(1.0, |v| v.min_probability),
                     n,
                     mean = ?mean,
                     p_paper = ?p,
                     cusum = ?cusum,
-                    "FAULT: wheel odometry and localization disagree; motion must stop until reset"
+                    "FAULT: the motion sources disagree; motion must stop until reset"
                 );
             }
             state::STALE if to.cause & cause::NO_EVIDENCE != 0 => tracing::warn!(
@@ -506,7 +570,9 @@ impl Engine {
 
     /// True when an input is stale now (the caller then looks for dead peers to clean up).
     pub fn any_stale(&mut self, now: u64) -> bool {
-        self.safety.evaluate(now).cause & (cause::ENCODERS_STALE | cause::POSE_STALE) != 0
+        self.safety.evaluate(now).cause
+            & (cause::ENCODERS_STALE | cause::POSE_STALE | cause::IMU_STALE)
+            != 0
     }
 
     /// Counts a reload refused for being invalid.

@@ -29,6 +29,7 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
         // Read by the lab tools only: the daemon never reads a recording.
         recording: _,
         recorder,
+        imu,
         raw: _,
     } = new;
     let crate::config::AlignmentConfig {
@@ -58,6 +59,7 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
         wheel_seq_noise_m: _,
         wheel_seq_min_eps: _,
         wheel_seq_threshold: _,
+        warn_fraction: _,
     } = detectors;
     let crate::config::DaemonConfig {
         domain:
@@ -73,6 +75,8 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
                 status_service,
                 telemetry_service,
                 recorder_service,
+                imu_service,
+                heading_service,
             },
         encoder_deadline_ns: _,
         pose_deadline_ns: _,
@@ -152,6 +156,18 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
             od.domain.recorder_service != *recorder_service,
         ),
         ("recorder", o.recorder != *recorder),
+        // With or without an IMU, its service and its history size are fixed at start; its
+        // deadline and every parameter of the heading test are live.
+        ("imu", o.imu.is_some() != imu.is_some()),
+        ("imu.service", od.domain.imu_service != *imu_service),
+        (
+            "imu.history",
+            o.imu.as_ref().map(|i| i.heading.history) != imu.as_ref().map(|i| i.heading.history),
+        ),
+        (
+            "daemon.heading_service",
+            od.domain.heading_service != *heading_service,
+        ),
         ("daemon.state_file", od.state_file != *state_file),
         (
             "daemon.restart_interlock",
@@ -175,7 +191,7 @@ impl Engine {
             return Err(ReloadError::NeedsRestart { key });
         }
         self.monitor.apply(&new);
-        self.safety.set_limits(safety_limits(&new.daemon));
+        self.safety.set_limits(safety_limits(&new));
         self.cfg = new;
         self.wire.reloads += 1;
         Ok(())

@@ -4,7 +4,7 @@
 use super::{Engine, WireCounters};
 use crate::align::Counters;
 use crate::contract::{
-    cause, counter, evidence, Status, Telemetry, MAX_WIRE_WHEELS, STATUS_COUNTERS,
+    cause, counter, evidence, HeadingStatus, Status, Telemetry, MAX_WIRE_WHEELS, STATUS_COUNTERS,
 };
 use crate::daemon::latency::Figures;
 
@@ -154,6 +154,35 @@ impl Engine {
         counters[counter::INTERVALS_NO_COVERAGE] = c.interval_no_encoder_coverage;
         counters[counter::LATCH_WRITE_FAILURES] = self.wire.latch_write_failures;
         counters
+    }
+
+    /// The heading publication that goes with `status`; `interval_ns` as for [`Engine::status`].
+    pub fn heading_status(&mut self, status: &Status, interval_ns: u64) -> HeadingStatus {
+        let mut out = HeadingStatus {
+            stamp_ns: status.stamp_ns,
+            status_seq: status.seq,
+            ..HeadingStatus::default()
+        };
+        let (Some(h), Some(g)) = (self.monitor.heading(), self.monitor.gyro_counters()) else {
+            return out;
+        };
+        let secs = (interval_ns as f64 * 1e-9).max(1e-9);
+        let last = h.last();
+        out.configured = 1;
+        out.bias_frozen = u32::from(h.frozen());
+        out.gyro_bias_rad_s = h.bias();
+        out.gyro_scale = h.scale();
+        out.imu_rate_hz = (g.accepted - self.imu_rate_base) as f64 / secs;
+        self.imu_rate_base = g.accepted;
+        out.pair_score = last.score;
+        out.pair_residual = last.residual;
+        out.attribution = self.attribution.map_or(0, |a| a.bit());
+        out.ambiguous_reason = self.attribution.map_or(0, |a| a.reason());
+        out.imu_accepted = g.accepted;
+        out.imu_rejected = g.rejected() + self.wire.imu_refused;
+        out.imu_lost = g.lost;
+        out.intervals_without_gyro = g.intervals_without_gyro;
+        out
     }
 
     /// The telemetry publication that goes with `status`: the thresholds in force, the wheels'

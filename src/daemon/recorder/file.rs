@@ -14,8 +14,8 @@
 use super::{Event, ResetRecord, Trigger, Window};
 use crate::config::{Config, DetectorConfig};
 use crate::contract::{
-    cause, counter, state, EncoderSample, PoseSample, ResetRequest, SafetyState, MAX_WIRE_WHEELS,
-    STATUS_COUNTERS,
+    cause, counter, state, EncoderSample, ImuSample, PoseSample, ResetRequest, SafetyState,
+    MAX_WIRE_WHEELS, STATUS_COUNTERS,
 };
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
@@ -27,6 +27,8 @@ pub mod topic {
     pub const ENCODERS: &str = "/faultmon/encoders";
     /// Raw pose samples as they arrived.
     pub const POSES: &str = "/faultmon/poses";
+    /// Raw IMU samples as they arrived (with `[imu]`).
+    pub const IMU: &str = "/faultmon/imu";
     /// Reset requests as they arrived, with their publisher.
     pub const RESETS: &str = "/faultmon/resets";
     /// Every safety state published.
@@ -42,9 +44,10 @@ pub mod topic {
     /// What the file covers, and the counters when it closed.
     pub const WINDOW: &str = "/faultmon/window";
     /// All of them.
-    pub const ALL: [&str; 9] = [
+    pub const ALL: [&str; 10] = [
         ENCODERS,
         POSES,
+        IMU,
         RESETS,
         SAFETY,
         STATUS,
@@ -201,6 +204,24 @@ fn schemas() -> BTreeMap<&'static str, (&'static str, String)> {
                     ("x_m", "num"),
                     ("y_m", "num"),
                     ("theta_rad", "num"),
+                    ("flags", "int"),
+                    ("reserved", "int"),
+                ],
+            ),
+        ),
+    );
+    m.insert(
+        topic::IMU,
+        (
+            "faultmon.ImuSample",
+            schema(
+                "faultmon.ImuSample",
+                &[
+                    ("arrival_ns", "int"),
+                    ("stamp_ns", "int"),
+                    ("seq", "int"),
+                    ("angular_velocity_rad_s", "nums"),
+                    ("linear_acceleration_m_s2", "nums"),
                     ("flags", "int"),
                     ("reserved", "int"),
                 ],
@@ -451,6 +472,20 @@ pub fn write(path: &Path, w: &Window, wall_offset_ns: u64) -> Result<(), FileErr
             }),
         )?;
     }
+    for e in &w.imu {
+        let s = &e.value;
+        put(
+            &mut out,
+            topic::IMU,
+            e.at_ns,
+            json!({
+                "arrival_ns": e.at_ns, "stamp_ns": s.stamp_ns, "seq": s.seq,
+                "angular_velocity_rad_s": nums(&s.angular_velocity_rad_s),
+                "linear_acceleration_m_s2": nums(&s.linear_acceleration_m_s2),
+                "flags": s.flags, "reserved": s._reserved,
+            }),
+        )?;
+    }
     for e in &w.resets {
         let r = &e.value;
         put(
@@ -529,7 +564,8 @@ pub fn write(path: &Path, w: &Window, wall_offset_ns: u64) -> Result<(), FileErr
             "complete_history": w.complete_history, "ring_overwrites": w.ring_overwrites,
             "counters_at_close": counters_json(&w.counters_at_close),
             "messages": {
-                "encoders": w.encoders.len(), "poses": w.poses.len(), "resets": w.resets.len(),
+                "encoders": w.encoders.len(), "poses": w.poses.len(), "imu": w.imu.len(),
+                "resets": w.resets.len(),
                 "safety": w.states.len(), "status": w.statuses.len(), "observations": w.verdicts.len(),
             },
         }),
@@ -566,6 +602,8 @@ pub enum Input {
     Encoder(EncoderSample),
     /// A pose sample.
     Pose(PoseSample),
+    /// An IMU sample.
+    Imu(ImuSample),
     /// A reset request.
     Reset(ResetRecord),
 }
@@ -724,9 +762,32 @@ pub fn read(path: &Path) -> Result<Recorded, FileError> {
             publisher,
             accepted: get(v, "accepted", t, i)?.as_bool().unwrap_or(false),
         };
-        inputs.push((u(v, "arrival_ns", t, i)?, 2, Input::Reset(r)));
+        inputs.push((u(v, "arrival_ns", t, i)?, 3, Input::Reset(r)));
     }
-    // The daemon drains encoders, then poses, then resets at each wake-up: at equal arrival
+    for (i, v) in all(topic::IMU).iter().enumerate() {
+        let t = topic::IMU;
+        let three = |k: &str| -> Result<[f64; 3], FileError> {
+            let a = get(v, k, t, i)?
+                .as_array()
+                .filter(|a| a.len() == 3)
+                .ok_or_else(|| FileError::Message {
+                    topic: t.into(),
+                    index: i,
+                    msg: format!("{k} is not an array of 3 numbers"),
+                })?;
+            Ok([f(&a[0], t, i)?, f(&a[1], t, i)?, f(&a[2], t, i)?])
+        };
+        let s = ImuSample {
+            stamp_ns: u(v, "stamp_ns", t, i)?,
+            seq: u(v, "seq", t, i)?,
+            angular_velocity_rad_s: three("angular_velocity_rad_s")?,
+            linear_acceleration_m_s2: three("linear_acceleration_m_s2")?,
+            flags: u32k(v, "flags", t, i)?,
+            _reserved: u32k(v, "reserved", t, i)?,
+        };
+        inputs.push((u(v, "arrival_ns", t, i)?, 2, Input::Imu(s)));
+    }
+    // The daemon drains encoders, then poses, then the IMU, then resets at each wake-up: at equal arrival
     // times that is the order they were processed in. The sort is stable within a stream.
     inputs.sort_by_key(|(at, k, _)| (*at, *k));
     let mut states = Vec::new();

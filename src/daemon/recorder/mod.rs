@@ -17,7 +17,7 @@ pub mod writer;
 
 use crate::config::Config;
 use crate::contract::{
-    state, EncoderSample, PoseSample, RecorderStatus, ResetRequest, SafetyState, Status,
+    state, EncoderSample, ImuSample, PoseSample, RecorderStatus, ResetRequest, SafetyState, Status,
     STATUS_COUNTERS,
 };
 use crate::monitor::Verdict;
@@ -100,6 +100,8 @@ pub struct Window {
     pub encoders: Vec<Timed<EncoderSample>>,
     /// Pose samples, by arrival.
     pub poses: Vec<Timed<PoseSample>>,
+    /// IMU samples, by arrival (empty without `[imu]`).
+    pub imu: Vec<Timed<ImuSample>>,
     /// Reset requests, by arrival.
     pub resets: Vec<Timed<ResetRecord>>,
     /// Published safety states, by stamp.
@@ -138,6 +140,7 @@ const MAX_PENDING: usize = 8;
 struct Rings {
     encoders: Ring<EncoderSample>,
     poses: Ring<PoseSample>,
+    imu: Ring<ImuSample>,
     resets: Ring<ResetRecord>,
     states: Ring<SafetyState>,
     statuses: Ring<Status>,
@@ -192,6 +195,8 @@ impl Recorder {
         let rings = Rings {
             encoders: Ring::new(cap),
             poses: Ring::new(cap),
+            // Without an IMU nothing arrives: a token ring.
+            imu: Ring::new(if cfg.imu.is_some() { cap } else { 1 }),
             resets: Ring::new(256),
             // A state per wake-up with an input, and the heartbeats between.
             states: Ring::new(
@@ -219,6 +224,7 @@ impl Recorder {
             ring_overwrites: 0,
             encoders: Vec::with_capacity(rings.encoders.capacity()),
             poses: Vec::with_capacity(rings.poses.capacity()),
+            imu: Vec::with_capacity(rings.imu.capacity()),
             resets: Vec::with_capacity(rings.resets.capacity()),
             states: Vec::with_capacity(rings.states.capacity()),
             statuses: Vec::with_capacity(rings.statuses.capacity()),
@@ -229,6 +235,7 @@ impl Recorder {
         for touch in [
             &mut buffer.encoders as &mut dyn Prefault,
             &mut buffer.poses,
+            &mut buffer.imu,
             &mut buffer.resets,
             &mut buffer.states,
             &mut buffer.statuses,
@@ -263,6 +270,11 @@ impl Recorder {
     /// A pose sample arrived at `now`.
     pub fn pose(&mut self, p: &PoseSample, now: u64) {
         self.rings.poses.push(now, *p);
+    }
+
+    /// An IMU sample arrived at `now`.
+    pub fn imu(&mut self, s: &ImuSample, now: u64) {
+        self.rings.imu.push(now, *s);
     }
 
     /// A verdict was made at `now`.
@@ -406,6 +418,7 @@ impl Recorder {
         [
             full(r.encoders.oldest_ns(), r.encoders.overwritten > 0),
             full(r.poses.oldest_ns(), r.poses.overwritten > 0),
+            full(r.imu.oldest_ns(), r.imu.overwritten > 0),
             full(r.states.oldest_ns(), r.states.overwritten > 0),
         ]
         .into_iter()
@@ -426,11 +439,13 @@ impl Recorder {
         let r = &self.rings;
         r.encoders.copy_window(p.from_ns, p.to_ns, &mut w.encoders);
         r.poses.copy_window(p.from_ns, p.to_ns, &mut w.poses);
+        r.imu.copy_window(p.from_ns, p.to_ns, &mut w.imu);
         r.resets.copy_window(p.from_ns, p.to_ns, &mut w.resets);
         r.states.copy_window(p.from_ns, p.to_ns, &mut w.states);
         r.statuses.copy_window(p.from_ns, p.to_ns, &mut w.statuses);
         r.verdicts.copy_window(p.from_ns, p.to_ns, &mut w.verdicts);
-        let overwrites = r.encoders.overwritten + r.poses.overwritten + r.states.overwritten;
+        let overwrites =
+            r.encoders.overwritten + r.poses.overwritten + r.imu.overwritten + r.states.overwritten;
         let kept_since = self.oldest_kept().unwrap_or(0);
         w.event = p.event;
         w.from_ns = p.from_ns;

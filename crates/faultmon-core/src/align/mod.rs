@@ -44,8 +44,11 @@ use crate::params::AlignmentParams;
 use crate::ring::Ring;
 use crate::se2::{wrap_angle, Chain, Se2};
 
+mod gyro;
 mod samples;
 mod seq;
+
+pub use gyro::{GyroCounters, GyroTrack, ImuSample};
 
 pub use samples::{Counters, EncoderSample, Observation, PoseSample, Rejection};
 use seq::{SeqStep, SeqTrack};

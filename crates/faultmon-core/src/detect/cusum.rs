@@ -40,20 +40,29 @@ pub struct Cusum {
 impl Cusum {
     /// Zeroed sums with the config's parameters.
     pub fn new(cfg: &DetectorParams) -> Cusum {
+        Cusum::with(cfg.mu_minus, cfg.mu_plus, cfg.cusum_threshold)
+    }
+
+    /// Zeroed sums with the allowance μ± and threshold h given per dimension (for statistics
+    /// other than the body-space residual: the pairwise heading test).
+    pub fn with(mu_minus: [f64; 3], mu_plus: [f64; 3], h: [f64; 3]) -> Cusum {
         Cusum {
             upper: [0.0; 3],
             lower: [0.0; 3],
-            mu_minus: cfg.mu_minus,
-            mu_plus: cfg.mu_plus,
-            h: cfg.cusum_threshold,
+            mu_minus,
+            mu_plus,
+            h,
         }
+    }
+
+    /// Takes a new allowance and threshold, keeping the sums.
+    pub fn set(&mut self, mu_minus: [f64; 3], mu_plus: [f64; 3], h: [f64; 3]) {
+        (self.mu_minus, self.mu_plus, self.h) = (mu_minus, mu_plus, h);
     }
 
     /// Takes new parameters, keeping the sums.
     pub fn set_params(&mut self, cfg: &DetectorParams) {
-        self.mu_minus = cfg.mu_minus;
-        self.mu_plus = cfg.mu_plus;
-        self.h = cfg.cusum_threshold;
+        self.set(cfg.mu_minus, cfg.mu_plus, cfg.cusum_threshold);
     }
 
     /// Zeroes the sums.

@@ -7,11 +7,13 @@
 //! | [`window`] | the same P over a sliding window, with the variance of a window's sum | delay grows with history |
 //! | [`cusum`] | two-sided CUSUM, allowance μ± | delay grows with history |
 //! | [`wheel`] | per-wheel scale error, wheel travel vs localization-implied travel | single-wheel faults that cancel in body space |
+//! | [`heading`] | three pairwise heading CUSUMs: encoders, localization, gyro | which source failed; gyro faults |
 //!
-//! All four run on every observation, so that experiments compare them on the same data; the
+//! All of them run on every observation, so that experiments compare them on the same data; the
 //! config's `detectors.active` decides which of them may declare a fault.
 
 pub mod cusum;
+pub mod heading;
 pub mod paper;
 pub mod wheel;
 pub mod window;
