@@ -99,6 +99,7 @@ fn wheel_travel_to_detection_is_the_path_the_wheels_report() {
         wheel_rates: vec![],
         poses: vec![],
         odom_twist: vec![],
+        imu: vec![],
         poses_dropped: 0,
     };
     let step = |m: [f64; 3], angles: &mut [f64; 8]| {

@@ -16,12 +16,14 @@ pub struct Cli {
 /// Streams `faultmon sim` publishes.
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum StreamArg {
-    /// Encoders and pose.
+    /// Encoders and pose, and the IMU when the config has `[imu]`.
     Both,
     /// Encoders only.
     Encoders,
     /// Pose only.
     Pose,
+    /// The IMU only (the config must have `[imu]`).
+    Imu,
 }
 
 /// Where recordings come from: `--data` (CSV), or rosbag2 bags with the config's
@@ -41,6 +43,9 @@ pub struct BagArgs {
     /// Overrides recording.ros.odom_topic.
     #[arg(long)]
     pub odom_topic: Option<String>,
+    /// Overrides recording.ros.imu_topic.
+    #[arg(long)]
+    pub imu_topic: Option<String>,
     /// Overrides recording.ros.map_frame.
     #[arg(long)]
     pub map_frame: Option<String>,
@@ -203,6 +208,13 @@ pub enum Command {
         /// Config for the real recordings.
         #[arg(long, default_value = "config/examples/rb-kairos.toml")]
         real_config: PathBuf,
+        /// The simulated robot with its gyro (`[imu]`, the heading test active): the attribution
+        /// study compares it with `--config` on the same runs.
+        #[arg(long, default_value = "config/examples/cobot-imu.toml")]
+        imu_config: PathBuf,
+        /// The real robot with its gyro, compared with `--real-config`.
+        #[arg(long, default_value = "config/examples/rb-kairos-imu.toml")]
+        real_imu_config: PathBuf,
         /// How the simulated robot drives: differential-like, holonomic or mixed.
         #[arg(long, default_value = "differential-like")]
         profile: crate::sim::MotionProfile,

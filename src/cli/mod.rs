@@ -26,6 +26,7 @@ impl BagArgs {
         let mapping_flags = self.joint_states_topic.is_some()
             || self.pose_topic.is_some()
             || self.odom_topic.is_some()
+            || self.imu_topic.is_some()
             || self.map_frame.is_some()
             || self.base_frame.is_some()
             || !self.joint.is_empty();
@@ -45,6 +46,7 @@ impl BagArgs {
             (&mut ros.joint_states_topic, &self.joint_states_topic),
             (&mut ros.pose_topic, &self.pose_topic),
             (&mut ros.odom_topic, &self.odom_topic),
+            (&mut ros.imu_topic, &self.imu_topic),
             (&mut ros.map_frame, &self.map_frame),
             (&mut ros.base_frame, &self.base_frame),
         ] {
@@ -164,6 +166,7 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
                     StreamArg::Both => mock::Streams::Both,
                     StreamArg::Encoders => mock::Streams::Encoders,
                     StreamArg::Pose => mock::Streams::Pose,
+                    StreamArg::Imu => mock::Streams::Imu,
                 },
                 notify: !no_notify,
                 encoder_hz,
@@ -238,6 +241,8 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
             real,
             bags,
             real_config,
+            imu_config,
+            real_imu_config,
             figure,
             profile,
             suite,
@@ -257,11 +262,14 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
                     ..crate::sim::SimParams::default()
                 };
                 study::experiment(&cfg, &robot, &size, Some(&figure))?;
+                study::attribution_sim(&load(&imu_config)?, &cfg, &robot, &size)?;
             }
             let real_cfg = load(&real_config)?;
             let source = bags.source(&real_cfg, real.clone())?;
             if !bags.bag.is_empty() || real.exists() {
                 study::real_study(&real_cfg, &source, &real_config)?;
+                let real_imu = load(&real_imu_config)?;
+                study::attribution_real(&real_imu, &real_cfg, &source, &real_imu_config)?;
             } else {
                 println!("\nreal-data study SKIPPED: {} not found", real.display());
             }

@@ -75,8 +75,13 @@ pub struct RawImu {
     pub bias_tau_moving_s: f64,
     /// Every wheel travelled less than this over an interval: standing still (m).
     pub still_travel_m: f64,
-    /// A source is named when its support reaches this (in units of the pairs' thresholds).
+    /// A pair disagrees when its window sum is this many standard deviations from normal.
+    pub attribution_z: f64,
+    /// The runner-up source's fit must be this many standard deviations worse for a source to be
+    /// named.
     pub attribution_margin: f64,
+    /// A source is settled when it has been named on this many fault verdicts in a row.
+    pub attribution_persist: u32,
     /// An interval's x or y residual beyond this many standard deviations (`detectors.paper.sigma2`)
     /// is a jump no wheel can make.
     pub jump_z: f64,
@@ -99,7 +104,9 @@ impl Default for RawImu {
             bias_tau_still_s: 2.0,
             bias_tau_moving_s: 120.0,
             still_travel_m: 1e-4,
-            attribution_margin: 0.5,
+            attribution_z: 3.0,
+            attribution_margin: 3.0,
+            attribution_persist: 3,
             jump_z: 6.0,
             heading: RawHeading::default(),
         }
@@ -119,6 +126,11 @@ pub struct RawHeading {
     /// CUSUM alarm threshold per pair (rad).
     #[serde(deserialize_with = "exactly_three")]
     pub threshold: [f64; 3],
+    /// The window attribution sums each pair over (s).
+    pub window_s: f64,
+    /// Standard deviation of one window's sum per pair in normal driving (rad).
+    #[serde(deserialize_with = "exactly_three")]
+    pub sum_std: [f64; 3],
 }
 
 impl Default for RawHeading {
@@ -127,6 +139,8 @@ impl Default for RawHeading {
             mu_minus: [-0.001; 3],
             mu_plus: [0.001; 3],
             threshold: [0.05, 0.05, 0.069],
+            window_s: 5.0,
+            sum_std: [0.01, 0.02, 0.02],
         }
     }
 }
@@ -191,6 +205,9 @@ pub struct RawRos {
     pub base_frame: String,
     /// `nav_msgs/msg/Odometry` of the base controller, for `calibrate`; empty: none.
     pub odom_topic: String,
+    /// `sensor_msgs/msg/Imu`, the third source (read when present; its frame is taken to be the
+    /// robot's, z up); empty: none.
+    pub imu_topic: String,
     /// Joint name of each configured wheel whose joint is named otherwise (wheel = "joint").
     pub joints: std::collections::BTreeMap<String, String>,
 }
@@ -204,6 +221,7 @@ impl Default for RawRos {
             map_frame: "map".into(),
             base_frame: "base_link".into(),
             odom_topic: "/odom".into(),
+            imu_topic: "/imu/data".into(),
             joints: Default::default(),
         }
     }
@@ -426,7 +444,7 @@ impl Default for RawDetectors {
     fn default() -> Self {
         RawDetectors {
             active: vec!["cusum".into(), "wheel".into(), "wheel-seq".into()],
-            warn_fraction: 0.5,
+            warn_fraction: 0.7,
             band: RawBand::default(),
             paper: RawPaper::default(),
             window: RawWindow::default(),

@@ -467,7 +467,24 @@ pub(super) fn validate_imu(
             mu_minus,
             mu_plus,
             cusum_threshold: threshold,
+            window_ns: (positive("imu.heading.window_s", h.window_s, 600.0)? * 1e9).round() as u64,
+            window_sum_std: each_pair(
+                "imu.heading.sum_std",
+                h.sum_std,
+                |x| x.is_finite() && x > 0.0 && x <= 100.0,
+                "must be > 0 and ≤ 100",
+            )?,
+            attribution_z: positive("imu.attribution_z", i.attribution_z, 100.0)?,
             attribution_margin: positive("imu.attribution_margin", i.attribution_margin, 100.0)?,
+            attribution_persist: if (1..=1000).contains(&i.attribution_persist) {
+                i.attribution_persist
+            } else {
+                return Err(out_of_range(
+                    "imu.attribution_persist",
+                    i.attribution_persist,
+                    "between 1 and 1000 fault verdicts",
+                ));
+            },
             jump_z: positive("imu.jump_z", i.jump_z, 1000.0)?,
         },
     }))
@@ -661,6 +678,7 @@ pub(super) fn validate_recording(
         }
     }
     name("recording.ros.odom_topic", &ros.odom_topic)?;
+    name("recording.ros.imu_topic", &ros.imu_topic)?;
     for (wheel, joint) in &ros.joints {
         let key = format!("recording.ros.joints.{wheel}");
         if !wheels.iter().any(|w| &w.name == wheel) {

@@ -4,9 +4,12 @@
 //! session.
 //!
 //! Kinds: `scale:WHEEL:EPS` (the wheel reports (1 + ε) of its travel), `stuck:WHEEL`,
-//! `collision`, `jump:DX_M`, `drift:RATE_M_S`, `freeze` (the pose stops). `WHEEL` is an index or
-//! a name of the config. A recording can take `scale` and `freeze` only (the others change the
-//! motion itself, which a recording cannot).
+//! `collision`, `jump:DX_M` (the localization jumps along map x and stays there),
+//! `jump-yaw:RAD` (its heading jumps), `drift:RATE_M_S` (it drifts along map x), `freeze` (the pose
+//! stops), `gyro-bias:RATE_RAD_S` (the gyro's bias steps), `gyro-scale:EPS` (the gyro reads
+//! (1 + ε) of the yaw rate). `WHEEL` is an index or a name of the config. A recording takes all
+//! but `stuck` and `collision` (they change the motion itself, which a recording cannot); the
+//! gyro kinds need a recording with an IMU.
 
 use crate::lab::recording::Recording;
 use crate::lab::replay::Injection;
@@ -52,6 +55,21 @@ pub enum SpecKind {
     },
     /// `freeze`.
     Freeze,
+    /// `jump-yaw:RAD`.
+    YawJump {
+        /// Jump of the localization's heading (rad).
+        dtheta_rad: f64,
+    },
+    /// `gyro-bias:RATE_RAD_S`.
+    GyroBias {
+        /// Added gyro bias (rad/s).
+        rate_rad_s: f64,
+    },
+    /// `gyro-scale:EPS`.
+    GyroScale {
+        /// Relative error of the gyro.
+        eps: f64,
+    },
 }
 
 /// A parsed `KIND@AT`.
@@ -95,7 +113,7 @@ pub enum FaultSpecError {
         spec: String,
     },
     /// An unknown kind or the wrong number of fields.
-    #[error("fault '{spec}': expected scale:WHEEL:EPS, stuck:WHEEL, collision, jump:DX_M, drift:RATE_M_S or freeze, then @AT")]
+    #[error("fault '{spec}': expected scale:WHEEL:EPS, stuck:WHEEL, collision, jump:DX_M, jump-yaw:RAD, drift:RATE_M_S, freeze, gyro-bias:RATE_RAD_S or gyro-scale:EPS, then @AT")]
     UnknownKind {
         /// The spec.
         spec: String,
@@ -123,10 +141,18 @@ pub enum FaultSpecError {
         allowed: &'static str,
     },
     /// A kind a recording cannot take.
-    #[error("fault '{spec}': a recording takes scale:WHEEL:EPS@FRACTION or freeze@FRACTION only")]
+    #[error("fault '{spec}': a recording takes scale, freeze, jump, jump-yaw, drift, gyro-bias and gyro-scale (stuck and collision change the motion itself)")]
     NotForRecordings {
         /// The spec.
         spec: String,
+    },
+    /// A gyro fault for a recording without an IMU.
+    #[error("fault '{spec}': the recording '{session}' has no IMU samples to inject it into")]
+    NoImu {
+        /// The spec.
+        spec: String,
+        /// The session.
+        session: String,
     },
 }
 
@@ -168,6 +194,19 @@ impl FromStr for FaultSpec {
             ["jump", dx] => SpecKind::Jump { dx_m: num(dx)? },
             ["drift", r] => SpecKind::Drift { rate_m_s: num(r)? },
             ["freeze"] => SpecKind::Freeze,
+            ["jump-yaw", r] => SpecKind::YawJump {
+                dtheta_rad: num(r)?,
+            },
+            ["gyro-bias", r] => SpecKind::GyroBias {
+                rate_rad_s: num(r)?,
+            },
+            ["gyro-scale", e] => {
+                let eps = num(e)?;
+                if eps <= -1.0 {
+                    return Err(FaultSpecError::EpsTooSmall { spec: spec() });
+                }
+                SpecKind::GyroScale { eps }
+            }
             _ => return Err(FaultSpecError::UnknownKind { spec: spec() }),
         };
         Ok(FaultSpec {
@@ -217,6 +256,13 @@ impl FaultSpec {
                 rate_m_s: *rate_m_s,
             },
             SpecKind::Freeze => FaultKind::PoseFreeze,
+            SpecKind::YawJump { dtheta_rad } => FaultKind::LocalizationYawJump {
+                dtheta_rad: *dtheta_rad,
+            },
+            SpecKind::GyroBias { rate_rad_s } => FaultKind::GyroBias {
+                rate_rad_s: *rate_rad_s,
+            },
+            SpecKind::GyroScale { eps } => FaultKind::GyroScale { eps: *eps },
         };
         Ok(Fault {
             kind,
@@ -245,7 +291,33 @@ impl FaultSpec {
                 onset_ns,
             }),
             SpecKind::Freeze => Ok(Injection::FreezePose { onset_ns }),
-            _ => Err(FaultSpecError::NotForRecordings {
+            SpecKind::Jump { dx_m } => Ok(Injection::Jump {
+                dx_m: *dx_m,
+                onset_ns,
+            }),
+            SpecKind::YawJump { dtheta_rad } => Ok(Injection::YawJump {
+                dtheta_rad: *dtheta_rad,
+                onset_ns,
+            }),
+            SpecKind::Drift { rate_m_s } => Ok(Injection::Drift {
+                rate_m_s: *rate_m_s,
+                onset_ns,
+            }),
+            SpecKind::GyroBias { .. } | SpecKind::GyroScale { .. } if rec.imu.is_empty() => {
+                Err(FaultSpecError::NoImu {
+                    spec: self.text.clone(),
+                    session: rec.name.clone(),
+                })
+            }
+            SpecKind::GyroBias { rate_rad_s } => Ok(Injection::GyroBias {
+                rate_rad_s: *rate_rad_s,
+                onset_ns,
+            }),
+            SpecKind::GyroScale { eps } => Ok(Injection::GyroScale {
+                eps: *eps,
+                onset_ns,
+            }),
+            SpecKind::Stuck { .. } | SpecKind::Collision => Err(FaultSpecError::NotForRecordings {
                 spec: self.text.clone(),
             }),
         }

@@ -1,5 +1,6 @@
-//! `faultmon sim`: the simulated robot's encoders and poses, published in real time on the
-//! contract's services — the mock publishers of the integration tests and the demo.
+//! `faultmon sim`: the simulated robot's encoders, poses and (with `[imu]`) IMU samples,
+//! published in real time on the contract's services — the mock publishers of the integration
+//! tests and the demo.
 //!
 //! Two processes given the same seed and `--epoch-ns` simulate the same robot, so the encoders
 //! and the pose can come from separate processes, and a publisher restarted mid-run (it
@@ -8,7 +9,7 @@
 
 use crate::clock::monotonic_ns;
 use crate::config::Config;
-use crate::contract::{EncoderSample, PoseSample, MAX_WIRE_WHEELS};
+use crate::contract::{EncoderSample, ImuSample, PoseSample, MAX_WIRE_WHEELS};
 use crate::daemon::signals::Signals;
 use crate::lab::error::LabError;
 use crate::lab::fault_spec::FaultSpec;
@@ -19,12 +20,14 @@ use std::time::Duration;
 /// Which streams to publish.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Streams {
-    /// Encoders and pose.
+    /// Encoders and pose, and the IMU when the config has `[imu]`.
     Both,
     /// Encoders only.
     Encoders,
     /// Pose only.
     Pose,
+    /// The IMU only.
+    Imu,
 }
 
 /// Options of a simulated run.
@@ -57,6 +60,8 @@ pub struct SimReport {
     pub encoders: u64,
     /// Poses published.
     pub poses: u64,
+    /// IMU samples published.
+    pub imu: u64,
 }
 
 /// What `faultmon sim` was asked for, as given (checked by [`sim`]).
@@ -104,6 +109,13 @@ pub fn sim(cfg: &Config, req: &SimRequest, signals: &Signals) -> Result<(), LabE
                 allowed: "must be > 0 and ≤ 100000",
             });
         }
+    }
+    if req.streams == Streams::Imu && cfg.imu.is_none() {
+        return Err(LabError::Argument {
+            flag: "--streams",
+            value: "imu".into(),
+            allowed: "needs an [imu] section in the config (the service to publish on)",
+        });
     }
     let opts = SimOptions {
         params: SimParams {
@@ -153,11 +165,12 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
         Streams::Both => "faultmon-sim",
         Streams::Encoders => "faultmon-sim-encoders",
         Streams::Pose => "faultmon-sim-pose",
+        Streams::Imu => "faultmon-sim-imu",
     };
     let node = shm::node(&domain, name)?;
     let limits = input_limits(cfg.daemon.input_buffer);
     let enc: Option<Sender<EncoderSample>> = match opts.streams {
-        Streams::Pose => None,
+        Streams::Pose | Streams::Imu => None,
         _ => Some(Sender::open(
             &node,
             &cfg.daemon.domain.encoder_service,
@@ -167,7 +180,7 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
         )?),
     };
     let pose: Option<Sender<PoseSample>> = match opts.streams {
-        Streams::Encoders => None,
+        Streams::Encoders | Streams::Imu => None,
         _ => Some(Sender::open(
             &node,
             &cfg.daemon.domain.pose_service,
@@ -175,6 +188,16 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
             limits,
             Publishers::Shared,
         )?),
+    };
+    let imu: Option<Sender<ImuSample>> = match (opts.streams, &cfg.imu) {
+        (Streams::Both | Streams::Imu, Some(i)) => Some(Sender::open(
+            &node,
+            &i.service,
+            None,
+            limits,
+            Publishers::Shared,
+        )?),
+        _ => None,
     };
     let epoch = opts.epoch_ns.unwrap_or_else(monotonic_ns);
     let scale = if opts.time_scale.is_finite() && opts.time_scale > 0.0 {
@@ -194,11 +217,12 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
     let n = sim.wheel_count();
     let end = opts.duration_s.map(|d| epoch + (d * 1e9 / scale) as u64);
     let mut report = SimReport::default();
-    let (mut enc_seq, mut pose_seq) = (0u64, 0u64);
+    let (mut enc_seq, mut pose_seq, mut imu_seq) = (0u64, 0u64, 0u64);
     // Fast-forward to the present without publishing (a restarted publisher rejoins the run).
     sim.run_until(to_sim(monotonic_ns()), &mut |e| match e {
         SimEvent::Encoder { .. } => enc_seq += 1,
         SimEvent::Pose { .. } => pose_seq += 1,
+        SimEvent::Imu { .. } => imu_seq += 1,
     });
     let mut failure: Option<IpcError> = None;
     // The previous encoder sample (wall stamp, angles), to interpolate an oversampled flood.
@@ -246,6 +270,29 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
                         }
                     }
                     out
+                }
+                SimEvent::Imu {
+                    stamp_ns,
+                    angular_velocity_rad_s,
+                    linear_acceleration_m_s2,
+                } => {
+                    imu_seq += 1;
+                    imu.as_ref().map(|s| {
+                        report.imu += 1;
+                        let v = ImuSample {
+                            stamp_ns: to_wall(*stamp_ns),
+                            seq: imu_seq,
+                            angular_velocity_rad_s: *angular_velocity_rad_s,
+                            linear_acceleration_m_s2: *linear_acceleration_m_s2,
+                            flags: 0,
+                            _reserved: 0,
+                        };
+                        if opts.notify {
+                            s.send(v)
+                        } else {
+                            s.send_silently(v)
+                        }
+                    })
                 }
                 SimEvent::Pose {
                     stamp_ns,
@@ -306,9 +353,24 @@ pub fn record(
         wheel_rates: Vec::new(),
         poses: Vec::new(),
         odom_twist: Vec::new(),
+        imu: Vec::new(),
         poses_dropped: 0,
     };
+    let with_imu = cfg.imu.is_some();
     sim.run_until(start + (seconds * 1e9) as u64, &mut |e| match e {
+        SimEvent::Imu {
+            stamp_ns,
+            angular_velocity_rad_s,
+            linear_acceleration_m_s2,
+        } => {
+            if with_imu {
+                rec.imu.push(crate::lab::recording::RecordedImu {
+                    stamp_ns: *stamp_ns,
+                    angular_velocity_rad_s: *angular_velocity_rad_s,
+                    linear_acceleration_m_s2: *linear_acceleration_m_s2,
+                });
+            }
+        }
         SimEvent::Encoder {
             stamp_ns,
             position_rad,

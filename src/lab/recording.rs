@@ -4,13 +4,16 @@
 //! - **faultmon CSV** (a directory with `encoders.csv` and `poses.csv`):
 //!   `encoders.csv`: header, then `stamp_ns,seq,pos_0,…,pos_{n−1}` (cumulative wheel angles, rad,
 //!   in the config's wheel order); `poses.csv`: header, then `stamp_ns,seq,x_m,y_m,theta_rad,flags`
-//!   and optionally a last column `arrival_ns` (when the pose was published; default: its stamp).
+//!   and optionally a last column `arrival_ns` (when the pose was published; default: its stamp);
+//!   optionally `imu.csv`: header, then `stamp_ns,seq,wx,wy,wz,ax,ay,az` (rad/s, m/s², robot
+//!   frame).
 //! - **RB-Kairos** (the real recordings in `shared/data/rb-kairos/`, one session `S` is
 //!   `S_wheels.csv`, `S_robot_pose.csv`, `S_odom.csv`): wheel *rates* at 50 Hz with sensor stamps,
 //!   integrated here (trapezoid) into cumulative angles; poses at ≈10 Hz with recording (bag)
 //!   times, mapped to sensor time by subtracting the recording delay (the odometry's stamp is
 //!   ≈0.015 s behind its recording time) plus an optional localization lag; the odometry twist
-//!   for calibration. Wheel order: back_left, back_right, front_left, front_right.
+//!   for calibration; the IMU (`S_imu.csv`, ≈40 Hz, when present) at its sensor stamps. Wheel
+//!   order: back_left, back_right, front_left, front_right.
 
 use crate::kinematics::MAX_WHEELS;
 use std::path::{Path, PathBuf};
@@ -70,6 +73,17 @@ pub struct RecordedTwist {
     pub twist: [f64; 3],
 }
 
+/// One recorded IMU sample.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RecordedImu {
+    /// Sensor time (ns).
+    pub stamp_ns: u64,
+    /// Angular velocity (rad/s), robot frame.
+    pub angular_velocity_rad_s: [f64; 3],
+    /// Linear acceleration (m/s²).
+    pub linear_acceleration_m_s2: [f64; 3],
+}
+
 /// One recorded session.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Recording {
@@ -85,6 +99,8 @@ pub struct Recording {
     pub poses: Vec<RecordedPose>,
     /// The base's own odometry, when recorded.
     pub odom_twist: Vec<RecordedTwist>,
+    /// The IMU, when recorded, in stamp order.
+    pub imu: Vec<RecordedImu>,
     /// Localization samples the reader could not turn into poses (a `/tf` stamp outside the
     /// chain's other transforms), reported with the counts.
     pub poses_dropped: usize,
@@ -208,6 +224,7 @@ pub fn read_kairos(dir: &Path, name: &str, pose_lag_s: f64) -> Result<Recording,
         wheel_rates: Vec::new(),
         poses: Vec::new(),
         odom_twist: Vec::new(),
+        imu: Vec::new(),
         poses_dropped: 0,
     };
     let mut angles = [0.0; MAX_WHEELS];
@@ -245,6 +262,17 @@ pub fn read_kairos(dir: &Path, name: &str, pose_lag_s: f64) -> Result<Recording,
             });
         }
     }
+    let imu_path = dir.join(format!("{name}_imu.csv"));
+    if imu_path.exists() {
+        for (line, row) in read_rows(&imu_path)? {
+            need(&imu_path, line, &row, 8)?;
+            rec.imu.push(RecordedImu {
+                stamp_ns: secs_to_ns(&imu_path, line, row[1])?,
+                angular_velocity_rad_s: [row[2], row[3], row[4]],
+                linear_acceleration_m_s2: [row[5], row[6], row[7]],
+            });
+        }
+    }
     Ok(rec)
 }
 
@@ -261,6 +289,7 @@ pub fn read_faultmon(dir: &Path) -> Result<Recording, RecordingError> {
         wheel_rates: Vec::new(),
         poses: Vec::new(),
         odom_twist: Vec::new(),
+        imu: Vec::new(),
         poses_dropped: 0,
     };
     for (line, row) in read_rows(&enc_path)? {
@@ -293,6 +322,17 @@ pub fn read_faultmon(dir: &Path) -> Result<Recording, RecordingError> {
             pose: [row[2], row[3], row[4]],
             flags: row[5] as u32,
         });
+    }
+    let imu_path = dir.join("imu.csv");
+    if imu_path.exists() {
+        for (line, row) in read_rows(&imu_path)? {
+            need(&imu_path, line, &row, 8)?;
+            rec.imu.push(RecordedImu {
+                stamp_ns: row[0] as u64,
+                angular_velocity_rad_s: [row[2], row[3], row[4]],
+                linear_acceleration_m_s2: [row[5], row[6], row[7]],
+            });
+        }
     }
     Ok(rec)
 }
@@ -327,5 +367,25 @@ pub fn write_faultmon(rec: &Recording, dir: &Path) -> std::io::Result<()> {
             x[2]
         );
     }
-    std::fs::write(dir.join("poses.csv"), p)
+    std::fs::write(dir.join("poses.csv"), p)?;
+    if rec.imu.is_empty() {
+        return Ok(());
+    }
+    let mut m = String::from("stamp_ns,seq,wx_rad_s,wy_rad_s,wz_rad_s,ax_m_s2,ay_m_s2,az_m_s2\n");
+    for (k, s) in rec.imu.iter().enumerate() {
+        let (w, a) = (s.angular_velocity_rad_s, s.linear_acceleration_m_s2);
+        let _ = writeln!(
+            m,
+            "{},{},{:e},{:e},{:e},{:e},{:e},{:e}",
+            s.stamp_ns,
+            k + 1,
+            w[0],
+            w[1],
+            w[2],
+            a[0],
+            a[1],
+            a[2]
+        );
+    }
+    std::fs::write(dir.join("imu.csv"), m)
 }

@@ -1,7 +1,7 @@
 //! Replays a recording through the same core as the daemon, with optional injected faults, and
 //! reports the verdicts: what `faultmon replay`, `faultmon tune` and the real-data tests use.
 
-use crate::align::{EncoderSample, PoseSample};
+use crate::align::{EncoderSample, ImuSample, PoseSample};
 use crate::config::{Config, DetectorKind};
 use crate::kinematics::MAX_WHEELS;
 use crate::lab::error::LabError;
@@ -26,13 +26,67 @@ pub enum Injection {
         /// Onset (ns).
         onset_ns: u64,
     },
+    /// From `onset_ns` on, the localization is `dx_m` off along map x.
+    Jump {
+        /// Jump (m).
+        dx_m: f64,
+        /// Onset (ns).
+        onset_ns: u64,
+    },
+    /// From `onset_ns` on, the localization's heading is `dtheta_rad` off.
+    YawJump {
+        /// Jump (rad).
+        dtheta_rad: f64,
+        /// Onset (ns).
+        onset_ns: u64,
+    },
+    /// From `onset_ns` on, the localization drifts along map x.
+    Drift {
+        /// Rate (m/s).
+        rate_m_s: f64,
+        /// Onset (ns).
+        onset_ns: u64,
+    },
+    /// From `onset_ns` on, the gyro's z reads `rate_rad_s` more.
+    GyroBias {
+        /// Added bias (rad/s).
+        rate_rad_s: f64,
+        /// Onset (ns).
+        onset_ns: u64,
+    },
+    /// From `onset_ns` on, the gyro's z reads (1 + ε) of what it read.
+    GyroScale {
+        /// Relative error.
+        eps: f64,
+        /// Onset (ns).
+        onset_ns: u64,
+    },
 }
 
 impl Injection {
     /// The onset.
     pub fn onset_ns(&self) -> u64 {
         match *self {
-            Injection::Scale { onset_ns, .. } | Injection::FreezePose { onset_ns } => onset_ns,
+            Injection::Scale { onset_ns, .. }
+            | Injection::FreezePose { onset_ns }
+            | Injection::Jump { onset_ns, .. }
+            | Injection::YawJump { onset_ns, .. }
+            | Injection::Drift { onset_ns, .. }
+            | Injection::GyroBias { onset_ns, .. }
+            | Injection::GyroScale { onset_ns, .. } => onset_ns,
+        }
+    }
+
+    /// The source a right attribution names (`None`: no single source, e.g. a stuck robot).
+    pub fn source(&self) -> Option<crate::detect::heading::Attribution> {
+        use crate::detect::heading::Attribution;
+        match self {
+            Injection::Scale { .. } => Some(Attribution::Encoders),
+            Injection::Jump { .. } | Injection::YawJump { .. } | Injection::Drift { .. } => {
+                Some(Attribution::Localization)
+            }
+            Injection::GyroBias { .. } | Injection::GyroScale { .. } => Some(Attribution::Imu),
+            Injection::FreezePose { .. } => None,
         }
     }
 }
@@ -56,6 +110,37 @@ pub fn inject(rec: &Recording, inj: &Injection) -> Recording {
             for s in out.encoders.iter_mut().filter(|s| s.stamp_ns > onset_ns) {
                 let a = &mut s.angles_rad[wheel];
                 *a = base + (1.0 + eps) * (*a - base);
+            }
+        }
+        Injection::Jump { dx_m, onset_ns } => {
+            for p in out.poses.iter_mut().filter(|p| p.stamp_ns > onset_ns) {
+                p.pose[0] += dx_m;
+            }
+        }
+        Injection::YawJump {
+            dtheta_rad,
+            onset_ns,
+        } => {
+            for p in out.poses.iter_mut().filter(|p| p.stamp_ns > onset_ns) {
+                p.pose[2] += dtheta_rad;
+            }
+        }
+        Injection::Drift { rate_m_s, onset_ns } => {
+            for p in out.poses.iter_mut().filter(|p| p.stamp_ns > onset_ns) {
+                p.pose[0] += rate_m_s * (p.stamp_ns - onset_ns) as f64 * 1e-9;
+            }
+        }
+        Injection::GyroBias {
+            rate_rad_s,
+            onset_ns,
+        } => {
+            for s in out.imu.iter_mut().filter(|s| s.stamp_ns > onset_ns) {
+                s.angular_velocity_rad_s[2] += rate_rad_s;
+            }
+        }
+        Injection::GyroScale { eps, onset_ns } => {
+            for s in out.imu.iter_mut().filter(|s| s.stamp_ns > onset_ns) {
+                s.angular_velocity_rad_s[2] *= 1.0 + eps;
             }
         }
         Injection::FreezePose { onset_ns } => {
@@ -104,8 +189,9 @@ impl ReplayResult {
     }
 }
 
-/// Feeds the recording to a fresh monitor in arrival order (encoders at their stamps, poses at
-/// their arrival), as the daemon would have seen it.
+/// Feeds the recording to a fresh monitor in arrival order (encoders and IMU at their stamps,
+/// poses at their arrival), as the daemon would have seen it. At equal times a pose goes first,
+/// then the IMU, then the encoders.
 pub fn replay(cfg: &Config, rec: &Recording) -> ReplayResult {
     let mut m = Monitor::new(cfg);
     let n = cfg.kinematics.wheel_count().min(MAX_WHEELS);
@@ -128,10 +214,32 @@ pub fn replay(cfg: &Config, rec: &Recording) -> ReplayResult {
         };
         let _ = m.push_pose(&p, &mut |v| verdicts.push(*v));
     };
+    let mut ii = 0;
+    let push_imu = |m: &mut Monitor, k: usize, verdicts: &mut Vec<Verdict>| {
+        let r = &rec.imu[k];
+        let s = ImuSample {
+            stamp_ns: r.stamp_ns,
+            seq: k as u64 + 1,
+            angular_velocity_rad_s: r.angular_velocity_rad_s,
+            linear_acceleration_m_s2: r.linear_acceleration_m_s2,
+        };
+        let _ = m.push_imu(&s, &mut |v| verdicts.push(*v));
+    };
     for (k, e) in rec.encoders.iter().enumerate() {
-        while pi < rec.poses.len() && rec.poses[pi].arrival_ns <= e.stamp_ns {
-            push_pose(&mut m, pi, &mut verdicts);
-            pi += 1;
+        loop {
+            let pose_at = rec.poses.get(pi).map(|p| p.arrival_ns);
+            let imu_at = rec.imu.get(ii).map(|s| s.stamp_ns);
+            match (pose_at, imu_at) {
+                (Some(p), i) if p <= e.stamp_ns && i.is_none_or(|i| p <= i) => {
+                    push_pose(&mut m, pi, &mut verdicts);
+                    pi += 1;
+                }
+                (_, Some(i)) if i <= e.stamp_ns => {
+                    push_imu(&mut m, ii, &mut verdicts);
+                    ii += 1;
+                }
+                _ => break,
+            }
         }
         let s = EncoderSample {
             stamp_ns: e.stamp_ns,
@@ -140,9 +248,19 @@ pub fn replay(cfg: &Config, rec: &Recording) -> ReplayResult {
         };
         let _ = m.push_encoder(&s, &mut |v| verdicts.push(*v));
     }
-    while pi < rec.poses.len() {
-        push_pose(&mut m, pi, &mut verdicts);
-        pi += 1;
+    while pi < rec.poses.len() || ii < rec.imu.len() {
+        let imu_first = match (rec.poses.get(pi), rec.imu.get(ii)) {
+            (Some(p), Some(i)) => i.stamp_ns < p.arrival_ns,
+            (None, _) => true,
+            (Some(_), None) => false,
+        };
+        if imu_first {
+            push_imu(&mut m, ii, &mut verdicts);
+            ii += 1;
+        } else {
+            push_pose(&mut m, pi, &mut verdicts);
+            pi += 1;
+        }
     }
     let (first, last) = rec.span_ns();
     ReplayResult {
@@ -331,6 +449,24 @@ pub fn report(
             rec.poses_dropped
         );
     }
+    match (&cfg.imu, rec.imu.len()) {
+        (Some(_), 0) => {
+            let _ = writeln!(
+                s,
+                "  the config has [imu] but the recording has no IMU samples: every interval is evaluated without the gyro"
+            );
+        }
+        (Some(_), n) => {
+            let _ = writeln!(s, "  {n} IMU samples (the third source)");
+        }
+        (None, n) if n > 0 => {
+            let _ = writeln!(
+                s,
+                "  {n} IMU samples not used: the config has no [imu] section"
+            );
+        }
+        _ => {}
+    }
     if let Some(i) = inj {
         let _ = writeln!(s, "  injected {:?} at {:.1} s", i, secs(i.onset_ns()));
     }
@@ -404,5 +540,58 @@ pub fn report(
             }
         }
     }
+    let from = inj.map_or(t0, |i| i.onset_ns());
+    if let Some(w) = r
+        .verdicts
+        .iter()
+        .find(|v| v.observation.t1_ns >= from && v.warning)
+    {
+        let _ = writeln!(s, "  warning first at {:.2} s", secs(w.observation.t1_ns));
+    }
+    if let Some(v) = r.first_fault(from) {
+        // The attribution the daemon would report: the first verdict's, settled by the first
+        // definite one while the fault is latched.
+        let a = attribution_after(&r.verdicts, from);
+        let _ = writeln!(
+            s,
+            "  FAULT at {:.2} s: source {}{}",
+            secs(v.observation.t1_ns),
+            a.map_or("not attributed (no [imu])".to_string(), |a| a
+                .describe()
+                .to_string()),
+            match (inj.and_then(Injection::source), a) {
+                (Some(want), Some(got)) if want == got => " (right)".to_string(),
+                (Some(_), Some(crate::detect::heading::Attribution::Ambiguous(_))) =>
+                    " (ambiguous)".to_string(),
+                (Some(want), Some(_)) => format!(" (wrong: the injection is the {want:?}'s)"),
+                _ => String::new(),
+            }
+        );
+    }
     s
 }
+
+/// The attribution of the first fault at or after `from_ns` as the daemon reports it
+/// [`ATTRIBUTION_SETTLE_NS`] after the alarm (the daemon goes on settling while the fault is
+/// latched, but a report must not wait for evidence a stopped robot never gives).
+pub fn attribution_after(
+    verdicts: &[Verdict],
+    from_ns: u64,
+) -> Option<crate::detect::heading::Attribution> {
+    let mut faults = verdicts
+        .iter()
+        .filter(|v| v.observation.t1_ns >= from_ns && v.fault);
+    let first = faults.next()?;
+    let until = first.observation.t1_ns + ATTRIBUTION_SETTLE_NS;
+    // The core settles the attribution itself (a source once named holds until a reset): the
+    // newest fault verdict within the window has it.
+    faults
+        .take_while(|v| v.observation.t1_ns <= until)
+        .last()
+        .unwrap_or(first)
+        .attribution
+}
+
+/// How long after the alarm a report waits for the attribution to settle (ns): about the time a
+/// robot takes to stop, while the evidence still grows.
+pub const ATTRIBUTION_SETTLE_NS: u64 = 2_000_000_000;

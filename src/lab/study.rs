@@ -272,3 +272,147 @@ pub fn real_study(
     );
     Ok(())
 }
+
+fn attribution_table(rows: &[crate::lab::experiment::AttributionRow]) {
+    println!("| fault | trials | detected | median delay | without IMU: detected, median | later than without | right | wrong | ambiguous | warned before the stop | median warning lead |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    for r in rows {
+        let pct = |k: usize| 100.0 * k as f64 / r.detected.max(1) as f64;
+        println!(
+            "| {} | {} | {} | {:.2} s | {}, {:.2} s | {} | {} ({:.0} %) | {} ({:.0} %) | {} | {} | {:.2} s |",
+            r.label,
+            r.trials,
+            r.detected,
+            r.median_s,
+            r.baseline_detected,
+            r.baseline_median_s,
+            r.slower,
+            r.right,
+            pct(r.right),
+            r.wrong,
+            pct(r.wrong),
+            r.ambiguous,
+            r.warned,
+            r.median_lead_s
+        );
+    }
+}
+
+/// The attribution study on the simulated robot: every case of
+/// [`sim_attribution_cases`](crate::lab::experiment::sim_attribution_cases) with `imu_cfg` and
+/// with `baseline` (the same robot, no IMU), `runs` seeds each, and normal driving for
+/// `fa_hours` with the IMU config (alarms and warnings).
+pub fn attribution_sim(
+    imu_cfg: &Config,
+    baseline: &Config,
+    robot: &crate::sim::SimParams,
+    study: &Study,
+) -> Result<(), LabError> {
+    use crate::lab::experiment::{attribution_row, sim_attribution_cases, sim_attribution_run};
+    let n = imu_cfg.kinematics.wheel_count();
+    let after = study.after_s.min(120.0);
+    println!(
+        "\n### Which source failed: simulated robot with a gyro ({} runs per case, onset 60 s, {after:.0} s after)\n",
+        study.runs
+    );
+    let mut rows = Vec::new();
+    for (label, source, kind_of) in sim_attribution_cases() {
+        let kind_of = &kind_of;
+        let runs: Result<Vec<_>, LabError> = std::thread::scope(|s| {
+            let hs: Vec<_> = (0..study.runs)
+                .map(|seed| {
+                    s.spawn(move || {
+                        sim_attribution_run(
+                            imu_cfg,
+                            baseline,
+                            robot,
+                            2000 + seed,
+                            kind_of((seed as usize) % n),
+                            60.0,
+                            after,
+                        )
+                    })
+                })
+                .collect();
+            hs.into_iter()
+                .enumerate()
+                .map(|(seed, h)| {
+                    h.join().map_err(|_| LabError::RunPanicked {
+                        case: format!("{label} (seed {})", 2000 + seed),
+                    })
+                })
+                .collect()
+        });
+        rows.push(attribution_row(label, source, &runs?));
+    }
+    attribution_table(&rows);
+    let run_h = study.fa_hours.clamp(0.1, 5.0);
+    let (alarms, warnings) =
+        crate::lab::experiment::normal_episodes(imu_cfg, robot, study.fa_hours, run_h, 50_000);
+    println!(
+        "\nnormal driving with the gyro, {:.0} simulated hours: {alarms} false alarms, {warnings} warnings ({:.2} per hour)",
+        study.fa_hours,
+        f64::from(warnings) / study.fa_hours.max(1e-9)
+    );
+    Ok(())
+}
+
+/// The attribution study on the recordings: every fault of
+/// [`real_attribution_study`](crate::lab::experiment::real_attribution_study) with `imu_cfg` and
+/// `baseline`, and the false alarms and warnings of the sessions as recorded (with the config,
+/// and tuned without the session).
+pub fn attribution_real(
+    imu_cfg: &Config,
+    baseline: &Config,
+    source: &crate::lab::replay::Source,
+    config_name: &Path,
+) -> Result<(), LabError> {
+    let recs = crate::lab::replay::load_recordings(
+        imu_cfg,
+        source,
+        &[],
+        0.0,
+        crate::lab::bag::Purpose::Monitor,
+    )?;
+    if recs.iter().all(|r| r.imu.is_empty()) {
+        println!("\nattribution study on the recordings SKIPPED: they have no IMU samples");
+        return Ok(());
+    }
+    println!(
+        "\n### Which source failed: real sessions ({} sessions; onsets at 25 % and 50 %; config {})\n",
+        recs.len(),
+        config_name.display()
+    );
+    let rows =
+        crate::lab::experiment::real_attribution_study(imu_cfg, baseline, &recs, &[0.25, 0.5]);
+    attribution_table(&rows);
+    let replays: Vec<Vec<crate::monitor::Verdict>> = recs
+        .iter()
+        .map(|r| crate::lab::replay::replay(imu_cfg, r).verdicts)
+        .collect();
+    let refs: Vec<&[crate::monitor::Verdict]> = replays.iter().map(Vec::as_slice).collect();
+    let (per_hour, alarms) = crate::lab::experiment::warnings_per_hour(&refs);
+    let base_alarms = recs
+        .iter()
+        .map(|r| {
+            crate::lab::replay::replay(baseline, r)
+                .verdicts
+                .iter()
+                .filter(|v| v.fault)
+                .count()
+        })
+        .sum::<usize>();
+    println!(
+        "\nnormal sessions with the gyro: {alarms} false alarms (without it: {base_alarms} faulty verdicts), {per_hour:.1} warnings per hour"
+    );
+    let per_hour_target = 0.01;
+    let with = crate::lab::tune::holdout(imu_cfg, &recs, per_hour_target)?;
+    let without = crate::lab::tune::holdout(baseline, &recs, per_hour_target)?;
+    for (a, b) in with.iter().zip(&without) {
+        println!(
+            "leave {} out (tuned on the others): {} faulty verdicts with the gyro, {} without",
+            a.session, a.faulty_verdicts, b.faulty_verdicts
+        );
+    }
+    Ok(())
+}

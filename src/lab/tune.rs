@@ -27,6 +27,27 @@ pub struct Proposal {
     pub wheel_noise: crate::tuning::WheelNoise,
     /// Per session, how close normal driving came to a false alarm with the tuned parameters.
     pub margins: Vec<Margin>,
+    /// The gyro's calibration and the pairwise residuals, when `[imu]` is configured and the
+    /// recordings have an IMU.
+    pub heading: Option<HeadingFit>,
+}
+
+/// What normal driving says about the gyro.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HeadingFit {
+    /// Intervals with the gyro used.
+    pub intervals: usize,
+    /// Least squares of the localization's heading change on the gyro's integral and the
+    /// interval's length: the robot's yaw = scale × the gyro's − bias.
+    pub scale: f64,
+    /// The gyro's bias (rad/s).
+    pub bias_rad_s: f64,
+    /// The encoders' yaw over the gyro's (scaled): how much the wheel geometry's rotation differs.
+    pub encoder_ratio: f64,
+    /// Mean pairwise residual per interval (encoders−gyro, localization−gyro, encoders−localization).
+    pub mean: [f64; 3],
+    /// Long-run variance per interval, per pair.
+    pub long_run_variance: [f64; 3],
 }
 
 /// How close one session of normal driving came to a false alarm (< 1 is quiet).
@@ -40,6 +61,8 @@ pub struct Margin {
     pub wheel: f64,
     /// The sequential wheel test's largest statistic over its threshold.
     pub wheel_seq: f64,
+    /// The heading test's largest pair score (1.0 = its threshold; 0 without `[imu]`).
+    pub heading: f64,
 }
 
 /// The largest statistics normal driving reached: the wheel-space z excess, the CUSUM per
@@ -49,6 +72,10 @@ struct Worst {
     z: f64,
     cusum: [f64; 3],
     seq: f64,
+    /// The pairwise heading CUSUMs' largest sums (rad).
+    heading: [f64; 3],
+    /// The largest pair score.
+    heading_score: f64,
 }
 
 fn stats(verdicts: &[Verdict]) -> Worst {
@@ -59,6 +86,12 @@ fn stats(verdicts: &[Verdict]) -> Worst {
     for v in verdicts {
         for d in 0..3 {
             w.cusum[d] = w.cusum[d].max(v.cusum[d].upper.max(v.cusum[d].lower));
+        }
+        if let Some(h) = &v.heading {
+            for k in 0..3 {
+                w.heading[k] = w.heading[k].max(h.cusum[k].upper.max(h.cusum[k].lower));
+                w.heading_score = w.heading_score.max(h.score[k]);
+            }
         }
         for e in &v.wheels {
             w.seq = w.seq.max(e.seq);
@@ -168,6 +201,12 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
     let z_rate = z_for_alpha(per_test_alpha(per_hour, d.wheel.chunk_s, wheels));
     d.wheel.z = z_rate.max(worst_z + 1.5).min(100.0);
     d.wheel.seq_threshold = d.wheel.seq_threshold.max(1.5 * worst_seq).min(1000.0);
+    let heading = match base.imu {
+        Some(_) if recs.iter().any(|r| !r.imu.is_empty()) => {
+            Some(tune_heading(&mut raw, recs, target_obs)?)
+        }
+        _ => None,
+    };
     let tuned = Config::validate(raw.clone()).map_err(TuneError::Invalid)?;
     let margins = recs
         .iter()
@@ -181,6 +220,7 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
                 cusum: cu,
                 wheel: w.z / tuned.detectors.wheel_z,
                 wheel_seq: w.seq / tuned.detectors.wheel_seq_threshold,
+                heading: w.heading_score,
             }
         })
         .collect();
@@ -192,18 +232,131 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
         long_run_variance: s.long_run_variance,
         wheel_noise: noise,
         margins,
+        heading,
+    })
+}
+
+/// The gyro's scale and bias, and the pairwise CUSUMs' allowances and thresholds, from normal
+/// driving; `raw` (with an `[imu]`) is updated in place.
+fn tune_heading(
+    raw: &mut RawConfig,
+    recs: &[Recording],
+    target_obs: f64,
+) -> Result<HeadingFit, TuneError> {
+    // 1. Scale and bias: the localization's heading change against the raw gyro integral,
+    //    recovered from each interval's evaluation (g = scale·∫ω − b̂·Δt with the values in force).
+    let cfg = Config::validate(raw.clone()).map_err(TuneError::Invalid)?;
+    let Some(imu) = &cfg.imu else {
+        return Err(TuneError::TooLittleData);
+    };
+    let s0 = imu.heading.gyro_scale;
+    // Normal equations of loc ≈ s·G − b·Δt.
+    let (mut gg, mut gd, mut dd, mut lg, mut ld) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let (mut eg, mut gg_enc) = (0.0, 0.0);
+    let mut intervals = 0;
+    for r in recs {
+        for v in &replay(&cfg, r).verdicts {
+            let Some(h) = v.heading.filter(|h| h.with_gyro) else {
+                continue;
+            };
+            let o = &v.observation;
+            let dt = (o.t1_ns - o.t0_ns) as f64 * 1e-9;
+            let g = (h.gyro_rad + h.bias_rad_s * dt) / s0;
+            let l = o.localization.theta;
+            gg += g * g;
+            gd += g * dt;
+            dd += dt * dt;
+            lg += l * g;
+            ld += l * dt;
+            eg += o.encoder.theta * g;
+            gg_enc += g * g;
+            intervals += 1;
+        }
+    }
+    // [gg −gd; −gd dd]·[s; b] = [lg; −ld]
+    let det = gg * dd - gd * gd;
+    if intervals < 30 || !(det.abs() > 1e-18) {
+        return Err(TuneError::TooLittleData);
+    }
+    let scale = (lg * dd - gd * ld) / det;
+    let bias = (gd * lg - gg * ld) / det;
+    let i = raw.imu.get_or_insert_with(Default::default);
+    i.gyro_scale = scale.clamp(0.1, 10.0);
+    i.gyro_bias_rad_s = bias.clamp(-i.bias_limit_rad_s, i.bias_limit_rad_s);
+    // 2. The pairwise residuals with the calibrated gyro: a band and a threshold per pair, as for
+    //    the body-space CUSUM, never below 1.5× what normal driving reached.
+    let cal = Config::validate(raw.clone()).map_err(TuneError::Invalid)?;
+    let mut residuals = Vec::new();
+    for r in recs {
+        for v in &replay(&cal, r).verdicts {
+            if let Some(h) = v.heading.filter(|h| h.with_gyro) {
+                let o = &v.observation;
+                residuals.push((o.t1_ns - o.t0_ns, h.residual));
+            }
+        }
+    }
+    let s = summarize(&residuals, 10_000_000_000)
+        .or_else(|| summarize(&residuals, 1_000_000_000))
+        .ok_or(TuneError::TooLittleData)?;
+    let i = raw.imu.get_or_insert_with(Default::default);
+    let obs_per_s = {
+        let secs: f64 = residuals.iter().map(|(dt, _)| *dt as f64 * 1e-9).sum();
+        residuals.len() as f64 / secs.max(1e-9)
+    };
+    for k in 0..3 {
+        i.heading.sum_std[k] = (s.long_run_variance[k] * obs_per_s * i.heading.window_s)
+            .sqrt()
+            .clamp(1e-6, 100.0);
+        let half = (3.0 * s.mean[k].abs()).max(0.001);
+        i.heading.mu_minus[k] = s.mean[k] - half;
+        i.heading.mu_plus[k] = s.mean[k] + half;
+        i.heading.threshold[k] = cusum_threshold(
+            i.heading.mu_minus[k],
+            i.heading.mu_plus[k],
+            s.mean[k],
+            s.long_run_variance[k],
+            target_obs,
+        )
+        .min(100.0);
+    }
+    let banded = Config::validate(raw.clone()).map_err(TuneError::Invalid)?;
+    let mut worst = [0.0f64; 3];
+    for r in recs {
+        let w = stats(&replay(&banded, r).verdicts);
+        for k in 0..3 {
+            worst[k] = worst[k].max(w.heading[k]);
+        }
+    }
+    let i = raw.imu.get_or_insert_with(Default::default);
+    for k in 0..3 {
+        i.heading.threshold[k] = i.heading.threshold[k].max(1.5 * worst[k]).min(100.0);
+    }
+    Ok(HeadingFit {
+        intervals,
+        scale,
+        bias_rad_s: bias,
+        encoder_ratio: if gg_enc > 0.0 {
+            eg / gg_enc / scale
+        } else {
+            f64::NAN
+        },
+        mean: s.mean,
+        long_run_variance: s.long_run_variance,
     })
 }
 
 impl Proposal {
-    /// The `[detectors]` tables, ready to paste.
+    /// The `[detectors]` tables (and `[imu]`, when configured), ready to paste.
     pub fn detectors_toml(&self) -> String {
         #[derive(serde::Serialize)]
         struct Wrap<'a> {
             detectors: &'a crate::config::RawDetectors,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            imu: Option<&'a crate::config::RawImu>,
         }
         toml::to_string(&Wrap {
             detectors: &self.raw.detectors,
+            imu: self.raw.imu.as_ref(),
         })
         .unwrap_or_default()
     }
@@ -308,9 +461,18 @@ pub fn tune(
     println!("# margin to a false alarm (max statistic / threshold; < 1 is quiet):");
     for m in &p.margins {
         println!(
-            "#   {:<16} CUSUM {:.2}   wheel {:.2}   wheel-seq {:.2}",
-            m.session, m.cusum, m.wheel, m.wheel_seq
+            "#   {:<16} CUSUM {:.2}   wheel {:.2}   wheel-seq {:.2}   heading {:.2}",
+            m.session, m.cusum, m.wheel, m.wheel_seq, m.heading
         );
+    }
+    match (&p.heading, &cfg.imu) {
+        (Some(h), _) => println!(
+            "# gyro over {} intervals: robot yaw = {:.4} × gyro − {:+.5} rad/s; the wheels' yaw reads {:.3}× it; pair residual mean {:+.2e} {:+.2e} {:+.2e}, long-run variance {:.2e} {:.2e} {:.2e} (encoders−gyro, localization−gyro, encoders−localization)",
+            h.intervals, h.scale, h.bias_rad_s, h.encoder_ratio, h.mean[0], h.mean[1], h.mean[2],
+            h.long_run_variance[0], h.long_run_variance[1], h.long_run_variance[2]
+        ),
+        (None, Some(_)) => println!("# [imu] is configured but the recordings have no IMU samples: [imu] left as it is"),
+        (None, None) => {}
     }
     if leave_one_out == LeaveOneOut::Run && recs.len() > 1 {
         println!("# leave one session out (tuned on the others, replayed on it):");

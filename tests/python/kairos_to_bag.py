@@ -1,7 +1,8 @@
 """Writes one RB-Kairos session (the CSVs of shared/data/rb-kairos) as a rosbag2 MCAP bag, the way
 a ROS 2 robot would have recorded it: the wheels as sensor_msgs/msg/JointState with the robot's real
 joint names in a shuffled order (a JointState's order is not stable), velocities only (the source
-has no positions), the base odometry as nav_msgs/msg/Odometry on /odom, and the localization either
+has no positions), the base odometry as nav_msgs/msg/Odometry on /odom, the IMU as
+sensor_msgs/msg/Imu on /imu/data (at its sensor stamps), and the localization either
 as geometry_msgs/msg/PoseWithCovarianceStamped on /amcl_pose (--pose amcl) or as the /tf chain
 map -> odom -> base_link with a static base_link -> laser (--pose tf).
 
@@ -183,7 +184,24 @@ def main():
             )
             msgs.append((t_bag, 3, "/amcl_pose", m))
 
+    imu_path = data / f"{a.session}_imu.csv"
+    if imu_path.exists():
+        Imu = T["sensor_msgs/msg/Imu"]
+        V3 = T["geometry_msgs/msg/Vector3"]
+        for row in rows(imu_path):
+            m = Imu(
+                header=header(ns(row[1]), "imu_link"),
+                orientation=quat(0.0),
+                orientation_covariance=np.zeros(9),
+                angular_velocity=V3(x=row[2], y=row[3], z=row[4]),
+                angular_velocity_covariance=np.zeros(9),
+                linear_acceleration=V3(x=row[5], y=row[6], z=row[7]),
+                linear_acceleration_covariance=np.zeros(9),
+            )
+            msgs.append((ns(row[0]), 4, "/imu/data", m))
+
     types = {
+        "/imu/data": "sensor_msgs/msg/Imu",
         "/joint_states": "sensor_msgs/msg/JointState",
         "/odom": "nav_msgs/msg/Odometry",
         "/amcl_pose": "geometry_msgs/msg/PoseWithCovarianceStamped",

@@ -15,7 +15,8 @@ import sys
 from mcap.reader import make_reader
 
 TOPICS = [
-    "/faultmon/encoders", "/faultmon/poses", "/faultmon/resets", "/faultmon/safety",
+    "/faultmon/encoders", "/faultmon/poses",
+    "/faultmon/imu", "/faultmon/resets", "/faultmon/safety",
     "/faultmon/status", "/faultmon/observations", "/faultmon/event", "/faultmon/config",
     "/faultmon/window",
 ]

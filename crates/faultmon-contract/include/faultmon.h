@@ -203,7 +203,7 @@ typedef struct faultmon_RecorderStatus {
     uint64_t ring_overwrites;  /* samples that fell out of the rings before a window closed */
 } faultmon_RecorderStatus;
 
-/* Service "faultmon/heading", type name "faultmon.HeadingStatus.v1", 136 bytes: the third
+/* Service "faultmon/heading", type name "faultmon.HeadingStatus.v1", 160 bytes: the third
    source's diagnostics, published right after each Status (same stamp_ns; status_seq = its seq).
    Pair index: 0 encoders-gyro, 1 localization-gyro, 2 encoders-localization. */
 #define FAULTMON_AMBIGUOUS_NONE            0u
@@ -221,6 +221,7 @@ typedef struct faultmon_HeadingStatus {
     double imu_rate_hz;
     double pair_score[3];      /* pairwise CUSUM / threshold (1.0 = alarm) */
     double pair_residual[3];   /* newest interval's heading residuals (rad) */
+    double pair_z[3];          /* window sums in normal standard deviations (attribution) */
     uint32_t attribution;      /* FAULTMON_CAUSE_SOURCE_* bits of the latched fault */
     uint32_t ambiguous_reason; /* FAULTMON_AMBIGUOUS_* */
     uint64_t imu_accepted;
@@ -242,7 +243,7 @@ _Static_assert(sizeof(faultmon_Status) == 480, "Status layout");
 _Static_assert(sizeof(faultmon_Telemetry) == 496, "Telemetry layout");
 _Static_assert(sizeof(faultmon_RecorderStatus) == 72, "RecorderStatus layout");
 _Static_assert(sizeof(faultmon_ImuSample) == 72, "ImuSample layout");
-_Static_assert(sizeof(faultmon_HeadingStatus) == 136, "HeadingStatus layout");
+_Static_assert(sizeof(faultmon_HeadingStatus) == 160, "HeadingStatus layout");
 #endif
 
 #endif /* FAULTMON_H */

@@ -565,7 +565,7 @@ pub mod pair {
     ];
 }
 
-/// `"faultmon.HeadingStatus.v1"` on `faultmon/heading` (136 bytes): the third source's
+/// `"faultmon.HeadingStatus.v1"` on `faultmon/heading` (160 bytes): the third source's
 /// diagnostics, published right after each [`Status`] (same `stamp_ns`, `status_seq` = its
 /// `seq`) — whether an IMU is configured, its rate and counters, the gyro bias estimate, the
 /// three pairwise statistics, and the attribution of the latched fault.
@@ -596,6 +596,9 @@ pub struct HeadingStatus {
     pub pair_score: [f64; 3],
     /// The newest interval's pairwise heading residuals (rad), per [`pair`].
     pub pair_residual: [f64; 3],
+    /// Each pair's sum over the attribution window in standard deviations of normal driving,
+    /// per [`pair`] (what the attribution reads).
+    pub pair_z: [f64; 3],
     /// The latched fault's attribution: [`cause`] `SOURCE_*` bits (0: none).
     pub attribution: u32,
     /// See [`ambiguous`].
@@ -611,7 +614,7 @@ pub struct HeadingStatus {
 }
 
 const _: () = assert!(core::mem::size_of::<ImuSample>() == 72);
-const _: () = assert!(core::mem::size_of::<HeadingStatus>() == 136);
+const _: () = assert!(core::mem::size_of::<HeadingStatus>() == 160);
 const _: () = assert!(core::mem::size_of::<RecorderStatus>() == 72);
 const _: () = assert!(core::mem::size_of::<EncoderSample>() == 88);
 const _: () = assert!(core::mem::size_of::<PoseSample>() == 48);

@@ -413,13 +413,11 @@ impl Detectors {
             Some(h) => {
                 let a = fault.then(|| {
                     let sd = self.cfg.sigma2.map(f64::sqrt);
-                    h.attribute(&BodyEvidence {
+                    h.settle(&BodyEvidence {
                         translation_z: (o.residual[0].abs() / sd[0])
                             .max(o.residual[1].abs() / sd[1]),
-                        single_wheel: isolation.is_some_and(|i| {
-                            i.wheels_beyond_margin.count_ones() == 1
-                                || (i.confident && i.wheels_beyond_margin.count_ones() == 0)
-                        }),
+                        single_wheel: isolation.is_some_and(|i| i.confident),
+                        in_heading: cause & (FAULT_THETA | FAULT_HEADING) != 0,
                     })
                 });
                 h.adapt(o, fault, !warning);

@@ -160,10 +160,17 @@ pub struct HeadingParams {
     pub mu_plus: [f64; 3],
     /// CUSUM alarm threshold per pair (rad).
     pub cusum_threshold: [f64; 3],
-    /// A source is attributed when its support (the lesser score of its two pairs minus the score
-    /// of the pair without it, in units of the thresholds) reaches this, and exceeds the
-    /// runner-up's by half of it.
+    /// The window the attribution sums each pair over (ns).
+    pub window_ns: u64,
+    /// Standard deviation of one window's sum per pair in normal driving (rad).
+    pub window_sum_std: [f64; 3],
+    /// A pair disagrees when its window sum is this many standard deviations from normal.
+    pub attribution_z: f64,
+    /// The runner-up source's fit must be worse by this many standard deviations (in χ², its
+    /// square) for a source to be named.
     pub attribution_margin: f64,
+    /// A source is settled when it has been named on this many fault verdicts in a row.
+    pub attribution_persist: u32,
     /// A pose-interval residual in x or y beyond this many single-interval standard deviations is
     /// a jump (which wheels cannot make): with no heading evidence it names the localization.
     pub jump_z: f64,

@@ -8,7 +8,11 @@
 //! every direction), or `mixed` (a coin toss at each waypoint). A base whose lateral motion is
 //! constrained always drives differential-like. Encoders are sampled at `encoder_hz` with slip noise and quantization; the
 //! localization at `pose_hz`, `pose_latency_s` late, with a temporally correlated, bounded error
-//! and rare small jumps. Faults start at their onset time.
+//! and rare small jumps. The gyro (when `imu` is on) is sampled with every encoder step: the true
+//! yaw rate with white noise, a bias that starts at `gyro_bias_rad_s` and random-walks, and the
+//! quantization of a 16-bit ±1000 °/s sensor; it draws from a random stream of its own, so that
+//! every other output of a seed is the same with or without it. Faults start at their onset
+//! time.
 
 use crate::kinematics::{Kinematics, MAX_WHEELS};
 use crate::se2::{wrap_angle, Se2};
@@ -94,6 +98,17 @@ pub struct SimParams {
     pub jumps_per_hour: f64,
     /// Size of a small jump (m); it decays with the correlation time. Default 0.05.
     pub jump_m: f64,
+    /// Simulate an IMU (one sample per encoder step). Default true.
+    pub imu: bool,
+    /// Gyro white noise per sample (rad/s). Default 0.005.
+    pub gyro_noise_rad_s: f64,
+    /// Gyro bias at the start (rad/s). Default 0.0003 (the RB-Kairos standstill bias is
+    /// 0.0001–0.0004).
+    pub gyro_bias_rad_s: f64,
+    /// Gyro bias random walk (rad/s per √s). Default 1e-5.
+    pub gyro_bias_walk: f64,
+    /// Gyro resolution (rad/s). Default 0.000533 (±1000 °/s over 16 bits).
+    pub gyro_quantum_rad_s: f64,
 }
 
 impl Default for SimParams {
@@ -116,6 +131,11 @@ impl Default for SimParams {
             pose_noise_tau_s: 0.5,
             jumps_per_hour: 2.0,
             jump_m: 0.05,
+            imu: true,
+            gyro_noise_rad_s: 0.005,
+            gyro_bias_rad_s: 0.0003,
+            gyro_bias_walk: 1e-5,
+            gyro_quantum_rad_s: 1000.0_f64.to_radians() / 32768.0,
         }
     }
 }
@@ -149,6 +169,21 @@ pub enum FaultKind {
     },
     /// The localization publishes the same pose from the onset on.
     PoseFreeze,
+    /// The localization's heading jumps by `dtheta_rad` and stays there.
+    LocalizationYawJump {
+        /// Jump (rad).
+        dtheta_rad: f64,
+    },
+    /// The gyro's bias steps up by `rate_rad_s`.
+    GyroBias {
+        /// Added bias (rad/s).
+        rate_rad_s: f64,
+    },
+    /// The gyro reads (1 + ε) of the yaw rate.
+    GyroScale {
+        /// Relative error ε.
+        eps: f64,
+    },
 }
 
 /// A fault and its onset.
@@ -170,6 +205,15 @@ pub enum SimEvent {
         /// Cumulative angles as reported.
         position_rad: [f64; MAX_WHEELS],
     },
+    /// An IMU sample, published at its stamp.
+    Imu {
+        /// Stamp (ns).
+        stamp_ns: u64,
+        /// Angular velocity (rad/s), robot frame.
+        angular_velocity_rad_s: [f64; 3],
+        /// Linear acceleration (m/s²), gravity included.
+        linear_acceleration_m_s2: [f64; 3],
+    },
     /// A localization estimate.
     Pose {
         /// Time the pose refers to (ns).
@@ -185,7 +229,7 @@ impl SimEvent {
     /// When the event is published (ns).
     pub fn publish_ns(&self) -> u64 {
         match self {
-            SimEvent::Encoder { stamp_ns, .. } => *stamp_ns,
+            SimEvent::Encoder { stamp_ns, .. } | SimEvent::Imu { stamp_ns, .. } => *stamp_ns,
             SimEvent::Pose { publish_ns, .. } => *publish_ns,
         }
     }
@@ -273,6 +317,9 @@ pub struct Simulator {
     frozen_pose: Option<Se2>,
     pending_pose: Option<SimEvent>,
     encoder_steps_per_pose: u64,
+    /// The gyro's own random stream (see the module docs).
+    gyro_rng: Rng,
+    gyro_bias: f64,
 }
 
 impl Simulator {
@@ -323,6 +370,8 @@ impl Simulator {
             frozen_pose: None,
             pending_pose: None,
             encoder_steps_per_pose: per_pose,
+            gyro_rng: Rng::new(params.seed ^ 0x9e37_79b9_7f4a_7c15),
+            gyro_bias: params.gyro_bias_rad_s,
             p: params,
         }
     }
@@ -347,7 +396,7 @@ impl Simulator {
     /// Advances one encoder step; returns the encoder sample and, every pose period, a pose
     /// (to be published `pose_latency_s` after its stamp). Call [`Simulator::events`] for both
     /// in publication order.
-    fn advance(&mut self) -> (SimEvent, Option<SimEvent>) {
+    fn advance(&mut self) -> (SimEvent, Option<SimEvent>, Option<SimEvent>) {
         let dt = 1.0 / self.p.encoder_hz;
         self.step += 1;
         let t_s = self.step as f64 * dt;
@@ -403,6 +452,35 @@ impl Simulator {
             stamp_ns,
             position_rad,
         };
+        let imu = self.p.imu.then(|| {
+            let true_rate = if collided { 0.0 } else { cmd[2] / dt };
+            self.gyro_bias += self.p.gyro_bias_walk * dt.sqrt() * self.gyro_rng.gauss();
+            let mut w =
+                true_rate + self.gyro_bias + self.p.gyro_noise_rad_s * self.gyro_rng.gauss();
+            for f in &faults {
+                match *f {
+                    FaultKind::GyroBias { rate_rad_s } => w += rate_rad_s,
+                    FaultKind::GyroScale { eps } => w += eps * true_rate,
+                    _ => {}
+                }
+            }
+            let q = self.p.gyro_quantum_rad_s;
+            let quant = |v: f64| if q > 0.0 { (v / q).round() * q } else { v };
+            let noise = |r: &mut Rng| 0.002 * r.gauss();
+            SimEvent::Imu {
+                stamp_ns,
+                angular_velocity_rad_s: [
+                    quant(noise(&mut self.gyro_rng)),
+                    quant(noise(&mut self.gyro_rng)),
+                    quant(w),
+                ],
+                linear_acceleration_m_s2: [
+                    0.05 * self.gyro_rng.gauss(),
+                    0.05 * self.gyro_rng.gauss(),
+                    9.80665 + 0.05 * self.gyro_rng.gauss(),
+                ],
+            }
+        });
         let pose = if self.step % self.encoder_steps_per_pose == 0 {
             let mut est = Se2::new(
                 self.pose.x + self.pose_err[0] + self.jump[0],
@@ -412,6 +490,7 @@ impl Simulator {
             for f in &faults {
                 match *f {
                     FaultKind::LocalizationJump { dx_m } => est.x += dx_m,
+                    FaultKind::LocalizationYawJump { dtheta_rad } => est.theta += dtheta_rad,
                     FaultKind::LocalizationDrift { rate_m_s } => {
                         let since = self
                             .faults
@@ -433,7 +512,7 @@ impl Simulator {
         } else {
             None
         };
-        (enc, pose)
+        (enc, pose, imu)
     }
 
     /// The controller's body-frame motion for one step of `dt`, within the acceleration limits.
@@ -525,8 +604,11 @@ impl Simulator {
             if next_enc > until_ns {
                 return;
             }
-            let (enc, pose) = self.advance();
+            let (enc, pose, imu) = self.advance();
             f(&enc);
+            if let Some(i) = imu {
+                f(&i);
+            }
             if let Some(p) = pose {
                 // At most one pose in flight: the latency is shorter than a pose period by config.
                 if let Some(old) = self.pending_pose.replace(p) {

@@ -43,7 +43,7 @@ pub fn detectors() -> DetectorParams {
         wheel_seq_noise_m: 0.0266,
         wheel_seq_min_eps: 0.1,
         wheel_seq_threshold: 14.9,
-        warn_fraction: 0.5,
+        warn_fraction: 0.7,
     }
 }
 
@@ -63,7 +63,11 @@ pub fn heading() -> crate::params::HeadingParams {
         mu_minus: [-0.001; 3],
         mu_plus: [0.001; 3],
         cusum_threshold: [0.05, 0.05, 0.069],
-        attribution_margin: 0.5,
+        window_ns: 5_000 * MS,
+        window_sum_std: [0.01, 0.02, 0.02],
+        attribution_z: 3.0,
+        attribution_margin: 3.0,
+        attribution_persist: 3,
         jump_z: 6.0,
     }
 }

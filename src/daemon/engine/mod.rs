@@ -262,6 +262,7 @@ impl Engine {
     fn take_verdict(&mut self, v: &Verdict) {
         self.safety.on_verdict(v);
         if let Some(a) = v.attribution.filter(|_| v.fault) {
+            // The core settles it: ambiguous until one source persists, then that source.
             let replace = match self.attribution {
                 None => true,
                 Some(Attribution::Ambiguous(_)) => !matches!(a, Attribution::Ambiguous(_)),

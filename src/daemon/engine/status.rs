@@ -176,6 +176,7 @@ impl Engine {
         self.imu_rate_base = g.accepted;
         out.pair_score = last.score;
         out.pair_residual = last.residual;
+        out.pair_z = last.z;
         out.attribution = self.attribution.map_or(0, |a| a.bit());
         out.ambiguous_reason = self.attribution.map_or(0, |a| a.reason());
         out.imu_accepted = g.accepted;

@@ -303,6 +303,9 @@ pub fn read_bag(
     if !ros.odom_topic.is_empty() {
         wanted.push(&ros.odom_topic);
     }
+    if !ros.imu_topic.is_empty() {
+        wanted.push(&ros.imu_topic);
+    }
     let c = Contents::read(path, &wanted)?;
     let name = path
         .file_stem()
@@ -348,6 +351,20 @@ pub fn read_bag(
                 rec.odom_twist.push(RecordedTwist {
                     stamp_ns: stamp(path, topic, i, &o.header.stamp)?,
                     twist: [t.linear.x, t.linear.y, t.angular.z],
+                });
+            }
+        }
+    }
+    if !ros.imu_topic.is_empty() {
+        let topic = ros.imu_topic.as_str();
+        if let Some((_, msgs)) = c.topic(path, topic, "IMU", &[names::IMU], names::IMU, false)? {
+            for (i, (_, data)) in msgs.iter().enumerate() {
+                let m: msgs::Imu = decode(path, topic, i, data)?;
+                let (w, a) = (m.angular_velocity, m.linear_acceleration);
+                rec.imu.push(crate::lab::recording::RecordedImu {
+                    stamp_ns: stamp(path, topic, i, &m.header.stamp)?,
+                    angular_velocity_rad_s: [w.x, w.y, w.z],
+                    linear_acceleration_m_s2: [a.x, a.y, a.z],
                 });
             }
         }

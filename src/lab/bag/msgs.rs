@@ -205,6 +205,28 @@ pub struct TfMessage {
     pub transforms: Vec<TransformStamped>,
 }
 
+/// A 3×3 covariance, row-major (`float64[9]`).
+pub type Covariance3 = [[f64; 3]; 3];
+
+/// `sensor_msgs/msg/Imu`.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
+pub struct Imu {
+    /// Header (the IMU's frame).
+    pub header: Header,
+    /// Orientation (not used).
+    pub orientation: Quaternion,
+    /// Its covariance.
+    pub orientation_covariance: Covariance3,
+    /// Angular velocity (rad/s).
+    pub angular_velocity: Vector3,
+    /// Its covariance.
+    pub angular_velocity_covariance: Covariance3,
+    /// Linear acceleration (m/s²).
+    pub linear_acceleration: Vector3,
+    /// Its covariance.
+    pub linear_acceleration_covariance: Covariance3,
+}
+
 /// The ROS type names, as a bag's schemas spell them.
 pub mod names {
     /// `sensor_msgs/msg/JointState`.
@@ -217,6 +239,8 @@ pub mod names {
     pub const ODOMETRY: &str = "nav_msgs/msg/Odometry";
     /// `tf2_msgs/msg/TFMessage`.
     pub const TF: &str = "tf2_msgs/msg/TFMessage";
+    /// `sensor_msgs/msg/Imu`.
+    pub const IMU: &str = "sensor_msgs/msg/Imu";
 }
 
 /// Decodes a CDR payload as ROS 2 writes it: a 4-byte encapsulation header (its second byte 1

@@ -18,15 +18,31 @@
 //! a calibration, not evidence).
 //!
 //! # Attribution
-//! A source's *support* is the lesser score of its two pairs minus the score of the pair without
-//! it (encoders: `min(s_eg, s_el) − s_lg`). The source with the largest support is named when it
-//! reaches `attribution_margin` and leads the runner-up by half of it. When no pair disagrees
-//! (every score below the margin) the fault is in translation only, where the gyro has nothing to
-//! say: a jump no wheel can make (an interval residual beyond `jump_z` standard deviations), or a
-//! mismatch that no single wheel explains, is the localization's; one wheel beyond its margin is
-//! the encoders'. Otherwise the attribution is ambiguous, with the reason.
+//! A source that goes wrong by δ moves the two pairs it is part of by ±δ and leaves the third
+//! alone: encoders (δ, 0, δ), localization (0, δ, −δ), gyro (−δ, −δ, 0) in the order
+//! (encoders−gyro, localization−gyro, encoders−localization). The third is the difference of the
+//! first two, so the evidence is a point in a plane: each pair's sum over the last `window_s`, in
+//! standard deviations of normal driving (`z`, from the window's `sum_std`). Each source's fault
+//! is a line through the origin of that plane — encoders along the first axis, localization along
+//! the second, the gyro along the diagonal the two noises give — and the source named is the line
+//! the point lies nearest to (the smallest χ² left after fitting δ), when the fit explains at
+//! least `attribution_z`² (the fault is in the heading at all) and the runner-up line is at least
+//! `attribution_margin`² further. Normalizing by each pair's own noise, not by its alarm
+//! threshold, is what makes the pairs comparable; and a fault that has only just begun, seen in
+//! the quiet pair but not yet in the noisy one, fits two lines equally and stays ambiguous until
+//! the evidence separates them.
+//! When no pair disagrees (and neither the heading CUSUMs nor the body-space θ test fired) the
+//! fault is in translation only. One wheel's scale error cannot be: on every base faultmon models
+//! a wheel's error turns the body too (on the RB-Kairos 2.2 rad per metre of error along x, on a
+//! differential base 1/half-width), so its heading evidence would show before or with the
+//! translation's. A translation-only fault is the localization's (a jump, a drift) — unless the
+//! wheel test itself has named a wheel. Before all of this: an interval whose x or y residual is
+//! beyond `jump_z` standard deviations is a jump no wheel can make (a collision at full speed
+//! stays far below it), the localization's, decided at once. Otherwise the attribution is
+//! ambiguous, with the reason.
 
 use super::cusum::{Cusum, CusumDim};
+use super::window::WindowTest;
 use crate::align::Observation;
 use crate::ambiguous;
 use crate::cause::{SOURCE_AMBIGUOUS, SOURCE_ENCODERS, SOURCE_IMU, SOURCE_LOCALIZATION};
@@ -93,6 +109,8 @@ pub struct HeadingEval {
     pub cusum: [CusumDim; 3],
     /// `max(S⁺, S⁻)/h` per pair.
     pub score: [f64; 3],
+    /// Each pair's window sum in standard deviations of normal driving (what attribution reads).
+    pub z: [f64; 3],
     /// A pair passed its threshold (or a sum is NaN).
     pub fired: bool,
     /// The bias estimate used (rad/s).
@@ -112,6 +130,7 @@ impl HeadingEval {
             fired: false,
         }; 3],
         score: [0.0; 3],
+        z: [0.0; 3],
         fired: false,
         bias_rad_s: 0.0,
     };
@@ -122,8 +141,11 @@ impl HeadingEval {
 pub struct BodyEvidence {
     /// The largest |x or y residual| of the interval in single-interval standard deviations.
     pub translation_z: f64,
-    /// Exactly one wheel is beyond its margin (or the wheel test named one confidently).
+    /// The wheel test itself fired, naming a wheel.
     pub single_wheel: bool,
+    /// The fault is in the heading too: a heading pair's CUSUM or the body-space θ test fired.
+    /// Then weak window sums mean "not yet", never "translation only".
+    pub in_heading: bool,
 }
 
 /// State of the heading test; fixed-size.
@@ -131,10 +153,15 @@ pub struct BodyEvidence {
 pub struct HeadingTest {
     p: HeadingParams,
     cusum: Cusum,
+    window: WindowTest,
     bias: f64,
     frozen: bool,
     with_gyro_since_reset: u64,
     last: HeadingEval,
+    /// The attribution of the fault since the last reset: ambiguous until one source has been
+    /// named on `attribution_persist` fault verdicts in a row, then that source until a reset.
+    settled: Option<Attribution>,
+    streak: (Option<Attribution>, u32),
 }
 
 impl HeadingTest {
@@ -142,11 +169,14 @@ impl HeadingTest {
     pub fn new(p: &HeadingParams) -> HeadingTest {
         HeadingTest {
             cusum: Cusum::with(p.mu_minus, p.mu_plus, p.cusum_threshold),
+            window: window_of(p),
             bias: p
                 .initial_bias_rad_s
                 .clamp(-p.bias_limit_rad_s, p.bias_limit_rad_s),
             frozen: false,
             with_gyro_since_reset: 0,
+            settled: None,
+            streak: (None, 0),
             last: HeadingEval {
                 bias_rad_s: p.initial_bias_rad_s,
                 ..HeadingEval::IDLE
@@ -158,6 +188,8 @@ impl HeadingTest {
     /// New parameters (a reload): the sums and the bias estimate are kept.
     pub fn set_params(&mut self, p: &HeadingParams) {
         self.cusum.set(p.mu_minus, p.mu_plus, p.cusum_threshold);
+        let w = window_of(p);
+        self.window.set_params_from(&w);
         self.bias = self.bias.clamp(-p.bias_limit_rad_s, p.bias_limit_rad_s);
         self.p = p.clone();
     }
@@ -165,8 +197,11 @@ impl HeadingTest {
     /// Clears the evidence and unfreezes the bias (which is kept).
     pub fn reset(&mut self) {
         self.cusum.reset();
+        self.window.reset();
         self.frozen = false;
         self.with_gyro_since_reset = 0;
+        self.settled = None;
+        self.streak = (None, 0);
         self.last = HeadingEval {
             bias_rad_s: self.bias,
             ..HeadingEval::IDLE
@@ -210,6 +245,11 @@ impl HeadingTest {
             wrap_angle(enc - loc),
         ];
         let cusum = self.cusum.update(&residual);
+        let win = self.window.update(o.t1_ns, &residual);
+        let z = [0, 1, 2].map(|k| {
+            let mid = 0.5 * (self.p.mu_minus[k] + self.p.mu_plus[k]);
+            (win[k].sum - f64::from(win[k].n) * mid) / self.p.window_sum_std[k]
+        });
         let h = self.p.cusum_threshold;
         let score = [0, 1, 2].map(|k| {
             let s = cusum[k].upper.max(cusum[k].lower) / h[k];
@@ -226,6 +266,7 @@ impl HeadingTest {
             residual,
             cusum,
             score,
+            z,
             fired: cusum.iter().any(|c| c.fired),
             bias_rad_s: self.bias,
         };
@@ -262,36 +303,104 @@ impl HeadingTest {
         }
     }
 
-    /// The source to blame for a fault, from the pairwise scores and the body evidence.
+    /// The attribution of the fault as it stands after one more fault verdict: the first
+    /// verdict's reading when nothing is settled, and the source once it has been read on
+    /// `attribution_persist` fault verdicts in a row (a single interval's noise must not name a
+    /// source); settled, it holds until a reset.
+    pub fn settle(&mut self, body: &BodyEvidence) -> Attribution {
+        if let Some(s @ (Attribution::Encoders | Attribution::Localization | Attribution::Imu)) =
+            self.settled
+        {
+            return s;
+        }
+        let now = self.attribute(body);
+        if now == Attribution::Localization && body.translation_z > self.p.jump_z {
+            // A jump no wheel can make is decisive in one interval; what follows it (the wheel
+            // test reading the jump as a scale error) must not overrule it.
+            self.settled = Some(now);
+            return now;
+        }
+        let definite = !matches!(now, Attribution::Ambiguous(_));
+        self.streak = match self.streak {
+            (Some(a), k) if a == now && definite => (Some(a), k + 1),
+            _ if definite => (Some(now), 1),
+            _ => (None, 0),
+        };
+        if definite && self.streak.1 >= self.p.attribution_persist {
+            self.settled = Some(now);
+            return now;
+        }
+        // Not settled: the first reading, or (when it was definite but did not persist) why not.
+        let shown = match self.settled {
+            Some(a) => a,
+            None if definite => Attribution::Ambiguous(ambiguous::NONE_STANDS_OUT),
+            None => now,
+        };
+        self.settled = Some(shown);
+        shown
+    }
+
+    /// The source to blame for a fault from this interval's evidence alone: the pairwise window
+    /// sums and the body evidence.
     pub fn attribute(&self, body: &BodyEvidence) -> Attribution {
         if self.with_gyro_since_reset == 0 {
             return Attribution::Ambiguous(ambiguous::NO_GYRO);
         }
-        let [eg, lg, el] = self.last.score;
-        let m = self.p.attribution_margin;
-        if eg.max(lg).max(el) < m {
+        if body.translation_z > self.p.jump_z {
+            // No wheel moves the robot that far in one interval: whatever the heading says.
+            return Attribution::Localization;
+        }
+        let [ze, zl, _] = self.last.z;
+        if !(ze.is_finite() && zl.is_finite()) {
+            return Attribution::Ambiguous(ambiguous::ALL_DISAGREE);
+        }
+        let chi0 = ze * ze + zl * zl;
+        let agree = self.p.attribution_z * self.p.attribution_z;
+        if chi0 < agree && (body.in_heading || self.last.fired) {
+            return Attribution::Ambiguous(ambiguous::NONE_STANDS_OUT);
+        }
+        if chi0 < agree {
             // Translation only: the gyro agrees with both on the heading.
-            return if body.translation_z > self.p.jump_z || !body.single_wheel {
-                Attribution::Localization
-            } else {
+            return if body.single_wheel {
                 Attribution::Encoders
+            } else {
+                Attribution::Localization
             };
         }
-        let mut support = [
-            (Attribution::Encoders, eg.min(el) - lg),
-            (Attribution::Localization, lg.min(el) - eg),
-            (Attribution::Imu, eg.min(lg) - el),
+        // Each source's line in the plane of (z_eg, z_lg): a gyro error δ moves both sums by δ,
+        // that is by δ/σ in z.
+        let s = &self.p.window_sum_std;
+        let lines = [
+            (Attribution::Encoders, (1.0, 0.0)),
+            (Attribution::Localization, (0.0, 1.0)),
+            (Attribution::Imu, (1.0 / s[0], 1.0 / s[1])),
         ];
-        support.sort_by(|a, b| b.1.total_cmp(&a.1));
-        let (best, second) = (support[0], support[1]);
-        if best.1 >= m && best.1 - second.1 >= 0.5 * m {
+        let mut fit = lines.map(|(a, (ux, uy))| {
+            let along = (ux * ze + uy * zl) / (ux * ux + uy * uy).sqrt();
+            (a, chi0 - along * along)
+        });
+        fit.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let (best, second) = (fit[0], fit[1]);
+        let margin = self.p.attribution_margin * self.p.attribution_margin;
+        if chi0 - best.1 >= agree && second.1 - best.1 >= margin {
             best.0
-        } else if eg.min(lg).min(el) >= m {
+        } else if best.1 >= agree {
             Attribution::Ambiguous(ambiguous::ALL_DISAGREE)
         } else {
             Attribution::Ambiguous(ambiguous::NONE_STANDS_OUT)
         }
     }
+}
+
+fn window_of(p: &HeadingParams) -> WindowTest {
+    // Only the sums are read; the window's own P test is not used (its threshold never fires).
+    WindowTest::with(
+        p.window_ns,
+        p.mu_minus,
+        p.mu_plus,
+        p.window_sum_std,
+        [0.0; 3],
+    )
 }
 
 #[cfg(test)]
@@ -316,24 +425,31 @@ mod tests {
         BodyEvidence {
             translation_z: 0.0,
             single_wheel: false,
+            in_heading: false,
         }
     }
 
-    /// Drives `n` intervals turning at 0.3 rad/s, with the gyro, encoders and localization
-    /// reading `(1+ge)`, `(1+ee)` and `(1+le)` of the truth; returns the first firing's
-    /// attribution.
+    /// Drives intervals turning at 0.3 rad/s, with the gyro, encoders and localization reading
+    /// `(1+ge)`, `(1+ee)` and `(1+le)` of the truth; returns the attribution settled over the
+    /// 20 intervals from the first firing on (None: it never fired).
     fn run(ee: f64, le: f64, ge: f64, gyro_bias: f64) -> Option<Attribution> {
         let mut t = HeadingTest::new(&crate::testing::heading());
+        let mut fired_at = None;
+        let mut settled = None;
         for k in 0..600 {
             let truth = 0.03 * if (k / 50) % 2 == 0 { 1.0 } else { -1.0 };
             let o = obs(k, truth * (1.0 + ee), truth * (1.0 + le), 0.05);
             let e = t.update(&o, Some(truth * (1.0 + ge) + gyro_bias * 0.1));
             if e.fired {
-                return Some(t.attribute(&body()));
+                fired_at.get_or_insert(k);
+                settled = Some(t.settle(&body()));
             }
-            t.adapt(&o, false, true);
+            if fired_at.is_some_and(|f| k >= f + 20) {
+                break;
+            }
+            t.adapt(&o, e.fired, !e.fired);
         }
-        None
+        settled
     }
 
     #[test]
@@ -388,12 +504,24 @@ mod tests {
         let one = BodyEvidence {
             translation_z: 1.0,
             single_wheel: true,
+            in_heading: false,
         };
         assert_eq!(t.attribute(&one), Attribution::Encoders);
         let jump = BodyEvidence {
             translation_z: 10.0,
             single_wheel: true,
+            in_heading: false,
         };
+        assert_eq!(t.attribute(&jump), Attribution::Localization);
+        let early = BodyEvidence {
+            in_heading: true,
+            ..one
+        };
+        assert_eq!(
+            t.attribute(&early),
+            Attribution::Ambiguous(ambiguous::NONE_STANDS_OUT),
+            "heading evidence too weak to name a source yet is no translation fault"
+        );
         assert_eq!(t.attribute(&jump), Attribution::Localization);
     }
 

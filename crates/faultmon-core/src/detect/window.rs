@@ -51,18 +51,34 @@ pub struct WindowTest {
 impl WindowTest {
     /// An empty window with the config's parameters.
     pub fn new(cfg: &DetectorParams) -> WindowTest {
-        let mut w = WindowTest {
+        WindowTest::with(
+            cfg.window_ns,
+            cfg.mu_minus,
+            cfg.mu_plus,
+            cfg.window_sum_std,
+            cfg.window_p_thresh,
+        )
+    }
+
+    /// An empty window with its parameters given one by one (for statistics other than the
+    /// body-space residual: the pairwise heading sums the attribution reads).
+    pub fn with(
+        window_ns: u64,
+        mu_minus: [f64; 3],
+        mu_plus: [f64; 3],
+        sum_std: [f64; 3],
+        p_thresh: [f64; 3],
+    ) -> WindowTest {
+        WindowTest {
             ring: Ring::new(WINDOW_CAPACITY, Entry { t1: 0, x: [0.0; 3] }),
             sums: [0.0; 3],
             since_exact: 0,
-            window_ns: 0,
-            mu_minus: [0.0; 3],
-            mu_plus: [0.0; 3],
-            sum_std: [1.0; 3],
-            p_thresh: [0.0; 3],
-        };
-        w.set_params(cfg);
-        w
+            p_thresh,
+            window_ns,
+            mu_minus,
+            mu_plus,
+            sum_std,
+        }
     }
 
     /// Takes new parameters, keeping the window's content.
@@ -72,6 +88,15 @@ impl WindowTest {
         self.mu_plus = cfg.mu_plus;
         self.sum_std = cfg.window_sum_std;
         self.p_thresh = cfg.window_p_thresh;
+    }
+
+    /// Takes the parameters of `other`, keeping this window's content.
+    pub fn set_params_from(&mut self, other: &WindowTest) {
+        self.window_ns = other.window_ns;
+        self.mu_minus = other.mu_minus;
+        self.mu_plus = other.mu_plus;
+        self.sum_std = other.sum_std;
+        self.p_thresh = other.p_thresh;
     }
 
     /// Empties the window.
