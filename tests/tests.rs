@@ -10,6 +10,7 @@ mod engine_properties;
 mod faults_survived;
 mod hostile;
 mod hot_path;
+mod imu;
 mod python_interop;
 mod raw_publisher;
 mod recorder;

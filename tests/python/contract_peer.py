@@ -2,9 +2,10 @@
 contract alone (README, "The message contract"), with the iceoryx2 Python package and ctypes:
 no faultmon code. The integration test `python_interop` runs it beside the real daemon.
 
-It publishes a robot driving straight ahead: encoders at 100 Hz and poses at 10 Hz, each sample
-followed by a notification on the event service of the same name. From `--fault-at` seconds one
-wheel reports (1 + eps) of its travel. It reads `faultmon/safety`, judges each state as the
+It publishes a robot driving straight ahead: encoders at 100 Hz and poses at 10 Hz (and, with
+`--imu`, IMU samples at 100 Hz on robot/imu), each sample followed by a notification on the event
+service of the same name. From `--fault-at` seconds one wheel reports (1 + eps) of its travel;
+from `--jump-at` seconds the localization is 0.3 m off along x. It reads `faultmon/safety`, judges each state as the
 contract says a motor controller must (`SafetyJudge`, the algorithm in include/faultmon.h), and
 prints `STATE <state> <cause> allowed=<0|1> <min_probability>` whenever one of them changes.
 """
@@ -44,6 +45,21 @@ class PoseSample(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         return "faultmon.PoseSample.v1"
+
+
+class ImuSample(ctypes.Structure):
+    _fields_ = [
+        ("stamp_ns", ctypes.c_uint64),
+        ("seq", ctypes.c_uint64),
+        ("angular_velocity_rad_s", ctypes.c_double * 3),
+        ("linear_acceleration_m_s2", ctypes.c_double * 3),
+        ("flags", ctypes.c_uint32),
+        ("_reserved", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "faultmon.ImuSample.v1"
 
 
 class SafetyState(ctypes.Structure):
@@ -112,6 +128,8 @@ def main() -> None:
     ap.add_argument("--fault-at", type=float, default=1e9)
     ap.add_argument("--fault-wheel", type=int, default=1)
     ap.add_argument("--eps", type=float, default=-0.3)
+    ap.add_argument("--imu", action="store_true", help="publish faultmon.ImuSample.v1 on robot/imu")
+    ap.add_argument("--jump-at", type=float, default=1e9)
     a = ap.parse_args()
     rates = [float(r) for r in a.wheel_rates.split(",")]
 
@@ -128,6 +146,7 @@ def main() -> None:
 
     enc_pub, enc_note = port("robot/encoders", EncoderSample)
     pose_pub, pose_note = port("robot/pose", PoseSample)
+    imu_pub, imu_note = port("robot/imu", ImuSample) if a.imu else (None, None)
     safety = (
         node.service_builder(iox2.ServiceName.new("faultmon/safety"))
         .publish_subscribe(SafetyState)
@@ -162,8 +181,14 @@ def main() -> None:
             e.position_rad[i] = v
         enc_pub.loan_uninit().write_payload(e).send()
         enc_note.notify()
+        if imu_pub is not None:
+            m = ImuSample(stamp_ns=stamp, seq=k, flags=0, _reserved=0)
+            m.linear_acceleration_m_s2[2] = 9.81
+            imu_pub.loan_uninit().write_payload(m).send()
+            imu_note.notify()
         if k % 10 == 0:
-            p = PoseSample(stamp_ns=stamp, seq=k // 10, x_m=a.speed * t, y_m=0.0,
+            jump = 0.3 if t >= a.jump_at else 0.0
+            p = PoseSample(stamp_ns=stamp, seq=k // 10, x_m=a.speed * t + jump, y_m=0.0,
                            theta_rad=0.0, flags=0, _reserved=0)
             pose_pub.loan_uninit().write_payload(p).send()
             pose_note.notify()

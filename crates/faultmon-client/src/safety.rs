@@ -12,7 +12,7 @@
 use crate::domain::Domain;
 use crate::ports::{self, IpcError, Publishers, Receiver, Sender, RESET_LIMITS, SAFETY_LIMITS};
 use faultmon_contract::{
-    cause, state, RecorderStatus, ResetRequest, SafetyState, Status, Telemetry,
+    cause, state, HeadingStatus, RecorderStatus, ResetRequest, SafetyState, Status, Telemetry,
 };
 use iceoryx2::prelude::*;
 use std::fmt::Debug;
@@ -139,6 +139,16 @@ pub type StatusClient = Latest<Status>;
 pub type TelemetryClient = Latest<Telemetry>;
 /// A subscriber to the flight recorder's counters.
 pub type RecorderClient = Latest<RecorderStatus>;
+/// A subscriber to the heading test's diagnostics (the gyro bias, the pairs, the attribution).
+pub type HeadingClient = Latest<HeadingStatus>;
+
+impl Latest<HeadingStatus> {
+    /// Opens the heading service of the config's domain.
+    pub fn open(domain: impl Into<Domain>) -> Result<HeadingClient, IpcError> {
+        let d: Domain = domain.into();
+        Latest::open_service(&d, &d.heading_service)
+    }
+}
 
 impl Latest<RecorderStatus> {
     /// Opens the recorder service of the config's domain.
