@@ -397,3 +397,177 @@ fn discontinuity_and_gaps_are_not_differenced_across() {
     // A repeat of pose 3 at 9 merged: 3→9 is one interval, too long.
     assert_eq!(c.observations, 0, "{c:?}");
 }
+
+/// The `[imu]` the IMU properties run with: the defaults, the heading test active.
+const WITH_IMU: &str =
+    "[detectors]\nactive = [\"paper\", \"window\", \"cusum\", \"wheel\", \"heading\"]\n[imu]\n";
+
+/// The gyro of a drive: the twist of each encoder step as a piecewise-constant yaw rate, sampled
+/// at both ends of the step (1 ns after its start and at its end), so that the trapezoid the
+/// core integrates with is exact.
+fn gyro_of(segs: &[(u32, [f64; 3])], d: &crate::util::Drive) -> Vec<(u64, f64)> {
+    let mut rates = Vec::new();
+    for &(n, v) in segs {
+        rates.extend(std::iter::repeat_n(v[2], n as usize));
+    }
+    let mut out = vec![(
+        d.encoders[0].stamp_ns,
+        rates.first().copied().unwrap_or(0.0),
+    )];
+    for (i, w) in d.encoders.windows(2).enumerate() {
+        let r = rates.get(i).copied().unwrap_or(0.0);
+        out.push((w[0].stamp_ns + 1, r));
+        out.push((w[1].stamp_ns, r));
+    }
+    out
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 128, ..ProptestConfig::default() })]
+
+    /// Totality with the third source: any mix of encoder, pose and IMU samples, however absurd,
+    /// never panics, every IMU sample is accepted or counted as rejected, and every verdict holds
+    /// its invariants (an attribution only with a fault).
+    #[test]
+    fn imu_input_never_panics_and_every_sample_is_accounted(
+        inputs in prop::collection::vec(
+            prop_oneof![
+                3 => any_input().prop_map(Ok),
+                2 => (any_stamp(), any::<u64>(), prop::array::uniform3(any_f64()), prop::array::uniform3(any_f64()))
+                    .prop_map(Err),
+            ],
+            0..200,
+        ),
+        robot in prop::sample::select(vec![OMNI, MECANUM, DIFF]),
+    ) {
+        let cfg = config(robot, WITH_IMU);
+        let mut m = Monitor::new(&cfg);
+        let mut imu_rejected = 0u64;
+        let mut imu_total = 0u64;
+        let mut check = |v: &Verdict| {
+            check_verdict(v);
+            assert!(v.attribution.is_none() || v.fault, "attribution without a fault: {v:?}");
+            assert!(!(v.warning && v.fault));
+        };
+        for input in &inputs {
+            match input {
+                Ok(Input::Encoder { stamp, seq, angles }) => {
+                    let _ = m.push_encoder(&EncoderSample { stamp_ns: *stamp, seq: *seq, position_rad: angles }, &mut check);
+                }
+                Ok(Input::Pose { stamp, seq, x, y, theta, flags }) => {
+                    let _ = m.push_pose(&PoseSample { stamp_ns: *stamp, seq: *seq, x_m: *x, y_m: *y, theta_rad: *theta, discontinuity: *flags }, &mut check);
+                }
+                Err((stamp, seq, w, a)) => {
+                    imu_total += 1;
+                    let s = faultmon::align::ImuSample { stamp_ns: *stamp, seq: *seq, angular_velocity_rad_s: *w, linear_acceleration_m_s2: *a };
+                    if m.push_imu(&s, &mut check).is_err() {
+                        imu_rejected += 1;
+                    }
+                }
+            }
+        }
+        let g = m.gyro_counters().copied().unwrap_or_default();
+        prop_assert_eq!(g.rejected(), imu_rejected);
+        prop_assert_eq!(g.accepted + g.rejected(), imu_total);
+        prop_assert!(m.waiting_for_gyro() <= faultmon::monitor::GYRO_WAIT_CAPACITY);
+    }
+
+    /// Soundness with the third source: encoders, localization and a gyro describing the same
+    /// motion never fault, on any detector, and the gyro is used (not merely waited for).
+    #[test]
+    fn three_consistent_sources_never_fault(
+        segs in segments(),
+        robot in prop::sample::select(vec![OMNI, MECANUM, DIFF]),
+        pose_every_s in 0.05..0.45f64,
+    ) {
+        let cfg = config(robot, WITH_IMU);
+        let enc_hz = 100;
+        let pose_every = ((pose_every_s * enc_hz as f64) as u32).max(1);
+        let d = drive(&cfg.kinematics, &segs, enc_hz, pose_every, None);
+        let gyro = gyro_of(&segs, &d);
+        let mut m = Monitor::new(&cfg);
+        let n = cfg.kinematics.wheel_count();
+        let mut verdicts = Vec::new();
+        let (mut gi, mut pi) = (0, 0);
+        for (k, e) in d.encoders.iter().enumerate() {
+            while gi < gyro.len() && gyro[gi].0 <= e.stamp_ns {
+                let s = faultmon::align::ImuSample {
+                    stamp_ns: gyro[gi].0,
+                    seq: gi as u64 + 1,
+                    angular_velocity_rad_s: [0.0, 0.0, gyro[gi].1],
+                    linear_acceleration_m_s2: [0.0, 0.0, 9.81],
+                };
+                m.push_imu(&s, &mut |v| verdicts.push(*v)).unwrap();
+                gi += 1;
+            }
+            m.push_encoder(&EncoderSample { stamp_ns: e.stamp_ns, seq: k as u64, position_rad: &e.angles_rad[..n] }, &mut |v| verdicts.push(*v)).unwrap();
+            while pi < d.poses.len() && d.poses[pi].stamp_ns <= e.stamp_ns {
+                let p = d.poses[pi].pose;
+                m.push_pose(&PoseSample { stamp_ns: d.poses[pi].stamp_ns, seq: pi as u64, x_m: p.x, y_m: p.y, theta_rad: p.theta, discontinuity: false }, &mut |v| verdicts.push(*v)).unwrap();
+                pi += 1;
+            }
+        }
+        for v in &verdicts {
+            prop_assert!(!v.fault && v.fired == 0, "fault on consistent data: {:?}", v);
+            // Warnings are advisory (the paper's P starts near its threshold by construction):
+            // the heading pairs themselves must stay quiet.
+            prop_assert!(v.heading.is_some_and(|h| h.score.iter().all(|s| *s < 0.1)), "{:?}", v.heading);
+        }
+        let with_gyro = verdicts.iter().filter(|v| v.heading.is_some_and(|h| h.with_gyro)).count();
+        prop_assert_eq!(with_gyro, verdicts.len(), "every interval evaluated with the gyro");
+        prop_assert!(m.heading().is_some_and(|h| h.bias().abs() < 1e-6));
+    }
+}
+
+/// A gyro that lags by more than `imu.max_wait_ms` (or is silent) delays the other detectors'
+/// verdicts by at most that, and each interval it missed is counted.
+#[test]
+fn a_lagging_gyro_delays_verdicts_by_a_bounded_time() {
+    let cfg = config(OMNI, WITH_IMU);
+    let segs = [(300u32, [0.4, 0.0, 0.2])];
+    let d = drive(&cfg.kinematics, &segs, 100, 10, None);
+    let mut m = Monitor::new(&cfg);
+    let mut verdicts: Vec<(u64, Verdict)> = Vec::new();
+    for (k, e) in d.encoders.iter().enumerate() {
+        let now = e.stamp_ns;
+        m.push_encoder(
+            &EncoderSample {
+                stamp_ns: e.stamp_ns,
+                seq: k as u64,
+                position_rad: &e.angles_rad[..4],
+            },
+            &mut |v| verdicts.push((now, *v)),
+        )
+        .unwrap();
+        if let Some(p) = d.poses.iter().find(|p| p.stamp_ns == e.stamp_ns) {
+            let seq = (e.stamp_ns - d.poses[0].stamp_ns) / 100_000_000;
+            m.push_pose(
+                &PoseSample {
+                    stamp_ns: p.stamp_ns,
+                    seq,
+                    x_m: p.pose.x,
+                    y_m: p.pose.y,
+                    theta_rad: p.pose.theta,
+                    discontinuity: false,
+                },
+                &mut |v| verdicts.push((now, *v)),
+            )
+            .unwrap();
+        }
+    }
+    assert!(
+        verdicts.len() > 20,
+        "the other detectors go on without the gyro"
+    );
+    let max_wait = cfg.imu.as_ref().unwrap().heading.max_wait_ns;
+    for (at, v) in &verdicts {
+        assert!(
+            at - v.observation.t1_ns <= max_wait + 10_000_000,
+            "a verdict {} ns late",
+            at - v.observation.t1_ns
+        );
+        assert!(v.heading.is_some_and(|h| !h.with_gyro));
+    }
+    let g = m.gyro_counters().unwrap();
+    assert_eq!(g.intervals_without_gyro as usize, verdicts.len());
+}

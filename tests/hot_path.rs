@@ -2,13 +2,14 @@
 //! encoder and pose samples (accepted and rejected, with observations and verdicts), and
 //! building what the loop publishes (SafetyState, status, telemetry with its latency figures),
 //! makes no heap allocation on this thread — nor does the flight recorder beside it, which
-//! keeps every sample, state, status and verdict in its rings and hands a closed window to its
+//! keeps every sample, state, status and verdict in its rings (the IMU's too: the engine runs with
+//! `[imu]` and the heading test active) and hands a closed window to its
 //! writer thread. Counted by the test binary's global allocator (`tests.rs`), per thread: the
 //! writer's own allocations are its thread's, off the loop.
 
 use crate::ALLOCATIONS;
 use faultmon::config::Config;
-use faultmon::contract::{EncoderSample, PoseSample, ResetRequest};
+use faultmon::contract::{EncoderSample, ImuSample, PoseSample, ResetRequest};
 use faultmon::daemon::engine::Engine;
 use faultmon::daemon::latency::LoopTiming;
 use faultmon::daemon::recorder::Recorder;
@@ -22,7 +23,7 @@ fn the_per_sample_path_makes_no_allocation() {
     let dir = std::env::temp_dir().join(format!("faultmon-hot-rec-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let cfg = Config::from_toml(
-        &format!("[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n[detectors]\nactive = [\"paper\", \"window\", \"cusum\", \"wheel\"]\n[recorder]\nenabled = true\ndirectory = \"{}\"\npre_s = 2.0\npost_s = 1.0\n", dir.display()),
+        &format!("[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n[detectors]\nactive = [\"paper\", \"window\", \"cusum\", \"wheel\", \"heading\"]\n[imu]\n[recorder]\nenabled = true\ndirectory = \"{}\"\npre_s = 2.0\npost_s = 1.0\n", dir.display()),
         "t",
     )
     .unwrap();
@@ -49,9 +50,27 @@ fn the_per_sample_path_makes_no_allocation() {
             _reserved: 0,
             position_rad: a,
         };
+        // The IMU at the encoders' rate, a little late every third sample (the observation waits).
+        let m = ImuSample {
+            stamp_ns: now,
+            seq: k,
+            angular_velocity_rad_s: [0.0; 3],
+            linear_acceleration_m_s2: [0.0, 0.0, 9.81],
+            flags: u32::from(k % 97 == 0),
+            _reserved: 0,
+        };
+        if k % 3 != 0 {
+            e.on_imu(&m, now);
+            rec.imu(&m, now);
+        }
         e.on_encoder(&s, now);
         rec.encoder(&s, now);
         e.take_verdicts(|v| rec.verdict(v, now));
+        if k % 3 == 0 {
+            e.on_imu(&m, now);
+            rec.imu(&m, now);
+            e.take_verdicts(|v| rec.verdict(v, now));
+        }
         // Every 50th sample is garbage: rejected and counted, never allocated for.
         if k % 50 == 0 {
             e.on_encoder(
@@ -103,6 +122,7 @@ fn the_per_sample_path_makes_no_allocation() {
             std::hint::black_box(rec.publication(&st));
             let fig = timing.take_interval(100 * ms);
             std::hint::black_box(e.telemetry(&st, &fig));
+            std::hint::black_box(e.heading_status(&st, 100 * ms));
         }
     };
     let mut timing = LoopTiming::default();
@@ -116,6 +136,8 @@ fn the_per_sample_path_makes_no_allocation() {
     }
     let made = allocations() - before;
     assert!(e.monitor().counters().observations > 1500);
+    let g = e.monitor().gyro_counters().expect("the IMU is configured");
+    assert!(g.accepted > 15_000, "{g:?}");
     assert_eq!(made, 0, "{made} allocations on the per-sample path");
     // The window really went to the writer, which wrote it.
     let written = crate::util::wait_for(std::time::Duration::from_secs(10), || {

@@ -398,4 +398,76 @@ mod tests {
         s.reset(20 * MS);
         assert_eq!(s.evaluate(30 * MS).state, state::OK);
     }
+
+    #[test]
+    fn a_configured_imu_is_an_input_like_the_others() {
+        let mut s = SafetyMachine::new(SafetyLimits {
+            imu_deadline_ns: Some(100 * MS),
+            ..machine(false).limits
+        });
+        for input in [InputKind::Encoder, InputKind::Pose] {
+            s.on_sample(input, Judged::Accepted, 10 * MS);
+        }
+        s.on_observation(10 * MS);
+        // Before its first valid sample the IMU is stale: no news means stop.
+        let c = s.evaluate(20 * MS);
+        assert_eq!((c.state, c.cause), (state::STALE, cause::IMU_STALE));
+        s.on_sample(InputKind::Imu, Judged::Accepted, 15 * MS);
+        assert_eq!(s.evaluate(20 * MS).state, state::OK);
+        // Samples that are all rejected keep it stale, with the invalid-input bit.
+        for t in [120, 160, 200] {
+            s.on_sample(InputKind::Encoder, Judged::Accepted, t * MS);
+            s.on_sample(InputKind::Pose, Judged::Accepted, t * MS);
+            s.on_sample(InputKind::Imu, Judged::Rejected, t * MS);
+            s.on_observation(t * MS);
+        }
+        let c = s.evaluate(200 * MS);
+        assert_eq!(c.state, state::STALE);
+        assert_eq!(c.cause, cause::IMU_STALE | cause::INVALID_INPUT);
+        // Without an IMU configured its silence means nothing.
+        let mut plain = machine(false);
+        for input in [InputKind::Encoder, InputKind::Pose] {
+            plain.on_sample(input, Judged::Accepted, 10 * MS);
+        }
+        plain.on_observation(10 * MS);
+        assert_eq!(plain.evaluate(20 * MS).state, state::OK);
+    }
+
+    #[test]
+    fn the_warning_shows_only_with_ok_and_the_attribution_only_with_fault() {
+        let mut s = machine(false);
+        for input in [InputKind::Encoder, InputKind::Pose] {
+            s.on_sample(input, Judged::Accepted, 10 * MS);
+        }
+        s.on_observation(10 * MS);
+        let mut v = fault_verdict();
+        v.fault = false;
+        v.cause = 0;
+        v.warning = true;
+        s.on_verdict(&v);
+        assert_eq!(
+            s.evaluate(20 * MS),
+            SafetySnapshot {
+                state: state::OK,
+                cause: cause::WARNING
+            }
+        );
+        // An attribution without a latched fault is not shown.
+        s.set_attribution(cause::SOURCE_ENCODERS);
+        assert_eq!(s.evaluate(20 * MS).cause, cause::WARNING);
+        // Stale: no warning (motion is not allowed anyway).
+        assert_eq!(s.evaluate(700 * MS).cause & cause::WARNING, 0);
+        let f = fault_verdict();
+        s.on_verdict(&f);
+        s.set_attribution(cause::SOURCE_LOCALIZATION | cause::FAULT_X);
+        let c = s.evaluate(20 * MS);
+        assert_eq!(c.state, state::FAULT);
+        assert_eq!(c.cause & cause::SOURCES, cause::SOURCE_LOCALIZATION);
+        assert_eq!(c.cause & cause::WARNING, 0);
+        s.reset(30 * MS);
+        assert_eq!(
+            s.evaluate(40 * MS).cause & (cause::SOURCES | cause::WARNING),
+            0
+        );
+    }
 }
