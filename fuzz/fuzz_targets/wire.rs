@@ -1,11 +1,12 @@
-//! Arbitrary bytes as a stream of wire samples (encoder, pose, reset) at arbitrary times, fed to
-//! the daemon's engine exactly as the daemon would. Properties checked on every input: no
-//! panic; every sample counted as accepted or rejected; never OK while an input has sent only
-//! rejected samples past its deadline.
+//! Arbitrary bytes as a stream of wire samples (encoder, pose, IMU, reset) at arbitrary times,
+//! fed to the daemon's engine exactly as the daemon would, with `[imu]` configured and the heading
+//! test active. Properties checked on every input: no panic; every sample counted as accepted or
+//! rejected; never OK while an input (the IMU included) has sent only rejected samples past its
+//! deadline.
 #![no_main]
 
 use faultmon::config::Config;
-use faultmon::contract::{counter, state, EncoderSample, PoseSample, ResetRequest};
+use faultmon::contract::{counter, state, EncoderSample, ImuSample, PoseSample, ResetRequest};
 use faultmon::daemon::engine::Engine;
 use libfuzzer_sys::fuzz_target;
 use std::sync::OnceLock;
@@ -13,7 +14,7 @@ use std::sync::OnceLock;
 fn config() -> &'static Config {
     static CFG: OnceLock<Config> = OnceLock::new();
     CFG.get_or_init(|| {
-        Config::from_toml("[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n", "fuzz")
+        Config::from_toml("[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n[detectors]\nactive = [\"cusum\", \"wheel\", \"wheel-seq\", \"heading\"]\n[imu]\n", "fuzz")
             .expect("fuzz config")
     })
 }
@@ -34,8 +35,14 @@ fuzz_target!(|data: &[u8]| {
         .max(cfg.daemon.pose_deadline_ns);
     let mut e = Engine::new(cfg.clone(), 0);
     let mut now = 1_000_000_000u64;
-    let (mut enc_fed, mut pose_fed) = (0u64, 0u64);
+    let (mut enc_fed, mut pose_fed, mut imu_fed) = (0u64, 0u64, 0u64);
     let (mut last_enc_ok, mut last_pose_ok) = (None::<u64>, None::<u64>);
+    let mut last_imu_ok = None::<u64>;
+    let imu_deadline = cfg.imu.as_ref().map_or(0, |i| i.deadline_ns);
+    let imu_accepted = |e: &mut Engine, now: u64| {
+        let st = e.status(now, 1);
+        e.heading_status(&st, 1).imu_accepted
+    };
     let mut last_obs = None::<u64>;
     let evidence_deadline = cfg.daemon.observation_deadline_ns;
     // Records of 1 tag byte + 2 bytes of time step + payload bytes.
@@ -46,7 +53,8 @@ fuzz_target!(|data: &[u8]| {
             now.saturating_add(u64::from(u16::from_le_bytes([data[i + 1], data[i + 2]])) * 10_000);
         i += 3;
         let before = e.status(now, 1).counters;
-        match tag % 3 {
+        let imu_before = imu_accepted(&mut e, now);
+        match tag % 4 {
             0 => {
                 let p = &data[i..(i + 88).min(data.len())];
                 let mut pos = [0.0; 8];
@@ -79,6 +87,21 @@ fuzz_target!(|data: &[u8]| {
                 e.on_pose(&s, now);
                 i += 48;
             }
+            2 => {
+                let p = &data[i..(i + 72).min(data.len())];
+                let f = |k: usize| f64::from_bits(u64_at(p, 16 + 8 * k));
+                let s = ImuSample {
+                    stamp_ns: if tag & 4 != 0 { now } else { u64_at(p, 0) },
+                    seq: u64_at(p, 8),
+                    angular_velocity_rad_s: [f(0), f(1), f(2)],
+                    linear_acceleration_m_s2: [f(3), f(4), f(5)],
+                    flags: u64_at(p, 64) as u32,
+                    _reserved: (u64_at(p, 64) >> 32) as u32,
+                };
+                imu_fed += 1;
+                e.on_imu(&s, now);
+                i += 72;
+            }
             _ => {
                 let p = &data[i..(i + 16).min(data.len())];
                 e.on_reset(
@@ -101,6 +124,9 @@ fuzz_target!(|data: &[u8]| {
         if after[counter::OBSERVATIONS] > before[counter::OBSERVATIONS] {
             last_obs = Some(now);
         }
+        if imu_accepted(&mut e, now) > imu_before {
+            last_imu_ok = Some(now);
+        }
         let snap = e.snapshot(now);
         let stale = |t: Option<u64>| t.is_none_or(|t| now - t > deadline);
         if stale(last_enc_ok) || stale(last_pose_ok) {
@@ -108,6 +134,13 @@ fuzz_target!(|data: &[u8]| {
                 snap.state,
                 state::OK,
                 "OK with an input stale or only rejected"
+            );
+        }
+        if last_imu_ok.is_none_or(|t| now - t > imu_deadline) {
+            assert_ne!(
+                snap.state,
+                state::OK,
+                "OK with the IMU stale or only rejected"
             );
         }
         if last_obs.is_none_or(|t| now - t > evidence_deadline) {
@@ -127,4 +160,7 @@ fuzz_target!(|data: &[u8]| {
         c[counter::POSE_ACCEPTED] + c[counter::POSE_REJECTED],
         pose_fed
     );
+    let st = e.status(now, 1);
+    let h = e.heading_status(&st, 1);
+    assert_eq!(h.imu_accepted + h.imu_rejected, imu_fed);
 });
