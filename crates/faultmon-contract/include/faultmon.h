@@ -171,7 +171,7 @@ typedef struct faultmon_Telemetry {
     uint64_t interval_input_age_max_ns;
     uint64_t batched_inputs;         /* inputs that shared a wake-up with another */
     double wakeups_per_s;
-    uint32_t active_detectors;       /* bit 0 paper, 1 window, 2 cusum, 3 wheel, 4 wheel-seq */
+    uint32_t active_detectors;       /* bit 0 paper, 1 window, 2 cusum, 3 wheel, 4 wheel-seq, 5 heading */
     uint32_t _reserved;              /* 0 */
     double mu_minus[3];
     double mu_plus[3];

@@ -455,7 +455,7 @@ pub struct Telemetry {
     pub batched_inputs: u64,
     /// The loop's wake-ups per second over the last status interval.
     pub wakeups_per_s: f64,
-    /// The active detectors (bit 0 paper, 1 window, 2 cusum, 3 wheel, 4 wheel-seq).
+    /// The active detectors (bit 0 paper, 1 window, 2 cusum, 3 wheel, 4 wheel-seq, 5 heading).
     pub active_detectors: u32,
     /// 0.
     pub _reserved: u32,

@@ -517,9 +517,18 @@ impl Engine {
                 cause = %cause_names(to.cause),
                 encoder_accepted = c.encoder_accepted,
                 pose_accepted = c.pose_accepted,
+                imu_accepted = self.monitor.gyro_counters().map_or(0, |g| g.accepted),
                 rejected = c.rejected_total() + self.wire.encoder_refused + self.wire.pose_refused,
                 "STALE: an input is missing or invalid beyond its deadline; motion must stop"
             ),
+            state::OK if to.cause & cause::WARNING != 0 => tracing::warn!(
+                from = from_name,
+                min_probability = self.last_verdict.map_or(1.0, |v| v.min_probability),
+                "OK with a warning: an active detector is past detectors.warn_fraction of its threshold; motion still allowed, a motor controller may slow down"
+            ),
+            state::OK if from.0 == state::OK => {
+                tracing::info!("OK: the warning cleared")
+            }
             state::OK => tracing::info!(from = from_name, "OK: motion allowed"),
             _ => {
                 tracing::warn!(from = from_name, state = state::name(to.state), cause = %cause_names(to.cause), "state changed")
