@@ -12,20 +12,20 @@ use std::time::{Duration, Instant};
 
 const SECOND: Duration = Duration::from_secs(1);
 
-fn daemon(d: &Domain) -> Proc {
+pub(crate) fn daemon(d: &Domain) -> Proc {
     Proc::faultmon(
         "daemon",
         &["run", "--config", d.config_path.to_str().unwrap()],
     )
 }
 
-fn sim(d: &Domain, extra: &[&str]) -> Proc {
+pub(crate) fn sim(d: &Domain, extra: &[&str]) -> Proc {
     let mut args = vec!["sim", "--config", d.config_path.to_str().unwrap()];
     args.extend_from_slice(extra);
     Proc::faultmon("sim", &args)
 }
 
-fn client(d: &Domain) -> SafetyClient {
+pub(crate) fn client(d: &Domain) -> SafetyClient {
     wait_for(5 * SECOND, || {
         SafetyClient::open(&d.config(), Duration::from_millis(100)).ok()
     })
@@ -33,7 +33,7 @@ fn client(d: &Domain) -> SafetyClient {
 }
 
 /// Waits until the newest fresh state satisfies `pred`.
-fn wait_state(
+pub(crate) fn wait_state(
     c: &mut SafetyClient,
     timeout: Duration,
     pred: impl Fn(&SafetyState) -> bool,

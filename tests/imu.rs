@@ -4,10 +4,11 @@
 //! the localization; a silent IMU must make it STALE with its own bit, and never OK until the IMU
 //! is back.
 
+use crate::daemon_e2e::{client, daemon, sim, wait_state};
 use crate::util::{wait_for, Domain, HangGuard, Proc};
 use faultmon::client::{HeadingClient, SafetyClient};
 use faultmon::clock::monotonic_ns;
-use faultmon::contract::{cause, state, HeadingStatus, SafetyState};
+use faultmon::contract::{cause, state, HeadingStatus};
 use rustix::process::Signal;
 use std::time::{Duration, Instant};
 
@@ -20,28 +21,6 @@ pub const IMU_CONFIG: &str =
     [imu]\nservice = \"robot/imu\"\ngyro_bias_rad_s = 0.0002\n\
     [imu.heading]\nthreshold = [0.004, 0.07, 0.07]\nsum_std = [0.0028, 0.0098, 0.0101]\n";
 
-fn sim(d: &Domain, extra: &[&str]) -> Proc {
-    let mut args = vec!["sim", "--config", d.config_path.to_str().unwrap()];
-    args.extend_from_slice(extra);
-    Proc::faultmon("sim", &args)
-}
-
-fn wait_state(
-    c: &mut SafetyClient,
-    timeout: Duration,
-    pred: impl Fn(&SafetyState) -> bool,
-) -> Option<SafetyState> {
-    let start = Instant::now();
-    while start.elapsed() < timeout {
-        if let Ok(Some(s)) = c.wait(Duration::from_millis(10)) {
-            if monotonic_ns().saturating_sub(s.stamp_ns) < 200_000_000 && pred(&s) {
-                return Some(s);
-            }
-        }
-    }
-    None
-}
-
 fn heading(d: &Domain, pred: impl Fn(&HeadingStatus) -> bool) -> Option<HeadingStatus> {
     let mut h = wait_for(5 * SECOND, || HeadingClient::open(&d.config()).ok())?;
     wait_for(5 * SECOND, || h.latest().ok().flatten().filter(|s| pred(s)))
@@ -49,10 +28,7 @@ fn heading(d: &Domain, pred: impl Fn(&HeadingStatus) -> bool) -> Option<HeadingS
 
 /// The daemon and three publishers of one simulated robot; `pose_fault` goes to the pose process.
 fn robot(d: &Domain, pose_fault: &[&str]) -> (Proc, Proc, Proc, Proc, SafetyClient) {
-    let daemon = Proc::faultmon(
-        "daemon",
-        &["run", "--config", d.config_path.to_str().unwrap()],
-    );
+    let daemon = daemon(d);
     let epoch = monotonic_ns().to_string();
     let common = ["--seed", "5", "--epoch-ns", &epoch];
     let mut enc_args = vec!["--streams", "encoders"];
@@ -65,11 +41,7 @@ fn robot(d: &Domain, pose_fault: &[&str]) -> (Proc, Proc, Proc, Proc, SafetyClie
     let enc = sim(d, &enc_args);
     let pose = sim(d, &pose_args);
     let imu = sim(d, &imu_args);
-    let c = wait_for(5 * SECOND, || {
-        SafetyClient::open(&d.config(), Duration::from_millis(100)).ok()
-    })
-    .expect("open the safety service");
-    (daemon, enc, pose, imu, c)
+    (daemon, enc, pose, imu, client(d))
 }
 
 #[test]
@@ -125,15 +97,9 @@ fn a_silent_imu_is_stale_with_its_own_bit_and_never_ok() {
 fn without_imu_in_the_config_the_daemon_runs_as_before() {
     let _g = HangGuard::new("imu_unconfigured", 60);
     let d = Domain::new("imu-none", "", "");
-    let daemon = Proc::faultmon(
-        "daemon",
-        &["run", "--config", d.config_path.to_str().unwrap()],
-    );
+    let daemon = daemon(&d);
     let _sim = sim(&d, &["--seed", "5"]);
-    let mut c = wait_for(5 * SECOND, || {
-        SafetyClient::open(&d.config(), Duration::from_millis(100)).ok()
-    })
-    .expect("open the safety service");
+    let mut c = client(&d);
     let ok = wait_state(&mut c, 8 * SECOND, |s| s.state == state::OK).expect("OK without [imu]");
     assert_eq!(ok.cause & cause::IMU_STALE, 0);
     let h = heading(&d, |_| true).expect("the heading service exists");

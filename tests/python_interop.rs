@@ -6,7 +6,7 @@
 
 use crate::util::{root, wait_for, Domain, HangGuard};
 use faultmon::client::SafetyClient;
-use faultmon::contract::state;
+use faultmon::contract::{cause, state, SafetyState};
 use std::io::BufRead;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -18,6 +18,95 @@ fn python_has_iceoryx2() -> bool {
 /// Kills the Python peer however the test ends.
 use faultmon::lab::supervise::Child as Peer;
 
+/// The Python peer started beside a daemon on `d`, its stdout read line by line.
+struct PythonPeer {
+    _peer: Peer,
+    rx: std::sync::mpsc::Receiver<String>,
+    lines: Vec<String>,
+}
+
+impl PythonPeer {
+    /// Starts `contract_peer.py` for the config's robot driving straight ahead, with `extra`
+    /// arguments, and waits for its READY.
+    fn start(d: &Domain, extra: &[&str]) -> PythonPeer {
+        let cfg = d.config();
+        // Wheel angle per metre driven straight ahead, from the config's own geometry.
+        let mut per_m = [0.0; 8];
+        cfg.kinematics.wheels_from_body([1.0, 0.0, 0.0], &mut per_m);
+        let n = cfg.kinematics.wheel_count();
+        let rates: Vec<String> = per_m[..n].iter().map(|r| format!("{r}")).collect();
+        let mut child = Command::new("python3")
+            .arg(root().join("tests/python/contract_peer.py"))
+            .args([
+                "--root-path",
+                &format!("{}/", d.root.display()),
+                "--prefix",
+                &d.prefix,
+                // `=`: the list may start with a minus sign.
+                &format!("--wheel-rates={}", rates.join(",")),
+                "--seconds",
+                "30",
+            ])
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("start python3");
+        let out = child.stdout.take().expect("stdout");
+        let (tx, rx) = std::sync::mpsc::channel::<String>();
+        std::thread::spawn(move || {
+            for l in std::io::BufReader::new(out).lines().map_while(Result::ok) {
+                if tx.send(l).is_err() {
+                    break;
+                }
+            }
+        });
+        let mut p = PythonPeer {
+            _peer: Peer(child),
+            rx,
+            lines: Vec::new(),
+        };
+        assert!(
+            p.wait_line(|l| l == "READY", Duration::from_secs(10)),
+            "python peer not ready"
+        );
+        p
+    }
+
+    /// Whether a line satisfying `pred` comes within `timeout` (every line is kept).
+    fn wait_line(&mut self, pred: impl Fn(&str) -> bool, timeout: Duration) -> bool {
+        let start = Instant::now();
+        while start.elapsed() < timeout {
+            if let Ok(l) = self.rx.recv_timeout(Duration::from_millis(50)) {
+                let hit = pred(&l);
+                self.lines.push(l);
+                if hit {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+}
+
+fn daemon_and_client(d: &Domain) -> (crate::util::Proc, SafetyClient) {
+    let daemon = crate::util::Proc::faultmon(
+        "daemon",
+        &["run", "--config", d.config_path.to_str().unwrap()],
+    );
+    let c = wait_for(Duration::from_secs(5), || {
+        SafetyClient::open(&d.config(), Duration::from_millis(100)).ok()
+    })
+    .expect("daemon up");
+    (daemon, c)
+}
+
+fn reaches(c: &mut SafetyClient, want: u32, timeout: Duration) -> Option<SafetyState> {
+    wait_for(timeout, || {
+        c.poll().ok().flatten().filter(|s| s.state == want)
+    })
+}
+
 #[test]
 fn python_publishers_and_reader_meet_the_daemon() {
     if !python_has_iceoryx2() {
@@ -25,97 +114,34 @@ fn python_publishers_and_reader_meet_the_daemon() {
     }
     let _g = HangGuard::new("python_interop", 90);
     let d = Domain::new("py", "", "");
-    let cfg = d.config();
-    let _daemon = crate::util::Proc::faultmon(
-        "daemon",
-        &["run", "--config", d.config_path.to_str().unwrap()],
-    );
-    let mut c = wait_for(Duration::from_secs(5), || {
-        SafetyClient::open(&cfg, Duration::from_millis(100)).ok()
-    })
-    .expect("daemon up");
-    // Wheel angle per metre driven straight ahead, from the config's own geometry.
-    let mut per_m = [0.0; 8];
-    cfg.kinematics.wheels_from_body([1.0, 0.0, 0.0], &mut per_m);
-    let n = cfg.kinematics.wheel_count();
-    let rates: Vec<String> = per_m[..n].iter().map(|r| format!("{r}")).collect();
-    let mut child = Command::new("python3")
-        .arg(root().join("tests/python/contract_peer.py"))
-        .args([
-            "--root-path",
-            &format!("{}/", d.root.display()),
-            "--prefix",
-            &d.prefix,
-            // `=`: the list may start with a minus sign.
-            &format!("--wheel-rates={}", rates.join(",")),
-            "--seconds",
-            "30",
-            "--fault-at",
-            "6",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .expect("start python3");
-    let out = child.stdout.take().expect("stdout");
-    let peer = Peer(child);
-    let (tx, rx) = std::sync::mpsc::channel::<String>();
-    std::thread::spawn(move || {
-        for l in std::io::BufReader::new(out).lines().map_while(Result::ok) {
-            if tx.send(l).is_err() {
-                break;
-            }
-        }
-    });
-    let mut lines = Vec::new();
-    let mut wait_line = |pred: &dyn Fn(&str) -> bool, timeout: Duration| -> bool {
-        let start = Instant::now();
-        while start.elapsed() < timeout {
-            if let Ok(l) = rx.recv_timeout(Duration::from_millis(50)) {
-                let hit = pred(&l);
-                lines.push(l);
-                if hit {
-                    return true;
-                }
-            }
-        }
-        false
-    };
-    assert!(
-        wait_line(&|l| l == "READY", Duration::from_secs(10)),
-        "python peer not ready"
-    );
-    let mut reaches = |want: u32, timeout: Duration| {
-        wait_for(timeout, || {
-            c.poll().ok().flatten().filter(|s| s.state == want)
-        })
-        .is_some()
-    };
+    let (_daemon, mut c) = daemon_and_client(&d);
+    let mut peer = PythonPeer::start(&d, &["--fault-at", "6"]);
     // The daemon understands the Python samples: OK at the Rust consumer and at the Python one.
     assert!(
-        reaches(state::OK, Duration::from_secs(5)),
+        reaches(&mut c, state::OK, Duration::from_secs(5)).is_some(),
         "no OK from the Python publishers"
     );
     assert!(
-        wait_line(
-            &|l| l.starts_with("STATE 0 0 allowed=1"),
+        peer.wait_line(
+            |l| l.starts_with("STATE 0 0 allowed=1"),
             Duration::from_secs(5)
         ),
-        "the Python reader did not judge OK as motion allowed: {lines:?}"
+        "the Python reader did not judge OK as motion allowed: {:?}",
+        peer.lines
     );
     // The wheel fault from 6 s: FAULT at both consumers.
     assert!(
-        reaches(state::FAULT, Duration::from_secs(20)),
+        reaches(&mut c, state::FAULT, Duration::from_secs(20)).is_some(),
         "ε = −0.3 from Python not detected"
     );
     assert!(
-        wait_line(
-            &|l| l.starts_with("STATE 1 ") && l.contains("allowed=0"),
+        peer.wait_line(
+            |l| l.starts_with("STATE 1 ") && l.contains("allowed=0"),
             Duration::from_secs(5)
         ),
-        "the Python reader did not read FAULT: {lines:?}"
+        "the Python reader did not read FAULT: {:?}",
+        peer.lines
     );
-    drop(peer);
 }
 
 /// The Python peer publishes the IMU too; a localization jump stops the robot, attributed to the
@@ -127,86 +153,19 @@ fn python_imu_publisher_and_reader_see_the_attribution() {
     }
     let _g = HangGuard::new("python_interop_imu", 90);
     let d = Domain::new("pyimu", "", crate::imu::IMU_CONFIG);
-    let cfg = d.config();
-    let _daemon = crate::util::Proc::faultmon(
-        "daemon",
-        &["run", "--config", d.config_path.to_str().unwrap()],
-    );
-    let mut c = wait_for(Duration::from_secs(5), || {
-        SafetyClient::open(&cfg, Duration::from_millis(100)).ok()
-    })
-    .expect("daemon up");
-    let mut per_m = [0.0; 8];
-    cfg.kinematics.wheels_from_body([1.0, 0.0, 0.0], &mut per_m);
-    let n = cfg.kinematics.wheel_count();
-    let rates: Vec<String> = per_m[..n].iter().map(|r| format!("{r}")).collect();
-    let mut child = Command::new("python3")
-        .arg(root().join("tests/python/contract_peer.py"))
-        .args([
-            "--root-path",
-            &format!("{}/", d.root.display()),
-            "--prefix",
-            &d.prefix,
-            &format!("--wheel-rates={}", rates.join(",")),
-            "--seconds",
-            "30",
-            "--imu",
-            "--jump-at",
-            "6",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .expect("start python3");
-    let out = child.stdout.take().expect("stdout");
-    let peer = Peer(child);
-    let (tx, rx) = std::sync::mpsc::channel::<String>();
-    std::thread::spawn(move || {
-        for l in std::io::BufReader::new(out).lines().map_while(Result::ok) {
-            if tx.send(l).is_err() {
-                break;
-            }
-        }
-    });
-    let mut lines = Vec::new();
-    let mut wait_line = |pred: &dyn Fn(&str) -> bool, timeout: Duration| -> bool {
-        let start = Instant::now();
-        while start.elapsed() < timeout {
-            if let Ok(l) = rx.recv_timeout(Duration::from_millis(50)) {
-                let hit = pred(&l);
-                lines.push(l);
-                if hit {
-                    return true;
-                }
-            }
-        }
-        false
-    };
+    let (_daemon, mut c) = daemon_and_client(&d);
+    let mut peer = PythonPeer::start(&d, &["--imu", "--jump-at", "6"]);
     assert!(
-        wait_line(&|l| l == "READY", Duration::from_secs(10)),
-        "python peer not ready"
-    );
-    let ok = wait_for(Duration::from_secs(5), || {
-        c.poll().ok().flatten().filter(|s| s.state == state::OK)
-    });
-    assert!(
-        ok.is_some(),
+        reaches(&mut c, state::OK, Duration::from_secs(5)).is_some(),
         "no OK from the Python publishers with the IMU"
     );
-    let fault = wait_for(Duration::from_secs(20), || {
-        c.poll().ok().flatten().filter(|s| s.state == state::FAULT)
-    })
-    .expect("the jump from Python is detected");
-    use faultmon::contract::cause;
-    assert!(
-        fault.cause & cause::SOURCE_LOCALIZATION != 0,
-        "{}",
-        cause::names(fault.cause, "|")
-    );
+    let fault = reaches(&mut c, state::FAULT, Duration::from_secs(20))
+        .expect("the jump from Python is detected");
     let bit = cause::SOURCE_LOCALIZATION;
+    assert!(fault.cause & bit != 0, "{}", cause::names(fault.cause, "|"));
     assert!(
-        wait_line(
-            &|l| {
+        peer.wait_line(
+            |l| {
                 l.starts_with("STATE 1 ")
                     && l.contains("allowed=0")
                     && l.split_whitespace()
@@ -216,7 +175,7 @@ fn python_imu_publisher_and_reader_see_the_attribution() {
             },
             Duration::from_secs(5)
         ),
-        "the Python reader did not read FAULT attributed to the localization: {lines:?}"
+        "the Python reader did not read FAULT attributed to the localization: {:?}",
+        peer.lines
     );
-    drop(peer);
 }

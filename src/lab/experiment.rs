@@ -229,8 +229,36 @@ pub fn false_alarms(
     run_h: f64,
     seed0: u64,
 ) -> (u32, u32) {
-    let runs = (hours / run_h).ceil() as u64;
     let active = cfg.detectors.active;
+    in_parallel_runs(robot, hours, run_h, seed0, |params| {
+        let (mut paper, mut act) = (false, false);
+        let (mut np, mut na) = (0, 0);
+        // A latched alarm counts once; the statistics go on (the experiment measures alarm
+        // episodes, not how long they last).
+        simulate_with(cfg, params, vec![], run_h * 3600.0, &mut |v| {
+            let p = v.fired & DetectorKind::Paper.bit() != 0;
+            let a = v.fired & active != 0;
+            np += u32::from(p && !paper);
+            na += u32::from(a && !act);
+            paper = p;
+            act = a;
+        });
+        (np, na)
+    })
+}
+
+/// Runs `run` on `hours / run_h` simulated runs (seeds from `seed0`) spread over every core and
+/// sums the pairs of counts they return; a run whose thread panicked counts `u32::MAX` (never a
+/// smaller denominator).
+fn in_parallel_runs(
+    robot: &SimParams,
+    hours: f64,
+    run_h: f64,
+    seed0: u64,
+    run: impl Fn(SimParams) -> (u32, u32) + Sync,
+) -> (u32, u32) {
+    let runs = (hours / run_h).ceil() as u64;
+    let run = &run;
     let results: Vec<(u32, u32)> = std::thread::scope(|s| {
         let workers = std::thread::available_parallelism()
             .map_or(2, |n| n.get())
@@ -241,24 +269,11 @@ pub fn false_alarms(
                 s.spawn(move || {
                     let mut tot = (0u32, 0u32);
                     for r in (w as u64..runs).step_by(workers) {
-                        let (mut paper, mut act) = (false, false);
-                        let (mut np, mut na) = (0, 0);
-                        // A latched alarm counts once; the statistics go on (the experiment
-                        // measures alarm episodes, not how long they last).
-                        let params = SimParams {
+                        let (a, b) = run(SimParams {
                             seed: seed0 + r,
                             ..robot.clone()
-                        };
-                        simulate_with(cfg, params, vec![], run_h * 3600.0, &mut |v| {
-                            let p = v.fired & DetectorKind::Paper.bit() != 0;
-                            let a = v.fired & active != 0;
-                            np += u32::from(p && !paper);
-                            na += u32::from(a && !act);
-                            paper = p;
-                            act = a;
                         });
-                        tot.0 += np;
-                        tot.1 += na;
+                        tot = (tot.0.saturating_add(a), tot.1.saturating_add(b));
                     }
                     tot
                 })
@@ -681,39 +696,16 @@ pub fn normal_episodes(
     run_h: f64,
     seed0: u64,
 ) -> (u32, u32) {
-    let runs = (hours / run_h).ceil() as u64;
-    std::thread::scope(|s| {
-        let workers = std::thread::available_parallelism()
-            .map_or(2, |n| n.get())
-            .min(runs as usize)
-            .max(1);
-        let handles: Vec<_> = (0..workers)
-            .map(|w| {
-                s.spawn(move || {
-                    let mut tot = (0u32, 0u32);
-                    for r in (w as u64..runs).step_by(workers) {
-                        let (mut f, mut wn) = (false, false);
-                        let params = SimParams {
-                            seed: seed0 + r,
-                            ..robot.clone()
-                        };
-                        simulate_with(cfg, params, vec![], run_h * 3600.0, &mut |v| {
-                            tot.0 += u32::from(v.fault && !f);
-                            tot.1 += u32::from(v.warning && !wn);
-                            f = v.fault;
-                            wn = v.warning;
-                        });
-                    }
-                    tot
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().unwrap_or((u32::MAX, u32::MAX)))
-            .fold((0u32, 0u32), |a, b| {
-                (a.0.saturating_add(b.0), a.1.saturating_add(b.1))
-            })
+    in_parallel_runs(robot, hours, run_h, seed0, |params| {
+        let (mut f, mut wn) = (false, false);
+        let mut tot = (0u32, 0u32);
+        simulate_with(cfg, params, vec![], run_h * 3600.0, &mut |v| {
+            tot.0 += u32::from(v.fault && !f);
+            tot.1 += u32::from(v.warning && !wn);
+            f = v.fault;
+            wn = v.warning;
+        });
+        tot
     })
 }
 
