@@ -191,16 +191,7 @@ impl Monitor {
         s: &EncoderSample<'_>,
         sink: &mut impl FnMut(&Verdict),
     ) -> Result<(), Rejection> {
-        let Monitor {
-            aligner,
-            det,
-            gyro,
-            waiting,
-            ..
-        } = self;
-        let r = aligner.push_encoder(s, &mut |o| route(det, gyro, waiting, o, sink));
-        self.expire_waiting(sink);
-        r
+        self.through_aligner(sink, |a, mut out| a.push_encoder(s, &mut out))
     }
 
     /// Feeds a pose; each observation it completes yields a verdict to `sink`.
@@ -209,6 +200,16 @@ impl Monitor {
         p: &PoseSample,
         sink: &mut impl FnMut(&Verdict),
     ) -> Result<(), Rejection> {
+        self.through_aligner(sink, |a, mut out| a.push_pose(p, &mut out))
+    }
+
+    /// One push into the aligner: each observation it completes is evaluated (or queued for the
+    /// gyro), then the observations that waited too long are evaluated without it.
+    fn through_aligner(
+        &mut self,
+        sink: &mut impl FnMut(&Verdict),
+        push: impl FnOnce(&mut Aligner, &mut dyn FnMut(&Observation)) -> Result<(), Rejection>,
+    ) -> Result<(), Rejection> {
         let Monitor {
             aligner,
             det,
@@ -216,7 +217,7 @@ impl Monitor {
             waiting,
             ..
         } = self;
-        let r = aligner.push_pose(p, &mut |o| route(det, gyro, waiting, o, sink));
+        let r = push(aligner, &mut |o| route(det, gyro, waiting, o, sink));
         self.expire_waiting(sink);
         r
     }
