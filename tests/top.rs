@@ -167,6 +167,29 @@ fn the_dashboard_shows_the_state_each_bar_and_each_wheel() {
     // The daemon's latency and the footer's keys.
     assert!(all.contains("daemon latency p50 21 µs"), "{all}");
     assert!(all.contains("q quit"), "{all}");
+    // No IMU, no IMU line.
+    assert!(!all.contains("  imu "), "{all}");
+    // With an IMU: its rate, the bias, the pairs and the attribution, on one more line that
+    // still fits 80×24 with everything else.
+    d.on_heading(faultmon::contract::HeadingStatus {
+        configured: 1,
+        bias_frozen: 1,
+        gyro_bias_rad_s: 0.0003,
+        imu_rate_hz: 100.0,
+        pair_score: [1.25, 0.1, 0.5],
+        attribution: cause::SOURCE_ENCODERS,
+        ..Default::default()
+    });
+    let b = render(&d, now, 80, 24);
+    let all: String = (0..24).map(|y| row(&b, y) + "\n").collect();
+    assert!(
+        all.contains("imu 100 Hz · bias +0.0003 rad/s (frozen) · pairs e−g 1.25 l−g 0.10 e−l 0.50"),
+        "{all}"
+    );
+    assert!(
+        all.contains("q quit") && all.contains("black box 3 files"),
+        "{all}"
+    );
 }
 
 #[test]

@@ -1,4 +1,4 @@
-//! `faultmon top`: a live terminal dashboard on the safety, status, telemetry and recorder services
+//! `faultmon top`: a live terminal dashboard on the safety, status, telemetry, recorder and heading services
 //! (ratatui on its crossterm backend), about 10 frames a second. It reads; the only thing it
 //! ever writes is an explicit, confirmed reset request.
 //!
@@ -10,7 +10,8 @@ pub mod model;
 pub mod view;
 
 use crate::client::{
-    request_reset, RecorderClient, ResetOutcome, SafetyClient, StatusClient, TelemetryClient,
+    request_reset, HeadingClient, RecorderClient, ResetOutcome, SafetyClient, StatusClient,
+    TelemetryClient,
 };
 use crate::clock::monotonic_ns;
 use crate::config::Config;
@@ -39,6 +40,7 @@ fn read(
     status: &mut StatusClient,
     tel: &mut TelemetryClient,
     rec: &mut RecorderClient,
+    heading: &mut HeadingClient,
 ) -> Result<(), IpcError> {
     // Reads every pending state (the newest received is kept).
     safety.poll()?;
@@ -53,6 +55,9 @@ fn read(
     if let Some(r) = rec.latest()? {
         d.on_recorder(r);
     }
+    if let Some(h) = heading.latest()? {
+        d.on_heading(h);
+    }
     Ok(())
 }
 
@@ -62,6 +67,7 @@ pub fn top(cfg: &Config, timeout: Duration, signals: &Signals) -> Result<(), Top
     let mut status = StatusClient::open(cfg)?;
     let mut tel = TelemetryClient::open(cfg)?;
     let mut rec = RecorderClient::open(cfg)?;
+    let mut heading = HeadingClient::open(cfg)?;
     let mut d = Dashboard::new(
         cfg.kinematics.names().to_vec(),
         timeout.as_nanos() as u64,
@@ -72,7 +78,14 @@ pub fn top(cfg: &Config, timeout: Duration, signals: &Signals) -> Result<(), Top
         let (reset_tx, reset_rx) = mpsc::channel::<String>();
         let mut frozen = d.clone();
         loop {
-            read(&mut d, &mut safety, &mut status, &mut tel, &mut rec)?;
+            read(
+                &mut d,
+                &mut safety,
+                &mut status,
+                &mut tel,
+                &mut rec,
+                &mut heading,
+            )?;
             if let Ok(m) = reset_rx.try_recv() {
                 d.prompt = Prompt::Message(m);
             }

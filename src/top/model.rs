@@ -4,7 +4,8 @@
 //! tested from a synthetic dashboard.
 
 use crate::contract::{
-    cause, counter, state, RecorderStatus, SafetyState, Status, Telemetry, STATUS_COUNTERS,
+    cause, counter, state, HeadingStatus, RecorderStatus, SafetyState, Status, Telemetry,
+    STATUS_COUNTERS,
 };
 use std::collections::VecDeque;
 
@@ -59,6 +60,8 @@ pub struct Dashboard {
     pub telemetry: Option<Telemetry>,
     /// The flight recorder's newest counters.
     pub recorder: Option<RecorderStatus>,
+    /// The heading test's newest diagnostics (shown when an IMU is configured).
+    pub heading: Option<HeadingStatus>,
     /// Counter rates between the last two statuses.
     pub rates: Option<Rates>,
     /// The last transitions, newest last.
@@ -82,6 +85,7 @@ impl Dashboard {
             status: None,
             telemetry: None,
             recorder: None,
+            heading: None,
             rates: None,
             transitions: VecDeque::with_capacity(TRANSITIONS),
             paused: false,
@@ -146,6 +150,16 @@ impl Dashboard {
     /// A telemetry sample arrived.
     pub fn on_telemetry(&mut self, t: Telemetry) {
         self.telemetry = Some(t);
+    }
+
+    /// The heading test's diagnostics arrived.
+    pub fn on_heading(&mut self, h: HeadingStatus) {
+        self.heading = Some(h);
+    }
+
+    /// Whether the daemon has an IMU (the dashboard then has a line for it).
+    pub fn has_imu(&self) -> bool {
+        self.heading.is_some_and(|h| h.configured == 1)
     }
 
     /// The flight recorder's counters arrived.

@@ -326,12 +326,29 @@ fn input_lines(
         ),
         None => "  no telemetry".to_string(),
     };
-    vec![
+    let mut lines = vec![
         Line::from(first),
         Line::from(format!("  {}", losses.join(" · "))),
         Line::from(latency),
         Line::from(black_box),
-    ]
+    ];
+    // The third source, when there is one: its rate, the bias, the pairs' scores (1 = alarm).
+    if let Some(h) = d.heading.filter(|h| h.configured == 1) {
+        let source = match h.attribution {
+            0 => String::new(),
+            a => format!(" · {}", crate::contract::cause::names(a, ",")),
+        };
+        lines.push(Line::from(format!(
+            "  imu {:.0} Hz · bias {:+.4} rad/s{} · pairs e−g {:.2} l−g {:.2} e−l {:.2}{source}",
+            h.imu_rate_hz,
+            h.gyro_bias_rad_s,
+            if h.bias_frozen == 1 { " (frozen)" } else { "" },
+            h.pair_score[0],
+            h.pair_score[1],
+            h.pair_score[2]
+        )));
+    }
+    lines
 }
 
 /// A section: its title on a rule above it (no side borders: 80×24 must hold it all).
@@ -350,7 +367,7 @@ pub fn draw(f: &mut Frame, d: &Dashboard, now: u64) {
         Constraint::Length(4),
         Constraint::Length(5),
         Constraint::Length(wheels + 1),
-        Constraint::Length(5),
+        Constraint::Length(5 + u16::from(d.has_imu())),
         Constraint::Min(2),
         Constraint::Length(1),
     ])
