@@ -106,3 +106,86 @@ fn without_imu_in_the_config_the_daemon_runs_as_before() {
     assert_eq!(h.configured, 0, "{h:?}");
     drop(daemon);
 }
+
+/// The daemon's engine with `[imu]`: an IMU whose samples are valid but stamped on another clock
+/// (10 s behind) never covers an interval, so it is no evidence: STALE with `imu-stale` and
+/// `invalid-input` once the observation deadline passes, and OK again when its stamps are right.
+#[test]
+fn an_imu_on_another_clock_is_stale_not_silently_unused() {
+    use faultmon::contract::{EncoderSample, ImuSample, PoseSample};
+    use faultmon::daemon::engine::Engine;
+    let cfg = faultmon::config::Config::from_toml(
+        &format!("[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n{IMU_CONFIG}"),
+        "t",
+    )
+    .unwrap();
+    let ms = 1_000_000u64;
+    let mut e = Engine::new(cfg, 0);
+    let rate = 0.3 * std::f64::consts::FRAC_1_SQRT_2 / 0.1;
+    let step = |e: &mut Engine, k: u64, imu_offset: u64| {
+        let now = 20_000 * ms + k * 10 * ms;
+        let t = k as f64 * 0.01;
+        let mut a = [0.0; 8];
+        for (i, s) in [-1.0, 1.0, -1.0, 1.0].iter().enumerate() {
+            a[i] = s * rate * t;
+        }
+        e.on_imu(
+            &ImuSample {
+                stamp_ns: now - imu_offset,
+                seq: k,
+                angular_velocity_rad_s: [0.0; 3],
+                linear_acceleration_m_s2: [0.0, 0.0, 9.81],
+                flags: 0,
+                _reserved: 0,
+            },
+            now,
+        );
+        e.on_encoder(
+            &EncoderSample {
+                stamp_ns: now,
+                seq: k,
+                wheel_count: 4,
+                _reserved: 0,
+                position_rad: a,
+            },
+            now,
+        );
+        if k % 10 == 0 {
+            e.on_pose(
+                &PoseSample {
+                    stamp_ns: now,
+                    seq: k / 10,
+                    x_m: 0.3 * t,
+                    y_m: 0.0,
+                    theta_rad: 0.0,
+                    flags: 0,
+                    _reserved: 0,
+                },
+                now,
+            );
+        }
+        e.snapshot(now)
+    };
+    let mut last = None;
+    for k in 1..=300 {
+        last = Some(step(&mut e, k, 0));
+    }
+    assert_eq!(last.unwrap().state, state::OK, "{last:?}");
+    for k in 301..=600 {
+        last = Some(step(&mut e, k, 10_000 * ms));
+    }
+    let s = last.unwrap();
+    assert_eq!(s.state, state::STALE, "{s:?}");
+    assert_eq!(
+        s.cause
+            & (cause::IMU_STALE | cause::INVALID_INPUT | cause::ENCODERS_STALE | cause::POSE_STALE),
+        cause::IMU_STALE | cause::INVALID_INPUT,
+        "{}",
+        cause::names(s.cause, "|")
+    );
+    // The IMU's stamps right again: its samples cover the intervals, OK.
+    for k in 1..=300 {
+        last = Some(step(&mut e, 600 + k, 0));
+    }
+    assert_eq!(last.unwrap().state, state::OK, "{last:?}");
+}

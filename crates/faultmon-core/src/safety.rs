@@ -93,6 +93,8 @@ pub struct SafetyMachine {
     last_valid: [Option<u64>; 3],
     last_any: [Option<u64>; 3],
     last_observation: Option<u64>,
+    /// The last observation the gyro covered (with an IMU configured).
+    last_gyro_evidence: Option<u64>,
     ack_until: Option<u64>,
     min_probability: f64,
     attribution: u32,
@@ -111,6 +113,7 @@ impl SafetyMachine {
             last_valid: [None; 3],
             last_any: [None; 3],
             last_observation: None,
+            last_gyro_evidence: None,
             ack_until: None,
             min_probability: 1.0,
             attribution: 0,
@@ -135,6 +138,14 @@ impl SafetyMachine {
     /// An observation completed at `now` (evidence, whatever its verdict).
     pub fn on_observation(&mut self, now_ns: u64) {
         self.last_observation = Some(now_ns);
+    }
+
+    /// An observation the gyro covered completed at `now`. With an IMU configured, observations
+    /// that keep coming without it for `observation_deadline` make the IMU stale (with
+    /// `invalid-input`): its samples arrive but none of them is evidence (another clock, a lag
+    /// beyond `imu.max_wait_ms`, gaps) — a configured source must not be silently unused.
+    pub fn on_gyro_evidence(&mut self, now_ns: u64) {
+        self.last_gyro_evidence = Some(now_ns);
     }
 
     /// Latches a FAULT with `bits` without a verdict: a fault persisted before a restart, or the
@@ -202,6 +213,18 @@ impl SafetyMachine {
                 if self.limits.stale_latches && self.last_valid[i].is_some() {
                     self.latched_stale |= STALE_BIT[i];
                 }
+            }
+        }
+        // The IMU's samples flow and observations complete, but none with the gyro.
+        let obs_deadline = self.limits.observation_deadline_ns;
+        if self.limits.imu_deadline_ns.is_some()
+            && bits & cause::IMU_STALE == 0
+            && fresh(self.last_observation, obs_deadline)
+            && !fresh(self.last_gyro_evidence, obs_deadline)
+        {
+            bits |= cause::IMU_STALE | cause::INVALID_INPUT;
+            if self.limits.stale_latches && self.last_gyro_evidence.is_some() {
+                self.latched_stale |= cause::IMU_STALE;
             }
         }
         // Inputs flowing but no evidence coming of them.
@@ -413,6 +436,7 @@ mod tests {
         let c = s.evaluate(20 * MS);
         assert_eq!((c.state, c.cause), (state::STALE, cause::IMU_STALE));
         s.on_sample(InputKind::Imu, Judged::Accepted, 15 * MS);
+        s.on_gyro_evidence(15 * MS);
         assert_eq!(s.evaluate(20 * MS).state, state::OK);
         // Samples that are all rejected keep it stale, with the invalid-input bit.
         for t in [120, 160, 200] {
@@ -469,5 +493,35 @@ mod tests {
             s.evaluate(40 * MS).cause & (cause::SOURCES | cause::WARNING),
             0
         );
+    }
+
+    #[test]
+    fn an_imu_whose_samples_never_cover_an_interval_is_stale() {
+        let mut s = SafetyMachine::new(SafetyLimits {
+            imu_deadline_ns: Some(100 * MS),
+            ..machine(false).limits
+        });
+        // Every input valid and observations completing, the gyro covering them: OK.
+        let feed = |s: &mut SafetyMachine, t: u64, gyro: bool| {
+            for input in [InputKind::Encoder, InputKind::Pose, InputKind::Imu] {
+                s.on_sample(input, Judged::Accepted, t * MS);
+            }
+            s.on_observation(t * MS);
+            if gyro {
+                s.on_gyro_evidence(t * MS);
+            }
+        };
+        feed(&mut s, 10, true);
+        assert_eq!(s.evaluate(20 * MS).state, state::OK);
+        // The IMU's samples keep arriving, but no observation uses them (another clock, a lag
+        // beyond max_wait_ms): within the observation deadline still OK, then stale.
+        for t in (100..=1100).step_by(100) {
+            feed(&mut s, t, false);
+        }
+        let c = s.evaluate(1100 * MS);
+        assert_eq!(c.state, state::STALE);
+        assert_eq!(c.cause, cause::IMU_STALE | cause::INVALID_INPUT);
+        feed(&mut s, 1200, true);
+        assert_eq!(s.evaluate(1200 * MS).state, state::OK);
     }
 }

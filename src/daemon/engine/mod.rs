@@ -316,14 +316,19 @@ impl Engine {
     ) -> bool {
         let mut fresh: Option<Verdict> = None;
         let mut faulted: Option<Verdict> = None;
+        let mut with_gyro = false;
         let tap = &mut self.tap;
         let ok = push(&mut self.monitor, &mut |v: &Verdict| {
             if v.fault && faulted.is_none() {
                 faulted = Some(*v);
             }
+            with_gyro |= v.heading.is_some_and(|h| h.with_gyro);
             fresh = Some(*v);
             tap.push(v);
         });
+        if with_gyro {
+            self.safety.on_gyro_evidence(now);
+        }
         if fresh.is_some() {
             self.safety.on_observation(now);
             self.last_observation_ns = now;
