@@ -267,9 +267,17 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
             let real_cfg = load(&real_config)?;
             let source = bags.source(&real_cfg, real.clone())?;
             if !bags.bag.is_empty() || real.exists() {
-                study::real_study(&real_cfg, &source, &real_config)?;
+                // Read once, for both studies (the two configs describe the same robot).
+                let recs = replay::load_recordings(
+                    &real_cfg,
+                    &source,
+                    &[],
+                    0.0,
+                    crate::lab::bag::Purpose::Monitor,
+                )?;
+                study::real_study_on(&real_cfg, &recs, &source.describe(), &real_config);
                 let real_imu = load(&real_imu_config)?;
-                study::attribution_real(&real_imu, &real_cfg, &source, &real_imu_config)?;
+                study::attribution_real(&real_imu, &real_cfg, &recs, &real_imu_config)?;
             } else {
                 println!("\nreal-data study SKIPPED: {} not found", real.display());
             }

@@ -259,11 +259,7 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
                                 _reserved: 0,
                                 position_rad: p,
                             };
-                            let r = if opts.notify {
-                                s.send(v)
-                            } else {
-                                s.send_silently(v)
-                            };
+                            let r = publish(s, v, opts.notify);
                             if r.is_err() {
                                 out = Some(r);
                             }
@@ -287,11 +283,7 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
                             flags: 0,
                             _reserved: 0,
                         };
-                        if opts.notify {
-                            s.send(v)
-                        } else {
-                            s.send_silently(v)
-                        }
+                        publish(s, v, opts.notify)
                     })
                 }
                 SimEvent::Pose {
@@ -311,11 +303,7 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
                             flags: 0,
                             _reserved: 0,
                         };
-                        if opts.notify {
-                            s.send(v)
-                        } else {
-                            s.send_silently(v)
-                        }
+                        publish(s, v, opts.notify)
                     })
                 }
             };
@@ -331,6 +319,19 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
     match failure {
         Some(e) => Err(e),
         None => Ok(report),
+    }
+}
+
+/// One sample out, with a notification when the run notifies (a real publisher should).
+fn publish<T: std::fmt::Debug + Copy + iceoryx2::prelude::ZeroCopySend + 'static>(
+    s: &Sender<T>,
+    v: T,
+    notify: bool,
+) -> Result<usize, IpcError> {
+    if notify {
+        s.send(v)
+    } else {
+        s.send_silently(v)
     }
 }
 

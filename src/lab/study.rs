@@ -227,17 +227,27 @@ pub fn real_study(
         0.0,
         crate::lab::bag::Purpose::Monitor,
     )?;
+    real_study_on(cfg, &recs, &source.describe(), config_name);
+    Ok(())
+}
+
+/// [`real_study`] on sessions already loaded (`from` names where they came from).
+pub fn real_study_on(
+    cfg: &Config,
+    recs: &[crate::lab::recording::Recording],
+    from: &str,
+    config_name: &Path,
+) {
     println!(
-        "\n### Real sessions ({} sessions from {}; onsets at 25 % and 50 %; config {})\n",
+        "\n### Real sessions ({} sessions from {from}; onsets at 25 % and 50 %; config {})\n",
         recs.len(),
-        source.describe(),
         config_name.display()
     );
     println!("| injected | trials | detected | median delay | slowest | right wheel named | wrong wheel named | wheel travel to detection: median / slowest |");
     println!("|---|---|---|---|---|---|---|---|");
     for r in crate::lab::experiment::real_injection_study(
         cfg,
-        &recs,
+        recs,
         &[-0.05, -0.1, -0.2, -0.4, 0.2],
         &[0.25, 0.5],
     ) {
@@ -270,7 +280,6 @@ pub fn real_study(
         "\nnormal sessions without a false alarm: {quiet} of {}",
         recs.len()
     );
-    Ok(())
 }
 
 fn attribution_table(rows: &[crate::lab::experiment::AttributionRow]) {
@@ -357,23 +366,16 @@ pub fn attribution_sim(
     Ok(())
 }
 
-/// The attribution study on the recordings: every fault of
+/// The attribution study on the recordings (the sessions [`real_study`] reads): every fault of
 /// [`real_attribution_study`](crate::lab::experiment::real_attribution_study) with `imu_cfg` and
 /// `baseline`, and the false alarms and warnings of the sessions as recorded (with the config,
 /// and tuned without the session).
 pub fn attribution_real(
     imu_cfg: &Config,
     baseline: &Config,
-    source: &crate::lab::replay::Source,
+    recs: &[crate::lab::recording::Recording],
     config_name: &Path,
 ) -> Result<(), LabError> {
-    let recs = crate::lab::replay::load_recordings(
-        imu_cfg,
-        source,
-        &[],
-        0.0,
-        crate::lab::bag::Purpose::Monitor,
-    )?;
     if recs.iter().all(|r| r.imu.is_empty()) {
         println!("\nattribution study on the recordings SKIPPED: they have no IMU samples");
         return Ok(());
@@ -384,7 +386,7 @@ pub fn attribution_real(
         config_name.display()
     );
     let rows =
-        crate::lab::experiment::real_attribution_study(imu_cfg, baseline, &recs, &[0.25, 0.5]);
+        crate::lab::experiment::real_attribution_study(imu_cfg, baseline, recs, &[0.25, 0.5]);
     attribution_table(&rows);
     let replays: Vec<Vec<crate::monitor::Verdict>> = recs
         .iter()
@@ -406,8 +408,8 @@ pub fn attribution_real(
         "\nnormal sessions with the gyro: {alarms} false alarms (without it: {base_alarms} faulty verdicts), {per_hour:.1} warnings per hour"
     );
     let per_hour_target = 0.01;
-    let with = crate::lab::tune::holdout(imu_cfg, &recs, per_hour_target)?;
-    let without = crate::lab::tune::holdout(baseline, &recs, per_hour_target)?;
+    let with = crate::lab::tune::holdout(imu_cfg, recs, per_hour_target)?;
+    let without = crate::lab::tune::holdout(baseline, recs, per_hour_target)?;
     for (a, b) in with.iter().zip(&without) {
         println!(
             "leave {} out (tuned on the others): {} faulty verdicts with the gyro, {} without",
