@@ -28,11 +28,8 @@ fn iceoryx2_config_is_toml(path: &std::path::Path) -> Result<(), IpcError> {
         what,
         source: None,
     };
-    let bytes = std::fs::read(path).map_err(|e| IpcError::Domain {
-        key: "daemon.iceoryx2_config",
-        what: format!("cannot read {}", path.display()),
-        source: Some(e.into()),
-    })?;
+    let bytes = faultmon_client::files::read_bounded(path, faultmon_client::files::cap::CONFIG)
+        .map_err(|e| err(e.to_string()))?;
     let Ok(text) = String::from_utf8(bytes) else {
         return Err(err(format!("{}: not a text file", path.display())));
     };

@@ -127,6 +127,10 @@ fn run(cmd: Command) -> Result<Exit, Failure> {
         Command::CheckConfig { file } => {
             let cfg = load(&file)?;
             // Exactly what `run` checks before it touches shared memory.
+            if let Some(p) = &cfg.daemon.state_file {
+                crate::daemon::latch::check_location(p, "daemon.state_file")
+                    .map_err(crate::daemon::DaemonError::from)?;
+            }
             crate::shm::domain_config(&cfg.daemon)?;
             print!("{}", cfg.to_effective_toml());
         }

@@ -32,13 +32,13 @@ use validate::{
 /// Why a config file was refused.
 #[derive(Debug, Error)]
 pub enum ConfigError {
-    /// The file could not be read.
-    #[error("cannot read config file {path}: {source}")]
+    /// The file could not be read (missing, not a regular file, too large, not text).
+    #[error("config file: {source}")]
     Read {
         /// The path given.
         path: PathBuf,
         /// The underlying error.
-        source: std::io::Error,
+        source: faultmon_client::files::FileError,
     },
     /// Not valid TOML, an unknown key, or a value of the wrong type.
     #[error("{message}")]
@@ -123,6 +123,8 @@ pub struct DaemonConfig {
     pub pose_deadline_ns: u64,
     /// Evidence deadline (ns).
     pub observation_deadline_ns: u64,
+    /// See [`RawDaemon::evidence_floor`].
+    pub evidence_floor: f64,
     /// See [`RawDaemon::state_file`] (`None`: empty in the file).
     pub state_file: Option<PathBuf>,
     /// See [`RawDaemon::restart_interlock`].
@@ -223,10 +225,12 @@ pub struct Config {
 impl Config {
     /// Reads and validates a config file.
     pub fn from_file(path: &Path) -> Result<Config, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text =
+            faultmon_client::files::read_text_bounded(path, faultmon_client::files::cap::CONFIG)
+                .map_err(|source| ConfigError::Read {
+                    path: path.to_path_buf(),
+                    source,
+                })?;
         Config::from_toml(&text, &path.display().to_string())
     }
 
@@ -262,6 +266,7 @@ impl Config {
         if let Some(i) = &imu {
             daemon.domain.imu_service = i.service.clone();
         }
+        validate::distinct_services(&daemon.domain, imu.is_some())?;
         let realtime = validate_realtime(&raw.realtime)?;
         let recording = validate_recording(&raw.recording, &wheels)?;
         let recorder = validate_recorder(&raw.recorder)?;

@@ -279,6 +279,9 @@ pub struct RawDaemon {
     /// While both inputs flow, an observation (one aligned pose interval) must complete this
     /// often, else the state is STALE with the cause `no-evidence` (ms).
     pub observation_deadline_ms: f64,
+    /// The observed intervals completed within `observation_deadline_ms` must cover at least
+    /// this fraction of it (evidence worth the name), else STALE with `no-evidence`.
+    pub evidence_floor: f64,
     /// Where a latched FAULT is persisted so that it survives a restart. Empty: the file
     /// `latch` in `$STATE_DIRECTORY` (systemd's `StateDirectory=`), or nowhere when that is unset.
     pub state_file: String,
@@ -326,6 +329,7 @@ impl Default for RawDaemon {
             encoder_deadline_ms: 100.0,
             pose_deadline_ms: 500.0,
             observation_deadline_ms: 1000.0,
+            evidence_floor: 0.5,
             state_file: String::new(),
             restart_interlock: false,
             heartbeat_ms: 20.0,

@@ -572,6 +572,13 @@ pub(super) fn validate_daemon(
             &format!("must be ≥ alignment.max_pose_interval_ms ({max_pose_interval_ms}): no observation can take longer than that, so a shorter deadline would never be met; about 2× is the usual choice"),
         ));
     }
+    if !(0.05..=0.9).contains(&d.evidence_floor) {
+        return Err(out_of_range(
+            "daemon.evidence_floor",
+            d.evidence_floor,
+            "between 0.05 and 0.9 (the fraction of daemon.observation_deadline_ms that the observed intervals must cover)",
+        ));
+    }
     let state_file = if d.state_file.is_empty() {
         None
     } else if !d.state_file.starts_with('/')
@@ -616,6 +623,7 @@ pub(super) fn validate_daemon(
         encoder_deadline_ns,
         pose_deadline_ns,
         observation_deadline_ns,
+        evidence_floor: d.evidence_floor,
         state_file,
         restart_interlock: d.restart_interlock,
         heartbeat_ns,
@@ -628,6 +636,35 @@ pub(super) fn validate_daemon(
         reset_ack_ns: interval_ms("daemon.reset_ack_ms", d.reset_ack_ms, 60_000.0)?,
         input_buffer: d.input_buffer,
     })
+}
+
+/// Every service of the domain must have a name of its own: two that share one meet as one
+/// iceoryx2 service of two payload types, which the daemon could only refuse when it opens it.
+pub(super) fn distinct_services(d: &faultmon_client::Domain, imu: bool) -> Result<(), ConfigError> {
+    let mut named: Vec<(&str, &str)> = vec![
+        ("daemon.encoder_service", &d.encoder_service),
+        ("daemon.pose_service", &d.pose_service),
+        ("daemon.safety_service", &d.safety_service),
+        ("daemon.reset_service", &d.reset_service),
+        ("daemon.status_service", &d.status_service),
+        ("daemon.telemetry_service", &d.telemetry_service),
+        ("daemon.recorder_service", &d.recorder_service),
+        ("daemon.heading_service", &d.heading_service),
+    ];
+    if imu {
+        named.push(("imu.service", &d.imu_service));
+    }
+    for (i, (key, name)) in named.iter().enumerate() {
+        if let Some((other, _)) = named[..i].iter().find(|(_, n)| n == name) {
+            return Err(ConfigError::Invalid {
+                key: (*key).to_string(),
+                message: format!(
+                    "{name:?} is already the name of {other}: every service needs a name of its own (they carry different types)"
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 pub(super) fn validate_realtime(r: &RawRealtime) -> Result<RawRealtime, ConfigError> {

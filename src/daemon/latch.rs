@@ -6,12 +6,20 @@
 //! a file that says FAULT, or one that cannot be read or understood, starts the daemon in FAULT
 //! with `latched-before-restart` until a reset. Writes are atomic: a temporary file beside it,
 //! fsync, rename, fsync of the directory — a power cut leaves the old file or the new one.
+//!
+//! This file holds the file's format and its safe reading and writing; [`super::persist`] runs
+//! them on a thread of their own, keeps the file in step with the latch (rewriting it when it is
+//! deleted or altered while latched), and never lets a slow disk hold up the loop.
 
+use crate::config::ConfigError;
 use crate::contract::cause;
 use crate::daemon::engine::LatchRecord;
+use faultmon_client::files;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
+use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The file's name inside `$STATE_DIRECTORY` when `daemon.state_file` is empty.
 pub const DEFAULT_FILE_NAME: &str = "latch";
@@ -57,15 +65,13 @@ pub enum Loaded {
     Unreadable(String),
 }
 
-/// Reads the state file.
+/// Reads the state file at start: opened non-blocking and read with a cap, so a FIFO or a device
+/// at the path cannot hang or bloat the daemon ([`check_location`] refuses them before this).
 pub fn load(path: &Path) -> Loaded {
-    let text = match std::fs::read(path) {
-        Ok(b) => b,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Loaded::Absent,
-        Err(e) => return Loaded::Unreadable(format!("cannot read {}: {e}", path.display())),
-    };
-    let Ok(text) = String::from_utf8(text) else {
-        return Loaded::Unreadable(format!("{}: not UTF-8 text", path.display()));
+    let text = match files::read_text_bounded(path, files::cap::STATE_FILE) {
+        Ok(t) => t,
+        Err(e) if e.is_not_found() => return Loaded::Absent,
+        Err(e) => return Loaded::Unreadable(e.to_string()),
     };
     match toml::from_str::<LatchFile>(&text) {
         Ok(f) if f.latched => Loaded::Latched {
@@ -92,8 +98,60 @@ pub fn load(path: &Path) -> Loaded {
     }
 }
 
-/// Writes the latch atomically; `unix_s` is the wall-clock time, for people reading the file.
-pub fn store(path: &Path, rec: &LatchRecord, unix_s: u64) -> std::io::Result<()> {
+/// Whether the state file's place is one faultmon can trust, checked before the daemon starts
+/// (and by `check-config`): its directory exists, is a directory, belongs to this user or root
+/// and is writable by nobody else — like sshd's `StrictModes`: whoever can write there can
+/// remove the latch, or plant a link that the write would follow — and the file, if present, is
+/// a regular file (not a link, FIFO, device or directory). `key` names the setting.
+pub fn check_location(path: &Path, key: &str) -> Result<(), ConfigError> {
+    let invalid = |message: String| ConfigError::Invalid {
+        key: key.to_string(),
+        message,
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => return Err(invalid(format!("{}: no directory", path.display()))),
+    };
+    let meta = std::fs::metadata(dir).map_err(|e| {
+        invalid(format!(
+            "the state file's directory {} cannot be used: {e} (create it, owned by the daemon's user, mode 0700 or 0755; systemd's StateDirectory= does)",
+            dir.display()
+        ))
+    })?;
+    if !meta.is_dir() {
+        return Err(invalid(format!(
+            "{} is {}, not a directory",
+            dir.display(),
+            files::kind_of(meta.file_type())
+        )));
+    }
+    let mode = meta.mode() & 0o7777;
+    if mode & 0o022 != 0 {
+        return Err(invalid(format!(
+            "the state file's directory {} has mode {mode:04o}: writable by its group or by others, who could remove a latched FAULT or plant a link; make it writable by its owner only (chmod go-w)",
+            dir.display()
+        )));
+    }
+    let me = rustix::process::geteuid().as_raw();
+    if meta.uid() != me && meta.uid() != 0 {
+        return Err(invalid(format!(
+            "the state file's directory {} belongs to uid {}, neither this user (uid {me}) nor root",
+            dir.display(),
+            meta.uid()
+        )));
+    }
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if !m.file_type().is_file() => Err(invalid(format!(
+            "{} is {}, not a regular file: remove it (faultmon creates the file when a FAULT latches)",
+            path.display(),
+            files::kind_of(m.file_type())
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// The file's text for a latched FAULT; `unix_s` is the wall-clock time, for people reading it.
+pub fn render(rec: &LatchRecord, unix_s: u64) -> String {
     let f = LatchFile {
         latched: true,
         cause: rec.cause,
@@ -104,19 +162,37 @@ pub fn store(path: &Path, rec: &LatchRecord, unix_s: u64) -> std::io::Result<()>
         observations: rec.observations,
         written_unix_s: unix_s,
     };
-    let body = toml::to_string(&f).map_err(std::io::Error::other)?;
-    let text = format!(
+    // Serializing plain numbers and strings cannot fail; should it, the file still says FAULT
+    // (and an unreadable file starts the daemon in FAULT too).
+    let body = toml::to_string(&f).unwrap_or_else(|_| "latched = true\n".to_string());
+    format!(
         "# faultmon: a FAULT is latched. The daemon starts in FAULT while this file exists;\n\
          # `faultmon reset` releases the latch and removes the file. Do not edit.\n{body}"
-    );
+    )
+}
+
+/// Writes `text` to `path` atomically: a temporary file of a fresh name beside it, created
+/// exclusively and without following links (a link planted at any name is never followed, and
+/// never truncated), fsync, rename, fsync of the directory — a power cut leaves the old file or
+/// the new one.
+pub fn write_atomic(path: &Path, text: &[u8]) -> std::io::Result<()> {
     let tmp = tmp_path(path);
-    {
-        let mut file = std::fs::File::create(&tmp)?;
-        file.write_all(text.as_bytes())?;
+    let written = (|| {
+        let mut file = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .mode(0o600)
+            .custom_flags(rustix::fs::OFlags::NOFOLLOW.bits() as i32)
+            .open(&tmp)?;
+        file.write_all(text)?;
         file.sync_all()?;
+        std::fs::rename(&tmp, path)?;
+        sync_dir(path)
+    })();
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
     }
-    std::fs::rename(&tmp, path)?;
-    sync_dir(path)
+    written
 }
 
 /// Removes the latch (a reset released it).
@@ -128,9 +204,14 @@ pub fn clear(path: &Path) -> std::io::Result<()> {
     }
 }
 
+/// A name no one can have prepared: the process id and a counter (with `create_new`, a
+/// collision fails instead of opening someone else's file).
 fn tmp_path(path: &Path) -> PathBuf {
-    let mut name = path.file_name().unwrap_or_default().to_os_string();
-    name.push(".tmp");
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    let n = NEXT.fetch_add(1, Ordering::Relaxed);
+    let mut name = std::ffi::OsString::from(".");
+    name.push(path.file_name().unwrap_or_default());
+    name.push(format!(".{}.{n}.tmp", std::process::id()));
     path.with_file_name(name)
 }
 
@@ -161,18 +242,68 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join("latch");
         assert_eq!(load(&p), Loaded::Absent);
-        store(&p, &rec(), 1).unwrap();
+        write_atomic(&p, render(&rec(), 1).as_bytes()).unwrap();
         match load(&p) {
             Loaded::Latched { cause: c, .. } => assert_eq!(c, rec().cause),
             other => panic!("{other:?}"),
         }
-        assert!(!tmp_path(&p).exists());
+        assert_eq!(
+            std::fs::read_dir(&dir).unwrap().count(),
+            1,
+            "no temporary file left"
+        );
         clear(&p).unwrap();
         assert_eq!(load(&p), Loaded::Absent);
         std::fs::write(&p, b"\x00\xff garbage").unwrap();
         assert!(matches!(load(&p), Loaded::Unreadable(_)));
         std::fs::write(&p, "latched = true\n").unwrap();
         assert!(matches!(load(&p), Loaded::Unreadable(_)));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn never_follows_a_planted_link_and_refuses_unsafe_places() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = std::env::temp_dir().join(format!("faultmon-latch-loc-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
+        let p = dir.join("latch");
+        let victim = dir.join("victim");
+        std::fs::write(&victim, "precious").unwrap();
+        // The old fixed temporary name, and the next names this process would pick.
+        std::os::unix::fs::symlink(&victim, dir.join("latch.tmp")).unwrap();
+        assert!(check_location(&p, "daemon.state_file").is_ok());
+        write_atomic(&p, render(&rec(), 1).as_bytes()).unwrap();
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious");
+        assert!(matches!(load(&p), Loaded::Latched { .. }));
+        // The state file itself a link, a FIFO, a directory: refused.
+        clear(&p).unwrap();
+        std::os::unix::fs::symlink(&victim, &p).unwrap();
+        let e = check_location(&p, "daemon.state_file")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("symbolic link"), "{e}");
+        std::fs::remove_file(&p).unwrap();
+        rustix::fs::mkfifoat(rustix::fs::CWD, &p, rustix::fs::Mode::from_raw_mode(0o600)).unwrap();
+        let e = check_location(&p, "daemon.state_file")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("FIFO"), "{e}");
+        // Loading a FIFO neither blocks nor says "absent".
+        assert!(matches!(load(&p), Loaded::Unreadable(_)));
+        std::fs::remove_file(&p).unwrap();
+        // A directory writable by others.
+        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o777)).unwrap();
+        let e = check_location(&p, "daemon.state_file")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("0777") && e.contains("daemon.state_file"), "{e}");
+        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o775)).unwrap();
+        assert!(check_location(&p, "daemon.state_file").is_err());
+        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).unwrap();
+        assert!(check_location(&p, "daemon.state_file").is_ok());
+        assert!(check_location(&dir.join("missing/latch"), "k").is_err());
         let _ = std::fs::remove_dir_all(&dir);
     }
 

@@ -11,6 +11,7 @@ pub mod engine;
 pub mod latch;
 pub mod latency;
 pub mod notify;
+pub mod persist;
 pub mod realtime;
 pub mod recorder;
 pub mod signals;
@@ -246,6 +247,18 @@ fn cleanup_dead_nodes(cfg: &iceoryx2::config::Config) -> usize {
 /// Runs the daemon until SIGTERM/SIGINT (or `signals.request_stop()`).
 pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Result<(), DaemonError> {
     let cfg = Config::from_file(&opts.config_path)?;
+    let state_file = crate::daemon::latch::resolve(
+        cfg.daemon.state_file.as_deref(),
+        std::env::var("STATE_DIRECTORY").ok().as_deref(),
+    );
+    if let Some(p) = &state_file {
+        let key = if cfg.daemon.state_file.is_some() {
+            "daemon.state_file"
+        } else {
+            "daemon.state_file ($STATE_DIRECTORY/latch)"
+        };
+        crate::daemon::latch::check_location(p, key)?;
+    }
     let domain = shm::domain_config(&cfg.daemon)?;
     let dead = cleanup_dead_nodes(&domain);
     let node = shm::node(&domain, &cfg.daemon.domain.node_name)?;
@@ -298,22 +311,24 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
     if cfg.realtime.required && !failures.is_empty() {
         return Err(DaemonError::Realtime(failures));
     }
-    let state_file = crate::daemon::latch::resolve(
-        d.state_file.as_deref(),
-        std::env::var("STATE_DIRECTORY").ok().as_deref(),
-    );
     let start_ns = monotonic_ns();
     let recorder = start_recorder(&cfg, start_ns)?;
     let mut engine = Engine::new(cfg, start_ns);
     engine.tap_verdicts(recorder.is_some());
-    let persisted = restore_latch(state_file.as_deref(), &mut engine);
+    restore_latch(state_file.as_deref(), &mut engine);
+    let persister = match state_file {
+        Some(p) => Some(
+            crate::daemon::persist::Persister::start(p)
+                .map_err(|e| internal("start the state file's thread", e))?,
+        ),
+        None => None,
+    };
     let mut run = Running {
         ports: &ports,
         node: &node,
         waitset: &waitset,
         domain: &domain,
-        state_file,
-        persisted,
+        persister,
         root_path: std::path::PathBuf::from(domain.global.root_path().to_string()),
         recorder,
     };
@@ -329,6 +344,14 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         published = sent.is_ok(),
         "faultmon stopping: published the shutdown state, releasing shared memory"
     );
+    if let Some(p) = run.persister.take() {
+        // The latch as it stands, verified once more (a deleted file is rewritten now).
+        p.finish(
+            engine.persisted_cause(),
+            engine.latch_record(),
+            Duration::from_secs(2),
+        );
+    }
     if let Some(rec) = run.recorder.take() {
         // Open windows are closed now and written (within the stop budget systemd gives).
         rec.finish(now, &engine.counters(), Duration::from_secs(2));
@@ -367,24 +390,22 @@ fn start_recorder(
         .map_err(|e| internal("start the flight recorder", e))
 }
 
-/// Reads the persisted latch at start; returns the cause bits now on disk (0: none).
-fn restore_latch(path: Option<&Path>, engine: &mut Engine) -> u32 {
+/// Reads the persisted latch at start.
+fn restore_latch(path: Option<&Path>, engine: &mut Engine) {
     use crate::daemon::latch::Loaded;
     let Some(path) = path else {
         tracing::warn!("no daemon.state_file and no $STATE_DIRECTORY: a latched FAULT will not survive a restart of the daemon");
-        return 0;
+        return;
     };
     match crate::daemon::latch::load(path) {
-        Loaded::Absent => 0,
+        Loaded::Absent => {}
         Loaded::Latched { cause, detail } => {
             tracing::error!(state_file = %path.display(), "a FAULT was latched before this start ({detail}); starting in FAULT until a reset");
             engine.restore_latch(Some(cause));
-            cause
         }
         Loaded::Unreadable(why) => {
             tracing::error!(state_file = %path.display(), "the state file cannot be read ({why}); starting in FAULT until a reset");
             engine.restore_latch(None);
-            u32::MAX
         }
     }
 }
@@ -395,9 +416,8 @@ struct Running<'a> {
     node: &'a Node<ipc::Service>,
     waitset: &'a WaitSet<ipc::Service>,
     domain: &'a iceoryx2::config::Config,
-    state_file: Option<PathBuf>,
-    /// Cause bits of the latch as on disk (0: no file; `u32::MAX`: unknown, rewrite it).
-    persisted: u32,
+    /// The state file's thread, when there is a state file.
+    persister: Option<crate::daemon::persist::Persister>,
     root_path: PathBuf,
     /// The flight recorder, when on.
     recorder: Option<crate::daemon::recorder::Recorder>,
@@ -509,6 +529,10 @@ impl Running<'_> {
             self.persist(engine);
             let status_ns = engine.config().daemon.status_ns;
             if now.saturating_sub(last_status) >= status_ns {
+                if let Some(p) = &self.persister {
+                    p.verify();
+                    engine.set_latch_faults(p.faults());
+                }
                 let status = engine.status(now, now - last_status);
                 ports.status.send(status)?;
                 let figures = timing.take_interval(now - last_status);
@@ -544,42 +568,11 @@ impl Running<'_> {
         }
     }
 
-    /// Writes or removes the state file when the latch changed (only then: no I/O per sample).
+    /// Hands the latch to the state file's thread when it changed (only then: no I/O, and no
+    /// waiting, on the loop).
     fn persist(&mut self, engine: &mut Engine) {
-        let want_cause = engine.persisted_cause();
-        if want_cause == self.persisted {
-            return;
-        }
-        let want = engine.latch_record();
-        let Some(path) = &self.state_file else {
-            self.persisted = want_cause;
-            return;
-        };
-        let written = match &want {
-            Some(rec) => {
-                let unix_s = std::time::SystemTime::now()
-                    .duration_since(std::time::UNIX_EPOCH)
-                    .map_or(0, |d| d.as_secs());
-                crate::daemon::latch::store(path, rec, unix_s)
-            }
-            None => crate::daemon::latch::clear(path),
-        };
-        match written {
-            Ok(()) => {
-                tracing::info!(state_file = %path.display(), latched = want.is_some(), "persisted latch updated");
-                self.persisted = want_cause;
-            }
-            Err(e) => {
-                // Retried on the next pass; the latch in memory holds regardless.
-                engine.latch_write_failed();
-                if engine
-                    .wire_counters()
-                    .latch_write_failures
-                    .is_power_of_two()
-                {
-                    tracing::error!(state_file = %path.display(), error = %e, "cannot update the persisted latch: a restart would not remember this FAULT");
-                }
-            }
+        if let Some(p) = self.persister.as_mut() {
+            p.latch(engine.persisted_cause(), || engine.latch_record());
         }
     }
 

@@ -92,26 +92,51 @@ fn domain_cause(
     }
 }
 
-/// Reads an iceoryx2 config file as iceoryx2 would, after checking it is text (iceoryx2's own
-/// parser panics on some binary files). The daemon's config layer also checks it is TOML first.
+/// Reads an iceoryx2 config file as iceoryx2 would (`Config::from_file` is a TOML parse of the
+/// whole file), but through [`read_bounded`](crate::files::read_bounded): iceoryx2's own reader
+/// blocks on a FIFO and reads `/dev/zero` until memory runs out.
 fn iceoryx2_config_file(path: &std::path::Path) -> Result<iceoryx2::config::Config, IpcError> {
     const KEY: &str = "daemon.iceoryx2_config";
-    let text = std::fs::read(path)
-        .map_err(|e| domain_cause(KEY, format!("cannot read {}", path.display()), e))?;
-    String::from_utf8(text).map_err(|e| {
+    let text = crate::files::read_text_bounded(path, crate::files::cap::CONFIG)
+        .map_err(|e| domain_err(KEY, e.to_string()))?;
+    toml::from_str::<iceoryx2::config::Config>(&text).map_err(|e| {
         domain_err(
             KEY,
             format!(
-                "{}: not a text file (invalid UTF-8 at byte {})",
+                "{}: not a valid iceoryx2 config: {}",
                 path.display(),
-                e.utf8_error().valid_up_to()
+                e.message().trim().replace('\n', " ")
             ),
         )
-    })?;
-    let s = path.to_string_lossy();
-    let fp = FilePath::new(s.as_bytes())
-        .map_err(|e| domain_cause(KEY, format!("{s}: not a valid file path"), e))?;
-    iceoryx2::config::Config::from_file(&fp).map_err(|e| domain_cause(KEY, s.to_string(), e))
+    })
+}
+
+/// Where a domain's files must not go: kernel file systems, where iceoryx2 cannot create them.
+const FORBIDDEN_ROOTS: [&str; 3] = ["/proc", "/sys", "/dev"];
+
+/// The root path must be a place for iceoryx2's files: not under a kernel file system, and not
+/// something other than a directory (iceoryx2 creates it when it is missing).
+fn check_root_path(root: &str, key: &'static str) -> Result<(), IpcError> {
+    let p = std::path::Path::new(root);
+    if let Some(bad) = FORBIDDEN_ROOTS
+        .iter()
+        .find(|f| p.starts_with(std::path::Path::new(f)))
+    {
+        return Err(domain_err(
+            key,
+            format!("{root:?} is under {bad}, a kernel file system: iceoryx2 cannot create its files there (use a directory under /run or /tmp)"),
+        ));
+    }
+    match std::fs::metadata(p) {
+        Ok(m) if !m.is_dir() => Err(domain_err(
+            key,
+            format!(
+                "{root:?} is {}, not a directory",
+                crate::files::kind_of(m.file_type())
+            ),
+        )),
+        _ => Ok(()),
+    }
 }
 
 impl Domain {
@@ -141,6 +166,14 @@ impl Domain {
                 .map_err(|e| domain_cause("daemon.iceoryx2_prefix", prefix.clone(), e))?;
         }
         let root = c.global.root_path().to_string();
+        check_root_path(
+            &root,
+            if d.root_path.is_some() || d.iceoryx2_config.is_none() {
+                "daemon.iceoryx2_root_path"
+            } else {
+                "daemon.iceoryx2_config"
+            },
+        )?;
         let len = root.len() + usize::from(!root.ends_with('/')) + c.global.prefix.len();
         if len > MAX_DOMAIN_PATH_LEN {
             let key = if d.root_path.is_some() || d.iceoryx2_config.is_none() {

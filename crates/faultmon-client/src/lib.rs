@@ -36,6 +36,7 @@
 
 pub mod clock;
 pub mod domain;
+pub mod files;
 pub mod ports;
 mod safety;
 

@@ -321,9 +321,13 @@ pub mod evidence {
     pub const RESTARTS: u32 = 8;
     /// Nothing is growing: samples arrive but no pose interval completes (waiting).
     pub const WAITING: u32 = 9;
+    /// Observations complete, but the intervals of the last `observation_deadline_ms` cover
+    /// less than `daemon.evidence_floor` of it (short intervals, far apart: every pose but a
+    /// few flagged as a discontinuity, most intervals rejected).
+    pub const THIN: u32 = 10;
 
     /// Every value with its name.
-    pub const NAMES: [(u32, &str); 10] = [
+    pub const NAMES: [(u32, &str); 11] = [
         (NONE, "none"),
         (ENCODER_REJECTED, "encoder samples rejected"),
         (POSE_REJECTED, "pose samples rejected"),
@@ -334,6 +338,10 @@ pub mod evidence {
         (POSE_REPEATS, "the pose repeats itself"),
         (RESTARTS, "publishers restarting"),
         (WAITING, "no pose interval completes"),
+        (
+            THIN,
+            "observed intervals cover less than the evidence floor",
+        ),
     ];
 
     /// The name of a value (`unknown` for any other).

@@ -12,9 +12,15 @@
 //! [`cause::NO_EVIDENCE`] — a frozen seq, a discontinuity on every pose, encoders that never
 //! cover the poses: each keeps the samples valid-looking and the evidence absent.
 //!
+//! An observation is worth the interval it covers: a stream that completes one short interval
+//! now and then (every pose but one flagged as a discontinuity) keeps the deadline met and
+//! carries no information. So the observed intervals completed within the deadline must also
+//! cover `evidence_floor` of it, else the state is STALE with `NO_EVIDENCE` too.
+//!
 //! The invariant every path keeps: the state is OK only when every configured input (encoders,
 //! pose, and the IMU when there is one) had a valid sample and an observation completed within
-//! their deadlines, and no fault is latched. The warning bit is advisory and appears only with
+//! their deadlines, the observations of the last deadline cover the evidence floor, and no fault
+//! is latched. The warning bit is advisory and appears only with
 //! OK; the attribution bits only with FAULT.
 
 use crate::monitor::Verdict;
@@ -78,6 +84,9 @@ pub struct SafetyLimits {
     pub imu_deadline_ns: Option<u64>,
     /// Longest time without a completed observation while the inputs flow (ns).
     pub observation_deadline_ns: u64,
+    /// The evidence floor: the observed intervals completed within the last
+    /// `observation_deadline_ns` must cover at least this fraction of it (0 < f ≤ 0.9).
+    pub evidence_floor: f64,
     /// STALE latches until reset.
     pub stale_latches: bool,
     /// How long the reset acknowledgement bit stays set (ns).
@@ -93,6 +102,8 @@ pub struct SafetyMachine {
     last_valid: [Option<u64>; 3],
     last_any: [Option<u64>; 3],
     last_observation: Option<u64>,
+    /// The interval time the recent observations covered, by when they completed.
+    coverage: Coverage,
     /// The last observation the gyro covered (with an IMU configured).
     last_gyro_evidence: Option<u64>,
     ack_until: Option<u64>,
@@ -102,6 +113,53 @@ pub struct SafetyMachine {
 }
 
 const STALE_BIT: [u32; 3] = [cause::ENCODERS_STALE, cause::POSE_STALE, cause::IMU_STALE];
+
+/// Buckets of the evidence window: fixed-size, so that accounting for an observation is O(1)
+/// and allocates nothing.
+const COVERAGE_BUCKETS: u64 = 20;
+
+/// How much interval time the observations of the last deadline covered.
+///
+/// The deadline is cut into [`COVERAGE_BUCKETS`] buckets of the daemon's clock; each holds the
+/// interval time of the observations that completed in it. The sum counts only whole buckets
+/// inside the deadline plus the current one, so it never credits evidence older than the
+/// deadline: it errs towards too little evidence (at most one bucket, 5 % of the deadline),
+/// never towards too much.
+#[derive(Clone, Debug)]
+struct Coverage {
+    width_ns: u64,
+    /// (bucket index, covered ns), at `index % COVERAGE_BUCKETS`.
+    buckets: [(u64, u64); COVERAGE_BUCKETS as usize],
+}
+
+impl Coverage {
+    fn new(deadline_ns: u64) -> Coverage {
+        Coverage {
+            width_ns: (deadline_ns / COVERAGE_BUCKETS).max(1),
+            // Index u64::MAX: no bucket holds anything yet.
+            buckets: [(u64::MAX, 0); COVERAGE_BUCKETS as usize],
+        }
+    }
+
+    fn add(&mut self, now_ns: u64, covered_ns: u64) {
+        let idx = now_ns / self.width_ns;
+        let slot = &mut self.buckets[(idx % COVERAGE_BUCKETS) as usize];
+        if slot.0 != idx {
+            *slot = (idx, 0);
+        }
+        slot.1 = slot.1.saturating_add(covered_ns);
+    }
+
+    /// The interval time covered by the observations of the last deadline (at `now`).
+    fn covered(&self, now_ns: u64) -> u64 {
+        let idx = now_ns / self.width_ns;
+        let oldest = idx.saturating_sub(COVERAGE_BUCKETS - 1);
+        self.buckets
+            .iter()
+            .filter(|(i, _)| *i != u64::MAX && *i >= oldest && *i <= idx)
+            .fold(0u64, |a, (_, c)| a.saturating_add(*c))
+    }
+}
 
 impl SafetyMachine {
     /// A machine with no evidence: every input stale.
@@ -113,6 +171,7 @@ impl SafetyMachine {
             last_valid: [None; 3],
             last_any: [None; 3],
             last_observation: None,
+            coverage: Coverage::new(limits.observation_deadline_ns),
             last_gyro_evidence: None,
             ack_until: None,
             min_probability: 1.0,
@@ -123,6 +182,11 @@ impl SafetyMachine {
 
     /// New deadlines (a config reload); the state is kept.
     pub fn set_limits(&mut self, limits: SafetyLimits) {
+        if limits.observation_deadline_ns != self.limits.observation_deadline_ns {
+            // Evidence counted in buckets of the old width starts again (never OK on its
+            // account: the new window fills from now).
+            self.coverage = Coverage::new(limits.observation_deadline_ns);
+        }
         self.limits = limits;
     }
 
@@ -135,9 +199,29 @@ impl SafetyMachine {
         }
     }
 
-    /// An observation completed at `now` (evidence, whatever its verdict).
-    pub fn on_observation(&mut self, now_ns: u64) {
+    /// An observation of an interval of `covered_ns` (its length on the inputs' clock)
+    /// completed at `now`: evidence, whatever its verdict, worth its length. No observation is
+    /// worth more than the deadline.
+    pub fn on_observation(&mut self, now_ns: u64, covered_ns: u64) {
         self.last_observation = Some(now_ns);
+        self.coverage
+            .add(now_ns, covered_ns.min(self.limits.observation_deadline_ns));
+    }
+
+    /// The interval time the observations of the last `observation_deadline` covered, and the
+    /// floor it must reach (ns).
+    pub fn evidence(&self, now_ns: u64) -> (u64, u64) {
+        (self.coverage.covered(now_ns), self.floor_ns())
+    }
+
+    fn floor_ns(&self) -> u64 {
+        (self.limits.observation_deadline_ns as f64 * self.limits.evidence_floor) as u64
+    }
+
+    /// Observations complete, but too few and too short to be evidence: the intervals of the
+    /// last deadline cover less than the floor.
+    pub fn evidence_thin(&self, now_ns: u64) -> bool {
+        self.coverage.covered(now_ns) < self.floor_ns()
     }
 
     /// An observation the gyro covered completed at `now`. With an IMU configured, observations
@@ -227,8 +311,12 @@ impl SafetyMachine {
                 self.latched_stale |= cause::IMU_STALE;
             }
         }
-        // Inputs flowing but no evidence coming of them.
-        if bits == 0 && !fresh(self.last_observation, self.limits.observation_deadline_ns) {
+        // Inputs flowing but no evidence coming of them: no observation within the deadline,
+        // or observations of intervals too short, and too rare, to say anything.
+        if bits == 0
+            && (!fresh(self.last_observation, self.limits.observation_deadline_ns)
+                || self.evidence_thin(now_ns))
+        {
             bits |= cause::NO_EVIDENCE;
             if self.limits.stale_latches && self.last_observation.is_some() {
                 self.latched_stale |= cause::NO_EVIDENCE;
@@ -269,12 +357,15 @@ mod tests {
     use super::*;
 
     const MS: u64 = 1_000_000;
+    /// An observation that covers the whole evidence window by itself.
+    const FULL: u64 = 1000 * MS;
 
     fn machine(latch: bool) -> SafetyMachine {
         SafetyMachine::new(SafetyLimits {
             deadline_ns: [100 * MS, 500 * MS],
             imu_deadline_ns: None,
             observation_deadline_ns: 1000 * MS,
+            evidence_floor: 0.5,
             stale_latches: latch,
             reset_ack_ns: 500 * MS,
         })
@@ -313,7 +404,7 @@ mod tests {
         );
         s.on_sample(InputKind::Encoder, Judged::Accepted, 10 * MS);
         s.on_sample(InputKind::Pose, Judged::Accepted, 10 * MS);
-        s.on_observation(10 * MS);
+        s.on_observation(10 * MS, FULL);
         assert_eq!(
             s.evaluate(20 * MS),
             SafetySnapshot {
@@ -338,7 +429,7 @@ mod tests {
         let mut s = machine(false);
         s.on_sample(InputKind::Encoder, Judged::Accepted, 0);
         s.on_sample(InputKind::Pose, Judged::Accepted, 0);
-        s.on_observation(0);
+        s.on_observation(0, FULL);
         s.on_verdict(&fault_verdict());
         let snap = s.evaluate(10 * MS);
         assert_eq!((snap.state, snap.cause), (state::FAULT, cause::FAULT_X));
@@ -348,7 +439,7 @@ mod tests {
         assert!(snap.cause & cause::POSE_STALE != 0 && snap.cause & cause::FAULT_X != 0);
         s.on_sample(InputKind::Encoder, Judged::Accepted, 700 * MS);
         s.on_sample(InputKind::Pose, Judged::Accepted, 700 * MS);
-        s.on_observation(700 * MS);
+        s.on_observation(700 * MS, FULL);
         assert_eq!(s.evaluate(710 * MS).state, state::FAULT);
         s.reset(720 * MS);
         assert_eq!(
@@ -364,7 +455,7 @@ mod tests {
         );
         s.on_sample(InputKind::Encoder, Judged::Accepted, 1200 * MS);
         s.on_sample(InputKind::Pose, Judged::Accepted, 1200 * MS);
-        s.on_observation(1200 * MS);
+        s.on_observation(1200 * MS, FULL);
         assert_eq!(s.evaluate(1230 * MS).cause, 0);
     }
 
@@ -373,7 +464,7 @@ mod tests {
         let mut s = machine(true);
         s.on_sample(InputKind::Encoder, Judged::Accepted, 0);
         s.on_sample(InputKind::Pose, Judged::Accepted, 0);
-        s.on_observation(0);
+        s.on_observation(0, FULL);
         assert_eq!(s.evaluate(50 * MS).state, state::OK);
         assert_eq!(s.evaluate(150 * MS).state, state::STALE);
         s.on_sample(InputKind::Encoder, Judged::Accepted, 160 * MS);
@@ -395,14 +486,15 @@ mod tests {
                 "never OK before the first observation"
             );
         }
-        s.on_observation(1500 * MS);
+        s.on_observation(1500 * MS, FULL);
         assert_eq!(s.evaluate(1500 * MS).state, state::OK);
         for k in 31..60u64 {
             s.on_sample(InputKind::Encoder, Judged::Accepted, k * 50 * MS);
             s.on_sample(InputKind::Pose, Judged::Accepted, k * 50 * MS);
         }
+        // Within the deadline (less the one bucket the evidence window may drop early).
         assert_eq!(
-            s.evaluate(2500 * MS).state,
+            s.evaluate(2450 * MS).state,
             state::OK,
             "within the deadline"
         );
@@ -416,7 +508,7 @@ mod tests {
         s.latch(cause::LATCHED_BEFORE_RESTART | cause::FAULT_X);
         s.on_sample(InputKind::Encoder, Judged::Accepted, 0);
         s.on_sample(InputKind::Pose, Judged::Accepted, 0);
-        s.on_observation(0);
+        s.on_observation(0, FULL);
         assert_eq!(s.evaluate(10 * MS).state, state::FAULT);
         s.reset(20 * MS);
         assert_eq!(s.evaluate(30 * MS).state, state::OK);
@@ -431,7 +523,7 @@ mod tests {
         for input in [InputKind::Encoder, InputKind::Pose] {
             s.on_sample(input, Judged::Accepted, 10 * MS);
         }
-        s.on_observation(10 * MS);
+        s.on_observation(10 * MS, FULL);
         // Before its first valid sample the IMU is stale: no news means stop.
         let c = s.evaluate(20 * MS);
         assert_eq!((c.state, c.cause), (state::STALE, cause::IMU_STALE));
@@ -443,7 +535,7 @@ mod tests {
             s.on_sample(InputKind::Encoder, Judged::Accepted, t * MS);
             s.on_sample(InputKind::Pose, Judged::Accepted, t * MS);
             s.on_sample(InputKind::Imu, Judged::Rejected, t * MS);
-            s.on_observation(t * MS);
+            s.on_observation(t * MS, FULL);
         }
         let c = s.evaluate(200 * MS);
         assert_eq!(c.state, state::STALE);
@@ -453,7 +545,7 @@ mod tests {
         for input in [InputKind::Encoder, InputKind::Pose] {
             plain.on_sample(input, Judged::Accepted, 10 * MS);
         }
-        plain.on_observation(10 * MS);
+        plain.on_observation(10 * MS, FULL);
         assert_eq!(plain.evaluate(20 * MS).state, state::OK);
     }
 
@@ -463,7 +555,7 @@ mod tests {
         for input in [InputKind::Encoder, InputKind::Pose] {
             s.on_sample(input, Judged::Accepted, 10 * MS);
         }
-        s.on_observation(10 * MS);
+        s.on_observation(10 * MS, FULL);
         let mut v = fault_verdict();
         v.fault = false;
         v.cause = 0;
@@ -506,7 +598,7 @@ mod tests {
             for input in [InputKind::Encoder, InputKind::Pose, InputKind::Imu] {
                 s.on_sample(input, Judged::Accepted, t * MS);
             }
-            s.on_observation(t * MS);
+            s.on_observation(t * MS, FULL);
             if gyro {
                 s.on_gyro_evidence(t * MS);
             }
@@ -523,5 +615,48 @@ mod tests {
         assert_eq!(c.cause, cause::IMU_STALE | cause::INVALID_INPUT);
         feed(&mut s, 1200, true);
         assert_eq!(s.evaluate(1200 * MS).state, state::OK);
+    }
+
+    #[test]
+    fn short_rare_observations_are_not_evidence() {
+        let mut s = machine(false);
+        let inputs = |s: &mut SafetyMachine, t: u64| {
+            for input in [InputKind::Encoder, InputKind::Pose] {
+                s.on_sample(input, Judged::Accepted, t);
+            }
+        };
+        // One 2 ms interval every 900 ms: the deadline is met, the floor is not.
+        for k in 0..20u64 {
+            let t = 100 * MS + k * 900 * MS;
+            inputs(&mut s, t);
+            s.on_observation(t, 2 * MS);
+            let snap = s.evaluate(t);
+            assert_eq!(
+                (snap.state, snap.cause),
+                (state::STALE, cause::NO_EVIDENCE),
+                "k {k}"
+            );
+            assert!(s.evidence_thin(t));
+        }
+        // 100 ms intervals at 10 Hz: half the window covered after about half a second.
+        let start = 20_000 * MS;
+        let mut ok_at = None;
+        for k in 0..30u64 {
+            let t = start + k * 100 * MS;
+            inputs(&mut s, t);
+            s.on_observation(t, 100 * MS);
+            if s.evaluate(t).state == state::OK && ok_at.is_none() {
+                ok_at = Some(k);
+            }
+        }
+        let k = ok_at.expect("full coverage is evidence");
+        assert!((4..=6).contains(&k), "OK after {k} observations");
+        let (covered, floor) = s.evidence(start + 29 * 100 * MS);
+        assert!(
+            covered >= 900 * MS && floor == 500 * MS,
+            "{covered} {floor}"
+        );
+        // Evidence never counts beyond the deadline: 1 s after the last, nothing is left.
+        assert_eq!(s.evidence(start + 29 * 100 * MS + 1001 * MS).0, 0);
     }
 }

@@ -35,7 +35,8 @@ pub struct WireCounters {
     pub resets: u64,
     /// Reset requests ignored (not newer than the last that acted, too old, from the future).
     pub resets_ignored: u64,
-    /// Writes of the persisted latch that failed.
+    /// Faults of the persisted latch: writes that failed, and the file found missing or altered
+    /// while a FAULT was latched (and rewritten).
     pub latch_write_failures: u64,
     /// Reloads applied.
     pub reloads: u64,
@@ -112,6 +113,7 @@ fn safety_limits(cfg: &Config) -> SafetyLimits {
         deadline_ns: [d.encoder_deadline_ns, d.pose_deadline_ns],
         imu_deadline_ns: cfg.imu.as_ref().map(|i| i.deadline_ns),
         observation_deadline_ns: d.observation_deadline_ns,
+        evidence_floor: d.evidence_floor,
         stale_latches: d.stale_latches,
         reset_ack_ns: d.reset_ack_ns,
     }
@@ -222,9 +224,10 @@ impl Engine {
         })
     }
 
-    /// Counts a failed write of the persisted latch.
-    pub fn latch_write_failed(&mut self) {
-        self.wire.latch_write_failures += 1;
+    /// The persisted latch's faults so far (failed writes, and files found missing or altered
+    /// while latched), as the persistence thread counts them.
+    pub fn set_latch_faults(&mut self, n: u64) {
+        self.wire.latch_write_failures = n;
     }
 
     /// The source blamed for the latched fault, if any.
@@ -317,8 +320,11 @@ impl Engine {
         let mut fresh: Option<Verdict> = None;
         let mut faulted: Option<Verdict> = None;
         let mut with_gyro = false;
+        let mut covered = 0u64;
         let tap = &mut self.tap;
         let ok = push(&mut self.monitor, &mut |v: &Verdict| {
+            let o = &v.observation;
+            covered = covered.saturating_add(o.t1_ns.saturating_sub(o.t0_ns));
             if v.fault && faulted.is_none() {
                 faulted = Some(*v);
             }
@@ -330,7 +336,7 @@ impl Engine {
             self.safety.on_gyro_evidence(now);
         }
         if fresh.is_some() {
-            self.safety.on_observation(now);
+            self.safety.on_observation(now, covered);
             self.last_observation_ns = now;
             self.at_last_observation = (*self.monitor.counters(), self.wire);
         }
@@ -455,13 +461,13 @@ impl Engine {
         let snap = self.safety.evaluate(now);
         let essence = snap.essence();
         if essence != self.logged {
-            self.log_transition(self.logged, snap);
+            self.log_transition(self.logged, snap, now);
             self.logged = essence;
         }
         snap
     }
 
-    fn log_transition(&self, from: (u32, u32), to: SafetySnapshot) {
+    fn log_transition(&self, from: (u32, u32), to: SafetySnapshot, now: u64) {
         let from_name = if from.0 == u32::MAX {
             "START"
         } else {
@@ -511,11 +517,13 @@ impl Engine {
             state::STALE if to.cause & cause::NO_EVIDENCE != 0 => tracing::warn!(
                 from = from_name,
                 cause = %cause_names(to.cause),
-                reason = evidence::name(self.no_evidence_reason(to.cause)),
+                reason = evidence::name(self.no_evidence_reason(to.cause, now)),
+                evidence_ms = self.safety.evidence(now).0 / 1_000_000,
+                floor_ms = self.safety.evidence(now).1 / 1_000_000,
                 encoder_accepted = c.encoder_accepted,
                 pose_accepted = c.pose_accepted,
                 observations = c.observations,
-                "STALE: samples arrive but no observation completed within daemon.observation_deadline_ms; motion must stop"
+                "STALE: samples arrive but the observations of the last daemon.observation_deadline_ms do not cover daemon.evidence_floor of it; motion must stop"
             ),
             state::STALE => tracing::warn!(
                 from = from_name,

@@ -81,6 +81,7 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
         encoder_deadline_ns: _,
         pose_deadline_ns: _,
         observation_deadline_ns: _,
+        evidence_floor: _,
         state_file,
         restart_interlock,
         heartbeat_ns,

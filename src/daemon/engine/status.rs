@@ -68,9 +68,16 @@ fn evidence_blocker(
 
 impl Engine {
     /// Why there is no evidence, when `cause` says so (see [`evidence`]).
-    pub(super) fn no_evidence_reason(&self, cause_bits: u32) -> u32 {
+    pub(super) fn no_evidence_reason(&self, cause_bits: u32, now: u64) -> u32 {
         if cause_bits & cause::NO_EVIDENCE == 0 {
             return evidence::NONE;
+        }
+        let deadline = self.cfg.daemon.observation_deadline_ns;
+        if self.last_observation_ns != 0
+            && now.saturating_sub(self.last_observation_ns) <= deadline
+            && self.safety.evidence_thin(now)
+        {
+            return evidence::THIN;
         }
         let (b, bw) = &self.at_last_observation;
         evidence_blocker(
@@ -122,7 +129,7 @@ impl Engine {
             last_reset_stamp_ns: self.last_reset_stamp,
             counters,
             last_observation_ns: self.last_observation_ns,
-            no_evidence_reason: self.no_evidence_reason(snap.cause),
+            no_evidence_reason: self.no_evidence_reason(snap.cause, now),
             _reserved: 0,
         }
     }
