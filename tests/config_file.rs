@@ -107,7 +107,15 @@ const BASE: &str = "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_le
 fn every_bad_value_names_its_key_and_range() {
     let cases: &[(&str, &str, &str)] = &[
         ("", "[detectors.paper]\nsigma2 = [0.001, 0.0, 0.001]\n", "detectors.paper.sigma2[1] (y)"),
-        ("", "[detectors.paper]\np_thresh = [0.01, 0.01, 1.0]\n", "> 0 and < 1"),
+        ("", "[detectors.paper]\np_thresh = [0.01, 0.01, 1.0]\n", "≥ 1e-15 and < 1"),
+        ("", "[detectors.paper]\np_thresh = [0.01, 1e-300, 0.01]\n", "detectors.paper.p_thresh[1] (y)"),
+        ("", "[detectors.wheel]\nseq_noise_m = 1e-300\n", "detectors.wheel.seq_noise_m = 0.000"),
+        ("", "[detectors.wheel]\nseq_noise_m = 1e-300\n", "could never fire"),
+        ("", "[detectors.window]\nwindow_s = 0.01\n", "detectors.window.window_s = 0.01 is out of range"),
+        ("", "[detectors.cusum]\nthreshold = [0.1, 1e-200, 0.1]\n", "detectors.cusum.threshold[1] (y)"),
+        ("", "[daemon]\nevidence_floor = 0.0\n", "daemon.evidence_floor = 0 is out of range: between 0.05 and 0.9"),
+        ("", "[daemon]\npose_service = \"robot/encoders\"\n", "daemon.pose_service: \"robot/encoders\" is already the name of daemon.encoder_service"),
+        ("", "[imu]\nservice = \"faultmon/safety\"\n", "imu.service: \"faultmon/safety\" is already the name of daemon.safety_service"),
         ("", "[detectors.band]\nmu_minus = [0.002, -0.001, -0.001]\n", "detectors.band.mu_minus[0] (x)"),
         ("", "[detectors]\nactive = [\"paper\", \"bogus\"]\n", "detectors.active[1]"),
         ("", "[detectors]\nactive = []\n", "detectors.active"),
@@ -275,6 +283,22 @@ fn check_config_and_run_refuse_the_same_domains_without_panicking() {
         (
             format!("node_name = \"{}\"", "n".repeat(125)),
             "daemon.node_name",
+        ),
+        (
+            "iceoryx2_root_path = \"/proc/faultmon/\"".into(),
+            "is under /proc, a kernel file system",
+        ),
+        (
+            format!("iceoryx2_root_path = \"{}/\"", binary.display()),
+            "is a regular file, not a directory",
+        ),
+        (
+            "[imu]\nservice = \"robot/encoders\"".into(),
+            "imu.service: \"robot/encoders\" is already the name of daemon.encoder_service",
+        ),
+        (
+            "status_service = \"faultmon/safety\"".into(),
+            "daemon.status_service",
         ),
     ];
     for (i, (daemon, want)) in cases.iter().enumerate() {

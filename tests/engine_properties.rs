@@ -1,7 +1,8 @@
 //! The daemon's decoding and state logic under arbitrary wire input (proptest): never panics,
 //! never OK on an input it rejected beyond its deadline, every sample counted as accepted or
 //! rejected, and a burst of garbage that stops leaves the monitor working; and whatever arrives,
-//! never OK at a time when no observation completed within the evidence deadline.
+//! never OK at a time when no observation completed within the evidence deadline, nor while the
+//! intervals observed within it cover less than the evidence floor.
 
 use faultmon::config::Config;
 use faultmon::contract::{counter, state, EncoderSample, PoseSample};
@@ -176,6 +177,9 @@ enum Pattern {
     Discontinuities,
     /// Encoder stamps lagging the poses by a second.
     LaggingEncoders,
+    /// Every pose flagged as a discontinuity except one clean pose 20 ms after a flagged one
+    /// every 0.9 s: observations keep the deadline met and carry almost nothing.
+    SparseClean,
     /// Nothing at all.
     Silence,
     /// One garbage sample per step.
@@ -190,6 +194,7 @@ fn pattern() -> impl Strategy<Value = (Pattern, u32)> {
             1 => Just(Pattern::AlternatingEncoderSeq),
             1 => Just(Pattern::FrozenPoseSeq),
             1 => Just(Pattern::Discontinuities),
+            1 => Just(Pattern::SparseClean),
             1 => Just(Pattern::LaggingEncoders),
             1 => Just(Pattern::Silence),
             1 => Just(Pattern::Garbage),
@@ -208,7 +213,11 @@ proptest! {
     ) {
         let c = cfg();
         let deadline = c.daemon.observation_deadline_ns;
+        let floor = (deadline as f64 * c.daemon.evidence_floor) as u64;
         let mut e = Engine::new(c, 0);
+        // Every verdict, to account for the interval time each observation covered.
+        e.tap_verdicts(true);
+        let mut covered: std::collections::VecDeque<(u64, u64)> = Default::default();
         let t0 = 10_000 * MS;
         let mut now = t0;
         let (mut enc_seq, mut pose_seq) = (0u64, 0u64);
@@ -251,7 +260,19 @@ proptest! {
                                 x_m: 0.3 * t,
                                 y_m: 0.0,
                                 theta_rad: 0.0,
-                                flags: u32::from(matches!(p, Pattern::Discontinuities)),
+                                flags: u32::from(matches!(p, Pattern::Discontinuities | Pattern::SparseClean)),
+                                _reserved: 0,
+                            }, now);
+                        }
+                        if matches!(p, Pattern::SparseClean) && enc_seq % 90 == 2 {
+                            pose_seq += 1;
+                            e.on_pose(&PoseSample {
+                                stamp_ns: now,
+                                seq: pose_seq,
+                                x_m: 0.3 * t,
+                                y_m: 0.0,
+                                theta_rad: 0.0,
+                                flags: 0,
                                 _reserved: 0,
                             }, now);
                         }
@@ -262,12 +283,24 @@ proptest! {
                     obs = n;
                     last_obs = Some(now);
                 }
+                e.take_verdicts(|v| {
+                    covered.push_back((now, v.observation.t1_ns - v.observation.t0_ns));
+                });
+                while covered.front().is_some_and(|(t, _)| now - t > deadline) {
+                    covered.pop_front();
+                }
                 let snap = e.snapshot(now);
                 if snap.state == state::OK {
                     prop_assert!(
                         last_obs.is_some_and(|t| now - t <= deadline),
                         "OK at {} ms with the last observation at {:?} ({:?})",
                         (now - t0) / MS, last_obs.map(|t| (t - t0) / MS), p
+                    );
+                    let sum: u64 = covered.iter().map(|(_, c)| (*c).min(deadline)).sum();
+                    prop_assert!(
+                        sum >= floor,
+                        "OK at {} ms with {} ms of intervals observed within the deadline, below the floor {} ms ({:?})",
+                        (now - t0) / MS, sum / MS, floor / MS, p
                     );
                 }
             }

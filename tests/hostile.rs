@@ -21,14 +21,14 @@ use std::time::{Duration, Instant};
 
 const SECOND: Duration = Duration::from_secs(1);
 
-fn daemon(d: &Domain) -> Proc {
+pub(crate) fn daemon(d: &Domain) -> Proc {
     Proc::faultmon(
         "daemon",
         &["run", "--config", d.config_path.to_str().unwrap()],
     )
 }
 
-fn client(d: &Domain) -> SafetyClient {
+pub(crate) fn client(d: &Domain) -> SafetyClient {
     wait_for(5 * SECOND, || {
         SafetyClient::open(&d.config(), Duration::from_millis(100)).ok()
     })
@@ -37,19 +37,22 @@ fn client(d: &Domain) -> SafetyClient {
 
 /// How a publisher misbehaves.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Mode {
+pub(crate) enum Mode {
     Clean,
     FrozenEncoderSeq,
     AlternatingEncoderSeq,
     FrozenPoseSeq,
     DiscontinuityOnEveryPose,
+    /// Every pose flagged as a discontinuity, and one clean pose 20 ms after a flagged one
+    /// every 0.9 s: one 20 ms observation per 0.9 s meets the evidence deadline.
+    SparseClean,
     /// Encoder stamps 5 s behind the poses' (longer than the pose queue holds).
     LaggingEncoders,
 }
 
 /// A robot's two publishers, written from the contract: the CoBot omni4 of the test config
 /// driving straight ahead at 0.3 m/s, encoders at 100 Hz, poses at 10 Hz, each sample notified.
-struct Robot {
+pub(crate) struct Robot {
     _node: Node<ipc::Service>,
     enc: Publisher<ipc::Service, RawEncoder, ()>,
     enc_note: Notifier<ipc::Service>,
@@ -57,12 +60,13 @@ struct Robot {
     pose_note: Notifier<ipc::Service>,
     t0: u64,
     k: u64,
+    pose_seq: u64,
     /// Wheel 1's reported travel, scaled by (1 + ε) from when a fault is on.
     angles: [f64; 8],
 }
 
 impl Robot {
-    fn open(d: &Domain) -> Robot {
+    pub(crate) fn open(d: &Domain) -> Robot {
         let node = d.raw_node();
         let svc = |name: &str| ServiceName::new(name).unwrap();
         // The daemon creates the input services: wait for all of them.
@@ -90,12 +94,13 @@ impl Robot {
             _node: node,
             t0: now_ns(),
             k: 0,
+            pose_seq: 0,
             angles: [0.0; 8],
         }
     }
 
     /// Drives for `secs` in real time; `each` sees every step (for polling clients).
-    fn drive(&mut self, secs: f64, mode: Mode, eps: f64, each: &mut dyn FnMut()) {
+    pub(crate) fn drive(&mut self, secs: f64, mode: Mode, eps: f64, each: &mut dyn FnMut()) {
         let rate = 0.3 * std::f64::consts::FRAC_1_SQRT_2 / 0.1 * 0.01;
         let signs = [-1.0, 1.0, -1.0, 1.0];
         let end = Instant::now() + Duration::from_secs_f64(secs);
@@ -130,19 +135,24 @@ impl Robot {
                 })
                 .unwrap();
             self.enc_note.notify().unwrap();
-            if k % 10 == 0 {
+            let sparse_clean = mode == Mode::SparseClean && k % 90 == 2;
+            if k % 10 == 0 || sparse_clean {
+                self.pose_seq += 1;
                 self.pose
                     .send_copy(RawPose {
                         stamp_ns: stamp,
                         seq: if mode == Mode::FrozenPoseSeq {
                             7
                         } else {
-                            k / 10
+                            self.pose_seq
                         },
                         x_m: 0.3 * k as f64 * 0.01,
                         y_m: 0.0,
                         theta_rad: 0.0,
-                        flags: u32::from(mode == Mode::DiscontinuityOnEveryPose),
+                        flags: u32::from(
+                            matches!(mode, Mode::DiscontinuityOnEveryPose | Mode::SparseClean)
+                                && !sparse_clean,
+                        ),
                         reserved: 0,
                     })
                     .unwrap();
@@ -241,6 +251,20 @@ fn a_discontinuity_on_every_pose_is_no_evidence() {
 }
 
 #[test]
+fn one_short_clean_interval_now_and_then_is_no_evidence() {
+    // The deadline is met (one observation every 0.9 s) by 20 ms of observed motion: a wheel at
+    // half its travel must not keep the state OK.
+    let (s, st) = blind("sparse", Mode::SparseClean, true);
+    assert!(
+        s.state == state::FAULT
+            || (s.cause & cause::NO_EVIDENCE != 0 && st.no_evidence_reason == evidence::THIN),
+        "{s:?} reason {}",
+        evidence::name(st.no_evidence_reason)
+    );
+    assert!(st.counters[counter::OBSERVATIONS] > 0, "{:?}", st.counters);
+}
+
+#[test]
 fn encoders_that_never_cover_the_poses_are_no_evidence() {
     // From the start: the encoders' stamps always 5 s behind the poses'.
     let (s, st) = blind("lagging", Mode::LaggingEncoders, false);
@@ -285,14 +309,14 @@ fn watch(d: &Domain) -> Proc {
 
 /// An operator tool's reset publisher, written from the contract; kept open, as `faultmon
 /// reset` keeps its own until the daemon confirms.
-struct Resetter {
+pub(crate) struct Resetter {
     publisher: Publisher<ipc::Service, RawReset, ()>,
     notifier: Notifier<ipc::Service>,
     _node: Node<ipc::Service>,
 }
 
 impl Resetter {
-    fn open(d: &Domain) -> Resetter {
+    pub(crate) fn open(d: &Domain) -> Resetter {
         let node = d.raw_node();
         let svc = ServiceName::new("faultmon/reset").unwrap();
         let ps = wait_for(5 * SECOND, || {
@@ -320,7 +344,7 @@ impl Resetter {
         *step += 1;
     }
 
-    fn send(&self, stamp_ns: u64, seq: u64) {
+    pub(crate) fn send(&self, stamp_ns: u64, seq: u64) {
         self.publisher
             .send_copy(RawReset { stamp_ns, seq })
             .unwrap();

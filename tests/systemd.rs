@@ -77,6 +77,8 @@ fn shipped_unit_verifies_and_is_hardened() {
         "ExecStartPre=",
         "ExecReload=",
         "StateDirectory=faultmon",
+        "StateDirectoryMode=0700",
+        "MemoryMax=",
     ] {
         assert!(unit_text.contains(must), "{must}");
     }

@@ -11,6 +11,7 @@ mod faults_survived;
 mod hostile;
 mod hot_path;
 mod imu;
+mod latch_and_files;
 mod python_interop;
 mod raw_publisher;
 mod recorder;

@@ -336,3 +336,91 @@ fn top_under_tmux_shows_ok_then_the_fault_then_a_dead_daemon() {
     .unwrap_or_else(|| panic!("top did not exit on q:\n{}", capture(&session)));
     assert_eq!(code.trim(), "0");
 }
+
+/// A dashboard whose terminal goes away exits: its tmux session killed (the pty hangs up), or
+/// SIGHUP alone (an ssh connection dropped). Found before: still spinning 85 minutes later.
+#[test]
+fn top_exits_when_its_terminal_goes_away() {
+    let _g = HangGuard::new("top_hangup", 60);
+    let d = Domain::new("tophup", "", "");
+    let cfg = d.config_path.to_str().unwrap().to_string();
+    let _daemon = Proc::faultmon("daemon", &["run", "--config", &cfg]);
+    for (i, how) in ["kill-session", "SIGHUP"].iter().enumerate() {
+        let session = format!("faultmon-tophup-{}-{i}", std::process::id());
+        let pid_file = d.dir().join(format!("top-{i}.pid"));
+        let script = format!(
+            "echo $$ > {}; FAULTMON_DIE_WITH_PARENT=0 exec {} top --config {cfg} --timeout-ms 200",
+            pid_file.display(),
+            bin().display(),
+        );
+        let out = hup_tmux()
+            .args([
+                "new-session",
+                "-d",
+                "-s",
+                &session,
+                "-x",
+                "100",
+                "-y",
+                "32",
+                &script,
+            ])
+            .output_within(Duration::from_secs(10))
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let pid: i32 = wait_for(Duration::from_secs(10), || {
+            std::fs::read_to_string(&pid_file).ok()?.trim().parse().ok()
+        })
+        .expect("top's pid");
+        // Drawing: the dashboard is up.
+        wait_for(Duration::from_secs(10), || {
+            hup_capture(&session).contains("faultmon").then_some(())
+        })
+        .unwrap_or_else(|| panic!("top did not draw:\n{}", hup_capture(&session)));
+        let alive = || {
+            std::path::Path::new(&format!("/proc/{pid}")).exists()
+                && !std::fs::read_to_string(format!("/proc/{pid}/stat"))
+                    .unwrap_or_default()
+                    .contains(") Z ")
+        };
+        match *how {
+            "kill-session" => {
+                let _ = hup_tmux()
+                    .args(["kill-session", "-t", &session])
+                    .output_within(Duration::from_secs(10));
+            }
+            _ => {
+                let _ = rustix::process::kill_process(
+                    rustix::process::Pid::from_raw(pid).unwrap(),
+                    rustix::process::Signal::HUP,
+                );
+            }
+        }
+        assert!(
+            wait_for(Duration::from_secs(5), || (!alive()).then_some(())).is_some(),
+            "top still running 5 s after {how}"
+        );
+        let _ = hup_tmux()
+            .args(["kill-session", "-t", &session])
+            .output_within(Duration::from_secs(10));
+    }
+}
+
+/// tmux on a server of its own for the hang-up test (the other test kills its server when done).
+fn hup_tmux() -> Command {
+    let mut c = Command::new("tmux");
+    c.args(["-L", &format!("faultmon-test-hup-{}", std::process::id())]);
+    c
+}
+
+fn hup_capture(session: &str) -> String {
+    hup_tmux()
+        .args(["capture-pane", "-p", "-t", session])
+        .output_within(Duration::from_secs(10))
+        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+        .unwrap_or_default()
+}

@@ -26,6 +26,21 @@ fn positive(key: &str, v: f64, max: f64) -> Result<f64, ConfigError> {
     }
 }
 
+/// A parameter between a floor and a ceiling: the floor keeps its detector able to fire (below
+/// it the statistic underflows, or the window holds no observation, and the detector is a
+/// silent no-op).
+fn within(key: &str, v: f64, min: f64, max: f64) -> Result<f64, ConfigError> {
+    if v.is_finite() && v >= min && v <= max {
+        Ok(v)
+    } else {
+        Err(out_of_range(
+            key,
+            v,
+            &format!("must be ≥ {min:e} and ≤ {max} (below {min:e} the detector could never fire)"),
+        ))
+    }
+}
+
 fn ms_to_ns(key: &str, v: f64, max_ms: f64) -> Result<u64, ConfigError> {
     positive(key, v, max_ms).map(|ms| (ms * 1e6).round() as u64)
 }
@@ -62,17 +77,28 @@ fn each_dim(
     Ok(vals)
 }
 
+/// The smallest spread (σ², a sum's standard deviation) accepted: below it the statistics
+/// underflow to 0 or overflow to ∞ in `f64`.
+const MIN_SPREAD: f64 = 1e-12;
+/// The smallest alarm probability accepted: below it no realistic P ever falls.
+const MIN_P_THRESH: f64 = 1e-15;
+
 fn dims_positive(key: &str, vals: [f64; 3]) -> Result<[f64; 3], ConfigError> {
     each_dim(
         key,
         vals,
-        |v| v.is_finite() && v > 0.0,
-        "must be finite and > 0",
+        |v| v.is_finite() && v >= MIN_SPREAD,
+        &format!("must be finite and ≥ {MIN_SPREAD:e} (below it the statistic underflows and the detector could never fire)"),
     )
 }
 
 fn dims_probability(key: &str, vals: [f64; 3]) -> Result<[f64; 3], ConfigError> {
-    each_dim(key, vals, |v| v > 0.0 && v < 1.0, "must be > 0 and < 1")
+    each_dim(
+        key,
+        vals,
+        |v| (MIN_P_THRESH..1.0).contains(&v),
+        &format!("must be ≥ {MIN_P_THRESH:e} and < 1 (below it no P ever falls and the detector could never fire)"),
+    )
 }
 
 fn no_key<T>(key: &str, v: &Option<T>, geometry: &str) -> Result<(), ConfigError> {
@@ -294,7 +320,7 @@ pub(super) fn validate_detectors(d: &RawDetectors) -> Result<DetectorConfig, Con
     }
     let w = &d.wheel;
     let wheel_chunk_ns =
-        (positive("detectors.wheel.chunk_s", w.chunk_s, 60.0)? * 1e9).round() as u64;
+        (within("detectors.wheel.chunk_s", w.chunk_s, 0.05, 60.0)? * 1e9).round() as u64;
     if !(2..=1000).contains(&w.window_chunks) {
         return Err(out_of_range(
             "detectors.wheel.window_chunks",
@@ -323,7 +349,8 @@ pub(super) fn validate_detectors(d: &RawDetectors) -> Result<DetectorConfig, Con
             "must be > 0 and < 1",
         ));
     }
-    let seq_noise_m = positive("detectors.wheel.seq_noise_m", w.seq_noise_m, 10.0)?;
+    // Its square is the variance: 1e-300 squared is 0, and the test skips every chunk.
+    let seq_noise_m = within("detectors.wheel.seq_noise_m", w.seq_noise_m, 1e-6, 10.0)?;
     if !(w.seq_min_eps.is_finite() && w.seq_min_eps > w.seq_margin && w.seq_min_eps < 1.0) {
         return Err(out_of_range(
             "detectors.wheel.seq_min_eps",
@@ -334,22 +361,28 @@ pub(super) fn validate_detectors(d: &RawDetectors) -> Result<DetectorConfig, Con
             ),
         ));
     }
-    let seq_threshold = positive("detectors.wheel.seq_threshold", w.seq_threshold, 1000.0)?;
+    let seq_threshold = within(
+        "detectors.wheel.seq_threshold",
+        w.seq_threshold,
+        1e-6,
+        1000.0,
+    )?;
     Ok(DetectorConfig {
         active,
         mu_minus,
         mu_plus,
         sigma2: dims_positive("detectors.paper.sigma2", d.paper.sigma2)?,
         p_thresh: dims_probability("detectors.paper.p_thresh", d.paper.p_thresh)?,
-        window_ns: (positive("detectors.window.window_s", d.window.window_s, 600.0)? * 1e9).round()
-            as u64,
+        // Shorter than a pose interval, the window never holds an observation.
+        window_ns: (within("detectors.window.window_s", d.window.window_s, 0.5, 600.0)? * 1e9)
+            .round() as u64,
         window_sum_std: dims_positive("detectors.window.sum_std", d.window.sum_std)?,
         window_p_thresh: dims_probability("detectors.window.p_thresh", d.window.p_thresh)?,
         cusum_threshold: dims_positive("detectors.cusum.threshold", d.cusum.threshold)?,
         wheel_chunk_ns,
         wheel_window_chunks: w.window_chunks,
         wheel_margin: w.margin,
-        wheel_z: positive("detectors.wheel.z", w.z, 100.0)?,
+        wheel_z: within("detectors.wheel.z", w.z, 1e-6, 100.0)?,
         wheel_min_travel_m: w.min_travel_m,
         wheel_seq_margin: w.seq_margin,
         wheel_seq_noise_m: seq_noise_m,

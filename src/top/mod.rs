@@ -4,7 +4,8 @@
 //!
 //! [`model`] holds what is known (pure, times passed in), [`view`] draws it; this module is the
 //! terminal loop: keys `q` quit, `r` reset (asks, then waits for the daemon's confirmation like
-//! `faultmon reset`, off the drawing loop), `p` pause.
+//! `faultmon reset`, off the drawing loop), `p` pause. It exits on SIGHUP and when the terminal
+//! is gone (a read error, end of file), so that a dropped connection leaves nothing running.
 
 pub mod model;
 pub mod view;
@@ -102,9 +103,12 @@ pub fn top(cfg: &Config, timeout: Duration, signals: &Signals) -> Result<(), Top
             terminal
                 .draw(|f| view::draw(f, &frozen, now))
                 .map_err(TopError::Terminal)?;
-            if signals.stop_requested() {
+            // SIGHUP is the terminal going away (an ssh connection dropped, a tmux session
+            // killed): a dashboard without a terminal has nothing left to do.
+            if signals.stop_requested() || signals.take_reload() {
                 return Ok(());
             }
+            terminal_alive()?;
             if !event::poll(Duration::from_millis(100)).map_err(TopError::Terminal)? {
                 continue;
             }
@@ -143,6 +147,15 @@ pub fn top(cfg: &Config, timeout: Duration, signals: &Signals) -> Result<(), Top
     })();
     ratatui::restore();
     result
+}
+
+/// The terminal must still be there: after a hangup every operation on it fails (EIO), and
+/// the event poll may return at once, so a dashboard that did not check would spin on a dead
+/// terminal.
+fn terminal_alive() -> Result<(), TopError> {
+    rustix::termios::tcgetattr(std::io::stdout())
+        .map(|_| ())
+        .map_err(|e| TopError::Terminal(std::io::Error::from(e)))
 }
 
 /// The time a paused dashboard shows: when its newest status arrived (or its start).

@@ -117,7 +117,8 @@ const FORBIDDEN_ROOTS: [&str; 3] = ["/proc", "/sys", "/dev"];
 /// The root path must be a place for iceoryx2's files: not under a kernel file system, and not
 /// something other than a directory (iceoryx2 creates it when it is missing).
 fn check_root_path(root: &str, key: &'static str) -> Result<(), IpcError> {
-    let p = std::path::Path::new(root);
+    let trimmed = root.trim_end_matches('/');
+    let p = std::path::Path::new(if trimmed.is_empty() { "/" } else { trimmed });
     if let Some(bad) = FORBIDDEN_ROOTS
         .iter()
         .find(|f| p.starts_with(std::path::Path::new(f)))

@@ -447,12 +447,19 @@ impl Engine {
         self.fault_verdict = None;
         self.isolation = None;
         self.attribution = None;
-        tracing::info!(
-            was = state::name(before.state),
-            cause = %cause_names(before.cause),
-            seq = r.seq,
-            "reset accepted: statistics cleared, fault latch released"
-        );
+        // A reset that releases a FAULT is always logged (an operator's decision); the others
+        // are throttled like ignored ones: a flood of valid
+        // requests must not flood the journal, whose rate limit would then drop transitions.
+        let released = before.state == state::FAULT;
+        if released || self.wire.resets.is_power_of_two() {
+            tracing::info!(
+                was = state::name(before.state),
+                cause = %cause_names(before.cause),
+                seq = r.seq,
+                accepted_so_far = self.wire.resets,
+                "reset accepted: statistics cleared, fault latch released"
+            );
+        }
         true
     }
 
