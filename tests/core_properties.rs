@@ -571,3 +571,57 @@ fn a_lagging_gyro_delays_verdicts_by_a_bounded_time() {
     let g = m.gyro_counters().unwrap();
     assert_eq!(g.intervals_without_gyro as usize, verdicts.len());
 }
+
+/// A detector kind with its parameters at their floors (`true`) or at the shipped defaults.
+fn floor_config(kind: &str, at_floor: &[bool]) -> String {
+    let f = |i: usize, floor: &str, default: &str| {
+        if at_floor.get(i).copied().unwrap_or(false) {
+            floor.to_string()
+        } else {
+            default.to_string()
+        }
+    };
+    let params = match kind {
+        "paper" => format!(
+            "[detectors.paper]\nsigma2 = [{0}, {0}, {0}]\np_thresh = [{1}, {1}, {1}]\n",
+            f(0, "1e-12", "0.001"),
+            f(1, "1e-15", "0.01")
+        ),
+        "cusum" => format!(
+            "[detectors.cusum]\nthreshold = [{0}, {0}, {0}]\n",
+            f(0, "1e-12", "0.173")
+        ),
+        _ => format!(
+            "[detectors.wheel]\nseq_noise_m = {}\nseq_threshold = {}\n",
+            f(0, "1e-6", "0.0266"),
+            f(1, "1e-6", "14.9")
+        ),
+    };
+    format!("[detectors]\nactive = [\"{kind}\"]\n{params}")
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// Every floor the config accepts keeps its detector able to fire: with the spreads and
+    /// thresholds of the detector at their floors (or the defaults), alone in `active`, a wheel
+    /// at half its travel is detected. (A seq_noise_m of 1e-300 was accepted and squared to 0:
+    /// the test skipped every chunk.)
+    #[test]
+    fn every_accepted_floor_keeps_its_detector_able_to_fire(
+        kind in prop::sample::select(vec!["paper", "cusum", "wheel-seq"]),
+        at_floor in prop::collection::vec(any::<bool>(), 2),
+        wheel in 0usize..4,
+    ) {
+        let cfg = config(OMNI, &floor_config(kind, &at_floor));
+        let n = cfg.kinematics.wheel_count();
+        let all = vec![(200, [0.5, 0.0, 0.0]), (200, [-0.5, 0.0, 0.0]), (100, [0.0, 0.3, 0.8]), (12000, [0.4, 0.0, 0.3])];
+        let d = drive(&cfg.kinematics, &all, 100, 10, Some((wheel, -0.5)));
+        let mut m = Monitor::new(&cfg);
+        let verdicts = replay(&mut m, &d, 5, &[false], n);
+        prop_assert!(
+            verdicts.iter().any(|v| v.fault),
+            "{} with {:?} at the floor never fired on ε = −0.5 (wheel {})", kind, at_floor, wheel
+        );
+    }
+}

@@ -26,6 +26,10 @@ fn positive(key: &str, v: f64, max: f64) -> Result<f64, ConfigError> {
     }
 }
 
+/// The shortest status interval (ms): with `heartbeat_ms = poll_ms = 1` and this, the idle
+/// daemon measured 3.9 % of a core on the 2-core development machine (48 % at 1 ms).
+const MIN_STATUS_MS: f64 = 50.0;
+
 /// A parameter between a floor and a ceiling: the floor keeps its detector able to fire (below
 /// it the statistic underflows, or the window holds no observation, and the detector is a
 /// silent no-op).
@@ -662,7 +666,15 @@ pub(super) fn validate_daemon(
         heartbeat_ns,
         poll_ns,
         busy_poll: d.busy_poll,
-        status_ns: interval_ms("daemon.status_ms", d.status_ms, 60_000.0)?,
+        status_ns: if d.status_ms.is_finite() && (MIN_STATUS_MS..=60_000.0).contains(&d.status_ms) {
+            (d.status_ms * 1e6).round() as u64
+        } else {
+            return Err(out_of_range(
+                "daemon.status_ms",
+                d.status_ms,
+                &format!("must be ≥ {MIN_STATUS_MS} and ≤ 60000 (each status interval publishes five services and checks the domain's files: at 1 ms the idle daemon took half a core)"),
+            ));
+        },
         stale_latches: d.stale_latches,
         max_future_ns: ms_to_ns("daemon.max_future_ms", d.max_future_ms, 60_000.0)?,
         reset_max_age_ns: ms_to_ns("daemon.reset_max_age_ms", d.reset_max_age_ms, 3_600_000.0)?,
