@@ -143,9 +143,13 @@ pub const KAIROS_WHEELS: [&str; 4] = ["back_left", "back_right", "front_left", "
 pub const KAIROS_RECORDING_DELAY_S: f64 = 0.015;
 
 fn read_rows(path: &Path) -> Result<Vec<(usize, Vec<f64>)>, RecordingError> {
-    let text = std::fs::read_to_string(path).map_err(|source| RecordingError::Read {
+    let text = faultmon_client::files::read_text_bounded(
+        path,
+        faultmon_client::files::cap::RECORDING_TEXT,
+    )
+    .map_err(|e| RecordingError::Read {
         path: path.to_path_buf(),
-        source,
+        source: e.into(),
     })?;
     let mut rows = Vec::new();
     for (i, line) in text.lines().enumerate().skip(1) {

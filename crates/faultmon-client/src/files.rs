@@ -22,6 +22,8 @@ pub mod cap {
     pub const STATE_FILE: u64 = 64 << 10;
     /// A recording's text file (CSV, metadata): the real sessions' largest is about 2 MB.
     pub const RECORDING_TEXT: u64 = 256 << 20;
+    /// One file of a rosbag2 bag, read whole into memory.
+    pub const BAG_FILE: u64 = 4 << 30;
 }
 
 /// Why a named file was not read.
@@ -67,6 +69,19 @@ impl FileError {
     /// Whether the file does not exist (the one error some callers treat as "nothing there").
     pub fn is_not_found(&self) -> bool {
         matches!(self, FileError::Open { source, .. } if source.kind() == std::io::ErrorKind::NotFound)
+    }
+}
+
+impl From<FileError> for std::io::Error {
+    /// As an I/O error of the same kind (not found stays not found), with the whole message.
+    fn from(e: FileError) -> std::io::Error {
+        let kind = match &e {
+            FileError::Open { source, .. } | FileError::Read { source, .. } => source.kind(),
+            FileError::NotRegular { .. } | FileError::TooLarge { .. } => {
+                std::io::ErrorKind::InvalidInput
+            }
+        };
+        std::io::Error::new(kind, e.to_string())
     }
 }
 

@@ -680,7 +680,8 @@ fn u32k(v: &Value, k: &str, t: &str, i: usize) -> Result<u32, FileError> {
 
 /// Reads a recording written by [`write`].
 pub fn read(path: &Path) -> Result<Recorded, FileError> {
-    let buf = std::fs::read(path)?;
+    let buf = faultmon_client::files::read_bounded(path, faultmon_client::files::cap::BAG_FILE)
+        .map_err(std::io::Error::from)?;
     let mut by_topic: BTreeMap<String, Vec<Value>> = BTreeMap::new();
     let mut bad: Option<FileError> = None;
     crate::mcap_read::for_each_message(&buf, |m| {

@@ -189,10 +189,12 @@ impl Contents {
             messages: BTreeMap::new(),
         };
         for file in files(path)? {
-            let buf = std::fs::read(&file).map_err(|source| BagError::Open {
-                path: file.clone(),
-                source,
-            })?;
+            let buf =
+                faultmon_client::files::read_bounded(&file, faultmon_client::files::cap::BAG_FILE)
+                    .map_err(|e| BagError::Open {
+                        path: file.clone(),
+                        source: e.into(),
+                    })?;
             let corrupt = |e: mcap::McapError| BagError::Corrupt {
                 path: file.clone(),
                 msg: e.to_string(),
