@@ -38,7 +38,7 @@ struct Opts {
 }
 
 /// The library's kill-on-drop child (SIGTERM, then SIGKILL).
-use faultmon::lab::supervise::Child as Kill;
+use faultmon_lab::supervise::Child as Kill;
 
 fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_faultmon")

@@ -77,10 +77,6 @@
 //! ```
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
-// `!(x <= limit)` is deliberate throughout: NaN must fail every check, and `x > limit` lets it pass.
-#![allow(clippy::neg_cmp_op_on_partial_ord)]
-// Per-dimension and per-wheel loops index several parallel fixed-size arrays at once.
-#![allow(clippy::needless_range_loop)]
 
 pub mod cli;
 pub mod client;
@@ -94,9 +90,7 @@ pub use faultmon_core::{
 pub mod daemon;
 pub mod exit;
 pub mod install;
-pub mod lab;
 pub mod logging;
 pub mod mcap_read;
 pub mod shm;
-pub mod top;
 pub mod watch;

@@ -38,3 +38,12 @@ fn iceoryx2_config_is_toml(path: &std::path::Path) -> Result<(), IpcError> {
         err(format!("not valid TOML: {where_what}"))
     })
 }
+
+/// The exit code of a port failure: a bad domain setting is a usage error (64), anything else
+/// the service being unavailable (69).
+pub fn exit_of(e: &IpcError) -> crate::exit::Exit {
+    match e {
+        IpcError::Domain { .. } => crate::exit::Exit::Usage,
+        _ => crate::exit::Exit::Unavailable,
+    }
+}

@@ -4,9 +4,9 @@
 //! replay, tune and calibrate exactly as their CSVs do. Every bad input gets its message and exit
 //! code, on a bag written here from the simulated robot (no data or Python needed for those).
 
-use crate::util::{bin, root, shipped_config, succeeds, OutputWithin, CHILD_TIMEOUT};
-use faultmon::lab::bag::msgs::{self, names};
-use faultmon::lab::recording::Recording;
+use crate::util::{lab_bin, root, shipped_config, succeeds, OutputWithin, CHILD_TIMEOUT};
+use faultmon_lab::bag::msgs::{self, names};
+use faultmon_lab::recording::Recording;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -31,7 +31,7 @@ const SESSIONS: [&str; 4] = [
 ];
 
 fn faultmon(args: &[&str]) -> String {
-    let out = succeeds(Command::new(bin()).current_dir(root()).args(args));
+    let out = succeeds(Command::new(lab_bin()).current_dir(root()).args(args));
     String::from_utf8(out.stdout).unwrap()
 }
 
@@ -100,8 +100,8 @@ fn kairos_bags_replay_tune_and_calibrate_exactly_as_their_csvs() {
     // The experiment's real-data study runs on the bags as on the CSVs.
     let cfg = faultmon::config::Config::from_file(&root().join("config/examples/rb-kairos.toml"))
         .unwrap();
-    let source = faultmon::lab::replay::Source::Bags(amcl.clone(), cfg.recording.ros.clone());
-    faultmon::lab::study::real_study(&cfg, &source, Path::new("rb-kairos.toml")).unwrap();
+    let source = faultmon_lab::replay::Source::Bags(amcl.clone(), cfg.recording.ros.clone());
+    faultmon_lab::study::real_study(&cfg, &source, Path::new("rb-kairos.toml")).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -261,7 +261,7 @@ fn sim_bag(dir: &Path, backwards: usize) -> (Recording, PathBuf) {
         seed: 5,
         ..Default::default()
     };
-    let rec = faultmon::lab::mock::record(&cfg, &params, &[], 20.0);
+    let rec = faultmon_lab::mock::record(&cfg, &params, &[], 20.0);
     let path = dir.join(if backwards > 0 {
         "back.mcap"
     } else {
@@ -278,8 +278,8 @@ fn a_bag_reads_back_what_was_written_by_position_and_through_tf() {
     let cfg = shipped_config();
     let ros = cfg.recording.ros.clone();
     let names = cfg.kinematics.names();
-    let odo = faultmon::lab::bag::Purpose::Monitor;
-    let back = faultmon::lab::bag::read_bag(&path, &ros, names, 0.0, odo).unwrap();
+    let odo = faultmon_lab::bag::Purpose::Monitor;
+    let back = faultmon_lab::bag::read_bag(&path, &ros, names, 0.0, odo).unwrap();
     assert_eq!(back.encoders, rec.encoders, "positions, matched by name");
     assert_eq!(back.poses.len(), rec.poses.len());
     for (a, b) in back.poses.iter().zip(&rec.poses) {
@@ -298,7 +298,7 @@ fn a_bag_reads_back_what_was_written_by_position_and_through_tf() {
         pose_topic: "/tf".into(),
         ..ros.clone()
     };
-    let via_tf = faultmon::lab::bag::read_bag(&path, &tf_ros, names, 0.0, odo).unwrap();
+    let via_tf = faultmon_lab::bag::read_bag(&path, &tf_ros, names, 0.0, odo).unwrap();
     assert_eq!(via_tf.poses.len(), rec.poses.len());
     assert!(via_tf
         .poses
@@ -323,7 +323,7 @@ fn faultmon_at(args: &[&str], bag: &Path) -> String {
 
 /// Runs `faultmon ARGS` expecting failure: its exit code and stderr.
 fn fails(args: &[&str]) -> (i32, String) {
-    let out = Command::new(bin())
+    let out = Command::new(lab_bin())
         .current_dir(root())
         .args(args)
         .output_within(CHILD_TIMEOUT)
@@ -465,7 +465,7 @@ mod corrupt {
                 seed: 9,
                 ..Default::default()
             };
-            let rec = faultmon::lab::mock::record(&cfg, &params, &[], 2.0);
+            let rec = faultmon_lab::mock::record(&cfg, &params, &[], 2.0);
             let path = dir.join("small.mcap");
             write_bag(&rec, &path, 0);
             let st = |t: u64, s: u32| SafetyState {
@@ -585,12 +585,12 @@ mod corrupt {
                     pose_topic: pose_topic.into(),
                     ..cfg.recording.ros.clone()
                 };
-                let _ = faultmon::lab::bag::read_bag(
+                let _ = faultmon_lab::bag::read_bag(
                     &path,
                     &ros,
                     cfg.kinematics.names(),
                     0.0,
-                    faultmon::lab::bag::Purpose::Monitor,
+                    faultmon_lab::bag::Purpose::Monitor,
                 );
             }
             let _ = faultmon::daemon::recorder::file::read(&path);

@@ -467,7 +467,7 @@ fn bad_command_lines_exit_64_naming_the_argument() {
         ),
         (vec!["replay", "--inject", "collision"], "collision"),
     ] {
-        let out = Command::new(bin())
+        let out = Command::new(crate::util::bin_for(args[0]))
             .args(&args)
             .output_within(CHILD_TIMEOUT)
             .unwrap();
@@ -484,7 +484,7 @@ fn bad_command_lines_exit_64_naming_the_argument() {
     // A directory without a recording is "no input" (66), naming the directory.
     let empty = std::env::temp_dir().join(format!("faultmon-norec-{}", std::process::id()));
     std::fs::create_dir_all(&empty).unwrap();
-    let out = Command::new(bin())
+    let out = Command::new(crate::util::lab_bin())
         .args(["calibrate", "--data", empty.to_str().unwrap()])
         .output_within(CHILD_TIMEOUT)
         .unwrap();

@@ -16,7 +16,7 @@ fn python_has_iceoryx2() -> bool {
 }
 
 /// Kills the Python peer however the test ends.
-use faultmon::lab::supervise::Child as Peer;
+use faultmon_lab::supervise::Child as Peer;
 
 /// The Python peer started beside a daemon on `d`, its stdout read line by line.
 struct PythonPeer {

@@ -6,7 +6,9 @@
 //! impossible to create, or every file beyond `max_bytes` — leaves the loop unaffected: the
 //! states keep flowing at the heartbeat, and the losses are counted on the recorder service.
 
-use crate::util::{bin, root, wait_for, Domain, HangGuard, OutputWithin, Proc, CHILD_TIMEOUT};
+use crate::util::{
+    bin, lab_bin, root, wait_for, Domain, HangGuard, OutputWithin, Proc, CHILD_TIMEOUT,
+};
 use faultmon::client::{RecorderClient, SafetyClient};
 use faultmon::clock::monotonic_ns;
 use faultmon::contract::{state, RecorderStatus};
@@ -111,7 +113,7 @@ fn a_fault_and_a_reset_each_leave_a_recording_that_replays_to_the_same_transitio
     let file = wait_for(Duration::from_secs(3), || recordings(&dir, "fault").pop())
         .unwrap_or_else(|| panic!("no recording {:?} after the FAULT", fault_seen.elapsed()));
     check_with_python(&file, "fault");
-    let out = Command::new(bin())
+    let out = Command::new(lab_bin())
         .args(["replay", "--recording"])
         .arg(&file)
         .output_within(CHILD_TIMEOUT)

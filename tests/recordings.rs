@@ -2,11 +2,11 @@
 //! the real RB-Kairos sessions — when `../shared/data/rb-kairos` is there — calibrate, stay
 //! quiet with the tuned config, and reveal injected faults.
 
-use crate::util::{bin, root, succeeds, OutputWithin, CHILD_TIMEOUT};
+use crate::util::{lab_bin, root, succeeds, OutputWithin, CHILD_TIMEOUT};
 use faultmon::config::Config;
-use faultmon::lab::recording::{read_faultmon, write_faultmon, RecordedEncoders, Recording};
-use faultmon::lab::replay::{inject, replay, Injection};
 use faultmon::sim::{Fault, FaultKind, SimParams};
+use faultmon_lab::recording::{read_faultmon, write_faultmon, RecordedEncoders, Recording};
+use faultmon_lab::replay::{inject, replay, Injection};
 use std::process::Command;
 
 use crate::util::kairos_data as data_dir;
@@ -17,7 +17,7 @@ fn generated(cfg: &Config, faults: Vec<Fault>, seconds: f64) -> Recording {
         seed: 21,
         ..SimParams::default()
     };
-    let mut rec = faultmon::lab::mock::record(cfg, &params, &faults, seconds);
+    let mut rec = faultmon_lab::mock::record(cfg, &params, &faults, seconds);
     rec.name = "generated".into();
     rec
 }
@@ -60,7 +60,7 @@ fn generated_recording_replays_to_the_known_verdicts() {
     assert_eq!(named.wheel, 2);
     assert!((named.scale_error + 0.3).abs() < 0.03, "{named:?}");
     // The CLI replay of the same files agrees.
-    let out = succeeds(Command::new(bin()).args([
+    let out = succeeds(Command::new(lab_bin()).args([
         "replay",
         "--config",
         root().join("config/faultmon.toml").to_str().unwrap(),
@@ -122,18 +122,18 @@ fn wheel_travel_to_detection_is_the_path_the_wheels_report() {
         });
     }
     let ms = 1_000_000;
-    let faultmon::lab::experiment::Travel {
+    let faultmon_lab::experiment::Travel {
         path_m: path,
         turn_rad: turn,
-    } = faultmon::lab::experiment::wheel_travel(&cfg, &rec, 0, 1000 * ms);
+    } = faultmon_lab::experiment::wheel_travel(&cfg, &rec, 0, 1000 * ms);
     assert!(
         (path - 1.0).abs() < 1e-9 && turn.abs() < 1e-9,
         "{path} {turn}"
     );
-    let faultmon::lab::experiment::Travel {
+    let faultmon_lab::experiment::Travel {
         path_m: path,
         turn_rad: turn,
-    } = faultmon::lab::experiment::wheel_travel(&cfg, &rec, 500 * ms, 2000 * ms);
+    } = faultmon_lab::experiment::wheel_travel(&cfg, &rec, 500 * ms, 2000 * ms);
     assert!((path - 0.5).abs() < 1e-9, "{path}");
     assert!((turn - std::f64::consts::TAU).abs() < 1e-9, "{turn}");
 }
@@ -142,7 +142,7 @@ fn wheel_travel_to_detection_is_the_path_the_wheels_report() {
 fn a_short_experiment_runs_and_writes_the_figure() {
     let svg = std::env::temp_dir().join(format!("faultmon-fig-{}.svg", std::process::id()));
     let out = succeeds(
-        Command::new(bin())
+        Command::new(lab_bin())
             .current_dir(root())
             .args([
                 "experiment",
@@ -200,17 +200,17 @@ fn a_short_experiment_runs_and_writes_the_figure() {
 fn real_sessions_calibrate_stay_quiet_and_reveal_injected_faults() {
     let Some(dir) = data_dir() else { return };
     let cfg = Config::from_file(&root().join("config/examples/rb-kairos.toml")).unwrap();
-    let recs = faultmon::lab::replay::load_recordings(
+    let recs = faultmon_lab::replay::load_recordings(
         &cfg,
-        &faultmon::lab::replay::Source::Dir(dir),
+        &faultmon_lab::replay::Source::Dir(dir),
         &[],
         0.0,
-        faultmon::lab::bag::Purpose::Monitor,
+        faultmon_lab::bag::Purpose::Monitor,
     )
     .unwrap();
     assert_eq!(recs.len(), 4);
     // Calibration finds the robot's published geometry (radius ≈ 0.125 m).
-    let fit = faultmon::lab::calibrate::fit_mecanum(&recs).unwrap();
+    let fit = faultmon_lab::calibrate::fit_mecanum(&recs).unwrap();
     assert!(
         (fit.radius_m - 0.125).abs() < 0.003 && fit.r2.iter().all(|r| *r > 0.99),
         "{fit:?}"
@@ -263,7 +263,7 @@ fn real_sessions_calibrate_stay_quiet_and_reveal_injected_faults() {
 fn sim_records_a_recording_that_tune_and_replay_read() {
     let dir = std::env::temp_dir().join(format!("faultmon-simrec-{}", std::process::id()));
     let cfg_path = root().join("config/faultmon.toml");
-    succeeds(Command::new(bin()).args([
+    succeeds(Command::new(lab_bin()).args([
         "sim",
         "--config",
         cfg_path.to_str().unwrap(),
@@ -280,7 +280,7 @@ fn sim_records_a_recording_that_tune_and_replay_read() {
     // Normal driving: replayed with the shipped config, no fault; tune proposes a config that parses.
     let r = replay(&crate::util::shipped_config(), &rec);
     assert!(r.verdicts.iter().all(|v| !v.fault));
-    let out = succeeds(Command::new(bin()).args([
+    let out = succeeds(Command::new(lab_bin()).args([
         "tune",
         "--config",
         cfg_path.to_str().unwrap(),
@@ -302,7 +302,7 @@ fn sim_records_a_recording_that_tune_and_replay_read() {
     let svg = dir.join("run.svg");
     for plot in [&png, &svg] {
         succeeds(
-            Command::new(bin())
+            Command::new(lab_bin())
                 .args(["replay", "--config", cfg_path.to_str().unwrap()])
                 .args([
                     "--data",
@@ -315,7 +315,7 @@ fn sim_records_a_recording_that_tune_and_replay_read() {
         );
     }
     let img = image::open(&png).unwrap().to_rgb8();
-    assert_eq!(img.dimensions(), faultmon::lab::plot::REPLAY_SIZE);
+    assert_eq!(img.dimensions(), faultmon_lab::plot::REPLAY_SIZE);
     let mut colours = std::collections::HashSet::new();
     let mut ink = 0usize;
     for p in img.pixels() {
@@ -338,7 +338,7 @@ fn sim_records_a_recording_that_tune_and_replay_read() {
             && text.contains("<polyline")
             && text.contains("statistic / threshold")
     );
-    let out = Command::new(bin())
+    let out = Command::new(lab_bin())
         .args(["replay", "--config", cfg_path.to_str().unwrap()])
         .args(["--data", dir.to_str().unwrap(), "--plot", "run.pdf"])
         .output_within(CHILD_TIMEOUT)
@@ -368,8 +368,8 @@ fn the_shipped_thresholds_are_tune_on_their_recording() {
         seed: 300,
         ..SimParams::default()
     };
-    let rec = faultmon::lab::mock::record(&cfg, &params, &[], 3600.0);
-    let p = faultmon::lab::tune::propose(&cfg, &[rec], 0.01).unwrap();
+    let rec = faultmon_lab::mock::record(&cfg, &params, &[], 3600.0);
+    let p = faultmon_lab::tune::propose(&cfg, &[rec], 0.01).unwrap();
     let (got, shipped) = (&p.raw.detectors, &cfg.raw.detectors);
     for k in 0..3 {
         // The file holds them rounded to 3 and 4 decimals.

@@ -8,7 +8,7 @@ use faultmon::sim::{Fault, FaultKind};
 /// Runs `seconds` of simulation through the monitor (the experiment's own driver); returns the verdicts.
 pub fn run(cfg: &Config, seed: u64, faults: Vec<Fault>, seconds: f64) -> Vec<Verdict> {
     let mut out = Vec::new();
-    faultmon::lab::experiment::simulate(cfg, seed, faults, seconds, &mut |v| out.push(*v));
+    faultmon_lab::experiment::simulate(cfg, seed, faults, seconds, &mut |v| out.push(*v));
     out
 }
 
@@ -162,7 +162,7 @@ fn motion_profiles_drive_as_named() {
             profile: MotionProfile::Holonomic,
             ..SimParams::default()
         };
-        faultmon::lab::experiment::simulate_with(&cfg, params, faults, seconds, &mut |v| {
+        faultmon_lab::experiment::simulate_with(&cfg, params, faults, seconds, &mut |v| {
             out.push(*v)
         });
         out

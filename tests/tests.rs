@@ -1,6 +1,6 @@
 //! The one integration-test binary (fast to link on 2 cores): every module below is a suite.
 
-#![allow(clippy::needless_range_loop)]
+#![allow(unsafe_code)]
 
 mod bags;
 mod config_file;

@@ -2,10 +2,10 @@
 //! the cells a person reads), and the real dashboard end to end under tmux — the real daemon, the
 //! simulated robot with a wheel fault, keys sent, the pane captured.
 
-use crate::util::{bin, wait_for, Domain, HangGuard, OutputWithin, Proc};
+use crate::util::{top_bin, wait_for, Domain, HangGuard, OutputWithin, Proc};
 use faultmon::contract::{cause, state, SafetyState, Status, Telemetry, STATUS_COUNTERS};
-use faultmon::top::model::Dashboard;
-use faultmon::top::view::{self, BAR_FULL, BAR_WIDTH};
+use faultmon_top::model::Dashboard;
+use faultmon_top::view::{self, BAR_FULL, BAR_WIDTH};
 use ratatui::backend::TestBackend;
 use ratatui::buffer::Buffer;
 use ratatui::style::Color;
@@ -270,8 +270,8 @@ fn top_under_tmux_shows_ok_then_the_fault_then_a_dead_daemon() {
     let _tmux = Tmux;
     let exit_file = d.dir().join("top-exit");
     let script = format!(
-        "FAULTMON_DIE_WITH_PARENT=0 {} top --config {cfg} --timeout-ms 200; echo $? > {}; sleep 30",
-        bin().display(),
+        "FAULTMON_DIE_WITH_PARENT=0 {} --config {cfg} --timeout-ms 200; echo $? > {}; sleep 30",
+        top_bin().display(),
         exit_file.display()
     );
     let out = tmux()
@@ -349,9 +349,9 @@ fn top_exits_when_its_terminal_goes_away() {
         let session = format!("faultmon-tophup-{}-{i}", std::process::id());
         let pid_file = d.dir().join(format!("top-{i}.pid"));
         let script = format!(
-            "echo $$ > {}; FAULTMON_DIE_WITH_PARENT=0 exec {} top --config {cfg} --timeout-ms 200",
+            "echo $$ > {}; FAULTMON_DIE_WITH_PARENT=0 exec {} --config {cfg} --timeout-ms 200",
             pid_file.display(),
-            bin().display(),
+            top_bin().display(),
         );
         let out = hup_tmux()
             .args([

@@ -58,9 +58,52 @@ pub fn now_ns() -> u64 {
     faultmon::clock::monotonic_ns()
 }
 
-/// The `faultmon` binary cargo built for this test run.
+/// The `faultmon` binary cargo built for this test run: the daemon and the operator's commands.
 pub fn bin() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_faultmon"))
+}
+
+/// A binary of another workspace package, beside the daemon's (cargo builds every package's
+/// binaries before it runs any test: each of them has an integration test of its own).
+fn sibling(name: &str) -> PathBuf {
+    let p = bin().with_file_name(name);
+    assert!(
+        p.exists(),
+        "{} is missing: `cargo test --release` at the workspace root builds it",
+        p.display()
+    );
+    p
+}
+
+/// The lab's binary: `sim`, `demo`, `replay`, `tune`, `calibrate`, `experiment`, `soak` (and the
+/// daemon's commands too).
+pub fn lab_bin() -> PathBuf {
+    sibling("faultmon-lab")
+}
+
+/// The dashboard's binary.
+pub fn top_bin() -> PathBuf {
+    sibling("faultmon-top")
+}
+
+/// The lab's subcommands: run by [`lab_bin`].
+pub const LAB_COMMANDS: [&str; 7] = [
+    "sim",
+    "demo",
+    "replay",
+    "tune",
+    "calibrate",
+    "experiment",
+    "soak",
+];
+
+/// The binary that runs subcommand `cmd`.
+pub fn bin_for(cmd: &str) -> PathBuf {
+    if LAB_COMMANDS.contains(&cmd) {
+        lab_bin()
+    } else {
+        bin()
+    }
 }
 
 /// The repository root.
@@ -192,17 +235,18 @@ impl Drop for Domain {
 /// (`FAULTMON_DIE_WITH_PARENT`).
 pub struct Proc {
     /// The child.
-    pub child: faultmon::lab::supervise::Child,
+    pub child: faultmon_lab::supervise::Child,
     /// What it is, for messages.
     pub name: String,
 }
 
 impl Proc {
-    /// Starts `faultmon ARGS`, its stderr piped for [`Proc::wait`].
+    /// Starts `faultmon ARGS` (or `faultmon-lab ARGS` for a lab command), its stderr piped for
+    /// [`Proc::wait`].
     pub fn faultmon(name: &str, args: &[&str]) -> Proc {
         Proc::spawn(
             name,
-            std::process::Command::new(bin())
+            std::process::Command::new(bin_for(args.first().copied().unwrap_or("")))
                 .args(args)
                 .env("FAULTMON_LOG", "info")
                 .stdout(std::process::Stdio::null())
@@ -217,7 +261,7 @@ impl Proc {
             .spawn()
             .unwrap_or_else(|e| panic!("start {name}: {e}"));
         Proc {
-            child: faultmon::lab::supervise::Child(child),
+            child: faultmon_lab::supervise::Child(child),
             name: name.to_string(),
         }
     }
@@ -301,7 +345,7 @@ pub fn succeeds(cmd: &mut std::process::Command) -> std::process::Output {
 /// How long any subprocess a test runs to completion may take before it is killed.
 pub const CHILD_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(120);
 
-/// `Command::output` with a hang guard (`faultmon::lab::supervise::run_ok`): a hung child is
+/// `Command::output` with a hang guard (`faultmon_lab::supervise::run_ok`): a hung child is
 /// killed and the test fails, instead of CI waiting forever.
 pub trait OutputWithin {
     /// Runs to completion within `timeout`.
@@ -316,7 +360,7 @@ impl OutputWithin for std::process::Command {
         &mut self,
         timeout: std::time::Duration,
     ) -> std::io::Result<std::process::Output> {
-        faultmon::lab::supervise::run_ok(self, timeout).map_err(std::io::Error::other)
+        faultmon_lab::supervise::run_ok(self, timeout).map_err(std::io::Error::other)
     }
 }
 

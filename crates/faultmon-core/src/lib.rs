@@ -39,10 +39,7 @@
 //! ```
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
-// `!(x <= limit)` is deliberate throughout: NaN must fail every check, and `x > limit` lets it pass.
-#![allow(clippy::neg_cmp_op_on_partial_ord)]
-// Per-dimension and per-wheel loops index several parallel fixed-size arrays at once.
-#![allow(clippy::needless_range_loop)]
+// The workspace's lints (Cargo.toml) allow `!(x <= limit)`: NaN must fail every check.
 
 pub mod align;
 pub mod detect;

@@ -411,7 +411,10 @@ fn event_json(e: &Event, wheels: &[String]) -> Value {
 /// Writes window `w` to `path`; `wall_offset_ns` is wall-clock minus monotonic time (ns).
 pub fn write(path: &Path, w: &Window, wall_offset_ns: u64) -> Result<(), FileError> {
     let f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    // Uncompressed: the daemon's binary carries no compression codec (C code), and a file
+    // must not depend on which features a build happened to unify.
     let mut out = mcap::WriteOptions::new()
+        .compression(None)
         .profile("")
         .library(concat!("faultmon ", env!("CARGO_PKG_VERSION")))
         .create(f)?;

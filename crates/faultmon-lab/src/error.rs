@@ -2,7 +2,7 @@
 //! `demo` and `soak` can fail, each with its cause kept as the source and its exit code decided
 //! here, once (the CLI only prints it and exits).
 
-use crate::exit::Exit;
+use faultmon::exit::Exit;
 use std::path::PathBuf;
 use thiserror::Error;
 
@@ -11,7 +11,7 @@ use thiserror::Error;
 pub enum LabError {
     /// The config file is invalid.
     #[error("invalid config: {0}")]
-    Config(#[from] crate::config::ConfigError),
+    Config(#[from] faultmon::config::ConfigError),
     /// A command-line value is out of its range.
     #[error("{flag} {value}: {allowed}")]
     Argument {
@@ -24,13 +24,13 @@ pub enum LabError {
     },
     /// A fault specification (`--fault`, `--inject`) is invalid.
     #[error(transparent)]
-    FaultSpec(#[from] crate::lab::fault_spec::FaultSpecError),
+    FaultSpec(#[from] crate::fault_spec::FaultSpecError),
     /// A recording cannot be read.
     #[error(transparent)]
-    Recording(#[from] crate::lab::recording::RecordingError),
+    Recording(#[from] crate::recording::RecordingError),
     /// A rosbag2 bag cannot be read or lacks what the mapping names.
     #[error(transparent)]
-    Bag(Box<crate::lab::bag::BagError>),
+    Bag(Box<crate::bag::BagError>),
     /// A flight recording cannot be read.
     #[error("{}: {msg}", .path.display())]
     BlackBox {
@@ -44,13 +44,13 @@ pub enum LabError {
     NoRecording(PathBuf),
     /// `tune` could not propose parameters.
     #[error(transparent)]
-    Tune(#[from] crate::lab::tune::TuneError),
+    Tune(#[from] crate::tune::TuneError),
     /// `calibrate` found nothing to fit.
     #[error("no four-wheel recording with wheel rates and odometry twist to fit")]
     NothingToFit,
     /// The shared-memory ports of a tool could not be set up or were lost.
     #[error(transparent)]
-    Ipc(#[from] crate::shm::IpcError),
+    Ipc(#[from] faultmon::shm::IpcError),
     /// The signal handlers could not be installed.
     #[error("cannot install signal handlers: {0}")]
     Signals(#[source] std::io::Error),
@@ -83,7 +83,7 @@ pub enum LabError {
     },
     /// A figure could not be drawn.
     #[error(transparent)]
-    Plot(#[from] crate::lab::plot::PlotError),
+    Plot(#[from] crate::plot::PlotError),
     /// One run of the experiment panicked: the tables would silently lose a run.
     #[error("experiment: the run of {case} panicked")]
     RunPanicked {
@@ -95,8 +95,8 @@ pub enum LabError {
     NoStatus,
 }
 
-impl From<crate::lab::bag::BagError> for LabError {
-    fn from(e: crate::lab::bag::BagError) -> Self {
+impl From<crate::bag::BagError> for LabError {
+    fn from(e: crate::bag::BagError) -> Self {
         LabError::Bag(Box::new(e))
     }
 }
@@ -109,7 +109,7 @@ impl LabError {
             LabError::Recording(_) | LabError::NoRecording(_) => Exit::NoInput,
             LabError::BlackBox { .. } => Exit::DataErr,
             LabError::Bag(e) => match **e {
-                crate::lab::bag::BagError::Open { .. } | crate::lab::bag::BagError::NotABag(_) => {
+                crate::bag::BagError::Open { .. } | crate::bag::BagError::NotABag(_) => {
                     Exit::NoInput
                 }
                 _ => Exit::DataErr,
@@ -121,7 +121,7 @@ impl LabError {
             | LabError::Scratch { .. }
             | LabError::RunPanicked { .. } => Exit::Software,
             LabError::Write { .. } => Exit::CantCreate,
-            LabError::Plot(crate::lab::plot::PlotError::Format(_)) => Exit::Usage,
+            LabError::Plot(crate::plot::PlotError::Format(_)) => Exit::Usage,
             LabError::Plot(_) => Exit::CantCreate,
             LabError::NoStatus => Exit::NotOk,
         }
@@ -130,19 +130,19 @@ impl LabError {
 
 /// The exit code of a port-layer failure: a domain the config describes badly is a usage error
 /// (as for the daemon), every other failure means the shared memory is unavailable.
-pub fn ipc_exit(e: &crate::shm::IpcError) -> Exit {
+pub fn ipc_exit(e: &faultmon::shm::IpcError) -> Exit {
     match e {
-        crate::shm::IpcError::Domain { .. } => Exit::Usage,
+        faultmon::shm::IpcError::Domain { .. } => Exit::Usage,
         _ => Exit::Unavailable,
     }
 }
 
 /// Loads a config for a lab tool.
-pub fn load(path: &std::path::Path) -> Result<crate::config::Config, LabError> {
-    Ok(crate::config::Config::from_file(path)?)
+pub fn load(path: &std::path::Path) -> Result<faultmon::config::Config, LabError> {
+    Ok(faultmon::config::Config::from_file(path)?)
 }
 
 /// The signal handlers, for a tool that runs until stopped.
-pub fn signals() -> Result<crate::daemon::signals::Signals, LabError> {
-    crate::daemon::signals::Signals::install().map_err(LabError::Signals)
+pub fn signals() -> Result<faultmon::daemon::signals::Signals, LabError> {
+    faultmon::daemon::signals::Signals::install().map_err(LabError::Signals)
 }

@@ -5,10 +5,10 @@
 //! per hour with `cusum`, `wheel` and `wheel-seq` active; then the same table as the one-robot
 //! study, on the tuned config.
 
-use crate::config::{Config, RawConfig};
-use crate::lab::error::LabError;
-use crate::lab::study::{experiment, Study};
-use crate::sim::{MotionProfile, SimParams};
+use crate::error::LabError;
+use crate::study::{experiment, Study};
+use faultmon::config::{Config, RawConfig};
+use faultmon::sim::{MotionProfile, SimParams};
 
 /// The rate each case is tuned for: 0.001 per hour, so that 100 simulated hours expect 0.1
 /// false alarms (at 0.01 per hour they would expect one).
@@ -106,7 +106,7 @@ pub fn suite(base: &Config, study: &Study) -> Result<(), LabError> {
     for case in &CASES {
         let cfg = untuned(base, case)?;
         let sim = robot(case);
-        let normal = crate::lab::mock::record(
+        let normal = crate::mock::record(
             &cfg,
             &SimParams {
                 seed: 300,
@@ -115,7 +115,7 @@ pub fn suite(base: &Config, study: &Study) -> Result<(), LabError> {
             &[],
             3600.0,
         );
-        let p = crate::lab::tune::propose(&cfg, &[normal], SUITE_FALSE_ALARMS_PER_HOUR)?;
+        let p = crate::tune::propose(&cfg, &[normal], SUITE_FALSE_ALARMS_PER_HOUR)?;
         let tuned = Config::validate(p.raw)?;
         let d = &tuned.detectors;
         println!(

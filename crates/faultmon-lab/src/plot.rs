@@ -4,8 +4,8 @@
 //! intervals against the margin, the robot's speed; the injected onset and each detection
 //! marked).
 
-use crate::config::{Config, DetectorKind};
-use crate::lab::replay::ReplayResult;
+use crate::replay::ReplayResult;
+use faultmon::config::{Config, DetectorKind};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};

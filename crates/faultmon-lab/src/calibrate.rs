@@ -4,8 +4,8 @@
 //! rows `J_i = (1/r)·(1, −cot γ, −(cot γ·x + y))`. The wheels' quadrants come from their names
 //! (front/back, left/right); only `l + w` is identifiable, so `l = w`.
 
-use crate::kinematics::MAX_WHEELS;
-use crate::lab::recording::{RecordedTwist, Recording};
+use crate::recording::{RecordedTwist, Recording};
+use faultmon::kinematics::MAX_WHEELS;
 use nalgebra::DMatrix;
 
 /// The fitted geometry.
@@ -158,17 +158,12 @@ impl MecanumFit {
 /// `faultmon calibrate`: fits the geometry from the sessions of `source` (the wheel names, and
 /// a bag's mapping, from `cfg`) and prints the `[kinematics]` section.
 pub fn calibrate(
-    cfg: &crate::config::Config,
-    source: &crate::lab::replay::Source,
-) -> Result<(), crate::lab::error::LabError> {
-    let recs = crate::lab::replay::load_recordings(
-        cfg,
-        source,
-        &[],
-        0.0,
-        crate::lab::bag::Purpose::Calibrate,
-    )?;
-    let fit = fit_mecanum(&recs).ok_or(crate::lab::error::LabError::NothingToFit)?;
+    cfg: &faultmon::config::Config,
+    source: &crate::replay::Source,
+) -> Result<(), crate::error::LabError> {
+    let recs =
+        crate::replay::load_recordings(cfg, source, &[], 0.0, crate::bag::Purpose::Calibrate)?;
+    let fit = fit_mecanum(&recs).ok_or(crate::error::LabError::NothingToFit)?;
     print!("{}", fit.config_section());
     Ok(())
 }

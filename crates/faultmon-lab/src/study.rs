@@ -1,11 +1,11 @@
 //! `faultmon experiment`: the detection study's driver — the cases, the runs in parallel, the
 //! tables and Figure 3 (the measurements themselves are in `experiment`).
-use crate::config::Config;
-use crate::lab::error::LabError;
+use crate::error::LabError;
+use faultmon::config::Config;
 use std::path::Path;
 
-fn fmt_det(d: &[crate::lab::experiment::Detection]) -> String {
-    let (n, mean, sd, med) = crate::lab::experiment::delay_stats(d);
+fn fmt_det(d: &[crate::experiment::Detection]) -> String {
+    let (n, mean, sd, med) = crate::experiment::delay_stats(d);
     if n == 0 {
         format!("0/{}", d.len())
     } else {
@@ -31,11 +31,11 @@ pub struct Study {
 /// extension) with the figures of a few representative runs beside it.
 pub fn experiment(
     cfg: &Config,
-    robot: &crate::sim::SimParams,
+    robot: &faultmon::sim::SimParams,
     study: &Study,
     figure: Option<&Path>,
 ) -> Result<(), LabError> {
-    use crate::lab::experiment::{false_alarms, sim_fault_run};
+    use crate::experiment::{false_alarms, sim_fault_run};
     let Study {
         runs,
         fa_hours,
@@ -43,11 +43,11 @@ pub fn experiment(
         after_s,
     } = *study;
     if let Some(f) = figure {
-        crate::lab::plot::format_of(f)?;
+        crate::plot::format_of(f)?;
     }
-    use crate::sim::FaultKind;
+    use faultmon::sim::FaultKind;
     let n = cfg.kinematics.wheel_count();
-    let active: Vec<&str> = crate::config::DetectorKind::ALL
+    let active: Vec<&str> = faultmon::config::DetectorKind::ALL
         .iter()
         .filter(|k| cfg.detectors.is_active(**k))
         .map(|k| k.name())
@@ -110,8 +110,8 @@ pub fn experiment(
             fmt_det(&def)
         );
         if eps < -0.04 {
-            let (_, pm, psd, _) = crate::lab::experiment::delay_stats(&paper);
-            let (_, dm, dsd, _) = crate::lab::experiment::delay_stats(&def);
+            let (_, pm, psd, _) = crate::experiment::delay_stats(&paper);
+            let (_, dm, dsd, _) = crate::experiment::delay_stats(&def);
             fig_paper.push((eps, pm, psd));
             fig_default.push((eps, dm, dsd));
         }
@@ -153,7 +153,7 @@ pub fn experiment(
     let Some(figure) = figure else {
         return Ok(());
     };
-    use crate::lab::plot::{figure3, replay_figure, DelaySeries};
+    use crate::plot::{figure3, replay_figure, DelaySeries};
     use plotters::style::RGBColor;
     figure3(
         figure,
@@ -190,20 +190,18 @@ pub fn experiment(
         ),
     ] {
         let mut verdicts = Vec::new();
-        let faults = vec![crate::sim::Fault {
+        let faults = vec![faultmon::sim::Fault {
             kind,
             onset_s: 60.0,
         }];
-        let params = crate::sim::SimParams {
+        let params = faultmon::sim::SimParams {
             seed: 1000,
             ..robot.clone()
         };
-        crate::lab::experiment::simulate_with(cfg, params, faults, 90.0, &mut |v| {
-            verdicts.push(*v)
-        });
-        let run = crate::lab::replay::ReplayResult {
+        crate::experiment::simulate_with(cfg, params, faults, 90.0, &mut |v| verdicts.push(*v));
+        let run = crate::replay::ReplayResult {
             verdicts,
-            counters: crate::align::Counters::default(),
+            counters: faultmon::align::Counters::default(),
             span_ns: (1_000_000_000, 91_000_000_000),
         };
         let path = figure.with_file_name(format!("run-{slug}.{ext}"));
@@ -217,16 +215,10 @@ pub fn experiment(
 /// `data` (replayed with `cfg`), and the false alarms of the sessions as recorded.
 pub fn real_study(
     cfg: &Config,
-    source: &crate::lab::replay::Source,
+    source: &crate::replay::Source,
     config_name: &Path,
 ) -> Result<(), LabError> {
-    let recs = crate::lab::replay::load_recordings(
-        cfg,
-        source,
-        &[],
-        0.0,
-        crate::lab::bag::Purpose::Monitor,
-    )?;
+    let recs = crate::replay::load_recordings(cfg, source, &[], 0.0, crate::bag::Purpose::Monitor)?;
     real_study_on(cfg, &recs, &source.describe(), config_name);
     Ok(())
 }
@@ -234,7 +226,7 @@ pub fn real_study(
 /// [`real_study`] on sessions already loaded (`from` names where they came from).
 pub fn real_study_on(
     cfg: &Config,
-    recs: &[crate::lab::recording::Recording],
+    recs: &[crate::recording::Recording],
     from: &str,
     config_name: &Path,
 ) {
@@ -245,7 +237,7 @@ pub fn real_study_on(
     );
     println!("| injected | trials | detected | median delay | slowest | right wheel named | wrong wheel named | wheel travel to detection: median / slowest |");
     println!("|---|---|---|---|---|---|---|---|");
-    for r in crate::lab::experiment::real_injection_study(
+    for r in crate::experiment::real_injection_study(
         cfg,
         recs,
         &[-0.05, -0.1, -0.2, -0.4, 0.2],
@@ -270,7 +262,7 @@ pub fn real_study_on(
     let quiet = recs
         .iter()
         .filter(|r| {
-            crate::lab::replay::replay(cfg, r)
+            crate::replay::replay(cfg, r)
                 .verdicts
                 .iter()
                 .all(|v| !v.fault)
@@ -282,7 +274,7 @@ pub fn real_study_on(
     );
 }
 
-fn attribution_table(rows: &[crate::lab::experiment::AttributionRow]) {
+fn attribution_table(rows: &[crate::experiment::AttributionRow]) {
     println!("| fault | trials | detected | median delay | without IMU: detected, median | later than without | right | wrong | ambiguous | warned before the stop | median warning lead |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for r in rows {
@@ -308,16 +300,16 @@ fn attribution_table(rows: &[crate::lab::experiment::AttributionRow]) {
 }
 
 /// The attribution study on the simulated robot: every case of
-/// [`sim_attribution_cases`](crate::lab::experiment::sim_attribution_cases) with `imu_cfg` and
+/// [`sim_attribution_cases`](crate::experiment::sim_attribution_cases) with `imu_cfg` and
 /// with `baseline` (the same robot, no IMU), `runs` seeds each, and normal driving for
 /// `fa_hours` with the IMU config (alarms and warnings).
 pub fn attribution_sim(
     imu_cfg: &Config,
     baseline: &Config,
-    robot: &crate::sim::SimParams,
+    robot: &faultmon::sim::SimParams,
     study: &Study,
 ) -> Result<(), LabError> {
-    use crate::lab::experiment::{attribution_row, sim_attribution_cases, sim_attribution_run};
+    use crate::experiment::{attribution_row, sim_attribution_cases, sim_attribution_run};
     let n = imu_cfg.kinematics.wheel_count();
     let after = study.after_s.min(120.0);
     println!(
@@ -357,7 +349,7 @@ pub fn attribution_sim(
     attribution_table(&rows);
     let run_h = study.fa_hours.clamp(0.1, 5.0);
     let (alarms, warnings) =
-        crate::lab::experiment::normal_episodes(imu_cfg, robot, study.fa_hours, run_h, 50_000);
+        crate::experiment::normal_episodes(imu_cfg, robot, study.fa_hours, run_h, 50_000);
     println!(
         "\nnormal driving with the gyro, {:.0} simulated hours: {alarms} false alarms, {warnings} warnings ({:.2} per hour)",
         study.fa_hours,
@@ -367,13 +359,13 @@ pub fn attribution_sim(
 }
 
 /// The attribution study on the recordings (the sessions [`real_study`] reads): every fault of
-/// [`real_attribution_study`](crate::lab::experiment::real_attribution_study) with `imu_cfg` and
+/// [`real_attribution_study`](crate::experiment::real_attribution_study) with `imu_cfg` and
 /// `baseline`, and the false alarms and warnings of the sessions as recorded (with the config,
 /// and tuned without the session).
 pub fn attribution_real(
     imu_cfg: &Config,
     baseline: &Config,
-    recs: &[crate::lab::recording::Recording],
+    recs: &[crate::recording::Recording],
     config_name: &Path,
 ) -> Result<(), LabError> {
     if recs.iter().all(|r| r.imu.is_empty()) {
@@ -385,19 +377,18 @@ pub fn attribution_real(
         recs.len(),
         config_name.display()
     );
-    let rows =
-        crate::lab::experiment::real_attribution_study(imu_cfg, baseline, recs, &[0.25, 0.5]);
+    let rows = crate::experiment::real_attribution_study(imu_cfg, baseline, recs, &[0.25, 0.5]);
     attribution_table(&rows);
-    let replays: Vec<Vec<crate::monitor::Verdict>> = recs
+    let replays: Vec<Vec<faultmon::monitor::Verdict>> = recs
         .iter()
-        .map(|r| crate::lab::replay::replay(imu_cfg, r).verdicts)
+        .map(|r| crate::replay::replay(imu_cfg, r).verdicts)
         .collect();
-    let refs: Vec<&[crate::monitor::Verdict]> = replays.iter().map(Vec::as_slice).collect();
-    let (per_hour, alarms) = crate::lab::experiment::warnings_per_hour(&refs);
+    let refs: Vec<&[faultmon::monitor::Verdict]> = replays.iter().map(Vec::as_slice).collect();
+    let (per_hour, alarms) = crate::experiment::warnings_per_hour(&refs);
     let base_alarms = recs
         .iter()
         .map(|r| {
-            crate::lab::replay::replay(baseline, r)
+            crate::replay::replay(baseline, r)
                 .verdicts
                 .iter()
                 .filter(|v| v.fault)
@@ -408,8 +399,8 @@ pub fn attribution_real(
         "\nnormal sessions with the gyro: {alarms} false alarms (without it: {base_alarms} faulty verdicts), {per_hour:.1} warnings per hour"
     );
     let per_hour_target = 0.01;
-    let with = crate::lab::tune::holdout(imu_cfg, recs, per_hour_target)?;
-    let without = crate::lab::tune::holdout(baseline, recs, per_hour_target)?;
+    let with = crate::tune::holdout(imu_cfg, recs, per_hour_target)?;
+    let without = crate::tune::holdout(baseline, recs, per_hour_target)?;
     for (a, b) in with.iter().zip(&without) {
         println!(
             "leave {} out (tuned on the others): {} faulty verdicts with the gyro, {} without",

@@ -1,13 +1,13 @@
 //! Replays a recording through the same core as the daemon, with optional injected faults, and
 //! reports the verdicts: what `faultmon replay`, `faultmon tune` and the real-data tests use.
 
-use crate::align::{EncoderSample, ImuSample, PoseSample};
-use crate::config::{Config, DetectorKind};
-use crate::kinematics::MAX_WHEELS;
-use crate::lab::error::LabError;
-use crate::lab::fault_spec::FaultSpec;
-use crate::lab::recording::{RecordedPose, Recording};
-use crate::monitor::{Monitor, Verdict};
+use crate::error::LabError;
+use crate::fault_spec::FaultSpec;
+use crate::recording::{RecordedPose, Recording};
+use faultmon::align::{EncoderSample, ImuSample, PoseSample};
+use faultmon::config::{Config, DetectorKind};
+use faultmon::kinematics::MAX_WHEELS;
+use faultmon::monitor::{Monitor, Verdict};
 
 /// A fault injected into a recording.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -78,8 +78,8 @@ impl Injection {
     }
 
     /// The source a right attribution names (`None`: no single source, e.g. a stuck robot).
-    pub fn source(&self) -> Option<crate::detect::heading::Attribution> {
-        use crate::detect::heading::Attribution;
+    pub fn source(&self) -> Option<faultmon::detect::heading::Attribution> {
+        use faultmon::detect::heading::Attribution;
         match self {
             Injection::Scale { .. } => Some(Attribution::Encoders),
             Injection::Jump { .. } | Injection::YawJump { .. } | Injection::Drift { .. } => {
@@ -168,7 +168,7 @@ pub struct ReplayResult {
     /// Every verdict, in order.
     pub verdicts: Vec<Verdict>,
     /// The core's counters at the end.
-    pub counters: crate::align::Counters,
+    pub counters: faultmon::align::Counters,
     /// First and last stamp of the recording.
     pub span_ns: (u64, u64),
 }
@@ -277,7 +277,7 @@ pub enum Source {
     Dir(std::path::PathBuf),
     /// rosbag2 bags (directories or `.mcap` files), one session each, mapped by the
     /// `[recording.ros]` section (with the command line's overrides).
-    Bags(Vec<std::path::PathBuf>, crate::config::RawRos),
+    Bags(Vec<std::path::PathBuf>, faultmon::config::RawRos),
 }
 
 impl Source {
@@ -302,9 +302,9 @@ pub fn load_recordings(
     source: &Source,
     names: &[String],
     pose_lag_s: f64,
-    purpose: crate::lab::bag::Purpose,
+    purpose: crate::bag::Purpose,
 ) -> Result<Vec<Recording>, LabError> {
-    use crate::lab::recording::{kairos_sessions, read_faultmon, read_kairos};
+    use crate::recording::{kairos_sessions, read_faultmon, read_kairos};
     let dir = match source {
         Source::Dir(dir) => dir,
         Source::Bags(bags, ros) => {
@@ -318,7 +318,7 @@ pub fn load_recordings(
             let wheels = cfg.kinematics.names();
             return Ok(bags
                 .iter()
-                .map(|b| crate::lab::bag::read_bag(b, ros, wheels, pose_lag_s, purpose))
+                .map(|b| crate::bag::read_bag(b, ros, wheels, pose_lag_s, purpose))
                 .collect::<Result<_, _>>()?);
         }
     };
@@ -362,14 +362,14 @@ pub fn replay_sessions(
     opts: &ReplayOptions,
 ) -> Result<(), LabError> {
     if let Some(p) = &opts.plot {
-        crate::lab::plot::format_of(p)?;
+        crate::plot::format_of(p)?;
     }
     let recs = load_recordings(
         cfg,
         source,
         sessions,
         opts.pose_lag_s,
-        crate::lab::bag::Purpose::Monitor,
+        crate::bag::Purpose::Monitor,
     )?;
     for rec in &recs {
         let inj = opts
@@ -392,7 +392,7 @@ pub fn replay_sessions(
                 Some(spec) => format!("{}: {spec} injected", rec.name),
                 None => rec.name.clone(),
             };
-            crate::lab::plot::replay_figure(
+            crate::plot::replay_figure(
                 &path,
                 &title,
                 cfg,
@@ -561,7 +561,7 @@ pub fn report(
                 .to_string()),
             match (inj.and_then(Injection::source), a) {
                 (Some(want), Some(got)) if want == got => " (right)".to_string(),
-                (Some(_), Some(crate::detect::heading::Attribution::Ambiguous(_))) =>
+                (Some(_), Some(faultmon::detect::heading::Attribution::Ambiguous(_))) =>
                     " (ambiguous)".to_string(),
                 (Some(want), Some(_)) => format!(" (wrong: the injection is the {want:?}'s)"),
                 _ => String::new(),
@@ -577,7 +577,7 @@ pub fn report(
 pub fn attribution_after(
     verdicts: &[Verdict],
     from_ns: u64,
-) -> Option<crate::detect::heading::Attribution> {
+) -> Option<faultmon::detect::heading::Attribution> {
     let mut faults = verdicts
         .iter()
         .filter(|v| v.observation.t1_ns >= from_ns && v.fault);

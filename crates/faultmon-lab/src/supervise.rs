@@ -2,8 +2,8 @@
 //! private domain, the benchmark's peers and the test suite's subprocesses — one kill-on-drop
 //! handle ([`Child`]: SIGTERM, then SIGKILL) and one bounded run ([`run_ok`]) for all of them,
 //! so that no caller can wait forever on a hung child.
-use crate::config::Config;
-use crate::lab::error::{load, LabError};
+use crate::error::{load, LabError};
+use faultmon::config::Config;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 

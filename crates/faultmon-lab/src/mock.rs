@@ -7,14 +7,14 @@
 //! fast-forwards the simulation to the present without publishing) stays consistent with the
 //! other.
 
-use crate::clock::monotonic_ns;
-use crate::config::Config;
-use crate::contract::{EncoderSample, ImuSample, PoseSample, MAX_WIRE_WHEELS};
-use crate::daemon::signals::Signals;
-use crate::lab::error::LabError;
-use crate::lab::fault_spec::FaultSpec;
-use crate::shm::{self, input_limits, IpcError, Publishers, Sender};
-use crate::sim::{Fault, SimEvent, SimParams, Simulator};
+use crate::error::LabError;
+use crate::fault_spec::FaultSpec;
+use faultmon::clock::monotonic_ns;
+use faultmon::config::Config;
+use faultmon::contract::{EncoderSample, ImuSample, PoseSample, MAX_WIRE_WHEELS};
+use faultmon::daemon::signals::Signals;
+use faultmon::shm::{self, input_limits, IpcError, Publishers, Sender};
+use faultmon::sim::{Fault, SimEvent, SimParams, Simulator};
 use std::time::Duration;
 
 /// Which streams to publish.
@@ -70,7 +70,7 @@ pub struct SimRequest {
     /// Simulator seed.
     pub seed: u64,
     /// How the robot drives.
-    pub profile: crate::sim::MotionProfile,
+    pub profile: faultmon::sim::MotionProfile,
     /// Faults to inject ([`FaultSpec`]s, onsets from the epoch).
     pub faults: Vec<FaultSpec>,
     /// Simulated time zero (CLOCK_MONOTONIC ns); `None`: now.
@@ -136,7 +136,7 @@ pub fn sim(cfg: &Config, req: &SimRequest, signals: &Signals) -> Result<(), LabE
     if let Some(dir) = &req.record {
         let secs = req.duration_s.unwrap_or(3600.0);
         let rec = record(cfg, &opts.params, &opts.faults, secs);
-        crate::lab::recording::write_faultmon(&rec, dir).map_err(|source| LabError::Write {
+        crate::recording::write_faultmon(&rec, dir).map_err(|source| LabError::Write {
             path: dir.clone(),
             source,
         })?;
@@ -226,7 +226,7 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
     });
     let mut failure: Option<IpcError> = None;
     // The previous encoder sample (wall stamp, angles), to interpolate an oversampled flood.
-    let mut last_enc: Option<(u64, [f64; crate::kinematics::MAX_WHEELS])> = None;
+    let mut last_enc: Option<(u64, [f64; faultmon::kinematics::MAX_WHEELS])> = None;
     while !signals.stop_requested() && failure.is_none() {
         let now = monotonic_ns();
         let until = end.map_or(now, |e| now.min(e));
@@ -336,18 +336,18 @@ fn publish<T: std::fmt::Debug + Copy + iceoryx2::prelude::ZeroCopySend + 'static
 }
 
 /// Records `seconds` of the simulated robot (simulated time, no shared memory, as fast as the
-/// machine goes) as a [`Recording`](crate::lab::recording::Recording): `faultmon sim --record DIR`
+/// machine goes) as a [`Recording`](crate::recording::Recording): `faultmon sim --record DIR`
 /// writes it as faultmon CSV, for `replay` and `tune`.
 pub fn record(
     cfg: &Config,
     params: &SimParams,
     faults: &[Fault],
     seconds: f64,
-) -> crate::lab::recording::Recording {
+) -> crate::recording::Recording {
     let start = 1_000_000_000;
     let mut sim = Simulator::new(&cfg.kinematics, params.clone(), faults.to_vec(), start);
     let n = sim.wheel_count();
-    let mut rec = crate::lab::recording::Recording {
+    let mut rec = crate::recording::Recording {
         name: format!("sim-seed{}", params.seed),
         wheel_names: cfg.kinematics.names().to_vec(),
         encoders: Vec::new(),
@@ -365,7 +365,7 @@ pub fn record(
             linear_acceleration_m_s2,
         } => {
             if with_imu {
-                rec.imu.push(crate::lab::recording::RecordedImu {
+                rec.imu.push(crate::recording::RecordedImu {
                     stamp_ns: *stamp_ns,
                     angular_velocity_rad_s: *angular_velocity_rad_s,
                     linear_acceleration_m_s2: *linear_acceleration_m_s2,
@@ -376,9 +376,9 @@ pub fn record(
             stamp_ns,
             position_rad,
         } => {
-            let mut a = [0.0; crate::kinematics::MAX_WHEELS];
+            let mut a = [0.0; faultmon::kinematics::MAX_WHEELS];
             a[..n].copy_from_slice(&position_rad[..n]);
-            rec.encoders.push(crate::lab::recording::RecordedEncoders {
+            rec.encoders.push(crate::recording::RecordedEncoders {
                 stamp_ns: *stamp_ns,
                 angles_rad: a,
             });
@@ -387,7 +387,7 @@ pub fn record(
             stamp_ns,
             publish_ns,
             pose,
-        } => rec.poses.push(crate::lab::recording::RecordedPose {
+        } => rec.poses.push(crate::recording::RecordedPose {
             stamp_ns: *stamp_ns,
             arrival_ns: *publish_ns,
             pose: [pose.x, pose.y, pose.theta],

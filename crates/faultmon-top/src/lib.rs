@@ -1,4 +1,4 @@
-//! `faultmon top`: a live terminal dashboard on the safety, status, telemetry, recorder and heading services
+//! `faultmon-top`: a live terminal dashboard on the safety, status, telemetry, recorder and heading services
 //! (ratatui on its crossterm backend), about 10 frames a second. It reads; the only thing it
 //! ever writes is an explicit, confirmed reset request.
 //!
@@ -7,17 +7,19 @@
 //! `faultmon reset`, off the drawing loop), `p` pause. It exits on SIGHUP and when the terminal
 //! is gone (a read error, end of file), so that a dropped connection leaves nothing running.
 
+#![forbid(unsafe_code)]
+
 pub mod model;
 pub mod view;
 
-use crate::client::{
+use faultmon::client::{
     request_reset, HeadingClient, RecorderClient, ResetOutcome, SafetyClient, StatusClient,
     TelemetryClient,
 };
-use crate::clock::monotonic_ns;
-use crate::config::Config;
-use crate::daemon::signals::Signals;
-use crate::shm::IpcError;
+use faultmon::clock::monotonic_ns;
+use faultmon::config::Config;
+use faultmon::daemon::signals::Signals;
+use faultmon::shm::IpcError;
 use model::{Dashboard, Prompt};
 use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind};
 use std::sync::mpsc;
@@ -32,6 +34,19 @@ pub enum TopError {
     /// The terminal could not be set up, drawn or read.
     #[error("terminal: {0}")]
     Terminal(#[source] std::io::Error),
+    /// The config file is invalid.
+    #[error("invalid config: {0}")]
+    Config(#[from] faultmon::config::ConfigError),
+}
+
+impl From<&TopError> for faultmon::exit::Exit {
+    fn from(e: &TopError) -> faultmon::exit::Exit {
+        match e {
+            TopError::Ipc(e) => faultmon::shm::exit_of(e),
+            TopError::Terminal(_) => faultmon::exit::Exit::Software,
+            TopError::Config(_) => faultmon::exit::Exit::Usage,
+        }
+    }
 }
 
 /// One frame's worth of reading: the newest of everything.
@@ -128,7 +143,7 @@ pub fn top(cfg: &Config, timeout: Duration, signals: &Signals) -> Result<(), Top
                         let m = match request_reset(&cfg, Duration::from_secs(2)) {
                             Ok(ResetOutcome::Confirmed(s)) => format!(
                                 "reset confirmed by the daemon; state now {}",
-                                crate::watch::describe(&s)
+                                faultmon::watch::describe(&s)
                             ),
                             Ok(ResetOutcome::Unconfirmed) => {
                                 "no daemon confirmed the reset within 2 s".to_string()

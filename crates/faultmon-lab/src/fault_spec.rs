@@ -11,9 +11,9 @@
 //! but `stuck` and `collision` (they change the motion itself, which a recording cannot); the
 //! gyro kinds need a recording with an IMU.
 
-use crate::lab::recording::Recording;
-use crate::lab::replay::Injection;
-use crate::sim::{Fault, FaultKind};
+use crate::recording::Recording;
+use crate::replay::Injection;
+use faultmon::sim::{Fault, FaultKind};
 use std::str::FromStr;
 use thiserror::Error;
 

@@ -4,13 +4,13 @@
 //! faults. The paper's test and the default detectors are measured on the same runs (every
 //! detector runs on every observation; `fired` says which alarmed).
 
-use crate::align::{EncoderSample, ImuSample, PoseSample};
-use crate::config::{Config, DetectorKind};
-use crate::detect::heading::Attribution;
-use crate::lab::recording::Recording;
-use crate::lab::replay::{inject, replay, Injection};
-use crate::monitor::{Monitor, Verdict};
-use crate::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
+use crate::recording::Recording;
+use crate::replay::{inject, replay, Injection};
+use faultmon::align::{EncoderSample, ImuSample, PoseSample};
+use faultmon::config::{Config, DetectorKind};
+use faultmon::detect::heading::Attribution;
+use faultmon::monitor::{Monitor, Verdict};
+use faultmon::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
 
 /// What one run found for one detector set.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -329,7 +329,7 @@ pub fn wheel_travel(cfg: &Config, rec: &Recording, t0_ns: u64, t1_ns: u64) -> Tr
         if ta < t0_ns || tb > t1_ns {
             continue;
         }
-        let mut d = [0.0; crate::kinematics::MAX_WHEELS];
+        let mut d = [0.0; faultmon::kinematics::MAX_WHEELS];
         for i in 0..n {
             d[i] = b[i] - a[i];
         }
@@ -447,7 +447,7 @@ pub struct AttributionRun {
     /// The baseline config's (no IMU) delay on the same run.
     pub baseline_delay_s: Option<f64>,
     /// The attribution as the daemon reports it (settled within
-    /// [`ATTRIBUTION_SETTLE_NS`](crate::lab::replay::ATTRIBUTION_SETTLE_NS)).
+    /// [`ATTRIBUTION_SETTLE_NS`](crate::replay::ATTRIBUTION_SETTLE_NS)).
     pub attribution: Option<Attribution>,
     /// Seconds between the first warning after the onset and the fault (0: no warning before it).
     pub warning_lead_s: f64,
@@ -469,7 +469,7 @@ pub fn attribution_run(imu: &[Verdict], baseline: &[Verdict], onset_ns: u64) -> 
     AttributionRun {
         delay_s: fault.map(secs),
         baseline_delay_s: first(baseline).map(secs),
-        attribution: crate::lab::replay::attribution_after(imu, onset_ns),
+        attribution: crate::replay::attribution_after(imu, onset_ns),
         warning_lead_s: match (warn, fault) {
             (Some(w), Some(f)) => (f - w) as f64 * 1e-9,
             _ => 0.0,

@@ -3,12 +3,12 @@
 //! conservative values), plus thresholds for a target false-alarm rate, and the margin each
 //! session had to a false alarm.
 
-use crate::config::{Config, RawConfig};
-use crate::lab::error::LabError;
-use crate::lab::recording::Recording;
-use crate::lab::replay::replay;
-use crate::monitor::Verdict;
-use crate::tuning::{cusum_threshold, per_test_alpha, summarize, z_for_alpha};
+use crate::error::LabError;
+use crate::recording::Recording;
+use crate::replay::replay;
+use faultmon::config::{Config, RawConfig};
+use faultmon::monitor::Verdict;
+use faultmon::tuning::{cusum_threshold, per_test_alpha, summarize, z_for_alpha};
 
 /// What the recordings say, and what to configure.
 #[derive(Clone, Debug)]
@@ -24,7 +24,7 @@ pub struct Proposal {
     /// Long-run variance per observation (10 s chunks).
     pub long_run_variance: [f64; 3],
     /// The wheels' chunk noise and normal mismatch.
-    pub wheel_noise: crate::tuning::WheelNoise,
+    pub wheel_noise: faultmon::tuning::WheelNoise,
     /// Per session, how close normal driving came to a false alarm with the tuned parameters.
     pub margins: Vec<Margin>,
     /// The gyro's calibration and the pairwise residuals, when `[imu]` is configured and the
@@ -111,7 +111,7 @@ pub enum TuneError {
     TooLittleData,
     /// The proposed values make an invalid config (the data are unlike normal driving).
     #[error("the proposed parameters are not a valid config: {0}")]
-    Invalid(#[source] crate::config::ConfigError),
+    Invalid(#[source] faultmon::config::ConfigError),
 }
 
 /// Proposes detector parameters from `recs` for `per_hour` false alarms per hour, starting from
@@ -136,7 +136,7 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
         .ok_or(TuneError::TooLittleData)?;
     let obs_per_s = s.observations as f64 / seconds.max(1e-9);
     let wheels = base.kinematics.wheel_count();
-    let noise = crate::tuning::wheel_noise(
+    let noise = faultmon::tuning::wheel_noise(
         wheel_travel.into_iter(),
         wheels,
         base.detectors.wheel_chunk_ns,
@@ -167,7 +167,7 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
     d.wheel.min_travel_m = d.wheel.min_travel_m.max(20.0 * noise.sigma_m).min(100.0);
     d.wheel.seq_min_eps = d.wheel.seq_min_eps.max(d.wheel.seq_margin + 0.01).min(0.99);
     d.wheel.seq_threshold =
-        crate::tuning::wheel_seq_threshold(per_hour, d.wheel.chunk_s, wheels).min(1000.0);
+        faultmon::tuning::wheel_seq_threshold(per_hour, d.wheel.chunk_s, wheels).min(1000.0);
     // 3. Thresholds for the target rate: the CUSUM's from its run length, the window's and the
     //    wheel test's from a per-evaluation α — and never below 1.5× what normal driving reached.
     let target_obs = 3600.0 * obs_per_s / per_hour;
@@ -350,9 +350,9 @@ impl Proposal {
     pub fn detectors_toml(&self) -> String {
         #[derive(serde::Serialize)]
         struct Wrap<'a> {
-            detectors: &'a crate::config::RawDetectors,
+            detectors: &'a faultmon::config::RawDetectors,
             #[serde(skip_serializing_if = "Option::is_none")]
-            imu: Option<&'a crate::config::RawImu>,
+            imu: Option<&'a faultmon::config::RawImu>,
         }
         toml::to_string(&Wrap {
             detectors: &self.raw.detectors,
@@ -415,7 +415,7 @@ pub enum LeaveOneOut {
 /// values tuned on the others).
 pub fn tune(
     cfg: &Config,
-    source: &crate::lab::replay::Source,
+    source: &crate::replay::Source,
     sessions: &[String],
     per_hour: f64,
     leave_one_out: LeaveOneOut,
@@ -427,13 +427,8 @@ pub fn tune(
             allowed: "must be > 0",
         });
     }
-    let recs = crate::lab::replay::load_recordings(
-        cfg,
-        source,
-        sessions,
-        0.0,
-        crate::lab::bag::Purpose::Monitor,
-    )?;
+    let recs =
+        crate::replay::load_recordings(cfg, source, sessions, 0.0, crate::bag::Purpose::Monitor)?;
     let p = propose(cfg, &recs, per_hour)?;
     println!(
         "# faultmon tune: {} session(s), {:.3} h of normal driving, target {per_hour} false alarms/h",

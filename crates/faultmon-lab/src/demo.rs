@@ -1,8 +1,8 @@
 //! `faultmon demo`: the daemon and the simulated robot together on a private domain, watched.
-use crate::exit::Exit;
-use crate::lab::error::{load, signals, LabError};
-use crate::lab::fault_spec::FaultSpec;
-use crate::lab::supervise::{private_domain, spawn_self};
+use crate::error::{load, signals, LabError};
+use crate::fault_spec::FaultSpec;
+use crate::supervise::{private_domain, spawn_self};
+use faultmon::exit::Exit;
 use std::path::Path;
 use std::time::Duration;
 
@@ -29,10 +29,10 @@ pub fn demo(config: &Path, fault: &FaultSpec, duration: f64) -> Result<Exit, Lab
         &format!("{duration}"),
     ])?;
     let signals = signals()?;
-    let r = crate::watch::watch(
+    let r = faultmon::watch::watch(
         &cfg,
         Duration::from_millis(100),
-        crate::watch::Watch::Follow(Some(duration)),
+        faultmon::watch::Watch::Follow(Some(duration)),
         &signals,
     );
     println!("faultmon demo: done (a latched FAULT stays until `faultmon reset`; the simulated fault never heals, so the monitor would find it again)");

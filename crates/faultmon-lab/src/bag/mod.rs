@@ -13,11 +13,9 @@
 pub mod msgs;
 pub mod tf;
 
-use crate::config::RawRos;
-use crate::kinematics::MAX_WHEELS;
-use crate::lab::recording::{
-    integrate_rates, RecordedEncoders, RecordedPose, RecordedTwist, Recording,
-};
+use crate::recording::{integrate_rates, RecordedEncoders, RecordedPose, RecordedTwist, Recording};
+use faultmon::config::RawRos;
+use faultmon::kinematics::MAX_WHEELS;
 use msgs::names;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -199,7 +197,7 @@ impl Contents {
                 path: file.clone(),
                 msg: e.to_string(),
             };
-            crate::mcap_read::for_each_message(&buf, |m| {
+            faultmon::mcap_read::for_each_message(&buf, |m| {
                 let entry = c
                     .types
                     .entry(m.topic.to_string())
@@ -363,7 +361,7 @@ pub fn read_bag(
             for (i, (_, data)) in msgs.iter().enumerate() {
                 let m: msgs::Imu = decode(path, topic, i, data)?;
                 let (w, a) = (m.angular_velocity, m.linear_acceleration);
-                rec.imu.push(crate::lab::recording::RecordedImu {
+                rec.imu.push(crate::recording::RecordedImu {
                     stamp_ns: stamp(path, topic, i, &m.header.stamp)?,
                     angular_velocity_rad_s: [w.x, w.y, w.z],
                     linear_acceleration_m_s2: [a.x, a.y, a.z],

@@ -5,12 +5,12 @@
 //! same input stamp. A recording that does not start at the daemon's start or a reset lacks the
 //! statistics before it: then the replay is reported, but cannot promise the same states.
 
-use crate::config::Config;
-use crate::contract::{cause, state, SafetyState};
-use crate::daemon::engine::Engine;
-use crate::daemon::recorder::file::{self, Input};
-use crate::exit::Exit;
-use crate::lab::error::LabError;
+use crate::error::LabError;
+use faultmon::config::Config;
+use faultmon::contract::{cause, state, SafetyState};
+use faultmon::daemon::engine::Engine;
+use faultmon::daemon::recorder::file::{self, Input};
+use faultmon::exit::Exit;
 use std::path::Path;
 
 /// What a replay of a recording found.
@@ -77,7 +77,7 @@ pub fn reproduce(rec: &file::Recorded, origin: &str) -> Result<Reproduction, Lab
             out.first_difference = Some((*recorded, replayed));
         }
         let is_trigger = match file::trigger_of(&rec.trigger) {
-            Some(crate::daemon::recorder::Trigger::Reset) => {
+            Some(faultmon::daemon::recorder::Trigger::Reset) => {
                 recorded.stamp_ns >= rec.event_at_ns && !out.transition_reproduced
             }
             _ => recorded.stamp_ns == rec.event_at_ns,
@@ -94,7 +94,7 @@ pub fn reproduce(rec: &file::Recorded, origin: &str) -> Result<Reproduction, Lab
 pub fn replay_recording(path: &Path) -> Result<Exit, LabError> {
     let rec = file::read(path).map_err(|e| match e {
         file::FileError::Io(source) => {
-            LabError::Recording(crate::lab::recording::RecordingError::Read {
+            LabError::Recording(crate::recording::RecordingError::Read {
                 path: path.to_path_buf(),
                 source,
             })

@@ -1,0 +1,253 @@
+//! The lab's command line: argument types only (clap derive); `faultmon-lab --help` prints them.
+
+use crate::fault_spec::FaultSpec;
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// faultmon-lab: the simulated robot, the demo, recordings (replay, tune, calibrate), the
+/// detection study and the soak — beside the daemon's own commands.
+#[derive(Debug, Parser)]
+#[command(name = "faultmon-lab", version)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Streams `faultmon sim` publishes.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum StreamArg {
+    /// Encoders and pose, and the IMU when the config has `[imu]`.
+    Both,
+    /// Encoders only.
+    Encoders,
+    /// Pose only.
+    Pose,
+    /// The IMU only (the config must have `[imu]`).
+    Imu,
+}
+
+/// Where recordings come from: `--data` (CSV), or rosbag2 bags with the config's
+/// `[recording.ros]` mapping and these overrides.
+#[derive(Debug, Clone, Args)]
+pub struct BagArgs {
+    /// A rosbag2 bag (a directory with metadata.yaml, or one .mcap file) instead of --data;
+    /// repeatable, one session each.
+    #[arg(long)]
+    pub bag: Vec<PathBuf>,
+    /// Overrides recording.ros.joint_states_topic.
+    #[arg(long)]
+    pub joint_states_topic: Option<String>,
+    /// Overrides recording.ros.pose_topic (`/tf` for the transform chain).
+    #[arg(long)]
+    pub pose_topic: Option<String>,
+    /// Overrides recording.ros.odom_topic.
+    #[arg(long)]
+    pub odom_topic: Option<String>,
+    /// Overrides recording.ros.imu_topic.
+    #[arg(long)]
+    pub imu_topic: Option<String>,
+    /// Overrides recording.ros.map_frame.
+    #[arg(long)]
+    pub map_frame: Option<String>,
+    /// Overrides recording.ros.base_frame.
+    #[arg(long)]
+    pub base_frame: Option<String>,
+    /// WHEEL=JOINT: the joint of a wheel, as in [recording.ros.joints]; repeatable.
+    #[arg(long)]
+    pub joint: Vec<String>,
+}
+
+/// Subcommands: the lab's, and the daemon's (so that the demo's children, and anyone with only
+/// the lab binary, run exactly the daemon's code).
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// The daemon's commands (`run`, `check-config`, `watch`, `reset`, `install-unit`).
+    #[command(flatten)]
+    Daemon(faultmon::cli::Command),
+    /// Publish a simulated robot's encoders and poses in real time (mock publishers).
+    Sim {
+        /// The TOML config file (robot geometry, services).
+        #[arg(long, short, default_value = "config/faultmon.toml")]
+        config: PathBuf,
+        /// Simulator seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// How the simulated robot drives: differential-like, holonomic or mixed.
+        #[arg(long, default_value = "differential-like")]
+        profile: faultmon::sim::MotionProfile,
+        /// Inject a fault: scale:WHEEL:EPS@S, stuck:WHEEL@S, collision@S, jump:DX_M@S,
+        /// jump-yaw:RAD@S, drift:RATE_M_S@S, freeze@S, gyro-bias:RATE_RAD_S@S, gyro-scale:EPS@S
+        /// (onset S in seconds from the epoch; WHEEL an index or a name). Repeatable.
+        #[arg(long)]
+        fault: Vec<FaultSpec>,
+        /// Simulated time zero (CLOCK_MONOTONIC ns), shared by cooperating sim processes.
+        #[arg(long)]
+        epoch_ns: Option<u64>,
+        /// Stop after this many seconds from the epoch.
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Which streams to publish.
+        #[arg(long, value_enum, default_value = "both")]
+        streams: StreamArg,
+        /// Never notify after sending (the daemon must poll).
+        #[arg(long)]
+        no_notify: bool,
+        /// Encoder rate (Hz).
+        #[arg(long, default_value_t = 100.0)]
+        encoder_hz: f64,
+        /// Pose rate (Hz).
+        #[arg(long, default_value_t = 10.0)]
+        pose_hz: f64,
+        /// Simulated seconds per wall-clock second (the soak runs at 10).
+        #[arg(long, default_value_t = 1.0)]
+        time_scale: f64,
+        /// Publish this many interpolated encoder samples per simulated one (a consistent flood).
+        #[arg(long, default_value_t = 1)]
+        oversample: u32,
+        /// Instead of publishing, write `--duration` simulated seconds as a faultmon-CSV recording
+        /// into this directory (as fast as the machine goes; for `replay` and `tune`).
+        #[arg(long)]
+        record: Option<PathBuf>,
+    },
+    /// Replay recorded sessions through the monitor core and print the verdicts over time.
+    Replay {
+        /// The config (geometry, thresholds).
+        #[arg(long, short, default_value = "config/examples/rb-kairos.toml")]
+        config: PathBuf,
+        /// A directory of RB-Kairos sessions, or of one faultmon-CSV recording.
+        #[arg(long, default_value = "../shared/data/rb-kairos")]
+        data: PathBuf,
+        /// rosbag2 input.
+        #[command(flatten)]
+        bags: BagArgs,
+        /// A flight recording (.mcap) the daemon wrote: replayed through the daemon's engine with
+        /// its recorded config; exit 0 when it reproduces the recorded transition, 1 when not.
+        #[arg(long, conflicts_with_all = ["bag", "session", "inject", "plot"])]
+        recording: Option<PathBuf>,
+        /// Session name (RB-Kairos); repeatable; default: every session in the directory.
+        #[arg(long)]
+        session: Vec<String>,
+        /// Inject a fault: scale:WHEEL:EPS, jump:DX_M, jump-yaw:RAD, drift:RATE_M_S, freeze,
+        /// gyro-bias:RATE_RAD_S or gyro-scale:EPS, each @FRACTION (onset as a fraction of the
+        /// session; the gyro faults need a recording with an IMU).
+        #[arg(long)]
+        inject: Option<FaultSpec>,
+        /// Extra localization lag (s) added to the recording delay when mapping pose times.
+        #[arg(long, default_value_t = 0.0)]
+        pose_lag_s: f64,
+        /// Print a summary line every this many seconds.
+        #[arg(long, default_value_t = 5.0)]
+        every: f64,
+        /// Draw each session's run to this file (.svg or .png; with several sessions, the
+        /// session's name is added before the extension).
+        #[arg(long)]
+        plot: Option<PathBuf>,
+    },
+    /// Measure detection on the simulated robot (the paper's Figure 3 and more) and on real
+    /// recordings with injected faults; print the tables, write the figure.
+    Experiment {
+        /// Config of the simulated robot (CoBot omni4 by default).
+        #[arg(long, short, default_value = "config/faultmon.toml")]
+        config: PathBuf,
+        /// Runs (seeds) per case.
+        #[arg(long, default_value_t = 10)]
+        runs: u64,
+        /// Simulated hours of normal driving for the false-alarm count.
+        #[arg(long, default_value_t = 100.0)]
+        fa_hours: f64,
+        /// Onset of the "long history" cases (s).
+        #[arg(long, default_value_t = 3600.0)]
+        long_onset_s: f64,
+        /// Seconds after the onset before a run counts as a miss.
+        #[arg(long, default_value_t = 1800.0)]
+        after_s: f64,
+        /// Real recordings for the injection study (skipped, with a message, when absent).
+        #[arg(long, default_value = "../shared/data/rb-kairos")]
+        real: PathBuf,
+        /// rosbag2 input for the real-data study, instead of --real.
+        #[command(flatten)]
+        bags: BagArgs,
+        /// Config for the real recordings.
+        #[arg(long, default_value = "config/examples/rb-kairos.toml")]
+        real_config: PathBuf,
+        /// The simulated robot with its gyro (`[imu]`, the heading test active): the attribution
+        /// study compares it with `--config` on the same runs.
+        #[arg(long, default_value = "config/examples/cobot-imu.toml")]
+        imu_config: PathBuf,
+        /// The real robot with its gyro, compared with `--real-config`.
+        #[arg(long, default_value = "config/examples/rb-kairos-imu.toml")]
+        real_imu_config: PathBuf,
+        /// How the simulated robot drives: differential-like, holonomic or mixed.
+        #[arg(long, default_value = "differential-like")]
+        profile: faultmon::sim::MotionProfile,
+        /// Instead of the one robot of `--config`: the CoBot omni base in every motion profile and
+        /// at half and twice its noise, a mecanum and a differential base, each tuned first on
+        /// one simulated hour of its own normal driving (see README, "More than one robot").
+        #[arg(long)]
+        suite: bool,
+        /// Where to write Figure 3 (.svg or .png).
+        #[arg(long, alias = "svg", default_value = "target/figure3.svg")]
+        figure: PathBuf,
+    },
+    /// Propose detector parameters from recordings of normal driving (prints a config section).
+    Tune {
+        /// The base config (geometry, alignment; detector values are replaced).
+        #[arg(long, short, default_value = "config/examples/rb-kairos.toml")]
+        config: PathBuf,
+        /// A directory of RB-Kairos sessions, or of one faultmon-CSV recording.
+        #[arg(long, default_value = "../shared/data/rb-kairos")]
+        data: PathBuf,
+        /// rosbag2 input.
+        #[command(flatten)]
+        bags: BagArgs,
+        /// Session names; default: all.
+        #[arg(long)]
+        session: Vec<String>,
+        /// Target false alarms per hour of driving.
+        #[arg(long, default_value_t = 0.01)]
+        false_alarms_per_hour: f64,
+        /// Also check each session with parameters tuned on the others (leave one session out).
+        #[arg(long)]
+        holdout: bool,
+    },
+    /// Fit a mecanum base's wheel geometry from recordings with odometry (RB-Kairos layout or a
+    /// bag with nav_msgs/Odometry).
+    Calibrate {
+        /// The config: wheel names, and the mapping of a bag.
+        #[arg(long, short, default_value = "config/examples/rb-kairos.toml")]
+        config: PathBuf,
+        /// A directory of RB-Kairos sessions.
+        #[arg(long, default_value = "../shared/data/rb-kairos")]
+        data: PathBuf,
+        /// rosbag2 input (with the base's odometry on recording.ros.odom_topic).
+        #[command(flatten)]
+        bags: BagArgs,
+    },
+    /// Run the daemon with the simulated robot faster than real time and report observations,
+    /// losses, false alarms, latency and memory (not part of the test suite).
+    Soak {
+        /// The TOML config file.
+        #[arg(long, short, default_value = "config/faultmon.toml")]
+        config: PathBuf,
+        /// Wall-clock minutes.
+        #[arg(long, default_value_t = 10.0)]
+        minutes: f64,
+        /// Simulated seconds per wall-clock second.
+        #[arg(long, default_value_t = 10.0)]
+        speed: f64,
+    },
+    /// The daemon and a simulated robot together, on a private shared-memory domain: watch the
+    /// state change when a fault is injected.
+    Demo {
+        /// The TOML config file.
+        #[arg(long, short, default_value = "config/faultmon.toml")]
+        config: PathBuf,
+        /// The fault to inject (see `sim --fault`).
+        #[arg(long, default_value = "scale:1:-0.3@15")]
+        fault: FaultSpec,
+        /// Seconds to run.
+        #[arg(long, default_value_t = 30.0)]
+        duration: f64,
+    },
+}
