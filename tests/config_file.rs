@@ -397,14 +397,14 @@ fn the_core_s_test_parameters_are_the_config_defaults() {
     );
 }
 
-/// The README lists every exit code the program uses (`faultmon::exit::Exit`).
+/// The manual (docs/contract.md) lists every exit code the program uses (`faultmon::exit::Exit`).
 #[test]
-fn the_readme_lists_every_exit_code() {
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+fn the_manual_lists_every_exit_code() {
+    let readme = std::fs::read_to_string(root().join("docs/contract.md")).unwrap();
     let line = readme
         .lines()
         .find(|l| l.starts_with("- Exit codes:"))
-        .expect("an exit-code line in the README");
+        .expect("an exit-code line in docs/contract.md");
     let para: String = readme
         .split(line)
         .nth(1)
@@ -422,7 +422,7 @@ fn the_readme_lists_every_exit_code() {
     for e in Exit::ALL {
         assert!(
             para.contains(&format!(" {} ", e.code())),
-            "exit code {} ({e:?}) is not in the README: {para}",
+            "exit code {} ({e:?}) is not in docs/contract.md: {para}",
             e.code()
         );
     }

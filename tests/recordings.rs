@@ -1,5 +1,5 @@
 //! Recordings: a generated one replayed through the CLI gives the known verdicts (golden), and
-//! the real RB-Kairos sessions — when `../shared/data/rb-kairos` is there — calibrate, stay
+//! the real RB-Kairos sessions — carried in `data/rb-kairos` — calibrate, stay
 //! quiet with the tuned config, and reveal injected faults.
 
 use crate::util::{lab_bin, root, succeeds, OutputWithin, CHILD_TIMEOUT};

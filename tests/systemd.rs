@@ -33,7 +33,7 @@ fn unit_for_verify(dir: &std::path::Path) -> std::path::PathBuf {
 #[test]
 fn shipped_unit_verifies_and_is_hardened() {
     if !have("systemd-analyze") {
-        eprintln!("SKIPPED: systemd-analyze not installed (.ci/run installs it)");
+        crate::util::skip("systemd-analyze not installed (.ci/run installs it)");
         return;
     }
     let dir = std::env::temp_dir().join(format!("faultmon-unit-{}", std::process::id()));

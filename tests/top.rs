@@ -247,7 +247,7 @@ impl Drop for Tmux {
 #[test]
 fn top_under_tmux_shows_ok_then_the_fault_then_a_dead_daemon() {
     if Command::new("tmux").arg("-V").output().is_err() {
-        eprintln!("SKIPPED: tmux is not installed (.ci/run installs it)");
+        crate::util::skip("tmux is not installed (.ci/run installs it)");
         return;
     }
     let _g = HangGuard::new("top_under_tmux", 120);

@@ -364,26 +364,35 @@ impl OutputWithin for std::process::Command {
     }
 }
 
-/// The real RB-Kairos recordings (`../shared/data/rb-kairos`, or `$FAULTMON_DATA`); `None`,
-/// saying the test skipped, when they are absent.
+/// A test cannot run here (a tool or a module missing). Outside CI it says so and skips; in CI
+/// (`CI=true`, which `.ci/run` has, or `FAULTMON_REQUIRE_ALL=1`) a skipped test is a failure:
+/// CI installs everything the tests need, so an absence there is a defect.
+pub fn skip(why: &str) {
+    let ci = std::env::var("CI").as_deref() == Ok("true")
+        || std::env::var("FAULTMON_REQUIRE_ALL").as_deref() == Ok("1");
+    assert!(!ci, "a test would skip in CI, which is a failure: {why}");
+    eprintln!("SKIPPED: {why}");
+}
+
+/// The real RB-Kairos recordings: `data/rb-kairos` in this repository, or `$FAULTMON_DATA`;
+/// `None` (the test skips, see [`skip`]) when they are absent.
 pub fn kairos_data() -> Option<PathBuf> {
     let dir = std::env::var_os("FAULTMON_DATA")
         .map(PathBuf::from)
-        .unwrap_or_else(|| root().join("../shared/data/rb-kairos"));
+        .unwrap_or_else(|| root().join("data/rb-kairos"));
     if dir.join("normal_plan_wheels.csv").exists() {
         Some(dir)
     } else {
-        eprintln!(
-            "SKIPPED: real recordings not found at {} (set FAULTMON_DATA)",
+        skip(&format!(
+            "real recordings not found at {} (set FAULTMON_DATA)",
             dir.display()
-        );
+        ));
         None
     }
 }
 
 /// Whether `python3` can import `modules` (comma-separated). When it cannot, the test skips,
-/// saying so and how to install `pip` — unless `FAULTMON_REQUIRE_PYTHON=1` (CI sets it after
-/// installing them), where the absence is a failure.
+/// saying so and how to install `pip` (see [`skip`]: in CI a failure).
 pub fn python_has(modules: &str, pip: &str) -> bool {
     let ok = std::process::Command::new("python3")
         .args(["-c", &format!("import {modules}")])
@@ -395,7 +404,9 @@ pub fn python_has(modules: &str, pip: &str) -> bool {
             std::env::var("FAULTMON_REQUIRE_PYTHON").as_deref() != Ok("1"),
             "FAULTMON_REQUIRE_PYTHON=1 but python3 cannot import {modules} (pip install {pip})"
         );
-        eprintln!("SKIPPED: python3 cannot import {modules} (pip install {pip} to run it)");
+        skip(&format!(
+            "python3 cannot import {modules} (pip install {pip} to run it)"
+        ));
     }
     ok
 }

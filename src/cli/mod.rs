@@ -29,8 +29,25 @@ pub fn parse_or_exit<T: Parser>() -> Result<T, ExitCode> {
     })
 }
 
+/// The lab's commands, which moved to their own binary: asked of the daemon's, it says where.
+const LAB_COMMANDS: [&str; 7] = [
+    "sim",
+    "demo",
+    "replay",
+    "tune",
+    "calibrate",
+    "experiment",
+    "soak",
+];
+
 /// Entry point of the `faultmon` binary.
 pub fn main() -> ExitCode {
+    if let Some(cmd) = std::env::args().nth(1).filter(|a| LAB_COMMANDS.contains(&a.as_str())) {
+        eprintln!(
+            "faultmon: `{cmd}` is a lab command, not the daemon's: run `faultmon-lab {cmd}` (from the repository: cargo run --release -p faultmon-lab -- {cmd}); `top` is `faultmon-top`"
+        );
+        return Exit::Usage.into();
+    }
     let cli = match parse_or_exit::<Cli>() {
         Ok(cli) => cli,
         Err(code) => return code,

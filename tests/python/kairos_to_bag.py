@@ -1,4 +1,4 @@
-"""Writes one RB-Kairos session (the CSVs of shared/data/rb-kairos) as a rosbag2 MCAP bag, the way
+"""Writes one RB-Kairos session (the CSVs of data/rb-kairos) as a rosbag2 MCAP bag, the way
 a ROS 2 robot would have recorded it: the wheels as sensor_msgs/msg/JointState with the robot's real
 joint names in a shuffled order (a JointState's order is not stable), velocities only (the source
 has no positions), the base odometry as nav_msgs/msg/Odometry on /odom, the IMU as

@@ -116,7 +116,7 @@ pub enum Command {
         #[arg(long, short, default_value = "config/examples/rb-kairos.toml")]
         config: PathBuf,
         /// A directory of RB-Kairos sessions, or of one faultmon-CSV recording.
-        #[arg(long, default_value = "../shared/data/rb-kairos")]
+        #[arg(long, default_value = "data/rb-kairos")]
         data: PathBuf,
         /// rosbag2 input.
         #[command(flatten)]
@@ -163,7 +163,7 @@ pub enum Command {
         #[arg(long, default_value_t = 1800.0)]
         after_s: f64,
         /// Real recordings for the injection study (skipped, with a message, when absent).
-        #[arg(long, default_value = "../shared/data/rb-kairos")]
+        #[arg(long, default_value = "data/rb-kairos")]
         real: PathBuf,
         /// rosbag2 input for the real-data study, instead of --real.
         #[command(flatten)]
@@ -196,7 +196,7 @@ pub enum Command {
         #[arg(long, short, default_value = "config/examples/rb-kairos.toml")]
         config: PathBuf,
         /// A directory of RB-Kairos sessions, or of one faultmon-CSV recording.
-        #[arg(long, default_value = "../shared/data/rb-kairos")]
+        #[arg(long, default_value = "data/rb-kairos")]
         data: PathBuf,
         /// rosbag2 input.
         #[command(flatten)]
@@ -218,7 +218,7 @@ pub enum Command {
         #[arg(long, short, default_value = "config/examples/rb-kairos.toml")]
         config: PathBuf,
         /// A directory of RB-Kairos sessions.
-        #[arg(long, default_value = "../shared/data/rb-kairos")]
+        #[arg(long, default_value = "data/rb-kairos")]
         data: PathBuf,
         /// rosbag2 input (with the base's odometry on recording.ros.odom_topic).
         #[command(flatten)]

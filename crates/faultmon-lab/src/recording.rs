@@ -7,7 +7,7 @@
 //!   and optionally a last column `arrival_ns` (when the pose was published; default: its stamp);
 //!   optionally `imu.csv`: header, then `stamp_ns,seq,wx,wy,wz,ax,ay,az` (rad/s, m/s², robot
 //!   frame).
-//! - **RB-Kairos** (the real recordings in `shared/data/rb-kairos/`, one session `S` is
+//! - **RB-Kairos** (the real recordings in `data/rb-kairos/`, one session `S` is
 //!   `S_wheels.csv`, `S_robot_pose.csv`, `S_odom.csv`): wheel *rates* at 50 Hz with sensor stamps,
 //!   integrated here (trapezoid) into cumulative angles; poses at ≈10 Hz with recording (bag)
 //!   times, mapped to sensor time by subtracting the recording delay (the odometry's stamp is
