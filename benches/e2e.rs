@@ -417,7 +417,39 @@ fn measure_product(
     o: &Opts,
     period: u64,
 ) -> Product {
-    let _daemon = start_daemon(cfg_s);
+    measure_path(cfg_s, cfg, node, o, period, start_daemon(cfg_s))
+}
+
+/// The pass-through relay in the daemon's place (`peer::relay`).
+fn start_relay(cfg_path: &str, secs: f64) -> Kill {
+    let c = Command::new(std::env::current_exe().expect("the bench's own path"))
+        .args([
+            "--peer",
+            "--config",
+            cfg_path,
+            "--mode",
+            "relay",
+            "--service",
+            "-",
+        ])
+        .args(["--count", "0", "--timeout-s", &format!("{secs}")])
+        .env("FAULTMON_DIE_WITH_PARENT", "1")
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start relay");
+    std::thread::sleep(Duration::from_millis(300));
+    Kill(c)
+}
+
+/// Inputs → the process `_far` runs (the daemon or the relay) → a consumer.
+fn measure_path(
+    cfg_s: &str,
+    cfg: &Config,
+    node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+    o: &Opts,
+    period: u64,
+    _far: Kill,
+) -> Product {
     let states_path = std::env::temp_dir().join(format!(
         "faultmon-bench-states-{}-{}",
         std::process::id(),
@@ -542,6 +574,38 @@ fn main() {
     let mut rows: Vec<String> = Vec::new();
 
     let mut sink = |_: &faultmon::monitor::Verdict| {};
+    if std::env::args().any(|a| a == "--relay-vs-daemon") {
+        // The daemon's own cost: the same path through a pass-through relay and through the
+        // daemon, interleaved twice (relay, daemon, relay, daemon), every sample credited.
+        let secs = o.samples as f64 / o.rate * 1.3 + 30.0;
+        let mut rows = Vec::new();
+        for round in 0..2 {
+            let r = measure_path(&cfg_s, &cfg, &node, &o, period, start_relay(&cfg_s, secs));
+            let d = measure_product(&cfg_s, &cfg, &node, &o, period);
+            rows.push((round, r.total, d.total, d.telemetry));
+        }
+        println!("| round | relay p50 / p99 / p99.9 (µs) | daemon p50 / p99 / p99.9 (µs) | daemon / relay p50 | p99 | daemon's processing p50 / p99 (µs) |");
+        println!("|---|---|---|---|---|---|");
+        for (round, r, d, t) in rows {
+            let proc = t.map_or("-".to_string(), |t| {
+                format!("{:.1} / {:.1}", us(t.latency_p50_ns), us(t.latency_p99_ns))
+            });
+            println!(
+                "| {} | {:.1} / {:.1} / {:.1} | {:.1} / {:.1} / {:.1} | {:.2} | {:.2} | {proc} |",
+                round + 1,
+                us(r[1]),
+                us(r[2]),
+                us(r[3]),
+                us(d[1]),
+                us(d[2]),
+                us(d[3]),
+                d[1] as f64 / r[1].max(1) as f64,
+                d[2] as f64 / r[2].max(1) as f64,
+            );
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+        return;
+    }
     if std::env::args().any(|a| a == "--recorder-only") {
         let base = measure_hop(&cfg_s, &node, "hop", "bench/hop", &o, period);
         let off1 = measure_product(&cfg_s, &cfg, &node, &o, period);

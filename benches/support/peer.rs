@@ -188,6 +188,83 @@ pub fn run(
     Ok(())
 }
 
+/// The pass-through relay: what the daemon's path costs with no work in it. It opens the inputs
+/// and the safety service as the daemon does (same limits, same WaitSet wake-up), and for every
+/// wake-up that brought inputs publishes one SafetyState whose `input_stamp_ns` is the newest
+/// input stamp, then notifies — the daemon's loop without the engine, the status interval or
+/// anything periodic. Runs until `timeout`.
+pub fn relay(cfg: &Config, timeout: Duration) -> Result<(), IpcError> {
+    use faultmon::contract::{EncoderSample, PoseSample};
+    use faultmon::shm::{input_limits, Publishers, Sender};
+    let d = &cfg.daemon;
+    let domain = shm::domain_config(d)?;
+    let node = shm::node(&domain, "faultmon-bench-relay")?;
+    let safety: Sender<SafetyState> = Sender::open(
+        &node,
+        &d.domain.safety_service,
+        None,
+        SAFETY_LIMITS,
+        Publishers::One,
+    )?;
+    let enc: Receiver<EncoderSample> = Receiver::open(
+        &node,
+        &d.domain.encoder_service,
+        None,
+        input_limits(d.input_buffer),
+    )?;
+    let pose: Receiver<PoseSample> = Receiver::open(
+        &node,
+        &d.domain.pose_service,
+        None,
+        input_limits(d.input_buffer),
+    )?;
+    let port = |what: &'static str, e: Box<dyn std::error::Error + Send + Sync>| IpcError::Port {
+        what,
+        service: "relay".into(),
+        source: e,
+    };
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| port("waitset", e.into()))?;
+    let _e = waitset
+        .attach_notification(&enc.listener)
+        .map_err(|e| port("attach", e.into()))?;
+    let _p = waitset
+        .attach_notification(&pose.listener)
+        .map_err(|e| port("attach", e.into()))?;
+    let end = monotonic_ns() + timeout.as_nanos() as u64;
+    let mut seq = 0u64;
+    while monotonic_ns() < end {
+        let _ = waitset.wait_and_process_once_with_timeout(
+            |_| CallbackProgression::Continue,
+            Duration::from_millis(20),
+        );
+        enc.drain_events();
+        pose.drain_events();
+        let mut newest = None::<u64>;
+        while let Some(s) = enc.receive()? {
+            newest = Some(newest.map_or(s.stamp_ns, |t| t.max(s.stamp_ns)));
+        }
+        while let Some(s) = pose.receive()? {
+            newest = Some(newest.map_or(s.stamp_ns, |t| t.max(s.stamp_ns)));
+        }
+        let Some(input_stamp_ns) = newest else {
+            continue;
+        };
+        seq += 1;
+        safety.send(SafetyState {
+            stamp_ns: monotonic_ns(),
+            seq,
+            input_stamp_ns,
+            state: faultmon::contract::state::OK,
+            cause: 0,
+            min_probability: 1.0,
+        })?;
+    }
+    Ok(())
+}
+
 /// `--peer --config FILE --mode MODE --service NAME --count N --timeout-s S`: the peer's
 /// command line (the bench's own arguments when it runs itself as the peer).
 pub fn main_from_args(args: &[String]) -> Result<(), String> {
@@ -206,6 +283,10 @@ pub fn main_from_args(args: &[String]) -> Result<(), String> {
     let timeout_s: f64 = get("--timeout-s")?
         .parse()
         .map_err(|e| format!("--timeout-s: {e}"))?;
+    if get("--mode")? == "relay" {
+        return relay(&cfg, Duration::from_secs_f64(timeout_s.clamp(0.1, 3600.0)))
+            .map_err(|e| e.to_string());
+    }
     run(
         &cfg,
         &get("--mode")?,

@@ -42,7 +42,10 @@ const LAB_COMMANDS: [&str; 7] = [
 
 /// Entry point of the `faultmon` binary.
 pub fn main() -> ExitCode {
-    if let Some(cmd) = std::env::args().nth(1).filter(|a| LAB_COMMANDS.contains(&a.as_str())) {
+    if let Some(cmd) = std::env::args()
+        .nth(1)
+        .filter(|a| LAB_COMMANDS.contains(&a.as_str()))
+    {
         eprintln!(
             "faultmon: `{cmd}` is a lab command, not the daemon's: run `faultmon-lab {cmd}` (from the repository: cargo run --release -p faultmon-lab -- {cmd}); `top` is `faultmon-top`"
         );

@@ -7,6 +7,7 @@
 //! [`Engine`], publishes a SafetyState when an input was processed, when the state changed, or
 //! when the heartbeat is due, and publishes the status service on its own interval.
 
+pub mod domain_guard;
 pub mod engine;
 pub mod latch;
 pub mod latency;
@@ -323,13 +324,27 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         ),
         None => None,
     };
+    let guard = crate::daemon::domain_guard::DomainGuard::start(
+        domain.clone(),
+        std::path::PathBuf::from(domain.global.root_path().to_string()),
+        [
+            &d.domain.safety_service,
+            &d.domain.status_service,
+            &d.domain.telemetry_service,
+            &d.domain.recorder_service,
+            &d.domain.heading_service,
+        ]
+        .map(|s| s.clone())
+        .to_vec(),
+        Duration::from_nanos(d.status_ns),
+    )
+    .map_err(|e| internal("start the domain's guard thread", e))?;
     let mut run = Running {
         ports: &ports,
         node: &node,
         waitset: &waitset,
-        domain: &domain,
         persister,
-        root_path: std::path::PathBuf::from(domain.global.root_path().to_string()),
+        guard,
         recorder,
     };
     let result = run.serve(opts, signals, hooks, &mut engine);
@@ -415,10 +430,10 @@ struct Running<'a> {
     ports: &'a Ports,
     node: &'a Node<ipc::Service>,
     waitset: &'a WaitSet<ipc::Service>,
-    domain: &'a iceoryx2::config::Config,
     /// The state file's thread, when there is a state file.
     persister: Option<crate::daemon::persist::Persister>,
-    root_path: PathBuf,
+    /// Checks, off the loop, that the domain still holds the daemon's services.
+    guard: crate::daemon::domain_guard::DomainGuard,
     /// The flight recorder, when on.
     recorder: Option<crate::daemon::recorder::Recorder>,
 }
@@ -562,7 +577,7 @@ impl Running<'_> {
                     // connects.
                     self.node.try_cleanup_dead_nodes();
                 }
-                self.check_domain(engine)?;
+                self.check_domain()?;
             }
             hooks.progress(&last_state, now);
         }
@@ -577,26 +592,15 @@ impl Running<'_> {
     }
 
     /// The domain must still hold the daemon's own services: their files deleted under it leave
-    /// it unreachable to every new peer (and to a restarted motor controller).
-    fn check_domain(&self, engine: &Engine) -> Result<(), DaemonError> {
-        if !self.root_path.exists() {
-            return Err(DaemonError::RootPathGone(
-                self.root_path.display().to_string(),
-            ));
+    /// it unreachable to every new peer (and to a restarted motor controller). The guard thread
+    /// checks; this reads its flag.
+    fn check_domain(&self) -> Result<(), DaemonError> {
+        use crate::daemon::domain_guard::Gone;
+        match self.guard.gone() {
+            None => Ok(()),
+            Some(Gone::RootPath(p)) => Err(DaemonError::RootPathGone(p)),
+            Some(Gone::Service(s)) => Err(DaemonError::ServiceGone(s)),
         }
-        let d = &engine.config().daemon;
-        for name in [
-            &d.domain.safety_service,
-            &d.domain.status_service,
-            &d.domain.telemetry_service,
-            &d.domain.recorder_service,
-            &d.domain.heading_service,
-        ] {
-            if !shm::service_exists(self.domain, name) {
-                return Err(DaemonError::ServiceGone(name.clone()));
-            }
-        }
-        Ok(())
     }
 }
 
