@@ -43,7 +43,7 @@
 //! latch and talks to iceoryx2 ([`shm`], over `faultmon_client::ports`); [`daemon::engine`] and
 //! [`safety`] hold its logic with the time passed in, so the property tests and the fuzzer drive
 //! exactly what the daemon runs. [`contract`] is the wire format, [`client`] the motor
-//! controller's side, [`daemon::notify`] systemd's, [`daemon::signals`] the only code that sees a
+//! controller's side, [`daemon::notify`] systemd's, [`process`] the only code that sees a
 //! signal. Around them, [`lab`]: the simulated robot's publishers, recordings, replay,
 //! experiments, tuning, calibration, demo and soak. [`watch`] is the reference consumer,
 //! [`install`] the unit installer, [`exit`] every exit code, and [`cli`] (argument types and
@@ -89,8 +89,10 @@ pub use faultmon_core::{
 };
 pub mod daemon;
 pub mod exit;
+pub mod flight_file;
 pub mod install;
 pub mod logging;
 pub mod mcap_read;
+pub mod process;
 pub mod shm;
 pub mod watch;

@@ -3,8 +3,8 @@
 use crate::client::SafetyClient;
 use crate::config::Config;
 use crate::contract::{cause, state, SafetyState};
-use crate::daemon::signals::Signals;
 use crate::exit::Exit;
+use crate::process::Signals;
 use crate::shm::IpcError;
 use std::time::Duration;
 

@@ -458,7 +458,8 @@ mod corrupt {
         static SOURCES: OnceLock<(Vec<u8>, Vec<u8>, PathBuf)> = OnceLock::new();
         SOURCES.get_or_init(|| {
             use faultmon::contract::{state, EncoderSample, PoseSample, SafetyState};
-            use faultmon::daemon::recorder::{file, ring::Timed, Event, Trigger, Window};
+            use faultmon::daemon::recorder::{ring::Timed, Event, Trigger, Window};
+            use faultmon::flight_file as file;
             let dir = scratch("corrupt");
             let cfg = shipped_config();
             let params = faultmon::sim::SimParams {
@@ -593,7 +594,7 @@ mod corrupt {
                     faultmon_lab::bag::Purpose::Monitor,
                 );
             }
-            let _ = faultmon::daemon::recorder::file::read(&path);
+            let _ = faultmon::flight_file::read(&path);
             std::fs::remove_file(&path).ok();
         }
     }

@@ -3,8 +3,9 @@
 //! and the exit code its error type assigns ([`Exit`]). Nothing here decides anything else.
 
 use crate::config::{Config, ConfigError};
-use crate::daemon::{self, signals::Signals, RunOptions};
+use crate::daemon::{self, RunOptions};
 use crate::exit::Exit;
+use crate::process::Signals;
 use crate::watch::Watch;
 use clap::Parser;
 use std::process::ExitCode;
@@ -18,7 +19,7 @@ pub use args::{Cli, Command};
 /// exit 0, every other parse failure exits 64 like a bad config (clap's own 2 is a code systemd
 /// would restart on).
 pub fn parse_or_exit<T: Parser>() -> Result<T, ExitCode> {
-    crate::daemon::signals::die_with_parent_if_asked();
+    crate::process::die_with_parent_if_asked();
     T::try_parse().map_err(|e| {
         let _ = e.print();
         if e.use_stderr() {

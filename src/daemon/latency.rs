@@ -6,6 +6,8 @@
 //! 1/8 of its lower edge wide and a percentile reported as its bucket's upper edge is at most
 //! 12.5 % high. The largest value is kept exactly.
 
+pub use crate::daemon::engine::figures::{Figures, Summary};
+
 /// Sub-buckets per power of two.
 const SUB: u64 = 8;
 /// Largest power of two resolved (2⁴⁰ ns ≈ 18 min); beyond, the last bucket.
@@ -54,19 +56,6 @@ impl Default for Histogram {
             max: 0,
         }
     }
-}
-
-/// Percentiles of a histogram (ns; all 0 when it is empty).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Summary {
-    /// Values recorded.
-    pub count: u64,
-    /// Median (upper edge of its bucket, never above `max`).
-    pub p50_ns: u64,
-    /// 99th percentile (likewise).
-    pub p99_ns: u64,
-    /// The largest value, exact.
-    pub max_ns: u64,
 }
 
 impl Histogram {
@@ -211,23 +200,6 @@ impl LoopTiming {
         self.wakeups = 0;
         f
     }
-}
-
-/// The latency figures of one status interval, for the telemetry service.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Figures {
-    /// Processing latency since start.
-    pub since_start: Summary,
-    /// Processing latency over the interval.
-    pub interval: Summary,
-    /// Input age at publication since start.
-    pub age_since_start: Summary,
-    /// Input age at publication over the interval.
-    pub age_interval: Summary,
-    /// Wake-ups per second over the interval.
-    pub wakeups_per_s: f64,
-    /// Inputs since start that shared a wake-up with another.
-    pub batched_inputs: u64,
 }
 
 #[cfg(test)]

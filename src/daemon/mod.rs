@@ -15,7 +15,6 @@ pub mod notify;
 pub mod persist;
 pub mod realtime;
 pub mod recorder;
-pub mod signals;
 
 use crate::clock::monotonic_ns;
 use crate::config::{Config, ConfigError};
@@ -25,8 +24,8 @@ use crate::contract::{
 };
 use crate::daemon::engine::Engine;
 use crate::daemon::latency::LoopTiming;
-use crate::daemon::signals::Signals;
 use crate::exit::Exit;
+use crate::process::Signals;
 use crate::shm::{
     self, input_limits, IpcError, PubSubLimits, Publishers, Receiver, Sender, RESET_LIMITS,
     SAFETY_LIMITS,
@@ -555,7 +554,10 @@ impl Running<'_> {
                 let recorded = match self.recorder.as_mut() {
                     Some(r) => {
                         r.status(&status);
-                        r.publication(&status)
+                        let mut p = r.publication(&status);
+                        // Verdicts the tap could not hold are missing from the recordings too.
+                        p.ring_overwrites += engine.verdicts_missed();
+                        p
                     }
                     None => RecorderStatus {
                         stamp_ns: status.stamp_ns,

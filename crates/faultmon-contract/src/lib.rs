@@ -525,7 +525,9 @@ pub struct RecorderStatus {
     /// Bytes of recordings in the directory after the last write.
     pub bytes_on_disk: u64,
     /// Samples that fell out of the rings before a window closed (`max_input_hz` too low for
-    /// the inputs): the recordings of those windows start later than `pre_s`.
+    /// the inputs): the recordings of those windows start later than `pre_s`; and verdicts the
+    /// daemon's tap could not hold (more than 16 completed in one pass, a long catch-up), which
+    /// the recordings lack.
     pub ring_overwrites: u64,
 }
 

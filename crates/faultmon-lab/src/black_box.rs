@@ -9,8 +9,8 @@ use crate::error::LabError;
 use faultmon::config::Config;
 use faultmon::contract::{cause, state, SafetyState};
 use faultmon::daemon::engine::Engine;
-use faultmon::daemon::recorder::file::{self, Input};
 use faultmon::exit::Exit;
+use faultmon::flight_file::{self as file, Input};
 use std::path::Path;
 
 /// What a replay of a recording found.

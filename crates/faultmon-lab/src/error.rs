@@ -143,6 +143,6 @@ pub fn load(path: &std::path::Path) -> Result<faultmon::config::Config, LabError
 }
 
 /// The signal handlers, for a tool that runs until stopped.
-pub fn signals() -> Result<faultmon::daemon::signals::Signals, LabError> {
-    faultmon::daemon::signals::Signals::install().map_err(LabError::Signals)
+pub fn signals() -> Result<faultmon::process::Signals, LabError> {
+    faultmon::process::Signals::install().map_err(LabError::Signals)
 }

@@ -12,7 +12,7 @@ use crate::fault_spec::FaultSpec;
 use faultmon::clock::monotonic_ns;
 use faultmon::config::Config;
 use faultmon::contract::{EncoderSample, ImuSample, PoseSample, MAX_WIRE_WHEELS};
-use faultmon::daemon::signals::Signals;
+use faultmon::process::Signals;
 use faultmon::shm::{self, input_limits, IpcError, Publishers, Sender};
 use faultmon::sim::{Fault, SimEvent, SimParams, Simulator};
 use std::time::Duration;

@@ -18,7 +18,7 @@ use faultmon::client::{
 };
 use faultmon::clock::monotonic_ns;
 use faultmon::config::Config;
-use faultmon::daemon::signals::Signals;
+use faultmon::process::Signals;
 use faultmon::shm::IpcError;
 use model::{Dashboard, Prompt};
 use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind};

@@ -28,8 +28,8 @@ fn main() -> ExitCode {
     };
     let run = || -> Result<Exit, faultmon_top::TopError> {
         let cfg = faultmon::config::Config::from_file(&args.config)?;
-        let signals = faultmon::daemon::signals::Signals::install()
-            .map_err(faultmon_top::TopError::Terminal)?;
+        let signals =
+            faultmon::process::Signals::install().map_err(faultmon_top::TopError::Terminal)?;
         faultmon_top::top(&cfg, Duration::from_millis(args.timeout_ms), &signals)?;
         Ok(Exit::Success)
     };

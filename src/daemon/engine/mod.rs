@@ -15,6 +15,7 @@ use crate::detect::heading::Attribution;
 use crate::monitor::{Isolation, Monitor, Verdict};
 use crate::safety::{InputKind, Judged, SafetyLimits, SafetyMachine, SafetySnapshot};
 
+pub mod figures;
 mod reload;
 mod status;
 
@@ -228,11 +229,6 @@ impl Engine {
     /// while latched), as the persistence thread counts them.
     pub fn set_latch_faults(&mut self, n: u64) {
         self.wire.latch_write_failures = n;
-    }
-
-    /// The source blamed for the latched fault, if any.
-    pub fn attribution_now(&self) -> Option<Attribution> {
-        self.attribution
     }
 
     /// The wheel named for the latched fault, −1 when none, and its ε̂ (NaN when none).

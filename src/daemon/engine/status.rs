@@ -1,12 +1,12 @@
 //! The status service's publication: counters, the detectors' statistics, and why there is no
 //! evidence when there is none.
 
+use super::figures::Figures;
 use super::{Engine, WireCounters};
 use crate::align::Counters;
 use crate::contract::{
     cause, counter, evidence, HeadingStatus, Status, Telemetry, MAX_WIRE_WHEELS, STATUS_COUNTERS,
 };
-use crate::daemon::latency::Figures;
 
 /// Which rejection grew most between two counter snapshots (see [`evidence`]); when none grew,
 /// poses still waiting for encoder coverage say the encoders lag, else it is just waiting.

@@ -11,7 +11,6 @@
 //! written is counted on the recorder service and logged once — never silently dropped, and
 //! never at the loop's expense.
 
-pub mod file;
 pub mod ring;
 pub mod writer;
 
@@ -111,7 +110,7 @@ pub struct Window {
     /// The verdicts, by the time they were made.
     pub verdicts: Vec<Timed<Verdict>>,
     /// What is recorded about the config (updated on reload).
-    pub config: Arc<file::RecordedConfig>,
+    pub config: Arc<crate::flight_file::RecordedConfig>,
 }
 
 /// A buffer whose pages are touched at start ([`ring::prefault`]).
@@ -157,7 +156,7 @@ pub struct Recorder {
     returned: Receiver<Box<Window>>,
     shared: Arc<writer::Shared>,
     writer: Option<std::thread::JoinHandle<()>>,
-    config: Arc<file::RecordedConfig>,
+    config: Arc<crate::flight_file::RecordedConfig>,
     pre_ns: u64,
     post_ns: u64,
     daemon_start_ns: u64,
@@ -205,7 +204,7 @@ impl Recorder {
             statuses: Ring::new(status_cap),
             verdicts: Ring::new(cap),
         };
-        let config = Arc::new(file::RecordedConfig::of(cfg));
+        let config = Arc::new(crate::flight_file::RecordedConfig::of(cfg));
         let buffer = Box::new(Window {
             event: Event {
                 trigger: Trigger::Fault,
@@ -375,7 +374,7 @@ impl Recorder {
 
     /// The config changed (reload): recordings from now on carry the new one.
     pub fn set_config(&mut self, cfg: &Config) {
-        self.config = Arc::new(file::RecordedConfig::of(cfg));
+        self.config = Arc::new(crate::flight_file::RecordedConfig::of(cfg));
     }
 
     /// Closes the windows whose end has come (at most one per call: one buffer), handing them to

@@ -26,14 +26,6 @@ impl Signals {
         Ok(s)
     }
 
-    /// Flags not connected to any handler (for tools that stop by other means).
-    pub fn none() -> Signals {
-        Signals {
-            stop: Arc::new(AtomicBool::new(false)),
-            reload: Arc::new(AtomicBool::new(false)),
-        }
-    }
-
     /// A stop was requested.
     pub fn stop_requested(&self) -> bool {
         self.stop.load(Ordering::Relaxed)

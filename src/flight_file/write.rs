@@ -1,0 +1,225 @@
+//! Writing a recording window as an MCAP file.
+
+use super::*;
+use crate::daemon::recorder::{Event, Window};
+use std::path::Path;
+
+fn counters_json(c: &[u64; STATUS_COUNTERS]) -> Value {
+    let mut m = serde_json::Map::new();
+    for (k, v) in COUNTER_NAMES.iter().zip(c) {
+        m.insert((*k).to_string(), json!(v));
+    }
+    Value::Object(m)
+}
+
+fn state_json(s: &SafetyState) -> Value {
+    json!({
+        "stamp_ns": s.stamp_ns, "seq": s.seq, "input_stamp_ns": s.input_stamp_ns,
+        "state": s.state, "state_name": state::name(s.state),
+        "cause": s.cause, "cause_names": cause::names(s.cause, "|"),
+        "min_probability": num(s.min_probability),
+    })
+}
+
+fn event_json(e: &Event, wheels: &[String]) -> Value {
+    json!({
+        "trigger": e.trigger.name(), "at_ns": e.at_ns,
+        "from_state": state::name(e.from.state), "state": state::name(e.to.state),
+        "cause": e.to.cause, "cause_names": cause::names(e.to.cause, "|"),
+        "input_stamp_ns": e.to.input_stamp_ns, "min_probability": num(e.to.min_probability),
+        "isolated_wheel": e.isolated_wheel,
+        "isolated_wheel_name": usize::try_from(e.isolated_wheel).ok().and_then(|i| wheels.get(i)).map_or("", |s| s.as_str()),
+        "scale_error": num(e.scale_error),
+        "reset_publisher_id": e.reset.map_or(String::new(), |r| format!("{:032x}", r.publisher)),
+    })
+}
+
+/// Writes window `w` to `path`; `wall_offset_ns` is wall-clock minus monotonic time (ns).
+pub fn write(path: &Path, w: &Window, wall_offset_ns: u64) -> Result<(), FileError> {
+    let f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    // Uncompressed: the daemon's binary carries no compression codec (C code), and a file
+    // must not depend on which features a build happened to unify.
+    let mut out = mcap::WriteOptions::new()
+        .compression(None)
+        .profile("")
+        .library(concat!("faultmon ", env!("CARGO_PKG_VERSION")))
+        .create(f)?;
+    let mut ids = BTreeMap::new();
+    let sch = schemas();
+    for t in topic::ALL {
+        let (name, text) = &sch[t];
+        let schema = out.add_schema(name, "jsonschema", text.as_bytes())?;
+        ids.insert(t, out.add_channel(schema, t, "json", &BTreeMap::new())?);
+    }
+    let mut seq = 0u32;
+    let mut put =
+        |out: &mut mcap::Writer<_>, t: &str, at: u64, v: Value| -> Result<(), FileError> {
+            seq = seq.wrapping_add(1);
+            let data = serde_json::to_vec(&v).map_err(std::io::Error::other)?;
+            out.write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: ids[t],
+                    sequence: seq,
+                    log_time: at.wrapping_add(wall_offset_ns),
+                    publish_time: at.wrapping_add(wall_offset_ns),
+                },
+                &data,
+            )?;
+            Ok(())
+        };
+    let cfg = &w.config;
+    put(
+        &mut out,
+        topic::CONFIG,
+        w.from_ns,
+        json!({ "toml": cfg.toml }),
+    )?;
+    for e in &w.encoders {
+        let s = &e.value;
+        let n = (s.wheel_count as usize).min(MAX_WIRE_WHEELS);
+        put(
+            &mut out,
+            topic::ENCODERS,
+            e.at_ns,
+            json!({
+                "arrival_ns": e.at_ns, "stamp_ns": s.stamp_ns, "seq": s.seq,
+                "wheel_count": s.wheel_count, "reserved": s._reserved,
+                "position_rad": nums(&s.position_rad[..n]),
+            }),
+        )?;
+    }
+    for e in &w.poses {
+        let p = &e.value;
+        put(
+            &mut out,
+            topic::POSES,
+            e.at_ns,
+            json!({
+                "arrival_ns": e.at_ns, "stamp_ns": p.stamp_ns, "seq": p.seq,
+                "x_m": num(p.x_m), "y_m": num(p.y_m), "theta_rad": num(p.theta_rad),
+                "flags": p.flags, "reserved": p._reserved,
+            }),
+        )?;
+    }
+    for e in &w.imu {
+        let s = &e.value;
+        put(
+            &mut out,
+            topic::IMU,
+            e.at_ns,
+            json!({
+                "arrival_ns": e.at_ns, "stamp_ns": s.stamp_ns, "seq": s.seq,
+                "angular_velocity_rad_s": nums(&s.angular_velocity_rad_s),
+                "linear_acceleration_m_s2": nums(&s.linear_acceleration_m_s2),
+                "flags": s.flags, "reserved": s._reserved,
+            }),
+        )?;
+    }
+    for e in &w.resets {
+        let r = &e.value;
+        put(
+            &mut out,
+            topic::RESETS,
+            e.at_ns,
+            json!({
+                "arrival_ns": e.at_ns, "stamp_ns": r.request.stamp_ns, "seq": r.request.seq,
+                "publisher_id": format!("{:032x}", r.publisher), "accepted": r.accepted,
+            }),
+        )?;
+    }
+    for e in &w.states {
+        put(&mut out, topic::SAFETY, e.at_ns, state_json(&e.value))?;
+    }
+    for e in &w.statuses {
+        let s = &e.value;
+        put(
+            &mut out,
+            topic::STATUS,
+            e.at_ns,
+            json!({
+                "stamp_ns": s.stamp_ns, "seq": s.seq, "state": s.state, "cause": s.cause, "n": s.n,
+                "mean": nums(&s.mean), "p_paper": nums(&s.p_paper), "p_window": nums(&s.p_window),
+                "cusum": nums(&s.cusum),
+                "wheel_scale_error": nums(&s.wheel_scale_error[..cfg.wheels.len().min(MAX_WIRE_WHEELS)]),
+                "wheel_z": nums(&s.wheel_z[..cfg.wheels.len().min(MAX_WIRE_WHEELS)]),
+                "isolated_wheel": s.isolated_wheel, "encoder_rate_hz": num(s.encoder_rate_hz),
+                "pose_rate_hz": num(s.pose_rate_hz), "counters": counters_json(&s.counters),
+                "no_evidence_reason": s.no_evidence_reason,
+            }),
+        )?;
+    }
+    let d = &cfg.detectors;
+    let nw = cfg.wheels.len();
+    for e in &w.verdicts {
+        let v = &e.value;
+        let wh = &v.wheels[..nw.min(v.wheels.len())];
+        put(
+            &mut out,
+            topic::OBSERVATIONS,
+            e.at_ns,
+            json!({
+                "made_ns": e.at_ns, "t0_ns": v.observation.t0_ns, "t1_ns": v.observation.t1_ns,
+                "residual": nums(&v.observation.residual),
+                "paper_p": nums(&v.paper.map(|x| x.p)), "paper_p_thresh": nums(&d.p_thresh),
+                "window_p": nums(&v.window.map(|x| x.p)), "window_p_thresh": nums(&d.window_p_thresh),
+                "cusum": nums(&v.cusum.map(|x| x.upper.max(x.lower))),
+                "cusum_threshold": nums(&d.cusum_threshold),
+                "wheel_evaluated": wh.iter().map(|x| x.evaluated).collect::<Vec<_>>(),
+                "wheel_scale_error": nums(&wh.iter().map(|x| x.scale_error).collect::<Vec<_>>()),
+                "wheel_ci_low": nums(&wh.iter().map(|x| x.ci_low).collect::<Vec<_>>()),
+                "wheel_ci_high": nums(&wh.iter().map(|x| x.ci_high).collect::<Vec<_>>()),
+                "wheel_margin": num(d.wheel_margin),
+                "wheel_z_excess": nums(&wh.iter().map(|x| x.z_excess).collect::<Vec<_>>()),
+                "wheel_z": num(d.wheel_z),
+                "wheel_seq": nums(&wh.iter().map(|x| x.seq).collect::<Vec<_>>()),
+                "wheel_seq_threshold": num(d.wheel_seq_threshold),
+                "fired": v.fired, "fault": v.fault, "cause": v.cause,
+                "min_probability": num(v.min_probability),
+            }),
+        )?;
+    }
+    put(
+        &mut out,
+        topic::EVENT,
+        w.event.at_ns,
+        event_json(&w.event, &cfg.wheels),
+    )?;
+    put(
+        &mut out,
+        topic::WINDOW,
+        w.to_ns,
+        json!({
+            "from_ns": w.from_ns, "to_ns": w.to_ns, "daemon_start_ns": w.daemon_start_ns,
+            "complete_history": w.complete_history, "ring_overwrites": w.ring_overwrites,
+            "counters_at_close": counters_json(&w.counters_at_close),
+            "messages": {
+                "encoders": w.encoders.len(), "poses": w.poses.len(), "imu": w.imu.len(),
+                "resets": w.resets.len(),
+                "safety": w.states.len(), "status": w.statuses.len(), "observations": w.verdicts.len(),
+            },
+        }),
+    )?;
+    let mut meta = BTreeMap::new();
+    meta.insert("trigger".to_string(), w.event.trigger.name().to_string());
+    meta.insert(
+        "wall_clock_offset_ns".to_string(),
+        wall_offset_ns.to_string(),
+    );
+    meta.insert(
+        "clock".to_string(),
+        "message fields: CLOCK_MONOTONIC of the robot computer (ns); log times: that + wall_clock_offset_ns (UTC)".to_string(),
+    );
+    meta.insert(
+        "faultmon_version".to_string(),
+        env!("CARGO_PKG_VERSION").to_string(),
+    );
+    out.write_metadata(&mcap::records::Metadata {
+        name: "faultmon".into(),
+        metadata: meta,
+    })?;
+    out.finish()?;
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reading back.
