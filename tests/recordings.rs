@@ -414,3 +414,53 @@ fn the_shipped_thresholds_are_tune_on_their_recording() {
         assert!((g - s).abs() <= half, "{what}: tune gives {g}, shipped {s}");
     }
 }
+
+/// The committed results page equals a rerun: `docs/results/real-data.md` is what
+/// `faultmon-lab experiment --markdown docs/results` writes for the real-data study, so a number
+/// in the docs can never drift from the code (regenerate it with that command).
+#[test]
+fn the_committed_real_data_results_are_a_rerun() {
+    let Some(data) = data_dir() else {
+        return;
+    };
+    // As the experiment names them by default (relative to the repository, the tests' cwd).
+    let (data_name, config_name) = (
+        std::path::PathBuf::from("data/rb-kairos"),
+        std::path::PathBuf::from("config/examples/rb-kairos.toml"),
+    );
+    let source = if data == root().join("data/rb-kairos") {
+        faultmon_lab::replay::Source::Dir(data_name)
+    } else {
+        // $FAULTMON_DATA elsewhere: same data, another path in the header; compare the tables.
+        faultmon_lab::replay::Source::Dir(data)
+    };
+    let cfg = faultmon::config::Config::from_file(&root().join(&config_name)).unwrap();
+    let recs = faultmon_lab::replay::load_recordings(
+        &cfg,
+        &source,
+        &[],
+        0.0,
+        faultmon_lab::bag::Purpose::Monitor,
+    )
+    .unwrap();
+    let rerun = format!(
+        "{}{}",
+        faultmon_lab::study::generated_header("the real-data study"),
+        faultmon_lab::study::real_study_markdown(&cfg, &recs, &source.describe(), &config_name)
+    );
+    let committed = std::fs::read_to_string(root().join("docs/results/real-data.md")).unwrap();
+    let table = |s: &str| {
+        s.lines()
+            .filter(|l| l.starts_with('|'))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    assert_eq!(
+        table(&committed),
+        table(&rerun),
+        "docs/results/real-data.md is stale: run `cargo run --release -p faultmon-lab -- experiment --markdown docs/results`"
+    );
+    if matches!(source, faultmon_lab::replay::Source::Dir(ref d) if d.is_relative()) {
+        assert_eq!(committed, rerun);
+    }
+}

@@ -178,6 +178,7 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
             figure,
             profile,
             suite,
+            markdown,
         } => {
             let cfg = load(&config)?;
             let size = study::Study {
@@ -207,7 +208,27 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
                     0.0,
                     crate::bag::Purpose::Monitor,
                 )?;
-                study::real_study_on(&real_cfg, &recs, &source.describe(), &real_config);
+                let table =
+                    study::real_study_markdown(&real_cfg, &recs, &source.describe(), &real_config);
+                print!("\n{table}");
+                if let Some(dir) = &markdown {
+                    let path = dir.join("real-data.md");
+                    std::fs::create_dir_all(dir)
+                        .and_then(|()| {
+                            std::fs::write(
+                                &path,
+                                format!(
+                                    "{}{table}",
+                                    study::generated_header("the real-data study")
+                                ),
+                            )
+                        })
+                        .map_err(|source| LabError::Write {
+                            path: path.clone(),
+                            source,
+                        })?;
+                    println!("written to {}", path.display());
+                }
                 let real_imu = load(&real_imu_config)?;
                 study::attribution_real(&real_imu, &real_cfg, &recs, &real_imu_config)?;
             } else {

@@ -186,6 +186,10 @@ pub enum Command {
         /// one simulated hour of its own normal driving (see README, "More than one robot").
         #[arg(long)]
         suite: bool,
+        /// Also write the generated results pages into this directory (`real-data.md`: the
+        /// real-data study, which a test keeps equal to the committed copy in docs/results).
+        #[arg(long)]
+        markdown: Option<PathBuf>,
         /// Where to write Figure 3 (.svg or .png).
         #[arg(long, alias = "svg", default_value = "target/figure3.svg")]
         figure: PathBuf,
