@@ -5,10 +5,10 @@
 //! input sample and per pose interval (one observation through every detector).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use faultmon::align::{EncoderSample, PoseSample};
 use faultmon::config::Config;
-use faultmon::kinematics::MAX_WHEELS;
-use faultmon::monitor::Monitor;
+use faultmon_core::align::{EncoderSample, PoseSample};
+use faultmon_core::kinematics::MAX_WHEELS;
+use faultmon_core::monitor::Monitor;
 use faultmon_core::testing::{drive_with, Drive};
 use std::hint::black_box;
 use std::time::Instant;
@@ -37,7 +37,7 @@ fn stream(cfg: &Config, seconds: u32) -> Drive {
 fn run(cfg: &Config, s: &Drive) -> u64 {
     let mut m = Monitor::new(cfg);
     let mut faults = 0u64;
-    let mut sink = |v: &faultmon::monitor::Verdict| faults += v.fault as u64;
+    let mut sink = |v: &faultmon_core::monitor::Verdict| faults += v.fault as u64;
     let mut pi = 0;
     for (k, e) in s.encoders.iter().enumerate() {
         let _ = m.push_encoder(

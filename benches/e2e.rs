@@ -573,7 +573,7 @@ fn main() {
     let period = (1e9 / o.rate) as u64;
     let mut rows: Vec<String> = Vec::new();
 
-    let mut sink = |_: &faultmon::monitor::Verdict| {};
+    let mut sink = |_: &faultmon_core::monitor::Verdict| {};
     if std::env::args().any(|a| a == "--relay-vs-daemon") {
         // The daemon's own cost: the same path through a pass-through relay and through the
         // daemon, interleaved twice (relay, daemon, relay, daemon), every sample credited.
@@ -717,13 +717,13 @@ fn main() {
         ));
 
         // 3. Core cost (in process, same drive shape).
-        let mut m = faultmon::monitor::Monitor::new(&cfg);
+        let mut m = faultmon_core::monitor::Monitor::new(&cfg);
         let n_core = 200_000u64;
         let t = Instant::now();
         for k in 1..=n_core {
             let (a, x) = straight(k as f64 * 0.01);
             let _ = m.push_encoder(
-                &faultmon::align::EncoderSample {
+                &faultmon_core::align::EncoderSample {
                     stamp_ns: k * 10_000_000,
                     seq: k,
                     position_rad: &a[..4],
@@ -731,7 +731,7 @@ fn main() {
                 &mut sink,
             );
             if k % 10 == 0 {
-                let p = faultmon::align::PoseSample {
+                let p = faultmon_core::align::PoseSample {
                     stamp_ns: k * 10_000_000,
                     seq: k / 10,
                     x_m: x,
@@ -832,20 +832,20 @@ fn main() {
 
     // 6. The core's memory does not grow: resident size of this process after 10 thousand and
     //    after `big_obs` observations through one monitor (one pose per encoder sample).
-    let mut m = faultmon::monitor::Monitor::new(&cfg);
+    let mut m = faultmon_core::monitor::Monitor::new(&cfg);
     let me = std::process::id();
     let mut rss_small = 0;
     for k in 1..=o.big_obs {
         let (a, x) = straight(k as f64 * 0.01);
         let _ = m.push_encoder(
-            &faultmon::align::EncoderSample {
+            &faultmon_core::align::EncoderSample {
                 stamp_ns: k * 10_000_000,
                 seq: k,
                 position_rad: &a[..4],
             },
             &mut sink,
         );
-        let p = faultmon::align::PoseSample {
+        let p = faultmon_core::align::PoseSample {
             stamp_ns: k * 10_000_000,
             seq: k,
             x_m: x,

@@ -5,6 +5,6 @@ pub use faultmon_client::*;
 
 impl From<&crate::config::Config> for Domain {
     fn from(cfg: &crate::config::Config) -> Domain {
-        crate::shm::domain(&cfg.daemon)
+        cfg.daemon.domain.clone()
     }
 }

@@ -21,14 +21,15 @@
 //!  faultmon-contract  wire types · state/cause names · C header      (iceoryx2 derive: optional)
 //!  faultmon-core      pure core (above) · safety · tuning · sim      (contract without iceoryx2)
 //!  faultmon-client    SafetyClient · ports · Domain                  (contract + iceoryx2)
-//!  faultmon (here)    config/ · daemon/ · lab/ · cli/                (all three)
+//!  faultmon (here)    config/ · daemon/ · flight_file/ · cli/        (all three; the daemon)
+//!  faultmon-lab, faultmon-top: the lab and the dashboard, on this library
 //! ```
-//! The core — [`se2`], [`kinematics`], [`align`], [`detect`], [`monitor`], [`safety`],
-//! [`normal`], [`tuning`], [`sim`], taking [`params`] — is its own crate with no IPC, config,
+//! The core — `se2`, `kinematics`, `align`, `detect`, `monitor`, `safety`, `normal`,
+//! `tuning`, `sim`, taking `params` — is its own crate (`faultmon_core`) with no IPC, config,
 //! CLI, file or clock dependency, so the compiler keeps it pure: no I/O, no clock, no allocation
 //! after construction, fixed-size state. Every timestamp arrives with a sample, so a replay of a
 //! recording, a simulation at 100× real time and the live daemon run the same code and get the
-//! same verdicts. This crate re-exports the core's modules under these paths.
+//! same verdicts. The core's modules are used from `faultmon_core` itself (no re-exports here).
 //!
 //! [`config`] reads the TOML file in two stages (raw serde struct → validated [`config::Config`])
 //! and computes the least-squares inverse of the wheel Jacobian once.
@@ -41,17 +42,18 @@
 //! ```
 //! [`daemon`] is the only place that waits, reads the clock ([`clock`]), writes the persisted
 //! latch and talks to iceoryx2 ([`shm`], over `faultmon_client::ports`); [`daemon::engine`] and
-//! [`safety`] hold its logic with the time passed in, so the property tests and the fuzzer drive
+//! `faultmon_core::safety` hold its logic with the time passed in, so the property tests and the fuzzer drive
 //! exactly what the daemon runs. [`contract`] is the wire format, [`client`] the motor
 //! controller's side, [`daemon::notify`] systemd's, [`process`] the only code that sees a
-//! signal. Around them, [`lab`]: the simulated robot's publishers, recordings, replay,
-//! experiments, tuning, calibration, demo and soak. [`watch`] is the reference consumer,
+//! signal. Around them, in their own crates: `faultmon-lab` (the simulated robot's publishers,
+//! recordings, replay, experiments, tuning, calibration, demo and soak) and `faultmon-top`. [`watch`] is the reference consumer,
 //! [`install`] the unit installer, [`exit`] every exit code, and [`cli`] (argument types and
 //! dispatch) sits under a three-line `main`.
 //!
 //! ## Using the core
 //! ```
-//! use faultmon::{align::{EncoderSample, PoseSample}, config::Config, monitor::Monitor};
+//! use faultmon::config::Config;
+//! use faultmon_core::{align::{EncoderSample, PoseSample}, monitor::Monitor};
 //! let cfg = Config::from_toml(r#"
 //!     [robot]
 //!     geometry = "differential"
@@ -83,10 +85,6 @@ pub mod client;
 pub mod config;
 pub use faultmon_client::clock;
 pub use faultmon_contract as contract;
-// The pure core, re-exported under its old paths.
-pub use faultmon_core::{
-    align, detect, kinematics, monitor, normal, params, ring, safety, se2, sim, testing, tuning,
-};
 pub mod daemon;
 pub mod exit;
 pub mod flight_file;

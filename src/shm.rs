@@ -2,23 +2,17 @@
 //! validated config with the checks only the config layer can make (the iceoryx2 config file is
 //! TOML before iceoryx2's own parser sees it).
 
-pub use faultmon_client::domain::{Domain, MAX_DOMAIN_PATH_LEN, NODE_NAME_SUFFIXES};
 pub use faultmon_client::ports::*;
 
 use crate::config::DaemonConfig;
 
-/// The domain description of a daemon config.
-pub fn domain(d: &DaemonConfig) -> Domain {
-    d.domain.clone()
-}
-
-/// The iceoryx2 config of the daemon's domain, every name checked (see [`Domain::iceoryx2`]);
+/// The iceoryx2 config of the daemon's domain, every name checked (see [`faultmon_client::Domain::iceoryx2`]);
 /// `check-config` and `run` both call this, so they refuse the same configs (exit 64).
 pub fn domain_config(d: &DaemonConfig) -> Result<iceoryx2::config::Config, IpcError> {
     if let Some(path) = &d.domain.iceoryx2_config {
         iceoryx2_config_is_toml(path)?;
     }
-    domain(d).iceoryx2()
+    d.domain.iceoryx2()
 }
 
 /// iceoryx2's own parser panics on some malformed files: check the syntax first, with the line.

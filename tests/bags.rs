@@ -257,7 +257,7 @@ fn write_bag(rec: &Recording, path: &Path, backwards: usize) {
 
 fn sim_bag(dir: &Path, backwards: usize) -> (Recording, PathBuf) {
     let cfg = shipped_config();
-    let params = faultmon::sim::SimParams {
+    let params = faultmon_core::sim::SimParams {
         seed: 5,
         ..Default::default()
     };
@@ -287,7 +287,7 @@ fn a_bag_reads_back_what_was_written_by_position_and_through_tf() {
         for d in 0..3 {
             let diff = (a.pose[d] - b.pose[d]).abs();
             let diff = if d == 2 {
-                faultmon::se2::wrap_angle(diff).abs()
+                faultmon_core::se2::wrap_angle(diff).abs()
             } else {
                 diff
             };
@@ -462,7 +462,7 @@ mod corrupt {
             use faultmon::flight_file as file;
             let dir = scratch("corrupt");
             let cfg = shipped_config();
-            let params = faultmon::sim::SimParams {
+            let params = faultmon_core::sim::SimParams {
                 seed: 9,
                 ..Default::default()
             };

@@ -381,19 +381,19 @@ proptest::proptest! {
 #[test]
 fn the_core_s_test_parameters_are_the_config_defaults() {
     let cfg = Config::from_toml(BASE, "t").unwrap();
-    assert_eq!(cfg.detectors, faultmon::testing::detectors());
-    assert_eq!(cfg.alignment, faultmon::testing::alignment());
+    assert_eq!(cfg.detectors, faultmon_core::testing::detectors());
+    assert_eq!(cfg.alignment, faultmon_core::testing::alignment());
     assert!(cfg.imu.is_none(), "no [imu]: no IMU");
     let with = Config::from_toml(&format!("{BASE}[imu]\n"), "t").unwrap();
     let imu = with.imu.as_ref().unwrap();
-    assert_eq!(imu.heading, faultmon::testing::heading());
+    assert_eq!(imu.heading, faultmon_core::testing::heading());
     assert_eq!(imu.service, "robot/imu");
     assert_eq!(with.daemon.domain.imu_service, "robot/imu");
     let off = Config::from_toml(&format!("{BASE}[imu]\nservice = \"\"\n"), "t").unwrap();
     assert!(off.imu.is_none(), "an empty service: no IMU");
     assert_eq!(
         cfg.kinematics.jacobian(),
-        faultmon::testing::omni4().jacobian()
+        faultmon_core::testing::omni4().jacobian()
     );
 }
 

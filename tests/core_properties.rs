@@ -3,10 +3,10 @@
 //! fault), completeness (a scaled wheel is found, and named).
 
 use crate::util::drive;
-use faultmon::align::{EncoderSample, PoseSample};
 use faultmon::config::Config;
-use faultmon::kinematics::MAX_WHEELS;
-use faultmon::monitor::{Monitor, Verdict};
+use faultmon_core::align::{EncoderSample, PoseSample};
+use faultmon_core::kinematics::MAX_WHEELS;
+use faultmon_core::monitor::{Monitor, Verdict};
 use proptest::prelude::*;
 
 fn config(robot: &str, extra: &str) -> Config {
@@ -459,7 +459,7 @@ proptest! {
                 }
                 Err((stamp, seq, w, a)) => {
                     imu_total += 1;
-                    let s = faultmon::align::ImuSample { stamp_ns: *stamp, seq: *seq, angular_velocity_rad_s: *w, linear_acceleration_m_s2: *a };
+                    let s = faultmon_core::align::ImuSample { stamp_ns: *stamp, seq: *seq, angular_velocity_rad_s: *w, linear_acceleration_m_s2: *a };
                     if m.push_imu(&s, &mut check).is_err() {
                         imu_rejected += 1;
                     }
@@ -469,7 +469,7 @@ proptest! {
         let g = m.gyro_counters().copied().unwrap_or_default();
         prop_assert_eq!(g.rejected(), imu_rejected);
         prop_assert_eq!(g.accepted + g.rejected(), imu_total);
-        prop_assert!(m.waiting_for_gyro() <= faultmon::monitor::GYRO_WAIT_CAPACITY);
+        prop_assert!(m.waiting_for_gyro() <= faultmon_core::monitor::GYRO_WAIT_CAPACITY);
     }
 
     /// Soundness with the third source: encoders, localization and a gyro describing the same
@@ -491,7 +491,7 @@ proptest! {
         let (mut gi, mut pi) = (0, 0);
         for (k, e) in d.encoders.iter().enumerate() {
             while gi < gyro.len() && gyro[gi].0 <= e.stamp_ns {
-                let s = faultmon::align::ImuSample {
+                let s = faultmon_core::align::ImuSample {
                     stamp_ns: gyro[gi].0,
                     seq: gi as u64 + 1,
                     angular_velocity_rad_s: [0.0, 0.0, gyro[gi].1],

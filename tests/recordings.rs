@@ -4,7 +4,7 @@
 
 use crate::util::{lab_bin, root, succeeds, OutputWithin, CHILD_TIMEOUT};
 use faultmon::config::Config;
-use faultmon::sim::{Fault, FaultKind, SimParams};
+use faultmon_core::sim::{Fault, FaultKind, SimParams};
 use faultmon_lab::recording::{read_faultmon, write_faultmon, RecordedEncoders, Recording};
 use faultmon_lab::replay::{inject, replay, Injection};
 use std::process::Command;

@@ -2,8 +2,8 @@
 
 use crate::util::shipped_config;
 use faultmon::config::Config;
-use faultmon::monitor::Verdict;
-use faultmon::sim::{Fault, FaultKind};
+use faultmon_core::monitor::Verdict;
+use faultmon_core::sim::{Fault, FaultKind};
 
 /// Runs `seconds` of simulation through the monitor (the experiment's own driver); returns the verdicts.
 pub fn run(cfg: &Config, seed: u64, faults: Vec<Fault>, seconds: f64) -> Vec<Verdict> {
@@ -107,9 +107,9 @@ fn shipped_thresholds_keep_a_margin_on_normal_driving() {
 /// CoBot, while the sequential wheel test, fed the same chunks, finds a scaled wheel.
 #[test]
 fn motion_profiles_drive_as_named() {
-    use faultmon::sim::{MotionProfile, SimEvent, SimParams, Simulator};
+    use faultmon_core::sim::{MotionProfile, SimEvent, SimParams, Simulator};
     let cfg = shipped_config();
-    let sideways = |kin: &faultmon::kinematics::Kinematics, profile: MotionProfile| {
+    let sideways = |kin: &faultmon_core::kinematics::Kinematics, profile: MotionProfile| {
         let params = SimParams {
             seed: 5,
             profile,
@@ -147,9 +147,9 @@ fn motion_profiles_drive_as_named() {
         "holonomic {holo} {quadrants:?}"
     );
     assert!(mixed > 0.05 && mixed < holo, "mixed {mixed}");
-    let dd = faultmon::kinematics::Kinematics::new(
-        &faultmon::kinematics::presets::differential(0.1, 0.25),
-        faultmon::kinematics::Lateral::Constrained,
+    let dd = faultmon_core::kinematics::Kinematics::new(
+        &faultmon_core::kinematics::presets::differential(0.1, 0.25),
+        faultmon_core::kinematics::Lateral::Constrained,
     )
     .unwrap();
     let (d2, _) = sideways(&dd, MotionProfile::Holonomic);

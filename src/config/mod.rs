@@ -17,10 +17,9 @@ mod validate;
 
 pub use raw::*;
 
-use crate::kinematics::{Kinematics, WheelSpec};
+use faultmon_core::kinematics::{Kinematics, WheelSpec};
 pub use faultmon_core::params::{
-    AlignmentParams as AlignmentConfig, DetectorKind, DetectorParams as DetectorConfig,
-    HeadingParams, MonitorSettings,
+    AlignmentParams, DetectorKind, DetectorParams, HeadingParams, MonitorSettings,
 };
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -205,9 +204,9 @@ pub struct Config {
     /// The kinematic model with its least-squares inverse.
     pub kinematics: Kinematics,
     /// Alignment limits.
-    pub alignment: AlignmentConfig,
+    pub alignment: AlignmentParams,
     /// Detector parameters.
-    pub detectors: DetectorConfig,
+    pub detectors: DetectorParams,
     /// Daemon settings.
     pub daemon: DaemonConfig,
     /// Real-time options.
@@ -301,10 +300,10 @@ impl MonitorSettings for Config {
     fn kinematics(&self) -> &Kinematics {
         &self.kinematics
     }
-    fn alignment(&self) -> &AlignmentConfig {
+    fn alignment(&self) -> &AlignmentParams {
         &self.alignment
     }
-    fn detectors(&self) -> &DetectorConfig {
+    fn detectors(&self) -> &DetectorParams {
         &self.detectors
     }
     fn heading(&self) -> Option<&HeadingParams> {

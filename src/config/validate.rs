@@ -1,7 +1,7 @@
 //! Validation: raw values into the typed config, every error naming its key and allowed range.
 
 use super::*;
-use crate::kinematics::{presets, Lateral};
+use faultmon_core::kinematics::{presets, Lateral};
 
 // ---------------------------------------------------------------------------------------------
 // Validation helpers: each names the key and the range.
@@ -153,7 +153,7 @@ pub(super) fn validate_robot(
             message: "required with geometry = \"custom\": one [[robot.wheels]] table per wheel"
                 .into(),
         })?;
-        if list.is_empty() || list.len() > crate::kinematics::MAX_WHEELS {
+        if list.is_empty() || list.len() > faultmon_core::kinematics::MAX_WHEELS {
             return Err(out_of_range(
                 "robot.wheels",
                 list.len(),
@@ -227,7 +227,7 @@ pub(super) fn validate_robot(
     })
 }
 
-pub(super) fn validate_alignment(a: &RawAlignment) -> Result<AlignmentConfig, ConfigError> {
+pub(super) fn validate_alignment(a: &RawAlignment) -> Result<AlignmentParams, ConfigError> {
     let max_pose_interval_ns = ms_to_ns(
         "alignment.max_pose_interval_ms",
         a.max_pose_interval_ms,
@@ -268,7 +268,7 @@ pub(super) fn validate_alignment(a: &RawAlignment) -> Result<AlignmentConfig, Co
             "between 1 and 4096 poses",
         ));
     }
-    Ok(AlignmentConfig {
+    Ok(AlignmentParams {
         max_pose_interval_ns,
         max_encoder_gap_ns,
         repeat_hold_ns,
@@ -278,7 +278,7 @@ pub(super) fn validate_alignment(a: &RawAlignment) -> Result<AlignmentConfig, Co
     })
 }
 
-pub(super) fn validate_detectors(d: &RawDetectors) -> Result<DetectorConfig, ConfigError> {
+pub(super) fn validate_detectors(d: &RawDetectors) -> Result<DetectorParams, ConfigError> {
     let mut active = 0u8;
     if d.active.is_empty() {
         return Err(ConfigError::Invalid {
@@ -371,7 +371,7 @@ pub(super) fn validate_detectors(d: &RawDetectors) -> Result<DetectorConfig, Con
         1e-6,
         1000.0,
     )?;
-    Ok(DetectorConfig {
+    Ok(DetectorParams {
         active,
         mu_minus,
         mu_plus,

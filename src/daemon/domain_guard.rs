@@ -49,14 +49,19 @@ impl DomainGuard {
             .spawn(move || {
                 while !s.stop.load(Ordering::Relaxed) {
                     std::thread::sleep(every);
-                    let gone = if !root_path.exists() {
-                        Some(Gone::RootPath(root_path.display().to_string()))
-                    } else {
-                        services
-                            .iter()
-                            .find(|name| !faultmon_client::ports::service_exists(&domain, name))
-                            .map(|name| Gone::Service(name.clone()))
+                    let root_gone = || {
+                        (!root_path.exists())
+                            .then(|| Gone::RootPath(root_path.display().to_string()))
                     };
+                    let gone = root_gone().or_else(|| {
+                        let missing = services
+                            .iter()
+                            .find(|name| !faultmon_client::ports::service_exists(&domain, name))?;
+                        // A removal of the whole root path deletes the services' files first and
+                        // the directory last: name the root path when that is what went.
+                        std::thread::sleep(Duration::from_millis(50));
+                        Some(root_gone().unwrap_or_else(|| Gone::Service(missing.clone())))
+                    });
                     if let Some(g) = gone {
                         if let Ok(mut slot) = s.gone.lock() {
                             *slot = Some(g);

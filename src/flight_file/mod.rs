@@ -8,11 +8,11 @@
 //! Non-finite numbers, which JSON cannot carry, are written as the strings `"NaN"`,
 //! `"Infinity"` and `"-Infinity"`: a sample that arrived with a NaN is kept as it arrived.
 //!
-//! The daemon's recorder writes files ([`write`], `write.rs`); the lab reads them back for
-//! `faultmon-lab replay --recording` ([`read`], `read.rs`). Both share the channel names, field
+//! The daemon's recorder writes files ([`write()`], `write.rs`); the lab reads them back for
+//! `faultmon-lab replay --recording` ([`read()`], `read.rs`). Both share the channel names, field
 //! names and schemas of this file, so they cannot drift apart.
 
-use crate::config::{Config, DetectorConfig};
+use crate::config::{Config, DetectorParams};
 use crate::contract::{
     cause, counter, state, EncoderSample, ImuSample, PoseSample, ResetRequest, SafetyState,
     MAX_WIRE_WHEELS, STATUS_COUNTERS,
@@ -91,7 +91,7 @@ pub struct RecordedConfig {
     /// The effective config (`faultmon check-config`'s output).
     pub toml: String,
     /// The thresholds, for the observation messages.
-    pub detectors: DetectorConfig,
+    pub detectors: DetectorParams,
     /// Wheel names.
     pub wheels: Vec<String>,
 }

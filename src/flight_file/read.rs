@@ -87,7 +87,7 @@ fn u32k(v: &Value, k: &str, t: &str, i: usize) -> Result<u32, FileError> {
     })
 }
 
-/// Reads a recording written by [`write`].
+/// Reads a recording written by [`write()`](super::write()).
 pub fn read(path: &Path) -> Result<Recorded, FileError> {
     let buf = faultmon_client::files::read_bounded(path, faultmon_client::files::cap::BAG_FILE)
         .map_err(std::io::Error::from)?;

@@ -51,6 +51,8 @@ pub mod ring;
 pub mod safety;
 pub mod se2;
 pub mod sim;
+/// Fixtures for tests and benchmarks (the `testing` feature; never in a daemon build).
+#[cfg(any(test, feature = "testing"))]
 pub mod testing;
 pub mod tuning;
 

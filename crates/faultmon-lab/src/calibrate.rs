@@ -5,7 +5,7 @@
 //! (front/back, left/right); only `l + w` is identifiable, so `l = w`.
 
 use crate::recording::{RecordedTwist, Recording};
-use faultmon::kinematics::MAX_WHEELS;
+use faultmon_core::kinematics::MAX_WHEELS;
 use nalgebra::DMatrix;
 
 /// The fitted geometry.

@@ -190,9 +190,9 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
             if suite {
                 crate::suite::suite(&cfg, &size)?;
             } else {
-                let robot = faultmon::sim::SimParams {
+                let robot = faultmon_core::sim::SimParams {
                     profile,
-                    ..faultmon::sim::SimParams::default()
+                    ..faultmon_core::sim::SimParams::default()
                 };
                 study::experiment(&cfg, &robot, &size, Some(&figure))?;
                 study::attribution_sim(&load(&imu_config)?, &cfg, &robot, &size)?;

@@ -6,11 +6,11 @@
 
 use crate::recording::Recording;
 use crate::replay::{inject, replay, Injection};
-use faultmon::align::{EncoderSample, ImuSample, PoseSample};
 use faultmon::config::{Config, DetectorKind};
-use faultmon::detect::heading::Attribution;
-use faultmon::monitor::{Monitor, Verdict};
-use faultmon::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
+use faultmon_core::align::{EncoderSample, ImuSample, PoseSample};
+use faultmon_core::detect::heading::Attribution;
+use faultmon_core::monitor::{Monitor, Verdict};
+use faultmon_core::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
 
 /// What one run found for one detector set.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -329,7 +329,7 @@ pub fn wheel_travel(cfg: &Config, rec: &Recording, t0_ns: u64, t1_ns: u64) -> Tr
         if ta < t0_ns || tb > t1_ns {
             continue;
         }
-        let mut d = [0.0; faultmon::kinematics::MAX_WHEELS];
+        let mut d = [0.0; faultmon_core::kinematics::MAX_WHEELS];
         for i in 0..n {
             d[i] = b[i] - a[i];
         }

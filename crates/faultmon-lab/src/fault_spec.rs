@@ -13,7 +13,7 @@
 
 use crate::recording::Recording;
 use crate::replay::Injection;
-use faultmon::sim::{Fault, FaultKind};
+use faultmon_core::sim::{Fault, FaultKind};
 use std::str::FromStr;
 use thiserror::Error;
 

@@ -14,7 +14,7 @@ use faultmon::config::Config;
 use faultmon::contract::{EncoderSample, ImuSample, PoseSample, MAX_WIRE_WHEELS};
 use faultmon::process::Signals;
 use faultmon::shm::{self, input_limits, IpcError, Publishers, Sender};
-use faultmon::sim::{Fault, SimEvent, SimParams, Simulator};
+use faultmon_core::sim::{Fault, SimEvent, SimParams, Simulator};
 use std::time::Duration;
 
 /// Which streams to publish.
@@ -70,7 +70,7 @@ pub struct SimRequest {
     /// Simulator seed.
     pub seed: u64,
     /// How the robot drives.
-    pub profile: faultmon::sim::MotionProfile,
+    pub profile: faultmon_core::sim::MotionProfile,
     /// Faults to inject ([`FaultSpec`]s, onsets from the epoch).
     pub faults: Vec<FaultSpec>,
     /// Simulated time zero (CLOCK_MONOTONIC ns); `None`: now.
@@ -226,7 +226,7 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
     });
     let mut failure: Option<IpcError> = None;
     // The previous encoder sample (wall stamp, angles), to interpolate an oversampled flood.
-    let mut last_enc: Option<(u64, [f64; faultmon::kinematics::MAX_WHEELS])> = None;
+    let mut last_enc: Option<(u64, [f64; faultmon_core::kinematics::MAX_WHEELS])> = None;
     while !signals.stop_requested() && failure.is_none() {
         let now = monotonic_ns();
         let until = end.map_or(now, |e| now.min(e));
@@ -376,7 +376,7 @@ pub fn record(
             stamp_ns,
             position_rad,
         } => {
-            let mut a = [0.0; faultmon::kinematics::MAX_WHEELS];
+            let mut a = [0.0; faultmon_core::kinematics::MAX_WHEELS];
             a[..n].copy_from_slice(&position_rad[..n]);
             rec.encoders.push(crate::recording::RecordedEncoders {
                 stamp_ns: *stamp_ns,

@@ -15,7 +15,7 @@
 //!   for calibration; the IMU (`S_imu.csv`, ≈40 Hz, when present) at its sensor stamps. Wheel
 //!   order: back_left, back_right, front_left, front_right.
 
-use faultmon::kinematics::MAX_WHEELS;
+use faultmon_core::kinematics::MAX_WHEELS;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 

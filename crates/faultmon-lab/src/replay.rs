@@ -4,10 +4,10 @@
 use crate::error::LabError;
 use crate::fault_spec::FaultSpec;
 use crate::recording::{RecordedPose, Recording};
-use faultmon::align::{EncoderSample, ImuSample, PoseSample};
 use faultmon::config::{Config, DetectorKind};
-use faultmon::kinematics::MAX_WHEELS;
-use faultmon::monitor::{Monitor, Verdict};
+use faultmon_core::align::{EncoderSample, ImuSample, PoseSample};
+use faultmon_core::kinematics::MAX_WHEELS;
+use faultmon_core::monitor::{Monitor, Verdict};
 
 /// A fault injected into a recording.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -78,8 +78,8 @@ impl Injection {
     }
 
     /// The source a right attribution names (`None`: no single source, e.g. a stuck robot).
-    pub fn source(&self) -> Option<faultmon::detect::heading::Attribution> {
-        use faultmon::detect::heading::Attribution;
+    pub fn source(&self) -> Option<faultmon_core::detect::heading::Attribution> {
+        use faultmon_core::detect::heading::Attribution;
         match self {
             Injection::Scale { .. } => Some(Attribution::Encoders),
             Injection::Jump { .. } | Injection::YawJump { .. } | Injection::Drift { .. } => {
@@ -168,7 +168,7 @@ pub struct ReplayResult {
     /// Every verdict, in order.
     pub verdicts: Vec<Verdict>,
     /// The core's counters at the end.
-    pub counters: faultmon::align::Counters,
+    pub counters: faultmon_core::align::Counters,
     /// First and last stamp of the recording.
     pub span_ns: (u64, u64),
 }
@@ -561,7 +561,7 @@ pub fn report(
                 .to_string()),
             match (inj.and_then(Injection::source), a) {
                 (Some(want), Some(got)) if want == got => " (right)".to_string(),
-                (Some(_), Some(faultmon::detect::heading::Attribution::Ambiguous(_))) =>
+                (Some(_), Some(faultmon_core::detect::heading::Attribution::Ambiguous(_))) =>
                     " (ambiguous)".to_string(),
                 (Some(want), Some(_)) => format!(" (wrong: the injection is the {want:?}'s)"),
                 _ => String::new(),
@@ -577,7 +577,7 @@ pub fn report(
 pub fn attribution_after(
     verdicts: &[Verdict],
     from_ns: u64,
-) -> Option<faultmon::detect::heading::Attribution> {
+) -> Option<faultmon_core::detect::heading::Attribution> {
     let mut faults = verdicts
         .iter()
         .filter(|v| v.observation.t1_ns >= from_ns && v.fault);

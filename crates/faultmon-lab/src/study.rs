@@ -31,7 +31,7 @@ pub struct Study {
 /// extension) with the figures of a few representative runs beside it.
 pub fn experiment(
     cfg: &Config,
-    robot: &faultmon::sim::SimParams,
+    robot: &faultmon_core::sim::SimParams,
     study: &Study,
     figure: Option<&Path>,
 ) -> Result<(), LabError> {
@@ -45,7 +45,7 @@ pub fn experiment(
     if let Some(f) = figure {
         crate::plot::format_of(f)?;
     }
-    use faultmon::sim::FaultKind;
+    use faultmon_core::sim::FaultKind;
     let n = cfg.kinematics.wheel_count();
     let active: Vec<&str> = faultmon::config::DetectorKind::ALL
         .iter()
@@ -190,18 +190,18 @@ pub fn experiment(
         ),
     ] {
         let mut verdicts = Vec::new();
-        let faults = vec![faultmon::sim::Fault {
+        let faults = vec![faultmon_core::sim::Fault {
             kind,
             onset_s: 60.0,
         }];
-        let params = faultmon::sim::SimParams {
+        let params = faultmon_core::sim::SimParams {
             seed: 1000,
             ..robot.clone()
         };
         crate::experiment::simulate_with(cfg, params, faults, 90.0, &mut |v| verdicts.push(*v));
         let run = crate::replay::ReplayResult {
             verdicts,
-            counters: faultmon::align::Counters::default(),
+            counters: faultmon_core::align::Counters::default(),
             span_ns: (1_000_000_000, 91_000_000_000),
         };
         let path = figure.with_file_name(format!("run-{slug}.{ext}"));
@@ -333,7 +333,7 @@ fn attribution_table(rows: &[crate::experiment::AttributionRow]) {
 pub fn attribution_sim(
     imu_cfg: &Config,
     baseline: &Config,
-    robot: &faultmon::sim::SimParams,
+    robot: &faultmon_core::sim::SimParams,
     study: &Study,
 ) -> Result<(), LabError> {
     use crate::experiment::{attribution_row, sim_attribution_cases, sim_attribution_run};
@@ -406,11 +406,11 @@ pub fn attribution_real(
     );
     let rows = crate::experiment::real_attribution_study(imu_cfg, baseline, recs, &[0.25, 0.5]);
     attribution_table(&rows);
-    let replays: Vec<Vec<faultmon::monitor::Verdict>> = recs
+    let replays: Vec<Vec<faultmon_core::monitor::Verdict>> = recs
         .iter()
         .map(|r| crate::replay::replay(imu_cfg, r).verdicts)
         .collect();
-    let refs: Vec<&[faultmon::monitor::Verdict]> = replays.iter().map(Vec::as_slice).collect();
+    let refs: Vec<&[faultmon_core::monitor::Verdict]> = replays.iter().map(Vec::as_slice).collect();
     let (per_hour, alarms) = crate::experiment::warnings_per_hour(&refs);
     let base_alarms = recs
         .iter()

@@ -8,7 +8,7 @@
 use crate::error::LabError;
 use crate::study::{experiment, Study};
 use faultmon::config::{Config, RawConfig};
-use faultmon::sim::{MotionProfile, SimParams};
+use faultmon_core::sim::{MotionProfile, SimParams};
 
 /// The rate each case is tuned for: 0.001 per hour, so that 100 simulated hours expect 0.1
 /// false alarms (at 0.01 per hour they would expect one).

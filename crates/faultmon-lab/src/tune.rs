@@ -7,8 +7,8 @@ use crate::error::LabError;
 use crate::recording::Recording;
 use crate::replay::replay;
 use faultmon::config::{Config, RawConfig};
-use faultmon::monitor::Verdict;
-use faultmon::tuning::{cusum_threshold, per_test_alpha, summarize, z_for_alpha};
+use faultmon_core::monitor::Verdict;
+use faultmon_core::tuning::{cusum_threshold, per_test_alpha, summarize, z_for_alpha};
 
 /// What the recordings say, and what to configure.
 #[derive(Clone, Debug)]
@@ -24,7 +24,7 @@ pub struct Proposal {
     /// Long-run variance per observation (10 s chunks).
     pub long_run_variance: [f64; 3],
     /// The wheels' chunk noise and normal mismatch.
-    pub wheel_noise: faultmon::tuning::WheelNoise,
+    pub wheel_noise: faultmon_core::tuning::WheelNoise,
     /// Per session, how close normal driving came to a false alarm with the tuned parameters.
     pub margins: Vec<Margin>,
     /// The gyro's calibration and the pairwise residuals, when `[imu]` is configured and the
@@ -136,7 +136,7 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
         .ok_or(TuneError::TooLittleData)?;
     let obs_per_s = s.observations as f64 / seconds.max(1e-9);
     let wheels = base.kinematics.wheel_count();
-    let noise = faultmon::tuning::wheel_noise(
+    let noise = faultmon_core::tuning::wheel_noise(
         wheel_travel.into_iter(),
         wheels,
         base.detectors.wheel_chunk_ns,
@@ -167,7 +167,7 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
     d.wheel.min_travel_m = d.wheel.min_travel_m.max(20.0 * noise.sigma_m).min(100.0);
     d.wheel.seq_min_eps = d.wheel.seq_min_eps.max(d.wheel.seq_margin + 0.01).min(0.99);
     d.wheel.seq_threshold =
-        faultmon::tuning::wheel_seq_threshold(per_hour, d.wheel.chunk_s, wheels).min(1000.0);
+        faultmon_core::tuning::wheel_seq_threshold(per_hour, d.wheel.chunk_s, wheels).min(1000.0);
     // 3. Thresholds for the target rate: the CUSUM's from its run length, the window's and the
     //    wheel test's from a per-evaluation α — and never below 1.5× what normal driving reached.
     let target_obs = 3600.0 * obs_per_s / per_hour;

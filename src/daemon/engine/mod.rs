@@ -5,15 +5,15 @@
 //! transition once with its cause, isolation and numbers. The caller passes the time; the
 //! per-sample path allocates nothing and logs nothing.
 
-use crate::align::Counters;
-use crate::align::EncoderSample as CoreEncoder;
-use crate::align::ImuSample as CoreImu;
-use crate::align::PoseSample as CorePose;
 use crate::config::Config;
 use crate::contract::{self, cause, evidence, state, SafetyState, MAX_WIRE_WHEELS};
-use crate::detect::heading::Attribution;
-use crate::monitor::{Isolation, Monitor, Verdict};
-use crate::safety::{InputKind, Judged, SafetyLimits, SafetyMachine, SafetySnapshot};
+use faultmon_core::align::Counters;
+use faultmon_core::align::EncoderSample as CoreEncoder;
+use faultmon_core::align::ImuSample as CoreImu;
+use faultmon_core::align::PoseSample as CorePose;
+use faultmon_core::detect::heading::Attribution;
+use faultmon_core::monitor::{Isolation, Monitor, Verdict};
+use faultmon_core::safety::{InputKind, Judged, SafetyLimits, SafetyMachine, SafetySnapshot};
 
 pub mod figures;
 mod reload;

@@ -32,7 +32,7 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
         imu,
         raw: _,
     } = new;
-    let crate::config::AlignmentConfig {
+    let crate::config::AlignmentParams {
         max_pose_interval_ns: _,
         max_encoder_gap_ns: _,
         repeat_hold_ns: _,
@@ -40,7 +40,7 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
         encoder_history,
         pose_queue,
     } = alignment;
-    let crate::config::DetectorConfig {
+    let crate::config::DetectorParams {
         active: _,
         mu_minus: _,
         mu_plus: _,

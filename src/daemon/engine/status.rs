@@ -3,10 +3,10 @@
 
 use super::figures::Figures;
 use super::{Engine, WireCounters};
-use crate::align::Counters;
 use crate::contract::{
     cause, counter, evidence, HeadingStatus, Status, Telemetry, MAX_WIRE_WHEELS, STATUS_COUNTERS,
 };
+use faultmon_core::align::Counters;
 
 /// Which rejection grew most between two counter snapshots (see [`evidence`]); when none grew,
 /// poses still waiting for encoder coverage say the encoders lag, else it is just waiting.

@@ -19,7 +19,7 @@ use crate::contract::{
     state, EncoderSample, ImuSample, PoseSample, RecorderStatus, ResetRequest, SafetyState, Status,
     STATUS_COUNTERS,
 };
-use crate::monitor::Verdict;
+use faultmon_core::monitor::Verdict;
 use ring::{Ring, Timed};
 use std::path::PathBuf;
 use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError};

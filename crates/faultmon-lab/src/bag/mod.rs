@@ -15,7 +15,7 @@ pub mod tf;
 
 use crate::recording::{integrate_rates, RecordedEncoders, RecordedPose, RecordedTwist, Recording};
 use faultmon::config::RawRos;
-use faultmon::kinematics::MAX_WHEELS;
+use faultmon_core::kinematics::MAX_WHEELS;
 use msgs::names;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -9,7 +9,7 @@
 //! evidence the robot never gave.
 
 use super::msgs::TransformStamped;
-use faultmon::se2::Se2;
+use faultmon_core::se2::Se2;
 use std::collections::BTreeMap;
 
 /// A pose of the chain: `(stamp, arrival, pose)`.
@@ -193,7 +193,7 @@ fn at(e: &Edge, t: u64) -> Option<Se2> {
     }
     let (a, b) = (&s[k - 1], &s[k]);
     let f = (t - a.stamp_ns) as f64 / (b.stamp_ns - a.stamp_ns) as f64;
-    let dth = faultmon::se2::wrap_angle(b.pose.theta - a.pose.theta);
+    let dth = faultmon_core::se2::wrap_angle(b.pose.theta - a.pose.theta);
     Some(Se2::new(
         a.pose.x + f * (b.pose.x - a.pose.x),
         a.pose.y + f * (b.pose.y - a.pose.y),
