@@ -11,56 +11,22 @@ use std::process::ExitCode;
 pub use crate::cli_args::{BagArgs, Cli, Command, StreamArg};
 
 impl BagArgs {
-    /// The source these arguments and `data` name: the bags, mapped by the config's
-    /// `[recording.ros]` with the overrides applied (and validated like the file), or `data`.
+    /// The source these arguments and `data` name (see [`replay::source`]).
     pub fn source(
         &self,
         cfg: &faultmon::config::Config,
         data: std::path::PathBuf,
     ) -> Result<replay::Source, LabError> {
-        let mapping_flags = self.joint_states_topic.is_some()
-            || self.pose_topic.is_some()
-            || self.odom_topic.is_some()
-            || self.imu_topic.is_some()
-            || self.map_frame.is_some()
-            || self.base_frame.is_some()
-            || !self.joint.is_empty();
-        if self.bag.is_empty() {
-            if mapping_flags {
-                return Err(LabError::Argument {
-                    flag: "--pose-topic/--joint/…",
-                    value: "given".into(),
-                    allowed: "map the topics of a bag: give the bag with --bag",
-                });
-            }
-            return Ok(replay::Source::Dir(data));
-        }
-        let mut raw = cfg.recording.clone();
-        let ros = &mut raw.ros;
-        for (slot, v) in [
-            (&mut ros.joint_states_topic, &self.joint_states_topic),
-            (&mut ros.pose_topic, &self.pose_topic),
-            (&mut ros.odom_topic, &self.odom_topic),
-            (&mut ros.imu_topic, &self.imu_topic),
-            (&mut ros.map_frame, &self.map_frame),
-            (&mut ros.base_frame, &self.base_frame),
-        ] {
-            if let Some(v) = v {
-                slot.clone_from(v);
-            }
-        }
-        for j in &self.joint {
-            let Some((wheel, joint)) = j.split_once('=') else {
-                return Err(LabError::Argument {
-                    flag: "--joint",
-                    value: j.clone(),
-                    allowed: "WHEEL=JOINT, e.g. front_left=front_left_wheel_joint",
-                });
-            };
-            ros.joints.insert(wheel.to_string(), joint.to_string());
-        }
-        let checked = faultmon::config::Config::check_recording(&raw, &cfg.wheels)?;
-        Ok(replay::Source::Bags(self.bag.clone(), checked.ros))
+        let overrides = crate::bag::RosOverrides {
+            joint_states_topic: self.joint_states_topic.clone(),
+            pose_topic: self.pose_topic.clone(),
+            odom_topic: self.odom_topic.clone(),
+            imu_topic: self.imu_topic.clone(),
+            map_frame: self.map_frame.clone(),
+            base_frame: self.base_frame.clone(),
+            joints: self.joint.clone(),
+        };
+        replay::source(cfg, data, &self.bag, &overrides)
     }
 }
 
@@ -180,60 +146,25 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
             suite,
             markdown,
         } => {
-            let cfg = load(&config)?;
-            let size = study::Study {
-                runs,
-                fa_hours,
-                long_onset_s,
-                after_s,
-            };
-            if suite {
-                crate::suite::suite(&cfg, &size)?;
-            } else {
-                let robot = faultmon_core::sim::SimParams {
-                    profile,
-                    ..faultmon_core::sim::SimParams::default()
-                };
-                study::experiment(&cfg, &robot, &size, Some(&figure))?;
-                study::attribution_sim(&load(&imu_config)?, &cfg, &robot, &size)?;
-            }
-            let real_cfg = load(&real_config)?;
-            let source = bags.source(&real_cfg, real.clone())?;
-            if !bags.bag.is_empty() || real.exists() {
-                // Read once, for both studies (the two configs describe the same robot).
-                let recs = replay::load_recordings(
-                    &real_cfg,
-                    &source,
-                    &[],
-                    0.0,
-                    crate::bag::Purpose::Monitor,
-                )?;
-                let table =
-                    study::real_study_markdown(&real_cfg, &recs, &source.describe(), &real_config);
-                print!("\n{table}");
-                if let Some(dir) = &markdown {
-                    let path = dir.join("real-data.md");
-                    std::fs::create_dir_all(dir)
-                        .and_then(|()| {
-                            std::fs::write(
-                                &path,
-                                format!(
-                                    "{}{table}",
-                                    study::generated_header("the real-data study")
-                                ),
-                            )
-                        })
-                        .map_err(|source| LabError::Write {
-                            path: path.clone(),
-                            source,
-                        })?;
-                    println!("written to {}", path.display());
-                }
-                let real_imu = load(&real_imu_config)?;
-                study::attribution_real(&real_imu, &real_cfg, &recs, &real_imu_config)?;
-            } else {
-                println!("\nreal-data study SKIPPED: {} not found", real.display());
-            }
+            let real_source = bags.source(&load(&real_config)?, real.clone())?;
+            study::run_experiment(&study::ExperimentRequest {
+                config,
+                size: study::Study {
+                    runs,
+                    fa_hours,
+                    long_onset_s,
+                    after_s,
+                },
+                profile,
+                suite,
+                figure,
+                imu_config,
+                real_config,
+                real_imu_config,
+                real_source: (!bags.bag.is_empty() || real.exists()).then_some(real_source),
+                real,
+                markdown,
+            })?;
         }
         Command::Soak {
             config,

@@ -228,7 +228,7 @@ pub fn false_alarms(
     hours: f64,
     run_h: f64,
     seed0: u64,
-) -> (u32, u32) {
+) -> Result<(u32, u32), crate::error::LabError> {
     let active = cfg.detectors.active;
     in_parallel_runs(robot, hours, run_h, seed0, |params| {
         let (mut paper, mut act) = (false, false);
@@ -247,46 +247,30 @@ pub fn false_alarms(
     })
 }
 
-/// Runs `run` on `hours / run_h` simulated runs (seeds from `seed0`) spread over every core and
-/// sums the pairs of counts they return; a run whose thread panicked counts `u32::MAX` (never a
-/// smaller denominator).
+/// Runs `run` on `hours / run_h` simulated runs (seeds from `seed0`) spread over every core
+/// ([`crate::parallel::map`]) and sums the pairs of counts they return; a run that panicked is
+/// an error naming its seed.
 fn in_parallel_runs(
     robot: &SimParams,
     hours: f64,
     run_h: f64,
     seed0: u64,
     run: impl Fn(SimParams) -> (u32, u32) + Sync,
-) -> (u32, u32) {
-    let runs = (hours / run_h).ceil() as u64;
-    let run = &run;
-    let results: Vec<(u32, u32)> = std::thread::scope(|s| {
-        let workers = std::thread::available_parallelism()
-            .map_or(2, |n| n.get())
-            .min(runs as usize)
-            .max(1);
-        let handles: Vec<_> = (0..workers)
-            .map(|w| {
-                s.spawn(move || {
-                    let mut tot = (0u32, 0u32);
-                    for r in (w as u64..runs).step_by(workers) {
-                        let (a, b) = run(SimParams {
-                            seed: seed0 + r,
-                            ..robot.clone()
-                        });
-                        tot = (tot.0.saturating_add(a), tot.1.saturating_add(b));
-                    }
-                    tot
-                })
+) -> Result<(u32, u32), crate::error::LabError> {
+    let runs = (hours / run_h).ceil() as usize;
+    let results = crate::parallel::map(
+        runs,
+        |r| format!("normal driving, seed {}", seed0 + r as u64),
+        |r| {
+            run(SimParams {
+                seed: seed0 + r as u64,
+                ..robot.clone()
             })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().unwrap_or((u32::MAX, u32::MAX)))
-            .collect()
-    });
-    results.iter().fold((0, 0), |a, b| {
+        },
+    )?;
+    Ok(results.iter().fold((0, 0), |a, b| {
         (a.0.saturating_add(b.0), a.1.saturating_add(b.1))
-    })
+    }))
 }
 
 /// One row of the real-data injection table.
@@ -695,7 +679,7 @@ pub fn normal_episodes(
     hours: f64,
     run_h: f64,
     seed0: u64,
-) -> (u32, u32) {
+) -> Result<(u32, u32), crate::error::LabError> {
     in_parallel_runs(robot, hours, run_h, seed0, |params| {
         let (mut f, mut wn) = (false, false);
         let mut tot = (0u32, 0u32);

@@ -22,6 +22,7 @@ pub mod error;
 pub mod experiment;
 pub mod fault_spec;
 pub mod mock;
+pub mod parallel;
 pub mod plot;
 pub mod recording;
 pub mod replay;

@@ -595,3 +595,57 @@ pub fn attribution_after(
 /// How long after the alarm a report waits for the attribution to settle (ns): about the time a
 /// robot takes to stop, while the evidence still grows.
 pub const ATTRIBUTION_SETTLE_NS: u64 = 2_000_000_000;
+
+/// Where recordings come from: the `bags`, mapped by the config's `[recording.ros]` with the
+/// overrides applied (and validated like the file), or the directory `data`. Overrides without a
+/// bag are an error: they would silently map nothing.
+pub fn source(
+    cfg: &faultmon::config::Config,
+    data: std::path::PathBuf,
+    bags: &[std::path::PathBuf],
+    o: &crate::bag::RosOverrides,
+) -> Result<Source, crate::error::LabError> {
+    let mapping_flags = o.joint_states_topic.is_some()
+        || o.pose_topic.is_some()
+        || o.odom_topic.is_some()
+        || o.imu_topic.is_some()
+        || o.map_frame.is_some()
+        || o.base_frame.is_some()
+        || !o.joints.is_empty();
+    if bags.is_empty() {
+        if mapping_flags {
+            return Err(crate::error::LabError::Argument {
+                flag: "--pose-topic/--joint/…",
+                value: "given".into(),
+                allowed: "map the topics of a bag: give the bag with --bag",
+            });
+        }
+        return Ok(Source::Dir(data));
+    }
+    let mut raw = cfg.recording.clone();
+    let ros = &mut raw.ros;
+    for (slot, v) in [
+        (&mut ros.joint_states_topic, &o.joint_states_topic),
+        (&mut ros.pose_topic, &o.pose_topic),
+        (&mut ros.odom_topic, &o.odom_topic),
+        (&mut ros.imu_topic, &o.imu_topic),
+        (&mut ros.map_frame, &o.map_frame),
+        (&mut ros.base_frame, &o.base_frame),
+    ] {
+        if let Some(v) = v {
+            slot.clone_from(v);
+        }
+    }
+    for j in &o.joints {
+        let Some((wheel, joint)) = j.split_once('=') else {
+            return Err(crate::error::LabError::Argument {
+                flag: "--joint",
+                value: j.clone(),
+                allowed: "WHEEL=JOINT, e.g. front_left=front_left_wheel_joint",
+            });
+        };
+        ros.joints.insert(wheel.to_string(), joint.to_string());
+    }
+    let checked = faultmon::config::Config::check_recording(&raw, &cfg.wheels)?;
+    Ok(Source::Bags(bags.to_vec(), checked.ros))
+}

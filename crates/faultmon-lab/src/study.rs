@@ -60,35 +60,26 @@ pub fn experiment(
     let mut fig_default = Vec::new();
     // A run whose thread panicked is an error naming its case, never a smaller denominator.
     let run_case = |kind_of: &(dyn Fn(usize) -> FaultKind + Sync), onset: f64, after: f64| {
-        let res: Result<Vec<_>, LabError> = std::thread::scope(|s| {
-            let hs: Vec<_> = (0..runs)
-                .map(|seed| {
-                    s.spawn(move || {
-                        sim_fault_run(
-                            cfg,
-                            robot,
-                            1000 + seed,
-                            kind_of((seed as usize) % n),
-                            onset,
-                            after,
-                        )
-                    })
-                })
-                .collect();
-            hs.into_iter()
-                .enumerate()
-                .map(|(seed, h)| {
-                    h.join().map_err(|_| LabError::RunPanicked {
-                        case: format!(
-                            "{:?} (onset {onset} s, seed {})",
-                            kind_of(seed % n),
-                            1000 + seed
-                        ),
-                    })
-                })
-                .collect()
-        });
-        res
+        crate::parallel::map(
+            runs as usize,
+            |seed| {
+                format!(
+                    "{:?} (onset {onset} s, seed {})",
+                    kind_of(seed % n),
+                    1000 + seed
+                )
+            },
+            |seed| {
+                sim_fault_run(
+                    cfg,
+                    robot,
+                    1000 + seed as u64,
+                    kind_of(seed % n),
+                    onset,
+                    after,
+                )
+            },
+        )
     };
     for eps in [-0.05, -0.1, -0.2, -0.3, -0.4, -0.01, 0.2] {
         let res = run_case(&|w| FaultKind::Scale { wheel: w, eps }, 60.0, after_s)?;
@@ -148,7 +139,7 @@ pub fn experiment(
     } else {
         5.0
     };
-    let (fp, fd) = false_alarms(cfg, robot, fa_hours, run_h, 50_000);
+    let (fp, fd) = false_alarms(cfg, robot, fa_hours, run_h, 50_000)?;
     println!("| false alarms in {fa_hours:.0} simulated hours of normal driving | {fp} | {fd} | |");
     let Some(figure) = figure else {
         return Ok(());
@@ -346,37 +337,27 @@ pub fn attribution_sim(
     let mut rows = Vec::new();
     for (label, source, kind_of) in sim_attribution_cases() {
         let kind_of = &kind_of;
-        let runs: Result<Vec<_>, LabError> = std::thread::scope(|s| {
-            let hs: Vec<_> = (0..study.runs)
-                .map(|seed| {
-                    s.spawn(move || {
-                        sim_attribution_run(
-                            imu_cfg,
-                            baseline,
-                            robot,
-                            2000 + seed,
-                            kind_of((seed as usize) % n),
-                            60.0,
-                            after,
-                        )
-                    })
-                })
-                .collect();
-            hs.into_iter()
-                .enumerate()
-                .map(|(seed, h)| {
-                    h.join().map_err(|_| LabError::RunPanicked {
-                        case: format!("{label} (seed {})", 2000 + seed),
-                    })
-                })
-                .collect()
-        });
+        let runs = crate::parallel::map(
+            study.runs as usize,
+            |seed| format!("{label} (seed {})", 2000 + seed),
+            |seed| {
+                sim_attribution_run(
+                    imu_cfg,
+                    baseline,
+                    robot,
+                    2000 + seed as u64,
+                    kind_of(seed % n),
+                    60.0,
+                    after,
+                )
+            },
+        );
         rows.push(attribution_row(label, source, &runs?));
     }
     attribution_table(&rows);
     let run_h = study.fa_hours.clamp(0.1, 5.0);
     let (alarms, warnings) =
-        crate::experiment::normal_episodes(imu_cfg, robot, study.fa_hours, run_h, 50_000);
+        crate::experiment::normal_episodes(imu_cfg, robot, study.fa_hours, run_h, 50_000)?;
     println!(
         "\nnormal driving with the gyro, {:.0} simulated hours: {alarms} false alarms, {warnings} warnings ({:.2} per hour)",
         study.fa_hours,
@@ -435,4 +416,77 @@ pub fn attribution_real(
         );
     }
     Ok(())
+}
+
+/// What `faultmon-lab experiment` was asked: the configs, the study's size, where to write.
+#[derive(Debug, Clone)]
+pub struct ExperimentRequest {
+    /// The simulated robot's config.
+    pub config: std::path::PathBuf,
+    /// The study's size.
+    pub size: Study,
+    /// The simulated robot's motion profile.
+    pub profile: faultmon_core::sim::MotionProfile,
+    /// The suite of robots instead of the one of `config`.
+    pub suite: bool,
+    /// Where Figure 3 goes.
+    pub figure: std::path::PathBuf,
+    /// The simulated robot with its gyro.
+    pub imu_config: std::path::PathBuf,
+    /// The real robot's config.
+    pub real_config: std::path::PathBuf,
+    /// The real robot with its gyro.
+    pub real_imu_config: std::path::PathBuf,
+    /// The real recordings, when there are any (`None`: the real-data studies are skipped, and
+    /// said so).
+    pub real_source: Option<crate::replay::Source>,
+    /// The directory of the real recordings that was asked for (for the message).
+    pub real: std::path::PathBuf,
+    /// Where the generated results pages go.
+    pub markdown: Option<std::path::PathBuf>,
+}
+
+/// `faultmon-lab experiment`: the simulated study (or the suite), the attribution study, the
+/// real-data study and its generated page.
+pub fn run_experiment(r: &ExperimentRequest) -> Result<(), LabError> {
+    use crate::error::load;
+    use crate::replay;
+    let cfg = load(&r.config)?;
+    let size = r.size;
+    if r.suite {
+        crate::suite::suite(&cfg, &size)?;
+    } else {
+        let robot = faultmon_core::sim::SimParams {
+            profile: r.profile,
+            ..faultmon_core::sim::SimParams::default()
+        };
+        experiment(&cfg, &robot, &size, Some(&r.figure))?;
+        attribution_sim(&load(&r.imu_config)?, &cfg, &robot, &size)?;
+    }
+    let Some(source) = &r.real_source else {
+        println!("\nreal-data study SKIPPED: {} not found", r.real.display());
+        return Ok(());
+    };
+    let real_cfg = load(&r.real_config)?;
+    // Read once, for both studies (the two configs describe the same robot).
+    let recs = replay::load_recordings(&real_cfg, source, &[], 0.0, crate::bag::Purpose::Monitor)?;
+    let table = real_study_markdown(&real_cfg, &recs, &source.describe(), &r.real_config);
+    print!("\n{table}");
+    if let Some(dir) = &r.markdown {
+        let path = dir.join("real-data.md");
+        std::fs::create_dir_all(dir)
+            .and_then(|()| {
+                std::fs::write(
+                    &path,
+                    format!("{}{table}", generated_header("the real-data study")),
+                )
+            })
+            .map_err(|source| LabError::Write {
+                path: path.clone(),
+                source,
+            })?;
+        println!("written to {}", path.display());
+    }
+    let real_imu = load(&r.real_imu_config)?;
+    attribution_real(&real_imu, &real_cfg, &recs, &r.real_imu_config)
 }

@@ -572,3 +572,23 @@ fn read_tf(
     }
     Ok(())
 }
+
+/// The command line's overrides of a config's `[recording.ros]` mapping (`--pose-topic`,
+/// `--joint WHEEL=JOINT`, …).
+#[derive(Debug, Clone, Default)]
+pub struct RosOverrides {
+    /// Overrides `recording.ros.joint_states_topic`.
+    pub joint_states_topic: Option<String>,
+    /// Overrides `recording.ros.pose_topic`.
+    pub pose_topic: Option<String>,
+    /// Overrides `recording.ros.odom_topic`.
+    pub odom_topic: Option<String>,
+    /// Overrides `recording.ros.imu_topic`.
+    pub imu_topic: Option<String>,
+    /// Overrides `recording.ros.map_frame`.
+    pub map_frame: Option<String>,
+    /// Overrides `recording.ros.base_frame`.
+    pub base_frame: Option<String>,
+    /// `WHEEL=JOINT` pairs, as in `[recording.ros.joints]`.
+    pub joints: Vec<String>,
+}
