@@ -6,7 +6,8 @@ use crate::util::{lab_bin, root, succeeds, OutputWithin, CHILD_TIMEOUT};
 use faultmon::config::Config;
 use faultmon_core::sim::{Fault, FaultKind, SimParams};
 use faultmon_lab::recording::{read_faultmon, write_faultmon, RecordedEncoders, Recording};
-use faultmon_lab::replay::{inject, replay, Injection};
+use faultmon_lab::replay::{inject, replay};
+use faultmon_lab::run::Injection;
 use std::process::Command;
 
 use crate::util::kairos_data as data_dir;

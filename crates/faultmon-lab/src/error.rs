@@ -44,7 +44,7 @@ pub enum LabError {
     NoRecording(PathBuf),
     /// `tune` could not propose parameters.
     #[error(transparent)]
-    Tune(#[from] crate::tune::TuneError),
+    Tune(#[from] TuneError),
     /// `calibrate` found nothing to fit.
     #[error("no four-wheel recording with wheel rates and odometry twist to fit")]
     NothingToFit,
@@ -145,4 +145,15 @@ pub fn load(path: &std::path::Path) -> Result<faultmon::config::Config, LabError
 /// The signal handlers, for a tool that runs until stopped.
 pub fn signals() -> Result<faultmon::process::Signals, LabError> {
     faultmon::process::Signals::install().map_err(LabError::Signals)
+}
+
+/// Why no parameters could be proposed.
+#[derive(Debug, thiserror::Error)]
+pub enum TuneError {
+    /// Not enough normal driving.
+    #[error("too little normal driving to tune (fewer than 3 chunks)")]
+    TooLittleData,
+    /// The proposed values make an invalid config (the data are unlike normal driving).
+    #[error("the proposed parameters are not a valid config: {0}")]
+    Invalid(#[source] faultmon::config::ConfigError),
 }

@@ -5,7 +5,8 @@
 //! detector runs on every observation; `fired` says which alarmed).
 
 use crate::recording::Recording;
-use crate::replay::{inject, replay, Injection};
+use crate::replay::{inject, replay};
+use crate::run::Injection;
 use faultmon::config::{Config, DetectorKind};
 use faultmon_core::align::{EncoderSample, ImuSample, PoseSample};
 use faultmon_core::detect::heading::Attribution;

@@ -12,7 +12,7 @@
 //! gyro kinds need a recording with an IMU.
 
 use crate::recording::Recording;
-use crate::replay::Injection;
+use crate::run::Injection;
 use faultmon_core::sim::{Fault, FaultKind};
 use std::str::FromStr;
 use thiserror::Error;

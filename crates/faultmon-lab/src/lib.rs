@@ -26,6 +26,7 @@ pub mod parallel;
 pub mod plot;
 pub mod recording;
 pub mod replay;
+pub mod run;
 pub mod soak;
 pub mod study;
 pub mod suite;

@@ -4,7 +4,7 @@
 //! intervals against the margin, the robot's speed; the injected onset and each detection
 //! marked).
 
-use crate::replay::ReplayResult;
+use crate::run::ReplayResult;
 use faultmon::config::{Config, DetectorKind};
 use plotters::coord::Shift;
 use plotters::prelude::*;

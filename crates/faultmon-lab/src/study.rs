@@ -190,7 +190,7 @@ pub fn experiment(
             ..robot.clone()
         };
         crate::experiment::simulate_with(cfg, params, faults, 90.0, &mut |v| verdicts.push(*v));
-        let run = crate::replay::ReplayResult {
+        let run = crate::run::ReplayResult {
             verdicts,
             counters: faultmon_core::align::Counters::default(),
             span_ns: (1_000_000_000, 91_000_000_000),

@@ -3,7 +3,7 @@
 //! conservative values), plus thresholds for a target false-alarm rate, and the margin each
 //! session had to a false alarm.
 
-use crate::error::LabError;
+use crate::error::{LabError, TuneError};
 use crate::recording::Recording;
 use crate::replay::replay;
 use faultmon::config::{Config, RawConfig};
@@ -101,17 +101,6 @@ fn stats(verdicts: &[Verdict]) -> Worst {
         }
     }
     w
-}
-
-/// Why no parameters could be proposed.
-#[derive(Debug, thiserror::Error)]
-pub enum TuneError {
-    /// Not enough normal driving.
-    #[error("too little normal driving to tune (fewer than 3 chunks)")]
-    TooLittleData,
-    /// The proposed values make an invalid config (the data are unlike normal driving).
-    #[error("the proposed parameters are not a valid config: {0}")]
-    Invalid(#[source] faultmon::config::ConfigError),
 }
 
 /// Proposes detector parameters from `recs` for `per_hour` false alarms per hour, starting from
