@@ -7,7 +7,7 @@
 //! `config/faultmon.toml` documents every key; a test keeps it in step with this file.
 
 //!
-//! The layer's files: [`raw`] (the serde types, their defaults), `validate.rs` (every check, each
+//! The layer's files: [`raw`] (the serde types, their defaults), `validate/` (every check, one file per section, each
 //! naming its key and range), `effective.rs` (the effective-config printer of `check-config`);
 //! this file holds the validated types and the entry points.
 

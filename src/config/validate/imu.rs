@@ -1,0 +1,144 @@
+//! The IMU section and its heading test.
+
+use super::*;
+
+/// `[imu]`: `None` when absent or its service is empty.
+pub(in crate::config) fn validate_imu(
+    i: &Option<RawImu>,
+    active: u8,
+    max_pose_interval_ms: f64,
+) -> Result<Option<ImuConfig>, ConfigError> {
+    let Some(i) = i.as_ref().filter(|i| !i.service.is_empty()) else {
+        if active & DetectorKind::Heading.bit() != 0 {
+            return Err(ConfigError::Invalid {
+                key: "detectors.active".into(),
+                message: "\"heading\" needs an IMU: add an [imu] section with its service".into(),
+            });
+        }
+        return Ok(None);
+    };
+    let service = service_name("imu.service", &i.service)?;
+    let deadline_ns = interval_ms("imu.deadline_ms", i.deadline_ms, 60_000.0)?;
+    let max_gap_ns = ms_to_ns("imu.max_gap_ms", i.max_gap_ms, 10_000.0)?;
+    let max_wait_ns = ms_to_ns(
+        "imu.max_wait_ms",
+        i.max_wait_ms,
+        max_pose_interval_ms.max(1.0),
+    )
+    .map_err(|_| {
+        out_of_range(
+            "imu.max_wait_ms",
+            i.max_wait_ms,
+            &format!("must be > 0 and ≤ alignment.max_pose_interval_ms ({max_pose_interval_ms})"),
+        )
+    })?;
+    if !(16..=1_000_000).contains(&i.history) {
+        return Err(out_of_range(
+            "imu.history",
+            i.history,
+            "between 16 and 1000000 samples",
+        ));
+    }
+    let bias_limit = positive("imu.bias_limit_rad_s", i.bias_limit_rad_s, 1.0)?;
+    if !(i.gyro_bias_rad_s.abs() <= bias_limit) {
+        return Err(out_of_range(
+            "imu.gyro_bias_rad_s",
+            i.gyro_bias_rad_s,
+            &format!("|value| must be ≤ imu.bias_limit_rad_s ({bias_limit})"),
+        ));
+    }
+    let gyro_scale = positive("imu.gyro_scale", i.gyro_scale, 10.0)?;
+    if gyro_scale < 0.1 {
+        return Err(out_of_range(
+            "imu.gyro_scale",
+            gyro_scale,
+            "must be ≥ 0.1 and ≤ 10",
+        ));
+    }
+    let h = &i.heading;
+    let finite = |key: &str, v: [f64; 3]| {
+        each_pair(
+            key,
+            v,
+            |x| x.is_finite() && x.abs() <= 10.0,
+            "must be finite, |value| ≤ 10",
+        )
+    };
+    let mu_minus = finite("imu.heading.mu_minus", h.mu_minus)?;
+    let mu_plus = finite("imu.heading.mu_plus", h.mu_plus)?;
+    for k in 0..3 {
+        if mu_minus[k] >= mu_plus[k] {
+            return Err(out_of_range(
+                format!(
+                    "imu.heading.mu_minus[{k}] ({})",
+                    crate::contract::pair::NAMES[k]
+                ),
+                mu_minus[k],
+                &format!("must be < imu.heading.mu_plus[{k}] ({})", mu_plus[k]),
+            ));
+        }
+    }
+    let threshold = each_pair(
+        "imu.heading.threshold",
+        h.threshold,
+        |x| x.is_finite() && x > 0.0 && x <= 100.0,
+        "must be > 0 and ≤ 100",
+    )?;
+    let secs = |key: &str, v: f64| positive(key, v, 86_400.0).map(|s| (s * 1e9).round() as u64);
+    Ok(Some(ImuConfig {
+        service,
+        deadline_ns,
+        heading: HeadingParams {
+            history: i.history,
+            max_gap_ns,
+            max_rate_rad_s: positive("imu.max_rate_rad_s", i.max_rate_rad_s, 1000.0)?,
+            max_wait_ns,
+            gyro_scale,
+            initial_bias_rad_s: i.gyro_bias_rad_s,
+            bias_limit_rad_s: bias_limit,
+            bias_tau_still_ns: secs("imu.bias_tau_still_s", i.bias_tau_still_s)?,
+            bias_tau_moving_ns: secs("imu.bias_tau_moving_s", i.bias_tau_moving_s)?,
+            still_travel_m: positive("imu.still_travel_m", i.still_travel_m, 1.0)?,
+            mu_minus,
+            mu_plus,
+            cusum_threshold: threshold,
+            window_ns: (positive("imu.heading.window_s", h.window_s, 600.0)? * 1e9).round() as u64,
+            window_sum_std: each_pair(
+                "imu.heading.sum_std",
+                h.sum_std,
+                |x| x.is_finite() && x > 0.0 && x <= 100.0,
+                "must be > 0 and ≤ 100",
+            )?,
+            attribution_z: positive("imu.attribution_z", i.attribution_z, 100.0)?,
+            attribution_margin: positive("imu.attribution_margin", i.attribution_margin, 100.0)?,
+            attribution_persist: if (1..=1000).contains(&i.attribution_persist) {
+                i.attribution_persist
+            } else {
+                return Err(out_of_range(
+                    "imu.attribution_persist",
+                    i.attribution_persist,
+                    "between 1 and 1000 fault verdicts",
+                ));
+            },
+            jump_z: positive("imu.jump_z", i.jump_z, 1000.0)?,
+        },
+    }))
+}
+
+fn each_pair(
+    key: &str,
+    vals: [f64; 3],
+    check: impl Fn(f64) -> bool,
+    allowed: &str,
+) -> Result<[f64; 3], ConfigError> {
+    for (k, &v) in vals.iter().enumerate() {
+        if !check(v) {
+            return Err(out_of_range(
+                format!("{key}[{k}] ({})", crate::contract::pair::NAMES[k]),
+                v,
+                allowed,
+            ));
+        }
+    }
+    Ok(vals)
+}
