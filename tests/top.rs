@@ -214,17 +214,26 @@ fn no_daemon_is_said_plainly() {
     );
 }
 
-/// tmux on a server of this test's own (never the user's).
-fn tmux() -> Command {
+/// tmux on server `name` of this test process's own (never the user's).
+fn tmux_on(name: &str) -> Command {
     let mut c = Command::new("tmux");
-    c.args(["-L", &format!("faultmon-test-{}", std::process::id())]);
+    c.args(["-L", &format!("{name}-{}", std::process::id())]);
     c
+}
+
+/// tmux on the dashboard test's server.
+fn tmux() -> Command {
+    tmux_on("faultmon-test")
 }
 
 /// The pane of a tmux session.
 fn capture(session: &str) -> String {
-    tmux()
-        .args(["capture-pane", "-p", "-t", session])
+    capture_on(tmux(), session)
+}
+
+/// The pane of a session on the server `tmux` talks to.
+fn capture_on(mut tmux: Command, session: &str) -> String {
+    tmux.args(["capture-pane", "-p", "-t", session])
         .output_within(Duration::from_secs(10))
         .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
         .unwrap_or_default()
@@ -412,15 +421,9 @@ fn top_exits_when_its_terminal_goes_away() {
 
 /// tmux on a server of its own for the hang-up test (the other test kills its server when done).
 fn hup_tmux() -> Command {
-    let mut c = Command::new("tmux");
-    c.args(["-L", &format!("faultmon-test-hup-{}", std::process::id())]);
-    c
+    tmux_on("faultmon-test-hup")
 }
 
 fn hup_capture(session: &str) -> String {
-    hup_tmux()
-        .args(["capture-pane", "-p", "-t", session])
-        .output_within(Duration::from_secs(10))
-        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
-        .unwrap_or_default()
+    capture_on(hup_tmux(), session)
 }

@@ -87,15 +87,7 @@ pub fn top_bin() -> PathBuf {
 }
 
 /// The lab's subcommands: run by [`lab_bin`].
-pub const LAB_COMMANDS: [&str; 7] = [
-    "sim",
-    "demo",
-    "replay",
-    "tune",
-    "calibrate",
-    "experiment",
-    "soak",
-];
+pub use faultmon::cli::LAB_COMMANDS;
 
 /// The binary that runs subcommand `cmd`.
 pub fn bin_for(cmd: &str) -> PathBuf {

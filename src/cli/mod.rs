@@ -31,7 +31,7 @@ pub fn parse_or_exit<T: Parser>() -> Result<T, ExitCode> {
 }
 
 /// The lab's commands, which moved to their own binary: asked of the daemon's, it says where.
-const LAB_COMMANDS: [&str; 7] = [
+pub const LAB_COMMANDS: [&str; 7] = [
     "sim",
     "demo",
     "replay",

@@ -141,6 +141,22 @@ fn check_root_path(root: &str, key: &'static str) -> Result<(), IpcError> {
 }
 
 impl Domain {
+    /// Every service of the domain with the config key that names it, the IMU's last (its name
+    /// is there whether or not an IMU is configured).
+    pub fn services(&self) -> [(&'static str, &str); 9] {
+        [
+            ("daemon.encoder_service", &self.encoder_service),
+            ("daemon.pose_service", &self.pose_service),
+            ("daemon.safety_service", &self.safety_service),
+            ("daemon.reset_service", &self.reset_service),
+            ("daemon.status_service", &self.status_service),
+            ("daemon.telemetry_service", &self.telemetry_service),
+            ("daemon.recorder_service", &self.recorder_service),
+            ("daemon.heading_service", &self.heading_service),
+            ("imu.service", &self.imu_service),
+        ]
+    }
+
     /// The iceoryx2 config of this domain: the file of `iceoryx2_config` or iceoryx2's own
     /// lookup, then the root-path and prefix overrides. Every name faultmon and its tools will
     /// hand to iceoryx2 (services, nodes) is checked here too, so that a bad name is refused up
@@ -190,15 +206,7 @@ impl Domain {
             ),
         ));
         }
-        for (key, name) in [
-            ("daemon.encoder_service", &d.encoder_service),
-            ("daemon.pose_service", &d.pose_service),
-            ("daemon.safety_service", &d.safety_service),
-            ("daemon.reset_service", &d.reset_service),
-            ("daemon.status_service", &d.status_service),
-            ("daemon.telemetry_service", &d.telemetry_service),
-            ("daemon.recorder_service", &d.recorder_service),
-        ] {
+        for (key, name) in d.services() {
             ServiceName::new(name).map_err(|e| {
                 domain_cause(
                     key,

@@ -115,7 +115,7 @@ impl LabError {
                 _ => Exit::DataErr,
             },
             LabError::Tune(_) | LabError::NothingToFit => Exit::DataErr,
-            LabError::Ipc(e) => ipc_exit(e),
+            LabError::Ipc(e) => faultmon::shm::exit_of(e),
             LabError::Signals(_)
             | LabError::Spawn { .. }
             | LabError::Scratch { .. }
@@ -125,15 +125,6 @@ impl LabError {
             LabError::Plot(_) => Exit::CantCreate,
             LabError::NoStatus => Exit::NotOk,
         }
-    }
-}
-
-/// The exit code of a port-layer failure: a domain the config describes badly is a usage error
-/// (as for the daemon), every other failure means the shared memory is unavailable.
-pub fn ipc_exit(e: &faultmon::shm::IpcError) -> Exit {
-    match e {
-        faultmon::shm::IpcError::Domain { .. } => Exit::Usage,
-        _ => Exit::Unavailable,
     }
 }
 

@@ -135,19 +135,9 @@ pub(in crate::config) fn distinct_services(
     d: &faultmon_client::Domain,
     imu: bool,
 ) -> Result<(), ConfigError> {
-    let mut named: Vec<(&str, &str)> = vec![
-        ("daemon.encoder_service", &d.encoder_service),
-        ("daemon.pose_service", &d.pose_service),
-        ("daemon.safety_service", &d.safety_service),
-        ("daemon.reset_service", &d.reset_service),
-        ("daemon.status_service", &d.status_service),
-        ("daemon.telemetry_service", &d.telemetry_service),
-        ("daemon.recorder_service", &d.recorder_service),
-        ("daemon.heading_service", &d.heading_service),
-    ];
-    if imu {
-        named.push(("imu.service", &d.imu_service));
-    }
+    let all = d.services();
+    // The IMU's name counts only when an IMU is configured (it is last in the list).
+    let named = &all[..all.len() - usize::from(!imu)];
     for (i, (key, name)) in named.iter().enumerate() {
         if let Some((other, _)) = named[..i].iter().find(|(_, n)| n == name) {
             return Err(ConfigError::Invalid {
