@@ -20,10 +20,10 @@
 
 #[path = "support/peer.rs"]
 mod peer;
-use faultmon::clock::monotonic_ns;
 use faultmon::config::Config;
-use faultmon::contract::{counter, EncoderSample, PoseSample};
 use faultmon::shm::{self, input_limits, Publishers, Sender};
+use faultmon_client::clock::monotonic_ns;
+use faultmon_contract::{counter, EncoderSample, PoseSample};
 use peer::{Hop64, HOP_LIMITS};
 use std::io::BufRead;
 use std::process::{Command, Stdio};
@@ -312,7 +312,7 @@ struct Product {
     /// The per-state measure of the earlier benches (only the input a state names).
     per_state: [u64; 5],
     /// What the daemon published about itself at the end.
-    telemetry: Option<faultmon::contract::Telemetry>,
+    telemetry: Option<faultmon_contract::Telemetry>,
 }
 
 fn five(v: Vec<u64>) -> [u64; 5] {
@@ -474,7 +474,7 @@ fn measure_path(
     }
     // The daemon's own figures once every sample is in (a status interval later).
     std::thread::sleep(Duration::from_millis(300));
-    let telemetry = faultmon::client::TelemetryClient::open(cfg)
+    let telemetry = faultmon_client::TelemetryClient::open(cfg)
         .ok()
         .and_then(|mut t| {
             std::thread::sleep(Duration::from_millis(250));
@@ -779,7 +779,7 @@ fn main() {
     for rate in [10_000.0, 50_000.0, 100_000.0, 200_000.0] {
         let daemon = start_daemon(&cfg_s);
         let pid = daemon.0.id();
-        let mut status = faultmon::client::StatusClient::open(&cfg).expect("status");
+        let mut status = faultmon_client::StatusClient::open(&cfg).expect("status");
         let mut inputs = Inputs::new(&node, &cfg);
         let per = (1e9 / rate) as u64;
         let ticks0 = proc_cpu_ticks(pid);

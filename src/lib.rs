@@ -40,10 +40,10 @@
 //!  robot/pose ─────┼─► (iceoryx2, ──►  wire checks → Monitor ──►  ──► faultmon/safety (SafetyState)
 //!  faultmon/reset ─┘    WaitSet)        safety::SafetyMachine            faultmon/status (Status)
 //! ```
-//! [`daemon`] is the only place that waits, reads the clock ([`clock`]), writes the persisted
+//! [`daemon`] is the only place that waits, reads the clock (`faultmon_client::clock`), writes the persisted
 //! latch and talks to iceoryx2 ([`shm`], over `faultmon_client::ports`); [`daemon::engine`] and
 //! `faultmon_core::safety` hold its logic with the time passed in, so the property tests and the fuzzer drive
-//! exactly what the daemon runs. [`contract`] is the wire format, [`client`] the motor
+//! exactly what the daemon runs. `faultmon_contract` is the wire format, `faultmon_client` the motor
 //! controller's side, [`daemon::notify`] systemd's, [`process`] the only code that sees a
 //! signal. Around them, in their own crates: `faultmon-lab` (the simulated robot's publishers,
 //! recordings, replay, experiments, tuning, calibration, demo and soak) and `faultmon-top`. [`watch`] is the reference consumer,
@@ -81,10 +81,7 @@
 #![warn(missing_docs)]
 
 pub mod cli;
-pub mod client;
 pub mod config;
-pub use faultmon_client::clock;
-pub use faultmon_contract as contract;
 pub mod daemon;
 pub mod exit;
 pub mod flight_file;

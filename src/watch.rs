@@ -1,18 +1,18 @@
 //! `faultmon watch`: the reference consumer — a line per transition, judged exactly as a motor
 //! controller judges the safety state (`faultmon_client`).
-use crate::client::SafetyClient;
 use crate::config::Config;
-use crate::contract::{cause, state, SafetyState};
 use crate::exit::Exit;
 use crate::process::Signals;
 use crate::shm::IpcError;
+use faultmon_client::SafetyClient;
+use faultmon_contract::{cause, state, SafetyState};
 use std::time::Duration;
 
 /// One line for a state.
 pub fn describe(s: &SafetyState) -> String {
     format!(
         "{} cause=[{}] min_probability={:.3e} seq={}",
-        crate::contract::state::name(s.state),
+        faultmon_contract::state::name(s.state),
         if s.cause == 0 {
             String::new()
         } else {
@@ -45,13 +45,13 @@ pub fn watch(
         Watch::Follow(d) => (false, d),
     };
     let mut client = SafetyClient::open(cfg, timeout)?;
-    let start = crate::clock::monotonic_ns();
+    let start = faultmon_client::clock::monotonic_ns();
     let end = duration.map(|d| start + (d * 1e9) as u64);
     let mut last: Option<(u32, u32)> = None;
     let mut dead_reported = false;
     loop {
         let s = client.wait(Duration::from_millis(20))?;
-        let now = crate::clock::monotonic_ns();
+        let now = faultmon_client::clock::monotonic_ns();
         // Judged as a motor controller judges it: the newest state received, stamped neither in
         // the future nor beyond the timeout, from an established publisher.
         let alive = client.is_live(now);
@@ -103,7 +103,7 @@ pub fn watch(
 /// `faultmon reset`: asks the daemon to release a latched fault and waits for its
 /// confirmation; [`Exit::NotOk`] when none came within `timeout`.
 pub fn reset(cfg: &Config, timeout: Duration) -> Result<Exit, IpcError> {
-    use crate::client::{request_reset, ResetOutcome};
+    use faultmon_client::{request_reset, ResetOutcome};
     Ok(match request_reset(cfg, timeout)? {
         ResetOutcome::Confirmed(s) => {
             println!("reset confirmed by the daemon; state now {}", describe(&s));

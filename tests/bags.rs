@@ -457,9 +457,9 @@ mod corrupt {
     fn sources() -> &'static (Vec<u8>, Vec<u8>, PathBuf) {
         static SOURCES: OnceLock<(Vec<u8>, Vec<u8>, PathBuf)> = OnceLock::new();
         SOURCES.get_or_init(|| {
-            use faultmon::contract::{state, EncoderSample, PoseSample, SafetyState};
             use faultmon::daemon::recorder::{ring::Timed, Event, Trigger, Window};
             use faultmon::flight_file as file;
+            use faultmon_contract::{state, EncoderSample, PoseSample, SafetyState};
             let dir = scratch("corrupt");
             let cfg = shipped_config();
             let params = faultmon_core::sim::SimParams {
@@ -491,7 +491,7 @@ mod corrupt {
                 to_ns: 3_000_000_000,
                 daemon_start_ns: 1_000_000_000,
                 complete_history: true,
-                counters_at_close: [1; faultmon::contract::STATUS_COUNTERS],
+                counters_at_close: [1; faultmon_contract::STATUS_COUNTERS],
                 ring_overwrites: 0,
                 encoders: rec
                     .encoders

@@ -1,12 +1,12 @@
 //! End to end across processes: the real `faultmon run`, mock publishers in their own
 //! processes (`faultmon sim`, or a raw publisher written here without the project's types), and
-//! a consumer (this test process through `faultmon::client`, and the `faultmon reset` binary).
+//! a consumer (this test process through `faultmon_client`, and the `faultmon reset` binary).
 //! Each test has its own iceoryx2 root path and prefix; children die with the test.
 
 use crate::util::{bin, wait_for, Domain, HangGuard, OutputWithin, Proc, CHILD_TIMEOUT};
-use faultmon::client::SafetyClient;
-use faultmon::clock::monotonic_ns;
-use faultmon::contract::{cause, state, SafetyState};
+use faultmon_client::clock::monotonic_ns;
+use faultmon_client::SafetyClient;
+use faultmon_contract::{cause, state, SafetyState};
 use rustix::process::Signal;
 use std::time::{Duration, Instant};
 
@@ -341,8 +341,8 @@ fn telemetry_carries_the_thresholds_and_the_daemon_s_latency() {
     let cfg = d.config();
     let mut c = client(&d);
     wait_state(&mut c, 5 * SECOND, |s| s.state == state::OK).expect("normal driving reaches OK");
-    let mut tel = faultmon::client::TelemetryClient::open(&cfg).unwrap();
-    let mut status = faultmon::client::StatusClient::open(&cfg).unwrap();
+    let mut tel = faultmon_client::TelemetryClient::open(&cfg).unwrap();
+    let mut status = faultmon_client::StatusClient::open(&cfg).unwrap();
     // Drive long enough for the wheel test's window (10 chunks of 1 s and 0.3 m of travel).
     let mut paired = None;
     let mut last_status = None;

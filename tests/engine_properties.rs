@@ -5,8 +5,8 @@
 //! intervals observed within it cover less than the evidence floor.
 
 use faultmon::config::Config;
-use faultmon::contract::{counter, state, EncoderSample, PoseSample};
 use faultmon::daemon::engine::Engine;
+use faultmon_contract::{counter, state, EncoderSample, PoseSample};
 use proptest::prelude::*;
 
 const MS: u64 = 1_000_000;
@@ -153,7 +153,7 @@ proptest! {
             now += 10 * MS;
             clean(&mut e, &mut k, now, t0);
         }
-        e.on_reset(&faultmon::contract::ResetRequest { stamp_ns: now, seq: 1 }, now);
+        e.on_reset(&faultmon_contract::ResetRequest { stamp_ns: now, seq: 1 }, now);
         for _ in 0..200 {
             now += 10 * MS;
             clean(&mut e, &mut k, now, t0);
@@ -440,7 +440,7 @@ fn input_stamp_is_the_newest_input_of_the_batch() {
 /// another wheel; the status (and the latch) must not keep that guess.
 #[test]
 fn the_named_wheel_follows_the_wheel_test_once_it_fires() {
-    use faultmon::contract::cause;
+    use faultmon_contract::cause;
     let cfg = cfg();
     let mut e = Engine::new(cfg.clone(), 0);
     // A turning drive that exercises every wheel, front_right (1) reporting 30 % short.
@@ -487,7 +487,7 @@ fn the_named_wheel_follows_the_wheel_test_once_it_fires() {
     }
     let now = d.encoders.last().unwrap().stamp_ns;
     let st = e.status(now, 100 * MS);
-    assert_eq!(st.state, faultmon::contract::state::FAULT, "{st:?}");
+    assert_eq!(st.state, faultmon_contract::state::FAULT, "{st:?}");
     assert!(
         st.cause & cause::FAULT_WHEEL != 0,
         "the wheel test fired: {st:?}"

@@ -5,9 +5,9 @@
 //! dead.
 
 use crate::util::{Domain, HangGuard, Proc};
-use faultmon::client::SafetyClient;
-use faultmon::clock::monotonic_ns;
-use faultmon::contract::SafetyState;
+use faultmon_client::clock::monotonic_ns;
+use faultmon_client::SafetyClient;
+use faultmon_contract::SafetyState;
 use rustix::process::Signal;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -178,7 +178,7 @@ fn kills_restarts_floods_and_a_dying_consumer_never_let_the_robot_move_unsafely(
         wait_allowed(&reads, Duration::from_secs(2)),
         "OK while flooded"
     );
-    let status = faultmon::client::StatusClient::open(&d.config())
+    let status = faultmon_client::StatusClient::open(&d.config())
         .unwrap()
         .latest()
         .unwrap();

@@ -11,8 +11,8 @@
 use crate::util::{
     bin, now_ns, wait_for, Domain, HangGuard, Proc, RawEncoder, RawPose, RawReset, RawSafety,
 };
-use faultmon::client::{SafetyClient, StatusClient};
-use faultmon::contract::{cause, counter, evidence, state, SafetyState, Status};
+use faultmon_client::{SafetyClient, StatusClient};
+use faultmon_contract::{cause, counter, evidence, state, SafetyState, Status};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;

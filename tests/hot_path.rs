@@ -9,10 +9,10 @@
 
 use crate::ALLOCATIONS;
 use faultmon::config::Config;
-use faultmon::contract::{EncoderSample, ImuSample, PoseSample, ResetRequest};
 use faultmon::daemon::engine::Engine;
 use faultmon::daemon::latency::LoopTiming;
 use faultmon::daemon::recorder::Recorder;
+use faultmon_contract::{EncoderSample, ImuSample, PoseSample, ResetRequest};
 
 fn allocations() -> u64 {
     ALLOCATIONS.with(|c| c.get())

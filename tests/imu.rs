@@ -6,9 +6,9 @@
 
 use crate::daemon_e2e::{client, daemon, sim, wait_state};
 use crate::util::{wait_for, Domain, HangGuard, Proc};
-use faultmon::client::{HeadingClient, SafetyClient};
-use faultmon::clock::monotonic_ns;
-use faultmon::contract::{cause, state, HeadingStatus};
+use faultmon_client::clock::monotonic_ns;
+use faultmon_client::{HeadingClient, SafetyClient};
+use faultmon_contract::{cause, state, HeadingStatus};
 use rustix::process::Signal;
 use std::time::{Duration, Instant};
 
@@ -112,8 +112,8 @@ fn without_imu_in_the_config_the_daemon_runs_as_before() {
 /// `invalid-input` once the observation deadline passes, and OK again when its stamps are right.
 #[test]
 fn an_imu_on_another_clock_is_stale_not_silently_unused() {
-    use faultmon::contract::{EncoderSample, ImuSample, PoseSample};
     use faultmon::daemon::engine::Engine;
+    use faultmon_contract::{EncoderSample, ImuSample, PoseSample};
     let cfg = faultmon::config::Config::from_toml(
         &format!("[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n{IMU_CONFIG}"),
         "t",

@@ -6,8 +6,8 @@
 
 use crate::hostile::{client, daemon, Mode, Resetter, Robot};
 use crate::util::{bin, now_ns, wait_for, Domain, HangGuard, Proc};
-use faultmon::client::{SafetyClient, StatusClient};
-use faultmon::contract::{cause, counter, state};
+use faultmon_client::{SafetyClient, StatusClient};
+use faultmon_contract::{cause, counter, state};
 use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};

@@ -5,8 +5,8 @@
 //! installing the package), where its absence is a failure.
 
 use crate::util::{root, wait_for, Domain, HangGuard};
-use faultmon::client::SafetyClient;
-use faultmon::contract::{cause, state, SafetyState};
+use faultmon_client::SafetyClient;
+use faultmon_contract::{cause, state, SafetyState};
 use std::io::BufRead;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};

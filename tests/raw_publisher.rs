@@ -4,8 +4,8 @@
 //! service, and never reads as OK.
 
 use crate::util::{now_ns, wait_for, Domain, HangGuard, Proc, RawEncoder, RawPose};
-use faultmon::client::{SafetyClient, StatusClient};
-use faultmon::contract::{cause, counter, state};
+use faultmon_client::{SafetyClient, StatusClient};
+use faultmon_contract::{cause, counter, state};
 use std::time::{Duration, Instant};
 
 #[test]

@@ -9,9 +9,9 @@
 use crate::util::{
     bin, lab_bin, root, wait_for, Domain, HangGuard, OutputWithin, Proc, CHILD_TIMEOUT,
 };
-use faultmon::client::{RecorderClient, SafetyClient};
-use faultmon::clock::monotonic_ns;
-use faultmon::contract::{state, RecorderStatus};
+use faultmon_client::clock::monotonic_ns;
+use faultmon_client::{RecorderClient, SafetyClient};
+use faultmon_contract::{state, RecorderStatus};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};

@@ -126,7 +126,7 @@ fn wheel_travel_to_detection_is_the_path_the_wheels_report() {
     let faultmon_lab::experiment::Travel {
         path_m: path,
         turn_rad: turn,
-    } = faultmon_lab::experiment::wheel_travel(&cfg, &rec, 0, 1000 * ms);
+    } = faultmon_lab::experiment::real::wheel_travel(&cfg, &rec, 0, 1000 * ms);
     assert!(
         (path - 1.0).abs() < 1e-9 && turn.abs() < 1e-9,
         "{path} {turn}"
@@ -134,7 +134,7 @@ fn wheel_travel_to_detection_is_the_path_the_wheels_report() {
     let faultmon_lab::experiment::Travel {
         path_m: path,
         turn_rad: turn,
-    } = faultmon_lab::experiment::wheel_travel(&cfg, &rec, 500 * ms, 2000 * ms);
+    } = faultmon_lab::experiment::real::wheel_travel(&cfg, &rec, 500 * ms, 2000 * ms);
     assert!((path - 0.5).abs() < 1e-9, "{path}");
     assert!((turn - std::f64::consts::TAU).abs() < 1e-9, "{turn}");
 }

@@ -189,3 +189,33 @@ fn motion_profiles_drive_as_named() {
         .expect("the sequential wheel test finds ε = −0.2 on a strafing robot");
     assert!((0..3).all(|i| !seq.wheels[i].seq_fired), "{:?}", seq.wheels);
 }
+
+/// The paper's table in `docs/results/simulated.md` is what the code gives today: the full study
+/// (the experiment's default size) rerun and compared line by line, so no number in the docs can
+/// drift from the detectors.
+#[test]
+fn the_committed_simulated_results_are_a_rerun() {
+    let cfg = shipped_config();
+    let study = faultmon_lab::study::Study {
+        runs: 10,
+        fa_hours: 100.0,
+        long_onset_s: 3600.0,
+        after_s: 1800.0,
+    };
+    let rerun =
+        faultmon_lab::study::sim_study(&cfg, &faultmon_core::sim::SimParams::default(), &study)
+            .expect("the simulated study runs");
+    let committed =
+        std::fs::read_to_string(crate::util::root().join("docs/results/simulated.md")).unwrap();
+    let table = |s: &str| {
+        s.lines()
+            .filter(|l| l.starts_with('|') || l.starts_with("###"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    assert_eq!(
+        table(&committed),
+        table(&rerun.markdown),
+        "docs/results/simulated.md is stale: run `cargo run --release -p faultmon-lab -- experiment --markdown docs/results`"
+    );
+}

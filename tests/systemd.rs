@@ -5,7 +5,7 @@
 use crate::util::{
     bin, root, succeeds, wait_for, Domain, HangGuard, OutputWithin, Proc, CHILD_TIMEOUT,
 };
-use faultmon::client::SafetyClient;
+use faultmon_client::SafetyClient;
 use std::os::unix::net::UnixDatagram;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -234,7 +234,7 @@ fn notify_ready_watchdog_from_the_loop_and_stopping() {
     let node = faultmon::shm::node(&domain, "probe").unwrap();
     let existing = node
         .service_builder(&"faultmon/safety".try_into().unwrap())
-        .publish_subscribe::<faultmon::contract::SafetyState>()
+        .publish_subscribe::<faultmon_contract::SafetyState>()
         .open();
     assert!(
         existing.is_ok(),

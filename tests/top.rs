@@ -3,7 +3,7 @@
 //! simulated robot with a wheel fault, keys sent, the pane captured.
 
 use crate::util::{top_bin, wait_for, Domain, HangGuard, OutputWithin, Proc};
-use faultmon::contract::{cause, state, SafetyState, Status, Telemetry, STATUS_COUNTERS};
+use faultmon_contract::{cause, state, SafetyState, Status, Telemetry, STATUS_COUNTERS};
 use faultmon_top::model::Dashboard;
 use faultmon_top::view::{self, BAR_FULL, BAR_WIDTH};
 use ratatui::backend::TestBackend;
@@ -119,7 +119,7 @@ fn the_dashboard_shows_the_state_each_bar_and_each_wheel() {
     d.on_safety(Some(s), true, now);
     d.on_status(status(now), now - 20 * MS);
     d.on_telemetry(telemetry(now));
-    d.on_recorder(faultmon::contract::RecorderStatus {
+    d.on_recorder(faultmon_contract::RecorderStatus {
         enabled: 1,
         files_written: 3,
         recordings_lost: 1,
@@ -171,7 +171,7 @@ fn the_dashboard_shows_the_state_each_bar_and_each_wheel() {
     assert!(!all.contains("  imu "), "{all}");
     // With an IMU: its rate, the bias, the pairs and the attribution, on one more line that
     // still fits 80×24 with everything else.
-    d.on_heading(faultmon::contract::HeadingStatus {
+    d.on_heading(faultmon_contract::HeadingStatus {
         configured: 1,
         bias_frozen: 1,
         gyro_bias_rad_s: 0.0003,

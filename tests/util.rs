@@ -55,7 +55,7 @@ pub struct RawReset {
 
 /// CLOCK_MONOTONIC now (ns), as every robot process stamps.
 pub fn now_ns() -> u64 {
-    faultmon::clock::monotonic_ns()
+    faultmon_client::clock::monotonic_ns()
 }
 
 /// The `faultmon` binary cargo built for this test run: the daemon and the operator's commands.

@@ -6,10 +6,10 @@
 //! product path (SafetyStates, latency from
 //! `input_stamp_ns`, each input counted once).
 
-use faultmon::clock::monotonic_ns;
 use faultmon::config::Config;
-use faultmon::contract::SafetyState;
 use faultmon::shm::{self, IpcError, PubSubLimits, Receiver, SAFETY_LIMITS};
+use faultmon_client::clock::monotonic_ns;
+use faultmon_contract::SafetyState;
 use iceoryx2::prelude::*;
 use std::time::Duration;
 
@@ -194,8 +194,8 @@ pub fn run(
 /// input stamp, then notifies — the daemon's loop without the engine, the status interval or
 /// anything periodic. Runs until `timeout`.
 pub fn relay(cfg: &Config, timeout: Duration) -> Result<(), IpcError> {
-    use faultmon::contract::{EncoderSample, PoseSample};
     use faultmon::shm::{input_limits, Publishers, Sender};
+    use faultmon_contract::{EncoderSample, PoseSample};
     let d = &cfg.daemon;
     let domain = shm::domain_config(d)?;
     let node = shm::node(&domain, "faultmon-bench-relay")?;
@@ -257,7 +257,7 @@ pub fn relay(cfg: &Config, timeout: Duration) -> Result<(), IpcError> {
             stamp_ns: monotonic_ns(),
             seq,
             input_stamp_ns,
-            state: faultmon::contract::state::OK,
+            state: faultmon_contract::state::OK,
             cause: 0,
             min_probability: 1.0,
         })?;

@@ -310,3 +310,10 @@ impl MonitorSettings for Config {
         self.imu.as_ref().map(|i| &i.heading)
     }
 }
+
+/// A motor controller that reads the daemon's config opens the daemon's domain.
+impl From<&Config> for faultmon_client::Domain {
+    fn from(cfg: &Config) -> Self {
+        cfg.daemon.domain.clone()
+    }
+}

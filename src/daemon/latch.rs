@@ -12,9 +12,9 @@
 //! deleted or altered while latched), and never lets a slow disk hold up the loop.
 
 use crate::config::ConfigError;
-use crate::contract::cause;
 use crate::daemon::engine::LatchRecord;
 use faultmon_client::files;
+use faultmon_contract::cause;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::os::unix::fs::{MetadataExt, OpenOptionsExt};

@@ -13,24 +13,21 @@ pub mod latch;
 pub mod latency;
 pub mod notify;
 pub mod persist;
+mod ports;
 pub mod realtime;
 pub mod recorder;
+mod serve;
 
-use crate::clock::monotonic_ns;
+use ports::{cleanup_dead_nodes, open_ports};
+use serve::Running;
+
 use crate::config::{Config, ConfigError};
-use crate::contract::{
-    EncoderSample, HeadingStatus, ImuSample, PoseSample, RecorderStatus, ResetRequest, SafetyState,
-    Status, Telemetry,
-};
 use crate::daemon::engine::Engine;
-use crate::daemon::latency::LoopTiming;
 use crate::exit::Exit;
 use crate::process::Signals;
-use crate::shm::{
-    self, input_limits, IpcError, PubSubLimits, Publishers, Receiver, Sender, RESET_LIMITS,
-    SAFETY_LIMITS,
-};
-use iceoryx2::node::NodeView;
+use crate::shm::{self, IpcError};
+use faultmon_client::clock::monotonic_ns;
+use faultmon_contract::SafetyState;
 use iceoryx2::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -103,145 +100,11 @@ pub struct RunOptions {
     pub config_path: PathBuf,
 }
 
-/// The minimum faultmon needs of a safety or status service someone else created.
-const SINGLE_NEED: PubSubLimits = PubSubLimits {
-    publishers: 1,
-    subscribers: 1,
-    history: 1,
-    buffer: 1,
-};
-
-/// The daemon's ports on the domain.
-struct Ports {
-    safety: Sender<SafetyState>,
-    status: Sender<Status>,
-    telemetry: Sender<Telemetry>,
-    recorder: Sender<RecorderStatus>,
-    heading: Sender<HeadingStatus>,
-    encoders: Receiver<EncoderSample>,
-    pose: Receiver<PoseSample>,
-    /// Only with `[imu]`.
-    imu: Option<Receiver<ImuSample>>,
-    reset: Receiver<ResetRequest>,
-}
-
-impl Ports {
-    /// Empties the input listeners: a listener that woke the WaitSet and is not drained wakes it
-    /// again at once.
-    fn drain_events(&self) {
-        self.encoders.drain_events();
-        self.pose.drain_events();
-        if let Some(imu) = &self.imu {
-            imu.drain_events();
-        }
-        self.reset.drain_events();
-    }
-}
-
-fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Ports, IpcError> {
-    let d = &cfg.daemon;
-    // The safety service first: a second daemon fails here, before touching anything else.
-    let safety = Sender::open(
-        node,
-        &d.domain.safety_service,
-        Some(SINGLE_NEED),
-        SAFETY_LIMITS,
-        Publishers::One,
-    )?;
-    let status = Sender::open(
-        node,
-        &d.domain.status_service,
-        Some(SINGLE_NEED),
-        SAFETY_LIMITS,
-        Publishers::One,
-    )?;
-    let telemetry = Sender::open(
-        node,
-        &d.domain.telemetry_service,
-        Some(SINGLE_NEED),
-        SAFETY_LIMITS,
-        Publishers::One,
-    )?;
-    let recorder = Sender::open(
-        node,
-        &d.domain.recorder_service,
-        Some(SINGLE_NEED),
-        SAFETY_LIMITS,
-        Publishers::One,
-    )?;
-    let heading = Sender::open(
-        node,
-        &d.domain.heading_service,
-        Some(SINGLE_NEED),
-        SAFETY_LIMITS,
-        Publishers::One,
-    )?;
-    let imu = match &cfg.imu {
-        Some(i) => Some(Receiver::open(
-            node,
-            &i.service,
-            None,
-            input_limits(d.input_buffer),
-        )?),
-        None => None,
-    };
-    let encoders = Receiver::open(
-        node,
-        &d.domain.encoder_service,
-        None,
-        input_limits(d.input_buffer),
-    )?;
-    let pose = Receiver::open(
-        node,
-        &d.domain.pose_service,
-        None,
-        input_limits(d.input_buffer),
-    )?;
-    let reset = Receiver::open(node, &d.domain.reset_service, None, RESET_LIMITS)?;
-    Ok(Ports {
-        safety,
-        status,
-        telemetry,
-        recorder,
-        heading,
-        encoders,
-        pose,
-        imu,
-        reset,
-    })
-}
-
 fn internal(what: &'static str, e: impl std::error::Error + Send + Sync + 'static) -> DaemonError {
     DaemonError::WaitSet {
         what,
         source: Box::new(e),
     }
-}
-
-/// Removes what crashed peers left behind (their ports still count against the services'
-/// limits until then); returns how many dead nodes were found.
-fn cleanup_dead_nodes(cfg: &iceoryx2::config::Config) -> usize {
-    let mut dead = 0;
-    let _ = Node::<ipc::Service>::list(cfg, |state| {
-        if let NodeState::Dead(view) = state {
-            dead += 1;
-            let name = view
-                .details()
-                .as_ref()
-                .map(|d| d.name().to_string())
-                .unwrap_or_default();
-            match view.try_remove_stale_resources() {
-                Ok(_) => {
-                    tracing::warn!(node = %name, "removed the resources of a dead iceoryx2 node")
-                }
-                Err(e) => {
-                    tracing::warn!(node = %name, error = ?e, "could not remove the resources of a dead node")
-                }
-            }
-        }
-        CallbackProgression::Continue
-    });
-    dead
 }
 
 /// Runs the daemon until SIGTERM/SIGINT (or `signals.request_stop()`).
@@ -353,8 +216,8 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
     let last = engine.shutdown_state(now);
     let sent = ports.safety.send(last);
     tracing::info!(
-        state = crate::contract::state::name(last.state),
-        cause = %crate::contract::cause::names(last.cause, "|"),
+        state = faultmon_contract::state::name(last.state),
+        cause = %faultmon_contract::cause::names(last.cause, "|"),
         published = sent.is_ok(),
         "faultmon stopping: published the shutdown state, releasing shared memory"
     );
@@ -420,201 +283,6 @@ fn restore_latch(path: Option<&Path>, engine: &mut Engine) {
         Loaded::Unreadable(why) => {
             tracing::error!(state_file = %path.display(), "the state file cannot be read ({why}); starting in FAULT until a reset");
             engine.restore_latch(None);
-        }
-    }
-}
-
-/// The daemon's loop and what it needs besides the engine.
-struct Running<'a> {
-    ports: &'a Ports,
-    node: &'a Node<ipc::Service>,
-    waitset: &'a WaitSet<ipc::Service>,
-    /// The state file's thread, when there is a state file.
-    persister: Option<crate::daemon::persist::Persister>,
-    /// Checks, off the loop, that the domain still holds the daemon's services.
-    guard: crate::daemon::domain_guard::DomainGuard,
-    /// The flight recorder, when on.
-    recorder: Option<crate::daemon::recorder::Recorder>,
-}
-
-impl Running<'_> {
-    /// Publishes until stopped or an error; the caller publishes the shutdown state either way.
-    fn serve(
-        &mut self,
-        opts: &RunOptions,
-        signals: &Signals,
-        hooks: &mut dyn Hooks,
-        engine: &mut Engine,
-    ) -> Result<(), DaemonError> {
-        let ports = self.ports;
-        let now = monotonic_ns();
-        let first = engine.safety_state(now);
-        ports.safety.send(first)?;
-        if let Some(rec) = self.recorder.as_mut() {
-            rec.state(&first, engine.isolation_now());
-        }
-        self.persist(engine);
-        let mut last_publish = now;
-        let mut last_status = now;
-        hooks.ready(&first);
-        let mut last_state = first;
-        let busy = engine.config().daemon.busy_poll;
-        // Fixed-size, allocated once here: the loop records into it without allocating.
-        let mut timing = LoopTiming::default();
-        loop {
-            if busy {
-                // Busy polling: every pass reads the inputs; the notifications that came with
-                // them are drained below, after the samples, to keep the listeners' queues short.
-                std::hint::spin_loop();
-            } else {
-                self.waitset
-                    .wait_and_process_once(|_| CallbackProgression::Continue)
-                    .map_err(|e| internal("WaitSet wait", e))?;
-                ports.drain_events();
-            }
-            if signals.stop_requested() {
-                return Ok(());
-            }
-            if signals.take_reload() {
-                reload(&opts.config_path, engine);
-                if let Some(rec) = self.recorder.as_mut() {
-                    rec.set_config(engine.config());
-                }
-            }
-            let now = monotonic_ns();
-            timing.wake();
-            let mut inputs = 0u32;
-            let mut rec = self.recorder.as_mut();
-            while let Some(s) = ports.encoders.receive()? {
-                engine.on_encoder(&s, now);
-                timing.input(s.stamp_ns);
-                inputs += 1;
-                if let Some(r) = rec.as_deref_mut() {
-                    r.encoder(&s, now);
-                    engine.take_verdicts(|v| r.verdict(v, now));
-                }
-            }
-            while let Some(p) = ports.pose.receive()? {
-                engine.on_pose(&p, now);
-                timing.input(p.stamp_ns);
-                inputs += 1;
-                if let Some(r) = rec.as_deref_mut() {
-                    r.pose(&p, now);
-                    engine.take_verdicts(|v| r.verdict(v, now));
-                }
-            }
-            if let Some(imu) = &ports.imu {
-                while let Some(s) = imu.receive()? {
-                    engine.on_imu(&s, now);
-                    timing.input(s.stamp_ns);
-                    inputs += 1;
-                    if let Some(r) = rec.as_deref_mut() {
-                        r.imu(&s, now);
-                        engine.take_verdicts(|v| r.verdict(v, now));
-                    }
-                }
-            }
-            while let Some((r, publisher)) = ports.reset.receive_with_origin()? {
-                let iso = engine.isolation_now();
-                let accepted = engine.on_reset(&r, now);
-                timing.input(r.stamp_ns);
-                inputs += 1;
-                if let Some(rec) = rec.as_deref_mut() {
-                    rec.reset(&r, publisher, accepted, now, iso);
-                }
-            }
-            if busy && inputs > 0 {
-                ports.drain_events();
-            }
-            let heartbeat_due =
-                now.saturating_sub(last_publish) >= engine.config().daemon.heartbeat_ns;
-            if inputs > 0 || heartbeat_due || engine.changed(now) {
-                last_state = engine.safety_state(now);
-                ports.safety.send(last_state)?;
-                timing.published(now, monotonic_ns());
-                last_publish = now;
-                if let Some(r) = rec.as_deref_mut() {
-                    r.state(&last_state, engine.isolation_now());
-                }
-            }
-            if let Some(r) = rec {
-                r.poll(now, || engine.counters());
-            }
-            self.persist(engine);
-            let status_ns = engine.config().daemon.status_ns;
-            if now.saturating_sub(last_status) >= status_ns {
-                if let Some(p) = &self.persister {
-                    p.verify();
-                    engine.set_latch_faults(p.faults());
-                }
-                let status = engine.status(now, now - last_status);
-                ports.status.send(status)?;
-                let figures = timing.take_interval(now - last_status);
-                ports.telemetry.send(engine.telemetry(&status, &figures))?;
-                let recorded = match self.recorder.as_mut() {
-                    Some(r) => {
-                        r.status(&status);
-                        let mut p = r.publication(&status);
-                        // Verdicts the tap could not hold are missing from the recordings too.
-                        p.ring_overwrites += engine.verdicts_missed();
-                        p
-                    }
-                    None => RecorderStatus {
-                        stamp_ns: status.stamp_ns,
-                        status_seq: status.seq,
-                        ..RecorderStatus::default()
-                    },
-                };
-                ports.recorder.send(recorded)?;
-                ports
-                    .heading
-                    .send(engine.heading_status(&status, now - last_status))?;
-                last_status = now;
-                if busy {
-                    // Notifications without a sample (a publisher that notifies twice) pile up.
-                    ports.drain_events();
-                }
-                if engine.any_stale(now) {
-                    // A silent input may be a crashed publisher: free its slot so its restart
-                    // connects.
-                    self.node.try_cleanup_dead_nodes();
-                }
-                self.check_domain()?;
-            }
-            hooks.progress(&last_state, now);
-        }
-    }
-
-    /// Hands the latch to the state file's thread when it changed (only then: no I/O, and no
-    /// waiting, on the loop).
-    fn persist(&mut self, engine: &mut Engine) {
-        if let Some(p) = self.persister.as_mut() {
-            p.latch(engine.persisted_cause(), || engine.latch_record());
-        }
-    }
-
-    /// The domain must still hold the daemon's own services: their files deleted under it leave
-    /// it unreachable to every new peer (and to a restarted motor controller). The guard thread
-    /// checks; this reads its flag.
-    fn check_domain(&self) -> Result<(), DaemonError> {
-        use crate::daemon::domain_guard::Gone;
-        match self.guard.gone() {
-            None => Ok(()),
-            Some(Gone::RootPath(p)) => Err(DaemonError::RootPathGone(p)),
-            Some(Gone::Service(s)) => Err(DaemonError::ServiceGone(s)),
-        }
-    }
-}
-
-fn reload(path: &Path, engine: &mut Engine) {
-    match Config::from_file(path) {
-        Ok(new) => match engine.reload(new) {
-            Ok(()) => tracing::info!(config = %path.display(), "config reloaded (SIGHUP)"),
-            Err(why) => tracing::error!(config = %path.display(), "config reload refused: {why}"),
-        },
-        Err(e) => {
-            engine.reload_invalid();
-            tracing::error!(config = %path.display(), "config reload refused, the old config stays in force: {e}");
         }
     }
 }

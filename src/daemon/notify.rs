@@ -6,8 +6,8 @@
 //! `FAULTMON_TEST_STALL_AFTER_MS=N` makes the loop hang N ms after it is ready, as a deadlocked
 //! loop would, so that a test can see the watchdog pings stop.
 
-use crate::contract::SafetyState;
 use crate::daemon::Hooks;
+use faultmon_contract::SafetyState;
 use sd_notify::NotifyState;
 
 /// The notify hooks.
@@ -37,7 +37,7 @@ impl SystemdHooks {
             self.last_status = Some(key);
             let text = format!(
                 "{} (cause bits {:#x})",
-                crate::contract::state::name(s.state),
+                faultmon_contract::state::name(s.state),
                 s.cause
             );
             let _ = sd_notify::notify(&[NotifyState::Status(&text)]);

@@ -13,11 +13,11 @@
 //! names and schemas of this file, so they cannot drift apart.
 
 use crate::config::{Config, DetectorParams};
-use crate::contract::{
+use crate::daemon::recorder::Trigger;
+use faultmon_contract::{
     cause, counter, state, EncoderSample, ImuSample, PoseSample, ResetRequest, SafetyState,
     MAX_WIRE_WHEELS, STATUS_COUNTERS,
 };
-use crate::daemon::recorder::Trigger;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 

@@ -35,7 +35,7 @@
 #![warn(missing_docs)]
 
 pub mod clock;
-pub mod domain;
+mod domain;
 pub mod files;
 pub mod ports;
 mod safety;

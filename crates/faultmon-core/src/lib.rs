@@ -55,6 +55,3 @@ pub mod sim;
 #[cfg(any(test, feature = "testing"))]
 pub mod testing;
 pub mod tuning;
-
-/// The state values, cause bits and ambiguity reasons (defined in the contract, used here without its IPC derive).
-pub use faultmon_contract::{ambiguous, cause, state};

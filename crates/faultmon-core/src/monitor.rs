@@ -5,7 +5,6 @@ use crate::align::{
     Aligner, Counters, EncoderSample, GyroCounters, GyroTrack, ImuSample, Observation, PoseSample,
     Rejection,
 };
-use crate::cause::{FAULT_HEADING, FAULT_THETA, FAULT_WHEEL, FAULT_X, FAULT_Y};
 use crate::detect::cusum::{Cusum, CusumDim, SCORE_AT_ALARM};
 use crate::detect::heading::{Attribution, BodyEvidence, HeadingEval, HeadingTest};
 use crate::detect::paper::{PaperDim, PaperTest};
@@ -14,6 +13,7 @@ use crate::detect::window::{WindowDim, WindowTest};
 use crate::kinematics::MAX_WHEELS;
 use crate::params::{DetectorKind, DetectorParams, MonitorSettings};
 use crate::ring::Ring;
+use faultmon_contract::cause::{FAULT_HEADING, FAULT_THETA, FAULT_WHEEL, FAULT_X, FAULT_Y};
 
 /// Observations held while they wait for the gyro to cover them.
 pub const GYRO_WAIT_CAPACITY: usize = 32;
@@ -55,7 +55,7 @@ pub struct Verdict {
     pub fired: u8,
     /// An active detector fired.
     pub fault: bool,
-    /// [`cause`](crate::cause) bits (`FAULT_X`, `FAULT_Y`, `FAULT_THETA`, `FAULT_WHEEL`) of the
+    /// [`cause`](faultmon_contract::cause) bits (`FAULT_X`, `FAULT_Y`, `FAULT_THETA`, `FAULT_WHEEL`) of the
     /// active detectors that fired: the same bits the safety state carries.
     pub cause: u32,
     /// The likely wheel, when `fault` and the wheel-space estimates allow it.

@@ -24,7 +24,7 @@
 //! OK; the attribution bits only with FAULT.
 
 use crate::monitor::Verdict;
-use crate::{cause, state};
+use faultmon_contract::{cause, state};
 
 /// The inputs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

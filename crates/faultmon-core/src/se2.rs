@@ -111,11 +111,6 @@ impl Se2 {
         ]
     }
 
-    /// `[x, y, θ]`, the order of the per-dimension statistics.
-    pub fn to_array(&self) -> [f64; 3] {
-        [self.x, self.y, self.theta]
-    }
-
     /// True when every component is finite.
     pub fn is_finite(&self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.theta.is_finite()

@@ -82,16 +82,6 @@ pub fn differential() -> Kinematics {
     Kinematics::new(&presets::differential(0.1, 0.2), Lateral::Constrained).expect("a valid preset")
 }
 
-/// Monitor parameters of the omni4 base with the defaults.
-pub fn omni4_params() -> crate::params::MonitorParams {
-    crate::params::MonitorParams {
-        kinematics: omni4(),
-        alignment: alignment(),
-        detectors: detectors(),
-        heading: None,
-    }
-}
-
 /// One generated encoder sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DriveEncoder {

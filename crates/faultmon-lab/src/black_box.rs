@@ -7,10 +7,10 @@
 
 use crate::error::LabError;
 use faultmon::config::Config;
-use faultmon::contract::{cause, state, SafetyState};
 use faultmon::daemon::engine::Engine;
 use faultmon::exit::Exit;
 use faultmon::flight_file::{self as file, Input};
+use faultmon_contract::{cause, state, SafetyState};
 use std::path::Path;
 
 /// What a replay of a recording found.

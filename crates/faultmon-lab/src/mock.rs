@@ -9,11 +9,11 @@
 
 use crate::error::LabError;
 use crate::fault_spec::FaultSpec;
-use faultmon::clock::monotonic_ns;
 use faultmon::config::Config;
-use faultmon::contract::{EncoderSample, ImuSample, PoseSample, MAX_WIRE_WHEELS};
 use faultmon::process::Signals;
 use faultmon::shm::{self, input_limits, IpcError, Publishers, Sender};
+use faultmon_client::clock::monotonic_ns;
+use faultmon_contract::{EncoderSample, ImuSample, PoseSample, MAX_WIRE_WHEELS};
 use faultmon_core::sim::{Fault, SimEvent, SimParams, Simulator};
 use std::time::Duration;
 

@@ -2,10 +2,10 @@
 //! observations, losses, false alarms, latency and memory.
 use crate::error::LabError;
 use crate::supervise::{private_domain, rss_kib, spawn_self};
-use faultmon::client::{request_reset, SafetyClient};
-use faultmon::contract::state;
 use faultmon::exit::Exit;
 use faultmon::watch::describe;
+use faultmon_client::{request_reset, SafetyClient};
+use faultmon_contract::state;
 use std::path::Path;
 use std::time::Duration;
 
@@ -40,17 +40,17 @@ pub fn soak(config: &Path, minutes: f64, speed: f64) -> Result<Exit, LabError> {
         &sim_s,
     ])?;
     let mut client = SafetyClient::open(&cfg, Duration::from_millis(100))?;
-    let mut status = faultmon::client::StatusClient::open(&cfg)?;
+    let mut status = faultmon_client::StatusClient::open(&cfg)?;
     println!("soak: daemon + simulated robot at {speed}× real time for {minutes} min ({:.1} simulated hours)", minutes * speed / 60.0);
-    let start = faultmon::clock::monotonic_ns();
+    let start = faultmon_client::clock::monotonic_ns();
     let end = start + (minutes * 60e9) as u64;
     let (mut last_input, mut max_age, mut n_states, mut faults, mut last_state) =
         (0u64, 0u64, 0u64, 0u32, state::STALE);
     let mut rss_start = 0;
     let mut last_status = None;
-    while faultmon::clock::monotonic_ns() < end {
+    while faultmon_client::clock::monotonic_ns() < end {
         if let Some(s) = client.wait(Duration::from_millis(20))? {
-            let now = faultmon::clock::monotonic_ns();
+            let now = faultmon_client::clock::monotonic_ns();
             if s.input_stamp_ns > last_input && now - start > 3_000_000_000 {
                 max_age = max_age.max(now.saturating_sub(s.input_stamp_ns));
                 n_states += 1;
@@ -67,7 +67,7 @@ pub fn soak(config: &Path, minutes: f64, speed: f64) -> Result<Exit, LabError> {
             }
             last_state = s.state;
         }
-        if rss_start == 0 && faultmon::clock::monotonic_ns() - start > 2_000_000_000 {
+        if rss_start == 0 && faultmon_client::clock::monotonic_ns() - start > 2_000_000_000 {
             rss_start = rss_kib(daemon.0.id());
         }
         if let Ok(Some(st)) = status.latest() {
@@ -76,7 +76,7 @@ pub fn soak(config: &Path, minutes: f64, speed: f64) -> Result<Exit, LabError> {
     }
     let rss_end = rss_kib(daemon.0.id());
     let st = last_status.ok_or(LabError::NoStatus)?;
-    use faultmon::contract::counter as k;
+    use faultmon_contract::counter as k;
     println!("  observations        {}", st.counters[k::OBSERVATIONS]);
     println!(
         "  encoder samples     {} accepted, {} lost, {} rejected",

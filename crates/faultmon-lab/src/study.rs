@@ -26,15 +26,24 @@ pub struct Study {
     pub after_s: f64,
 }
 
-/// Runs the detection study on the simulated robot `robot` (its motion profile and noise),
-/// prints the table and, with a `figure` path, writes Figure 3 there (SVG or PNG by its
-/// extension) with the figures of a few representative runs beside it.
-pub fn experiment(
+/// The simulated study's table and the points of Figure 3.
+pub struct SimStudy {
+    /// The table as Markdown (what `experiment` prints, and writes to `simulated.md`).
+    pub markdown: String,
+    /// Figure 3's points of the paper's test: (ε, mean delay, sd).
+    pub paper_points: Vec<(f64, f64, f64)>,
+    /// Figure 3's points of the active detectors.
+    pub default_points: Vec<(f64, f64, f64)>,
+}
+
+/// The detection study on the simulated robot `robot` (its motion profile and noise): the
+/// paper's test beside the active detectors, case by case. Deterministic (seeds fixed), so a
+/// test keeps the committed `docs/results/simulated.md` equal to a rerun.
+pub fn sim_study(
     cfg: &Config,
     robot: &faultmon_core::sim::SimParams,
     study: &Study,
-    figure: Option<&Path>,
-) -> Result<(), LabError> {
+) -> Result<SimStudy, LabError> {
     use crate::experiment::{false_alarms, sim_fault_run};
     let Study {
         runs,
@@ -42,10 +51,9 @@ pub fn experiment(
         long_onset_s,
         after_s,
     } = *study;
-    if let Some(f) = figure {
-        crate::plot::format_of(f)?;
-    }
     use faultmon_core::sim::FaultKind;
+    use std::fmt::Write as _;
+    let mut out = String::new();
     let n = cfg.kinematics.wheel_count();
     let active: Vec<&str> = faultmon::config::DetectorKind::ALL
         .iter()
@@ -53,9 +61,12 @@ pub fn experiment(
         .map(|k| k.name())
         .collect();
     let active = active.join("+");
-    println!("### Simulated robot ({} wheels, motion profile {}), {runs} runs per case, fault on wheel seed mod {n}, onset 60 s unless said\n", n, robot.profile.name());
-    println!("| fault | paper's test | default ({active}) | wheel named, ε̂ within ±0.03 |");
-    println!("|---|---|---|---|");
+    let _ = writeln!(out, "### Simulated robot ({} wheels, motion profile {}), {runs} runs per case, fault on wheel seed mod {n}, onset 60 s unless said\n", n, robot.profile.name());
+    let _ = writeln!(
+        out,
+        "| fault | paper's test | default ({active}) | wheel named, ε̂ within ±0.03 |"
+    );
+    let _ = writeln!(out, "|---|---|---|---|");
     let mut fig_paper = Vec::new();
     let mut fig_default = Vec::new();
     // A run whose thread panicked is an error naming its case, never a smaller denominator.
@@ -95,7 +106,8 @@ pub fn experiment(
             })
             .count();
         let detected = def.iter().filter(|d| d.delay_s.is_some()).count();
-        println!(
+        let _ = writeln!(
+            out,
             "| ε = {eps:+.2} | {} | {} | {named}/{detected} |",
             fmt_det(&paper),
             fmt_det(&def)
@@ -116,12 +128,13 @@ pub fn experiment(
         let paper: Vec<_> = res.iter().map(|r| r.paper).collect();
         let def: Vec<_> = res.iter().map(|r| r.active).collect();
         let early = def.iter().map(|d| d.early_alarms).sum::<u32>();
-        println!("| ε = {eps:+.2}, onset after {:.0} s | {} | {} | (false alarms before the onset: {early}) |", long_onset_s, fmt_det(&paper), fmt_det(&def));
+        let _ = writeln!(out, "| ε = {eps:+.2}, onset after {:.0} s | {} | {} | (false alarms before the onset: {early}) |", long_onset_s, fmt_det(&paper), fmt_det(&def));
     }
     let res = run_case(&|_| FaultKind::Collision, 60.0, 60.0)?;
     let paper: Vec<_> = res.iter().map(|r| r.paper).collect();
     let def: Vec<_> = res.iter().map(|r| r.active).collect();
-    println!(
+    let _ = writeln!(
+        out,
         "| collision (paper: 1.98 s; its ref. [4]: 0.65 s) | {} | {} | |",
         fmt_det(&paper),
         fmt_det(&def)
@@ -129,7 +142,8 @@ pub fn experiment(
     let res = run_case(&|_| FaultKind::PoseFreeze, 60.0, 60.0)?;
     let paper: Vec<_> = res.iter().map(|r| r.paper).collect();
     let def: Vec<_> = res.iter().map(|r| r.active).collect();
-    println!(
+    let _ = writeln!(
+        out,
         "| pose frozen (wheels turn) | {} | {} | |",
         fmt_det(&paper),
         fmt_det(&def)
@@ -140,9 +154,38 @@ pub fn experiment(
         5.0
     };
     let (fp, fd) = false_alarms(cfg, robot, fa_hours, run_h, 50_000)?;
-    println!("| false alarms in {fa_hours:.0} simulated hours of normal driving | {fp} | {fd} | |");
+    let _ = writeln!(
+        out,
+        "| false alarms in {fa_hours:.0} simulated hours of normal driving | {fp} | {fd} | |"
+    );
+    Ok(SimStudy {
+        markdown: out,
+        paper_points: fig_paper,
+        default_points: fig_default,
+    })
+}
+
+/// Runs [`sim_study`], prints its table and, with a `figure` path, writes Figure 3 there (SVG
+/// or PNG by its extension) with the figures of a few representative runs beside it. Returns
+/// the table.
+pub fn experiment(
+    cfg: &Config,
+    robot: &faultmon_core::sim::SimParams,
+    study: &Study,
+    figure: Option<&Path>,
+) -> Result<String, LabError> {
+    if let Some(f) = figure {
+        crate::plot::format_of(f)?;
+    }
+    let SimStudy {
+        markdown,
+        paper_points: fig_paper,
+        default_points: fig_default,
+    } = sim_study(cfg, robot, study)?;
+    print!("{markdown}");
+    use faultmon_core::sim::FaultKind;
     let Some(figure) = figure else {
-        return Ok(());
+        return Ok(markdown);
     };
     use crate::plot::{figure3, replay_figure, DelaySeries};
     use plotters::style::RGBColor;
@@ -199,7 +242,7 @@ pub fn experiment(
         replay_figure(&path, title, cfg, &run, Some(61_000_000_000))?;
         println!("figure written to {}", path.display());
     }
-    Ok(())
+    Ok(markdown)
 }
 
 /// The real-data part of `faultmon experiment`: faults injected into the RB-Kairos sessions of
@@ -245,7 +288,7 @@ pub fn real_study_markdown(
     );
     let _ = writeln!(out, "| injected | trials | detected | median delay | slowest | right wheel named | wrong wheel named | wheel travel to detection: median / slowest |");
     let _ = writeln!(out, "|---|---|---|---|---|---|---|---|");
-    for r in crate::experiment::real_injection_study(
+    for r in crate::experiment::real::real_injection_study(
         cfg,
         recs,
         &[-0.05, -0.1, -0.2, -0.4, 0.2],
@@ -285,6 +328,25 @@ pub fn real_study_markdown(
     out
 }
 
+/// Writes a generated results page (`what` names the study in its header).
+fn write_page(dir: &Path, name: &str, what: &str, table: &str) -> Result<(), LabError> {
+    let path = dir.join(name);
+    let header = if name == "suite.md" {
+        // Too slow for the suite (two and a half minutes): regenerated by hand, never edited.
+        format!("<!-- generated by `faultmon-lab experiment --suite --markdown docs/results` ({what}); do not edit: rerun it -->\n\n")
+    } else {
+        generated_header(what)
+    };
+    std::fs::create_dir_all(dir)
+        .and_then(|()| std::fs::write(&path, format!("{header}{table}")))
+        .map_err(|source| LabError::Write {
+            path: path.clone(),
+            source,
+        })?;
+    println!("written to {}", path.display());
+    Ok(())
+}
+
 /// The header of a generated results page: what wrote it, and that hands must not.
 pub fn generated_header(what: &str) -> String {
     format!(
@@ -292,7 +354,7 @@ pub fn generated_header(what: &str) -> String {
     )
 }
 
-fn attribution_table(rows: &[crate::experiment::AttributionRow]) {
+fn attribution_table(rows: &[crate::experiment::attribution::AttributionRow]) {
     println!("| fault | trials | detected | median delay | without IMU: detected, median | later than without | right | wrong | ambiguous | warned before the stop | median warning lead |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for r in rows {
@@ -318,7 +380,7 @@ fn attribution_table(rows: &[crate::experiment::AttributionRow]) {
 }
 
 /// The attribution study on the simulated robot: every case of
-/// [`sim_attribution_cases`](crate::experiment::sim_attribution_cases) with `imu_cfg` and
+/// [`sim_attribution_cases`](crate::experiment::attribution::sim_attribution_cases) with `imu_cfg` and
 /// with `baseline` (the same robot, no IMU), `runs` seeds each, and normal driving for
 /// `fa_hours` with the IMU config (alarms and warnings).
 pub fn attribution_sim(
@@ -327,7 +389,9 @@ pub fn attribution_sim(
     robot: &faultmon_core::sim::SimParams,
     study: &Study,
 ) -> Result<(), LabError> {
-    use crate::experiment::{attribution_row, sim_attribution_cases, sim_attribution_run};
+    use crate::experiment::attribution::{
+        attribution_row, sim_attribution_cases, sim_attribution_run,
+    };
     let n = imu_cfg.kinematics.wheel_count();
     let after = study.after_s.min(120.0);
     println!(
@@ -356,8 +420,13 @@ pub fn attribution_sim(
     }
     attribution_table(&rows);
     let run_h = study.fa_hours.clamp(0.1, 5.0);
-    let (alarms, warnings) =
-        crate::experiment::normal_episodes(imu_cfg, robot, study.fa_hours, run_h, 50_000)?;
+    let (alarms, warnings) = crate::experiment::attribution::normal_episodes(
+        imu_cfg,
+        robot,
+        study.fa_hours,
+        run_h,
+        50_000,
+    )?;
     println!(
         "\nnormal driving with the gyro, {:.0} simulated hours: {alarms} false alarms, {warnings} warnings ({:.2} per hour)",
         study.fa_hours,
@@ -367,7 +436,7 @@ pub fn attribution_sim(
 }
 
 /// The attribution study on the recordings (the sessions [`real_study`] reads): every fault of
-/// [`real_attribution_study`](crate::experiment::real_attribution_study) with `imu_cfg` and
+/// [`real_attribution_study`](crate::experiment::attribution::real_attribution_study) with `imu_cfg` and
 /// `baseline`, and the false alarms and warnings of the sessions as recorded (with the config,
 /// and tuned without the session).
 pub fn attribution_real(
@@ -385,14 +454,19 @@ pub fn attribution_real(
         recs.len(),
         config_name.display()
     );
-    let rows = crate::experiment::real_attribution_study(imu_cfg, baseline, recs, &[0.25, 0.5]);
+    let rows = crate::experiment::attribution::real_attribution_study(
+        imu_cfg,
+        baseline,
+        recs,
+        &[0.25, 0.5],
+    );
     attribution_table(&rows);
     let replays: Vec<Vec<faultmon_core::monitor::Verdict>> = recs
         .iter()
         .map(|r| crate::replay::replay(imu_cfg, r).verdicts)
         .collect();
     let refs: Vec<&[faultmon_core::monitor::Verdict]> = replays.iter().map(Vec::as_slice).collect();
-    let (per_hour, alarms) = crate::experiment::warnings_per_hour(&refs);
+    let (per_hour, alarms) = crate::experiment::attribution::warnings_per_hour(&refs);
     let base_alarms = recs
         .iter()
         .map(|r| {
@@ -454,13 +528,24 @@ pub fn run_experiment(r: &ExperimentRequest) -> Result<(), LabError> {
     let cfg = load(&r.config)?;
     let size = r.size;
     if r.suite {
-        crate::suite::suite(&cfg, &size)?;
+        let tables = crate::suite::suite(&cfg, &size)?;
+        if let Some(dir) = &r.markdown {
+            write_page(
+                dir,
+                "suite.md",
+                "the suite of simulated robots, `--suite`",
+                &tables,
+            )?;
+        }
     } else {
         let robot = faultmon_core::sim::SimParams {
             profile: r.profile,
             ..faultmon_core::sim::SimParams::default()
         };
-        experiment(&cfg, &robot, &size, Some(&r.figure))?;
+        let table = experiment(&cfg, &robot, &size, Some(&r.figure))?;
+        if let Some(dir) = &r.markdown {
+            write_page(dir, "simulated.md", "the simulated study", &table)?;
+        }
         attribution_sim(&load(&r.imu_config)?, &cfg, &robot, &size)?;
     }
     let Some(source) = &r.real_source else {
@@ -473,19 +558,7 @@ pub fn run_experiment(r: &ExperimentRequest) -> Result<(), LabError> {
     let table = real_study_markdown(&real_cfg, &recs, &source.describe(), &r.real_config);
     print!("\n{table}");
     if let Some(dir) = &r.markdown {
-        let path = dir.join("real-data.md");
-        std::fs::create_dir_all(dir)
-            .and_then(|()| {
-                std::fs::write(
-                    &path,
-                    format!("{}{table}", generated_header("the real-data study")),
-                )
-            })
-            .map_err(|source| LabError::Write {
-                path: path.clone(),
-                source,
-            })?;
-        println!("written to {}", path.display());
+        write_page(dir, "real-data.md", "the real-data study", &table)?;
     }
     let real_imu = load(&r.real_imu_config)?;
     attribution_real(&real_imu, &real_cfg, &recs, &r.real_imu_config)

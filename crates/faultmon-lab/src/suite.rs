@@ -101,8 +101,10 @@ fn untuned(base: &Config, case: &Case) -> Result<Config, LabError> {
     Ok(Config::validate(raw)?)
 }
 
-/// Tunes each case on an hour of its own normal driving and prints its table.
-pub fn suite(base: &Config, study: &Study) -> Result<(), LabError> {
+/// Tunes each case on an hour of its own normal driving, prints its table and returns them all
+/// (as `docs/results/suite.md` holds them).
+pub fn suite(base: &Config, study: &Study) -> Result<String, LabError> {
+    let mut out = String::new();
     for case in &CASES {
         let cfg = untuned(base, case)?;
         let sim = robot(case);
@@ -118,7 +120,7 @@ pub fn suite(base: &Config, study: &Study) -> Result<(), LabError> {
         let p = crate::tune::propose(&cfg, &[normal], SUITE_FALSE_ALARMS_PER_HOUR)?;
         let tuned = Config::validate(p.raw)?;
         let d = &tuned.detectors;
-        println!(
+        let header = format!(
             "\n## {}, {} motion, noise ×{}: tuned on one simulated hour (seed 300) for 0.001 false alarms per hour: margin {:.3} (wheel-seq {:.3}), wheel z {:.2}, wheel-seq noise {:.4} m per chunk, threshold {:.1}, smallest fault {:.2}; CUSUM h {:.3} / {:.3} / {:.3}\n",
             case.name,
             case.profile.name(),
@@ -133,7 +135,10 @@ pub fn suite(base: &Config, study: &Study) -> Result<(), LabError> {
             d.cusum_threshold[1],
             d.cusum_threshold[2],
         );
-        experiment(&tuned, &sim, study, None)?;
+        println!("{header}");
+        out.push_str(&header);
+        out.push('\n');
+        out.push_str(&experiment(&tuned, &sim, study, None)?);
     }
-    Ok(())
+    Ok(out)
 }

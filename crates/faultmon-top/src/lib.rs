@@ -12,14 +12,14 @@
 pub mod model;
 pub mod view;
 
-use faultmon::client::{
-    request_reset, HeadingClient, RecorderClient, ResetOutcome, SafetyClient, StatusClient,
-    TelemetryClient,
-};
-use faultmon::clock::monotonic_ns;
 use faultmon::config::Config;
 use faultmon::process::Signals;
 use faultmon::shm::IpcError;
+use faultmon_client::clock::monotonic_ns;
+use faultmon_client::{
+    request_reset, HeadingClient, RecorderClient, ResetOutcome, SafetyClient, StatusClient,
+    TelemetryClient,
+};
 use model::{Dashboard, Prompt};
 use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind};
 use std::sync::mpsc;

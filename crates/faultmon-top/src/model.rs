@@ -3,7 +3,7 @@
 //! transitions, and the operator's prompt. Pure: every time is passed in, so the view can be
 //! tested from a synthetic dashboard.
 
-use faultmon::contract::{
+use faultmon_contract::{
     cause, counter, state, HeadingStatus, RecorderStatus, SafetyState, Status, Telemetry,
     STATUS_COUNTERS,
 };

@@ -2,7 +2,7 @@
 //! (the wheel and transition lists use what height there is).
 
 use super::model::{Dashboard, Prompt};
-use faultmon::contract::{cause, counter, state, SafetyState, Status, Telemetry};
+use faultmon_contract::{cause, counter, state, SafetyState, Status, Telemetry};
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::text::{Line, Span};
@@ -246,7 +246,7 @@ fn wheel_lines(
         .wheel_names
         .iter()
         .enumerate()
-        .take(faultmon::contract::MAX_WIRE_WHEELS)
+        .take(faultmon_contract::MAX_WIRE_WHEELS)
     {
         let eps = status.map_or(f64::NAN, |s| s.wheel_scale_error[i]);
         let (lo, hi) = tel.map_or((f64::NAN, f64::NAN), |t| {
@@ -336,7 +336,7 @@ fn input_lines(
     if let Some(h) = d.heading.filter(|h| h.configured == 1) {
         let source = match h.attribution {
             0 => String::new(),
-            a => format!(" · {}", faultmon::contract::cause::names(a, ",")),
+            a => format!(" · {}", faultmon_contract::cause::names(a, ",")),
         };
         lines.push(Line::from(format!(
             "  imu {:.0} Hz · bias {:+.4} rad/s{} · pairs e−g {:.2} l−g {:.2} e−l {:.2}{source}",
@@ -362,7 +362,7 @@ fn block(title: &str) -> Block<'static> {
 pub fn draw(f: &mut Frame, d: &Dashboard, now: u64) {
     let status = d.status.as_ref().map(|(s, _)| s);
     let tel = d.telemetry.as_ref();
-    let wheels = d.wheel_names.len().min(faultmon::contract::MAX_WIRE_WHEELS) as u16;
+    let wheels = d.wheel_names.len().min(faultmon_contract::MAX_WIRE_WHEELS) as u16;
     let [top, dets, whs, ins, trs, foot] = Layout::vertical([
         Constraint::Length(4),
         Constraint::Length(5),

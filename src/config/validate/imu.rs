@@ -71,7 +71,7 @@ pub(in crate::config) fn validate_imu(
             return Err(out_of_range(
                 format!(
                     "imu.heading.mu_minus[{k}] ({})",
-                    crate::contract::pair::NAMES[k]
+                    faultmon_contract::pair::NAMES[k]
                 ),
                 mu_minus[k],
                 &format!("must be < imu.heading.mu_plus[{k}] ({})", mu_plus[k]),
@@ -134,7 +134,7 @@ fn each_pair(
     for (k, &v) in vals.iter().enumerate() {
         if !check(v) {
             return Err(out_of_range(
-                format!("{key}[{k}] ({})", crate::contract::pair::NAMES[k]),
+                format!("{key}[{k}] ({})", faultmon_contract::pair::NAMES[k]),
                 v,
                 allowed,
             ));

@@ -6,7 +6,7 @@
 //! per-sample path allocates nothing and logs nothing.
 
 use crate::config::Config;
-use crate::contract::{self, cause, evidence, state, SafetyState, MAX_WIRE_WHEELS};
+use faultmon_contract::{self as contract, cause, evidence, state, SafetyState, MAX_WIRE_WHEELS};
 use faultmon_core::align::Counters;
 use faultmon_core::align::EncoderSample as CoreEncoder;
 use faultmon_core::align::ImuSample as CoreImu;
@@ -245,11 +245,6 @@ impl Engine {
     /// The core (for its counters).
     pub fn monitor(&self) -> &Monitor {
         &self.monitor
-    }
-
-    /// The daemon's own counters.
-    pub fn wire_counters(&self) -> &WireCounters {
-        &self.wire
     }
 
     fn future(&mut self, stamp: u64, now: u64) -> bool {

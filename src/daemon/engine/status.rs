@@ -3,7 +3,7 @@
 
 use super::figures::Figures;
 use super::{Engine, WireCounters};
-use crate::contract::{
+use faultmon_contract::{
     cause, counter, evidence, HeadingStatus, Status, Telemetry, MAX_WIRE_WHEELS, STATUS_COUNTERS,
 };
 use faultmon_core::align::Counters;

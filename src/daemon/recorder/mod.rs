@@ -15,7 +15,7 @@ pub mod ring;
 pub mod writer;
 
 use crate::config::Config;
-use crate::contract::{
+use faultmon_contract::{
     state, EncoderSample, ImuSample, PoseSample, RecorderStatus, ResetRequest, SafetyState, Status,
     STATUS_COUNTERS,
 };

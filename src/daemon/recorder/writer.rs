@@ -2,7 +2,7 @@
 //! `max_files` and `max_bytes`; the buffer goes back to the loop after each file.
 
 use super::Window;
-use crate::contract::RecorderStatus;
+use faultmon_contract::RecorderStatus;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
@@ -110,7 +110,7 @@ fn write_one(dir: &Path, w: &Window, n: u64, max_files: u64, max_bytes: u64, s: 
     }
     // The wall-clock time of the transition, for the name (the file itself keeps the daemon's
     // monotonic stamps).
-    let mono_now = crate::clock::monotonic_ns();
+    let mono_now = faultmon_client::clock::monotonic_ns();
     let unix_now = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos() as u64);

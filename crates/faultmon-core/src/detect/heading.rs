@@ -44,10 +44,12 @@
 use super::cusum::{Cusum, CusumDim};
 use super::window::WindowTest;
 use crate::align::Observation;
-use crate::ambiguous;
-use crate::cause::{SOURCE_AMBIGUOUS, SOURCE_ENCODERS, SOURCE_IMU, SOURCE_LOCALIZATION};
 use crate::params::HeadingParams;
 use crate::se2::wrap_angle;
+use faultmon_contract::ambiguous;
+use faultmon_contract::cause::{
+    SOURCE_AMBIGUOUS, SOURCE_ENCODERS, SOURCE_IMU, SOURCE_LOCALIZATION,
+};
 
 /// Which source a fault is attributed to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -1,0 +1,147 @@
+//! The daemon's ports on the domain: what it opens (and the least it needs of a service someone
+//! else created), and the cleanup of what crashed peers left behind.
+
+use crate::config::Config;
+use crate::shm::{
+    input_limits, IpcError, PubSubLimits, Publishers, Receiver, Sender, RESET_LIMITS, SAFETY_LIMITS,
+};
+use faultmon_contract::{
+    EncoderSample, HeadingStatus, ImuSample, PoseSample, RecorderStatus, ResetRequest, SafetyState,
+    Status, Telemetry,
+};
+use iceoryx2::node::NodeView;
+use iceoryx2::prelude::*;
+
+/// The minimum faultmon needs of a safety or status service someone else created.
+const SINGLE_NEED: PubSubLimits = PubSubLimits {
+    publishers: 1,
+    subscribers: 1,
+    history: 1,
+    buffer: 1,
+};
+
+/// The daemon's ports on the domain.
+pub(super) struct Ports {
+    pub(super) safety: Sender<SafetyState>,
+    pub(super) status: Sender<Status>,
+    pub(super) telemetry: Sender<Telemetry>,
+    pub(super) recorder: Sender<RecorderStatus>,
+    pub(super) heading: Sender<HeadingStatus>,
+    pub(super) encoders: Receiver<EncoderSample>,
+    pub(super) pose: Receiver<PoseSample>,
+    /// Only with `[imu]`.
+    pub(super) imu: Option<Receiver<ImuSample>>,
+    pub(super) reset: Receiver<ResetRequest>,
+}
+
+impl Ports {
+    /// Empties the input listeners: a listener that woke the WaitSet and is not drained wakes it
+    /// again at once.
+    pub(super) fn drain_events(&self) {
+        self.encoders.drain_events();
+        self.pose.drain_events();
+        if let Some(imu) = &self.imu {
+            imu.drain_events();
+        }
+        self.reset.drain_events();
+    }
+}
+
+pub(super) fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Ports, IpcError> {
+    let d = &cfg.daemon;
+    // The safety service first: a second daemon fails here, before touching anything else.
+    let safety = Sender::open(
+        node,
+        &d.domain.safety_service,
+        Some(SINGLE_NEED),
+        SAFETY_LIMITS,
+        Publishers::One,
+    )?;
+    let status = Sender::open(
+        node,
+        &d.domain.status_service,
+        Some(SINGLE_NEED),
+        SAFETY_LIMITS,
+        Publishers::One,
+    )?;
+    let telemetry = Sender::open(
+        node,
+        &d.domain.telemetry_service,
+        Some(SINGLE_NEED),
+        SAFETY_LIMITS,
+        Publishers::One,
+    )?;
+    let recorder = Sender::open(
+        node,
+        &d.domain.recorder_service,
+        Some(SINGLE_NEED),
+        SAFETY_LIMITS,
+        Publishers::One,
+    )?;
+    let heading = Sender::open(
+        node,
+        &d.domain.heading_service,
+        Some(SINGLE_NEED),
+        SAFETY_LIMITS,
+        Publishers::One,
+    )?;
+    let imu = match &cfg.imu {
+        Some(i) => Some(Receiver::open(
+            node,
+            &i.service,
+            None,
+            input_limits(d.input_buffer),
+        )?),
+        None => None,
+    };
+    let encoders = Receiver::open(
+        node,
+        &d.domain.encoder_service,
+        None,
+        input_limits(d.input_buffer),
+    )?;
+    let pose = Receiver::open(
+        node,
+        &d.domain.pose_service,
+        None,
+        input_limits(d.input_buffer),
+    )?;
+    let reset = Receiver::open(node, &d.domain.reset_service, None, RESET_LIMITS)?;
+    Ok(Ports {
+        safety,
+        status,
+        telemetry,
+        recorder,
+        heading,
+        encoders,
+        pose,
+        imu,
+        reset,
+    })
+}
+
+/// Removes what crashed peers left behind (their ports still count against the services'
+/// limits until then); returns how many dead nodes were found.
+pub(super) fn cleanup_dead_nodes(cfg: &iceoryx2::config::Config) -> usize {
+    let mut dead = 0;
+    let _ = Node::<ipc::Service>::list(cfg, |state| {
+        if let NodeState::Dead(view) = state {
+            dead += 1;
+            let name = view
+                .details()
+                .as_ref()
+                .map(|d| d.name().to_string())
+                .unwrap_or_default();
+            match view.try_remove_stale_resources() {
+                Ok(_) => {
+                    tracing::warn!(node = %name, "removed the resources of a dead iceoryx2 node")
+                }
+                Err(e) => {
+                    tracing::warn!(node = %name, error = ?e, "could not remove the resources of a dead node")
+                }
+            }
+        }
+        CallbackProgression::Continue
+    });
+    dead
+}

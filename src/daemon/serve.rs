@@ -1,0 +1,208 @@
+//! The daemon's loop: wait, drain every input into the engine, publish, and the periodic work
+//! (status, persistence, the domain guard, the recorder) kept off the input's path.
+
+use super::ports::Ports;
+use super::{internal, DaemonError, Hooks, RunOptions};
+use crate::config::Config;
+use crate::daemon::engine::Engine;
+use crate::daemon::latency::LoopTiming;
+use crate::process::Signals;
+use faultmon_client::clock::monotonic_ns;
+use faultmon_contract::RecorderStatus;
+use iceoryx2::prelude::*;
+use std::path::Path;
+
+/// The daemon's loop and what it needs besides the engine.
+pub(super) struct Running<'a> {
+    pub(super) ports: &'a Ports,
+    pub(super) node: &'a Node<ipc::Service>,
+    pub(super) waitset: &'a WaitSet<ipc::Service>,
+    /// The state file's thread, when there is a state file.
+    pub(super) persister: Option<crate::daemon::persist::Persister>,
+    /// Checks, off the loop, that the domain still holds the daemon's services.
+    pub(super) guard: crate::daemon::domain_guard::DomainGuard,
+    /// The flight recorder, when on.
+    pub(super) recorder: Option<crate::daemon::recorder::Recorder>,
+}
+
+impl Running<'_> {
+    /// Publishes until stopped or an error; the caller publishes the shutdown state either way.
+    pub(super) fn serve(
+        &mut self,
+        opts: &RunOptions,
+        signals: &Signals,
+        hooks: &mut dyn Hooks,
+        engine: &mut Engine,
+    ) -> Result<(), DaemonError> {
+        let ports = self.ports;
+        let now = monotonic_ns();
+        let first = engine.safety_state(now);
+        ports.safety.send(first)?;
+        if let Some(rec) = self.recorder.as_mut() {
+            rec.state(&first, engine.isolation_now());
+        }
+        self.persist(engine);
+        let mut last_publish = now;
+        let mut last_status = now;
+        hooks.ready(&first);
+        let mut last_state = first;
+        let busy = engine.config().daemon.busy_poll;
+        // Fixed-size, allocated once here: the loop records into it without allocating.
+        let mut timing = LoopTiming::default();
+        loop {
+            if busy {
+                // Busy polling: every pass reads the inputs; the notifications that came with
+                // them are drained below, after the samples, to keep the listeners' queues short.
+                std::hint::spin_loop();
+            } else {
+                self.waitset
+                    .wait_and_process_once(|_| CallbackProgression::Continue)
+                    .map_err(|e| internal("WaitSet wait", e))?;
+                ports.drain_events();
+            }
+            if signals.stop_requested() {
+                return Ok(());
+            }
+            if signals.take_reload() {
+                reload(&opts.config_path, engine);
+                if let Some(rec) = self.recorder.as_mut() {
+                    rec.set_config(engine.config());
+                }
+            }
+            let now = monotonic_ns();
+            timing.wake();
+            let mut inputs = 0u32;
+            let mut rec = self.recorder.as_mut();
+            while let Some(s) = ports.encoders.receive()? {
+                engine.on_encoder(&s, now);
+                timing.input(s.stamp_ns);
+                inputs += 1;
+                if let Some(r) = rec.as_deref_mut() {
+                    r.encoder(&s, now);
+                    engine.take_verdicts(|v| r.verdict(v, now));
+                }
+            }
+            while let Some(p) = ports.pose.receive()? {
+                engine.on_pose(&p, now);
+                timing.input(p.stamp_ns);
+                inputs += 1;
+                if let Some(r) = rec.as_deref_mut() {
+                    r.pose(&p, now);
+                    engine.take_verdicts(|v| r.verdict(v, now));
+                }
+            }
+            if let Some(imu) = &ports.imu {
+                while let Some(s) = imu.receive()? {
+                    engine.on_imu(&s, now);
+                    timing.input(s.stamp_ns);
+                    inputs += 1;
+                    if let Some(r) = rec.as_deref_mut() {
+                        r.imu(&s, now);
+                        engine.take_verdicts(|v| r.verdict(v, now));
+                    }
+                }
+            }
+            while let Some((r, publisher)) = ports.reset.receive_with_origin()? {
+                let iso = engine.isolation_now();
+                let accepted = engine.on_reset(&r, now);
+                timing.input(r.stamp_ns);
+                inputs += 1;
+                if let Some(rec) = rec.as_deref_mut() {
+                    rec.reset(&r, publisher, accepted, now, iso);
+                }
+            }
+            if busy && inputs > 0 {
+                ports.drain_events();
+            }
+            let heartbeat_due =
+                now.saturating_sub(last_publish) >= engine.config().daemon.heartbeat_ns;
+            if inputs > 0 || heartbeat_due || engine.changed(now) {
+                last_state = engine.safety_state(now);
+                ports.safety.send(last_state)?;
+                timing.published(now, monotonic_ns());
+                last_publish = now;
+                if let Some(r) = rec.as_deref_mut() {
+                    r.state(&last_state, engine.isolation_now());
+                }
+            }
+            if let Some(r) = rec {
+                r.poll(now, || engine.counters());
+            }
+            self.persist(engine);
+            let status_ns = engine.config().daemon.status_ns;
+            if now.saturating_sub(last_status) >= status_ns {
+                if let Some(p) = &self.persister {
+                    p.verify();
+                    engine.set_latch_faults(p.faults());
+                }
+                let status = engine.status(now, now - last_status);
+                ports.status.send(status)?;
+                let figures = timing.take_interval(now - last_status);
+                ports.telemetry.send(engine.telemetry(&status, &figures))?;
+                let recorded = match self.recorder.as_mut() {
+                    Some(r) => {
+                        r.status(&status);
+                        let mut p = r.publication(&status);
+                        // Verdicts the tap could not hold are missing from the recordings too.
+                        p.ring_overwrites += engine.verdicts_missed();
+                        p
+                    }
+                    None => RecorderStatus {
+                        stamp_ns: status.stamp_ns,
+                        status_seq: status.seq,
+                        ..RecorderStatus::default()
+                    },
+                };
+                ports.recorder.send(recorded)?;
+                ports
+                    .heading
+                    .send(engine.heading_status(&status, now - last_status))?;
+                last_status = now;
+                if busy {
+                    // Notifications without a sample (a publisher that notifies twice) pile up.
+                    ports.drain_events();
+                }
+                if engine.any_stale(now) {
+                    // A silent input may be a crashed publisher: free its slot so its restart
+                    // connects.
+                    self.node.try_cleanup_dead_nodes();
+                }
+                self.check_domain()?;
+            }
+            hooks.progress(&last_state, now);
+        }
+    }
+
+    /// Hands the latch to the state file's thread when it changed (only then: no I/O, and no
+    /// waiting, on the loop).
+    fn persist(&mut self, engine: &mut Engine) {
+        if let Some(p) = self.persister.as_mut() {
+            p.latch(engine.persisted_cause(), || engine.latch_record());
+        }
+    }
+
+    /// The domain must still hold the daemon's own services: their files deleted under it leave
+    /// it unreachable to every new peer (and to a restarted motor controller). The guard thread
+    /// checks; this reads its flag.
+    fn check_domain(&self) -> Result<(), DaemonError> {
+        use crate::daemon::domain_guard::Gone;
+        match self.guard.gone() {
+            None => Ok(()),
+            Some(Gone::RootPath(p)) => Err(DaemonError::RootPathGone(p)),
+            Some(Gone::Service(s)) => Err(DaemonError::ServiceGone(s)),
+        }
+    }
+}
+
+pub(super) fn reload(path: &Path, engine: &mut Engine) {
+    match Config::from_file(path) {
+        Ok(new) => match engine.reload(new) {
+            Ok(()) => tracing::info!(config = %path.display(), "config reloaded (SIGHUP)"),
+            Err(why) => tracing::error!(config = %path.display(), "config reload refused: {why}"),
+        },
+        Err(e) => {
+            engine.reload_invalid();
+            tracing::error!(config = %path.display(), "config reload refused, the old config stays in force: {e}");
+        }
+    }
+}
