@@ -5,8 +5,8 @@
 //! code, on a bag written here from the simulated robot (no data or Python needed for those).
 
 use crate::util::{lab_bin, root, shipped_config, succeeds, OutputWithin, CHILD_TIMEOUT};
-use faultmon_lab::bag::msgs::{self, names};
 use faultmon_lab::recording::Recording;
+use faultmon_ros_map::msgs::{self, names};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -100,7 +100,7 @@ fn kairos_bags_replay_tune_and_calibrate_exactly_as_their_csvs() {
     // The experiment's real-data study runs on the bags as on the CSVs.
     let cfg = faultmon::config::Config::from_file(&root().join("config/examples/rb-kairos.toml"))
         .unwrap();
-    let source = faultmon_lab::replay::Source::Bags(amcl.clone(), cfg.recording.ros.clone());
+    let source = faultmon_lab::replay::Source::Bags(amcl.clone(), cfg.ros.clone());
     faultmon_lab::study::real_study(&cfg, &source, Path::new("rb-kairos.toml")).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -276,7 +276,7 @@ fn a_bag_reads_back_what_was_written_by_position_and_through_tf() {
     let dir = scratch("roundtrip");
     let (rec, path) = sim_bag(&dir, 0);
     let cfg = shipped_config();
-    let ros = cfg.recording.ros.clone();
+    let ros = cfg.ros.clone();
     let names = cfg.kinematics.names();
     let odo = faultmon_lab::bag::Purpose::Monitor;
     let back = faultmon_lab::bag::read_bag(&path, &ros, names, 0.0, odo).unwrap();
@@ -376,7 +376,7 @@ fn every_bad_bag_gets_its_message_and_exit_code() {
     // A joint mapped for a wheel the robot does not have: a usage error.
     let (code, err) = run(&["--joint", "middle=m_joint"]);
     assert_eq!(code, 64, "{err}");
-    assert!(err.contains("recording.ros.joints.middle"), "{err}");
+    assert!(err.contains("ros.joints.middle"), "{err}");
     // A frame chain that never connects.
     let (code, err) = run(&["--pose-topic", "/tf", "--map-frame", "world"]);
     assert_eq!(code, 65, "{err}");
@@ -584,7 +584,7 @@ mod corrupt {
             for pose_topic in ["/amcl_pose", "/tf"] {
                 let ros = faultmon::config::RawRos {
                     pose_topic: pose_topic.into(),
-                    ..cfg.recording.ros.clone()
+                    ..cfg.ros.clone()
                 };
                 let _ = faultmon_lab::bag::read_bag(
                     &path,

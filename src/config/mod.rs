@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 use thiserror::Error;
 use validate::{
     validate_alignment, validate_daemon, validate_detectors, validate_imu, validate_realtime,
-    validate_recorder, validate_recording, validate_robot,
+    validate_recorder, validate_robot, validate_ros,
 };
 
 /// Why a config file was refused.
@@ -215,8 +215,8 @@ pub struct Config {
     pub recorder: RecorderConfig,
     /// The IMU, when one is configured.
     pub imu: Option<ImuConfig>,
-    /// How recordings of the robot's own stack are read (validated: every joint names a wheel).
-    pub recording: RawRecording,
+    /// The ROS 2 mapping and adapter (validated: every joint names a wheel).
+    pub ros: RawRos,
     /// The raw config with every default filled in, for `check-config`.
     pub raw: RawConfig,
 }
@@ -267,13 +267,13 @@ impl Config {
         }
         validate::distinct_services(&daemon.domain, imu.is_some())?;
         let realtime = validate_realtime(&raw.realtime)?;
-        let recording = validate_recording(&raw.recording, &wheels)?;
+        let ros = validate_ros(&raw, &wheels)?;
         let recorder = validate_recorder(&raw.recorder)?;
         Ok(Config {
             imu,
             recorder,
             realtime,
-            recording,
+            ros,
             geometry,
             wheels,
             kinematics,
@@ -286,13 +286,10 @@ impl Config {
 }
 
 impl Config {
-    /// Validates a `[recording]` section for these wheels, as the file's is (the command line's
+    /// Validates a `[ros]` section for these wheels, as the file's is (the command line's
     /// overrides of the mapping go through here).
-    pub fn check_recording(
-        r: &RawRecording,
-        wheels: &[WheelSpec],
-    ) -> Result<RawRecording, ConfigError> {
-        validate_recording(r, wheels)
+    pub fn check_ros(r: &RawRos, wheels: &[WheelSpec]) -> Result<RawRos, ConfigError> {
+        validate::validate_ros_mapping(r, wheels)
     }
 }
 

@@ -40,7 +40,11 @@ pub struct RawConfig {
     pub recorder: RawRecorder,
     /// How the lab tools read recordings made by the robot's own stack (rosbag2).
     #[serde(default)]
-    pub recording: RawRecording,
+    pub ros: RawRos,
+    /// The old home of `[ros]` (before the live adapter): refused with a message saying what to
+    /// write, never half-read.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recording: Option<toml::Table>,
     /// The IMU, the optional third source (absent, or `service = ""`: no IMU).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub imu: Option<RawImu>,
@@ -179,17 +183,10 @@ impl Default for RawRecorder {
     }
 }
 
-/// `[recording]`.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RawRecording {
-    /// The rosbag2 topic mapping.
-    pub ros: RawRos,
-}
-
-/// `[recording.ros]`: where a ROS 2 robot's bag keeps the wheels and the localization. The
-/// defaults are the nav2 conventions, so that a nav2 robot needs no mapping at all.
-#[derive(Debug, Clone, PartialEq, Eq, Deserialize, Serialize)]
+/// `[ros]`: where a ROS 2 robot keeps the wheels and the localization, on its live topics and in
+/// its bags alike (one mapping for `faultmon-ros` and `faultmon-lab --bag`), and how the adapter
+/// stops it. The defaults are the nav2 conventions, so that a nav2 robot needs no mapping at all.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RawRos {
     /// `sensor_msgs/msg/JointState` topic of the wheels.
@@ -210,6 +207,56 @@ pub struct RawRos {
     pub imu_topic: String,
     /// Joint name of each configured wheel whose joint is named otherwise (wheel = "joint").
     pub joints: std::collections::BTreeMap<String, String>,
+    /// `[ros.adapter]`: the live adapter's own settings.
+    pub adapter: RawRosAdapter,
+}
+
+/// `[ros.adapter]`: how `faultmon-ros` joins the ROS 2 graph and what it publishes there.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawRosAdapter {
+    /// The ROS 2 node's name.
+    pub node_name: String,
+    /// The node's namespace.
+    pub namespace: String,
+    /// The DDS domain (ROS_DOMAIN_ID), 0 to 232; -1: take `$ROS_DOMAIN_ID`, else 0.
+    pub domain_id: i32,
+    /// The twist_mux lock topic (`std_msgs/msg/Bool`, true = locked).
+    pub lock_topic: String,
+    /// How often the lock is published (Hz, 20 to 1000), besides on every change.
+    pub lock_rate_hz: f64,
+    /// The diagnostics topic (`diagnostic_msgs/msg/DiagnosticArray`).
+    pub diagnostics_topic: String,
+    /// How often diagnostics are published (Hz, 0.2 to 50), besides on every change of state.
+    pub diagnostics_rate_hz: f64,
+    /// The reset service (`std_srvs/srv/Trigger`).
+    pub reset_service: String,
+    /// How requests and replies of services are framed on DDS: "enhanced" (rmw_fastrtps_cpp,
+    /// rmw_connextdds), "cyclone" (rmw_cyclonedds_cpp) or "basic".
+    pub service_mapping: String,
+    /// A change of (system clock − monotonic clock) larger than this is a clock step (ms, 1 to
+    /// 10000): logged, counted, and the mapping re-based.
+    pub clock_step_ms: f64,
+    /// `use_sim_time` robots (Gazebo's /clock) are not supported: `true` is refused.
+    pub use_sim_time: bool,
+}
+
+impl Default for RawRosAdapter {
+    fn default() -> Self {
+        RawRosAdapter {
+            node_name: "faultmon".into(),
+            namespace: "/".into(),
+            domain_id: -1,
+            lock_topic: "/faultmon/lock".into(),
+            lock_rate_hz: 50.0,
+            diagnostics_topic: "/diagnostics".into(),
+            diagnostics_rate_hz: 2.0,
+            reset_service: "/faultmon/reset".into(),
+            service_mapping: "enhanced".into(),
+            clock_step_ms: 50.0,
+            use_sim_time: false,
+        }
+    }
 }
 
 impl Default for RawRos {
@@ -223,6 +270,7 @@ impl Default for RawRos {
             odom_topic: "/odom".into(),
             imu_topic: "/imu/data".into(),
             joints: Default::default(),
+            adapter: RawRosAdapter::default(),
         }
     }
 }

@@ -28,32 +28,32 @@ pub enum StreamArg {
 }
 
 /// Where recordings come from: `--data` (CSV), or rosbag2 bags with the config's
-/// `[recording.ros]` mapping and these overrides.
+/// `[ros]` mapping and these overrides.
 #[derive(Debug, Clone, Args)]
 pub struct BagArgs {
     /// A rosbag2 bag (a directory with metadata.yaml, or one .mcap file) instead of --data;
     /// repeatable, one session each.
     #[arg(long)]
     pub bag: Vec<PathBuf>,
-    /// Overrides recording.ros.joint_states_topic.
+    /// Overrides ros.joint_states_topic.
     #[arg(long)]
     pub joint_states_topic: Option<String>,
-    /// Overrides recording.ros.pose_topic (`/tf` for the transform chain).
+    /// Overrides ros.pose_topic (`/tf` for the transform chain).
     #[arg(long)]
     pub pose_topic: Option<String>,
-    /// Overrides recording.ros.odom_topic.
+    /// Overrides ros.odom_topic.
     #[arg(long)]
     pub odom_topic: Option<String>,
-    /// Overrides recording.ros.imu_topic.
+    /// Overrides ros.imu_topic.
     #[arg(long)]
     pub imu_topic: Option<String>,
-    /// Overrides recording.ros.map_frame.
+    /// Overrides ros.map_frame.
     #[arg(long)]
     pub map_frame: Option<String>,
-    /// Overrides recording.ros.base_frame.
+    /// Overrides ros.base_frame.
     #[arg(long)]
     pub base_frame: Option<String>,
-    /// WHEEL=JOINT: the joint of a wheel, as in [recording.ros.joints]; repeatable.
+    /// WHEEL=JOINT: the joint of a wheel, as in [ros.joints]; repeatable.
     #[arg(long)]
     pub joint: Vec<String>,
 }
@@ -224,7 +224,7 @@ pub enum Command {
         /// A directory of RB-Kairos sessions.
         #[arg(long, default_value = "data/rb-kairos")]
         data: PathBuf,
-        /// rosbag2 input (with the base's odometry on recording.ros.odom_topic).
+        /// rosbag2 input (with the base's odometry on ros.odom_topic).
         #[command(flatten)]
         bags: BagArgs,
     },

@@ -116,26 +116,6 @@ impl Recording {
     }
 }
 
-/// Integrates wheel rates into cumulative angles (trapezoid over the stamps, in ns so that every
-/// reader of the same rates gets the same angles); `prev` carries the last sample. A stamp that
-/// does not advance adds nothing: the core rejects it.
-pub fn integrate_rates(
-    angles: &mut [f64; MAX_WHEELS],
-    prev: &mut Option<(u64, [f64; MAX_WHEELS])>,
-    t_ns: u64,
-    rates: &[f64; MAX_WHEELS],
-) {
-    if let Some((pt, pr)) = *prev {
-        if t_ns > pt {
-            let dt = (t_ns - pt) as f64 * 1e-9;
-            for i in 0..MAX_WHEELS {
-                angles[i] += 0.5 * (rates[i] + pr[i]) * dt;
-            }
-        }
-    }
-    *prev = Some((t_ns, *rates));
-}
-
 /// The RB-Kairos wheel order.
 pub const KAIROS_WHEELS: [&str; 4] = ["back_left", "back_right", "front_left", "front_right"];
 
@@ -238,7 +218,7 @@ pub fn read_kairos(dir: &Path, name: &str, pose_lag_s: f64) -> Result<Recording,
         let t = secs_to_ns(&wheels_path, line, row[0])?;
         let mut r = [0.0; MAX_WHEELS];
         r[..4].copy_from_slice(&row[5..9]);
-        integrate_rates(&mut angles, &mut prev, t, &r);
+        faultmon_ros_map::joints::integrate_rates(&mut angles, &mut prev, t, &r);
         rec.encoders.push(RecordedEncoders {
             stamp_ns: t,
             angles_rad: angles,

@@ -168,7 +168,7 @@ pub enum Source {
     /// A directory of RB-Kairos sessions, or of one faultmon-CSV recording.
     Dir(std::path::PathBuf),
     /// rosbag2 bags (directories or `.mcap` files), one session each, mapped by the
-    /// `[recording.ros]` section (with the command line's overrides).
+    /// `[ros]` section (with the command line's overrides).
     Bags(Vec<std::path::PathBuf>, faultmon::config::RawRos),
 }
 
@@ -488,7 +488,7 @@ pub fn attribution_after(
 /// robot takes to stop, while the evidence still grows.
 pub const ATTRIBUTION_SETTLE_NS: u64 = 2_000_000_000;
 
-/// Where recordings come from: the `bags`, mapped by the config's `[recording.ros]` with the
+/// Where recordings come from: the `bags`, mapped by the config's `[ros]` with the
 /// overrides applied (and validated like the file), or the directory `data`. Overrides without a
 /// bag are an error: they would silently map nothing.
 pub fn source(
@@ -514,8 +514,8 @@ pub fn source(
         }
         return Ok(Source::Dir(data));
     }
-    let mut raw = cfg.recording.clone();
-    let ros = &mut raw.ros;
+    let mut raw = cfg.ros.clone();
+    let ros = &mut raw;
     for (slot, v) in [
         (&mut ros.joint_states_topic, &o.joint_states_topic),
         (&mut ros.pose_topic, &o.pose_topic),
@@ -538,6 +538,6 @@ pub fn source(
         };
         ros.joints.insert(wheel.to_string(), joint.to_string());
     }
-    let checked = faultmon::config::Config::check_recording(&raw, &cfg.wheels)?;
-    Ok(Source::Bags(bags.to_vec(), checked.ros))
+    let checked = faultmon::config::Config::check_ros(&raw, &cfg.wheels)?;
+    Ok(Source::Bags(bags.to_vec(), checked))
 }

@@ -143,9 +143,11 @@ fn service_name(key: &str, v: &str) -> Result<String, ConfigError> {
 
 mod daemon;
 mod recording;
+mod ros;
 
 pub(super) use daemon::{distinct_services, validate_daemon, validate_realtime};
 pub(super) use detectors::validate_detectors;
 pub(super) use imu::validate_imu;
-pub(super) use recording::{validate_recorder, validate_recording};
+pub(super) use recording::validate_recorder;
 pub(super) use robot::{validate_alignment, validate_robot};
+pub(super) use ros::{validate_ros, validate_ros_mapping};

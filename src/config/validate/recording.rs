@@ -1,52 +1,6 @@
-//! How recordings map to the robot, and the flight recorder.
+//! The flight recorder.
 
 use super::*;
-
-pub(in crate::config) fn validate_recording(
-    r: &RawRecording,
-    wheels: &[WheelSpec],
-) -> Result<RawRecording, ConfigError> {
-    let ros = &r.ros;
-    let name = |key: &str, v: &str| -> Result<(), ConfigError> {
-        if v.len() > 200 || v.chars().any(|c| c.is_control()) {
-            return Err(out_of_range(
-                key,
-                format!("{v:?}"),
-                "a name of at most 200 printable characters",
-            ));
-        }
-        Ok(())
-    };
-    for (key, v) in [
-        ("recording.ros.joint_states_topic", &ros.joint_states_topic),
-        ("recording.ros.pose_topic", &ros.pose_topic),
-        ("recording.ros.tf_static_topic", &ros.tf_static_topic),
-        ("recording.ros.map_frame", &ros.map_frame),
-        ("recording.ros.base_frame", &ros.base_frame),
-    ] {
-        name(key, v)?;
-        if v.is_empty() {
-            return Err(out_of_range(key, "\"\"", "a non-empty name"));
-        }
-    }
-    name("recording.ros.odom_topic", &ros.odom_topic)?;
-    name("recording.ros.imu_topic", &ros.imu_topic)?;
-    for (wheel, joint) in &ros.joints {
-        let key = format!("recording.ros.joints.{wheel}");
-        if !wheels.iter().any(|w| &w.name == wheel) {
-            let names: Vec<&str> = wheels.iter().map(|w| w.name.as_str()).collect();
-            return Err(ConfigError::Invalid {
-                key,
-                message: format!("no wheel is named {wheel:?}; the wheels are {names:?}"),
-            });
-        }
-        name(&key, joint)?;
-        if joint.is_empty() {
-            return Err(out_of_range(key, "\"\"", "a non-empty joint name"));
-        }
-    }
-    Ok(r.clone())
-}
 
 /// The most samples per input the recorder's rings may hold.
 const MAX_RECORDER_SAMPLES: usize = 200_000;

@@ -27,7 +27,7 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
         daemon,
         realtime,
         // Read by the lab tools only: the daemon never reads a recording.
-        recording: _,
+        ros: _,
         recorder,
         imu,
         raw: _,

@@ -3,19 +3,16 @@
 //! on them unchanged.
 //!
 //! The container is read with the `mcap` crate, the payloads with `cdr-encoding` into the message
-//! structs of [`msgs`]; the mapping (topics, joint names, frames) is `[recording.ros]` of the
+//! structs of [`msgs`]; the mapping (topics, joint names, frames) is `[ros]` of the
 //! config, overridable on the command line. Wheels come from a `sensor_msgs/msg/JointState` topic,
 //! matched by joint name (the order of a JointState is not stable): `position` when the messages
 //! carry it, else `velocity` integrated (trapezoid, as for RB-Kairos). Header stamps are the sensor
 //! times; a pose's arrival is its log time. Stamps that go backwards are kept: the core rejects
 //! and counts them, as it does live.
 
-pub mod msgs;
-pub mod tf;
-
-use crate::recording::{integrate_rates, RecordedEncoders, RecordedPose, RecordedTwist, Recording};
+use crate::recording::{RecordedEncoders, RecordedPose, RecordedTwist, Recording};
 use faultmon::config::RawRos;
-use faultmon_core::kinematics::MAX_WHEELS;
+use faultmon_ros_map::{msgs, tf};
 use msgs::names;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -72,7 +69,7 @@ pub enum BagError {
         expected: &'static str,
     },
     /// A configured wheel's joint is missing from a JointState.
-    #[error("{}: {at} has no joint {joint:?} (wheel {wheel}); its joints are {present:?}; map the wheel with [recording.ros.joints] or --joint WHEEL=JOINT", .path.display())]
+    #[error("{}: {at} has no joint {joint:?} (wheel {wheel}); its joints are {present:?}; map the wheel with [ros.joints] or --joint WHEEL=JOINT", .path.display())]
     MissingJoint {
         /// The bag.
         path: PathBuf,
@@ -330,7 +327,7 @@ pub fn read_bag(
     if ros.odom_topic.is_empty() && required {
         return Err(BagError::NoTopic {
             path: path.to_path_buf(),
-            topic: "(recording.ros.odom_topic is empty)".into(),
+            topic: "(ros.odom_topic is empty)".into(),
             what: "base odometry calibrate fits the geometry to",
             available: c.available(),
         });
@@ -391,65 +388,35 @@ fn read_wheels(
     else {
         return Ok(());
     };
-    let joints: Vec<&str> = wheel_names
-        .iter()
-        .map(|w| ros.joints.get(w).map_or(w.as_str(), String::as_str))
-        .collect();
-    let n = joints.len().min(MAX_WHEELS);
-    let mut use_position = None;
-    let mut angles = [0.0; MAX_WHEELS];
-    let mut prev = None;
+    let mut map = faultmon_ros_map::joints::JointMap::new(wheel_names, &ros.joints);
     for (i, (_, data)) in msgs.iter().enumerate() {
         let js: msgs::JointState = decode(path, topic, i, data)?;
         let t = stamp(path, topic, i, &js.header.stamp)?;
-        let k = js.name.len();
-        let has_pos = k > 0 && js.position.len() == k;
-        let has_vel = k > 0 && js.velocity.len() == k;
-        let pos = *use_position.get_or_insert(has_pos);
-        if (pos && !has_pos) || (!pos && !has_vel) {
-            return Err(BagError::Decode {
+        use faultmon_ros_map::joints::JointError;
+        let r = map.map(&js, t).map_err(|e| match e {
+            JointError::Missing {
+                joint,
+                wheel,
+                present,
+            } => BagError::MissingJoint {
+                path: path.to_path_buf(),
+                at: format!("{topic} message {i}"),
+                joint,
+                wheel,
+                present,
+            },
+            other => BagError::Decode {
                 path: path.to_path_buf(),
                 topic: topic.to_string(),
                 index: i,
-                msg: format!(
-                    "{} names, {} positions, {} velocities: faultmon needs {} for every joint (the messages before had them)",
-                    k,
-                    js.position.len(),
-                    js.velocity.len(),
-                    if pos { "positions" } else { "positions or velocities" }
-                ),
-            });
-        }
-        let mut value = [0.0; MAX_WHEELS];
-        let mut rate = [0.0; MAX_WHEELS];
-        for (w, joint) in joints.iter().take(n).enumerate() {
-            let j =
-                js.name
-                    .iter()
-                    .position(|x| x == joint)
-                    .ok_or_else(|| BagError::MissingJoint {
-                        path: path.to_path_buf(),
-                        at: format!("{topic} message {i}"),
-                        joint: joint.to_string(),
-                        wheel: wheel_names[w].clone(),
-                        present: js.name.clone(),
-                    })?;
-            if pos {
-                value[w] = js.position[j];
-            }
-            if has_vel {
-                rate[w] = js.velocity[j];
-            }
-        }
-        if !pos {
-            integrate_rates(&mut angles, &mut prev, t, &rate);
-            value = angles;
-        }
+                msg: other.to_string(),
+            },
+        })?;
         rec.encoders.push(RecordedEncoders {
             stamp_ns: t,
-            angles_rad: value,
+            angles_rad: r.angles_rad,
         });
-        if has_vel {
+        if let Some(rate) = r.rates {
             rec.wheel_rates.push(rate);
         }
     }
@@ -473,7 +440,7 @@ fn read_poses(
         topic,
         "localization",
         &[names::POSE_COV, names::POSE_STAMPED, names::ODOMETRY, names::TF],
-        "geometry_msgs/msg/PoseWithCovarianceStamped, geometry_msgs/msg/PoseStamped, nav_msgs/msg/Odometry, or tf2_msgs/msg/TFMessage with recording.ros.pose_topic = \"/tf\"",
+        "geometry_msgs/msg/PoseWithCovarianceStamped, geometry_msgs/msg/PoseStamped, nav_msgs/msg/Odometry, or tf2_msgs/msg/TFMessage with ros.pose_topic = \"/tf\"",
         true,
     )?
     else {
@@ -484,7 +451,7 @@ fn read_poses(
             path: path.to_path_buf(),
             topic: topic.to_string(),
             found: ty.to_string(),
-            expected: "a pose topic; for transforms set recording.ros.pose_topic = \"/tf\" (or --pose-topic /tf) and the frames",
+            expected: "a pose topic; for transforms set ros.pose_topic = \"/tf\" (or --pose-topic /tf) and the frames",
         });
     }
     for (i, (log_time, data)) in msgs.iter().enumerate() {
@@ -573,22 +540,22 @@ fn read_tf(
     Ok(())
 }
 
-/// The command line's overrides of a config's `[recording.ros]` mapping (`--pose-topic`,
+/// The command line's overrides of a config's `[ros]` mapping (`--pose-topic`,
 /// `--joint WHEEL=JOINT`, …).
 #[derive(Debug, Clone, Default)]
 pub struct RosOverrides {
-    /// Overrides `recording.ros.joint_states_topic`.
+    /// Overrides `ros.joint_states_topic`.
     pub joint_states_topic: Option<String>,
-    /// Overrides `recording.ros.pose_topic`.
+    /// Overrides `ros.pose_topic`.
     pub pose_topic: Option<String>,
-    /// Overrides `recording.ros.odom_topic`.
+    /// Overrides `ros.odom_topic`.
     pub odom_topic: Option<String>,
-    /// Overrides `recording.ros.imu_topic`.
+    /// Overrides `ros.imu_topic`.
     pub imu_topic: Option<String>,
-    /// Overrides `recording.ros.map_frame`.
+    /// Overrides `ros.map_frame`.
     pub map_frame: Option<String>,
-    /// Overrides `recording.ros.base_frame`.
+    /// Overrides `ros.base_frame`.
     pub base_frame: Option<String>,
-    /// `WHEEL=JOINT` pairs, as in `[recording.ros.joints]`.
+    /// `WHEEL=JOINT` pairs, as in `[ros.joints]`.
     pub joints: Vec<String>,
 }

@@ -8,7 +8,7 @@
 //! outside a dynamic edge's samples yields no pose (counted): an extrapolated pose would be
 //! evidence the robot never gave.
 
-use super::msgs::TransformStamped;
+use crate::msgs::TransformStamped;
 use faultmon_core::se2::Se2;
 use std::collections::BTreeMap;
 
@@ -203,8 +203,8 @@ fn at(e: &Edge, t: u64) -> Option<Se2> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::msgs::{Header, Quaternion, Time, Transform, TransformStamped, Vector3};
     use super::*;
+    use crate::msgs::{Header, Quaternion, Time, Transform, TransformStamped, Vector3};
 
     fn tf(parent: &str, child: &str, x: f64, yaw: f64) -> TransformStamped {
         TransformStamped {

@@ -1,0 +1,148 @@
+//! `[ros]`: the ROS 2 mapping (one for bags and live topics) and the adapter's settings.
+
+use super::*;
+
+/// `[ros]` of a file, and the refusal of its old home `[ros]`.
+pub(in crate::config) fn validate_ros(
+    raw: &RawConfig,
+    wheels: &[WheelSpec],
+) -> Result<RawRos, ConfigError> {
+    if raw.recording.is_some() {
+        return Err(ConfigError::Invalid {
+            key: "recording.ros".into(),
+            message: "the ROS 2 mapping is now [ros], read by the bag readers and the live adapter alike (the same keys): rename [recording.ros] to [ros] and [recording.ros.joints] to [ros.joints]".into(),
+        });
+    }
+    validate_ros_mapping(&raw.ros, wheels)
+}
+
+pub(in crate::config) fn validate_ros_mapping(
+    ros: &RawRos,
+    wheels: &[WheelSpec],
+) -> Result<RawRos, ConfigError> {
+    let name = |key: &str, v: &str| -> Result<(), ConfigError> {
+        if v.len() > 200 || v.chars().any(|c| c.is_control()) {
+            return Err(out_of_range(
+                key,
+                format!("{v:?}"),
+                "a name of at most 200 printable characters",
+            ));
+        }
+        Ok(())
+    };
+    for (key, v) in [
+        ("ros.joint_states_topic", &ros.joint_states_topic),
+        ("ros.pose_topic", &ros.pose_topic),
+        ("ros.tf_static_topic", &ros.tf_static_topic),
+        ("ros.map_frame", &ros.map_frame),
+        ("ros.base_frame", &ros.base_frame),
+    ] {
+        name(key, v)?;
+        if v.is_empty() {
+            return Err(out_of_range(key, "\"\"", "a non-empty name"));
+        }
+    }
+    name("ros.odom_topic", &ros.odom_topic)?;
+    name("ros.imu_topic", &ros.imu_topic)?;
+    for (wheel, joint) in &ros.joints {
+        let key = format!("ros.joints.{wheel}");
+        if !wheels.iter().any(|w| &w.name == wheel) {
+            let names: Vec<&str> = wheels.iter().map(|w| w.name.as_str()).collect();
+            return Err(ConfigError::Invalid {
+                key,
+                message: format!("no wheel is named {wheel:?}; the wheels are {names:?}"),
+            });
+        }
+        name(&key, joint)?;
+        if joint.is_empty() {
+            return Err(out_of_range(key, "\"\"", "a non-empty joint name"));
+        }
+    }
+    validate_adapter(&ros.adapter)?;
+    Ok(ros.clone())
+}
+
+fn validate_adapter(a: &RawRosAdapter) -> Result<(), ConfigError> {
+    let topic = |key: &str, v: &str| -> Result<(), ConfigError> {
+        let ok = v.starts_with('/')
+            && v.len() > 1
+            && v.len() <= 200
+            && !v.ends_with('/')
+            && !v.contains("//")
+            && v[1..].split('/').all(|p| {
+                !p.is_empty()
+                    && !p.starts_with(|c: char| c.is_ascii_digit())
+                    && p.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+            });
+        if ok {
+            Ok(())
+        } else {
+            Err(out_of_range(
+                key,
+                format!("{v:?}"),
+                "an absolute ROS 2 name: /a/b, each part letters, digits and _ (not starting with a digit)",
+            ))
+        }
+    };
+    topic("ros.adapter.lock_topic", &a.lock_topic)?;
+    topic("ros.adapter.diagnostics_topic", &a.diagnostics_topic)?;
+    topic("ros.adapter.reset_service", &a.reset_service)?;
+    if a.namespace != "/" {
+        topic("ros.adapter.namespace", &a.namespace)?;
+    }
+    let node_ok = !a.node_name.is_empty()
+        && a.node_name.len() <= 100
+        && !a.node_name.starts_with(|c: char| c.is_ascii_digit())
+        && a.node_name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_');
+    if !node_ok {
+        return Err(out_of_range(
+            "ros.adapter.node_name",
+            format!("{:?}", a.node_name),
+            "letters, digits and _, not starting with a digit, at most 100",
+        ));
+    }
+    if !(-1..=232).contains(&a.domain_id) {
+        return Err(out_of_range(
+            "ros.adapter.domain_id",
+            a.domain_id,
+            "0 to 232, or -1 for $ROS_DOMAIN_ID",
+        ));
+    }
+    if !(a.lock_rate_hz.is_finite() && (20.0..=1000.0).contains(&a.lock_rate_hz)) {
+        return Err(out_of_range(
+            "ros.adapter.lock_rate_hz",
+            a.lock_rate_hz,
+            "must be ≥ 20 and ≤ 1000 (twist_mux locks when the lock's messages stop for its timeout)",
+        ));
+    }
+    if !(a.diagnostics_rate_hz.is_finite() && (0.2..=50.0).contains(&a.diagnostics_rate_hz)) {
+        return Err(out_of_range(
+            "ros.adapter.diagnostics_rate_hz",
+            a.diagnostics_rate_hz,
+            "must be ≥ 0.2 and ≤ 50",
+        ));
+    }
+    if !["enhanced", "cyclone", "basic"].contains(&a.service_mapping.as_str()) {
+        return Err(out_of_range(
+            "ros.adapter.service_mapping",
+            format!("{:?}", a.service_mapping),
+            "\"enhanced\" (rmw_fastrtps_cpp, rmw_connextdds), \"cyclone\" (rmw_cyclonedds_cpp) or \"basic\"",
+        ));
+    }
+    if !(a.clock_step_ms.is_finite() && (1.0..=10_000.0).contains(&a.clock_step_ms)) {
+        return Err(out_of_range(
+            "ros.adapter.clock_step_ms",
+            a.clock_step_ms,
+            "must be ≥ 1 and ≤ 10000",
+        ));
+    }
+    if a.use_sim_time {
+        return Err(ConfigError::Invalid {
+            key: "ros.adapter.use_sim_time".into(),
+            message: "simulated time (Gazebo's /clock) is not supported: the contract's stamps are the robot computer's monotonic clock, and sim-time stamps are never forwarded as if they were; run the simulation on the system clock (use_sim_time false), or feed faultmon from the simulator over shared memory".into(),
+        });
+    }
+    Ok(())
+}
