@@ -239,6 +239,8 @@ pub struct RawRosAdapter {
     pub clock_step_ms: f64,
     /// `use_sim_time` robots (Gazebo's /clock) are not supported: `true` is refused.
     pub use_sim_time: bool,
+    /// A safety state older than this means the daemon is dead: locked (ms, 10 to 1000).
+    pub state_timeout_ms: f64,
 }
 
 impl Default for RawRosAdapter {
@@ -255,6 +257,7 @@ impl Default for RawRosAdapter {
             service_mapping: "enhanced".into(),
             clock_step_ms: 50.0,
             use_sim_time: false,
+            state_timeout_ms: 100.0,
         }
     }
 }

@@ -227,6 +227,58 @@ pub struct Imu {
     pub linear_acceleration_covariance: Covariance3,
 }
 
+/// `std_msgs/msg/Bool`: the twist_mux lock.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize, Serialize)]
+pub struct Bool {
+    /// True: locked.
+    pub data: bool,
+}
+
+/// `diagnostic_msgs/msg/KeyValue`.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
+pub struct KeyValue {
+    /// What the value is.
+    pub key: String,
+    /// The value.
+    pub value: String,
+}
+
+/// `diagnostic_msgs/msg/DiagnosticStatus`.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
+pub struct DiagnosticStatus {
+    /// [`diagnostic_level`]: OK 0, WARN 1, ERROR 2, STALE 3.
+    pub level: u8,
+    /// The component ("faultmon: motion consistency").
+    pub name: String,
+    /// One line for a human.
+    pub message: String,
+    /// The hardware it is about.
+    pub hardware_id: String,
+    /// Details.
+    pub values: Vec<KeyValue>,
+}
+
+/// `DiagnosticStatus::level` values.
+pub mod diagnostic_level {
+    /// OK.
+    pub const OK: u8 = 0;
+    /// Warning.
+    pub const WARN: u8 = 1;
+    /// Error.
+    pub const ERROR: u8 = 2;
+    /// Stale: no news.
+    pub const STALE: u8 = 3;
+}
+
+/// `diagnostic_msgs/msg/DiagnosticArray`, published on `/diagnostics`.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
+pub struct DiagnosticArray {
+    /// Header (stamp: when the statuses were made).
+    pub header: Header,
+    /// The statuses.
+    pub status: Vec<DiagnosticStatus>,
+}
+
 /// The ROS type names, as a bag's schemas spell them.
 pub mod names {
     /// `sensor_msgs/msg/JointState`.

@@ -178,6 +178,96 @@ impl TfBuffer {
     }
 }
 
+/// A live chain's pose at one stamp.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PoseAt {
+    /// The composed pose.
+    Pose(Se2),
+    /// An edge has no sample at or after the stamp yet: it may still come.
+    Wait,
+    /// The stamp is before an edge's first sample: it never will.
+    Gap,
+}
+
+/// The most samples a live edge keeps (about 20 s of a 500 Hz odometry transform).
+pub const LIVE_EDGE_SAMPLES: usize = 10_000;
+
+impl TfBuffer {
+    /// Adds one transform received live. Samples of an edge are kept in stamp order (a late
+    /// one is inserted where it belongs), at most [`LIVE_EDGE_SAMPLES`] per edge. Returns
+    /// whether the transform is the first edge of the chain `map → … → base` (a localization
+    /// output, at whose stamps the chain is composed) when that chain connects.
+    pub fn add_live(
+        &mut self,
+        t: &TransformStamped,
+        stamp_ns: u64,
+        is_static: bool,
+        map: &str,
+        base: &str,
+    ) -> Result<bool, ChainError> {
+        self.add(t, stamp_ns, stamp_ns, is_static)?;
+        let child = frame(&t.child_frame_id);
+        if let Some(e) = self.edges.get_mut(child) {
+            let n = e.samples.len();
+            if n >= 2 && e.samples[n - 2].stamp_ns > e.samples[n - 1].stamp_ns {
+                e.samples.sort_by_key(|s| s.stamp_ns);
+            }
+            if e.samples.len() > LIVE_EDGE_SAMPLES {
+                let extra = e.samples.len() - LIVE_EDGE_SAMPLES;
+                e.samples.drain(..extra);
+            }
+        }
+        Ok(self.first_child(map, base) == Some(child))
+    }
+
+    /// The child frame of the chain's first edge (the one from `map`), when the chain connects.
+    fn first_child(&self, map: &str, base: &str) -> Option<&str> {
+        let chain = self.chain(map, base).ok()?;
+        let first = chain.first()?;
+        self.edges
+            .iter()
+            .find(|(_, e)| std::ptr::eq(*e, *first))
+            .map(|(k, _)| k.as_str())
+    }
+
+    /// The pose of `base` in `map` at `stamp_ns`, composed the way [`TfBuffer::poses`] does.
+    pub fn pose_at(&self, map: &str, base: &str, stamp_ns: u64) -> Result<PoseAt, ChainError> {
+        let chain = self.chain(map, base)?;
+        let mut pose = match at(chain[0], stamp_ns) {
+            Some(p) => p,
+            None => return Ok(edge_miss(chain[0], stamp_ns)),
+        };
+        for e in &chain[1..] {
+            match at(e, stamp_ns) {
+                Some(p) => pose = pose.compose(&p),
+                None => return Ok(edge_miss(e, stamp_ns)),
+            }
+        }
+        Ok(PoseAt::Pose(pose))
+    }
+
+    /// Forgets what no pose at or after `stamp_ns` needs: each dynamic edge keeps its last
+    /// sample before it.
+    pub fn forget_before(&mut self, stamp_ns: u64) {
+        for e in self.edges.values_mut() {
+            if e.is_static {
+                continue;
+            }
+            let k = e.samples.partition_point(|x| x.stamp_ns < stamp_ns);
+            if k > 1 {
+                e.samples.drain(..k - 1);
+            }
+        }
+    }
+}
+
+fn edge_miss(e: &Edge, t: u64) -> PoseAt {
+    match e.samples.first() {
+        Some(first) if t < first.stamp_ns => PoseAt::Gap,
+        _ => PoseAt::Wait,
+    }
+}
+
 /// Edge `e` at `t`: its sample there, interpolated between neighbours, or its static value.
 fn at(e: &Edge, t: u64) -> Option<Se2> {
     let s = &e.samples;
@@ -263,6 +353,59 @@ mod tests {
             .unwrap();
         let (poses, skipped) = b.poses("map", "base_link").unwrap();
         assert_eq!((poses.len(), skipped), (0, 2));
+    }
+
+    #[test]
+    fn live_composition_waits_for_the_later_edge_and_agrees_with_the_batch() {
+        let mut b = TfBuffer::default();
+        let first = b
+            .add_live(
+                &tf("map", "odom", 1.0, std::f64::consts::FRAC_PI_2),
+                100,
+                false,
+                "map",
+                "base_link",
+            )
+            .unwrap();
+        // Not connected yet: base_link is unknown.
+        assert!(!first);
+        b.add_live(
+            &tf("odom", "base_link", 0.0, 0.0),
+            50,
+            false,
+            "map",
+            "base_link",
+        )
+        .unwrap();
+        assert_eq!(b.pose_at("map", "base_link", 100).unwrap(), PoseAt::Wait);
+        assert_eq!(b.pose_at("map", "base_link", 40).unwrap(), PoseAt::Gap);
+        b.add_live(
+            &tf("odom", "base_link", 2.0, 0.0),
+            150,
+            false,
+            "map",
+            "base_link",
+        )
+        .unwrap();
+        assert!(b
+            .add_live(
+                &tf("map", "odom", 1.0, std::f64::consts::FRAC_PI_2),
+                120,
+                false,
+                "map",
+                "base_link"
+            )
+            .unwrap());
+        let PoseAt::Pose(p) = b.pose_at("map", "base_link", 100).unwrap() else {
+            panic!("no pose");
+        };
+        let (batch, _) = b.clone().poses("map", "base_link").unwrap();
+        assert_eq!(batch[0].2, p);
+        b.forget_before(120);
+        assert!(matches!(
+            b.pose_at("map", "base_link", 120).unwrap(),
+            PoseAt::Pose(_)
+        ));
     }
 
     #[test]

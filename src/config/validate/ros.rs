@@ -138,6 +138,13 @@ fn validate_adapter(a: &RawRosAdapter) -> Result<(), ConfigError> {
             "must be ≥ 1 and ≤ 10000",
         ));
     }
+    if !(a.state_timeout_ms.is_finite() && (10.0..=1000.0).contains(&a.state_timeout_ms)) {
+        return Err(out_of_range(
+            "ros.adapter.state_timeout_ms",
+            a.state_timeout_ms,
+            "must be ≥ 10 and ≤ 1000",
+        ));
+    }
     if a.use_sim_time {
         return Err(ConfigError::Invalid {
             key: "ros.adapter.use_sim_time".into(),

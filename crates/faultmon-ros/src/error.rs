@@ -1,0 +1,56 @@
+//! Why the adapter stopped, each with the exit code an operator (or systemd) sees.
+
+use faultmon::exit::Exit;
+use thiserror::Error;
+
+/// Why `faultmon-ros` could not start or had to stop.
+#[derive(Debug, Error)]
+pub enum AdapterError {
+    /// The config file.
+    #[error("invalid config: {0}")]
+    Config(#[from] faultmon::config::ConfigError),
+    /// The daemon's shared-memory domain.
+    #[error(transparent)]
+    Ipc(#[from] faultmon_client::IpcError),
+    /// Joining the ROS 2 graph, or creating a topic, publisher, subscription or service on it.
+    #[error("ROS 2: {what}: {message}")]
+    Ros {
+        /// What was being done.
+        what: String,
+        /// What the ROS 2 client said.
+        message: String,
+    },
+    /// A name of `[ros]` that ROS 2 refuses.
+    #[error("{key}: {name:?} is not a valid ROS 2 name: {message}")]
+    Name {
+        /// The config key.
+        key: &'static str,
+        /// The name.
+        name: String,
+        /// Why.
+        message: String,
+    },
+    /// Signals could not be installed.
+    #[error("installing signal handlers: {0}")]
+    Signals(std::io::Error),
+}
+
+impl AdapterError {
+    /// The exit code.
+    pub fn exit(&self) -> Exit {
+        match self {
+            AdapterError::Config(_) | AdapterError::Name { .. } => Exit::Usage,
+            AdapterError::Ipc(e) => faultmon::shm::exit_of(e),
+            AdapterError::Ros { .. } => Exit::Unavailable,
+            AdapterError::Signals(_) => Exit::Software,
+        }
+    }
+}
+
+/// A ROS 2 client error as an [`AdapterError::Ros`].
+pub fn ros(what: impl Into<String>, e: impl std::fmt::Debug) -> AdapterError {
+    AdapterError::Ros {
+        what: what.into(),
+        message: format!("{e:?}"),
+    }
+}

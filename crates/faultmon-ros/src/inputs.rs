@@ -1,0 +1,364 @@
+//! The robot's ROS 2 messages onto the daemon's input samples, as the contract says: stamps on
+//! CLOCK_MONOTONIC ([`crate::clock`]), cumulative wheel angles in the config's wheel order,
+//! `seq` +1 per forwarded sample. A message that cannot be forwarded exactly is dropped and
+//! counted with its reason — a stamp from the future beyond the daemon's tolerance, one older
+//! than the daemon's deadline, a missing joint, a value that is not finite — never guessed at.
+//! Pure: the caller reads the clocks and does the I/O.
+
+use crate::clock::{ClockEvent, ClockMap};
+use faultmon::config::Config;
+use faultmon_contract::{EncoderSample, ImuSample, PoseSample, MAX_WIRE_WHEELS};
+use faultmon_ros_map::joints::{JointError, JointMap};
+use faultmon_ros_map::msgs::{self, Header, Imu, JointState, TfMessage};
+use faultmon_ros_map::tf::{ChainError, PoseAt, TfBuffer};
+use std::collections::VecDeque;
+
+/// The three inputs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stream {
+    /// The wheels (JointState).
+    Wheels = 0,
+    /// The localization (a pose topic or the /tf chain).
+    Pose = 1,
+    /// The gyro (Imu).
+    Imu = 2,
+}
+
+impl Stream {
+    /// Its name in logs and diagnostics.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stream::Wheels => "wheels",
+            Stream::Pose => "pose",
+            Stream::Imu => "imu",
+        }
+    }
+}
+
+/// Why a message was not forwarded.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Dropped {
+    /// Stamped this far (ns) ahead of the robot computer's clock, beyond `daemon.max_future_ms`.
+    Future(u64),
+    /// Stamped this long (ns) ago, beyond the input's deadline.
+    Old(u64),
+    /// A stamp before the epoch, or before the monotonic clock's zero (sim time, a zero stamp).
+    BadStamp,
+    /// The message does not carry what faultmon needs (a joint, finite values).
+    Invalid(String),
+}
+
+impl std::fmt::Display for Dropped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Dropped::Future(ns) => write!(f, "stamped {:.3} s in the future", *ns as f64 * 1e-9),
+            Dropped::Old(ns) => write!(f, "stamped {:.3} s ago, beyond the deadline", *ns as f64 * 1e-9),
+            Dropped::BadStamp => write!(f, "a stamp faultmon cannot place on the robot computer's clock (zero, before the epoch, or simulated time)"),
+            Dropped::Invalid(why) => write!(f, "{why}"),
+        }
+    }
+}
+
+/// What became of one stream's messages.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StreamCounters {
+    /// Messages received.
+    pub received: u64,
+    /// Samples forwarded to the daemon.
+    pub forwarded: u64,
+    /// Dropped: stamped in the future.
+    pub future: u64,
+    /// Dropped: older than the deadline.
+    pub old: u64,
+    /// Dropped: a stamp that cannot be mapped.
+    pub bad_stamp: u64,
+    /// Dropped: invalid content.
+    pub invalid: u64,
+}
+
+impl StreamCounters {
+    fn count(&mut self, d: &Dropped) {
+        match d {
+            Dropped::Future(_) => self.future += 1,
+            Dropped::Old(_) => self.old += 1,
+            Dropped::BadStamp => self.bad_stamp += 1,
+            Dropped::Invalid(_) => self.invalid += 1,
+        }
+    }
+
+    /// Messages dropped, for any reason.
+    pub fn dropped(&self) -> u64 {
+        self.future + self.old + self.bad_stamp + self.invalid
+    }
+}
+
+/// How long a pose stamp of the chain's first edge may wait for the other edges (ns).
+const TF_WAIT_NS: u64 = 1_000_000_000;
+/// The most first-edge stamps waiting.
+const TF_PENDING: usize = 256;
+
+/// The mapping state of the three inputs.
+#[derive(Debug)]
+pub struct Inputs {
+    clock: ClockMap,
+    max_future_ns: u64,
+    deadline_ns: [u64; 3],
+    wheel_count: usize,
+    joints: JointMap,
+    seq: [u64; 3],
+    tf: TfBuffer,
+    pending: VecDeque<u64>,
+    map_frame: String,
+    base_frame: String,
+    /// Per stream, indexed by [`Stream`].
+    pub counters: [StreamCounters; 3],
+}
+
+impl Inputs {
+    /// The mapping of `cfg`'s robot and `[ros]` section.
+    pub fn new(cfg: &Config) -> Self {
+        let ros = &cfg.ros;
+        let wheels: Vec<String> = cfg.wheels.iter().map(|w| w.name.clone()).collect();
+        let d = &cfg.daemon;
+        Inputs {
+            clock: ClockMap::new((ros.adapter.clock_step_ms * 1e6) as u64),
+            max_future_ns: d.max_future_ns,
+            deadline_ns: [
+                d.encoder_deadline_ns,
+                d.pose_deadline_ns,
+                cfg.imu
+                    .as_ref()
+                    .map_or(d.encoder_deadline_ns, |i| i.deadline_ns),
+            ],
+            wheel_count: wheels.len().min(MAX_WIRE_WHEELS),
+            joints: JointMap::new(&wheels, &ros.joints),
+            seq: [0; 3],
+            tf: TfBuffer::default(),
+            pending: VecDeque::new(),
+            map_frame: ros.map_frame.clone(),
+            base_frame: ros.base_frame.clone(),
+            counters: [StreamCounters::default(); 3],
+        }
+    }
+
+    /// Records a reading of the system and monotonic clocks, taken back to back before a
+    /// message is mapped.
+    pub fn clocks(&mut self, realtime_ns: u64, monotonic_ns: u64) -> ClockEvent {
+        self.clock.observe(realtime_ns, monotonic_ns)
+    }
+
+    /// Steps of the system clock seen.
+    pub fn clock_steps(&self) -> u64 {
+        self.clock.steps()
+    }
+
+    /// The joint names of the wheels, in the wheels' order.
+    pub fn joint_names(&self) -> &[String] {
+        self.joints.joints()
+    }
+
+    fn stamp(&self, s: Stream, h: &Header, now: u64) -> Result<u64, Dropped> {
+        let t = h
+            .stamp
+            .ns()
+            .filter(|t| *t > 0)
+            .and_then(|t| self.clock.to_monotonic(t))
+            .ok_or(Dropped::BadStamp)?;
+        if t > now.saturating_add(self.max_future_ns) {
+            return Err(Dropped::Future(t - now));
+        }
+        let age = now.saturating_sub(t);
+        if age > self.deadline_ns[s as usize] {
+            return Err(Dropped::Old(age));
+        }
+        Ok(t)
+    }
+
+    fn next_seq(&mut self, s: Stream) -> u64 {
+        let k = &mut self.seq[s as usize];
+        *k += 1;
+        *k
+    }
+
+    fn settle<T>(&mut self, s: Stream, r: Result<T, Dropped>) -> Result<T, Dropped> {
+        let c = &mut self.counters[s as usize];
+        match &r {
+            Ok(_) => c.forwarded += 1,
+            Err(d) => c.count(d),
+        }
+        r
+    }
+
+    /// A JointState, at monotonic time `now`.
+    pub fn joint_state(&mut self, js: &JointState, now: u64) -> Result<EncoderSample, Dropped> {
+        self.counters[Stream::Wheels as usize].received += 1;
+        let r = self.stamp(Stream::Wheels, &js.header, now).and_then(|t| {
+            let w = self.joints.map(js, t).map_err(|e| {
+                Dropped::Invalid(match e {
+                    JointError::Missing { .. } => format!("{e}; map the wheel in [ros.joints]"),
+                    other => other.to_string(),
+                })
+            })?;
+            let mut position_rad = [0.0; MAX_WIRE_WHEELS];
+            position_rad[..self.wheel_count].copy_from_slice(&w.angles_rad[..self.wheel_count]);
+            Ok(EncoderSample {
+                stamp_ns: t,
+                seq: 0,
+                wheel_count: self.wheel_count as u32,
+                _reserved: 0,
+                position_rad,
+            })
+        });
+        let mut r = self.settle(Stream::Wheels, r);
+        if let Ok(s) = &mut r {
+            s.seq = self.next_seq(Stream::Wheels);
+        }
+        r
+    }
+
+    /// A pose message (PoseWithCovarianceStamped, PoseStamped or Odometry: its header and pose).
+    pub fn pose(&mut self, h: &Header, p: &msgs::Pose, now: u64) -> Result<PoseSample, Dropped> {
+        self.counters[Stream::Pose as usize].received += 1;
+        let r = self.stamp(Stream::Pose, h, now).and_then(|t| {
+            let (x, y, th) = (p.position.x, p.position.y, p.orientation.yaw());
+            if !(x.is_finite() && y.is_finite() && th.is_finite()) {
+                return Err(Dropped::Invalid(format!(
+                    "a pose that is not finite: x {x}, y {y}, yaw {th}"
+                )));
+            }
+            Ok(pose_sample(t, x, y, th))
+        });
+        let mut r = self.settle(Stream::Pose, r);
+        if let Ok(s) = &mut r {
+            s.seq = self.next_seq(Stream::Pose);
+        }
+        r
+    }
+
+    /// A TFMessage (`is_static` for /tf_static): the poses of the chain `map_frame →
+    /// base_frame` that it completes go to `out`.
+    pub fn tf(
+        &mut self,
+        m: &TfMessage,
+        is_static: bool,
+        now: u64,
+        out: &mut Vec<PoseSample>,
+    ) -> Result<(), ChainError> {
+        for t in &m.transforms {
+            // Static transforms are timeless; dynamic ones are placed on the monotonic clock.
+            let stamp = if is_static {
+                Some(0)
+            } else {
+                t.header.stamp.ns().and_then(|s| self.clock.to_monotonic(s))
+            };
+            let Some(stamp) = stamp else {
+                continue;
+            };
+            let first = self
+                .tf
+                .add_live(t, stamp, is_static, &self.map_frame, &self.base_frame)?;
+            if first {
+                self.counters[Stream::Pose as usize].received += 1;
+                let h = Header {
+                    stamp: t.header.stamp,
+                    frame_id: String::new(),
+                };
+                match self.stamp(Stream::Pose, &h, now) {
+                    Ok(s) if self.pending.len() < TF_PENDING => self.pending.push_back(s),
+                    Ok(_) => {
+                        let _ = self.settle::<()>(Stream::Pose, Err(Dropped::Invalid("more than 256 localization transforms wait for the rest of the chain".into())));
+                    }
+                    Err(d) => {
+                        let _ = self.settle::<()>(Stream::Pose, Err(d));
+                    }
+                }
+            }
+        }
+        while let Some(&t) = self.pending.front() {
+            match self.tf.pose_at(&self.map_frame, &self.base_frame, t)? {
+                PoseAt::Pose(p) => {
+                    self.pending.pop_front();
+                    let r = if p.x.is_finite() && p.y.is_finite() && p.theta.is_finite() {
+                        Ok(pose_sample(t, p.x, p.y, p.theta))
+                    } else {
+                        Err(Dropped::Invalid("a transform that is not finite".into()))
+                    };
+                    if let Ok(mut s) = self.settle(Stream::Pose, r) {
+                        s.seq = self.next_seq(Stream::Pose);
+                        out.push(s);
+                    }
+                }
+                PoseAt::Gap => {
+                    self.pending.pop_front();
+                    let _ = self.settle::<()>(
+                        Stream::Pose,
+                        Err(Dropped::Invalid(
+                            "the chain's other transforms do not reach back to this stamp".into(),
+                        )),
+                    );
+                }
+                PoseAt::Wait if now.saturating_sub(t) > TF_WAIT_NS => {
+                    self.pending.pop_front();
+                    let _ =
+                        self.settle::<()>(Stream::Pose, Err(Dropped::Old(now.saturating_sub(t))));
+                }
+                PoseAt::Wait => break,
+            }
+        }
+        let keep = self
+            .pending
+            .front()
+            .copied()
+            .unwrap_or(now)
+            .saturating_sub(TF_WAIT_NS);
+        self.tf.forget_before(keep);
+        Ok(())
+    }
+
+    /// Whether the chain `map_frame → base_frame` connects in the transforms seen so far.
+    pub fn tf_chain(&self) -> Result<(), ChainError> {
+        self.tf
+            .pose_at(&self.map_frame, &self.base_frame, 0)
+            .map(|_| ())
+    }
+
+    /// An Imu message.
+    pub fn imu(&mut self, m: &Imu, now: u64) -> Result<ImuSample, Dropped> {
+        self.counters[Stream::Imu as usize].received += 1;
+        let r = self.stamp(Stream::Imu, &m.header, now).and_then(|t| {
+            let w = &m.angular_velocity;
+            let a = &m.linear_acceleration;
+            let v = [w.x, w.y, w.z, a.x, a.y, a.z];
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(Dropped::Invalid(format!(
+                    "values that are not finite: {v:?}"
+                )));
+            }
+            Ok(ImuSample {
+                stamp_ns: t,
+                seq: 0,
+                angular_velocity_rad_s: [w.x, w.y, w.z],
+                linear_acceleration_m_s2: [a.x, a.y, a.z],
+                flags: 0,
+                _reserved: 0,
+            })
+        });
+        let mut r = self.settle(Stream::Imu, r);
+        if let Ok(s) = &mut r {
+            s.seq = self.next_seq(Stream::Imu);
+        }
+        r
+    }
+}
+
+fn pose_sample(t: u64, x: f64, y: f64, theta: f64) -> PoseSample {
+    PoseSample {
+        stamp_ns: t,
+        seq: 0,
+        x_m: x,
+        y_m: y,
+        theta_rad: theta,
+        flags: 0,
+        _reserved: 0,
+    }
+}

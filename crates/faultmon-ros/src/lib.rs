@@ -1,0 +1,33 @@
+//! `faultmon-ros`: the ROS 2 adapter. It feeds the faultmon daemon from a ROS 2 robot's own
+//! topics and stops the robot through the field's own conventions, with no code of the robot's
+//! owner and no ROS installation on the build machine.
+//!
+//! ```text
+//!  ROS 2 graph (DDS)                      faultmon-ros                       daemon (iceoryx2)
+//!  /joint_states  JointState   ─┐   inputs: joints by name, stamps     ┌─► robot/encoders
+//!  /amcl_pose | /tf (+static)  ─┼─► mapped to CLOCK_MONOTONIC, seq +1 ─┼─► robot/pose
+//!  /imu/data      Imu          ─┘   (dropped with a reason, counted)   └─► robot/imu
+//!
+//!  /faultmon/lock  Bool (twist_mux)  ◄─┐  verdict: SafetyClient::       ◄── faultmon/safety
+//!  /diagnostics    DiagnosticArray   ◄─┤  motion_allowed, the state,    ◄── faultmon/status
+//!  /faultmon/reset Trigger (service) ──┘  reset requests (confirmed)    ──► faultmon/reset
+//! ```
+//!
+//! - [`clock`]: the system clock (ROS header stamps) onto the monotonic clock, with steps found.
+//! - [`inputs`]: messages onto the contract's samples; what cannot be forwarded exactly is dropped
+//!   and counted. The messages and the joint and transform mapping are `faultmon-ros-map`'s,
+//!   shared with the lab's bag reader.
+//! - [`verdict`]: the lock and the diagnostics from the daemon's state.
+//! - [`adapter`]: the node, the loop, the reset worker (the only module with I/O).
+//!
+//! It depends on the daemon's config format, the contract and the client, never on the daemon's
+//! internals: it is a motor controller and a publisher like any other, so a dead adapter is a
+//! silent lock (twist_mux locks on its timeout) and a dead daemon is a stale state (locked).
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod adapter;
+pub mod clock;
+pub mod error;
+pub mod inputs;
+pub mod verdict;

@@ -1,0 +1,162 @@
+//! What the adapter says on the ROS 2 side, from what the daemon said: the twist_mux lock and
+//! the `/diagnostics` status. Pure: the caller gives the newest state, its judgment
+//! ([`faultmon_client::SafetyClient::motion_allowed`]) and the counters.
+
+use crate::inputs::{Stream, StreamCounters};
+use faultmon_contract::{cause, evidence, state, SafetyState, Status};
+use faultmon_ros_map::msgs::{diagnostic_level, DiagnosticStatus, KeyValue};
+
+/// The lock's value: `true` (locked) unless the daemon's fresh state allows motion.
+pub fn locked(motion_allowed: bool) -> bool {
+    !motion_allowed
+}
+
+/// The level and one-line message for a state.
+pub fn level(latest: Option<&SafetyState>, motion_allowed: bool, live: bool) -> (u8, String) {
+    let Some(s) = latest else {
+        return (
+            diagnostic_level::STALE,
+            "no safety state from the daemon: is faultmon running on this domain? (locked)".into(),
+        );
+    };
+    if !live {
+        return (
+            diagnostic_level::STALE,
+            "the daemon's safety state is not fresh: it is dead, blocked or restarting (locked)"
+                .into(),
+        );
+    }
+    let causes = cause::names(s.cause, ", ");
+    match s.state {
+        state::FAULT => (
+            diagnostic_level::ERROR,
+            format!("FAULT: {causes} (locked until a reset)"),
+        ),
+        state::OK if motion_allowed && s.cause & cause::WARNING != 0 => (
+            diagnostic_level::WARN,
+            "OK with a warning: a detector is close to its threshold".into(),
+        ),
+        state::OK if motion_allowed => (diagnostic_level::OK, "OK: the motion adds up".into()),
+        state::OK => (
+            diagnostic_level::STALE,
+            "OK from a publisher not yet established (locked)".into(),
+        ),
+        _ => (diagnostic_level::STALE, format!("STALE: {causes} (locked)")),
+    }
+}
+
+/// The diagnostics status: the level, and the details as key-values.
+pub fn diagnostics(
+    hardware_id: &str,
+    latest: Option<&SafetyState>,
+    status: Option<&Status>,
+    motion_allowed: bool,
+    live: bool,
+    counters: &[StreamCounters; 3],
+    clock_steps: u64,
+) -> DiagnosticStatus {
+    let (lvl, message) = level(latest, motion_allowed, live);
+    let mut values = Vec::with_capacity(16);
+    let mut kv = |k: &str, v: String| {
+        values.push(KeyValue {
+            key: k.into(),
+            value: v,
+        })
+    };
+    kv("locked", locked(motion_allowed).to_string());
+    if let Some(s) = latest {
+        kv("state", state::name(s.state).into());
+        kv("causes", cause::names(s.cause, ", "));
+        let source = s.cause & cause::SOURCES;
+        kv(
+            "attribution",
+            if source == 0 {
+                "none".into()
+            } else {
+                cause::names(source, ", ")
+            },
+        );
+        kv("min_probability", format!("{:.3e}", s.min_probability));
+    }
+    if let Some(st) = status {
+        let n = st.wheel_count as usize;
+        if st.isolated_wheel >= 0 && (st.isolated_wheel as usize) < n {
+            let w = st.isolated_wheel as usize;
+            kv("wheel", w.to_string());
+            kv("wheel_eps_hat", format!("{:+.3}", st.wheel_scale_error[w]));
+        } else {
+            kv("wheel", "none".into());
+        }
+        kv("encoder_rate_hz", format!("{:.1}", st.encoder_rate_hz));
+        kv("pose_rate_hz", format!("{:.1}", st.pose_rate_hz));
+        if st.cause & cause::NO_EVIDENCE != 0 {
+            kv(
+                "no_evidence_reason",
+                evidence::name(st.no_evidence_reason).into(),
+            );
+        }
+    }
+    for s in [Stream::Wheels, Stream::Pose, Stream::Imu] {
+        let c = &counters[s as usize];
+        kv(
+            &format!("{}_messages", s.name()),
+            format!(
+                "{} received, {} forwarded, {} dropped (future {}, old {}, bad stamp {}, invalid {})",
+                c.received,
+                c.forwarded,
+                c.dropped(),
+                c.future,
+                c.old,
+                c.bad_stamp,
+                c.invalid
+            ),
+        );
+    }
+    kv("system_clock_steps", clock_steps.to_string());
+    DiagnosticStatus {
+        level: lvl,
+        name: "faultmon: motion consistency".into(),
+        message,
+        hardware_id: hardware_id.into(),
+        values,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn st(state: u32, cause: u32) -> SafetyState {
+        SafetyState {
+            stamp_ns: 1,
+            seq: 1,
+            input_stamp_ns: 1,
+            state,
+            cause,
+            min_probability: 1.0,
+        }
+    }
+
+    #[test]
+    fn only_a_fresh_ok_that_the_client_allows_unlocks() {
+        assert!(!locked(true));
+        assert!(locked(false));
+        assert_eq!(level(None, false, false).0, diagnostic_level::STALE);
+        let ok = st(state::OK, 0);
+        assert_eq!(level(Some(&ok), true, true).0, diagnostic_level::OK);
+        assert_eq!(level(Some(&ok), false, false).0, diagnostic_level::STALE);
+        let warn = st(state::OK, cause::WARNING);
+        assert_eq!(level(Some(&warn), true, true).0, diagnostic_level::WARN);
+        let fault = st(state::FAULT, cause::FAULT_WHEEL | cause::SOURCE_ENCODERS);
+        let (l, m) = level(Some(&fault), false, true);
+        assert_eq!(l, diagnostic_level::ERROR);
+        assert!(m.contains("FAULT"), "{m}");
+        let d = diagnostics("x", Some(&fault), None, false, true, &Default::default(), 0);
+        assert!(
+            d.values
+                .iter()
+                .any(|k| k.key == "attribution" && k.value.contains("encoders")),
+            "{d:?}"
+        );
+    }
+}
