@@ -16,6 +16,7 @@ mod python_interop;
 mod raw_publisher;
 mod recorder;
 mod recordings;
+mod ros_adapter;
 mod simulated;
 mod systemd;
 mod top;

@@ -86,6 +86,11 @@ pub fn top_bin() -> PathBuf {
     sibling("faultmon-top")
 }
 
+/// The ROS 2 adapter's binary.
+pub fn ros_bin() -> PathBuf {
+    sibling("faultmon-ros")
+}
+
 /// The lab's subcommands: run by [`lab_bin`].
 pub use faultmon::cli::LAB_COMMANDS;
 

@@ -169,7 +169,7 @@ pub enum Source {
     Dir(std::path::PathBuf),
     /// rosbag2 bags (directories or `.mcap` files), one session each, mapped by the
     /// `[ros]` section (with the command line's overrides).
-    Bags(Vec<std::path::PathBuf>, faultmon::config::RawRos),
+    Bags(Vec<std::path::PathBuf>, Box<faultmon::config::RawRos>),
 }
 
 impl Source {
@@ -539,5 +539,5 @@ pub fn source(
         ros.joints.insert(wheel.to_string(), joint.to_string());
     }
     let checked = faultmon::config::Config::check_ros(&raw, &cfg.wheels)?;
-    Ok(Source::Bags(bags.to_vec(), checked))
+    Ok(Source::Bags(bags.to_vec(), Box::new(checked)))
 }

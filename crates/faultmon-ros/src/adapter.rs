@@ -141,9 +141,9 @@ fn realtime_ns() -> u64 {
         .map_or(0, |d| d.as_nanos() as u64)
 }
 
-/// `FAULTMON_TEST_CLOCK_STEP=SECONDS@AFTER_S` (with the `test-hooks` feature): from `AFTER_S`
-/// seconds after start the adapter reads the system clock `SECONDS` later, as if it had
-/// stepped — the tests' stand-in for an NTP step they cannot make.
+/// `FAULTMON_TEST_CLOCK_STEP=SECONDS@EPOCH_S` (with the `test-hooks` feature): from the system
+/// time `EPOCH_S` on, the adapter reads the system clock `SECONDS` later, as if it had stepped —
+/// the tests' stand-in for an NTP step they cannot make on a shared machine.
 #[cfg(feature = "test-hooks")]
 fn clock_step_hook() -> Option<(i64, u64)> {
     let v = std::env::var("FAULTMON_TEST_CLOCK_STEP").ok()?;
@@ -429,8 +429,8 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
         }
         let now = monotonic_ns();
         let mut real = realtime_ns();
-        if let Some((by, after)) = step_hook {
-            if now.saturating_sub(start) >= after {
+        if let Some((by, from)) = step_hook {
+            if real >= from {
                 real = real.saturating_add_signed(by);
             }
         }
@@ -714,7 +714,7 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                 if let Err(e) = inputs.tf_chain() {
                     if now.saturating_sub(tf_chain_reported) > DROP_LOG_NS {
                         tf_chain_reported = now;
-                        tracing::error!(topic = "/tf", "no pose from the transforms: {e}");
+                        tracing::error!(topic = "/tf", "no pose from the transforms: the chain ros.map_frame {:?} -> ros.base_frame {:?} does not connect: {e}", ros_cfg.map_frame, ros_cfg.base_frame);
                     }
                 }
             }

@@ -1,0 +1,446 @@
+"""An independent ROS 2 peer for faultmon-ros, sharing no code with the project: Cyclone DDS
+(the DDS of rmw_cyclonedds_cpp, through its Python binding) with the ROS 2 messages declared
+as IDL structs under their ROS 2 DDS type names, as any ROS 2 node would put them on the wire.
+
+It publishes one RB-Kairos session (the CSVs of data/rb-kairos) in real time, re-stamped on
+the system clock as a live robot stamps its messages: the wheels as sensor_msgs/msg/JointState
+(the robot's real joint names, in a shuffled order, velocities only, as the source has them),
+the localization as geometry_msgs/msg/PoseWithCovarianceStamped on /amcl_pose or as the /tf
+chain map -> odom -> base_link (with a static base_link -> laser on /tf_static), the IMU as
+sensor_msgs/msg/Imu. It reads the lock (std_msgs/msg/Bool) and /diagnostics, and calls the
+reset service (std_srvs/srv/Trigger, rmw_cyclonedds framing), printing one JSON line per event:
+
+  {"t": S, "lock": true|false}                     every lock message
+  {"t": S, "diag": LEVEL, "message": M, "values": {...}}   every change of level or message
+  {"t": S, "reset": true|false, "message": M}      the reply to a reset
+  {"t": 0, "ready": true, "start_epoch": E}       once the writers exist (E: session time 0)
+
+t is seconds since the start of the session's replay (its first message).
+
+usage: ros_peer.py --data DIR --session NAME --domain ID [--pose amcl|tf] [--duration S]
+       [--scale WHEEL:EPS@T] [--drop-joint NAME@T] [--future S@T] [--stamp-step S@T]
+       [--wrong-joint-type] [--reset-at T ...] [--listen S]
+"""
+
+import argparse
+import csv
+import json
+import math
+import random
+import sys
+import time
+from dataclasses import dataclass, field
+
+from cyclonedds.core import Policy, Qos
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.idl import IdlStruct
+from cyclonedds.idl.annotations import final
+from cyclonedds.idl.types import array, float64, int32, sequence, uint8, uint32
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+from cyclonedds.util import duration
+
+
+@dataclass
+@final
+class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: int32
+    nanosec: uint32
+
+
+@dataclass
+@final
+class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: Time
+    frame_id: str
+
+
+@dataclass
+@final
+class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
+    header: Header
+    name: sequence[str]
+    position: sequence[float64]
+    velocity: sequence[float64]
+    effort: sequence[float64]
+
+
+@dataclass
+@final
+class String(IdlStruct, typename="std_msgs::msg::dds_::String_"):
+    data: str
+
+
+@dataclass
+@final
+class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
+    x: float64
+    y: float64
+    z: float64
+
+
+@dataclass
+@final
+class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
+    x: float64
+    y: float64
+    z: float64
+
+
+@dataclass
+@final
+class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
+    x: float64
+    y: float64
+    z: float64
+    w: float64
+
+
+@dataclass
+@final
+class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
+    position: Point
+    orientation: Quaternion
+
+
+@dataclass
+@final
+class PoseWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::PoseWithCovariance_"):
+    pose: Pose
+    covariance: array[float64, 36]
+
+
+@dataclass
+@final
+class PoseWithCovarianceStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PoseWithCovarianceStamped_"):
+    header: Header
+    pose: PoseWithCovariance
+
+
+@dataclass
+@final
+class Transform(IdlStruct, typename="geometry_msgs::msg::dds_::Transform_"):
+    translation: Vector3
+    rotation: Quaternion
+
+
+@dataclass
+@final
+class TransformStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TransformStamped_"):
+    header: Header
+    child_frame_id: str
+    transform: Transform
+
+
+@dataclass
+@final
+class TFMessage(IdlStruct, typename="tf2_msgs::msg::dds_::TFMessage_"):
+    transforms: sequence[TransformStamped]
+
+
+@dataclass
+@final
+class Imu(IdlStruct, typename="sensor_msgs::msg::dds_::Imu_"):
+    header: Header
+    orientation: Quaternion
+    orientation_covariance: array[float64, 9]
+    angular_velocity: Vector3
+    angular_velocity_covariance: array[float64, 9]
+    linear_acceleration: Vector3
+    linear_acceleration_covariance: array[float64, 9]
+
+
+@dataclass
+@final
+class Bool(IdlStruct, typename="std_msgs::msg::dds_::Bool_"):
+    data: bool
+
+
+@dataclass
+@final
+class KeyValue(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
+    key: str
+    value: str
+
+
+@dataclass
+@final
+class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
+    level: uint8
+    name: str
+    message: str
+    hardware_id: str
+    values: sequence[KeyValue]
+
+
+@dataclass
+@final
+class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
+    header: Header
+    status: sequence[DiagnosticStatus]
+
+
+# rmw_cyclonedds_cpp frames a request and its reply with the client's GUID (its last 8 bytes)
+# and a sequence number ahead of the message's own fields.
+@dataclass
+@final
+class TriggerRequest(IdlStruct, typename="std_srvs::srv::dds_::Trigger_Request_"):
+    guid: array[uint8, 8]
+    seq_high: int32
+    seq_low: uint32
+    structure_needs_at_least_one_member: uint8
+
+
+@dataclass
+@final
+class TriggerResponse(IdlStruct, typename="std_srvs::srv::dds_::Trigger_Response_"):
+    guid: array[uint8, 8]
+    seq_high: int32
+    seq_low: uint32
+    success: bool
+    message: str
+
+
+JOINTS = {
+    "back_left": "robot_back_left_wheel_joint",
+    "back_right": "robot_back_right_wheel_joint",
+    "front_left": "robot_front_left_wheel_joint",
+    "front_right": "robot_front_right_wheel_joint",
+}
+WHEELS = ["back_left", "back_right", "front_left", "front_right"]
+DELAY_S = 0.015
+
+
+def rows(path):
+    with open(path, newline="") as f:
+        r = csv.reader(f)
+        next(r)
+        return [[float(v) for v in row] for row in r if row]
+
+
+def stamp(t):
+    ns = int(round(t * 1e9))
+    return Time(sec=ns // 10**9, nanosec=ns % 10**9)
+
+
+def quat(yaw):
+    return Quaternion(x=0.0, y=0.0, z=math.sin(0.5 * yaw), w=math.cos(0.5 * yaw))
+
+
+def at(spec):
+    """'VALUE@T' -> (VALUE, T)."""
+    v, t = spec.split("@")
+    return v, float(t)
+
+
+def emit(obj):
+    sys.stdout.write(json.dumps(obj) + "\n")
+    sys.stdout.flush()
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--data", required=True)
+    ap.add_argument("--session", required=True)
+    ap.add_argument("--domain", type=int, required=True)
+    ap.add_argument("--pose", choices=["amcl", "tf"], default="amcl")
+    ap.add_argument("--duration", type=float, default=1e9)
+    ap.add_argument("--scale", help="WHEEL:EPS@T: the wheel's rates times (1 + EPS) from T")
+    ap.add_argument("--drop-joint", help="JOINT@T: the joint left out of every JointState from T")
+    ap.add_argument("--future", help="S@T: every stamp S seconds ahead from T")
+    ap.add_argument("--stamp-step", help="S@T: every stamp S seconds later from T, session time or an epoch (a clock step)")
+    ap.add_argument("--wrong-joint-type", action="store_true", help="/joint_states as std_msgs/String")
+    ap.add_argument("--no-pose", action="store_true")
+    ap.add_argument("--reset-at", type=float, action="append", default=[])
+    ap.add_argument("--listen", type=float, default=1.0, help="seconds to keep listening after the data")
+    ap.add_argument("--seed", type=int, default=7)
+    args = ap.parse_args()
+
+    rng = random.Random(args.seed)
+    base = f"{args.data}/{args.session}"
+    wheels = rows(f"{base}_wheels.csv")
+    poses = rows(f"{base}_robot_pose.csv")
+    imu = rows(f"{base}_imu.csv")
+    t0 = wheels[0][0]
+
+    scale = None
+    if args.scale:
+        v, ts = at(args.scale)
+        w, eps = v.split(":")
+        scale = (WHEELS.index(w), float(eps), ts)
+    drop = at(args.drop_joint) if args.drop_joint else None
+    future = (float(at(args.future)[0]), at(args.future)[1]) if args.future else None
+    step = (float(at(args.stamp_step)[0]), at(args.stamp_step)[1]) if args.stamp_step else None
+
+    # Events in session time: (t_csv, kind, row).
+    events = [(r[0], "wheels", r) for r in wheels]
+    events += [(r[0], "pose", r) for r in poses]
+    events += [(r[1], "imu", r) for r in imu]
+    events.sort(key=lambda e: e[0])
+
+    dp = DomainParticipant(args.domain)
+    reliable = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))
+    latched = Qos(
+        Policy.Reliability.Reliable(duration(seconds=1)),
+        Policy.Durability.TransientLocal,
+        Policy.History.KeepLast(10),
+    )
+    if args.wrong_joint_type:
+        w_joints = DataWriter(dp, Topic(dp, "rt/joint_states", String), reliable)
+    else:
+        w_joints = DataWriter(dp, Topic(dp, "rt/joint_states", JointState), reliable)
+    w_imu = DataWriter(dp, Topic(dp, "rt/imu/data", Imu), reliable)
+    if args.pose == "amcl":
+        w_pose = DataWriter(dp, Topic(dp, "rt/amcl_pose", PoseWithCovarianceStamped), latched)
+    else:
+        w_tf = DataWriter(dp, Topic(dp, "rt/tf", TFMessage), reliable)
+        w_tf_static = DataWriter(dp, Topic(dp, "rt/tf_static", TFMessage), latched)
+    r_lock = DataReader(dp, Topic(dp, "rt/faultmon/lock", Bool), reliable)
+    r_diag = DataReader(dp, Topic(dp, "rt/diagnostics", DiagnosticArray), reliable)
+    w_reset = DataWriter(dp, Topic(dp, "rq/faultmon/resetRequest", TriggerRequest), reliable)
+    r_reset = DataReader(dp, Topic(dp, "rr/faultmon/resetReply", TriggerResponse), reliable)
+    my_guid = [rng.randrange(256) for _ in range(8)]
+    reset_seq = 0
+
+    # Discovery before the first message (the adapter subscribes once it sees the pose topic).
+    time.sleep(1.5)
+    start = time.time() + 0.2
+    emit({"t": 0.0, "ready": True, "start_epoch": start})
+    # A time given as an epoch (the tests' clock-step instant) becomes session time.
+    if step and step[1] > 1e9:
+        step = (step[0], step[1] - start)
+    if args.pose == "tf":
+        static = TransformStamped(
+            header=Header(stamp=stamp(start), frame_id="base_link"),
+            child_frame_id="laser",
+            transform=Transform(translation=Vector3(x=0.3, y=0.0, z=0.2), rotation=quat(0.0)),
+        )
+        w_tf_static.write(TFMessage(transforms=[static]))
+
+    angle = 0.0
+    last_diag = None
+    resets = sorted(args.reset_at)
+    end_s = min(events[-1][0] - t0, args.duration)
+
+    def listen(now_s):
+        nonlocal last_diag
+        for s in r_lock.take(N=1000):
+            if isinstance(s, Bool):
+                emit({"t": round(now_s, 4), "lock": bool(s.data)})
+        for s in r_diag.take(N=100):
+            if isinstance(s, DiagnosticArray):
+                for st in s.status:
+                    values = {kv.key: kv.value for kv in st.values}
+                    key = (int(st.level), st.message, values.get("wheel"))
+                    if key != last_diag:
+                        last_diag = key
+                        emit({"t": round(now_s, 4), "diag": int(st.level), "message": st.message, "values": values})
+        for s in r_reset.take(N=10):
+            if isinstance(s, TriggerResponse) and list(s.guid) == my_guid:
+                emit({"t": round(now_s, 4), "reset": bool(s.success), "message": s.message})
+
+    def reset(now_s):
+        nonlocal reset_seq
+        reset_seq += 1
+        w_reset.write(TriggerRequest(guid=my_guid, seq_high=0, seq_low=reset_seq, structure_needs_at_least_one_member=0))
+        emit({"t": round(now_s, 4), "reset_requested": reset_seq})
+
+    k = 0
+    while True:
+        now_s = time.time() - start
+        while resets and now_s >= resets[0]:
+            resets.pop(0)
+            reset(now_s)
+        if k < len(events) and events[k][0] - t0 <= end_s:
+            t_csv, kind, r = events[k]
+            rel = t_csv - t0
+            if rel > now_s:
+                listen(now_s)
+                time.sleep(min(rel - now_s, 0.005))
+                continue
+            k += 1
+            shift = 0.0
+            if future and rel >= future[1]:
+                shift += future[0]
+            if step and rel >= step[1]:
+                shift += step[0]
+            wall = start + rel + shift
+            if kind == "wheels":
+                rates = r[5:9]
+                if scale and rel >= scale[2]:
+                    rates = list(rates)
+                    rates[scale[0]] *= 1.0 + scale[1]
+                if args.wrong_joint_type:
+                    w_joints.write(String(data="not a JointState"))
+                    continue
+                order = list(range(4))
+                rng.shuffle(order)
+                names = [JOINTS[WHEELS[i]] for i in order]
+                vel = [rates[i] for i in order]
+                if drop and rel >= drop[1]:
+                    keep = [j for j, n in enumerate(names) if n != drop[0]]
+                    names = [names[j] for j in keep]
+                    vel = [vel[j] for j in keep]
+                w_joints.write(
+                    JointState(
+                        header=Header(stamp=stamp(wall), frame_id=""),
+                        name=names,
+                        position=[],
+                        velocity=vel,
+                        effort=[],
+                    )
+                )
+            elif kind == "pose" and not args.no_pose:
+                x, y, yaw = r[1], r[2], r[3]
+                ps = stamp(wall - DELAY_S)
+                if args.pose == "amcl":
+                    w_pose.write(
+                        PoseWithCovarianceStamped(
+                            header=Header(stamp=ps, frame_id="map"),
+                            pose=PoseWithCovariance(
+                                pose=Pose(position=Point(x=x, y=y, z=0.0), orientation=quat(yaw)),
+                                covariance=[0.0] * 36,
+                            ),
+                        )
+                    )
+                else:
+                    # map -> odom carries the localization; odom -> base_link the identity at
+                    # the same stamp and just after it (so that the chain composes at once).
+                    tfs = [
+                        TransformStamped(
+                            header=Header(stamp=ps, frame_id="odom"),
+                            child_frame_id="base_link",
+                            transform=Transform(translation=Vector3(x=0.0, y=0.0, z=0.0), rotation=quat(0.0)),
+                        ),
+                        TransformStamped(
+                            header=Header(stamp=ps, frame_id="map"),
+                            child_frame_id="odom",
+                            transform=Transform(translation=Vector3(x=x, y=y, z=0.0), rotation=quat(yaw)),
+                        ),
+                    ]
+                    w_tf.write(TFMessage(transforms=tfs))
+            elif kind == "imu":
+                w_imu.write(
+                    Imu(
+                        header=Header(stamp=stamp(wall), frame_id="imu_link"),
+                        orientation=quat(0.0),
+                        orientation_covariance=[0.0] * 9,
+                        angular_velocity=Vector3(x=r[2], y=r[3], z=r[4]),
+                        angular_velocity_covariance=[0.0] * 9,
+                        linear_acceleration=Vector3(x=r[5], y=r[6], z=r[7]),
+                        linear_acceleration_covariance=[0.0] * 9,
+                    )
+                )
+            continue
+        # The data is over: keep listening (and resetting) for a while.
+        if now_s > end_s + args.listen and not resets:
+            break
+        listen(now_s)
+        time.sleep(0.002)
+    listen(time.time() - start)
+    emit({"t": round(time.time() - start, 4), "done": True})
+
+
+if __name__ == "__main__":
+    main()
