@@ -8,6 +8,8 @@ use thiserror::Error;
 
 /// The unit, as shipped in `systemd/faultmon.service`.
 pub const UNIT: &str = include_str!("../systemd/faultmon.service");
+/// The ROS 2 adapter's unit, as shipped in `systemd/faultmon-ros.service`.
+pub const ROS_UNIT: &str = include_str!("../systemd/faultmon-ros.service");
 /// The sysusers.d file.
 pub const SYSUSERS: &str = include_str!("../systemd/faultmon.sysusers");
 /// The tmpfiles.d file.
@@ -21,6 +23,10 @@ pub const ICEORYX2_CONFIG: &str = include_str!("../config/iceoryx2-robot.toml");
 pub const BINARY_PATH: &str = "usr/local/bin/faultmon";
 /// See [`BINARY_PATH`].
 pub const UNIT_PATH: &str = "etc/systemd/system/faultmon.service";
+/// See [`BINARY_PATH`].
+pub const ROS_BINARY_PATH: &str = "usr/local/bin/faultmon-ros";
+/// See [`BINARY_PATH`].
+pub const ROS_UNIT_PATH: &str = "etc/systemd/system/faultmon-ros.service";
 /// See [`BINARY_PATH`].
 pub const SYSUSERS_PATH: &str = "etc/sysusers.d/faultmon.conf";
 /// See [`BINARY_PATH`].
@@ -74,10 +80,29 @@ pub fn installed_config() -> String {
         )
 }
 
-/// Installs under `root`, copying the binary from `exe`; configs already present are kept.
-/// Returns one line per action.
-pub fn install(root: &Path, exe: &Path) -> Result<Vec<String>, InstallError> {
+/// Installs under `root`, copying the binary from `exe` (and with `ros`, the ROS 2 adapter
+/// from beside it, and its unit); configs already present are kept. Returns one line per
+/// action.
+pub fn install(root: &Path, exe: &Path, ros: bool) -> Result<Vec<String>, InstallError> {
     let mut done = Vec::new();
+    if ros {
+        let adapter = exe.with_file_name("faultmon-ros");
+        let bin = std::fs::read(&adapter).map_err(|e| InstallError {
+            path: adapter.clone(),
+            source: std::io::Error::new(
+                e.kind(),
+                format!("{e}: --ros installs the adapter from beside this binary; build it first (cargo build --release -p faultmon-ros)"),
+            ),
+        })?;
+        for (rel, content, mode) in [
+            (ROS_BINARY_PATH, bin.as_slice(), 0o755),
+            (ROS_UNIT_PATH, ROS_UNIT.as_bytes(), 0o644),
+        ] {
+            let p = root.join(rel);
+            write(&p, content, mode)?;
+            done.push(format!("installed {}", p.display()));
+        }
+    }
     let bin = std::fs::read(exe).map_err(io(exe))?;
     for (rel, content, mode) in [
         (BINARY_PATH, bin.as_slice(), 0o755),
@@ -117,8 +142,11 @@ pub enum Configs {
 /// What `install-unit` does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Action {
-    /// Install (configs already present are kept).
-    Install,
+    /// Install (configs already present are kept); `ros`: the ROS 2 adapter too.
+    Install {
+        /// The ROS 2 adapter and its unit too.
+        ros: bool,
+    },
     /// Remove what was installed.
     Uninstall(Configs),
 }
@@ -127,7 +155,14 @@ pub enum Action {
 pub fn uninstall(root: &Path, configs: Configs) -> Result<Vec<String>, InstallError> {
     let purge = configs == Configs::Purge;
     let mut done = Vec::new();
-    let mut paths = vec![BINARY_PATH, UNIT_PATH, SYSUSERS_PATH, TMPFILES_PATH];
+    let mut paths = vec![
+        BINARY_PATH,
+        UNIT_PATH,
+        ROS_BINARY_PATH,
+        ROS_UNIT_PATH,
+        SYSUSERS_PATH,
+        TMPFILES_PATH,
+    ];
     if purge {
         paths.extend([CONFIG_PATH, ICEORYX2_CONFIG_PATH]);
     }
@@ -156,22 +191,25 @@ pub fn uninstall(root: &Path, configs: Configs) -> Result<Vec<String>, InstallEr
 pub fn install_unit(root: &Path, action: Action) -> Result<(), InstallError> {
     let lines = match action {
         Action::Uninstall(configs) => uninstall(root, configs)?,
-        Action::Install => {
+        Action::Install { ros } => {
             let exe = std::env::current_exe().map_err(io(Path::new("/proc/self/exe")))?;
-            install(root, &exe)?
+            install(root, &exe, ros)?
         }
     };
-    let remove = action != Action::Install;
+    let remove = matches!(action, Action::Uninstall(_));
     for l in &lines {
         println!("{l}");
     }
     if root == Path::new("/") {
         if remove {
             println!(
-                "next: systemctl disable --now faultmon (before), systemctl daemon-reload (after)"
+                "next: systemctl disable --now faultmon faultmon-ros (before), systemctl daemon-reload (after)"
             );
         } else {
             println!("next: systemd-sysusers && systemd-tmpfiles --create && systemctl daemon-reload && systemctl enable --now faultmon");
+            if action == (Action::Install { ros: true }) {
+                println!("      and for ROS 2: systemctl enable --now faultmon-ros (docs/ros2.md: the [ros] mapping and the twist_mux lock)");
+            }
             println!("      edit /etc/faultmon/faultmon.toml for this robot first (geometry, thresholds): see README, \"Run it on a robot\"");
         }
     }

@@ -20,14 +20,80 @@ fn have(tool: &str) -> bool {
 /// The unit with only the binary's path pointing at the binary under test (verify checks that
 /// ExecStart exists).
 fn unit_for_verify(dir: &std::path::Path) -> std::path::PathBuf {
-    let text = std::fs::read_to_string(root().join("systemd/faultmon.service")).unwrap();
-    let p = dir.join("faultmon.service");
+    unit_file_for_verify(dir, "faultmon.service")
+}
+
+/// `name` from systemd/, its binaries' paths pointing at the binaries under test.
+fn unit_file_for_verify(dir: &std::path::Path, name: &str) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(root().join("systemd").join(name)).unwrap();
+    let p = dir.join(name);
     std::fs::write(
         &p,
-        text.replace("/usr/local/bin/faultmon", bin().to_str().unwrap()),
+        text.replace(
+            "/usr/local/bin/faultmon-ros",
+            crate::util::ros_bin().to_str().unwrap(),
+        )
+        .replace("/usr/local/bin/faultmon ", &format!("{} ", bin().display())),
     )
     .unwrap();
     p
+}
+
+#[test]
+fn the_ros_adapter_unit_verifies_is_hardened_and_bound_to_the_daemon() {
+    if !have("systemd-analyze") {
+        crate::util::skip("systemd-analyze not installed (.ci/run installs it)");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("faultmon-ros-unit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // verify resolves BindsTo/After: the daemon's unit beside it.
+    unit_for_verify(&dir);
+    let unit = unit_file_for_verify(&dir, "faultmon-ros.service");
+    let out = Command::new("systemd-analyze")
+        .arg("verify")
+        .arg(&unit)
+        .output_within(CHILD_TIMEOUT)
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "verify: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = Command::new("systemd-analyze")
+        .args(["security", "--offline=yes"])
+        .arg(&unit)
+        .output_within(CHILD_TIMEOUT)
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let score: f64 = text
+        .lines()
+        .find_map(|l| {
+            l.split("Overall exposure level for faultmon-ros.service:")
+                .nth(1)
+        })
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no exposure score in: {text}"));
+    eprintln!("systemd-analyze security exposure of faultmon-ros.service: {score}");
+    // The network (DDS) is the only exposure beyond the daemon's.
+    assert!(score <= 3.0, "exposure {score}");
+    let unit_text = std::fs::read_to_string(&unit).unwrap();
+    for must in [
+        "BindsTo=faultmon.service",
+        "After=faultmon.service",
+        "WantedBy=faultmon.service",
+        "User=robot",
+        "RestartPreventExitStatus=64",
+        "RemoveIPC=no",
+        "PrivateTmp=no",
+        "MemoryMax=",
+        "ExecStartPre=",
+    ] {
+        assert!(unit_text.contains(must), "{must}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -92,10 +158,18 @@ fn install_unit_installs_and_uninstalls_under_a_root() {
     let _ = std::fs::remove_dir_all(&stage);
     succeeds(
         Command::new(bin())
-            .args(["install-unit", "--root"])
+            .args(["install-unit", "--ros", "--root"])
             .arg(&stage),
     );
+    assert_eq!(
+        std::fs::read(stage.join("usr/local/bin/faultmon-ros")).unwrap(),
+        std::fs::read(crate::util::ros_bin()).unwrap()
+    );
     for (rel, src) in [
+        (
+            "etc/systemd/system/faultmon-ros.service",
+            "systemd/faultmon-ros.service",
+        ),
         (
             "etc/systemd/system/faultmon.service",
             "systemd/faultmon.service",
@@ -167,6 +241,10 @@ fn install_unit_installs_and_uninstalls_under_a_root() {
     assert!(
         !stage.join("etc/systemd/system/faultmon.service").exists()
             && !stage.join("usr/local/bin/faultmon").exists()
+            && !stage
+                .join("etc/systemd/system/faultmon-ros.service")
+                .exists()
+            && !stage.join("usr/local/bin/faultmon-ros").exists()
     );
     assert!(
         stage.join("etc/faultmon/faultmon.toml").exists(),

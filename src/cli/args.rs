@@ -64,5 +64,8 @@ pub enum Command {
         /// With --uninstall: remove the configs too.
         #[arg(long)]
         purge: bool,
+        /// Also the ROS 2 adapter (faultmon-ros, from beside this binary) and its unit.
+        #[arg(long)]
+        ros: bool,
     },
 }

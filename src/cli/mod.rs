@@ -163,10 +163,11 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
             root,
             uninstall,
             purge,
+            ros,
         } => {
             use crate::install::{Action, Configs};
             let action = match (uninstall, purge) {
-                (false, _) => Action::Install,
+                (false, _) => Action::Install { ros },
                 (true, false) => Action::Uninstall(Configs::Keep),
                 (true, true) => Action::Uninstall(Configs::Purge),
             };
