@@ -96,6 +96,47 @@ fn fault_reaches_the_consumer_and_stays_until_reset() {
         .expect("the persisting fault is detected again");
 }
 
+/// A localization that publishes at 100 Hz (ten times the rate the shipped thresholds were tuned
+/// at) with 1 kHz encoders: the body-space CUSUM still finds ε = −0.2 in under a second or two,
+/// because its allowance is per unit of time. With an allowance per observation (what
+/// `reference_interval_s = 0.01` reproduces at 100 Hz) each residual sat below it and only the
+/// wheel tests fired, 3–7 s after the onset in the rate study.
+#[test]
+fn a_fault_is_found_as_fast_with_poses_at_100_hz() {
+    let _g = HangGuard::new("a_fault_is_found_as_fast_with_poses_at_100_hz", 120);
+    let d = Domain::new("rate100", "", "");
+    let _daemon = daemon(&d);
+    let started = Instant::now();
+    let _sim = sim(
+        &d,
+        &[
+            "--seed",
+            "3",
+            "--pose-hz",
+            "100",
+            "--encoder-hz",
+            "1000",
+            "--fault",
+            "scale:1:-0.2@8",
+        ],
+    );
+    let mut c = client(&d);
+    wait_state(&mut c, 5 * SECOND, |s| s.state == state::OK).expect("normal driving reaches OK");
+    let fault =
+        wait_state(&mut c, 25 * SECOND, |s| s.state == state::FAULT).expect("ε = −0.2 detected");
+    let after_onset = started.elapsed().as_secs_f64() - 8.0;
+    assert!(after_onset > -0.5, "a FAULT before the onset: {fault:?}");
+    assert!(
+        fault.cause & (cause::FAULT_X | cause::FAULT_Y | cause::FAULT_THETA) != 0,
+        "the body-space CUSUM did not fire at 100 Hz poses: {}",
+        cause::names(fault.cause, ", ")
+    );
+    assert!(
+        after_onset < 2.5,
+        "found {after_onset:.2} s after the onset at 100 Hz poses"
+    );
+}
+
 #[test]
 fn killed_pose_publisher_goes_stale_within_deadline_and_recovers() {
     let _g = HangGuard::new("killed_pose_publisher", 90);

@@ -219,3 +219,31 @@ fn the_committed_simulated_results_are_a_rerun() {
         "docs/results/simulated.md is stale: run `cargo run --release -p faultmon-lab -- experiment --markdown docs/results`"
     );
 }
+
+/// The rate table in `docs/results/rates.md` (one config tuned at 10 Hz poses and 100 Hz encoders,
+/// driven at poses of 5 to 1000 Hz and encoders of 50 to 1000 Hz) is what the code gives today.
+#[test]
+fn the_committed_rate_table_is_a_rerun() {
+    let cfg = shipped_config();
+    let rerun = faultmon_lab::rates::rates_markdown(
+        &cfg,
+        &faultmon_core::sim::SimParams::default(),
+        -0.2,
+        10,
+        1.0,
+    )
+    .expect("the rate study runs");
+    let committed =
+        std::fs::read_to_string(crate::util::root().join("docs/results/rates.md")).unwrap();
+    let table = |s: &str| {
+        s.lines()
+            .filter(|l| l.starts_with('|') || l.starts_with("###") || l.starts_with("medians"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    assert_eq!(
+        table(&committed),
+        table(&rerun),
+        "docs/results/rates.md is stale: run `cargo run --release -p faultmon-lab -- experiment --rates --markdown docs/results`"
+    );
+}

@@ -261,6 +261,7 @@ impl Config {
             &raw.imu,
             detectors.active,
             raw.alignment.max_pose_interval_ms,
+            detectors.cusum_reference_ns,
         )?;
         if let Some(i) = &imu {
             daemon.domain.imu_service = i.service.clone();

@@ -582,12 +582,16 @@ pub struct RawCusum {
     /// Alarm when either one-sided sum exceeds this (m, m, rad).
     #[serde(deserialize_with = "exactly_three")]
     pub threshold: [f64; 3],
+    /// The pose interval μ± hold for (s): a shorter observation of Δt is allowed μ±·Δt/T, so
+    /// the CUSUM's delay does not depend on the pose rate. Also the heading test's.
+    pub reference_interval_s: f64,
 }
 
 impl Default for RawCusum {
     fn default() -> Self {
         RawCusum {
             threshold: [0.173, 0.167, 0.069],
+            reference_interval_s: 0.1,
         }
     }
 }

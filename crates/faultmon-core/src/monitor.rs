@@ -338,7 +338,7 @@ impl Detectors {
         let x = &o.residual;
         let paper = self.paper.update(x);
         let window = self.window.update(o.t1_ns, x);
-        let cusum = self.cusum.update(x);
+        let cusum = self.cusum.update(x, o.t1_ns - o.t0_ns);
         self.wheel
             .update(o.t1_ns - o.t0_ns, &o.wheel_travel_m, &o.wheel_implied_m);
         let mut wheels = [WheelEstimate::NONE; MAX_WHEELS];

@@ -100,6 +100,9 @@ pub struct DetectorParams {
     pub window_p_thresh: [f64; 3],
     /// CUSUM: alarm threshold h.
     pub cusum_threshold: [f64; 3],
+    /// The CUSUM's reference interval T (ns): μ± are allowed per T of observation time, so an
+    /// observation of Δt is allowed μ±·Δt/T (0: per observation, whatever its length).
+    pub cusum_reference_ns: u64,
     /// Wheel space: chunk length (ns).
     pub wheel_chunk_ns: u64,
     /// Wheel space: chunks per regression window.
@@ -160,6 +163,9 @@ pub struct HeadingParams {
     pub mu_plus: [f64; 3],
     /// CUSUM alarm threshold per pair (rad).
     pub cusum_threshold: [f64; 3],
+    /// The CUSUM's reference interval T (ns): μ± are allowed per T of observation time, so an
+    /// observation of Δt is allowed μ±·Δt/T (0: per observation, whatever its length).
+    pub cusum_reference_ns: u64,
     /// The window the attribution sums each pair over (ns).
     pub window_ns: u64,
     /// Standard deviation of one window's sum per pair in normal driving (rad).

@@ -144,6 +144,7 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
             figure,
             profile,
             suite,
+            rates,
             markdown,
         } => {
             let real_source = bags.source(&load(&real_config)?, real.clone())?;
@@ -157,6 +158,7 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
                 },
                 profile,
                 suite,
+                rates,
                 figure,
                 imu_config,
                 real_config,

@@ -186,6 +186,11 @@ pub enum Command {
         /// one simulated hour of its own normal driving (see README, "More than one robot").
         #[arg(long)]
         suite: bool,
+        /// Instead: the delay of ε = −0.2 and the false alarms at pose rates of 5 to 1000 Hz and
+        /// encoder rates of 50 to 1000 Hz, with the one config of `--config` (docs/detection.md,
+        /// "The delay does not depend on the rates").
+        #[arg(long, conflicts_with = "suite")]
+        rates: bool,
         /// Also write the generated results pages into this directory (`real-data.md`: the
         /// real-data study, which a test keeps equal to the committed copy in docs/results).
         #[arg(long)]

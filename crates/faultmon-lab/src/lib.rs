@@ -24,6 +24,7 @@ pub mod fault_spec;
 pub mod mock;
 pub mod parallel;
 pub mod plot;
+pub mod rates;
 pub mod recording;
 pub mod replay;
 pub mod run;

@@ -133,6 +133,13 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
     .ok_or(TuneError::TooLittleData)?;
     let mut raw = base.raw.clone();
     let d = &mut raw.detectors;
+    // 1b. The band below holds per observation of the recordings; the CUSUM allows it per their
+    //    median pose interval, so that the thresholds stay valid when only a rate changes.
+    let mut intervals: Vec<u64> = residuals.iter().map(|(dt, _)| *dt).collect();
+    intervals.sort_unstable();
+    if let Some(&m) = intervals.get(intervals.len() / 2) {
+        d.cusum.reference_interval_s = ((m as f64 * 1e-6).round() * 1e-3).clamp(0.001, 10.0);
+    }
     // 2. The paper's way: a conservative band around the measured long-term mean, σ² above the
     //    measured variance (the paper: 0.001 for a measured 0.00005–0.00019).
     for k in 0..3 {

@@ -109,6 +109,13 @@ pub(in crate::config) fn validate_detectors(
         window_sum_std: dims_positive("detectors.window.sum_std", d.window.sum_std)?,
         window_p_thresh: dims_probability("detectors.window.p_thresh", d.window.p_thresh)?,
         cusum_threshold: dims_positive("detectors.cusum.threshold", d.cusum.threshold)?,
+        cusum_reference_ns: (within(
+            "detectors.cusum.reference_interval_s",
+            d.cusum.reference_interval_s,
+            0.001,
+            10.0,
+        )? * 1e9)
+            .round() as u64,
         wheel_chunk_ns,
         wheel_window_chunks: w.window_chunks,
         wheel_margin: w.margin,

@@ -7,6 +7,7 @@ pub(in crate::config) fn validate_imu(
     i: &Option<RawImu>,
     active: u8,
     max_pose_interval_ms: f64,
+    cusum_reference_ns: u64,
 ) -> Result<Option<ImuConfig>, ConfigError> {
     let Some(i) = i.as_ref().filter(|i| !i.service.is_empty()) else {
         if active & DetectorKind::Heading.bit() != 0 {
@@ -102,6 +103,7 @@ pub(in crate::config) fn validate_imu(
             mu_minus,
             mu_plus,
             cusum_threshold: threshold,
+            cusum_reference_ns,
             window_ns: (positive("imu.heading.window_s", h.window_s, 600.0)? * 1e9).round() as u64,
             window_sum_std: each_pair(
                 "imu.heading.sum_std",

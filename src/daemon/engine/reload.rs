@@ -50,6 +50,7 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
         window_sum_std: _,
         window_p_thresh: _,
         cusum_threshold: _,
+        cusum_reference_ns: _,
         wheel_chunk_ns: _,
         wheel_window_chunks,
         wheel_margin: _,

@@ -1,7 +1,15 @@
 //! Two-sided CUSUM per dimension, its allowance tied to the paper's band.
 //!
-//! `S⁺ ← max(0, S⁺ + x − μ+)`, `S⁻ ← max(0, S⁻ + μ− − x)`; an alarm when either exceeds the
-//! threshold h. Evidence that the mean is inside [μ−, μ+] drains the sums, so the delay after an
+//! `S⁺ ← max(0, S⁺ + x − μ+·k)`, `S⁻ ← max(0, S⁻ + μ−·k − x)` with `k = min(1, Δt/T)`; an
+//! alarm when either exceeds the threshold h. The allowance is per unit of time: μ± hold for an
+//! observation of the reference interval T (`detectors.cusum.reference_interval_s`, the pose
+//! interval the robot was tuned at), and a shorter observation of Δt is allowed μ±·Δt/T. A
+//! residual x grows with the interval it covers, so with an allowance per observation a
+//! localization that publishes ten times as often leaves a fault's residual below the allowance
+//! at every step and the sum never grows; per unit of time the drift of S under a fault — and so
+//! the delay — does not depend on how often the robot reports. A longer observation (a slower
+//! localization, a repeated pose merged into the next) keeps the allowance μ±, as tuned: it is
+//! never made less sensitive than its tuning. Evidence that the mean is inside [μ−, μ+] drains the sums, so the delay after an
 //! onset does not grow with the history before it. h comes from a target false-alarm rate and the
 //! long-run variance of x (see [`crate::tuning::cusum_threshold`]).
 //!
@@ -35,34 +43,49 @@ pub struct Cusum {
     mu_minus: [f64; 3],
     mu_plus: [f64; 3],
     h: [f64; 3],
+    /// T (ns); 0: the allowance per observation.
+    reference_ns: u64,
 }
 
 impl Cusum {
     /// Zeroed sums with the config's parameters.
     pub fn new(cfg: &DetectorParams) -> Cusum {
-        Cusum::with(cfg.mu_minus, cfg.mu_plus, cfg.cusum_threshold)
+        Cusum::with(
+            cfg.mu_minus,
+            cfg.mu_plus,
+            cfg.cusum_threshold,
+            cfg.cusum_reference_ns,
+        )
     }
 
-    /// Zeroed sums with the allowance μ± and threshold h given per dimension (for statistics
-    /// other than the body-space residual: the pairwise heading test).
-    pub fn with(mu_minus: [f64; 3], mu_plus: [f64; 3], h: [f64; 3]) -> Cusum {
+    /// Zeroed sums with the allowance μ± (per `reference_ns` of observation; 0: per
+    /// observation) and threshold h given per dimension (for statistics other than the
+    /// body-space residual: the pairwise heading test).
+    pub fn with(mu_minus: [f64; 3], mu_plus: [f64; 3], h: [f64; 3], reference_ns: u64) -> Cusum {
         Cusum {
             upper: [0.0; 3],
             lower: [0.0; 3],
             mu_minus,
             mu_plus,
             h,
+            reference_ns,
         }
     }
 
-    /// Takes a new allowance and threshold, keeping the sums.
-    pub fn set(&mut self, mu_minus: [f64; 3], mu_plus: [f64; 3], h: [f64; 3]) {
-        (self.mu_minus, self.mu_plus, self.h) = (mu_minus, mu_plus, h);
+    /// Takes a new allowance, threshold and reference interval, keeping the sums.
+    pub fn set(&mut self, mu_minus: [f64; 3], mu_plus: [f64; 3], h: [f64; 3], reference_ns: u64) {
+        (self.mu_minus, self.mu_plus, self.h, self.reference_ns) =
+            (mu_minus, mu_plus, h, reference_ns);
     }
 
     /// Takes new parameters, keeping the sums.
     pub fn set_params(&mut self, cfg: &DetectorParams) {
-        self.set(cfg.mu_minus, cfg.mu_plus, cfg.cusum_threshold);
+        self.set(
+            cfg.mu_minus,
+            cfg.mu_plus,
+            cfg.cusum_threshold,
+            cfg.cusum_reference_ns,
+        );
     }
 
     /// Zeroes the sums.
@@ -79,13 +102,18 @@ impl Cusum {
         }; 3]
     }
 
-    /// Adds one observation and evaluates.
-    pub fn update(&mut self, x: &[f64; 3]) -> [CusumDim; 3] {
+    /// Adds one observation covering `dt_ns` and evaluates.
+    pub fn update(&mut self, x: &[f64; 3], dt_ns: u64) -> [CusumDim; 3] {
         let mut out = [CusumDim::default(); 3];
+        let k = if self.reference_ns == 0 {
+            1.0
+        } else {
+            (dt_ns as f64 / self.reference_ns as f64).min(1.0)
+        };
         for d in 0..3 {
             // f64::max ignores NaN; keep NaN visible so that it alarms.
-            let up = self.upper[d] + x[d] - self.mu_plus[d];
-            let lo = self.lower[d] + self.mu_minus[d] - x[d];
+            let up = self.upper[d] + x[d] - self.mu_plus[d] * k;
+            let lo = self.lower[d] + self.mu_minus[d] * k - x[d];
             self.upper[d] = if up > 0.0 || up.is_nan() { up } else { 0.0 };
             self.lower[d] = if lo > 0.0 || lo.is_nan() { lo } else { 0.0 };
             let s = self.upper[d].max(self.lower[d]);
@@ -118,18 +146,49 @@ mod tests {
         let mut c = Cusum::new(&cfg);
         // 0.003 − 0.001 = 0.002 per step: S⁺ passes 0.01 at step 6.
         let fired: Vec<bool> = (0..6)
-            .map(|_| c.update(&[0.003, -0.003, 0.0])[0].fired)
+            .map(|_| c.update(&[0.003, -0.003, 0.0], 100_000_000)[0].fired)
             .collect();
         assert_eq!(fired, [false, false, false, false, false, true]);
-        let s = c.update(&[0.0, -0.003, 0.0]);
+        let s = c.update(&[0.0, -0.003, 0.0], 100_000_000);
         assert!((s[1].lower - 0.014).abs() < 1e-12 && s[1].fired);
         assert!((s[0].upper - 0.011).abs() < 1e-12);
         // Inside the band the sums drain to 0 and the score returns to 1.
         for _ in 0..100 {
-            c.update(&[0.0; 3]);
+            c.update(&[0.0; 3], 100_000_000);
         }
-        let s = c.update(&[0.0; 3]);
+        let s = c.update(&[0.0; 3], 100_000_000);
         assert_eq!((s[0].upper, s[1].lower, s[0].score), (0.0, 0.0, 1.0));
-        assert!(c.update(&[f64::NAN, 0.0, 0.0])[0].fired);
+        assert!(c.update(&[f64::NAN, 0.0, 0.0], 100_000_000)[0].fired);
+    }
+
+    #[test]
+    fn the_allowance_is_per_unit_of_time() {
+        // The same drift (0.03 per second, allowance 0.001 per 0.1 s) reported at 10 Hz and at
+        // 1 kHz crosses h after the same time.
+        let cfg = DetectorParams {
+            cusum_threshold: [0.1; 3],
+            cusum_reference_ns: 100_000_000,
+            ..crate::testing::detectors()
+        };
+        let time_to_alarm = |hz: u64| {
+            let mut c = Cusum::new(&cfg);
+            let dt = 1_000_000_000 / hz;
+            let x = 0.03 * dt as f64 * 1e-9;
+            (1..)
+                .find(|_| c.update(&[x, 0.0, 0.0], dt)[0].fired)
+                .unwrap() as f64
+                / hz as f64
+        };
+        let (slow, fast) = (time_to_alarm(10), time_to_alarm(1000));
+        assert!(
+            (slow - fast).abs() <= 0.1 + 1e-9,
+            "{slow} s at 10 Hz, {fast} s at 1 kHz"
+        );
+        // Per observation (reference 0) the fast stream would never alarm.
+        let mut c = Cusum::new(&DetectorParams {
+            cusum_reference_ns: 0,
+            ..cfg
+        });
+        assert!((0..100_000).all(|_| !c.update(&[0.00003, 0.0, 0.0], 1_000_000)[0].fired));
     }
 }

@@ -170,7 +170,12 @@ impl HeadingTest {
     /// A test with no evidence, the bias at its initial value.
     pub fn new(p: &HeadingParams) -> HeadingTest {
         HeadingTest {
-            cusum: Cusum::with(p.mu_minus, p.mu_plus, p.cusum_threshold),
+            cusum: Cusum::with(
+                p.mu_minus,
+                p.mu_plus,
+                p.cusum_threshold,
+                p.cusum_reference_ns,
+            ),
             window: window_of(p),
             bias: p
                 .initial_bias_rad_s
@@ -189,7 +194,12 @@ impl HeadingTest {
 
     /// New parameters (a reload): the sums and the bias estimate are kept.
     pub fn set_params(&mut self, p: &HeadingParams) {
-        self.cusum.set(p.mu_minus, p.mu_plus, p.cusum_threshold);
+        self.cusum.set(
+            p.mu_minus,
+            p.mu_plus,
+            p.cusum_threshold,
+            p.cusum_reference_ns,
+        );
         let w = window_of(p);
         self.window.set_params_from(&w);
         self.bias = self.bias.clamp(-p.bias_limit_rad_s, p.bias_limit_rad_s);
@@ -246,7 +256,7 @@ impl HeadingTest {
             wrap_angle(loc - g),
             wrap_angle(enc - loc),
         ];
-        let cusum = self.cusum.update(&residual);
+        let cusum = self.cusum.update(&residual, o.t1_ns - o.t0_ns);
         let win = self.window.update(o.t1_ns, &residual);
         let z = [0, 1, 2].map(|k| {
             let mid = 0.5 * (self.p.mu_minus[k] + self.p.mu_plus[k]);
