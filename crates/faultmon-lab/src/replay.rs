@@ -162,6 +162,50 @@ pub fn replay(cfg: &Config, rec: &Recording) -> ReplayResult {
     }
 }
 
+/// Which statistics were past their warning level in `v` (the monitor's `warns`, told apart).
+fn warning_sources(cfg: &Config, v: &faultmon_core::monitor::Verdict) -> String {
+    use faultmon::config::DetectorKind;
+    let d = &cfg.detectors;
+    let f = d.warn_fraction;
+    let n = cfg.kinematics.wheel_count();
+    let mut out = Vec::new();
+    for (k, c) in v.cusum.iter().enumerate() {
+        let r = c.upper.max(c.lower) / d.cusum_threshold[k];
+        if d.is_active(DetectorKind::Cusum) && r > f {
+            out.push(format!("cusum {} at {r:.2} of h", ["x", "y", "θ"][k]));
+        }
+    }
+    for (i, w) in v.wheels[..n].iter().enumerate() {
+        let name = &cfg.wheels[i].name;
+        if d.is_active(DetectorKind::Wheel)
+            && w.evaluated
+            && (w.ci_low > d.wheel_margin || w.ci_high < -d.wheel_margin)
+        {
+            out.push(format!(
+                "wheel {name}: ε interval [{:+.3}, {:+.3}] outside ±{}",
+                w.ci_low, w.ci_high, d.wheel_margin
+            ));
+        }
+        if d.is_active(DetectorKind::WheelSeq) && w.seq > f * d.wheel_seq_threshold {
+            out.push(format!(
+                "wheel-seq {name} at {:.2} of its threshold",
+                w.seq / d.wheel_seq_threshold
+            ));
+        }
+    }
+    if let Some(h) = &v.heading {
+        let _ = h;
+        if out.is_empty() {
+            out.push("heading".into());
+        }
+    }
+    if out.is_empty() {
+        "a P test".into()
+    } else {
+        out.join("; ")
+    }
+}
+
 /// Where the lab tools read recordings from.
 #[derive(Clone, Debug)]
 pub enum Source {
@@ -438,7 +482,12 @@ pub fn report(
         .iter()
         .find(|v| v.observation.t1_ns >= from && v.warning)
     {
-        let _ = writeln!(s, "  warning first at {:.2} s", secs(w.observation.t1_ns));
+        let _ = writeln!(
+            s,
+            "  warning first at {:.2} s ({})",
+            secs(w.observation.t1_ns),
+            warning_sources(cfg, w)
+        );
     }
     if let Some(v) = r.first_fault(from) {
         // The attribution the daemon would report: the first verdict's, settled by the first
