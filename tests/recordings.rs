@@ -370,7 +370,7 @@ fn the_shipped_thresholds_are_tune_on_their_recording() {
         ..SimParams::default()
     };
     let rec = faultmon_lab::mock::record(&cfg, &params, &[], 3600.0);
-    let p = faultmon_lab::tune::propose(&cfg, &[rec], 0.01).unwrap();
+    let p = faultmon_lab::tune::propose(&cfg, &[rec], 0.01, None).unwrap();
     let (got, shipped) = (&p.raw.detectors, &cfg.raw.detectors);
     for k in 0..3 {
         // The file holds them rounded to 3 and 4 decimals.
@@ -464,4 +464,48 @@ fn the_committed_real_data_results_are_a_rerun() {
     if matches!(source, faultmon_lab::replay::Source::Dir(ref d) if d.is_relative()) {
         assert_eq!(committed, rerun);
     }
+}
+
+/// `tune --min-fault`: the owner's smallest fault worth a stop becomes `seq_min_eps`, with the
+/// expected delay for it from the measured noise; one inside the robot's own mismatch is raised
+/// beyond it, saying so; a value that is no scale error is refused naming the flag.
+#[test]
+fn tune_takes_the_smallest_fault_worth_a_stop() {
+    let Some(data) = data_dir() else {
+        return;
+    };
+    let run = |m: &str| {
+        Command::new(lab_bin())
+            .args(["tune", "--config"])
+            .arg(root().join("config/examples/rb-kairos.toml"))
+            .arg("--data")
+            .arg(&data)
+            .arg(format!("--min-fault={m}"))
+            .output_within(CHILD_TIMEOUT)
+            .unwrap()
+    };
+    let out = run("0.05");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("seq_min_eps = 0.05\n"), "{text}");
+    let delay = |t: &str| -> f64 {
+        t.split("expected delay of the sequential wheel test for it: ")
+            .nth(1)
+            .and_then(|r| r.split(" s").next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no expected delay in {t}"))
+    };
+    let d05 = delay(&text);
+    let text10 = String::from_utf8_lossy(&run("0.1").stdout).to_string();
+    // A larger fault is found sooner, and both within a plausible range for this noise.
+    assert!(delay(&text10) < d05 && d05.is_finite(), "{d05} vs {text10}");
+    let low = String::from_utf8_lossy(&run("0.02").stdout).to_string();
+    assert!(low.contains("inside the robot's own mismatch"), "{low}");
+    let bad = run("2");
+    assert_eq!(bad.status.code(), Some(64));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--min-fault"));
 }

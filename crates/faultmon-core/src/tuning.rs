@@ -141,6 +141,9 @@ pub struct WheelNoise {
     /// The largest |ε̂| of any wheel fitted over all the chunks (the robot's own normal
     /// mismatch, e.g. a wheel radius a little off).
     pub max_abs_eps: f64,
+    /// The mean square of a wheel's travel per chunk (m²): how much evidence a chunk of this
+    /// driving carries about a scale error.
+    pub mean_sq_travel_m2: f64,
 }
 
 /// Sums `(dt_ns, wheel travel, implied travel)` of consecutive observations into chunks of
@@ -201,7 +204,33 @@ pub fn wheel_noise(
         chunks,
         sigma_m: (var / n as f64).sqrt(),
         max_abs_eps,
+        mean_sq_travel_m2: see[..n].iter().sum::<f64>() / (chunks * n) as f64,
     })
+}
+
+/// The sequential wheel test's expected delay (s) for a scale error `eps` (|ε| beyond
+/// `margin`), tuned for `min_eps`, with chunk noise `sigma_m`, chunks of `chunk_s` carrying a
+/// mean square travel `mean_sq_travel_m2`, and threshold `h`: Wald's approximation, `h` over the
+/// statistic's mean growth per chunk, `δ/σ² · (|ε| − margin − δ/2) · E[e²]` with
+/// `δ = min_eps − margin`. Infinite when the statistic does not grow (|ε| at or below the
+/// midpoint between the margin and `min_eps`).
+pub fn wheel_seq_expected_delay_s(
+    eps: f64,
+    margin: f64,
+    min_eps: f64,
+    sigma_m: f64,
+    mean_sq_travel_m2: f64,
+    h: f64,
+    chunk_s: f64,
+) -> f64 {
+    let delta = min_eps - margin;
+    let growth =
+        delta / (sigma_m * sigma_m) * (eps.abs() - margin - 0.5 * delta) * mean_sq_travel_m2;
+    if growth > 0.0 && growth.is_finite() {
+        h / growth * chunk_s
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// The sequential wheel test's threshold for `per_hour` false alarms: its log-likelihood ratio
@@ -214,6 +243,18 @@ pub fn wheel_seq_threshold(per_hour: f64, chunk_s: f64, wheels: usize) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_sequential_delay_shrinks_with_the_fault_and_the_travel() {
+        let d = |eps, travel| wheel_seq_expected_delay_s(eps, 0.03, 0.05, 0.02, travel, 15.0, 1.0);
+        assert!(d(0.05, 0.04) < d(0.045, 0.04));
+        assert!(d(0.05, 0.09) < d(0.05, 0.04));
+        // At or below the midpoint between the margin and min_eps it never accumulates.
+        assert!(d(0.04, 0.04).is_infinite());
+        // At ε = min_eps the growth per chunk is δ² E[e²] / (2σ²).
+        let expected = 15.0 / (0.02f64.powi(2) * 0.04 / (2.0 * 0.02f64.powi(2)));
+        assert!((d(0.05, 0.04) - expected).abs() < 1e-6 * expected);
+    }
 
     #[test]
     fn arl_grows_with_h_and_threshold_inverts_it() {

@@ -180,6 +180,7 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
             session,
             false_alarms_per_hour,
             holdout,
+            min_fault,
         } => {
             let cfg = load(&config)?;
             let holdout = if holdout {
@@ -188,7 +189,14 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
                 tune::LeaveOneOut::Skip
             };
             let source = bags.source(&cfg, data)?;
-            tune::tune(&cfg, &source, &session, false_alarms_per_hour, holdout)?;
+            tune::tune(
+                &cfg,
+                &source,
+                &session,
+                false_alarms_per_hour,
+                holdout,
+                min_fault,
+            )?;
         }
         Command::Calibrate { config, data, bags } => {
             let cfg = load(&config)?;

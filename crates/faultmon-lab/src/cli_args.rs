@@ -219,6 +219,10 @@ pub enum Command {
         /// Also check each session with parameters tuned on the others (leave one session out).
         #[arg(long)]
         holdout: bool,
+        /// The smallest wheel scale error worth a stop (e.g. 0.05): sets
+        /// detectors.wheel.seq_min_eps, and the expected delay for it is printed.
+        #[arg(long)]
+        min_fault: Option<f64>,
     },
     /// Fit a mecanum base's wheel geometry from recordings with odometry (RB-Kairos layout or a
     /// bag with nav_msgs/Odometry).

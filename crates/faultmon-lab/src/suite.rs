@@ -117,7 +117,7 @@ pub fn suite(base: &Config, study: &Study) -> Result<String, LabError> {
             &[],
             3600.0,
         );
-        let p = crate::tune::propose(&cfg, &[normal], SUITE_FALSE_ALARMS_PER_HOUR)?;
+        let p = crate::tune::propose(&cfg, &[normal], SUITE_FALSE_ALARMS_PER_HOUR, None)?;
         let tuned = Config::validate(p.raw)?;
         let d = &tuned.detectors;
         let header = format!(

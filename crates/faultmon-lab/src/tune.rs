@@ -105,7 +105,12 @@ fn stats(verdicts: &[Verdict]) -> Worst {
 
 /// Proposes detector parameters from `recs` for `per_hour` false alarms per hour, starting from
 /// `base` (its geometry and alignment are kept).
-pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Proposal, TuneError> {
+pub fn propose(
+    base: &Config,
+    recs: &[Recording],
+    per_hour: f64,
+    min_fault: Option<f64>,
+) -> Result<Proposal, TuneError> {
     // 1. Residuals of normal driving with the base config, and the wheels' travel per
     //    observation (one replay of each recording serves both).
     let mut residuals = Vec::new();
@@ -161,6 +166,11 @@ pub fn propose(base: &Config, recs: &[Recording], per_hour: f64) -> Result<Propo
     //    cannot read as a scale error: 20 chunk noises of travel at least (the holonomic suite
     //    raised one false alarm per 100 h from a 5 cm jump over 0.3 m of slow travel).
     d.wheel.min_travel_m = d.wheel.min_travel_m.max(20.0 * noise.sigma_m).min(100.0);
+    // The owner's smallest fault worth a stop (`--min-fault`) when given; never inside the
+    //    robot's own mismatch.
+    if let Some(m) = min_fault {
+        d.wheel.seq_min_eps = m;
+    }
     d.wheel.seq_min_eps = d.wheel.seq_min_eps.max(d.wheel.seq_margin + 0.01).min(0.99);
     d.wheel.seq_threshold =
         faultmon_core::tuning::wheel_seq_threshold(per_hour, d.wheel.chunk_s, wheels).min(1000.0);
@@ -383,8 +393,8 @@ pub fn holdout(
             .filter(|(i, _)| *i != k)
             .map(|(_, r)| r.clone())
             .collect();
-        let tuned =
-            Config::validate(propose(base, &rest, per_hour)?.raw).map_err(TuneError::Invalid)?;
+        let tuned = Config::validate(propose(base, &rest, per_hour, None)?.raw)
+            .map_err(TuneError::Invalid)?;
         let r = replay(&tuned, held);
         out.push(Holdout {
             session: held.name.clone(),
@@ -415,6 +425,7 @@ pub fn tune(
     sessions: &[String],
     per_hour: f64,
     leave_one_out: LeaveOneOut,
+    min_fault: Option<f64>,
 ) -> Result<(), LabError> {
     if !(per_hour.is_finite() && per_hour > 0.0) {
         return Err(LabError::Argument {
@@ -423,9 +434,18 @@ pub fn tune(
             allowed: "must be > 0",
         });
     }
+    if let Some(m) = min_fault {
+        if !(m.is_finite() && m > 0.0 && m < 0.99) {
+            return Err(LabError::Argument {
+                flag: "--min-fault",
+                value: m.to_string(),
+                allowed: "a wheel scale error |ε| > 0 and < 0.99, e.g. 0.05",
+            });
+        }
+    }
     let recs =
         crate::replay::load_recordings(cfg, source, sessions, 0.0, crate::bag::Purpose::Monitor)?;
-    let p = propose(cfg, &recs, per_hour)?;
+    let p = propose(cfg, &recs, per_hour, min_fault)?;
     println!(
         "# faultmon tune: {} session(s), {:.3} h of normal driving, target {per_hour} false alarms/h",
         recs.len(),
@@ -449,6 +469,34 @@ pub fn tune(
         p.wheel_noise.max_abs_eps,
         p.raw.detectors.wheel.seq_margin
     );
+    {
+        let w = &p.raw.detectors.wheel;
+        let n = &p.wheel_noise;
+        let min_eps = w.seq_min_eps;
+        if let Some(m) = min_fault {
+            if (min_eps - m).abs() > 1e-12 {
+                println!(
+                    "# --min-fault {m}: inside the robot's own mismatch (seq_margin {:.3}); seq_min_eps raised to {min_eps:.3}: a smaller fault cannot be told from normal driving here",
+                    w.seq_margin
+                );
+            }
+        }
+        let delay = faultmon_core::tuning::wheel_seq_expected_delay_s(
+            min_eps,
+            w.seq_margin,
+            min_eps,
+            n.sigma_m.max(1e-3),
+            n.mean_sq_travel_m2,
+            w.seq_threshold,
+            w.chunk_s,
+        );
+        println!(
+            "# smallest fault worth a stop: ε = {min_eps:.3} (detectors.wheel.seq_min_eps); expected delay of the sequential wheel test for it: {delay:.0} s of driving like these recordings (wheel travel rms {:.3} m per {:.1} s chunk, Wald's bound with the measured noise); its false-alarm rate: the target, {per_hour} per hour (threshold {:.1})",
+            n.mean_sq_travel_m2.sqrt(),
+            w.chunk_s,
+            w.seq_threshold
+        );
+    }
     println!("# margin to a false alarm (max statistic / threshold; < 1 is quiet):");
     for m in &p.margins {
         println!(
