@@ -6,7 +6,7 @@
 #![no_main]
 
 use faultmon::config::Config;
-use faultmon::contract::{counter, state, EncoderSample, ImuSample, PoseSample, ResetRequest};
+use faultmon_contract::{counter, state, EncoderSample, ImuSample, PoseSample, ResetRequest};
 use faultmon::daemon::engine::Engine;
 use libfuzzer_sys::fuzz_target;
 use std::sync::OnceLock;
