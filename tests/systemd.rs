@@ -39,6 +39,36 @@ fn unit_file_for_verify(dir: &std::path::Path, name: &str) -> std::path::PathBuf
     p
 }
 
+/// `systemd-analyze verify` passes on `unit` (named `name`), and its offline security exposure.
+fn verify_and_score(unit: &std::path::Path, name: &str) -> f64 {
+    let out = Command::new("systemd-analyze")
+        .arg("verify")
+        .arg(unit)
+        .output_within(CHILD_TIMEOUT)
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "verify {name}: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = Command::new("systemd-analyze")
+        .args(["security", "--offline=yes"])
+        .arg(unit)
+        .output_within(CHILD_TIMEOUT)
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let needle = format!("Overall exposure level for {name}:");
+    let score: f64 = text
+        .lines()
+        .find_map(|l| l.split(needle.as_str()).nth(1))
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no exposure score in: {text}"));
+    eprintln!("systemd-analyze security exposure of {name}: {score}");
+    score
+}
+
 #[test]
 fn the_ros_adapter_unit_verifies_is_hardened_and_bound_to_the_daemon() {
     if !have("systemd-analyze") {
@@ -50,33 +80,7 @@ fn the_ros_adapter_unit_verifies_is_hardened_and_bound_to_the_daemon() {
     // verify resolves BindsTo/After: the daemon's unit beside it.
     unit_for_verify(&dir);
     let unit = unit_file_for_verify(&dir, "faultmon-ros.service");
-    let out = Command::new("systemd-analyze")
-        .arg("verify")
-        .arg(&unit)
-        .output_within(CHILD_TIMEOUT)
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "verify: {}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out = Command::new("systemd-analyze")
-        .args(["security", "--offline=yes"])
-        .arg(&unit)
-        .output_within(CHILD_TIMEOUT)
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    let score: f64 = text
-        .lines()
-        .find_map(|l| {
-            l.split("Overall exposure level for faultmon-ros.service:")
-                .nth(1)
-        })
-        .and_then(|r| r.split_whitespace().next())
-        .and_then(|v| v.parse().ok())
-        .unwrap_or_else(|| panic!("no exposure score in: {text}"));
-    eprintln!("systemd-analyze security exposure of faultmon-ros.service: {score}");
+    let score = verify_and_score(&unit, "faultmon-ros.service");
     // The network (DDS) is the only exposure beyond the daemon's.
     assert!(score <= 3.0, "exposure {score}");
     let unit_text = std::fs::read_to_string(&unit).unwrap();
@@ -105,33 +109,7 @@ fn shipped_unit_verifies_and_is_hardened() {
     let dir = std::env::temp_dir().join(format!("faultmon-unit-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let unit = unit_for_verify(&dir);
-    let out = Command::new("systemd-analyze")
-        .arg("verify")
-        .arg(&unit)
-        .output_within(CHILD_TIMEOUT)
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "verify: {}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out = Command::new("systemd-analyze")
-        .args(["security", "--offline=yes"])
-        .arg(&unit)
-        .output_within(CHILD_TIMEOUT)
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    let score: f64 = text
-        .lines()
-        .find_map(|l| {
-            l.split("Overall exposure level for faultmon.service:")
-                .nth(1)
-        })
-        .and_then(|r| r.split_whitespace().next())
-        .and_then(|v| v.parse().ok())
-        .unwrap_or_else(|| panic!("no exposure score in: {text}"));
-    eprintln!("systemd-analyze security exposure: {score}");
+    let score = verify_and_score(&unit, "faultmon.service");
     assert!(score <= 2.0, "exposure {score}");
     let unit_text = std::fs::read_to_string(&unit).unwrap();
     for must in [
