@@ -3,7 +3,8 @@
 //! [`crate::inputs`] and [`crate::verdict`].
 //!
 //! One thread waits on the subscriptions and the reset service (a mio poll) with a timeout of
-//! the lock's period. Each wake-up drains every subscription (each sample is forwarded and
+//! the lock's period; a watcher thread wakes it the moment the daemon's state or cause changes
+//! (so a FAULT reaches the lock without waiting for the next message or the period). Each wake-up drains every subscription (each sample is forwarded and
 //! notified at once), judges the newest safety state as a motor controller does, and publishes
 //! the lock when it changed or is due, and the diagnostics when the state changed or they are
 //! due. A reset request is handed to a worker thread (it waits for the daemon's confirmation)
@@ -22,7 +23,7 @@ use faultmon_ros_map::msgs::{
     self, Bool, DiagnosticArray, Header, Imu, JointState, Odometry, PoseStamped,
     PoseWithCovarianceStamped, TfMessage, Time,
 };
-use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
+use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token, Waker};
 use ros2_client::{
     Context, ContextOptions, Message, MessageTypeName, Name, Node, NodeName, NodeOptions,
     Publisher, QosProfile, RmwRequestId, Server, ServiceMapping, ServiceTypeName, Subscription,
@@ -55,6 +56,7 @@ const TF: Token = Token(3);
 const TF_STATIC: Token = Token(4);
 const IMU: Token = Token(5);
 const RESET: Token = Token(6);
+const STATE_CHANGED: Token = Token(7);
 
 /// How long a reset waits for the daemon's confirmation.
 const RESET_TIMEOUT: Duration = Duration::from_secs(2);
@@ -359,6 +361,21 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
     poll.registry()
         .register(&mut server, RESET, Interest::READABLE)
         .map_err(|e| ros("registering the reset service", e))?;
+
+    // The daemon's state changes wake the loop at once (a thread of its own waits on the safety
+    // service: iceoryx2 ports stay on the thread that opened them); silence is found by the
+    // loop's own timeout, the lock's period.
+    let waker = std::sync::Arc::new(
+        Waker::new(poll.registry(), STATE_CHANGED).map_err(|e| ros("creating the waker", e))?,
+    );
+    let watching = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+    let watcher = {
+        let (waker, watching, domain) = (waker.clone(), watching.clone(), domain.clone());
+        std::thread::Builder::new()
+            .name("state-watch".into())
+            .spawn(move || watch_state(domain, state_timeout, &waker, &watching))
+            .map_err(|e| ros("starting the state watcher", e))?
+    };
 
     let mut inputs = Inputs::new(cfg);
     tracing::info!(
@@ -722,8 +739,36 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
     }
     // Locked on the way out: a stopping adapter must not leave an "unlocked" as its last word.
     let _ = lock_pub.publish(Bool { data: true });
+    watching.store(false, std::sync::atomic::Ordering::Relaxed);
+    let _ = watcher.join();
     tracing::info!("faultmon-ros stopping (lock published true)");
     Ok(())
+}
+
+/// Wakes the loop whenever the daemon's state value or cause changes.
+fn watch_state(
+    domain: faultmon_client::Domain,
+    timeout: Duration,
+    waker: &Waker,
+    watching: &std::sync::atomic::AtomicBool,
+) {
+    let mut client = match SafetyClient::open(domain, timeout) {
+        Ok(c) => c,
+        Err(e) => {
+            tracing::error!("the state watcher cannot open the safety service ({e}); changes are seen at the lock's period");
+            return;
+        }
+    };
+    let mut last = None;
+    while watching.load(std::sync::atomic::Ordering::Relaxed) {
+        if let Ok(Some(s)) = client.wait(Duration::from_millis(50)) {
+            let key = (s.state, s.cause);
+            if last != Some(key) {
+                last = Some(key);
+                let _ = waker.wake();
+            }
+        }
+    }
 }
 
 fn kind_dds(k: PoseKind) -> String {
