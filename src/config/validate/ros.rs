@@ -62,6 +62,15 @@ pub(in crate::config) fn validate_ros_mapping(
     Ok(ros.clone())
 }
 
+/// `v` within `[lo, hi]`, else the key with `allowed`.
+fn range(key: &str, v: f64, lo: f64, hi: f64, allowed: &str) -> Result<(), ConfigError> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(out_of_range(key, v, allowed))
+    }
+}
+
 fn validate_adapter(a: &RawRosAdapter) -> Result<(), ConfigError> {
     let topic = |key: &str, v: &str| -> Result<(), ConfigError> {
         let ok = v.starts_with('/')
@@ -110,20 +119,20 @@ fn validate_adapter(a: &RawRosAdapter) -> Result<(), ConfigError> {
             "0 to 232, or -1 for $ROS_DOMAIN_ID",
         ));
     }
-    if !(a.lock_rate_hz.is_finite() && (20.0..=1000.0).contains(&a.lock_rate_hz)) {
-        return Err(out_of_range(
-            "ros.adapter.lock_rate_hz",
-            a.lock_rate_hz,
-            "must be ≥ 20 and ≤ 1000 (twist_mux locks when the lock's messages stop for its timeout)",
-        ));
-    }
-    if !(a.diagnostics_rate_hz.is_finite() && (0.2..=50.0).contains(&a.diagnostics_rate_hz)) {
-        return Err(out_of_range(
-            "ros.adapter.diagnostics_rate_hz",
-            a.diagnostics_rate_hz,
-            "must be ≥ 0.2 and ≤ 50",
-        ));
-    }
+    range(
+        "ros.adapter.lock_rate_hz",
+        a.lock_rate_hz,
+        20.0,
+        1000.0,
+        "must be ≥ 20 and ≤ 1000 (twist_mux locks when the lock's messages stop for its timeout)",
+    )?;
+    range(
+        "ros.adapter.diagnostics_rate_hz",
+        a.diagnostics_rate_hz,
+        0.2,
+        50.0,
+        "must be ≥ 0.2 and ≤ 50",
+    )?;
     if !["enhanced", "cyclone", "basic"].contains(&a.service_mapping.as_str()) {
         return Err(out_of_range(
             "ros.adapter.service_mapping",
@@ -131,20 +140,20 @@ fn validate_adapter(a: &RawRosAdapter) -> Result<(), ConfigError> {
             "\"enhanced\" (rmw_fastrtps_cpp, rmw_connextdds), \"cyclone\" (rmw_cyclonedds_cpp) or \"basic\"",
         ));
     }
-    if !(a.clock_step_ms.is_finite() && (1.0..=10_000.0).contains(&a.clock_step_ms)) {
-        return Err(out_of_range(
-            "ros.adapter.clock_step_ms",
-            a.clock_step_ms,
-            "must be ≥ 1 and ≤ 10000",
-        ));
-    }
-    if !(a.state_timeout_ms.is_finite() && (10.0..=1000.0).contains(&a.state_timeout_ms)) {
-        return Err(out_of_range(
-            "ros.adapter.state_timeout_ms",
-            a.state_timeout_ms,
-            "must be ≥ 10 and ≤ 1000",
-        ));
-    }
+    range(
+        "ros.adapter.clock_step_ms",
+        a.clock_step_ms,
+        1.0,
+        10_000.0,
+        "must be ≥ 1 and ≤ 10000",
+    )?;
+    range(
+        "ros.adapter.state_timeout_ms",
+        a.state_timeout_ms,
+        10.0,
+        1000.0,
+        "must be ≥ 10 and ≤ 1000",
+    )?;
     if a.use_sim_time {
         return Err(ConfigError::Invalid {
             key: "ros.adapter.use_sim_time".into(),
