@@ -471,29 +471,16 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                 }
             }
         };
-        loop {
-            match wheels_sub.take() {
-                Ok(Some((js, _))) => {
-                    watched[0].last_message_ns = now;
-                    match inputs.joint_state(&js, now) {
-                        Ok(s) => send(shm.encoders.send(s).map(|_| ())),
-                        Err(d) => report_drop(&mut watched[0], Stream::Wheels, &d, &inputs, now),
-                    }
-                }
-                Ok(None) => break,
-                Err(e) => {
-                    inputs.counters[Stream::Wheels as usize].invalid += 1;
-                    report_drop(
-                        &mut watched[0],
-                        Stream::Wheels,
-                        &Dropped::Invalid(format!("undecodable: {e:?}")),
-                        &inputs,
-                        now,
-                    );
-                    break;
+        drain(&mut wheels_sub, |r| match r {
+            Ok(js) => {
+                watched[0].last_message_ns = now;
+                match inputs.joint_state(&js, now) {
+                    Ok(s) => send(shm.encoders.send(s).map(|_| ())),
+                    Err(d) => report_drop(&mut watched[0], Stream::Wheels, &d, &inputs, now),
                 }
             }
-        }
+            Err(why) => undecodable(&mut watched[0], Stream::Wheels, why, &mut inputs, now),
+        });
         let mut pose_msg = |w: &mut Watched, h: &Header, p: &msgs::Pose, inputs: &mut Inputs| {
             w.last_message_ns = now;
             match inputs.pose(h, p, now) {
@@ -501,29 +488,31 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                 Err(d) => report_drop(w, Stream::Pose, &d, inputs, now),
             }
         };
+        let w = &mut watched[1];
         match &mut pose_sub {
-            Some(PoseSub::Covariance(s)) => {
-                while let Ok(Some((m, _))) = s.take() {
-                    pose_msg(&mut watched[1], &m.header, &m.pose.pose, &mut inputs);
-                }
-            }
-            Some(PoseSub::Stamped(s)) => {
-                while let Ok(Some((m, _))) = s.take() {
-                    pose_msg(&mut watched[1], &m.header, &m.pose, &mut inputs);
-                }
-            }
-            Some(PoseSub::Odometry(s)) => {
-                while let Ok(Some((m, _))) = s.take() {
-                    pose_msg(&mut watched[1], &m.header, &m.pose.pose, &mut inputs);
-                }
-            }
+            Some(PoseSub::Covariance(s)) => drain(s, |r| match r {
+                Ok(m) => pose_msg(w, &m.header, &m.pose.pose, &mut inputs),
+                Err(why) => undecodable(w, Stream::Pose, why, &mut inputs, now),
+            }),
+            Some(PoseSub::Stamped(s)) => drain(s, |r| match r {
+                Ok(m) => pose_msg(w, &m.header, &m.pose, &mut inputs),
+                Err(why) => undecodable(w, Stream::Pose, why, &mut inputs, now),
+            }),
+            Some(PoseSub::Odometry(s)) => drain(s, |r| match r {
+                Ok(m) => pose_msg(w, &m.header, &m.pose.pose, &mut inputs),
+                Err(why) => undecodable(w, Stream::Pose, why, &mut inputs, now),
+            }),
             None => {}
         }
         if let Some((dynamic, fixed)) = &mut tf_subs {
             for (sub, is_static) in [(&mut *fixed, true), (&mut *dynamic, false)] {
-                while let Ok(Some((m, _))) = sub.take() {
+                drain(sub, |r| {
+                    let m = match r {
+                        Ok(m) => m,
+                        Err(why) => return undecodable(w, Stream::Pose, why, &mut inputs, now),
+                    };
                     if !is_static {
-                        watched[1].last_message_ns = now;
+                        w.last_message_ns = now;
                     }
                     tf_out.clear();
                     match inputs.tf(&m, is_static, now, &mut tf_out) {
@@ -542,37 +531,24 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                             }
                         }
                     }
-                }
+                });
             }
         }
         if let Some(s) = &mut imu_sub {
-            loop {
-                match s.take() {
-                    Ok(Some((m, _))) => {
-                        watched[2].last_message_ns = now;
-                        match inputs.imu(&m, now) {
-                            Ok(x) => {
-                                if let Some(sender) = &shm.imu {
-                                    send(sender.send(x).map(|_| ()));
-                                }
+            drain(s, |r| match r {
+                Ok(m) => {
+                    watched[2].last_message_ns = now;
+                    match inputs.imu(&m, now) {
+                        Ok(x) => {
+                            if let Some(sender) = &shm.imu {
+                                send(sender.send(x).map(|_| ()));
                             }
-                            Err(d) => report_drop(&mut watched[2], Stream::Imu, &d, &inputs, now),
                         }
-                    }
-                    Ok(None) => break,
-                    Err(e) => {
-                        inputs.counters[Stream::Imu as usize].invalid += 1;
-                        report_drop(
-                            &mut watched[2],
-                            Stream::Imu,
-                            &Dropped::Invalid(format!("undecodable: {e:?}")),
-                            &inputs,
-                            now,
-                        );
-                        break;
+                        Err(d) => report_drop(&mut watched[2], Stream::Imu, &d, &inputs, now),
                     }
                 }
-            }
+                Err(why) => undecodable(&mut watched[2], Stream::Imu, why, &mut inputs, now),
+            });
         }
 
         // The stop: judged as every motor controller must judge the state.
@@ -773,6 +749,30 @@ fn watch_state(
 
 fn kind_dds(k: PoseKind) -> String {
     k.type_name().dds_msg_type()
+}
+
+/// Takes every message waiting on `sub` (the poll is edge-triggered): each to `f`, and an
+/// undecodable one as its reason, which ends the drain.
+fn drain<M: 'static + serde::de::DeserializeOwned>(
+    sub: &mut Subscription<M>,
+    mut f: impl FnMut(Result<M, String>),
+) {
+    loop {
+        match sub.take() {
+            Ok(Some((m, _))) => f(Ok(m)),
+            Ok(None) => break,
+            Err(e) => {
+                f(Err(format!("undecodable: {e:?}")));
+                break;
+            }
+        }
+    }
+}
+
+/// A message that could not be decoded: counted as invalid on its stream, and reported.
+fn undecodable(w: &mut Watched, s: Stream, why: String, inputs: &mut Inputs, now: u64) {
+    inputs.counters[s as usize].invalid += 1;
+    report_drop(w, s, &Dropped::Invalid(why), inputs, now);
 }
 
 /// One line per stream and reason interval: the reason, and how many were dropped since.
