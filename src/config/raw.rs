@@ -71,9 +71,14 @@ pub struct RawImu {
     pub gyro_scale: f64,
     /// The bias the online estimate starts from (rad/s; `faultmon tune` estimates it).
     pub gyro_bias_rad_s: f64,
+    /// How far the true bias may be from `gyro_bias_rad_s` at a start: its standard deviation
+    /// (rad/s).
+    pub gyro_bias_std_rad_s: f64,
     /// The online bias estimate stays within ± this (rad/s).
     pub bias_limit_rad_s: f64,
-    /// Time constant of the bias estimate while the wheels stand still (s).
+    /// The gyro's rate noise density standing still (rad/s/√Hz).
+    pub gyro_noise_density: f64,
+    /// The longest memory of the bias estimate while the wheels stand still (s).
     pub bias_tau_still_s: f64,
     /// Time constant of the bias estimate from the encoder–gyro residual while driving (s).
     pub bias_tau_moving_s: f64,
@@ -104,8 +109,10 @@ impl Default for RawImu {
             history: 4096,
             gyro_scale: 1.0,
             gyro_bias_rad_s: 0.0,
+            gyro_bias_std_rad_s: 0.005,
             bias_limit_rad_s: 0.02,
-            bias_tau_still_s: 2.0,
+            gyro_noise_density: 0.001,
+            bias_tau_still_s: 30.0,
             bias_tau_moving_s: 120.0,
             still_travel_m: 1e-4,
             attribution_z: 3.0,

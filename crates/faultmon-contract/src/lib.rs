@@ -541,13 +541,17 @@ pub mod ambiguous {
     pub const NONE_STANDS_OUT: u32 = 2;
     /// The interval the fault fired on had no gyro coverage, and no heading evidence yet.
     pub const NO_GYRO: u32 = 3;
+    /// A source would be named, but a gyro bias within the estimate's uncertainty (three
+    /// standard deviations) would name another or none: the bias has not settled since the start.
+    pub const BIAS_NOT_SETTLED: u32 = 4;
 
     /// Every value with its name.
-    pub const NAMES: [(u32, &str); 4] = [
+    pub const NAMES: [(u32, &str); 5] = [
         (NONE, "none"),
         (ALL_DISAGREE, "all three pairs disagree"),
         (NONE_STANDS_OUT, "no source stands out"),
         (NO_GYRO, "no gyro evidence"),
+        (BIAS_NOT_SETTLED, "gyro bias not settled"),
     ];
 
     /// The name of a value (`unknown` for any other).
@@ -575,15 +579,16 @@ pub mod pair {
     ];
 }
 
-/// `"faultmon.HeadingStatus.v1"` on `faultmon/heading` (160 bytes): the third source's
+/// `"faultmon.HeadingStatus.v2"` on `faultmon/heading` (176 bytes): the third source's
 /// diagnostics, published right after each [`Status`] (same `stamp_ns`, `status_seq` = its
-/// `seq`) — whether an IMU is configured, its rate and counters, the gyro bias estimate, the
-/// three pairwise statistics, and the attribution of the latched fault.
+/// `seq`) — whether an IMU is configured, its rate and counters, the gyro bias estimate and its
+/// uncertainty, the three pairwise statistics, and the attribution of the latched fault. (v2
+/// added the bias's standard deviation and settling time at the end.)
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(
     feature = "iceoryx2",
     derive(ZeroCopySend),
-    type_name("faultmon.HeadingStatus.v1")
+    type_name("faultmon.HeadingStatus.v2")
 )]
 #[repr(C)]
 pub struct HeadingStatus {
@@ -621,10 +626,18 @@ pub struct HeadingStatus {
     pub imu_lost: u64,
     /// Observations evaluated without the gyro (the IMU did not cover the interval in time).
     pub intervals_without_gyro: u64,
+    /// The standard deviation of `gyro_bias_rad_s` (rad/s): `imu.gyro_bias_std_rad_s` at a
+    /// start, shrinking as the bias is learnt.
+    pub gyro_bias_std_rad_s: f64,
+    /// Seconds from the first interval with the gyro until the bias settled (three standard
+    /// deviations of it move no gyro pair's window sum by more than one of normal driving);
+    /// −1 until then. Before it, an attribution a bias in that band would change is
+    /// [`ambiguous::BIAS_NOT_SETTLED`].
+    pub bias_settled_after_s: f64,
 }
 
 const _: () = assert!(core::mem::size_of::<ImuSample>() == 72);
-const _: () = assert!(core::mem::size_of::<HeadingStatus>() == 160);
+const _: () = assert!(core::mem::size_of::<HeadingStatus>() == 176);
 const _: () = assert!(core::mem::size_of::<RecorderStatus>() == 72);
 const _: () = assert!(core::mem::size_of::<EncoderSample>() == 88);
 const _: () = assert!(core::mem::size_of::<PoseSample>() == 48);

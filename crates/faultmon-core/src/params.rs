@@ -148,9 +148,15 @@ pub struct HeadingParams {
     pub gyro_scale: f64,
     /// The bias the online estimate starts from (rad/s).
     pub initial_bias_rad_s: f64,
+    /// The standard deviation of the true bias around `initial_bias_rad_s` at a start (rad/s):
+    /// how far a power-up or the temperature may move it from the tuned value.
+    pub initial_bias_std_rad_s: f64,
     /// |bias| is kept within this (rad/s); a larger true bias shows as a gyro fault.
     pub bias_limit_rad_s: f64,
-    /// Time constant of the bias estimate while the wheels stand still (ns).
+    /// The gyro's rate noise density standing still (rad/s/√Hz): what one interval's standstill
+    /// reading says about the bias.
+    pub noise_density: f64,
+    /// The longest memory of the bias estimate while the wheels stand still (ns).
     pub bias_tau_still_ns: u64,
     /// Time constant of the bias estimate from the encoder–gyro residual while driving (ns).
     pub bias_tau_moving_ns: u64,

@@ -109,6 +109,9 @@ pub struct SimParams {
     pub gyro_bias_walk: f64,
     /// Gyro resolution (rad/s). Default 0.000533 (±1000 °/s over 16 bits).
     pub gyro_quantum_rad_s: f64,
+    /// The robot stands still this long after the start before it drives (s), as a robot does
+    /// while its localization initializes. Default 0.
+    pub still_at_start_s: f64,
 }
 
 impl Default for SimParams {
@@ -136,6 +139,7 @@ impl Default for SimParams {
             gyro_bias_rad_s: 0.0003,
             gyro_bias_walk: 1e-5,
             gyro_quantum_rad_s: 1000.0_f64.to_radians() / 32768.0,
+            still_at_start_s: 0.0,
         }
     }
 }
@@ -517,6 +521,9 @@ impl Simulator {
 
     /// The controller's body-frame motion for one step of `dt`, within the acceleration limits.
     fn control(&mut self, dt: f64) -> [f64; 3] {
+        if (self.step as f64) < self.p.still_at_start_s * self.p.encoder_hz {
+            return [0.0; 3];
+        }
         let (dx, dy) = (self.waypoint.0 - self.pose.x, self.waypoint.1 - self.pose.y);
         let dist = dx.hypot(dy);
         if dist < 0.3 {

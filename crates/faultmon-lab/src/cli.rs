@@ -145,6 +145,7 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
             profile,
             suite,
             rates,
+            bias,
             markdown,
         } => {
             let real_source = bags.source(&load(&real_config)?, real.clone())?;
@@ -159,6 +160,7 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
                 profile,
                 suite,
                 rates,
+                bias,
                 figure,
                 imu_config,
                 real_config,

@@ -191,6 +191,12 @@ pub enum Command {
         /// "The delay does not depend on the rates").
         #[arg(long, conflicts_with = "suite")]
         rates: bool,
+        /// Instead: attribution when every start has a gyro bias of its own — 50 simulated
+        /// starts per fault with `--imu-config` (a bias within ±0.005 rad/s of the tuned one),
+        /// and the real sessions with `--real-imu-config` and the bias moved by ±0.003 rad/s
+        /// (docs/third-source.md, "A bias of its own at every start").
+        #[arg(long, conflicts_with_all = ["suite", "rates"])]
+        bias: bool,
         /// Also write the generated results pages into this directory (`real-data.md`: the
         /// real-data study, which a test keeps equal to the committed copy in docs/results).
         #[arg(long)]

@@ -48,6 +48,11 @@ pub struct HeadingFit {
     pub mean: [f64; 3],
     /// Long-run variance per interval, per pair.
     pub long_run_variance: [f64; 3],
+    /// Standstill intervals, and the gyro's noise density measured on them (rad/s/√Hz; `None`
+    /// with fewer than 20: `imu.gyro_noise_density` is left as it is).
+    pub standstill_intervals: usize,
+    /// See `standstill_intervals`.
+    pub noise_density: Option<f64>,
 }
 
 /// How close one session of normal driving came to a false alarm (< 1 is quiet).
@@ -242,6 +247,24 @@ pub fn propose(
     })
 }
 
+/// The gyro's rate noise density (rad/s/√Hz) from standstill intervals `(rate, Δt)`: the
+/// variance of an interval's mean rate is density²/Δt. `None` with fewer than 20 intervals (the
+/// config's value stays).
+fn noise_density(still: &[(f64, f64)]) -> Option<f64> {
+    if still.len() < 20 {
+        return None;
+    }
+    let t: f64 = still.iter().map(|(_, dt)| dt).sum();
+    let mean = still.iter().map(|(r, dt)| r * dt).sum::<f64>() / t;
+    let var_dt = still
+        .iter()
+        .map(|(r, dt)| (r - mean) * (r - mean) * dt)
+        .sum::<f64>()
+        / still.len() as f64;
+    let d = var_dt.sqrt();
+    d.is_finite().then(|| d.clamp(1e-6, 1.0))
+}
+
 /// The gyro's scale and bias, and the pairwise CUSUMs' allowances and thresholds, from normal
 /// driving; `raw` (with an `[imu]`) is updated in place.
 fn tune_heading(
@@ -260,6 +283,8 @@ fn tune_heading(
     let (mut gg, mut gd, mut dd, mut lg, mut ld) = (0.0, 0.0, 0.0, 0.0, 0.0);
     let (mut eg, mut gg_enc) = (0.0, 0.0);
     let mut intervals = 0;
+    // Standstill intervals: (the gyro's bias-corrected rate, Δt), for its noise density.
+    let mut still: Vec<(f64, f64)> = Vec::new();
     for r in recs {
         for v in &replay(&cfg, r).verdicts {
             let Some(h) = v.heading.filter(|h| h.with_gyro) else {
@@ -277,6 +302,14 @@ fn tune_heading(
             eg += o.encoder.theta * g;
             gg_enc += g * g;
             intervals += 1;
+            let still_limit = imu.heading.still_travel_m;
+            if o.wheel_travel_m[..o.wheel_count]
+                .iter()
+                .all(|d| d.abs() < still_limit)
+                && dt > 0.0
+            {
+                still.push((h.gyro_rad / dt, dt));
+            }
         }
     }
     // [gg −gd; −gd dd]·[s; b] = [lg; −ld]
@@ -289,6 +322,10 @@ fn tune_heading(
     let i = raw.imu.get_or_insert_with(Default::default);
     i.gyro_scale = scale.clamp(0.1, 10.0);
     i.gyro_bias_rad_s = bias.clamp(-i.bias_limit_rad_s, i.bias_limit_rad_s);
+    let density = noise_density(&still);
+    if let Some(d) = density {
+        i.gyro_noise_density = d;
+    }
     // 2. The pairwise residuals with the calibrated gyro: a band and a threshold per pair, as for
     //    the body-space CUSUM, never below 1.5× what normal driving reached.
     let cal = Config::validate(raw.clone()).map_err(TuneError::Invalid)?;
@@ -348,6 +385,8 @@ fn tune_heading(
         },
         mean: s.mean,
         long_run_variance: s.long_run_variance,
+        standstill_intervals: still.len(),
+        noise_density: density,
     })
 }
 
@@ -505,12 +544,20 @@ pub fn tune(
         );
     }
     match (&p.heading, &cfg.imu) {
-        (Some(h), _) => println!(
+        (Some(h), _) => {
+            println!(
             "# gyro over {} intervals: robot yaw = {:.4} × gyro − {:+.5} rad/s; the wheels' yaw reads {:.3}× it; pair residual mean {:+.2e} {:+.2e} {:+.2e}, long-run variance {:.2e} {:.2e} {:.2e} (encoders−gyro, localization−gyro, encoders−localization)",
             h.intervals, h.scale, h.bias_rad_s, h.encoder_ratio, h.mean[0], h.mean[1], h.mean[2],
             h.long_run_variance[0], h.long_run_variance[1], h.long_run_variance[2]
+            );
+            match h.noise_density {
+                Some(d) => println!("# gyro noise density {d:.2e} rad/s/√Hz from {} standstill intervals (gyro_noise_density)", h.standstill_intervals),
+                None => println!("# {} standstill intervals: too few to measure the gyro's noise density (gyro_noise_density left as it is)", h.standstill_intervals),
+            }
+        }
+        (None, Some(_)) => println!(
+            "# [imu] is configured but the recordings have no IMU samples: [imu] left as it is"
         ),
-        (None, Some(_)) => println!("# [imu] is configured but the recordings have no IMU samples: [imu] left as it is"),
         (None, None) => {}
     }
     if leave_one_out == LeaveOneOut::Run && recs.len() > 1 {

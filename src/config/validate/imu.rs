@@ -48,6 +48,13 @@ pub(in crate::config) fn validate_imu(
             &format!("|value| must be ≤ imu.bias_limit_rad_s ({bias_limit})"),
         ));
     }
+    if !(i.gyro_bias_std_rad_s >= 0.0 && i.gyro_bias_std_rad_s <= bias_limit) {
+        return Err(out_of_range(
+            "imu.gyro_bias_std_rad_s",
+            i.gyro_bias_std_rad_s,
+            &format!("must be ≥ 0 and ≤ imu.bias_limit_rad_s ({bias_limit})"),
+        ));
+    }
     let gyro_scale = positive("imu.gyro_scale", i.gyro_scale, 10.0)?;
     if gyro_scale < 0.1 {
         return Err(out_of_range(
@@ -96,7 +103,9 @@ pub(in crate::config) fn validate_imu(
             max_wait_ns,
             gyro_scale,
             initial_bias_rad_s: i.gyro_bias_rad_s,
+            initial_bias_std_rad_s: i.gyro_bias_std_rad_s,
             bias_limit_rad_s: bias_limit,
+            noise_density: positive("imu.gyro_noise_density", i.gyro_noise_density, 1.0)?,
             bias_tau_still_ns: secs("imu.bias_tau_still_s", i.bias_tau_still_s)?,
             bias_tau_moving_ns: secs("imu.bias_tau_moving_s", i.bias_tau_moving_s)?,
             still_travel_m: positive("imu.still_travel_m", i.still_travel_m, 1.0)?,

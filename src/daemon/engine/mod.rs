@@ -69,6 +69,8 @@ pub struct Engine {
     /// The source blamed for the latched fault: the first fault verdict's, replaced once by a
     /// definite one when the first was ambiguous (the heading evidence grows after the alarm).
     attribution: Option<Attribution>,
+    /// The bias's settling has been logged (once per start).
+    bias_settled_logged: bool,
     rate_base: (u64, u64),
     imu_rate_base: u64,
     last_observation_ns: u64,
@@ -163,6 +165,7 @@ impl Engine {
             fault_verdict: None,
             isolation: None,
             attribution: None,
+            bias_settled_logged: false,
             rate_base: (0, 0),
             imu_rate_base: 0,
             last_observation_ns: 0,
@@ -255,6 +258,20 @@ impl Engine {
 
     fn take_verdict(&mut self, v: &Verdict) {
         self.safety.on_verdict(v);
+        if !self.bias_settled_logged {
+            if let Some((after, h)) = self
+                .monitor
+                .heading()
+                .and_then(|h| h.bias_settled_after_s().map(|a| (a, h)))
+            {
+                self.bias_settled_logged = true;
+                tracing::info!(
+                    "gyro bias settled {after:.1} s after the first gyro interval: {:+.5} ± {:.5} rad/s (until now an attribution it could change was \"gyro bias not settled\")",
+                    h.bias(),
+                    h.bias_std()
+                );
+            }
+        }
         if let Some(a) = v.attribution.filter(|_| v.fault) {
             // The core settles it: ambiguous until one source persists, then that source.
             let replace = match self.attribution {

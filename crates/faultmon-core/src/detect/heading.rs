@@ -9,13 +9,22 @@
 //! CUSUM). A pair's *score* is `max(S⁺, S⁻)/h`: 0 with no evidence of disagreement, 1 at the
 //! alarm. The test fires when any pair's score passes 1.
 //!
-//! # The bias
+//! # The bias, and how well it is known
 //! `b̂` starts from `imu.gyro_bias_rad_s` and is estimated online: while every wheel stands still
-//! the gyro's reading is its bias (time constant `bias_tau_still_s`); while driving, slowly, from
-//! the encoder–gyro residual (`bias_tau_moving_s`, minutes: a scaled wheel must not be learnt as a
-//! bias before it is detected). It stays within ±`bias_limit_rad_s`, is not adapted on an
-//! interval that warns, and is frozen from the first fault until a reset. A reset keeps it (it is
-//! a calibration, not evidence).
+//! the gyro's reading is its bias (a Kalman filter of the reading with the gyro's noise density,
+//! its memory at most `bias_tau_still_s`); while driving, slowly, from the encoder–gyro residual
+//! (`bias_tau_moving_s`, minutes: a scaled wheel must not be learnt as a bias before it is
+//! detected). It stays within ±`bias_limit_rad_s`, is not adapted on an interval that warns, and
+//! is frozen from the first fault until a reset. A reset keeps it (it is a calibration, not
+//! evidence).
+//!
+//! A MEMS gyro's bias differs at every power-up and with temperature, so the tuned value is only
+//! where the estimate starts: its variance `σ_b²` starts at `gyro_bias_std_rad_s²` and follows
+//! the gain actually applied (`P ← (1−k)²P + k²R`, exact for the filter as it runs, whatever its
+//! gain): `R` is the gyro's noise standing still, and while driving the encoder–gyro pair's
+//! measured noise (`sum_std²` over the window). The bias is *settled* once three standard
+//! deviations of it move neither gyro pair's window sum by more than one standard deviation of
+//! normal driving; the time from the first gyro interval to that is reported.
 //!
 //! # Attribution
 //! A source that goes wrong by δ moves the two pairs it is part of by ±δ and leaves the third
@@ -31,6 +40,11 @@
 //! threshold, is what makes the pairs comparable; and a fault that has only just begun, seen in
 //! the quiet pair but not yet in the noisy one, fits two lines equally and stays ambiguous until
 //! the evidence separates them.
+//! A bias error moves the point along the gyro's line, so before a source is named the fit is
+//! repeated with the gyro's sums shifted by every bias within three standard deviations of the
+//! estimate: when any of them would name another source or none, the attribution is
+//! "ambiguous, gyro bias not settled" — never a source that rests on a bias the test does not yet
+//! know (an unsettled bias would otherwise blame the gyro for a wheel).
 //! When no pair disagrees (and neither the heading CUSUMs nor the body-space θ test fired) the
 //! fault is in translation only. One wheel's scale error cannot be: on every base faultmon models
 //! a wheel's error turns the body too (on the RB-Kairos 2.2 rad per metre of error along x, on a
@@ -117,6 +131,8 @@ pub struct HeadingEval {
     pub fired: bool,
     /// The bias estimate used (rad/s).
     pub bias_rad_s: f64,
+    /// Its standard deviation (rad/s).
+    pub bias_std_rad_s: f64,
 }
 
 impl HeadingEval {
@@ -135,8 +151,15 @@ impl HeadingEval {
         z: [0.0; 3],
         fired: false,
         bias_rad_s: 0.0,
+        bias_std_rad_s: 0.0,
     };
 }
+
+/// The bias band the attribution must hold across, in standard deviations of the estimate.
+pub const BIAS_SIGMAS: f64 = 3.0;
+
+/// Shifts of the gyro's sums the attribution is repeated at, as fractions of the band.
+const BIAS_SHIFTS: [f64; 8] = [-1.0, -0.75, -0.5, -0.25, 0.25, 0.5, 0.75, 1.0];
 
 /// What the attribution needs from the other detectors.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -157,6 +180,12 @@ pub struct HeadingTest {
     cusum: Cusum,
     window: WindowTest,
     bias: f64,
+    /// The variance of `bias` (rad²/s²).
+    bias_var: f64,
+    /// The end of the first interval with the gyro, and how long after it the bias settled
+    /// (observation time, ns).
+    first_gyro_ns: Option<u64>,
+    settled_after_ns: Option<u64>,
     frozen: bool,
     with_gyro_since_reset: u64,
     last: HeadingEval,
@@ -180,12 +209,16 @@ impl HeadingTest {
             bias: p
                 .initial_bias_rad_s
                 .clamp(-p.bias_limit_rad_s, p.bias_limit_rad_s),
+            bias_var: p.initial_bias_std_rad_s * p.initial_bias_std_rad_s,
+            first_gyro_ns: None,
+            settled_after_ns: None,
             frozen: false,
             with_gyro_since_reset: 0,
             settled: None,
             streak: (None, 0),
             last: HeadingEval {
                 bias_rad_s: p.initial_bias_rad_s,
+                bias_std_rad_s: p.initial_bias_std_rad_s,
                 ..HeadingEval::IDLE
             },
             p: p.clone(),
@@ -216,6 +249,7 @@ impl HeadingTest {
         self.streak = (None, 0);
         self.last = HeadingEval {
             bias_rad_s: self.bias,
+            bias_std_rad_s: self.bias_std(),
             ..HeadingEval::IDLE
         };
     }
@@ -223,6 +257,30 @@ impl HeadingTest {
     /// The bias estimate (rad/s).
     pub fn bias(&self) -> f64 {
         self.bias
+    }
+
+    /// The standard deviation of the bias estimate (rad/s).
+    pub fn bias_std(&self) -> f64 {
+        self.bias_var.sqrt()
+    }
+
+    /// How far a bias error of [`BIAS_SIGMAS`] standard deviations moves a gyro pair's window
+    /// sum (rad).
+    fn bias_band_rad(&self) -> f64 {
+        BIAS_SIGMAS * self.bias_std() * self.p.window_ns as f64 * 1e-9
+    }
+
+    /// The bias is known well enough that its uncertainty moves neither gyro pair's window sum by
+    /// more than one standard deviation of normal driving.
+    pub fn bias_settled(&self) -> bool {
+        let s = &self.p.window_sum_std;
+        self.bias_band_rad() <= s[0].min(s[1])
+    }
+
+    /// Seconds from the first interval with the gyro until the bias first settled (`None`: not
+    /// yet).
+    pub fn bias_settled_after_s(&self) -> Option<f64> {
+        self.settled_after_ns.map(|ns| ns as f64 * 1e-9)
     }
 
     /// The bias is frozen (a fault since the last reset).
@@ -272,6 +330,10 @@ impl HeadingTest {
             }
         });
         self.with_gyro_since_reset += 1;
+        let first = *self.first_gyro_ns.get_or_insert(o.t1_ns);
+        if self.settled_after_ns.is_none() && self.bias_settled() {
+            self.settled_after_ns = Some(o.t1_ns.saturating_sub(first));
+        }
         self.last = HeadingEval {
             with_gyro: true,
             gyro_rad: g,
@@ -281,6 +343,7 @@ impl HeadingTest {
             z,
             fired: cusum.iter().any(|c| c.fired),
             bias_rad_s: self.bias,
+            bias_std_rad_s: self.bias_std(),
         };
         self.last
     }
@@ -299,19 +362,29 @@ impl HeadingTest {
         let still = o.wheel_travel_m[..n]
             .iter()
             .all(|d| d.abs() < self.p.still_travel_m);
-        let (tau_ns, err) = if still {
-            // Standing still: whatever the gyro reads is bias (g already has b̂ removed).
-            (self.p.bias_tau_still_ns, self.last.gyro_rad)
+        let dt = dt.max(1e-9);
+        let floor = |tau_ns: u64| (dt / (tau_ns as f64 * 1e-9)).min(1.0);
+        let (k, r, err) = if still {
+            // Standing still: whatever the gyro reads is bias (g already has b̂ removed); its
+            // rate averaged over Δt has the variance density²/Δt.
+            let r = self.p.noise_density * self.p.noise_density / dt;
+            let kalman = self.bias_var / (self.bias_var + r);
+            let k = kalman.max(floor(self.p.bias_tau_still_ns));
+            (k, r, self.last.gyro_rad)
         } else {
-            // Driving: the encoder–gyro residual is −(b − b̂)·Δt plus noise.
-            (self.p.bias_tau_moving_ns, -self.last.residual[0])
+            // Driving: the encoder–gyro residual is −(b − b̂)·Δt plus noise whose sum over the
+            // window has the standard deviation sum_std[0].
+            let w = (self.p.window_ns as f64 * 1e-9).max(dt);
+            let s = self.p.window_sum_std[0];
+            let r = s * s / (w * dt);
+            (floor(self.p.bias_tau_moving_ns), r, -self.last.residual[0])
         };
-        let tau = tau_ns as f64 * 1e-9;
-        let k = (dt / tau).min(1.0);
-        let step = k * err / dt.max(1e-9);
-        if step.is_finite() {
+        let step = k * err / dt;
+        let var = (1.0 - k) * (1.0 - k) * self.bias_var + k * k * r;
+        if step.is_finite() && var.is_finite() {
             let lim = self.p.bias_limit_rad_s;
             self.bias = (self.bias + step).clamp(-lim, lim);
+            self.bias_var = var;
         }
     }
 
@@ -372,12 +445,42 @@ impl HeadingTest {
             return Attribution::Ambiguous(ambiguous::NONE_STANDS_OUT);
         }
         if chi0 < agree {
-            // Translation only: the gyro agrees with both on the heading.
+            // Translation only: the gyro agrees with both on the heading (a bias error would
+            // make both gyro pairs disagree, so this does not rest on the bias).
             return if body.single_wheel {
                 Attribution::Encoders
             } else {
                 Attribution::Localization
             };
+        }
+        let named = self.nearest_line(ze, zl);
+        if matches!(named, Attribution::Ambiguous(_)) {
+            return named;
+        }
+        // A bias error β moves both gyro pairs' sums by −β·window: the source must be the same
+        // for every bias in the band, else it rests on a bias not yet known.
+        let s = &self.p.window_sum_std;
+        let band = self.bias_band_rad();
+        let holds = BIAS_SHIFTS
+            .iter()
+            .all(|f| self.nearest_line(ze + f * band / s[0], zl + f * band / s[1]) == named);
+        if holds {
+            named
+        } else if self.bias_settled() {
+            // The bias is known to within the pairs' own noise: the point is at a margin.
+            Attribution::Ambiguous(ambiguous::NONE_STANDS_OUT)
+        } else {
+            Attribution::Ambiguous(ambiguous::BIAS_NOT_SETTLED)
+        }
+    }
+
+    /// The source whose line through the origin of the (z_eg, z_lg) plane the point lies nearest
+    /// to, when the fit explains the disagreement and beats the runner-up by the margin.
+    fn nearest_line(&self, ze: f64, zl: f64) -> Attribution {
+        let chi0 = ze * ze + zl * zl;
+        let agree = self.p.attribution_z * self.p.attribution_z;
+        if chi0 < agree {
+            return Attribution::Ambiguous(ambiguous::NONE_STANDS_OUT);
         }
         // Each source's line in the plane of (z_eg, z_lg): a gyro error δ moves both sums by δ,
         // that is by δ/σ in z.
@@ -445,7 +548,25 @@ mod tests {
     /// `(1+ge)`, `(1+ee)` and `(1+le)` of the truth; returns the attribution settled over the
     /// 20 intervals from the first firing on (None: it never fired).
     fn run(ee: f64, le: f64, ge: f64, gyro_bias: f64) -> Option<Attribution> {
-        let mut t = HeadingTest::new(&crate::testing::heading());
+        run_with(&settled_params(), ee, le, ge, gyro_bias)
+    }
+
+    /// The test's parameters with a bias known from the start (its std far below the band).
+    fn settled_params() -> HeadingParams {
+        HeadingParams {
+            initial_bias_std_rad_s: 0.0001,
+            ..crate::testing::heading()
+        }
+    }
+
+    fn run_with(
+        p: &HeadingParams,
+        ee: f64,
+        le: f64,
+        ge: f64,
+        gyro_bias: f64,
+    ) -> Option<Attribution> {
+        let mut t = HeadingTest::new(p);
         let mut fired_at = None;
         let mut settled = None;
         for k in 0..600 {
@@ -471,6 +592,89 @@ mod tests {
         assert_eq!(run(0.0, 0.3, 0.0, 0.0), Some(Attribution::Localization));
         assert_eq!(run(0.0, 0.0, 0.3, 0.0), Some(Attribution::Imu));
         assert_eq!(run(0.0, 0.0, 0.0, 0.03), Some(Attribution::Imu));
+    }
+
+    #[test]
+    fn a_bias_not_yet_known_makes_the_attribution_ambiguous_never_wrong() {
+        // The true bias is off the configured one by up to 0.008 rad/s; the test is told it may
+        // be off by 0.005 (one standard deviation), and the robot never stands still to learn it.
+        let fresh = crate::testing::heading();
+        let mut not_settled = 0;
+        for (ee, le) in [(0.3, 0.0), (0.1, 0.0), (-0.1, 0.0), (0.0, 0.1), (0.0, -0.1)] {
+            let right = if ee != 0.0 {
+                Attribution::Encoders
+            } else {
+                Attribution::Localization
+            };
+            for b in [-0.008, -0.004, 0.004, 0.008] {
+                let a = run_with(&fresh, ee, le, 0.0, b);
+                match a {
+                    Some(Attribution::Ambiguous(r)) => {
+                        not_settled += usize::from(r == ambiguous::BIAS_NOT_SETTLED)
+                    }
+                    Some(a) => assert_eq!(a, right, "ε = ({ee}, {le}), bias {b}"),
+                    None => panic!("ε = ({ee}, {le}), bias {b}: not found"),
+                }
+            }
+        }
+        assert!(not_settled >= 4, "{not_settled}");
+        // Strong evidence is named whatever the bias in the band: a 30 % wheel error is the
+        // encoders' at once.
+        for b in [-0.008, 0.008] {
+            assert_eq!(
+                run_with(&fresh, 0.3, 0.0, 0.0, b),
+                Some(Attribution::Encoders)
+            );
+        }
+        // A gyro error far beyond the band is still the gyro's.
+        assert_eq!(
+            run_with(&fresh, 0.0, 0.0, 0.0, 0.05),
+            Some(Attribution::Imu)
+        );
+    }
+
+    #[test]
+    fn the_bias_uncertainty_shrinks_standing_still_and_the_settling_time_is_reported() {
+        let p = crate::testing::heading();
+        let mut t = HeadingTest::new(&p);
+        assert!(!t.bias_settled());
+        assert_eq!(t.bias_settled_after_s(), None);
+        let mut settled_at = None;
+        for k in 0..600 {
+            let o = obs(k, 0.0, 0.0, 0.0);
+            t.update(&o, Some(0.004 * 0.1));
+            t.adapt(&o, false, true);
+            if settled_at.is_none() && t.bias_settled() {
+                settled_at = Some(k);
+            }
+        }
+        // The band is 3σ_b·5 s against the pairs' 0.01 rad: σ_b ≤ 0.00067 rad/s. With a noise
+        // density of 0.001 rad/s/√Hz the Kalman filter reaches it after about 2.3 s.
+        let after = t.bias_settled_after_s().expect("settled standing still");
+        assert!((1.5..4.0).contains(&after), "{after}");
+        assert!(settled_at.is_some());
+        assert!(
+            (t.bias() - 0.004).abs() < 3.0 * t.bias_std(),
+            "{} ± {}",
+            t.bias(),
+            t.bias_std()
+        );
+        // The variance never goes below what the memory floor allows (density²/(2τ)).
+        let floor = p.noise_density / (2.0 * p.bias_tau_still_ns as f64 * 1e-9).sqrt();
+        assert!(t.bias_std() >= 0.9 * floor, "{} vs {floor}", t.bias_std());
+        // Driving without standing still, the estimate's uncertainty shrinks only slowly.
+        let mut d = HeadingTest::new(&p);
+        for k in 0..100 {
+            let o = obs(k, 0.01, 0.01, 0.05);
+            d.update(&o, Some(0.01));
+            d.adapt(&o, false, true);
+        }
+        assert!(
+            d.bias_std() > 0.9 * 0.005 * (-10.0f64 / 120.0).exp(),
+            "{}",
+            d.bias_std()
+        );
+        assert!(!d.bias_settled());
     }
 
     #[test]

@@ -10,6 +10,7 @@ use faultmon_core::monitor::{Monitor, Verdict};
 use faultmon_core::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
 
 pub mod attribution;
+pub mod bias;
 pub mod real;
 
 /// What one run found for one detector set.
