@@ -509,3 +509,49 @@ fn tune_takes_the_smallest_fault_worth_a_stop() {
     assert_eq!(bad.status.code(), Some(64));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--min-fault"));
 }
+
+/// docs/results/bias.md is `experiment --bias` rerun: 50 simulated starts per fault with a gyro
+/// bias of their own and the real sessions with the bias moved by ±0.003 rad/s — and no
+/// attribution in it names a wrong source (an unsettled bias makes it ambiguous instead).
+#[test]
+fn the_committed_bias_study_is_a_rerun_and_never_blames_a_wrong_source() {
+    let Some(data) = data_dir() else {
+        return;
+    };
+    let load = |p: &str| faultmon::config::Config::from_file(&root().join(p)).unwrap();
+    let real = load("config/examples/rb-kairos-imu.toml");
+    let recs = faultmon_lab::replay::load_recordings(
+        &real,
+        &faultmon_lab::replay::Source::Dir(data),
+        &[],
+        0.0,
+        faultmon_lab::bag::Purpose::Monitor,
+    )
+    .unwrap();
+    let rerun = faultmon_lab::experiment::bias::bias_markdown(
+        &load("config/examples/cobot-imu.toml"),
+        &faultmon_core::sim::SimParams::default(),
+        &real,
+        &recs,
+        faultmon_lab::study::BIAS_STARTS,
+    )
+    .unwrap();
+    assert!(
+        rerun.contains("wrong attributions in every table: 0"),
+        "{rerun}"
+    );
+    let committed = std::fs::read_to_string(root().join("docs/results/bias.md")).unwrap();
+    let body = |s: &str| {
+        s.lines()
+            .filter(|l| !l.starts_with("<!--"))
+            .collect::<Vec<_>>()
+            .join("\n")
+            .trim()
+            .to_string()
+    };
+    assert_eq!(
+        body(&committed),
+        body(&rerun),
+        "docs/results/bias.md is stale: run `cargo run --release -p faultmon-lab -- experiment --bias --markdown docs/results`"
+    );
+}

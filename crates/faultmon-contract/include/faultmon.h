@@ -203,7 +203,7 @@ typedef struct faultmon_RecorderStatus {
     uint64_t ring_overwrites;  /* samples that fell out of the rings before a window closed */
 } faultmon_RecorderStatus;
 
-/* Service "faultmon/heading", type name "faultmon.HeadingStatus.v2", 176 bytes: the third
+/* Service "faultmon/heading", type name "faultmon.HeadingStatus.v1", 160 bytes: the third
    source's diagnostics, published right after each Status (same stamp_ns; status_seq = its seq).
    Pair index: 0 encoders-gyro, 1 localization-gyro, 2 encoders-localization. */
 #define FAULTMON_AMBIGUOUS_NONE            0u
@@ -212,7 +212,7 @@ typedef struct faultmon_RecorderStatus {
 #define FAULTMON_AMBIGUOUS_NO_GYRO         3u
 #define FAULTMON_AMBIGUOUS_BIAS_NOT_SETTLED 4u
 typedef struct faultmon_HeadingStatus {
-    FAULTMON_TYPE_NAME("faultmon.HeadingStatus.v2")
+    FAULTMON_TYPE_NAME("faultmon.HeadingStatus.v1")
     uint64_t stamp_ns;
     uint64_t status_seq;
     uint32_t configured;       /* 1: [imu] configured (else every field below is 0) */
@@ -229,8 +229,6 @@ typedef struct faultmon_HeadingStatus {
     uint64_t imu_rejected;
     uint64_t imu_lost;
     uint64_t intervals_without_gyro;
-    double gyro_bias_std_rad_s;   /* standard deviation of gyro_bias_rad_s */
-    double bias_settled_after_s;  /* s from the first gyro interval to settled; -1 until then */
 } faultmon_HeadingStatus;
 
 #ifdef __cplusplus
@@ -246,7 +244,7 @@ _Static_assert(sizeof(faultmon_Status) == 480, "Status layout");
 _Static_assert(sizeof(faultmon_Telemetry) == 496, "Telemetry layout");
 _Static_assert(sizeof(faultmon_RecorderStatus) == 72, "RecorderStatus layout");
 _Static_assert(sizeof(faultmon_ImuSample) == 72, "ImuSample layout");
-_Static_assert(sizeof(faultmon_HeadingStatus) == 176, "HeadingStatus layout");
+_Static_assert(sizeof(faultmon_HeadingStatus) == 160, "HeadingStatus layout");
 #endif
 
 #endif /* FAULTMON_H */

@@ -579,16 +579,15 @@ pub mod pair {
     ];
 }
 
-/// `"faultmon.HeadingStatus.v2"` on `faultmon/heading` (176 bytes): the third source's
+/// `"faultmon.HeadingStatus.v1"` on `faultmon/heading` (160 bytes): the third source's
 /// diagnostics, published right after each [`Status`] (same `stamp_ns`, `status_seq` = its
-/// `seq`) — whether an IMU is configured, its rate and counters, the gyro bias estimate and its
-/// uncertainty, the three pairwise statistics, and the attribution of the latched fault. (v2
-/// added the bias's standard deviation and settling time at the end.)
+/// `seq`) — whether an IMU is configured, its rate and counters, the gyro bias estimate, the
+/// three pairwise statistics, and the attribution of the latched fault.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(
     feature = "iceoryx2",
     derive(ZeroCopySend),
-    type_name("faultmon.HeadingStatus.v2")
+    type_name("faultmon.HeadingStatus.v1")
 )]
 #[repr(C)]
 pub struct HeadingStatus {
@@ -626,18 +625,10 @@ pub struct HeadingStatus {
     pub imu_lost: u64,
     /// Observations evaluated without the gyro (the IMU did not cover the interval in time).
     pub intervals_without_gyro: u64,
-    /// The standard deviation of `gyro_bias_rad_s` (rad/s): `imu.gyro_bias_std_rad_s` at a
-    /// start, shrinking as the bias is learnt.
-    pub gyro_bias_std_rad_s: f64,
-    /// Seconds from the first interval with the gyro until the bias settled (three standard
-    /// deviations of it move no gyro pair's window sum by more than one of normal driving);
-    /// −1 until then. Before it, an attribution a bias in that band would change is
-    /// [`ambiguous::BIAS_NOT_SETTLED`].
-    pub bias_settled_after_s: f64,
 }
 
 const _: () = assert!(core::mem::size_of::<ImuSample>() == 72);
-const _: () = assert!(core::mem::size_of::<HeadingStatus>() == 176);
+const _: () = assert!(core::mem::size_of::<HeadingStatus>() == 160);
 const _: () = assert!(core::mem::size_of::<RecorderStatus>() == 72);
 const _: () = assert!(core::mem::size_of::<EncoderSample>() == 88);
 const _: () = assert!(core::mem::size_of::<PoseSample>() == 48);

@@ -339,15 +339,9 @@ fn input_lines(
             a => format!(" · {}", faultmon_contract::cause::names(a, ",")),
         };
         lines.push(Line::from(format!(
-            "  imu {:.0} Hz · bias {:+.4}±{:.4}{}{} · pairs e−g {:.2} l−g {:.2} e−l {:.2}{source}",
+            "  imu {:.0} Hz · bias {:+.4} rad/s{} · pairs e−g {:.2} l−g {:.2} e−l {:.2}{source}",
             h.imu_rate_hz,
             h.gyro_bias_rad_s,
-            h.gyro_bias_std_rad_s,
-            if h.bias_settled_after_s < 0.0 {
-                " unsettled"
-            } else {
-                ""
-            },
             if h.bias_frozen == 1 { " (frozen)" } else { "" },
             h.pair_score[0],
             h.pair_score[1],

@@ -190,8 +190,6 @@ impl Engine {
         out.imu_rejected = g.rejected() + self.wire.imu_refused;
         out.imu_lost = g.lost;
         out.intervals_without_gyro = g.intervals_without_gyro;
-        out.gyro_bias_std_rad_s = h.bias_std();
-        out.bias_settled_after_s = h.bias_settled_after_s().unwrap_or(-1.0);
         out
     }
 
