@@ -233,6 +233,26 @@ fn the_committed_rate_table_is_a_rerun() {
         1.0,
     )
     .expect("the rate study runs");
+    // And the real sessions thinned, with the real-data study's config.
+    let Some(data) = crate::util::kairos_data() else {
+        return;
+    };
+    let real_cfg = faultmon::config::Config::from_file(
+        &crate::util::root().join("config/examples/rb-kairos.toml"),
+    )
+    .unwrap();
+    let recs = faultmon_lab::replay::load_recordings(
+        &real_cfg,
+        &faultmon_lab::replay::Source::Dir(data),
+        &[],
+        0.0,
+        faultmon_lab::bag::Purpose::Monitor,
+    )
+    .unwrap();
+    let rerun = format!(
+        "{rerun}\n{}",
+        faultmon_lab::rates::real_rates_markdown(&real_cfg, &recs, -0.2)
+    );
     let committed =
         std::fs::read_to_string(crate::util::root().join("docs/results/rates.md")).unwrap();
     let table = |s: &str| {

@@ -4,7 +4,10 @@
 //! time, `detectors.cusum.reference_interval_s`), and that no false alarm comes with a rate.
 
 use crate::error::LabError;
-use crate::experiment::{delay_stats, false_alarms, sim_fault_run};
+use crate::experiment::{delay_stats, false_alarms, median, sim_fault_run};
+use crate::recording::Recording;
+use crate::replay::{inject, replay};
+use crate::run::Injection;
 use faultmon::config::Config;
 use faultmon_core::sim::{FaultKind, SimParams};
 
@@ -96,4 +99,129 @@ pub fn rates_markdown(
         );
     }
     Ok(out)
+}
+
+/// Every `k`-th sample of a stream, the first kept (a real recording can only be thinned).
+fn thin<T: Clone>(v: &[T], k: usize) -> Vec<T> {
+    v.iter().step_by(k.max(1)).cloned().collect()
+}
+
+/// `rec` with every `pose_k`-th pose and every `enc_k`-th encoder sample (and wheel rate).
+pub fn resample(rec: &Recording, pose_k: usize, enc_k: usize) -> Recording {
+    Recording {
+        poses: thin(&rec.poses, pose_k),
+        encoders: thin(&rec.encoders, enc_k),
+        wheel_rates: thin(&rec.wheel_rates, enc_k),
+        ..rec.clone()
+    }
+}
+
+/// The median interval of a stream of stamps (s).
+fn median_interval_s(stamps: impl Iterator<Item = u64>) -> f64 {
+    let s: Vec<u64> = stamps.collect();
+    median(
+        s.windows(2)
+            .map(|w| w[1].saturating_sub(w[0]) as f64 * 1e-9)
+            .collect(),
+    )
+}
+
+/// The real sessions thinned to lower rates — poses at their recorded rate, ½ and ¼ of it, the
+/// encoders at theirs and ½ — with `eps` injected on each wheel at 25 % and 50 % of each session:
+/// detected, the median delay, and the false alarms of the normal sessions at those rates.
+pub fn real_rates_markdown(cfg: &Config, recs: &[Recording], eps: f64) -> String {
+    use std::fmt::Write as _;
+    let n = cfg.kinematics.wheel_count();
+    let pose_hz =
+        1.0 / median_interval_s(recs.iter().flat_map(|r| r.poses.iter().map(|p| p.stamp_ns)));
+    let enc_hz = 1.0
+        / median_interval_s(
+            recs.iter()
+                .flat_map(|r| r.encoders.iter().map(|e| e.stamp_ns)),
+        );
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "### Real sessions thinned to lower rates (ε = {eps:+.2} on each wheel at 25 % and 50 % of each of {} sessions; recorded at {pose_hz:.0} Hz poses and {enc_hz:.0} Hz encoders; the one config of the real-data study)\n",
+        recs.len()
+    );
+    let enc_ks = [1usize, 2];
+    let mut header = String::from("| poses \\ encoders |");
+    let mut rule = String::from("|---|");
+    for k in enc_ks {
+        let _ = write!(
+            header,
+            " {:.0} Hz: detected, median (min–max) | false alarms |",
+            enc_hz / k as f64
+        );
+        rule.push_str("---|---|");
+    }
+    let _ = writeln!(out, "{header}\n{rule}");
+    let mut medians = Vec::new();
+    for pk in [1usize, 2, 4] {
+        let mut row = format!("| {:.1} Hz |", pose_hz / pk as f64);
+        for ek in enc_ks {
+            let mut delays = Vec::new();
+            let mut trials = 0;
+            for rec in recs {
+                let (t0, t1) = rec.span_ns();
+                for f in [0.25, 0.5] {
+                    let onset_ns = t0 + ((t1 - t0) as f64 * f) as u64;
+                    for wheel in 0..n {
+                        trials += 1;
+                        let faulty = inject(
+                            rec,
+                            &Injection::Scale {
+                                wheel,
+                                eps,
+                                onset_ns,
+                            },
+                        );
+                        let r = replay(cfg, &resample(&faulty, pk, ek));
+                        if let Some(v) = r.first_fault(onset_ns) {
+                            delays.push((v.observation.t1_ns - onset_ns) as f64 * 1e-9);
+                        }
+                    }
+                }
+            }
+            let alarms: usize = recs
+                .iter()
+                .map(|r| {
+                    replay(cfg, &resample(r, pk, ek))
+                        .verdicts
+                        .iter()
+                        .filter(|v| v.fault)
+                        .count()
+                        .min(1)
+                })
+                .sum();
+            let med = median(delays.clone());
+            let (lo, hi) = delays
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                });
+            if !delays.is_empty() {
+                medians.push(med);
+            }
+            let _ = write!(
+                row,
+                " {}/{trials}, {med:.1} s ({lo:.1}–{hi:.1}) | {alarms} |",
+                delays.len()
+            );
+        }
+        let _ = writeln!(out, "{row}");
+    }
+    if let (Some(lo), Some(hi)) = (
+        medians.iter().copied().reduce(f64::min),
+        medians.iter().copied().reduce(f64::max),
+    ) {
+        let mid = 0.5 * (lo + hi);
+        let _ = writeln!(
+            out,
+            "\nmedians {lo:.1}–{hi:.1} s across the thinned rates: within ±{:.0} % of their midpoint (sessions with a false alarm at that rate in the false-alarm columns)",
+            100.0 * (hi - mid) / mid
+        );
+    }
+    out
 }

@@ -542,7 +542,22 @@ pub fn run_experiment(r: &ExperimentRequest) -> Result<(), LabError> {
             profile: r.profile,
             ..faultmon_core::sim::SimParams::default()
         };
-        let table = crate::rates::rates_markdown(&cfg, &robot, -0.2, size.runs, 1.0)?;
+        let mut table = crate::rates::rates_markdown(&cfg, &robot, -0.2, size.runs, 1.0)?;
+        match &r.real_source {
+            Some(source) => {
+                let real_cfg = load(&r.real_config)?;
+                let recs = replay::load_recordings(
+                    &real_cfg,
+                    source,
+                    &[],
+                    0.0,
+                    crate::bag::Purpose::Monitor,
+                )?;
+                table.push('\n');
+                table.push_str(&crate::rates::real_rates_markdown(&real_cfg, &recs, -0.2));
+            }
+            None => println!("real sessions SKIPPED: {} not found", r.real.display()),
+        }
         print!("{table}");
         if let Some(dir) = &r.markdown {
             write_page(dir, "rates.md", "the rate study, `--rates`", &table)?;

@@ -1,6 +1,6 @@
 //! Two-sided CUSUM per dimension, its allowance tied to the paper's band.
 //!
-//! `S⁺ ← max(0, S⁺ + x − μ+·k)`, `S⁻ ← max(0, S⁻ + μ−·k − x)` with `k = min(1, Δt/T)`; an
+//! `S⁺ ← max(0, S⁺ + x − μ+·k)`, `S⁻ ← max(0, S⁻ + μ−·k − x)` with `k = Δt/T`, the half-width scaled by `min(1, k)`; an
 //! alarm when either exceeds the threshold h. The allowance is per unit of time: μ± hold for an
 //! observation of the reference interval T (`detectors.cusum.reference_interval_s`, the pose
 //! interval the robot was tuned at), and a shorter observation of Δt is allowed μ±·Δt/T. A
@@ -8,8 +8,12 @@
 //! localization that publishes ten times as often leaves a fault's residual below the allowance
 //! at every step and the sum never grows; per unit of time the drift of S under a fault — and so
 //! the delay — does not depend on how often the robot reports. A longer observation (a slower
-//! localization, a repeated pose merged into the next) keeps the allowance μ±, as tuned: it is
-//! never made less sensitive than its tuning. Evidence that the mean is inside [μ−, μ+] drains the sums, so the delay after an
+//! localization, a repeated pose merged into the next) keeps the allowance's half-width, as
+//! tuned: it is never made less sensitive than its tuning. In body space the band's centre (the
+//! robot's systematic mismatch, per unit of travel) does grow with Δt/T: kept at its tuned value,
+//! the real sessions thinned to 5 Hz poses accumulated that mismatch into a false alarm. The
+//! heading pairs keep their whole band as tuned (`Cusum::with`): scaling their centre cost the
+//! real sessions' heading detections (ε = −0.1 median 11.8 → 13.4 s). Evidence that the mean is inside [μ−, μ+] drains the sums, so the delay after an
 //! onset does not grow with the history before it. h comes from a target false-alarm rate and the
 //! long-run variance of x (see [`crate::tuning::cusum_threshold`]).
 //!
@@ -45,17 +49,23 @@ pub struct Cusum {
     h: [f64; 3],
     /// T (ns); 0: the allowance per observation.
     reference_ns: u64,
+    /// An observation longer than T moves the band's centre by Δt/T (the body-space residual,
+    /// whose centre is a mismatch per unit of travel); false: the band stays as tuned.
+    centre_per_time: bool,
 }
 
 impl Cusum {
     /// Zeroed sums with the config's parameters.
     pub fn new(cfg: &DetectorParams) -> Cusum {
-        Cusum::with(
-            cfg.mu_minus,
-            cfg.mu_plus,
-            cfg.cusum_threshold,
-            cfg.cusum_reference_ns,
-        )
+        Cusum {
+            centre_per_time: true,
+            ..Cusum::with(
+                cfg.mu_minus,
+                cfg.mu_plus,
+                cfg.cusum_threshold,
+                cfg.cusum_reference_ns,
+            )
+        }
     }
 
     /// Zeroed sums with the allowance μ± (per `reference_ns` of observation; 0: per
@@ -69,6 +79,7 @@ impl Cusum {
             mu_plus,
             h,
             reference_ns,
+            centre_per_time: false,
         }
     }
 
@@ -108,12 +119,17 @@ impl Cusum {
         let k = if self.reference_ns == 0 {
             1.0
         } else {
-            (dt_ns as f64 / self.reference_ns as f64).min(1.0)
+            dt_ns as f64 / self.reference_ns as f64
         };
         for d in 0..3 {
+            // The band's centre (the robot's systematic mismatch) grows with the interval; its
+            // half-width (the allowance for noise) at most to the tuned one.
+            let kc = if self.centre_per_time { k } else { k.min(1.0) };
+            let centre = 0.5 * (self.mu_plus[d] + self.mu_minus[d]) * kc;
+            let half = 0.5 * (self.mu_plus[d] - self.mu_minus[d]) * k.min(1.0);
             // f64::max ignores NaN; keep NaN visible so that it alarms.
-            let up = self.upper[d] + x[d] - self.mu_plus[d] * k;
-            let lo = self.lower[d] + self.mu_minus[d] * k - x[d];
+            let up = self.upper[d] + x[d] - (centre + half);
+            let lo = self.lower[d] + (centre - half) - x[d];
             self.upper[d] = if up > 0.0 || up.is_nan() { up } else { 0.0 };
             self.lower[d] = if lo > 0.0 || lo.is_nan() { lo } else { 0.0 };
             let s = self.upper[d].max(self.lower[d]);
