@@ -2,12 +2,12 @@
 //! encoders, poses and IMU each published by its own `faultmon sim` process (the same robot: one
 //! seed and epoch), and a consumer here. A localization jump must stop the robot attributed to
 //! the localization; a silent IMU must make it STALE with its own bit, and never OK until the IMU
-//! is back.
+//! is back. Standing still, the gyro's bias must settle, and the bias service must say so.
 
 use crate::daemon_e2e::{client, daemon, sim, wait_state};
 use crate::util::{wait_for, Domain, HangGuard, Proc};
 use faultmon_client::clock::monotonic_ns;
-use faultmon_client::{HeadingClient, SafetyClient};
+use faultmon_client::{GyroBiasClient, HeadingClient, SafetyClient};
 use faultmon_contract::{cause, state, HeadingStatus};
 use rustix::process::Signal;
 use std::time::{Duration, Instant};
@@ -18,7 +18,7 @@ const SECOND: Duration = Duration::from_secs(1);
 /// heading test active.
 pub const IMU_CONFIG: &str =
     "[detectors]\nactive = [\"cusum\", \"wheel\", \"wheel-seq\", \"heading\"]\n\
-    [imu]\nservice = \"robot/imu\"\ngyro_bias_rad_s = 0.0002\n\
+    [imu]\nservice = \"robot/imu\"\ngyro_bias_rad_s = 0.0002\ngyro_noise_density = 0.0005\nattribution_persist = 5\n\
     [imu.heading]\nthreshold = [0.004, 0.07, 0.07]\nsum_std = [0.0028, 0.0098, 0.0101]\n";
 
 fn heading(d: &Domain, pred: impl Fn(&HeadingStatus) -> bool) -> Option<HeadingStatus> {
@@ -28,9 +28,18 @@ fn heading(d: &Domain, pred: impl Fn(&HeadingStatus) -> bool) -> Option<HeadingS
 
 /// The daemon and three publishers of one simulated robot; `pose_fault` goes to the pose process.
 fn robot(d: &Domain, pose_fault: &[&str]) -> (Proc, Proc, Proc, Proc, SafetyClient) {
+    robot_standing(d, pose_fault, "0")
+}
+
+/// [`robot`], standing still for `still_s` seconds before it drives.
+fn robot_standing(
+    d: &Domain,
+    pose_fault: &[&str],
+    still_s: &str,
+) -> (Proc, Proc, Proc, Proc, SafetyClient) {
     let daemon = daemon(d);
     let epoch = monotonic_ns().to_string();
-    let common = ["--seed", "5", "--epoch-ns", &epoch];
+    let common = ["--seed", "5", "--epoch-ns", &epoch, "--still-s", still_s];
     let mut enc_args = vec!["--streams", "encoders"];
     enc_args.extend_from_slice(&common);
     let mut pose_args = vec!["--streams", "pose"];
@@ -65,6 +74,48 @@ fn a_localization_jump_stops_the_robot_attributed_to_the_localization() {
     assert!(!c.motion_allowed(monotonic_ns()));
     let h = heading(&d, |h| h.attribution != 0).expect("the heading service has it too");
     assert_eq!(h.attribution, cause::SOURCE_LOCALIZATION, "{h:?}");
+}
+
+#[test]
+fn standing_still_the_gyro_bias_settles_and_the_bias_service_says_so() {
+    let _g = HangGuard::new("imu_bias", 90);
+    let d = Domain::new("imu-bias", "", IMU_CONFIG);
+    let (_daemon, _enc, _pose, _imu, _c) = robot_standing(&d, &[], "12");
+    let mut b = wait_for(5 * SECOND, || GyroBiasClient::open(&d.config()).ok())
+        .expect("the gyro-bias service exists beside the heading service");
+    let first = wait_for(5 * SECOND, || {
+        b.latest().ok().flatten().filter(|s| s.configured == 1)
+    })
+    .expect("the bias is published with the IMU configured");
+    // At the start the bias is only known to the configured spread (0.005 rad/s).
+    assert!(first.bias_std_rad_s > 0.001, "{first:?}");
+    let settled = wait_for(20 * SECOND, || {
+        b.latest().ok().flatten().filter(|s| s.settled == 1)
+    })
+    .expect("standing still, the bias settles");
+    // 3σ over the 5 s window within the encoders–gyro pair's 0.0028 rad: σ ≤ 1.9·10⁻⁴ rad/s,
+    // reached with the simulated gyro's 5·10⁻⁴ rad/s/√Hz after about 7 s of standing still.
+    assert!(
+        settled.bias_std_rad_s <= 0.0028 / 15.0 + 1e-12,
+        "{settled:?}"
+    );
+    assert!(
+        (1.0..12.0).contains(&settled.settled_after_s),
+        "{settled:?}"
+    );
+    // The simulated gyro's bias is 0.0003 rad/s at the start (it random-walks slowly).
+    assert!(
+        (settled.bias_rad_s - 0.0003).abs() < 3.0 * settled.bias_std_rad_s + 2e-4,
+        "{settled:?}"
+    );
+    let h = heading(&d, |h| {
+        h.status_seq == settled.status_seq || h.status_seq > settled.status_seq
+    })
+    .expect("the heading service runs beside it");
+    assert!(
+        (h.gyro_bias_rad_s - settled.bias_rad_s).abs() < 1e-3,
+        "{h:?}"
+    );
 }
 
 #[test]

@@ -190,6 +190,20 @@ fn the_dashboard_shows_the_state_each_bar_and_each_wheel() {
         all.contains("q quit") && all.contains("black box 3 files"),
         "{all}"
     );
+    // With the bias service: the bias's standard deviation, "?" until it has settled.
+    d.on_gyro_bias(faultmon_contract::GyroBiasStatus {
+        configured: 1,
+        bias_rad_s: 0.0003,
+        bias_std_rad_s: 0.0049,
+        settled_after_s: -1.0,
+        ..Default::default()
+    });
+    let b = render(&d, now, 80, 24);
+    let all: String = (0..24).map(|y| row(&b, y) + "\n").collect();
+    assert!(
+        all.contains("bias +0.0003±0.0049? (frozen) · pairs"),
+        "{all}"
+    );
 }
 
 #[test]

@@ -6,8 +6,8 @@ use crate::shm::{
     input_limits, IpcError, PubSubLimits, Publishers, Receiver, Sender, RESET_LIMITS, SAFETY_LIMITS,
 };
 use faultmon_contract::{
-    EncoderSample, HeadingStatus, ImuSample, PoseSample, RecorderStatus, ResetRequest, SafetyState,
-    Status, Telemetry,
+    EncoderSample, GyroBiasStatus, HeadingStatus, ImuSample, PoseSample, RecorderStatus,
+    ResetRequest, SafetyState, Status, Telemetry,
 };
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
@@ -27,6 +27,7 @@ pub(super) struct Ports {
     pub(super) telemetry: Sender<Telemetry>,
     pub(super) recorder: Sender<RecorderStatus>,
     pub(super) heading: Sender<HeadingStatus>,
+    pub(super) gyro_bias: Sender<GyroBiasStatus>,
     pub(super) encoders: Receiver<EncoderSample>,
     pub(super) pose: Receiver<PoseSample>,
     /// Only with `[imu]`.
@@ -85,6 +86,13 @@ pub(super) fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Port
         SAFETY_LIMITS,
         Publishers::One,
     )?;
+    let gyro_bias = Sender::open(
+        node,
+        &d.domain.gyro_bias_service(),
+        Some(SINGLE_NEED),
+        SAFETY_LIMITS,
+        Publishers::One,
+    )?;
     let imu = match &cfg.imu {
         Some(i) => Some(Receiver::open(
             node,
@@ -113,6 +121,7 @@ pub(super) fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Port
         telemetry,
         recorder,
         heading,
+        gyro_bias,
         encoders,
         pose,
         imu,

@@ -157,6 +157,7 @@ impl Running<'_> {
                 ports
                     .heading
                     .send(engine.heading_status(&status, now - last_status))?;
+                ports.gyro_bias.send(engine.gyro_bias_status(&status))?;
                 last_status = now;
                 if busy {
                     // Notifications without a sample (a publisher that notifies twice) pile up.

@@ -141,6 +141,12 @@ fn check_root_path(root: &str, key: &'static str) -> Result<(), IpcError> {
 }
 
 impl Domain {
+    /// The gyro bias's service: the heading service's name + `/bias` (no key of its own, so that
+    /// the two always travel together).
+    pub fn gyro_bias_service(&self) -> String {
+        format!("{}/bias", self.heading_service)
+    }
+
     /// Every service of the domain with the config key that names it, the IMU's last (its name
     /// is there whether or not an IMU is configured).
     pub fn services(&self) -> [(&'static str, &str); 9] {

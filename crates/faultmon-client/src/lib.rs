@@ -44,6 +44,6 @@ pub use domain::Domain;
 pub use faultmon_contract as contract;
 pub use ports::IpcError;
 pub use safety::{
-    judge, request_reset, HeadingClient, Latest, RecorderClient, ResetOutcome, SafetyClient,
-    StatusClient, TelemetryClient, ESTABLISHED_AFTER, FUTURE_TOLERANCE_NS,
+    judge, request_reset, GyroBiasClient, HeadingClient, Latest, RecorderClient, ResetOutcome,
+    SafetyClient, StatusClient, TelemetryClient, ESTABLISHED_AFTER, FUTURE_TOLERANCE_NS,
 };

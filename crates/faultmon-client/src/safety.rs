@@ -12,7 +12,8 @@
 use crate::domain::Domain;
 use crate::ports::{self, IpcError, Publishers, Receiver, Sender, RESET_LIMITS, SAFETY_LIMITS};
 use faultmon_contract::{
-    cause, state, HeadingStatus, RecorderStatus, ResetRequest, SafetyState, Status, Telemetry,
+    cause, state, GyroBiasStatus, HeadingStatus, RecorderStatus, ResetRequest, SafetyState, Status,
+    Telemetry,
 };
 use iceoryx2::prelude::*;
 use std::fmt::Debug;
@@ -147,6 +148,17 @@ impl Latest<HeadingStatus> {
     pub fn open(domain: impl Into<Domain>) -> Result<HeadingClient, IpcError> {
         let d: Domain = domain.into();
         Latest::open_service(&d, &d.heading_service)
+    }
+}
+
+/// A subscriber to the gyro bias and its uncertainty (beside the heading service).
+pub type GyroBiasClient = Latest<GyroBiasStatus>;
+
+impl Latest<GyroBiasStatus> {
+    /// Opens the gyro-bias service of the config's domain.
+    pub fn open(domain: impl Into<Domain>) -> Result<GyroBiasClient, IpcError> {
+        let d: Domain = domain.into();
+        Latest::open_service(&d, &d.gyro_bias_service())
     }
 }
 

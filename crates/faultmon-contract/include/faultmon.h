@@ -231,6 +231,20 @@ typedef struct faultmon_HeadingStatus {
     uint64_t intervals_without_gyro;
 } faultmon_HeadingStatus;
 
+/* Service "faultmon/heading/bias" (the heading service's name + "/bias"), type name
+   "faultmon.GyroBiasStatus.v1", 48 bytes: the gyro bias estimate with its uncertainty,
+   published right after each HeadingStatus (same stamp_ns and status_seq). */
+typedef struct faultmon_GyroBiasStatus {
+    FAULTMON_TYPE_NAME("faultmon.GyroBiasStatus.v1")
+    uint64_t stamp_ns;
+    uint64_t status_seq;
+    uint32_t configured;       /* 1: [imu] configured (else every field below is 0) */
+    uint32_t settled;          /* 1: 3 sigma of the bias move no gyro pair beyond its noise */
+    double bias_rad_s;         /* online estimate, robot frame */
+    double bias_std_rad_s;     /* its standard deviation */
+    double settled_after_s;    /* s from the first gyro interval to settled; -1 until then */
+} faultmon_GyroBiasStatus;
+
 #ifdef __cplusplus
 }
 #endif
@@ -245,6 +259,7 @@ _Static_assert(sizeof(faultmon_Telemetry) == 496, "Telemetry layout");
 _Static_assert(sizeof(faultmon_RecorderStatus) == 72, "RecorderStatus layout");
 _Static_assert(sizeof(faultmon_ImuSample) == 72, "ImuSample layout");
 _Static_assert(sizeof(faultmon_HeadingStatus) == 160, "HeadingStatus layout");
+_Static_assert(sizeof(faultmon_GyroBiasStatus) == 48, "GyroBiasStatus layout");
 #endif
 
 #endif /* FAULTMON_H */

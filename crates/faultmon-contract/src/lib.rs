@@ -627,7 +627,39 @@ pub struct HeadingStatus {
     pub intervals_without_gyro: u64,
 }
 
+/// `"faultmon.GyroBiasStatus.v1"` on `faultmon/heading/bias` (the heading service's name +
+/// `/bias`; 48 bytes), published right after each [`HeadingStatus`] (same `stamp_ns`,
+/// `status_seq`): the gyro bias estimate with its uncertainty, and whether it has settled. A
+/// service of its own beside the heading service, whose layout stays as it is.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("faultmon.GyroBiasStatus.v1")
+)]
+#[repr(C)]
+pub struct GyroBiasStatus {
+    /// The [`Status::stamp_ns`] this belongs to.
+    pub stamp_ns: u64,
+    /// The [`Status::seq`] this belongs to.
+    pub status_seq: u64,
+    /// 1 when `[imu]` is configured, else 0 (then every other field is 0).
+    pub configured: u32,
+    /// 1 once the bias has settled since the start: three standard deviations of it move neither
+    /// gyro pair's window sum by more than one standard deviation of normal driving. Before it,
+    /// an attribution a bias in that band would change is [`ambiguous::BIAS_NOT_SETTLED`].
+    pub settled: u32,
+    /// The online estimate (rad/s; the same as [`HeadingStatus::gyro_bias_rad_s`]).
+    pub bias_rad_s: f64,
+    /// Its standard deviation (rad/s): `imu.gyro_bias_std_rad_s` at the start, shrinking as the
+    /// bias is learnt.
+    pub bias_std_rad_s: f64,
+    /// Seconds from the first interval with the gyro until the bias settled; −1 until then.
+    pub settled_after_s: f64,
+}
+
 const _: () = assert!(core::mem::size_of::<ImuSample>() == 72);
+const _: () = assert!(core::mem::size_of::<GyroBiasStatus>() == 48);
 const _: () = assert!(core::mem::size_of::<HeadingStatus>() == 160);
 const _: () = assert!(core::mem::size_of::<RecorderStatus>() == 72);
 const _: () = assert!(core::mem::size_of::<EncoderSample>() == 88);

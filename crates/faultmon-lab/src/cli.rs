@@ -77,6 +77,7 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
             time_scale,
             oversample,
             record,
+            still_s,
         } => {
             faultmon::logging::init();
             let cfg = load(&config)?;
@@ -98,6 +99,7 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
                 time_scale,
                 oversample,
                 record,
+                still_s,
             };
             mock::sim(&cfg, &request, &signals()?)?;
         }

@@ -109,6 +109,10 @@ pub enum Command {
         /// into this directory (as fast as the machine goes; for `replay` and `tune`).
         #[arg(long)]
         record: Option<PathBuf>,
+        /// The robot stands still this long after the epoch before it drives (s), as a robot
+        /// does while its localization initializes: standing still, the gyro's bias is learnt.
+        #[arg(long, default_value_t = 0.0)]
+        still_s: f64,
     },
     /// Replay recorded sessions through the monitor core and print the verdicts over time.
     Replay {

@@ -91,6 +91,8 @@ pub struct SimRequest {
     pub oversample: u32,
     /// Write the run to this directory as faultmon CSV instead of publishing it.
     pub record: Option<std::path::PathBuf>,
+    /// The robot stands still this long after the epoch before it drives (s).
+    pub still_s: f64,
 }
 
 /// `faultmon sim`: checks the request against the config, then publishes the simulated robot
@@ -110,6 +112,13 @@ pub fn sim(cfg: &Config, req: &SimRequest, signals: &Signals) -> Result<(), LabE
             });
         }
     }
+    if !(req.still_s.is_finite() && (0.0..=3600.0).contains(&req.still_s)) {
+        return Err(LabError::Argument {
+            flag: "--still-s",
+            value: req.still_s.to_string(),
+            allowed: "must be ≥ 0 and ≤ 3600",
+        });
+    }
     if req.streams == Streams::Imu && cfg.imu.is_none() {
         return Err(LabError::Argument {
             flag: "--streams",
@@ -123,6 +132,7 @@ pub fn sim(cfg: &Config, req: &SimRequest, signals: &Signals) -> Result<(), LabE
             profile: req.profile,
             encoder_hz: req.encoder_hz,
             pose_hz: req.pose_hz,
+            still_at_start_s: req.still_s,
             ..SimParams::default()
         },
         faults,

@@ -17,8 +17,8 @@ use faultmon::process::Signals;
 use faultmon::shm::IpcError;
 use faultmon_client::clock::monotonic_ns;
 use faultmon_client::{
-    request_reset, HeadingClient, RecorderClient, ResetOutcome, SafetyClient, StatusClient,
-    TelemetryClient,
+    request_reset, GyroBiasClient, HeadingClient, RecorderClient, ResetOutcome, SafetyClient,
+    StatusClient, TelemetryClient,
 };
 use model::{Dashboard, Prompt};
 use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind};
@@ -57,6 +57,7 @@ fn read(
     tel: &mut TelemetryClient,
     rec: &mut RecorderClient,
     heading: &mut HeadingClient,
+    bias: &mut GyroBiasClient,
 ) -> Result<(), IpcError> {
     // Reads every pending state (the newest received is kept).
     safety.poll()?;
@@ -74,6 +75,9 @@ fn read(
     if let Some(h) = heading.latest()? {
         d.on_heading(h);
     }
+    if let Some(b) = bias.latest()? {
+        d.on_gyro_bias(b);
+    }
     Ok(())
 }
 
@@ -84,6 +88,7 @@ pub fn top(cfg: &Config, timeout: Duration, signals: &Signals) -> Result<(), Top
     let mut tel = TelemetryClient::open(cfg)?;
     let mut rec = RecorderClient::open(cfg)?;
     let mut heading = HeadingClient::open(cfg)?;
+    let mut bias = GyroBiasClient::open(cfg)?;
     let mut d = Dashboard::new(
         cfg.kinematics.names().to_vec(),
         timeout.as_nanos() as u64,
@@ -101,6 +106,7 @@ pub fn top(cfg: &Config, timeout: Duration, signals: &Signals) -> Result<(), Top
                 &mut tel,
                 &mut rec,
                 &mut heading,
+                &mut bias,
             )?;
             if let Ok(m) = reset_rx.try_recv() {
                 d.prompt = Prompt::Message(m);

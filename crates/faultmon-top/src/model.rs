@@ -4,8 +4,8 @@
 //! tested from a synthetic dashboard.
 
 use faultmon_contract::{
-    cause, counter, state, HeadingStatus, RecorderStatus, SafetyState, Status, Telemetry,
-    STATUS_COUNTERS,
+    cause, counter, state, GyroBiasStatus, HeadingStatus, RecorderStatus, SafetyState, Status,
+    Telemetry, STATUS_COUNTERS,
 };
 use std::collections::VecDeque;
 
@@ -62,6 +62,8 @@ pub struct Dashboard {
     pub recorder: Option<RecorderStatus>,
     /// The heading test's newest diagnostics (shown when an IMU is configured).
     pub heading: Option<HeadingStatus>,
+    /// The gyro bias with its uncertainty (beside the heading diagnostics).
+    pub gyro_bias: Option<GyroBiasStatus>,
     /// Counter rates between the last two statuses.
     pub rates: Option<Rates>,
     /// The last transitions, newest last.
@@ -86,6 +88,7 @@ impl Dashboard {
             telemetry: None,
             recorder: None,
             heading: None,
+            gyro_bias: None,
             rates: None,
             transitions: VecDeque::with_capacity(TRANSITIONS),
             paused: false,
@@ -155,6 +158,11 @@ impl Dashboard {
     /// The heading test's diagnostics arrived.
     pub fn on_heading(&mut self, h: HeadingStatus) {
         self.heading = Some(h);
+    }
+
+    /// The gyro bias arrived.
+    pub fn on_gyro_bias(&mut self, b: GyroBiasStatus) {
+        self.gyro_bias = Some(b);
     }
 
     /// Whether the daemon has an IMU (the dashboard then has a line for it).

@@ -339,9 +339,15 @@ fn input_lines(
             a => format!(" · {}", faultmon_contract::cause::names(a, ",")),
         };
         lines.push(Line::from(format!(
-            "  imu {:.0} Hz · bias {:+.4} rad/s{} · pairs e−g {:.2} l−g {:.2} e−l {:.2}{source}",
+            "  imu {:.0} Hz · bias {:+.4}{}{} · pairs e−g {:.2} l−g {:.2} e−l {:.2}{source}",
             h.imu_rate_hz,
             h.gyro_bias_rad_s,
+            // With its uncertainty when the bias service has it; "?" while it has not settled.
+            match d.gyro_bias.filter(|b| b.configured == 1) {
+                Some(b) if b.settled == 1 => format!("±{:.4}", b.bias_std_rad_s),
+                Some(b) => format!("±{:.4}?", b.bias_std_rad_s),
+                None => " rad/s".to_string(),
+            },
             if h.bias_frozen == 1 { " (frozen)" } else { "" },
             h.pair_score[0],
             h.pair_score[1],

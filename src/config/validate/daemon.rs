@@ -148,6 +148,16 @@ pub(in crate::config) fn distinct_services(
             });
         }
     }
+    // The gyro bias travels beside the heading service, under its name + "/bias".
+    let bias = d.gyro_bias_service();
+    if let Some((key, _)) = named.iter().find(|(_, n)| **n == bias) {
+        return Err(ConfigError::Invalid {
+            key: (*key).to_string(),
+            message: format!(
+                "{bias:?} is the gyro-bias service (daemon.heading_service + \"/bias\"): every service needs a name of its own"
+            ),
+        });
+    }
     Ok(())
 }
 

@@ -4,7 +4,8 @@
 use super::figures::Figures;
 use super::{Engine, WireCounters};
 use faultmon_contract::{
-    cause, counter, evidence, HeadingStatus, Status, Telemetry, MAX_WIRE_WHEELS, STATUS_COUNTERS,
+    cause, counter, evidence, GyroBiasStatus, HeadingStatus, Status, Telemetry, MAX_WIRE_WHEELS,
+    STATUS_COUNTERS,
 };
 use faultmon_core::align::Counters;
 
@@ -190,6 +191,24 @@ impl Engine {
         out.imu_rejected = g.rejected() + self.wire.imu_refused;
         out.imu_lost = g.lost;
         out.intervals_without_gyro = g.intervals_without_gyro;
+        out
+    }
+
+    /// The gyro-bias publication that goes with `status`.
+    pub fn gyro_bias_status(&self, status: &Status) -> GyroBiasStatus {
+        let mut out = GyroBiasStatus {
+            stamp_ns: status.stamp_ns,
+            status_seq: status.seq,
+            ..GyroBiasStatus::default()
+        };
+        if let Some(h) = self.monitor.heading() {
+            let after = h.bias_settled_after_s();
+            out.configured = 1;
+            out.settled = u32::from(after.is_some());
+            out.bias_rad_s = h.bias();
+            out.bias_std_rad_s = h.bias_std();
+            out.settled_after_s = after.unwrap_or(-1.0);
+        }
         out
     }
 
