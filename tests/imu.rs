@@ -108,10 +108,8 @@ fn standing_still_the_gyro_bias_settles_and_the_bias_service_says_so() {
         (settled.bias_rad_s - 0.0003).abs() < 3.0 * settled.bias_std_rad_s + 2e-4,
         "{settled:?}"
     );
-    let h = heading(&d, |h| {
-        h.status_seq == settled.status_seq || h.status_seq > settled.status_seq
-    })
-    .expect("the heading service runs beside it");
+    let h = heading(&d, |h| h.status_seq >= settled.status_seq)
+        .expect("the heading service runs beside it");
     assert!(
         (h.gyro_bias_rad_s - settled.bias_rad_s).abs() < 1e-3,
         "{h:?}"
