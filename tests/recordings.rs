@@ -201,14 +201,7 @@ fn a_short_experiment_runs_and_writes_the_figure() {
 fn real_sessions_calibrate_stay_quiet_and_reveal_injected_faults() {
     let Some(dir) = data_dir() else { return };
     let cfg = Config::from_file(&root().join("config/examples/rb-kairos.toml")).unwrap();
-    let recs = faultmon_lab::replay::load_recordings(
-        &cfg,
-        &faultmon_lab::replay::Source::Dir(dir),
-        &[],
-        0.0,
-        faultmon_lab::bag::Purpose::Monitor,
-    )
-    .unwrap();
+    let recs = crate::util::kairos_sessions(&cfg, dir);
     assert_eq!(recs.len(), 4);
     // Calibration finds the robot's published geometry (radius ≈ 0.125 m).
     let fit = faultmon_lab::calibrate::fit_mecanum(&recs).unwrap();
@@ -520,14 +513,7 @@ fn the_committed_bias_study_is_a_rerun_and_never_blames_a_wrong_source() {
     };
     let load = |p: &str| faultmon::config::Config::from_file(&root().join(p)).unwrap();
     let real = load("config/examples/rb-kairos-imu.toml");
-    let recs = faultmon_lab::replay::load_recordings(
-        &real,
-        &faultmon_lab::replay::Source::Dir(data),
-        &[],
-        0.0,
-        faultmon_lab::bag::Purpose::Monitor,
-    )
-    .unwrap();
+    let recs = crate::util::kairos_sessions(&real, data);
     let rerun = faultmon_lab::experiment::bias::bias_markdown(
         &load("config/examples/cobot-imu.toml"),
         &faultmon_core::sim::SimParams::default(),

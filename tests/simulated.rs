@@ -241,14 +241,7 @@ fn the_committed_rate_table_is_a_rerun() {
         &crate::util::root().join("config/examples/rb-kairos.toml"),
     )
     .unwrap();
-    let recs = faultmon_lab::replay::load_recordings(
-        &real_cfg,
-        &faultmon_lab::replay::Source::Dir(data),
-        &[],
-        0.0,
-        faultmon_lab::bag::Purpose::Monitor,
-    )
-    .unwrap();
+    let recs = crate::util::kairos_sessions(&real_cfg, data);
     let rerun = format!(
         "{rerun}\n{}",
         faultmon_lab::rates::real_rates_markdown(&real_cfg, &recs, -0.2)

@@ -388,6 +388,21 @@ pub fn kairos_data() -> Option<PathBuf> {
     }
 }
 
+/// The RB-Kairos sessions of `dir`, read for `cfg` as the monitor sees them.
+pub fn kairos_sessions(
+    cfg: &faultmon::config::Config,
+    dir: PathBuf,
+) -> Vec<faultmon_lab::recording::Recording> {
+    faultmon_lab::replay::load_recordings(
+        cfg,
+        &faultmon_lab::replay::Source::Dir(dir),
+        &[],
+        0.0,
+        faultmon_lab::bag::Purpose::Monitor,
+    )
+    .expect("the RB-Kairos sessions read")
+}
+
 /// Whether `python3` can import `modules` (comma-separated). When it cannot, the test skips,
 /// saying so and how to install `pip` (see [`skip`]: in CI a failure).
 pub fn python_has(modules: &str, pip: &str) -> bool {

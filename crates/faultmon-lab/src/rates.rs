@@ -74,11 +74,7 @@ pub fn rates_markdown(
             let dets: Vec<_> = res.iter().map(|r| r.active).collect();
             let (k, _, _, med) = delay_stats(&dets);
             let xs: Vec<f64> = dets.iter().filter_map(|d| d.delay_s).collect();
-            let (lo, hi) = xs
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
-                    (a.min(x), b.max(x))
-                });
+            let (lo, hi) = range(&xs);
             let (_, fa) = false_alarms(cfg, &robot, fa_hours, fa_hours.min(0.5), 50_000)?;
             if k > 0 {
                 medians.push(med);
@@ -87,18 +83,29 @@ pub fn rates_markdown(
         }
         let _ = writeln!(out, "{row}");
     }
-    if let (Some(lo), Some(hi)) = (
-        medians.iter().copied().reduce(f64::min),
-        medians.iter().copied().reduce(f64::max),
-    ) {
-        let mid = 0.5 * (lo + hi);
+    if let Some((lo, hi, pct)) = spread(&medians) {
         let _ = writeln!(
             out,
-            "\nmedians {lo:.2}–{hi:.2} s across every pair of rates: within ±{:.0} % of their midpoint",
-            100.0 * (hi - mid) / mid
+            "\nmedians {lo:.2}–{hi:.2} s across every pair of rates: within ±{pct:.0} % of their midpoint"
         );
     }
     Ok(out)
+}
+
+/// The smallest and largest of `medians`, and how far they are from their midpoint (%).
+fn spread(medians: &[f64]) -> Option<(f64, f64, f64)> {
+    let lo = medians.iter().copied().reduce(f64::min)?;
+    let hi = medians.iter().copied().reduce(f64::max)?;
+    let mid = 0.5 * (lo + hi);
+    Some((lo, hi, 100.0 * (hi - mid) / mid))
+}
+
+/// The smallest and largest of `xs` (∞ and −∞ when there are none).
+fn range(xs: &[f64]) -> (f64, f64) {
+    xs.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        })
 }
 
 /// Every `k`-th sample of a stream, the first kept (a real recording can only be thinned).
@@ -196,11 +203,7 @@ pub fn real_rates_markdown(cfg: &Config, recs: &[Recording], eps: f64) -> String
                 })
                 .sum();
             let med = median(delays.clone());
-            let (lo, hi) = delays
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
-                    (a.min(x), b.max(x))
-                });
+            let (lo, hi) = range(&delays);
             if !delays.is_empty() {
                 medians.push(med);
             }
@@ -212,15 +215,10 @@ pub fn real_rates_markdown(cfg: &Config, recs: &[Recording], eps: f64) -> String
         }
         let _ = writeln!(out, "{row}");
     }
-    if let (Some(lo), Some(hi)) = (
-        medians.iter().copied().reduce(f64::min),
-        medians.iter().copied().reduce(f64::max),
-    ) {
-        let mid = 0.5 * (lo + hi);
+    if let Some((lo, hi, pct)) = spread(&medians) {
         let _ = writeln!(
             out,
-            "\nmedians {lo:.1}–{hi:.1} s across the thinned rates: within ±{:.0} % of their midpoint (sessions with a false alarm at that rate in the false-alarm columns)",
-            100.0 * (hi - mid) / mid
+            "\nmedians {lo:.1}–{hi:.1} s across the thinned rates: within ±{pct:.0} % of their midpoint (sessions with a false alarm at that rate in the false-alarm columns)"
         );
     }
     out
