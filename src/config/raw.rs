@@ -94,6 +94,12 @@ pub struct RawImu {
     /// An interval's x or y residual beyond this many standard deviations (`detectors.paper.sigma2`)
     /// is a jump no wheel can make.
     pub jump_z: f64,
+    /// The sequential wheel test's heading channel: the encoders' yaw over the gyro's.
+    pub wheel_yaw_ratio: f64,
+    /// Its noise: one chunk's standard deviation of θ_enc − ratio·g (rad); 0: off.
+    pub wheel_heading_noise_rad: f64,
+    /// Its margin in ε.
+    pub wheel_heading_margin: f64,
     /// The pairwise heading CUSUMs.
     pub heading: RawHeading,
 }
@@ -119,6 +125,9 @@ impl Default for RawImu {
             attribution_margin: 3.0,
             attribution_persist: 3,
             jump_z: 6.0,
+            wheel_yaw_ratio: 1.0,
+            wheel_heading_noise_rad: 0.0,
+            wheel_heading_margin: 0.03,
             heading: RawHeading::default(),
         }
     }

@@ -305,6 +305,17 @@ impl Kinematics {
         out
     }
 
+    /// The body's heading change per metre of each wheel's travel alone (rad/m): the θ row of the
+    /// least-squares inverse over the radii. A wheel's scale error ε turns the estimate by
+    /// ε·this·travel, which is what a gyro sees.
+    pub fn yaw_per_metre(&self) -> [f64; MAX_WHEELS] {
+        let mut out = [0.0; MAX_WHEELS];
+        for (w, o) in out.iter_mut().enumerate().take(self.n) {
+            *o = self.pinv[2][w] / self.radii()[w];
+        }
+        out
+    }
+
     /// Wheel angle increments (rad) that the body motion `[dx, dy, dθ]` implies: `J·m`.
     pub fn wheels_from_body(&self, m: [f64; 3], out: &mut [f64; MAX_WHEELS]) {
         for (o, row) in out.iter_mut().zip(self.j[..self.n].iter()) {

@@ -6,12 +6,12 @@ use crate::align::{
     Rejection,
 };
 use crate::detect::cusum::{Cusum, CusumDim, SCORE_AT_ALARM};
-use crate::detect::heading::{Attribution, BodyEvidence, HeadingEval, HeadingTest};
+use crate::detect::heading::{Attribution, BodyEvidence, HeadingEval, HeadingTest, BIAS_SIGMAS};
 use crate::detect::paper::{PaperDim, PaperTest};
-use crate::detect::wheel::{WheelEstimate, WheelSpace};
+use crate::detect::wheel::{HeadingChannel, HeadingSample, WheelEstimate, WheelSpace};
 use crate::detect::window::{WindowDim, WindowTest};
-use crate::kinematics::MAX_WHEELS;
-use crate::params::{DetectorKind, DetectorParams, MonitorSettings};
+use crate::kinematics::{Kinematics, MAX_WHEELS};
+use crate::params::{DetectorKind, DetectorParams, HeadingParams, MonitorSettings};
 use crate::ring::Ring;
 use faultmon_contract::cause::{FAULT_HEADING, FAULT_THETA, FAULT_WHEEL, FAULT_X, FAULT_Y};
 
@@ -94,6 +94,20 @@ struct Detectors {
     heading: Option<HeadingTest>,
 }
 
+/// The wheel test's heading channel of this geometry and gyro (off without one, or with its
+/// noise at 0).
+fn heading_channel(k: &Kinematics, h: Option<&HeadingParams>) -> HeadingChannel {
+    let Some(h) = h.filter(|h| h.wheel_heading_noise_rad > 0.0) else {
+        return HeadingChannel::default();
+    };
+    HeadingChannel {
+        yaw_per_m: k.yaw_per_metre(),
+        ratio: h.wheel_yaw_ratio,
+        noise_rad: h.wheel_heading_noise_rad,
+        margin: h.wheel_heading_margin,
+    }
+}
+
 fn dim_bits(fired: [bool; 3]) -> u32 {
     fired
         .iter()
@@ -107,6 +121,8 @@ impl Monitor {
     pub fn new(cfg: &impl MonitorSettings) -> Monitor {
         let d = cfg.detectors();
         let h = cfg.heading();
+        let mut wheel = WheelSpace::new(cfg.kinematics().wheel_count(), d);
+        wheel.set_heading(heading_channel(cfg.kinematics(), h));
         Monitor {
             aligner: Aligner::new(cfg.kinematics().clone(), cfg.alignment().clone()),
             det: Detectors {
@@ -114,7 +130,7 @@ impl Monitor {
                 paper: PaperTest::new(d),
                 window: WindowTest::new(d),
                 cusum: Cusum::new(d),
-                wheel: WheelSpace::new(cfg.kinematics().wheel_count(), d),
+                wheel,
                 heading: h.map(HeadingTest::new),
             },
             gyro: h.map(GyroTrack::new),
@@ -137,6 +153,8 @@ impl Monitor {
         det.wheel.set_params(d);
         det.cfg = d.clone();
         // Whether there is an IMU is fixed at construction (a reload that changes it is refused).
+        det.wheel
+            .set_heading(heading_channel(cfg.kinematics(), cfg.heading()));
         if let Some(h) = cfg.heading() {
             if let Some(t) = det.heading.as_mut() {
                 t.set_params(h);
@@ -339,12 +357,26 @@ impl Detectors {
         let paper = self.paper.update(x);
         let window = self.window.update(o.t1_ns, x);
         let cusum = self.cusum.update(x, o.t1_ns - o.t0_ns);
-        self.wheel
-            .update(o.t1_ns - o.t0_ns, &o.wheel_travel_m, &o.wheel_implied_m);
+        let heading = self.heading.as_mut().map(|h| h.update(o, gyro));
+        let sample = self
+            .heading
+            .as_ref()
+            .zip(heading)
+            .filter(|(_, e)| e.with_gyro && gyro.is_some())
+            .map(|(h, e)| HeadingSample {
+                encoder_rad: o.encoder.theta,
+                gyro_rad: e.gyro_rad,
+                bias_band_rad_s: BIAS_SIGMAS * h.bias_std(),
+            });
+        self.wheel.update(
+            o.t1_ns - o.t0_ns,
+            &o.wheel_travel_m,
+            &o.wheel_implied_m,
+            sample,
+        );
         let mut wheels = [WheelEstimate::NONE; MAX_WHEELS];
         let est = self.wheel.estimates();
         wheels[..est.len()].copy_from_slice(est);
-        let heading = self.heading.as_mut().map(|h| h.update(o, gyro));
         let heading_fired = heading.is_some_and(|h| h.fired);
         let heading_max = heading.map_or(0.0, |h| h.score.iter().fold(0.0, |a: f64, &b| a.max(b)));
 
@@ -418,7 +450,11 @@ impl Detectors {
                         translation_z: (o.residual[0].abs() / sd[0])
                             .max(o.residual[1].abs() / sd[1]),
                         single_wheel: isolation.is_some_and(|i| i.confident),
-                        in_heading: cause & (FAULT_THETA | FAULT_HEADING) != 0,
+                        // The wheel test's heading channel firing is heading evidence too.
+                        in_heading: cause & (FAULT_THETA | FAULT_HEADING) != 0
+                            || wheels[..est.len()]
+                                .iter()
+                                .any(|e| e.seq_fired && !e.seq_translation_fired),
                     })
                 });
                 h.adapt(o, fault, !warning);
@@ -504,8 +540,9 @@ fn isolate(est: &[WheelEstimate], seq_active: bool) -> Option<Isolation> {
         ci_low: e.ci_low,
         ci_high: e.ci_high,
         wheels_beyond_margin: beyond,
-        // Confident when a wheel test fired on it and there is an estimate of its ε (the
-        // sequential test can fire before the window holds enough chunks for one).
-        confident: e.fired || (seq_active && e.seq_fired && e.ci_low.is_finite()),
+        // Confident when a wheel test fired on it from the travel and there is an estimate of its
+        // ε (the sequential test can fire before the window holds enough chunks for one). The
+        // heading channel alone does not make it confident: a gyro fault moves it too.
+        confident: e.fired || (seq_active && e.seq_translation_fired && e.ci_low.is_finite()),
     })
 }

@@ -186,6 +186,13 @@ pub struct HeadingParams {
     /// A pose-interval residual in x or y beyond this many single-interval standard deviations is
     /// a jump (which wheels cannot make): with no heading evidence it names the localization.
     pub jump_z: f64,
+    /// The wheels' heading channel of the sequential wheel test: the encoders' yaw over the
+    /// gyro's in normal driving (`r = θ_enc − ratio·g` is what a wheel's scale error moves).
+    pub wheel_yaw_ratio: f64,
+    /// The standard deviation of one chunk's `r` in normal driving (rad); 0: the channel is off.
+    pub wheel_heading_noise_rad: f64,
+    /// The channel's margin in ε: the robot's own normal mismatch seen through the heading.
+    pub wheel_heading_margin: f64,
 }
 
 /// What a [`Monitor`](crate::monitor::Monitor) is built from: the caller's config implements it.

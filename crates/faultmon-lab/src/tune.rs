@@ -53,6 +53,8 @@ pub struct HeadingFit {
     pub standstill_intervals: usize,
     /// See `standstill_intervals`.
     pub noise_density: Option<f64>,
+    /// The sequential wheel test's heading channel (`None`: too little driving with the gyro).
+    pub wheel_heading: Option<WheelHeadingFit>,
 }
 
 /// How close one session of normal driving came to a false alarm (< 1 is quiet).
@@ -374,6 +376,15 @@ fn tune_heading(
     for k in 0..3 {
         i.heading.threshold[k] = i.heading.threshold[k].max(1.5 * worst[k]).min(100.0);
     }
+    // 3. The sequential wheel test's heading channel: the encoders' yaw against the calibrated
+    //    gyro's, and one chunk's noise and each wheel's apparent scale error on normal driving.
+    let wheel_heading = wheel_heading_channel(&banded, recs);
+    if let Some(w) = &wheel_heading {
+        let i = raw.imu.get_or_insert_with(Default::default);
+        i.wheel_yaw_ratio = w.ratio;
+        i.wheel_heading_noise_rad = w.noise_rad;
+        i.wheel_heading_margin = w.margin;
+    }
     Ok(HeadingFit {
         intervals,
         scale,
@@ -387,6 +398,84 @@ fn tune_heading(
         long_run_variance: s.long_run_variance,
         standstill_intervals: still.len(),
         noise_density: density,
+        wheel_heading,
+    })
+}
+
+/// The heading channel's tuned values, and the chunks they come from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WheelHeadingFit {
+    /// The encoders' yaw over the calibrated gyro's.
+    pub ratio: f64,
+    /// One chunk's standard deviation of θ_enc − ratio·g (rad).
+    pub noise_rad: f64,
+    /// The largest |apparent ε| + 3 standard errors over the wheels, at least 0.01.
+    pub margin: f64,
+    /// Chunks measured.
+    pub chunks: usize,
+}
+
+/// Measures the heading channel on normal driving with `cfg` (its gyro calibrated); `None` with
+/// fewer than 20 chunks.
+fn wheel_heading_channel(cfg: &Config, recs: &[Recording]) -> Option<WheelHeadingFit> {
+    use faultmon_core::kinematics::MAX_WHEELS;
+    let n = cfg.kinematics.wheel_count().min(MAX_WHEELS);
+    let yaw_per_m = cfg.kinematics.yaw_per_metre();
+    let replays: Vec<_> = recs.iter().map(|r| replay(cfg, r).verdicts).collect();
+    let with_gyro = || {
+        replays
+            .iter()
+            .flatten()
+            .filter_map(|v| v.heading.filter(|h| h.with_gyro).map(|h| (v, h)))
+    };
+    let (eg, gg) = with_gyro().fold((0.0, 0.0), |(a, b), (v, h)| {
+        (
+            a + v.observation.encoder.theta * h.gyro_rad,
+            b + h.gyro_rad * h.gyro_rad,
+        )
+    });
+    if !(gg > 0.0) {
+        return None;
+    }
+    let ratio = (eg / gg).clamp(0.5, 2.0);
+    // Chunks of the wheel test's length, per session.
+    let chunk_ns = cfg.detectors.wheel_chunk_ns.max(1);
+    let mut chunks: Vec<(f64, [f64; MAX_WHEELS])> = Vec::new();
+    for vs in &replays {
+        let (mut r, mut he, mut t) = (0.0, [0.0; MAX_WHEELS], 0u64);
+        for v in vs {
+            let Some(h) = v.heading.filter(|h| h.with_gyro) else {
+                continue;
+            };
+            let o = &v.observation;
+            r += o.encoder.theta - ratio * h.gyro_rad;
+            for w in 0..n {
+                he[w] += yaw_per_m[w] * o.wheel_travel_m[w];
+            }
+            t += o.t1_ns - o.t0_ns;
+            if t >= chunk_ns {
+                chunks.push((r, he));
+                (r, he, t) = (0.0, [0.0; MAX_WHEELS], 0);
+            }
+        }
+    }
+    if chunks.len() < 20 {
+        return None;
+    }
+    let noise = (chunks.iter().map(|(r, _)| r * r).sum::<f64>() / chunks.len() as f64).sqrt();
+    let mut margin = 0.01f64;
+    for w in 0..n {
+        let see: f64 = chunks.iter().map(|(_, he)| he[w] * he[w]).sum();
+        if see > 0.0 {
+            let s: f64 = chunks.iter().map(|(r, he)| r * he[w]).sum::<f64>() / see;
+            margin = margin.max(s.abs() + 3.0 * noise / see.sqrt());
+        }
+    }
+    (noise.is_finite() && noise > 0.0).then_some(WheelHeadingFit {
+        ratio,
+        noise_rad: noise.clamp(1e-6, 10.0),
+        margin: margin.min(0.5),
+        chunks: chunks.len(),
     })
 }
 
@@ -550,6 +639,9 @@ pub fn tune(
             h.intervals, h.scale, h.bias_rad_s, h.encoder_ratio, h.mean[0], h.mean[1], h.mean[2],
             h.long_run_variance[0], h.long_run_variance[1], h.long_run_variance[2]
             );
+            if let Some(w) = &h.wheel_heading {
+                println!("# the wheel test's heading channel over {} chunks: wheels' yaw = {:.3} × gyro's, chunk noise {:.4} rad, margin ε {:.3} (wheel_yaw_ratio, wheel_heading_noise_rad, wheel_heading_margin)", w.chunks, w.ratio, w.noise_rad, w.margin);
+            }
             match h.noise_density {
                 Some(d) => println!("# gyro noise density {d:.2e} rad/s/√Hz from {} standstill intervals (gyro_noise_density)", h.standstill_intervals),
                 None => println!("# {} standstill intervals: too few to measure the gyro's noise density (gyro_noise_density left as it is)", h.standstill_intervals),

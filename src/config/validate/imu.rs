@@ -132,6 +132,30 @@ pub(in crate::config) fn validate_imu(
                 ));
             },
             jump_z: positive("imu.jump_z", i.jump_z, 1000.0)?,
+            wheel_yaw_ratio: within("imu.wheel_yaw_ratio", i.wheel_yaw_ratio, 0.5, 2.0)?,
+            wheel_heading_noise_rad: if i.wheel_heading_noise_rad == 0.0 {
+                0.0
+            } else {
+                within(
+                    "imu.wheel_heading_noise_rad",
+                    i.wheel_heading_noise_rad,
+                    1e-6,
+                    10.0,
+                )
+                .map_err(|_| {
+                    out_of_range(
+                        "imu.wheel_heading_noise_rad",
+                        i.wheel_heading_noise_rad,
+                        "0 (off) or between 1e-6 and 10",
+                    )
+                })?
+            },
+            wheel_heading_margin: within(
+                "imu.wheel_heading_margin",
+                i.wheel_heading_margin,
+                0.0,
+                0.5,
+            )?,
         },
     }))
 }

@@ -44,6 +44,9 @@ pub struct WheelEstimate {
     pub seq: f64,
     /// `seq > seq_threshold` (the sequential test fired for this wheel).
     pub seq_fired: bool,
+    /// The translation's evidence alone passed the threshold (without the heading channel's):
+    /// what names a wheel for the attribution, since a gyro fault moves the heading channel too.
+    pub seq_translation_fired: bool,
 }
 
 impl WheelEstimate {
@@ -57,6 +60,7 @@ impl WheelEstimate {
         fired: false,
         seq: 0.0,
         seq_fired: false,
+        seq_translation_fired: false,
     };
 }
 
@@ -64,12 +68,46 @@ impl WheelEstimate {
 struct Chunk {
     e: [f64; MAX_WHEELS],
     r: [f64; MAX_WHEELS],
+    /// The heading channel: Σ (θ_enc − ratio·g) over the intervals with the gyro, each wheel's
+    /// share of θ_enc over the same intervals (c_w·travel_w), and their length (s).
+    hr: f64,
+    he: [f64; MAX_WHEELS],
+    ht_s: f64,
 }
 
 const ZERO_CHUNK: Chunk = Chunk {
     e: [0.0; MAX_WHEELS],
     r: [0.0; MAX_WHEELS],
+    hr: 0.0,
+    he: [0.0; MAX_WHEELS],
+    ht_s: 0.0,
 };
+
+/// The heading channel of the sequential test (with an IMU): a wheel's scale error turns the
+/// body too, and the gyro sees that far more sharply than the localization sees the travel.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct HeadingChannel {
+    /// θ of the body per metre of each wheel's travel (the least-squares inverse's θ row).
+    pub yaw_per_m: [f64; MAX_WHEELS],
+    /// The encoders' yaw over the gyro's in normal driving.
+    pub ratio: f64,
+    /// One chunk's standard deviation of `θ_enc − ratio·g` (rad); 0: off.
+    pub noise_rad: f64,
+    /// The channel's margin in ε.
+    pub margin: f64,
+}
+
+/// What one interval tells the heading channel: the encoders' heading change, the gyro's (scaled,
+/// bias-corrected), and the bias band (rad/s) a bias error may still be within.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HeadingSample {
+    /// θ_enc (rad).
+    pub encoder_rad: f64,
+    /// g (rad).
+    pub gyro_rad: f64,
+    /// Three standard deviations of the bias estimate (rad/s).
+    pub bias_band_rad_s: f64,
+}
 
 /// State of the wheel-space detector.
 #[derive(Clone, Debug)]
@@ -83,12 +121,29 @@ pub struct WheelSpace {
     margin: f64,
     z: f64,
     min_travel_m: f64,
-    /// Sequential test: (S⁺, S⁻) per wheel.
+    /// Sequential test: (S⁺, S⁻) per wheel, the translation alone.
     seq: [(f64, f64); MAX_WHEELS],
+    /// The same with the heading channel's evidence added (zero without it).
+    seq_joint: [(f64, f64); MAX_WHEELS],
     seq_margin: f64,
     seq_noise_m: f64,
     seq_min_eps: f64,
     seq_threshold: f64,
+    heading: HeadingChannel,
+    /// The largest bias band of the current chunk's intervals (rad/s).
+    band_rad_s: f64,
+}
+
+/// One CUSUM step of a (S⁺, S⁻) pair; NaN (absurd sums) sticks: a fault, never a pass.
+fn step(s: &mut (f64, f64), g_up: f64, g_down: f64) {
+    let next = |v: f64, g: f64| {
+        if v.is_nan() || g.is_nan() {
+            f64::NAN
+        } else {
+            (v + g).max(0.0)
+        }
+    };
+    *s = (next(s.0, g_up), next(s.1, g_down));
 }
 
 /// ε → s = ε/(1 + ε).
@@ -119,13 +174,21 @@ impl WheelSpace {
             z: 0.0,
             min_travel_m: 0.0,
             seq: [(0.0, 0.0); MAX_WHEELS],
+            seq_joint: [(0.0, 0.0); MAX_WHEELS],
             seq_margin: 0.0,
             seq_noise_m: 0.0,
             seq_min_eps: 0.0,
             seq_threshold: 0.0,
+            heading: HeadingChannel::default(),
+            band_rad_s: 0.0,
         };
         w.set_params(cfg);
         w
+    }
+
+    /// Turns the heading channel on (`noise_rad > 0`) or off.
+    pub fn set_heading(&mut self, h: HeadingChannel) {
+        self.heading = h;
     }
 
     /// Takes new thresholds (the window length stays as built: a change needs a restart).
@@ -147,6 +210,7 @@ impl WheelSpace {
         self.current_ns = 0;
         self.estimates = [WheelEstimate::NONE; MAX_WHEELS];
         self.seq = [(0.0, 0.0); MAX_WHEELS];
+        self.seq_joint = [(0.0, 0.0); MAX_WHEELS];
     }
 
     /// The estimates of the last completed chunk.
@@ -161,10 +225,19 @@ impl WheelSpace {
         dt_ns: u64,
         travel: &[f64; MAX_WHEELS],
         implied: &[f64; MAX_WHEELS],
+        heading: Option<HeadingSample>,
     ) -> bool {
         for i in 0..self.n {
             self.current.e[i] += travel[i];
             self.current.r[i] += travel[i] - implied[i];
+        }
+        if let Some(h) = heading.filter(|_| self.heading.noise_rad > 0.0) {
+            self.current.hr += h.encoder_rad - self.heading.ratio * h.gyro_rad;
+            for i in 0..self.n {
+                self.current.he[i] += self.heading.yaw_per_m[i] * travel[i];
+            }
+            self.current.ht_s += dt_ns as f64 * 1e-9;
+            self.band_rad_s = self.band_rad_s.max(h.bias_band_rad_s);
         }
         self.current_ns = self.current_ns.saturating_add(dt_ns);
         if self.current_ns < self.chunk_ns {
@@ -176,6 +249,7 @@ impl WheelSpace {
         self.current_ns = 0;
         self.evaluate();
         self.sequential(&chunk);
+        self.band_rad_s = 0.0;
         true
     }
 
@@ -190,34 +264,56 @@ impl WheelSpace {
         let (s_lo, s_hi) = (s_of_eps(-self.seq_margin), s_of_eps(self.seq_margin));
         let d_hi = s_of_eps(self.seq_min_eps) - s_hi;
         let d_lo = s_lo - s_of_eps(-self.seq_min_eps);
+        // The heading channel: y = r·sgn(he) = s·|he| + noise, its margin the channel's own, and
+        // a bias error within the band (β·Δt of the chunk) allowed on top.
+        let hc = self.heading;
+        let hvar = hc.noise_rad * hc.noise_rad;
+        let (hs_lo, hs_hi) = (s_of_eps(-hc.margin), s_of_eps(hc.margin));
+        let hd_hi = s_of_eps(self.seq_min_eps) - hs_hi;
+        let hd_lo = hs_lo - s_of_eps(-self.seq_min_eps);
+        let bias_rad = self.band_rad_s * c.ht_s;
         for i in 0..self.n {
-            let (up, down) = &mut self.seq[i];
             let (e, r) = (c.e[i], c.r[i]);
+            let (mut t_up, mut t_down, mut translation) = (0.0, 0.0, false);
             if var > 0.0 && d_hi > 0.0 && d_lo > 0.0 && e != 0.0 {
                 let a = e.abs();
                 let y = r * e.signum();
-                let g_up = d_hi * a / var * (y - (s_hi + d_hi / 2.0) * a);
-                let g_down = -d_lo * a / var * (y - (s_lo - d_lo / 2.0) * a);
-                // NaN (absurd sums) sticks: a fault, never a pass.
-                *up = if up.is_nan() || g_up.is_nan() {
-                    f64::NAN
-                } else {
-                    (*up + g_up).max(0.0)
-                };
-                *down = if down.is_nan() || g_down.is_nan() {
-                    f64::NAN
-                } else {
-                    (*down + g_down).max(0.0)
-                };
+                t_up = d_hi * a / var * (y - (s_hi + d_hi / 2.0) * a);
+                t_down = -d_lo * a / var * (y - (s_lo - d_lo / 2.0) * a);
+                translation = true;
             }
-            let stat = if up.is_nan() || down.is_nan() {
-                f64::NAN
-            } else {
-                up.max(*down)
-            };
+            let (mut h_up, mut h_down, mut heading) = (0.0, 0.0, false);
+            let he = c.he[i];
+            if hvar > 0.0 && hd_hi > 0.0 && hd_lo > 0.0 && he != 0.0 && c.ht_s > 0.0 {
+                let a = he.abs();
+                let y = c.hr * he.signum();
+                h_up = hd_hi * a / hvar * (y - bias_rad - (hs_hi + hd_hi / 2.0) * a);
+                h_down = -hd_lo * a / hvar * (y + bias_rad - (hs_lo - hd_lo / 2.0) * a);
+                heading = true;
+            }
+            if translation {
+                step(&mut self.seq[i], t_up, t_down);
+            }
+            if translation || heading {
+                step(&mut self.seq_joint[i], t_up + h_up, t_down + h_down);
+            }
+            // The joint statistic only adds evidence: the translation's alone still decides
+            // when the heading channel has none (or an unsettled bias leaves it none).
+            let stat = [self.seq[i], self.seq_joint[i]]
+                .iter()
+                .fold(0.0f64, |m, &(u, d)| {
+                    if m.is_nan() || u.is_nan() || d.is_nan() {
+                        f64::NAN
+                    } else {
+                        m.max(u).max(d)
+                    }
+                });
+            let (tu, td) = self.seq[i];
             let est = &mut self.estimates[i];
             est.seq = stat;
             est.seq_fired = !(stat <= self.seq_threshold);
+            est.seq_translation_fired =
+                !(tu.max(td) <= self.seq_threshold) || tu.is_nan() || td.is_nan();
         }
     }
 
@@ -261,6 +357,7 @@ impl WheelSpace {
                 fired: evaluated && !(z_excess <= self.z),
                 seq: 0.0,
                 seq_fired: false,
+                seq_translation_fired: false,
             };
         }
     }
@@ -324,7 +421,7 @@ mod tests {
             let d = if (k / 30) % 2 == 0 { 0.05 } else { -0.05 };
             let mut travel = [d; MAX_WHEELS];
             travel[2] = 0.8 * d + 0.001 * ((k * 7919 % 13) as f64 - 6.0) / 6.0;
-            w.update(100_000_000, &travel, &[d; MAX_WHEELS]);
+            w.update(100_000_000, &travel, &[d; MAX_WHEELS], None);
         }
         let e = w.estimates();
         assert!(
@@ -347,11 +444,11 @@ mod tests {
     fn standing_still_gives_no_verdict_and_stuck_robot_fires_everywhere() {
         let mut w = det();
         for _ in 0..100 {
-            w.update(100_000_000, &[0.0; MAX_WHEELS], &[0.0; MAX_WHEELS]);
+            w.update(100_000_000, &[0.0; MAX_WHEELS], &[0.0; MAX_WHEELS], None);
         }
         assert!(w.estimates().iter().all(|e| !e.evaluated) && w.probability() == 1.0);
         for _ in 0..50 {
-            w.update(100_000_000, &[0.05; MAX_WHEELS], &[0.0; MAX_WHEELS]);
+            w.update(100_000_000, &[0.05; MAX_WHEELS], &[0.0; MAX_WHEELS], None);
         }
         assert!(w
             .estimates()
@@ -376,7 +473,7 @@ mod tests {
             for _ in 0..10 {
                 let t = travel.map(|v| v / 10.0);
                 let i = implied.map(|v| v / 10.0);
-                w.update(100_000_000, &t, &i);
+                w.update(100_000_000, &t, &i, None);
             }
             if fired_at.is_none() && w.seq_fired() {
                 fired_at = Some(c);
@@ -420,13 +517,64 @@ mod tests {
         assert!(long.abs_diff(short) <= 2, "{short} vs {long}");
     }
 
+    /// Chunks of 10 intervals where every wheel travels 0.02 m per interval, alternating forward
+    /// and back every 5 chunks, the heading channel on; wheel 1 reads (1+eps) of its travel in the
+    /// encoders' heading only (its translation residual stays 0), and the gyro's estimate may be
+    /// off by a bias within `band` (rad/s). Returns the first chunk the sequential test fired on
+    /// wheel 1, and whether the translation alone fired.
+    fn heading_only(eps: f64, band: f64) -> Option<(usize, bool)> {
+        let mut w = det();
+        let c = [-0.5, 0.5, -0.5, 0.5, 0.0, 0.0, 0.0, 0.0];
+        w.set_heading(HeadingChannel {
+            yaw_per_m: c,
+            ratio: 1.0,
+            noise_rad: 0.003,
+            margin: 0.03,
+        });
+        for chunk in 0..200 {
+            let sign = if (chunk / 5) % 2 == 0 { 1.0 } else { -1.0 };
+            for _ in 0..10 {
+                let t = [0.02 * sign; MAX_WHEELS];
+                // The body's true turn is 0 (the wheels' shares cancel); the faulty wheel's extra
+                // travel turns the encoders' estimate by c₁·eps·t.
+                let enc = c[1] * eps * t[1];
+                w.update(
+                    100_000_000,
+                    &t,
+                    &t,
+                    Some(HeadingSample {
+                        encoder_rad: enc,
+                        gyro_rad: 0.0,
+                        bias_band_rad_s: band,
+                    }),
+                );
+            }
+            let e = w.estimates()[1];
+            if e.seq_fired {
+                return Some((chunk, e.seq_translation_fired));
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn the_heading_channel_adds_evidence_and_an_unknown_bias_takes_it_away() {
+        // Consistent sources never fire.
+        assert_eq!(heading_only(0.0, 0.0), None);
+        // A 10 % wheel error the translation cannot see yet is found through the heading alone.
+        let (chunk, translation) = heading_only(-0.1, 0.0).expect("found through the heading");
+        assert!(!translation && chunk < 20, "{chunk} {translation}");
+        // With a bias band larger than the fault's turn the channel says nothing.
+        assert_eq!(heading_only(-0.1, 0.02), None);
+    }
+
     #[test]
     fn absurd_sums_fire_the_sequential_test() {
         let mut w = det();
         let mut t = [0.05; MAX_WHEELS];
         t[0] = f64::NAN;
         for _ in 0..10 {
-            w.update(100_000_000, &t, &[0.05; MAX_WHEELS]);
+            w.update(100_000_000, &t, &[0.05; MAX_WHEELS], None);
         }
         assert!(w.estimates()[0].seq_fired && w.seq_probability() == 0.0);
     }
