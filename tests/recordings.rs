@@ -541,3 +541,58 @@ fn the_committed_bias_study_is_a_rerun_and_never_blames_a_wrong_source() {
         "docs/results/bias.md is stale: run `cargo run --release -p faultmon-lab -- experiment --bias --markdown docs/results`"
     );
 }
+
+/// With the IMU, the sequential wheel test's heading channel finds a 10 % wheel error on the
+/// real sessions in under 10 s (median), with no false alarm on them; and the shipped channel
+/// values are what `tune` measures on them.
+#[test]
+fn with_the_imu_real_eps_minus_0_1_is_found_within_10_s_and_the_channel_is_tuned() {
+    let Some(data) = data_dir() else {
+        return;
+    };
+    let cfg = Config::from_file(&root().join("config/examples/rb-kairos-imu.toml")).unwrap();
+    let recs = crate::util::kairos_sessions(&cfg, data);
+    let mut delays = Vec::new();
+    let mut trials = 0;
+    for rec in &recs {
+        let (t0, t1) = rec.span_ns();
+        assert!(
+            faultmon_lab::replay::replay(&cfg, rec)
+                .verdicts
+                .iter()
+                .all(|v| !v.fault),
+            "{}: a normal session raises no alarm",
+            rec.name
+        );
+        for f in [0.25, 0.5] {
+            let onset_ns = t0 + ((t1 - t0) as f64 * f) as u64;
+            for wheel in 0..cfg.kinematics.wheel_count() {
+                trials += 1;
+                let faulty = faultmon_lab::replay::inject(
+                    rec,
+                    &faultmon_lab::run::Injection::Scale {
+                        wheel,
+                        eps: -0.1,
+                        onset_ns,
+                    },
+                );
+                if let Some(v) = faultmon_lab::replay::replay(&cfg, &faulty).first_fault(onset_ns) {
+                    delays.push((v.observation.t1_ns - onset_ns) as f64 * 1e-9);
+                }
+            }
+        }
+    }
+    delays.sort_by(f64::total_cmp);
+    let median = delays[delays.len() / 2];
+    assert!(
+        delays.len() >= 29 && median <= 10.0,
+        "found {} of {trials}, median {median:.1} s",
+        delays.len()
+    );
+    // The shipped values are tune's, rounded.
+    let p = faultmon_lab::tune::propose(&cfg, &recs, 0.01, None).unwrap();
+    let (got, shipped) = (p.raw.imu.unwrap(), cfg.raw.imu.clone().unwrap());
+    assert!((got.wheel_yaw_ratio - shipped.wheel_yaw_ratio).abs() < 0.005);
+    assert!((got.wheel_heading_noise_rad - shipped.wheel_heading_noise_rad).abs() < 1e-4);
+    assert!((got.wheel_heading_margin - shipped.wheel_heading_margin).abs() < 1e-3);
+}
