@@ -399,8 +399,9 @@ fn discontinuity_and_gaps_are_not_differenced_across() {
 }
 
 /// The `[imu]` the IMU properties run with: the defaults, the heading test active.
-const WITH_IMU: &str =
-    "[detectors]\nactive = [\"paper\", \"window\", \"cusum\", \"wheel\", \"heading\"]\n[imu]\n";
+/// Every detector that can use the gyro, the wheel test's heading channel on.
+const WITH_IMU: &str = "[detectors]\nactive = [\"paper\", \"window\", \"cusum\", \"wheel\", \"wheel-seq\", \"heading\"]\n\
+    [imu]\nwheel_heading_noise_rad = 0.003\n";
 
 /// The gyro of a drive: the twist of each encoder step as a piecewise-constant yaw rate, sampled
 /// at both ends of the step (1 ns after its start and at its end), so that the trapezoid the
