@@ -3,7 +3,7 @@
 //! The domain's files can be deleted under a running daemon (a cleanup of `/tmp`, an operator):
 //! new peers could then no longer meet it, so the daemon must notice and stop. Asking iceoryx2
 //! whether a service exists reads its static config from the file system — about a hundred
-//! microseconds each, five services every status interval — which on the loop's thread delayed
+//! microseconds each, six services every status interval — which on the loop's thread delayed
 //! every input that arrived meanwhile (the e2e bench's tail). Here a thread asks at the status
 //! interval and raises a flag; the loop reads one atomic per status interval and stops with the
 //! error the thread found.

@@ -190,13 +190,13 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         domain.clone(),
         std::path::PathBuf::from(domain.global.root_path().to_string()),
         [
-            &d.domain.safety_service,
-            &d.domain.status_service,
-            &d.domain.telemetry_service,
-            &d.domain.recorder_service,
-            &d.domain.heading_service,
+            d.domain.safety_service.clone(),
+            d.domain.status_service.clone(),
+            d.domain.telemetry_service.clone(),
+            d.domain.recorder_service.clone(),
+            d.domain.heading_service.clone(),
+            d.domain.gyro_bias_service(),
         ]
-        .map(|s| s.clone())
         .to_vec(),
         Duration::from_nanos(d.status_ns),
     )

@@ -118,7 +118,7 @@ pub(in crate::config) fn validate_daemon(
             return Err(out_of_range(
                 "daemon.status_ms",
                 d.status_ms,
-                &format!("must be ≥ {MIN_STATUS_MS} and ≤ 60000 (each status interval publishes five services and checks the domain's files: at 1 ms the idle daemon took half a core)"),
+                &format!("must be ≥ {MIN_STATUS_MS} and ≤ 60000 (each status interval publishes six services and checks the domain's files: at 1 ms the idle daemon took half a core)"),
             ));
         },
         stale_latches: d.stale_latches,
