@@ -6,7 +6,7 @@ use crate::align::{
     Rejection,
 };
 use crate::detect::cusum::{Cusum, CusumDim, SCORE_AT_ALARM};
-use crate::detect::heading::{Attribution, BodyEvidence, HeadingEval, HeadingTest, BIAS_SIGMAS};
+use crate::detect::heading::{Attribution, BodyEvidence, HeadingEval, HeadingTest};
 use crate::detect::paper::{PaperDim, PaperTest};
 use crate::detect::wheel::{HeadingChannel, HeadingSample, WheelEstimate, WheelSpace};
 use crate::detect::window::{WindowDim, WindowTest};
@@ -362,11 +362,11 @@ impl Detectors {
             .heading
             .as_ref()
             .zip(heading)
-            .filter(|(_, e)| e.with_gyro && gyro.is_some())
+            .filter(|(_, e)| e.with_gyro)
             .map(|(h, e)| HeadingSample {
                 encoder_rad: o.encoder.theta,
                 gyro_rad: e.gyro_rad,
-                bias_band_rad_s: BIAS_SIGMAS * h.bias_std(),
+                bias_band_rad_s: h.bias_band_rad_s(),
             });
         self.wheel.update(
             o.t1_ns - o.t0_ns,

@@ -264,17 +264,21 @@ impl HeadingTest {
         self.bias_var.sqrt()
     }
 
-    /// How far a bias error of [`BIAS_SIGMAS`] standard deviations moves a gyro pair's window
-    /// sum (rad).
+    /// [`BIAS_SIGMAS`] standard deviations of the bias (rad/s): the band a bias error may still
+    /// be within.
+    pub fn bias_band_rad_s(&self) -> f64 {
+        BIAS_SIGMAS * self.bias_std()
+    }
+
+    /// How far a bias error at the edge of the band moves a gyro pair's window sum (rad).
     fn bias_band_rad(&self) -> f64 {
-        BIAS_SIGMAS * self.bias_std() * self.p.window_ns as f64 * 1e-9
+        self.bias_band_rad_s() * self.p.window_ns as f64 * 1e-9
     }
 
     /// The bias is known well enough that its uncertainty moves neither gyro pair's window sum by
     /// more than one standard deviation of normal driving.
     pub fn bias_settled(&self) -> bool {
-        let s = &self.p.window_sum_std;
-        self.bias_band_rad() <= s[0].min(s[1])
+        bias_settled_at(&self.p, self.bias_std())
     }
 
     /// Seconds from the first interval with the gyro until the bias first settled (`None`: not
@@ -505,6 +509,13 @@ impl HeadingTest {
             Attribution::Ambiguous(ambiguous::NONE_STANDS_OUT)
         }
     }
+}
+
+/// Whether a bias known to within `std` (rad/s) has settled under `p`: [`BIAS_SIGMAS`] of it over
+/// the window move neither gyro pair's sum by more than one `window_sum_std`.
+pub fn bias_settled_at(p: &HeadingParams, std: f64) -> bool {
+    let s = &p.window_sum_std;
+    BIAS_SIGMAS * std * p.window_ns as f64 * 1e-9 <= s[0].min(s[1])
 }
 
 fn window_of(p: &HeadingParams) -> WindowTest {

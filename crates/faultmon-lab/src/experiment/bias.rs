@@ -12,7 +12,7 @@ use crate::replay::{inject, replay};
 use crate::run::Injection;
 use faultmon::config::Config;
 use faultmon_contract::ambiguous;
-use faultmon_core::detect::heading::{Attribution, BIAS_SIGMAS};
+use faultmon_core::detect::heading::{bias_settled_at, Attribution};
 use faultmon_core::monitor::Verdict;
 use faultmon_core::sim::{Fault, SimParams};
 
@@ -39,14 +39,12 @@ pub fn bias_run(cfg: &Config, verdicts: &[Verdict], onset_ns: u64) -> BiasRun {
             settle_s: None,
         };
     };
-    let limit = h.window_sum_std[0].min(h.window_sum_std[1]);
-    let window_s = h.window_ns as f64 * 1e-9;
     let with_gyro = || verdicts.iter().filter_map(|v| v.heading.map(|e| (v, e)));
     let first = with_gyro()
         .find(|(_, e)| e.with_gyro)
         .map(|(v, _)| v.observation.t1_ns);
     let settled = with_gyro()
-        .find(|(_, e)| e.with_gyro && BIAS_SIGMAS * e.bias_std_rad_s * window_s <= limit)
+        .find(|(_, e)| e.with_gyro && bias_settled_at(h, e.bias_std_rad_s))
         .map(|(v, _)| v.observation.t1_ns);
     BiasRun {
         detected: verdicts
