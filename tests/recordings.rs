@@ -507,7 +507,7 @@ fn tune_takes_the_smallest_fault_worth_a_stop() {
 /// bias of their own and the real sessions with the bias moved by ±0.003 rad/s — and no
 /// attribution in it names a wrong source (an unsettled bias makes it ambiguous instead).
 #[test]
-fn the_committed_bias_study_is_a_rerun_and_never_blames_a_wrong_source() {
+fn the_committed_bias_study_is_a_rerun_never_wrong_and_right_once_settled() {
     let Some(data) = data_dir() else {
         return;
     };
@@ -526,6 +526,26 @@ fn the_committed_bias_study_is_a_rerun_and_never_blames_a_wrong_source() {
         rerun.contains("wrong attributions in every table: 0"),
         "{rerun}"
     );
+    // Once the bias has settled, the real wheel faults of 20 % and the 0.3 m jumps are named
+    // right in ≥ 95 % of the runs (the column "settled before the onset: detected, right").
+    let real_section = rerun
+        .split("### Real sessions")
+        .nth(1)
+        .expect("the real sessions' table");
+    for fault in ["ε = -0.20 on each wheel", "localization jump 0.3 m"] {
+        let row = real_section
+            .lines()
+            .find(|l| l.starts_with(&format!("| {fault} |")))
+            .unwrap_or_else(|| panic!("no row for {fault}: {rerun}"));
+        let cell = row.split('|').nth(8).unwrap().trim();
+        let (found, right) = cell.split_once(", ").unwrap();
+        let found: u32 = found.parse().unwrap();
+        let right: u32 = right.split(' ').next().unwrap().parse().unwrap();
+        assert!(
+            found >= 8 && 100 * right >= 95 * found,
+            "{fault}: {right} of {found} right once settled\n{row}"
+        );
+    }
     let committed = std::fs::read_to_string(root().join("docs/results/bias.md")).unwrap();
     let body = |s: &str| {
         s.lines()

@@ -113,7 +113,7 @@ impl<T: Copy> Ring<T> {
     }
 
     /// Iterates oldest first.
-    pub fn iter(&self) -> impl Iterator<Item = &T> + '_ {
+    pub fn iter(&self) -> impl Iterator<Item = &T> + Clone + '_ {
         (0..self.len).map(move |i| &self.buf[(self.head + i) % self.buf.len()])
     }
 }

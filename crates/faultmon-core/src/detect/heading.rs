@@ -45,6 +45,14 @@
 //! estimate: when any of them would name another source or none, the attribution is
 //! "ambiguous, gyro bias not settled" — never a source that rests on a bias the test does not yet
 //! know (an unsettled bias would otherwise blame the gyro for a wheel).
+//! While the pairs name no source, a wheel whose sequential statistic fired is read from the
+//! wheel test's heading channel instead: over its chunks, the encoders–gyro residual is fitted as
+//! that wheel's share of the heading (`a·h`) and as any gyro error (`b·g + β₁·t`, scale and bias
+//! step free), each from an onset anywhere in the window and with a bias within the band; the
+//! encoders are named when the wheel's fit is better by `attribution_margin`² for every bias in
+//! the band and the localization–gyro pair is quiet. A mecanum wheel's share changes sign with
+//! the direction of travel and does not follow the turn, so a few chunks separate the two, where
+//! the pairs' plain sums cancel.
 //! When no pair disagrees (and neither the heading CUSUMs nor the body-space θ test fired) the
 //! fault is in translation only. One wheel's scale error cannot be: on every base faultmon models
 //! a wheel's error turns the body too (on the RB-Kairos 2.2 rad per metre of error along x, on a
@@ -56,6 +64,7 @@
 //! ambiguous, with the reason.
 
 use super::cusum::{Cusum, CusumDim};
+use super::wheel::{ChannelChunk, ChannelWindow};
 use super::window::WindowTest;
 use crate::align::Observation;
 use crate::params::HeadingParams;
@@ -162,8 +171,8 @@ pub const BIAS_SIGMAS: f64 = 3.0;
 const BIAS_SHIFTS: [f64; 8] = [-1.0, -0.75, -0.5, -0.25, 0.25, 0.5, 0.75, 1.0];
 
 /// What the attribution needs from the other detectors.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BodyEvidence {
+#[derive(Clone, Copy, Debug)]
+pub struct BodyEvidence<'a> {
     /// The largest |x or y residual| of the interval in single-interval standard deviations.
     pub translation_z: f64,
     /// The wheel test itself fired, naming a wheel.
@@ -171,6 +180,11 @@ pub struct BodyEvidence {
     /// The fault is in the heading too: a heading pair's CUSUM or the body-space θ test fired.
     /// Then weak window sums mean "not yet", never "translation only".
     pub in_heading: bool,
+    /// The wheel test's sequential statistic fired on a wheel: the heading channel's sums there,
+    /// which a wheel's fault moves long before the pairs' window sums show it (those are plain
+    /// sums, and a mecanum wheel's share of the heading changes sign with the direction of
+    /// travel).
+    pub channel: Option<ChannelWindow<'a>>,
 }
 
 /// State of the heading test; fixed-size.
@@ -396,7 +410,7 @@ impl HeadingTest {
     /// verdict's reading when nothing is settled, and the source once it has been read on
     /// `attribution_persist` fault verdicts in a row (a single interval's noise must not name a
     /// source); settled, it holds until a reset.
-    pub fn settle(&mut self, body: &BodyEvidence) -> Attribution {
+    pub fn settle(&mut self, body: &BodyEvidence<'_>) -> Attribution {
         if let Some(s @ (Attribution::Encoders | Attribution::Localization | Attribution::Imu)) =
             self.settled
         {
@@ -430,8 +444,47 @@ impl HeadingTest {
     }
 
     /// The source to blame for a fault from this interval's evidence alone: the pairwise window
-    /// sums and the body evidence.
-    pub fn attribute(&self, body: &BodyEvidence) -> Attribution {
+    /// sums and the body evidence — and, while those name no source, the wheel test's heading
+    /// channel.
+    pub fn attribute(&self, body: &BodyEvidence<'_>) -> Attribution {
+        let pairs = self.attribute_by_pairs(body);
+        let undecided = matches!(
+            pairs,
+            Attribution::Ambiguous(ambiguous::NONE_STANDS_OUT | ambiguous::BIAS_NOT_SETTLED)
+        );
+        match body.channel {
+            Some(w) if undecided && self.channel_names_encoders(w.chunks()) => {
+                Attribution::Encoders
+            }
+            _ => pairs,
+        }
+    }
+
+    /// The channel's window names the encoders: the wheel's share explains the encoders–gyro
+    /// residual (by `attribution_z`) and explains it better (by `attribution_margin`, in χ²) than
+    /// any gyro error can — a scale error and a bias step at any chunk, both fitted freely — for
+    /// every bias within the band; and the localization–gyro pair's window sum is
+    /// within `attribution_z` (a gyro error that moves the encoders–gyro residual moves it too).
+    /// Either fault may have begun at any chunk of the window; a fault seen in one chunk only fits
+    /// both alike and names nothing.
+    fn channel_names_encoders(&self, chunks: impl Iterator<Item = ChannelChunk> + Clone) -> bool {
+        if !(self.last.z[1].abs() < self.p.attribution_z) {
+            return false;
+        }
+        let agree = self.p.attribution_z * self.p.attribution_z;
+        let margin = self.p.attribution_margin * self.p.attribution_margin;
+        let band = self.bias_band_rad_s() / self.p.wheel_heading_noise_rad.max(1e-12);
+        let Some(fit) = channel_fit(chunks, band) else {
+            return false;
+        };
+        fit.gyro
+            .iter()
+            .zip(fit.wheel)
+            .all(|(&gyro, (wheel, along))| along >= agree && gyro - wheel >= margin)
+    }
+
+    /// [`attribute`](Self::attribute) from the pairs' window sums alone.
+    fn attribute_by_pairs(&self, body: &BodyEvidence<'_>) -> Attribution {
         if self.with_gyro_since_reset == 0 {
             return Attribution::Ambiguous(ambiguous::NO_GYRO);
         }
@@ -511,6 +564,126 @@ impl HeadingTest {
     }
 }
 
+/// Sums over chunks of the channel: Σr², Σr·h, Σh², Σr·g, Σg², Σg·t, Σr·t, Σt², Σh·t.
+#[derive(Clone, Copy, Default)]
+struct ChannelSums {
+    rr: f64,
+    rh: f64,
+    hh: f64,
+    rg: f64,
+    gg: f64,
+    gt: f64,
+    rt: f64,
+    tt: f64,
+    ht: f64,
+}
+
+impl ChannelSums {
+    fn add(&mut self, c: &ChannelChunk) {
+        self.rr += c.r * c.r;
+        self.rh += c.r * c.h;
+        self.hh += c.h * c.h;
+        self.rg += c.r * c.g;
+        self.gg += c.g * c.g;
+        self.gt += c.g * c.t;
+        self.rt += c.r * c.t;
+        self.tt += c.t * c.t;
+        self.ht += c.h * c.t;
+    }
+
+    fn minus(&self, o: &ChannelSums) -> ChannelSums {
+        ChannelSums {
+            rr: self.rr - o.rr,
+            rh: self.rh - o.rh,
+            hh: self.hh - o.hh,
+            rg: self.rg - o.rg,
+            gg: self.gg - o.gg,
+            gt: self.gt - o.gt,
+            rt: self.rt - o.rt,
+            tt: self.tt - o.tt,
+            ht: self.ht - o.ht,
+        }
+    }
+}
+
+/// The two models' fits to the channel's window, per bias shift (0 and each of
+/// [`BIAS_SHIFTS`] of the band: a bias error `β` moves `r` by `β·t`, and either model may rest on
+/// any bias within the band).
+struct ChannelFit {
+    /// The χ² left by the best gyro error `r + β·t = b·g + β₁·t·[chunk ≥ k]`, `b` and `β₁` free,
+    /// the step at the best chunk `k` (from the window's first chunk on, `β₁` is a bias error of
+    /// any size).
+    gyro: [f64; 1 + BIAS_SHIFTS.len()],
+    /// The χ² left by the best wheel error `r + β·t = a·h·[chunk ≥ k]`, and the χ² its `a`
+    /// explains.
+    wheel: [(f64, f64); 1 + BIAS_SHIFTS.len()],
+}
+
+/// Fits both models to the window, each fault beginning at any of its chunks; `band` is the bias
+/// band in the noise's units per second (`None`: no chunks).
+fn channel_fit(
+    chunks: impl Iterator<Item = ChannelChunk> + Clone,
+    band: f64,
+) -> Option<ChannelFit> {
+    let mut total = ChannelSums::default();
+    for c in chunks.clone() {
+        total.add(&c);
+    }
+    let mut shifts = [0.0; 1 + BIAS_SHIFTS.len()];
+    shifts[1..].copy_from_slice(&BIAS_SHIFTS);
+    let mut fit = ChannelFit {
+        gyro: [f64::INFINITY; 1 + BIAS_SHIFTS.len()],
+        wheel: [(f64::INFINITY, 0.0); 1 + BIAS_SHIFTS.len()],
+    };
+    let mut before = ChannelSums::default();
+    let mut any = false;
+    for c in chunks {
+        any = true;
+        // The fault from this chunk on: `s` holds the sums from here to the newest.
+        let s = total.minus(&before);
+        for ((g, w), f) in fit.gyro.iter_mut().zip(fit.wheel.iter_mut()).zip(shifts) {
+            let beta = f * band;
+            let rr = total.rr + 2.0 * beta * total.rt + beta * beta * total.tt;
+            let rg = total.rg + beta * total.gt;
+            let ru = s.rt + beta * s.tt;
+            *g = g.min(rr - explained([[total.gg, s.gt], [s.gt, s.tt]], [rg, ru]));
+            let rh = s.rh + beta * s.ht;
+            if s.hh > 0.0 {
+                let along = rh * rh / s.hh;
+                if rr - along < w.0 {
+                    *w = (rr - along, along);
+                }
+            }
+        }
+        before.add(&c);
+    }
+    any.then_some(fit)
+}
+
+/// The χ² that least squares on two regressors explains (normal matrix `a`, right-hand side
+/// `b`); a regressor that adds nothing (a singular matrix) is dropped.
+fn explained(a: [[f64; 2]; 2], b: [f64; 2]) -> f64 {
+    let one = |k: usize| {
+        if a[k][k] > 0.0 {
+            b[k] * b[k] / a[k][k]
+        } else {
+            0.0
+        }
+    };
+    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+    let both = if det > 1e-9 * a[0][0] * a[1][1] {
+        (a[1][1] * b[0] * b[0] - 2.0 * a[0][1] * b[0] * b[1] + a[0][0] * b[1] * b[1]) / det
+    } else {
+        0.0
+    };
+    let e = both.max(one(0)).max(one(1));
+    if e.is_finite() {
+        e
+    } else {
+        0.0
+    }
+}
+
 /// Whether a bias known to within `std` (rad/s) has settled under `p`: [`BIAS_SIGMAS`] of it over
 /// the window move neither gyro pair's sum by more than one `window_sum_std`.
 pub fn bias_settled_at(p: &HeadingParams, std: f64) -> bool {
@@ -547,11 +720,12 @@ mod tests {
         }
     }
 
-    fn body() -> BodyEvidence {
+    fn body() -> BodyEvidence<'static> {
         BodyEvidence {
             translation_z: 0.0,
             single_wheel: false,
             in_heading: false,
+            channel: None,
         }
     }
 
@@ -732,12 +906,14 @@ mod tests {
             translation_z: 1.0,
             single_wheel: true,
             in_heading: false,
+            channel: None,
         };
         assert_eq!(t.attribute(&one), Attribution::Encoders);
         let jump = BodyEvidence {
             translation_z: 10.0,
             single_wheel: true,
             in_heading: false,
+            channel: None,
         };
         assert_eq!(t.attribute(&jump), Attribution::Localization);
         let early = BodyEvidence {
@@ -750,6 +926,67 @@ mod tests {
             "heading evidence too weak to name a source yet is no translation fault"
         );
         assert_eq!(t.attribute(&jump), Attribution::Localization);
+    }
+
+    /// Nine 1 s chunks of a mecanum wheel's channel: its share of the heading changes sign with
+    /// the direction of travel (forward, sideways, back), the body turns a little.
+    fn chunks(r: impl Fn(usize, f64, f64) -> f64) -> Vec<ChannelChunk> {
+        let h = [0.1, -0.12, 0.08, 0.11, -0.09, -0.1, 0.12, 0.1, -0.11];
+        let g = [0.05, 0.0, -0.04, 0.1, 0.02, -0.06, 0.0, 0.03, 0.08];
+        (0..9)
+            .map(|k| ChannelChunk {
+                r: r(k, h[k], g[k]) / 0.003,
+                h: h[k],
+                g: g[k],
+                t: 1.0,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_wheel_channel_names_the_encoders_only_when_no_gyro_error_fits() {
+        let p = HeadingParams {
+            wheel_heading_noise_rad: 0.003,
+            ..settled_params()
+        };
+        let t = HeadingTest::new(&p);
+        let names = |c: &[ChannelChunk]| t.channel_names_encoders(c.iter().copied());
+        // A wheel reading 0.8 of its travel from the fourth chunk on (s = −0.25 of its share).
+        assert!(names(&chunks(|k, h, _| if k >= 3 {
+            -0.25 * h
+        } else {
+            0.0
+        })));
+        // Seen in one chunk only: both models fit it, nothing is named.
+        assert!(!names(&chunks(|k, h, _| if k == 8 {
+            -0.25 * h
+        } else {
+            0.0
+        })));
+        // The gyro's scale off by 0.2, or its bias stepping by 0.03 rad/s in the window.
+        assert!(!names(&chunks(|_, _, g| -0.2 * g)));
+        assert!(!names(&chunks(|k, _, _| if k >= 5 { -0.03 } else { 0.0 })));
+        // No fault.
+        assert!(!names(&chunks(|_, _, _| 0.0)));
+        // Driving straight ahead (the share follows time), the bias not yet known: a wheel's error
+        // and a bias error look alike.
+        let fresh = HeadingTest::new(&HeadingParams {
+            wheel_heading_noise_rad: 0.003,
+            ..crate::testing::heading()
+        });
+        let straight: Vec<ChannelChunk> = (0..9)
+            .map(|k| ChannelChunk {
+                r: if k >= 3 { -0.25 * 0.1 / 0.003 } else { 0.0 },
+                h: 0.1,
+                g: 0.0,
+                t: 1.0,
+            })
+            .collect();
+        assert!(!fresh.channel_names_encoders(straight.iter().copied()));
+        // NaN anywhere names nothing.
+        let mut bad = chunks(|k, h, _| if k >= 3 { -0.25 * h } else { 0.0 });
+        bad[4].r = f64::NAN;
+        assert!(!names(&bad));
     }
 
     #[test]

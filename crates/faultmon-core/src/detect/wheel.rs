@@ -73,6 +73,8 @@ struct Chunk {
     hr: f64,
     he: [f64; MAX_WHEELS],
     ht_s: f64,
+    /// Σ g over the same intervals, for the attribution.
+    hg: f64,
 }
 
 const ZERO_CHUNK: Chunk = Chunk {
@@ -81,6 +83,7 @@ const ZERO_CHUNK: Chunk = Chunk {
     hr: 0.0,
     he: [0.0; MAX_WHEELS],
     ht_s: 0.0,
+    hg: 0.0,
 };
 
 /// The heading channel of the sequential test (with an IMU): a wheel's scale error turns the
@@ -95,6 +98,44 @@ pub struct HeadingChannel {
     pub noise_rad: f64,
     /// The channel's margin in ε.
     pub margin: f64,
+}
+
+/// One chunk of the heading channel as the attribution reads it, for one wheel: the
+/// encoders–gyro heading residual `r = θ_enc − ratio·g` (in the chunk noise's units), the wheel's
+/// share of the heading `h` (rad), the gyro's heading `g` (rad) and the time the gyro covered `t`
+/// (s). A wheel's scale error moves `r` along `h`, a gyro's scale error along `g`, its bias along
+/// `t`: a mecanum wheel's share changes sign with the direction of travel and does not follow
+/// the body's turn, so a few chunks tell them apart long before the pairs' window sums do.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ChannelChunk {
+    /// r / noise.
+    pub r: f64,
+    /// The wheel's share of θ_enc (rad).
+    pub h: f64,
+    /// The gyro's heading change (rad).
+    pub g: f64,
+    /// The time the gyro covered (s).
+    pub t: f64,
+}
+
+/// The heading channel's window on one wheel (the wheel test's chunks, oldest first).
+#[derive(Clone, Copy, Debug)]
+pub struct ChannelWindow<'a> {
+    space: &'a WheelSpace,
+    wheel: usize,
+}
+
+impl<'a> ChannelWindow<'a> {
+    /// The window's chunks, oldest first.
+    pub fn chunks(&self) -> impl Iterator<Item = ChannelChunk> + Clone + 'a {
+        let (i, noise) = (self.wheel, self.space.heading.noise_rad);
+        self.space.chunks.iter().map(move |c| ChannelChunk {
+            r: c.hr / noise,
+            h: c.he[i],
+            g: c.hg,
+            t: c.ht_s,
+        })
+    }
 }
 
 /// What one interval tells the heading channel: the encoders' heading change, the gyro's (scaled,
@@ -237,6 +278,7 @@ impl WheelSpace {
                 self.current.he[i] += self.heading.yaw_per_m[i] * travel[i];
             }
             self.current.ht_s += dt_ns as f64 * 1e-9;
+            self.current.hg += h.gyro_rad;
             self.band_rad_s = self.band_rad_s.max(h.bias_band_rad_s);
         }
         self.current_ns = self.current_ns.saturating_add(dt_ns);
@@ -360,6 +402,14 @@ impl WheelSpace {
                 seq_translation_fired: false,
             };
         }
+    }
+
+    /// The heading channel's window on wheel `i` (`None`: the channel is off).
+    pub fn channel_window(&self, i: usize) -> Option<ChannelWindow<'_>> {
+        (i < self.n && self.heading.noise_rad > 0.0).then_some(ChannelWindow {
+            space: self,
+            wheel: i,
+        })
     }
 
     /// The reported probability that the worst wheel is still inside the margin.
