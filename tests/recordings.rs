@@ -563,8 +563,8 @@ fn the_committed_bias_study_is_a_rerun_never_wrong_and_right_once_settled() {
 }
 
 /// With the IMU, the sequential wheel test's heading channel finds a 10 % wheel error on the
-/// real sessions in under 10 s (median), with no false alarm on them; and the shipped channel
-/// values are what `tune` measures on them.
+/// real sessions in ≥ 95 % of the runs, in under 10 s (median), with no false alarm on them, also
+/// with each one held out; and the shipped channel values are what `tune` measures on them.
 #[test]
 fn with_the_imu_real_eps_minus_0_1_is_found_within_10_s_and_the_channel_is_tuned() {
     let Some(data) = data_dir() else {
@@ -605,10 +605,14 @@ fn with_the_imu_real_eps_minus_0_1_is_found_within_10_s_and_the_channel_is_tuned
     delays.sort_by(f64::total_cmp);
     let median = delays[delays.len() / 2];
     assert!(
-        delays.len() >= 29 && median <= 10.0,
+        100 * delays.len() >= 95 * trials && median <= 10.0,
         "found {} of {trials}, median {median:.1} s",
         delays.len()
     );
+    // No false alarm with each session held out and the rest tuned (the channel too).
+    for h in faultmon_lab::tune::holdout(&cfg, &recs, 0.01).unwrap() {
+        assert_eq!(h.faulty_verdicts, 0, "{} held out: {h:?}", h.session);
+    }
     // The shipped values are tune's, rounded.
     let p = faultmon_lab::tune::propose(&cfg, &recs, 0.01, None).unwrap();
     let (got, shipped) = (p.raw.imu.unwrap(), cfg.raw.imu.clone().unwrap());

@@ -164,8 +164,9 @@ pub struct WheelSpace {
     min_travel_m: f64,
     /// Sequential test: (S⁺, S⁻) per wheel, the translation alone.
     seq: [(f64, f64); MAX_WHEELS],
-    /// The same with the heading channel's evidence added (zero without it).
-    seq_joint: [(f64, f64); MAX_WHEELS],
+    /// The same with the heading channel's evidence added (zero without it), one pair per bias
+    /// error of [`BIAS_GRID`].
+    seq_joint: [[(f64, f64); BIAS_GRID.len()]; MAX_WHEELS],
     seq_margin: f64,
     seq_noise_m: f64,
     seq_min_eps: f64,
@@ -173,6 +174,25 @@ pub struct WheelSpace {
     heading: HeadingChannel,
     /// The largest bias band of the current chunk's intervals (rad/s).
     band_rad_s: f64,
+}
+
+/// The bias errors the heading channel's joint statistic runs at, as fractions of the band (three
+/// standard deviations of the estimate). Each runs with the worst case of its own cell (half the
+/// spacing, [`BIAS_CELL`]) allowed on every chunk, so it bounds from below the statistic of every
+/// bias in its cell: when the least of them passes the threshold, so does every bias in the band.
+/// 33 points, a chunk's statistic per point costing a few operations once per chunk.
+const BIAS_GRID: [f64; 33] = bias_grid();
+/// Half the spacing of [`BIAS_GRID`].
+const BIAS_CELL: f64 = 1.0 / (BIAS_GRID.len() - 1) as f64;
+
+const fn bias_grid<const N: usize>() -> [f64; N] {
+    let mut g = [0.0; N];
+    let mut k = 0;
+    while k < N {
+        g[k] = -1.0 + 2.0 * k as f64 / (N - 1) as f64;
+        k += 1;
+    }
+    g
 }
 
 /// One CUSUM step of a (S⁺, S⁻) pair; NaN (absurd sums) sticks: a fault, never a pass.
@@ -215,7 +235,7 @@ impl WheelSpace {
             z: 0.0,
             min_travel_m: 0.0,
             seq: [(0.0, 0.0); MAX_WHEELS],
-            seq_joint: [(0.0, 0.0); MAX_WHEELS],
+            seq_joint: [[(0.0, 0.0); BIAS_GRID.len()]; MAX_WHEELS],
             seq_margin: 0.0,
             seq_noise_m: 0.0,
             seq_min_eps: 0.0,
@@ -251,7 +271,7 @@ impl WheelSpace {
         self.current_ns = 0;
         self.estimates = [WheelEstimate::NONE; MAX_WHEELS];
         self.seq = [(0.0, 0.0); MAX_WHEELS];
-        self.seq_joint = [(0.0, 0.0); MAX_WHEELS];
+        self.seq_joint = [[(0.0, 0.0); BIAS_GRID.len()]; MAX_WHEELS];
     }
 
     /// The estimates of the last completed chunk.
@@ -306,8 +326,12 @@ impl WheelSpace {
         let (s_lo, s_hi) = (s_of_eps(-self.seq_margin), s_of_eps(self.seq_margin));
         let d_hi = s_of_eps(self.seq_min_eps) - s_hi;
         let d_lo = s_lo - s_of_eps(-self.seq_min_eps);
-        // The heading channel: y = r·sgn(he) = s·|he| + noise, its margin the channel's own, and
-        // a bias error within the band (β·Δt of the chunk) allowed on top.
+        // The heading channel: y = r·sgn(he) = s·|he| + noise, its margin the channel's own. The
+        // bias error is one constant within the band, not yet known (β·Δt of the chunk moves r):
+        // the joint statistic runs once per cell of a grid across the band and counts only what
+        // every one of them says. A constant error cancels where the wheel's share changes sign
+        // (a mecanum wheel's does with the direction of travel); a worst case on every chunk
+        // would not let it.
         let hc = self.heading;
         let hvar = hc.noise_rad * hc.noise_rad;
         let (hs_lo, hs_hi) = (s_of_eps(-hc.margin), s_of_eps(hc.margin));
@@ -324,33 +348,40 @@ impl WheelSpace {
                 t_down = -d_lo * a / var * (y - (s_lo - d_lo / 2.0) * a);
                 translation = true;
             }
-            let (mut h_up, mut h_down, mut heading) = (0.0, 0.0, false);
             let he = c.he[i];
-            if hvar > 0.0 && hd_hi > 0.0 && hd_lo > 0.0 && he != 0.0 && c.ht_s > 0.0 {
-                let a = he.abs();
-                let y = c.hr * he.signum();
-                h_up = hd_hi * a / hvar * (y - bias_rad - (hs_hi + hd_hi / 2.0) * a);
-                h_down = -hd_lo * a / hvar * (y + bias_rad - (hs_lo - hd_lo / 2.0) * a);
-                heading = true;
-            }
+            let heading = hvar > 0.0 && hd_hi > 0.0 && hd_lo > 0.0 && he != 0.0 && c.ht_s > 0.0;
             if translation {
                 step(&mut self.seq[i], t_up, t_down);
             }
-            if translation || heading {
-                step(&mut self.seq_joint[i], t_up + h_up, t_down + h_down);
+            // The joint statistic: the least any bias of the grid leaves (NaN sticks).
+            let mut joint = f64::INFINITY;
+            for (s, f) in self.seq_joint[i].iter_mut().zip(BIAS_GRID) {
+                let (mut h_up, mut h_down) = (0.0, 0.0);
+                if heading {
+                    let a = he.abs();
+                    let y = (c.hr + f * bias_rad) * he.signum();
+                    let cell = BIAS_CELL * bias_rad;
+                    h_up = hd_hi * a / hvar * (y - cell - (hs_hi + hd_hi / 2.0) * a);
+                    h_down = -hd_lo * a / hvar * (y + cell - (hs_lo - hd_lo / 2.0) * a);
+                }
+                if translation || heading {
+                    step(s, t_up + h_up, t_down + h_down);
+                }
+                let v = s.0.max(s.1);
+                joint = if joint.is_nan() || s.0.is_nan() || s.1.is_nan() {
+                    f64::NAN
+                } else {
+                    joint.min(v)
+                };
             }
             // The joint statistic only adds evidence: the translation's alone still decides
             // when the heading channel has none (or an unsettled bias leaves it none).
-            let stat = [self.seq[i], self.seq_joint[i]]
-                .iter()
-                .fold(0.0f64, |m, &(u, d)| {
-                    if m.is_nan() || u.is_nan() || d.is_nan() {
-                        f64::NAN
-                    } else {
-                        m.max(u).max(d)
-                    }
-                });
             let (tu, td) = self.seq[i];
+            let stat = if joint.is_nan() || tu.is_nan() || td.is_nan() {
+                f64::NAN
+            } else {
+                tu.max(td).max(joint)
+            };
             let est = &mut self.estimates[i];
             est.seq = stat;
             est.seq_fired = !(stat <= self.seq_threshold);
@@ -568,11 +599,11 @@ mod tests {
     }
 
     /// Chunks of 10 intervals where every wheel travels 0.02 m per interval, alternating forward
-    /// and back every 5 chunks, the heading channel on; wheel 1 reads (1+eps) of its travel in the
-    /// encoders' heading only (its translation residual stays 0), and the gyro's estimate may be
-    /// off by a bias within `band` (rad/s). Returns the first chunk the sequential test fired on
-    /// wheel 1, and whether the translation alone fired.
-    fn heading_only(eps: f64, band: f64) -> Option<(usize, bool)> {
+    /// and back every `flip` chunks (0: always forward), the heading channel on; wheel 1 reads
+    /// (1+eps) of its travel in the encoders' heading only (its translation residual stays 0), and
+    /// the gyro's estimate is off by `bias` (rad/s), told to be within `band`. Returns the first
+    /// chunk the sequential test fired on wheel 1, and whether the translation alone fired.
+    fn heading_only(eps: f64, band: f64, bias: f64, flip: usize) -> Option<(usize, bool)> {
         let mut w = det();
         let c = [-0.5, 0.5, -0.5, 0.5, 0.0, 0.0, 0.0, 0.0];
         w.set_heading(HeadingChannel {
@@ -582,7 +613,11 @@ mod tests {
             margin: 0.03,
         });
         for chunk in 0..200 {
-            let sign = if (chunk / 5) % 2 == 0 { 1.0 } else { -1.0 };
+            let sign = if flip == 0 || (chunk / flip) % 2 == 0 {
+                1.0
+            } else {
+                -1.0
+            };
             for _ in 0..10 {
                 let t = [0.02 * sign; MAX_WHEELS];
                 // The body's true turn is 0 (the wheels' shares cancel); the faulty wheel's extra
@@ -594,7 +629,7 @@ mod tests {
                     &t,
                     Some(HeadingSample {
                         encoder_rad: enc,
-                        gyro_rad: 0.0,
+                        gyro_rad: bias * 0.1,
                         bias_band_rad_s: band,
                     }),
                 );
@@ -609,13 +644,26 @@ mod tests {
 
     #[test]
     fn the_heading_channel_adds_evidence_and_an_unknown_bias_takes_it_away() {
-        // Consistent sources never fire.
-        assert_eq!(heading_only(0.0, 0.0), None);
+        // Consistent sources never fire, nor does any bias error within the band, driving back
+        // and forth or always forward.
+        assert_eq!(heading_only(0.0, 0.0, 0.0, 5), None);
+        for bias in [-0.02, -0.013, -0.004, 0.007, 0.0165, 0.02] {
+            for flip in [0, 1, 3, 5] {
+                assert_eq!(heading_only(0.0, 0.02, bias, flip), None, "{bias} {flip}");
+            }
+        }
         // A 10 % wheel error the translation cannot see yet is found through the heading alone.
-        let (chunk, translation) = heading_only(-0.1, 0.0).expect("found through the heading");
+        let (chunk, translation) =
+            heading_only(-0.1, 0.0, 0.0, 5).expect("found through the heading");
         assert!(!translation && chunk < 20, "{chunk} {translation}");
-        // With a bias band larger than the fault's turn the channel says nothing.
-        assert_eq!(heading_only(-0.1, 0.02), None);
+        // Driving back and forth, a constant bias cannot explain it: found whatever the bias
+        // within a band as large as the fault's own turn per chunk (0.01 rad).
+        for bias in [-0.01, -0.004, 0.0, 0.0075, 0.01] {
+            assert!(heading_only(-0.1, 0.01, bias, 5).is_some(), "{bias}");
+        }
+        // Always forward, a bias within the band explains the fault's turn: the channel says
+        // nothing.
+        assert_eq!(heading_only(-0.1, 0.02, 0.0, 0), None);
     }
 
     #[test]
