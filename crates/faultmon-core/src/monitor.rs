@@ -366,7 +366,7 @@ impl Detectors {
             .map(|(h, e)| HeadingSample {
                 encoder_rad: o.encoder.theta,
                 gyro_rad: e.gyro_rad,
-                bias_band_rad_s: h.bias_band_rad_s(),
+                bias_error_rad_s: h.bias_error_interval(),
             });
         self.wheel.update(
             o.t1_ns - o.t0_ns,

@@ -167,6 +167,10 @@ impl HeadingEval {
 /// The bias band the attribution must hold across, in standard deviations of the estimate.
 pub const BIAS_SIGMAS: f64 = 3.0;
 
+/// How long the localization's word on the bias is remembered (s): long enough to average its
+/// heading noise, short enough to follow the bias with temperature.
+pub const LOC_BIAS_TAU_S: f64 = 60.0;
+
 /// Shifts of the gyro's sums the attribution is repeated at, as fractions of the band.
 const BIAS_SHIFTS: [f64; 8] = [-1.0, -0.75, -0.5, -0.25, 0.25, 0.5, 0.75, 1.0];
 
@@ -196,6 +200,10 @@ pub struct HeadingTest {
     bias: f64,
     /// The variance of `bias` (rad²/s²).
     bias_var: f64,
+    /// What the localization says of the bias, for the wheel test's heading channel: the
+    /// localization–gyro residual's sums, `Σ(b̂·Δt − r_lg)` and `ΣΔt` (s), forgetting with
+    /// [`LOC_BIAS_TAU_S`].
+    loc_bias: (f64, f64),
     /// The end of the first interval with the gyro, and how long after it the bias settled
     /// (observation time, ns).
     first_gyro_ns: Option<u64>,
@@ -224,6 +232,7 @@ impl HeadingTest {
                 .initial_bias_rad_s
                 .clamp(-p.bias_limit_rad_s, p.bias_limit_rad_s),
             bias_var: p.initial_bias_std_rad_s * p.initial_bias_std_rad_s,
+            loc_bias: (0.0, 0.0),
             first_gyro_ns: None,
             settled_after_ns: None,
             frozen: false,
@@ -282,6 +291,32 @@ impl HeadingTest {
     /// be within.
     pub fn bias_band_rad_s(&self) -> f64 {
         BIAS_SIGMAS * self.bias_std()
+    }
+
+    /// The interval the bias error (the true bias less the estimate) may still be in (rad/s), for
+    /// the wheel test's heading channel: the band, narrowed to what the localization–gyro
+    /// residual has said of the bias over the last minute or so, three standard deviations of
+    /// that (never narrower than one `sum_std` over the window: the localization's own heading
+    /// mismatch). The localization's heading is independent of the wheels, so a wheel's fault
+    /// cannot move it; when the two disagree outright the band alone is used.
+    pub fn bias_error_interval(&self) -> (f64, f64) {
+        let band = self.bias_band_rad_s();
+        let (num, den) = self.loc_bias;
+        let w = self.p.window_ns as f64 * 1e-9;
+        if !(den > 0.0 && w > 0.0) {
+            return (-band, band);
+        }
+        let s = self.p.window_sum_std[1];
+        // The residual's noise density (rad²/s) over ΣΔt: a conservative variance with forgetting.
+        let half =
+            (BIAS_SIGMAS * (s * s / w / den).sqrt()).max(s.min(self.p.window_sum_std[0]) / w);
+        let centre = num / den - self.bias;
+        let (lo, hi) = ((centre - half).max(-band), (centre + half).min(band));
+        if lo <= hi && lo.is_finite() && hi.is_finite() {
+            (lo, hi)
+        } else {
+            (-band, band)
+        }
     }
 
     /// How far a bias error at the edge of the band moves a gyro pair's window sum (rad).
@@ -381,6 +416,15 @@ impl HeadingTest {
             .iter()
             .all(|d| d.abs() < self.p.still_travel_m);
         let dt = dt.max(1e-9);
+        let forget = 1.0 - (dt / LOC_BIAS_TAU_S).min(1.0);
+        let (num, den) = self.loc_bias;
+        let next = (
+            num * forget + self.bias * dt - self.last.residual[1],
+            den * forget + dt,
+        );
+        if next.0.is_finite() && next.1.is_finite() {
+            self.loc_bias = next;
+        }
         let floor = |tau_ns: u64| (dt / (tau_ns as f64 * 1e-9)).min(1.0);
         let (k, r, err) = if still {
             // Standing still: whatever the gyro reads is bias (g already has b̂ removed); its
@@ -461,9 +505,10 @@ impl HeadingTest {
     }
 
     /// The channel's window names the encoders: the wheel's share explains the encoders–gyro
-    /// residual (by `attribution_z`) and explains it better (by `attribution_margin`, in χ²) than
-    /// any gyro error can — a scale error and a bias step at any chunk, both fitted freely — for
-    /// every bias within the band; and the localization–gyro pair's window sum is
+    /// residual by itself (by `attribution_z`), and one scale error of the wheel explains that
+    /// residual and the wheel's translation residual together better (by `attribution_margin`, in
+    /// χ²) than any gyro error can — a scale error and a bias step at any chunk, both fitted
+    /// freely, the translation left as it is — for every bias within the band; and the localization–gyro pair's window sum is
     /// within `attribution_z` (a gyro error that moves the encoders–gyro residual moves it too).
     /// Either fault may have begun at any chunk of the window; a fault seen in one chunk only fits
     /// both alike and names nothing.
@@ -564,9 +609,13 @@ impl HeadingTest {
     }
 }
 
-/// Sums over chunks of the channel: Σr², Σr·h, Σh², Σr·g, Σg², Σg·t, Σr·t, Σt², Σh·t.
+/// Sums over chunks of the channel: Σr², Σr·h, Σh², Σr·g, Σg², Σg·t, Σr·t, Σt², Σh·t, and the
+/// translation's Σrt², Σrt·et, Σet².
 #[derive(Clone, Copy, Default)]
 struct ChannelSums {
+    tr: f64,
+    te: f64,
+    ee: f64,
     rr: f64,
     rh: f64,
     hh: f64,
@@ -580,6 +629,9 @@ struct ChannelSums {
 
 impl ChannelSums {
     fn add(&mut self, c: &ChannelChunk) {
+        self.tr += c.rt * c.rt;
+        self.te += c.rt * c.et;
+        self.ee += c.et * c.et;
         self.rr += c.r * c.r;
         self.rh += c.r * c.h;
         self.hh += c.h * c.h;
@@ -593,6 +645,9 @@ impl ChannelSums {
 
     fn minus(&self, o: &ChannelSums) -> ChannelSums {
         ChannelSums {
+            tr: self.tr - o.tr,
+            te: self.te - o.te,
+            ee: self.ee - o.ee,
             rr: self.rr - o.rr,
             rh: self.rh - o.rh,
             hh: self.hh - o.hh,
@@ -614,8 +669,8 @@ struct ChannelFit {
     /// the step at the best chunk `k` (from the window's first chunk on, `β₁` is a bias error of
     /// any size).
     gyro: [f64; 1 + BIAS_SHIFTS.len()],
-    /// The χ² left by the best wheel error `r + β·t = a·h·[chunk ≥ k]`, and the χ² its `a`
-    /// explains.
+    /// The χ² left by the best wheel error `r + β·t = a·h·[chunk ≥ k]`, `rt = a·et·[chunk ≥ k]`
+    /// (one scale error, in both), and the χ² the heading's share alone explains at that `k`.
     wheel: [(f64, f64); 1 + BIAS_SHIFTS.len()],
 }
 
@@ -646,12 +701,15 @@ fn channel_fit(
             let rr = total.rr + 2.0 * beta * total.rt + beta * beta * total.tt;
             let rg = total.rg + beta * total.gt;
             let ru = s.rt + beta * s.tt;
-            *g = g.min(rr - explained([[total.gg, s.gt], [s.gt, s.tt]], [rg, ru]));
+            // A gyro error leaves the translation's residual unexplained.
+            *g = g.min(rr + total.tr - explained([[total.gg, s.gt], [s.gt, s.tt]], [rg, ru]));
             let rh = s.rh + beta * s.ht;
-            if s.hh > 0.0 {
-                let along = rh * rh / s.hh;
-                if rr - along < w.0 {
-                    *w = (rr - along, along);
+            let xx = s.hh + s.ee;
+            if s.hh > 0.0 && xx > 0.0 {
+                let joint = rh + s.te;
+                let chi = rr + total.tr - joint * joint / xx;
+                if chi < w.0 {
+                    *w = (chi, rh * rh / s.hh);
                 }
             }
         }
@@ -929,16 +987,24 @@ mod tests {
     }
 
     /// Nine 1 s chunks of a mecanum wheel's channel: its share of the heading changes sign with
-    /// the direction of travel (forward, sideways, back), the body turns a little.
-    fn chunks(r: impl Fn(usize, f64, f64) -> f64) -> Vec<ChannelChunk> {
+    /// the direction of travel (forward, sideways, back), the body turns a little; `r` gives the
+    /// encoders–gyro residual (rad) and the scale error the wheel's translation residual shows
+    /// (its travel 0.2 m per chunk, the translation's noise 0.0168 m).
+    fn chunks(r: impl Fn(usize, f64, f64) -> (f64, f64)) -> Vec<ChannelChunk> {
         let h = [0.1, -0.12, 0.08, 0.11, -0.09, -0.1, 0.12, 0.1, -0.11];
         let g = [0.05, 0.0, -0.04, 0.1, 0.02, -0.06, 0.0, 0.03, 0.08];
         (0..9)
-            .map(|k| ChannelChunk {
-                r: r(k, h[k], g[k]) / 0.003,
-                h: h[k],
-                g: g[k],
-                t: 1.0,
+            .map(|k| {
+                let (rh, s_t) = r(k, h[k], g[k]);
+                let e = 0.2 * h[k].signum() / 0.0168;
+                ChannelChunk {
+                    r: rh / 0.003,
+                    h: h[k] / 0.003,
+                    g: g[k],
+                    t: 1.0,
+                    rt: s_t * e,
+                    et: e,
+                }
             })
             .collect()
     }
@@ -951,23 +1017,23 @@ mod tests {
         };
         let t = HeadingTest::new(&p);
         let names = |c: &[ChannelChunk]| t.channel_names_encoders(c.iter().copied());
-        // A wheel reading 0.8 of its travel from the fourth chunk on (s = −0.25 of its share).
-        assert!(names(&chunks(|k, h, _| if k >= 3 {
-            -0.25 * h
-        } else {
-            0.0
-        })));
+        let from = |k0: usize, s: f64, s_t: f64| {
+            chunks(move |k, h, _| if k >= k0 { (s * h, s_t) } else { (0.0, 0.0) })
+        };
+        // A wheel reading 0.8 of its travel from the fourth chunk on (s = −0.25 of its share and
+        // of its travel), or seen in the heading only (the translation too noisy to say).
+        assert!(names(&from(3, -0.25, -0.25)));
+        assert!(names(&from(3, -0.25, 0.0)));
         // Seen in one chunk only: both models fit it, nothing is named.
-        assert!(!names(&chunks(|k, h, _| if k == 8 {
-            -0.25 * h
-        } else {
-            0.0
-        })));
+        assert!(!names(&from(8, -0.25, 0.0)));
         // The gyro's scale off by 0.2, or its bias stepping by 0.03 rad/s in the window.
-        assert!(!names(&chunks(|_, _, g| -0.2 * g)));
-        assert!(!names(&chunks(|k, _, _| if k >= 5 { -0.03 } else { 0.0 })));
-        // No fault.
-        assert!(!names(&chunks(|_, _, _| 0.0)));
+        assert!(!names(&chunks(|_, _, g| (-0.2 * g, 0.0))));
+        assert!(!names(&chunks(|k, _, _| {
+            (if k >= 5 { -0.03 } else { 0.0 }, 0.0)
+        })));
+        // No fault; a translation residual alone (the localization's drift) names no wheel.
+        assert!(!names(&chunks(|_, _, _| (0.0, 0.0))));
+        assert!(!names(&from(3, 0.0, 0.3)));
         // Driving straight ahead (the share follows time), the bias not yet known: a wheel's error
         // and a bias error look alike.
         let fresh = HeadingTest::new(&HeadingParams {
@@ -977,14 +1043,16 @@ mod tests {
         let straight: Vec<ChannelChunk> = (0..9)
             .map(|k| ChannelChunk {
                 r: if k >= 3 { -0.25 * 0.1 / 0.003 } else { 0.0 },
-                h: 0.1,
+                h: 0.1 / 0.003,
                 g: 0.0,
                 t: 1.0,
+                rt: 0.0,
+                et: 0.0,
             })
             .collect();
         assert!(!fresh.channel_names_encoders(straight.iter().copied()));
         // NaN anywhere names nothing.
-        let mut bad = chunks(|k, h, _| if k >= 3 { -0.25 * h } else { 0.0 });
+        let mut bad = from(3, -0.25, -0.25);
         bad[4].r = f64::NAN;
         assert!(!names(&bad));
     }

@@ -101,17 +101,22 @@ pub struct HeadingChannel {
 }
 
 /// One chunk of the heading channel as the attribution reads it, for one wheel: the
-/// encoders–gyro heading residual `r = θ_enc − ratio·g` (in the chunk noise's units), the wheel's
-/// share of the heading `h` (rad), the gyro's heading `g` (rad) and the time the gyro covered `t`
-/// (s). A wheel's scale error moves `r` along `h`, a gyro's scale error along `g`, its bias along
+/// encoders–gyro heading residual `r = θ_enc − ratio·g` and the wheel's share of the heading `h`
+/// (both in the chunk noise's units), the gyro's heading `g` (rad), the time the gyro covered `t`
+/// (s), and the wheel's translation residual and travel (in the translation's chunk noise). A
+/// wheel's scale error `s` moves both residuals, `r = s·h` and the translation's `s·travel`. A wheel's scale error moves `r` along `h`, a gyro's scale error along `g`, its bias along
 /// `t`: a mecanum wheel's share changes sign with the direction of travel and does not follow
 /// the body's turn, so a few chunks tell them apart long before the pairs' window sums do.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ChannelChunk {
     /// r / noise.
     pub r: f64,
-    /// The wheel's share of θ_enc (rad).
+    /// The wheel's share of θ_enc / noise.
     pub h: f64,
+    /// The wheel's translation residual / the translation's noise.
+    pub rt: f64,
+    /// The wheel's travel / the translation's noise.
+    pub et: f64,
     /// The gyro's heading change (rad).
     pub g: f64,
     /// The time the gyro covered (s).
@@ -129,11 +134,16 @@ impl<'a> ChannelWindow<'a> {
     /// The window's chunks, oldest first.
     pub fn chunks(&self) -> impl Iterator<Item = ChannelChunk> + Clone + 'a {
         let (i, noise) = (self.wheel, self.space.heading.noise_rad);
+        // Without a translation noise the translation says nothing here.
+        let tn = self.space.seq_noise_m;
+        let t_scale = if tn > 0.0 { 1.0 / tn } else { 0.0 };
         self.space.chunks.iter().map(move |c| ChannelChunk {
             r: c.hr / noise,
-            h: c.he[i],
+            h: c.he[i] / noise,
             g: c.hg,
             t: c.ht_s,
+            rt: c.r[i] * t_scale,
+            et: c.e[i] * t_scale,
         })
     }
 }
@@ -146,8 +156,10 @@ pub struct HeadingSample {
     pub encoder_rad: f64,
     /// g (rad).
     pub gyro_rad: f64,
-    /// Three standard deviations of the bias estimate (rad/s).
-    pub bias_band_rad_s: f64,
+    /// The interval the gyro's bias error (the true bias less the estimate) may still be in
+    /// (rad/s): three standard deviations of the estimate, narrowed by what the localization has
+    /// said about it ([`HeadingTest::bias_error_interval`](super::heading::HeadingTest::bias_error_interval)).
+    pub bias_error_rad_s: (f64, f64),
 }
 
 /// State of the wheel-space detector.
@@ -172,8 +184,8 @@ pub struct WheelSpace {
     seq_min_eps: f64,
     seq_threshold: f64,
     heading: HeadingChannel,
-    /// The largest bias band of the current chunk's intervals (rad/s).
-    band_rad_s: f64,
+    /// The union of the bias-error intervals of the current chunk's intervals (rad/s).
+    bias_error: (f64, f64),
 }
 
 /// The bias errors the heading channel's joint statistic runs at, as fractions of the band (three
@@ -194,6 +206,9 @@ const fn bias_grid<const N: usize>() -> [f64; N] {
     }
     g
 }
+
+/// The empty union of bias-error intervals.
+const NO_BIAS_ERROR: (f64, f64) = (f64::INFINITY, f64::NEG_INFINITY);
 
 /// One CUSUM step of a (S⁺, S⁻) pair; NaN (absurd sums) sticks: a fault, never a pass.
 fn step(s: &mut (f64, f64), g_up: f64, g_down: f64) {
@@ -241,7 +256,7 @@ impl WheelSpace {
             seq_min_eps: 0.0,
             seq_threshold: 0.0,
             heading: HeadingChannel::default(),
-            band_rad_s: 0.0,
+            bias_error: NO_BIAS_ERROR,
         };
         w.set_params(cfg);
         w
@@ -299,7 +314,8 @@ impl WheelSpace {
             }
             self.current.ht_s += dt_ns as f64 * 1e-9;
             self.current.hg += h.gyro_rad;
-            self.band_rad_s = self.band_rad_s.max(h.bias_band_rad_s);
+            let (lo, hi) = h.bias_error_rad_s;
+            self.bias_error = (self.bias_error.0.min(lo), self.bias_error.1.max(hi));
         }
         self.current_ns = self.current_ns.saturating_add(dt_ns);
         if self.current_ns < self.chunk_ns {
@@ -311,7 +327,7 @@ impl WheelSpace {
         self.current_ns = 0;
         self.evaluate();
         self.sequential(&chunk);
-        self.band_rad_s = 0.0;
+        self.bias_error = NO_BIAS_ERROR;
         true
     }
 
@@ -337,7 +353,14 @@ impl WheelSpace {
         let (hs_lo, hs_hi) = (s_of_eps(-hc.margin), s_of_eps(hc.margin));
         let hd_hi = s_of_eps(self.seq_min_eps) - hs_hi;
         let hd_lo = hs_lo - s_of_eps(-self.seq_min_eps);
-        let bias_rad = self.band_rad_s * c.ht_s;
+        // The grid's centre and half-width, as radians over the chunk (a bias error β moves
+        // r = θ_enc − ratio·g by ratio·β·Δt; ratio is within 2 % of 1 and ignored).
+        let (lo, hi) = if self.bias_error.0 <= self.bias_error.1 {
+            self.bias_error
+        } else {
+            (0.0, 0.0)
+        };
+        let (mid_rad, bias_rad) = (0.5 * (lo + hi) * c.ht_s, 0.5 * (hi - lo) * c.ht_s);
         for i in 0..self.n {
             let (e, r) = (c.e[i], c.r[i]);
             let (mut t_up, mut t_down, mut translation) = (0.0, 0.0, false);
@@ -359,7 +382,7 @@ impl WheelSpace {
                 let (mut h_up, mut h_down) = (0.0, 0.0);
                 if heading {
                     let a = he.abs();
-                    let y = (c.hr + f * bias_rad) * he.signum();
+                    let y = (c.hr + mid_rad + f * bias_rad) * he.signum();
                     let cell = BIAS_CELL * bias_rad;
                     h_up = hd_hi * a / hvar * (y - cell - (hs_hi + hd_hi / 2.0) * a);
                     h_down = -hd_lo * a / hvar * (y + cell - (hs_lo - hd_lo / 2.0) * a);
@@ -630,7 +653,7 @@ mod tests {
                     Some(HeadingSample {
                         encoder_rad: enc,
                         gyro_rad: bias * 0.1,
-                        bias_band_rad_s: band,
+                        bias_error_rad_s: (-band, band),
                     }),
                 );
             }
