@@ -522,10 +522,13 @@ impl HeadingTest {
         let Some(fit) = channel_fit(chunks, band) else {
             return false;
         };
+        // The best of `onsets` onsets is a look-elsewhere: both bars are raised by 2·ln(onsets)
+        // in χ² (Bonferroni), so noise alone names a wheel no more often than at one onset.
+        let look = 2.0 * (fit.onsets as f64).ln();
         fit.gyro
             .iter()
             .zip(fit.wheel)
-            .all(|(&gyro, (wheel, along))| along >= agree && gyro - wheel >= margin)
+            .all(|(&gyro, (wheel, along))| along >= agree + look && gyro - wheel >= margin + look)
     }
 
     /// [`attribute`](Self::attribute) from the pairs' window sums alone.
@@ -609,55 +612,59 @@ impl HeadingTest {
     }
 }
 
-/// Sums over chunks of the channel: Σr², Σr·h, Σh², Σr·g, Σg², Σg·t, Σr·t, Σt², Σh·t, and the
-/// translation's Σrt², Σrt·et, Σet².
+/// Sums over chunks of the channel, indexed by the constants below: Σr², Σr·h, Σh², Σr·g, Σg²,
+/// Σg·t, Σr·t, Σt², Σh·t, and the translation's Σrt², Σrt·et, Σet².
 #[derive(Clone, Copy, Default)]
-struct ChannelSums {
-    tr: f64,
-    te: f64,
-    ee: f64,
-    rr: f64,
-    rh: f64,
-    hh: f64,
-    rg: f64,
-    gg: f64,
-    gt: f64,
-    rt: f64,
-    tt: f64,
-    ht: f64,
-}
+struct ChannelSums([f64; 12]);
+
+const RR: usize = 0;
+const RH: usize = 1;
+const HH: usize = 2;
+const RG: usize = 3;
+const GG: usize = 4;
+const GT: usize = 5;
+const RT: usize = 6;
+const TT: usize = 7;
+const HT: usize = 8;
+const TR: usize = 9;
+const TE: usize = 10;
+const EE: usize = 11;
 
 impl ChannelSums {
     fn add(&mut self, c: &ChannelChunk) {
-        self.tr += c.rt * c.rt;
-        self.te += c.rt * c.et;
-        self.ee += c.et * c.et;
-        self.rr += c.r * c.r;
-        self.rh += c.r * c.h;
-        self.hh += c.h * c.h;
-        self.rg += c.r * c.g;
-        self.gg += c.g * c.g;
-        self.gt += c.g * c.t;
-        self.rt += c.r * c.t;
-        self.tt += c.t * c.t;
-        self.ht += c.h * c.t;
+        let terms = [
+            c.r * c.r,
+            c.r * c.h,
+            c.h * c.h,
+            c.r * c.g,
+            c.g * c.g,
+            c.g * c.t,
+            c.r * c.t,
+            c.t * c.t,
+            c.h * c.t,
+            c.rt * c.rt,
+            c.rt * c.et,
+            c.et * c.et,
+        ];
+        for (s, t) in self.0.iter_mut().zip(terms) {
+            *s += t;
+        }
     }
 
     fn minus(&self, o: &ChannelSums) -> ChannelSums {
-        ChannelSums {
-            tr: self.tr - o.tr,
-            te: self.te - o.te,
-            ee: self.ee - o.ee,
-            rr: self.rr - o.rr,
-            rh: self.rh - o.rh,
-            hh: self.hh - o.hh,
-            rg: self.rg - o.rg,
-            gg: self.gg - o.gg,
-            gt: self.gt - o.gt,
-            rt: self.rt - o.rt,
-            tt: self.tt - o.tt,
-            ht: self.ht - o.ht,
+        let mut d = *self;
+        for (s, t) in d.0.iter_mut().zip(o.0) {
+            *s -= t;
         }
+        d
+    }
+}
+
+impl std::ops::Index<usize> for ChannelSums {
+    type Output = f64;
+
+    fn index(&self, k: usize) -> &f64 {
+        &self.0[k]
     }
 }
 
@@ -672,6 +679,8 @@ struct ChannelFit {
     /// The χ² left by the best wheel error `r + β·t = a·h·[chunk ≥ k]`, `rt = a·et·[chunk ≥ k]`
     /// (one scale error, in both), and the χ² the heading's share alone explains at that `k`.
     wheel: [(f64, f64); 1 + BIAS_SHIFTS.len()],
+    /// The onsets tried (the window's chunks).
+    onsets: usize,
 }
 
 /// Fits both models to the window, each fault beginning at any of its chunks; `band` is the bias
@@ -689,33 +698,33 @@ fn channel_fit(
     let mut fit = ChannelFit {
         gyro: [f64::INFINITY; 1 + BIAS_SHIFTS.len()],
         wheel: [(f64::INFINITY, 0.0); 1 + BIAS_SHIFTS.len()],
+        onsets: 0,
     };
     let mut before = ChannelSums::default();
-    let mut any = false;
     for c in chunks {
-        any = true;
+        fit.onsets += 1;
         // The fault from this chunk on: `s` holds the sums from here to the newest.
         let s = total.minus(&before);
         for ((g, w), f) in fit.gyro.iter_mut().zip(fit.wheel.iter_mut()).zip(shifts) {
             let beta = f * band;
-            let rr = total.rr + 2.0 * beta * total.rt + beta * beta * total.tt;
-            let rg = total.rg + beta * total.gt;
-            let ru = s.rt + beta * s.tt;
+            let rr = total[RR] + 2.0 * beta * total[RT] + beta * beta * total[TT];
+            let rg = total[RG] + beta * total[GT];
+            let ru = s[RT] + beta * s[TT];
             // A gyro error leaves the translation's residual unexplained.
-            *g = g.min(rr + total.tr - explained([[total.gg, s.gt], [s.gt, s.tt]], [rg, ru]));
-            let rh = s.rh + beta * s.ht;
-            let xx = s.hh + s.ee;
-            if s.hh > 0.0 && xx > 0.0 {
-                let joint = rh + s.te;
-                let chi = rr + total.tr - joint * joint / xx;
+            *g = g.min(rr + total[TR] - explained([[total[GG], s[GT]], [s[GT], s[TT]]], [rg, ru]));
+            let rh = s[RH] + beta * s[HT];
+            let xx = s[HH] + s[EE];
+            if s[HH] > 0.0 && xx > 0.0 {
+                let joint = rh + s[TE];
+                let chi = rr + total[TR] - joint * joint / xx;
                 if chi < w.0 {
-                    *w = (chi, rh * rh / s.hh);
+                    *w = (chi, rh * rh / s[HH]);
                 }
             }
         }
         before.add(&c);
     }
-    any.then_some(fit)
+    (fit.onsets > 0).then_some(fit)
 }
 
 /// The χ² that least squares on two regressors explains (normal matrix `a`, right-hand side
@@ -1055,6 +1064,71 @@ mod tests {
         let mut bad = from(3, -0.25, -0.25);
         bad[4].r = f64::NAN;
         assert!(!names(&bad));
+    }
+
+    /// A fixed stream of normal deviates (SplitMix64, Box–Muller): the same runs every time.
+    fn normals(seed: u64) -> impl FnMut() -> f64 {
+        let mut z = seed;
+        let mut uniform = move || {
+            z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut x = z;
+            x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            x ^= x >> 31;
+            ((x >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        move || {
+            let (u, v) = (uniform(), uniform());
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        }
+    }
+
+    #[test]
+    fn no_gyro_error_and_no_noise_ever_names_a_wheel_from_the_channel() {
+        // 12,000 windows of a mecanum wheel driving at random (its share, the body's turn), each
+        // chunk with the gyro's and the translation's noise, and a gyro error of its own: a
+        // scale error up to 30 %, a bias step up to 0.05 rad/s from a random chunk, a bias error
+        // within the band, or none. The wheel is always sound, so the encoders are never named
+        // (without the look-elsewhere correction of the onset, 7 in 40,000 were).
+        let p = HeadingParams {
+            wheel_heading_noise_rad: 0.003,
+            ..settled_params()
+        };
+        let t = HeadingTest::new(&p);
+        let band = t.bias_band_rad_s();
+        let mut n = normals(7);
+        for run in 0..12_000 {
+            let kind = run % 4;
+            let scale = 0.3 * n().clamp(-1.0, 1.0);
+            let step = 0.05 * n().clamp(-1.0, 1.0);
+            let from = (run / 4) % 9;
+            let bias = band * n().clamp(-1.0, 1.0);
+            let chunks: Vec<ChannelChunk> = (0..9)
+                .map(|k| {
+                    let h = 0.12 * n();
+                    let g = 0.5 * h + 0.05 * n();
+                    let gyro_error = match kind {
+                        0 => scale * g,
+                        1 if k >= from => step,
+                        2 => bias,
+                        _ => 0.0,
+                    };
+                    let e = 0.2 * h.signum() / 0.0168;
+                    ChannelChunk {
+                        r: (-gyro_error) / 0.003 + n(),
+                        h: h / 0.003,
+                        g,
+                        t: 1.0,
+                        rt: n(),
+                        et: e,
+                    }
+                })
+                .collect();
+            assert!(
+                !t.channel_names_encoders(chunks.iter().copied()),
+                "run {run}: kind {kind}, scale {scale:+.3}, step {step:+.3} from {from}, bias {bias:+.4}"
+            );
+        }
     }
 
     #[test]
