@@ -184,7 +184,7 @@ pub struct BodyEvidence<'a> {
     /// The fault is in the heading too: a heading pair's CUSUM or the body-space θ test fired.
     /// Then weak window sums mean "not yet", never "translation only".
     pub in_heading: bool,
-    /// The wheel test's sequential statistic fired on a wheel: the heading channel's sums there,
+    /// The wheel test's sequential statistic fired on a wheel: the heading channel's window there,
     /// which a wheel's fault moves long before the pairs' window sums show it (those are plain
     /// sums, and a mecanum wheel's share of the heading changes sign with the direction of
     /// travel).
@@ -508,8 +508,9 @@ impl HeadingTest {
     /// residual by itself (by `attribution_z`), and one scale error of the wheel explains that
     /// residual and the wheel's translation residual together better (by `attribution_margin`, in
     /// χ²) than any gyro error can — a scale error and a bias step at any chunk, both fitted
-    /// freely, the translation left as it is — for every bias within the band; and the localization–gyro pair's window sum is
-    /// within `attribution_z` (a gyro error that moves the encoders–gyro residual moves it too).
+    /// freely, the translation left as it is — for every bias within the band; and the
+    /// localization–gyro pair's window sum is within `attribution_z` (a gyro error that moves the
+    /// encoders–gyro residual moves it too).
     /// Either fault may have begun at any chunk of the window; a fault seen in one chunk only fits
     /// both alike and names nothing.
     fn channel_names_encoders(&self, chunks: impl Iterator<Item = ChannelChunk> + Clone) -> bool {
@@ -1018,13 +1019,17 @@ mod tests {
             .collect()
     }
 
-    #[test]
-    fn the_wheel_channel_names_the_encoders_only_when_no_gyro_error_fits() {
-        let p = HeadingParams {
+    /// A test with a settled bias and the heading channel's noise of the chunks above.
+    fn channel_test() -> HeadingTest {
+        HeadingTest::new(&HeadingParams {
             wheel_heading_noise_rad: 0.003,
             ..settled_params()
-        };
-        let t = HeadingTest::new(&p);
+        })
+    }
+
+    #[test]
+    fn the_wheel_channel_names_the_encoders_only_when_no_gyro_error_fits() {
+        let t = channel_test();
         let names = |c: &[ChannelChunk]| t.channel_names_encoders(c.iter().copied());
         let from = |k0: usize, s: f64, s_t: f64| {
             chunks(move |k, h, _| if k >= k0 { (s * h, s_t) } else { (0.0, 0.0) })
@@ -1090,11 +1095,7 @@ mod tests {
         // scale error up to 30 %, a bias step up to 0.05 rad/s from a random chunk, a bias error
         // within the band, or none. The wheel is always sound, so the encoders are never named
         // (without the look-elsewhere correction of the onset, 7 in 40,000 were).
-        let p = HeadingParams {
-            wheel_heading_noise_rad: 0.003,
-            ..settled_params()
-        };
-        let t = HeadingTest::new(&p);
+        let t = channel_test();
         let band = t.bias_band_rad_s();
         let mut n = normals(7);
         for run in 0..12_000 {

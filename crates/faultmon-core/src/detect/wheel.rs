@@ -104,8 +104,8 @@ pub struct HeadingChannel {
 /// encoders–gyro heading residual `r = θ_enc − ratio·g` and the wheel's share of the heading `h`
 /// (both in the chunk noise's units), the gyro's heading `g` (rad), the time the gyro covered `t`
 /// (s), and the wheel's translation residual and travel (in the translation's chunk noise). A
-/// wheel's scale error `s` moves both residuals, `r = s·h` and the translation's `s·travel`. A wheel's scale error moves `r` along `h`, a gyro's scale error along `g`, its bias along
-/// `t`: a mecanum wheel's share changes sign with the direction of travel and does not follow
+/// wheel's scale error `s` moves both residuals, `r = s·h` and the translation's `s·travel`; a
+/// gyro's scale error moves `r` along `g`, its bias along `t`: a mecanum wheel's share changes sign with the direction of travel and does not follow
 /// the body's turn, so a few chunks tell them apart long before the pairs' window sums do.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ChannelChunk {
@@ -149,7 +149,7 @@ impl<'a> ChannelWindow<'a> {
 }
 
 /// What one interval tells the heading channel: the encoders' heading change, the gyro's (scaled,
-/// bias-corrected), and the bias band (rad/s) a bias error may still be within.
+/// bias-corrected), and the interval (rad/s) its bias error may still be in.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HeadingSample {
     /// θ_enc (rad).
@@ -188,8 +188,8 @@ pub struct WheelSpace {
     bias_error: (f64, f64),
 }
 
-/// The bias errors the heading channel's joint statistic runs at, as fractions of the band (three
-/// standard deviations of the estimate). Each runs with the worst case of its own cell (half the
+/// The bias errors the heading channel's joint statistic runs at, as fractions of the half-width
+/// of the interval the error may be in, about its centre. Each runs with the worst case of its own cell (half the
 /// spacing, [`BIAS_CELL`]) allowed on every chunk, so it bounds from below the statistic of every
 /// bias in its cell: when the least of them passes the threshold, so does every bias in the band.
 /// 33 points, a chunk's statistic per point costing a few operations once per chunk.
@@ -377,13 +377,12 @@ impl WheelSpace {
                 step(&mut self.seq[i], t_up, t_down);
             }
             // The joint statistic: the least any bias of the grid leaves (NaN sticks).
+            let (a, cell) = (he.abs(), BIAS_CELL * bias_rad);
             let mut joint = f64::INFINITY;
             for (s, f) in self.seq_joint[i].iter_mut().zip(BIAS_GRID) {
                 let (mut h_up, mut h_down) = (0.0, 0.0);
                 if heading {
-                    let a = he.abs();
                     let y = (c.hr + mid_rad + f * bias_rad) * he.signum();
-                    let cell = BIAS_CELL * bias_rad;
                     h_up = hd_hi * a / hvar * (y - cell - (hs_hi + hd_hi / 2.0) * a);
                     h_down = -hd_lo * a / hvar * (y + cell - (hs_lo - hd_lo / 2.0) * a);
                 }
