@@ -257,6 +257,13 @@ pub struct RawRosAdapter {
     pub use_sim_time: bool,
     /// A safety state older than this means the daemon is dead: locked (ms, 10 to 1000).
     pub state_timeout_ms: f64,
+    /// Who may reset over ROS 2: "disabled" (nobody; reset on the robot) or "unauthenticated"
+    /// (any participant of the DDS domain, WARN on /diagnostics while it runs).
+    pub reset: String,
+    /// A ROS 2 reset acts only while every wheel turns slower than this (rad/s, 0.001 to 1)…
+    pub reset_standstill_rad_s: f64,
+    /// …for at least this long (s, 0.5 to 10).
+    pub reset_standstill_s: f64,
 }
 
 impl Default for RawRosAdapter {
@@ -274,6 +281,9 @@ impl Default for RawRosAdapter {
             clock_step_ms: 50.0,
             use_sim_time: false,
             state_timeout_ms: 100.0,
+            reset: "disabled".into(),
+            reset_standstill_rad_s: 0.05,
+            reset_standstill_s: 1.0,
         }
     }
 }

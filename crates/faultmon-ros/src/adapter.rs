@@ -1,17 +1,28 @@
-//! The adapter's loop: the ROS 2 node (over DDS, with `ros2-client`), the daemon's services
-//! (over iceoryx2, with `faultmon-client`), and between them the pure mapping of
-//! [`crate::inputs`] and [`crate::verdict`].
+//! The adapter's loop: the ROS 2 node ([`crate::connection`], over DDS with `ros2-client`), the
+//! daemon's services (over iceoryx2, with `faultmon-client`), and between them the pure mapping
+//! of [`crate::inputs`], [`crate::graph`], [`crate::reset_gate`] and [`crate::verdict`].
 //!
 //! One thread waits on the subscriptions and the reset service (a mio poll) with a timeout of
 //! the lock's period; a watcher thread wakes it the moment the daemon's state or cause changes
-//! (so a FAULT reaches the lock without waiting for the next message or the period). Each wake-up drains every subscription (each sample is forwarded and
-//! notified at once), judges the newest safety state as a motor controller does, and publishes
-//! the lock when it changed or is due, and the diagnostics when the state changed or they are
-//! due. A reset request is handed to a worker thread (it waits for the daemon's confirmation)
-//! and answered when the worker reports: the loop never waits on it.
+//! (so a FAULT reaches the lock without waiting for the next message or the period). Each
+//! wake-up drains every subscription (each sample, from its quantity's one writer, is forwarded
+//! and notified at once), judges the newest safety state as a motor controller does, and
+//! publishes the lock when it changed or is due, and the diagnostics when the state changed or
+//! they are due. A reset request is judged at once (disabled, or the robot not standing still:
+//! refused); one that may go is handed to a worker thread (it waits for the daemon's
+//! confirmation) and answered when the worker reports: the loop never waits on it.
+//!
+//! The adapter cannot die silently: it hears its own lock back through a reader of its own, and
+//! feeds systemd's watchdog only while it does; when its DDS has gone deaf it exits non-zero, so
+//! that systemd restarts it (twist_mux locks on the lock's silence meanwhile).
 
+use crate::connection::{
+    self as conn, dds_topic, drain, ros_type, Connection, PoseKind, PoseSub, TriggerResponse,
+};
 use crate::error::{ros, AdapterError};
+use crate::graph::{Change, Guid, OwnTopic};
 use crate::inputs::{Dropped, Inputs, Stream};
+use crate::reset_gate::{self, Authorization, Standstill};
 use crate::verdict;
 use faultmon::config::Config;
 use faultmon::process::Signals;
@@ -19,44 +30,11 @@ use faultmon_client::clock::monotonic_ns;
 use faultmon_client::ports::{self, input_limits, Publishers, Sender};
 use faultmon_client::{request_reset, ResetOutcome, SafetyClient, StatusClient};
 use faultmon_contract::{state, EncoderSample, ImuSample, PoseSample, SafetyState};
-use faultmon_ros_map::msgs::{
-    self, Bool, DiagnosticArray, Header, Imu, JointState, Odometry, PoseStamped,
-    PoseWithCovarianceStamped, TfMessage, Time,
-};
-use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token, Waker};
-use ros2_client::{
-    Context, ContextOptions, Message, MessageTypeName, Name, Node, NodeName, NodeOptions,
-    Publisher, QosProfile, RmwRequestId, Server, ServiceMapping, ServiceTypeName, Subscription,
-};
-use serde::{Deserialize, Serialize};
+use faultmon_ros_map::msgs::{self, Bool, DiagnosticArray, Header, Time};
+use ros2_client::dds::rustdds::mio1::{Events, Waker};
+use ros2_client::RmwRequestId;
 use std::sync::mpsc;
 use std::time::Duration;
-
-/// `std_srvs/srv/Trigger` request (rosidl pads an empty message with one byte).
-#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
-pub struct TriggerRequest {
-    /// `structure_needs_at_least_one_member`.
-    pub structure_needs_at_least_one_member: u8,
-}
-impl Message for TriggerRequest {}
-
-/// `std_srvs/srv/Trigger` response.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct TriggerResponse {
-    /// Whether the daemon confirmed the reset.
-    pub success: bool,
-    /// What happened.
-    pub message: String,
-}
-impl Message for TriggerResponse {}
-
-const WHEELS: Token = Token(1);
-const POSE: Token = Token(2);
-const TF: Token = Token(3);
-const TF_STATIC: Token = Token(4);
-const IMU: Token = Token(5);
-const RESET: Token = Token(6);
-const STATE_CHANGED: Token = Token(7);
 
 /// How long a reset waits for the daemon's confirmation.
 const RESET_TIMEOUT: Duration = Duration::from_secs(2);
@@ -64,41 +42,15 @@ const RESET_TIMEOUT: Duration = Duration::from_secs(2);
 const SILENCE_NS: u64 = 2_000_000_000;
 /// Drop reports per stream: at most one line per this interval, with the counts since.
 const DROP_LOG_NS: u64 = 5_000_000_000;
-
-/// The pose topic's message, as its publishers announce it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum PoseKind {
-    Covariance,
-    Stamped,
-    Odometry,
-}
-
-impl PoseKind {
-    fn from_dds(type_name: &str) -> Option<PoseKind> {
-        match type_name {
-            "geometry_msgs::msg::dds_::PoseWithCovarianceStamped_" => Some(PoseKind::Covariance),
-            "geometry_msgs::msg::dds_::PoseStamped_" => Some(PoseKind::Stamped),
-            "nav_msgs::msg::dds_::Odometry_" => Some(PoseKind::Odometry),
-            _ => None,
-        }
-    }
-
-    fn type_name(self) -> MessageTypeName {
-        match self {
-            PoseKind::Covariance => {
-                MessageTypeName::new("geometry_msgs", "PoseWithCovarianceStamped")
-            }
-            PoseKind::Stamped => MessageTypeName::new("geometry_msgs", "PoseStamped"),
-            PoseKind::Odometry => MessageTypeName::new("nav_msgs", "Odometry"),
-        }
-    }
-}
-
-enum PoseSub {
-    Covariance(Subscription<PoseWithCovarianceStamped>),
-    Stamped(Subscription<PoseStamped>),
-    Odometry(Subscription<Odometry>),
-}
+/// Discovery is read this often (a foreign writer on the lock is reported within a second).
+const DISCOVERY_NS: u64 = 250_000_000;
+/// The adapter's own lock unheard this long: its DDS is deaf, the adapter exits (systemd
+/// restarts it).
+const DEAF_NS: u64 = 1_000_000_000;
+/// At start, the first echo may take this long (discovery of its own reader).
+const FIRST_ECHO_NS: u64 = 10_000_000_000;
+/// Reset requests logged per second at most (each beyond is counted in the next line).
+const RESET_LOG_PER_S: u32 = 10;
 
 /// A topic the adapter reads: its name, the type it expects, and what it has seen of it.
 struct Watched {
@@ -125,18 +77,6 @@ impl Watched {
     }
 }
 
-/// The DDS form of a ROS 2 topic name.
-fn dds_topic(topic: &str) -> String {
-    format!("rt{topic}")
-}
-
-/// The ROS 2 form of a DDS type name (`pkg::msg::dds_::T_` → `pkg/msg/T`).
-fn ros_type(dds: &str) -> String {
-    dds.replace("::dds_::", "::")
-        .trim_end_matches('_')
-        .replace("::", "/")
-}
-
 fn realtime_ns() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -161,212 +101,83 @@ fn clock_step_hook() -> Option<(i64, u64)> {
     None
 }
 
-fn name(key: &'static str, full: &str) -> Result<Name, AdapterError> {
-    Name::parse(full).map_err(|e| AdapterError::Name {
-        key,
-        name: full.to_string(),
-        message: format!("{e:?}"),
-    })
-}
-
-fn input_qos() -> QosProfile {
-    // Best effort matches both reliable and best-effort publishers (sensor data is often the
-    // latter); volatile matches volatile and transient-local ones.
-    QosProfile::subscription_default().history(ros2_client::qos::History::KeepLast { depth: 100 })
-}
-
-fn output_qos() -> QosProfile {
-    QosProfile::publisher_default()
-        .reliability_reliable(ros2_client::qos::WhenFull::DEFAULT)
-        .history(ros2_client::qos::History::KeepLast { depth: 10 })
-}
-
 struct Shm {
     encoders: Sender<EncoderSample>,
     pose: Sender<PoseSample>,
     imu: Option<Sender<ImuSample>>,
 }
 
-/// Runs the adapter until SIGTERM/SIGINT.
+impl Shm {
+    fn open(cfg: &Config) -> Result<Shm, AdapterError> {
+        let domain = &cfg.daemon.domain;
+        let iox = domain.iceoryx2()?;
+        let node = ports::node(&iox, &format!("{}-ros", domain.node_name))?;
+        let limits = input_limits(cfg.daemon.input_buffer);
+        let shared = Publishers::Shared;
+        Ok(Shm {
+            encoders: Sender::open(&node, &domain.encoder_service, None, limits, shared)?,
+            pose: Sender::open(&node, &domain.pose_service, None, limits, shared)?,
+            imu: match &cfg.imu {
+                Some(i) => Some(Sender::open(&node, &i.service, None, limits, shared)?),
+                None => None,
+            },
+        })
+    }
+}
+
+/// Requests to the daemon waiting for the worker's answer.
+struct Resets {
+    auth: Authorization,
+    still: Standstill,
+    waiting: Vec<RmwRequestId>,
+    running: bool,
+    tx: mpsc::Sender<TriggerResponse>,
+    rx: mpsc::Receiver<TriggerResponse>,
+    log_second: u64,
+    logged_this_second: u32,
+    unlogged: u64,
+}
+
+impl Resets {
+    /// One line per request, at most [`RESET_LOG_PER_S`] a second (a flood is counted).
+    fn log(&mut self, now: u64, line: impl FnOnce(u64)) {
+        let second = now / 1_000_000_000;
+        if second != self.log_second {
+            self.log_second = second;
+            self.logged_this_second = 0;
+        }
+        if self.logged_this_second < RESET_LOG_PER_S {
+            self.logged_this_second += 1;
+            line(std::mem::take(&mut self.unlogged));
+        } else {
+            self.unlogged += 1;
+        }
+    }
+}
+
+/// Runs the adapter until SIGTERM/SIGINT, or until its DDS has gone deaf (an error: systemd
+/// restarts it).
 pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
     let a = &cfg.ros.adapter;
     let start = monotonic_ns();
     // The daemon's side first: without the domain there is nothing to adapt.
     let domain = cfg.daemon.domain.clone();
-    let iox = domain.iceoryx2()?;
-    let node_shm = ports::node(&iox, &format!("{}-ros", domain.node_name))?;
-    let limits = input_limits(cfg.daemon.input_buffer);
-    let shm = Shm {
-        encoders: Sender::open(
-            &node_shm,
-            &domain.encoder_service,
-            None,
-            limits,
-            Publishers::Shared,
-        )?,
-        pose: Sender::open(
-            &node_shm,
-            &domain.pose_service,
-            None,
-            limits,
-            Publishers::Shared,
-        )?,
-        imu: match &cfg.imu {
-            Some(i) => Some(Sender::open(
-                &node_shm,
-                &i.service,
-                None,
-                limits,
-                Publishers::Shared,
-            )?),
-            None => None,
-        },
-    };
+    let shm = Shm::open(cfg)?;
     let state_timeout = Duration::from_nanos((a.state_timeout_ms * 1e6) as u64);
     let mut safety = SafetyClient::open(domain.clone(), state_timeout)?;
     let mut status = StatusClient::open(domain.clone())?;
 
     // The ROS 2 side.
-    let domain_id = match a.domain_id {
-        -1 => std::env::var("ROS_DOMAIN_ID")
-            .ok()
-            .and_then(|v| v.parse::<u16>().ok())
-            .unwrap_or(0),
-        d => d as u16,
-    };
-    let ctx = Context::with_options(ContextOptions::new().domain_id(domain_id))
-        .map_err(|e| ros("joining the DDS domain", e))?;
-    let node_name = NodeName::new(&a.namespace, &a.node_name).map_err(|e| AdapterError::Name {
-        key: "ros.adapter.node_name",
-        name: a.node_name.clone(),
-        message: format!("{e:?}"),
-    })?;
-    let mut node: Node = ctx
-        .new_node(node_name, NodeOptions::new().enable_rosout(false))
-        .map_err(|e| ros("creating the node", e))?;
-    let mut poll = Poll::new().map_err(|e| ros("creating the poll", e))?;
+    let mut c = Connection::open(cfg)?;
     let ros_cfg = &cfg.ros;
-
-    let topic = |node: &Node, key: &'static str, t: &str, ty: MessageTypeName, q: &QosProfile| {
-        node.create_topic(&name(key, t)?, ty, q)
-            .map_err(|e| ros(format!("topic {t}"), e))
-    };
-    let qin = input_qos();
-    let t = topic(
-        &node,
-        "ros.joint_states_topic",
-        &ros_cfg.joint_states_topic,
-        MessageTypeName::new("sensor_msgs", "JointState"),
-        &qin,
-    )?;
-    let mut wheels_sub: Subscription<JointState> = node
-        .create_subscription(&t, Some(qin.clone()))
-        .map_err(|e| ros("subscribing to the wheels", e))?;
-    poll.registry()
-        .register(&mut wheels_sub, WHEELS, Interest::READABLE)
-        .map_err(|e| ros("registering the wheels", e))?;
     let use_tf = ros_cfg.pose_topic == "/tf";
-    let mut tf_subs: Option<(Subscription<TfMessage>, Subscription<TfMessage>)> = None;
-    if use_tf {
-        let tf_type = || MessageTypeName::new("tf2_msgs", "TFMessage");
-        let t = topic(&node, "ros.pose_topic", "/tf", tf_type(), &qin)?;
-        let mut dynamic: Subscription<TfMessage> = node
-            .create_subscription(&t, Some(qin.clone()))
-            .map_err(|e| ros("subscribing to /tf", e))?;
-        // tf_static is latched: a late joiner gets it only as reliable and transient-local.
-        let qs = QosProfile::subscription_default()
-            .reliability_reliable(ros2_client::qos::WhenFull::DEFAULT)
-            .durability(ros2_client::qos::Durability::TransientLocal)
-            .history(ros2_client::qos::History::KeepLast { depth: 100 });
-        let t = topic(
-            &node,
-            "ros.tf_static_topic",
-            &ros_cfg.tf_static_topic,
-            tf_type(),
-            &qs,
-        )?;
-        let mut fixed: Subscription<TfMessage> = node
-            .create_subscription(&t, Some(qs.clone()))
-            .map_err(|e| ros("subscribing to the static transforms", e))?;
-        poll.registry()
-            .register(&mut dynamic, TF, Interest::READABLE)
-            .map_err(|e| ros("registering /tf", e))?;
-        poll.registry()
-            .register(&mut fixed, TF_STATIC, Interest::READABLE)
-            .map_err(|e| ros("registering the static transforms", e))?;
-        tf_subs = Some((dynamic, fixed));
-    }
-    let mut pose_sub: Option<PoseSub> = None;
-    let mut imu_sub: Option<Subscription<Imu>> = None;
-    if cfg.imu.is_some() {
-        if ros_cfg.imu_topic.is_empty() {
-            return Err(AdapterError::Config(faultmon::config::ConfigError::Invalid {
-                key: "ros.imu_topic".into(),
-                message: "[imu] is configured but ros.imu_topic is empty: name the robot's sensor_msgs/msg/Imu topic".into(),
-            }));
-        }
-        let t = topic(
-            &node,
-            "ros.imu_topic",
-            &ros_cfg.imu_topic,
-            MessageTypeName::new("sensor_msgs", "Imu"),
-            &qin,
-        )?;
-        let mut s: Subscription<Imu> = node
-            .create_subscription(&t, Some(qin.clone()))
-            .map_err(|e| ros("subscribing to the IMU", e))?;
-        poll.registry()
-            .register(&mut s, IMU, Interest::READABLE)
-            .map_err(|e| ros("registering the IMU", e))?;
-        imu_sub = Some(s);
-    }
-    let qout = output_qos();
-    let t = topic(
-        &node,
-        "ros.adapter.lock_topic",
-        &a.lock_topic,
-        MessageTypeName::new("std_msgs", "Bool"),
-        &qout,
-    )?;
-    let lock_pub: Publisher<Bool> = node
-        .create_publisher(&t, Some(qout.clone()))
-        .map_err(|e| ros("publishing the lock", e))?;
-    let t = topic(
-        &node,
-        "ros.adapter.diagnostics_topic",
-        &a.diagnostics_topic,
-        MessageTypeName::new("diagnostic_msgs", "DiagnosticArray"),
-        &qout,
-    )?;
-    let diag_pub: Publisher<DiagnosticArray> = node
-        .create_publisher(&t, Some(qout.clone()))
-        .map_err(|e| ros("publishing the diagnostics", e))?;
-    let mapping = match a.service_mapping.as_str() {
-        "cyclone" => ServiceMapping::Cyclone,
-        "basic" => ServiceMapping::Basic,
-        _ => ServiceMapping::Enhanced,
-    };
-    let sq = QosProfile::publisher_default()
-        .reliability_reliable(ros2_client::qos::WhenFull::DEFAULT)
-        .history(ros2_client::qos::History::KeepLast { depth: 10 });
-    let mut server: Server<TriggerRequest, TriggerResponse> = node
-        .create_server(
-            mapping,
-            &name("ros.adapter.reset_service", &a.reset_service)?,
-            &ServiceTypeName::new("std_srvs", "Trigger"),
-            sq.clone(),
-            sq,
-        )
-        .map_err(|e| ros("offering the reset service", e))?;
-    poll.registry()
-        .register(&mut server, RESET, Interest::READABLE)
-        .map_err(|e| ros("registering the reset service", e))?;
 
     // The daemon's state changes wake the loop at once (a thread of its own waits on the safety
     // service: iceoryx2 ports stay on the thread that opened them); silence is found by the
     // loop's own timeout, the lock's period.
     let waker = std::sync::Arc::new(
-        Waker::new(poll.registry(), STATE_CHANGED).map_err(|e| ros("creating the waker", e))?,
+        Waker::new(c.poll.registry(), conn::STATE_CHANGED)
+            .map_err(|e| ros("creating the waker", e))?,
     );
     let watching = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
     let watcher = {
@@ -378,8 +189,10 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
     };
 
     let mut inputs = Inputs::new(cfg);
+    let wheel_names: Vec<String> = cfg.wheels.iter().map(|w| w.name.clone()).collect();
+    let auth = Authorization::from_config(&a.reset);
     tracing::info!(
-        dds_domain = domain_id,
+        dds_domain = c.domain_id,
         node = %format!("{}/{}", a.namespace.trim_end_matches('/'), a.node_name),
         wheels = %ros_cfg.joint_states_topic,
         joints = ?inputs.joint_names(),
@@ -388,8 +201,15 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
         lock = %a.lock_topic,
         diagnostics = %a.diagnostics_topic,
         reset = %a.reset_service,
+        resets_over_ros = auth.name(),
         "faultmon-ros started: locked until the daemon's fresh state allows motion"
     );
+    if auth == Authorization::Unauthenticated {
+        tracing::warn!(
+            "resets over ROS 2 are on without authentication (ros.adapter.reset = \"unauthenticated\"): any participant of DDS domain {} can release a latched FAULT while the robot stands still",
+            c.domain_id
+        );
+    }
 
     let mut watched = vec![
         Watched::new(
@@ -422,24 +242,51 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
         domain.root_path.as_deref().unwrap_or("default")
     );
     let step_hook = clock_step_hook();
+    let reply_topic = format!("rr{}Reply", a.reset_service);
+    let mut own_topics = [
+        OwnTopic::new(&a.lock_topic),
+        OwnTopic::new(&format!("{} (its replies)", a.reset_service)),
+    ];
+    let own_dds = [dds_topic(&a.lock_topic), reply_topic];
 
     let mut events = Events::with_capacity(64);
     let mut last_locked: Option<bool> = None;
     let mut next_lock = 0u64;
     let mut next_diag = 0u64;
-    let mut last_state: Option<(u32, u32, bool)> = None;
+    let mut last_state: Option<(u32, u32, bool, usize)> = None;
     let mut next_discovery = 0u64;
     let mut tf_out: Vec<PoseSample> = Vec::with_capacity(16);
     let mut tf_chain_reported = 0u64;
-    let (reset_tx, reset_rx) = mpsc::channel::<TriggerResponse>();
-    let mut resets_waiting: Vec<RmwRequestId> = Vec::new();
-    let mut reset_running = false;
+    let (tx, rx) = mpsc::channel::<TriggerResponse>();
+    let encoder_deadline = cfg.daemon.encoder_deadline_ns;
+    let mut resets = Resets {
+        auth,
+        still: Standstill::new(
+            a.reset_standstill_rad_s,
+            (a.reset_standstill_s * 1e9) as u64,
+            encoder_deadline,
+        ),
+        waiting: Vec::new(),
+        running: false,
+        tx,
+        rx,
+        log_second: 0,
+        logged_this_second: 0,
+        unlogged: 0,
+    };
     let mut send_failures = 0u64;
+    let mut last_echo_ns: Option<u64> = None;
+    let mut pose_kind: Option<PoseKind> = None;
+    let mut pose_problem: Option<String> = None;
+    let mut changes: Vec<Change> = Vec::new();
+    let watchdog_ns = sd_notify::watchdog_enabled().map(|d| d.as_nanos() as u64 / 2);
+    let mut last_ping = 0u64;
+    let _ = sd_notify::notify(&[sd_notify::NotifyState::Ready]);
 
     while !signals.stop_requested() {
         let now = monotonic_ns();
         let wait = next_lock.saturating_sub(now).clamp(100_000, lock_period_ns);
-        if let Err(e) = poll.poll(&mut events, Some(Duration::from_nanos(wait))) {
+        if let Err(e) = c.poll.poll(&mut events, Some(Duration::from_nanos(wait))) {
             if e.kind() != std::io::ErrorKind::Interrupted {
                 return Err(ros("waiting on the subscriptions", e));
             }
@@ -459,6 +306,31 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
             );
         }
 
+        // The adapter's own lock, heard back: its DDS works.
+        drain(&mut c.lock_echo, |r| {
+            if r.is_ok() {
+                last_echo_ns = Some(now);
+            }
+        });
+        let deaf_for = now.saturating_sub(last_echo_ns.unwrap_or(start));
+        let deaf_limit = if last_echo_ns.is_some() {
+            DEAF_NS
+        } else {
+            FIRST_ECHO_NS
+        };
+        if deaf_for > deaf_limit {
+            let _ = c.lock.publish(Bool { data: true });
+            return Err(AdapterError::Deaf {
+                silent_s: deaf_for as f64 * 1e-9,
+            });
+        }
+        if let Some(period) = watchdog_ns {
+            if last_echo_ns.is_some() && deaf_for < DEAF_NS && now - last_ping >= period {
+                let _ = sd_notify::notify(&[sd_notify::NotifyState::Watchdog]);
+                last_ping = now;
+            }
+        }
+
         // Inputs: every subscription drained on every wake-up (the poll is edge-triggered).
         let mut send = |r: Result<(), faultmon_client::IpcError>| {
             if let Err(e) = r {
@@ -471,43 +343,72 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                 }
             }
         };
-        drain(&mut wheels_sub, |r| match r {
-            Ok(js) => {
+        drain(&mut c.wheels, |r| match r {
+            Ok((js, writer)) => {
                 watched[0].last_message_ns = now;
-                match inputs.joint_state(&js, now) {
-                    Ok(s) => send(shm.encoders.send(s).map(|_| ())),
+                match inputs.joint_state(&js, writer, now) {
+                    Ok(s) => {
+                        resets
+                            .still
+                            .observe(s.stamp_ns, &s.position_rad[..s.wheel_count as usize]);
+                        send(shm.encoders.send(s).map(|_| ()))
+                    }
+                    // Another part's joints (an arm): counted, nothing wrong.
+                    Err(Dropped::OtherJoints) => {}
                     Err(d) => report_drop(&mut watched[0], Stream::Wheels, &d, &inputs, now),
                 }
             }
             Err(why) => undecodable(&mut watched[0], Stream::Wheels, why, &mut inputs, now),
         });
-        let mut pose_msg = |w: &mut Watched, h: &Header, p: &msgs::Pose, inputs: &mut Inputs| {
+        if inputs.wheels_in_conflict() {
+            resets.still.clear();
+        }
+        let mut pose_msg = |w: &mut Watched,
+                            h: &Header,
+                            p: &msgs::Pose,
+                            cov: Option<&msgs::Covariance>,
+                            writer: Guid,
+                            inputs: &mut Inputs| {
             w.last_message_ns = now;
-            match inputs.pose(h, p, now) {
+            match inputs.pose(h, p, cov, writer, now) {
                 Ok(s) => send(shm.pose.send(s).map(|_| ())),
                 Err(d) => report_drop(w, Stream::Pose, &d, inputs, now),
             }
         };
         let w = &mut watched[1];
-        match &mut pose_sub {
+        match &mut c.pose {
             Some(PoseSub::Covariance(s)) => drain(s, |r| match r {
-                Ok(m) => pose_msg(w, &m.header, &m.pose.pose, &mut inputs),
+                Ok((m, g)) => pose_msg(
+                    w,
+                    &m.header,
+                    &m.pose.pose,
+                    Some(&m.pose.covariance),
+                    g,
+                    &mut inputs,
+                ),
                 Err(why) => undecodable(w, Stream::Pose, why, &mut inputs, now),
             }),
             Some(PoseSub::Stamped(s)) => drain(s, |r| match r {
-                Ok(m) => pose_msg(w, &m.header, &m.pose, &mut inputs),
+                Ok((m, g)) => pose_msg(w, &m.header, &m.pose, None, g, &mut inputs),
                 Err(why) => undecodable(w, Stream::Pose, why, &mut inputs, now),
             }),
             Some(PoseSub::Odometry(s)) => drain(s, |r| match r {
-                Ok(m) => pose_msg(w, &m.header, &m.pose.pose, &mut inputs),
+                Ok((m, g)) => pose_msg(
+                    w,
+                    &m.header,
+                    &m.pose.pose,
+                    Some(&m.pose.covariance),
+                    g,
+                    &mut inputs,
+                ),
                 Err(why) => undecodable(w, Stream::Pose, why, &mut inputs, now),
             }),
             None => {}
         }
-        if let Some((dynamic, fixed)) = &mut tf_subs {
+        if let Some((dynamic, fixed)) = &mut c.tf {
             for (sub, is_static) in [(&mut *fixed, true), (&mut *dynamic, false)] {
                 drain(sub, |r| {
-                    let m = match r {
+                    let (m, writer) = match r {
                         Ok(m) => m,
                         Err(why) => return undecodable(w, Stream::Pose, why, &mut inputs, now),
                     };
@@ -515,7 +416,8 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                         w.last_message_ns = now;
                     }
                     tf_out.clear();
-                    match inputs.tf(&m, is_static, now, &mut tf_out) {
+                    let before = inputs.counters[Stream::Pose as usize];
+                    match inputs.tf(&m, is_static, writer, now, &mut tf_out) {
                         Ok(()) => {
                             for s in &tf_out {
                                 send(shm.pose.send(*s).map(|_| ()));
@@ -531,14 +433,21 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                             }
                         }
                     }
+                    let after = inputs.counters[Stream::Pose as usize];
+                    if after.invalid > before.invalid || after.writers > before.writers {
+                        let d = Dropped::Invalid(
+                            "a transform that is not a rotation, or of an edge with more than one writer".into(),
+                        );
+                        report_drop(w, Stream::Pose, &d, &inputs, now);
+                    }
                 });
             }
         }
-        if let Some(s) = &mut imu_sub {
+        if let Some(s) = &mut c.imu {
             drain(s, |r| match r {
-                Ok(m) => {
+                Ok((m, writer)) => {
                     watched[2].last_message_ns = now;
-                    match inputs.imu(&m, now) {
+                    match inputs.imu(&m, writer, now) {
                         Ok(x) => {
                             if let Some(sender) = &shm.imu {
                                 send(sender.send(x).map(|_| ()));
@@ -550,14 +459,48 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                 Err(why) => undecodable(&mut watched[2], Stream::Imu, why, &mut inputs, now),
             });
         }
+        for (quantity, writers) in inputs.new_conflicts.drain(..) {
+            let list: Vec<String> = writers.iter().map(|w| w.to_string()).collect();
+            tracing::error!(
+                quantity = %quantity,
+                writers = %list.join(", "),
+                "{quantity} has more than one writer ({}): none of its samples is forwarded (the input goes STALE, locked) until one writer remains; a second publisher of the robot's own data is a forgery, a replay or a misconfiguration",
+                list.join(", ")
+            );
+        }
 
-        // The stop: judged as every motor controller must judge the state.
-        let allowed = safety.motion_allowed(now);
+        // The graph's problems, each a line of the diagnostics.
+        let mut problems: Vec<String> = inputs
+            .graph
+            .conflicts()
+            .map(|(q, w)| {
+                let l: Vec<String> = w.iter().map(|g| g.to_string()).collect();
+                format!("{q}: {} writers ({})", w.len(), l.join(", "))
+            })
+            .collect();
+        let inputs_conflict = !problems.is_empty();
+        for t in &own_topics {
+            if !t.foreign.is_empty() {
+                let l: Vec<String> = t.foreign.iter().map(|g| g.to_string()).collect();
+                problems.push(format!(
+                    "{}: written by another participant ({}), only faultmon-ros may",
+                    t.topic,
+                    l.join(", ")
+                ));
+            }
+        }
+        if let Some(p) = &pose_problem {
+            problems.push(p.clone());
+        }
+
+        // The stop: judged as every motor controller must judge the state; an input with
+        // more than one writer holds the lock whatever the daemon still says.
+        let allowed = safety.motion_allowed(now) && !inputs_conflict;
         let latest: Option<SafetyState> = safety.latest();
         let live = safety.is_live(now);
         let locked = verdict::locked(allowed);
         if last_locked != Some(locked) || now >= next_lock {
-            if let Err(e) = lock_pub.publish(Bool { data: locked }) {
+            if let Err(e) = c.lock.publish(Bool { data: locked }) {
                 tracing::error!("cannot publish the lock on {}: {e:?}", a.lock_topic);
             }
             if last_locked.is_some() && last_locked != Some(locked) {
@@ -571,6 +514,7 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                 s.state,
                 s.cause & !faultmon_contract::cause::RESET_ACK,
                 live,
+                problems.len(),
             )
         });
         if key != last_state || now >= next_diag {
@@ -581,6 +525,10 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                 st.as_ref(),
                 allowed,
                 live,
+                &verdict::Graph {
+                    problems: &problems,
+                    resets: auth,
+                },
                 &inputs.counters,
                 inputs.clock_steps(),
             );
@@ -588,7 +536,7 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                 stamp: Time::from_ns(realtime_ns()),
                 frame_id: String::new(),
             };
-            if let Err(e) = diag_pub.publish(DiagnosticArray {
+            if let Err(e) = c.diagnostics.publish(DiagnosticArray {
                 header,
                 status: vec![d],
             }) {
@@ -601,87 +549,142 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
             next_diag = now + diag_period_ns;
         }
 
-        // Resets: handed to a worker, answered when it reports.
-        while let Ok(Some((id, _))) = server.receive_request() {
-            resets_waiting.push(id);
-            if !reset_running {
-                reset_running = true;
-                let tx = reset_tx.clone();
-                let d = domain.clone();
-                std::thread::spawn(move || {
-                    let _ = tx.send(reset_answer(request_reset(d, RESET_TIMEOUT)));
-                });
+        // Resets: judged at arrival; those that may go are handed to a worker, answered when
+        // it reports.
+        while let Ok(Some((id, _))) = c.reset.receive_request() {
+            let caller = Guid(id.writer_gid.to_bytes16());
+            match reset_gate::decide(
+                resets.auth,
+                &resets.still,
+                inputs.wheels_in_conflict(),
+                now,
+                &wheel_names,
+            ) {
+                Err(message) => {
+                    resets.log(now, |unlogged| {
+                        tracing::warn!(caller = %caller, request = id.sequence_number, unlogged_before = unlogged, "reset over ROS 2 refused: {message}")
+                    });
+                    let answer = TriggerResponse {
+                        success: false,
+                        message,
+                    };
+                    if let Err(e) = c.reset.send_response(id, answer) {
+                        tracing::error!("cannot answer a reset request: {e:?}");
+                    }
+                }
+                Ok(()) => {
+                    let policy = resets.auth.name();
+                    resets.log(now, |unlogged| {
+                        tracing::warn!(caller = %caller, request = id.sequence_number, unlogged_before = unlogged, resets_over_ros = policy, "reset over ROS 2 accepted (the robot stands still): asking the daemon")
+                    });
+                    resets.waiting.push(id);
+                    if !resets.running {
+                        resets.running = true;
+                        let tx = resets.tx.clone();
+                        let d = domain.clone();
+                        std::thread::spawn(move || {
+                            let _ = tx.send(reset_answer(request_reset(d, RESET_TIMEOUT)));
+                        });
+                    }
+                }
             }
         }
-        if let Ok(answer) = reset_rx.try_recv() {
-            reset_running = false;
+        if let Ok(answer) = resets.rx.try_recv() {
+            resets.running = false;
             tracing::info!(
                 success = answer.success,
+                requests = resets.waiting.len(),
                 "reset requested over ROS 2: {}",
                 answer.message
             );
-            for id in resets_waiting.drain(..) {
-                if let Err(e) = server.send_response(id, answer.clone()) {
+            for id in resets.waiting.drain(..) {
+                if let Err(e) = c.reset.send_response(id, answer.clone()) {
                     tracing::error!("cannot answer a reset request: {e:?}");
                 }
             }
         }
 
-        // Discovery: the pose topic's type, and topics whose publishers use another type.
+        // Discovery: the writers of each quantity, of the adapter's own topics, and of the
+        // pose topic's types.
         if now >= next_discovery {
-            next_discovery = now + 500_000_000;
-            let writers = ctx.domain_participant().discovered_writers();
+            next_discovery = now + DISCOVERY_NS;
+            let writers = c.writers();
+            changes.clear();
+            inputs
+                .graph
+                .prune(|g| writers.iter().any(|(_, _, w)| w == g), &mut changes);
+            for ch in &changes {
+                match ch {
+                    Change::Resolved { quantity, writer } => tracing::info!(
+                        quantity = %quantity,
+                        writer = %writer,
+                        "{quantity} has one writer again ({writer}): forwarded"
+                    ),
+                    Change::Released { quantity, writer } => tracing::info!(
+                        quantity = %quantity,
+                        writer = %writer,
+                        "the writer of {quantity} left the graph ({writer}): the next one to send is bound"
+                    ),
+                }
+            }
+            for (t, dds) in own_topics.iter_mut().zip(&own_dds) {
+                let on: Vec<Guid> = writers
+                    .iter()
+                    .filter(|(topic, _, _)| topic == dds)
+                    .map(|(_, _, g)| *g)
+                    .collect();
+                for g in t.update(&on, &[]) {
+                    tracing::error!(topic = %t.topic, writer = %g, "another participant writes {} ({g}): only faultmon-ros may; a twist_mux hears both, so a forged lock can unlock the robot — find and stop that writer (ERROR on /diagnostics while it exists)", t.topic);
+                }
+            }
             for (i, w) in watched.iter_mut().enumerate() {
                 let dds = dds_topic(&w.topic);
-                let types: Vec<String> = writers
+                let on: Vec<(&str, Guid)> = writers
                     .iter()
-                    .filter(|x| *x.publication_topic_data.topic_name() == dds)
-                    .map(|x| x.publication_topic_data.type_name.clone())
+                    .filter(|(topic, _, _)| *topic == dds)
+                    .map(|(_, ty, g)| (ty.as_str(), *g))
                     .collect();
                 let is_pose = i == 1 && !use_tf;
-                if is_pose && pose_sub.is_none() {
-                    if let Some(kind) = types.iter().find_map(|t| PoseKind::from_dds(t)) {
-                        let t = topic(&node, "ros.pose_topic", &w.topic, kind.type_name(), &qin)?;
-                        let mut sub = match kind {
-                            PoseKind::Covariance => PoseSub::Covariance(
-                                node.create_subscription(&t, Some(qin.clone()))
-                                    .map_err(|e| ros("subscribing to the pose", e))?,
-                            ),
-                            PoseKind::Stamped => PoseSub::Stamped(
-                                node.create_subscription(&t, Some(qin.clone()))
-                                    .map_err(|e| ros("subscribing to the pose", e))?,
-                            ),
-                            PoseKind::Odometry => PoseSub::Odometry(
-                                node.create_subscription(&t, Some(qin.clone()))
-                                    .map_err(|e| ros("subscribing to the pose", e))?,
-                            ),
-                        };
-                        let r = match &mut sub {
-                            PoseSub::Covariance(s) => {
-                                poll.registry().register(s, POSE, Interest::READABLE)
-                            }
-                            PoseSub::Stamped(s) => {
-                                poll.registry().register(s, POSE, Interest::READABLE)
-                            }
-                            PoseSub::Odometry(s) => {
-                                poll.registry().register(s, POSE, Interest::READABLE)
-                            }
-                        };
-                        r.map_err(|e| ros("registering the pose", e))?;
-                        tracing::info!(topic = %w.topic, r#type = %ros_type(&kind_dds(kind)), "pose topic found");
-                        pose_sub = Some(sub);
+                if is_pose && c.pose.is_none() {
+                    if let Some(kind) = on.iter().find_map(|(t, _)| PoseKind::from_dds(t)) {
+                        c.subscribe_pose(&w.topic, kind)?;
+                        tracing::info!(topic = %w.topic, r#type = %ros_type(&kind.dds()), "pose topic found");
+                        pose_kind = Some(kind);
                         w.last_message_ns = now;
                     }
                 }
-                let wrong = types.iter().find(|t| {
+                if is_pose {
+                    // Writers of another pose type are not read: say so, naming them (a squatter
+                    // announcing a type first would otherwise blind the monitor silently).
+                    let others: Vec<String> = on
+                        .iter()
+                        .filter(|(t, _)| Some(*t) != pose_kind.map(|k| k.dds()).as_deref())
+                        .map(|(t, g)| format!("{} from {g}", ros_type(t)))
+                        .collect();
+                    let problem = (!others.is_empty() && pose_kind.is_some()).then(|| {
+                        format!(
+                            "{}: writers of another type are not read ({}); faultmon-ros reads {} there, the type first announced",
+                            w.topic,
+                            others.join(", "),
+                            pose_kind.map_or(String::new(), |k| ros_type(&k.dds()))
+                        )
+                    });
+                    if problem != pose_problem {
+                        if let Some(p) = &problem {
+                            tracing::error!(topic = %w.topic, "{p}: a restart of faultmon-ros re-reads the type once only the robot's own localization announces it");
+                        }
+                        pose_problem = problem;
+                    }
+                }
+                let wrong = on.iter().map(|(t, _)| *t).find(|t| {
                     if is_pose {
                         PoseKind::from_dds(t).is_none()
                     } else {
-                        t.as_str() != w.expects
+                        *t != w.expects
                     }
                 });
                 if let Some(t) = wrong {
-                    if w.wrong_type_reported.as_ref() != Some(t) {
+                    if w.wrong_type_reported.as_deref() != Some(t) {
                         tracing::error!(
                             topic = %w.topic,
                             "a publisher on {} sends {}, but faultmon-ros reads {} there: its messages cannot be used (locked while the daemon has no evidence)",
@@ -689,7 +692,7 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                             ros_type(t),
                             if is_pose { "geometry_msgs/msg/PoseWithCovarianceStamped, geometry_msgs/msg/PoseStamped or nav_msgs/msg/Odometry (or set ros.pose_topic = \"/tf\")".to_string() } else { ros_type(w.expects) }
                         );
-                        w.wrong_type_reported = Some(t.clone());
+                        w.wrong_type_reported = Some(t.to_string());
                     }
                 }
             }
@@ -714,7 +717,8 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
         }
     }
     // Locked on the way out: a stopping adapter must not leave an "unlocked" as its last word.
-    let _ = lock_pub.publish(Bool { data: true });
+    let _ = c.lock.publish(Bool { data: true });
+    let _ = sd_notify::notify(&[sd_notify::NotifyState::Stopping]);
     watching.store(false, std::sync::atomic::Ordering::Relaxed);
     let _ = watcher.join();
     tracing::info!("faultmon-ros stopping (lock published true)");
@@ -747,31 +751,12 @@ fn watch_state(
     }
 }
 
-fn kind_dds(k: PoseKind) -> String {
-    k.type_name().dds_msg_type()
-}
-
-/// Takes every message waiting on `sub` (the poll is edge-triggered): each to `f`, and an
-/// undecodable one as its reason, which ends the drain.
-fn drain<M: 'static + serde::de::DeserializeOwned>(
-    sub: &mut Subscription<M>,
-    mut f: impl FnMut(Result<M, String>),
-) {
-    loop {
-        match sub.take() {
-            Ok(Some((m, _))) => f(Ok(m)),
-            Ok(None) => break,
-            Err(e) => {
-                f(Err(format!("undecodable: {e:?}")));
-                break;
-            }
-        }
-    }
-}
-
-/// A message that could not be decoded: counted as invalid on its stream, and reported.
+/// A message that could not be decoded: received, counted as invalid on its stream, and
+/// reported.
 fn undecodable(w: &mut Watched, s: Stream, why: String, inputs: &mut Inputs, now: u64) {
-    inputs.counters[s as usize].invalid += 1;
+    let c = &mut inputs.counters[s as usize];
+    c.received += 1;
+    c.invalid += 1;
     report_drop(w, s, &Dropped::Invalid(why), inputs, now);
 }
 

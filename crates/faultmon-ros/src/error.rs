@@ -30,6 +30,13 @@ pub enum AdapterError {
         /// Why.
         message: String,
     },
+    /// The adapter no longer hears its own lock: its DDS participant has stopped working (seen
+    /// after a SIGSTOP/SIGCONT). Exiting lets systemd start a working one.
+    #[error("the adapter's own lock has not been heard back for {silent_s:.1} s: its DDS participant no longer works; exiting so that it is restarted (twist_mux locks on the lock's silence meanwhile)")]
+    Deaf {
+        /// How long it has not been heard.
+        silent_s: f64,
+    },
     /// Signals could not be installed.
     #[error("installing signal handlers: {0}")]
     Signals(std::io::Error),
@@ -41,7 +48,7 @@ impl AdapterError {
         match self {
             AdapterError::Config(_) | AdapterError::Name { .. } => Exit::Usage,
             AdapterError::Ipc(e) => faultmon::shm::exit_of(e),
-            AdapterError::Ros { .. } => Exit::Unavailable,
+            AdapterError::Ros { .. } | AdapterError::Deaf { .. } => Exit::Unavailable,
             AdapterError::Signals(_) => Exit::Software,
         }
     }

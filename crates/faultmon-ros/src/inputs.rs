@@ -6,6 +6,7 @@
 //! Pure: the caller reads the clocks and does the I/O.
 
 use crate::clock::{ClockEvent, ClockMap};
+use crate::graph::{Admit, Guid, Quantities};
 use faultmon::config::Config;
 use faultmon_contract::{EncoderSample, ImuSample, PoseSample, MAX_WIRE_WHEELS};
 use faultmon_ros_map::joints::{JointError, JointMap};
@@ -44,8 +45,14 @@ pub enum Dropped {
     Old(u64),
     /// A stamp before the epoch, or before the monotonic clock's zero (sim time, a zero stamp).
     BadStamp,
-    /// The message does not carry what faultmon needs (a joint, finite values).
+    /// The message does not carry what faultmon needs (a joint, finite values, a unit
+    /// quaternion).
     Invalid(String),
+    /// Its quantity has more than one writer ([`crate::graph`]): nothing of it is forwarded.
+    Writers(String),
+    /// A JointState with none of the wheels' joints (an arm's broadcaster on the same topic):
+    /// not the wheels, nothing wrong.
+    OtherJoints,
 }
 
 impl std::fmt::Display for Dropped {
@@ -55,6 +62,8 @@ impl std::fmt::Display for Dropped {
             Dropped::Old(ns) => write!(f, "stamped {:.3} s ago, beyond the deadline", *ns as f64 * 1e-9),
             Dropped::BadStamp => write!(f, "a stamp faultmon cannot place on the robot computer's clock (zero, before the epoch, or simulated time)"),
             Dropped::Invalid(why) => write!(f, "{why}"),
+            Dropped::Writers(why) => write!(f, "{why}"),
+            Dropped::OtherJoints => write!(f, "none of the wheels' joints (another robot part's joint states)"),
         }
     }
 }
@@ -72,8 +81,12 @@ pub struct StreamCounters {
     pub old: u64,
     /// Dropped: a stamp that cannot be mapped.
     pub bad_stamp: u64,
-    /// Dropped: invalid content.
+    /// Dropped: invalid content (undecodable included).
     pub invalid: u64,
+    /// Dropped: the quantity has more than one writer.
+    pub writers: u64,
+    /// Not for faultmon: a JointState of other joints only.
+    pub other_joints: u64,
 }
 
 impl StreamCounters {
@@ -83,12 +96,15 @@ impl StreamCounters {
             Dropped::Old(_) => self.old += 1,
             Dropped::BadStamp => self.bad_stamp += 1,
             Dropped::Invalid(_) => self.invalid += 1,
+            Dropped::Writers(_) => self.writers += 1,
+            Dropped::OtherJoints => self.other_joints += 1,
         }
     }
 
-    /// Messages dropped, for any reason.
+    /// Messages not forwarded, for any reason: `received = forwarded + dropped()` once
+    /// nothing waits (a `/tf` transform may wait up to a second for the rest of its chain).
     pub fn dropped(&self) -> u64 {
-        self.future + self.old + self.bad_stamp + self.invalid
+        self.future + self.old + self.bad_stamp + self.invalid + self.writers + self.other_joints
     }
 }
 
@@ -96,6 +112,10 @@ impl StreamCounters {
 const TF_WAIT_NS: u64 = 1_000_000_000;
 /// The most first-edge stamps waiting.
 const TF_PENDING: usize = 256;
+/// A quaternion is a rotation when |‖q‖² − 1| is at most this (tf2's own tolerance).
+pub const QUATERNION_TOLERANCE: f64 = 0.01;
+/// The most quantities bound to writers (wheels, pose, IMU, the `/tf` edges).
+const QUANTITIES: usize = 128;
 
 /// The mapping state of the three inputs.
 #[derive(Debug)]
@@ -112,6 +132,15 @@ pub struct Inputs {
     base_frame: String,
     /// Per stream, indexed by [`Stream`].
     pub counters: [StreamCounters; 3],
+    /// Who writes each quantity ([`crate::graph`]).
+    pub graph: Quantities,
+    /// The quantity of each wheel (its joint), of the pose and of the IMU in `graph`.
+    wheel_q: Vec<usize>,
+    pose_q: usize,
+    imu_q: usize,
+    /// Conflicts that began since the caller last drained them: the quantity and its writers,
+    /// to be logged once each.
+    pub new_conflicts: Vec<(String, Vec<Guid>)>,
 }
 
 impl Inputs {
@@ -120,6 +149,19 @@ impl Inputs {
         let ros = &cfg.ros;
         let wheels: Vec<String> = cfg.wheels.iter().map(|w| w.name.clone()).collect();
         let d = &cfg.daemon;
+        let joints = JointMap::new(&wheels, &ros.joints);
+        let mut graph = Quantities::with_capacity(QUANTITIES);
+        let wheel_q = joints
+            .joints()
+            .iter()
+            .filter_map(|j| graph.index(&format!("joint {j:?} on {}", ros.joint_states_topic)))
+            .collect();
+        let pose_q = graph
+            .index(&format!("the pose on {}", ros.pose_topic))
+            .unwrap_or(0);
+        let imu_q = graph
+            .index(&format!("the IMU on {}", ros.imu_topic))
+            .unwrap_or(0);
         Inputs {
             clock: ClockMap::new((ros.adapter.clock_step_ms * 1e6) as u64),
             max_future_ns: d.max_future_ns,
@@ -131,13 +173,45 @@ impl Inputs {
                     .map_or(d.encoder_deadline_ns, |i| i.deadline_ns),
             ],
             wheel_count: wheels.len().min(MAX_WIRE_WHEELS),
-            joints: JointMap::new(&wheels, &ros.joints),
+            joints,
             seq: [0; 3],
             tf: TfBuffer::default(),
             pending: VecDeque::new(),
             map_frame: ros.map_frame.clone(),
             base_frame: ros.base_frame.clone(),
             counters: [StreamCounters::default(); 3],
+            graph,
+            wheel_q,
+            pose_q,
+            imu_q,
+            new_conflicts: Vec::new(),
+        }
+    }
+
+    /// Whether any wheel's joint has more than one writer now.
+    pub fn wheels_in_conflict(&self) -> bool {
+        self.wheel_q.iter().any(|q| self.graph.in_conflict(*q))
+    }
+
+    /// A sample of quantity `q` from `writer`: `Err` when the quantity has more than one
+    /// writer (a conflict that began with this sample is queued for the log).
+    fn admit(&mut self, q: usize, writer: Guid) -> Result<(), Dropped> {
+        match self.graph.admit(q, writer) {
+            Admit::Forward => Ok(()),
+            a => {
+                let name = self.graph.name(q).unwrap_or("?").to_string();
+                let writers = self.graph.writers(q);
+                let list: Vec<String> = writers.iter().map(|w| w.to_string()).collect();
+                let why = format!(
+                    "{name} has {} writers ({}): none is forwarded until one remains",
+                    writers.len(),
+                    list.join(", ")
+                );
+                if a == Admit::NewConflict {
+                    self.new_conflicts.push((name, writers));
+                }
+                Err(Dropped::Writers(why))
+            }
         }
     }
 
@@ -189,26 +263,50 @@ impl Inputs {
         r
     }
 
-    /// A JointState, at monotonic time `now`.
-    pub fn joint_state(&mut self, js: &JointState, now: u64) -> Result<EncoderSample, Dropped> {
+    /// A JointState from `writer`, at monotonic time `now`. Each wheel's joint in it must
+    /// come from that joint's one writer; a message of other joints only is not the wheels'.
+    pub fn joint_state(
+        &mut self,
+        js: &JointState,
+        writer: Guid,
+        now: u64,
+    ) -> Result<EncoderSample, Dropped> {
         self.counters[Stream::Wheels as usize].received += 1;
-        let r = self.stamp(Stream::Wheels, &js.header, now).and_then(|t| {
-            let w = self.joints.map(js, t).map_err(|e| {
-                Dropped::Invalid(match e {
-                    JointError::Missing { .. } => format!("{e}; map the wheel in [ros.joints]"),
-                    other => other.to_string(),
+        let present: Vec<usize> = self
+            .joints
+            .joints()
+            .iter()
+            .zip(&self.wheel_q)
+            .filter(|(j, _)| js.name.iter().any(|n| n == *j))
+            .map(|(_, q)| *q)
+            .collect();
+        let admitted = if present.is_empty() {
+            Err(Dropped::OtherJoints)
+        } else {
+            // Every joint is admitted (each conflict is found and logged), then judged.
+            let r: Vec<Result<(), Dropped>> =
+                present.iter().map(|q| self.admit(*q, writer)).collect();
+            r.into_iter().find(|r| r.is_err()).unwrap_or(Ok(()))
+        };
+        let r = admitted
+            .and_then(|()| self.stamp(Stream::Wheels, &js.header, now))
+            .and_then(|t| {
+                let w = self.joints.map(js, t).map_err(|e| {
+                    Dropped::Invalid(match e {
+                        JointError::Missing { .. } => format!("{e}; map the wheel in [ros.joints]"),
+                        other => other.to_string(),
+                    })
+                })?;
+                let mut position_rad = [0.0; MAX_WIRE_WHEELS];
+                position_rad[..self.wheel_count].copy_from_slice(&w.angles_rad[..self.wheel_count]);
+                Ok(EncoderSample {
+                    stamp_ns: t,
+                    seq: 0,
+                    wheel_count: self.wheel_count as u32,
+                    _reserved: 0,
+                    position_rad,
                 })
-            })?;
-            let mut position_rad = [0.0; MAX_WIRE_WHEELS];
-            position_rad[..self.wheel_count].copy_from_slice(&w.angles_rad[..self.wheel_count]);
-            Ok(EncoderSample {
-                stamp_ns: t,
-                seq: 0,
-                wheel_count: self.wheel_count as u32,
-                _reserved: 0,
-                position_rad,
-            })
-        });
+            });
         let mut r = self.settle(Stream::Wheels, r);
         if let Ok(s) = &mut r {
             s.seq = self.next_seq(Stream::Wheels);
@@ -216,18 +314,35 @@ impl Inputs {
         r
     }
 
-    /// A pose message (PoseWithCovarianceStamped, PoseStamped or Odometry: its header and pose).
-    pub fn pose(&mut self, h: &Header, p: &msgs::Pose, now: u64) -> Result<PoseSample, Dropped> {
+    /// A pose message from `writer` (PoseWithCovarianceStamped, PoseStamped or Odometry: its
+    /// header, pose and covariance where it has one).
+    pub fn pose(
+        &mut self,
+        h: &Header,
+        p: &msgs::Pose,
+        covariance: Option<&msgs::Covariance>,
+        writer: Guid,
+        now: u64,
+    ) -> Result<PoseSample, Dropped> {
         self.counters[Stream::Pose as usize].received += 1;
-        let r = self.stamp(Stream::Pose, h, now).and_then(|t| {
-            let (x, y, th) = (p.position.x, p.position.y, p.orientation.yaw());
-            if !(x.is_finite() && y.is_finite() && th.is_finite()) {
-                return Err(Dropped::Invalid(format!(
-                    "a pose that is not finite: x {x}, y {y}, yaw {th}"
-                )));
-            }
-            Ok(pose_sample(t, x, y, th))
-        });
+        let q = self.pose_q;
+        let r = self
+            .admit(q, writer)
+            .and_then(|()| self.stamp(Stream::Pose, h, now))
+            .and_then(|t| {
+                let (x, y) = (p.position.x, p.position.y);
+                let o = &p.orientation;
+                if !(x.is_finite() && y.is_finite()) {
+                    return Err(Dropped::Invalid(format!(
+                        "a pose that is not finite: x {x}, y {y}"
+                    )));
+                }
+                unit_quaternion(o)?;
+                if covariance.is_some_and(|c| c.iter().flatten().any(|v| !v.is_finite())) {
+                    return Err(Dropped::Invalid("a covariance that is not finite".into()));
+                }
+                Ok(pose_sample(t, x, y, o.yaw()))
+            });
         let mut r = self.settle(Stream::Pose, r);
         if let Ok(s) = &mut r {
             s.seq = self.next_seq(Stream::Pose);
@@ -241,10 +356,31 @@ impl Inputs {
         &mut self,
         m: &TfMessage,
         is_static: bool,
+        writer: Guid,
         now: u64,
         out: &mut Vec<PoseSample>,
     ) -> Result<(), ChainError> {
         for t in &m.transforms {
+            // Each edge (one parent per child, as in tf2) has one writer; a transform that is
+            // not a rotation never enters the buffer.
+            let edge = format!(
+                "the transform {:?} -> {:?} on {}",
+                t.header.frame_id,
+                t.child_frame_id,
+                if is_static { "/tf_static" } else { "/tf" }
+            );
+            let admitted = match self.graph.index(&edge) {
+                Some(q) => self.admit(q, writer),
+                None => Err(Dropped::Writers(
+                    "more transforms than faultmon tracks writers for".into(),
+                )),
+            }
+            .and_then(|()| unit_quaternion(&t.transform.rotation));
+            if let Err(d) = admitted {
+                self.counters[Stream::Pose as usize].received += 1;
+                let _ = self.settle::<()>(Stream::Pose, Err(d));
+                continue;
+            }
             // Static transforms are timeless; dynamic ones are placed on the monotonic clock.
             let stamp = if is_static {
                 Some(0)
@@ -322,32 +458,50 @@ impl Inputs {
             .map(|_| ())
     }
 
-    /// An Imu message.
-    pub fn imu(&mut self, m: &Imu, now: u64) -> Result<ImuSample, Dropped> {
+    /// An Imu message from `writer`.
+    pub fn imu(&mut self, m: &Imu, writer: Guid, now: u64) -> Result<ImuSample, Dropped> {
         self.counters[Stream::Imu as usize].received += 1;
-        let r = self.stamp(Stream::Imu, &m.header, now).and_then(|t| {
-            let w = &m.angular_velocity;
-            let a = &m.linear_acceleration;
-            let v = [w.x, w.y, w.z, a.x, a.y, a.z];
-            if v.iter().any(|x| !x.is_finite()) {
-                return Err(Dropped::Invalid(format!(
-                    "values that are not finite: {v:?}"
-                )));
-            }
-            Ok(ImuSample {
-                stamp_ns: t,
-                seq: 0,
-                angular_velocity_rad_s: [w.x, w.y, w.z],
-                linear_acceleration_m_s2: [a.x, a.y, a.z],
-                flags: 0,
-                _reserved: 0,
-            })
-        });
+        let q = self.imu_q;
+        let r = self
+            .admit(q, writer)
+            .and_then(|()| self.stamp(Stream::Imu, &m.header, now))
+            .and_then(|t| {
+                let w = &m.angular_velocity;
+                let a = &m.linear_acceleration;
+                let v = [w.x, w.y, w.z, a.x, a.y, a.z];
+                if v.iter().any(|x| !x.is_finite()) {
+                    return Err(Dropped::Invalid(format!(
+                        "values that are not finite: {v:?}"
+                    )));
+                }
+                Ok(ImuSample {
+                    stamp_ns: t,
+                    seq: 0,
+                    angular_velocity_rad_s: [w.x, w.y, w.z],
+                    linear_acceleration_m_s2: [a.x, a.y, a.z],
+                    flags: 0,
+                    _reserved: 0,
+                })
+            });
         let mut r = self.settle(Stream::Imu, r);
         if let Ok(s) = &mut r {
             s.seq = self.next_seq(Stream::Imu);
         }
         r
+    }
+}
+
+/// `Ok` for a rotation: finite, |‖q‖² − 1| ≤ [`QUATERNION_TOLERANCE`]. A zero or scaled
+/// quaternion is someone's bug or forgery; its yaw would be a number, but not the robot's.
+fn unit_quaternion(q: &msgs::Quaternion) -> Result<(), Dropped> {
+    let n2 = q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w;
+    if n2.is_finite() && (n2 - 1.0).abs() <= QUATERNION_TOLERANCE {
+        Ok(())
+    } else {
+        Err(Dropped::Invalid(format!(
+            "an orientation that is not a rotation (quaternion x {} y {} z {} w {}, squared norm {n2}, not within {QUATERNION_TOLERANCE} of 1)",
+            q.x, q.y, q.z, q.w
+        )))
     }
 }
 

@@ -18,7 +18,12 @@
 //!   and counted. The messages and the joint and transform mapping are `faultmon-ros-map`'s,
 //!   shared with the lab's bag reader.
 //! - [`verdict`]: the lock and the diagnostics from the daemon's state.
-//! - [`adapter`]: the node, the loop, the reset worker (the only module with I/O).
+//! - [`graph`]: who may speak: one writer per quantity (each wheel joint, the pose, each
+//!   transform, the IMU), nobody but the adapter on its lock and its reset replies.
+//! - [`reset_gate`]: whether a ROS 2 reset may go to the daemon (off unless the owner turns it
+//!   on, and only while the robot stands still).
+//! - [`connection`]: the node, its endpoints, discovery (DDS I/O, no decisions).
+//! - [`adapter`]: the loop, the reset worker, the deafness check and the watchdog.
 //!
 //! It depends on the daemon's config format, the contract and the client, never on the daemon's
 //! internals: it is a motor controller and a publisher like any other, so a dead adapter is a
@@ -28,6 +33,9 @@
 
 pub mod adapter;
 pub mod clock;
+pub mod connection;
 pub mod error;
+pub mod graph;
 pub mod inputs;
+pub mod reset_gate;
 pub mod verdict;

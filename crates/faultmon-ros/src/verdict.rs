@@ -3,7 +3,8 @@
 //! ([`faultmon_client::SafetyClient::motion_allowed`]) and the counters.
 
 use crate::inputs::{Stream, StreamCounters};
-use faultmon_contract::{cause, evidence, state, SafetyState, Status};
+use crate::reset_gate::Authorization;
+use faultmon_contract::{cause, counter, evidence, state, SafetyState, Status};
 use faultmon_ros_map::msgs::{diagnostic_level, DiagnosticStatus, KeyValue};
 
 /// The lock's value: `true` (locked) unless the daemon's fresh state allows motion.
@@ -45,17 +46,51 @@ pub fn level(latest: Option<&SafetyState>, motion_allowed: bool, live: bool) -> 
     }
 }
 
+/// What the graph says beside the daemon: who writes where, who may reset.
+#[derive(Clone, Copy, Debug)]
+pub struct Graph<'a> {
+    /// Each problem of the graph, one line each (a quantity with more than one writer, a
+    /// foreign writer on the adapter's own topic, pose writers of another type).
+    pub problems: &'a [String],
+    /// Who may reset over ROS 2.
+    pub resets: Authorization,
+}
+
+/// The level and message with the graph's word: a problem of the graph is ERROR whatever the
+/// daemon says (its inputs or its lock are not the robot's alone); resets open to anyone are a
+/// WARN on an otherwise OK robot.
+pub fn graph_level(base: (u8, String), g: &Graph) -> (u8, String) {
+    if !g.problems.is_empty() {
+        return (
+            diagnostic_level::ERROR,
+            format!("graph: {} ({})", g.problems.join("; "), base.1),
+        );
+    }
+    if g.resets == Authorization::Unauthenticated && base.0 == diagnostic_level::OK {
+        return (
+            diagnostic_level::WARN,
+            format!(
+                "{}; resets over ROS 2 are open to any participant (ros.adapter.reset = \"unauthenticated\")",
+                base.1
+            ),
+        );
+    }
+    base
+}
+
 /// The diagnostics status: the level, and the details as key-values.
+#[allow(clippy::too_many_arguments)]
 pub fn diagnostics(
     hardware_id: &str,
     latest: Option<&SafetyState>,
     status: Option<&Status>,
     motion_allowed: bool,
     live: bool,
+    graph: &Graph,
     counters: &[StreamCounters; 3],
     clock_steps: u64,
 ) -> DiagnosticStatus {
-    let (lvl, message) = level(latest, motion_allowed, live);
+    let (lvl, message) = graph_level(level(latest, motion_allowed, live), graph);
     let mut values = Vec::with_capacity(16);
     let mut kv = |k: &str, v: String| {
         values.push(KeyValue {
@@ -64,6 +99,15 @@ pub fn diagnostics(
         })
     };
     kv("locked", locked(motion_allowed).to_string());
+    kv("resets_over_ros", graph.resets.name().into());
+    kv(
+        "graph",
+        if graph.problems.is_empty() {
+            "one writer per quantity; the lock is faultmon-ros's alone".into()
+        } else {
+            graph.problems.join("; ")
+        },
+    );
     if let Some(s) = latest {
         kv("state", state::name(s.state).into());
         kv("causes", cause::names(s.cause, ", "));
@@ -89,6 +133,17 @@ pub fn diagnostics(
         }
         kv("encoder_rate_hz", format!("{:.1}", st.encoder_rate_hz));
         kv("pose_rate_hz", format!("{:.1}", st.pose_rate_hz));
+        let c = &st.counters;
+        kv(
+            "daemon_rejected",
+            format!(
+                "encoders {}, poses {}, future stamps {}, seq {}",
+                c[counter::ENCODER_REJECTED],
+                c[counter::POSE_REJECTED],
+                c[counter::FUTURE_STAMPS],
+                c[counter::SEQ_REJECTED]
+            ),
+        );
         if st.cause & cause::NO_EVIDENCE != 0 {
             kv(
                 "no_evidence_reason",
@@ -101,14 +156,16 @@ pub fn diagnostics(
         kv(
             &format!("{}_messages", s.name()),
             format!(
-                "{} received, {} forwarded, {} dropped (future {}, old {}, bad stamp {}, invalid {})",
+                "{} received, {} forwarded, {} dropped (future {}, old {}, bad stamp {}, invalid {}, writers {}, other joints {})",
                 c.received,
                 c.forwarded,
                 c.dropped(),
                 c.future,
                 c.old,
                 c.bad_stamp,
-                c.invalid
+                c.invalid,
+                c.writers,
+                c.other_joints
             ),
         );
     }
@@ -151,12 +208,69 @@ mod tests {
         let (l, m) = level(Some(&fault), false, true);
         assert_eq!(l, diagnostic_level::ERROR);
         assert!(m.contains("FAULT"), "{m}");
-        let d = diagnostics("x", Some(&fault), None, false, true, &Default::default(), 0);
+        let g = Graph {
+            problems: &[],
+            resets: Authorization::Disabled,
+        };
+        let d = diagnostics(
+            "x",
+            Some(&fault),
+            None,
+            false,
+            true,
+            &g,
+            &Default::default(),
+            0,
+        );
         assert!(
             d.values
                 .iter()
                 .any(|k| k.key == "attribution" && k.value.contains("encoders")),
             "{d:?}"
         );
+    }
+
+    #[test]
+    fn a_problem_of_the_graph_is_an_error_and_open_resets_a_warning() {
+        let ok = st(state::OK, 0);
+        let problems = vec!["/faultmon/lock: written by another participant (x)".to_string()];
+        let g = Graph {
+            problems: &problems,
+            resets: Authorization::Disabled,
+        };
+        let d = diagnostics("x", Some(&ok), None, true, true, &g, &Default::default(), 0);
+        assert_eq!(d.level, diagnostic_level::ERROR);
+        assert!(d.message.contains("/faultmon/lock"), "{}", d.message);
+        // Beats STALE too.
+        let d = diagnostics("x", None, None, false, false, &g, &Default::default(), 0);
+        assert_eq!(d.level, diagnostic_level::ERROR);
+        let open = Graph {
+            problems: &[],
+            resets: Authorization::Unauthenticated,
+        };
+        let d = diagnostics(
+            "x",
+            Some(&ok),
+            None,
+            true,
+            true,
+            &open,
+            &Default::default(),
+            0,
+        );
+        assert_eq!(d.level, diagnostic_level::WARN);
+        // A FAULT stays an ERROR; a STALE stays STALE.
+        let fault = st(state::FAULT, cause::FAULT_WHEEL);
+        let d = diagnostics(
+            "x",
+            Some(&fault),
+            None,
+            false,
+            true,
+            &open,
+            &Default::default(),
+            0,
+        );
+        assert_eq!(d.level, diagnostic_level::ERROR);
     }
 }

@@ -154,6 +154,36 @@ fn validate_adapter(a: &RawRosAdapter) -> Result<(), ConfigError> {
         1000.0,
         "must be ≥ 10 and ≤ 1000",
     )?;
+    match a.reset.as_str() {
+        "disabled" | "unauthenticated" => {}
+        "sros2" => {
+            return Err(ConfigError::Invalid {
+                key: "ros.adapter.reset".into(),
+                message: "\"sros2\" (DDS Security) is not built into this faultmon-ros: a reset cannot be limited to an enclave yet; use \"disabled\" (reset on the robot with `faultmon reset`) or, knowingly, \"unauthenticated\"".into(),
+            })
+        }
+        other => {
+            return Err(out_of_range(
+                "ros.adapter.reset",
+                format!("{other:?}"),
+                "\"disabled\" (nobody resets over ROS 2) or \"unauthenticated\" (any participant of the DDS domain, while the robot stands still)",
+            ))
+        }
+    }
+    range(
+        "ros.adapter.reset_standstill_rad_s",
+        a.reset_standstill_rad_s,
+        0.001,
+        1.0,
+        "must be ≥ 0.001 and ≤ 1",
+    )?;
+    range(
+        "ros.adapter.reset_standstill_s",
+        a.reset_standstill_s,
+        0.5,
+        10.0,
+        "must be ≥ 0.5 and ≤ 10",
+    )?;
     if a.use_sim_time {
         return Err(ConfigError::Invalid {
             key: "ros.adapter.use_sim_time".into(),

@@ -1,0 +1,390 @@
+//! The adapter's side of the DDS graph: the node, its subscriptions, publishers and reset
+//! service, and what discovery says about who else writes where. No decisions are made here
+//! ([`crate::adapter`] makes them); every sample taken comes with its writer's GUID.
+
+use crate::error::{ros, AdapterError};
+use crate::graph::Guid;
+use faultmon::config::Config;
+use faultmon_ros_map::msgs::{
+    Bool, DiagnosticArray, Imu, JointState, Odometry, PoseStamped, PoseWithCovarianceStamped,
+    TfMessage,
+};
+use ros2_client::dds::rustdds::mio1::{Interest, Poll, Token};
+use ros2_client::{
+    Context, ContextOptions, Message, MessageTypeName, Name, Node, NodeName, NodeOptions,
+    Publisher, QosProfile, Server, ServiceMapping, ServiceTypeName, Subscription,
+};
+use serde::{Deserialize, Serialize};
+
+/// `std_srvs/srv/Trigger` request (rosidl pads an empty message with one byte).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+pub struct TriggerRequest {
+    /// `structure_needs_at_least_one_member`.
+    pub structure_needs_at_least_one_member: u8,
+}
+impl Message for TriggerRequest {}
+
+/// `std_srvs/srv/Trigger` response.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct TriggerResponse {
+    /// Whether the daemon confirmed the reset.
+    pub success: bool,
+    /// What happened.
+    pub message: String,
+}
+impl Message for TriggerResponse {}
+
+/// Poll tokens.
+pub const WHEELS: Token = Token(1);
+/// The pose topic.
+pub const POSE: Token = Token(2);
+/// `/tf`.
+pub const TF: Token = Token(3);
+/// `/tf_static`.
+pub const TF_STATIC: Token = Token(4);
+/// The IMU.
+pub const IMU: Token = Token(5);
+/// The reset service.
+pub const RESET: Token = Token(6);
+/// The state watcher's waker.
+pub const STATE_CHANGED: Token = Token(7);
+/// The adapter's own lock, heard back.
+pub const LOCK_ECHO: Token = Token(8);
+
+/// The pose topic's message, as its publishers announce it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PoseKind {
+    /// `geometry_msgs/msg/PoseWithCovarianceStamped` (amcl).
+    Covariance,
+    /// `geometry_msgs/msg/PoseStamped`.
+    Stamped,
+    /// `nav_msgs/msg/Odometry`.
+    Odometry,
+}
+
+impl PoseKind {
+    /// From a DDS type name.
+    pub fn from_dds(type_name: &str) -> Option<PoseKind> {
+        match type_name {
+            "geometry_msgs::msg::dds_::PoseWithCovarianceStamped_" => Some(PoseKind::Covariance),
+            "geometry_msgs::msg::dds_::PoseStamped_" => Some(PoseKind::Stamped),
+            "nav_msgs::msg::dds_::Odometry_" => Some(PoseKind::Odometry),
+            _ => None,
+        }
+    }
+
+    fn type_name(self) -> MessageTypeName {
+        match self {
+            PoseKind::Covariance => {
+                MessageTypeName::new("geometry_msgs", "PoseWithCovarianceStamped")
+            }
+            PoseKind::Stamped => MessageTypeName::new("geometry_msgs", "PoseStamped"),
+            PoseKind::Odometry => MessageTypeName::new("nav_msgs", "Odometry"),
+        }
+    }
+
+    /// Its DDS type name.
+    pub fn dds(self) -> String {
+        self.type_name().dds_msg_type()
+    }
+}
+
+/// The pose subscription, of the kind found on the topic.
+pub enum PoseSub {
+    /// PoseWithCovarianceStamped.
+    Covariance(Subscription<PoseWithCovarianceStamped>),
+    /// PoseStamped.
+    Stamped(Subscription<PoseStamped>),
+    /// Odometry.
+    Odometry(Subscription<Odometry>),
+}
+
+/// The DDS form of a ROS 2 topic name.
+pub fn dds_topic(topic: &str) -> String {
+    format!("rt{topic}")
+}
+
+/// The ROS 2 form of a DDS type name (`pkg::msg::dds_::T_` → `pkg/msg/T`).
+pub fn ros_type(dds: &str) -> String {
+    dds.replace("::dds_::", "::")
+        .trim_end_matches('_')
+        .replace("::", "/")
+}
+
+fn name(key: &'static str, full: &str) -> Result<Name, AdapterError> {
+    Name::parse(full).map_err(|e| AdapterError::Name {
+        key,
+        name: full.to_string(),
+        message: format!("{e:?}"),
+    })
+}
+
+fn input_qos() -> QosProfile {
+    // Best effort matches both reliable and best-effort publishers (sensor data is often the
+    // latter); volatile matches volatile and transient-local ones.
+    QosProfile::subscription_default().history(ros2_client::qos::History::KeepLast { depth: 100 })
+}
+
+fn output_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(ros2_client::qos::WhenFull::DEFAULT)
+        .history(ros2_client::qos::History::KeepLast { depth: 10 })
+}
+
+/// The node and everything it holds on the graph.
+pub struct Connection {
+    /// The DDS context (discovery is read from its participant).
+    pub ctx: Context,
+    node: Node,
+    /// What the loop waits on.
+    pub poll: Poll,
+    qin: QosProfile,
+    /// `/joint_states`.
+    pub wheels: Subscription<JointState>,
+    /// `/tf` and the static transforms, with `pose_topic = "/tf"`.
+    pub tf: Option<(Subscription<TfMessage>, Subscription<TfMessage>)>,
+    /// The pose topic, once its type is known from discovery.
+    pub pose: Option<PoseSub>,
+    /// The IMU, with `[imu]`.
+    pub imu: Option<Subscription<Imu>>,
+    /// The twist_mux lock.
+    pub lock: Publisher<Bool>,
+    /// The lock heard back: the proof that this participant's DDS still works.
+    pub lock_echo: Subscription<Bool>,
+    /// `/diagnostics`.
+    pub diagnostics: Publisher<DiagnosticArray>,
+    /// The reset service.
+    pub reset: Server<TriggerRequest, TriggerResponse>,
+    /// The DDS domain joined.
+    pub domain_id: u16,
+}
+
+impl Connection {
+    /// Joins the graph as `cfg`'s `[ros.adapter]` says and creates every endpoint but the
+    /// pose's (its type is learnt from discovery, [`Connection::subscribe_pose`]).
+    pub fn open(cfg: &Config) -> Result<Connection, AdapterError> {
+        let a = &cfg.ros.adapter;
+        let r = &cfg.ros;
+        let domain_id = match a.domain_id {
+            -1 => std::env::var("ROS_DOMAIN_ID")
+                .ok()
+                .and_then(|v| v.parse::<u16>().ok())
+                .unwrap_or(0),
+            d => d as u16,
+        };
+        let ctx = Context::with_options(ContextOptions::new().domain_id(domain_id))
+            .map_err(|e| ros("joining the DDS domain", e))?;
+        let node_name =
+            NodeName::new(&a.namespace, &a.node_name).map_err(|e| AdapterError::Name {
+                key: "ros.adapter.node_name",
+                name: a.node_name.clone(),
+                message: format!("{e:?}"),
+            })?;
+        let mut node: Node = ctx
+            .new_node(node_name, NodeOptions::new().enable_rosout(false))
+            .map_err(|e| ros("creating the node", e))?;
+        let poll = Poll::new().map_err(|e| ros("creating the poll", e))?;
+        let qin = input_qos();
+        let topic =
+            |node: &Node, key: &'static str, t: &str, ty: MessageTypeName, q: &QosProfile| {
+                node.create_topic(&name(key, t)?, ty, q)
+                    .map_err(|e| ros(format!("topic {t}"), e))
+            };
+        let t = topic(
+            &node,
+            "ros.joint_states_topic",
+            &r.joint_states_topic,
+            MessageTypeName::new("sensor_msgs", "JointState"),
+            &qin,
+        )?;
+        let mut wheels: Subscription<JointState> = node
+            .create_subscription(&t, Some(qin.clone()))
+            .map_err(|e| ros("subscribing to the wheels", e))?;
+        poll.registry()
+            .register(&mut wheels, WHEELS, Interest::READABLE)
+            .map_err(|e| ros("registering the wheels", e))?;
+        let mut tf = None;
+        if r.pose_topic == "/tf" {
+            let tf_type = || MessageTypeName::new("tf2_msgs", "TFMessage");
+            let t = topic(&node, "ros.pose_topic", "/tf", tf_type(), &qin)?;
+            let mut dynamic: Subscription<TfMessage> = node
+                .create_subscription(&t, Some(qin.clone()))
+                .map_err(|e| ros("subscribing to /tf", e))?;
+            // tf_static is latched: a late joiner gets it only as reliable and transient-local.
+            let qs = QosProfile::subscription_default()
+                .reliability_reliable(ros2_client::qos::WhenFull::DEFAULT)
+                .durability(ros2_client::qos::Durability::TransientLocal)
+                .history(ros2_client::qos::History::KeepLast { depth: 100 });
+            let t = topic(
+                &node,
+                "ros.tf_static_topic",
+                &r.tf_static_topic,
+                tf_type(),
+                &qs,
+            )?;
+            let mut fixed: Subscription<TfMessage> = node
+                .create_subscription(&t, Some(qs.clone()))
+                .map_err(|e| ros("subscribing to the static transforms", e))?;
+            poll.registry()
+                .register(&mut dynamic, TF, Interest::READABLE)
+                .map_err(|e| ros("registering /tf", e))?;
+            poll.registry()
+                .register(&mut fixed, TF_STATIC, Interest::READABLE)
+                .map_err(|e| ros("registering the static transforms", e))?;
+            tf = Some((dynamic, fixed));
+        }
+        let mut imu = None;
+        if cfg.imu.is_some() {
+            if r.imu_topic.is_empty() {
+                return Err(AdapterError::Config(faultmon::config::ConfigError::Invalid {
+                    key: "ros.imu_topic".into(),
+                    message: "[imu] is configured but ros.imu_topic is empty: name the robot's sensor_msgs/msg/Imu topic".into(),
+                }));
+            }
+            let t = topic(
+                &node,
+                "ros.imu_topic",
+                &r.imu_topic,
+                MessageTypeName::new("sensor_msgs", "Imu"),
+                &qin,
+            )?;
+            let mut s: Subscription<Imu> = node
+                .create_subscription(&t, Some(qin.clone()))
+                .map_err(|e| ros("subscribing to the IMU", e))?;
+            poll.registry()
+                .register(&mut s, IMU, Interest::READABLE)
+                .map_err(|e| ros("registering the IMU", e))?;
+            imu = Some(s);
+        }
+        let qout = output_qos();
+        let t = topic(
+            &node,
+            "ros.adapter.lock_topic",
+            &a.lock_topic,
+            MessageTypeName::new("std_msgs", "Bool"),
+            &qout,
+        )?;
+        let lock: Publisher<Bool> = node
+            .create_publisher(&t, Some(qout.clone()))
+            .map_err(|e| ros("publishing the lock", e))?;
+        let mut lock_echo: Subscription<Bool> = node
+            .create_subscription(&t, Some(qout.clone()))
+            .map_err(|e| ros("hearing the lock back", e))?;
+        poll.registry()
+            .register(&mut lock_echo, LOCK_ECHO, Interest::READABLE)
+            .map_err(|e| ros("registering the lock's echo", e))?;
+        let t = topic(
+            &node,
+            "ros.adapter.diagnostics_topic",
+            &a.diagnostics_topic,
+            MessageTypeName::new("diagnostic_msgs", "DiagnosticArray"),
+            &qout,
+        )?;
+        let diagnostics: Publisher<DiagnosticArray> = node
+            .create_publisher(&t, Some(qout.clone()))
+            .map_err(|e| ros("publishing the diagnostics", e))?;
+        let mapping = match a.service_mapping.as_str() {
+            "cyclone" => ServiceMapping::Cyclone,
+            "basic" => ServiceMapping::Basic,
+            _ => ServiceMapping::Enhanced,
+        };
+        let sq = QosProfile::publisher_default()
+            .reliability_reliable(ros2_client::qos::WhenFull::DEFAULT)
+            .history(ros2_client::qos::History::KeepLast { depth: 10 });
+        let mut reset: Server<TriggerRequest, TriggerResponse> = node
+            .create_server(
+                mapping,
+                &name("ros.adapter.reset_service", &a.reset_service)?,
+                &ServiceTypeName::new("std_srvs", "Trigger"),
+                sq.clone(),
+                sq,
+            )
+            .map_err(|e| ros("offering the reset service", e))?;
+        poll.registry()
+            .register(&mut reset, RESET, Interest::READABLE)
+            .map_err(|e| ros("registering the reset service", e))?;
+        Ok(Connection {
+            ctx,
+            node,
+            poll,
+            qin,
+            wheels,
+            tf,
+            pose: None,
+            imu,
+            lock,
+            lock_echo,
+            diagnostics,
+            reset,
+            domain_id,
+        })
+    }
+
+    /// Subscribes to the pose topic as `kind`.
+    pub fn subscribe_pose(&mut self, topic: &str, kind: PoseKind) -> Result<(), AdapterError> {
+        let t = self
+            .node
+            .create_topic(&name("ros.pose_topic", topic)?, kind.type_name(), &self.qin)
+            .map_err(|e| ros(format!("topic {topic}"), e))?;
+        let q = Some(self.qin.clone());
+        let e = |e| ros("subscribing to the pose", e);
+        let mut sub = match kind {
+            PoseKind::Covariance => {
+                PoseSub::Covariance(self.node.create_subscription(&t, q).map_err(e)?)
+            }
+            PoseKind::Stamped => PoseSub::Stamped(self.node.create_subscription(&t, q).map_err(e)?),
+            PoseKind::Odometry => {
+                PoseSub::Odometry(self.node.create_subscription(&t, q).map_err(e)?)
+            }
+        };
+        let reg = self.poll.registry();
+        match &mut sub {
+            PoseSub::Covariance(s) => reg.register(s, POSE, Interest::READABLE),
+            PoseSub::Stamped(s) => reg.register(s, POSE, Interest::READABLE),
+            PoseSub::Odometry(s) => reg.register(s, POSE, Interest::READABLE),
+        }
+        .map_err(|e| ros("registering the pose", e))?;
+        self.pose = Some(sub);
+        Ok(())
+    }
+
+    /// The writers of other participants on each DDS topic, with their type: one read of
+    /// discovery for a whole pass (this participant's own writers left out by their prefix).
+    pub fn writers(&self) -> Vec<(String, String, Guid)> {
+        use ros2_client::dds::rustdds::RTPSEntity;
+        let dp = self.ctx.domain_participant();
+        let own = dp.guid().to_bytes();
+        dp.discovered_writers()
+            .into_iter()
+            .filter(|w| w.writer_proxy.remote_writer_guid.to_bytes()[..12] != own[..12])
+            .map(|w| {
+                (
+                    w.publication_topic_data.topic_name().to_string(),
+                    w.publication_topic_data.type_name.clone(),
+                    Guid(w.writer_proxy.remote_writer_guid.to_bytes()),
+                )
+            })
+            .collect()
+    }
+}
+
+/// The GUID of a sample's writer.
+pub fn writer_of(mi: &ros2_client::MessageInfo) -> Guid {
+    Guid(mi.publisher_gid().to_bytes16())
+}
+
+/// Takes every message waiting on `sub` (the poll is edge-triggered): each to `f` with its
+/// writer, an undecodable one as its reason.
+pub fn drain<M: 'static + serde::de::DeserializeOwned>(
+    sub: &mut Subscription<M>,
+    mut f: impl FnMut(Result<(M, Guid), String>),
+) {
+    // A bound per wake-up, so that a flood on one topic cannot starve the lock.
+    for _ in 0..10_000 {
+        match sub.take() {
+            Ok(Some((m, mi))) => f(Ok((m, writer_of(&mi)))),
+            Ok(None) => break,
+            Err(e) => f(Err(format!("undecodable: {e:?}"))),
+        }
+    }
+}
