@@ -16,39 +16,39 @@ use std::time::Duration;
 /// DDS domains for the rigs (ROS_DOMAIN_ID 0 is what a developer's own ROS 2 graph uses).
 static NEXT_DDS_DOMAIN: AtomicU32 = AtomicU32::new(0);
 
-fn python_ok() -> bool {
+pub(crate) fn python_ok() -> bool {
     crate::util::python_has("cyclonedds", "cyclonedds==11.0.1")
 }
 
 /// One event the peer printed.
 #[derive(Clone, Debug)]
-struct Event {
-    t: f64,
-    json: serde_json::Value,
+pub(crate) struct Event {
+    pub(crate) t: f64,
+    pub(crate) json: serde_json::Value,
 }
 
 impl Event {
-    fn lock(&self) -> Option<bool> {
+    pub(crate) fn lock(&self) -> Option<bool> {
         self.json.get("lock").and_then(|v| v.as_bool())
     }
-    fn diag(&self) -> Option<u64> {
+    pub(crate) fn diag(&self) -> Option<u64> {
         self.json.get("diag").and_then(|v| v.as_u64())
     }
-    fn value(&self, key: &str) -> Option<&str> {
+    pub(crate) fn value(&self, key: &str) -> Option<&str> {
         self.json.get("values")?.get(key)?.as_str()
     }
 }
 
 /// The daemon, the adapter and the peer of one scenario.
-struct Rig {
-    d: Domain,
-    daemon: Option<Proc>,
-    adapter: Option<Proc>,
+pub(crate) struct Rig {
+    pub(crate) d: Domain,
+    pub(crate) daemon: Option<Proc>,
+    pub(crate) adapter: Option<Proc>,
     /// Killed when the rig is dropped.
     _peer: crate::util::Proc,
     rx: std::sync::mpsc::Receiver<String>,
-    events: Vec<Event>,
-    start_epoch: f64,
+    pub(crate) events: Vec<Event>,
+    pub(crate) start_epoch: f64,
 }
 
 /// The RB-Kairos config with its gyro, on a fresh shared-memory domain, with `extra` TOML.
@@ -62,14 +62,14 @@ fn kairos_config(d: &Domain, dds: u32, daemon_extra: &str, ros_extra: &str) {
     std::fs::write(&d.config_path, text).unwrap();
 }
 
-fn start_daemon(d: &Domain) -> Proc {
+pub(crate) fn start_daemon(d: &Domain) -> Proc {
     Proc::faultmon(
         "daemon",
         &["run", "--config", d.config_path.to_str().unwrap()],
     )
 }
 
-fn start_adapter(d: &Domain, env: &[(&str, String)]) -> Proc {
+pub(crate) fn start_adapter(d: &Domain, env: &[(&str, String)]) -> Proc {
     let mut cmd = Command::new(ros_bin());
     cmd.args(["--config", d.config_path.to_str().unwrap()])
         .env("FAULTMON_LOG", "info")
@@ -84,7 +84,7 @@ fn start_adapter(d: &Domain, env: &[(&str, String)]) -> Proc {
 impl Rig {
     /// Starts the daemon, the adapter and the peer (`peer_args` after the data, session and
     /// domain), and waits for the peer's first line.
-    fn start(
+    pub(crate) fn start(
         tag: &str,
         daemon_extra: &str,
         ros_extra: &str,
@@ -136,7 +136,7 @@ impl Rig {
     }
 
     /// Reads events until `f` holds for one (returned) or `timeout` passes.
-    fn read_until(
+    pub(crate) fn read_until(
         &mut self,
         timeout: Duration,
         mut f: impl FnMut(&Event) -> bool,
@@ -164,19 +164,19 @@ impl Rig {
     }
 
     /// Reads until the peer's session time reaches `t`.
-    fn until(&mut self, t: f64) {
+    pub(crate) fn until(&mut self, t: f64) {
         let wait = Duration::from_secs_f64((t - self.now()).max(0.0) + 5.0);
         self.read_until(wait, |e| e.t >= t);
     }
 
     /// Reads until the peer is done.
-    fn finish(&mut self) {
+    pub(crate) fn finish(&mut self) {
         self.read_until(Duration::from_secs(150), |e| e.json.get("done").is_some())
             .expect("the peer finishes");
     }
 
     /// The peer's session time now.
-    fn now(&self) -> f64 {
+    pub(crate) fn now(&self) -> f64 {
         std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .unwrap()
@@ -184,25 +184,25 @@ impl Rig {
             - self.start_epoch
     }
 
-    fn locks(&self) -> Vec<(f64, bool)> {
+    pub(crate) fn locks(&self) -> Vec<(f64, bool)> {
         self.events
             .iter()
             .filter_map(|e| e.lock().map(|l| (e.t, l)))
             .collect()
     }
 
-    fn diags(&self) -> Vec<&Event> {
+    pub(crate) fn diags(&self) -> Vec<&Event> {
         self.events.iter().filter(|e| e.diag().is_some()).collect()
     }
 
     /// Stops the adapter (SIGTERM) and returns its log.
-    fn adapter_log(&mut self) -> String {
+    pub(crate) fn adapter_log(&mut self) -> String {
         let a = self.adapter.take().expect("the adapter runs");
         a.signal(rustix::process::Signal::TERM);
         a.wait(Duration::from_secs(10)).1
     }
 
-    fn summary(&self) -> String {
+    pub(crate) fn summary(&self) -> String {
         let mut s = String::new();
         let mut last = None;
         for (t, l) in self.locks() {
@@ -381,18 +381,29 @@ fn killed_and_restarted_processes_stay_locked_until_a_reset() {
         return;
     }
     let _g = HangGuard::new("ros lifecycle", 170);
+    // Resets over ROS 2 are the owner's explicit choice, and act only at standstill: the robot
+    // stands still for 2.4 s before each reset that must act, and one reset comes while it
+    // drives (7 s: refused).
     let mut r = Rig::start(
         "ros-life",
         "restart_interlock = true\nstale_latches = true\n",
-        "",
+        "reset = \"unauthenticated\"\n",
         &[],
         &[
             "--session",
             "normal_plan",
             "--duration",
             "42",
+            "--pause",
+            "1.8:2.4",
+            "--pause",
+            "14.8:2.4",
+            "--pause",
+            "30.8:2.4",
             "--reset-at",
             "3",
+            "--reset-at",
+            "7",
             "--reset-at",
             "16",
             "--reset-at",
@@ -500,7 +511,23 @@ fn killed_and_restarted_processes_stay_locked_until_a_reset() {
         .iter()
         .filter_map(|e| e.json.get("reset").and_then(|v| v.as_bool()))
         .collect();
-    assert_eq!(resets, vec![true, true, true], "{s}");
+    assert_eq!(resets, vec![true, false, true, true], "{s}");
+    let moving = r
+        .events
+        .iter()
+        .filter(|e| e.json.get("reset").is_some())
+        .nth(1)
+        .and_then(|e| e.json["message"].as_str())
+        .unwrap_or("");
+    assert!(moving.contains("moving"), "the refusal says why: {moving}");
+    // Open resets are a WARN on an otherwise OK robot.
+    assert!(
+        r.diags().iter().any(|e| e.diag() == Some(1)
+            && e.json["message"]
+                .as_str()
+                .is_some_and(|m| m.contains("unauthenticated"))),
+        "no WARN for open resets:\n{s}"
+    );
     assert!(
         r.locks().iter().filter(|l| l.0 > 32.0).any(|l| !l.1),
         "the reset at 32 s did not unlock:\n{s}"

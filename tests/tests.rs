@@ -17,6 +17,7 @@ mod raw_publisher;
 mod recorder;
 mod recordings;
 mod ros_adapter;
+mod ros_graph;
 mod simulated;
 mod systemd;
 mod top;

@@ -17,9 +17,21 @@ reset service (std_srvs/srv/Trigger, rmw_cyclonedds framing), printing one JSON 
 
 t is seconds since the start of the session's replay (its first message).
 
+A second, foreign participant (its own DomainParticipant, so its own GUID prefix, as a laptop
+on the robot's network would be) can attack: --foreign-reset-at T (a Trigger request),
+--foreign-lock-false T (std_msgs/Bool false on the lock at 200 Hz from T), --foreign-joints T
+(a healthy copy of the wheels, unscaled, 5 ms behind the robot's, from T), --arm-joints (an
+arm's joint_state broadcaster on /joint_states, other joints only, from the start). --pause T:S
+holds the robot still for S seconds from T (wheels at zero speed, the pose unchanged, the gyro
+at zero), the rest of the session after it.
+
+  {"t": S, "foreign_reset": true|false, "message": M}   the reply to a foreign reset
+  {"t": S, "foreign_guid": G, "what": W}                  a foreign writer's GUID
+
 usage: ros_peer.py --data DIR --session NAME --domain ID [--pose amcl|tf] [--duration S]
        [--scale WHEEL:EPS@T] [--drop-joint NAME@T] [--future S@T] [--stamp-step S@T]
-       [--wrong-joint-type] [--reset-at T ...] [--listen S]
+       [--wrong-joint-type] [--reset-at T ...] [--listen S] [--pause T:S ...]
+       [--foreign-reset-at T ...] [--foreign-lock-false T] [--foreign-joints T] [--arm-joints]
 """
 
 import argparse
@@ -255,6 +267,11 @@ def main():
     ap.add_argument("--reset-at", type=float, action="append", default=[])
     ap.add_argument("--listen", type=float, default=1.0, help="seconds to keep listening after the data")
     ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--pause", action="append", default=[], help="T:S: stand still S seconds from T")
+    ap.add_argument("--foreign-reset-at", type=float, action="append", default=[])
+    ap.add_argument("--foreign-lock-false", type=float)
+    ap.add_argument("--foreign-joints", type=float)
+    ap.add_argument("--arm-joints", action="store_true")
     args = ap.parse_args()
 
     rng = random.Random(args.seed)
@@ -279,6 +296,37 @@ def main():
     events += [(r[1], "imu", r) for r in imu]
     events.sort(key=lambda e: e[0])
 
+    # Pauses: the session after T is shifted by S; in between, the robot stands still where it
+    # was at T (zero wheel speeds, the last pose, a still gyro), at the session's own rates.
+    for spec in sorted(args.pause, key=lambda p: float(p.split(":")[0])):
+        pt, ps = (float(v) for v in spec.split(":"))
+        at_csv = t0 + pt
+        last = {}
+        for e in events:
+            if e[0] >= at_csv:
+                break
+            last[e[1]] = e[2]
+        shifted = [(e[0] + ps, e[1], e[2]) if e[0] >= at_csv else e for e in events]
+        still = []
+        periods = {"wheels": 0.02, "pose": 0.1, "imu": 0.01}
+        for kind, row in last.items():
+            k = 0
+            while k * periods[kind] < ps:
+                tt = at_csv + k * periods[kind]
+                r = list(row)
+                if kind == "wheels":
+                    r[0] = tt
+                    for i in range(5, 9):
+                        r[i] = 0.0
+                elif kind == "pose":
+                    r[0] = tt
+                else:
+                    r[1] = tt
+                    r[2] = r[3] = r[4] = 0.0
+                still.append((tt, kind, r))
+                k += 1
+        events = sorted(shifted + still, key=lambda e: e[0])
+
     dp = DomainParticipant(args.domain)
     reliable = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))
     latched = Qos(
@@ -302,6 +350,23 @@ def main():
     r_reset = DataReader(dp, Topic(dp, "rr/faultmon/resetReply", TriggerResponse), reliable)
     my_guid = [rng.randrange(256) for _ in range(8)]
     reset_seq = 0
+
+    # The foreign participant: another process on the network, as far as DDS can tell.
+    fdp = DomainParticipant(args.domain)
+    f_reset = DataWriter(fdp, Topic(fdp, "rq/faultmon/resetRequest", TriggerRequest), reliable)
+    f_reset_r = DataReader(fdp, Topic(fdp, "rr/faultmon/resetReply", TriggerResponse), reliable)
+    f_lock = None  # created at --foreign-lock-false T: a forger who joins mid-session
+    f_joints = DataWriter(fdp, Topic(fdp, "rt/joint_states", JointState), reliable) if args.foreign_joints is not None else None
+    a_joints = DataWriter(fdp, Topic(fdp, "rt/joint_states", JointState), reliable) if args.arm_joints else None
+    f_guid = [rng.randrange(256) for _ in range(8)]
+    f_seq = 0
+    f_resets = sorted(args.foreign_reset_at)
+    next_f_lock = 0.0
+    next_arm = 0.0
+    pending_f_joints = []
+    for w, what in [(f_joints, "joints"), (a_joints, "arm"), (f_reset, "reset")]:
+        if w is not None:
+            emit({"t": 0.0, "foreign_guid": str(w.guid), "what": what})
 
     # Discovery before the first message (the adapter subscribes once it sees the pose topic).
     time.sleep(1.5)
@@ -339,6 +404,30 @@ def main():
         for s in r_reset.take(N=10):
             if isinstance(s, TriggerResponse) and list(s.guid) == my_guid:
                 emit({"t": round(now_s, 4), "reset": bool(s.success), "message": s.message})
+        for s in f_reset_r.take(N=10):
+            if isinstance(s, TriggerResponse) and list(s.guid) == f_guid:
+                emit({"t": round(now_s, 4), "foreign_reset": bool(s.success), "message": s.message})
+
+    def foreign(now_s):
+        nonlocal f_seq, next_f_lock, next_arm, f_lock
+        while f_resets and now_s >= f_resets[0]:
+            f_resets.pop(0)
+            f_seq += 1
+            f_reset.write(TriggerRequest(guid=f_guid, seq_high=0, seq_low=f_seq, structure_needs_at_least_one_member=0))
+            emit({"t": round(now_s, 4), "foreign_reset_requested": f_seq})
+        if f_lock is None and args.foreign_lock_false is not None and now_s >= args.foreign_lock_false:
+            f_lock = DataWriter(fdp, Topic(fdp, "rt/faultmon/lock", Bool), reliable)
+            emit({"t": round(now_s, 4), "foreign_guid": str(f_lock.guid), "what": "lock"})
+        if f_lock is not None and now_s >= next_f_lock:
+            f_lock.write(Bool(data=False))
+            next_f_lock = now_s + 0.005
+        if a_joints is not None and now_s >= next_arm:
+            a_joints.write(JointState(header=Header(stamp=stamp(time.time()), frame_id=""),
+                                      name=["arm_joint_1", "arm_joint_2"], position=[0.1, 0.2],
+                                      velocity=[0.0, 0.0], effort=[]))
+            next_arm = now_s + 0.02
+        while pending_f_joints and time.time() >= pending_f_joints[0][0]:
+            f_joints.write(pending_f_joints.pop(0)[1])
 
     def reset(now_s):
         nonlocal reset_seq
@@ -352,6 +441,7 @@ def main():
         while resets and now_s >= resets[0]:
             resets.pop(0)
             reset(now_s)
+        foreign(now_s)
         if k < len(events) and events[k][0] - t0 <= end_s:
             t_csv, kind, r = events[k]
             rel = t_csv - t0
@@ -391,6 +481,16 @@ def main():
                         effort=[],
                     )
                 )
+                if f_joints is not None and rel >= args.foreign_joints:
+                    # The healthy copy: the recording's own rates, 5 ms behind, stamped 5 ms later.
+                    healthy = JointState(
+                        header=Header(stamp=stamp(wall + 0.005), frame_id=""),
+                        name=[JOINTS[w] for w in WHEELS],
+                        position=[],
+                        velocity=list(r[5:9]),
+                        effort=[],
+                    )
+                    pending_f_joints.append((time.time() + 0.005, healthy))
             elif kind == "pose" and not args.no_pose:
                 x, y, yaw = r[1], r[2], r[3]
                 ps = stamp(wall - DELAY_S)
@@ -434,8 +534,9 @@ def main():
                 )
             continue
         # The data is over: keep listening (and resetting) for a while.
-        if now_s > end_s + args.listen and not resets:
+        if now_s > end_s + args.listen and not resets and not f_resets:
             break
+        foreign(now_s)
         listen(now_s)
         time.sleep(0.002)
     listen(time.time() - start)

@@ -44,9 +44,14 @@ const SILENCE_NS: u64 = 2_000_000_000;
 const DROP_LOG_NS: u64 = 5_000_000_000;
 /// Discovery is read this often (a foreign writer on the lock is reported within a second).
 const DISCOVERY_NS: u64 = 250_000_000;
-/// The adapter's own lock unheard this long: its DDS is deaf, the adapter exits (systemd
-/// restarts it).
-const DEAF_NS: u64 = 1_000_000_000;
+/// The adapter's own lock (50 Hz by default) unheard this long: its DDS is deaf, the adapter
+/// exits (systemd restarts it). Counted from the later of the last echo and the loop's own
+/// resumption, so that a process stopped for a while (SIGSTOP, a debugger) gets this long to
+/// hear itself again.
+const DEAF_NS: u64 = 750_000_000;
+/// A loop that did not run for this long was stopped (or starved): its deafness is counted
+/// from when it runs again.
+const RESUMED_NS: u64 = 200_000_000;
 /// At start, the first echo may take this long (discovery of its own reader).
 const FIRST_ECHO_NS: u64 = 10_000_000_000;
 /// Reset requests logged per second at most (each beyond is counted in the next line).
@@ -276,6 +281,8 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
     };
     let mut send_failures = 0u64;
     let mut last_echo_ns: Option<u64> = None;
+    let mut last_iteration_ns = start;
+    let mut resumed_ns = start;
     let mut pose_kind: Option<PoseKind> = None;
     let mut pose_problem: Option<String> = None;
     let mut changes: Vec<Change> = Vec::new();
@@ -292,6 +299,14 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
             }
         }
         let now = monotonic_ns();
+        if now.saturating_sub(last_iteration_ns) > RESUMED_NS {
+            resumed_ns = now;
+            tracing::warn!(
+                stopped_s = now.saturating_sub(last_iteration_ns) as f64 * 1e-9,
+                "the adapter's loop did not run for a while (stopped, or starved of CPU): locked until its DDS is heard again"
+            );
+        }
+        last_iteration_ns = now;
         let mut real = realtime_ns();
         if let Some((by, from)) = step_hook {
             if real >= from {
@@ -312,7 +327,7 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                 last_echo_ns = Some(now);
             }
         });
-        let deaf_for = now.saturating_sub(last_echo_ns.unwrap_or(start));
+        let deaf_for = now.saturating_sub(last_echo_ns.unwrap_or(start).max(resumed_ns));
         let deaf_limit = if last_echo_ns.is_some() {
             DEAF_NS
         } else {
@@ -478,7 +493,6 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                 format!("{q}: {} writers ({})", w.len(), l.join(", "))
             })
             .collect();
-        let inputs_conflict = !problems.is_empty();
         for t in &own_topics {
             if !t.foreign.is_empty() {
                 let l: Vec<String> = t.foreign.iter().map(|g| g.to_string()).collect();
@@ -493,9 +507,11 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
             problems.push(p.clone());
         }
 
-        // The stop: judged as every motor controller must judge the state; an input with
-        // more than one writer holds the lock whatever the daemon still says.
-        let allowed = safety.motion_allowed(now) && !inputs_conflict;
+        // The stop: judged as every motor controller must judge the state; a problem of the
+        // graph (an input with more than one writer, a forger on the lock) or an adapter that
+        // does not hear its own lock holds the lock whatever the daemon still says.
+        let hears_itself = last_echo_ns.is_some_and(|t| now.saturating_sub(t) < DEAF_NS);
+        let allowed = safety.motion_allowed(now) && problems.is_empty() && hears_itself;
         let latest: Option<SafetyState> = safety.latest();
         let live = safety.is_live(now);
         let locked = verdict::locked(allowed);
