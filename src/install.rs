@@ -66,12 +66,19 @@ fn write(path: &Path, content: &[u8], mode: u32) -> Result<(), InstallError> {
 }
 
 /// The config as installed: the shipped one, reading the shared iceoryx2 config explicitly (a
-/// malformed file is then an error, not iceoryx2's silent fallback to defaults).
+/// malformed file is then an error, not iceoryx2's silent fallback to defaults), with the
+/// flight recorder and the restart interlock on.
 pub fn installed_config() -> String {
     CONFIG
         .replace(
             "# iceoryx2_config = \"/etc/iceoryx2/iceoryx2.toml\"",
             "iceoryx2_config = \"/etc/iceoryx2/iceoryx2.toml\"",
+        )
+        // On a robot every start is FAULT until a reset: deleting the state file (which the
+        // daemon's user can) then cannot release a latched FAULT across a kill.
+        .replace(
+            "(opt out here, knowing a deleted state file then releases the FAULT at the next start).\nrestart_interlock = false",
+            "(opt out here, knowing a deleted state file then releases the FAULT at the next start).\nrestart_interlock = true",
         )
         // On a robot the flight recorder is on, writing to the unit's StateDirectory.
         .replace(

@@ -153,7 +153,7 @@ proptest! {
             now += 10 * MS;
             clean(&mut e, &mut k, now, t0);
         }
-        e.on_reset(&faultmon_contract::ResetRequest { stamp_ns: now, seq: 1 }, now);
+        e.on_reset(&faultmon_contract::ResetRequest { stamp_ns: now, seq: 1 }, now, now);
         for _ in 0..200 {
             now += 10 * MS;
             clean(&mut e, &mut k, now, t0);
@@ -494,4 +494,30 @@ fn the_named_wheel_follows_the_wheel_test_once_it_fires() {
     );
     assert_eq!(st.isolated_wheel, 1, "{st:?}");
     assert_eq!(e.latch_record().map(|r| r.isolated_wheel), Some(1));
+}
+
+/// A reset stamped after it can have arrived never acts, however far the daemon's clock has
+/// moved on by the time it reads the request (a blocked loop, 366 ms behind); its repeat,
+/// arriving after the stamp, acts; a prompt loop loses nothing.
+#[test]
+fn a_reset_is_judged_against_its_arrival_not_its_processing() {
+    use faultmon_contract::ResetRequest;
+    let mut e = Engine::new(cfg(), 0);
+    let last_read = 10_000 * MS;
+    // Sent at last_read + 1 ms, stamped 300 ms ahead; read 366 ms later.
+    let ahead = ResetRequest {
+        stamp_ns: last_read + 301 * MS,
+        seq: 1,
+    };
+    assert!(!e.on_reset(&ahead, last_read + 366 * MS, last_read));
+    // The client's repeat of the same request, arriving after its stamp, at a prompt read.
+    let read = last_read + 366 * MS;
+    assert!(e.on_reset(&ahead, read + 10 * MS, read));
+    // A prompt read (10 ms after the last) accepts a request stamped when it was sent.
+    let now = read + 1000 * MS;
+    let fresh = ResetRequest {
+        stamp_ns: now - 5 * MS,
+        seq: 2,
+    };
+    assert!(e.on_reset(&fresh, now, now - 10 * MS));
 }

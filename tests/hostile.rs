@@ -336,7 +336,7 @@ impl Resetter {
 
     /// As `faultmon reset` does: while the client still reads a latched FAULT, a fresh request
     /// every 20 steps of the drive (a request can be lost while a new publisher connects).
-    fn until_released(&self, step: &mut u64, c: &SafetyClient) {
+    pub(crate) fn until_released(&self, step: &mut u64, c: &SafetyClient) {
         let latched = c.latest().is_some_and(|s| s.state == state::FAULT);
         if latched && *step % 20 == 0 {
             self.send(now_ns(), *step);

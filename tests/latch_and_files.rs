@@ -263,3 +263,107 @@ fn a_flood_of_valid_resets_does_not_flood_the_log() {
     // The transitions are all there.
     assert!(err.contains("OK: motion allowed"), "{err}");
 }
+
+/// The latch holds across a kill by the daemon's own user: with the installed configuration
+/// (`faultmon install-unit` turns the restart interlock on), a latched FAULT, `kill -9`, the
+/// state file deleted, a restart: FAULT, never OK. With every temporary name the old scheme
+/// would have used already taken, the FAULT is still persisted.
+#[test]
+fn with_the_installed_config_a_kill_and_a_deleted_state_file_restart_in_fault() {
+    let _g = HangGuard::new("latch_and_files::installed", 90);
+    let installed: faultmon::config::RawConfig =
+        toml::from_str(&faultmon::install::installed_config()).unwrap();
+    assert!(
+        installed.daemon.restart_interlock,
+        "install-unit installs the restart interlock"
+    );
+    let (d, latch) = with_state_file("installed");
+    d.write_config(
+        &format!(
+            "state_file = \"{}\"\nrestart_interlock = {}",
+            latch.display(),
+            installed.daemon.restart_interlock
+        ),
+        "",
+    );
+    let dm = daemon(&d);
+    // The names a predictable scheme would pick next for this daemon, taken in advance.
+    let pid = dm.child.0.id();
+    for n in 0..500 {
+        std::fs::write(latch.with_file_name(format!(".latch.{pid}.{n}.tmp")), "x").unwrap();
+    }
+    let mut c = client(&d);
+    let mut robot = Robot::open(&d);
+    // The interlock: FAULT at start until a reset.
+    let resetter = Resetter::open(&d);
+    let mut step = 0;
+    robot.drive(1.5, Mode::Clean, 0.0, &mut || {
+        c.poll().ok();
+        resetter.until_released(&mut step, &c)
+    });
+    drive_to_fault(&mut robot, &mut c);
+    assert!(
+        exists_within(&latch, SECOND),
+        "the FAULT was not persisted with the temporary names taken"
+    );
+    dm.signal(rustix::process::Signal::KILL);
+    let _ = dm.wait(5 * SECOND);
+    std::fs::remove_file(&latch).unwrap();
+    let _dm = daemon(&d);
+    let mut allowed = 0;
+    let mut interlocked = false;
+    robot.drive(2.5, Mode::Clean, 0.0, &mut || {
+        allowed += u32::from(c.motion_allowed(now_ns()));
+        interlocked |=
+            c.poll().ok().flatten().is_some_and(|s| {
+                s.state == state::FAULT && s.cause & cause::RESTART_INTERLOCK != 0
+            });
+    });
+    assert!(
+        interlocked && allowed == 0,
+        "kill -9, state file deleted, restart: {:?}",
+        c.latest()
+    );
+}
+
+/// A state directory the daemon cannot write (an immutable directory: even root cannot create
+/// a file there) is refused by `run` and `check-config`, naming the key.
+#[test]
+fn a_state_directory_the_daemon_cannot_write_is_refused() {
+    let _g = HangGuard::new("latch_and_files::readonly", 60);
+    let (d, latch) = with_state_file("readonly");
+    let dir = latch.parent().unwrap();
+    let cfg = d.config_path.to_str().unwrap();
+    let chattr = |flag: &str| {
+        std::process::Command::new("chattr")
+            .args([flag, dir.to_str().unwrap()])
+            .status()
+            .is_ok_and(|s| s.success())
+    };
+    // As a non-root user a 0500 directory is read-only; as root only the immutable flag is.
+    let root = rustix::process::geteuid().is_root();
+    let made_readonly = if root {
+        chattr("+i")
+    } else {
+        std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o500)).is_ok()
+    };
+    if !made_readonly {
+        crate::util::skip("cannot make a directory read-only here (chattr +i failed)");
+        return;
+    }
+    for cmd in [&["run", "--config", cfg][..], &["check-config", cfg][..]] {
+        let (code, err) = exits(cmd);
+        assert_eq!(code, Some(64), "{cmd:?}: {err}");
+        assert!(
+            err.contains("daemon.state_file") && err.contains("cannot write"),
+            "{cmd:?}: {err}"
+        );
+    }
+    if root {
+        chattr("-i");
+    } else {
+        std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o700)).unwrap();
+    }
+    let (code, err) = exits(&["check-config", cfg]);
+    assert_eq!(code, Some(0), "{err}");
+}

@@ -345,6 +345,14 @@ fn a_stopped_and_continued_adapter_works_again_within_two_seconds() {
     }
     r.finish();
     let s = r.summary();
+    for l in logs.lines().filter(|l| {
+        l.starts_with("---")
+            || l.contains("heard back")
+            || l.contains("did not run")
+            || l.contains("panic")
+    }) {
+        eprintln!("  {l}");
+    }
     assert!(
         r.locks().iter().any(|l| l.0 > 21.0 && !l.1),
         "never unlocked again after the last stop:\n{s}\n{logs}"

@@ -177,6 +177,10 @@ fn install_unit_installs_and_uninstalls_under_a_root() {
     // On a robot the flight recorder is on, into the unit's StateDirectory (the library's
     // default, and the shipped file's, is off).
     assert!(cfg.recorder.enabled && cfg.recorder.directory.is_none());
+    // And every start is FAULT until a reset: a deleted state file cannot release a FAULT
+    // across a kill (the library's default, and the shipped file's, is off).
+    assert!(cfg.daemon.restart_interlock);
+    assert!(!faultmon::config::RawDaemon::default().restart_interlock);
     assert!(!faultmon::config::RawRecorder::default().enabled);
     assert!(!shipped_config_text_enables_the_recorder());
     let iox = std::fs::read_to_string(stage.join("etc/iceoryx2/iceoryx2.toml")).unwrap();

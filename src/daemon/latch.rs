@@ -140,14 +140,25 @@ pub fn check_location(path: &Path, key: &str) -> Result<(), ConfigError> {
             meta.uid()
         )));
     }
-    match std::fs::symlink_metadata(path) {
-        Ok(m) if !m.file_type().is_file() => Err(invalid(format!(
-            "{} is {}, not a regular file: remove it (faultmon creates the file when a FAULT latches)",
-            path.display(),
-            files::kind_of(m.file_type())
-        ))),
-        _ => Ok(()),
+    if let Ok(m) = std::fs::symlink_metadata(path) {
+        if !m.file_type().is_file() {
+            return Err(invalid(format!(
+                "{} is {}, not a regular file: remove it (faultmon creates the file when a FAULT latches)",
+                path.display(),
+                files::kind_of(m.file_type())
+            )));
+        }
     }
+    // Writable in fact (a read-only mount, an immutable directory, another owner's 0755): a
+    // FAULT that cannot be persisted would be released by the next restart.
+    let (probe, _file) = create_tmp(path).map_err(|e| {
+        invalid(format!(
+            "the daemon cannot write in the state file's directory {} ({e}): a latched FAULT could not be persisted, and a restart would release it; make it writable by the daemon's user (systemd's StateDirectory= does)",
+            dir.display()
+        ))
+    })?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
 }
 
 /// The file's text for a latched FAULT; `unix_s` is the wall-clock time, for people reading it.
@@ -171,19 +182,13 @@ pub fn render(rec: &LatchRecord, unix_s: u64) -> String {
     )
 }
 
-/// Writes `text` to `path` atomically: a temporary file of a fresh name beside it, created
-/// exclusively and without following links (a link planted at any name is never followed, and
-/// never truncated), fsync, rename, fsync of the directory — a power cut leaves the old file or
-/// the new one.
+/// Writes `text` to `path` atomically: a temporary file of an unpredictable name beside it,
+/// created exclusively and without following links (a link or file planted at any name is
+/// never followed, never truncated, and only makes the write pick another name), fsync, rename,
+/// fsync of the directory — a power cut leaves the old file or the new one.
 pub fn write_atomic(path: &Path, text: &[u8]) -> std::io::Result<()> {
-    let tmp = tmp_path(path);
+    let (tmp, mut file) = create_tmp(path)?;
     let written = (|| {
-        let mut file = std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .mode(0o600)
-            .custom_flags(rustix::fs::OFlags::NOFOLLOW.bits() as i32)
-            .open(&tmp)?;
         file.write_all(text)?;
         file.sync_all()?;
         std::fs::rename(&tmp, path)?;
@@ -195,6 +200,30 @@ pub fn write_atomic(path: &Path, text: &[u8]) -> std::io::Result<()> {
     written
 }
 
+/// Names tried before giving up: 64 random bits each, so a collision with a planted name is
+/// already once in 2^64; the retries are for the impossible case and for EEXIST storms.
+const TMP_ATTEMPTS: usize = 16;
+
+/// A fresh temporary file beside `path`, of a name no one can have prepared.
+fn create_tmp(path: &Path) -> std::io::Result<(PathBuf, std::fs::File)> {
+    let mut last = None;
+    for _ in 0..TMP_ATTEMPTS {
+        let tmp = tmp_path(path);
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .mode(0o600)
+            .custom_flags(rustix::fs::OFlags::NOFOLLOW.bits() as i32)
+            .open(&tmp)
+        {
+            Ok(f) => return Ok((tmp, f)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => last = Some(e),
+            Err(e) => return Err(e),
+        }
+    }
+    Err(last.unwrap_or_else(|| std::io::Error::other("no temporary name was free")))
+}
+
 /// Removes the latch (a reset released it).
 pub fn clear(path: &Path) -> std::io::Result<()> {
     match std::fs::remove_file(path) {
@@ -204,14 +233,27 @@ pub fn clear(path: &Path) -> std::io::Result<()> {
     }
 }
 
-/// A name no one can have prepared: the process id and a counter (with `create_new`, a
-/// collision fails instead of opening someone else's file).
+/// A name no one can have prepared: 64 bits from the kernel's random source (mixed with a
+/// counter and the clock should that source fail), so that nobody with write access to the
+/// directory can take the next names in advance and keep a deleted latch from being rewritten.
 fn tmp_path(path: &Path) -> PathBuf {
     static NEXT: AtomicU64 = AtomicU64::new(0);
-    let n = NEXT.fetch_add(1, Ordering::Relaxed);
+    let mut buf = [0u8; 8];
+    let random = match rustix::rand::getrandom(&mut buf, rustix::rand::GetRandomFlags::empty()) {
+        Ok(8) => u64::from_le_bytes(buf),
+        _ => {
+            let t = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_nanos() as u64);
+            t.rotate_left(17)
+                ^ NEXT
+                    .fetch_add(1, Ordering::Relaxed)
+                    .wrapping_mul(0x9e37_79b9_7f4a_7c15)
+        }
+    };
     let mut name = std::ffi::OsString::from(".");
     name.push(path.file_name().unwrap_or_default());
-    name.push(format!(".{}.{n}.tmp", std::process::id()));
+    name.push(format!(".{random:016x}.tmp"));
     path.with_file_name(name)
 }
 
@@ -225,6 +267,34 @@ fn sync_dir(path: &Path) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn temporary_names_cannot_be_taken_in_advance() {
+        let dir = std::env::temp_dir().join(format!("faultmon-latch-names-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("latch");
+        // Every name the old scheme (pid + counter) would have used, taken.
+        for n in 0..2000 {
+            std::fs::write(
+                dir.join(format!(".latch.{}.{n}.tmp", std::process::id())),
+                "x",
+            )
+            .unwrap();
+        }
+        write_atomic(&path, b"latched = true\n").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"latched = true\n");
+        // Names differ in 64 random bits, not by one.
+        let a = tmp_path(&path);
+        let b = tmp_path(&path);
+        assert_ne!(a, b);
+        let hex = |p: &Path| {
+            let n = p.file_name().unwrap().to_string_lossy().to_string();
+            u64::from_str_radix(&n[".latch.".len()..n.len() - ".tmp".len()], 16).unwrap()
+        };
+        assert!(hex(&a).abs_diff(hex(&b)) > 1_000_000);
+        std::fs::remove_dir_all(&dir).ok();
+    }
 
     fn rec() -> LatchRecord {
         LatchRecord {

@@ -44,6 +44,7 @@ impl Running<'_> {
         self.persist(engine);
         let mut last_publish = now;
         let mut last_status = now;
+        let mut reset_read_at = now;
         hooks.ready(&first);
         let mut last_state = first;
         let busy = engine.config().daemon.busy_poll;
@@ -102,15 +103,18 @@ impl Running<'_> {
                     }
                 }
             }
+            // Requests in this batch arrived after the previous read of the queue.
+            let earliest_arrival = reset_read_at;
             while let Some((r, publisher)) = ports.reset.receive_with_origin()? {
                 let iso = engine.isolation_now();
-                let accepted = engine.on_reset(&r, now);
+                let accepted = engine.on_reset(&r, now, earliest_arrival);
                 timing.input(r.stamp_ns);
                 inputs += 1;
                 if let Some(rec) = rec.as_deref_mut() {
                     rec.reset(&r, publisher, accepted, now, iso);
                 }
             }
+            reset_read_at = monotonic_ns();
             if busy && inputs > 0 {
                 ports.drain_events();
             }

@@ -61,7 +61,9 @@ pub fn reproduce(rec: &file::Recorded, origin: &str) -> Result<Reproduction, Lab
                 Input::Pose(p) => engine.on_pose(p, *at),
                 Input::Imu(s) => engine.on_imu(s, *at),
                 Input::Reset(r) => {
-                    engine.on_reset(&r.request, *at);
+                    // The recording keeps when a request was read, not when it arrived: read
+                    // as if the daemon had been prompt (its verdict on it is recorded beside).
+                    engine.on_reset(&r.request, *at, *at);
                 }
             }
             *k += 1;

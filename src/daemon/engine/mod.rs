@@ -419,12 +419,26 @@ impl Engine {
     }
 
     /// A reset request arrived; returns whether it acted. It acts only when stamped after
-    /// every reset that acted before (and after the daemon started), not after `now`, and not
-    /// older than `reset_max_age_ms`: a replayed or pre-dated request never acts again.
-    pub fn on_reset(&mut self, r: &contract::ResetRequest, now: u64) -> bool {
+    /// every reset that acted before (and after the daemon started), not after its arrival, and
+    /// not older than `reset_max_age_ms`: a replayed or pre-dated request never acts again.
+    ///
+    /// Its arrival lies between `earliest_arrival` (when the loop last read the reset queue)
+    /// and `now`; a request stamped after `earliest_arrival + max_future_ms` may have been
+    /// stamped after it arrived, and is ignored. A loop that reads the queue promptly (every
+    /// `poll_ms`) loses nothing by it; one that was blocked no longer lets a request stamped
+    /// ahead of the daemon's clock act once the clock has caught up (the client's repeat of
+    /// the request, arriving after its stamp, acts).
+    pub fn on_reset(
+        &mut self,
+        r: &contract::ResetRequest,
+        now: u64,
+        earliest_arrival: u64,
+    ) -> bool {
         let d = &self.cfg.daemon;
         let why = if r.stamp_ns > now {
             Some("stamped after the daemon's clock")
+        } else if r.stamp_ns > earliest_arrival.saturating_add(d.max_future_ns) {
+            Some("stamped after it can have arrived: the daemon was not reading requests for a while; a repeat acts")
         } else if now - r.stamp_ns > d.reset_max_age_ns {
             Some("older than daemon.reset_max_age_ms")
         } else if r.stamp_ns <= self.newest_reset_stamp {
