@@ -360,15 +360,16 @@ fn top_under_tmux_shows_ok_then_the_fault_then_a_dead_daemon() {
     assert_eq!(code.trim(), "0");
 }
 
-/// A dashboard whose terminal goes away exits: its tmux session killed (the pty hangs up), or
-/// SIGHUP alone (an ssh connection dropped). Found before: still spinning 85 minutes later.
+/// A dashboard whose terminal goes away exits within a second: its tmux session killed (the
+/// pty hangs up), SIGHUP alone (an ssh connection dropped), its tmux server killed. Found
+/// before: still spinning 85 minutes later, and at 82–97 % of a core after a killed server.
 #[test]
 fn top_exits_when_its_terminal_goes_away() {
     let _g = HangGuard::new("top_hangup", 60);
     let d = Domain::new("tophup", "", "");
     let cfg = d.config_path.to_str().unwrap().to_string();
     let _daemon = Proc::faultmon("daemon", &["run", "--config", &cfg]);
-    for (i, how) in ["kill-session", "SIGHUP"].iter().enumerate() {
+    for (i, how) in ["kill-session", "SIGHUP", "kill-server"].iter().enumerate() {
         let session = format!("faultmon-tophup-{}-{i}", std::process::id());
         let pid_file = d.dir().join(format!("top-{i}.pid"));
         let script = format!(
@@ -410,10 +411,16 @@ fn top_exits_when_its_terminal_goes_away() {
                     .unwrap_or_default()
                     .contains(") Z ")
         };
+        let gone_at = std::time::Instant::now();
         match *how {
             "kill-session" => {
                 let _ = hup_tmux()
                     .args(["kill-session", "-t", &session])
+                    .output_within(Duration::from_secs(10));
+            }
+            "kill-server" => {
+                let _ = hup_tmux()
+                    .args(["kill-server"])
                     .output_within(Duration::from_secs(10));
             }
             _ => {
@@ -423,9 +430,13 @@ fn top_exits_when_its_terminal_goes_away() {
                 );
             }
         }
+        let exited = wait_for(Duration::from_secs(5), || (!alive()).then_some(())).is_some();
+        let took = gone_at.elapsed();
+        eprintln!("top exited {took:?} after {how}");
+        assert!(exited, "top still running 5 s after {how}");
         assert!(
-            wait_for(Duration::from_secs(5), || (!alive()).then_some(())).is_some(),
-            "top still running 5 s after {how}"
+            took <= Duration::from_secs(1),
+            "top ran on for {took:?} after {how}"
         );
         let _ = hup_tmux()
             .args(["kill-session", "-t", &session])

@@ -516,3 +516,111 @@ fn pose_sample(t: u64, x: f64, y: f64, theta: f64) -> PoseSample {
         _reserved: 0,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use msgs::{Quaternion, Time, Vector3};
+
+    const S: u64 = 1_000_000_000;
+
+    fn inputs() -> Inputs {
+        let cfg = Config::from_toml(
+            "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n",
+            "t",
+        )
+        .unwrap();
+        let mut i = Inputs::new(&cfg);
+        // System clock = monotonic clock + 1000 s.
+        i.clocks(1000 * S + 10 * S, 10 * S);
+        i
+    }
+
+    fn js(names: &[&str], t: u64) -> JointState {
+        JointState {
+            header: Header {
+                stamp: Time::from_ns(1000 * S + t),
+                frame_id: String::new(),
+            },
+            name: names.iter().map(|s| s.to_string()).collect(),
+            position: vec![0.5; names.len()],
+            velocity: vec![],
+            effort: vec![],
+        }
+    }
+
+    fn guid(n: u8) -> Guid {
+        Guid([n; 16])
+    }
+
+    #[test]
+    fn a_second_writer_of_a_wheel_stops_it_and_an_arm_is_not_the_wheels() {
+        let mut i = inputs();
+        let wheels = i.joint_names().to_vec();
+        let w: Vec<&str> = wheels.iter().map(|s| s.as_str()).collect();
+        assert!(i.joint_state(&js(&w, 10 * S), guid(1), 10 * S).is_ok());
+        // An arm on the same topic, another writer: not the wheels, nothing wrong.
+        let arm = i.joint_state(&js(&["arm_1", "arm_2"], 10 * S), guid(2), 10 * S);
+        assert_eq!(arm.unwrap_err(), Dropped::OtherJoints);
+        assert!(!i.wheels_in_conflict());
+        // A second writer of the wheels: its sample and the bound writer's are dropped.
+        let t = 10 * S + 20_000_000;
+        let forged = i.joint_state(&js(&w, t), guid(3), t);
+        assert!(matches!(forged, Err(Dropped::Writers(_))), "{forged:?}");
+        assert!(matches!(
+            i.joint_state(&js(&w, t), guid(1), t),
+            Err(Dropped::Writers(_))
+        ));
+        assert!(i.wheels_in_conflict());
+        assert_eq!(i.new_conflicts.len(), wheels.len(), "one line per joint");
+        let c = i.counters[Stream::Wheels as usize];
+        assert_eq!(c.received, 4);
+        assert_eq!(c.received, c.forwarded + c.dropped());
+        assert_eq!((c.writers, c.other_joints), (2, 1));
+    }
+
+    #[test]
+    fn a_pose_must_be_a_rotation_with_a_finite_covariance_and_counters_add_up() {
+        let mut i = inputs();
+        let h = Header {
+            stamp: Time::from_ns(1000 * S + 10 * S),
+            frame_id: "map".into(),
+        };
+        let pose = |q: Quaternion| msgs::Pose {
+            position: Vector3 {
+                x: 1.0,
+                y: 2.0,
+                z: 0.0,
+            },
+            orientation: q,
+        };
+        let unit = Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 1.0,
+        };
+        assert!(i.pose(&h, &pose(unit), None, guid(1), 10 * S).is_ok());
+        for q in [
+            Quaternion { w: 0.0, ..unit },
+            Quaternion { w: 2.0, ..unit },
+            Quaternion {
+                w: f64::NAN,
+                ..unit
+            },
+        ] {
+            let r = i.pose(&h, &pose(q), None, guid(1), 10 * S);
+            assert!(
+                matches!(&r, Err(Dropped::Invalid(m)) if m.contains("not a rotation")),
+                "{r:?}"
+            );
+        }
+        let mut cov = [[0.0; 6]; 6];
+        cov[2][3] = f64::INFINITY;
+        let r = i.pose(&h, &pose(unit), Some(&cov), guid(1), 10 * S);
+        assert!(matches!(&r, Err(Dropped::Invalid(m)) if m.contains("covariance")));
+        let c = i.counters[Stream::Pose as usize];
+        assert_eq!((c.received, c.forwarded, c.invalid), (5, 1, 4));
+        assert_eq!(c.received, c.forwarded + c.dropped());
+    }
+}

@@ -98,7 +98,16 @@ pub fn top(cfg: &Config, timeout: Duration, signals: &Signals) -> Result<(), Top
     let result = (|| -> Result<(), TopError> {
         let (reset_tx, reset_rx) = mpsc::channel::<String>();
         let mut frozen = d.clone();
+        let mut spin = SpinGuard::default();
         loop {
+            // A terminal at EOF (or one that errs without saying so) makes the event poll
+            // return at once, forever: a loop that runs far faster than it draws and reads
+            // keys has lost its terminal.
+            if spin.tick(monotonic_ns()) {
+                return Err(TopError::Terminal(std::io::Error::other(
+                    "the terminal reports input that is not there (EOF or a hang-up): it is gone",
+                )));
+            }
             read(
                 &mut d,
                 &mut safety,
@@ -179,7 +188,49 @@ fn terminal_alive() -> Result<(), TopError> {
         .map_err(|e| TopError::Terminal(std::io::Error::from(e)))
 }
 
+/// Loop iterations per second beyond which the terminal is taken to be gone (the loop wakes
+/// at 10 Hz, plus once per key: even a held key repeats at ~30 Hz).
+const SPIN_PER_S: u32 = 500;
+
+/// Counts loop iterations per second of the monotonic clock.
+#[derive(Debug, Default)]
+struct SpinGuard {
+    second: u64,
+    count: u32,
+}
+
+impl SpinGuard {
+    /// One iteration at `now`; true once this second has seen more than [`SPIN_PER_S`].
+    fn tick(&mut self, now: u64) -> bool {
+        let second = now / 1_000_000_000;
+        if second != self.second {
+            self.second = second;
+            self.count = 0;
+        }
+        self.count += 1;
+        self.count > SPIN_PER_S
+    }
+}
+
 /// The time a paused dashboard shows: when its newest status arrived (or its start).
 fn frozen_now(d: &Dashboard) -> u64 {
     d.status.as_ref().map_or(d.started_ns, |(_, at)| *at)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_loop_that_spins_has_lost_its_terminal_and_one_that_waits_has_not() {
+        let mut g = SpinGuard::default();
+        // 10 Hz plus a held key for a minute: never.
+        for k in 0..60 * 40u64 {
+            assert!(!g.tick(k * 25_000_000));
+        }
+        // An event poll that returns at once: within the second.
+        let mut g = SpinGuard::default();
+        let fired = (0..10_000u64).position(|k| g.tick(5_000_000_000 + k * 10_000));
+        assert_eq!(fired, Some(SPIN_PER_S as usize));
+    }
 }
