@@ -51,11 +51,13 @@ pub(crate) struct Rig {
     pub(crate) start_epoch: f64,
 }
 
-/// The RB-Kairos config with its gyro, on a fresh shared-memory domain, with `extra` TOML.
+/// The RB-Kairos config with its gyro, on a fresh shared-memory domain, with `extra` TOML. These
+/// rigs have no twist_mux (the replayed robot is not driven by commands), so the stop path is
+/// not required to be armed unless `ros_extra` says so (`tests/ros_stop_path.rs` has one).
 fn kairos_config(d: &Domain, dds: u32, daemon_extra: &str, ros_extra: &str) {
     let base = std::fs::read_to_string(root().join("config/examples/rb-kairos-imu.toml")).unwrap();
     let text = format!(
-        "{base}\n[daemon]\niceoryx2_root_path = \"{}/\"\niceoryx2_prefix = \"{}\"\n{daemon_extra}\n\n[ros.adapter]\ndomain_id = {dds}\nservice_mapping = \"cyclone\"\n{ros_extra}\n",
+        "{base}\n[daemon]\niceoryx2_root_path = \"{}/\"\niceoryx2_prefix = \"{}\"\n{daemon_extra}\n\n[ros.adapter]\ndomain_id = {dds}\nservice_mapping = \"cyclone\"\nrequire_armed = false\n{ros_extra}\n",
         d.root.display(),
         d.prefix
     );

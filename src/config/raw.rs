@@ -264,6 +264,27 @@ pub struct RawRosAdapter {
     pub reset_standstill_rad_s: f64,
     /// …for at least this long (s, 0.5 to 10).
     pub reset_standstill_s: f64,
+    /// While motion is not allowed, a zero velocity command is published here at the lock's
+    /// rate (twist_mux's highest-priority input), nothing while it is allowed.
+    pub stop_topic: String,
+    /// The stop command as `geometry_msgs/msg/TwistStamped` (twist_mux's `use_stamped`).
+    pub stop_stamped: bool,
+    /// The twist_mux node whose parameters say how the stop path is wired.
+    pub twist_mux_node: String,
+    /// twist_mux's output: the base's command topic (exactly one writer when armed).
+    pub base_command_topic: String,
+    /// Motion is allowed only while the stop path is armed (false: no twist_mux, e.g. a motor
+    /// controller on the shared-memory contract).
+    pub require_armed: bool,
+    /// How often the stop path is checked (s, 0.5 to 60).
+    pub arm_check_s: f64,
+    /// After a reset, motion stays not allowed until every command input has been zero or
+    /// silent this long (ms, 0 to 10000).
+    pub rearm_ms: f64,
+    /// A stop is complete once every wheel turns slower than this (rad/s, 0.001 to 1).
+    pub stop_speed_rad_s: f64,
+    /// A stop not complete after this long is an ERROR (s, 0.1 to 30).
+    pub stop_timeout_s: f64,
 }
 
 impl Default for RawRosAdapter {
@@ -284,6 +305,15 @@ impl Default for RawRosAdapter {
             reset: "disabled".into(),
             reset_standstill_rad_s: 0.05,
             reset_standstill_s: 1.0,
+            stop_topic: "/faultmon/cmd_vel_stop".into(),
+            stop_stamped: false,
+            twist_mux_node: "/twist_mux".into(),
+            base_command_topic: "/cmd_vel".into(),
+            require_armed: true,
+            arm_check_s: 2.0,
+            rearm_ms: 1000.0,
+            stop_speed_rad_s: 0.05,
+            stop_timeout_s: 2.0,
         }
     }
 }

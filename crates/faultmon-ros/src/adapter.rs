@@ -17,12 +17,14 @@
 //! that systemd restarts it (twist_mux locks on the lock's silence meanwhile).
 
 use crate::connection::{
-    self as conn, dds_topic, drain, ros_type, Connection, PoseKind, PoseSub, TriggerResponse,
+    self as conn, dds_topic, drain, ros_type, CommandSub, Connection, PoseKind, PoseSub,
+    TriggerResponse,
 };
 use crate::error::{ros, AdapterError};
 use crate::graph::{Change, Guid, OwnTopic};
 use crate::inputs::{Dropped, Inputs, Stream};
 use crate::reset_gate::{self, Authorization, Standstill};
+use crate::stop_path::{self, MuxParams, Rearm, StopMeter, Value};
 use crate::verdict;
 use faultmon::config::Config;
 use faultmon::process::Signals;
@@ -160,6 +162,44 @@ impl Resets {
     }
 }
 
+/// What the adapter knows of the stop path behind its lock ([`crate::stop_path`]).
+struct Armed {
+    /// The rules broken at the last check (`None`: twist_mux has not answered yet).
+    failures: Option<Vec<String>>,
+    next_check: u64,
+    /// A `list_parameters` request in flight, since when.
+    listing: Option<u64>,
+    /// A `get_parameters` request in flight: since when, and the names asked for.
+    getting: Option<(u64, Vec<String>)>,
+    mux: Option<MuxParams>,
+    use_stamped: bool,
+    base_writers: Vec<Guid>,
+    reported: Option<Vec<String>>,
+}
+
+impl Armed {
+    fn evaluate(&mut self, a: &faultmon::config::RawRosAdapter) {
+        if let Some(m) = &self.mux {
+            self.failures = Some(stop_path::check(
+                m,
+                &a.lock_topic,
+                &a.stop_topic,
+                &a.base_command_topic,
+                &self.base_writers,
+            ));
+        }
+    }
+}
+
+fn param_value(v: &ros2_client::parameters::raw::ParameterValue) -> Value {
+    match v.ptype {
+        2 => Value::Int(v.int_value),
+        3 => Value::Double(v.double_value),
+        4 => Value::Text(v.string_value.clone()),
+        _ => Value::Other,
+    }
+}
+
 /// Runs the adapter until SIGTERM/SIGINT, or until its DDS has gone deaf (an error: systemd
 /// restarts it).
 pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
@@ -286,6 +326,26 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
     let mut pose_kind: Option<PoseKind> = None;
     let mut pose_problem: Option<String> = None;
     let mut changes: Vec<Change> = Vec::new();
+    let mut armed = Armed {
+        failures: None,
+        next_check: 0,
+        listing: None,
+        getting: None,
+        mux: None,
+        use_stamped: false,
+        base_writers: Vec::new(),
+        reported: None,
+    };
+    let arm_period = (a.arm_check_s * 1e9) as u64;
+    let mut rearm = Rearm::new((a.rearm_ms * 1e6) as u64);
+    let mut meter = StopMeter::new(
+        a.stop_speed_rad_s,
+        cfg.wheels.iter().map(|w| w.radius_m).collect(),
+        (a.stop_timeout_s * 1e9) as u64,
+    );
+    let mut resets_seen: Option<u64> = None;
+    let mut ack_seen = false;
+    let mut st: Option<faultmon_contract::Status> = None;
     let watchdog_ns = sd_notify::watchdog_enabled().map(|d| d.as_nanos() as u64 / 2);
     let mut last_ping = 0u64;
     let _ = sd_notify::notify(&[sd_notify::NotifyState::Ready]);
@@ -363,9 +423,18 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                 watched[0].last_message_ns = now;
                 match inputs.joint_state(&js, writer, now) {
                     Ok(s) => {
-                        resets
-                            .still
-                            .observe(s.stamp_ns, &s.position_rad[..s.wheel_count as usize]);
+                        let angles = &s.position_rad[..s.wheel_count as usize];
+                        resets.still.observe(s.stamp_ns, angles);
+                        if let Some(stop) = meter.observe(s.stamp_ns, angles) {
+                            tracing::info!(
+                                stop_s = stop.time_s,
+                                distance_m = stop.distance_m,
+                                "stopped: every wheel below {} rad/s {:.3} s after motion was disallowed, {:.3} m rolled meanwhile",
+                                a.stop_speed_rad_s,
+                                stop.time_s,
+                                stop.distance_m
+                            );
+                        }
                         send(shm.encoders.send(s).map(|_| ()))
                     }
                     // Another part's joints (an arm): counted, nothing wrong.
@@ -484,6 +553,115 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
             );
         }
 
+        // The stop path: twist_mux's parameters, asked for every arm_check_s.
+        if a.require_armed {
+            if now >= armed.next_check && armed.listing.is_none() && armed.getting.is_none() {
+                armed.next_check = now + arm_period;
+                let req = ros2_client::rcl_interfaces::ListParametersRequest {
+                    prefixes: vec!["topics".into(), "locks".into()],
+                    depth: 0,
+                };
+                if c.list_params.send_request(req).is_ok() {
+                    armed.listing = Some(now);
+                }
+            }
+            while let Ok(Some((_, r))) = c.list_params.receive_response() {
+                if armed.listing.take().is_some() {
+                    let mut names = r.result.names;
+                    names.push("use_stamped".into());
+                    let req = ros2_client::rcl_interfaces::GetParametersRequest {
+                        names: names.clone(),
+                    };
+                    if c.get_params.send_request(req).is_ok() {
+                        armed.getting = Some((now, names));
+                    }
+                }
+            }
+            while let Ok(Some((_, r))) = c.get_params.receive_response() {
+                if let Some((_, names)) = armed.getting.take() {
+                    let params: Vec<(String, Value)> = names
+                        .into_iter()
+                        .zip(r.values.iter().map(param_value))
+                        .collect();
+                    armed.use_stamped = r
+                        .values
+                        .last()
+                        .is_some_and(|v| v.ptype == 1 && v.boolean_value);
+                    let mux = MuxParams::from_parameters(&params);
+                    for i in &mux.inputs {
+                        if i.topic != a.stop_topic {
+                            c.watch_command(&i.topic, armed.use_stamped)?;
+                        }
+                    }
+                    armed.mux = Some(mux);
+                    armed.evaluate(a);
+                }
+            }
+            let asked = armed.listing.or(armed.getting.as_ref().map(|g| g.0));
+            if asked.is_some_and(|t| now.saturating_sub(t) > arm_period) {
+                armed.listing = None;
+                armed.getting = None;
+                armed.mux = None;
+                armed.failures = Some(vec![format!(
+                    "twist_mux's parameters cannot be read: {} does not answer on its parameter services",
+                    a.twist_mux_node
+                )]);
+            }
+            if armed.failures != armed.reported && armed.failures.is_some() {
+                match armed.failures.as_deref() {
+                    Some([]) => {
+                        tracing::info!(twist_mux = %a.twist_mux_node, "stop path armed: the lock masks every input but the stop topic, the stop topic is the highest input, the base has one command writer")
+                    }
+                    Some(f) => {
+                        tracing::error!(twist_mux = %a.twist_mux_node, "stop path not armed: {}", f.join("; "))
+                    }
+                    None => {}
+                }
+                armed.reported = armed.failures.clone();
+            }
+        }
+        // The commands twist_mux forwards: quiet since when (for the re-arm after a reset).
+        for (_, sub) in &mut c.commands {
+            match sub {
+                CommandSub::Plain(s) => drain(s, |r| {
+                    if let Ok((t, _)) = r {
+                        rearm.command(now, t != msgs::Twist::default());
+                    }
+                }),
+                CommandSub::Stamped(s) => drain(s, |r| {
+                    if let Ok((t, _)) = r {
+                        rearm.command(now, t.twist != msgs::Twist::default());
+                    }
+                }),
+            }
+        }
+        // The daemon's newest state, judged as every motor controller must (this also reads
+        // what arrived since the last iteration).
+        let daemon_allows = safety.motion_allowed(now);
+        // A reset acted (over ROS 2 or shared memory): the state says so at once (reset-ack,
+        // for reset_ack_ms), the status counts it; either holds the stop until re-armed.
+        let mut reset_acted = false;
+        if let Ok(Some(s)) = status.latest() {
+            let n = s.counters[faultmon_contract::counter::RESETS];
+            reset_acted |= resets_seen.is_some_and(|k| n > k);
+            resets_seen = Some(n);
+            st = Some(s);
+        }
+        let ack = safety
+            .latest()
+            .is_some_and(|s| s.cause & faultmon_contract::cause::RESET_ACK != 0);
+        reset_acted |= ack && !ack_seen;
+        ack_seen = ack;
+        if ack || reset_acted {
+            rearm.reset(now);
+        }
+        if reset_acted {
+            tracing::info!(
+                rearm_ms = a.rearm_ms,
+                "a reset acted: motion stays not allowed until the monitor is OK and every command input has been zero or silent for rearm_ms"
+            );
+        }
+
         // The graph's problems, each a line of the diagnostics.
         let mut problems: Vec<String> = inputs
             .graph
@@ -506,18 +684,50 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
         if let Some(p) = &pose_problem {
             problems.push(p.clone());
         }
+        let is_armed = !a.require_armed || armed.failures.as_deref() == Some(&[]);
+        if !is_armed {
+            problems.push(format!(
+                "stop path not armed: {}",
+                armed.failures.as_ref().map_or_else(
+                    || format!("{}'s parameters not read yet", a.twist_mux_node),
+                    |f| f.join("; ")
+                )
+            ));
+        }
+        if let Some(age) = meter.overdue(now) {
+            problems.push(format!(
+                "stop not complete after {age:.1} s: a wheel still turns faster than {} rad/s",
+                a.stop_speed_rad_s
+            ));
+        }
 
         // The stop: judged as every motor controller must judge the state; a problem of the
         // graph (an input with more than one writer, a forger on the lock) or an adapter that
         // does not hear its own lock holds the lock whatever the daemon still says.
         let hears_itself = last_echo_ns.is_some_and(|t| now.saturating_sub(t) < DEAF_NS);
-        let allowed = safety.motion_allowed(now) && problems.is_empty() && hears_itself;
+        let ready = daemon_allows
+            && hears_itself
+            && problems.iter().all(|p| p.starts_with("stop not complete"));
+        let held = rearm.holding(now, ready);
+        let allowed = ready && !held;
         let latest: Option<SafetyState> = safety.latest();
         let live = safety.is_live(now);
         let locked = verdict::locked(allowed);
         if last_locked != Some(locked) || now >= next_lock {
             if let Err(e) = c.lock.publish(Bool { data: locked }) {
                 tracing::error!("cannot publish the lock on {}: {e:?}", a.lock_topic);
+            }
+            // Zeros on the stop topic beside the lock: the base stops on its next cycle
+            // instead of at its own command timeout. Nothing while motion is allowed.
+            if locked {
+                if let Err(e) = c.publish_stop(realtime_ns()) {
+                    tracing::error!("cannot publish the stop command on {}: {e}", a.stop_topic);
+                }
+            }
+            match (last_locked, locked) {
+                (Some(false), true) => meter.disallowed(now),
+                (Some(true), false) => meter.allowed(),
+                _ => {}
             }
             if last_locked.is_some() && last_locked != Some(locked) {
                 tracing::info!(locked, state = %latest.map_or("none", |s| state::name(s.state)), "lock changed");
@@ -530,11 +740,43 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                 s.state,
                 s.cause & !faultmon_contract::cause::RESET_ACK,
                 live,
-                problems.len(),
+                problems.len() * 2 + usize::from(held),
             )
         });
         if key != last_state || now >= next_diag {
-            let st = status.latest().ok().flatten();
+            let mut stop_values = vec![(
+                "stop_path".to_string(),
+                if !a.require_armed {
+                    "not checked (ros.adapter.require_armed = false)".to_string()
+                } else if is_armed {
+                    format!("armed ({})", a.twist_mux_node)
+                } else {
+                    "not armed".to_string()
+                },
+            )];
+            if let Some(s) = meter.last {
+                stop_values.push((
+                    "last_stop".into(),
+                    format!("{:.3} s, {:.3} m", s.time_s, s.distance_m),
+                ));
+            }
+            stop_values.push((
+                "stops".into(),
+                format!(
+                    "{} complete, {} not complete within {} s",
+                    meter.counts.0, meter.counts.1, a.stop_timeout_s
+                ),
+            ));
+            if let Some(q) = rearm.quiet_for(now).filter(|_| held) {
+                stop_values.push((
+                    "rearm".into(),
+                    format!(
+                        "held after a reset: commands quiet for {:.0} of {:.0} ms",
+                        q as f64 * 1e-6,
+                        a.rearm_ms
+                    ),
+                ));
+            }
             let d = verdict::diagnostics(
                 &hardware_id,
                 latest.as_ref(),
@@ -544,6 +786,7 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                 &verdict::Graph {
                     problems: &problems,
                     resets: auth,
+                    values: &stop_values,
                 },
                 &inputs.counters,
                 inputs.clock_steps(),
@@ -643,6 +886,13 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                     ),
                 }
             }
+            let base = dds_topic(&a.base_command_topic);
+            armed.base_writers = writers
+                .iter()
+                .filter(|(topic, _, _)| *topic == base)
+                .map(|(_, _, g)| *g)
+                .collect();
+            armed.evaluate(a);
             for (t, dds) in own_topics.iter_mut().zip(&own_dds) {
                 let on: Vec<Guid> = writers
                     .iter()

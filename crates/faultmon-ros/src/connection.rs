@@ -6,10 +6,14 @@ use crate::error::{ros, AdapterError};
 use crate::graph::Guid;
 use faultmon::config::Config;
 use faultmon_ros_map::msgs::{
-    Bool, DiagnosticArray, Imu, JointState, Odometry, PoseStamped, PoseWithCovarianceStamped,
-    TfMessage,
+    Bool, DiagnosticArray, Header, Imu, JointState, Odometry, PoseStamped,
+    PoseWithCovarianceStamped, TfMessage, Twist,
 };
 use ros2_client::dds::rustdds::mio1::{Interest, Poll, Token};
+use ros2_client::rcl_interfaces::{
+    GetParametersRequest, GetParametersResponse, ListParametersRequest, ListParametersResponse,
+};
+use ros2_client::Client;
 use ros2_client::{
     Context, ContextOptions, Message, MessageTypeName, Name, Node, NodeName, NodeOptions,
     Publisher, QosProfile, Server, ServiceMapping, ServiceTypeName, Subscription,
@@ -33,6 +37,32 @@ pub struct TriggerResponse {
     pub message: String,
 }
 impl Message for TriggerResponse {}
+
+/// `geometry_msgs/msg/TwistStamped` (twist_mux's `use_stamped`).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct TwistStamped {
+    /// Header.
+    pub header: Header,
+    /// Twist.
+    pub twist: Twist,
+}
+impl Message for TwistStamped {}
+
+/// The stop command's publisher, of the type twist_mux expects.
+pub enum StopPub {
+    /// `geometry_msgs/msg/Twist`.
+    Plain(Publisher<Twist>),
+    /// `geometry_msgs/msg/TwistStamped`.
+    Stamped(Publisher<TwistStamped>),
+}
+
+/// A velocity command input of twist_mux, read to know when the commands have gone quiet.
+pub enum CommandSub {
+    /// `geometry_msgs/msg/Twist`.
+    Plain(Subscription<Twist>),
+    /// `geometry_msgs/msg/TwistStamped`.
+    Stamped(Subscription<TwistStamped>),
+}
 
 /// Poll tokens.
 pub const WHEELS: Token = Token(1);
@@ -155,6 +185,14 @@ pub struct Connection {
     pub diagnostics: Publisher<DiagnosticArray>,
     /// The reset service.
     pub reset: Server<TriggerRequest, TriggerResponse>,
+    /// The zero command while motion is not allowed.
+    pub stop: StopPub,
+    /// twist_mux's `list_parameters` service.
+    pub list_params: Client<ListParametersRequest, ListParametersResponse>,
+    /// twist_mux's `get_parameters` service.
+    pub get_params: Client<GetParametersRequest, GetParametersResponse>,
+    /// twist_mux's command inputs (topic, subscription), as its parameters list them.
+    pub commands: Vec<(String, CommandSub)>,
     /// The DDS domain joined.
     pub domain_id: u16,
 }
@@ -303,6 +341,58 @@ impl Connection {
         poll.registry()
             .register(&mut reset, RESET, Interest::READABLE)
             .map_err(|e| ros("registering the reset service", e))?;
+        let stop = if a.stop_stamped {
+            let t = topic(
+                &node,
+                "ros.adapter.stop_topic",
+                &a.stop_topic,
+                MessageTypeName::new("geometry_msgs", "TwistStamped"),
+                &qout,
+            )?;
+            StopPub::Stamped(
+                node.create_publisher(&t, Some(qout.clone()))
+                    .map_err(|e| ros("publishing the stop command", e))?,
+            )
+        } else {
+            let t = topic(
+                &node,
+                "ros.adapter.stop_topic",
+                &a.stop_topic,
+                MessageTypeName::new("geometry_msgs", "Twist"),
+                &qout,
+            )?;
+            StopPub::Plain(
+                node.create_publisher(&t, Some(qout.clone()))
+                    .map_err(|e| ros("publishing the stop command", e))?,
+            )
+        };
+        let pq = QosProfile::publisher_default()
+            .reliability_reliable(ros2_client::qos::WhenFull::DEFAULT)
+            .history(ros2_client::qos::History::KeepLast { depth: 10 });
+        let service = |s: &str| {
+            name(
+                "ros.adapter.twist_mux_node",
+                &format!("{}/{s}", a.twist_mux_node),
+            )
+        };
+        let list_params = node
+            .create_client(
+                mapping,
+                &service("list_parameters")?,
+                &ServiceTypeName::new("rcl_interfaces", "ListParameters"),
+                pq.clone(),
+                pq.clone(),
+            )
+            .map_err(|e| ros("a client of twist_mux's list_parameters", e))?;
+        let get_params = node
+            .create_client(
+                mapping,
+                &service("get_parameters")?,
+                &ServiceTypeName::new("rcl_interfaces", "GetParameters"),
+                pq.clone(),
+                pq,
+            )
+            .map_err(|e| ros("a client of twist_mux's get_parameters", e))?;
         Ok(Connection {
             ctx,
             node,
@@ -316,8 +406,53 @@ impl Connection {
             lock_echo,
             diagnostics,
             reset,
+            stop,
+            list_params,
+            get_params,
+            commands: Vec::new(),
             domain_id,
         })
+    }
+
+    /// Publishes one zero command on the stop topic.
+    pub fn publish_stop(&self, realtime_ns: u64) -> Result<(), String> {
+        match &self.stop {
+            StopPub::Plain(p) => p.publish(Twist::default()).map_err(|e| format!("{e:?}")),
+            StopPub::Stamped(p) => p
+                .publish(TwistStamped {
+                    header: Header {
+                        stamp: faultmon_ros_map::msgs::Time::from_ns(realtime_ns),
+                        frame_id: String::new(),
+                    },
+                    twist: Twist::default(),
+                })
+                .map_err(|e| format!("{e:?}")),
+        }
+    }
+
+    /// Reads twist_mux's command input `topic` (as `TwistStamped` with `stamped`), once.
+    pub fn watch_command(&mut self, topic: &str, stamped: bool) -> Result<(), AdapterError> {
+        if self.commands.iter().any(|(t, _)| t == topic) {
+            return Ok(());
+        }
+        let ty = if stamped {
+            MessageTypeName::new("geometry_msgs", "TwistStamped")
+        } else {
+            MessageTypeName::new("geometry_msgs", "Twist")
+        };
+        let t = self
+            .node
+            .create_topic(&name("twist_mux topics.*.topic", topic)?, ty, &self.qin)
+            .map_err(|e| ros(format!("topic {topic}"), e))?;
+        let q = Some(self.qin.clone());
+        let e = |e| ros("subscribing to a twist_mux input", e);
+        let sub = if stamped {
+            CommandSub::Stamped(self.node.create_subscription(&t, q).map_err(e)?)
+        } else {
+            CommandSub::Plain(self.node.create_subscription(&t, q).map_err(e)?)
+        };
+        self.commands.push((topic.to_string(), sub));
+        Ok(())
     }
 
     /// Subscribes to the pose topic as `kind`.

@@ -22,6 +22,8 @@
 //!   transform, the IMU), nobody but the adapter on its lock and its reset replies.
 //! - [`reset_gate`]: whether a ROS 2 reset may go to the daemon (off unless the owner turns it
 //!   on, and only while the robot stands still).
+//! - [`stop_path`]: the chain behind the lock, checked (twist_mux's parameters, one writer of
+//!   the base's commands), the re-arm after a reset, and every stop measured.
 //! - [`connection`]: the node, its endpoints, discovery (DDS I/O, no decisions).
 //! - [`adapter`]: the loop, the reset worker, the deafness check and the watchdog.
 //!
@@ -38,4 +40,5 @@ pub mod error;
 pub mod graph;
 pub mod inputs;
 pub mod reset_gate;
+pub mod stop_path;
 pub mod verdict;

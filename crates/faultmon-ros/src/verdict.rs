@@ -54,6 +54,8 @@ pub struct Graph<'a> {
     pub problems: &'a [String],
     /// Who may reset over ROS 2.
     pub resets: Authorization,
+    /// The stop path's key-values (armed, the last stop, the re-arm).
+    pub values: &'a [(String, String)],
 }
 
 /// The level and message with the graph's word: a problem of the graph is ERROR whatever the
@@ -100,6 +102,9 @@ pub fn diagnostics(
     };
     kv("locked", locked(motion_allowed).to_string());
     kv("resets_over_ros", graph.resets.name().into());
+    for (k, v) in graph.values {
+        kv(k, v.clone());
+    }
     kv(
         "graph",
         if graph.problems.is_empty() {
@@ -211,6 +216,7 @@ mod tests {
         let g = Graph {
             problems: &[],
             resets: Authorization::Disabled,
+            values: &[],
         };
         let d = diagnostics(
             "x",
@@ -237,6 +243,7 @@ mod tests {
         let g = Graph {
             problems: &problems,
             resets: Authorization::Disabled,
+            values: &[],
         };
         let d = diagnostics("x", Some(&ok), None, true, true, &g, &Default::default(), 0);
         assert_eq!(d.level, diagnostic_level::ERROR);
@@ -247,6 +254,7 @@ mod tests {
         let open = Graph {
             problems: &[],
             resets: Authorization::Unauthenticated,
+            values: &[],
         };
         let d = diagnostics(
             "x",

@@ -96,6 +96,9 @@ fn validate_adapter(a: &RawRosAdapter) -> Result<(), ConfigError> {
     topic("ros.adapter.lock_topic", &a.lock_topic)?;
     topic("ros.adapter.diagnostics_topic", &a.diagnostics_topic)?;
     topic("ros.adapter.reset_service", &a.reset_service)?;
+    topic("ros.adapter.stop_topic", &a.stop_topic)?;
+    topic("ros.adapter.twist_mux_node", &a.twist_mux_node)?;
+    topic("ros.adapter.base_command_topic", &a.base_command_topic)?;
     if a.namespace != "/" {
         topic("ros.adapter.namespace", &a.namespace)?;
     }
@@ -183,6 +186,34 @@ fn validate_adapter(a: &RawRosAdapter) -> Result<(), ConfigError> {
         0.5,
         10.0,
         "must be ≥ 0.5 and ≤ 10",
+    )?;
+    range(
+        "ros.adapter.arm_check_s",
+        a.arm_check_s,
+        0.5,
+        60.0,
+        "must be ≥ 0.5 and ≤ 60",
+    )?;
+    range(
+        "ros.adapter.rearm_ms",
+        a.rearm_ms,
+        0.0,
+        10_000.0,
+        "must be ≥ 0 and ≤ 10000",
+    )?;
+    range(
+        "ros.adapter.stop_speed_rad_s",
+        a.stop_speed_rad_s,
+        0.001,
+        1.0,
+        "must be ≥ 0.001 and ≤ 1",
+    )?;
+    range(
+        "ros.adapter.stop_timeout_s",
+        a.stop_timeout_s,
+        0.1,
+        30.0,
+        "must be ≥ 0.1 and ≤ 30",
     )?;
     if a.use_sim_time {
         return Err(ConfigError::Invalid {
