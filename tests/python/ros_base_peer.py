@@ -25,7 +25,7 @@ It prints one JSON line per event:
 
 usage: ros_base_peer.py --domain ID [--duration S] [--scale EPS@T] [--repair T] [--reset-at T]
        [--nav-zero T:S] [--lock-priority P] [--lock-timeout S] [--stop-priority P] [--no-stop-input]
-       [--nav-priority P] [--second-base-writer]
+       [--nav-priority P] [--second-base-writer] [--pose-gaps P:G]
 """
 
 import argparse
@@ -87,7 +87,12 @@ def main():
     ap.add_argument("--no-stop-input", action="store_true")
     ap.add_argument("--nav-priority", type=int, default=10)
     ap.add_argument("--second-base-writer", action="store_true")
+    ap.add_argument("--pose-gaps", help="P:G: no pose for G seconds every P seconds (a stop each, no reset needed)")
     args = ap.parse_args()
+    gaps = None
+    if args.pose_gaps:
+        a, b = args.pose_gaps.split(":")
+        gaps = (float(a), float(b))
 
     eps, eps_t = (0.0, 1e9)
     if args.scale:
@@ -236,6 +241,8 @@ def main():
                     emit({"t": round(now, 4), "moving": True, "stamp": round(sim_t, 4)})
             if sim_t >= next_pose:
                 next_pose += 0.05
+                if gaps and sim_t >= gaps[0] and (sim_t % gaps[0]) < gaps[1]:
+                    continue
                 q = Quaternion(x=0.0, y=0.0, z=math.sin(0.5 * th), w=math.cos(0.5 * th))
                 w_pose.write(PoseWithCovarianceStamped(
                     header=Header(stamp=stamp(wall - 0.01), frame_id="map"),

@@ -402,7 +402,7 @@ fn main() {
     let cfg_path = dir.join("faultmon.toml");
     std::fs::write(
         &cfg_path,
-        format!("{base}\n[daemon]\niceoryx2_root_path = \"{}/iox2/\"\niceoryx2_prefix = \"rosb{}_\"\n\n[ros.adapter]\ndomain_id = {domain}\n", dir.display(), std::process::id()),
+        format!("{base}\n[daemon]\niceoryx2_root_path = \"{}/iox2/\"\niceoryx2_prefix = \"rosb{}_\"\n\n[ros.adapter]\ndomain_id = {domain}\nrequire_armed = false\n", dir.display(), std::process::id()),
     )
     .unwrap();
     let cfg = faultmon::config::Config::from_file(&cfg_path).unwrap();
