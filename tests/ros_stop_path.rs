@@ -19,8 +19,24 @@ struct Loop {
     adapter_log: String,
 }
 
+/// A process of the loop to `kill -9` at a session time.
+#[derive(Clone, Copy, PartialEq)]
+enum Kill {
+    Daemon,
+    Adapter,
+}
+
 impl Loop {
     fn run(tag: &str, ros_extra: &str, peer_args: &[&str]) -> Loop {
+        Loop::run_killing(tag, ros_extra, peer_args, None)
+    }
+
+    fn run_killing(
+        tag: &str,
+        ros_extra: &str,
+        peer_args: &[&str],
+        kill: Option<(f64, Kill)>,
+    ) -> Loop {
         let d = Domain::new(tag, "", "");
         let dds = 180 + NEXT.fetch_add(1, Ordering::Relaxed) + 10 * (std::process::id() % 4);
         let base =
@@ -34,8 +50,8 @@ impl Loop {
             ),
         )
         .unwrap();
-        let _daemon = start_daemon(&d);
-        let adapter = start_adapter(&d, &[]);
+        let mut daemon = Some(start_daemon(&d));
+        let mut adapter = Some(start_adapter(&d, &[]));
         let mut cmd = Command::new("python3");
         cmd.arg(root().join("tests/python/ros_base_peer.py"))
             .args(["--domain", &dds.to_string()])
@@ -50,14 +66,33 @@ impl Loop {
                 serde_json::from_str(&line).unwrap_or_else(|_| panic!("the peer printed {line:?}"));
             let t = json.get("t").and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
             let done = json.get("done").is_some();
+            if let Some((at, which)) = kill {
+                if t >= at {
+                    let p = if which == Kill::Daemon {
+                        daemon.take()
+                    } else {
+                        adapter.take()
+                    };
+                    if let Some(p) = p {
+                        p.signal(rustix::process::Signal::KILL);
+                        events.push(Event {
+                            t,
+                            json: serde_json::json!({ "t": t, "killed": true }),
+                        });
+                    }
+                }
+            }
             events.push(Event { t, json });
             if done {
                 break;
             }
         }
         let _ = peer.wait(Duration::from_secs(10));
-        adapter.signal(rustix::process::Signal::TERM);
-        let (_, adapter_log) = adapter.wait(Duration::from_secs(10));
+        drop(daemon);
+        let adapter_log = adapter.map_or_else(String::new, |a| {
+            a.signal(rustix::process::Signal::TERM);
+            a.wait(Duration::from_secs(10)).1
+        });
         Loop {
             events,
             adapter_log,
@@ -71,6 +106,9 @@ impl Loop {
     fn summary(&self) -> String {
         let mut s = String::new();
         for e in &self.events {
+            if e.json.get("tick").is_some() {
+                continue;
+            }
             if e.json.get("diag").is_some() {
                 s.push_str(&format!(
                     "  {:.3} diag {} {}\n",
@@ -297,4 +335,59 @@ fn a_reset_while_commands_flow_does_not_restart_the_robot() {
         "the robot moved at {moved:?}:\n{s}"
     );
     assert!(l.adapter_log.contains("a reset acted"), "{}", l.adapter_log);
+}
+
+/// The daemon killed, the adapter killed (`kill -9`, while the robot drives): the base stops. A
+/// dead daemon's state goes stale (the adapter locks and sends zeros); a dead adapter sends
+/// nothing, and twist_mux locks on the lock's 0.2 s timeout, the base then on its own 0.5 s.
+#[test]
+fn a_killed_daemon_or_adapter_stops_the_base() {
+    if !python_ok() {
+        return;
+    }
+    let _g = HangGuard::new("ros stop path kills", 120);
+    std::thread::scope(|scope| {
+        let hs: Vec<_> = [(Kill::Daemon, 1.0), (Kill::Adapter, 1.5)]
+            .into_iter()
+            .map(|(which, within)| {
+                scope.spawn(move || {
+                    let tag = if which == Kill::Daemon {
+                        "daemon"
+                    } else {
+                        "adapter"
+                    };
+                    let l = Loop::run_killing(
+                        &format!("stop-kill-{tag}"),
+                        "",
+                        &["--duration", "9"],
+                        Some((5.0, which)),
+                    );
+                    let s = l.summary();
+                    let killed = l
+                        .first(0.0, is("killed"))
+                        .unwrap_or_else(|| panic!("{tag}: not killed:\n{s}"))
+                        .t;
+                    assert!(
+                        l.first(0.0, is("moving")).is_some_and(|e| e.t < killed),
+                        "{tag}: the robot never drove before the kill:\n{s}"
+                    );
+                    let still = l
+                        .first(killed, is("still"))
+                        .unwrap_or_else(|| panic!("{tag}: the base never stopped:\n{s}"));
+                    let took = still.json["stamp"].as_f64().unwrap() - killed;
+                    assert!(
+                        took <= within,
+                        "{tag}: the base stood still {took:.2} s after the kill:\n{s}"
+                    );
+                    eprintln!(
+                        "kill -9 of the {tag}: wheels still {:.0} ms later",
+                        took * 1e3
+                    );
+                })
+            })
+            .collect();
+        for h in hs {
+            h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+        }
+    });
 }

@@ -22,6 +22,7 @@ It prints one JSON line per event:
   {"t": S, "moving": true}                   the wheels turn again
   {"t": S, "reset": B, "message": M}         a reset's reply
   {"t": 0, "ready": true, "start_epoch": E}
+  {"t": S, "tick": true}                     every 0.5 s (so that a reader can act at a time)
 
 usage: ros_base_peer.py --domain ID [--duration S] [--scale EPS@T] [--repair T] [--reset-at T]
        [--nav-zero T:S] [--lock-priority P] [--lock-timeout S] [--stop-priority P] [--no-stop-input]
@@ -172,10 +173,14 @@ def main():
     def active(i, now):
         return i["last"] is not None and (i["timeout"] <= 0 or now - i["last"] <= i["timeout"])
 
+    next_tick = 0.5
     while True:
         now = time.time() - start
         if now > args.duration:
             break
+        if now >= next_tick:
+            next_tick += 0.5
+            emit({"t": round(now, 4), "tick": True})
         # twist_mux: the lock, then each input's messages in arrival order.
         for s in r_lock.take(N=100):
             if isinstance(s, Bool):
