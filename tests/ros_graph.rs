@@ -239,7 +239,17 @@ fn a_second_writer_of_the_wheels_is_stale_and_never_masks_a_fault() {
                     .all(|e| e.diag() != Some(0)),
                 "OK with two writers of the wheels:\n{s}"
             );
-            assert!(log.contains("more than one writer"), "{log}");
+            // Once per joint: the writers' GUIDs from the samples are the ones discovery holds
+            // (else the conflict would be pruned and found again at every discovery pass).
+            let lines = log
+                .lines()
+                .filter(|l| l.contains("has more than one writer"))
+                .count();
+            assert!((1..=4).contains(&lines), "{lines} conflict lines:\n{log}");
+            assert!(
+                !log.contains("left the graph") && !log.contains("one writer again"),
+                "{log}"
+            );
             assert!(
                 !log.contains("arm_joint_1"),
                 "the arm's joints were reported as a problem:\n{log}"

@@ -104,12 +104,15 @@ fuzz_target!(|data: &[u8]| {
             }
             _ => {
                 let p = &data[i..(i + 16).min(data.len())];
+                // The loop's previous read of the queue: up to 2^16 µs (65 ms) before now.
+                let earliest = now.saturating_sub((u64_at(p, 0) & 0xffff) * 1000);
                 e.on_reset(
                     &ResetRequest {
                         stamp_ns: u64_at(p, 0),
                         seq: u64_at(p, 8),
                     },
                     now,
+                    earliest,
                 );
                 i += 16;
             }

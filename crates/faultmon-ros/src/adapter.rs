@@ -590,7 +590,11 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                     let mux = MuxParams::from_parameters(&params);
                     for i in &mux.inputs {
                         if i.topic != a.stop_topic {
-                            c.watch_command(&i.topic, armed.use_stamped)?;
+                            // A name ROS 2 refuses is twist_mux's problem, not a reason to stop
+                            // the adapter: said, and that input is not watched for the re-arm.
+                            if let Err(e) = c.watch_command(&i.topic, armed.use_stamped) {
+                                tracing::error!(input = %i.name, "cannot watch twist_mux input {} for the re-arm: {e}", i.topic);
+                            }
                         }
                     }
                     armed.mux = Some(mux);
@@ -694,6 +698,9 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                 )
             ));
         }
+        // Everything above holds the stop; an overdue stop below is said, not held on (motion
+        // is already not allowed while a stop runs).
+        let blocking = problems.len();
         if let Some(age) = meter.overdue(now) {
             problems.push(format!(
                 "stop not complete after {age:.1} s: a wheel still turns faster than {} rad/s",
@@ -705,9 +712,7 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
         // graph (an input with more than one writer, a forger on the lock) or an adapter that
         // does not hear its own lock holds the lock whatever the daemon still says.
         let hears_itself = last_echo_ns.is_some_and(|t| now.saturating_sub(t) < DEAF_NS);
-        let ready = daemon_allows
-            && hears_itself
-            && problems.iter().all(|p| p.starts_with("stop not complete"));
+        let ready = daemon_allows && hears_itself && blocking == 0;
         let held = rearm.holding(now, ready);
         let allowed = ready && !held;
         let latest: Option<SafetyState> = safety.latest();
