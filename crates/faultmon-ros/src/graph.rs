@@ -32,7 +32,8 @@ impl std::fmt::Display for Guid {
     }
 }
 
-/// The most writers remembered per quantity (more are counted, not listed).
+/// The most writers remembered per quantity. One more, and the quantity stays stopped until the
+/// adapter restarts: a writer it could not remember might still be there.
 pub const MAX_RIVALS: usize = 8;
 
 /// One quantity's writer.
@@ -41,6 +42,14 @@ struct Binding {
     bound: Option<Guid>,
     /// Writers other than `bound` that sent this quantity and are still in discovery.
     rivals: Vec<Guid>,
+    /// More rivals came than could be remembered: in conflict for good.
+    overflow: bool,
+}
+
+impl Binding {
+    fn in_conflict(&self) -> bool {
+        !self.rivals.is_empty() || self.overflow
+    }
 }
 
 /// What to do with one sample of a quantity.
@@ -112,18 +121,25 @@ impl Quantities {
             return Admit::Conflict;
         };
         match b.bound {
-            None if b.rivals.is_empty() => {
+            None if !b.in_conflict() => {
                 b.bound = Some(writer);
                 Admit::Forward
             }
-            Some(w) if w == writer && b.rivals.is_empty() => Admit::Forward,
+            Some(w) if w == writer && !b.in_conflict() => Admit::Forward,
             Some(w) if w == writer => Admit::Conflict,
             _ if b.rivals.contains(&writer) => Admit::Conflict,
-            _ => {
-                if b.rivals.len() < MAX_RIVALS {
-                    b.rivals.push(writer);
-                }
+            _ if b.rivals.len() < MAX_RIVALS => {
+                b.rivals.push(writer);
                 Admit::NewConflict
+            }
+            _ => {
+                let new = !b.overflow;
+                b.overflow = true;
+                if new {
+                    Admit::NewConflict
+                } else {
+                    Admit::Conflict
+                }
             }
         }
     }
@@ -132,7 +148,7 @@ impl Quantities {
     /// left with one writer is bound to it again.
     pub fn prune(&mut self, present: impl Fn(&Guid) -> bool, changes: &mut Vec<Change>) {
         for (name, b) in self.names.iter().zip(self.bindings.iter_mut()) {
-            let had_conflict = !b.rivals.is_empty();
+            let had_conflict = b.in_conflict();
             b.rivals.retain(|w| present(w));
             let bound_gone = b.bound.is_some_and(|w| !present(&w));
             if bound_gone {
@@ -146,7 +162,7 @@ impl Quantities {
                     });
                 }
             }
-            if had_conflict && b.rivals.is_empty() {
+            if had_conflict && !b.in_conflict() {
                 if let Some(w) = b.bound {
                     changes.push(Change::Resolved {
                         quantity: name.clone(),
@@ -159,7 +175,7 @@ impl Quantities {
 
     /// Whether quantity `q` has more than one writer now.
     pub fn in_conflict(&self, q: usize) -> bool {
-        self.bindings.get(q).is_some_and(|b| !b.rivals.is_empty())
+        self.bindings.get(q).is_some_and(Binding::in_conflict)
     }
 
     /// Each quantity with more than one writer, with its writers (the bound one first).
@@ -167,7 +183,7 @@ impl Quantities {
         self.names
             .iter()
             .zip(&self.bindings)
-            .filter(|(_, b)| !b.rivals.is_empty())
+            .filter(|(_, b)| b.in_conflict())
             .map(|(n, b)| {
                 let mut w: Vec<Guid> = b.bound.into_iter().collect();
                 w.extend(b.rivals.iter().copied());
@@ -316,6 +332,51 @@ mod tests {
         }
         assert_eq!(q.conflicts().next().unwrap().1.len(), MAX_RIVALS + 1);
         assert_eq!(q.admit(7, g(1)), Admit::Conflict);
+        // Beyond what it remembers, a conflict lasts: even with every remembered writer gone
+        // (an unremembered one may still be there).
+        let mut ch = Vec::new();
+        q.prune(|w| *w == g(0), &mut ch);
+        assert!(q.in_conflict(0));
+        assert_eq!(q.admit(0, g(0)), Admit::Conflict);
+    }
+
+    proptest::proptest! {
+        /// Whatever writers send and discovery says, a sample is forwarded only from a writer
+        /// that, among those that sent the quantity and are still in discovery, is alone.
+        #[test]
+        fn a_sample_is_forwarded_only_from_a_writer_that_is_alone(
+            steps in proptest::collection::vec(
+                (0u8..2, 0u8..12, proptest::bool::weighted(0.1), 0u16..4096),
+                1..400,
+            )
+        ) {
+            let mut q = Quantities::with_capacity(3);
+            for n in 0..3 {
+                q.index(&format!("q{n}"));
+            }
+            // The reference: who sent each quantity and has not left discovery since.
+            let mut seen: Vec<std::collections::BTreeSet<u8>> = vec![Default::default(); 3];
+            let mut ch = Vec::new();
+            for (quantity, writer, prune, present) in steps {
+                let qi = quantity as usize;
+                if prune {
+                    let here = |w: &Guid| present & (1 << (w.0[0] % 12)) != 0;
+                    q.prune(here, &mut ch);
+                    for s in &mut seen {
+                        s.retain(|w| present & (1 << w) != 0);
+                    }
+                    continue;
+                }
+                let forwarded = q.admit(qi, g(writer)) == Admit::Forward;
+                if forwarded {
+                    proptest::prop_assert!(
+                        seen[qi].iter().all(|w| *w == writer),
+                        "{writer} forwarded while {:?} are still there", seen[qi]
+                    );
+                }
+                seen[qi].insert(writer);
+            }
+        }
     }
 
     #[test]
