@@ -288,11 +288,18 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
     );
     let step_hook = clock_step_hook();
     let reply_topic = format!("rr{}Reply", a.reset_service);
+    // The stop topic is twist_mux's highest input, above the lock: a foreign writer there
+    // could drive the robot past every lock, so it is watched like the lock.
     let mut own_topics = [
         OwnTopic::new(&a.lock_topic),
+        OwnTopic::new(&a.stop_topic),
         OwnTopic::new(&format!("{} (its replies)", a.reset_service)),
     ];
-    let own_dds = [dds_topic(&a.lock_topic), reply_topic];
+    let own_dds = [
+        dds_topic(&a.lock_topic),
+        dds_topic(&a.stop_topic),
+        reply_topic,
+    ];
 
     let mut events = Events::with_capacity(64);
     let mut last_locked: Option<bool> = None;
