@@ -39,6 +39,21 @@ impl Authorization {
     }
 }
 
+/// The fastest wheel between two samples of cumulative angles `dt_s` apart: (index, rad/s).
+/// NaN is never slow: it counts as infinitely fast. Shared with the stop meter
+/// ([`crate::stop_path::StopMeter`]), so that "still" means one thing.
+pub(crate) fn fastest_wheel(before: &[f64], after: &[f64], dt_s: f64) -> (usize, f64) {
+    let mut fastest = (0, 0.0f64);
+    for (i, (a0, a)) in before.iter().zip(after).enumerate() {
+        let v = ((a - a0) / dt_s).abs();
+        let v = if v.is_nan() { f64::INFINITY } else { v };
+        if v > fastest.1 || i == 0 {
+            fastest = (i, v);
+        }
+    }
+    fastest
+}
+
 /// What the wheels say about standing still.
 #[derive(Clone, Debug)]
 pub struct Standstill {
@@ -75,16 +90,7 @@ impl Standstill {
         a[..n].copy_from_slice(&angles[..n]);
         if let Some((t0, a0)) = self.last {
             if t > t0 && n == self.wheels {
-                let dt = (t - t0) as f64 * 1e-9;
-                let mut fastest = (0, 0.0f64);
-                for i in 0..n {
-                    // NaN is never slow: it counts as infinitely fast.
-                    let v = ((a[i] - a0[i]) / dt).abs();
-                    let v = if v.is_nan() { f64::INFINITY } else { v };
-                    if v > fastest.1 || i == 0 {
-                        fastest = (i, v);
-                    }
-                }
+                let fastest = fastest_wheel(&a0[..n], &a[..n], (t - t0) as f64 * 1e-9);
                 self.fastest = fastest;
                 if fastest.1 < self.speed_rad_s {
                     self.still_since.get_or_insert(t0);

@@ -315,7 +315,7 @@ impl StopMeter {
         if rolled.is_finite() {
             *dist += rolled;
         }
-        let still = (0..n).all(|i| ((a[i] - a0[i]) / dt).abs() < self.speed_rad_s);
+        let still = crate::reset_gate::fastest_wheel(&a0[..n], &a[..n], dt).1 < self.speed_rad_s;
         if still && t >= *start {
             let stop = Stop {
                 time_s: (t - *start) as f64 * 1e-9,
