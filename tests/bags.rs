@@ -538,6 +538,31 @@ mod corrupt {
                     },
                 ],
                 statuses: vec![],
+                ros: vec![
+                    Timed {
+                        at_ns: 1_400_000_000,
+                        value: faultmon_contract::RosStatus {
+                            stamp_ns: 1_399_000_000,
+                            flags: faultmon_contract::ros_flag::MOTION_ALLOWED,
+                            ..Default::default()
+                        },
+                    },
+                    Timed {
+                        at_ns: 1_800_000_000,
+                        value: faultmon_contract::RosStatus {
+                            stamp_ns: 1_799_000_000,
+                            stop_started_ns: 1_510_000_000,
+                            last_stop_time_s: 0.2,
+                            last_stop_distance_m: 0.04,
+                            stops: 1,
+                            resets_requested: 1,
+                            last_reset_at_ns: 1_700_000_000,
+                            last_reset_caller: [1; 16],
+                            last_reset_outcome: faultmon_contract::ros_reset::REFUSED,
+                            ..Default::default()
+                        },
+                    },
+                ],
                 verdicts: vec![],
                 config: std::sync::Arc::new(file::RecordedConfig::of(&cfg)),
             };
@@ -552,6 +577,24 @@ mod corrupt {
                 file::Input::Pose(p) if p.y_m == f64::INFINITY
             )));
             assert_eq!(back.event_input_stamp_ns, 1_500_000_000);
+            // The ROS 2 adapter's statuses: the stop after the event, the request with its caller.
+            assert_eq!(
+                back.stop,
+                Some(file::StopSeen {
+                    started_ns: 1_510_000_000,
+                    stopped_ns: Some(1_710_000_000),
+                    distance_m: Some(0.04),
+                    overdue: false,
+                })
+            );
+            assert_eq!(
+                back.ros_resets,
+                vec![(
+                    1_700_000_000,
+                    "01010101.01010101.01010101.01010101".to_string(),
+                    "refused".to_string()
+                )]
+            );
             (
                 std::fs::read(&path).unwrap(),
                 std::fs::read(&recording).unwrap(),

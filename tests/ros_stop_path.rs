@@ -17,6 +17,8 @@ static NEXT: AtomicU32 = AtomicU32::new(0);
 struct Loop {
     events: Vec<Event>,
     adapter_log: String,
+    /// The daemon's black-box recordings of the run, oldest first.
+    recordings: Vec<faultmon::flight_file::Recorded>,
 }
 
 /// A process of the loop to `kill -9` at a session time.
@@ -44,9 +46,10 @@ impl Loop {
         std::fs::write(
             &d.config_path,
             format!(
-                "{base}\n[daemon]\niceoryx2_root_path = \"{}/\"\niceoryx2_prefix = \"{}\"\n\n[ros.adapter]\ndomain_id = {dds}\nservice_mapping = \"cyclone\"\n{ros_extra}\n",
+                "{base}\n[daemon]\niceoryx2_root_path = \"{}/\"\niceoryx2_prefix = \"{}\"\n\n[recorder]\nenabled = true\ndirectory = \"{}\"\npre_s = 5.0\npost_s = 3.0\n\n[ros.adapter]\ndomain_id = {dds}\nservice_mapping = \"cyclone\"\n{ros_extra}\n",
                 d.root.display(),
-                d.prefix
+                d.prefix,
+                d.root.join("recordings").display()
             ),
         )
         .unwrap();
@@ -93,9 +96,21 @@ impl Loop {
             a.signal(rustix::process::Signal::TERM);
             a.wait(Duration::from_secs(10)).1
         });
+        let mut files: Vec<_> = std::fs::read_dir(d.root.join("recordings"))
+            .map(|r| r.filter_map(Result::ok).map(|e| e.path()).collect())
+            .unwrap_or_default();
+        files.retain(|p| p.extension().is_some_and(|x| x == "mcap"));
+        files.sort();
+        let recordings = files
+            .iter()
+            .map(|p| {
+                faultmon::flight_file::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+            })
+            .collect();
         Loop {
             events,
             adapter_log,
+            recordings,
         }
     }
 
@@ -163,7 +178,8 @@ fn a_wheel_fault_stops_the_base_at_once_and_the_stop_is_measured() {
         return;
     }
     let _g = HangGuard::new("ros stop path", 120);
-    let args = ["--duration", "11", "--scale=-0.5@6"];
+    // A reset over ROS 2 at 8 s (refused: off by default) lands in the FAULT's black box.
+    let args = ["--duration", "11", "--scale=-0.5@6", "--reset-at", "8"];
     let (with, lock_only) = std::thread::scope(|scope| {
         let a = scope.spawn(|| Loop::run("stop-armed", "", &args));
         let b = scope.spawn(|| {
@@ -211,6 +227,45 @@ fn a_wheel_fault_stops_the_base_at_once_and_the_stop_is_measured() {
     assert!(
         (stop_s - peer_s).abs() <= 0.05,
         "the adapter measured {stop_s:.3} s, the peer {peer_s:.3} s ({measured})\n{s}"
+    );
+    // The black box: the FAULT's recording holds the adapter's statuses, the stop as it
+    // measured it (the same stop as on /diagnostics) and the refused reset with its caller.
+    let fault = with
+        .recordings
+        .iter()
+        .find(|r| r.trigger == "fault")
+        .unwrap_or_else(|| panic!("no FAULT recording:\n{s}\n{}", with.adapter_log));
+    let stop = fault
+        .stop
+        .unwrap_or_else(|| panic!("the FAULT's recording has no stop"));
+    let recorded_s = stop.stopped_ns.expect("a complete stop") - stop.started_ns;
+    assert!(
+        (recorded_s as f64 * 1e-9 - stop_s).abs() < 0.002,
+        "black box {recorded_s} ns, /diagnostics {stop_s} s"
+    );
+    assert!(
+        stop.distance_m.is_some_and(|m| m > 0.0 && m < 0.5),
+        "{stop:?}"
+    );
+    let refused = fault
+        .ros_resets
+        .iter()
+        .find(|(_, _, outcome)| outcome == "refused")
+        .unwrap_or_else(|| {
+            panic!(
+                "no refused ROS reset in the black box: {:?}",
+                fault.ros_resets
+            )
+        });
+    assert!(
+        !refused.1.is_empty()
+            && with
+                .adapter_log
+                .lines()
+                .any(|l| l.contains("reset over ROS 2 refused") && l.contains(&refused.1)),
+        "the black box names caller {:?}, the adapter's log does not:\n{}",
+        refused.1,
+        with.adapter_log
     );
     let (l2, z2, st2, t2) = stop_after(&lock_only, 6.0);
     assert!(
@@ -335,6 +390,19 @@ fn a_reset_while_commands_flow_does_not_restart_the_robot() {
         "the robot moved at {moved:?}:\n{s}"
     );
     assert!(l.adapter_log.contains("a reset acted"), "{}", l.adapter_log);
+    // The reset's black box names the ROS 2 request that caused it, confirmed.
+    let rec = l
+        .recordings
+        .iter()
+        .find(|r| r.trigger == "reset")
+        .unwrap_or_else(|| panic!("no reset recording:\n{}", l.adapter_log));
+    assert!(
+        rec.ros_resets
+            .iter()
+            .any(|(_, caller, outcome)| outcome == "confirmed" && !caller.is_empty()),
+        "{:?}",
+        rec.ros_resets
+    );
 }
 
 /// The daemon killed, the adapter killed (`kill -9`, while the robot drives): the base stops. A

@@ -228,6 +228,53 @@ fn no_daemon_is_said_plainly() {
     );
 }
 
+#[test]
+fn the_ros_adapter_line_shows_the_stop_path_the_last_stop_and_its_problem() {
+    use faultmon_contract::{ros_flag, ros_reset, RosStatus};
+    let now = 100_000 * MS;
+    let mut d = Dashboard::new(names(), 100 * MS, now - 10_000 * MS);
+    d.on_safety(None, false, now);
+    d.on_status(status(now), now);
+    let text = |d: &Dashboard| -> String {
+        let b = render(d, now, 80, 30);
+        (0..30).map(|y| row(&b, y) + "\n").collect()
+    };
+    assert!(!text(&d).contains("ros:"), "no adapter, no line");
+    let mut r = RosStatus {
+        flags: ros_flag::ARM_REQUIRED | ros_flag::ARMED,
+        last_stop_time_s: 0.213,
+        last_stop_distance_m: 0.034,
+        stops: 3,
+        resets_requested: 2,
+        last_reset_outcome: ros_reset::REFUSED,
+        ..RosStatus::default()
+    };
+    d.on_ros(r, now);
+    let all = text(&d);
+    assert!(
+        all.contains(
+            "ros: armed · last stop 0.213 s 0.034 m · 3 stops (0 late) · 2 resets (refused)"
+        ),
+        "{all}"
+    );
+    r.flags = ros_flag::ARM_REQUIRED;
+    r.set_problem("stop path not armed: the lock's timeout is 0 s");
+    d.on_ros(r, now);
+    let all = text(&d);
+    assert!(all.contains("ros: NOT ARMED"), "{all}");
+    assert!(
+        all.contains("ros: stop path not armed: the lock's timeout is 0 s"),
+        "{all}"
+    );
+    // An adapter that stopped publishing is said, with its last word.
+    d.on_ros(r, now - 5_000 * MS);
+    let all = text(&d);
+    assert!(
+        all.contains("ROS 2 adapter silent for 5 s (its last word: stop path not armed"),
+        "{all}"
+    );
+}
+
 /// tmux on server `name` of this test process's own (never the user's).
 fn tmux_on(name: &str) -> Command {
     let mut c = Command::new("tmux");

@@ -3,11 +3,12 @@
 
 use crate::config::Config;
 use crate::shm::{
-    input_limits, IpcError, PubSubLimits, Publishers, Receiver, Sender, RESET_LIMITS, SAFETY_LIMITS,
+    input_limits, IpcError, PubSubLimits, Publishers, Receiver, Sender, RESET_LIMITS,
+    ROS_STATUS_LIMITS, SAFETY_LIMITS,
 };
 use faultmon_contract::{
     EncoderSample, GyroBiasStatus, HeadingStatus, ImuSample, PoseSample, RecorderStatus,
-    ResetRequest, SafetyState, Status, Telemetry,
+    ResetRequest, RosStatus, SafetyState, Status, Telemetry,
 };
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
@@ -33,6 +34,9 @@ pub(super) struct Ports {
     /// Only with `[imu]`.
     pub(super) imu: Option<Receiver<ImuSample>>,
     pub(super) reset: Receiver<ResetRequest>,
+    /// `faultmon-ros`'s status, for the black box only (`None`: the service could not be
+    /// opened, said at start; nothing on the safety path depends on it).
+    pub(super) ros_status: Option<Receiver<RosStatus>>,
 }
 
 impl Ports {
@@ -45,6 +49,9 @@ impl Ports {
             imu.drain_events();
         }
         self.reset.drain_events();
+        if let Some(r) = &self.ros_status {
+            r.drain_events();
+        }
     }
 }
 
@@ -115,6 +122,16 @@ pub(super) fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Port
         input_limits(d.input_buffer),
     )?;
     let reset = Receiver::open(node, &d.domain.reset_service, None, RESET_LIMITS)?;
+    // Another process's service: if it cannot be opened (someone created it with other limits
+    // or another type), the daemon runs without it and says so.
+    let ros_service = d.domain.ros_status_service();
+    let ros_status = match Receiver::open(node, &ros_service, None, ROS_STATUS_LIMITS) {
+        Ok(r) => Some(r),
+        Err(e) => {
+            tracing::warn!(service = %ros_service, "the ROS 2 adapter's status cannot be recorded in the black box: {e}");
+            None
+        }
+    };
     Ok(Ports {
         safety,
         status,
@@ -126,6 +143,7 @@ pub(super) fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Port
         pose,
         imu,
         reset,
+        ros_status,
     })
 }
 

@@ -12,6 +12,10 @@ use faultmon_contract::RecorderStatus;
 use iceoryx2::prelude::*;
 use std::path::Path;
 
+/// The ROS 2 adapter's statuses read per pass at most (it publishes a few a second, and one per
+/// reset request: a flood is cut here, the rest stays in its buffer for the next pass).
+const ROS_STATUS_PER_PASS: usize = 64;
+
 /// The daemon's loop and what it needs besides the engine.
 pub(super) struct Running<'a> {
     pub(super) ports: &'a Ports,
@@ -115,6 +119,16 @@ impl Running<'_> {
                 }
             }
             reset_read_at = monotonic_ns();
+            // The ROS 2 adapter's status: recorded, never judged (bounded per pass; an error
+            // there is not the loop's).
+            if let (Some(ros), Some(r)) = (&ports.ros_status, rec.as_deref_mut()) {
+                for _ in 0..ROS_STATUS_PER_PASS {
+                    match ros.receive() {
+                        Ok(Some(s)) => r.ros_status(&s, now),
+                        Ok(None) | Err(_) => break,
+                    }
+                }
+            }
             if busy && inputs > 0 {
                 ports.drain_events();
             }

@@ -43,8 +43,11 @@ pub mod topic {
     pub const CONFIG: &str = "/faultmon/config";
     /// What the file covers, and the counters when it closed.
     pub const WINDOW: &str = "/faultmon/window";
+    /// The ROS 2 adapter's statuses as they arrived (the stop path, every stop measured, the
+    /// resets asked for over ROS 2 with their callers); empty without `faultmon-ros`.
+    pub const ROS: &str = "/faultmon/ros";
     /// All of them.
-    pub const ALL: [&str; 10] = [
+    pub const ALL: [&str; 11] = [
         ENCODERS,
         POSES,
         IMU,
@@ -55,6 +58,7 @@ pub mod topic {
         EVENT,
         CONFIG,
         WINDOW,
+        ROS,
     ];
 }
 
@@ -346,6 +350,34 @@ fn schemas() -> BTreeMap<&'static str, (&'static str, String)> {
                     ("isolated_wheel_name", "str"),
                     ("scale_error", "num"),
                     ("reset_publisher_id", "str"),
+                    ("stop", r#"{"type":["object","null"],"description":"the stop that followed, as faultmon-ros measured it; null: no adapter status in the window, or a reset"}"#),
+                ],
+            ),
+        ),
+    );
+    m.insert(
+        topic::ROS,
+        (
+            "faultmon.RosStatus",
+            schema(
+                "faultmon.RosStatus",
+                &[
+                    ("arrival_ns", "int"),
+                    ("stamp_ns", "int"),
+                    ("seq", "int"),
+                    ("flags", "int"),
+                    ("flag_names", "str"),
+                    ("stop_started_ns", "int"),
+                    ("last_stop_time_s", "num"),
+                    ("last_stop_distance_m", "num"),
+                    ("stops", "int"),
+                    ("stops_overdue", "int"),
+                    ("resets_requested", "int"),
+                    ("resets_confirmed", "int"),
+                    ("last_reset_at_ns", "int"),
+                    ("last_reset_caller", "str"),
+                    ("last_reset_outcome", "str"),
+                    ("problem", "str"),
                 ],
             ),
         ),
@@ -378,6 +410,58 @@ fn schemas() -> BTreeMap<&'static str, (&'static str, String)> {
     m
 }
 
+/// A stop as the ROS 2 adapter measured it, found for an event in the adapter's statuses.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StopSeen {
+    /// When motion became not allowed (the adapter's lock engaged; ns).
+    pub started_ns: u64,
+    /// When every wheel was still (ns; `None`: not within the window).
+    pub stopped_ns: Option<u64>,
+    /// What the wheels rolled meanwhile (m).
+    pub distance_m: Option<f64>,
+    /// The stop was past `ros.adapter.stop_timeout_s` at the window's end, not complete.
+    pub overdue: bool,
+}
+
+/// The stop that followed an event at `at_ns`, from the adapter's statuses `(arrival, status)`
+/// in arrival order: the first stop completed at or after the event; else, the one still
+/// running at the window's end; `None` without statuses, or when motion was allowed again
+/// without a stop (a reset, a short STALE).
+pub fn stop_after<'a>(
+    at_ns: u64,
+    statuses: impl IntoIterator<Item = (u64, &'a faultmon_contract::RosStatus)>,
+) -> Option<StopSeen> {
+    use faultmon_contract::ros_flag;
+    let mut last = None;
+    for (arrival, s) in statuses {
+        if arrival < at_ns {
+            continue;
+        }
+        // While a stop runs, the last stop's time is the one before it.
+        if s.flags & ros_flag::STOPPING == 0 && s.last_stop_time_s.is_finite() {
+            let stopped = s
+                .stop_started_ns
+                .saturating_add((s.last_stop_time_s * 1e9) as u64);
+            if stopped >= at_ns {
+                return Some(StopSeen {
+                    started_ns: s.stop_started_ns,
+                    stopped_ns: Some(stopped),
+                    distance_m: Some(s.last_stop_distance_m),
+                    overdue: false,
+                });
+            }
+        }
+        last = Some(*s);
+    }
+    let s = last?;
+    (s.flags & ros_flag::STOPPING != 0).then_some(StopSeen {
+        started_ns: s.stop_started_ns,
+        stopped_ns: None,
+        distance_m: None,
+        overdue: s.flags & ros_flag::STOP_OVERDUE != 0,
+    })
+}
+
 /// The trigger named as in the files.
 pub fn trigger_of(name: &str) -> Option<Trigger> {
     [Trigger::Fault, Trigger::Stale, Trigger::Reset]
@@ -390,3 +474,56 @@ mod write;
 
 pub use read::{read, Input, Recorded};
 pub use write::write;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faultmon_contract::{ros_flag, RosStatus};
+
+    const S: u64 = 1_000_000_000;
+
+    fn st(started: u64, last: Option<f64>, flags: u32) -> RosStatus {
+        RosStatus {
+            stop_started_ns: started,
+            last_stop_time_s: last.unwrap_or(f64::NAN),
+            last_stop_distance_m: last.map_or(f64::NAN, |_| 0.1),
+            flags,
+            ..RosStatus::default()
+        }
+    }
+
+    #[test]
+    fn a_stop_completed_before_the_event_is_not_its_stop() {
+        // An earlier stop (started at 1 s, done at 1.2 s) is still the "last stop" after the
+        // event at 5 s; the event's own stop runs at the window's end, overdue.
+        let earlier = st(S, Some(0.2), 0);
+        let running = st(
+            5 * S,
+            Some(0.2),
+            ros_flag::STOPPING | ros_flag::STOP_OVERDUE,
+        );
+        let seen = stop_after(
+            5 * S,
+            [(2 * S, &earlier), (6 * S, &earlier), (7 * S, &running)],
+        );
+        assert_eq!(
+            seen,
+            Some(StopSeen {
+                started_ns: 5 * S,
+                stopped_ns: None,
+                distance_m: None,
+                overdue: true
+            })
+        );
+    }
+
+    #[test]
+    fn the_first_stop_completed_after_the_event_is_taken() {
+        let done = st(5 * S, Some(0.25), 0);
+        let seen = stop_after(5 * S, [(5 * S + 300_000_000, &done)]).expect("a stop");
+        assert_eq!(seen.stopped_ns, Some(5 * S + 250_000_000));
+        // No status after the event, or motion allowed again without a stop: none.
+        assert_eq!(stop_after(5 * S, [(4 * S, &done)]), None);
+        assert_eq!(stop_after(5 * S, [(6 * S, &st(0, None, 0))]), None);
+    }
+}

@@ -42,6 +42,12 @@ pub struct Recorded {
     pub daemon_start_ns: u64,
     /// Whether the window holds every input since the statistics were last cleared.
     pub complete_history: bool,
+    /// The stop that followed the event, as the ROS 2 adapter measured it (files without the
+    /// adapter, or older files: `None`).
+    pub stop: Option<super::StopSeen>,
+    /// The reset requests over ROS 2 in the window, from the adapter's statuses: (arrival ns,
+    /// caller GUID, outcome name), one per request the statuses show.
+    pub ros_resets: Vec<(u64, String, String)>,
 }
 
 fn get<'a>(v: &'a Value, k: &str, t: &str, i: usize) -> Result<&'a Value, FileError> {
@@ -218,6 +224,34 @@ pub fn read(path: &Path) -> Result<Recorded, FileError> {
     let win = take(topic::WINDOW)?;
     let w = win.first().ok_or(FileError::Missing(topic::WINDOW))?;
     let s = |k: &str| e.get(k).and_then(Value::as_str).unwrap_or("").to_string();
+    let stop = match e.get("stop") {
+        None | Some(Value::Null) => None,
+        Some(v) => Some(super::StopSeen {
+            started_ns: u(v, "started_ns", t, 0)?,
+            stopped_ns: v.get("stopped_ns").and_then(Value::as_u64),
+            distance_m: v
+                .get("distance_m")
+                .filter(|d| !d.is_null())
+                .map(|d| f(d, t, 0))
+                .transpose()?,
+            overdue: v.get("overdue").and_then(Value::as_bool).unwrap_or(false),
+        }),
+    };
+    let mut ros_resets = Vec::new();
+    let mut requested: Option<u64> = None;
+    for (i, v) in all(topic::ROS).iter().enumerate() {
+        let t = topic::ROS;
+        let n = u(v, "resets_requested", t, i)?;
+        let text = |k: &str| v.get(k).and_then(Value::as_str).unwrap_or("").to_string();
+        let at = u(v, "last_reset_at_ns", t, i)?;
+        if requested.is_some_and(|k| n > k) {
+            ros_resets.push((at, text("last_reset_caller"), text("last_reset_outcome")));
+        } else if let Some(last) = ros_resets.last_mut().filter(|l| l.0 == at) {
+            // The daemon's answer to a request passed to it comes in a later status.
+            last.2 = text("last_reset_outcome");
+        }
+        requested = Some(n);
+    }
     Ok(Recorded {
         config_toml,
         inputs: inputs.into_iter().map(|(a, _, x)| (a, x)).collect(),
@@ -233,5 +267,7 @@ pub fn read(path: &Path) -> Result<Recorded, FileError> {
             .get("complete_history")
             .and_then(Value::as_bool)
             .unwrap_or(false),
+        stop,
+        ros_resets,
     })
 }

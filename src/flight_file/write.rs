@@ -2,6 +2,7 @@
 
 use super::*;
 use crate::daemon::recorder::{Event, Window};
+use faultmon_contract::{ros_flag, ros_reset};
 use std::path::Path;
 
 fn counters_json(c: &[u64; STATUS_COUNTERS]) -> Value {
@@ -21,7 +22,26 @@ fn state_json(s: &SafetyState) -> Value {
     })
 }
 
-fn event_json(e: &Event, wheels: &[String]) -> Value {
+fn stop_json(w: &Window) -> Value {
+    if w.event.trigger == crate::daemon::recorder::Trigger::Reset {
+        return Value::Null;
+    }
+    match super::stop_after(w.event.at_ns, w.ros.iter().map(|t| (t.at_ns, &t.value))) {
+        None => Value::Null,
+        Some(s) => json!({
+            "measured_by": "faultmon-ros",
+            "started_ns": s.started_ns,
+            "complete": s.stopped_ns.is_some(),
+            "stopped_ns": s.stopped_ns,
+            "time_s": s.stopped_ns.map(|t| t.saturating_sub(s.started_ns) as f64 * 1e-9),
+            "after_event_s": s.stopped_ns.map(|t| (t as f64 - w.event.at_ns as f64) * 1e-9),
+            "distance_m": s.distance_m.map(num),
+            "overdue": s.overdue,
+        }),
+    }
+}
+
+fn event_json(e: &Event, wheels: &[String], stop: Value) -> Value {
     json!({
         "trigger": e.trigger.name(), "at_ns": e.at_ns,
         "from_state": state::name(e.from.state), "state": state::name(e.to.state),
@@ -31,6 +51,7 @@ fn event_json(e: &Event, wheels: &[String]) -> Value {
         "isolated_wheel_name": usize::try_from(e.isolated_wheel).ok().and_then(|i| wheels.get(i)).map_or("", |s| s.as_str()),
         "scale_error": num(e.scale_error),
         "reset_publisher_id": e.reset.map_or(String::new(), |r| format!("{:032x}", r.publisher)),
+        "stop": stop,
     })
 }
 
@@ -148,6 +169,27 @@ pub fn write(path: &Path, w: &Window, wall_offset_ns: u64) -> Result<(), FileErr
             }),
         )?;
     }
+    for e in &w.ros {
+        let s = &e.value;
+        put(
+            &mut out,
+            topic::ROS,
+            e.at_ns,
+            json!({
+                "arrival_ns": e.at_ns, "stamp_ns": s.stamp_ns, "seq": s.seq,
+                "flags": s.flags, "flag_names": ros_flag::names(s.flags, "|"),
+                "stop_started_ns": s.stop_started_ns,
+                "last_stop_time_s": num(s.last_stop_time_s),
+                "last_stop_distance_m": num(s.last_stop_distance_m),
+                "stops": s.stops, "stops_overdue": s.stops_overdue,
+                "resets_requested": s.resets_requested, "resets_confirmed": s.resets_confirmed,
+                "last_reset_at_ns": s.last_reset_at_ns,
+                "last_reset_caller": s.last_reset_caller_text(),
+                "last_reset_outcome": ros_reset::NAMES.get(s.last_reset_outcome as usize).copied().unwrap_or("unknown"),
+                "problem": s.problem(),
+            }),
+        )?;
+    }
     let d = &cfg.detectors;
     let nw = cfg.wheels.len();
     for e in &w.verdicts {
@@ -182,7 +224,7 @@ pub fn write(path: &Path, w: &Window, wall_offset_ns: u64) -> Result<(), FileErr
         &mut out,
         topic::EVENT,
         w.event.at_ns,
-        event_json(&w.event, &cfg.wheels),
+        event_json(&w.event, &cfg.wheels, stop_json(w)),
     )?;
     put(
         &mut out,
@@ -194,7 +236,7 @@ pub fn write(path: &Path, w: &Window, wall_offset_ns: u64) -> Result<(), FileErr
             "counters_at_close": counters_json(&w.counters_at_close),
             "messages": {
                 "encoders": w.encoders.len(), "poses": w.poses.len(), "imu": w.imu.len(),
-                "resets": w.resets.len(),
+                "resets": w.resets.len(), "ros": w.ros.len(),
                 "safety": w.states.len(), "status": w.statuses.len(), "observations": w.verdicts.len(),
             },
         }),

@@ -147,6 +147,12 @@ impl Domain {
         format!("{}/bias", self.heading_service)
     }
 
+    /// The ROS 2 adapter's status: the status service's name + `/ros` (`faultmon-ros` publishes
+    /// it, the daemon's recorder and `faultmon-top` read it).
+    pub fn ros_status_service(&self) -> String {
+        format!("{}/ros", self.status_service)
+    }
+
     /// Every service of the domain with the config key that names it, the IMU's last (its name
     /// is there whether or not an IMU is configured).
     pub fn services(&self) -> [(&'static str, &str); 9] {

@@ -45,5 +45,6 @@ pub use faultmon_contract as contract;
 pub use ports::IpcError;
 pub use safety::{
     judge, request_reset, GyroBiasClient, HeadingClient, Latest, RecorderClient, ResetOutcome,
-    SafetyClient, StatusClient, TelemetryClient, ESTABLISHED_AFTER, FUTURE_TOLERANCE_NS,
+    RosStatusClient, SafetyClient, StatusClient, TelemetryClient, ESTABLISHED_AFTER,
+    FUTURE_TOLERANCE_NS,
 };

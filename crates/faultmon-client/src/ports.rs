@@ -129,6 +129,16 @@ pub const RESET_LIMITS: PubSubLimits = PubSubLimits {
     buffer: 8,
 };
 
+/// The ROS 2 adapter's status (`faultmon.RosStatus.v1`): one adapter, with room for a restarted
+/// one next to its dead predecessor; the newest delivered to a late subscriber; a buffer that
+/// holds a burst of reset requests (one publication each) until the daemon's recorder reads them.
+pub const ROS_STATUS_LIMITS: PubSubLimits = PubSubLimits {
+    publishers: 2,
+    subscribers: 16,
+    history: 1,
+    buffer: 32,
+};
+
 /// Input services when faultmon creates them: room for a restarted publisher next to its dead
 /// predecessor until it is cleaned up, and for recorders.
 pub fn input_limits(buffer: usize) -> PubSubLimits {

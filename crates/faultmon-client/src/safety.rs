@@ -12,8 +12,8 @@
 use crate::domain::Domain;
 use crate::ports::{self, IpcError, Publishers, Receiver, Sender, RESET_LIMITS, SAFETY_LIMITS};
 use faultmon_contract::{
-    cause, state, GyroBiasStatus, HeadingStatus, RecorderStatus, ResetRequest, SafetyState, Status,
-    Telemetry,
+    cause, state, GyroBiasStatus, HeadingStatus, RecorderStatus, ResetRequest, RosStatus,
+    SafetyState, Status, Telemetry,
 };
 use iceoryx2::prelude::*;
 use std::fmt::Debug;
@@ -162,6 +162,17 @@ impl Latest<GyroBiasStatus> {
     }
 }
 
+/// A subscriber to `faultmon-ros`'s status (the stop path, stops, resets over ROS 2).
+pub type RosStatusClient = Latest<RosStatus>;
+
+impl Latest<RosStatus> {
+    /// Opens the ROS 2 adapter's status service of the config's domain.
+    pub fn open(domain: impl Into<Domain>) -> Result<RosStatusClient, IpcError> {
+        let d: Domain = domain.into();
+        Latest::open_service_with(&d, &d.ros_status_service(), ports::ROS_STATUS_LIMITS)
+    }
+}
+
 impl Latest<RecorderStatus> {
     /// Opens the recorder service of the config's domain.
     pub fn open(domain: impl Into<Domain>) -> Result<RecorderClient, IpcError> {
@@ -188,8 +199,16 @@ impl Latest<Telemetry> {
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Latest<T> {
     fn open_service(d: &Domain, service: &str) -> Result<Latest<T>, IpcError> {
+        Latest::open_service_with(d, service, SAFETY_LIMITS)
+    }
+
+    fn open_service_with(
+        d: &Domain,
+        service: &str,
+        create: ports::PubSubLimits,
+    ) -> Result<Latest<T>, IpcError> {
         let node = ports::node(&d.iceoryx2()?, &format!("{}-status", d.node_name))?;
-        let receiver = Receiver::open(&node, service, None, SAFETY_LIMITS)?;
+        let receiver = Receiver::open(&node, service, None, create)?;
         Ok(Latest {
             receiver,
             _node: node,

@@ -245,6 +245,43 @@ typedef struct faultmon_GyroBiasStatus {
     double settled_after_s;    /* s from the first gyro interval to settled; -1 until then */
 } faultmon_GyroBiasStatus;
 
+/* Service "faultmon/status/ros" (the status service's name + "/ros"), type name
+   "faultmon.RosStatus.v1", 360 bytes: faultmon-ros's view of the ROS 2 side (the stop path,
+   every stop measured, resets asked for over ROS 2 and by whom). Published by the adapter on
+   every change and at its diagnostics period; not on the safety path. */
+#define FAULTMON_ROS_MOTION_ALLOWED        (1u << 0)
+#define FAULTMON_ROS_ARMED                 (1u << 1)
+#define FAULTMON_ROS_ARM_REQUIRED          (1u << 2)
+#define FAULTMON_ROS_REARM_HOLD            (1u << 3)
+#define FAULTMON_ROS_STOPPING              (1u << 4)
+#define FAULTMON_ROS_STOP_OVERDUE          (1u << 5)
+#define FAULTMON_ROS_INPUT_CONFLICT        (1u << 6)
+#define FAULTMON_ROS_FOREIGN_WRITER        (1u << 7)
+#define FAULTMON_ROS_RESET_UNAUTHENTICATED (1u << 8)
+#define FAULTMON_ROS_HEARS_ITSELF          (1u << 9)
+#define FAULTMON_ROS_RESET_NONE        0u
+#define FAULTMON_ROS_RESET_REFUSED     1u
+#define FAULTMON_ROS_RESET_ASKED       2u
+#define FAULTMON_ROS_RESET_CONFIRMED   3u
+#define FAULTMON_ROS_RESET_UNCONFIRMED 4u
+typedef struct faultmon_RosStatus {
+    FAULTMON_TYPE_NAME("faultmon.RosStatus.v1")
+    uint64_t stamp_ns;
+    uint64_t seq;
+    uint32_t flags;                /* FAULTMON_ROS_* bits */
+    uint32_t last_reset_outcome;   /* FAULTMON_ROS_RESET_* */
+    uint64_t stop_started_ns;      /* the running or last stop's start; 0: none */
+    double last_stop_time_s;       /* NaN: none yet */
+    double last_stop_distance_m;   /* NaN: none yet */
+    uint64_t stops;
+    uint64_t stops_overdue;        /* not complete within stop_timeout_s */
+    uint64_t resets_requested;     /* over ROS 2 */
+    uint64_t resets_confirmed;
+    uint64_t last_reset_at_ns;
+    uint8_t last_reset_caller[16]; /* DDS GUID of the newest request's writer */
+    char problem[256];             /* first problem on /diagnostics, UTF-8, NUL-padded */
+} faultmon_RosStatus;
+
 #ifdef __cplusplus
 }
 #endif
@@ -260,6 +297,7 @@ _Static_assert(sizeof(faultmon_RecorderStatus) == 72, "RecorderStatus layout");
 _Static_assert(sizeof(faultmon_ImuSample) == 72, "ImuSample layout");
 _Static_assert(sizeof(faultmon_HeadingStatus) == 160, "HeadingStatus layout");
 _Static_assert(sizeof(faultmon_GyroBiasStatus) == 48, "GyroBiasStatus layout");
+_Static_assert(sizeof(faultmon_RosStatus) == 360, "RosStatus layout");
 #endif
 
 #endif /* FAULTMON_H */

@@ -658,7 +658,191 @@ pub struct GyroBiasStatus {
     pub settled_after_s: f64,
 }
 
+/// Bits of [`RosStatus::flags`].
+pub mod ros_flag {
+    /// The adapter's lock says motion is allowed now.
+    pub const MOTION_ALLOWED: u32 = 1 << 0;
+    /// The stop path passed its last check (twist_mux's parameters and the base's one writer).
+    pub const ARMED: u32 = 1 << 1;
+    /// `ros.adapter.require_armed`: motion is not allowed while the stop path is not armed.
+    pub const ARM_REQUIRED: u32 = 1 << 2;
+    /// After a reset, motion is held until every command input has been quiet for `rearm_ms`.
+    pub const REARM_HOLD: u32 = 1 << 3;
+    /// A stop is running: motion was disallowed and a wheel still turns.
+    pub const STOPPING: u32 = 1 << 4;
+    /// The running stop is past `ros.adapter.stop_timeout_s`.
+    pub const STOP_OVERDUE: u32 = 1 << 5;
+    /// A quantity (a wheel, the pose, a transform, the IMU) has more than one writer.
+    pub const INPUT_CONFLICT: u32 = 1 << 6;
+    /// Another participant writes a topic only the adapter may write (the lock, the stop topic,
+    /// the reset's reply).
+    pub const FOREIGN_WRITER: u32 = 1 << 7;
+    /// `ros.adapter.reset = "unauthenticated"`: any participant may ask for a reset.
+    pub const RESET_UNAUTHENTICATED: u32 = 1 << 8;
+    /// The adapter hears its own lock back (its DDS works).
+    pub const HEARS_ITSELF: u32 = 1 << 9;
+    /// Names, in bit order.
+    pub const NAMES: [(u32, &str); 10] = [
+        (MOTION_ALLOWED, "motion-allowed"),
+        (ARMED, "armed"),
+        (ARM_REQUIRED, "arm-required"),
+        (REARM_HOLD, "rearm-hold"),
+        (STOPPING, "stopping"),
+        (STOP_OVERDUE, "stop-overdue"),
+        (INPUT_CONFLICT, "input-conflict"),
+        (FOREIGN_WRITER, "foreign-writer"),
+        (RESET_UNAUTHENTICATED, "reset-unauthenticated"),
+        (HEARS_ITSELF, "hears-itself"),
+    ];
+
+    /// The names of the bits set in `f`, joined by `sep` ("none" when none is).
+    pub fn names(f: u32, sep: &str) -> String {
+        let v: Vec<&str> = NAMES
+            .iter()
+            .filter(|(b, _)| f & b != 0)
+            .map(|(_, n)| *n)
+            .collect();
+        if v.is_empty() {
+            "none".into()
+        } else {
+            v.join(sep)
+        }
+    }
+}
+
+/// Values of [`RosStatus::last_reset_outcome`].
+pub mod ros_reset {
+    /// No reset request over ROS 2 since the adapter started.
+    pub const NONE: u32 = 0;
+    /// Refused by the adapter (resets disabled, the robot not standing still, a conflict).
+    pub const REFUSED: u32 = 1;
+    /// Passed to the daemon; its answer is pending.
+    pub const ASKED: u32 = 2;
+    /// The daemon confirmed it.
+    pub const CONFIRMED: u32 = 3;
+    /// Passed to the daemon, which did not confirm it in time.
+    pub const UNCONFIRMED: u32 = 4;
+    /// Names, by value.
+    pub const NAMES: [&str; 5] = ["none", "refused", "asked", "confirmed", "unconfirmed"];
+}
+
+/// Bytes of [`RosStatus::problem`].
+pub const ROS_PROBLEM_BYTES: usize = 256;
+
+/// `"faultmon.RosStatus.v1"` on the status service's name + `/ros` (`faultmon/status/ros`, 360
+/// bytes): what `faultmon-ros` knows of the ROS 2 side — the stop path (armed, re-arm, every
+/// stop measured), resets asked for over ROS 2 and by whom, the graph's problems. Published by
+/// the adapter (not the daemon) on every change and at its diagnostics period; the daemon's
+/// flight recorder keeps each one in the black box, `faultmon-top` shows the newest. Nothing
+/// on the robot's safety path reads it: the lock and the daemon's state decide motion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("faultmon.RosStatus.v1")
+)]
+#[repr(C)]
+pub struct RosStatus {
+    /// When published (CLOCK_MONOTONIC ns, the adapter's clock).
+    pub stamp_ns: u64,
+    /// Increments by one per publication.
+    pub seq: u64,
+    /// [`ros_flag`] bits.
+    pub flags: u32,
+    /// The newest ROS 2 reset request's outcome, a [`ros_reset`] value.
+    pub last_reset_outcome: u32,
+    /// When the running (or the last completed) stop began: the first state that disallowed
+    /// motion (ns; 0: no stop yet).
+    pub stop_started_ns: u64,
+    /// The last completed stop: from its start to the first wheel sample with every wheel
+    /// below `ros.adapter.stop_speed_rad_s` (s; NaN: none yet).
+    pub last_stop_time_s: f64,
+    /// What the wheels rolled during the last completed stop (m, mean over the wheels; NaN:
+    /// none yet).
+    pub last_stop_distance_m: f64,
+    /// Stops completed since the adapter started.
+    pub stops: u64,
+    /// Stops not complete within `ros.adapter.stop_timeout_s`.
+    pub stops_overdue: u64,
+    /// Reset requests over ROS 2 since the adapter started (each counted, even beyond the log's
+    /// rate limit).
+    pub resets_requested: u64,
+    /// Of those, the ones the daemon confirmed.
+    pub resets_confirmed: u64,
+    /// When the newest request arrived (ns; 0: none).
+    pub last_reset_at_ns: u64,
+    /// The newest request's caller: the DDS GUID of its writer (16 bytes, zero: none).
+    pub last_reset_caller: [u8; 16],
+    /// The first problem `/diagnostics` names (ERROR, else WARN), UTF-8, NUL-padded, cut at a
+    /// character boundary; empty: none.
+    pub problem: [u8; ROS_PROBLEM_BYTES],
+}
+
+impl Default for RosStatus {
+    fn default() -> RosStatus {
+        RosStatus {
+            stamp_ns: 0,
+            seq: 0,
+            flags: 0,
+            last_reset_outcome: ros_reset::NONE,
+            stop_started_ns: 0,
+            last_stop_time_s: f64::NAN,
+            last_stop_distance_m: f64::NAN,
+            stops: 0,
+            stops_overdue: 0,
+            resets_requested: 0,
+            resets_confirmed: 0,
+            last_reset_at_ns: 0,
+            last_reset_caller: [0; 16],
+            problem: [0; ROS_PROBLEM_BYTES],
+        }
+    }
+}
+
+impl RosStatus {
+    /// Sets [`RosStatus::problem`] to `text`, cut at a character boundary to fit.
+    pub fn set_problem(&mut self, text: &str) {
+        let mut n = text.len().min(ROS_PROBLEM_BYTES);
+        while !text.is_char_boundary(n) {
+            n -= 1;
+        }
+        self.problem = [0; ROS_PROBLEM_BYTES];
+        self.problem[..n].copy_from_slice(&text.as_bytes()[..n]);
+    }
+
+    /// [`RosStatus::problem`] as text (what a foreign writer put there may not be UTF-8: the
+    /// valid prefix).
+    pub fn problem(&self) -> &str {
+        let n = self
+            .problem
+            .iter()
+            .position(|b| *b == 0)
+            .unwrap_or(ROS_PROBLEM_BYTES);
+        match core::str::from_utf8(&self.problem[..n]) {
+            Ok(s) => s,
+            Err(e) => core::str::from_utf8(&self.problem[..e.valid_up_to()]).unwrap_or(""),
+        }
+    }
+
+    /// The caller's GUID as DDS tools print it, `01020304.05060708.090a0b0c.0d0e0f10` (the
+    /// prefix in three words, then the entity; empty: none).
+    pub fn last_reset_caller_text(&self) -> String {
+        if self.last_reset_caller == [0; 16] {
+            return String::new();
+        }
+        let mut t = String::with_capacity(35);
+        for (i, b) in self.last_reset_caller.iter().enumerate() {
+            if i > 0 && i % 4 == 0 {
+                t.push('.');
+            }
+            t.push_str(&format!("{b:02x}"));
+        }
+        t
+    }
+}
+
 const _: () = assert!(core::mem::size_of::<ImuSample>() == 72);
+const _: () = assert!(core::mem::size_of::<RosStatus>() == 360);
 const _: () = assert!(core::mem::size_of::<GyroBiasStatus>() == 48);
 const _: () = assert!(core::mem::size_of::<HeadingStatus>() == 160);
 const _: () = assert!(core::mem::size_of::<RecorderStatus>() == 72);

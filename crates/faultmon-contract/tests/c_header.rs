@@ -17,7 +17,7 @@ fn c_header_matches_the_rust_layout() {
     let src = dir.join("t.c");
     std::fs::write(
         &src,
-        "#include <stddef.h>\n#include <stdio.h>\n#include \"faultmon.h\"\nint main(void){printf(\"%zu %zu %zu %zu %zu %zu %zu %zu\\n\", sizeof(faultmon_EncoderSample), sizeof(faultmon_PoseSample), sizeof(faultmon_SafetyState), sizeof(faultmon_Status), offsetof(faultmon_SafetyState, min_probability), offsetof(faultmon_Status, counters), offsetof(faultmon_PoseSample, flags), offsetof(faultmon_Status, no_evidence_reason)); printf(\"%zu %zu %zu %zu\\n\", sizeof(faultmon_Telemetry), offsetof(faultmon_Telemetry, mu_minus), offsetof(faultmon_Telemetry, wheel_ci_high), offsetof(faultmon_Telemetry, wheel_seq_margin)); printf(\"%zu %zu\\n\", sizeof(faultmon_RecorderStatus), offsetof(faultmon_RecorderStatus, ring_overwrites)); printf(\"%zu %zu %zu %zu %zu\\n\", sizeof(faultmon_ImuSample), offsetof(faultmon_ImuSample, flags), sizeof(faultmon_HeadingStatus), offsetof(faultmon_HeadingStatus, attribution), offsetof(faultmon_HeadingStatus, intervals_without_gyro)); printf(\"%zu %zu\\n\", sizeof(faultmon_GyroBiasStatus), offsetof(faultmon_GyroBiasStatus, settled_after_s));return 0;}\n",
+        "#include <stddef.h>\n#include <stdio.h>\n#include \"faultmon.h\"\nint main(void){printf(\"%zu %zu %zu %zu %zu %zu %zu %zu\\n\", sizeof(faultmon_EncoderSample), sizeof(faultmon_PoseSample), sizeof(faultmon_SafetyState), sizeof(faultmon_Status), offsetof(faultmon_SafetyState, min_probability), offsetof(faultmon_Status, counters), offsetof(faultmon_PoseSample, flags), offsetof(faultmon_Status, no_evidence_reason)); printf(\"%zu %zu %zu %zu\\n\", sizeof(faultmon_Telemetry), offsetof(faultmon_Telemetry, mu_minus), offsetof(faultmon_Telemetry, wheel_ci_high), offsetof(faultmon_Telemetry, wheel_seq_margin)); printf(\"%zu %zu\\n\", sizeof(faultmon_RecorderStatus), offsetof(faultmon_RecorderStatus, ring_overwrites)); printf(\"%zu %zu %zu %zu %zu\\n\", sizeof(faultmon_ImuSample), offsetof(faultmon_ImuSample, flags), sizeof(faultmon_HeadingStatus), offsetof(faultmon_HeadingStatus, attribution), offsetof(faultmon_HeadingStatus, intervals_without_gyro)); printf(\"%zu %zu\\n\", sizeof(faultmon_GyroBiasStatus), offsetof(faultmon_GyroBiasStatus, settled_after_s)); printf(\"%zu %zu %zu\\n\", sizeof(faultmon_RosStatus), offsetof(faultmon_RosStatus, last_reset_caller), offsetof(faultmon_RosStatus, problem));return 0;}\n",
     )
     .unwrap();
     let exe = dir.join("t");
@@ -44,7 +44,7 @@ fn c_header_matches_the_rust_layout() {
         .join(" ");
     use faultmon_contract::*;
     let want = format!(
-        "{} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {}",
+        "{} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {}",
         std::mem::size_of::<EncoderSample>(),
         std::mem::size_of::<PoseSample>(),
         std::mem::size_of::<SafetyState>(),
@@ -66,6 +66,9 @@ fn c_header_matches_the_rust_layout() {
         std::mem::offset_of!(HeadingStatus, intervals_without_gyro),
         std::mem::size_of::<GyroBiasStatus>(),
         std::mem::offset_of!(GyroBiasStatus, settled_after_s),
+        std::mem::size_of::<RosStatus>(),
+        std::mem::offset_of!(RosStatus, last_reset_caller),
+        std::mem::offset_of!(RosStatus, problem),
     );
     assert_eq!(got, want);
     std::fs::remove_dir_all(&dir).ok();

@@ -124,6 +124,36 @@ pub fn replay_recording(path: &Path) -> Result<Exit, LabError> {
         rec.inputs.len(),
         rec.states.len()
     );
+    match rec.stop {
+        Some(file::StopSeen {
+            started_ns,
+            stopped_ns: Some(stopped),
+            distance_m,
+            ..
+        }) => println!(
+            "  stop (measured by faultmon-ros): every wheel still {:.3} s after motion was disallowed ({:+.3} s from the event), {:.3} m rolled meanwhile",
+            stopped.saturating_sub(started_ns) as f64 * 1e-9,
+            (stopped as f64 - rec.event_at_ns as f64) * 1e-9,
+            distance_m.unwrap_or(f64::NAN)
+        ),
+        Some(s) => println!(
+            "  stop (measured by faultmon-ros): NOT complete at the window's end, {:.3} s after motion was disallowed{}",
+            rec.states.last().map_or(0, |l| l.stamp_ns).saturating_sub(s.started_ns) as f64 * 1e-9,
+            if s.overdue { " (past ros.adapter.stop_timeout_s)" } else { "" }
+        ),
+        None => {}
+    }
+    for (at, caller, outcome) in &rec.ros_resets {
+        println!(
+            "  reset over ROS 2 at {:.3} s from {}: {outcome}",
+            secs(*at),
+            if caller.is_empty() {
+                "(unknown)"
+            } else {
+                caller
+            }
+        );
+    }
     if !r.complete_history {
         println!("  the window starts after the daemon's start and after the last reset: the statistics before it are not in the file, so the replay may differ");
     }

@@ -23,6 +23,7 @@ use crate::connection::{
 use crate::error::{ros, AdapterError};
 use crate::graph::{Change, Guid, OwnTopic};
 use crate::inputs::{Dropped, Inputs, Stream};
+use crate::report::{self, Report};
 use crate::reset_gate::{self, Authorization, Standstill};
 use crate::stop_path::{self, MuxParams, Rearm, StopMeter, Value};
 use crate::verdict;
@@ -31,7 +32,9 @@ use faultmon::process::Signals;
 use faultmon_client::clock::monotonic_ns;
 use faultmon_client::ports::{self, input_limits, Publishers, Sender};
 use faultmon_client::{request_reset, ResetOutcome, SafetyClient, StatusClient};
-use faultmon_contract::{state, EncoderSample, ImuSample, PoseSample, SafetyState};
+use faultmon_contract::{
+    ros_reset, state, EncoderSample, ImuSample, PoseSample, RosStatus, SafetyState,
+};
 use faultmon_ros_map::msgs::{self, Bool, DiagnosticArray, Header, Time};
 use ros2_client::dds::rustdds::mio1::{Events, Waker};
 use ros2_client::RmwRequestId;
@@ -112,6 +115,9 @@ struct Shm {
     encoders: Sender<EncoderSample>,
     pose: Sender<PoseSample>,
     imu: Option<Sender<ImuSample>>,
+    /// What the adapter knows of the ROS 2 side, for the black box and `faultmon-top`.
+    ros_status: Sender<RosStatus>,
+    ros_status_failures: u64,
 }
 
 impl Shm {
@@ -128,7 +134,31 @@ impl Shm {
                 Some(i) => Some(Sender::open(&node, &i.service, None, limits, shared)?),
                 None => None,
             },
+            ros_status: Sender::open(
+                &node,
+                &domain.ros_status_service(),
+                None,
+                ports::ROS_STATUS_LIMITS,
+                shared,
+            )?,
+            ros_status_failures: 0,
         })
+    }
+
+    /// Publishes the report when it changed or is due; a failure is logged (at powers of two:
+    /// the status is for people, never on the safety path).
+    fn report(&mut self, report: &mut Report, now: u64) {
+        if let Some(s) = report.due(now) {
+            if let Err(e) = self.ros_status.send(s) {
+                self.ros_status_failures += 1;
+                if self.ros_status_failures.is_power_of_two() {
+                    tracing::error!(
+                        failures = self.ros_status_failures,
+                        "cannot publish the adapter's status on shared memory: {e}"
+                    );
+                }
+            }
+        }
     }
 }
 
@@ -207,7 +237,7 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
     let start = monotonic_ns();
     // The daemon's side first: without the domain there is nothing to adapt.
     let domain = cfg.daemon.domain.clone();
-    let shm = Shm::open(cfg)?;
+    let mut shm = Shm::open(cfg)?;
     let state_timeout = Duration::from_nanos((a.state_timeout_ms * 1e6) as u64);
     let mut safety = SafetyClient::open(domain.clone(), state_timeout)?;
     let mut status = StatusClient::open(domain.clone())?;
@@ -327,6 +357,7 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
         unlogged: 0,
     };
     let mut send_failures = 0u64;
+    let mut report = Report::new(diag_period_ns);
     let mut last_echo_ns: Option<u64> = None;
     let mut last_iteration_ns = start;
     let mut resumed_ns = start;
@@ -402,6 +433,11 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
         };
         if deaf_for > deaf_limit {
             let _ = c.lock.publish(Bool { data: true });
+            report.set_state(
+                0,
+                Some("faultmon-ros does not hear its own lock: exiting (69) for a restart"),
+            );
+            shm.report(&mut report, now);
             return Err(AdapterError::Deaf {
                 silent_s: deaf_for as f64 * 1e-9,
             });
@@ -747,6 +783,30 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
             last_locked = Some(locked);
             next_lock = now + lock_period_ns;
         }
+        report.set_state(
+            report::flags(
+                allowed,
+                is_armed && a.require_armed,
+                a.require_armed,
+                held,
+                meter.running(),
+                problems.len() > blocking,
+                inputs.graph.conflicts().next().is_some(),
+                own_topics.iter().any(|t| !t.foreign.is_empty()),
+                auth == Authorization::Unauthenticated,
+                hears_itself,
+            ),
+            problems
+                .first()
+                .map(String::as_str)
+                .or((auth == Authorization::Unauthenticated)
+                    .then_some("resets over ROS 2 are on without authentication")),
+        );
+        report.set_stops(
+            meter.started_ns,
+            meter.last.map(|s| (s.time_s, s.distance_m)),
+            meter.counts,
+        );
         let key = latest.map(|s| {
             (
                 s.state,
@@ -832,6 +892,8 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                 &wheel_names,
             ) {
                 Err(message) => {
+                    report.reset_requested(now, caller, ros_reset::REFUSED);
+                    shm.report(&mut report, now);
                     resets.log(now, |unlogged| {
                         tracing::warn!(caller = %caller, request = id.sequence_number, unlogged_before = unlogged, "reset over ROS 2 refused: {message}")
                     });
@@ -844,6 +906,8 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                     }
                 }
                 Ok(()) => {
+                    report.reset_requested(now, caller, ros_reset::ASKED);
+                    shm.report(&mut report, now);
                     let policy = resets.auth.name();
                     resets.log(now, |unlogged| {
                         tracing::warn!(caller = %caller, request = id.sequence_number, unlogged_before = unlogged, resets_over_ros = policy, "reset over ROS 2 accepted (the robot stands still): asking the daemon")
@@ -862,6 +926,7 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
         }
         if let Ok(answer) = resets.rx.try_recv() {
             resets.running = false;
+            report.reset_answered(answer.success);
             tracing::info!(
                 success = answer.success,
                 requests = resets.waiting.len(),
@@ -874,6 +939,8 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                 }
             }
         }
+
+        shm.report(&mut report, now);
 
         // Discovery: the writers of each quantity, of the adapter's own topics, and of the
         // pose topic's types.
@@ -996,6 +1063,8 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
     }
     // Locked on the way out: a stopping adapter must not leave an "unlocked" as its last word.
     let _ = c.lock.publish(Bool { data: true });
+    report.set_state(0, Some("faultmon-ros stopped (SIGTERM/SIGINT): locked"));
+    shm.report(&mut report, monotonic_ns());
     let _ = sd_notify::notify(&[sd_notify::NotifyState::Stopping]);
     watching.store(false, std::sync::atomic::Ordering::Relaxed);
     let _ = watcher.join();

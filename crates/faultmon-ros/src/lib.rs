@@ -11,6 +11,8 @@
 //!  /faultmon/lock  Bool (twist_mux)  ◄─┐  verdict: SafetyClient::       ◄── faultmon/safety
 //!  /diagnostics    DiagnosticArray   ◄─┤  motion_allowed, the state,    ◄── faultmon/status
 //!  /faultmon/reset Trigger (service) ──┘  reset requests (confirmed)    ──► faultmon/reset
+//!  /faultmon/cmd_vel_stop  zero Twist ◄──  while locked                 ──► faultmon/status/ros
+//!                                          (stop path, stops, resets)       (recorder, top)
 //! ```
 //!
 //! - [`clock`]: the system clock (ROS header stamps) onto the monotonic clock, with steps found.
@@ -24,6 +26,8 @@
 //!   on, and only while the robot stands still).
 //! - [`stop_path`]: the chain behind the lock, checked (twist_mux's parameters, one writer of
 //!   the base's commands), the re-arm after a reset, and every stop measured.
+//! - [`report`]: what the adapter knows of the ROS 2 side (armed, stops, resets over ROS 2 and
+//!   their callers) as a `faultmon.RosStatus.v1`, for the black box and `faultmon-top`.
 //! - [`connection`]: the node, its endpoints, discovery (DDS I/O, no decisions).
 //! - [`adapter`]: the loop, the reset worker, the deafness check and the watchdog.
 //!
@@ -39,6 +43,7 @@ pub mod connection;
 pub mod error;
 pub mod graph;
 pub mod inputs;
+pub mod report;
 pub mod reset_gate;
 pub mod stop_path;
 pub mod verdict;

@@ -264,6 +264,8 @@ pub struct StopMeter {
     pub last: Option<Stop>,
     /// Stops completed, and stops not complete within the timeout.
     pub counts: (u64, u64),
+    /// When the running (or the last) stop began (0: none yet).
+    pub started_ns: u64,
     overdue_counted: bool,
 }
 
@@ -279,6 +281,7 @@ impl StopMeter {
             running: None,
             last: None,
             counts: (0, 0),
+            started_ns: 0,
             overdue_counted: false,
         }
     }
@@ -287,8 +290,14 @@ impl StopMeter {
     pub fn disallowed(&mut self, t: u64) {
         if self.running.is_none() {
             self.running = Some((t, 0.0));
+            self.started_ns = t;
             self.overdue_counted = false;
         }
+    }
+
+    /// Whether a stop is running.
+    pub fn running(&self) -> bool {
+        self.running.is_some()
     }
 
     /// Motion is allowed again: a running stop is abandoned (not counted).

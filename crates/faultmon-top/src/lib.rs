@@ -17,8 +17,8 @@ use faultmon::process::Signals;
 use faultmon::shm::IpcError;
 use faultmon_client::clock::monotonic_ns;
 use faultmon_client::{
-    request_reset, GyroBiasClient, HeadingClient, RecorderClient, ResetOutcome, SafetyClient,
-    StatusClient, TelemetryClient,
+    request_reset, GyroBiasClient, HeadingClient, RecorderClient, ResetOutcome, RosStatusClient,
+    SafetyClient, StatusClient, TelemetryClient,
 };
 use model::{Dashboard, Prompt};
 use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind};
@@ -49,46 +49,61 @@ impl From<&TopError> for faultmon::exit::Exit {
     }
 }
 
-/// One frame's worth of reading: the newest of everything.
-fn read(
-    d: &mut Dashboard,
-    safety: &mut SafetyClient,
-    status: &mut StatusClient,
-    tel: &mut TelemetryClient,
-    rec: &mut RecorderClient,
-    heading: &mut HeadingClient,
-    bias: &mut GyroBiasClient,
-) -> Result<(), IpcError> {
-    // Reads every pending state (the newest received is kept).
-    safety.poll()?;
-    let now = monotonic_ns();
-    d.on_safety(safety.latest(), safety.is_live(now), now);
-    if let Some(s) = status.latest()? {
-        d.on_status(s, now);
+/// Every service the dashboard reads.
+struct Clients {
+    safety: SafetyClient,
+    status: StatusClient,
+    tel: TelemetryClient,
+    rec: RecorderClient,
+    heading: HeadingClient,
+    bias: GyroBiasClient,
+    ros: RosStatusClient,
+}
+
+impl Clients {
+    fn open(cfg: &Config, timeout: Duration) -> Result<Clients, IpcError> {
+        Ok(Clients {
+            safety: SafetyClient::open(cfg, timeout)?,
+            status: StatusClient::open(cfg)?,
+            tel: TelemetryClient::open(cfg)?,
+            rec: RecorderClient::open(cfg)?,
+            heading: HeadingClient::open(cfg)?,
+            bias: GyroBiasClient::open(cfg)?,
+            ros: RosStatusClient::open(cfg)?,
+        })
     }
-    if let Some(t) = tel.latest()? {
-        d.on_telemetry(t);
+
+    /// One frame's worth of reading: the newest of everything.
+    fn read(&mut self, d: &mut Dashboard) -> Result<(), IpcError> {
+        // Reads every pending state (the newest received is kept).
+        self.safety.poll()?;
+        let now = monotonic_ns();
+        d.on_safety(self.safety.latest(), self.safety.is_live(now), now);
+        if let Some(s) = self.status.latest()? {
+            d.on_status(s, now);
+        }
+        if let Some(t) = self.tel.latest()? {
+            d.on_telemetry(t);
+        }
+        if let Some(r) = self.rec.latest()? {
+            d.on_recorder(r);
+        }
+        if let Some(h) = self.heading.latest()? {
+            d.on_heading(h);
+        }
+        if let Some(b) = self.bias.latest()? {
+            d.on_gyro_bias(b);
+        }
+        if let Some(r) = self.ros.latest()? {
+            d.on_ros(r, now);
+        }
+        Ok(())
     }
-    if let Some(r) = rec.latest()? {
-        d.on_recorder(r);
-    }
-    if let Some(h) = heading.latest()? {
-        d.on_heading(h);
-    }
-    if let Some(b) = bias.latest()? {
-        d.on_gyro_bias(b);
-    }
-    Ok(())
 }
 
 /// Runs the dashboard until `q` (or a stop signal).
 pub fn top(cfg: &Config, timeout: Duration, signals: &Signals) -> Result<(), TopError> {
-    let mut safety = SafetyClient::open(cfg, timeout)?;
-    let mut status = StatusClient::open(cfg)?;
-    let mut tel = TelemetryClient::open(cfg)?;
-    let mut rec = RecorderClient::open(cfg)?;
-    let mut heading = HeadingClient::open(cfg)?;
-    let mut bias = GyroBiasClient::open(cfg)?;
+    let mut clients = Clients::open(cfg, timeout)?;
     let mut d = Dashboard::new(
         cfg.kinematics.names().to_vec(),
         timeout.as_nanos() as u64,
@@ -108,15 +123,7 @@ pub fn top(cfg: &Config, timeout: Duration, signals: &Signals) -> Result<(), Top
                     "the terminal reports input that is not there (EOF or a hang-up): it is gone",
                 )));
             }
-            read(
-                &mut d,
-                &mut safety,
-                &mut status,
-                &mut tel,
-                &mut rec,
-                &mut heading,
-                &mut bias,
-            )?;
+            clients.read(&mut d)?;
             if let Ok(m) = reset_rx.try_recv() {
                 d.prompt = Prompt::Message(m);
             }

@@ -4,8 +4,8 @@
 //! tested from a synthetic dashboard.
 
 use faultmon_contract::{
-    cause, counter, state, GyroBiasStatus, HeadingStatus, RecorderStatus, SafetyState, Status,
-    Telemetry, STATUS_COUNTERS,
+    cause, counter, state, GyroBiasStatus, HeadingStatus, RecorderStatus, RosStatus, SafetyState,
+    Status, Telemetry, STATUS_COUNTERS,
 };
 use std::collections::VecDeque;
 
@@ -64,6 +64,9 @@ pub struct Dashboard {
     pub heading: Option<HeadingStatus>,
     /// The gyro bias with its uncertainty (beside the heading diagnostics).
     pub gyro_bias: Option<GyroBiasStatus>,
+    /// `faultmon-ros`'s newest status (the stop path, stops, resets over ROS 2) and when it was
+    /// received; `None` on a robot without the adapter.
+    pub ros: Option<(RosStatus, u64)>,
     /// Counter rates between the last two statuses.
     pub rates: Option<Rates>,
     /// The last transitions, newest last.
@@ -89,6 +92,7 @@ impl Dashboard {
             recorder: None,
             heading: None,
             gyro_bias: None,
+            ros: None,
             rates: None,
             transitions: VecDeque::with_capacity(TRANSITIONS),
             paused: false,
@@ -168,6 +172,11 @@ impl Dashboard {
     /// Whether the daemon has an IMU (the dashboard then has a line for it).
     pub fn has_imu(&self) -> bool {
         self.heading.is_some_and(|h| h.configured == 1)
+    }
+
+    /// `faultmon-ros`'s status arrived at `now`.
+    pub fn on_ros(&mut self, r: RosStatus, now_ns: u64) {
+        self.ros = Some((r, now_ns));
     }
 
     /// The flight recorder's counters arrived.

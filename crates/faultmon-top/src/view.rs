@@ -290,6 +290,7 @@ fn input_lines(
     d: &Dashboard,
     status: Option<&Status>,
     tel: Option<&Telemetry>,
+    now: u64,
 ) -> Vec<Line<'static>> {
     let first = match status {
         Some(s) => format!(
@@ -332,6 +333,7 @@ fn input_lines(
         Line::from(latency),
         Line::from(black_box),
     ];
+    lines.extend(ros_lines(d, now));
     // The third source, when there is one: its rate, the bias, the pairs' scores (1 = alarm).
     if let Some(h) = d.heading.filter(|h| h.configured == 1) {
         let source = match h.attribution {
@@ -357,6 +359,88 @@ fn input_lines(
     lines
 }
 
+/// `faultmon-ros`'s view of the ROS 2 side, on robots that run it: the stop path, the last
+/// stop, resets asked for over ROS 2, and its first problem (red).
+fn ros_lines(d: &Dashboard, now: u64) -> Vec<Line<'static>> {
+    use faultmon_contract::{ros_flag, ros_reset};
+    let Some((r, at)) = &d.ros else {
+        return Vec::new();
+    };
+    let age = now.saturating_sub(*at);
+    if age > ROS_SILENT_NS {
+        return vec![Line::styled(
+            format!(
+                "  ROS 2 adapter silent for {:.0} s (its last word: {})",
+                age as f64 * 1e-9,
+                if r.problem().is_empty() {
+                    "no problem"
+                } else {
+                    r.problem()
+                }
+            ),
+            Style::new().fg(Color::Red),
+        )];
+    }
+    let f = r.flags;
+    let path = if f & ros_flag::ARM_REQUIRED == 0 {
+        "not checked"
+    } else if f & ros_flag::ARMED != 0 {
+        "armed"
+    } else {
+        "NOT ARMED"
+    };
+    let stop = if f & ros_flag::STOPPING != 0 {
+        format!(
+            "stopping for {:.1} s{}",
+            now.saturating_sub(r.stop_started_ns) as f64 * 1e-9,
+            if f & ros_flag::STOP_OVERDUE != 0 {
+                " (late)"
+            } else {
+                ""
+            }
+        )
+    } else if r.last_stop_time_s.is_finite() {
+        format!(
+            "last stop {:.3} s {:.3} m",
+            r.last_stop_time_s, r.last_stop_distance_m
+        )
+    } else {
+        "no stop yet".to_string()
+    };
+    let mut first = format!(
+        "  ros: {path}{} · {stop} · {} stops ({} late)",
+        if f & ros_flag::REARM_HOLD != 0 {
+            " · re-arm hold"
+        } else {
+            ""
+        },
+        r.stops,
+        r.stops_overdue
+    );
+    if r.resets_requested > 0 {
+        first.push_str(&format!(
+            " · {} resets ({})",
+            r.resets_requested,
+            ros_reset::NAMES
+                .get(r.last_reset_outcome as usize)
+                .copied()
+                .unwrap_or("?")
+        ));
+    }
+    let mut lines = vec![Line::from(first)];
+    if !r.problem().is_empty() {
+        lines.push(Line::styled(
+            format!("  ros: {}", r.problem()),
+            Style::new().fg(Color::Red),
+        ));
+    }
+    lines
+}
+
+/// The adapter publishes at its diagnostics' period (1 Hz by default): silent this long, it is
+/// gone.
+const ROS_SILENT_NS: u64 = 3_000_000_000;
+
 /// A section: its title on a rule above it (no side borders: 80×24 must hold it all).
 fn block(title: &str) -> Block<'static> {
     Block::new()
@@ -373,7 +457,7 @@ pub fn draw(f: &mut Frame, d: &Dashboard, now: u64) {
         Constraint::Length(4),
         Constraint::Length(5),
         Constraint::Length(wheels + 1),
-        Constraint::Length(5 + u16::from(d.has_imu())),
+        Constraint::Length(5 + u16::from(d.has_imu()) + ros_lines(d, now).len() as u16),
         Constraint::Min(2),
         Constraint::Length(1),
     ])
@@ -397,7 +481,7 @@ pub fn draw(f: &mut Frame, d: &Dashboard, now: u64) {
         whs,
     );
     f.render_widget(
-        Paragraph::new(input_lines(d, status, tel)).block(block("inputs and the daemon")),
+        Paragraph::new(input_lines(d, status, tel, now)).block(block("inputs and the daemon")),
         ins,
     );
     draw_transitions(f, d, trs);

@@ -158,6 +158,16 @@ pub(in crate::config) fn distinct_services(
             ),
         });
     }
+    // The ROS 2 adapter's status travels beside the status service, under its name + "/ros".
+    let ros = d.ros_status_service();
+    if let Some((key, _)) = named.iter().find(|(_, n)| **n == ros) {
+        return Err(ConfigError::Invalid {
+            key: (*key).to_string(),
+            message: format!(
+                "{ros:?} is the ROS 2 adapter's status service (daemon.status_service + \"/ros\"): every service needs a name of its own"
+            ),
+        });
+    }
     Ok(())
 }
 

@@ -16,8 +16,8 @@ pub mod writer;
 
 use crate::config::Config;
 use faultmon_contract::{
-    state, EncoderSample, ImuSample, PoseSample, RecorderStatus, ResetRequest, SafetyState, Status,
-    STATUS_COUNTERS,
+    state, EncoderSample, ImuSample, PoseSample, RecorderStatus, ResetRequest, RosStatus,
+    SafetyState, Status, STATUS_COUNTERS,
 };
 use faultmon_core::monitor::Verdict;
 use ring::{Ring, Timed};
@@ -107,6 +107,8 @@ pub struct Window {
     pub states: Vec<Timed<SafetyState>>,
     /// Published statuses, by stamp.
     pub statuses: Vec<Timed<Status>>,
+    /// The ROS 2 adapter's statuses, by arrival (empty without `faultmon-ros`).
+    pub ros: Vec<Timed<RosStatus>>,
     /// The verdicts, by the time they were made.
     pub verdicts: Vec<Timed<Verdict>>,
     /// What is recorded about the config (updated on reload).
@@ -132,6 +134,10 @@ struct Pending {
     to_ns: u64,
 }
 
+/// The ROS 2 adapter's statuses kept: a few a second plus one per reset request over ROS 2 (a
+/// flood of requests overwrites the oldest, counted in `ring_overwrites`).
+const ROS_STATUS_CAPACITY: usize = 1024;
+
 /// At most this many windows open at once (a flapping state beyond it is counted as lost).
 const MAX_PENDING: usize = 8;
 
@@ -143,6 +149,7 @@ struct Rings {
     resets: Ring<ResetRecord>,
     states: Ring<SafetyState>,
     statuses: Ring<Status>,
+    ros: Ring<RosStatus>,
     verdicts: Ring<Verdict>,
 }
 
@@ -202,6 +209,7 @@ impl Recorder {
                 2 * cap + (span_s / (cfg.daemon.heartbeat_ns as f64 * 1e-9)) as usize,
             ),
             statuses: Ring::new(status_cap),
+            ros: Ring::new(ROS_STATUS_CAPACITY),
             verdicts: Ring::new(cap),
         };
         let config = Arc::new(crate::flight_file::RecordedConfig::of(cfg));
@@ -227,6 +235,7 @@ impl Recorder {
             resets: Vec::with_capacity(rings.resets.capacity()),
             states: Vec::with_capacity(rings.states.capacity()),
             statuses: Vec::with_capacity(rings.statuses.capacity()),
+            ros: Vec::with_capacity(rings.ros.capacity()),
             verdicts: Vec::with_capacity(rings.verdicts.capacity()),
             config: config.clone(),
         });
@@ -238,6 +247,7 @@ impl Recorder {
             &mut buffer.resets,
             &mut buffer.states,
             &mut buffer.statuses,
+            &mut buffer.ros,
             &mut buffer.verdicts,
         ] {
             touch.prefault();
@@ -284,6 +294,11 @@ impl Recorder {
     /// A status was published.
     pub fn status(&mut self, s: &Status) {
         self.rings.statuses.push(s.stamp_ns, *s);
+    }
+
+    /// A status of the ROS 2 adapter arrived at `now`.
+    pub fn ros_status(&mut self, s: &RosStatus, now: u64) {
+        self.rings.ros.push(now, *s);
     }
 
     /// A reset request arrived at `now`; `accepted` when it acted (then a recording starts).
@@ -442,9 +457,13 @@ impl Recorder {
         r.resets.copy_window(p.from_ns, p.to_ns, &mut w.resets);
         r.states.copy_window(p.from_ns, p.to_ns, &mut w.states);
         r.statuses.copy_window(p.from_ns, p.to_ns, &mut w.statuses);
+        r.ros.copy_window(p.from_ns, p.to_ns, &mut w.ros);
         r.verdicts.copy_window(p.from_ns, p.to_ns, &mut w.verdicts);
-        let overwrites =
-            r.encoders.overwritten + r.poses.overwritten + r.imu.overwritten + r.states.overwritten;
+        let overwrites = r.encoders.overwritten
+            + r.poses.overwritten
+            + r.imu.overwritten
+            + r.states.overwritten
+            + r.ros.overwritten;
         let kept_since = self.oldest_kept().unwrap_or(0);
         w.event = p.event;
         w.from_ns = p.from_ns;
