@@ -112,28 +112,16 @@ fn resets_over_ros_are_refused_by_default_and_never_release_a_fault() {
     );
 }
 
-/// A second writer of `false` on the lock, at 200 Hz: ERROR on /diagnostics naming the lock
-/// within a second, logged with the writer's GUID; the adapter keeps publishing its own, and
-/// locked (in doubt, stop).
-#[test]
-fn a_second_lock_writer_is_an_error_within_a_second() {
-    if !python_ok() {
-        return;
-    }
-    let _g = HangGuard::new("ros foreign lock", 120);
+/// A second writer on a topic only the adapter may write (`flag` of the peer, from 4 s):
+/// ERROR on /diagnostics naming the topic within a second, logged with the writer's GUID; the
+/// adapter keeps publishing its own lock, locked (in doubt, stop).
+fn a_foreign_writer_is_an_error_within_a_second(tag: &str, flag: &str, topic: &str, what: &str) {
     let mut r = Rig::start(
-        "ros-foreign-lock",
+        tag,
         "",
         "",
         &[],
-        &[
-            "--session",
-            "normal_plan_1",
-            "--duration",
-            "10",
-            "--foreign-lock-false",
-            "4",
-        ],
+        &["--session", "normal_plan_1", "--duration", "10", flag, "4"],
     );
     r.finish();
     let log = r.adapter_log();
@@ -151,25 +139,63 @@ fn a_second_lock_writer_is_an_error_within_a_second() {
                 && e.diag() == Some(2)
                 && e.json["message"]
                     .as_str()
-                    .is_some_and(|m| m.contains("/faultmon/lock"))
+                    .is_some_and(|m| m.contains(topic))
         })
         .map(|e| e.t)
-        .unwrap_or_else(|| panic!("the second lock writer was never reported:\n{s}"));
+        .unwrap_or_else(|| panic!("the second writer of {topic} was never reported:\n{s}"));
     assert!(
         reported - 4.0 <= 1.0,
         "reported {:.2} s after the forger began:\n{s}",
         reported - 4.0
     );
-    let guid = foreign_guid(&r, "lock");
+    let guid = foreign_guid(&r, what);
     assert!(
         log.lines()
-            .any(|l| l.contains("/faultmon/lock") && l.contains(&dotted(&guid))),
-        "the log does not name the lock's forger {guid}:\n{log}"
+            .any(|l| l.contains(topic) && l.contains(&dotted(&guid))),
+        "the log does not name the forger {guid} of {topic}:\n{log}"
     );
     // The adapter's own lock goes on, locked: true ones keep coming after the forger began.
     assert!(
         r.locks().iter().filter(|l| l.0 > 5.0 && l.1).count() > 50,
         "{s}"
+    );
+    if what == "stop" {
+        // Only the adapter writes the lock here: from the report on, it is locked.
+        assert!(
+            r.locks().iter().all(|l| l.0 < reported + 0.05 || l.1),
+            "unlocked while a forger wrote {topic}:\n{s}"
+        );
+    }
+}
+
+/// A second writer of `false` on the lock, at 200 Hz.
+#[test]
+fn a_second_lock_writer_is_an_error_within_a_second() {
+    if !python_ok() {
+        return;
+    }
+    let _g = HangGuard::new("ros foreign lock", 120);
+    a_foreign_writer_is_an_error_within_a_second(
+        "ros-foreign-lock",
+        "--foreign-lock-false",
+        "/faultmon/lock",
+        "lock",
+    );
+}
+
+/// A second writer on the stop topic (twist_mux's highest input, above the lock: it could
+/// drive the robot past every lock), sending a non-zero Twist at 50 Hz.
+#[test]
+fn a_foreign_writer_on_the_stop_topic_is_an_error_within_a_second() {
+    if !python_ok() {
+        return;
+    }
+    let _g = HangGuard::new("ros foreign stop", 120);
+    a_foreign_writer_is_an_error_within_a_second(
+        "ros-foreign-stop",
+        "--foreign-stop-cmd",
+        "/faultmon/cmd_vel_stop",
+        "stop",
     );
 }
 

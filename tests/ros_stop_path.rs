@@ -19,6 +19,8 @@ struct Loop {
     adapter_log: String,
     /// The daemon's black-box recordings of the run, oldest first.
     recordings: Vec<faultmon::flight_file::Recorded>,
+    /// What `faultmon-lab replay --recording` printed for each.
+    replays: Vec<String>,
 }
 
 /// A process of the loop to `kill -9` at a session time.
@@ -107,10 +109,22 @@ impl Loop {
                 faultmon::flight_file::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
             })
             .collect();
+        let replays = files
+            .iter()
+            .map(|p| {
+                let out = Command::new(crate::util::lab_bin())
+                    .args(["replay", "--recording"])
+                    .arg(p)
+                    .output()
+                    .expect("faultmon-lab runs");
+                String::from_utf8_lossy(&out.stdout).into_owned()
+            })
+            .collect();
         Loop {
             events,
             adapter_log,
             recordings,
+            replays,
         }
     }
 
@@ -266,6 +280,19 @@ fn a_wheel_fault_stops_the_base_at_once_and_the_stop_is_measured() {
         "the black box names caller {:?}, the adapter's log does not:\n{}",
         refused.1,
         with.adapter_log
+    );
+    // replay --recording says it too.
+    let replay = with
+        .replays
+        .iter()
+        .find(|r| r.contains(": fault at"))
+        .unwrap_or_else(|| panic!("no replay of the FAULT's recording: {:?}", with.replays));
+    assert!(
+        replay.contains(&format!(
+            "stop (measured by faultmon-ros): every wheel still {:.3} s after motion was disallowed",
+            recorded_s as f64 * 1e-9
+        )) && replay.contains(&format!("from {}: refused", refused.1)),
+        "{replay}"
     );
     let (l2, z2, st2, t2) = stop_after(&lock_only, 6.0);
     assert!(

@@ -19,7 +19,8 @@ t is seconds since the start of the session's replay (its first message).
 
 A second, foreign participant (its own DomainParticipant, so its own GUID prefix, as a laptop
 on the robot's network would be) can attack: --foreign-reset-at T (a Trigger request),
---foreign-lock-false T (std_msgs/Bool false on the lock at 200 Hz from T), --foreign-joints T
+--foreign-lock-false T (std_msgs/Bool false on the lock at 200 Hz from T), --foreign-stop-cmd T
+(a non-zero geometry_msgs/Twist on faultmon's stop topic at 50 Hz from T), --foreign-joints T
 (a healthy copy of the wheels, unscaled, 5 ms behind the robot's, from T), --arm-joints (an
 arm's joint_state broadcaster on /joint_states, other joints only, from the start). --pause T:S
 holds the robot still for S seconds from T (wheels at zero speed, the pose unchanged, the gyro
@@ -31,7 +32,7 @@ at zero), the rest of the session after it.
 usage: ros_peer.py --data DIR --session NAME --domain ID [--pose amcl|tf] [--duration S]
        [--scale WHEEL:EPS@T] [--drop-joint NAME@T] [--future S@T] [--stamp-step S@T]
        [--wrong-joint-type] [--reset-at T ...] [--listen S] [--pause T:S ...]
-       [--foreign-reset-at T ...] [--foreign-lock-false T] [--foreign-joints T] [--arm-joints]
+       [--foreign-reset-at T ...] [--foreign-lock-false T] [--foreign-stop-cmd T] [--foreign-joints T] [--arm-joints]
 """
 
 import argparse
@@ -109,6 +110,7 @@ def main():
     ap.add_argument("--pause", action="append", default=[], help="T:S: stand still S seconds from T")
     ap.add_argument("--foreign-reset-at", type=float, action="append", default=[])
     ap.add_argument("--foreign-lock-false", type=float)
+    ap.add_argument("--foreign-stop-cmd", type=float)
     ap.add_argument("--foreign-joints", type=float)
     ap.add_argument("--arm-joints", action="store_true")
     args = ap.parse_args()
@@ -195,6 +197,8 @@ def main():
     f_reset = DataWriter(fdp, Topic(fdp, "rq/faultmon/resetRequest", TriggerRequest), reliable)
     f_reset_r = DataReader(fdp, Topic(fdp, "rr/faultmon/resetReply", TriggerResponse), reliable)
     f_lock = None  # created at --foreign-lock-false T: a forger who joins mid-session
+    f_stop = None  # created at --foreign-stop-cmd T: a driver above every lock in twist_mux
+    next_f_stop = 0.0
     f_joints = DataWriter(fdp, Topic(fdp, "rt/joint_states", JointState), reliable) if args.foreign_joints is not None else None
     a_joints = DataWriter(fdp, Topic(fdp, "rt/joint_states", JointState), reliable) if args.arm_joints else None
     f_guid = [rng.randrange(256) for _ in range(8)]
@@ -248,7 +252,7 @@ def main():
                 emit({"t": round(now_s, 4), "foreign_reset": bool(s.success), "message": s.message})
 
     def foreign(now_s):
-        nonlocal f_seq, next_f_lock, next_arm, f_lock
+        nonlocal f_seq, next_f_lock, next_arm, f_lock, f_stop, next_f_stop
         while f_resets and now_s >= f_resets[0]:
             f_resets.pop(0)
             f_seq += 1
@@ -257,6 +261,12 @@ def main():
         if f_lock is None and args.foreign_lock_false is not None and now_s >= args.foreign_lock_false:
             f_lock = DataWriter(fdp, Topic(fdp, "rt/faultmon/lock", Bool), reliable)
             emit({"t": round(now_s, 4), "foreign_guid": str(f_lock.guid), "what": "lock"})
+        if f_stop is None and args.foreign_stop_cmd is not None and now_s >= args.foreign_stop_cmd:
+            f_stop = DataWriter(fdp, Topic(fdp, "rt/faultmon/cmd_vel_stop", Twist), reliable)
+            emit({"t": round(now_s, 4), "foreign_guid": str(f_stop.guid), "what": "stop"})
+        if f_stop is not None and now_s >= next_f_stop:
+            f_stop.write(Twist(linear=Vector3(x=0.5, y=0.0, z=0.0), angular=Vector3(x=0.0, y=0.0, z=0.0)))
+            next_f_stop = now_s + 0.02
         if f_lock is not None and now_s >= next_f_lock:
             f_lock.write(Bool(data=False))
             next_f_lock = now_s + 0.005
