@@ -18,6 +18,7 @@ mod recorder;
 mod recordings;
 mod ros_adapter;
 mod ros_graph;
+mod ros_sros2;
 mod ros_stop_path;
 mod simulated;
 mod systemd;

@@ -257,9 +257,15 @@ pub struct RawRosAdapter {
     pub use_sim_time: bool,
     /// A safety state older than this means the daemon is dead: locked (ms, 10 to 1000).
     pub state_timeout_ms: f64,
-    /// Who may reset over ROS 2: "disabled" (nobody; reset on the robot) or "unauthenticated"
-    /// (any participant of the DDS domain, WARN on /diagnostics while it runs).
+    /// Who may reset over ROS 2: "disabled" (nobody; reset on the robot), "sros2" (the
+    /// participants DDS Security lets write the reset's requests: `security_enclave` must be
+    /// set) or "unauthenticated" (any participant of the DDS domain, WARN on /diagnostics while
+    /// it runs).
     pub reset: String,
+    /// The adapter's SROS2 enclave (a directory with `cert.pem`, `key.pem`,
+    /// `identity_ca.cert.pem`, `permissions_ca.cert.pem`, `governance.p7s`, `permissions.p7s`):
+    /// its participant joins with DDS Security. Empty: no DDS Security.
+    pub security_enclave: String,
     /// A ROS 2 reset acts only while every wheel turns slower than this (rad/s, 0.001 to 1)…
     pub reset_standstill_rad_s: f64,
     /// …for at least this long (s, 0.5 to 10).
@@ -303,6 +309,7 @@ impl Default for RawRosAdapter {
             use_sim_time: false,
             state_timeout_ms: 100.0,
             reset: "disabled".into(),
+            security_enclave: String::new(),
             reset_standstill_rad_s: 0.05,
             reset_standstill_s: 1.0,
             stop_topic: "/faultmon/cmd_vel_stop".into(),

@@ -235,6 +235,9 @@ fn param_value(v: &ros2_client::parameters::raw::ParameterValue) -> Value {
 pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
     let a = &cfg.ros.adapter;
     let start = monotonic_ns();
+    // DDS Security's enclave, before anything is opened: a config that would not protect is
+    // refused without side effects.
+    crate::security::preflight(a)?;
     // The daemon's side first: without the domain there is nothing to adapt.
     let domain = cfg.daemon.domain.clone();
     let mut shm = Shm::open(cfg)?;

@@ -197,6 +197,32 @@ pub struct Connection {
     pub domain_id: u16,
 }
 
+/// The DDS participant's options: the domain, and DDS Security with the adapter's enclave.
+fn context_options(
+    a: &faultmon::config::RawRosAdapter,
+    domain_id: u16,
+) -> Result<ContextOptions, AdapterError> {
+    let opts = ContextOptions::new().domain_id(domain_id);
+    if a.security_enclave.is_empty() {
+        return Ok(opts);
+    }
+    let dir = std::path::Path::new(&a.security_enclave);
+    if crate::security::preflight(a)? == Some(crate::security::Governance::Unreadable) {
+        tracing::warn!(enclave = %dir.display(), "the governance is not clear-signed text: its rules (unauthenticated participants refused, writes controlled) could not be checked here");
+    }
+    #[cfg(feature = "sros2")]
+    {
+        tracing::info!(enclave = %dir.display(), "DDS Security on: only participants the identity CA authenticates, with the permissions the permissions CA signed, are heard");
+        // SROS2 keys are not encrypted (`ros2 security create_enclave`): no password.
+        Ok(opts.enable_security(dir, String::new()))
+    }
+    #[cfg(not(feature = "sros2"))]
+    {
+        let _ = opts;
+        Err(crate::security::EnclaveError::NotBuilt.into())
+    }
+}
+
 impl Connection {
     /// Joins the graph as `cfg`'s `[ros.adapter]` says and creates every endpoint but the
     /// pose's (its type is learnt from discovery, [`Connection::subscribe_pose`]).
@@ -210,7 +236,7 @@ impl Connection {
                 .unwrap_or(0),
             d => d as u16,
         };
-        let ctx = Context::with_options(ContextOptions::new().domain_id(domain_id))
+        let ctx = Context::with_options(context_options(a, domain_id)?)
             .map_err(|e| ros("joining the DDS domain", e))?;
         let node_name =
             NodeName::new(&a.namespace, &a.node_name).map_err(|e| AdapterError::Name {

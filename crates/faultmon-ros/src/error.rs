@@ -37,6 +37,9 @@ pub enum AdapterError {
         /// How long it has not been heard.
         silent_s: f64,
     },
+    /// The SROS2 enclave is unusable (or this build has no DDS Security).
+    #[error(transparent)]
+    Enclave(#[from] crate::security::EnclaveError),
     /// Signals could not be installed.
     #[error("installing signal handlers: {0}")]
     Signals(std::io::Error),
@@ -46,7 +49,9 @@ impl AdapterError {
     /// The exit code.
     pub fn exit(&self) -> Exit {
         match self {
-            AdapterError::Config(_) | AdapterError::Name { .. } => Exit::Usage,
+            AdapterError::Config(_) | AdapterError::Name { .. } | AdapterError::Enclave(_) => {
+                Exit::Usage
+            }
             AdapterError::Ipc(e) => faultmon::shm::exit_of(e),
             AdapterError::Ros { .. } | AdapterError::Deaf { .. } => Exit::Unavailable,
             AdapterError::Signals(_) => Exit::Software,

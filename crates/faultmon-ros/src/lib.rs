@@ -28,6 +28,7 @@
 //!   the base's commands), the re-arm after a reset, and every stop measured.
 //! - [`report`]: what the adapter knows of the ROS 2 side (armed, stops, resets over ROS 2 and
 //!   their callers) as a `faultmon.RosStatus.v1`, for the black box and `faultmon-top`.
+//! - [`security`]: DDS Security (SROS2): the adapter's enclave checked before DDS reads it.
 //! - [`connection`]: the node, its endpoints, discovery (DDS I/O, no decisions).
 //! - [`adapter`]: the loop, the reset worker, the deafness check and the watchdog.
 //!
@@ -45,5 +46,6 @@ pub mod graph;
 pub mod inputs;
 pub mod report;
 pub mod reset_gate;
+pub mod security;
 pub mod stop_path;
 pub mod verdict;

@@ -16,6 +16,10 @@ use faultmon_contract::MAX_WIRE_WHEELS;
 pub enum Authorization {
     /// Nobody: every request is answered `success: false`.
     Disabled,
+    /// The participants DDS Security admits as writers of the reset's requests: authenticated
+    /// by the identity CA, granted by permissions the permissions CA signed (`sros2`; DDS
+    /// refuses the others before the adapter hears them).
+    Sros2,
     /// Any participant of the DDS domain (the owner's explicit choice; WARN on /diagnostics
     /// for as long as it runs).
     Unauthenticated,
@@ -26,6 +30,7 @@ impl Authorization {
     pub fn from_config(v: &str) -> Authorization {
         match v {
             "unauthenticated" => Authorization::Unauthenticated,
+            "sros2" => Authorization::Sros2,
             _ => Authorization::Disabled,
         }
     }
@@ -34,6 +39,7 @@ impl Authorization {
     pub fn name(self) -> &'static str {
         match self {
             Authorization::Disabled => "disabled",
+            Authorization::Sros2 => "sros2",
             Authorization::Unauthenticated => "unauthenticated",
         }
     }

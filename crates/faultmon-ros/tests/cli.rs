@@ -66,3 +66,46 @@ fn bad_adapter_keys_and_the_old_section_name_are_refused_naming_the_key() {
         assert!(err.contains(needle), "{extra}: {err}");
     }
 }
+
+/// DDS Security's config: `reset = "sros2"` without an enclave, a relative enclave, a missing
+/// enclave file, and a governance that lets unauthenticated participants in are refused at
+/// start (exit 64), naming the key or the file, before the adapter joins any DDS domain.
+#[test]
+fn a_dds_security_config_that_would_not_protect_is_refused() {
+    let dir = std::env::temp_dir().join(format!("faultmon-ros-enclave-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for f in faultmon_ros::security::ENCLAVE_FILES {
+        std::fs::write(dir.join(f), "x").unwrap();
+    }
+    std::fs::write(
+        dir.join("governance.p7s"),
+        "Content-Type: text/plain\n\n<dds><domain_access_rules><allow_unauthenticated_participants>true</allow_unauthenticated_participants><enable_write_access_control>true</enable_write_access_control>",
+    )
+    .unwrap();
+    let d = dir.display();
+    let missing = dir.join("nothing-here");
+    for (extra, needle) in [
+        (
+            "reset = \"sros2\"\n".to_string(),
+            "set ros.adapter.security_enclave".to_string(),
+        ),
+        (
+            "security_enclave = \"relative/dir\"\n".to_string(),
+            "not an absolute path".to_string(),
+        ),
+        (
+            format!("security_enclave = \"{}\"\n", missing.display()),
+            "identity_ca.cert.pem".to_string(),
+        ),
+        (
+            format!("reset = \"sros2\"\nsecurity_enclave = \"{d}\"\n"),
+            "allows unauthenticated participants".to_string(),
+        ),
+    ] {
+        let out = run_with(&format!("{ROBOT}[ros.adapter]\ndomain_id = 199\n{extra}"));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(64), "{extra}: {err}");
+        assert!(err.contains(&needle), "{extra}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -159,19 +159,29 @@ fn validate_adapter(a: &RawRosAdapter) -> Result<(), ConfigError> {
     )?;
     match a.reset.as_str() {
         "disabled" | "unauthenticated" => {}
-        "sros2" => {
+        "sros2" if a.security_enclave.is_empty() => {
             return Err(ConfigError::Invalid {
                 key: "ros.adapter.reset".into(),
-                message: "\"sros2\" (DDS Security) is not built into this faultmon-ros: a reset cannot be limited to an enclave yet; use \"disabled\" (reset on the robot with `faultmon reset`) or, knowingly, \"unauthenticated\"".into(),
+                message: "\"sros2\" limits resets to the participants DDS Security lets write the reset's requests: set ros.adapter.security_enclave to the adapter's SROS2 enclave (a directory of the keystore's enclaves/)".into(),
             })
         }
+        "sros2" => {}
         other => {
             return Err(out_of_range(
                 "ros.adapter.reset",
                 format!("{other:?}"),
-                "\"disabled\" (nobody resets over ROS 2) or \"unauthenticated\" (any participant of the DDS domain, while the robot stands still)",
+                "\"disabled\" (nobody resets over ROS 2), \"sros2\" (the enclaves DDS Security grants the reset's requests, with ros.adapter.security_enclave) or \"unauthenticated\" (any participant of the DDS domain), each only while the robot stands still",
             ))
         }
+    }
+    if !a.security_enclave.is_empty() && !a.security_enclave.starts_with('/') {
+        return Err(ConfigError::Invalid {
+            key: "ros.adapter.security_enclave".into(),
+            message: format!(
+                "{:?} is not an absolute path: the enclave is read by a service whose working directory is not the config's",
+                a.security_enclave
+            ),
+        });
     }
     range(
         "ros.adapter.reset_standstill_rad_s",
