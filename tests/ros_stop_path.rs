@@ -432,6 +432,79 @@ fn a_reset_while_commands_flow_does_not_restart_the_robot() {
     );
 }
 
+/// Re-arm from a configured list: with `require_armed = false` twist_mux's parameters are not
+/// read, so the command sources are named in `rearm_inputs`; the reset then holds exactly as
+/// above (locked until nav2's stand-in has been zero for 1 s). Without the list — the control —
+/// nothing is watched, and the lock releases `rearm_ms` after the reset while the source still
+/// commands: the list is what holds it.
+#[test]
+fn a_configured_rearm_list_holds_the_reset_without_twist_mux_parameters() {
+    if !python_ok() {
+        return;
+    }
+    let _g = HangGuard::new("ros rearm list", 120);
+    let args = [
+        "--duration",
+        "20",
+        "--scale=-0.5@5",
+        "--repair",
+        "8",
+        "--reset-at",
+        "10",
+        "--nav-zero",
+        "14:3",
+    ];
+    let (listed, control) = std::thread::scope(|scope| {
+        let a = scope.spawn(|| {
+            Loop::run(
+                "stop-rearm-list",
+                "reset = \"unauthenticated\"\nrequire_armed = false\nrearm_inputs = [\"/cmd_vel_nav\"]",
+                &args,
+            )
+        });
+        let b = scope.spawn(|| {
+            Loop::run(
+                "stop-rearm-none",
+                "reset = \"unauthenticated\"\nrequire_armed = false",
+                &args,
+            )
+        });
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    let unlocked_after_reset = |l: &Loop| {
+        let s = l.summary();
+        let reset = l
+            .first(10.0, |e| e.json.get("reset").is_some())
+            .unwrap_or_else(|| panic!("no reply to the reset:\n{s}"));
+        assert_eq!(
+            reset.json["reset"].as_bool(),
+            Some(true),
+            "{s}\n{}",
+            l.adapter_log
+        );
+        let requested = l
+            .first(9.9, |e| e.json.get("reset_requested").is_some())
+            .unwrap()
+            .t;
+        l.first(requested, |e| {
+            e.json.get("lock").and_then(|v| v.as_bool()) == Some(false)
+        })
+        .map(|e| e.t)
+    };
+    let with_list = unlocked_after_reset(&listed);
+    assert!(
+        with_list.is_some_and(|t| t >= 14.85),
+        "with rearm_inputs: unlocked at {with_list:?}, before the commands were quiet for rearm_ms:\n{}",
+        listed.summary()
+    );
+    let without = unlocked_after_reset(&control);
+    assert!(
+        without.is_some_and(|t| t < 14.5),
+        "without a list nothing is watched, so the lock releases rearm_ms after the reset: {without:?}\n{}",
+        control.summary()
+    );
+}
+
 /// The daemon killed, the adapter killed (`kill -9`, while the robot drives): the base stops. A
 /// dead daemon's state goes stale (the adapter locks and sends zeros); a dead adapter sends
 /// nothing, and twist_mux locks on the lock's 0.2 s timeout, the base then on its own 0.5 s.

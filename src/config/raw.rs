@@ -287,6 +287,9 @@ pub struct RawRosAdapter {
     /// After a reset, motion stays not allowed until every command input has been zero or
     /// silent this long (ms, 0 to 10000).
     pub rearm_ms: f64,
+    /// Velocity command topics watched for the re-arm besides the inputs twist_mux lists (of the
+    /// stop topic's type): for a robot with another mux, or with `require_armed = false`.
+    pub rearm_inputs: Vec<String>,
     /// A stop is complete once every wheel turns slower than this (rad/s, 0.001 to 1).
     pub stop_speed_rad_s: f64,
     /// A stop not complete after this long is an ERROR (s, 0.1 to 30).
@@ -319,6 +322,7 @@ impl Default for RawRosAdapter {
             require_armed: true,
             arm_check_s: 2.0,
             rearm_ms: 1000.0,
+            rearm_inputs: Vec::new(),
             stop_speed_rad_s: 0.05,
             stop_timeout_s: 2.0,
         }

@@ -334,6 +334,10 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
         reply_topic,
     ];
 
+    // The configured command sources, watched for the re-arm from the start.
+    for t in &a.rearm_inputs {
+        c.watch_command("ros.adapter.rearm_inputs", t, a.stop_stamped)?;
+    }
     let mut events = Events::with_capacity(64);
     let mut last_locked: Option<bool> = None;
     let mut next_lock = 0u64;
@@ -638,7 +642,11 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
                         if i.topic != a.stop_topic {
                             // A name ROS 2 refuses is twist_mux's problem, not a reason to stop
                             // the adapter: said, and that input is not watched for the re-arm.
-                            if let Err(e) = c.watch_command(&i.topic, armed.use_stamped) {
+                            if let Err(e) = c.watch_command(
+                                "twist_mux topics.*.topic",
+                                &i.topic,
+                                armed.use_stamped,
+                            ) {
                                 tracing::error!(input = %i.name, "cannot watch twist_mux input {} for the re-arm: {e}", i.topic);
                             }
                         }

@@ -457,7 +457,12 @@ impl Connection {
     }
 
     /// Reads twist_mux's command input `topic` (as `TwistStamped` with `stamped`), once.
-    pub fn watch_command(&mut self, topic: &str, stamped: bool) -> Result<(), AdapterError> {
+    pub fn watch_command(
+        &mut self,
+        key: &'static str,
+        topic: &str,
+        stamped: bool,
+    ) -> Result<(), AdapterError> {
         if self.commands.iter().any(|(t, _)| t == topic) {
             return Ok(());
         }
@@ -468,7 +473,7 @@ impl Connection {
         };
         let t = self
             .node
-            .create_topic(&name("twist_mux topics.*.topic", topic)?, ty, &self.qin)
+            .create_topic(&name(key, topic)?, ty, &self.qin)
             .map_err(|e| ros(format!("topic {topic}"), e))?;
         let q = Some(self.qin.clone());
         let e = |e| ros("subscribing to a twist_mux input", e);

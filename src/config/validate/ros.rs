@@ -99,6 +99,9 @@ fn validate_adapter(a: &RawRosAdapter) -> Result<(), ConfigError> {
     topic("ros.adapter.stop_topic", &a.stop_topic)?;
     topic("ros.adapter.twist_mux_node", &a.twist_mux_node)?;
     topic("ros.adapter.base_command_topic", &a.base_command_topic)?;
+    for t in &a.rearm_inputs {
+        topic("ros.adapter.rearm_inputs", t)?;
+    }
     if a.namespace != "/" {
         topic("ros.adapter.namespace", &a.namespace)?;
     }
