@@ -2,6 +2,11 @@
 //! daemon's services (over iceoryx2, with `faultmon-client`), and between them the pure mapping
 //! of [`crate::inputs`], [`crate::graph`], [`crate::reset_gate`] and [`crate::verdict`].
 //!
+//! The loop is a state ([`Loop`]: both connections, the pure parts' state, the timers) and its
+//! phases, run in order at each wake-up ([`Loop::step`]): wake, hear itself, forward the inputs,
+//! check the stop path, watch the commands, judge the daemon's state, collect the problems,
+//! publish (lock, stop topic, report, diagnostics), answer resets, read discovery.
+//!
 //! One thread waits on the subscriptions and the reset service (a mio poll) with a timeout of
 //! the lock's period; a watcher thread wakes it the moment the daemon's state or cause changes
 //! (so a FAULT reaches the lock without waiting for the next message or the period). Each
@@ -27,6 +32,7 @@ use crate::report::{self, Report};
 use crate::reset_gate::{self, Authorization, Standstill};
 use crate::stop_path::{self, MuxParams, Rearm, StopMeter, Value};
 use crate::verdict;
+use crate::watch::{Silence, Watched, DROP_LOG_NS, SILENCE_NS};
 use faultmon::config::Config;
 use faultmon::process::Signals;
 use faultmon_client::clock::monotonic_ns;
@@ -43,10 +49,6 @@ use std::time::Duration;
 
 /// How long a reset waits for the daemon's confirmation.
 const RESET_TIMEOUT: Duration = Duration::from_secs(2);
-/// A configured topic silent this long is reported (once, until it speaks).
-const SILENCE_NS: u64 = 2_000_000_000;
-/// Drop reports per stream: at most one line per this interval, with the counts since.
-const DROP_LOG_NS: u64 = 5_000_000_000;
 /// Discovery is read this often (a foreign writer on the lock is reported within a second).
 const DISCOVERY_NS: u64 = 250_000_000;
 /// The adapter's own lock (50 Hz by default) unheard this long: its DDS is deaf, the adapter
@@ -61,31 +63,6 @@ const RESUMED_NS: u64 = 200_000_000;
 const FIRST_ECHO_NS: u64 = 10_000_000_000;
 /// Reset requests logged per second at most (each beyond is counted in the next line).
 const RESET_LOG_PER_S: u32 = 10;
-
-/// A topic the adapter reads: its name, the type it expects, and what it has seen of it.
-struct Watched {
-    topic: String,
-    expects: &'static str,
-    last_message_ns: u64,
-    silent_reported: bool,
-    wrong_type_reported: Option<String>,
-    last_drop_log_ns: u64,
-    drops_at_last_log: u64,
-}
-
-impl Watched {
-    fn new(topic: &str, expects: &'static str, now: u64) -> Watched {
-        Watched {
-            topic: topic.to_string(),
-            expects,
-            last_message_ns: now,
-            silent_reported: false,
-            wrong_type_reported: None,
-            last_drop_log_ns: 0,
-            drops_at_last_log: 0,
-        }
-    }
-}
 
 fn realtime_ns() -> u64 {
     std::time::SystemTime::now()
@@ -230,6 +207,839 @@ fn param_value(v: &ros2_client::parameters::raw::ParameterValue) -> Value {
     }
 }
 
+/// Everything the loop keeps between wake-ups: the connections on both sides, the pure parts'
+/// state ([`Inputs`], [`Resets`], [`Armed`], [`Rearm`], [`StopMeter`], [`Report`]) and the timers.
+/// Each wake-up runs its phases in order ([`Loop::step`]).
+struct Loop<'a> {
+    a: &'a faultmon::config::RawRosAdapter,
+    ros_cfg: &'a faultmon::config::RawRos,
+    domain: faultmon_client::Domain,
+    c: Connection,
+    shm: Shm,
+    safety: SafetyClient,
+    status: StatusClient,
+    inputs: Inputs,
+    watched: Vec<Watched>,
+    resets: Resets,
+    armed: Armed,
+    rearm: Rearm,
+    meter: StopMeter,
+    report: Report,
+    own_topics: [OwnTopic; 3],
+    own_dds: [String; 3],
+    events: Events,
+    use_tf: bool,
+    wheel_names: Vec<String>,
+    auth: Authorization,
+    lock_period_ns: u64,
+    diag_period_ns: u64,
+    arm_period: u64,
+    hardware_id: String,
+    step_hook: Option<(i64, u64)>,
+    watchdog_ns: Option<u64>,
+    start: u64,
+    last_echo_ns: Option<u64>,
+    last_iteration_ns: u64,
+    resumed_ns: u64,
+    next_lock: u64,
+    next_diag: u64,
+    next_discovery: u64,
+    last_ping: u64,
+    last_locked: Option<bool>,
+    last_state: Option<(u32, u32, bool, usize)>,
+    pose_kind: Option<PoseKind>,
+    pose_problem: Option<String>,
+    changes: Vec<Change>,
+    tf_out: Vec<PoseSample>,
+    tf_chain_reported: u64,
+    send_failures: u64,
+    resets_seen: Option<u64>,
+    ack_seen: bool,
+    st: Option<faultmon_contract::Status>,
+}
+
+impl Loop<'_> {
+    /// One wake-up: every phase, in order.
+    fn step(&mut self) -> Result<(), AdapterError> {
+        let now = self.wake()?;
+        self.hear_itself(now)?;
+        self.forward_inputs(now);
+        self.check_stop_path(now);
+        self.watch_commands(now);
+        let daemon_allows = self.daemon_allows(now);
+        let (problems, blocking, is_armed) = self.problems(now);
+        self.publish(now, daemon_allows, &problems, blocking, is_armed);
+        self.answer_resets(now);
+        self.shm.report(&mut self.report, now);
+        self.discover(now)
+    }
+
+    /// Waits for a subscription, the reset service, the state watcher or the lock's period; a
+    /// loop that did not run for a while (stopped, starved) counts its deafness from now.
+    fn wake(&mut self) -> Result<u64, AdapterError> {
+        let now = monotonic_ns();
+        let wait = self
+            .next_lock
+            .saturating_sub(now)
+            .clamp(100_000, self.lock_period_ns);
+        if let Err(e) = self
+            .c
+            .poll
+            .poll(&mut self.events, Some(Duration::from_nanos(wait)))
+        {
+            if e.kind() != std::io::ErrorKind::Interrupted {
+                return Err(ros("waiting on the subscriptions", e));
+            }
+        }
+        let now = monotonic_ns();
+        if now.saturating_sub(self.last_iteration_ns) > RESUMED_NS {
+            self.resumed_ns = now;
+            tracing::warn!(
+            stopped_s = now.saturating_sub(self.last_iteration_ns) as f64 * 1e-9,
+            "the adapter's loop did not run for a while (stopped, or starved of CPU): locked until its DDS is heard again"
+        );
+        }
+        self.last_iteration_ns = now;
+        let mut real = realtime_ns();
+        if let Some((by, from)) = self.step_hook {
+            if real >= from {
+                real = real.saturating_add_signed(by);
+            }
+        }
+        if let crate::clock::ClockEvent::Step(by) = self.inputs.clocks(real, now) {
+            tracing::warn!(
+            step_s = by as f64 * 1e-9,
+            steps = self.inputs.clock_steps(),
+            "the system clock stepped: header stamps are re-based on the new offset; messages stamped before the step fall outside the daemon's tolerances and are dropped (counted)"
+        );
+        }
+        Ok(now)
+    }
+
+    /// The adapter's own lock, heard back: its DDS works (else it exits, for a restart); the
+    /// watchdog is fed only then.
+    fn hear_itself(&mut self, now: u64) -> Result<(), AdapterError> {
+        // The adapter's own lock, heard back: its DDS works.
+        drain(&mut self.c.lock_echo, |r| {
+            if r.is_ok() {
+                self.last_echo_ns = Some(now);
+            }
+        });
+        let deaf_for =
+            now.saturating_sub(self.last_echo_ns.unwrap_or(self.start).max(self.resumed_ns));
+        let deaf_limit = if self.last_echo_ns.is_some() {
+            DEAF_NS
+        } else {
+            FIRST_ECHO_NS
+        };
+        if deaf_for > deaf_limit {
+            let _ = self.c.lock.publish(Bool { data: true });
+            self.report.set_state(
+                0,
+                Some("faultmon-ros does not hear its own lock: exiting (69) for a restart"),
+            );
+            self.shm.report(&mut self.report, now);
+            return Err(AdapterError::Deaf {
+                silent_s: deaf_for as f64 * 1e-9,
+            });
+        }
+        if let Some(period) = self.watchdog_ns {
+            if self.last_echo_ns.is_some() && deaf_for < DEAF_NS && now - self.last_ping >= period {
+                let _ = sd_notify::notify(&[sd_notify::NotifyState::Watchdog]);
+                self.last_ping = now;
+            }
+        }
+        Ok(())
+    }
+
+    /// Inputs: every subscription drained on every wake-up (the poll is edge-triggered); each
+    /// sample from its quantity's one writer forwarded to the daemon at once.
+    fn forward_inputs(&mut self, now: u64) {
+        // Inputs: every subscription drained on every wake-up (the poll is edge-triggered).
+        let mut send = |r: Result<(), faultmon_client::IpcError>| {
+            if let Err(e) = r {
+                self.send_failures += 1;
+                if self.send_failures.is_power_of_two() {
+                    tracing::error!(
+                        failures = self.send_failures,
+                        "cannot send to the daemon's input service: {e}"
+                    );
+                }
+            }
+        };
+        drain(&mut self.c.wheels, |r| match r {
+            Ok((js, writer)) => {
+                self.watched[0].heard(now);
+                match self.inputs.joint_state(&js, writer, now) {
+                    Ok(s) => {
+                        let angles = &s.position_rad[..s.wheel_count as usize];
+                        self.resets.still.observe(s.stamp_ns, angles);
+                        if let Some(stop) = self.meter.observe(s.stamp_ns, angles) {
+                            tracing::info!(
+                            stop_s = stop.time_s,
+                            distance_m = stop.distance_m,
+                            "stopped: every wheel below {} rad/s {:.3} s after motion was disallowed, {:.3} m rolled meanwhile",
+                            self.a.stop_speed_rad_s,
+                            stop.time_s,
+                            stop.distance_m
+                        );
+                        }
+                        send(self.shm.encoders.send(s).map(|_| ()))
+                    }
+                    // Another part's joints (an arm): counted, nothing wrong.
+                    Err(Dropped::OtherJoints) => {}
+                    Err(d) => {
+                        report_drop(&mut self.watched[0], Stream::Wheels, &d, &self.inputs, now)
+                    }
+                }
+            }
+            Err(why) => undecodable(
+                &mut self.watched[0],
+                Stream::Wheels,
+                why,
+                &mut self.inputs,
+                now,
+            ),
+        });
+        if self.inputs.wheels_in_conflict() {
+            self.resets.still.clear();
+        }
+        let mut pose_msg = |w: &mut Watched,
+                            h: &Header,
+                            p: &msgs::Pose,
+                            cov: Option<&msgs::Covariance>,
+                            writer: Guid,
+                            inputs: &mut Inputs| {
+            w.heard(now);
+            match inputs.pose(h, p, cov, writer, now) {
+                Ok(s) => send(self.shm.pose.send(s).map(|_| ())),
+                Err(d) => report_drop(w, Stream::Pose, &d, inputs, now),
+            }
+        };
+        let w = &mut self.watched[1];
+        match &mut self.c.pose {
+            Some(PoseSub::Covariance(s)) => drain(s, |r| match r {
+                Ok((m, g)) => pose_msg(
+                    w,
+                    &m.header,
+                    &m.pose.pose,
+                    Some(&m.pose.covariance),
+                    g,
+                    &mut self.inputs,
+                ),
+                Err(why) => undecodable(w, Stream::Pose, why, &mut self.inputs, now),
+            }),
+            Some(PoseSub::Stamped(s)) => drain(s, |r| match r {
+                Ok((m, g)) => pose_msg(w, &m.header, &m.pose, None, g, &mut self.inputs),
+                Err(why) => undecodable(w, Stream::Pose, why, &mut self.inputs, now),
+            }),
+            Some(PoseSub::Odometry(s)) => drain(s, |r| match r {
+                Ok((m, g)) => pose_msg(
+                    w,
+                    &m.header,
+                    &m.pose.pose,
+                    Some(&m.pose.covariance),
+                    g,
+                    &mut self.inputs,
+                ),
+                Err(why) => undecodable(w, Stream::Pose, why, &mut self.inputs, now),
+            }),
+            None => {}
+        }
+        if let Some((dynamic, fixed)) = &mut self.c.tf {
+            for (sub, is_static) in [(&mut *fixed, true), (&mut *dynamic, false)] {
+                drain(sub, |r| {
+                    let (m, writer) = match r {
+                        Ok(m) => m,
+                        Err(why) => {
+                            return undecodable(w, Stream::Pose, why, &mut self.inputs, now)
+                        }
+                    };
+                    if !is_static {
+                        w.heard(now);
+                    }
+                    self.tf_out.clear();
+                    let before = self.inputs.counters[Stream::Pose as usize];
+                    match self.inputs.tf(&m, is_static, writer, now, &mut self.tf_out) {
+                        Ok(()) => {
+                            for s in &self.tf_out {
+                                send(self.shm.pose.send(*s).map(|_| ()));
+                            }
+                        }
+                        Err(e) => {
+                            if now.saturating_sub(self.tf_chain_reported) > DROP_LOG_NS {
+                                self.tf_chain_reported = now;
+                                tracing::error!(
+                                    topic = "/tf",
+                                    "the transforms cannot give the pose: {e}"
+                                );
+                            }
+                        }
+                    }
+                    let after = self.inputs.counters[Stream::Pose as usize];
+                    if after.invalid > before.invalid || after.writers > before.writers {
+                        let d = Dropped::Invalid(
+                        "a transform that is not a rotation, or of an edge with more than one writer".into(),
+                    );
+                        report_drop(w, Stream::Pose, &d, &self.inputs, now);
+                    }
+                });
+            }
+        }
+        if let Some(s) = &mut self.c.imu {
+            drain(s, |r| match r {
+                Ok((m, writer)) => {
+                    self.watched[2].heard(now);
+                    match self.inputs.imu(&m, writer, now) {
+                        Ok(x) => {
+                            if let Some(sender) = &self.shm.imu {
+                                send(sender.send(x).map(|_| ()));
+                            }
+                        }
+                        Err(d) => {
+                            report_drop(&mut self.watched[2], Stream::Imu, &d, &self.inputs, now)
+                        }
+                    }
+                }
+                Err(why) => undecodable(
+                    &mut self.watched[2],
+                    Stream::Imu,
+                    why,
+                    &mut self.inputs,
+                    now,
+                ),
+            });
+        }
+        for (quantity, writers) in self.inputs.new_conflicts.drain(..) {
+            let list: Vec<String> = writers.iter().map(|w| w.to_string()).collect();
+            tracing::error!(
+                quantity = %quantity,
+                writers = %list.join(", "),
+                "{quantity} has more than one writer ({}): none of its samples is forwarded (the input goes STALE, locked) until one writer remains; a second publisher of the robot's own data is a forgery, a replay or a misconfiguration",
+                list.join(", ")
+            );
+        }
+    }
+
+    /// The stop path: twist_mux's parameters, asked for every `arm_check_s`.
+    fn check_stop_path(&mut self, now: u64) {
+        // The stop path: twist_mux's parameters, asked for every arm_check_s.
+        if self.a.require_armed {
+            if now >= self.armed.next_check
+                && self.armed.listing.is_none()
+                && self.armed.getting.is_none()
+            {
+                self.armed.next_check = now + self.arm_period;
+                let req = ros2_client::rcl_interfaces::ListParametersRequest {
+                    prefixes: vec!["topics".into(), "locks".into()],
+                    depth: 0,
+                };
+                if self.c.list_params.send_request(req).is_ok() {
+                    self.armed.listing = Some(now);
+                }
+            }
+            while let Ok(Some((_, r))) = self.c.list_params.receive_response() {
+                if self.armed.listing.take().is_some() {
+                    let mut names = r.result.names;
+                    names.push("use_stamped".into());
+                    let req = ros2_client::rcl_interfaces::GetParametersRequest {
+                        names: names.clone(),
+                    };
+                    if self.c.get_params.send_request(req).is_ok() {
+                        self.armed.getting = Some((now, names));
+                    }
+                }
+            }
+            while let Ok(Some((_, r))) = self.c.get_params.receive_response() {
+                if let Some((_, names)) = self.armed.getting.take() {
+                    let params: Vec<(String, Value)> = names
+                        .into_iter()
+                        .zip(r.values.iter().map(param_value))
+                        .collect();
+                    self.armed.use_stamped = r
+                        .values
+                        .last()
+                        .is_some_and(|v| v.ptype == 1 && v.boolean_value);
+                    let mux = MuxParams::from_parameters(&params);
+                    for i in &mux.inputs {
+                        if i.topic != self.a.stop_topic {
+                            // A name ROS 2 refuses is twist_mux's problem, not a reason to stop
+                            // the adapter: said, and that input is not watched for the re-arm.
+                            if let Err(e) = self.c.watch_command(
+                                "twist_mux topics.*.topic",
+                                &i.topic,
+                                self.armed.use_stamped,
+                            ) {
+                                tracing::error!(input = %i.name, "cannot watch twist_mux input {} for the re-arm: {e}", i.topic);
+                            }
+                        }
+                    }
+                    self.armed.mux = Some(mux);
+                    self.armed.evaluate(self.a);
+                }
+            }
+            let asked = self
+                .armed
+                .listing
+                .or(self.armed.getting.as_ref().map(|g| g.0));
+            if asked.is_some_and(|t| now.saturating_sub(t) > self.arm_period) {
+                self.armed.listing = None;
+                self.armed.getting = None;
+                self.armed.mux = None;
+                self.armed.failures = Some(vec![format!(
+                "twist_mux's parameters cannot be read: {} does not answer on its parameter services",
+                self.a.twist_mux_node
+            )]);
+            }
+            if self.armed.failures != self.armed.reported && self.armed.failures.is_some() {
+                match self.armed.failures.as_deref() {
+                    Some([]) => {
+                        tracing::info!(twist_mux = %self.a.twist_mux_node, "stop path armed: the lock masks every input but the stop topic, the stop topic is the highest input, the base has one command writer")
+                    }
+                    Some(f) => {
+                        tracing::error!(twist_mux = %self.a.twist_mux_node, "stop path not armed: {}", f.join("; "))
+                    }
+                    None => {}
+                }
+                self.armed.reported = self.armed.failures.clone();
+            }
+        }
+    }
+
+    /// The commands twist_mux forwards (and `rearm_inputs`): quiet since when, for the re-arm.
+    fn watch_commands(&mut self, now: u64) {
+        // The commands twist_mux forwards: quiet since when (for the re-arm after a reset).
+        for (_, sub) in &mut self.c.commands {
+            match sub {
+                CommandSub::Plain(s) => drain(s, |r| {
+                    if let Ok((t, _)) = r {
+                        self.rearm.command(now, t != msgs::Twist::default());
+                    }
+                }),
+                CommandSub::Stamped(s) => drain(s, |r| {
+                    if let Ok((t, _)) = r {
+                        self.rearm.command(now, t.twist != msgs::Twist::default());
+                    }
+                }),
+            }
+        }
+    }
+
+    /// The daemon's newest state, judged as every motor controller must; a reset that acted
+    /// starts the re-arm.
+    fn daemon_allows(&mut self, now: u64) -> bool {
+        // The daemon's newest state, judged as every motor controller must (this also reads
+        // what arrived since the last iteration).
+        let daemon_allows = self.safety.motion_allowed(now);
+        // A reset acted (over ROS 2 or shared memory): the state says so at once (reset-ack,
+        // for reset_ack_ms), the status counts it; either holds the stop until re-armed.
+        let mut reset_acted = false;
+        if let Ok(Some(s)) = self.status.latest() {
+            let n = s.counters[faultmon_contract::counter::RESETS];
+            reset_acted |= self.resets_seen.is_some_and(|k| n > k);
+            self.resets_seen = Some(n);
+            self.st = Some(s);
+        }
+        let ack = self
+            .safety
+            .latest()
+            .is_some_and(|s| s.cause & faultmon_contract::cause::RESET_ACK != 0);
+        reset_acted |= ack && !self.ack_seen;
+        self.ack_seen = ack;
+        if ack || reset_acted {
+            self.rearm.reset(now);
+        }
+        if reset_acted {
+            tracing::info!(
+            rearm_ms = self.a.rearm_ms,
+            "a reset acted: motion stays not allowed until the monitor is OK and every command input has been zero or silent for rearm_ms"
+        );
+        }
+        daemon_allows
+    }
+
+    /// The graph's and the stop path's problems, each a line of the diagnostics; the first
+    /// `blocking` hold the stop. And whether the stop path is armed (or not checked).
+    fn problems(&mut self, now: u64) -> (Vec<String>, usize, bool) {
+        // The graph's problems, each a line of the diagnostics.
+        let mut problems: Vec<String> = self
+            .inputs
+            .graph
+            .conflicts()
+            .map(|(q, w)| {
+                let l: Vec<String> = w.iter().map(|g| g.to_string()).collect();
+                format!("{q}: {} writers ({})", w.len(), l.join(", "))
+            })
+            .collect();
+        for t in &self.own_topics {
+            if !t.foreign.is_empty() {
+                let l: Vec<String> = t.foreign.iter().map(|g| g.to_string()).collect();
+                problems.push(format!(
+                    "{}: written by another participant ({}), only faultmon-ros may",
+                    t.topic,
+                    l.join(", ")
+                ));
+            }
+        }
+        if let Some(p) = &self.pose_problem {
+            problems.push(p.clone());
+        }
+        let is_armed = !self.a.require_armed || self.armed.failures.as_deref() == Some(&[]);
+        if !is_armed {
+            problems.push(format!(
+                "stop path not armed: {}",
+                self.armed.failures.as_ref().map_or_else(
+                    || format!("{}'s parameters not read yet", self.a.twist_mux_node),
+                    |f| f.join("; ")
+                )
+            ));
+        }
+        // Everything above holds the stop; an overdue stop below is said, not held on (motion
+        // is already not allowed while a stop runs).
+        let blocking = problems.len();
+        if let Some(age) = self.meter.overdue(now) {
+            problems.push(format!(
+                "stop not complete after {age:.1} s: a wheel still turns faster than {} rad/s",
+                self.a.stop_speed_rad_s
+            ));
+        }
+        (problems, blocking, is_armed)
+    }
+
+    /// The lock and the stop topic, the report and the diagnostics.
+    fn publish(
+        &mut self,
+        now: u64,
+        daemon_allows: bool,
+        problems: &[String],
+        blocking: usize,
+        is_armed: bool,
+    ) {
+        // The stop: judged as every motor controller must judge the state; a problem of the
+        // graph (an input with more than one writer, a forger on the lock) or an adapter that
+        // does not hear its own lock holds the lock whatever the daemon still says.
+        let hears_itself = self
+            .last_echo_ns
+            .is_some_and(|t| now.saturating_sub(t) < DEAF_NS);
+        let ready = daemon_allows && hears_itself && blocking == 0;
+        let held = self.rearm.holding(now, ready);
+        let allowed = ready && !held;
+        let latest: Option<SafetyState> = self.safety.latest();
+        let live = self.safety.is_live(now);
+        let locked = verdict::locked(allowed);
+        if self.last_locked != Some(locked) || now >= self.next_lock {
+            if let Err(e) = self.c.lock.publish(Bool { data: locked }) {
+                tracing::error!("cannot publish the lock on {}: {e:?}", self.a.lock_topic);
+            }
+            // Zeros on the stop topic beside the lock: the base stops on its next cycle
+            // instead of at its own command timeout. Nothing while motion is allowed.
+            if locked {
+                if let Err(e) = self.c.publish_stop(realtime_ns()) {
+                    tracing::error!(
+                        "cannot publish the stop command on {}: {e}",
+                        self.a.stop_topic
+                    );
+                }
+            }
+            match (self.last_locked, locked) {
+                (Some(false), true) => self.meter.disallowed(now),
+                (Some(true), false) => self.meter.allowed(),
+                _ => {}
+            }
+            if self.last_locked.is_some() && self.last_locked != Some(locked) {
+                tracing::info!(locked, state = %latest.map_or("none", |s| state::name(s.state)), "lock changed");
+            }
+            self.last_locked = Some(locked);
+            self.next_lock = now + self.lock_period_ns;
+        }
+        self.report.set_state(
+            report::flags(
+                allowed,
+                is_armed && self.a.require_armed,
+                self.a.require_armed,
+                held,
+                self.meter.running(),
+                problems.len() > blocking,
+                self.inputs.graph.conflicts().next().is_some(),
+                self.own_topics.iter().any(|t| !t.foreign.is_empty()),
+                self.auth == Authorization::Unauthenticated,
+                hears_itself,
+            ),
+            problems
+                .first()
+                .map(String::as_str)
+                .or((self.auth == Authorization::Unauthenticated)
+                    .then_some("resets over ROS 2 are on without authentication")),
+        );
+        self.report.set_stops(
+            self.meter.started_ns,
+            self.meter.last.map(|s| (s.time_s, s.distance_m)),
+            self.meter.counts,
+        );
+        let key = latest.map(|s| {
+            (
+                s.state,
+                s.cause & !faultmon_contract::cause::RESET_ACK,
+                live,
+                problems.len() * 2 + usize::from(held),
+            )
+        });
+        if key != self.last_state || now >= self.next_diag {
+            let mut stop_values = vec![(
+                "stop_path".to_string(),
+                if !self.a.require_armed {
+                    "not checked (ros.adapter.require_armed = false)".to_string()
+                } else if is_armed {
+                    format!("armed ({})", self.a.twist_mux_node)
+                } else {
+                    "not armed".to_string()
+                },
+            )];
+            if let Some(s) = self.meter.last {
+                stop_values.push((
+                    "last_stop".into(),
+                    format!("{:.3} s, {:.3} m", s.time_s, s.distance_m),
+                ));
+            }
+            stop_values.push((
+                "stops".into(),
+                format!(
+                    "{} complete, {} not complete within {} s",
+                    self.meter.counts.0, self.meter.counts.1, self.a.stop_timeout_s
+                ),
+            ));
+            if let Some(q) = self.rearm.quiet_for(now).filter(|_| held) {
+                stop_values.push((
+                    "rearm".into(),
+                    format!(
+                        "held after a reset: commands quiet for {:.0} of {:.0} ms",
+                        q as f64 * 1e-6,
+                        self.a.rearm_ms
+                    ),
+                ));
+            }
+            let d = verdict::diagnostics(
+                &self.hardware_id,
+                latest.as_ref(),
+                self.st.as_ref(),
+                allowed,
+                live,
+                &verdict::Graph {
+                    problems,
+                    resets: self.auth,
+                    values: &stop_values,
+                },
+                &self.inputs.counters,
+                self.inputs.clock_steps(),
+            );
+            let header = Header {
+                stamp: Time::from_ns(realtime_ns()),
+                frame_id: String::new(),
+            };
+            if let Err(e) = self.c.diagnostics.publish(DiagnosticArray {
+                header,
+                status: vec![d],
+            }) {
+                tracing::error!(
+                    "cannot publish the diagnostics on {}: {e:?}",
+                    self.a.diagnostics_topic
+                );
+            }
+            self.last_state = key;
+            self.next_diag = now + self.diag_period_ns;
+        }
+    }
+
+    /// Resets: judged at arrival; those that may go are handed to a worker, answered when it
+    /// reports.
+    fn answer_resets(&mut self, now: u64) {
+        // Resets: judged at arrival; those that may go are handed to a worker, answered when
+        // it reports.
+        while let Ok(Some((id, _))) = self.c.reset.receive_request() {
+            let caller = Guid(id.writer_gid.to_bytes16());
+            match reset_gate::decide(
+                self.resets.auth,
+                &self.resets.still,
+                self.inputs.wheels_in_conflict(),
+                now,
+                &self.wheel_names,
+            ) {
+                Err(message) => {
+                    self.report.reset_requested(now, caller, ros_reset::REFUSED);
+                    self.shm.report(&mut self.report, now);
+                    self.resets.log(now, |unlogged| {
+                    tracing::warn!(caller = %caller, request = id.sequence_number, unlogged_before = unlogged, "reset over ROS 2 refused: {message}")
+                });
+                    let answer = TriggerResponse {
+                        success: false,
+                        message,
+                    };
+                    if let Err(e) = self.c.reset.send_response(id, answer) {
+                        tracing::error!("cannot answer a reset request: {e:?}");
+                    }
+                }
+                Ok(()) => {
+                    self.report.reset_requested(now, caller, ros_reset::ASKED);
+                    self.shm.report(&mut self.report, now);
+                    let policy = self.resets.auth.name();
+                    self.resets.log(now, |unlogged| {
+                    tracing::warn!(caller = %caller, request = id.sequence_number, unlogged_before = unlogged, resets_over_ros = policy, "reset over ROS 2 accepted (the robot stands still): asking the daemon")
+                });
+                    self.resets.waiting.push(id);
+                    if !self.resets.running {
+                        self.resets.running = true;
+                        let tx = self.resets.tx.clone();
+                        let d = self.domain.clone();
+                        std::thread::spawn(move || {
+                            let _ = tx.send(reset_answer(request_reset(d, RESET_TIMEOUT)));
+                        });
+                    }
+                }
+            }
+        }
+        if let Ok(answer) = self.resets.rx.try_recv() {
+            self.resets.running = false;
+            self.report.reset_answered(answer.success);
+            tracing::info!(
+                success = answer.success,
+                requests = self.resets.waiting.len(),
+                "reset requested over ROS 2: {}",
+                answer.message
+            );
+            for id in self.resets.waiting.drain(..) {
+                if let Err(e) = self.c.reset.send_response(id, answer.clone()) {
+                    tracing::error!("cannot answer a reset request: {e:?}");
+                }
+            }
+        }
+    }
+
+    /// Discovery, every [`DISCOVERY_NS`]: the writers of each quantity, of the adapter's own
+    /// topics, and of the pose topic's types; silent topics.
+    fn discover(&mut self, now: u64) -> Result<(), AdapterError> {
+        // Discovery: the writers of each quantity, of the adapter's own topics, and of the
+        // pose topic's types.
+        if now >= self.next_discovery {
+            self.next_discovery = now + DISCOVERY_NS;
+            let writers = self.c.writers();
+            self.changes.clear();
+            self.inputs.graph.prune(
+                |g| writers.iter().any(|(_, _, w)| w == g),
+                &mut self.changes,
+            );
+            for ch in &self.changes {
+                match ch {
+                    Change::Resolved { quantity, writer } => tracing::info!(
+                        quantity = %quantity,
+                        writer = %writer,
+                        "{quantity} has one writer again ({writer}): forwarded"
+                    ),
+                    Change::Released { quantity, writer } => tracing::info!(
+                        quantity = %quantity,
+                        writer = %writer,
+                        "the writer of {quantity} left the graph ({writer}): the next one to send is bound"
+                    ),
+                }
+            }
+            let base = dds_topic(&self.a.base_command_topic);
+            self.armed.base_writers = writers
+                .iter()
+                .filter(|(topic, _, _)| *topic == base)
+                .map(|(_, _, g)| *g)
+                .collect();
+            self.armed.evaluate(self.a);
+            for (t, dds) in self.own_topics.iter_mut().zip(&self.own_dds) {
+                let on: Vec<Guid> = writers
+                    .iter()
+                    .filter(|(topic, _, _)| topic == dds)
+                    .map(|(_, _, g)| *g)
+                    .collect();
+                for g in t.update(&on, &[]) {
+                    tracing::error!(topic = %t.topic, writer = %g, "another participant writes {} ({g}): only faultmon-ros may; a twist_mux hears both, so a forged lock can unlock the robot — find and stop that writer (ERROR on /diagnostics while it exists)", t.topic);
+                }
+            }
+            for (i, w) in self.watched.iter_mut().enumerate() {
+                let dds = dds_topic(&w.topic);
+                let on: Vec<(&str, Guid)> = writers
+                    .iter()
+                    .filter(|(topic, _, _)| *topic == dds)
+                    .map(|(_, ty, g)| (ty.as_str(), *g))
+                    .collect();
+                let is_pose = i == 1 && !self.use_tf;
+                if is_pose && self.c.pose.is_none() {
+                    if let Some(kind) = on.iter().find_map(|(t, _)| PoseKind::from_dds(t)) {
+                        self.c.subscribe_pose(&w.topic, kind)?;
+                        tracing::info!(topic = %w.topic, r#type = %ros_type(&kind.dds()), "pose topic found");
+                        self.pose_kind = Some(kind);
+                        w.heard(now);
+                    }
+                }
+                if is_pose {
+                    // Writers of another pose type are not read: say so, naming them (a squatter
+                    // announcing a type first would otherwise blind the monitor silently).
+                    let others: Vec<String> = on
+                        .iter()
+                        .filter(|(t, _)| Some(*t) != self.pose_kind.map(|k| k.dds()).as_deref())
+                        .map(|(t, g)| format!("{} from {g}", ros_type(t)))
+                        .collect();
+                    let problem = (!others.is_empty() && self.pose_kind.is_some()).then(|| {
+                    format!(
+                        "{}: writers of another type are not read ({}); faultmon-ros reads {} there, the type first announced",
+                        w.topic,
+                        others.join(", "),
+                        self.pose_kind.map_or(String::new(), |k| ros_type(&k.dds()))
+                    )
+                });
+                    if problem != self.pose_problem {
+                        if let Some(p) = &problem {
+                            tracing::error!(topic = %w.topic, "{p}: a restart of faultmon-ros re-reads the type once only the robot's own localization announces it");
+                        }
+                        self.pose_problem = problem;
+                    }
+                }
+                let wrong = on.iter().map(|(t, _)| *t).find(|t| {
+                    if is_pose {
+                        PoseKind::from_dds(t).is_none()
+                    } else {
+                        *t != w.expects
+                    }
+                });
+                if let Some(t) = wrong {
+                    if w.wrong_type(t) {
+                        tracing::error!(
+                            topic = %w.topic,
+                            "a publisher on {} sends {}, but faultmon-ros reads {} there: its messages cannot be used (locked while the daemon has no evidence)",
+                            w.topic,
+                            ros_type(t),
+                            if is_pose { "geometry_msgs/msg/PoseWithCovarianceStamped, geometry_msgs/msg/PoseStamped or nav_msgs/msg/Odometry (or set ros.pose_topic = \"/tf\")".to_string() } else { ros_type(w.expects) }
+                        );
+                    }
+                }
+            }
+            for w in &mut self.watched {
+                match w.silence(now) {
+                    Some(Silence::Began) => {
+                        tracing::warn!(topic = %w.topic, "no message on {} for {:.0} s (expected: {}); the daemon goes STALE without it", w.topic, SILENCE_NS as f64 * 1e-9, if w.expects == "a pose" { "a pose".to_string() } else { ros_type(w.expects) })
+                    }
+                    Some(Silence::Ended) => {
+                        tracing::info!(topic = %w.topic, "messages on {} again", w.topic)
+                    }
+                    None => {}
+                }
+            }
+            if self.use_tf && now.saturating_sub(self.start) > SILENCE_NS {
+                if let Err(e) = self.inputs.tf_chain() {
+                    if now.saturating_sub(self.tf_chain_reported) > DROP_LOG_NS {
+                        self.tf_chain_reported = now;
+                        tracing::error!(topic = "/tf", "no pose from the transforms: the chain ros.map_frame {:?} -> ros.base_frame {:?} does not connect: {e}", self.ros_cfg.map_frame, self.ros_cfg.base_frame);
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Runs the adapter until SIGTERM/SIGINT, or until its DDS has gone deaf (an error: systemd
 /// restarts it).
 pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
@@ -240,10 +1050,10 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
     crate::security::preflight(a)?;
     // The daemon's side first: without the domain there is nothing to adapt.
     let domain = cfg.daemon.domain.clone();
-    let mut shm = Shm::open(cfg)?;
+    let shm = Shm::open(cfg)?;
     let state_timeout = Duration::from_nanos((a.state_timeout_ms * 1e6) as u64);
-    let mut safety = SafetyClient::open(domain.clone(), state_timeout)?;
-    let mut status = StatusClient::open(domain.clone())?;
+    let safety = SafetyClient::open(domain.clone(), state_timeout)?;
+    let status = StatusClient::open(domain.clone())?;
 
     // The ROS 2 side.
     let mut c = Connection::open(cfg)?;
@@ -266,7 +1076,7 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
             .map_err(|e| ros("starting the state watcher", e))?
     };
 
-    let mut inputs = Inputs::new(cfg);
+    let inputs = Inputs::new(cfg);
     let wheel_names: Vec<String> = cfg.wheels.iter().map(|w| w.name.clone()).collect();
     let auth = Authorization::from_config(&a.reset);
     tracing::info!(
@@ -323,7 +1133,7 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
     let reply_topic = format!("rr{}Reply", a.reset_service);
     // The stop topic is twist_mux's highest input, above the lock: a foreign writer there
     // could drive the robot past every lock, so it is watched like the lock.
-    let mut own_topics = [
+    let own_topics = [
         OwnTopic::new(&a.lock_topic),
         OwnTopic::new(&a.stop_topic),
         OwnTopic::new(&format!("{} (its replies)", a.reset_service)),
@@ -338,17 +1148,17 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
     for t in &a.rearm_inputs {
         c.watch_command("ros.adapter.rearm_inputs", t, a.stop_stamped)?;
     }
-    let mut events = Events::with_capacity(64);
-    let mut last_locked: Option<bool> = None;
-    let mut next_lock = 0u64;
-    let mut next_diag = 0u64;
-    let mut last_state: Option<(u32, u32, bool, usize)> = None;
-    let mut next_discovery = 0u64;
-    let mut tf_out: Vec<PoseSample> = Vec::with_capacity(16);
-    let mut tf_chain_reported = 0u64;
+    let events = Events::with_capacity(64);
+    let last_locked: Option<bool> = None;
+    let next_lock = 0u64;
+    let next_diag = 0u64;
+    let last_state: Option<(u32, u32, bool, usize)> = None;
+    let next_discovery = 0u64;
+    let tf_out: Vec<PoseSample> = Vec::with_capacity(16);
+    let tf_chain_reported = 0u64;
     let (tx, rx) = mpsc::channel::<TriggerResponse>();
     let encoder_deadline = cfg.daemon.encoder_deadline_ns;
-    let mut resets = Resets {
+    let resets = Resets {
         auth,
         still: Standstill::new(
             a.reset_standstill_rad_s,
@@ -363,15 +1173,15 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
         logged_this_second: 0,
         unlogged: 0,
     };
-    let mut send_failures = 0u64;
-    let mut report = Report::new(diag_period_ns);
-    let mut last_echo_ns: Option<u64> = None;
-    let mut last_iteration_ns = start;
-    let mut resumed_ns = start;
-    let mut pose_kind: Option<PoseKind> = None;
-    let mut pose_problem: Option<String> = None;
-    let mut changes: Vec<Change> = Vec::new();
-    let mut armed = Armed {
+    let send_failures = 0u64;
+    let report = Report::new(diag_period_ns);
+    let last_echo_ns: Option<u64> = None;
+    let last_iteration_ns = start;
+    let resumed_ns = start;
+    let pose_kind: Option<PoseKind> = None;
+    let pose_problem: Option<String> = None;
+    let changes: Vec<Change> = Vec::new();
+    let armed = Armed {
         failures: None,
         next_check: 0,
         listing: None,
@@ -382,700 +1192,73 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
         reported: None,
     };
     let arm_period = (a.arm_check_s * 1e9) as u64;
-    let mut rearm = Rearm::new((a.rearm_ms * 1e6) as u64);
-    let mut meter = StopMeter::new(
+    let rearm = Rearm::new((a.rearm_ms * 1e6) as u64);
+    let meter = StopMeter::new(
         a.stop_speed_rad_s,
         cfg.wheels.iter().map(|w| w.radius_m).collect(),
         (a.stop_timeout_s * 1e9) as u64,
     );
-    let mut resets_seen: Option<u64> = None;
-    let mut ack_seen = false;
-    let mut st: Option<faultmon_contract::Status> = None;
+    let resets_seen: Option<u64> = None;
+    let ack_seen = false;
+    let st: Option<faultmon_contract::Status> = None;
     let watchdog_ns = sd_notify::watchdog_enabled().map(|d| d.as_nanos() as u64 / 2);
-    let mut last_ping = 0u64;
+    let last_ping = 0u64;
+    let mut l = Loop {
+        a,
+        ros_cfg,
+        domain,
+        c,
+        shm,
+        safety,
+        status,
+        inputs,
+        watched,
+        resets,
+        armed,
+        rearm,
+        meter,
+        report,
+        own_topics,
+        own_dds,
+        events,
+        use_tf,
+        wheel_names,
+        auth,
+        lock_period_ns,
+        diag_period_ns,
+        arm_period,
+        hardware_id,
+        step_hook,
+        watchdog_ns,
+        start,
+        last_echo_ns,
+        last_iteration_ns,
+        resumed_ns,
+        next_lock,
+        next_diag,
+        next_discovery,
+        last_ping,
+        last_locked,
+        last_state,
+        pose_kind,
+        pose_problem,
+        changes,
+        tf_out,
+        tf_chain_reported,
+        send_failures,
+        resets_seen,
+        ack_seen,
+        st,
+    };
     let _ = sd_notify::notify(&[sd_notify::NotifyState::Ready]);
-
     while !signals.stop_requested() {
-        let now = monotonic_ns();
-        let wait = next_lock.saturating_sub(now).clamp(100_000, lock_period_ns);
-        if let Err(e) = c.poll.poll(&mut events, Some(Duration::from_nanos(wait))) {
-            if e.kind() != std::io::ErrorKind::Interrupted {
-                return Err(ros("waiting on the subscriptions", e));
-            }
-        }
-        let now = monotonic_ns();
-        if now.saturating_sub(last_iteration_ns) > RESUMED_NS {
-            resumed_ns = now;
-            tracing::warn!(
-                stopped_s = now.saturating_sub(last_iteration_ns) as f64 * 1e-9,
-                "the adapter's loop did not run for a while (stopped, or starved of CPU): locked until its DDS is heard again"
-            );
-        }
-        last_iteration_ns = now;
-        let mut real = realtime_ns();
-        if let Some((by, from)) = step_hook {
-            if real >= from {
-                real = real.saturating_add_signed(by);
-            }
-        }
-        if let crate::clock::ClockEvent::Step(by) = inputs.clocks(real, now) {
-            tracing::warn!(
-                step_s = by as f64 * 1e-9,
-                steps = inputs.clock_steps(),
-                "the system clock stepped: header stamps are re-based on the new offset; messages stamped before the step fall outside the daemon's tolerances and are dropped (counted)"
-            );
-        }
-
-        // The adapter's own lock, heard back: its DDS works.
-        drain(&mut c.lock_echo, |r| {
-            if r.is_ok() {
-                last_echo_ns = Some(now);
-            }
-        });
-        let deaf_for = now.saturating_sub(last_echo_ns.unwrap_or(start).max(resumed_ns));
-        let deaf_limit = if last_echo_ns.is_some() {
-            DEAF_NS
-        } else {
-            FIRST_ECHO_NS
-        };
-        if deaf_for > deaf_limit {
-            let _ = c.lock.publish(Bool { data: true });
-            report.set_state(
-                0,
-                Some("faultmon-ros does not hear its own lock: exiting (69) for a restart"),
-            );
-            shm.report(&mut report, now);
-            return Err(AdapterError::Deaf {
-                silent_s: deaf_for as f64 * 1e-9,
-            });
-        }
-        if let Some(period) = watchdog_ns {
-            if last_echo_ns.is_some() && deaf_for < DEAF_NS && now - last_ping >= period {
-                let _ = sd_notify::notify(&[sd_notify::NotifyState::Watchdog]);
-                last_ping = now;
-            }
-        }
-
-        // Inputs: every subscription drained on every wake-up (the poll is edge-triggered).
-        let mut send = |r: Result<(), faultmon_client::IpcError>| {
-            if let Err(e) = r {
-                send_failures += 1;
-                if send_failures.is_power_of_two() {
-                    tracing::error!(
-                        failures = send_failures,
-                        "cannot send to the daemon's input service: {e}"
-                    );
-                }
-            }
-        };
-        drain(&mut c.wheels, |r| match r {
-            Ok((js, writer)) => {
-                watched[0].last_message_ns = now;
-                match inputs.joint_state(&js, writer, now) {
-                    Ok(s) => {
-                        let angles = &s.position_rad[..s.wheel_count as usize];
-                        resets.still.observe(s.stamp_ns, angles);
-                        if let Some(stop) = meter.observe(s.stamp_ns, angles) {
-                            tracing::info!(
-                                stop_s = stop.time_s,
-                                distance_m = stop.distance_m,
-                                "stopped: every wheel below {} rad/s {:.3} s after motion was disallowed, {:.3} m rolled meanwhile",
-                                a.stop_speed_rad_s,
-                                stop.time_s,
-                                stop.distance_m
-                            );
-                        }
-                        send(shm.encoders.send(s).map(|_| ()))
-                    }
-                    // Another part's joints (an arm): counted, nothing wrong.
-                    Err(Dropped::OtherJoints) => {}
-                    Err(d) => report_drop(&mut watched[0], Stream::Wheels, &d, &inputs, now),
-                }
-            }
-            Err(why) => undecodable(&mut watched[0], Stream::Wheels, why, &mut inputs, now),
-        });
-        if inputs.wheels_in_conflict() {
-            resets.still.clear();
-        }
-        let mut pose_msg = |w: &mut Watched,
-                            h: &Header,
-                            p: &msgs::Pose,
-                            cov: Option<&msgs::Covariance>,
-                            writer: Guid,
-                            inputs: &mut Inputs| {
-            w.last_message_ns = now;
-            match inputs.pose(h, p, cov, writer, now) {
-                Ok(s) => send(shm.pose.send(s).map(|_| ())),
-                Err(d) => report_drop(w, Stream::Pose, &d, inputs, now),
-            }
-        };
-        let w = &mut watched[1];
-        match &mut c.pose {
-            Some(PoseSub::Covariance(s)) => drain(s, |r| match r {
-                Ok((m, g)) => pose_msg(
-                    w,
-                    &m.header,
-                    &m.pose.pose,
-                    Some(&m.pose.covariance),
-                    g,
-                    &mut inputs,
-                ),
-                Err(why) => undecodable(w, Stream::Pose, why, &mut inputs, now),
-            }),
-            Some(PoseSub::Stamped(s)) => drain(s, |r| match r {
-                Ok((m, g)) => pose_msg(w, &m.header, &m.pose, None, g, &mut inputs),
-                Err(why) => undecodable(w, Stream::Pose, why, &mut inputs, now),
-            }),
-            Some(PoseSub::Odometry(s)) => drain(s, |r| match r {
-                Ok((m, g)) => pose_msg(
-                    w,
-                    &m.header,
-                    &m.pose.pose,
-                    Some(&m.pose.covariance),
-                    g,
-                    &mut inputs,
-                ),
-                Err(why) => undecodable(w, Stream::Pose, why, &mut inputs, now),
-            }),
-            None => {}
-        }
-        if let Some((dynamic, fixed)) = &mut c.tf {
-            for (sub, is_static) in [(&mut *fixed, true), (&mut *dynamic, false)] {
-                drain(sub, |r| {
-                    let (m, writer) = match r {
-                        Ok(m) => m,
-                        Err(why) => return undecodable(w, Stream::Pose, why, &mut inputs, now),
-                    };
-                    if !is_static {
-                        w.last_message_ns = now;
-                    }
-                    tf_out.clear();
-                    let before = inputs.counters[Stream::Pose as usize];
-                    match inputs.tf(&m, is_static, writer, now, &mut tf_out) {
-                        Ok(()) => {
-                            for s in &tf_out {
-                                send(shm.pose.send(*s).map(|_| ()));
-                            }
-                        }
-                        Err(e) => {
-                            if now.saturating_sub(tf_chain_reported) > DROP_LOG_NS {
-                                tf_chain_reported = now;
-                                tracing::error!(
-                                    topic = "/tf",
-                                    "the transforms cannot give the pose: {e}"
-                                );
-                            }
-                        }
-                    }
-                    let after = inputs.counters[Stream::Pose as usize];
-                    if after.invalid > before.invalid || after.writers > before.writers {
-                        let d = Dropped::Invalid(
-                            "a transform that is not a rotation, or of an edge with more than one writer".into(),
-                        );
-                        report_drop(w, Stream::Pose, &d, &inputs, now);
-                    }
-                });
-            }
-        }
-        if let Some(s) = &mut c.imu {
-            drain(s, |r| match r {
-                Ok((m, writer)) => {
-                    watched[2].last_message_ns = now;
-                    match inputs.imu(&m, writer, now) {
-                        Ok(x) => {
-                            if let Some(sender) = &shm.imu {
-                                send(sender.send(x).map(|_| ()));
-                            }
-                        }
-                        Err(d) => report_drop(&mut watched[2], Stream::Imu, &d, &inputs, now),
-                    }
-                }
-                Err(why) => undecodable(&mut watched[2], Stream::Imu, why, &mut inputs, now),
-            });
-        }
-        for (quantity, writers) in inputs.new_conflicts.drain(..) {
-            let list: Vec<String> = writers.iter().map(|w| w.to_string()).collect();
-            tracing::error!(
-                quantity = %quantity,
-                writers = %list.join(", "),
-                "{quantity} has more than one writer ({}): none of its samples is forwarded (the input goes STALE, locked) until one writer remains; a second publisher of the robot's own data is a forgery, a replay or a misconfiguration",
-                list.join(", ")
-            );
-        }
-
-        // The stop path: twist_mux's parameters, asked for every arm_check_s.
-        if a.require_armed {
-            if now >= armed.next_check && armed.listing.is_none() && armed.getting.is_none() {
-                armed.next_check = now + arm_period;
-                let req = ros2_client::rcl_interfaces::ListParametersRequest {
-                    prefixes: vec!["topics".into(), "locks".into()],
-                    depth: 0,
-                };
-                if c.list_params.send_request(req).is_ok() {
-                    armed.listing = Some(now);
-                }
-            }
-            while let Ok(Some((_, r))) = c.list_params.receive_response() {
-                if armed.listing.take().is_some() {
-                    let mut names = r.result.names;
-                    names.push("use_stamped".into());
-                    let req = ros2_client::rcl_interfaces::GetParametersRequest {
-                        names: names.clone(),
-                    };
-                    if c.get_params.send_request(req).is_ok() {
-                        armed.getting = Some((now, names));
-                    }
-                }
-            }
-            while let Ok(Some((_, r))) = c.get_params.receive_response() {
-                if let Some((_, names)) = armed.getting.take() {
-                    let params: Vec<(String, Value)> = names
-                        .into_iter()
-                        .zip(r.values.iter().map(param_value))
-                        .collect();
-                    armed.use_stamped = r
-                        .values
-                        .last()
-                        .is_some_and(|v| v.ptype == 1 && v.boolean_value);
-                    let mux = MuxParams::from_parameters(&params);
-                    for i in &mux.inputs {
-                        if i.topic != a.stop_topic {
-                            // A name ROS 2 refuses is twist_mux's problem, not a reason to stop
-                            // the adapter: said, and that input is not watched for the re-arm.
-                            if let Err(e) = c.watch_command(
-                                "twist_mux topics.*.topic",
-                                &i.topic,
-                                armed.use_stamped,
-                            ) {
-                                tracing::error!(input = %i.name, "cannot watch twist_mux input {} for the re-arm: {e}", i.topic);
-                            }
-                        }
-                    }
-                    armed.mux = Some(mux);
-                    armed.evaluate(a);
-                }
-            }
-            let asked = armed.listing.or(armed.getting.as_ref().map(|g| g.0));
-            if asked.is_some_and(|t| now.saturating_sub(t) > arm_period) {
-                armed.listing = None;
-                armed.getting = None;
-                armed.mux = None;
-                armed.failures = Some(vec![format!(
-                    "twist_mux's parameters cannot be read: {} does not answer on its parameter services",
-                    a.twist_mux_node
-                )]);
-            }
-            if armed.failures != armed.reported && armed.failures.is_some() {
-                match armed.failures.as_deref() {
-                    Some([]) => {
-                        tracing::info!(twist_mux = %a.twist_mux_node, "stop path armed: the lock masks every input but the stop topic, the stop topic is the highest input, the base has one command writer")
-                    }
-                    Some(f) => {
-                        tracing::error!(twist_mux = %a.twist_mux_node, "stop path not armed: {}", f.join("; "))
-                    }
-                    None => {}
-                }
-                armed.reported = armed.failures.clone();
-            }
-        }
-        // The commands twist_mux forwards: quiet since when (for the re-arm after a reset).
-        for (_, sub) in &mut c.commands {
-            match sub {
-                CommandSub::Plain(s) => drain(s, |r| {
-                    if let Ok((t, _)) = r {
-                        rearm.command(now, t != msgs::Twist::default());
-                    }
-                }),
-                CommandSub::Stamped(s) => drain(s, |r| {
-                    if let Ok((t, _)) = r {
-                        rearm.command(now, t.twist != msgs::Twist::default());
-                    }
-                }),
-            }
-        }
-        // The daemon's newest state, judged as every motor controller must (this also reads
-        // what arrived since the last iteration).
-        let daemon_allows = safety.motion_allowed(now);
-        // A reset acted (over ROS 2 or shared memory): the state says so at once (reset-ack,
-        // for reset_ack_ms), the status counts it; either holds the stop until re-armed.
-        let mut reset_acted = false;
-        if let Ok(Some(s)) = status.latest() {
-            let n = s.counters[faultmon_contract::counter::RESETS];
-            reset_acted |= resets_seen.is_some_and(|k| n > k);
-            resets_seen = Some(n);
-            st = Some(s);
-        }
-        let ack = safety
-            .latest()
-            .is_some_and(|s| s.cause & faultmon_contract::cause::RESET_ACK != 0);
-        reset_acted |= ack && !ack_seen;
-        ack_seen = ack;
-        if ack || reset_acted {
-            rearm.reset(now);
-        }
-        if reset_acted {
-            tracing::info!(
-                rearm_ms = a.rearm_ms,
-                "a reset acted: motion stays not allowed until the monitor is OK and every command input has been zero or silent for rearm_ms"
-            );
-        }
-
-        // The graph's problems, each a line of the diagnostics.
-        let mut problems: Vec<String> = inputs
-            .graph
-            .conflicts()
-            .map(|(q, w)| {
-                let l: Vec<String> = w.iter().map(|g| g.to_string()).collect();
-                format!("{q}: {} writers ({})", w.len(), l.join(", "))
-            })
-            .collect();
-        for t in &own_topics {
-            if !t.foreign.is_empty() {
-                let l: Vec<String> = t.foreign.iter().map(|g| g.to_string()).collect();
-                problems.push(format!(
-                    "{}: written by another participant ({}), only faultmon-ros may",
-                    t.topic,
-                    l.join(", ")
-                ));
-            }
-        }
-        if let Some(p) = &pose_problem {
-            problems.push(p.clone());
-        }
-        let is_armed = !a.require_armed || armed.failures.as_deref() == Some(&[]);
-        if !is_armed {
-            problems.push(format!(
-                "stop path not armed: {}",
-                armed.failures.as_ref().map_or_else(
-                    || format!("{}'s parameters not read yet", a.twist_mux_node),
-                    |f| f.join("; ")
-                )
-            ));
-        }
-        // Everything above holds the stop; an overdue stop below is said, not held on (motion
-        // is already not allowed while a stop runs).
-        let blocking = problems.len();
-        if let Some(age) = meter.overdue(now) {
-            problems.push(format!(
-                "stop not complete after {age:.1} s: a wheel still turns faster than {} rad/s",
-                a.stop_speed_rad_s
-            ));
-        }
-
-        // The stop: judged as every motor controller must judge the state; a problem of the
-        // graph (an input with more than one writer, a forger on the lock) or an adapter that
-        // does not hear its own lock holds the lock whatever the daemon still says.
-        let hears_itself = last_echo_ns.is_some_and(|t| now.saturating_sub(t) < DEAF_NS);
-        let ready = daemon_allows && hears_itself && blocking == 0;
-        let held = rearm.holding(now, ready);
-        let allowed = ready && !held;
-        let latest: Option<SafetyState> = safety.latest();
-        let live = safety.is_live(now);
-        let locked = verdict::locked(allowed);
-        if last_locked != Some(locked) || now >= next_lock {
-            if let Err(e) = c.lock.publish(Bool { data: locked }) {
-                tracing::error!("cannot publish the lock on {}: {e:?}", a.lock_topic);
-            }
-            // Zeros on the stop topic beside the lock: the base stops on its next cycle
-            // instead of at its own command timeout. Nothing while motion is allowed.
-            if locked {
-                if let Err(e) = c.publish_stop(realtime_ns()) {
-                    tracing::error!("cannot publish the stop command on {}: {e}", a.stop_topic);
-                }
-            }
-            match (last_locked, locked) {
-                (Some(false), true) => meter.disallowed(now),
-                (Some(true), false) => meter.allowed(),
-                _ => {}
-            }
-            if last_locked.is_some() && last_locked != Some(locked) {
-                tracing::info!(locked, state = %latest.map_or("none", |s| state::name(s.state)), "lock changed");
-            }
-            last_locked = Some(locked);
-            next_lock = now + lock_period_ns;
-        }
-        report.set_state(
-            report::flags(
-                allowed,
-                is_armed && a.require_armed,
-                a.require_armed,
-                held,
-                meter.running(),
-                problems.len() > blocking,
-                inputs.graph.conflicts().next().is_some(),
-                own_topics.iter().any(|t| !t.foreign.is_empty()),
-                auth == Authorization::Unauthenticated,
-                hears_itself,
-            ),
-            problems
-                .first()
-                .map(String::as_str)
-                .or((auth == Authorization::Unauthenticated)
-                    .then_some("resets over ROS 2 are on without authentication")),
-        );
-        report.set_stops(
-            meter.started_ns,
-            meter.last.map(|s| (s.time_s, s.distance_m)),
-            meter.counts,
-        );
-        let key = latest.map(|s| {
-            (
-                s.state,
-                s.cause & !faultmon_contract::cause::RESET_ACK,
-                live,
-                problems.len() * 2 + usize::from(held),
-            )
-        });
-        if key != last_state || now >= next_diag {
-            let mut stop_values = vec![(
-                "stop_path".to_string(),
-                if !a.require_armed {
-                    "not checked (ros.adapter.require_armed = false)".to_string()
-                } else if is_armed {
-                    format!("armed ({})", a.twist_mux_node)
-                } else {
-                    "not armed".to_string()
-                },
-            )];
-            if let Some(s) = meter.last {
-                stop_values.push((
-                    "last_stop".into(),
-                    format!("{:.3} s, {:.3} m", s.time_s, s.distance_m),
-                ));
-            }
-            stop_values.push((
-                "stops".into(),
-                format!(
-                    "{} complete, {} not complete within {} s",
-                    meter.counts.0, meter.counts.1, a.stop_timeout_s
-                ),
-            ));
-            if let Some(q) = rearm.quiet_for(now).filter(|_| held) {
-                stop_values.push((
-                    "rearm".into(),
-                    format!(
-                        "held after a reset: commands quiet for {:.0} of {:.0} ms",
-                        q as f64 * 1e-6,
-                        a.rearm_ms
-                    ),
-                ));
-            }
-            let d = verdict::diagnostics(
-                &hardware_id,
-                latest.as_ref(),
-                st.as_ref(),
-                allowed,
-                live,
-                &verdict::Graph {
-                    problems: &problems,
-                    resets: auth,
-                    values: &stop_values,
-                },
-                &inputs.counters,
-                inputs.clock_steps(),
-            );
-            let header = Header {
-                stamp: Time::from_ns(realtime_ns()),
-                frame_id: String::new(),
-            };
-            if let Err(e) = c.diagnostics.publish(DiagnosticArray {
-                header,
-                status: vec![d],
-            }) {
-                tracing::error!(
-                    "cannot publish the diagnostics on {}: {e:?}",
-                    a.diagnostics_topic
-                );
-            }
-            last_state = key;
-            next_diag = now + diag_period_ns;
-        }
-
-        // Resets: judged at arrival; those that may go are handed to a worker, answered when
-        // it reports.
-        while let Ok(Some((id, _))) = c.reset.receive_request() {
-            let caller = Guid(id.writer_gid.to_bytes16());
-            match reset_gate::decide(
-                resets.auth,
-                &resets.still,
-                inputs.wheels_in_conflict(),
-                now,
-                &wheel_names,
-            ) {
-                Err(message) => {
-                    report.reset_requested(now, caller, ros_reset::REFUSED);
-                    shm.report(&mut report, now);
-                    resets.log(now, |unlogged| {
-                        tracing::warn!(caller = %caller, request = id.sequence_number, unlogged_before = unlogged, "reset over ROS 2 refused: {message}")
-                    });
-                    let answer = TriggerResponse {
-                        success: false,
-                        message,
-                    };
-                    if let Err(e) = c.reset.send_response(id, answer) {
-                        tracing::error!("cannot answer a reset request: {e:?}");
-                    }
-                }
-                Ok(()) => {
-                    report.reset_requested(now, caller, ros_reset::ASKED);
-                    shm.report(&mut report, now);
-                    let policy = resets.auth.name();
-                    resets.log(now, |unlogged| {
-                        tracing::warn!(caller = %caller, request = id.sequence_number, unlogged_before = unlogged, resets_over_ros = policy, "reset over ROS 2 accepted (the robot stands still): asking the daemon")
-                    });
-                    resets.waiting.push(id);
-                    if !resets.running {
-                        resets.running = true;
-                        let tx = resets.tx.clone();
-                        let d = domain.clone();
-                        std::thread::spawn(move || {
-                            let _ = tx.send(reset_answer(request_reset(d, RESET_TIMEOUT)));
-                        });
-                    }
-                }
-            }
-        }
-        if let Ok(answer) = resets.rx.try_recv() {
-            resets.running = false;
-            report.reset_answered(answer.success);
-            tracing::info!(
-                success = answer.success,
-                requests = resets.waiting.len(),
-                "reset requested over ROS 2: {}",
-                answer.message
-            );
-            for id in resets.waiting.drain(..) {
-                if let Err(e) = c.reset.send_response(id, answer.clone()) {
-                    tracing::error!("cannot answer a reset request: {e:?}");
-                }
-            }
-        }
-
-        shm.report(&mut report, now);
-
-        // Discovery: the writers of each quantity, of the adapter's own topics, and of the
-        // pose topic's types.
-        if now >= next_discovery {
-            next_discovery = now + DISCOVERY_NS;
-            let writers = c.writers();
-            changes.clear();
-            inputs
-                .graph
-                .prune(|g| writers.iter().any(|(_, _, w)| w == g), &mut changes);
-            for ch in &changes {
-                match ch {
-                    Change::Resolved { quantity, writer } => tracing::info!(
-                        quantity = %quantity,
-                        writer = %writer,
-                        "{quantity} has one writer again ({writer}): forwarded"
-                    ),
-                    Change::Released { quantity, writer } => tracing::info!(
-                        quantity = %quantity,
-                        writer = %writer,
-                        "the writer of {quantity} left the graph ({writer}): the next one to send is bound"
-                    ),
-                }
-            }
-            let base = dds_topic(&a.base_command_topic);
-            armed.base_writers = writers
-                .iter()
-                .filter(|(topic, _, _)| *topic == base)
-                .map(|(_, _, g)| *g)
-                .collect();
-            armed.evaluate(a);
-            for (t, dds) in own_topics.iter_mut().zip(&own_dds) {
-                let on: Vec<Guid> = writers
-                    .iter()
-                    .filter(|(topic, _, _)| topic == dds)
-                    .map(|(_, _, g)| *g)
-                    .collect();
-                for g in t.update(&on, &[]) {
-                    tracing::error!(topic = %t.topic, writer = %g, "another participant writes {} ({g}): only faultmon-ros may; a twist_mux hears both, so a forged lock can unlock the robot — find and stop that writer (ERROR on /diagnostics while it exists)", t.topic);
-                }
-            }
-            for (i, w) in watched.iter_mut().enumerate() {
-                let dds = dds_topic(&w.topic);
-                let on: Vec<(&str, Guid)> = writers
-                    .iter()
-                    .filter(|(topic, _, _)| *topic == dds)
-                    .map(|(_, ty, g)| (ty.as_str(), *g))
-                    .collect();
-                let is_pose = i == 1 && !use_tf;
-                if is_pose && c.pose.is_none() {
-                    if let Some(kind) = on.iter().find_map(|(t, _)| PoseKind::from_dds(t)) {
-                        c.subscribe_pose(&w.topic, kind)?;
-                        tracing::info!(topic = %w.topic, r#type = %ros_type(&kind.dds()), "pose topic found");
-                        pose_kind = Some(kind);
-                        w.last_message_ns = now;
-                    }
-                }
-                if is_pose {
-                    // Writers of another pose type are not read: say so, naming them (a squatter
-                    // announcing a type first would otherwise blind the monitor silently).
-                    let others: Vec<String> = on
-                        .iter()
-                        .filter(|(t, _)| Some(*t) != pose_kind.map(|k| k.dds()).as_deref())
-                        .map(|(t, g)| format!("{} from {g}", ros_type(t)))
-                        .collect();
-                    let problem = (!others.is_empty() && pose_kind.is_some()).then(|| {
-                        format!(
-                            "{}: writers of another type are not read ({}); faultmon-ros reads {} there, the type first announced",
-                            w.topic,
-                            others.join(", "),
-                            pose_kind.map_or(String::new(), |k| ros_type(&k.dds()))
-                        )
-                    });
-                    if problem != pose_problem {
-                        if let Some(p) = &problem {
-                            tracing::error!(topic = %w.topic, "{p}: a restart of faultmon-ros re-reads the type once only the robot's own localization announces it");
-                        }
-                        pose_problem = problem;
-                    }
-                }
-                let wrong = on.iter().map(|(t, _)| *t).find(|t| {
-                    if is_pose {
-                        PoseKind::from_dds(t).is_none()
-                    } else {
-                        *t != w.expects
-                    }
-                });
-                if let Some(t) = wrong {
-                    if w.wrong_type_reported.as_deref() != Some(t) {
-                        tracing::error!(
-                            topic = %w.topic,
-                            "a publisher on {} sends {}, but faultmon-ros reads {} there: its messages cannot be used (locked while the daemon has no evidence)",
-                            w.topic,
-                            ros_type(t),
-                            if is_pose { "geometry_msgs/msg/PoseWithCovarianceStamped, geometry_msgs/msg/PoseStamped or nav_msgs/msg/Odometry (or set ros.pose_topic = \"/tf\")".to_string() } else { ros_type(w.expects) }
-                        );
-                        w.wrong_type_reported = Some(t.to_string());
-                    }
-                }
-            }
-            for w in &mut watched {
-                let silent = now.saturating_sub(w.last_message_ns) > SILENCE_NS;
-                if silent && !w.silent_reported {
-                    tracing::warn!(topic = %w.topic, "no message on {} for {:.0} s (expected: {}); the daemon goes STALE without it", w.topic, SILENCE_NS as f64 * 1e-9, if w.expects == "a pose" { "a pose".to_string() } else { ros_type(w.expects) });
-                    w.silent_reported = true;
-                } else if !silent && w.silent_reported {
-                    tracing::info!(topic = %w.topic, "messages on {} again", w.topic);
-                    w.silent_reported = false;
-                }
-            }
-            if use_tf && now.saturating_sub(start) > SILENCE_NS {
-                if let Err(e) = inputs.tf_chain() {
-                    if now.saturating_sub(tf_chain_reported) > DROP_LOG_NS {
-                        tf_chain_reported = now;
-                        tracing::error!(topic = "/tf", "no pose from the transforms: the chain ros.map_frame {:?} -> ros.base_frame {:?} does not connect: {e}", ros_cfg.map_frame, ros_cfg.base_frame);
-                    }
-                }
-            }
-        }
+        l.step()?;
     }
     // Locked on the way out: a stopping adapter must not leave an "unlocked" as its last word.
-    let _ = c.lock.publish(Bool { data: true });
-    report.set_state(0, Some("faultmon-ros stopped (SIGTERM/SIGINT): locked"));
-    shm.report(&mut report, monotonic_ns());
+    let _ = l.c.lock.publish(Bool { data: true });
+    l.report
+        .set_state(0, Some("faultmon-ros stopped (SIGTERM/SIGINT): locked"));
+    l.shm.report(&mut l.report, monotonic_ns());
     let _ = sd_notify::notify(&[sd_notify::NotifyState::Stopping]);
     watching.store(false, std::sync::atomic::Ordering::Relaxed);
     let _ = watcher.join();
@@ -1120,17 +1303,15 @@ fn undecodable(w: &mut Watched, s: Stream, why: String, inputs: &mut Inputs, now
 
 /// One line per stream and reason interval: the reason, and how many were dropped since.
 fn report_drop(w: &mut Watched, s: Stream, d: &Dropped, inputs: &Inputs, now: u64) {
-    let c = &inputs.counters[s as usize];
-    if now.saturating_sub(w.last_drop_log_ns) >= DROP_LOG_NS || w.last_drop_log_ns == 0 {
+    let dropped = inputs.counters[s as usize].dropped();
+    if let Some(since) = w.drop_line(now, dropped) {
         tracing::error!(
             topic = %w.topic,
-            dropped = c.dropped(),
-            since_last_line = c.dropped() - w.drops_at_last_log,
+            dropped,
+            since_last_line = since,
             "a message on {} was not forwarded: {d}",
             w.topic
         );
-        w.last_drop_log_ns = now;
-        w.drops_at_last_log = c.dropped();
     }
 }
 

@@ -30,7 +30,11 @@
 //!   their callers) as a `faultmon.RosStatus.v1`, for the black box and `faultmon-top`.
 //! - [`security`]: DDS Security (SROS2): the adapter's enclave checked before DDS reads it.
 //! - [`connection`]: the node, its endpoints, discovery (DDS I/O, no decisions).
-//! - [`adapter`]: the loop, the reset worker, the deafness check and the watchdog.
+//! - [`watch`]: each read topic's silence, wrong type and drop lines, said once (or once per
+//!   interval), never per message.
+//! - [`adapter`]: the loop (a state and its phases: wake, hear itself, forward the inputs,
+//!   check the stop path, the daemon's state, the problems, publish, answer resets, discovery),
+//!   the reset worker, the deafness check and the watchdog.
 //!
 //! It depends on the daemon's config format, the contract and the client, never on the daemon's
 //! internals: it is a motor controller and a publisher like any other, so a dead adapter is a
@@ -49,3 +53,4 @@ pub mod reset_gate;
 pub mod security;
 pub mod stop_path;
 pub mod verdict;
+pub mod watch;
