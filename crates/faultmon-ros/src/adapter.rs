@@ -2,8 +2,8 @@
 //! daemon's services (over iceoryx2, with `faultmon-client`), and between them the pure mapping
 //! of [`crate::inputs`], [`crate::graph`], [`crate::reset_gate`] and [`crate::verdict`].
 //!
-//! The loop is a state ([`Loop`]: both connections, the pure parts' state, the timers) and its
-//! phases, run in order at each wake-up ([`Loop::step`]): wake, hear itself, forward the inputs,
+//! The loop is a state (`Loop`: both connections, the pure parts' state, the timers) and its
+//! phases, run in order at each wake-up (`Loop::step`): wake, hear itself, forward the inputs,
 //! check the stop path, watch the commands, judge the daemon's state, collect the problems,
 //! publish (lock, stop topic, report, diagnostics), answer resets, read discovery.
 //!
