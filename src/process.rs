@@ -43,7 +43,7 @@ impl Signals {
 }
 
 /// When `FAULTMON_DIE_WITH_PARENT` is set, the kernel kills this process when its parent dies:
-/// test harnesses and `faultmon demo` use it so that no child outlives them.
+/// test harnesses and `faultmon-lab demo` use it so that no child outlives them.
 pub fn die_with_parent_if_asked() {
     if std::env::var_os("FAULTMON_DIE_WITH_PARENT").is_some() {
         let _ =

@@ -1,5 +1,5 @@
 //! End to end across processes: the real `faultmon run`, mock publishers in their own
-//! processes (`faultmon sim`, or a raw publisher written here without the project's types), and
+//! processes (`faultmon-lab sim`, or a raw publisher written here without the project's types), and
 //! a consumer (this test process through `faultmon_client`, and the `faultmon reset` binary).
 //! Each test has its own iceoryx2 root path and prefix; children die with the test.
 

@@ -1,5 +1,5 @@
 //! The third source across processes: the real daemon with `[imu]`, the simulated robot's
-//! encoders, poses and IMU each published by its own `faultmon sim` process (the same robot: one
+//! encoders, poses and IMU each published by its own `faultmon-lab sim` process (the same robot: one
 //! seed and epoch), and a consumer here. A localization jump must stop the robot attributed to
 //! the localization; a silent IMU must make it STALE with its own bit, and never OK until the IMU
 //! is back. Standing still, the gyro's bias must settle, and the bias service must say so.

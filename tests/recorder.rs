@@ -2,7 +2,7 @@
 //! recording within `post_s` + 1 s of a FAULT, and one at a reset; an independent reader (the
 //! Python `mcap` package, `tests/python/read_recording.py`) finds every channel with its schema,
 //! message counts that match the daemon's status counters, and the transition; and
-//! `faultmon replay --recording` reproduces it. A recorder that cannot write — its directory
+//! `faultmon-lab replay --recording` reproduces it. A recorder that cannot write — its directory
 //! impossible to create, or every file beyond `max_bytes` — leaves the loop unaffected: the
 //! states keep flowing at the heartbeat, and the losses are counted on the recorder service.
 

@@ -13,7 +13,7 @@ use std::process::Command;
 use crate::util::kairos_data as data_dir;
 
 fn generated(cfg: &Config, faults: Vec<Fault>, seconds: f64) -> Recording {
-    // The same recorder as `faultmon sim --record`.
+    // The same recorder as `faultmon-lab sim --record`.
     let params = SimParams {
         seed: 21,
         ..SimParams::default()
@@ -351,7 +351,7 @@ fn sim_records_a_recording_that_tune_and_replay_read() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// The shipped CoBot thresholds are what their provenance says: `faultmon tune` on one simulated
+/// The shipped CoBot thresholds are what their provenance says: `faultmon-lab tune` on one simulated
 /// hour of normal driving, seed 300, 0.01 false alarms per hour (rounded in the file), with
 /// `wheel-seq` active. Keeps the
 /// simulator's differential-like robot — and so the README's tables — from drifting unnoticed.

@@ -1,4 +1,4 @@
-//! `faultmon top`: the drawing from a synthetic dashboard (ratatui's test backend, asserting on
+//! `faultmon-top`: the drawing from a synthetic dashboard (ratatui's test backend, asserting on
 //! the cells a person reads), and the real dashboard end to end under tmux — the real daemon, the
 //! simulated robot with a wheel fault, keys sent, the pane captured.
 

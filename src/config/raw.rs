@@ -67,9 +67,9 @@ pub struct RawImu {
     pub max_rate_rad_s: f64,
     /// IMU samples held for the interval lookups.
     pub history: usize,
-    /// The gyro's yaw rate × this = the robot's yaw rate (`faultmon tune` estimates it).
+    /// The gyro's yaw rate × this = the robot's yaw rate (`faultmon-lab tune` estimates it).
     pub gyro_scale: f64,
-    /// The bias the online estimate starts from (rad/s; `faultmon tune` estimates it).
+    /// The bias the online estimate starts from (rad/s; `faultmon-lab tune` estimates it).
     pub gyro_bias_rad_s: f64,
     /// How far the true bias may be from `gyro_bias_rad_s` at a start: its standard deviation
     /// (rad/s).

@@ -1,5 +1,5 @@
 //! A simulated robot: deterministic from a seed, pure (time is simulated), so that experiments,
-//! tests and the mock shared-memory publishers (`faultmon sim`) all see the same robot.
+//! tests and the mock shared-memory publishers (`faultmon-lab sim`) all see the same robot.
 //!
 //! The robot of a config drives between random waypoints in a building-sized area, in one of
 //! three [`MotionProfile`]s: `differential-like` (it turns on the spot towards the next waypoint,

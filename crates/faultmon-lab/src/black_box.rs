@@ -1,4 +1,4 @@
-//! `faultmon replay --recording FILE.mcap`: a flight recording fed back through the daemon's own
+//! `faultmon-lab replay --recording FILE.mcap`: a flight recording fed back through the daemon's own
 //! engine, with the config it was recorded with, at the arrival times it was recorded with; every
 //! safety state the daemon published is compared with the one the replay publishes at the same
 //! instant, and the recorded transition must come out the same — same state, same cause, at the
@@ -91,7 +91,7 @@ pub fn reproduce(rec: &file::Recorded, origin: &str) -> Result<Reproduction, Lab
     Ok(out)
 }
 
-/// `faultmon replay --recording FILE`: prints what the recording holds and whether the replay
+/// `faultmon-lab replay --recording FILE`: prints what the recording holds and whether the replay
 /// reproduces it; exit 0 when the transition is reproduced, 1 when not.
 pub fn replay_recording(path: &Path) -> Result<Exit, LabError> {
     let rec = file::read(path).map_err(|e| match e {

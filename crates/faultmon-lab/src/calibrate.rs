@@ -155,7 +155,7 @@ impl MecanumFit {
     }
 }
 
-/// `faultmon calibrate`: fits the geometry from the sessions of `source` (the wheel names, and
+/// `faultmon-lab calibrate`: fits the geometry from the sessions of `source` (the wheel names, and
 /// a bag's mapping, from `cfg`) and prints the `[kinematics]` section.
 pub fn calibrate(
     cfg: &faultmon::config::Config,

@@ -14,7 +14,7 @@ pub struct Cli {
     pub command: Command,
 }
 
-/// Streams `faultmon sim` publishes.
+/// Streams `faultmon-lab sim` publishes.
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum StreamArg {
     /// Encoders and pose, and the IMU when the config has `[imu]`.

@@ -1,4 +1,4 @@
-//! `faultmon demo`: the daemon and the simulated robot together on a private domain, watched.
+//! `faultmon-lab demo`: the daemon and the simulated robot together on a private domain, watched.
 use crate::error::{load, signals, LabError};
 use crate::fault_spec::FaultSpec;
 use crate::supervise::{private_domain, spawn_self};
@@ -16,7 +16,7 @@ pub fn demo(config: &Path, fault: &FaultSpec, duration: f64) -> Result<Exit, Lab
     // A private domain, so the demo never meets a real robot's services.
     let (dir, path, cfg) = private_domain(config, "demo")?;
     let p = path.to_string_lossy().to_string();
-    println!("faultmon demo: daemon + simulated CoBot on a private shared-memory domain; fault {fault}; {duration} s");
+    println!("faultmon-lab demo: daemon + simulated CoBot on a private shared-memory domain; fault {fault}; {duration} s");
     println!("(the lines below are what a motor controller would read; the daemon's log: FAULTMON_LOG=info on its stderr)");
     let _daemon = spawn_self(&["run", "--config", &p])?;
     let _sim = spawn_self(&[
@@ -35,7 +35,7 @@ pub fn demo(config: &Path, fault: &FaultSpec, duration: f64) -> Result<Exit, Lab
         faultmon::watch::Watch::Follow(Some(duration)),
         &signals,
     );
-    println!("faultmon demo: done (a latched FAULT stays until `faultmon reset`; the simulated fault never heals, so the monitor would find it again)");
+    println!("faultmon-lab demo: done (a latched FAULT stays until `faultmon reset`; the simulated fault never heals, so the monitor would find it again)");
     let _ = std::fs::remove_dir_all(&dir);
     Ok(r?)
 }

@@ -1,4 +1,4 @@
-//! `faultmon sim`: the simulated robot's encoders, poses and (with `[imu]`) IMU samples,
+//! `faultmon-lab sim`: the simulated robot's encoders, poses and (with `[imu]`) IMU samples,
 //! published in real time on the contract's services — the mock publishers of the integration
 //! tests and the demo.
 //!
@@ -64,7 +64,7 @@ pub struct SimReport {
     pub imu: u64,
 }
 
-/// What `faultmon sim` was asked for, as given (checked by [`sim`]).
+/// What `faultmon-lab sim` was asked for, as given (checked by [`sim`]).
 #[derive(Clone, Debug)]
 pub struct SimRequest {
     /// Simulator seed.
@@ -95,7 +95,7 @@ pub struct SimRequest {
     pub still_s: f64,
 }
 
-/// `faultmon sim`: checks the request against the config, then publishes the simulated robot
+/// `faultmon-lab sim`: checks the request against the config, then publishes the simulated robot
 /// until stopped (or records it, as fast as the machine goes).
 pub fn sim(cfg: &Config, req: &SimRequest, signals: &Signals) -> Result<(), LabError> {
     let faults = req
@@ -346,7 +346,7 @@ fn publish<T: std::fmt::Debug + Copy + iceoryx2::prelude::ZeroCopySend + 'static
 }
 
 /// Records `seconds` of the simulated robot (simulated time, no shared memory, as fast as the
-/// machine goes) as a [`Recording`](crate::recording::Recording): `faultmon sim --record DIR`
+/// machine goes) as a [`Recording`](crate::recording::Recording): `faultmon-lab sim --record DIR`
 /// writes it as faultmon CSV, for `replay` and `tune`.
 pub fn record(
     cfg: &Config,

@@ -1,5 +1,5 @@
 //! Replays a recording through the same core as the daemon, with optional injected faults, and
-//! reports the verdicts: what `faultmon replay`, `faultmon tune` and the real-data tests use.
+//! reports the verdicts: what `faultmon-lab replay`, `faultmon-lab tune` and the real-data tests use.
 
 use crate::error::LabError;
 use crate::fault_spec::FaultSpec;
@@ -276,7 +276,7 @@ pub fn load_recordings(
         .collect::<Result<_, _>>()?)
 }
 
-/// What `faultmon replay` does with each session.
+/// What `faultmon-lab replay` does with each session.
 #[derive(Clone, Debug, Default)]
 pub struct ReplayOptions {
     /// A fault to inject into each session.
@@ -289,7 +289,7 @@ pub struct ReplayOptions {
     pub plot: Option<std::path::PathBuf>,
 }
 
-/// `faultmon replay`: every session of `source` (or those named) through the monitor, with the
+/// `faultmon-lab replay`: every session of `source` (or those named) through the monitor, with the
 /// injection applied to each, reported with a summary line every `every_s` (and drawn).
 pub fn replay_sessions(
     cfg: &Config,

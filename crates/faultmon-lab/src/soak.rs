@@ -1,4 +1,4 @@
-//! `faultmon soak`: the daemon with the simulated robot faster than real time, reporting
+//! `faultmon-lab soak`: the daemon with the simulated robot faster than real time, reporting
 //! observations, losses, false alarms, latency and memory.
 use crate::error::LabError;
 use crate::supervise::{private_domain, rss_kib, spawn_self};

@@ -1,4 +1,4 @@
-//! `faultmon experiment`: the detection study's driver — the cases, the runs in parallel, the
+//! `faultmon-lab experiment`: the detection study's driver — the cases, the runs in parallel, the
 //! tables and Figure 3 (the measurements themselves are in `experiment`).
 use crate::error::LabError;
 use faultmon::config::Config;
@@ -245,7 +245,7 @@ pub fn experiment(
     Ok(markdown)
 }
 
-/// The real-data part of `faultmon experiment`: faults injected into the RB-Kairos sessions of
+/// The real-data part of `faultmon-lab experiment`: faults injected into the RB-Kairos sessions of
 /// `data` (replayed with `cfg`), and the false alarms of the sessions as recorded.
 pub fn real_study(
     cfg: &Config,

@@ -1,7 +1,7 @@
-//! `faultmon experiment --suite`: the detection study on more than one robot. Each case — a base
+//! `faultmon-lab experiment --suite`: the detection study on more than one robot. Each case — a base
 //! (geometry), a motion profile, a noise level — is first tuned the way a robot owner would
 //! tune it: one simulated hour of its own normal driving (seed 300, disjoint from the test runs'
-//! 1000… and the false-alarm runs' 50000…) recorded, `faultmon tune` on it for 0.001 false alarms
+//! 1000… and the false-alarm runs' 50000…) recorded, `faultmon-lab tune` on it for 0.001 false alarms
 //! per hour with `cusum`, `wheel` and `wheel-seq` active; then the same table as the one-robot
 //! study, on the tuned config.
 

@@ -1,4 +1,4 @@
-//! `faultmon tune`: detector parameters from recordings of normal driving, the way the paper
+//! `faultmon-lab tune`: detector parameters from recordings of normal driving, the way the paper
 //! chose its own (measure the variance and the long-term mean of x per dimension, then choose
 //! conservative values), plus thresholds for a target false-alarm rate, and the margin each
 //! session had to a false alarm.
@@ -544,7 +544,7 @@ pub enum LeaveOneOut {
     Skip,
 }
 
-/// `faultmon tune`: proposes the `[detectors]` tables from the sessions of `data` and prints
+/// `faultmon-lab tune`: proposes the `[detectors]` tables from the sessions of `data` and prints
 /// them with what the recordings measured (and, with `holdout`, each session replayed with the
 /// values tuned on the others).
 pub fn tune(
@@ -575,7 +575,7 @@ pub fn tune(
         crate::replay::load_recordings(cfg, source, sessions, 0.0, crate::bag::Purpose::Monitor)?;
     let p = propose(cfg, &recs, per_hour, min_fault)?;
     println!(
-        "# faultmon tune: {} session(s), {:.3} h of normal driving, target {per_hour} false alarms/h",
+        "# faultmon-lab tune: {} session(s), {:.3} h of normal driving, target {per_hour} false alarms/h",
         recs.len(),
         p.hours
     );

@@ -1,4 +1,4 @@
-//! What `faultmon top` knows: the newest safety state (judged as a motor controller judges it),
+//! What `faultmon-top` knows: the newest safety state (judged as a motor controller judges it),
 //! status and telemetry, the counters' rates between the last two statuses, the last
 //! transitions, and the operator's prompt. Pure: every time is passed in, so the view can be
 //! tested from a synthetic dashboard.

@@ -464,7 +464,7 @@ pub fn draw(f: &mut Frame, d: &Dashboard, now: u64) {
     .areas(f.area());
     f.render_widget(
         Paragraph::new(state_lines(d, now)).block(block(&format!(
-            "faultmon top{}",
+            "faultmon-top{}",
             if d.paused { " — PAUSED" } else { "" }
         ))),
         top,

@@ -5,7 +5,7 @@
 //! # The statistic
 //! Per interval `[t0, t1]` (Δt long): `g = scale·∫ω dt − b̂·Δt`, and the three residuals
 //! `r = [enc − g, loc − g, enc − loc]` (wrapped), each into its own two-sided CUSUM with its own
-//! allowance μ± and threshold h (tuned from normal driving by `faultmon tune`, like the body-space
+//! allowance μ± and threshold h (tuned from normal driving by `faultmon-lab tune`, like the body-space
 //! CUSUM). A pair's *score* is `max(S⁺, S⁻)/h`: 0 with no evidence of disagreement, 1 at the
 //! alarm. The test fires when any pair's score passes 1.
 //!

@@ -4,7 +4,7 @@
 //! depend on the history before it. The variance is not σ²/n of single steps: the residuals are
 //! strongly (negatively) autocorrelated, because one pose's error enters two consecutive
 //! differences with opposite signs. The config gives `sum_std`, the standard deviation of the
-//! sum of x over one window measured on normal recordings (`faultmon tune` estimates it).
+//! sum of x over one window measured on normal recordings (`faultmon-lab tune` estimates it).
 //! With S the window sum over n observations: `Z± = (n·μ± − S)/sum_std`, `P = Φ(Z+) − Φ(Z−)`.
 
 use super::below;

@@ -1,4 +1,4 @@
-//! `faultmon experiment`: the evidence. On the simulated robot, the paper's Figure 3 (time to
+//! `faultmon-lab experiment`: the evidence. On the simulated robot, the paper's Figure 3 (time to
 //! detection against ε, 10 runs each), the same fault after 60 s and after 1 h of normal driving,
 //! collisions, false alarms over long normal runs, isolation; on real recordings, injected
 //! faults. The paper's test and the default detectors are measured on the same runs (every
