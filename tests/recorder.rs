@@ -81,7 +81,7 @@ fn check_with_python(file: &Path, trigger: &str) {
         String::from_utf8_lossy(&out.stderr)
     );
     let summary = String::from_utf8_lossy(&out.stdout);
-    assert!(summary.contains("\"channels\": 10"), "{summary}");
+    assert!(summary.contains("\"channels\": 11"), "{summary}");
 }
 
 fn recorder_status(d: &Domain, pred: impl Fn(&RecorderStatus) -> bool) -> Option<RecorderStatus> {

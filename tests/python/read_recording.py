@@ -18,7 +18,7 @@ TOPICS = [
     "/faultmon/encoders", "/faultmon/poses",
     "/faultmon/imu", "/faultmon/resets", "/faultmon/safety",
     "/faultmon/status", "/faultmon/observations", "/faultmon/event", "/faultmon/config",
-    "/faultmon/window",
+    "/faultmon/window", "/faultmon/ros",
 ]
 
 
@@ -94,6 +94,8 @@ def main():
     ]:
         if got != want:
             fail(f"{name} at close: {got} messages, the daemon counted {want}")
+    if window["messages"].get("ros") != len(msgs["/faultmon/ros"]):
+        fail(f"/faultmon/ros: {len(msgs['/faultmon/ros'])} messages, the window says {window['messages'].get('ros')}")
     if event["trigger"] != trigger:
         fail(f"event {event}")
     states = [s for _, s in msgs["/faultmon/safety"]]
