@@ -304,3 +304,32 @@ fn the_scan_sees_what_it_must() {
         vec!["faultmon top", "faultmon run"]
     );
 }
+
+/// CI runs exactly the README's test command (the second of "The two commands"), and that
+/// command runs the test suite.
+#[test]
+fn ci_runs_the_readme_test_command() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let block = readme
+        .split("## The two commands")
+        .nth(1)
+        .and_then(|s| s.split("```sh\n").nth(1))
+        .and_then(|s| s.split("```").next())
+        .expect("the README's two commands");
+    let commands: Vec<&str> = block
+        .lines()
+        .map(|l| l.split('#').next().unwrap_or("").trim())
+        .filter(|l| !l.is_empty())
+        .collect();
+    assert_eq!(commands.len(), 2, "{commands:?}");
+    let test = commands[1];
+    assert!(
+        test.contains("cargo test"),
+        "the test command runs no test suite: {test}"
+    );
+    let ci = std::fs::read_to_string(root().join(".ci/run")).unwrap();
+    assert!(
+        ci.lines().any(|l| l.trim() == test),
+        ".ci/run does not run the README's test command `{test}`"
+    );
+}
