@@ -361,30 +361,23 @@ fn a_misconfigured_stop_path_is_not_armed_and_names_the_rule() {
     });
 }
 
-/// Re-arm, never restart: a FAULT stops the base; the wheel is repaired and reset over ROS 2
-/// at standstill while the command source keeps commanding: the robot does not move, locked,
-/// until the commands have been zero for `rearm_ms` (1 s); then it drives again.
-#[test]
-fn a_reset_while_commands_flow_does_not_restart_the_robot() {
-    if !python_ok() {
-        return;
-    }
-    let _g = HangGuard::new("ros rearm", 120);
-    let l = Loop::run(
-        "stop-rearm",
-        "reset = \"unauthenticated\"",
-        &[
-            "--duration",
-            "20",
-            "--scale=-0.5@5",
-            "--repair",
-            "8",
-            "--reset-at",
-            "10",
-            "--nav-zero",
-            "14:3",
-        ],
-    );
+/// The re-arm scenario: a wheel fault at 5 s, repaired at 8, a reset over ROS 2 at 10 while the
+/// command source keeps commanding, zeros from it from 14 s for 3 s.
+const REARM_SCENARIO: [&str; 9] = [
+    "--duration",
+    "20",
+    "--scale=-0.5@5",
+    "--repair",
+    "8",
+    "--reset-at",
+    "10",
+    "--nav-zero",
+    "14:3",
+];
+
+/// The reset of [`REARM_SCENARIO`], which must be accepted (the robot stands still): when it
+/// was requested, and the first unlock after it.
+fn reset_then_unlocked(l: &Loop) -> (f64, Option<f64>) {
     let s = l.summary();
     let reset = l
         .first(10.0, |e| e.json.get("reset").is_some())
@@ -395,9 +388,6 @@ fn a_reset_while_commands_flow_does_not_restart_the_robot() {
         "the reset at standstill was refused:\n{s}\n{}",
         l.adapter_log
     );
-    // From the reset until the commands have been zero for 1 s (the last non-zero at 13.9,
-    // so 14.9): locked throughout, not one unlocked message, no motion until the source
-    // commands again at 17 s.
     let requested = l
         .first(9.9, |e| e.json.get("reset_requested").is_some())
         .unwrap()
@@ -407,6 +397,24 @@ fn a_reset_while_commands_flow_does_not_restart_the_robot() {
             e.json.get("lock").and_then(|v| v.as_bool()) == Some(false)
         })
         .map(|e| e.t);
+    (requested, unlocked)
+}
+
+/// Re-arm, never restart: a FAULT stops the base; the wheel is repaired and reset over ROS 2
+/// at standstill while the command source keeps commanding: the robot does not move, locked,
+/// until the commands have been zero for `rearm_ms` (1 s); then it drives again.
+#[test]
+fn a_reset_while_commands_flow_does_not_restart_the_robot() {
+    if !python_ok() {
+        return;
+    }
+    let _g = HangGuard::new("ros rearm", 120);
+    let l = Loop::run("stop-rearm", "reset = \"unauthenticated\"", &REARM_SCENARIO);
+    let s = l.summary();
+    // From the reset until the commands have been zero for 1 s (the last non-zero at 13.9,
+    // so 14.9): locked throughout, not one unlocked message, no motion until the source
+    // commands again at 17 s.
+    let (requested, unlocked) = reset_then_unlocked(&l);
     assert!(
         unlocked.is_some_and(|t| t >= 14.85),
         "unlocked at {unlocked:?}, before the commands were quiet for rearm_ms:\n{s}"
@@ -443,17 +451,7 @@ fn a_configured_rearm_list_holds_the_reset_without_twist_mux_parameters() {
         return;
     }
     let _g = HangGuard::new("ros rearm list", 120);
-    let args = [
-        "--duration",
-        "20",
-        "--scale=-0.5@5",
-        "--repair",
-        "8",
-        "--reset-at",
-        "10",
-        "--nav-zero",
-        "14:3",
-    ];
+    let args = REARM_SCENARIO;
     let (listed, control) = std::thread::scope(|scope| {
         let a = scope.spawn(|| {
             Loop::run(
@@ -471,33 +469,13 @@ fn a_configured_rearm_list_holds_the_reset_without_twist_mux_parameters() {
         });
         (a.join().unwrap(), b.join().unwrap())
     });
-    let unlocked_after_reset = |l: &Loop| {
-        let s = l.summary();
-        let reset = l
-            .first(10.0, |e| e.json.get("reset").is_some())
-            .unwrap_or_else(|| panic!("no reply to the reset:\n{s}"));
-        assert_eq!(
-            reset.json["reset"].as_bool(),
-            Some(true),
-            "{s}\n{}",
-            l.adapter_log
-        );
-        let requested = l
-            .first(9.9, |e| e.json.get("reset_requested").is_some())
-            .unwrap()
-            .t;
-        l.first(requested, |e| {
-            e.json.get("lock").and_then(|v| v.as_bool()) == Some(false)
-        })
-        .map(|e| e.t)
-    };
-    let with_list = unlocked_after_reset(&listed);
+    let with_list = reset_then_unlocked(&listed).1;
     assert!(
         with_list.is_some_and(|t| t >= 14.85),
         "with rearm_inputs: unlocked at {with_list:?}, before the commands were quiet for rearm_ms:\n{}",
         listed.summary()
     );
-    let without = unlocked_after_reset(&control);
+    let without = reset_then_unlocked(&control).1;
     assert!(
         without.is_some_and(|t| t < 14.5),
         "without a list nothing is watched, so the lock releases rearm_ms after the reset: {without:?}\n{}",

@@ -191,16 +191,21 @@ pub mod cause {
 
     /// The names of the bits set in `c`, joined by `sep` (`none` when empty).
     pub fn names(c: u32, sep: &str) -> String {
-        let v: Vec<&str> = NAMES
-            .iter()
-            .filter(|(b, _)| c & b != 0)
-            .map(|(_, n)| *n)
-            .collect();
-        if v.is_empty() {
-            "none".into()
-        } else {
-            v.join(sep)
-        }
+        crate::bit_names(&NAMES, c, sep)
+    }
+}
+
+/// The names in `table` of the bits set in `bits`, joined by `sep` (`none` when none is).
+fn bit_names(table: &[(u32, &str)], bits: u32, sep: &str) -> String {
+    let v: Vec<&str> = table
+        .iter()
+        .filter(|(b, _)| bits & b != 0)
+        .map(|(_, n)| *n)
+        .collect();
+    if v.is_empty() {
+        "none".into()
+    } else {
+        v.join(sep)
     }
 }
 
@@ -697,16 +702,7 @@ pub mod ros_flag {
 
     /// The names of the bits set in `f`, joined by `sep` ("none" when none is).
     pub fn names(f: u32, sep: &str) -> String {
-        let v: Vec<&str> = NAMES
-            .iter()
-            .filter(|(b, _)| f & b != 0)
-            .map(|(_, n)| *n)
-            .collect();
-        if v.is_empty() {
-            "none".into()
-        } else {
-            v.join(sep)
-        }
+        crate::bit_names(&NAMES, f, sep)
     }
 }
 

@@ -1047,7 +1047,9 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
     let start = monotonic_ns();
     // DDS Security's enclave, before anything is opened: a config that would not protect is
     // refused without side effects.
-    crate::security::preflight(a)?;
+    if crate::security::preflight(a)? == Some(crate::security::Governance::Unreadable) {
+        tracing::warn!(enclave = %a.security_enclave, "the governance is not clear-signed text: its rules (unauthenticated participants refused, writes controlled) could not be checked here");
+    }
     // The daemon's side first: without the domain there is nothing to adapt.
     let domain = cfg.daemon.domain.clone();
     let shm = Shm::open(cfg)?;

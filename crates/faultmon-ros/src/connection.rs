@@ -197,7 +197,8 @@ pub struct Connection {
     pub domain_id: u16,
 }
 
-/// The DDS participant's options: the domain, and DDS Security with the adapter's enclave.
+/// The DDS participant's options: the domain, and DDS Security with the adapter's enclave
+/// (checked before, by [`crate::security::preflight`]).
 fn context_options(
     a: &faultmon::config::RawRosAdapter,
     domain_id: u16,
@@ -207,9 +208,6 @@ fn context_options(
         return Ok(opts);
     }
     let dir = std::path::Path::new(&a.security_enclave);
-    if crate::security::preflight(a)? == Some(crate::security::Governance::Unreadable) {
-        tracing::warn!(enclave = %dir.display(), "the governance is not clear-signed text: its rules (unauthenticated participants refused, writes controlled) could not be checked here");
-    }
     #[cfg(feature = "sros2")]
     {
         tracing::info!(enclave = %dir.display(), "DDS Security on: only participants the identity CA authenticates, with the permissions the permissions CA signed, are heard");
@@ -225,7 +223,8 @@ fn context_options(
 
 impl Connection {
     /// Joins the graph as `cfg`'s `[ros.adapter]` says and creates every endpoint but the
-    /// pose's (its type is learnt from discovery, [`Connection::subscribe_pose`]).
+    /// pose's (its type is learnt from discovery, [`Connection::subscribe_pose`]). An enclave
+    /// must have passed [`crate::security::preflight`] first.
     pub fn open(cfg: &Config) -> Result<Connection, AdapterError> {
         let a = &cfg.ros.adapter;
         let r = &cfg.ros;

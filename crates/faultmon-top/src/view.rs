@@ -453,11 +453,13 @@ pub fn draw(f: &mut Frame, d: &Dashboard, now: u64) {
     let status = d.status.as_ref().map(|(s, _)| s);
     let tel = d.telemetry.as_ref();
     let wheels = d.wheel_names.len().min(faultmon_contract::MAX_WIRE_WHEELS) as u16;
+    let inputs = input_lines(d, status, tel, now);
     let [top, dets, whs, ins, trs, foot] = Layout::vertical([
         Constraint::Length(4),
         Constraint::Length(5),
         Constraint::Length(wheels + 1),
-        Constraint::Length(5 + u16::from(d.has_imu()) + ros_lines(d, now).len() as u16),
+        // Its lines (the IMU's and the adapter's when there are) under the section's rule.
+        Constraint::Length(1 + inputs.len() as u16),
         Constraint::Min(2),
         Constraint::Length(1),
     ])
@@ -481,7 +483,7 @@ pub fn draw(f: &mut Frame, d: &Dashboard, now: u64) {
         whs,
     );
     f.render_widget(
-        Paragraph::new(input_lines(d, status, tel, now)).block(block("inputs and the daemon")),
+        Paragraph::new(inputs).block(block("inputs and the daemon")),
         ins,
     );
     draw_transitions(f, d, trs);

@@ -148,25 +148,24 @@ pub(in crate::config) fn distinct_services(
             });
         }
     }
-    // The gyro bias travels beside the heading service, under its name + "/bias".
-    let bias = d.gyro_bias_service();
-    if let Some((key, _)) = named.iter().find(|(_, n)| **n == bias) {
-        return Err(ConfigError::Invalid {
-            key: (*key).to_string(),
-            message: format!(
-                "{bias:?} is the gyro-bias service (daemon.heading_service + \"/bias\"): every service needs a name of its own"
-            ),
-        });
-    }
-    // The ROS 2 adapter's status travels beside the status service, under its name + "/ros".
-    let ros = d.ros_status_service();
-    if let Some((key, _)) = named.iter().find(|(_, n)| **n == ros) {
-        return Err(ConfigError::Invalid {
-            key: (*key).to_string(),
-            message: format!(
-                "{ros:?} is the ROS 2 adapter's status service (daemon.status_service + \"/ros\"): every service needs a name of its own"
-            ),
-        });
+    // Services without a key of their own travel beside another, under its name + a suffix.
+    let derived = [
+        (
+            d.gyro_bias_service(),
+            "the gyro-bias service (daemon.heading_service + \"/bias\")",
+        ),
+        (
+            d.ros_status_service(),
+            "the ROS 2 adapter's status service (daemon.status_service + \"/ros\")",
+        ),
+    ];
+    for (service, what) in &derived {
+        if let Some((key, _)) = named.iter().find(|(_, n)| *n == service) {
+            return Err(ConfigError::Invalid {
+                key: (*key).to_string(),
+                message: format!("{service:?} is {what}: every service needs a name of its own"),
+            });
+        }
     }
     Ok(())
 }
