@@ -5,7 +5,7 @@
 //! input sample and per pose interval (one observation through every detector).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use faultmon::config::Config;
+use faultmon_config::Config;
 use faultmon_core::align::{EncoderSample, PoseSample};
 use faultmon_core::kinematics::MAX_WHEELS;
 use faultmon_core::monitor::Monitor;

@@ -20,9 +20,9 @@
 
 #[path = "support/peer.rs"]
 mod peer;
-use faultmon::config::Config;
-use faultmon::shm::{self, input_limits, Publishers, Sender};
 use faultmon_client::clock::monotonic_ns;
+use faultmon_client::ports::{self as shm, input_limits, Publishers, Sender};
+use faultmon_config::Config;
 use faultmon_contract::{counter, EncoderSample, PoseSample};
 use peer::{Hop64, HOP_LIMITS};
 use std::io::BufRead;
@@ -568,7 +568,7 @@ fn main() {
     let cfg_s = cfg_path.to_str().expect("utf-8 path").to_string();
     let cfg_busy_s = cfg_busy_path.to_str().expect("utf-8 path").to_string();
     let cfg = Config::from_file(&cfg_path).expect("bench config");
-    let domain = shm::domain_config(&cfg.daemon).expect("domain");
+    let domain = faultmon_config::ipc::domain_config(&cfg.daemon).expect("domain");
     let node = shm::node(&domain, "faultmon-bench").expect("node");
     let period = (1e9 / o.rate) as u64;
     let mut rows: Vec<String> = Vec::new();

@@ -6,53 +6,29 @@
 //! Veloso and Simmons, *Mobile Robot Fault Detection based on Redundant Information
 //! Statistics*: a model of normal execution only, no model of the faults.
 //!
-//! ## Architecture
+//! ## What is here, and what is not
+//! This package is the daemon's I/O only: the WaitSet loop and its ports ([`daemon`]), the
+//! persisted latch, the domain guard, systemd's notifications, the flight recorder's rings and
+//! writer thread, the reference consumer ([`watch`]), the unit installer ([`install`]) and the
+//! daemon's commands ([`cli`], under a three-line `main`). Everything it decides is elsewhere:
 //! ```text
-//!  encoder samples ─┐                                   ┌─ paper   (global, the reference)
-//!  (cumulative rad) │   align::Aligner                  ├─ window  (sliding, window-sum variance)
-//!                   ├─► one Observation per pose ─► monitor::Monitor ─┼─ cusum   (two-sided, allowance μ±)
-//!  pose samples ────┘   interval: x = enc − loc         └─ wheel   (per-wheel scale error, isolation)
-//!  (map frame)                                                 │
-//!                                                              ▼
-//!                                                       monitor::Verdict
+//!  faultmon-contract   wire types · state/cause names · C header
+//!  faultmon-core       the pure core: align · detect · monitor · safety (no IPC, no clock)
+//!  faultmon-client     SafetyClient · diagnostics readers · reset · ports · Domain
+//!  faultmon-config     the TOML file · exit codes · signals · logging · cli helpers · ipc domain
+//!  faultmon-engine     pure: wire checks → core → safety machine → status (time passed in)
+//!  faultmon-flight-file the recordings' MCAP format, writer and reader
+//!  faultmon (here)     the daemon's I/O          faultmon-ros · faultmon-top · faultmon-lab
 //! ```
-//! ## The layers, and what may depend on what
-//! ```text
-//!  faultmon-contract  wire types · state/cause names · C header      (iceoryx2 derive: optional)
-//!  faultmon-core      pure core (above) · safety · tuning · sim      (contract without iceoryx2)
-//!  faultmon-client    SafetyClient · ports · Domain                  (contract + iceoryx2)
-//!  faultmon (here)    config/ · daemon/ · flight_file/ · cli/        (all three; the daemon)
-//!  faultmon-lab, faultmon-top: the lab and the dashboard, on this library
-//! ```
-//! The core — `se2`, `kinematics`, `align`, `detect`, `monitor`, `safety`, `normal`,
-//! `tuning`, `sim`, taking `params` — is its own crate (`faultmon_core`) with no IPC, config,
-//! CLI, file or clock dependency, so the compiler keeps it pure: no I/O, no clock, no allocation
-//! after construction, fixed-size state. Every timestamp arrives with a sample, so a replay of a
-//! recording, a simulation at 100× real time and the live daemon run the same code and get the
-//! same verdicts. The core's modules are used from `faultmon_core` itself (no re-exports here).
-//!
-//! [`config`] reads the TOML file in two stages (raw serde struct → validated [`config::Config`])
-//! and computes the least-squares inverse of the wheel Jacobian once.
-//!
-//! ## The daemon around the core
-//! ```text
-//!  robot/encoders ─┐   shm::Receiver    daemon::engine::Engine (pure)    shm::Sender
-//!  robot/pose ─────┼─► (iceoryx2, ──►  wire checks → Monitor ──►  ──► faultmon/safety (SafetyState)
-//!  faultmon/reset ─┘    WaitSet)        safety::SafetyMachine            faultmon/status (Status)
-//! ```
-//! [`daemon`] is the only place that waits, reads the clock (`faultmon_client::clock`), writes the persisted
-//! latch and talks to iceoryx2 ([`shm`], over `faultmon_client::ports`); [`daemon::engine`] and
-//! `faultmon_core::safety` hold its logic with the time passed in, so the property tests and the fuzzer drive
-//! exactly what the daemon runs. `faultmon_contract` is the wire format, `faultmon_client` the motor
-//! controller's side, [`daemon::notify`] systemd's, [`process`] the only code that sees a
-//! signal. Around them, in their own crates: `faultmon-lab` (the simulated robot's publishers,
-//! recordings, replay, experiments, tuning, calibration, demo and soak) and `faultmon-top`. [`watch`] is the reference consumer,
-//! [`install`] the unit installer, [`exit`] every exit code, and [`cli`] (argument types and
-//! dispatch) sits under a three-line `main`.
+//! Every arrow points down (`tests/layers.rs` checks it); the adapter and the dashboard never
+//! depend on this package. [`daemon`] is the only place that waits, reads the clock
+//! (`faultmon_client::clock`), writes the persisted latch and talks to iceoryx2; the engine and
+//! the core hold its logic with the time passed in, so the property tests, the fuzzer, the replay
+//! tool and the daemon run the same code. The page-long tour is `docs/architecture.md`.
 //!
 //! ## Using the core
 //! ```
-//! use faultmon::config::Config;
+//! use faultmon_config::Config;
 //! use faultmon_core::{align::{EncoderSample, PoseSample}, monitor::Monitor};
 //! let cfg = Config::from_toml(r#"
 //!     [robot]
@@ -81,13 +57,6 @@
 #![warn(missing_docs)]
 
 pub mod cli;
-pub mod config;
 pub mod daemon;
-pub mod exit;
-pub mod flight_file;
 pub mod install;
-pub mod logging;
-pub mod mcap_read;
-pub mod process;
-pub mod shm;
 pub mod watch;

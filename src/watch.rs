@@ -1,27 +1,12 @@
 //! `faultmon watch`: the reference consumer — a line per transition, judged exactly as a motor
 //! controller judges the safety state (`faultmon_client`).
-use crate::config::Config;
-use crate::exit::Exit;
-use crate::process::Signals;
-use crate::shm::IpcError;
-use faultmon_client::SafetyClient;
-use faultmon_contract::{cause, state, SafetyState};
+use faultmon_client::ports::IpcError;
+use faultmon_client::{describe, SafetyClient};
+use faultmon_config::exit::Exit;
+use faultmon_config::signals::Signals;
+use faultmon_config::Config;
+use faultmon_contract::{cause, state};
 use std::time::Duration;
-
-/// One line for a state.
-pub fn describe(s: &SafetyState) -> String {
-    format!(
-        "{} cause=[{}] min_probability={:.3e} seq={}",
-        faultmon_contract::state::name(s.state),
-        if s.cause == 0 {
-            String::new()
-        } else {
-            cause::names(s.cause, ",")
-        },
-        s.min_probability,
-        s.seq
-    )
-}
 
 /// How long `watch` watches.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -98,8 +98,8 @@ fn kairos_bags_replay_tune_and_calibrate_exactly_as_their_csvs() {
     assert_eq!(with_bags(&["calibrate"], &amcl, &[]), cal);
     assert_eq!(with_bags(&["calibrate"], &tf, &[]), cal);
     // The experiment's real-data study runs on the bags as on the CSVs.
-    let cfg = faultmon::config::Config::from_file(&root().join("config/examples/rb-kairos.toml"))
-        .unwrap();
+    let cfg =
+        faultmon_config::Config::from_file(&root().join("config/examples/rb-kairos.toml")).unwrap();
     let source = faultmon_lab::replay::Source::Bags(amcl.clone(), Box::new(cfg.ros.clone()));
     faultmon_lab::study::real_study(&cfg, &source, Path::new("rb-kairos.toml")).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
@@ -294,7 +294,7 @@ fn a_bag_reads_back_what_was_written_by_position_and_through_tf() {
             assert!(diff < 1e-9, "{a:?} {b:?}");
         }
     }
-    let tf_ros = faultmon::config::RawRos {
+    let tf_ros = faultmon_config::raw::RawRos {
         pose_topic: "/tf".into(),
         ..ros.clone()
     };
@@ -457,9 +457,9 @@ mod corrupt {
     fn sources() -> &'static (Vec<u8>, Vec<u8>, PathBuf) {
         static SOURCES: OnceLock<(Vec<u8>, Vec<u8>, PathBuf)> = OnceLock::new();
         SOURCES.get_or_init(|| {
-            use faultmon::daemon::recorder::{ring::Timed, Event, Trigger, Window};
-            use faultmon::flight_file as file;
             use faultmon_contract::{state, EncoderSample, PoseSample, SafetyState};
+            use faultmon_flight_file as file;
+            use faultmon_flight_file::{Event, Timed, Trigger, Window};
             let dir = scratch("corrupt");
             let cfg = shipped_config();
             let params = faultmon_core::sim::SimParams {
@@ -625,7 +625,7 @@ mod corrupt {
             std::fs::write(&path, &bytes).unwrap();
             let cfg = shipped_config();
             for pose_topic in ["/amcl_pose", "/tf"] {
-                let ros = faultmon::config::RawRos {
+                let ros = faultmon_config::raw::RawRos {
                     pose_topic: pose_topic.into(),
                     ..cfg.ros.clone()
                 };
@@ -637,7 +637,7 @@ mod corrupt {
                     faultmon_lab::bag::Purpose::Monitor,
                 );
             }
-            let _ = faultmon::flight_file::read(&path);
+            let _ = faultmon_flight_file::read(&path);
             std::fs::remove_file(&path).ok();
         }
     }

@@ -1,8 +1,9 @@
 //! The shipped config, its documentation, and the errors a bad config gets.
 
 use crate::util::{bin, root, shipped_config, OutputWithin, CHILD_TIMEOUT};
-use faultmon::config::{Config, RawAlignment, RawDaemon, RawDetectors};
-use faultmon::exit::Exit;
+use faultmon_config::exit::Exit;
+use faultmon_config::raw::{RawAlignment, RawDaemon, RawDetectors};
+use faultmon_config::Config;
 use std::collections::BTreeSet;
 use std::process::Command;
 
@@ -26,7 +27,7 @@ fn shipped_config_is_valid_and_spells_out_every_default() {
     assert_eq!(cfg.kinematics.wheel_count(), 4);
     // The file writes every alignment and detector key with its default value: docs cannot drift.
     let text = std::fs::read_to_string(root().join("config/faultmon.toml")).unwrap();
-    let raw: faultmon::config::RawConfig = toml::from_str(&text).unwrap();
+    let raw: faultmon_config::raw::RawConfig = toml::from_str(&text).unwrap();
     assert_eq!(
         format!("{:?}", raw.alignment),
         format!("{:?}", RawAlignment::default())
@@ -63,9 +64,9 @@ fn shipped_config_is_valid_and_spells_out_every_default() {
         .filter_map(|l| l.strip_prefix("# ").or(l.strip_prefix('#')))
         .map(|l| format!("{l}\n"))
         .collect();
-    let imu: faultmon::config::RawConfig = toml::from_str(&format!("{BASE}{block}"))
+    let imu: faultmon_config::raw::RawConfig = toml::from_str(&format!("{BASE}{block}"))
         .unwrap_or_else(|e| panic!("the commented [imu] block: {e}\n{block}"));
-    assert_eq!(imu.imu, Some(faultmon::config::RawImu::default()));
+    assert_eq!(imu.imu, Some(faultmon_config::raw::RawImu::default()));
     let mut documented = BTreeSet::new();
     keys(
         "",
@@ -368,7 +369,7 @@ proptest::proptest! {
             if use_file { format!("iceoryx2_config = \"{}\"\n", f.display()) } else { String::new() }
         );
         if let Ok(cfg) = Config::from_toml(&text, "pp") {
-            if let Ok(domain) = faultmon::shm::domain_config(&cfg.daemon) {
+            if let Ok(domain) = faultmon_config::ipc::domain_config(&cfg.daemon) {
                 let root = domain.global.root_path().to_string();
                 proptest::prop_assert!(root.len() + domain.global.prefix.len() <= 71);
             }
@@ -397,7 +398,7 @@ fn the_core_s_test_parameters_are_the_config_defaults() {
     );
 }
 
-/// The manual (docs/contract.md) lists every exit code the program uses (`faultmon::exit::Exit`).
+/// The manual (docs/contract.md) lists every exit code the program uses (`faultmon_config::exit::Exit`).
 #[test]
 fn the_manual_lists_every_exit_code() {
     let readme = std::fs::read_to_string(root().join("docs/contract.md")).unwrap();

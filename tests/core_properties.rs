@@ -3,7 +3,7 @@
 //! fault), completeness (a scaled wheel is found, and named).
 
 use crate::util::drive;
-use faultmon::config::Config;
+use faultmon_config::Config;
 use faultmon_core::align::{EncoderSample, PoseSample};
 use faultmon_core::kinematics::MAX_WHEELS;
 use faultmon_core::monitor::{Monitor, Verdict};

@@ -4,9 +4,9 @@
 //! never OK at a time when no observation completed within the evidence deadline, nor while the
 //! intervals observed within it cover less than the evidence floor.
 
-use faultmon::config::Config;
-use faultmon::daemon::engine::Engine;
+use faultmon_config::Config;
 use faultmon_contract::{counter, state, EncoderSample, PoseSample};
+use faultmon_engine::Engine;
 use proptest::prelude::*;
 
 const MS: u64 = 1_000_000;
@@ -357,7 +357,7 @@ fn every_sample_is_accepted_rejected_or_lost_exactly_once() {
 /// them) are refused naming the key, and the old config stays in force.
 #[test]
 fn reload_applies_live_keys_and_refuses_restart_only_ones() {
-    use faultmon::daemon::engine::ReloadError;
+    use faultmon_engine::ReloadError;
     let base = "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n";
     let with = |extra: &str| Config::from_toml(&format!("{base}{extra}"), "t").unwrap();
     let mut e = Engine::new(cfg(), 0);

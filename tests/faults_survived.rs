@@ -252,8 +252,8 @@ fn an_imposter_cannot_publish_ok_and_cannot_preempt_the_service() {
     let d = Domain::new("imposter", "", "");
     let _dm = daemon(&d);
     let cfg = d.config();
-    let domain = faultmon::shm::domain_config(&cfg.daemon).unwrap();
-    let node = faultmon::shm::node(&domain, "imposter").unwrap();
+    let domain = faultmon_config::ipc::domain_config(&cfg.daemon).unwrap();
+    let node = faultmon_client::ports::node(&domain, "imposter").unwrap();
     let svc = crate::util::wait_for(Duration::from_secs(5), || {
         node.service_builder(&"faultmon/safety".try_into().unwrap())
             .publish_subscribe::<SafetyState>()
@@ -272,8 +272,8 @@ fn an_imposter_cannot_publish_ok_and_cannot_preempt_the_service() {
     //    the daemon refuse to start rather than share it.
     let d2 = Domain::new("imposter2", "", "");
     let cfg2 = d2.config();
-    let domain2 = faultmon::shm::domain_config(&cfg2.daemon).unwrap();
-    let node2 = faultmon::shm::node(&domain2, "imposter").unwrap();
+    let domain2 = faultmon_config::ipc::domain_config(&cfg2.daemon).unwrap();
+    let node2 = faultmon_client::ports::node(&domain2, "imposter").unwrap();
     let _svc2 = node2
         .service_builder(&"faultmon/safety".try_into().unwrap())
         .publish_subscribe::<SafetyState>()

@@ -8,11 +8,11 @@
 //! writer's own allocations are its thread's, off the loop.
 
 use crate::ALLOCATIONS;
-use faultmon::config::Config;
-use faultmon::daemon::engine::Engine;
 use faultmon::daemon::latency::LoopTiming;
 use faultmon::daemon::recorder::Recorder;
+use faultmon_config::Config;
 use faultmon_contract::{EncoderSample, ImuSample, PoseSample, ResetRequest};
+use faultmon_engine::Engine;
 
 fn allocations() -> u64 {
     ALLOCATIONS.with(|c| c.get())

@@ -161,9 +161,9 @@ fn without_imu_in_the_config_the_daemon_runs_as_before() {
 /// `invalid-input` once the observation deadline passes, and OK again when its stamps are right.
 #[test]
 fn an_imu_on_another_clock_is_stale_not_silently_unused() {
-    use faultmon::daemon::engine::Engine;
     use faultmon_contract::{EncoderSample, ImuSample, PoseSample};
-    let cfg = faultmon::config::Config::from_toml(
+    use faultmon_engine::Engine;
+    let cfg = faultmon_config::Config::from_toml(
         &format!("[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n{IMU_CONFIG}"),
         "t",
     )

@@ -3,7 +3,7 @@
 //! quiet with the tuned config, and reveal injected faults.
 
 use crate::util::{lab_bin, root, succeeds, OutputWithin, CHILD_TIMEOUT};
-use faultmon::config::Config;
+use faultmon_config::Config;
 use faultmon_core::sim::{Fault, FaultKind, SimParams};
 use faultmon_lab::recording::{read_faultmon, write_faultmon, RecordedEncoders, Recording};
 use faultmon_lab::replay::{inject, replay};
@@ -428,7 +428,7 @@ fn the_committed_real_data_results_are_a_rerun() {
         // $FAULTMON_DATA elsewhere: same data, another path in the header; compare the tables.
         faultmon_lab::replay::Source::Dir(data)
     };
-    let cfg = faultmon::config::Config::from_file(&root().join(&config_name)).unwrap();
+    let cfg = faultmon_config::Config::from_file(&root().join(&config_name)).unwrap();
     let recs = faultmon_lab::replay::load_recordings(
         &cfg,
         &source,
@@ -511,7 +511,7 @@ fn the_committed_bias_study_is_a_rerun_never_wrong_and_right_once_settled() {
     let Some(data) = data_dir() else {
         return;
     };
-    let load = |p: &str| faultmon::config::Config::from_file(&root().join(p)).unwrap();
+    let load = |p: &str| faultmon_config::Config::from_file(&root().join(p)).unwrap();
     let real = load("config/examples/rb-kairos-imu.toml");
     let recs = crate::util::kairos_sessions(&real, data);
     let rerun = faultmon_lab::experiment::bias::bias_markdown(

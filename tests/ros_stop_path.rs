@@ -18,7 +18,7 @@ struct Loop {
     events: Vec<Event>,
     adapter_log: String,
     /// The daemon's black-box recordings of the run, oldest first.
-    recordings: Vec<faultmon::flight_file::Recorded>,
+    recordings: Vec<faultmon_flight_file::Recorded>,
     /// What `faultmon-lab replay --recording` printed for each.
     replays: Vec<String>,
 }
@@ -106,7 +106,7 @@ impl Loop {
         let recordings = files
             .iter()
             .map(|p| {
-                faultmon::flight_file::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+                faultmon_flight_file::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
             })
             .collect();
         let replays = files

@@ -1,7 +1,7 @@
 //! The monitor on the simulated robot: normal driving stays quiet, injected faults are found.
 
 use crate::util::shipped_config;
-use faultmon::config::Config;
+use faultmon_config::Config;
 use faultmon_core::monitor::Verdict;
 use faultmon_core::sim::{Fault, FaultKind};
 
@@ -237,7 +237,7 @@ fn the_committed_rate_table_is_a_rerun() {
     let Some(data) = crate::util::kairos_data() else {
         return;
     };
-    let real_cfg = faultmon::config::Config::from_file(
+    let real_cfg = faultmon_config::Config::from_file(
         &crate::util::root().join("config/examples/rb-kairos.toml"),
     )
     .unwrap();

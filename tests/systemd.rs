@@ -169,7 +169,7 @@ fn install_unit_installs_and_uninstalls_under_a_root() {
     // The installed config is valid, reads the shared iceoryx2 config explicitly, and that file
     // puts the root path where tmpfiles.d creates it.
     let cfg =
-        faultmon::config::Config::from_file(&stage.join("etc/faultmon/faultmon.toml")).unwrap();
+        faultmon_config::Config::from_file(&stage.join("etc/faultmon/faultmon.toml")).unwrap();
     assert_eq!(
         cfg.daemon.domain.iceoryx2_config.as_deref(),
         Some(std::path::Path::new("/etc/iceoryx2/iceoryx2.toml"))
@@ -180,8 +180,8 @@ fn install_unit_installs_and_uninstalls_under_a_root() {
     // And every start is FAULT until a reset: a deleted state file cannot release a FAULT
     // across a kill (the library's default, and the shipped file's, is off).
     assert!(cfg.daemon.restart_interlock);
-    assert!(!faultmon::config::RawDaemon::default().restart_interlock);
-    assert!(!faultmon::config::RawRecorder::default().enabled);
+    assert!(!faultmon_config::raw::RawDaemon::default().restart_interlock);
+    assert!(!faultmon_config::raw::RawRecorder::default().enabled);
     assert!(!shipped_config_text_enables_the_recorder());
     let iox = std::fs::read_to_string(stage.join("etc/iceoryx2/iceoryx2.toml")).unwrap();
     let tmpfiles = std::fs::read_to_string(stage.join("etc/tmpfiles.d/faultmon.conf")).unwrap();
@@ -290,8 +290,8 @@ fn notify_ready_watchdog_from_the_loop_and_stopping() {
         .expect("READY=1");
     // READY=1 means the ports exist: the safety service is there and delivers (its newest state
     // from the history, or the next heartbeat).
-    let domain = faultmon::shm::domain_config(&d.config().daemon).unwrap();
-    let node = faultmon::shm::node(&domain, "probe").unwrap();
+    let domain = faultmon_config::ipc::domain_config(&d.config().daemon).unwrap();
+    let node = faultmon_client::ports::node(&domain, "probe").unwrap();
     let existing = node
         .service_builder(&"faultmon/safety".try_into().unwrap())
         .publish_subscribe::<faultmon_contract::SafetyState>()
@@ -358,7 +358,7 @@ fn a_hung_loop_stops_the_watchdog_pings() {
 
 fn shipped_config_text_enables_the_recorder() -> bool {
     let text = std::fs::read_to_string(root().join("config/faultmon.toml")).unwrap();
-    toml::from_str::<faultmon::config::RawConfig>(&text)
+    toml::from_str::<faultmon_config::raw::RawConfig>(&text)
         .unwrap()
         .recorder
         .enabled

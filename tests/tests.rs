@@ -12,6 +12,7 @@ mod hostile;
 mod hot_path;
 mod imu;
 mod latch_and_files;
+mod layers;
 mod manual;
 mod python_interop;
 mod raw_publisher;

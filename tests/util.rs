@@ -1,7 +1,7 @@
 //! Shared helpers: the binary under test, generated robot streams.
 #![allow(dead_code)]
 
-use faultmon::config::Config;
+use faultmon_config::Config;
 use iceoryx2::prelude::*;
 use std::path::PathBuf;
 
@@ -390,7 +390,7 @@ pub fn kairos_data() -> Option<PathBuf> {
 
 /// The RB-Kairos sessions of `dir`, read for `cfg` as the monitor sees them.
 pub fn kairos_sessions(
-    cfg: &faultmon::config::Config,
+    cfg: &faultmon_config::Config,
     dir: PathBuf,
 ) -> Vec<faultmon_lab::recording::Recording> {
     faultmon_lab::replay::load_recordings(

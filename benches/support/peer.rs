@@ -6,9 +6,9 @@
 //! product path (SafetyStates, latency from
 //! `input_stamp_ns`, each input counted once).
 
-use faultmon::config::Config;
-use faultmon::shm::{self, IpcError, PubSubLimits, Receiver, SAFETY_LIMITS};
 use faultmon_client::clock::monotonic_ns;
+use faultmon_client::ports::{self as shm, IpcError, PubSubLimits, Receiver, SAFETY_LIMITS};
+use faultmon_config::Config;
 use faultmon_contract::SafetyState;
 use iceoryx2::prelude::*;
 use std::time::Duration;
@@ -55,7 +55,7 @@ pub fn run(
     timeout: Duration,
     states_file: Option<&std::path::Path>,
 ) -> Result<(), IpcError> {
-    let domain = shm::domain_config(&cfg.daemon)?;
+    let domain = faultmon_config::ipc::domain_config(&cfg.daemon)?;
     let node = shm::node(&domain, "faultmon-bench-peer")?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
@@ -194,10 +194,10 @@ pub fn run(
 /// input stamp, then notifies — the daemon's loop without the engine, the status interval or
 /// anything periodic. Runs until `timeout`.
 pub fn relay(cfg: &Config, timeout: Duration) -> Result<(), IpcError> {
-    use faultmon::shm::{input_limits, Publishers, Sender};
+    use faultmon_client::ports::{input_limits, Publishers, Sender};
     use faultmon_contract::{EncoderSample, PoseSample};
     let d = &cfg.daemon;
-    let domain = shm::domain_config(d)?;
+    let domain = faultmon_config::ipc::domain_config(d)?;
     let node = shm::node(&domain, "faultmon-bench-relay")?;
     let safety: Sender<SafetyState> = Sender::open(
         &node,
@@ -275,7 +275,7 @@ pub fn main_from_args(args: &[String]) -> Result<(), String> {
             .cloned()
             .ok_or_else(|| format!("bench peer: missing {k}"))
     };
-    let cfg = faultmon::config::Config::from_file(std::path::Path::new(&get("--config")?))
+    let cfg = faultmon_config::Config::from_file(std::path::Path::new(&get("--config")?))
         .map_err(|e| e.to_string())?;
     let count: usize = get("--count")?
         .parse()

@@ -5,9 +5,9 @@
 //! deadline.
 #![no_main]
 
-use faultmon::config::Config;
+use faultmon_config::Config;
 use faultmon_contract::{counter, state, EncoderSample, ImuSample, PoseSample, ResetRequest};
-use faultmon::daemon::engine::Engine;
+use faultmon_engine::Engine;
 use libfuzzer_sys::fuzz_target;
 use std::sync::OnceLock;
 

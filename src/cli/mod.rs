@@ -2,33 +2,18 @@
 //! subcommand to the library function that does its work; a failure becomes one line on stderr
 //! and the exit code its error type assigns ([`Exit`]). Nothing here decides anything else.
 
-use crate::config::{Config, ConfigError};
 use crate::daemon::{self, RunOptions};
-use crate::exit::Exit;
-use crate::process::Signals;
 use crate::watch::Watch;
-use clap::Parser;
+use faultmon_config::cli::{parse_or_exit, report};
+use faultmon_config::exit::Exit;
+use faultmon_config::signals::Signals;
+use faultmon_config::{Config, ConfigError};
 use std::process::ExitCode;
 use std::time::Duration;
 
 mod args;
 
 pub use args::{Cli, Command};
-
-/// Parses the command line of `name` into `T`, or ends the process: `--help` and `--version`
-/// exit 0, every other parse failure exits 64 like a bad config (clap's own 2 is a code systemd
-/// would restart on).
-pub fn parse_or_exit<T: Parser>() -> Result<T, ExitCode> {
-    crate::process::die_with_parent_if_asked();
-    T::try_parse().map_err(|e| {
-        let _ = e.print();
-        if e.use_stderr() {
-            Exit::Usage.into()
-        } else {
-            Exit::Success.into()
-        }
-    })
-}
 
 /// The lab's commands, which moved to their own binary: asked of the daemon's, it says where.
 pub const LAB_COMMANDS: [&str; 7] = [
@@ -59,21 +44,6 @@ pub fn main() -> ExitCode {
     report("faultmon", run(cli.command))
 }
 
-/// The exit code of a subcommand's result, with its failure as one line on stderr.
-pub fn report<E: std::fmt::Display>(name: &str, r: Result<Exit, E>) -> ExitCode
-where
-    for<'a> &'a E: Into<Exit>,
-{
-    match r {
-        Ok(code) => code.into(),
-        Err(e) => {
-            eprintln!("{name}: {e}");
-            let code: Exit = (&e).into();
-            code.into()
-        }
-    }
-}
-
 /// Every failure a daemon subcommand can end in, each keeping its own type (and exit code).
 #[derive(Debug, thiserror::Error)]
 pub enum Failure {
@@ -85,7 +55,7 @@ pub enum Failure {
     Daemon(#[from] daemon::DaemonError),
     /// A port could not be opened.
     #[error(transparent)]
-    Ipc(#[from] crate::shm::IpcError),
+    Ipc(#[from] faultmon_client::ports::IpcError),
     /// The installation failed.
     #[error(transparent)]
     Install(#[from] crate::install::InstallError),
@@ -99,7 +69,7 @@ impl From<&Failure> for Exit {
         match f {
             Failure::Config(_) => Exit::Usage,
             Failure::Daemon(e) => e.exit(),
-            Failure::Ipc(e) => crate::shm::exit_of(e),
+            Failure::Ipc(e) => faultmon_config::ipc::exit_of(e),
             Failure::Install(_) => Exit::CantCreate,
             Failure::Signals(_) => Exit::Software,
         }
@@ -125,11 +95,11 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
             if let Some(p) = &cfg.daemon.state_file {
                 crate::daemon::latch::check_location(p, "daemon.state_file")?;
             }
-            crate::shm::domain_config(&cfg.daemon)?;
+            faultmon_config::ipc::domain_config(&cfg.daemon)?;
             print!("{}", cfg.to_effective_toml());
         }
         Command::Run { config } => {
-            crate::logging::init();
+            faultmon_config::logging::init();
             let signals = signals()?;
             let mut hooks = crate::daemon::notify::SystemdHooks::from_env();
             let opts = RunOptions {

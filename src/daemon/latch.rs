@@ -11,10 +11,10 @@
 //! them on a thread of their own, keeps the file in step with the latch (rewriting it when it is
 //! deleted or altered while latched), and never lets a slow disk hold up the loop.
 
-use crate::config::ConfigError;
-use crate::daemon::engine::LatchRecord;
 use faultmon_client::files;
+use faultmon_config::ConfigError;
 use faultmon_contract::cause;
+use faultmon_engine::LatchRecord;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::os::unix::fs::{MetadataExt, OpenOptionsExt};

@@ -6,7 +6,7 @@
 //! 1/8 of its lower edge wide and a percentile reported as its bucket's upper edge is at most
 //! 12.5 % high. The largest value is kept exactly.
 
-pub use crate::daemon::engine::figures::{Figures, Summary};
+use faultmon_engine::figures::{Figures, Summary};
 
 /// Sub-buckets per power of two.
 const SUB: u64 = 8;

@@ -8,7 +8,6 @@
 //! when the heartbeat is due, and publishes the status service on its own interval.
 
 pub mod domain_guard;
-pub mod engine;
 pub mod latch;
 pub mod latency;
 pub mod notify;
@@ -21,13 +20,13 @@ mod serve;
 use ports::{cleanup_dead_nodes, open_ports};
 use serve::Running;
 
-use crate::config::{Config, ConfigError};
-use crate::daemon::engine::Engine;
-use crate::exit::Exit;
-use crate::process::Signals;
-use crate::shm::{self, IpcError};
 use faultmon_client::clock::monotonic_ns;
+use faultmon_client::ports::{self as shm, IpcError};
+use faultmon_config::exit::Exit;
+use faultmon_config::signals::Signals;
+use faultmon_config::{Config, ConfigError};
 use faultmon_contract::SafetyState;
+use faultmon_engine::Engine;
 use iceoryx2::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -122,7 +121,7 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         };
         crate::daemon::latch::check_location(p, key)?;
     }
-    let domain = shm::domain_config(&cfg.daemon)?;
+    let domain = faultmon_config::ipc::domain_config(&cfg.daemon)?;
     let dead = cleanup_dead_nodes(&domain);
     let node = shm::node(&domain, &cfg.daemon.domain.node_name)?;
     let ports = open_ports(&node, &cfg)?;

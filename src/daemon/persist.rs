@@ -8,9 +8,9 @@
 //! an orderly exit, and rewrites it when it is missing or says something else (someone deleted
 //! or edited it), logging an error and counting it.
 
-use crate::daemon::engine::LatchRecord;
 use crate::daemon::latch;
 use faultmon_client::files;
+use faultmon_engine::LatchRecord;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};

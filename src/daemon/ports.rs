@@ -1,11 +1,11 @@
 //! The daemon's ports on the domain: what it opens (and the least it needs of a service someone
 //! else created), and the cleanup of what crashed peers left behind.
 
-use crate::config::Config;
-use crate::shm::{
+use faultmon_client::ports::{
     input_limits, IpcError, PubSubLimits, Publishers, Receiver, Sender, RESET_LIMITS,
     ROS_STATUS_LIMITS, SAFETY_LIMITS,
 };
+use faultmon_config::Config;
 use faultmon_contract::{
     EncoderSample, GyroBiasStatus, HeadingStatus, ImuSample, PoseSample, RecorderStatus,
     ResetRequest, RosStatus, SafetyState, Status, Telemetry,

@@ -1,7 +1,7 @@
 //! Opt-in real-time setup of the monitor thread: locked memory, a FIFO priority, a CPU set.
 //! Each failure is a warning, or an error when the config says `required = true`.
 
-use crate::config::RawRealtime;
+use faultmon_config::raw::RawRealtime;
 
 /// One real-time option that could not be obtained, with the system's reason as its source.
 #[derive(Debug, thiserror::Error)]

@@ -3,12 +3,12 @@
 
 use super::ports::Ports;
 use super::{internal, DaemonError, Hooks, RunOptions};
-use crate::config::Config;
-use crate::daemon::engine::Engine;
 use crate::daemon::latency::LoopTiming;
-use crate::process::Signals;
 use faultmon_client::clock::monotonic_ns;
+use faultmon_config::signals::Signals;
+use faultmon_config::Config;
 use faultmon_contract::RecorderStatus;
+use faultmon_engine::Engine;
 use iceoryx2::prelude::*;
 use std::path::Path;
 

@@ -37,14 +37,17 @@
 pub mod clock;
 mod domain;
 pub mod files;
+mod latest;
 pub mod ports;
+mod reset;
 mod safety;
 
 pub use domain::Domain;
 pub use faultmon_contract as contract;
-pub use ports::IpcError;
-pub use safety::{
-    judge, request_reset, GyroBiasClient, HeadingClient, Latest, RecorderClient, ResetOutcome,
-    RosStatusClient, SafetyClient, StatusClient, TelemetryClient, ESTABLISHED_AFTER,
-    FUTURE_TOLERANCE_NS,
+pub use latest::{
+    GyroBiasClient, HeadingClient, Latest, RecorderClient, RosStatusClient, StatusClient,
+    TelemetryClient,
 };
+pub use ports::IpcError;
+pub use reset::{request_reset, ResetOutcome};
+pub use safety::{describe, judge, SafetyClient, ESTABLISHED_AFTER, FUTURE_TOLERANCE_NS};

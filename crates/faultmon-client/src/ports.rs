@@ -298,14 +298,14 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
         if single && !pubsub.static_config().has_safe_overflow() {
             return Err(IpcError::refused(
                 name,
-                "was created by another process without safe overflow (enable_safe_overflow = false): a subscriber that stops reading would block the daemon's publication; remove the service and let faultmon or faultmon::client create it",
+                "was created by another process without safe overflow (enable_safe_overflow = false): a subscriber that stops reading would block the daemon's publication; remove the service and let faultmon or faultmon_client create it",
             ));
         }
         if single && pubsub.static_config().max_publishers() != 1 {
             return Err(IpcError::refused(
                 name,
                 format!(
-                    "was created by another process admitting {} publishers; it must admit exactly one (let faultmon or faultmon::client create it)",
+                    "was created by another process admitting {} publishers; it must admit exactly one (let faultmon or faultmon_client create it)",
                     pubsub.static_config().max_publishers()
                 ),
             ));

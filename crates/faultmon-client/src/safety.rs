@@ -1,5 +1,4 @@
-//! "Is motion allowed now?": the safety state as a motor controller must judge it, the status
-//! reader, and reset requests.
+//! "Is motion allowed now?": the safety state as a motor controller must judge it.
 //!
 //! Fail-safe by construction: motion is allowed only while the newest SafetyState *received*
 //! says OK, is stamped no later than [`FUTURE_TOLERANCE_NS`] after the caller's clock and no
@@ -10,13 +9,9 @@
 //! just changed: all answer "no". The C header documents the same algorithm for other languages.
 
 use crate::domain::Domain;
-use crate::ports::{self, IpcError, Publishers, Receiver, Sender, RESET_LIMITS, SAFETY_LIMITS};
-use faultmon_contract::{
-    cause, state, GyroBiasStatus, HeadingStatus, RecorderStatus, ResetRequest, RosStatus,
-    SafetyState, Status, Telemetry,
-};
+use crate::ports::{self, IpcError, Receiver, SAFETY_LIMITS};
+use faultmon_contract::{cause, state, SafetyState};
 use iceoryx2::prelude::*;
-use std::fmt::Debug;
 use std::time::Duration;
 
 /// A state stamped this far after the reader's clock is refused: the daemon stamps with the
@@ -127,158 +122,17 @@ impl SafetyClient {
     }
 }
 
-/// A subscriber to one of the daemon's diagnostics services, keeping only the newest sample:
-/// [`StatusClient`] and [`TelemetryClient`].
-pub struct Latest<T: Debug + ZeroCopySend + Copy + 'static> {
-    receiver: Receiver<T>,
-    _node: Node<ipc::Service>,
-}
-
-/// A subscriber to the status (diagnostics) service.
-pub type StatusClient = Latest<Status>;
-/// A subscriber to the telemetry service (thresholds, wheel intervals, the daemon's latency).
-pub type TelemetryClient = Latest<Telemetry>;
-/// A subscriber to the flight recorder's counters.
-pub type RecorderClient = Latest<RecorderStatus>;
-/// A subscriber to the heading test's diagnostics (the gyro bias, the pairs, the attribution).
-pub type HeadingClient = Latest<HeadingStatus>;
-
-impl Latest<HeadingStatus> {
-    /// Opens the heading service of the config's domain.
-    pub fn open(domain: impl Into<Domain>) -> Result<HeadingClient, IpcError> {
-        let d: Domain = domain.into();
-        Latest::open_service(&d, &d.heading_service)
-    }
-}
-
-/// A subscriber to the gyro bias and its uncertainty (beside the heading service).
-pub type GyroBiasClient = Latest<GyroBiasStatus>;
-
-impl Latest<GyroBiasStatus> {
-    /// Opens the gyro-bias service of the config's domain.
-    pub fn open(domain: impl Into<Domain>) -> Result<GyroBiasClient, IpcError> {
-        let d: Domain = domain.into();
-        Latest::open_service(&d, &d.gyro_bias_service())
-    }
-}
-
-/// A subscriber to `faultmon-ros`'s status (the stop path, stops, resets over ROS 2).
-pub type RosStatusClient = Latest<RosStatus>;
-
-impl Latest<RosStatus> {
-    /// Opens the ROS 2 adapter's status service of the config's domain.
-    pub fn open(domain: impl Into<Domain>) -> Result<RosStatusClient, IpcError> {
-        let d: Domain = domain.into();
-        Latest::open_service_with(&d, &d.ros_status_service(), ports::ROS_STATUS_LIMITS)
-    }
-}
-
-impl Latest<RecorderStatus> {
-    /// Opens the recorder service of the config's domain.
-    pub fn open(domain: impl Into<Domain>) -> Result<RecorderClient, IpcError> {
-        let d: Domain = domain.into();
-        Latest::open_service(&d, &d.recorder_service)
-    }
-}
-
-impl Latest<Status> {
-    /// Opens the status service of the config's domain.
-    pub fn open(domain: impl Into<Domain>) -> Result<StatusClient, IpcError> {
-        let d: Domain = domain.into();
-        Latest::open_service(&d, &d.status_service)
-    }
-}
-
-impl Latest<Telemetry> {
-    /// Opens the telemetry service of the config's domain.
-    pub fn open(domain: impl Into<Domain>) -> Result<TelemetryClient, IpcError> {
-        let d: Domain = domain.into();
-        Latest::open_service(&d, &d.telemetry_service)
-    }
-}
-
-impl<T: Debug + ZeroCopySend + Copy + 'static> Latest<T> {
-    fn open_service(d: &Domain, service: &str) -> Result<Latest<T>, IpcError> {
-        Latest::open_service_with(d, service, SAFETY_LIMITS)
-    }
-
-    fn open_service_with(
-        d: &Domain,
-        service: &str,
-        create: ports::PubSubLimits,
-    ) -> Result<Latest<T>, IpcError> {
-        let node = ports::node(&d.iceoryx2()?, &format!("{}-status", d.node_name))?;
-        let receiver = Receiver::open(&node, service, None, create)?;
-        Ok(Latest {
-            receiver,
-            _node: node,
-        })
-    }
-
-    /// The newest pending sample, if any.
-    pub fn latest(&mut self) -> Result<Option<T>, IpcError> {
-        self.receiver.drain_events();
-        let mut last = None;
-        while let Some(s) = self.receiver.receive()? {
-            last = Some(s);
-        }
-        Ok(last)
-    }
-}
-
-/// What became of a reset request.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ResetOutcome {
-    /// The daemon acknowledged it; the state it published then.
-    Confirmed(SafetyState),
-    /// No acknowledgement within the timeout (no daemon, or it refused the request).
-    Unconfirmed,
-}
-
-/// Sends a reset request and waits until the daemon confirms that it acted on *this* request:
-/// the status service names its stamp as the last reset accepted; the SafetyState published
-/// after it is returned. A request is a fresh decision: the daemon ignores old or repeated ones.
-pub fn request_reset(
-    domain: impl Into<Domain>,
-    timeout: Duration,
-) -> Result<ResetOutcome, IpcError> {
-    let d: Domain = domain.into();
-    let mut safety = SafetyClient::open(d.clone(), timeout)?;
-    let mut status = StatusClient::open(d.clone())?;
-    let mut acted = false;
-    let node = ports::node(&d.iceoryx2()?, &format!("{}-reset", d.node_name))?;
-    let sender: Sender<ResetRequest> = Sender::open(
-        &node,
-        &d.reset_service,
-        None,
-        RESET_LIMITS,
-        Publishers::Shared,
-    )?;
-    let start = crate::clock::monotonic_ns();
-    let req = ResetRequest {
-        stamp_ns: start,
-        seq: start ^ u64::from(std::process::id()),
-    };
-    let deadline = start + timeout.as_nanos() as u64;
-    let mut sent_at = 0;
-    loop {
-        let now = crate::clock::monotonic_ns();
-        // The daemon's subscriber may connect a moment after ours: repeat the same request (it
-        // acts once per (stamp, seq)) until acknowledged.
-        if now - sent_at > 50_000_000 {
-            sender.send(req)?;
-            sent_at = now;
-        }
-        if let Some(st) = status.latest()? {
-            acted |= st.last_reset_stamp_ns == req.stamp_ns;
-        }
-        if let Some(s) = safety.wait(Duration::from_millis(10))? {
-            if acted && s.stamp_ns >= start && s.cause & cause::RESET_ACK != 0 {
-                return Ok(ResetOutcome::Confirmed(s));
-            }
-        }
-        if now > deadline {
-            return Ok(ResetOutcome::Unconfirmed);
-        }
-    }
+/// One line for a state, as `faultmon watch`, the soak and the dashboard print it.
+pub fn describe(s: &SafetyState) -> String {
+    format!(
+        "{} cause=[{}] min_probability={:.3e} seq={}",
+        state::name(s.state),
+        if s.cause == 0 {
+            String::new()
+        } else {
+            cause::names(s.cause, ",")
+        },
+        s.min_probability,
+        s.seq
+    )
 }

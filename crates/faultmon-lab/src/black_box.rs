@@ -6,11 +6,11 @@
 //! statistics before it: then the replay is reported, but cannot promise the same states.
 
 use crate::error::LabError;
-use faultmon::config::Config;
-use faultmon::daemon::engine::Engine;
-use faultmon::exit::Exit;
-use faultmon::flight_file::{self as file, Input};
+use faultmon_config::exit::Exit;
+use faultmon_config::Config;
 use faultmon_contract::{cause, state, SafetyState};
+use faultmon_engine::Engine;
+use faultmon_flight_file::{self as file, Input};
 use std::path::Path;
 
 /// What a replay of a recording found.
@@ -79,7 +79,7 @@ pub fn reproduce(rec: &file::Recorded, origin: &str) -> Result<Reproduction, Lab
             out.first_difference = Some((*recorded, replayed));
         }
         let is_trigger = match file::trigger_of(&rec.trigger) {
-            Some(faultmon::daemon::recorder::Trigger::Reset) => {
+            Some(faultmon_flight_file::Trigger::Reset) => {
                 recorded.stamp_ns >= rec.event_at_ns && !out.transition_reproduced
             }
             _ => recorded.stamp_ns == rec.event_at_ns,

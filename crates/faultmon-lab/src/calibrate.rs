@@ -158,7 +158,7 @@ impl MecanumFit {
 /// `faultmon-lab calibrate`: fits the geometry from the sessions of `source` (the wheel names, and
 /// a bag's mapping, from `cfg`) and prints the `[kinematics]` section.
 pub fn calibrate(
-    cfg: &faultmon::config::Config,
+    cfg: &faultmon_config::Config,
     source: &crate::replay::Source,
 ) -> Result<(), crate::error::LabError> {
     let recs =

@@ -5,7 +5,7 @@
 
 use crate::error::{load, signals, LabError};
 use crate::{calibrate, demo, mock, replay, soak, study, tune};
-use faultmon::exit::Exit;
+use faultmon_config::exit::Exit;
 use std::process::ExitCode;
 
 pub use crate::cli_args::{BagArgs, Cli, Command, StreamArg};
@@ -14,7 +14,7 @@ impl BagArgs {
     /// The source these arguments and `data` name (see [`replay::source`]).
     pub fn source(
         &self,
-        cfg: &faultmon::config::Config,
+        cfg: &faultmon_config::Config,
         data: std::path::PathBuf,
     ) -> Result<replay::Source, LabError> {
         let overrides = crate::bag::RosOverrides {
@@ -32,11 +32,11 @@ impl BagArgs {
 
 /// Entry point of the `faultmon-lab` binary.
 pub fn main() -> ExitCode {
-    let cli = match faultmon::cli::parse_or_exit::<Cli>() {
+    let cli = match faultmon_config::cli::parse_or_exit::<Cli>() {
         Ok(cli) => cli,
         Err(code) => return code,
     };
-    faultmon::cli::report("faultmon-lab", run(cli.command))
+    faultmon_config::cli::report("faultmon-lab", run(cli.command))
 }
 
 /// Every failure a subcommand can end in, each keeping its own type (and exit code).
@@ -79,7 +79,7 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
             record,
             still_s,
         } => {
-            faultmon::logging::init();
+            faultmon_config::logging::init();
             let cfg = load(&config)?;
             let request = mock::SimRequest {
                 seed,

@@ -2,7 +2,7 @@
 use crate::error::{load, signals, LabError};
 use crate::fault_spec::FaultSpec;
 use crate::supervise::{private_domain, spawn_self};
-use faultmon::exit::Exit;
+use faultmon_config::exit::Exit;
 use std::path::Path;
 use std::time::Duration;
 

@@ -2,7 +2,7 @@
 //! `demo` and `soak` can fail, each with its cause kept as the source and its exit code decided
 //! here, once (the CLI only prints it and exits).
 
-use faultmon::exit::Exit;
+use faultmon_config::exit::Exit;
 use std::path::PathBuf;
 use thiserror::Error;
 
@@ -11,7 +11,7 @@ use thiserror::Error;
 pub enum LabError {
     /// The config file is invalid.
     #[error("invalid config: {0}")]
-    Config(#[from] faultmon::config::ConfigError),
+    Config(#[from] faultmon_config::ConfigError),
     /// A command-line value is out of its range.
     #[error("{flag} {value}: {allowed}")]
     Argument {
@@ -50,7 +50,7 @@ pub enum LabError {
     NothingToFit,
     /// The shared-memory ports of a tool could not be set up or were lost.
     #[error(transparent)]
-    Ipc(#[from] faultmon::shm::IpcError),
+    Ipc(#[from] faultmon_client::ports::IpcError),
     /// The signal handlers could not be installed.
     #[error("cannot install signal handlers: {0}")]
     Signals(#[source] std::io::Error),
@@ -115,7 +115,7 @@ impl LabError {
                 _ => Exit::DataErr,
             },
             LabError::Tune(_) | LabError::NothingToFit => Exit::DataErr,
-            LabError::Ipc(e) => faultmon::shm::exit_of(e),
+            LabError::Ipc(e) => faultmon_config::ipc::exit_of(e),
             LabError::Signals(_)
             | LabError::Spawn { .. }
             | LabError::Scratch { .. }
@@ -129,13 +129,13 @@ impl LabError {
 }
 
 /// Loads a config for a lab tool.
-pub fn load(path: &std::path::Path) -> Result<faultmon::config::Config, LabError> {
-    Ok(faultmon::config::Config::from_file(path)?)
+pub fn load(path: &std::path::Path) -> Result<faultmon_config::Config, LabError> {
+    Ok(faultmon_config::Config::from_file(path)?)
 }
 
 /// The signal handlers, for a tool that runs until stopped.
-pub fn signals() -> Result<faultmon::process::Signals, LabError> {
-    faultmon::process::Signals::install().map_err(LabError::Signals)
+pub fn signals() -> Result<faultmon_config::signals::Signals, LabError> {
+    faultmon_config::signals::Signals::install().map_err(LabError::Signals)
 }
 
 /// Why no parameters could be proposed.
@@ -146,5 +146,5 @@ pub enum TuneError {
     TooLittleData,
     /// The proposed values make an invalid config (the data are unlike normal driving).
     #[error("the proposed parameters are not a valid config: {0}")]
-    Invalid(#[source] faultmon::config::ConfigError),
+    Invalid(#[source] faultmon_config::ConfigError),
 }

@@ -9,10 +9,10 @@
 
 use crate::error::LabError;
 use crate::fault_spec::FaultSpec;
-use faultmon::config::Config;
-use faultmon::process::Signals;
-use faultmon::shm::{self, input_limits, IpcError, Publishers, Sender};
 use faultmon_client::clock::monotonic_ns;
+use faultmon_client::ports::{self as shm, input_limits, IpcError, Publishers, Sender};
+use faultmon_config::signals::Signals;
+use faultmon_config::Config;
 use faultmon_contract::{EncoderSample, ImuSample, PoseSample, MAX_WIRE_WHEELS};
 use faultmon_core::sim::{Fault, SimEvent, SimParams, Simulator};
 use std::time::Duration;
@@ -170,7 +170,7 @@ pub fn sim(cfg: &Config, req: &SimRequest, signals: &Signals) -> Result<(), LabE
 
 /// Publishes the simulated robot until the duration ends or a stop is requested.
 pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimReport, IpcError> {
-    let domain = shm::domain_config(&cfg.daemon)?;
+    let domain = faultmon_config::ipc::domain_config(&cfg.daemon)?;
     let name = match opts.streams {
         Streams::Both => "faultmon-sim",
         Streams::Encoders => "faultmon-sim-encoders",

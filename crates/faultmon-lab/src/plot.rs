@@ -5,7 +5,8 @@
 //! marked).
 
 use crate::run::ReplayResult;
-use faultmon::config::{Config, DetectorKind};
+use faultmon_config::Config;
+use faultmon_core::params::DetectorKind;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};

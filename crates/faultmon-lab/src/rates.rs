@@ -8,7 +8,7 @@ use crate::experiment::{delay_stats, false_alarms, median, sim_fault_run};
 use crate::recording::Recording;
 use crate::replay::{inject, replay};
 use crate::run::Injection;
-use faultmon::config::Config;
+use faultmon_config::Config;
 use faultmon_core::sim::{FaultKind, SimParams};
 
 /// The pose rates of the table (Hz).

@@ -5,10 +5,11 @@ use crate::error::LabError;
 use crate::fault_spec::FaultSpec;
 use crate::recording::{RecordedPose, Recording};
 use crate::run::{Injection, ReplayResult};
-use faultmon::config::{Config, DetectorKind};
+use faultmon_config::Config;
 use faultmon_core::align::{EncoderSample, ImuSample, PoseSample};
 use faultmon_core::kinematics::MAX_WHEELS;
 use faultmon_core::monitor::{Monitor, Verdict};
+use faultmon_core::params::DetectorKind;
 
 /// Applies an injection to a recording (a copy).
 pub fn inject(rec: &Recording, inj: &Injection) -> Recording {
@@ -164,7 +165,7 @@ pub fn replay(cfg: &Config, rec: &Recording) -> ReplayResult {
 
 /// Which statistics were past their warning level in `v` (the monitor's `warns`, told apart).
 fn warning_sources(cfg: &Config, v: &faultmon_core::monitor::Verdict) -> String {
-    use faultmon::config::DetectorKind;
+    use faultmon_core::params::DetectorKind;
     let d = &cfg.detectors;
     let f = d.warn_fraction;
     let n = cfg.kinematics.wheel_count();
@@ -213,7 +214,7 @@ pub enum Source {
     Dir(std::path::PathBuf),
     /// rosbag2 bags (directories or `.mcap` files), one session each, mapped by the
     /// `[ros]` section (with the command line's overrides).
-    Bags(Vec<std::path::PathBuf>, Box<faultmon::config::RawRos>),
+    Bags(Vec<std::path::PathBuf>, Box<faultmon_config::raw::RawRos>),
 }
 
 impl Source {
@@ -541,7 +542,7 @@ pub const ATTRIBUTION_SETTLE_NS: u64 = 2_000_000_000;
 /// overrides applied (and validated like the file), or the directory `data`. Overrides without a
 /// bag are an error: they would silently map nothing.
 pub fn source(
-    cfg: &faultmon::config::Config,
+    cfg: &faultmon_config::Config,
     data: std::path::PathBuf,
     bags: &[std::path::PathBuf],
     o: &crate::bag::RosOverrides,
@@ -587,6 +588,6 @@ pub fn source(
         };
         ros.joints.insert(wheel.to_string(), joint.to_string());
     }
-    let checked = faultmon::config::Config::check_ros(&raw, &cfg.wheels)?;
+    let checked = faultmon_config::Config::check_ros(&raw, &cfg.wheels)?;
     Ok(Source::Bags(bags.to_vec(), Box::new(checked)))
 }

@@ -2,8 +2,8 @@
 //! replay yields. Its own module, below the replay, the plots and the fault specs, so that none
 //! of them needs another to name these (the lab's modules import each other in one direction).
 
-use faultmon::config::DetectorKind;
 use faultmon_core::monitor::Verdict;
+use faultmon_core::params::DetectorKind;
 
 /// A fault injected into a recording.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -2,9 +2,9 @@
 //! observations, losses, false alarms, latency and memory.
 use crate::error::LabError;
 use crate::supervise::{private_domain, rss_kib, spawn_self};
-use faultmon::exit::Exit;
-use faultmon::watch::describe;
+use faultmon_client::describe;
 use faultmon_client::{request_reset, SafetyClient};
+use faultmon_config::exit::Exit;
 use faultmon_contract::state;
 use std::path::Path;
 use std::time::Duration;

@@ -1,7 +1,7 @@
 //! `faultmon-lab experiment`: the detection study's driver — the cases, the runs in parallel, the
 //! tables and Figure 3 (the measurements themselves are in `experiment`).
 use crate::error::LabError;
-use faultmon::config::Config;
+use faultmon_config::Config;
 use std::path::Path;
 
 fn fmt_det(d: &[crate::experiment::Detection]) -> String {
@@ -55,7 +55,7 @@ pub fn sim_study(
     use std::fmt::Write as _;
     let mut out = String::new();
     let n = cfg.kinematics.wheel_count();
-    let active: Vec<&str> = faultmon::config::DetectorKind::ALL
+    let active: Vec<&str> = faultmon_core::params::DetectorKind::ALL
         .iter()
         .filter(|k| cfg.detectors.is_active(**k))
         .map(|k| k.name())

@@ -7,7 +7,8 @@
 
 use crate::error::LabError;
 use crate::study::{experiment, Study};
-use faultmon::config::{Config, RawConfig};
+use faultmon_config::raw::RawConfig;
+use faultmon_config::Config;
 use faultmon_core::sim::{MotionProfile, SimParams};
 
 /// The rate each case is tuned for: 0.001 per hour, so that 100 simulated hours expect 0.1

@@ -3,7 +3,7 @@
 //! handle ([`Child`]: SIGTERM, then SIGKILL) and one bounded run ([`run_ok`]) for all of them,
 //! so that no caller can wait forever on a hung child.
 use crate::error::{load, LabError};
-use faultmon::config::Config;
+use faultmon_config::Config;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 

@@ -6,7 +6,8 @@
 use crate::error::{LabError, TuneError};
 use crate::recording::Recording;
 use crate::replay::replay;
-use faultmon::config::{Config, RawConfig};
+use faultmon_config::raw::RawConfig;
+use faultmon_config::Config;
 use faultmon_core::monitor::Verdict;
 use faultmon_core::tuning::{cusum_threshold, per_test_alpha, summarize, z_for_alpha};
 
@@ -484,9 +485,9 @@ impl Proposal {
     pub fn detectors_toml(&self) -> String {
         #[derive(serde::Serialize)]
         struct Wrap<'a> {
-            detectors: &'a faultmon::config::RawDetectors,
+            detectors: &'a faultmon_config::raw::RawDetectors,
             #[serde(skip_serializing_if = "Option::is_none")]
-            imu: Option<&'a faultmon::config::RawImu>,
+            imu: Option<&'a faultmon_config::raw::RawImu>,
         }
         toml::to_string(&Wrap {
             detectors: &self.raw.detectors,

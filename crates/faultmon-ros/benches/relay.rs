@@ -288,7 +288,7 @@ fn phase_adapter(
     wheels: &[String],
     per_m: &[f64],
 ) -> AdapterPhase {
-    let cfg = faultmon::config::Config::from_file(cfg_path).unwrap();
+    let cfg = faultmon_config::Config::from_file(cfg_path).unwrap();
     let _daemon = Kill(
         Command::new(daemon_bin)
             .args(["run", "--config", cfg_path.to_str().unwrap()])
@@ -405,7 +405,7 @@ fn main() {
         format!("{base}\n[daemon]\niceoryx2_root_path = \"{}/iox2/\"\niceoryx2_prefix = \"rosb{}_\"\n\n[ros.adapter]\ndomain_id = {domain}\nrequire_armed = false\n", dir.display(), std::process::id()),
     )
     .unwrap();
-    let cfg = faultmon::config::Config::from_file(&cfg_path).unwrap();
+    let cfg = faultmon_config::Config::from_file(&cfg_path).unwrap();
     let wheels: Vec<String> = cfg.wheels.iter().map(|w| w.name.clone()).collect();
     let mut per_m = [0.0; 8];
     cfg.kinematics.wheels_from_body([1.0, 0.0, 0.0], &mut per_m);

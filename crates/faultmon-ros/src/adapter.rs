@@ -33,11 +33,11 @@ use crate::reset_gate::{self, Authorization, Standstill};
 use crate::stop_path::{self, MuxParams, Rearm, StopMeter, Value};
 use crate::verdict;
 use crate::watch::{Silence, Watched, DROP_LOG_NS, SILENCE_NS};
-use faultmon::config::Config;
-use faultmon::process::Signals;
 use faultmon_client::clock::monotonic_ns;
 use faultmon_client::ports::{self, input_limits, Publishers, Sender};
 use faultmon_client::{request_reset, ResetOutcome, SafetyClient, StatusClient};
+use faultmon_config::signals::Signals;
+use faultmon_config::Config;
 use faultmon_contract::{
     ros_reset, state, EncoderSample, ImuSample, PoseSample, RosStatus, SafetyState,
 };
@@ -185,7 +185,7 @@ struct Armed {
 }
 
 impl Armed {
-    fn evaluate(&mut self, a: &faultmon::config::RawRosAdapter) {
+    fn evaluate(&mut self, a: &faultmon_config::raw::RawRosAdapter) {
         if let Some(m) = &self.mux {
             self.failures = Some(stop_path::check(
                 m,
@@ -211,8 +211,8 @@ fn param_value(v: &ros2_client::parameters::raw::ParameterValue) -> Value {
 /// state ([`Inputs`], [`Resets`], [`Armed`], [`Rearm`], [`StopMeter`], [`Report`]) and the timers.
 /// Each wake-up runs its phases in order ([`Loop::step`]).
 struct Loop<'a> {
-    a: &'a faultmon::config::RawRosAdapter,
-    ros_cfg: &'a faultmon::config::RawRos,
+    a: &'a faultmon_config::raw::RawRosAdapter,
+    ros_cfg: &'a faultmon_config::raw::RawRos,
     domain: faultmon_client::Domain,
     c: Connection,
     shm: Shm,

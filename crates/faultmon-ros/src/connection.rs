@@ -4,7 +4,7 @@
 
 use crate::error::{ros, AdapterError};
 use crate::graph::Guid;
-use faultmon::config::Config;
+use faultmon_config::Config;
 use faultmon_ros_map::msgs::{
     Bool, DiagnosticArray, Header, Imu, JointState, Odometry, PoseStamped,
     PoseWithCovarianceStamped, TfMessage, Twist,
@@ -200,7 +200,7 @@ pub struct Connection {
 /// The DDS participant's options: the domain, and DDS Security with the adapter's enclave
 /// (checked before, by [`crate::security::preflight`]).
 fn context_options(
-    a: &faultmon::config::RawRosAdapter,
+    a: &faultmon_config::raw::RawRosAdapter,
     domain_id: u16,
 ) -> Result<ContextOptions, AdapterError> {
     let opts = ContextOptions::new().domain_id(domain_id);
@@ -299,7 +299,7 @@ impl Connection {
         let mut imu = None;
         if cfg.imu.is_some() {
             if r.imu_topic.is_empty() {
-                return Err(AdapterError::Config(faultmon::config::ConfigError::Invalid {
+                return Err(AdapterError::Config(faultmon_config::ConfigError::Invalid {
                     key: "ros.imu_topic".into(),
                     message: "[imu] is configured but ros.imu_topic is empty: name the robot's sensor_msgs/msg/Imu topic".into(),
                 }));

@@ -1,6 +1,6 @@
 //! Why the adapter stopped, each with the exit code an operator (or systemd) sees.
 
-use faultmon::exit::Exit;
+use faultmon_config::exit::Exit;
 use thiserror::Error;
 
 /// Why `faultmon-ros` could not start or had to stop.
@@ -8,7 +8,7 @@ use thiserror::Error;
 pub enum AdapterError {
     /// The config file.
     #[error("invalid config: {0}")]
-    Config(#[from] faultmon::config::ConfigError),
+    Config(#[from] faultmon_config::ConfigError),
     /// The daemon's shared-memory domain.
     #[error(transparent)]
     Ipc(#[from] faultmon_client::IpcError),
@@ -52,7 +52,7 @@ impl AdapterError {
             AdapterError::Config(_) | AdapterError::Name { .. } | AdapterError::Enclave(_) => {
                 Exit::Usage
             }
-            AdapterError::Ipc(e) => faultmon::shm::exit_of(e),
+            AdapterError::Ipc(e) => faultmon_config::ipc::exit_of(e),
             AdapterError::Ros { .. } | AdapterError::Deaf { .. } => Exit::Unavailable,
             AdapterError::Signals(_) => Exit::Software,
         }

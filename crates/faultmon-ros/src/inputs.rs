@@ -7,7 +7,7 @@
 
 use crate::clock::{ClockEvent, ClockMap};
 use crate::graph::{Admit, Guid, Quantities};
-use faultmon::config::Config;
+use faultmon_config::Config;
 use faultmon_contract::{EncoderSample, ImuSample, PoseSample, MAX_WIRE_WHEELS};
 use faultmon_ros_map::joints::{JointError, JointMap};
 use faultmon_ros_map::msgs::{self, Header, Imu, JointState, TfMessage};

@@ -17,11 +17,11 @@ struct Args {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    faultmon::logging::init();
-    faultmon::process::die_with_parent_if_asked();
+    faultmon_config::logging::init();
+    faultmon_config::signals::die_with_parent_if_asked();
     let run = || -> Result<(), faultmon_ros::error::AdapterError> {
-        let cfg = faultmon::config::Config::from_file(&args.config)?;
-        let signals = faultmon::process::Signals::install()
+        let cfg = faultmon_config::Config::from_file(&args.config)?;
+        let signals = faultmon_config::signals::Signals::install()
             .map_err(faultmon_ros::error::AdapterError::Signals)?;
         faultmon_ros::adapter::run(&cfg, &signals)
     };

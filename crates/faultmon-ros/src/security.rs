@@ -59,7 +59,9 @@ pub enum Governance {
 
 /// What `[ros.adapter]` asks for, checked before anything is opened (shared memory, DDS): `None`
 /// without an enclave.
-pub fn preflight(a: &faultmon::config::RawRosAdapter) -> Result<Option<Governance>, EnclaveError> {
+pub fn preflight(
+    a: &faultmon_config::raw::RawRosAdapter,
+) -> Result<Option<Governance>, EnclaveError> {
     if a.security_enclave.is_empty() {
         return Ok(None);
     }

@@ -12,14 +12,14 @@
 pub mod model;
 pub mod view;
 
-use faultmon::config::Config;
-use faultmon::process::Signals;
-use faultmon::shm::IpcError;
 use faultmon_client::clock::monotonic_ns;
+use faultmon_client::ports::IpcError;
 use faultmon_client::{
     request_reset, GyroBiasClient, HeadingClient, RecorderClient, ResetOutcome, RosStatusClient,
     SafetyClient, StatusClient, TelemetryClient,
 };
+use faultmon_config::signals::Signals;
+use faultmon_config::Config;
 use model::{Dashboard, Prompt};
 use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind};
 use std::sync::mpsc;
@@ -36,15 +36,15 @@ pub enum TopError {
     Terminal(#[source] std::io::Error),
     /// The config file is invalid.
     #[error("invalid config: {0}")]
-    Config(#[from] faultmon::config::ConfigError),
+    Config(#[from] faultmon_config::ConfigError),
 }
 
-impl From<&TopError> for faultmon::exit::Exit {
-    fn from(e: &TopError) -> faultmon::exit::Exit {
+impl From<&TopError> for faultmon_config::exit::Exit {
+    fn from(e: &TopError) -> faultmon_config::exit::Exit {
         match e {
-            TopError::Ipc(e) => faultmon::shm::exit_of(e),
-            TopError::Terminal(_) => faultmon::exit::Exit::Software,
-            TopError::Config(_) => faultmon::exit::Exit::Usage,
+            TopError::Ipc(e) => faultmon_config::ipc::exit_of(e),
+            TopError::Terminal(_) => faultmon_config::exit::Exit::Software,
+            TopError::Config(_) => faultmon_config::exit::Exit::Usage,
         }
     }
 }
@@ -165,7 +165,7 @@ pub fn top(cfg: &Config, timeout: Duration, signals: &Signals) -> Result<(), Top
                         let m = match request_reset(&cfg, Duration::from_secs(2)) {
                             Ok(ResetOutcome::Confirmed(s)) => format!(
                                 "reset confirmed by the daemon; state now {}",
-                                faultmon::watch::describe(&s)
+                                faultmon_client::describe(&s)
                             ),
                             Ok(ResetOutcome::Unconfirmed) => {
                                 "no daemon confirmed the reset within 2 s".to_string()

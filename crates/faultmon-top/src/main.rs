@@ -2,7 +2,7 @@
 #![forbid(unsafe_code)]
 
 use clap::Parser;
-use faultmon::exit::Exit;
+use faultmon_config::exit::Exit;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -22,16 +22,16 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = match faultmon::cli::parse_or_exit::<Args>() {
+    let args = match faultmon_config::cli::parse_or_exit::<Args>() {
         Ok(a) => a,
         Err(code) => return code,
     };
     let run = || -> Result<Exit, faultmon_top::TopError> {
-        let cfg = faultmon::config::Config::from_file(&args.config)?;
-        let signals =
-            faultmon::process::Signals::install().map_err(faultmon_top::TopError::Terminal)?;
+        let cfg = faultmon_config::Config::from_file(&args.config)?;
+        let signals = faultmon_config::signals::Signals::install()
+            .map_err(faultmon_top::TopError::Terminal)?;
         faultmon_top::top(&cfg, Duration::from_millis(args.timeout_ms), &signals)?;
         Ok(Exit::Success)
     };
-    faultmon::cli::report("faultmon-top", run())
+    faultmon_config::cli::report("faultmon-top", run())
 }

@@ -1,13 +1,6 @@
 //! A fixed-capacity ring of timed entries: allocated once, overwritten oldest-first, never grown.
 
-/// `T` with the time it belongs to (arrival or stamp, ns).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Timed<T> {
-    /// When (the daemon's CLOCK_MONOTONIC, ns).
-    pub at_ns: u64,
-    /// What.
-    pub value: T,
-}
+use faultmon_flight_file::Timed;
 
 /// The ring.
 #[derive(Debug)]

@@ -122,8 +122,10 @@ fn write_one(dir: &Path, w: &Window, n: u64, max_files: u64, max_bytes: u64, s: 
     );
     let path = dir.join(&name);
     let partial = dir.join(format!(".{name}.partial"));
-    let written = crate::flight_file::write(&partial, w, unix_now.wrapping_sub(mono_now))
-        .and_then(|()| std::fs::rename(&partial, &path).map_err(crate::flight_file::FileError::Io));
+    let written = faultmon_flight_file::write(&partial, w, unix_now.wrapping_sub(mono_now))
+        .and_then(|()| {
+            std::fs::rename(&partial, &path).map_err(faultmon_flight_file::FileError::Io)
+        });
     if let Err(e) = written {
         let _ = std::fs::remove_file(&partial);
         log_failure(s, dir, "write a recording", &e);

@@ -11,7 +11,7 @@
 //! and counts them, as it does live.
 
 use crate::recording::{RecordedEncoders, RecordedPose, RecordedTwist, Recording};
-use faultmon::config::RawRos;
+use faultmon_config::raw::RawRos;
 use faultmon_ros_map::{msgs, tf};
 use msgs::names;
 use std::collections::BTreeMap;
@@ -194,7 +194,7 @@ impl Contents {
                 path: file.clone(),
                 msg: e.to_string(),
             };
-            faultmon::mcap_read::for_each_message(&buf, |m| {
+            faultmon_flight_file::mcap_read::for_each_message(&buf, |m| {
                 let entry = c
                     .types
                     .entry(m.topic.to_string())

@@ -5,7 +5,7 @@ use super::{in_parallel_runs, median, simulate_with};
 use crate::recording::Recording;
 use crate::replay::{inject, replay};
 use crate::run::Injection;
-use faultmon::config::Config;
+use faultmon_config::Config;
 use faultmon_core::detect::heading::Attribution;
 use faultmon_core::monitor::Verdict;
 use faultmon_core::sim::{Fault, FaultKind, SimParams};

@@ -10,7 +10,7 @@ use super::{median, simulate_with};
 use crate::recording::Recording;
 use crate::replay::{inject, replay};
 use crate::run::Injection;
-use faultmon::config::Config;
+use faultmon_config::Config;
 use faultmon_contract::ambiguous;
 use faultmon_core::detect::heading::{bias_settled_at, Attribution};
 use faultmon_core::monitor::Verdict;

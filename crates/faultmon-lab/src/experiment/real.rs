@@ -5,7 +5,7 @@ use super::{delay_stats, detect, median, Travel};
 use crate::recording::Recording;
 use crate::replay::{inject, replay};
 use crate::run::Injection;
-use faultmon::config::Config;
+use faultmon_config::Config;
 
 /// One row of the real-data injection table.
 #[derive(Clone, Debug, PartialEq)]

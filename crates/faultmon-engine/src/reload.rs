@@ -1,7 +1,7 @@
 //! SIGHUP: which keys take effect live and which need a restart.
 
 use super::{safety_limits, Engine};
-use crate::config::Config;
+use faultmon_config::Config;
 
 /// Why a reloaded config was not applied.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -32,7 +32,7 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
         imu,
         raw: _,
     } = new;
-    let crate::config::AlignmentParams {
+    let faultmon_core::params::AlignmentParams {
         max_pose_interval_ns: _,
         max_encoder_gap_ns: _,
         repeat_hold_ns: _,
@@ -40,7 +40,7 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
         encoder_history,
         pose_queue,
     } = alignment;
-    let crate::config::DetectorParams {
+    let faultmon_core::params::DetectorParams {
         active: _,
         mu_minus: _,
         mu_plus: _,
@@ -62,7 +62,7 @@ fn restart_key(old: &Config, new: &Config) -> Option<&'static str> {
         wheel_seq_threshold: _,
         warn_fraction: _,
     } = detectors;
-    let crate::config::DaemonConfig {
+    let faultmon_config::DaemonConfig {
         domain:
             faultmon_client::Domain {
                 iceoryx2_config,

@@ -2,7 +2,7 @@
 
 use super::*;
 
-pub(in crate::config) fn validate_daemon(
+pub(crate) fn validate_daemon(
     d: &RawDaemon,
     max_pose_interval_ms: f64,
 ) -> Result<DaemonConfig, ConfigError> {
@@ -131,10 +131,7 @@ pub(in crate::config) fn validate_daemon(
 
 /// Every service of the domain must have a name of its own: two that share one meet as one
 /// iceoryx2 service of two payload types, which the daemon could only refuse when it opens it.
-pub(in crate::config) fn distinct_services(
-    d: &faultmon_client::Domain,
-    imu: bool,
-) -> Result<(), ConfigError> {
+pub(crate) fn distinct_services(d: &faultmon_client::Domain, imu: bool) -> Result<(), ConfigError> {
     let all = d.services();
     // The IMU's name counts only when an IMU is configured (it is last in the list).
     let named = &all[..all.len() - usize::from(!imu)];
@@ -170,7 +167,7 @@ pub(in crate::config) fn distinct_services(
     Ok(())
 }
 
-pub(in crate::config) fn validate_realtime(r: &RawRealtime) -> Result<RawRealtime, ConfigError> {
+pub(crate) fn validate_realtime(r: &RawRealtime) -> Result<RawRealtime, ConfigError> {
     if r.priority > 99 {
         return Err(out_of_range(
             "realtime.priority",

@@ -12,12 +12,12 @@
 //! `faultmon-lab replay --recording` ([`read()`], `read.rs`). Both share the channel names, field
 //! names and schemas of this file, so they cannot drift apart.
 
-use crate::config::{Config, DetectorParams};
-use crate::daemon::recorder::Trigger;
+use faultmon_config::Config;
 use faultmon_contract::{
     cause, counter, state, EncoderSample, ImuSample, PoseSample, ResetRequest, SafetyState,
     MAX_WIRE_WHEELS, STATUS_COUNTERS,
 };
+use faultmon_core::params::DetectorParams;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 
@@ -469,10 +469,13 @@ pub fn trigger_of(name: &str) -> Option<Trigger> {
         .find(|t| t.name() == name)
 }
 
+pub mod mcap_read;
 mod read;
+mod record;
 mod write;
 
 pub use read::{read, Input, Recorded};
+pub use record::{Event, ResetRecord, Timed, Trigger, Window};
 pub use write::write;
 
 #[cfg(test)]

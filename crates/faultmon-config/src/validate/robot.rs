@@ -2,7 +2,7 @@
 
 use super::*;
 
-pub(in crate::config) fn validate_robot(
+pub(crate) fn validate_robot(
     r: &RawRobot,
 ) -> Result<(Geometry, Vec<WheelSpec>, Lateral), ConfigError> {
     const MAX_LEN: f64 = 10.0;
@@ -102,9 +102,7 @@ pub(in crate::config) fn validate_robot(
     })
 }
 
-pub(in crate::config) fn validate_alignment(
-    a: &RawAlignment,
-) -> Result<AlignmentParams, ConfigError> {
+pub(crate) fn validate_alignment(a: &RawAlignment) -> Result<AlignmentParams, ConfigError> {
     let max_pose_interval_ns = ms_to_ns(
         "alignment.max_pose_interval_ms",
         a.max_pose_interval_ms,

@@ -1,7 +1,6 @@
 //! Reading a recording back.
 
 use super::*;
-use crate::daemon::recorder::ResetRecord;
 use std::path::Path;
 
 /// One input of a recording, by arrival.

@@ -5,7 +5,7 @@ use super::*;
 /// The most samples per input the recorder's rings may hold.
 const MAX_RECORDER_SAMPLES: usize = 200_000;
 
-pub(in crate::config) fn validate_recorder(r: &RawRecorder) -> Result<RecorderConfig, ConfigError> {
+pub(crate) fn validate_recorder(r: &RawRecorder) -> Result<RecorderConfig, ConfigError> {
     let pre = positive("recorder.pre_s", r.pre_s, 600.0)?;
     if !(r.post_s.is_finite() && (0.0..=60.0).contains(&r.post_s)) {
         return Err(out_of_range(

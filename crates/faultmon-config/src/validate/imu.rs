@@ -3,7 +3,7 @@
 use super::*;
 
 /// `[imu]`: `None` when absent or its service is empty.
-pub(in crate::config) fn validate_imu(
+pub(crate) fn validate_imu(
     i: &Option<RawImu>,
     active: u8,
     max_pose_interval_ms: f64,

@@ -1,11 +1,13 @@
-//! The daemon's logic without its ports: wire samples in, safety states and status out.
+//! # faultmon-engine — the daemon's logic without its ports: wire samples in, safety states and status out.
 //!
 //! Checks what the wire contract promises (wheel_count ≤ 8, reserved fields 0, known flag bits,
 //! stamps not in the future), feeds the core, keeps the safety state machine, and logs each
 //! transition once with its cause, isolation and numbers. The caller passes the time; the
 //! per-sample path allocates nothing and logs nothing.
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
 
-use crate::config::Config;
+use faultmon_config::Config;
 use faultmon_contract::{self as contract, cause, evidence, state, SafetyState, MAX_WIRE_WHEELS};
 use faultmon_core::align::Counters;
 use faultmon_core::align::EncoderSample as CoreEncoder;

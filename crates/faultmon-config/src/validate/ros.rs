@@ -3,10 +3,7 @@
 use super::*;
 
 /// `[ros]` of a file, and the refusal of its old home `[ros]`.
-pub(in crate::config) fn validate_ros(
-    raw: &RawConfig,
-    wheels: &[WheelSpec],
-) -> Result<RawRos, ConfigError> {
+pub(crate) fn validate_ros(raw: &RawConfig, wheels: &[WheelSpec]) -> Result<RawRos, ConfigError> {
     if raw.recording.is_some() {
         return Err(ConfigError::Invalid {
             key: "recording.ros".into(),
@@ -16,7 +13,7 @@ pub(in crate::config) fn validate_ros(
     validate_ros_mapping(&raw.ros, wheels)
 }
 
-pub(in crate::config) fn validate_ros_mapping(
+pub(crate) fn validate_ros_mapping(
     ros: &RawRos,
     wheels: &[WheelSpec],
 ) -> Result<RawRos, ConfigError> {

@@ -1,10 +1,10 @@
-//! The daemon's view of the iceoryx2 port layer: `faultmon_client::ports`, plus the domain of a
-//! validated config with the checks only the config layer can make (the iceoryx2 config file is
-//! TOML before iceoryx2's own parser sees it).
+//! The iceoryx2 domain of a validated config, with the checks only the config layer can make
+//! (the iceoryx2 config file is TOML before iceoryx2's own parser sees it), and the exit code of a
+//! port failure. The ports themselves are `faultmon_client::ports`.
 
-pub use faultmon_client::ports::*;
-
-use crate::config::DaemonConfig;
+use crate::exit::Exit;
+use crate::DaemonConfig;
+use faultmon_client::ports::IpcError;
 
 /// The iceoryx2 config of the daemon's domain, every name checked (see [`faultmon_client::Domain::iceoryx2`]);
 /// `check-config` and `run` both call this, so they refuse the same configs (exit 64).
@@ -28,16 +28,16 @@ fn iceoryx2_config_is_toml(path: &std::path::Path) -> Result<(), IpcError> {
         return Err(err(format!("{}: not a text file", path.display())));
     };
     text.parse::<toml::Table>().map(|_| ()).map_err(|e| {
-        let where_what = crate::config::toml_error_line(&text, &path.display().to_string(), &e);
+        let where_what = crate::toml_error_line(&text, &path.display().to_string(), &e);
         err(format!("not valid TOML: {where_what}"))
     })
 }
 
 /// The exit code of a port failure: a bad domain setting is a usage error (64), anything else
 /// the service being unavailable (69).
-pub fn exit_of(e: &IpcError) -> crate::exit::Exit {
+pub fn exit_of(e: &IpcError) -> Exit {
     match e {
-        IpcError::Domain { .. } => crate::exit::Exit::Usage,
-        _ => crate::exit::Exit::Unavailable,
+        IpcError::Domain { .. } => Exit::Usage,
+        _ => Exit::Unavailable,
     }
 }

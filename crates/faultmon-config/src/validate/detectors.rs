@@ -2,9 +2,7 @@
 
 use super::*;
 
-pub(in crate::config) fn validate_detectors(
-    d: &RawDetectors,
-) -> Result<DetectorParams, ConfigError> {
+pub(crate) fn validate_detectors(d: &RawDetectors) -> Result<DetectorParams, ConfigError> {
     let mut active = 0u8;
     if d.active.is_empty() {
         return Err(ConfigError::Invalid {

@@ -1,24 +1,37 @@
-//! The TOML config file: a raw serde layer close to the file, validated into typed values.
+//! # faultmon-config — what every faultmon binary shares
 //!
-//! Two stages, as ripgrep parses arguments: [`RawConfig`] mirrors the file (unknown keys are
+//! The TOML config file and its validation, the exit codes, the signal flags, the logging set-up
+//! and the command-line helpers: the plumbing the daemon, the ROS 2 adapter, the dashboard and the
+//! lab all need, kept apart from the daemon so that none of them depends on another's binary.
+//!
+//! Two stages, as ripgrep parses arguments: [`raw::RawConfig`] mirrors the file (unknown keys are
 //! rejected, omitted keys take the documented defaults) and [`Config`] holds what the monitor
 //! runs on, with every cross-field check done and derived values (the kinematic inverse,
 //! nanosecond deadlines) computed once. Every error names the key path and the allowed range.
-//! `config/faultmon.toml` documents every key; a test keeps it in step with this file.
-
+//! `config/faultmon.toml` documents every key; a test keeps it in step with [`raw`].
 //!
-//! The layer's files: [`raw`] (the serde types, their defaults), `validate/` (every check, one file per section, each
-//! naming its key and range), `effective.rs` (the effective-config printer of `check-config`);
-//! this file holds the validated types and the entry points.
+//! The files: [`raw`] (the serde types, their defaults), `validate/` (every check, one file per
+//! section), `effective.rs` (the effective-config printer of `check-config`), [`exit`] (every exit
+//! code), [`signals`] (the only code that sees a signal), [`logging`], [`cli`] (argument parsing
+//! and the one-line failure report) and [`ipc`] (the iceoryx2 domain of a validated config); this
+//! file holds the validated types and the entry points.
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod cli;
+pub mod exit;
+pub mod ipc;
+pub mod logging;
+pub mod signals;
 
 mod effective;
 pub mod raw;
 mod validate;
 
-pub use raw::*;
+use raw::*;
 
 use faultmon_core::kinematics::{Kinematics, WheelSpec};
-pub use faultmon_core::params::{
+use faultmon_core::params::{
     AlignmentParams, DetectorKind, DetectorParams, HeadingParams, MonitorSettings,
 };
 use std::path::{Path, PathBuf};

@@ -1,7 +1,6 @@
 //! Writing a recording window as an MCAP file.
 
 use super::*;
-use crate::daemon::recorder::{Event, Window};
 use faultmon_contract::{ros_flag, ros_reset};
 use std::path::Path;
 
@@ -23,7 +22,7 @@ fn state_json(s: &SafetyState) -> Value {
 }
 
 fn stop_json(w: &Window) -> Value {
-    if w.event.trigger == crate::daemon::recorder::Trigger::Reset {
+    if w.event.trigger == Trigger::Reset {
         return Value::Null;
     }
     match super::stop_after(w.event.at_ns, w.ros.iter().map(|t| (t.at_ns, &t.value))) {
