@@ -17,7 +17,7 @@ pub mod realtime;
 pub mod recorder;
 mod serve;
 
-use ports::{cleanup_dead_nodes, open_ports};
+use ports::{cleanup_dead_nodes, open_ports, Wakers};
 use serve::Running;
 
 use faultmon_client::clock::monotonic_ns;
@@ -188,6 +188,7 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
     let guard = crate::daemon::domain_guard::DomainGuard::start(
         domain.clone(),
         std::path::PathBuf::from(domain.global.root_path().to_string()),
+        std::path::PathBuf::from(domain.global.service_dir().to_string()),
         [
             d.domain.safety_service.clone(),
             d.domain.status_service.clone(),
@@ -204,6 +205,12 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         ports: &ports,
         node: &node,
         waitset: &waitset,
+        wakers: Wakers {
+            encoders: WaitSetAttachmentId::from_guard(&_enc_guard),
+            pose: WaitSetAttachmentId::from_guard(&_pose_guard),
+            imu: _imu_guard.as_ref().map(WaitSetAttachmentId::from_guard),
+            reset: WaitSetAttachmentId::from_guard(&_reset_guard),
+        },
         persister,
         guard,
         recorder,

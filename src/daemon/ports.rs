@@ -43,15 +43,68 @@ impl Ports {
     /// Empties the input listeners: a listener that woke the WaitSet and is not drained wakes it
     /// again at once.
     pub(super) fn drain_events(&self) {
-        self.encoders.drain_events();
-        self.pose.drain_events();
-        if let Some(imu) = &self.imu {
+        self.drain(Woke::ALL);
+    }
+
+    /// Empties the listeners that woke the WaitSet, and only those: an idle wake-up (the
+    /// heartbeat's interval alone) then makes no system call for them.
+    pub(super) fn drain(&self, woke: Woke) {
+        if woke.encoders {
+            self.encoders.drain_events();
+        }
+        if woke.pose {
+            self.pose.drain_events();
+        }
+        if let (true, Some(imu)) = (woke.imu, &self.imu) {
             imu.drain_events();
         }
-        self.reset.drain_events();
-        if let Some(r) = &self.ros_status {
+        if woke.reset {
+            self.reset.drain_events();
+        }
+        // Not attached to the WaitSet (recorded, never waited for): emptied with the others, or
+        // at the status interval.
+        if let (true, Some(r)) = (woke.ros_status, &self.ros_status) {
             r.drain_events();
         }
+    }
+}
+
+/// Which listeners have a notification waiting.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(super) struct Woke {
+    pub(super) encoders: bool,
+    pub(super) pose: bool,
+    pub(super) imu: bool,
+    pub(super) reset: bool,
+    pub(super) ros_status: bool,
+}
+
+impl Woke {
+    /// Every listener.
+    pub(super) const ALL: Woke = Woke {
+        encoders: true,
+        pose: true,
+        imu: true,
+        reset: true,
+        ros_status: true,
+    };
+}
+
+/// The WaitSet's attachments of the input listeners, to tell which one woke it.
+pub(super) struct Wakers {
+    pub(super) encoders: WaitSetAttachmentId<ipc::Service>,
+    pub(super) pose: WaitSetAttachmentId<ipc::Service>,
+    pub(super) imu: Option<WaitSetAttachmentId<ipc::Service>>,
+    pub(super) reset: WaitSetAttachmentId<ipc::Service>,
+}
+
+impl Wakers {
+    /// Notes in `woke` the listener `id` names (an interval names none).
+    pub(super) fn note(&self, id: &WaitSetAttachmentId<ipc::Service>, woke: &mut Woke) {
+        woke.encoders |= *id == self.encoders;
+        woke.pose |= *id == self.pose;
+        woke.imu |= self.imu.as_ref().is_some_and(|i| id == i);
+        woke.reset |= *id == self.reset;
     }
 }
 

@@ -1,7 +1,7 @@
 //! The daemon's loop: wait, drain every input into the engine, publish, and the periodic work
 //! (status, persistence, the domain guard, the recorder) kept off the input's path.
 
-use super::ports::Ports;
+use super::ports::{Ports, Wakers, Woke};
 use super::{internal, DaemonError, Hooks, RunOptions};
 use crate::daemon::latency::LoopTiming;
 use faultmon_client::clock::monotonic_ns;
@@ -16,11 +16,18 @@ use std::path::Path;
 /// reset request: a flood is cut here, the rest stays in its buffer for the next pass).
 const ROS_STATUS_PER_PASS: usize = 64;
 
+/// While an input is stale, dead nodes are cleaned up at most this often (ns): reading every
+/// node's files ten times a second was a third of the idle loop's CPU (profiled), and a restarted
+/// publisher that waits up to a second for its slot is already within the deadlines' reach.
+const CLEANUP_EVERY_NS: u64 = 1_000_000_000;
+
 /// The daemon's loop and what it needs besides the engine.
 pub(super) struct Running<'a> {
     pub(super) ports: &'a Ports,
     pub(super) node: &'a Node<ipc::Service>,
     pub(super) waitset: &'a WaitSet<ipc::Service>,
+    /// Which attachment of `waitset` is which listener.
+    pub(super) wakers: Wakers,
     /// The state file's thread, when there is a state file.
     pub(super) persister: Option<crate::daemon::persist::Persister>,
     /// Checks, off the loop, that the domain still holds the daemon's services.
@@ -49,6 +56,7 @@ impl Running<'_> {
         let mut last_publish = now;
         let mut last_status = now;
         let mut reset_read_at = now;
+        let mut cleaned_at = 0u64;
         hooks.ready(&first);
         let mut last_state = first;
         let busy = engine.config().daemon.busy_poll;
@@ -60,10 +68,15 @@ impl Running<'_> {
                 // them are drained below, after the samples, to keep the listeners' queues short.
                 std::hint::spin_loop();
             } else {
+                let mut woke = Woke::default();
+                let wakers = &self.wakers;
                 self.waitset
-                    .wait_and_process_once(|_| CallbackProgression::Continue)
+                    .wait_and_process_once(|id| {
+                        wakers.note(&id, &mut woke);
+                        CallbackProgression::Continue
+                    })
                     .map_err(|e| internal("WaitSet wait", e))?;
-                ports.drain_events();
+                ports.drain(woke);
             }
             if signals.stop_requested() {
                 return Ok(());
@@ -177,14 +190,20 @@ impl Running<'_> {
                     .send(engine.heading_status(&status, now - last_status))?;
                 ports.gyro_bias.send(engine.gyro_bias_status(&status))?;
                 last_status = now;
+                // The adapter's status listener is not attached to the WaitSet: empty it here.
+                ports.drain(Woke {
+                    ros_status: true,
+                    ..Woke::default()
+                });
                 if busy {
                     // Notifications without a sample (a publisher that notifies twice) pile up.
                     ports.drain_events();
                 }
-                if engine.any_stale(now) {
+                if engine.any_stale(now) && now.saturating_sub(cleaned_at) >= CLEANUP_EVERY_NS {
                     // A silent input may be a crashed publisher: free its slot so its restart
                     // connects.
                     self.node.try_cleanup_dead_nodes();
+                    cleaned_at = now;
                 }
                 self.check_domain()?;
             }

@@ -451,7 +451,7 @@ impl Default for RawDaemon {
             state_file: String::new(),
             restart_interlock: false,
             heartbeat_ms: 20.0,
-            poll_ms: 10.0,
+            poll_ms: 20.0,
             busy_poll: false,
             status_ms: 100.0,
             stale_latches: false,

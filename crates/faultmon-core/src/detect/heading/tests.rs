@@ -1,9 +1,9 @@
 //! The heading test's unit tests: the pairs, the bias and the attribution together.
 
 use super::*;
+use crate::detect::wheel::ChannelChunk;
 use crate::se2::Se2;
 use faultmon_contract::ambiguous;
-use crate::detect::wheel::ChannelChunk;
 
 fn obs(k: u64, enc: f64, loc: f64, travel: f64) -> Observation {
     Observation {
