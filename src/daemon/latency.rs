@@ -104,7 +104,7 @@ impl Histogram {
 /// with the oldest stamp held (an over-estimate, never an under-estimate).
 pub const BATCH_STAMPS: usize = 4096;
 
-/// What the loop measures about itself: the processing latency (wake-up → SafetyState sent) and
+/// What the loop measures about itself: the processing latency (wake-up → SafetyState in shared memory, before its notification) and
 /// the input age at publication (input stamp → SafetyState sent), since start and over the
 /// status interval; wake-ups; batched inputs.
 #[derive(Clone, Debug)]

@@ -210,6 +210,7 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
             pose: WaitSetAttachmentId::from_guard(&_pose_guard),
             imu: _imu_guard.as_ref().map(WaitSetAttachmentId::from_guard),
             reset: WaitSetAttachmentId::from_guard(&_reset_guard),
+            tick: WaitSetAttachmentId::from_guard(&_tick_guard),
         },
         persister,
         guard,

@@ -69,9 +69,12 @@ impl Ports {
     }
 }
 
-/// Which listeners have a notification waiting.
+/// Which listeners have a notification waiting, and whether the wake-up interval passed.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub(super) struct Woke {
+    /// The interval (the heartbeat's, or `poll_ms`): every input is read then, so that a
+    /// publisher that never notifies is still heard.
+    pub(super) tick: bool,
     pub(super) encoders: bool,
     pub(super) pose: bool,
     pub(super) imu: bool,
@@ -82,6 +85,7 @@ pub(super) struct Woke {
 impl Woke {
     /// Every listener.
     pub(super) const ALL: Woke = Woke {
+        tick: true,
         encoders: true,
         pose: true,
         imu: true,
@@ -96,6 +100,7 @@ pub(super) struct Wakers {
     pub(super) pose: WaitSetAttachmentId<ipc::Service>,
     pub(super) imu: Option<WaitSetAttachmentId<ipc::Service>>,
     pub(super) reset: WaitSetAttachmentId<ipc::Service>,
+    pub(super) tick: WaitSetAttachmentId<ipc::Service>,
 }
 
 impl Wakers {
@@ -105,6 +110,16 @@ impl Wakers {
         woke.pose |= *id == self.pose;
         woke.imu |= self.imu.as_ref().is_some_and(|i| id == i);
         woke.reset |= *id == self.reset;
+        woke.tick |= *id == self.tick;
+    }
+
+    /// The inputs to read after a wake-up: those whose listener woke it, or all at the interval.
+    pub(super) fn to_read(woke: Woke) -> Woke {
+        if woke.tick {
+            Woke::ALL
+        } else {
+            woke
+        }
     }
 }
 

@@ -63,10 +63,11 @@ impl Running<'_> {
         // Fixed-size, allocated once here: the loop records into it without allocating.
         let mut timing = LoopTiming::default();
         loop {
-            if busy {
+            let read = if busy {
                 // Busy polling: every pass reads the inputs; the notifications that came with
                 // them are drained below, after the samples, to keep the listeners' queues short.
                 std::hint::spin_loop();
+                Woke::ALL
             } else {
                 let mut woke = Woke::default();
                 let wakers = &self.wakers;
@@ -77,7 +78,10 @@ impl Running<'_> {
                     })
                     .map_err(|e| internal("WaitSet wait", e))?;
                 ports.drain(woke);
-            }
+                // Only the inputs that notified (an empty read costs iceoryx2 about a
+                // microsecond per port), and every input at the interval.
+                Wakers::to_read(woke)
+            };
             if signals.stop_requested() {
                 return Ok(());
             }
@@ -91,25 +95,29 @@ impl Running<'_> {
             timing.wake();
             let mut inputs = 0u32;
             let mut rec = self.recorder.as_mut();
-            while let Some(s) = ports.encoders.receive()? {
-                engine.on_encoder(&s, now);
-                timing.input(s.stamp_ns);
-                inputs += 1;
-                if let Some(r) = rec.as_deref_mut() {
-                    r.encoder(&s, now);
-                    engine.take_verdicts(|v| r.verdict(v, now));
+            if read.encoders {
+                while let Some(s) = ports.encoders.receive()? {
+                    engine.on_encoder(&s, now);
+                    timing.input(s.stamp_ns);
+                    inputs += 1;
+                    if let Some(r) = rec.as_deref_mut() {
+                        r.encoder(&s, now);
+                        engine.take_verdicts(|v| r.verdict(v, now));
+                    }
                 }
             }
-            while let Some(p) = ports.pose.receive()? {
-                engine.on_pose(&p, now);
-                timing.input(p.stamp_ns);
-                inputs += 1;
-                if let Some(r) = rec.as_deref_mut() {
-                    r.pose(&p, now);
-                    engine.take_verdicts(|v| r.verdict(v, now));
+            if read.pose {
+                while let Some(p) = ports.pose.receive()? {
+                    engine.on_pose(&p, now);
+                    timing.input(p.stamp_ns);
+                    inputs += 1;
+                    if let Some(r) = rec.as_deref_mut() {
+                        r.pose(&p, now);
+                        engine.take_verdicts(|v| r.verdict(v, now));
+                    }
                 }
             }
-            if let Some(imu) = &ports.imu {
+            if let (true, Some(imu)) = (read.imu, &ports.imu) {
                 while let Some(s) = imu.receive()? {
                     engine.on_imu(&s, now);
                     timing.input(s.stamp_ns);
@@ -120,21 +128,23 @@ impl Running<'_> {
                     }
                 }
             }
-            // Requests in this batch arrived after the previous read of the queue.
-            let earliest_arrival = reset_read_at;
-            while let Some((r, publisher)) = ports.reset.receive_with_origin()? {
-                let iso = engine.isolation_now();
-                let accepted = engine.on_reset(&r, now, earliest_arrival);
-                timing.input(r.stamp_ns);
-                inputs += 1;
-                if let Some(rec) = rec.as_deref_mut() {
-                    rec.reset(&r, publisher, accepted, now, iso);
+            if read.reset {
+                // Requests in this batch arrived after the previous read of the queue.
+                let earliest_arrival = reset_read_at;
+                while let Some((r, publisher)) = ports.reset.receive_with_origin()? {
+                    let iso = engine.isolation_now();
+                    let accepted = engine.on_reset(&r, now, earliest_arrival);
+                    timing.input(r.stamp_ns);
+                    inputs += 1;
+                    if let Some(rec) = rec.as_deref_mut() {
+                        rec.reset(&r, publisher, accepted, now, iso);
+                    }
                 }
+                reset_read_at = monotonic_ns();
             }
-            reset_read_at = monotonic_ns();
-            // The ROS 2 adapter's status: recorded, never judged (bounded per pass; an error
-            // there is not the loop's).
-            if let (Some(ros), Some(r)) = (&ports.ros_status, rec.as_deref_mut()) {
+            // The ROS 2 adapter's status: recorded, never judged, read at the interval (bounded
+            // per pass; an error there is not the loop's).
+            if let (true, Some(ros), Some(r)) = (read.tick, &ports.ros_status, rec.as_deref_mut()) {
                 for _ in 0..ROS_STATUS_PER_PASS {
                     match ros.receive() {
                         Ok(Some(s)) => r.ros_status(&s, now),
@@ -149,8 +159,13 @@ impl Running<'_> {
                 now.saturating_sub(last_publish) >= engine.config().daemon.heartbeat_ns;
             if inputs > 0 || heartbeat_due || engine.changed(now) {
                 last_state = engine.safety_state(now);
-                ports.safety.send(last_state)?;
+                // The processing ends when the state is in shared memory, where every subscriber
+                // reads it; the notification after it wakes a waiting consumer, a system call that
+                // is the kernel's cost (17 µs at p50 here, the same for the relay the benchmark
+                // compares with: docs/performance.md).
+                ports.safety.send_silently(last_state)?;
                 timing.published(now, monotonic_ns());
+                ports.safety.notify()?;
                 last_publish = now;
                 if let Some(r) = rec.as_deref_mut() {
                     r.state(&last_state, engine.isolation_now());

@@ -361,7 +361,21 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
         Ok(n)
     }
 
-    /// Sends without notifying (for tests of publishers that never notify).
+    /// Wakes the listeners of the service (after [`Sender::send_silently`]).
+    pub fn notify(&self) -> Result<(), IpcError> {
+        self.notifier
+            .notify()
+            .map(|_| ())
+            .map_err(|e| IpcError::Port {
+                what: "notify",
+                service: self.service.clone(),
+                source: e.into(),
+            })
+    }
+
+    /// Sends without notifying: the sample is in shared memory, where a polling subscriber reads
+    /// it, but a waiting one is not woken until [`Sender::notify`] (or never: the tests'
+    /// publishers that never notify).
     pub fn send_silently(&self, v: T) -> Result<usize, IpcError> {
         self.publisher.send_copy(v).map_err(|e| IpcError::Port {
             what: "send",

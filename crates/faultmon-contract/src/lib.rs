@@ -417,7 +417,8 @@ pub struct Status {
 /// name, `…v2`, published beside the old one).
 ///
 /// Latency is the daemon's own: from the wake-up that brought an input to the moment the
-/// SafetyState that includes it was sent, for every input (each input of a batch counts with
+/// SafetyState that includes it was in shared memory (sent; the notification that wakes a
+/// waiting consumer follows, and is the kernel's cost), for every input (each input of a batch counts with
 /// its batch's latency). The input age adds what came before the wake-up: from the input's
 /// stamp to that send. Both are fixed-bucket histograms (relative resolution 1/8: a percentile
 /// is the upper edge of its bucket, at most 12.5 % above the true value; `max` is exact).
