@@ -179,3 +179,60 @@ fn python_imu_publisher_and_reader_see_the_attribution() {
         peer.lines
     );
 }
+
+/// The Python peer's ctypes structures are the contract's, field by field: the same fields in
+/// the same order, at the same offsets, of the same sizes (`faultmon_contract::layout`).
+#[test]
+fn the_python_peer_s_structures_are_the_contract_s() {
+    if !python_has_iceoryx2() {
+        return;
+    }
+    let script = r#"
+import ctypes, sys
+sys.path.insert(0, sys.argv[1])
+import contract_peer as p
+for name, cls in sorted(vars(p).items()):
+    if isinstance(cls, type) and issubclass(cls, ctypes.Structure) and cls.__module__ == p.__name__:
+        print(name, ctypes.sizeof(cls))
+        for f in cls._fields_:
+            d = getattr(cls, f[0])
+            print(f"{name}.{f[0]} {d.offset} {d.size}")
+"#;
+    let out = Command::new("python3")
+        .args(["-c", script])
+        .arg(root().join("tests/python"))
+        .output()
+        .expect("python3");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let got = String::from_utf8_lossy(&out.stdout).to_string();
+    let layouts = faultmon_contract::layout::layouts();
+    let mut structs = 0;
+    let mut lines = got.lines().peekable();
+    while let Some(head) = lines.next() {
+        let (name, size) = head.split_once(' ').expect("NAME SIZE");
+        let l = layouts.iter().find(|l| l.name == name).unwrap_or_else(|| {
+            panic!("contract_peer.py defines {name}, which the contract does not")
+        });
+        assert_eq!(size, l.size.to_string(), "{name}: size");
+        for f in &l.fields {
+            let line = lines.next().unwrap_or_default();
+            assert_eq!(
+                line,
+                format!("{name}.{} {} {}", f.name, f.offset, f.size),
+                "{name}: Python (left) and Rust (right) disagree"
+            );
+        }
+        assert!(
+            lines
+                .peek()
+                .is_none_or(|n| !n.starts_with(&format!("{name}."))),
+            "{name}: Python has fields the contract does not"
+        );
+        structs += 1;
+    }
+    assert!(structs >= 4, "the peer's structures: {got}");
+}
