@@ -7,6 +7,7 @@ mod config_file;
 mod core_properties;
 mod daemon_e2e;
 mod engine_properties;
+mod examples;
 mod faults_survived;
 mod hostile;
 mod hot_path;

@@ -282,6 +282,25 @@ impl Proc {
         }
         (status.code(), err)
     }
+
+    /// Like [`Proc::wait`], with what it printed on stdout too (for a child that prints little:
+    /// the pipe is read after it exits).
+    pub fn wait_output(mut self, timeout: std::time::Duration) -> (Option<i32>, String, String) {
+        let status = self
+            .child
+            .wait_within(&self.name, timeout)
+            .unwrap_or_else(|e| panic!("{e}"));
+        use std::io::Read;
+        let mut err = String::new();
+        if let Some(mut e) = self.child.0.stderr.take() {
+            let _ = e.read_to_string(&mut err);
+        }
+        let mut out = String::new();
+        if let Some(mut o) = self.child.0.stdout.take() {
+            let _ = o.read_to_string(&mut out);
+        }
+        (status.code(), err, out)
+    }
 }
 
 /// Aborts the whole test binary if a test hangs: CI must never wait forever.
