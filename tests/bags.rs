@@ -257,7 +257,7 @@ fn write_bag(rec: &Recording, path: &Path, backwards: usize) {
 
 fn sim_bag(dir: &Path, backwards: usize) -> (Recording, PathBuf) {
     let cfg = shipped_config();
-    let params = faultmon_core::sim::SimParams {
+    let params = faultmon_lab::sim::SimParams {
         seed: 5,
         ..Default::default()
     };
@@ -462,7 +462,7 @@ mod corrupt {
             use faultmon_flight_file::{Event, Timed, Trigger, Window};
             let dir = scratch("corrupt");
             let cfg = shipped_config();
-            let params = faultmon_core::sim::SimParams {
+            let params = faultmon_lab::sim::SimParams {
                 seed: 9,
                 ..Default::default()
             };

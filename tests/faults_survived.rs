@@ -133,7 +133,7 @@ fn kills_restarts_floods_and_a_dying_consumer_never_let_the_robot_move_unsafely(
     );
 
     // The daemon killed at random moments (seeded by the pid, printed), each time restarted.
-    let mut rng = faultmon_core::sim::Rng::new(u64::from(std::process::id()));
+    let mut rng = faultmon_lab::sim::Rng::new(u64::from(std::process::id()));
     for round in 0..3 {
         let wait_ms = 50 + (rng.uniform() * 900.0) as u64;
         eprintln!("daemon kill {round} after {wait_ms} ms of OK");

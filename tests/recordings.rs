@@ -4,10 +4,10 @@
 
 use crate::util::{lab_bin, root, succeeds, OutputWithin, CHILD_TIMEOUT};
 use faultmon_config::Config;
-use faultmon_core::sim::{Fault, FaultKind, SimParams};
 use faultmon_lab::recording::{read_faultmon, write_faultmon, RecordedEncoders, Recording};
 use faultmon_lab::replay::{inject, replay};
 use faultmon_lab::run::Injection;
+use faultmon_lab::sim::{Fault, FaultKind, SimParams};
 use std::process::Command;
 
 use crate::util::kairos_data as data_dir;
@@ -516,7 +516,7 @@ fn the_committed_bias_study_is_a_rerun_never_wrong_and_right_once_settled() {
     let recs = crate::util::kairos_sessions(&real, data);
     let rerun = faultmon_lab::experiment::bias::bias_markdown(
         &load("config/examples/cobot-imu.toml"),
-        &faultmon_core::sim::SimParams::default(),
+        &faultmon_lab::sim::SimParams::default(),
         &real,
         &recs,
         faultmon_lab::study::BIAS_STARTS,

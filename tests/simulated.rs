@@ -3,7 +3,7 @@
 use crate::util::shipped_config;
 use faultmon_config::Config;
 use faultmon_core::monitor::Verdict;
-use faultmon_core::sim::{Fault, FaultKind};
+use faultmon_lab::sim::{Fault, FaultKind};
 
 /// Runs `seconds` of simulation through the monitor (the experiment's own driver); returns the verdicts.
 pub fn run(cfg: &Config, seed: u64, faults: Vec<Fault>, seconds: f64) -> Vec<Verdict> {
@@ -107,7 +107,7 @@ fn shipped_thresholds_keep_a_margin_on_normal_driving() {
 /// CoBot, while the sequential wheel test, fed the same chunks, finds a scaled wheel.
 #[test]
 fn motion_profiles_drive_as_named() {
-    use faultmon_core::sim::{MotionProfile, SimEvent, SimParams, Simulator};
+    use faultmon_lab::sim::{MotionProfile, SimEvent, SimParams, Simulator};
     let cfg = shipped_config();
     let sideways = |kin: &faultmon_core::kinematics::Kinematics, profile: MotionProfile| {
         let params = SimParams {
@@ -203,7 +203,7 @@ fn the_committed_simulated_results_are_a_rerun() {
         after_s: 1800.0,
     };
     let rerun =
-        faultmon_lab::study::sim_study(&cfg, &faultmon_core::sim::SimParams::default(), &study)
+        faultmon_lab::study::sim_study(&cfg, &faultmon_lab::sim::SimParams::default(), &study)
             .expect("the simulated study runs");
     let committed =
         std::fs::read_to_string(crate::util::root().join("docs/results/simulated.md")).unwrap();
@@ -227,7 +227,7 @@ fn the_committed_rate_table_is_a_rerun() {
     let cfg = shipped_config();
     let rerun = faultmon_lab::rates::rates_markdown(
         &cfg,
-        &faultmon_core::sim::SimParams::default(),
+        &faultmon_lab::sim::SimParams::default(),
         -0.2,
         10,
         1.0,

@@ -4,8 +4,9 @@
 //! [`kinematics`] (wheel geometry and its least-squares inverse), [`align`] (two sample streams
 //! into one observation per pose interval), [`detect`] (the paper's test, the sliding window,
 //! CUSUM, the wheel-space test), [`monitor`] (all of them behind one interface), [`safety`] (OK /
-//! FAULT / STALE with deadlines and the latch), [`normal`] and [`tuning`] (the statistics), and
-//! [`sim`] (a simulated robot). It takes plain parameters ([`params`]) and every timestamp with
+//! FAULT / STALE with deadlines and the latch) and [`normal`] (the normal distribution's tails,
+//! computed to keep their precision). The simulated robot and the threshold tuning, which only the
+//! lab and the tests use, are `faultmon_lab::{sim, tuning}`. It takes plain parameters ([`params`]) and every timestamp with
 //! its sample: no file, no clock, no shared memory, no allocation after construction on the
 //! per-sample path. That purity is kept by the compiler: this crate depends on no IPC, config or
 //! CLI crate (`cargo tree -p faultmon-core -e normal`), so the daemon, the replay tools, the
@@ -50,8 +51,6 @@ pub mod params;
 pub mod ring;
 pub mod safety;
 pub mod se2;
-pub mod sim;
 /// Fixtures for tests and benchmarks (the `testing` feature; never in a daemon build).
 #[cfg(any(test, feature = "testing"))]
 pub mod testing;
-pub mod tuning;

@@ -75,7 +75,7 @@ pub enum Command {
         seed: u64,
         /// How the simulated robot drives: differential-like, holonomic or mixed.
         #[arg(long, default_value = "differential-like")]
-        profile: faultmon_core::sim::MotionProfile,
+        profile: crate::sim::MotionProfile,
         /// Inject a fault: scale:WHEEL:EPS@S, stuck:WHEEL@S, collision@S, jump:DX_M@S,
         /// jump-yaw:RAD@S, drift:RATE_M_S@S, freeze@S, gyro-bias:RATE_RAD_S@S, gyro-scale:EPS@S
         /// (onset S in seconds from the epoch; WHEEL an index or a name). Repeatable.
@@ -184,7 +184,7 @@ pub enum Command {
         real_imu_config: PathBuf,
         /// How the simulated robot drives: differential-like, holonomic or mixed.
         #[arg(long, default_value = "differential-like")]
-        profile: faultmon_core::sim::MotionProfile,
+        profile: crate::sim::MotionProfile,
         /// Instead of the one robot of `--config`: the CoBot omni base in every motion profile and
         /// at half and twice its noise, a mecanum and a differential base, each tuned first on
         /// one simulated hour of its own normal driving (see README, "More than one robot").

@@ -13,7 +13,7 @@
 
 use crate::recording::Recording;
 use crate::run::Injection;
-use faultmon_core::sim::{Fault, FaultKind};
+use crate::sim::{Fault, FaultKind};
 use std::str::FromStr;
 use thiserror::Error;
 

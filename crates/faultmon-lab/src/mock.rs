@@ -9,12 +9,12 @@
 
 use crate::error::LabError;
 use crate::fault_spec::FaultSpec;
+use crate::sim::{Fault, SimEvent, SimParams, Simulator};
 use faultmon_client::clock::monotonic_ns;
 use faultmon_client::ports::{self as shm, input_limits, IpcError, Publishers, Sender};
 use faultmon_config::signals::Signals;
 use faultmon_config::Config;
 use faultmon_contract::{EncoderSample, ImuSample, PoseSample, MAX_WIRE_WHEELS};
-use faultmon_core::sim::{Fault, SimEvent, SimParams, Simulator};
 use std::time::Duration;
 
 /// Which streams to publish.
@@ -70,7 +70,7 @@ pub struct SimRequest {
     /// Simulator seed.
     pub seed: u64,
     /// How the robot drives.
-    pub profile: faultmon_core::sim::MotionProfile,
+    pub profile: crate::sim::MotionProfile,
     /// Faults to inject ([`FaultSpec`]s, onsets from the epoch).
     pub faults: Vec<FaultSpec>,
     /// Simulated time zero (CLOCK_MONOTONIC ns); `None`: now.

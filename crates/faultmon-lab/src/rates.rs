@@ -8,8 +8,8 @@ use crate::experiment::{delay_stats, false_alarms, median, sim_fault_run};
 use crate::recording::Recording;
 use crate::replay::{inject, replay};
 use crate::run::Injection;
+use crate::sim::{FaultKind, SimParams};
 use faultmon_config::Config;
-use faultmon_core::sim::{FaultKind, SimParams};
 
 /// The pose rates of the table (Hz).
 pub const POSE_HZ: [f64; 6] = [5.0, 10.0, 20.0, 50.0, 100.0, 1000.0];

@@ -41,7 +41,7 @@ pub struct SimStudy {
 /// test keeps the committed `docs/results/simulated.md` equal to a rerun.
 pub fn sim_study(
     cfg: &Config,
-    robot: &faultmon_core::sim::SimParams,
+    robot: &crate::sim::SimParams,
     study: &Study,
 ) -> Result<SimStudy, LabError> {
     use crate::experiment::{false_alarms, sim_fault_run};
@@ -51,7 +51,7 @@ pub fn sim_study(
         long_onset_s,
         after_s,
     } = *study;
-    use faultmon_core::sim::FaultKind;
+    use crate::sim::FaultKind;
     use std::fmt::Write as _;
     let mut out = String::new();
     let n = cfg.kinematics.wheel_count();
@@ -170,7 +170,7 @@ pub fn sim_study(
 /// the table.
 pub fn experiment(
     cfg: &Config,
-    robot: &faultmon_core::sim::SimParams,
+    robot: &crate::sim::SimParams,
     study: &Study,
     figure: Option<&Path>,
 ) -> Result<String, LabError> {
@@ -183,7 +183,7 @@ pub fn experiment(
         default_points: fig_default,
     } = sim_study(cfg, robot, study)?;
     print!("{markdown}");
-    use faultmon_core::sim::FaultKind;
+    use crate::sim::FaultKind;
     let Some(figure) = figure else {
         return Ok(markdown);
     };
@@ -224,11 +224,11 @@ pub fn experiment(
         ),
     ] {
         let mut verdicts = Vec::new();
-        let faults = vec![faultmon_core::sim::Fault {
+        let faults = vec![crate::sim::Fault {
             kind,
             onset_s: 60.0,
         }];
-        let params = faultmon_core::sim::SimParams {
+        let params = crate::sim::SimParams {
             seed: 1000,
             ..robot.clone()
         };
@@ -389,7 +389,7 @@ fn attribution_table(rows: &[crate::experiment::attribution::AttributionRow]) {
 pub fn attribution_sim(
     imu_cfg: &Config,
     baseline: &Config,
-    robot: &faultmon_core::sim::SimParams,
+    robot: &crate::sim::SimParams,
     study: &Study,
 ) -> Result<(), LabError> {
     use crate::experiment::attribution::{
@@ -503,7 +503,7 @@ pub struct ExperimentRequest {
     /// The study's size.
     pub size: Study,
     /// The simulated robot's motion profile.
-    pub profile: faultmon_core::sim::MotionProfile,
+    pub profile: crate::sim::MotionProfile,
     /// The suite of robots instead of the one of `config`.
     pub suite: bool,
     /// The rate table instead (and nothing else).
@@ -538,9 +538,9 @@ pub fn run_experiment(r: &ExperimentRequest) -> Result<(), LabError> {
     let cfg = load(&r.config)?;
     let size = r.size;
     if r.rates {
-        let robot = faultmon_core::sim::SimParams {
+        let robot = crate::sim::SimParams {
             profile: r.profile,
-            ..faultmon_core::sim::SimParams::default()
+            ..crate::sim::SimParams::default()
         };
         let mut table = crate::rates::rates_markdown(&cfg, &robot, -0.2, size.runs, 1.0)?;
         match &r.real_source {
@@ -565,9 +565,9 @@ pub fn run_experiment(r: &ExperimentRequest) -> Result<(), LabError> {
         return Ok(());
     }
     if r.bias {
-        let robot = faultmon_core::sim::SimParams {
+        let robot = crate::sim::SimParams {
             profile: r.profile,
-            ..faultmon_core::sim::SimParams::default()
+            ..crate::sim::SimParams::default()
         };
         let real_imu = load(&r.real_imu_config)?;
         let recs = match &r.real_source {
@@ -603,9 +603,9 @@ pub fn run_experiment(r: &ExperimentRequest) -> Result<(), LabError> {
             )?;
         }
     } else {
-        let robot = faultmon_core::sim::SimParams {
+        let robot = crate::sim::SimParams {
             profile: r.profile,
-            ..faultmon_core::sim::SimParams::default()
+            ..crate::sim::SimParams::default()
         };
         let table = experiment(&cfg, &robot, &size, Some(&r.figure))?;
         if let Some(dir) = &r.markdown {

@@ -6,10 +6,10 @@
 //! study, on the tuned config.
 
 use crate::error::LabError;
+use crate::sim::{MotionProfile, SimParams};
 use crate::study::{experiment, Study};
 use faultmon_config::raw::RawConfig;
 use faultmon_config::Config;
-use faultmon_core::sim::{MotionProfile, SimParams};
 
 /// The rate each case is tuned for: 0.001 per hour, so that 100 simulated hours expect 0.1
 /// false alarms (at 0.01 per hour they would expect one).

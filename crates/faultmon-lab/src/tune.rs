@@ -6,10 +6,10 @@
 use crate::error::{LabError, TuneError};
 use crate::recording::Recording;
 use crate::replay::replay;
+use crate::tuning::{cusum_threshold, per_test_alpha, summarize, z_for_alpha};
 use faultmon_config::raw::RawConfig;
 use faultmon_config::Config;
 use faultmon_core::monitor::Verdict;
-use faultmon_core::tuning::{cusum_threshold, per_test_alpha, summarize, z_for_alpha};
 
 /// What the recordings say, and what to configure.
 #[derive(Clone, Debug)]
@@ -25,7 +25,7 @@ pub struct Proposal {
     /// Long-run variance per observation (10 s chunks).
     pub long_run_variance: [f64; 3],
     /// The wheels' chunk noise and normal mismatch.
-    pub wheel_noise: faultmon_core::tuning::WheelNoise,
+    pub wheel_noise: crate::tuning::WheelNoise,
     /// Per session, how close normal driving came to a false alarm with the tuned parameters.
     pub margins: Vec<Margin>,
     /// The gyro's calibration and the pairwise residuals, when `[imu]` is configured and the
@@ -138,7 +138,7 @@ pub fn propose(
         .ok_or(TuneError::TooLittleData)?;
     let obs_per_s = s.observations as f64 / seconds.max(1e-9);
     let wheels = base.kinematics.wheel_count();
-    let noise = faultmon_core::tuning::wheel_noise(
+    let noise = crate::tuning::wheel_noise(
         wheel_travel.into_iter(),
         wheels,
         base.detectors.wheel_chunk_ns,
@@ -181,7 +181,7 @@ pub fn propose(
     }
     d.wheel.seq_min_eps = d.wheel.seq_min_eps.max(d.wheel.seq_margin + 0.01).min(0.99);
     d.wheel.seq_threshold =
-        faultmon_core::tuning::wheel_seq_threshold(per_hour, d.wheel.chunk_s, wheels).min(1000.0);
+        crate::tuning::wheel_seq_threshold(per_hour, d.wheel.chunk_s, wheels).min(1000.0);
     // 3. Thresholds for the target rate: the CUSUM's from its run length, the window's and the
     //    wheel test's from a per-evaluation α — and never below 1.5× what normal driving reached.
     let target_obs = 3600.0 * obs_per_s / per_hour;
@@ -610,7 +610,7 @@ pub fn tune(
                 );
             }
         }
-        let delay = faultmon_core::tuning::wheel_seq_expected_delay_s(
+        let delay = crate::tuning::wheel_seq_expected_delay_s(
             min_eps,
             w.seq_margin,
             min_eps,

@@ -15,7 +15,7 @@
 //! heading pairs keep their whole band as tuned (`Cusum::with`): scaling their centre cost the
 //! real sessions' heading detections (ε = −0.1 median 11.8 → 13.4 s). Evidence that the mean is inside [μ−, μ+] drains the sums, so the delay after an
 //! onset does not grow with the history before it. h comes from a target false-alarm rate and the
-//! long-run variance of x (see [`crate::tuning::cusum_threshold`]).
+//! long-run variance of x (see `faultmon_lab::tuning::cusum_threshold`).
 //!
 //! What it reports as a probability: `P_CUSUM = 0.01^(S/h)`, a monotone score that is 1 with
 //! no evidence and crosses 0.01 exactly when the CUSUM alarms. It is not a probability of the

@@ -5,10 +5,10 @@ use super::{in_parallel_runs, median, simulate_with};
 use crate::recording::Recording;
 use crate::replay::{inject, replay};
 use crate::run::Injection;
+use crate::sim::{Fault, FaultKind, SimParams};
 use faultmon_config::Config;
 use faultmon_core::detect::heading::Attribution;
 use faultmon_core::monitor::Verdict;
-use faultmon_core::sim::{Fault, FaultKind, SimParams};
 
 /// What one run says about attribution: the IMU config's detection and its attribution, the
 /// baseline's (no IMU) detection, and how long before the FAULT the warning came.

@@ -10,11 +10,11 @@ use super::{median, simulate_with};
 use crate::recording::Recording;
 use crate::replay::{inject, replay};
 use crate::run::Injection;
+use crate::sim::{Fault, SimParams};
 use faultmon_config::Config;
 use faultmon_contract::ambiguous;
 use faultmon_core::detect::heading::{bias_settled_at, Attribution};
 use faultmon_core::monitor::Verdict;
-use faultmon_core::sim::{Fault, SimParams};
 
 /// What one start says.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -4,11 +4,11 @@
 //! faults. The paper's test and the default detectors are measured on the same runs (every
 //! detector runs on every observation; `fired` says which alarmed).
 
+use crate::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
 use faultmon_config::Config;
 use faultmon_core::align::{EncoderSample, ImuSample, PoseSample};
 use faultmon_core::monitor::{Monitor, Verdict};
 use faultmon_core::params::DetectorKind;
-use faultmon_core::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
 
 pub mod attribution;
 pub mod bias;

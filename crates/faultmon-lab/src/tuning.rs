@@ -5,7 +5,7 @@
 //! variance of a mean several-fold. Everything here works with the variance of *sums over
 //! chunks* (about a second long), the long-run variance that governs windows and CUSUMs alike.
 
-use crate::normal::upper_quantile;
+use faultmon_core::normal::upper_quantile;
 
 /// Per-dimension summary of normal residuals.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -153,14 +153,14 @@ pub fn wheel_noise(
     obs: impl Iterator<
         Item = (
             u64,
-            [f64; crate::kinematics::MAX_WHEELS],
-            [f64; crate::kinematics::MAX_WHEELS],
+            [f64; faultmon_core::kinematics::MAX_WHEELS],
+            [f64; faultmon_core::kinematics::MAX_WHEELS],
         ),
     >,
     wheels: usize,
     chunk_ns: u64,
 ) -> Option<WheelNoise> {
-    use crate::kinematics::MAX_WHEELS;
+    use faultmon_core::kinematics::MAX_WHEELS;
     let n = wheels.min(MAX_WHEELS);
     let (mut see, mut sre, mut srr) = (
         [0.0f64; MAX_WHEELS],

@@ -14,8 +14,8 @@
 //! every other output of a seed is the same with or without it. Faults start at their onset
 //! time.
 
-use crate::kinematics::{Kinematics, MAX_WHEELS};
-use crate::se2::{wrap_angle, Se2};
+use faultmon_core::kinematics::{Kinematics, MAX_WHEELS};
+use faultmon_core::se2::{wrap_angle, Se2};
 
 /// How the simulated robot drives between waypoints.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -631,7 +631,7 @@ mod tests {
     use super::*;
 
     fn cfg() -> Kinematics {
-        crate::testing::omni4()
+        faultmon_core::testing::omni4()
     }
 
     fn record(seed: u64, faults: Vec<Fault>) -> Vec<SimEvent> {
