@@ -261,7 +261,7 @@ fn sim_bag(dir: &Path, backwards: usize) -> (Recording, PathBuf) {
         seed: 5,
         ..Default::default()
     };
-    let rec = faultmon_lab::mock::record(&cfg, &params, &[], 20.0);
+    let rec = faultmon_lab::publishers::record(&cfg, &params, &[], 20.0);
     let path = dir.join(if backwards > 0 {
         "back.mcap"
     } else {
@@ -466,7 +466,7 @@ mod corrupt {
                 seed: 9,
                 ..Default::default()
             };
-            let rec = faultmon_lab::mock::record(&cfg, &params, &[], 2.0);
+            let rec = faultmon_lab::publishers::record(&cfg, &params, &[], 2.0);
             let path = dir.join("small.mcap");
             write_bag(&rec, &path, 0);
             let st = |t: u64, s: u32| SafetyState {

@@ -18,7 +18,7 @@ fn generated(cfg: &Config, faults: Vec<Fault>, seconds: f64) -> Recording {
         seed: 21,
         ..SimParams::default()
     };
-    let mut rec = faultmon_lab::mock::record(cfg, &params, &faults, seconds);
+    let mut rec = faultmon_lab::publishers::record(cfg, &params, &faults, seconds);
     rec.name = "generated".into();
     rec
 }
@@ -362,7 +362,7 @@ fn the_shipped_thresholds_are_tune_on_their_recording() {
         seed: 300,
         ..SimParams::default()
     };
-    let rec = faultmon_lab::mock::record(&cfg, &params, &[], 3600.0);
+    let rec = faultmon_lab::publishers::record(&cfg, &params, &[], 3600.0);
     let p = faultmon_lab::tune::propose(&cfg, &[rec], 0.01, None).unwrap();
     let (got, shipped) = (&p.raw.detectors, &cfg.raw.detectors);
     for k in 0..3 {

@@ -4,7 +4,7 @@
 //! [`kinematics`] (wheel geometry and its least-squares inverse), [`align`] (two sample streams
 //! into one observation per pose interval), [`detect`] (the paper's test, the sliding window,
 //! CUSUM, the wheel-space test), [`monitor`] (all of them behind one interface), [`safety`] (OK /
-//! FAULT / STALE with deadlines and the latch) and [`normal`] (the normal distribution's tails,
+//! FAULT / STALE with deadlines and the latch) and [`gaussian`] (the normal distribution's tails,
 //! computed to keep their precision). The simulated robot and the threshold tuning, which only the
 //! lab and the tests use, are `faultmon_lab::{sim, tuning}`. It takes plain parameters ([`params`]) and every timestamp with
 //! its sample: no file, no clock, no shared memory, no allocation after construction on the
@@ -44,9 +44,9 @@
 
 pub mod align;
 pub mod detect;
+pub mod gaussian;
 pub mod kinematics;
 pub mod monitor;
-pub mod normal;
 pub mod params;
 pub mod ring;
 pub mod safety;

@@ -4,7 +4,7 @@
 //! anything else.
 
 use crate::error::{load, signals, LabError};
-use crate::{calibrate, demo, mock, replay, soak, study, tune};
+use crate::{calibrate, demo, publishers, replay, soak, study, tune};
 use faultmon_config::exit::Exit;
 use std::process::ExitCode;
 
@@ -81,17 +81,17 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
         } => {
             faultmon_config::logging::init();
             let cfg = load(&config)?;
-            let request = mock::SimRequest {
+            let request = publishers::SimRequest {
                 seed,
                 profile,
                 faults: fault,
                 epoch_ns,
                 duration_s: duration,
                 streams: match streams {
-                    StreamArg::Both => mock::Streams::Both,
-                    StreamArg::Encoders => mock::Streams::Encoders,
-                    StreamArg::Pose => mock::Streams::Pose,
-                    StreamArg::Imu => mock::Streams::Imu,
+                    StreamArg::Both => publishers::Streams::Both,
+                    StreamArg::Encoders => publishers::Streams::Encoders,
+                    StreamArg::Pose => publishers::Streams::Pose,
+                    StreamArg::Imu => publishers::Streams::Imu,
                 },
                 notify: !no_notify,
                 encoder_hz,
@@ -101,7 +101,7 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
                 record,
                 still_s,
             };
-            mock::sim(&cfg, &request, &signals()?)?;
+            publishers::sim(&cfg, &request, &signals()?)?;
         }
         Command::Demo {
             config,

@@ -109,7 +109,7 @@ pub fn suite(base: &Config, study: &Study) -> Result<String, LabError> {
     for case in &CASES {
         let cfg = untuned(base, case)?;
         let sim = robot(case);
-        let normal = crate::mock::record(
+        let normal = crate::publishers::record(
             &cfg,
             &SimParams {
                 seed: 300,

@@ -5,7 +5,7 @@
 //! variance of a mean several-fold. Everything here works with the variance of *sums over
 //! chunks* (about a second long), the long-run variance that governs windows and CUSUMs alike.
 
-use faultmon_core::normal::upper_quantile;
+use faultmon_core::gaussian::upper_quantile;
 
 /// Per-dimension summary of normal residuals.
 #[derive(Clone, Copy, Debug, PartialEq)]

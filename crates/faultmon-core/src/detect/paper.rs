@@ -6,7 +6,7 @@
 //! moves X̄ only slowly, so its delay grows with the history before the fault.
 
 use super::{below, CompensatedSum};
-use crate::normal::prob_between;
+use crate::gaussian::prob_between;
 use crate::params::DetectorParams;
 
 /// The paper's statistic for one dimension.
@@ -106,7 +106,7 @@ mod tests {
             last = t.update(&[0.002, 0.0, -0.002]);
         }
         let s = (0.001f64 / 4.0).sqrt();
-        let want = crate::normal::phi(-0.001 / s) - crate::normal::phi(-0.003 / s);
+        let want = crate::gaussian::phi(-0.001 / s) - crate::gaussian::phi(-0.003 / s);
         assert!((last[0].p - want).abs() < 1e-15);
         assert!(
             (last[0].p - 0.050_027_739_393_035_12).abs() < 1e-9,

@@ -17,8 +17,8 @@
 //! Reported probability: the normal upper-tail probability `Q(z_excess)` of the worst wheel,
 //! i.e. how plausible it is that its scale error is still inside the margin.
 
+use crate::gaussian::upper_tail;
 use crate::kinematics::MAX_WHEELS;
-use crate::normal::upper_tail;
 use crate::params::DetectorParams;
 use crate::ring::Ring;
 

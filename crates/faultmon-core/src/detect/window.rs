@@ -8,7 +8,7 @@
 //! With S the window sum over n observations: `Z± = (n·μ± − S)/sum_std`, `P = Φ(Z+) − Φ(Z−)`.
 
 use super::below;
-use crate::normal::prob_between;
+use crate::gaussian::prob_between;
 use crate::params::DetectorParams;
 use crate::ring::Ring;
 
