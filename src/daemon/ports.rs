@@ -92,6 +92,16 @@ impl Woke {
         reset: true,
         ros_status: true,
     };
+
+    /// The inputs to read after this wake-up: those whose listener woke it, or all at the
+    /// interval.
+    pub(super) fn inputs_to_read(self) -> Woke {
+        if self.tick {
+            Woke::ALL
+        } else {
+            self
+        }
+    }
 }
 
 /// The WaitSet's attachments of the input listeners, to tell which one woke it.
@@ -111,15 +121,6 @@ impl Wakers {
         woke.imu |= self.imu.as_ref().is_some_and(|i| id == i);
         woke.reset |= *id == self.reset;
         woke.tick |= *id == self.tick;
-    }
-
-    /// The inputs to read after a wake-up: those whose listener woke it, or all at the interval.
-    pub(super) fn to_read(woke: Woke) -> Woke {
-        if woke.tick {
-            Woke::ALL
-        } else {
-            woke
-        }
     }
 }
 

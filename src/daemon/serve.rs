@@ -80,7 +80,7 @@ impl Running<'_> {
                 ports.drain(woke);
                 // Only the inputs that notified (an empty read costs iceoryx2 about a
                 // microsecond per port), and every input at the interval.
-                Wakers::to_read(woke)
+                woke.inputs_to_read()
             };
             if signals.stop_requested() {
                 return Ok(());

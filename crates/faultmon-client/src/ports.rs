@@ -348,16 +348,8 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
 
     /// Sends `v` and notifies; returns how many subscribers it reached.
     pub fn send(&self, v: T) -> Result<usize, IpcError> {
-        let n = self.publisher.send_copy(v).map_err(|e| IpcError::Port {
-            what: "send",
-            service: self.service.clone(),
-            source: e.into(),
-        })?;
-        self.notifier.notify().map_err(|e| IpcError::Port {
-            what: "notify",
-            service: self.service.clone(),
-            source: e.into(),
-        })?;
+        let n = self.send_silently(v)?;
+        self.notify()?;
         Ok(n)
     }
 
