@@ -67,24 +67,20 @@ fn write(path: &Path, content: &[u8], mode: u32) -> Result<(), InstallError> {
 
 /// The config as installed: the shipped one, reading the shared iceoryx2 config explicitly (a
 /// malformed file is then an error, not iceoryx2's silent fallback to defaults), with the
-/// flight recorder and the restart interlock on.
-pub fn installed_config() -> String {
-    CONFIG
-        .replace(
-            "# iceoryx2_config = \"/etc/iceoryx2/iceoryx2.toml\"",
-            "iceoryx2_config = \"/etc/iceoryx2/iceoryx2.toml\"",
-        )
-        // On a robot every start is FAULT until a reset: deleting the state file (which the
-        // daemon's user can) then cannot release a latched FAULT across a kill.
-        .replace(
-            "(opt out here, knowing a deleted state file then releases the FAULT at the next start).\nrestart_interlock = false",
-            "(opt out here, knowing a deleted state file then releases the FAULT at the next start).\nrestart_interlock = true",
-        )
-        // On a robot the flight recorder is on, writing to the unit's StateDirectory.
-        .replace(
-            "# false: off (the library's default). `faultmon install-unit` installs this file with true.\nenabled = false",
-            "# false: off (the library's default). `faultmon install-unit` installs this file with true.\nenabled = true",
-        )
+/// flight recorder and the restart interlock on. Each is set by its key (the prose around it
+/// is the shipped file's).
+pub fn installed_config() -> Result<String, faultmon_config::annotated::SetError> {
+    use faultmon_config::annotated::set;
+    let text = set(
+        CONFIG,
+        "daemon.iceoryx2_config",
+        "\"/etc/iceoryx2/iceoryx2.toml\"",
+    )?;
+    // On a robot every start is FAULT until a reset: deleting the state file (which the
+    // daemon's user can) then cannot release a latched FAULT across a kill.
+    let text = set(&text, "daemon.restart_interlock", "true")?;
+    // On a robot the flight recorder is on, writing to the unit's StateDirectory.
+    set(&text, "recorder.enabled", "true")
 }
 
 /// Installs under `root`, copying the binary from `exe` (and with `ros`, the ROS 2 adapter
@@ -121,7 +117,10 @@ pub fn install(root: &Path, exe: &Path, ros: bool) -> Result<Vec<String>, Instal
         write(&p, content, mode)?;
         done.push(format!("installed {}", p.display()));
     }
-    let config = installed_config();
+    let config = installed_config().map_err(|e| InstallError {
+        path: PathBuf::from(CONFIG_PATH),
+        source: std::io::Error::other(format!("the shipped config: {e}")),
+    })?;
     for (rel, content, mode) in [
         (CONFIG_PATH, config.as_str(), 0o644),
         (ICEORYX2_CONFIG_PATH, ICEORYX2_CONFIG, 0o644),

@@ -367,8 +367,8 @@ fn reload_applies_live_keys_and_refuses_restart_only_ones() {
     );
     assert_eq!(e.config().detectors.cusum_threshold, [0.2, 0.2, 0.1]);
     for (extra, key) in [
-        ("[realtime]\nlock_memory = true\n", "realtime"),
-        ("[realtime]\npriority = 10\n", "realtime"),
+        ("[realtime]\nlock_memory = true\n", "realtime.lock_memory"),
+        ("[realtime]\npriority = 10\n", "realtime.priority"),
         ("[daemon]\nheartbeat_ms = 30.0\n", "daemon.heartbeat_ms"),
         (
             "[daemon]\nrestart_interlock = true\n",

@@ -272,7 +272,7 @@ fn a_flood_of_valid_resets_does_not_flood_the_log() {
 fn with_the_installed_config_a_kill_and_a_deleted_state_file_restart_in_fault() {
     let _g = HangGuard::new("latch_and_files::installed", 90);
     let installed: faultmon_config::raw::RawConfig =
-        toml::from_str(&faultmon::install::installed_config()).unwrap();
+        toml::from_str(&faultmon::install::installed_config().unwrap()).unwrap();
     assert!(
         installed.daemon.restart_interlock,
         "install-unit installs the restart interlock"

@@ -18,9 +18,11 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod annotated;
 pub mod cli;
 pub mod exit;
 pub mod ipc;
+pub mod keys;
 pub mod logging;
 pub mod signals;
 
