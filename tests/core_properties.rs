@@ -520,8 +520,9 @@ proptest! {
     }
 }
 
-/// A gyro that lags by more than `imu.max_wait_ms` (or is silent) delays the other detectors'
-/// verdicts by at most that, and each interval it missed is counted.
+/// A gyro that lags by more than `imu.max_wait_ms` of the caller's arrival clock (or is
+/// silent) delays the other detectors' verdicts by at most that, and each interval it missed is
+/// counted.
 #[test]
 fn a_lagging_gyro_delays_verdicts_by_a_bounded_time() {
     let cfg = config(OMNI, WITH_IMU);
@@ -531,6 +532,7 @@ fn a_lagging_gyro_delays_verdicts_by_a_bounded_time() {
     let mut verdicts: Vec<(u64, Verdict)> = Vec::new();
     for (k, e) in d.encoders.iter().enumerate() {
         let now = e.stamp_ns;
+        m.advance_to(now, &mut |v| verdicts.push((now, *v)));
         m.push_encoder(
             &EncoderSample {
                 stamp_ns: e.stamp_ns,

@@ -6,6 +6,7 @@ mod bags;
 mod config_file;
 mod core_properties;
 mod daemon_e2e;
+mod delivery;
 mod engine_properties;
 mod examples;
 mod faults_survived;

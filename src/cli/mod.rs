@@ -16,8 +16,9 @@ mod args;
 pub use args::{Cli, Command};
 
 /// The lab's commands, which moved to their own binary: asked of the daemon's, it says where.
-pub const LAB_COMMANDS: [&str; 7] = [
+pub const LAB_COMMANDS: [&str; 8] = [
     "sim",
+    "play",
     "demo",
     "replay",
     "tune",

@@ -373,8 +373,8 @@ pub const KEYS: &[Key] = &[
         "IMU samples come on this service (the [imu] section absent: no IMU)."),
     key("imu.deadline_ms", "ms", v("100.0"), between(1.0, 60_000.0), Live, "The IMU silent or invalid this long makes the state STALE."),
     key("imu.max_gap_ms", "ms", v("100.0"), above0(10_000.0), Live, "A longer step between two IMU samples is a gap, not integrated across."),
-    key("imu.max_wait_ms", "ms", v("50.0"), above0(10_000.0), Live,
-        "An observation waits at most this long (encoder time) for the gyro to cover it.")
+    key("imu.max_wait_ms", "ms", v("200.0"), above0(10_000.0), Live,
+        "An observation waits at most this long (arrival time) for the gyro to cover it; within it the verdicts do not depend on arrival.")
         .also("≤ alignment.max_pose_interval_ms"),
     key("imu.max_rate_rad_s", "rad/s", v("35.0"), above0(1000.0), Live, "|ω| beyond this on any axis: the sample is rejected."),
     key("imu.history", "samples", v("4096"), count(16, 1_000_000), Restart, "IMU samples held for the interval lookups."),

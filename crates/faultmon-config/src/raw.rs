@@ -60,8 +60,8 @@ pub struct RawImu {
     pub deadline_ms: f64,
     /// A step between two IMU samples longer than this is a gap, not integrated across (ms).
     pub max_gap_ms: f64,
-    /// An observation waits at most this long (encoder time) for the gyro to cover it; then it
-    /// is evaluated without the gyro, and counted (ms).
+    /// An observation waits at most this long (the daemon's arrival time) for the gyro to cover
+    /// it; then it is evaluated without the gyro, and counted (ms).
     pub max_wait_ms: f64,
     /// |ω| beyond this on any axis is implausible: the sample is rejected (rad/s).
     pub max_rate_rad_s: f64,
@@ -110,7 +110,7 @@ impl Default for RawImu {
             service: faultmon_client::Domain::default().imu_service,
             deadline_ms: 100.0,
             max_gap_ms: 100.0,
-            max_wait_ms: 50.0,
+            max_wait_ms: 200.0,
             max_rate_rad_s: 35.0,
             history: 4096,
             gyro_scale: 1.0,

@@ -78,9 +78,12 @@ pub struct Monitor {
     det: Detectors,
     /// The gyro stream, when an IMU is configured.
     gyro: Option<GyroTrack>,
-    /// Observations the gyro does not cover yet, oldest first.
-    waiting: Ring<Observation>,
+    /// Observations the gyro does not cover yet, oldest first, each with the arrival time of
+    /// the sample that completed it.
+    waiting: Ring<(Observation, u64)>,
     max_wait_ns: u64,
+    /// The newest arrival time the caller passed to [`Monitor::advance_to`].
+    now_ns: u64,
 }
 
 /// The detectors, apart from the aligner so that the aligner's callback can drive them.
@@ -134,8 +137,9 @@ impl Monitor {
                 heading: h.map(HeadingTest::new),
             },
             gyro: h.map(GyroTrack::new),
-            waiting: Ring::new(GYRO_WAIT_CAPACITY, EMPTY_OBSERVATION),
+            waiting: Ring::new(GYRO_WAIT_CAPACITY, (EMPTY_OBSERVATION, 0)),
             max_wait_ns: h.map_or(0, |h| h.max_wait_ns),
+            now_ns: 0,
         }
     }
 
@@ -221,8 +225,8 @@ impl Monitor {
         self.through_aligner(sink, |a, mut out| a.push_pose(p, &mut out))
     }
 
-    /// One push into the aligner: each observation it completes is evaluated (or queued for the
-    /// gyro), then the observations that waited too long are evaluated without it.
+    /// One push into the aligner: each observation it completes is evaluated, or queued for the
+    /// gyro (see [`Monitor::advance_to`] for how long it waits).
     fn through_aligner(
         &mut self,
         sink: &mut impl FnMut(&Verdict),
@@ -233,11 +237,33 @@ impl Monitor {
             det,
             gyro,
             waiting,
+            now_ns,
             ..
         } = self;
-        let r = push(aligner, &mut |o| route(det, gyro, waiting, o, sink));
-        self.expire_waiting(sink);
-        r
+        push(aligner, &mut |o| {
+            route(det, gyro, waiting, o, *now_ns, sink)
+        })
+    }
+
+    /// The caller's clock: the samples pushed from now on arrived at `now_ns` (the daemon's
+    /// receive time, a replay's delivery time). An observation that has waited longer than
+    /// `imu.max_wait_ms` of it for the gyro to cover it is evaluated without the gyro, and
+    /// counted. Nothing else in the core reads it: within that wait, which verdicts come out is
+    /// a function of the stamped data alone, whatever order the streams arrive in. A caller that
+    /// never calls it lets an observation wait until the gyro covers it or the queue is full.
+    pub fn advance_to(&mut self, now_ns: u64, sink: &mut impl FnMut(&Verdict)) {
+        self.now_ns = self.now_ns.max(now_ns);
+        let Some(g) = self.gyro.as_mut() else {
+            return;
+        };
+        while let Some((o, queued)) = self.waiting.front().copied() {
+            if self.now_ns.saturating_sub(queued) <= self.max_wait_ns {
+                break;
+            }
+            self.waiting.pop_front();
+            g.count_without_gyro();
+            sink(&self.det.evaluate(&o, None));
+        }
     }
 
     /// Feeds an IMU sample (ignored, `Ok`, when no IMU is configured); the observations it
@@ -252,7 +278,7 @@ impl Monitor {
         };
         g.push(s)?;
         let newest = g.newest_stamp().unwrap_or(0);
-        while let Some(o) = self.waiting.front().copied() {
+        while let Some((o, _)) = self.waiting.front().copied() {
             if o.t1_ns > newest {
                 break;
             }
@@ -266,23 +292,6 @@ impl Monitor {
     pub fn refuse_imu(&mut self, seq: u64) {
         if let Some(g) = self.gyro.as_mut() {
             g.refuse(seq);
-        }
-    }
-
-    /// Evaluates, without the gyro, the waiting observations the encoders have passed by more
-    /// than `imu.max_wait_ms`: a lagging or silent IMU delays the verdicts by a bounded time.
-    fn expire_waiting(&mut self, sink: &mut impl FnMut(&Verdict)) {
-        let (Some(g), Some(newest)) = (self.gyro.as_mut(), self.aligner.last_encoder_stamp())
-        else {
-            return;
-        };
-        while let Some(o) = self.waiting.front().copied() {
-            if o.t1_ns.saturating_add(self.max_wait_ns) >= newest {
-                break;
-            }
-            self.waiting.pop_front();
-            g.count_without_gyro();
-            sink(&self.det.evaluate(&o, None));
         }
     }
 
@@ -320,8 +329,9 @@ const EMPTY_OBSERVATION: Observation = Observation {
 fn route(
     det: &mut Detectors,
     gyro: &mut Option<GyroTrack>,
-    waiting: &mut Ring<Observation>,
+    waiting: &mut Ring<(Observation, u64)>,
     o: &Observation,
+    now_ns: u64,
     sink: &mut impl FnMut(&Verdict),
 ) {
     let Some(g) = gyro.as_mut() else {
@@ -332,7 +342,7 @@ fn route(
         evaluate_with_gyro(det, g, o, sink);
         return;
     }
-    if let Some(oldest) = waiting.push(*o) {
+    if let Some((oldest, _)) = waiting.push((*o, now_ns)) {
         g.count_without_gyro();
         sink(&det.evaluate(&oldest, None));
     }

@@ -53,7 +53,7 @@ pub fn heading() -> crate::params::HeadingParams {
     crate::params::HeadingParams {
         history: 4096,
         max_gap_ns: 100 * MS,
-        max_wait_ns: 50 * MS,
+        max_wait_ns: 200 * MS,
         max_rate_rad_s: 35.0,
         gyro_scale: 1.0,
         initial_bias_rad_s: 0.0,

@@ -332,7 +332,7 @@ impl Engine {
         let mut with_gyro = false;
         let mut covered = 0u64;
         let tap = &mut self.tap;
-        let ok = push(&mut self.monitor, &mut |v: &Verdict| {
+        let mut sink = |v: &Verdict| {
             let o = &v.observation;
             covered = covered.saturating_add(o.t1_ns.saturating_sub(o.t0_ns));
             if v.fault && faulted.is_none() {
@@ -341,7 +341,11 @@ impl Engine {
             with_gyro |= v.heading.is_some_and(|h| h.with_gyro);
             fresh = Some(*v);
             tap.push(v);
-        });
+        };
+        // The arrival clock first: observations that waited for the gyro beyond
+        // `imu.max_wait_ms` of it go on without (the only use of arrival time in the verdicts).
+        self.monitor.advance_to(now, &mut sink);
+        let ok = push(&mut self.monitor, &mut sink);
         if with_gyro {
             self.safety.on_gyro_evidence(now);
         }

@@ -103,6 +103,78 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
             };
             publishers::sim(&cfg, &request, &signals()?)?;
         }
+        Command::Play {
+            config,
+            data,
+            session,
+            pose_latency_ms,
+            pose_jitter_ms,
+            encoder_latency_ms,
+            imu_latency_ms,
+            batch,
+            seed,
+            lead_ms,
+        } => {
+            faultmon_config::logging::init();
+            let cfg = load(&config)?;
+            let ms = |flag: &'static str, v: f64| -> Result<u64, LabError> {
+                if v.is_finite() && (0.0..=10_000.0).contains(&v) {
+                    Ok((v * 1e6).round() as u64)
+                } else {
+                    Err(LabError::Argument {
+                        flag,
+                        value: v.to_string(),
+                        allowed: "between 0 and 10000 ms",
+                    })
+                }
+            };
+            let delivery = replay::Delivery {
+                pose_latency_ns: pose_latency_ms
+                    .map(|l| ms("--pose-latency-ms", l))
+                    .transpose()?,
+                pose_jitter_ns: ms("--pose-jitter-ms", pose_jitter_ms)?,
+                encoder_latency_ns: ms("--encoder-latency-ms", encoder_latency_ms)?,
+                imu_latency_ns: ms("--imu-latency-ms", imu_latency_ms)?,
+                batch: if (1..=1000).contains(&batch) {
+                    batch
+                } else {
+                    return Err(LabError::Argument {
+                        flag: "--batch",
+                        value: batch.to_string(),
+                        allowed: "between 1 and 1000 samples",
+                    }
+                    .into());
+                },
+                seed,
+            };
+            let lead = std::time::Duration::from_nanos(ms("--lead-ms", lead_ms)?);
+            let names: Vec<String> = session.into_iter().collect();
+            let recs = replay::load_recordings(
+                &cfg,
+                &replay::Source::Dir(data),
+                &names,
+                0.0,
+                crate::bag::Purpose::Monitor,
+            )?;
+            let [rec] = recs.as_slice() else {
+                return Err(LabError::Argument {
+                    flag: "--session",
+                    value: names.join(","),
+                    allowed: "one session: name it",
+                }
+                .into());
+            };
+            let r = crate::play::play(&cfg, rec, &delivery, lead, &signals()?)
+                .map_err(LabError::from)?;
+            println!(
+                "played {}: {} encoder samples, {} poses, {} IMU samples; worst lateness {:.1} ms",
+                rec.name,
+                r.encoders,
+                r.poses,
+                r.imu,
+                r.worst_lateness_ns as f64 * 1e-6
+            );
+        }
         Command::Demo {
             config,
             fault,
@@ -148,6 +220,7 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
             suite,
             rates,
             bias,
+            latency,
             markdown,
         } => {
             let real_source = bags.source(&load(&real_config)?, real.clone())?;
@@ -163,6 +236,7 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
                 suite,
                 rates,
                 bias,
+                latency,
                 figure,
                 imu_config,
                 real_config,

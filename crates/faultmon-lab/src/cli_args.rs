@@ -114,6 +114,41 @@ pub enum Command {
         #[arg(long, default_value_t = 0.0)]
         still_s: f64,
     },
+    /// Publish one recorded session live on the config's services (stamps moved to now), each
+    /// sample sent when the delivery model says it arrives: a real session through the daemon.
+    Play {
+        /// The config (geometry, services, `[imu]`).
+        #[arg(long, short, default_value = "config/examples/rb-kairos-imu.toml")]
+        config: PathBuf,
+        /// A directory of RB-Kairos sessions, or of one faultmon-CSV recording.
+        #[arg(long, default_value = "data/rb-kairos")]
+        data: PathBuf,
+        /// Session name (RB-Kairos).
+        #[arg(long)]
+        session: Option<String>,
+        /// Each pose arrives this long after its stamp (ms); unset: the recording's own timing.
+        #[arg(long)]
+        pose_latency_ms: Option<f64>,
+        /// ± this much uniform jitter on each pose's latency (ms).
+        #[arg(long, default_value_t = 0.0)]
+        pose_jitter_ms: f64,
+        /// Encoders arrive this long after their stamps (ms).
+        #[arg(long, default_value_t = 0.0)]
+        encoder_latency_ms: f64,
+        /// IMU samples arrive this long after their stamps (ms).
+        #[arg(long, default_value_t = 0.0)]
+        imu_latency_ms: f64,
+        /// Samples of each stream handed over together.
+        #[arg(long, default_value_t = 1)]
+        batch: usize,
+        /// Seed of the jitter.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// The recording starts this long after the command (ms), so that a daemon started
+        /// beside it is listening.
+        #[arg(long, default_value_t = 500.0)]
+        lead_ms: f64,
+    },
     /// Replay recorded sessions through the monitor core and print the verdicts over time.
     Replay {
         /// The config (geometry, thresholds).
@@ -201,6 +236,11 @@ pub enum Command {
         /// (docs/third-source.md, "A bias of its own at every start").
         #[arg(long, conflicts_with_all = ["suite", "rates"])]
         bias: bool,
+        /// Instead: the real sessions with `--real-imu-config` and their poses 0, 15, 50, 100
+        /// and 200 ms late (±20 ms jitter): the same verdicts, the same faults found and named,
+        /// only later (docs/detection.md, "The same verdict whatever the delivery").
+        #[arg(long, conflicts_with_all = ["suite", "rates", "bias"])]
+        latency: bool,
         /// Also write the generated results pages into this directory (`real-data.md`: the
         /// real-data study, which a test keeps equal to the committed copy in docs/results).
         #[arg(long)]

@@ -22,6 +22,7 @@ pub mod error;
 pub mod experiment;
 pub mod fault_spec;
 pub mod parallel;
+pub mod play;
 pub mod plot;
 pub mod publishers;
 pub mod rates;

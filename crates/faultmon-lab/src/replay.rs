@@ -82,77 +82,206 @@ pub fn inject(rec: &Recording, inj: &Injection) -> Recording {
     out
 }
 
-/// Feeds the recording to a fresh monitor in arrival order (encoders and IMU at their stamps,
-/// poses at their arrival), as the daemon would have seen it. At equal times a pose goes first,
-/// then the IMU, then the encoders.
+/// When each sample of a recording reaches the monitor: the delivery model of a replay.
+///
+/// A stream keeps its order (iceoryx2 and DDS deliver a publisher's samples in order): a jittered
+/// arrival earlier than its predecessor's is held to it. Batching hands `batch` samples of a
+/// stream over at once, at the arrival of the batch's last one (a driver that publishes in bursts).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Delivery {
+    /// Poses: `None` keeps the recording's own arrival times; `Some(l)` delivers each pose `l`
+    /// after its stamp.
+    pub pose_latency_ns: Option<u64>,
+    /// Each pose's latency varies uniformly by ± this.
+    pub pose_jitter_ns: u64,
+    /// Encoders arrive this long after their stamps.
+    pub encoder_latency_ns: u64,
+    /// The IMU's samples arrive this long after their stamps.
+    pub imu_latency_ns: u64,
+    /// Samples handed over together, per stream (1: one by one).
+    pub batch: usize,
+    /// Seed of the jitter.
+    pub seed: u64,
+}
+
+impl Delivery {
+    /// The recording's own timing: poses at their recorded arrival, the rest at their stamps.
+    pub const RECORDED: Delivery = Delivery {
+        pose_latency_ns: None,
+        pose_jitter_ns: 0,
+        encoder_latency_ns: 0,
+        imu_latency_ns: 0,
+        batch: 1,
+        seed: 0,
+    };
+
+    /// Poses `latency_ms` after their stamps, ± `jitter_ms`.
+    pub fn pose_latency(latency_ms: f64, jitter_ms: f64, seed: u64) -> Delivery {
+        Delivery {
+            pose_latency_ns: Some((latency_ms * 1e6) as u64),
+            pose_jitter_ns: (jitter_ms * 1e6) as u64,
+            seed,
+            ..Delivery::RECORDED
+        }
+    }
+}
+
+/// The arrival of every sample of one stream: `base[k]` plus the latency, ± the jitter, never
+/// before its predecessor, batched.
+fn arrivals(
+    base: impl Iterator<Item = u64>,
+    latency: u64,
+    jitter: u64,
+    batch: usize,
+    seed: u64,
+) -> Vec<u64> {
+    let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut next = move || {
+        // xorshift64*: deterministic, the same jitter for the same seed.
+        state ^= state >> 12;
+        state ^= state << 25;
+        state ^= state >> 27;
+        state.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    };
+    let mut out: Vec<u64> = Vec::new();
+    for t in base {
+        let j = if jitter == 0 {
+            0
+        } else {
+            next() % (2 * jitter + 1)
+        };
+        let a = (t + latency + j).saturating_sub(jitter);
+        let a = out.last().map_or(a, |&p| a.max(p));
+        out.push(a);
+    }
+    let batch = batch.max(1);
+    for chunk in out.chunks_mut(batch) {
+        let last = chunk[chunk.len() - 1];
+        chunk.iter_mut().for_each(|a| *a = last);
+    }
+    out
+}
+
+/// The streams of a recording, in the order the monitor takes samples that arrive together.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Stream {
+    /// The localization.
+    Pose,
+    /// The gyro.
+    Imu,
+    /// The wheels.
+    Encoders,
+}
+
+/// Every sample of `rec` as `(arrival, stream, index)`, in the order `delivery` makes them
+/// arrive: what a replay feeds the monitor and what `faultmon-lab play` publishes, so that the
+/// two agree.
+pub fn schedule(rec: &Recording, delivery: &Delivery) -> Vec<(u64, Stream, usize)> {
+    let d = delivery;
+    let pose_at = match d.pose_latency_ns {
+        None => arrivals(
+            rec.poses.iter().map(|p| p.arrival_ns),
+            0,
+            d.pose_jitter_ns,
+            d.batch,
+            d.seed,
+        ),
+        Some(l) => arrivals(
+            rec.poses.iter().map(|p| p.stamp_ns),
+            l,
+            d.pose_jitter_ns,
+            d.batch,
+            d.seed,
+        ),
+    };
+    let enc_at = arrivals(
+        rec.encoders.iter().map(|e| e.stamp_ns),
+        d.encoder_latency_ns,
+        0,
+        d.batch,
+        d.seed,
+    );
+    let imu_at = arrivals(
+        rec.imu.iter().map(|s| s.stamp_ns),
+        d.imu_latency_ns,
+        0,
+        d.batch,
+        d.seed,
+    );
+    let mut order = Vec::with_capacity(pose_at.len() + enc_at.len() + imu_at.len());
+    order.extend(
+        pose_at
+            .iter()
+            .enumerate()
+            .map(|(k, &a)| (a, Stream::Pose, k)),
+    );
+    order.extend(imu_at.iter().enumerate().map(|(k, &a)| (a, Stream::Imu, k)));
+    order.extend(
+        enc_at
+            .iter()
+            .enumerate()
+            .map(|(k, &a)| (a, Stream::Encoders, k)),
+    );
+    order.sort_unstable();
+    order
+}
+
+/// Feeds the recording to a fresh monitor in arrival order, as the daemon would have seen it
+/// with the recording's own timing ([`Delivery::RECORDED`]).
 pub fn replay(cfg: &Config, rec: &Recording) -> ReplayResult {
+    replay_delivered(cfg, rec, &Delivery::RECORDED)
+}
+
+/// Feeds the recording to a fresh monitor in the order `delivery` makes the samples arrive. At
+/// equal arrival times a pose goes first, then the IMU, then the encoders.
+pub fn replay_delivered(cfg: &Config, rec: &Recording, delivery: &Delivery) -> ReplayResult {
     let mut m = Monitor::new(cfg);
     let n = cfg.kinematics.wheel_count().min(MAX_WHEELS);
     let mut verdicts = Vec::new();
-    let mut pi = 0;
-    let push_pose = |m: &mut Monitor, k: usize, verdicts: &mut Vec<Verdict>| {
-        let RecordedPose {
-            stamp_ns: stamp,
-            pose: x,
-            flags,
-            ..
-        } = rec.poses[k];
-        let p = PoseSample {
-            stamp_ns: stamp,
-            seq: k as u64 + 1,
-            x_m: x[0],
-            y_m: x[1],
-            theta_rad: x[2],
-            discontinuity: flags & 1 != 0,
+    let mut arrival_ns = Vec::new();
+    for (arrival, kind, k) in schedule(rec, delivery) {
+        let mut push = |v: &Verdict| {
+            verdicts.push(*v);
+            arrival_ns.push(arrival);
         };
-        let _ = m.push_pose(&p, &mut |v| verdicts.push(*v));
-    };
-    let mut ii = 0;
-    let push_imu = |m: &mut Monitor, k: usize, verdicts: &mut Vec<Verdict>| {
-        let r = &rec.imu[k];
-        let s = ImuSample {
-            stamp_ns: r.stamp_ns,
-            seq: k as u64 + 1,
-            angular_velocity_rad_s: r.angular_velocity_rad_s,
-            linear_acceleration_m_s2: r.linear_acceleration_m_s2,
-        };
-        let _ = m.push_imu(&s, &mut |v| verdicts.push(*v));
-    };
-    for (k, e) in rec.encoders.iter().enumerate() {
-        loop {
-            let pose_at = rec.poses.get(pi).map(|p| p.arrival_ns);
-            let imu_at = rec.imu.get(ii).map(|s| s.stamp_ns);
-            match (pose_at, imu_at) {
-                (Some(p), i) if p <= e.stamp_ns && i.is_none_or(|i| p <= i) => {
-                    push_pose(&mut m, pi, &mut verdicts);
-                    pi += 1;
-                }
-                (_, Some(i)) if i <= e.stamp_ns => {
-                    push_imu(&mut m, ii, &mut verdicts);
-                    ii += 1;
-                }
-                _ => break,
+        m.advance_to(arrival, &mut push);
+        match kind {
+            Stream::Pose => {
+                let RecordedPose {
+                    stamp_ns: stamp,
+                    pose: x,
+                    flags,
+                    ..
+                } = rec.poses[k];
+                let p = PoseSample {
+                    stamp_ns: stamp,
+                    seq: k as u64 + 1,
+                    x_m: x[0],
+                    y_m: x[1],
+                    theta_rad: x[2],
+                    discontinuity: flags & 1 != 0,
+                };
+                let _ = m.push_pose(&p, &mut push);
             }
-        }
-        let s = EncoderSample {
-            stamp_ns: e.stamp_ns,
-            seq: k as u64 + 1,
-            position_rad: &e.angles_rad[..n],
-        };
-        let _ = m.push_encoder(&s, &mut |v| verdicts.push(*v));
-    }
-    while pi < rec.poses.len() || ii < rec.imu.len() {
-        let imu_first = match (rec.poses.get(pi), rec.imu.get(ii)) {
-            (Some(p), Some(i)) => i.stamp_ns < p.arrival_ns,
-            (None, _) => true,
-            (Some(_), None) => false,
-        };
-        if imu_first {
-            push_imu(&mut m, ii, &mut verdicts);
-            ii += 1;
-        } else {
-            push_pose(&mut m, pi, &mut verdicts);
-            pi += 1;
+            Stream::Imu => {
+                let r = &rec.imu[k];
+                let s = ImuSample {
+                    stamp_ns: r.stamp_ns,
+                    seq: k as u64 + 1,
+                    angular_velocity_rad_s: r.angular_velocity_rad_s,
+                    linear_acceleration_m_s2: r.linear_acceleration_m_s2,
+                };
+                let _ = m.push_imu(&s, &mut push);
+            }
+            Stream::Encoders => {
+                let e = &rec.encoders[k];
+                let s = EncoderSample {
+                    stamp_ns: e.stamp_ns,
+                    seq: k as u64 + 1,
+                    position_rad: &e.angles_rad[..n],
+                };
+                let _ = m.push_encoder(&s, &mut push);
+            }
         }
     }
     let (first, last) = rec.span_ns();
@@ -160,6 +289,7 @@ pub fn replay(cfg: &Config, rec: &Recording) -> ReplayResult {
         verdicts,
         counters: *m.counters(),
         span_ns: (first, last),
+        arrival_ns,
     }
 }
 

@@ -96,6 +96,9 @@ pub struct ReplayResult {
     pub counters: faultmon_core::align::Counters,
     /// First and last stamp of the recording.
     pub span_ns: (u64, u64),
+    /// When each verdict came out, in the delivery's arrival time (empty when the run had no
+    /// delivery model: a simulation evaluates in stamp order).
+    pub arrival_ns: Vec<u64>,
 }
 
 impl ReplayResult {

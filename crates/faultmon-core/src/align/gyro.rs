@@ -45,7 +45,7 @@ pub struct GyroCounters {
     pub lost: u64,
     /// Publisher restarts.
     pub restarts: u64,
-    /// Observations evaluated without the gyro: not covered within `imu.max_wait_ms`, across a
+    /// Observations evaluated without the gyro: not covered within `imu.max_wait_ms` of arrival time, across a
     /// gyro gap, or starting before the gyro history.
     pub intervals_without_gyro: u64,
 }

@@ -12,6 +12,7 @@ use faultmon_core::params::DetectorKind;
 
 pub mod attribution;
 pub mod bias;
+pub mod latency;
 pub mod real;
 
 /// What one run found for one detector set.

@@ -1,0 +1,173 @@
+//! The latency study (`faultmon-lab experiment --latency`): the real sessions with their poses
+//! 0, 15, 50, 100 and 200 ms after their stamps (±20 ms of jitter), fed to the core in the
+//! order that delivery makes them arrive ([`replay_delivered`]), beside the recording's own
+//! timing. What it shows: the verdicts do not change (a property test checks it on random
+//! deliveries too), so a fault is found as often, named as often, and only as much later as the
+//! poses are late.
+
+use super::median;
+use crate::recording::Recording;
+use crate::replay::{inject, replay_delivered, Delivery};
+use crate::run::{Injection, ReplayResult};
+use faultmon_config::Config;
+use faultmon_core::detect::heading::Attribution;
+
+/// The pose latencies of the table (ms).
+pub const POSE_LATENCIES_MS: [f64; 5] = [0.0, 15.0, 50.0, 100.0, 200.0];
+/// The jitter on each pose's latency (± ms).
+pub const JITTER_MS: f64 = 20.0;
+/// How long after its FAULT the daemon's report of the source is read (ns of arrival time).
+pub const NAMED_WITHIN_NS: u64 = 2_000_000_000;
+
+/// The deliveries of the table: the recording's own, then each latency.
+fn deliveries() -> Vec<(String, Delivery)> {
+    let mut v = vec![("as recorded (15 ms)".to_string(), Delivery::RECORDED)];
+    for (k, l) in POSE_LATENCIES_MS.iter().enumerate() {
+        v.push((
+            format!("{l:.0} ± {JITTER_MS:.0} ms"),
+            Delivery::pose_latency(*l, JITTER_MS, k as u64 + 1),
+        ));
+    }
+    v
+}
+
+/// The same verdicts, bit for bit (NaN included), in the same order.
+fn same(a: &ReplayResult, b: &ReplayResult) -> bool {
+    a.verdicts.len() == b.verdicts.len()
+        && a.verdicts
+            .iter()
+            .zip(&b.verdicts)
+            .all(|(x, y)| format!("{x:?}") == format!("{y:?}"))
+}
+
+/// One fault run: the delay of its first FAULT after the onset, in arrival time, and the
+/// source named by the newest fault verdict that arrived within [`NAMED_WITHIN_NS`] of it.
+fn found(r: &ReplayResult, onset_ns: u64) -> Option<(f64, Option<Attribution>)> {
+    let faults: Vec<(u64, Option<Attribution>)> = r
+        .verdicts
+        .iter()
+        .zip(&r.arrival_ns)
+        .filter(|(v, _)| v.fault && v.observation.t1_ns >= onset_ns)
+        .map(|(v, &a)| (a, v.attribution))
+        .collect();
+    let &(first, _) = faults.first()?;
+    let named = faults
+        .iter()
+        .take_while(|(a, _)| *a <= first + NAMED_WITHIN_NS)
+        .last()
+        .and_then(|(_, s)| *s);
+    Some((first.saturating_sub(onset_ns) as f64 * 1e-9, named))
+}
+
+/// The study's tables, as Markdown.
+pub fn latency_markdown(imu_cfg: &Config, recs: &[Recording]) -> String {
+    let mut out = format!(
+        "### Normal driving: {} real sessions, `{}`\n\n| pose delivery | verdicts as with the recorded timing | FAULT episodes | warning episodes |\n|---|---|---|---|\n",
+        recs.len(),
+        "config/examples/rb-kairos-imu.toml"
+    );
+    let runs: Vec<Vec<ReplayResult>> = recs
+        .iter()
+        .map(|r| {
+            deliveries()
+                .iter()
+                .map(|(_, d)| replay_delivered(imu_cfg, r, d))
+                .collect()
+        })
+        .collect();
+    for (k, (label, _)) in deliveries().iter().enumerate() {
+        let mut identical = 0;
+        let (mut faults, mut warnings) = (0, 0);
+        for per_session in &runs {
+            identical += usize::from(same(&per_session[0], &per_session[k]));
+            let (mut f, mut w) = (false, false);
+            for v in &per_session[k].verdicts {
+                faults += u32::from(v.fault && !f);
+                warnings += u32::from(v.warning && !w);
+                f = v.fault;
+                w = v.warning;
+            }
+        }
+        out.push_str(&format!(
+            "| {label} | {identical} of {} | {faults} | {warnings} |\n",
+            runs.len()
+        ));
+    }
+    let n = imu_cfg.kinematics.wheel_count();
+    type Make = Box<dyn Fn(u64, usize) -> Injection>;
+    let cases: Vec<(String, usize, Attribution, Make)> = vec![
+        (
+            "ε = −0.10 on each wheel".into(),
+            n,
+            Attribution::Encoders,
+            Box::new(|onset_ns, wheel| Injection::Scale {
+                wheel,
+                eps: -0.1,
+                onset_ns,
+            }),
+        ),
+        (
+            "ε = −0.20 on each wheel".into(),
+            n,
+            Attribution::Encoders,
+            Box::new(|onset_ns, wheel| Injection::Scale {
+                wheel,
+                eps: -0.2,
+                onset_ns,
+            }),
+        ),
+        (
+            "localization jump 0.1 m".into(),
+            1,
+            Attribution::Localization,
+            Box::new(|onset_ns, _| Injection::Jump {
+                dx_m: 0.1,
+                onset_ns,
+            }),
+        ),
+    ];
+    for (label, per, source, make) in &cases {
+        out.push_str(&format!(
+            "\n### {label}, at 25 % and 50 % of each session\n\n| pose delivery | trials | found | median delay (s, arrival) | source named within 2 s | ambiguous | wrong | none | verdicts as with the recorded timing |\n|---|---|---|---|---|---|---|---|---|\n"
+        ));
+        let mut faulty = Vec::new();
+        for rec in recs {
+            let (t0, t1) = rec.span_ns();
+            for f in [0.25, 0.5] {
+                let onset = t0 + ((t1 - t0) as f64 * f) as u64;
+                for w in 0..*per {
+                    faulty.push((inject(rec, &make(onset, w)), onset));
+                }
+            }
+        }
+        let base: Vec<ReplayResult> = faulty
+            .iter()
+            .map(|(r, _)| replay_delivered(imu_cfg, r, &Delivery::RECORDED))
+            .collect();
+        for (label, d) in deliveries() {
+            let (mut delays, mut right, mut amb, mut wrong, mut none, mut identical) =
+                (Vec::new(), 0, 0, 0, 0, 0);
+            for ((rec, onset), b) in faulty.iter().zip(&base) {
+                let r = replay_delivered(imu_cfg, rec, &d);
+                identical += usize::from(same(b, &r));
+                if let Some((delay, named)) = found(&r, *onset) {
+                    delays.push(delay);
+                    match named {
+                        Some(a) if a == *source => right += 1,
+                        Some(Attribution::Ambiguous(_)) => amb += 1,
+                        Some(_) => wrong += 1,
+                        None => none += 1,
+                    }
+                }
+            }
+            let found_n = delays.len();
+            out.push_str(&format!(
+                "| {label} | {} | {found_n} | {:.2} | {right} | {amb} | {wrong} | {none} | {identical} of {} |\n",
+                faulty.len(),
+                median(delays),
+                faulty.len()
+            ));
+        }
+    }
+    out
+}
