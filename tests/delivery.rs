@@ -32,8 +32,9 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
 
     /// Any pose latency up to 200 ms with ±20 ms of jitter, encoders and IMU up to 50 ms late,
-    /// samples handed over in bursts of up to 4 (every input within its deadline and the
-    /// gyro's within `imu.max_wait_ms`): the very same verdicts, bit for bit, in the same order,
+    /// samples handed over in bursts of up to 4, the streams in any order when they arrive
+    /// together (every input within its deadline and the gyro's within `imu.max_wait_ms`): the
+    /// very same verdicts, bit for bit, in the same order,
     /// as the recording's own timing, and so the same first FAULT.
     #[test]
     fn the_verdicts_are_the_same_whatever_the_delivery(
@@ -45,6 +46,7 @@ proptest! {
         imu_ms in 0u64..50,
         batch in 1usize..=4,
         seed in any::<u64>(),
+        ties in 0usize..6,
     ) {
         let recs = sessions();
         prop_assume!(!recs.is_empty());
@@ -56,10 +58,20 @@ proptest! {
         } else {
             clean.clone()
         };
+        use faultmon_lab::replay::Stream::{Encoders, Imu, Pose};
+        let orders = [
+            [Pose, Imu, Encoders],
+            [Pose, Encoders, Imu],
+            [Imu, Pose, Encoders],
+            [Imu, Encoders, Pose],
+            [Encoders, Pose, Imu],
+            [Encoders, Imu, Pose],
+        ];
         let delivery = Delivery {
             encoder_latency_ns: encoder_ms * 1_000_000,
             imu_latency_ns: imu_ms * 1_000_000,
             batch,
+            ties: orders[ties],
             ..Delivery::pose_latency(pose_ms, jitter_ms, seed)
         };
         let base = replay_delivered(cfg, &rec, &Delivery::RECORDED);
@@ -178,7 +190,7 @@ fn real_normal_sessions_through_the_daemon_never_warn_at_any_pose_latency() {
 }
 
 /// `docs/results/latency.md` is `experiment --latency` rerun: at every pose latency the real
-/// sessions give the verdicts of the recorded timing, no FAULT or warning on normal driving, the
+/// and the simulated sessions give the verdicts of the recorded timing, no FAULT or warning on normal driving, the
 /// faults found as often and never blamed on a wrong source.
 #[test]
 fn the_committed_latency_table_is_a_rerun_and_latency_changes_no_verdict() {
@@ -186,7 +198,14 @@ fn the_committed_latency_table_is_a_rerun_and_latency_changes_no_verdict() {
     if recs.is_empty() {
         return;
     }
-    let rerun = faultmon_lab::experiment::latency::latency_markdown(imu_config(), recs);
+    let sim = Config::from_file(&root().join("config/examples/cobot-imu.toml")).unwrap();
+    let rerun = faultmon_lab::experiment::latency::latency_markdown(
+        imu_config(),
+        "config/examples/rb-kairos-imu.toml",
+        recs,
+        &sim,
+        "config/examples/cobot-imu.toml",
+    );
     for row in rerun
         .lines()
         .filter(|l| l.starts_with("| ") && l.contains(" ms"))

@@ -146,6 +146,7 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
                     .into());
                 },
                 seed,
+                ties: replay::Delivery::RECORDED.ties,
             };
             let lead = std::time::Duration::from_nanos(ms("--lead-ms", lead_ms)?);
             let names: Vec<String> = session.into_iter().collect();

@@ -102,6 +102,9 @@ pub struct Delivery {
     pub batch: usize,
     /// Seed of the jitter.
     pub seed: u64,
+    /// The order the streams take among samples that arrive at the same time (the daemon
+    /// drains whichever listener woke first).
+    pub ties: [Stream; 3],
 }
 
 impl Delivery {
@@ -113,6 +116,7 @@ impl Delivery {
         imu_latency_ns: 0,
         batch: 1,
         seed: 0,
+        ties: [Stream::Pose, Stream::Imu, Stream::Encoders],
     };
 
     /// Poses `latency_ms` after their stamps, ± `jitter_ms`.
@@ -162,7 +166,7 @@ fn arrivals(
     out
 }
 
-/// The streams of a recording, in the order the monitor takes samples that arrive together.
+/// The streams of a recording.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Stream {
     /// The localization.
@@ -208,6 +212,7 @@ pub fn schedule(rec: &Recording, delivery: &Delivery) -> Vec<(u64, Stream, usize
         d.batch,
         d.seed,
     );
+    let rank = |s: Stream| d.ties.iter().position(|t| *t == s).unwrap_or(0);
     let mut order = Vec::with_capacity(pose_at.len() + enc_at.len() + imu_at.len());
     order.extend(
         pose_at
@@ -222,7 +227,7 @@ pub fn schedule(rec: &Recording, delivery: &Delivery) -> Vec<(u64, Stream, usize
             .enumerate()
             .map(|(k, &a)| (a, Stream::Encoders, k)),
     );
-    order.sort_unstable();
+    order.sort_unstable_by_key(|&(a, s, k)| (a, rank(s), k));
     order
 }
 
@@ -232,8 +237,8 @@ pub fn replay(cfg: &Config, rec: &Recording) -> ReplayResult {
     replay_delivered(cfg, rec, &Delivery::RECORDED)
 }
 
-/// Feeds the recording to a fresh monitor in the order `delivery` makes the samples arrive. At
-/// equal arrival times a pose goes first, then the IMU, then the encoders.
+/// Feeds the recording to a fresh monitor in the order `delivery` makes the samples arrive (at
+/// equal arrival times in the order of `delivery.ties`).
 pub fn replay_delivered(cfg: &Config, rec: &Recording, delivery: &Delivery) -> ReplayResult {
     let mut m = Monitor::new(cfg);
     let n = cfg.kinematics.wheel_count().min(MAX_WHEELS);

@@ -569,13 +569,22 @@ pub fn run_experiment(r: &ExperimentRequest) -> Result<(), LabError> {
     }
     if r.latency {
         let real_imu = load(&r.real_imu_config)?;
-        let Some(source) = &r.real_source else {
-            println!("real sessions SKIPPED: {} not found", r.real.display());
-            return Ok(());
+        let recs = match &r.real_source {
+            Some(source) => {
+                replay::load_recordings(&real_imu, source, &[], 0.0, crate::bag::Purpose::Monitor)?
+            }
+            None => {
+                println!("real sessions SKIPPED: {} not found", r.real.display());
+                Vec::new()
+            }
         };
-        let recs =
-            replay::load_recordings(&real_imu, source, &[], 0.0, crate::bag::Purpose::Monitor)?;
-        let table = crate::experiment::latency::latency_markdown(&real_imu, &recs);
+        let table = crate::experiment::latency::latency_markdown(
+            &real_imu,
+            &r.real_imu_config.display().to_string(),
+            &recs,
+            &load(&r.imu_config)?,
+            &r.imu_config.display().to_string(),
+        );
         print!("{table}");
         if let Some(dir) = &r.markdown {
             write_page(dir, "latency.md", "the latency study, `--latency`", &table)?;

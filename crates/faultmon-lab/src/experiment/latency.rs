@@ -1,5 +1,5 @@
-//! The latency study (`faultmon-lab experiment --latency`): the real sessions with their poses
-//! 0, 15, 50, 100 and 200 ms after their stamps (±20 ms of jitter), fed to the core in the
+//! The latency study (`faultmon-lab experiment --latency`): the real sessions and simulated ones
+//! with their poses 0, 15, 50, 100 and 200 ms after their stamps (±20 ms of jitter), fed to the core in the
 //! order that delivery makes them arrive ([`replay_delivered`]), beside the recording's own
 //! timing. What it shows: the verdicts do not change (a property test checks it on random
 //! deliveries too), so a fault is found as often, named as often, and only as much later as the
@@ -21,7 +21,7 @@ pub const NAMED_WITHIN_NS: u64 = 2_000_000_000;
 
 /// The deliveries of the table: the recording's own, then each latency.
 fn deliveries() -> Vec<(String, Delivery)> {
-    let mut v = vec![("as recorded (15 ms)".to_string(), Delivery::RECORDED)];
+    let mut v = vec![("as recorded".to_string(), Delivery::RECORDED)];
     for (k, l) in POSE_LATENCIES_MS.iter().enumerate() {
         v.push((
             format!("{l:.0} ± {JITTER_MS:.0} ms"),
@@ -59,12 +59,50 @@ fn found(r: &ReplayResult, onset_ns: u64) -> Option<(f64, Option<Attribution>)> 
     Some((first.saturating_sub(onset_ns) as f64 * 1e-9, named))
 }
 
-/// The study's tables, as Markdown.
-pub fn latency_markdown(imu_cfg: &Config, recs: &[Recording]) -> String {
+/// Seconds of each simulated session of the study.
+pub const SIM_SECONDS: f64 = 120.0;
+/// Simulated sessions (seeds 1..=this).
+pub const SIM_SESSIONS: u64 = 4;
+
+/// The study's tables, as Markdown: the real sessions (`real`, read with `real_cfg`, which
+/// `real_name` names) and [`SIM_SESSIONS`] simulated sessions of [`SIM_SECONDS`] of the robot of
+/// `sim_cfg` (`sim_name`), its localization 80 ms late as recorded.
+pub fn latency_markdown(
+    real_cfg: &Config,
+    real_name: &str,
+    real: &[Recording],
+    sim_cfg: &Config,
+    sim_name: &str,
+) -> String {
+    let mut out = String::new();
+    if !real.is_empty() {
+        out.push_str(&format!(
+            "## {} real sessions (recorded with their poses 15 ms late), `{real_name}`\n\n",
+            real.len()
+        ));
+        out.push_str(&tables(real_cfg, real));
+    }
+    let sims: Vec<Recording> = (1..=SIM_SESSIONS)
+        .map(|seed| {
+            let params = crate::sim::SimParams {
+                seed,
+                ..crate::sim::SimParams::default()
+            };
+            crate::publishers::record(sim_cfg, &params, &[], SIM_SECONDS)
+        })
+        .collect();
+    out.push_str(&format!(
+        "\n## {SIM_SESSIONS} simulated sessions of {SIM_SECONDS:.0} s (poses recorded 80 ms late), `{sim_name}`\n\n"
+    ));
+    out.push_str(&tables(sim_cfg, &sims));
+    out
+}
+
+/// The tables of one set of sessions: normal driving, then each fault.
+fn tables(imu_cfg: &Config, recs: &[Recording]) -> String {
     let mut out = format!(
-        "### Normal driving: {} real sessions, `{}`\n\n| pose delivery | verdicts as with the recorded timing | FAULT episodes | warning episodes |\n|---|---|---|---|\n",
-        recs.len(),
-        "config/examples/rb-kairos-imu.toml"
+        "### Normal driving, {} sessions\n\n| pose delivery | verdicts as with the recorded timing | FAULT episodes | warning episodes |\n|---|---|---|---|\n",
+        recs.len()
     );
     let runs: Vec<Vec<ReplayResult>> = recs
         .iter()
@@ -161,10 +199,14 @@ pub fn latency_markdown(imu_cfg: &Config, recs: &[Recording]) -> String {
                 }
             }
             let found_n = delays.len();
+            let delay = if delays.is_empty() {
+                "—".to_string()
+            } else {
+                format!("{:.2}", median(delays))
+            };
             out.push_str(&format!(
-                "| {label} | {} | {found_n} | {:.2} | {right} | {amb} | {wrong} | {none} | {identical} of {} |\n",
+                "| {label} | {} | {found_n} | {delay} | {right} | {amb} | {wrong} | {none} | {identical} of {} |\n",
                 faulty.len(),
-                median(delays),
                 faulty.len()
             ));
         }
