@@ -220,18 +220,5 @@ fn the_committed_latency_table_is_a_rerun_and_latency_changes_no_verdict() {
             assert_eq!(cells[7], "0", "a wrong source: {row}");
         }
     }
-    let committed = std::fs::read_to_string(root().join("docs/results/latency.md")).unwrap();
-    let body = |s: &str| {
-        s.lines()
-            .filter(|l| !l.starts_with("<!--"))
-            .collect::<Vec<_>>()
-            .join("\n")
-            .trim()
-            .to_string()
-    };
-    assert_eq!(
-        body(&committed),
-        body(&rerun),
-        "docs/results/latency.md is stale: run `cargo run --release -p faultmon-lab -- experiment --latency --markdown docs/results`"
-    );
+    crate::util::assert_results_page("latency.md", "--latency", &rerun);
 }

@@ -546,20 +546,7 @@ fn the_committed_bias_study_is_a_rerun_never_wrong_and_right_once_settled() {
             "{fault}: {right} of {found} right once settled\n{row}"
         );
     }
-    let committed = std::fs::read_to_string(root().join("docs/results/bias.md")).unwrap();
-    let body = |s: &str| {
-        s.lines()
-            .filter(|l| !l.starts_with("<!--"))
-            .collect::<Vec<_>>()
-            .join("\n")
-            .trim()
-            .to_string()
-    };
-    assert_eq!(
-        body(&committed),
-        body(&rerun),
-        "docs/results/bias.md is stale: run `cargo run --release -p faultmon-lab -- experiment --bias --markdown docs/results`"
-    );
+    crate::util::assert_results_page("bias.md", "--bias", &rerun);
 }
 
 /// With the IMU, the sequential wheel test's heading channel finds a 10 % wheel error on the

@@ -270,17 +270,9 @@ impl Proc {
 
     /// Waits for the exit, at most `timeout` (a hung child is killed and the test fails);
     /// returns the exit code and stderr.
-    pub fn wait(mut self, timeout: std::time::Duration) -> (Option<i32>, String) {
-        let status = self
-            .child
-            .wait_within(&self.name, timeout)
-            .unwrap_or_else(|e| panic!("{e}"));
-        let mut err = String::new();
-        if let Some(mut e) = self.child.0.stderr.take() {
-            use std::io::Read;
-            let _ = e.read_to_string(&mut err);
-        }
-        (status.code(), err)
+    pub fn wait(self, timeout: std::time::Duration) -> (Option<i32>, String) {
+        let (code, err, _) = self.wait_output(timeout);
+        (code, err)
     }
 
     /// Like [`Proc::wait`], with what it printed on stdout too (for a child that prints little:
@@ -301,6 +293,25 @@ impl Proc {
         }
         (status.code(), err, out)
     }
+}
+
+/// A generated page of `docs/results` equals its rerun `rerun`, its header comment aside;
+/// `flag` is the experiment's that regenerates it.
+pub fn assert_results_page(page: &str, flag: &str, rerun: &str) {
+    let committed = std::fs::read_to_string(root().join("docs/results").join(page)).unwrap();
+    let body = |s: &str| {
+        s.lines()
+            .filter(|l| !l.starts_with("<!--"))
+            .collect::<Vec<_>>()
+            .join("\n")
+            .trim()
+            .to_string()
+    };
+    assert_eq!(
+        body(&committed),
+        body(rerun),
+        "docs/results/{page} is stale: run `cargo run --release -p faultmon-lab -- experiment {flag} --markdown docs/results`"
+    );
 }
 
 /// Aborts the whole test binary if a test hangs: CI must never wait forever.

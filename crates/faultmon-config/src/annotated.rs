@@ -14,8 +14,6 @@ pub struct KeyLine {
     pub line: usize,
     /// The key.
     pub key: &'static Key,
-    /// Commented out: the line itself (`# key = …`), or its whole section (`# [imu]`).
-    pub commented: bool,
     /// Inside a section that is commented out as a whole (its lines start with `# `, its prose
     /// with `# # `).
     pub in_commented_section: bool,
@@ -38,16 +36,13 @@ fn header(line: &str) -> Option<(&str, bool)> {
         .then_some((inner, commented))
 }
 
-/// The bare key a line sets (`name = …` or `# name = …`), and whether it is commented out.
-fn assignment(line: &str) -> Option<(&str, bool)> {
-    let (rest, commented) = match line.strip_prefix("# ") {
-        Some(r) => (r, true),
-        None => (line, false),
-    };
+/// The bare key a line sets (`name = …` or `# name = …`).
+fn assignment(line: &str) -> Option<&str> {
+    let rest = line.strip_prefix("# ").unwrap_or(line);
     let (name, _) = rest.split_once(" = ")?;
     name.chars()
         .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
-        .then_some((name, commented))
+        .then_some(name)
 }
 
 /// Every line of `text` that sets a key of the table, in order. A section header that is itself
@@ -63,7 +58,6 @@ pub fn key_lines(text: &str) -> Vec<KeyLine> {
                 out.push(KeyLine {
                     line: i,
                     key,
-                    commented,
                     in_commented_section: false,
                 });
             } else {
@@ -75,12 +69,11 @@ pub fn key_lines(text: &str) -> Vec<KeyLine> {
         if keys::find(&section).is_some() {
             continue;
         }
-        if let Some((name, commented)) = assignment(line) {
+        if let Some(name) = assignment(line) {
             if let Some(key) = keys::find(&format!("{section}.{name}")) {
                 out.push(KeyLine {
                     line: i,
                     key,
-                    commented: commented || section_commented,
                     in_commented_section: section_commented,
                 });
             }

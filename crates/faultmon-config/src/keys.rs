@@ -222,6 +222,13 @@ const FRACTION: Allowed = Allowed::Number {
     min_open: true,
     max_open: true,
 };
+/// [1e-15, 1): an alarm probability (below it no realistic P ever falls).
+const PROBABILITY: Allowed = Allowed::Number {
+    min: 1e-15,
+    max: 1.0,
+    min_open: false,
+    max_open: true,
+};
 /// Finite and at least this (a spread below which the statistic underflows).
 const fn at_least(min: f64) -> Allowed {
     Allowed::Number {
@@ -277,7 +284,7 @@ pub const KEYS: &[Key] = &[
     key("detectors.active", "", v("[\"cusum\", \"wheel\", \"wheel-seq\"]"),
         Allowed::Text("a non-empty list of \"paper\", \"window\", \"cusum\", \"wheel\", \"wheel-seq\", \"heading\", each once"), Live,
         "Detectors whose alarm is a fault; all run and are reported."),
-    key("detectors.warn_fraction", "", v("0.7"), Allowed::Number { min: 0.0, max: 1.0, min_open: true, max_open: false }, Live,
+    key("detectors.warn_fraction", "", v("0.7"), above0(1.0), Live,
         "The advisory warning bit is set once an active detector has passed this fraction of its threshold."),
     key("detectors.band.mu_minus", "m, m, rad", v("[-0.001, -0.001, -0.001]"), between(-1000.0, 1000.0), Live,
         "Lower end of the acceptable mean residual per observation, per dimension.")
@@ -287,13 +294,13 @@ pub const KEYS: &[Key] = &[
         .also("> detectors.band.mu_minus"),
     key("detectors.paper.sigma2", "m², m², rad²", v("[0.001, 0.001, 0.001]"), at_least(1e-12), Live,
         "σ² of one observation, per dimension."),
-    key("detectors.paper.p_thresh", "", v("[0.01, 0.01, 0.01]"), Allowed::Number { min: 1e-15, max: 1.0, min_open: false, max_open: true }, Live,
+    key("detectors.paper.p_thresh", "", v("[0.01, 0.01, 0.01]"), PROBABILITY, Live,
         "The paper's test: a fault when P(μ− ≤ μ ≤ μ+) falls below this, per dimension."),
     key("detectors.window.window_s", "s", v("5.0"), between(0.5, 600.0), Live,
         "Length of the sliding window (at most 4096 observations are held)."),
     key("detectors.window.sum_std", "m, m, rad", v("[0.0234, 0.0251, 0.0095]"), at_least(1e-12), Live,
         "Standard deviation of one window's sum in normal driving, per dimension."),
-    key("detectors.window.p_thresh", "", v("[4.6e-6, 4.6e-6, 4.6e-6]"), Allowed::Number { min: 1e-15, max: 1.0, min_open: false, max_open: true }, Live,
+    key("detectors.window.p_thresh", "", v("[4.6e-6, 4.6e-6, 4.6e-6]"), PROBABILITY, Live,
         "The window test: a fault when the window's P falls below this, per dimension."),
     key("detectors.cusum.threshold", "m, m, rad", v("[0.173, 0.167, 0.069]"), at_least(1e-12), Live,
         "CUSUM alarm threshold h per dimension."),

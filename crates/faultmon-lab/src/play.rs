@@ -3,10 +3,11 @@
 //! model [`replay_delivered`](crate::replay::replay_delivered) uses, so that a live run through
 //! the daemon and a replay through the core see the samples in the same order.
 
+use crate::publishers::input_sender;
 use crate::recording::Recording;
 use crate::replay::{schedule, Delivery, Stream};
 use faultmon_client::clock::monotonic_ns;
-use faultmon_client::ports::{self as shm, input_limits, IpcError, Publishers, Sender};
+use faultmon_client::ports::{self as shm, IpcError, Sender};
 use faultmon_config::signals::Signals;
 use faultmon_config::Config;
 use faultmon_contract::{EncoderSample, ImuSample, PoseSample, MAX_WIRE_WHEELS};
@@ -37,20 +38,11 @@ pub fn play(
 ) -> Result<PlayReport, IpcError> {
     let domain = faultmon_config::ipc::domain_config(&cfg.daemon)?;
     let node = shm::node(&domain, "faultmon-play")?;
-    let limits = input_limits(cfg.daemon.input_buffer);
-    let d = &cfg.daemon.domain;
-    let enc: Sender<EncoderSample> =
-        Sender::open(&node, &d.encoder_service, None, limits, Publishers::Shared)?;
-    let pose: Sender<PoseSample> =
-        Sender::open(&node, &d.pose_service, None, limits, Publishers::Shared)?;
+    let (d, buffer) = (&cfg.daemon.domain, cfg.daemon.input_buffer);
+    let enc: Sender<EncoderSample> = input_sender(&node, &d.encoder_service, buffer)?;
+    let pose: Sender<PoseSample> = input_sender(&node, &d.pose_service, buffer)?;
     let imu: Option<Sender<ImuSample>> = match &cfg.imu {
-        Some(i) if !rec.imu.is_empty() => Some(Sender::open(
-            &node,
-            &i.service,
-            None,
-            limits,
-            Publishers::Shared,
-        )?),
+        Some(i) if !rec.imu.is_empty() => Some(input_sender(&node, &i.service, buffer)?),
         _ => None,
     };
     let order = schedule(rec, delivery);

@@ -178,35 +178,26 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
         Streams::Imu => "faultmon-sim-imu",
     };
     let node = shm::node(&domain, name)?;
-    let limits = input_limits(cfg.daemon.input_buffer);
     let enc: Option<Sender<EncoderSample>> = match opts.streams {
         Streams::Pose | Streams::Imu => None,
-        _ => Some(Sender::open(
+        _ => Some(input_sender(
             &node,
             &cfg.daemon.domain.encoder_service,
-            None,
-            limits,
-            Publishers::Shared,
+            cfg.daemon.input_buffer,
         )?),
     };
     let pose: Option<Sender<PoseSample>> = match opts.streams {
         Streams::Encoders | Streams::Imu => None,
-        _ => Some(Sender::open(
+        _ => Some(input_sender(
             &node,
             &cfg.daemon.domain.pose_service,
-            None,
-            limits,
-            Publishers::Shared,
+            cfg.daemon.input_buffer,
         )?),
     };
     let imu: Option<Sender<ImuSample>> = match (opts.streams, &cfg.imu) {
-        (Streams::Both | Streams::Imu, Some(i)) => Some(Sender::open(
-            &node,
-            &i.service,
-            None,
-            limits,
-            Publishers::Shared,
-        )?),
+        (Streams::Both | Streams::Imu, Some(i)) => {
+            Some(input_sender(&node, &i.service, cfg.daemon.input_buffer)?)
+        }
         _ => None,
     };
     let epoch = opts.epoch_ns.unwrap_or_else(monotonic_ns);
@@ -332,6 +323,23 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
     }
 }
 
+/// A publisher of one of the daemon's inputs, opened as a robot's publisher opens it: beside
+/// other publishers (a restarted one next to its dead predecessor), creating the service with
+/// the daemon's buffer when it comes first.
+pub fn input_sender<T: std::fmt::Debug + Copy + iceoryx2::prelude::ZeroCopySend + 'static>(
+    node: &iceoryx2::node::Node<iceoryx2::service::ipc::Service>,
+    service: &str,
+    buffer: usize,
+) -> Result<Sender<T>, IpcError> {
+    Sender::open(
+        node,
+        service,
+        None,
+        input_limits(buffer),
+        Publishers::Shared,
+    )
+}
+
 /// One sample out, with a notification when the run notifies (a real publisher should).
 fn publish<T: std::fmt::Debug + Copy + iceoryx2::prelude::ZeroCopySend + 'static>(
     s: &Sender<T>,
@@ -360,12 +368,7 @@ pub fn record(
     let mut rec = crate::recording::Recording {
         name: format!("sim-seed{}", params.seed),
         wheel_names: cfg.kinematics.names().to_vec(),
-        encoders: Vec::new(),
-        wheel_rates: Vec::new(),
-        poses: Vec::new(),
-        odom_twist: Vec::new(),
-        imu: Vec::new(),
-        poses_dropped: 0,
+        ..Default::default()
     };
     let with_imu = cfg.imu.is_some();
     sim.run_until(start + (seconds * 1e9) as u64, &mut |e| match e {

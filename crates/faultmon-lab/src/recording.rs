@@ -204,12 +204,7 @@ pub fn read_kairos(dir: &Path, name: &str, pose_lag_s: f64) -> Result<Recording,
     let mut rec = Recording {
         name: name.to_string(),
         wheel_names: KAIROS_WHEELS.iter().map(|s| s.to_string()).collect(),
-        encoders: Vec::new(),
-        wheel_rates: Vec::new(),
-        poses: Vec::new(),
-        odom_twist: Vec::new(),
-        imu: Vec::new(),
-        poses_dropped: 0,
+        ..Default::default()
     };
     let mut angles = [0.0; MAX_WHEELS];
     let mut prev = None;
@@ -268,13 +263,7 @@ pub fn read_faultmon(dir: &Path) -> Result<Recording, RecordingError> {
         name: dir
             .file_name()
             .map_or_else(|| "recording".into(), |n| n.to_string_lossy().to_string()),
-        wheel_names: Vec::new(),
-        encoders: Vec::new(),
-        wheel_rates: Vec::new(),
-        poses: Vec::new(),
-        odom_twist: Vec::new(),
-        imu: Vec::new(),
-        poses_dropped: 0,
+        ..Default::default()
     };
     for (line, row) in read_rows(&enc_path)? {
         need(&enc_path, line, &row, 3)?;

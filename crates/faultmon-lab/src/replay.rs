@@ -655,18 +655,32 @@ pub fn attribution_after(
     verdicts: &[Verdict],
     from_ns: u64,
 ) -> Option<faultmon_core::detect::heading::Attribution> {
+    let stamps = verdicts.iter().map(|v| v.observation.t1_ns);
+    attribution_reported(verdicts, stamps, from_ns).map(|(_, a)| a)?
+}
+
+/// The same rule with the time each verdict was reported at (`at`, in verdict order: its stamp,
+/// or a delivery's arrival): the first fault verdict stamped at or after `from_ns`, when it was
+/// reported, and the attribution of the newest fault verdict reported within
+/// [`ATTRIBUTION_SETTLE_NS`] of it.
+pub fn attribution_reported(
+    verdicts: &[Verdict],
+    at: impl IntoIterator<Item = u64>,
+    from_ns: u64,
+) -> Option<(u64, Option<faultmon_core::detect::heading::Attribution>)> {
     let mut faults = verdicts
         .iter()
-        .filter(|v| v.observation.t1_ns >= from_ns && v.fault);
-    let first = faults.next()?;
-    let until = first.observation.t1_ns + ATTRIBUTION_SETTLE_NS;
+        .zip(at)
+        .filter(|(v, _)| v.observation.t1_ns >= from_ns && v.fault);
+    let (first, first_at) = faults.next()?;
+    let until = first_at + ATTRIBUTION_SETTLE_NS;
     // The core settles the attribution itself (a source once named holds until a reset): the
     // newest fault verdict within the window has it.
-    faults
-        .take_while(|v| v.observation.t1_ns <= until)
+    let newest = faults
+        .take_while(|(_, t)| *t <= until)
         .last()
-        .unwrap_or(first)
-        .attribution
+        .map_or(first, |(v, _)| v);
+    Some((first_at, newest.attribution))
 }
 
 /// How long after the alarm a report waits for the attribution to settle (ns): about the time a

@@ -533,6 +533,22 @@ pub struct ExperimentRequest {
 /// Simulated starts per fault kind in the fresh-bias study (the issue asks for at least 50).
 pub const BIAS_STARTS: usize = 50;
 
+/// The real sessions of the request, read for `cfg`; none (said on stdout) when it has none.
+fn real_sessions(
+    r: &ExperimentRequest,
+    cfg: &faultmon_config::Config,
+) -> Result<Vec<crate::recording::Recording>, LabError> {
+    match &r.real_source {
+        Some(source) => {
+            crate::replay::load_recordings(cfg, source, &[], 0.0, crate::bag::Purpose::Monitor)
+        }
+        None => {
+            println!("real sessions SKIPPED: {} not found", r.real.display());
+            Ok(Vec::new())
+        }
+    }
+}
+
 /// `faultmon-lab experiment`: the simulated study (or the suite), the attribution study, the
 /// real-data study and its generated page.
 pub fn run_experiment(r: &ExperimentRequest) -> Result<(), LabError> {
@@ -546,20 +562,14 @@ pub fn run_experiment(r: &ExperimentRequest) -> Result<(), LabError> {
             ..crate::sim::SimParams::default()
         };
         let mut table = crate::rates::rates_markdown(&cfg, &robot, -0.2, size.runs, 1.0)?;
-        match &r.real_source {
-            Some(source) => {
-                let real_cfg = load(&r.real_config)?;
-                let recs = replay::load_recordings(
-                    &real_cfg,
-                    source,
-                    &[],
-                    0.0,
-                    crate::bag::Purpose::Monitor,
-                )?;
-                table.push('\n');
-                table.push_str(&crate::rates::real_rates_markdown(&real_cfg, &recs, -0.2));
-            }
-            None => println!("real sessions SKIPPED: {} not found", r.real.display()),
+        // The real sessions' config is read only when there are real sessions.
+        if r.real_source.is_some() {
+            let real_cfg = load(&r.real_config)?;
+            let recs = real_sessions(r, &real_cfg)?;
+            table.push('\n');
+            table.push_str(&crate::rates::real_rates_markdown(&real_cfg, &recs, -0.2));
+        } else {
+            println!("real sessions SKIPPED: {} not found", r.real.display());
         }
         print!("{table}");
         if let Some(dir) = &r.markdown {
@@ -569,15 +579,7 @@ pub fn run_experiment(r: &ExperimentRequest) -> Result<(), LabError> {
     }
     if r.latency {
         let real_imu = load(&r.real_imu_config)?;
-        let recs = match &r.real_source {
-            Some(source) => {
-                replay::load_recordings(&real_imu, source, &[], 0.0, crate::bag::Purpose::Monitor)?
-            }
-            None => {
-                println!("real sessions SKIPPED: {} not found", r.real.display());
-                Vec::new()
-            }
-        };
+        let recs = real_sessions(r, &real_imu)?;
         let table = crate::experiment::latency::latency_markdown(
             &real_imu,
             &r.real_imu_config.display().to_string(),
@@ -597,15 +599,7 @@ pub fn run_experiment(r: &ExperimentRequest) -> Result<(), LabError> {
             ..crate::sim::SimParams::default()
         };
         let real_imu = load(&r.real_imu_config)?;
-        let recs = match &r.real_source {
-            Some(source) => {
-                replay::load_recordings(&real_imu, source, &[], 0.0, crate::bag::Purpose::Monitor)?
-            }
-            None => {
-                println!("real sessions SKIPPED: {} not found", r.real.display());
-                Vec::new()
-            }
-        };
+        let recs = real_sessions(r, &real_imu)?;
         let table = crate::experiment::bias::bias_markdown(
             &load(&r.imu_config)?,
             &robot,

@@ -7,7 +7,7 @@
 
 use super::median;
 use crate::recording::Recording;
-use crate::replay::{inject, replay_delivered, Delivery};
+use crate::replay::{attribution_reported, inject, replay_delivered, Delivery};
 use crate::run::{Injection, ReplayResult};
 use faultmon_config::Config;
 use faultmon_core::detect::heading::Attribution;
@@ -16,9 +16,6 @@ use faultmon_core::detect::heading::Attribution;
 pub const POSE_LATENCIES_MS: [f64; 5] = [0.0, 15.0, 50.0, 100.0, 200.0];
 /// The jitter on each pose's latency (± ms).
 pub const JITTER_MS: f64 = 20.0;
-/// How long after its FAULT the daemon's report of the source is read (ns of arrival time).
-pub const NAMED_WITHIN_NS: u64 = 2_000_000_000;
-
 /// The deliveries of the table: the recording's own, then each latency.
 fn deliveries() -> Vec<(String, Delivery)> {
     let mut v = vec![("as recorded".to_string(), Delivery::RECORDED)];
@@ -38,25 +35,6 @@ fn same(a: &ReplayResult, b: &ReplayResult) -> bool {
             .iter()
             .zip(&b.verdicts)
             .all(|(x, y)| format!("{x:?}") == format!("{y:?}"))
-}
-
-/// One fault run: the delay of its first FAULT after the onset, in arrival time, and the
-/// source named by the newest fault verdict that arrived within [`NAMED_WITHIN_NS`] of it.
-fn found(r: &ReplayResult, onset_ns: u64) -> Option<(f64, Option<Attribution>)> {
-    let faults: Vec<(u64, Option<Attribution>)> = r
-        .verdicts
-        .iter()
-        .zip(&r.arrival_ns)
-        .filter(|(v, _)| v.fault && v.observation.t1_ns >= onset_ns)
-        .map(|(v, &a)| (a, v.attribution))
-        .collect();
-    let &(first, _) = faults.first()?;
-    let named = faults
-        .iter()
-        .take_while(|(a, _)| *a <= first + NAMED_WITHIN_NS)
-        .last()
-        .and_then(|(_, s)| *s);
-    Some((first.saturating_sub(onset_ns) as f64 * 1e-9, named))
 }
 
 /// Seconds of each simulated session of the study.
@@ -104,16 +82,17 @@ fn tables(imu_cfg: &Config, recs: &[Recording]) -> String {
         "### Normal driving, {} sessions\n\n| pose delivery | verdicts as with the recorded timing | FAULT episodes | warning episodes |\n|---|---|---|---|\n",
         recs.len()
     );
+    let deliveries = deliveries();
     let runs: Vec<Vec<ReplayResult>> = recs
         .iter()
         .map(|r| {
-            deliveries()
+            deliveries
                 .iter()
                 .map(|(_, d)| replay_delivered(imu_cfg, r, d))
                 .collect()
         })
         .collect();
-    for (k, (label, _)) in deliveries().iter().enumerate() {
+    for (k, (label, _)) in deliveries.iter().enumerate() {
         let mut identical = 0;
         let (mut faults, mut warnings) = (0, 0);
         for per_session in &runs {
@@ -133,37 +112,28 @@ fn tables(imu_cfg: &Config, recs: &[Recording]) -> String {
     }
     let n = imu_cfg.kinematics.wheel_count();
     type Make = Box<dyn Fn(u64, usize) -> Injection>;
-    let cases: Vec<(String, usize, Attribution, Make)> = vec![
-        (
-            "ε = −0.10 on each wheel".into(),
+    let mut cases: Vec<(String, usize, Attribution, Make)> = Vec::new();
+    for eps in [-0.1, -0.2] {
+        cases.push((
+            format!("ε = −{:.2} on each wheel", -eps),
             n,
             Attribution::Encoders,
-            Box::new(|onset_ns, wheel| Injection::Scale {
+            Box::new(move |onset_ns, wheel| Injection::Scale {
                 wheel,
-                eps: -0.1,
+                eps,
                 onset_ns,
             }),
-        ),
-        (
-            "ε = −0.20 on each wheel".into(),
-            n,
-            Attribution::Encoders,
-            Box::new(|onset_ns, wheel| Injection::Scale {
-                wheel,
-                eps: -0.2,
-                onset_ns,
-            }),
-        ),
-        (
-            "localization jump 0.1 m".into(),
-            1,
-            Attribution::Localization,
-            Box::new(|onset_ns, _| Injection::Jump {
-                dx_m: 0.1,
-                onset_ns,
-            }),
-        ),
-    ];
+        ));
+    }
+    cases.push((
+        "localization jump 0.1 m".into(),
+        1,
+        Attribution::Localization,
+        Box::new(|onset_ns, _| Injection::Jump {
+            dx_m: 0.1,
+            onset_ns,
+        }),
+    ));
     for (label, per, source, make) in &cases {
         out.push_str(&format!(
             "\n### {label}, at 25 % and 50 % of each session\n\n| pose delivery | trials | found | median delay (s, arrival) | source named within 2 s | ambiguous | wrong | none | verdicts as with the recorded timing |\n|---|---|---|---|---|---|---|---|---|\n"
@@ -182,14 +152,17 @@ fn tables(imu_cfg: &Config, recs: &[Recording]) -> String {
             .iter()
             .map(|(r, _)| replay_delivered(imu_cfg, r, &Delivery::RECORDED))
             .collect();
-        for (label, d) in deliveries() {
+        for (label, d) in &deliveries {
             let (mut delays, mut right, mut amb, mut wrong, mut none, mut identical) =
                 (Vec::new(), 0, 0, 0, 0, 0);
             for ((rec, onset), b) in faulty.iter().zip(&base) {
-                let r = replay_delivered(imu_cfg, rec, &d);
+                let r = replay_delivered(imu_cfg, rec, d);
                 identical += usize::from(same(b, &r));
-                if let Some((delay, named)) = found(&r, *onset) {
-                    delays.push(delay);
+                // What the daemon reports 2 s after its FAULT, in arrival time.
+                if let Some((at, named)) =
+                    attribution_reported(&r.verdicts, r.arrival_ns.iter().copied(), *onset)
+                {
+                    delays.push(at.saturating_sub(*onset) as f64 * 1e-9);
                     match named {
                         Some(a) if a == *source => right += 1,
                         Some(Attribution::Ambiguous(_)) => amb += 1,
