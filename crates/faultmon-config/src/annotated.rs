@@ -60,10 +60,11 @@ pub fn key_lines(text: &str) -> Vec<KeyLine> {
                     key,
                     in_commented_section: false,
                 });
-            } else {
-                section = s.to_string();
-                section_commented = commented;
             }
+            // A table that is itself a key ([[robot.wheels]], [ros.joints]): its lines are
+            // its value, not keys of the section before it.
+            section = s.to_string();
+            section_commented = commented;
             continue;
         }
         if keys::find(&section).is_some() {

@@ -245,6 +245,7 @@ const SERVICE: Allowed = Allowed::Text("an iceoryx2 service name: 1 to 200 print
 const ROS_NAME: Allowed =
     Allowed::Text("an absolute ROS 2 name: /a/b, each part letters, digits and _");
 const NONEMPTY: Allowed = Allowed::Text("a non-empty name");
+const ENDPOINTS: Allowed = Allowed::Text("a list of zenoh endpoints: tcp/HOST:PORT or tls/HOST:PORT");
 const ABS_OR_EMPTY: Allowed = Allowed::Text("empty, or an absolute path");
 
 use Given::{Required, Unset};
@@ -256,6 +257,8 @@ pub const KEYS: &[Key] = &[
     // [robot]
     key("robot.geometry", "", Required, Allowed::OneOf(&["omni4", "mecanum4", "differential", "custom"]), Restart,
         "Wheel layout; a wrong geometry must not pass silently, so it has no default."),
+    key("robot.name", "", v("\"\""), Allowed::Text("empty (the host's name), or 1 to 64 letters, digits, - and _"), Restart,
+        "The robot's name in the fleet: zenoh keys, /diagnostics' hardware_id, the recordings' metadata."),
     key("robot.wheel_radius_m", "m", Required, above0(2.0), Restart,
         "Rolling radius of every wheel (presets only)."),
     key("robot.half_length_m", "m", Required, above0(10.0), Restart,
@@ -490,6 +493,20 @@ pub const KEYS: &[Key] = &[
     key("ros.adapter.stop_timeout_s", "s", v("2.0"), between(0.1, 30.0), NotDaemon, "A stop not complete after this long is an ERROR."),
     key("ros.joints", "", v("{}"), Allowed::Text("a table: wheel = \"joint name\", each wheel a configured one"), NotDaemon,
         "The joint name of each wheel whose joint is named otherwise (unset: the wheels' names)."),
+    // [fleet]
+    key("fleet.mode", "", v("\"client\""), Allowed::OneOf(&["client", "peer"]), NotDaemon,
+        "client: through a router (connect); peer: also directly with other peers."),
+    key("fleet.connect", "", v("[]"), ENDPOINTS, NotDaemon, "zenoh endpoints to connect to: the fleet's router."),
+    key("fleet.listen", "", v("[]"), ENDPOINTS, NotDaemon, "zenoh endpoints to listen on (peer mode)."),
+    key("fleet.multicast_scouting", "", v("false"), Allowed::Flag, NotDaemon, "Find routers and peers by UDP multicast (one LAN)."),
+    key("fleet.zenoh_config", "", v("\"\""), ABS_OR_EMPTY, NotDaemon,
+        "A zenoh JSON5 config for TLS, credentials and access control; the keys here override its mode, endpoints and scouting."),
+    key("fleet.lease_ms", "ms", v("10000"), count(500, 60_000), NotDaemon, "A link silent this long is gone, the robot's liveliness token with it."),
+    key("fleet.publish_interval_s", "s", v("1.0"), between(0.1, 60.0), NotDaemon, "The state is published on every change and at least this often."),
+    key("fleet.state_timeout_ms", "ms", v("500.0"), between(10.0, 10_000.0), NotDaemon,
+        "A safety state older than this means the daemon is dead or hung: NO_MONITOR."),
+    key("fleet.max_stop_bytes", "bytes", v("67108864"), count(4096, 1 << 30), NotDaemon, "A recording larger than this is listed, not sent."),
+    key("fleet.stop_queries_per_min", "", v("30"), count(1, 600), NotDaemon, "At most this many recordings are sent per minute."),
 ];
 
 /// The key of this dotted name.

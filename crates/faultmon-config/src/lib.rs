@@ -232,6 +232,10 @@ pub struct Config {
     pub imu: Option<ImuConfig>,
     /// The ROS 2 mapping and adapter (validated: every joint names a wheel).
     pub ros: RawRos,
+    /// `robot.name` as written (empty: the host's name; see [`Config::robot_name`]).
+    pub name: String,
+    /// How `faultmon-fleet` joins the fleet (validated).
+    pub fleet: raw::RawFleet,
     /// The raw config with every default filled in, for `check-config`.
     pub raw: RawConfig,
 }
@@ -285,7 +289,11 @@ impl Config {
         let realtime = validate_realtime(&raw.realtime)?;
         let ros = validate_ros(&raw, &wheels)?;
         let recorder = validate_recorder(&raw.recorder)?;
+        let name = validate::validate_robot_name(&raw.robot.name)?;
+        let fleet = validate::validate_fleet(&raw.fleet)?;
         Ok(Config {
+            name,
+            fleet,
             imu,
             recorder,
             realtime,
@@ -306,6 +314,34 @@ impl Config {
     /// overrides of the mapping go through here).
     pub fn check_ros(r: &RawRos, wheels: &[WheelSpec]) -> Result<RawRos, ConfigError> {
         validate::validate_ros_mapping(r, wheels)
+    }
+
+    /// The robot's name in the fleet: `robot.name`, or where that is empty the host's name
+    /// (`/proc/sys/kernel/hostname`) with every character a zenoh key cannot carry made `_`
+    /// ("robot" when even that is unreadable). One name for the fleet's keys, the
+    /// `/diagnostics` hardware_id and the flight recordings' metadata.
+    pub fn robot_name(&self) -> String {
+        if !self.name.is_empty() {
+            return self.name.clone();
+        }
+        let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default();
+        let cleaned: String = host
+            .trim()
+            .chars()
+            .take(64)
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        if validate::is_robot_name(&cleaned) {
+            cleaned
+        } else {
+            "robot".to_string()
+        }
     }
 }
 

@@ -41,6 +41,9 @@ pub struct RawConfig {
     /// How the lab tools read recordings made by the robot's own stack (rosbag2).
     #[serde(default)]
     pub ros: RawRos,
+    /// How `faultmon-fleet` carries the robot's state to the fleet over zenoh.
+    #[serde(default)]
+    pub fleet: RawFleet,
     /// The old home of `[ros]` (before the live adapter): refused with a message saying what to
     /// write, never half-read.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -469,6 +472,10 @@ impl Default for RawDaemon {
 pub struct RawRobot {
     /// `omni4`, `mecanum4`, `differential` or `custom`.
     pub geometry: String,
+    /// The robot's name in the fleet (zenoh keys, `/diagnostics`' hardware_id, the flight
+    /// recordings' metadata); empty: the host's name.
+    #[serde(default)]
+    pub name: String,
     /// Presets: wheel radius (m).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub wheel_radius_m: Option<f64>,
@@ -699,6 +706,53 @@ impl Default for RawWheelSpace {
             seq_noise_m: 0.0266,
             seq_min_eps: 0.1,
             seq_threshold: 14.9,
+        }
+    }
+}
+
+/// `[fleet]`: how `faultmon-fleet` joins the fleet's zenoh network and what it offers there.
+/// Never the daemon's: the sidecar reads the daemon's services like any other client.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawFleet {
+    /// "client" (through a router: `connect`) or "peer" (also directly with other peers).
+    pub mode: String,
+    /// zenoh endpoints to connect to (`tcp/host:port`, `tls/host:port`): the fleet's router.
+    pub connect: Vec<String>,
+    /// zenoh endpoints to listen on (peer mode); empty: none.
+    pub listen: Vec<String>,
+    /// Find routers and peers by UDP multicast on the local network (one LAN, no router address).
+    pub multicast_scouting: bool,
+    /// A zenoh config file (JSON5) for what the keys here do not say: TLS certificates, user
+    /// and password, access control. The keys here override its mode, endpoints and scouting.
+    pub zenoh_config: String,
+    /// zenoh's lease: a robot whose link is silent this long is gone, its liveliness token
+    /// with it (ms).
+    pub lease_ms: u64,
+    /// The state is published on every change and at least this often (s).
+    pub publish_interval_s: f64,
+    /// A safety state older than this means the daemon is dead or hung: published as
+    /// NO_MONITOR (ms).
+    pub state_timeout_ms: f64,
+    /// A recording larger than this is listed but not sent (bytes).
+    pub max_stop_bytes: u64,
+    /// At most this many recordings are sent per minute (the rest are refused, saying so).
+    pub stop_queries_per_min: u32,
+}
+
+impl Default for RawFleet {
+    fn default() -> Self {
+        RawFleet {
+            mode: "client".into(),
+            connect: Vec::new(),
+            listen: Vec::new(),
+            multicast_scouting: false,
+            zenoh_config: String::new(),
+            lease_ms: 10_000,
+            publish_interval_s: 1.0,
+            state_timeout_ms: 500.0,
+            max_stop_bytes: 64 << 20,
+            stop_queries_per_min: 30,
         }
     }
 }

@@ -142,11 +142,13 @@ fn service_name(key: &str, v: &str) -> Result<String, ConfigError> {
 }
 
 mod daemon;
+mod fleet;
 mod recording;
 mod ros;
 
 pub(super) use daemon::{distinct_services, validate_daemon, validate_realtime};
 pub(super) use detectors::validate_detectors;
+pub(super) use fleet::{is_robot_name, validate_fleet, validate_robot_name};
 pub(super) use imu::validate_imu;
 pub(super) use recording::validate_recorder;
 pub(super) use robot::{validate_alignment, validate_robot};
