@@ -7,7 +7,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::process::Command;
 
 /// The layers, bottom up: a crate may depend on the crates listed with it, nothing else of ours.
-const ALLOWED: [(&str, &[&str]); 11] = [
+const ALLOWED: [(&str, &[&str]); 12] = [
     ("faultmon-contract", &[]),
     ("faultmon-core", &["faultmon-contract"]),
     ("faultmon-client", &["faultmon-contract"]),
@@ -47,6 +47,10 @@ const ALLOWED: [(&str, &[&str]); 11] = [
     ),
     (
         "faultmon-top",
+        &["faultmon-config", "faultmon-contract", "faultmon-client"],
+    ),
+    (
+        "faultmon-fleet",
         &["faultmon-config", "faultmon-contract", "faultmon-client"],
     ),
     (
@@ -135,20 +139,42 @@ fn every_crate_depends_only_on_the_layers_below_it() {
     }
 }
 
-/// The daemon's plumbing is its own crate, so that the adapter and the dashboard (and the
-/// fleet sidecar to come) reach it without the daemon's writer, sd-notify or thread-priority.
+/// The daemon's plumbing is its own crate, so that the adapter, the dashboard and the fleet
+/// sidecar reach it without the daemon's writer, sd-notify or thread-priority.
 #[test]
 fn the_adapter_and_the_dashboard_do_not_depend_on_the_daemon() {
     let arrows = workspace_arrows();
     for c in [
         "faultmon-ros",
         "faultmon-top",
+        "faultmon-fleet",
         "faultmon-config",
         "faultmon-engine",
     ] {
         assert!(
             !arrows[c].contains("faultmon"),
             "{c} depends on the daemon package"
+        );
+    }
+}
+
+/// The fleet's network stays out of the robot's safety path: the daemon's build holds no zenoh,
+/// no tokio (they come with `faultmon-fleet` only).
+#[test]
+fn the_daemon_links_no_zenoh() {
+    let out = Command::new(env!("CARGO"))
+        .args(["tree", "-p", "faultmon", "-e", "normal", "--prefix", "none", "--offline"])
+        .current_dir(root())
+        .output()
+        .expect("cargo tree");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let tree = String::from_utf8_lossy(&out.stdout);
+    let crates: BTreeSet<&str> = tree.lines().filter_map(|l| l.split_whitespace().next()).collect();
+    assert!(crates.contains("iceoryx2"), "cargo tree printed the daemon's crates: {tree}");
+    for c in crates {
+        assert!(
+            !c.starts_with("zenoh") && c != "tokio",
+            "the daemon links {c}"
         );
     }
 }

@@ -10,6 +10,7 @@ mod delivery;
 mod engine_properties;
 mod examples;
 mod faults_survived;
+mod fleet;
 mod hostile;
 mod hot_path;
 mod imu;

@@ -91,6 +91,11 @@ pub fn ros_bin() -> PathBuf {
     sibling("faultmon-ros")
 }
 
+/// The fleet sidecar's, view's and router's binary.
+pub fn fleet_bin() -> PathBuf {
+    sibling("faultmon-fleet")
+}
+
 /// The lab's subcommands: run by [`lab_bin`].
 pub use faultmon::cli::LAB_COMMANDS;
 

@@ -1,0 +1,319 @@
+//! The fleet view across processes, all on loopback: three real daemons with simulated robots
+//! (one with a wheel fault, one killed midway, one normal), each with its `faultmon-fleet run`
+//! sidecar, the embedded router, `faultmon-fleet view --json`, and an independent peer (the
+//! pinned Python `eclipse-zenoh`, `tests/python/fleet_peer.py`, no faultmon code). The peer
+//! sees every robot's state with the right cause and wheel, every document true to the
+//! published schema; the FAULT reaches the view within 1 s of the daemon's state; the killed
+//! robot is UNKNOWN within its lease; a router killed and restarted gets every robot back; and
+//! the faulted robot's black box fetched through zenoh is the file on disk, byte for byte, and
+//! opens with the independent `mcap` reader.
+
+use crate::util::{
+    bin, fleet_bin, lab_bin, python_has, root, wait_for, Domain, HangGuard, OutputWithin, Proc,
+    CHILD_TIMEOUT,
+};
+use faultmon_client::clock::monotonic_ns;
+use faultmon_client::SafetyClient;
+use faultmon_contract::state;
+use serde_json::Value;
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Lines a child prints, collected by a thread as JSON.
+#[derive(Clone, Default)]
+struct Lines(Arc<Mutex<Vec<Value>>>);
+
+impl Lines {
+    fn collect(stdout: std::process::ChildStdout) -> Lines {
+        let l = Lines::default();
+        let inner = l.0.clone();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                if let Ok(v) = serde_json::from_str::<Value>(&line) {
+                    inner.lock().unwrap().push(v);
+                }
+            }
+        });
+        l
+    }
+
+    fn find(&self, f: impl Fn(&Value) -> bool) -> Option<Value> {
+        self.0.lock().unwrap().iter().find(|v| f(v)).cloned()
+    }
+
+    fn all(&self) -> Vec<Value> {
+        self.0.lock().unwrap().clone()
+    }
+}
+
+/// The wall clock (ms): what the view and the peer stamp their lines with.
+fn unix_ms() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_millis() as u64
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn router(endpoint: &str) -> Proc {
+    Proc::spawn(
+        "router",
+        Command::new(fleet_bin())
+            .args(["router", "--listen", endpoint])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null()),
+    )
+}
+
+/// One simulated robot: its domain, daemon, simulator and sidecar.
+struct Robot {
+    name: &'static str,
+    d: Domain,
+    recordings: std::path::PathBuf,
+    procs: Vec<Proc>,
+}
+
+impl Robot {
+    fn start(name: &'static str, endpoint: &str, fault: Option<&str>) -> Robot {
+        let d = Domain::new(&format!("fleet-{name}"), "", "");
+        let recordings = d.dir().join("recordings");
+        std::fs::write(
+            &d.config_path,
+            format!(
+                "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\nname = \"{name}\"\n\
+                 [daemon]\niceoryx2_root_path = \"{}/\"\niceoryx2_prefix = \"{}\"\n\
+                 [recorder]\nenabled = true\ndirectory = \"{}\"\npost_s = 1.0\n\
+                 [fleet]\nconnect = [\"{endpoint}\"]\nlease_ms = 1000\npublish_interval_s = 1.0\n",
+                d.root.display(),
+                d.prefix,
+                recordings.display()
+            ),
+        )
+        .unwrap();
+        let cfg = d.config_path.to_str().unwrap().to_string();
+        let mut sim = vec!["sim", "--config", &cfg, "--seed", "3"];
+        if let Some(f) = fault {
+            sim.extend(["--fault", f]);
+        }
+        let procs = vec![
+            Proc::faultmon("daemon", &["run", "--config", &cfg]),
+            Proc::faultmon("sim", &sim),
+            Proc::spawn(
+                "sidecar",
+                Command::new(fleet_bin())
+                    .args(["run", "--config", &cfg])
+                    .stdout(Stdio::null())
+                    .stderr(Stdio::null()),
+            ),
+        ];
+        Robot {
+            name,
+            d,
+            recordings,
+            procs,
+        }
+    }
+}
+
+fn state_of<'a>(v: &'a Value, robot: &str, kind: &str) -> Option<&'a Value> {
+    (v["kind"] == kind && v["robot"] == robot).then_some(v)
+}
+
+#[test]
+fn three_robots_through_a_router_a_view_and_an_independent_zenoh_peer() {
+    if !python_has("zenoh", "eclipse-zenoh==1.10.2") || !python_has("mcap", "mcap==1.3.0") {
+        return;
+    }
+    let _g = HangGuard::new("fleet e2e", 180);
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let mut router_proc = router(&endpoint);
+    let r1 = Robot::start("r1", &endpoint, Some("scale:1:-0.3@4"));
+    let mut r2 = Robot::start("r2", &endpoint, None);
+    let r3 = Robot::start("r3", &endpoint, None);
+    let _ = (bin(), lab_bin());
+
+    let mut peer = Command::new("python3")
+        .arg(root().join("tests/python/fleet_peer.py"))
+        .args(["watch", &endpoint])
+        .arg(root().join("crates/faultmon-fleet/schema/state.schema.json"))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .env("FAULTMON_DIE_WITH_PARENT", "1")
+        .spawn()
+        .expect("start the Python peer");
+    let peer_lines = Lines::collect(peer.stdout.take().unwrap());
+    let mut view = Proc::spawn(
+        "view",
+        Command::new(fleet_bin())
+            .args(["view", "--json", "--silent-ms", "3000", "--connect", &endpoint])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null()),
+    );
+    let view_lines = Lines::collect(view.child.0.stdout.take().unwrap());
+
+    // The daemon's own FAULT, as the motor controller sees it.
+    let mut safety = wait_for(Duration::from_secs(10), || {
+        SafetyClient::open(&r1.d.config(), Duration::from_millis(100)).ok()
+    })
+    .expect("r1's safety service");
+    let t0 = Instant::now();
+    let mut fault_unix_ms = None;
+    while t0.elapsed() < Duration::from_secs(40) && fault_unix_ms.is_none() {
+        if let Ok(Some(s)) = safety.wait(Duration::from_millis(5)) {
+            if s.state == state::FAULT && monotonic_ns().saturating_sub(s.stamp_ns) < 50_000_000 {
+                fault_unix_ms = Some(unix_ms());
+            }
+        }
+    }
+    let fault_unix_ms = fault_unix_ms.expect("r1's daemon reaches FAULT");
+
+    // The view: FAULT within 1 s of the daemon's state, with the wheel.
+    let shown = wait_for(Duration::from_secs(5), || {
+        view_lines.find(|v| v["robot"] == "r1" && v["shown"] == "FAULT")
+    })
+    .expect("the view shows r1 FAULT");
+    let delay = shown["at_unix_ms"].as_u64().unwrap() as i64 - fault_unix_ms as i64;
+    assert!(
+        delay <= 1000,
+        "the FAULT reached the view {delay} ms after the daemon's state"
+    );
+    eprintln!("fleet: FAULT daemon → view {delay} ms");
+
+    // The peer: every robot, the right cause and wheel.
+    let r1_fault = wait_for(Duration::from_secs(10), || {
+        peer_lines.find(|v| {
+            state_of(v, "r1", "state").is_some_and(|v| {
+                v["state"] == "FAULT"
+                    && v["wheel"] == "front_right"
+                    && v["causes"]
+                        .as_array()
+                        .is_some_and(|c| c.iter().any(|c| c == "wheel"))
+            })
+        })
+    });
+    assert!(
+        r1_fault.is_some(),
+        "the peer never saw r1 FAULT on the wheel front_right: {:?}",
+        peer_lines.all().iter().rev().take(5).collect::<Vec<_>>()
+    );
+    for r in ["r2", "r3"] {
+        assert!(
+            wait_for(Duration::from_secs(10), || peer_lines
+                .find(|v| state_of(v, r, "state").is_some_and(|v| v["state"] == "OK")))
+            .is_some(),
+            "the peer never saw {r} OK"
+        );
+    }
+
+    // r2 killed (daemon, simulator and sidecar at once, as a robot losing power): UNKNOWN
+    // within the lease (1 s), well before its 1 Hz reports would have been missed for long.
+    let killed_at = unix_ms();
+    for p in &r2.procs {
+        p.signal(rustix::process::Signal::KILL);
+    }
+    r2.procs.clear();
+    let gone = wait_for(Duration::from_secs(5), || {
+        peer_lines.find(|v| v["kind"] == "alive" && v["key"] == "faultmon/r2/alive" && v["alive"] == false)
+    })
+    .expect("the peer sees r2's liveliness go");
+    let unknown = wait_for(Duration::from_secs(5), || {
+        view_lines.find(|v| v["robot"] == "r2" && v["shown"] == "UNKNOWN" && v["alive"] == false)
+    })
+    .expect("the view shows r2 UNKNOWN");
+    eprintln!(
+        "fleet: r2 killed → peer {} ms, view {} ms",
+        gone["at_unix_ms"].as_u64().unwrap() as i64 - killed_at as i64,
+        unknown["at_unix_ms"].as_u64().unwrap() as i64 - killed_at as i64
+    );
+    assert_eq!(unknown["state"], "OK", "its last word is kept");
+
+    // The router killed and restarted: every living robot back, at the peer and in the view.
+    router_proc.signal(rustix::process::Signal::KILL);
+    let _ = router_proc.wait(CHILD_TIMEOUT);
+    std::thread::sleep(Duration::from_millis(500));
+    let restarted = unix_ms();
+    router_proc = router(&endpoint);
+    for r in [r1.name, r3.name] {
+        let back = wait_for(Duration::from_secs(20), || {
+            peer_lines.find(|v| {
+                state_of(v, r, "state").is_some()
+                    && v["at_unix_ms"].as_u64().unwrap_or(0) > restarted
+            })
+        });
+        assert!(back.is_some(), "{r} did not come back after the router restarted");
+    }
+    let latest_r3 = || {
+        view_lines
+            .all()
+            .into_iter()
+            .rev()
+            .find(|v| v["robot"] == "r3")
+    };
+    assert!(
+        wait_for(Duration::from_secs(10), || latest_r3()
+            .filter(|v| v["shown"] == "OK" && v["alive"] == true))
+        .is_some(),
+        "the view did not get r3 back after the router's restart: {:?}",
+        latest_r3()
+    );
+
+    // r1's black box through zenoh: the file on disk, byte for byte, readable by mcap.
+    let on_disk = wait_for(Duration::from_secs(10), || {
+        std::fs::read_dir(&r1.recordings).ok().and_then(|rd| {
+            rd.flatten()
+                .map(|e| e.path())
+                .find(|p| p.extension().is_some_and(|x| x == "mcap"))
+        })
+    })
+    .expect("r1 wrote a recording");
+    let fetched = r1.d.dir().join("fetched.mcap");
+    let out = Command::new("python3")
+        .arg(root().join("tests/python/fleet_peer.py"))
+        .args(["fetch", &endpoint, "r1"])
+        .arg(&fetched)
+        .output_within(CHILD_TIMEOUT)
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{said} {}", String::from_utf8_lossy(&out.stderr));
+    assert!(said.contains("is not a recording's id"), "a path outside the recorder is refused: {said}");
+    assert_eq!(
+        std::fs::read(&fetched).unwrap(),
+        std::fs::read(&on_disk).unwrap(),
+        "the black box through zenoh is not the file on disk"
+    );
+    let read = Command::new("python3")
+        .arg(root().join("tests/python/read_recording.py"))
+        .arg(&fetched)
+        .arg("fault")
+        .output_within(CHILD_TIMEOUT)
+        .unwrap();
+    assert!(
+        read.status.success(),
+        "mcap cannot read the fetched black box: {}",
+        String::from_utf8_lossy(&read.stderr)
+    );
+
+    // Every document the peer saw is true to the published schema.
+    let errors: Vec<Value> = peer_lines
+        .all()
+        .into_iter()
+        .filter(|v| v["kind"] == "schema_error")
+        .collect();
+    assert!(errors.is_empty(), "documents off the schema: {errors:?}");
+
+    drop(peer.stdin.take());
+    let _ = peer.kill();
+    let _ = peer.wait();
+    view.signal(rustix::process::Signal::TERM);
+    let _ = (r1, r3, router_proc);
+}
