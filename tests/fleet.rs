@@ -155,7 +155,14 @@ fn three_robots_through_a_router_a_view_and_an_independent_zenoh_peer() {
     let mut view = Proc::spawn(
         "view",
         Command::new(fleet_bin())
-            .args(["view", "--json", "--silent-ms", "3000", "--connect", &endpoint])
+            .args([
+                "view",
+                "--json",
+                "--silent-ms",
+                "3000",
+                "--connect",
+                &endpoint,
+            ])
             .stdout(Stdio::piped())
             .stderr(Stdio::null()),
     );
@@ -209,7 +216,9 @@ fn three_robots_through_a_router_a_view_and_an_independent_zenoh_peer() {
     for r in ["r2", "r3"] {
         assert!(
             wait_for(Duration::from_secs(10), || peer_lines
-                .find(|v| state_of(v, r, "state").is_some_and(|v| v["state"] == "OK")))
+                .find(
+                    |v| state_of(v, r, "state").is_some_and(|v| v["state"] == "OK")
+                ))
             .is_some(),
             "the peer never saw {r} OK"
         );
@@ -223,7 +232,9 @@ fn three_robots_through_a_router_a_view_and_an_independent_zenoh_peer() {
     }
     r2.procs.clear();
     let gone = wait_for(Duration::from_secs(5), || {
-        peer_lines.find(|v| v["kind"] == "alive" && v["key"] == "faultmon/r2/alive" && v["alive"] == false)
+        peer_lines.find(|v| {
+            v["kind"] == "alive" && v["key"] == "faultmon/r2/alive" && v["alive"] == false
+        })
     })
     .expect("the peer sees r2's liveliness go");
     let unknown = wait_for(Duration::from_secs(5), || {
@@ -250,7 +261,10 @@ fn three_robots_through_a_router_a_view_and_an_independent_zenoh_peer() {
                     && v["at_unix_ms"].as_u64().unwrap_or(0) > restarted
             })
         });
-        assert!(back.is_some(), "{r} did not come back after the router restarted");
+        assert!(
+            back.is_some(),
+            "{r} did not come back after the router restarted"
+        );
     }
     let latest_r3 = || {
         view_lines
@@ -284,8 +298,15 @@ fn three_robots_through_a_router_a_view_and_an_independent_zenoh_peer() {
         .output_within(CHILD_TIMEOUT)
         .unwrap();
     let said = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{said} {}", String::from_utf8_lossy(&out.stderr));
-    assert!(said.contains("is not a recording's id"), "a path outside the recorder is refused: {said}");
+    assert!(
+        out.status.success(),
+        "{said} {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        said.contains("is not a recording's id"),
+        "a path outside the recorder is refused: {said}"
+    );
     assert_eq!(
         std::fs::read(&fetched).unwrap(),
         std::fs::read(&on_disk).unwrap(),
@@ -301,6 +322,23 @@ fn three_robots_through_a_router_a_view_and_an_independent_zenoh_peer() {
         read.status.success(),
         "mcap cannot read the fetched black box: {}",
         String::from_utf8_lossy(&read.stderr)
+    );
+    // Its metadata names the robot, the cause, the wheel and the config, as the state did.
+    let summary: Value = serde_json::from_slice(&read.stdout).expect("the reader's summary");
+    let meta = &summary["metadata"];
+    assert_eq!(meta["robot"], "r1", "{meta}");
+    assert_eq!(meta["state"], "FAULT", "{meta}");
+    assert_eq!(
+        meta["config_hash"],
+        r1.d.config().fingerprint().as_str(),
+        "{meta}"
+    );
+    let doc_hash = peer_lines
+        .find(|v| state_of(v, "r1", "state").is_some())
+        .and_then(|v| v["config_hash"].as_str().map(str::to_string));
+    assert_eq!(
+        doc_hash.as_deref(),
+        Some(r1.d.config().fingerprint().as_str())
     );
 
     // Every document the peer saw is true to the published schema.

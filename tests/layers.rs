@@ -163,14 +163,33 @@ fn the_adapter_and_the_dashboard_do_not_depend_on_the_daemon() {
 #[test]
 fn the_daemon_links_no_zenoh() {
     let out = Command::new(env!("CARGO"))
-        .args(["tree", "-p", "faultmon", "-e", "normal", "--prefix", "none", "--offline"])
+        .args([
+            "tree",
+            "-p",
+            "faultmon",
+            "-e",
+            "normal",
+            "--prefix",
+            "none",
+            "--offline",
+        ])
         .current_dir(root())
         .output()
         .expect("cargo tree");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let tree = String::from_utf8_lossy(&out.stdout);
-    let crates: BTreeSet<&str> = tree.lines().filter_map(|l| l.split_whitespace().next()).collect();
-    assert!(crates.contains("iceoryx2"), "cargo tree printed the daemon's crates: {tree}");
+    let crates: BTreeSet<&str> = tree
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .collect();
+    assert!(
+        crates.contains("iceoryx2"),
+        "cargo tree printed the daemon's crates: {tree}"
+    );
     for c in crates {
         assert!(
             !c.starts_with("zenoh") && c != "tokio",

@@ -357,6 +357,13 @@ fn a_scaled_wheel_locks_with_the_fault_and_diagnostics_name_it() {
         named,
         "the diagnostics never named wheel 2 (front_left):\n{s}"
     );
+    // The robot's name, as its fleet keys and its flight recordings carry it.
+    let robot = r.d.config().robot_name();
+    assert_eq!(
+        fault.json.get("hardware_id").and_then(|v| v.as_str()),
+        Some(robot.as_str()),
+        "the diagnostics' hardware_id is not the robot's name"
+    );
     // The lock went true no later than 100 ms after the FAULT's diagnostics (both are
     // published on the change), and never false again.
     let locks = r.locks();

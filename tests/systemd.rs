@@ -33,6 +33,10 @@ fn unit_file_for_verify(dir: &std::path::Path, name: &str) -> std::path::PathBuf
             "/usr/local/bin/faultmon-ros",
             crate::util::ros_bin().to_str().unwrap(),
         )
+        .replace(
+            "/usr/local/bin/faultmon-fleet",
+            crate::util::fleet_bin().to_str().unwrap(),
+        )
         .replace("/usr/local/bin/faultmon ", &format!("{} ", bin().display())),
     )
     .unwrap();
@@ -67,6 +71,39 @@ fn verify_and_score(unit: &std::path::Path, name: &str) -> f64 {
         .unwrap_or_else(|| panic!("no exposure score in: {text}"));
     eprintln!("systemd-analyze security exposure of {name}: {score}");
     score
+}
+
+#[test]
+fn the_fleet_unit_verifies_is_hardened_and_not_bound_to_the_daemon() {
+    if !have("systemd-analyze") {
+        crate::util::skip("systemd-analyze not installed (.ci/run installs it)");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("faultmon-fleet-unit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    unit_for_verify(&dir);
+    let unit = unit_file_for_verify(&dir, "faultmon-fleet.service");
+    let score = verify_and_score(&unit, "faultmon-fleet.service");
+    // The network (zenoh) is the only exposure beyond the daemon's.
+    assert!(score <= 3.0, "exposure {score}");
+    let unit_text = std::fs::read_to_string(&unit).unwrap();
+    for must in [
+        "After=faultmon.service",
+        "User=robot",
+        "RestartPreventExitStatus=64",
+        "RemoveIPC=no",
+        "PrivateTmp=no",
+        "MemoryMax=",
+        "ProtectSystem=strict",
+    ] {
+        assert!(unit_text.contains(must), "{must}");
+    }
+    // A dead daemon is what the fleet must hear about: the sidecar outlives it.
+    assert!(
+        !unit_text.contains("BindsTo="),
+        "the sidecar is bound to the daemon"
+    );
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

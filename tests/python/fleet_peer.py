@@ -78,7 +78,8 @@ def watch(endpoint, schema_path):
         if errs:
             out(kind="schema_error", key=key, errors=errs)
         out(kind="state", key=key, robot=doc.get("robot"), state=doc.get("state"),
-            causes=doc.get("causes"), wheel=doc.get("wheel"), seq=doc.get("seq"))
+            causes=doc.get("causes"), wheel=doc.get("wheel"), seq=doc.get("seq"),
+            config_hash=doc.get("config_hash"))
 
     def on_alive(sample):
         out(kind="alive", key=str(sample.key_expr), alive=sample.kind == zenoh.SampleKind.PUT)

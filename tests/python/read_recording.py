@@ -112,7 +112,12 @@ def main():
     else:
         if not event["reset_publisher_id"].strip("0"):
             fail(f"a reset without its publisher: {event}")
+    # What a fleet searches its recordings by (Foxglove's metadata search).
+    for k in ("robot", "state", "cause", "wheel", "scale_error", "stop_unix_ns", "config_hash"):
+        if k not in meta["faultmon"]:
+            fail(f"metadata faultmon has no {k}: {meta['faultmon']}")
     print(json.dumps({
+        "metadata": meta["faultmon"],
         "channels": len(channels),
         "counts": {t: len(m) for t, m in msgs.items()},
         "event": event,

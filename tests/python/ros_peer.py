@@ -243,7 +243,7 @@ def main():
                     key = (int(st.level), st.message, values.get("wheel"))
                     if key != last_diag:
                         last_diag = key
-                        emit({"t": round(now_s, 4), "diag": int(st.level), "message": st.message, "values": values})
+                        emit({"t": round(now_s, 4), "diag": int(st.level), "message": st.message, "values": values, "hardware_id": st.hardware_id})
         for s in r_reset.take(N=10):
             if isinstance(s, TriggerResponse) and list(s.guid) == my_guid:
                 emit({"t": round(now_s, 4), "reset": bool(s.success), "message": s.message})

@@ -29,3 +29,19 @@ impl Config {
         out
     }
 }
+
+impl Config {
+    /// The config's identity, `fnv1a64:` and 16 hex digits of FNV-1a over the effective TOML
+    /// ([`Config::to_effective_toml`]): two files that differ only in comments or in spelling
+    /// out a default are the same config. What the fleet's state and every flight recording
+    /// carry, so that an owner sees which robots run which config. An identifier, not a
+    /// signature (nothing is trusted because of it), and no hash crate in the daemon.
+    pub fn fingerprint(&self) -> String {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in self.to_effective_toml().bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        format!("fnv1a64:{h:016x}")
+    }
+}

@@ -245,7 +245,8 @@ const SERVICE: Allowed = Allowed::Text("an iceoryx2 service name: 1 to 200 print
 const ROS_NAME: Allowed =
     Allowed::Text("an absolute ROS 2 name: /a/b, each part letters, digits and _");
 const NONEMPTY: Allowed = Allowed::Text("a non-empty name");
-const ENDPOINTS: Allowed = Allowed::Text("a list of zenoh endpoints: tcp/HOST:PORT or tls/HOST:PORT");
+const ENDPOINTS: Allowed =
+    Allowed::Text("a list of zenoh endpoints: tcp/HOST:PORT or tls/HOST:PORT");
 const ABS_OR_EMPTY: Allowed = Allowed::Text("empty, or an absolute path");
 
 use Given::{Required, Unset};

@@ -317,14 +317,15 @@ impl Config {
     }
 
     /// The robot's name in the fleet: `robot.name`, or where that is empty the host's name
-    /// (`/proc/sys/kernel/hostname`) with every character a zenoh key cannot carry made `_`
-    /// ("robot" when even that is unreadable). One name for the fleet's keys, the
-    /// `/diagnostics` hardware_id and the flight recordings' metadata.
+    /// (uname's nodename: no /proc, which a hardened unit hides) with every character a zenoh
+    /// key cannot carry made `_` ("robot" when even that is empty). One name for the fleet's
+    /// keys, the `/diagnostics` hardware_id and the flight recordings' metadata.
     pub fn robot_name(&self) -> String {
         if !self.name.is_empty() {
             return self.name.clone();
         }
-        let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default();
+        let uname = rustix::system::uname();
+        let host = uname.nodename().to_string_lossy().into_owned();
         let cleaned: String = host
             .trim()
             .chars()

@@ -58,7 +58,11 @@ impl Row {
 
     /// The wheel column: name and ε̂.
     pub fn wheel(&self) -> String {
-        match self.last.as_ref().and_then(|r| r.wheel.clone().map(|w| (w, r.epsilon))) {
+        match self
+            .last
+            .as_ref()
+            .and_then(|r| r.wheel.clone().map(|w| (w, r.epsilon)))
+        {
             Some((w, Some(e))) => format!("{w} ε̂={e:+.3}"),
             Some((w, None)) => w,
             None => String::new(),
@@ -161,7 +165,12 @@ mod tests {
     #[test]
     fn stopped_first_and_a_robot_not_heard_is_unknown_never_ok() {
         let mut b = Board::new(3000);
-        for (n, s) in [("a", "OK"), ("b", "FAULT"), ("c", "OK"), ("d", "NO_MONITOR")] {
+        for (n, s) in [
+            ("a", "OK"),
+            ("b", "FAULT"),
+            ("c", "OK"),
+            ("d", "NO_MONITOR"),
+        ] {
             b.on_report(report(n, s), 1000);
             b.on_alive(n, true);
         }

@@ -10,6 +10,8 @@
 //!   with a published schema), a liveliness token and a queryable of the black boxes
 //!   ([`stops`]);
 //! - **`view`**, the fleet as a live table ([`view`], over the pure [`board`]);
+//! - **`serve`**, the same table as a web page, live over server-sent events, with each
+//!   robot's newest black box a click away ([`serve`]);
 //! - **`router`**, zenoh's router embedded ([`router`]) for a small site and the tests.
 //!
 //! [`session`] builds every command's zenoh session from `[fleet]`.
@@ -25,6 +27,7 @@
 pub mod board;
 pub mod report;
 pub mod router;
+pub mod serve;
 pub mod session;
 pub mod sidecar;
 pub mod stops;

@@ -40,6 +40,21 @@ enum Command {
         #[arg(long, default_value_t = 3000)]
         silent_ms: u64,
     },
+    /// The fleet's table as a web page, live (server-sent events), black boxes a click away.
+    Serve {
+        /// The address to serve on (e.g. 127.0.0.1:8080).
+        #[arg(long)]
+        listen: std::net::SocketAddr,
+        /// Join as the config's [fleet] says.
+        #[arg(long, short, conflicts_with = "connect")]
+        config: Option<PathBuf>,
+        /// Or as a client of these routers (tcp/HOST:PORT).
+        #[arg(long, num_args = 1..)]
+        connect: Vec<String>,
+        /// A robot silent this long is UNKNOWN (ms).
+        #[arg(long, default_value_t = 3000)]
+        silent_ms: u64,
+    },
     /// zenoh's router, embedded: where the robots and the views meet.
     Router {
         /// Endpoints to listen on (default tcp/[::]:7447).
@@ -94,6 +109,20 @@ fn main() -> ExitCode {
                 };
                 if let Some(session) = link.open_retrying(&signals)? {
                     faultmon_fleet::view::run(&session, json, silent_ms, &signals)?;
+                }
+            }
+            Command::Serve {
+                listen,
+                config,
+                connect,
+                silent_ms,
+            } => {
+                let link = match config {
+                    Some(p) => Link::of(&faultmon_config::Config::from_file(&p)?.fleet),
+                    None => Link::client(connect),
+                };
+                if let Some(session) = link.open_retrying(&signals)? {
+                    faultmon_fleet::serve::run(session, listen, silent_ms, &signals)?;
                 }
             }
             Command::Router {

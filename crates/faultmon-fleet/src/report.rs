@@ -50,7 +50,8 @@ pub struct Report {
     pub resets: u64,
     /// The last stop's time to standstill where `faultmon-ros` measured it (s), or null.
     pub last_stop_time_s: Option<f64>,
-    /// `sha3-256:` and the hex digest of the config file the sidecar read.
+    /// The config's fingerprint (`faultmon_config::Config::fingerprint`: `fnv1a64:` and 16
+    /// hex digits of its effective TOML), as every flight recording's metadata carries it.
     pub config_hash: String,
     /// The config's tuning provenance: its `# faultmon-lab tune:` line, or null.
     pub tuning: Option<String>,
@@ -93,27 +94,24 @@ pub struct Seen<'a> {
     pub wheels: &'a [String],
 }
 
-/// The config's identity: its hash and tuning provenance.
+/// The config's identity: its fingerprint and tuning provenance.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Provenance {
-    /// `sha3-256:<hex>`.
+    /// `fnv1a64:<hex>`.
     pub config_hash: String,
     /// The `# faultmon-lab tune:` line, without the `# `.
     pub tuning: Option<String>,
 }
 
 impl Provenance {
-    /// Of the config file's bytes.
-    pub fn of(text: &[u8]) -> Provenance {
-        use sha3::Digest;
-        let digest = sha3::Sha3_256::digest(text);
-        let hex: String = digest.iter().map(|b| format!("{b:02x}")).collect();
+    /// Of a config with its file's text (the tuning line is a comment).
+    pub fn of(fingerprint: String, text: &[u8]) -> Provenance {
         let tuning = String::from_utf8_lossy(text)
             .lines()
             .find_map(|l| l.strip_prefix("# faultmon-lab tune:"))
             .map(|rest| format!("faultmon-lab tune:{rest}"));
         Provenance {
-            config_hash: format!("sha3-256:{hex}"),
+            config_hash: fingerprint,
             tuning,
         }
     }
@@ -291,8 +289,10 @@ mod tests {
             ros: None,
             wheels: &wheels,
         };
-        let p = Provenance::of(b"# faultmon-lab tune: 4 session(s)\n[robot]\n");
-        assert!(p.config_hash.starts_with("sha3-256:") && p.config_hash.len() == 9 + 64);
+        let p = Provenance::of(
+            "fnv1a64:0123456789abcdef".into(),
+            b"# faultmon-lab tune: 4 session(s)\n[robot]\n",
+        );
         assert_eq!(p.tuning.as_deref(), Some("faultmon-lab tune: 4 session(s)"));
         let mut r = Reporter::new("r1".into(), p);
         let (rep, changed) = r.report(&seen, 1000);

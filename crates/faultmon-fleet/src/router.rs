@@ -23,7 +23,10 @@ pub fn run(
         lease_ms: 10_000,
     };
     let session = link.open()?;
-    tracing::info!("faultmon-fleet router on {listen:?} (zenoh id {})", session.zid());
+    tracing::info!(
+        "faultmon-fleet router on {listen:?} (zenoh id {})",
+        session.zid()
+    );
     eprintln!("faultmon-fleet router: listening on {listen:?}");
     while !signals.stop_requested() {
         std::thread::sleep(Duration::from_millis(100));

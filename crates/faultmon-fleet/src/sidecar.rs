@@ -79,7 +79,10 @@ pub fn run(cfg: &Config, config_text: &[u8], signals: &Signals) -> Result<(), Fl
     let mut status_c = StatusClient::open(cfg)?;
     let mut ros_c = RosStatusClient::open(cfg)?;
     let wheels: Vec<String> = cfg.wheels.iter().map(|w| w.name.clone()).collect();
-    let mut reporter = Reporter::new(robot.clone(), Provenance::of(config_text));
+    let mut reporter = Reporter::new(
+        robot.clone(),
+        Provenance::of(cfg.fingerprint(), config_text),
+    );
     let interval_ns = (f.publish_interval_s * 1e9) as u64;
     let (mut status, mut ros) = (None, None);
     let mut seq = 0u64;

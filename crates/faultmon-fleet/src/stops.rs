@@ -46,7 +46,9 @@ pub enum StopRefused {
     #[error("more than {0} recordings asked for this minute (fleet.stop_queries_per_min): ask again later")]
     RateLimited(u32),
     /// The recorder has no directory (off, or no `$STATE_DIRECTORY`).
-    #[error("this robot's flight recorder has no directory (recorder.enabled, recorder.directory)")]
+    #[error(
+        "this robot's flight recorder has no directory (recorder.enabled, recorder.directory)"
+    )]
     NoRecorder,
     /// Reading it failed.
     #[error("{0}")]

@@ -98,6 +98,10 @@ pub struct RecordedConfig {
     pub detectors: DetectorParams,
     /// Wheel names.
     pub wheels: Vec<String>,
+    /// The robot's name (`robot.name`, else the host's).
+    pub robot: String,
+    /// [`Config::fingerprint`].
+    pub fingerprint: String,
 }
 
 impl RecordedConfig {
@@ -107,6 +111,8 @@ impl RecordedConfig {
             toml: cfg.to_effective_toml(),
             detectors: cfg.detectors.clone(),
             wheels: cfg.kinematics.names().to_vec(),
+            robot: cfg.robot_name(),
+            fingerprint: cfg.fingerprint(),
         }
     }
 }

@@ -254,6 +254,33 @@ pub fn write(path: &Path, w: &Window, wall_offset_ns: u64) -> Result<(), FileErr
         "faultmon_version".to_string(),
         env!("CARGO_PKG_VERSION").to_string(),
     );
+    // What a fleet searches its recordings by (Foxglove's metadata search): which robot, why,
+    // which wheel, how far off, when, with which config.
+    let e = &w.event;
+    meta.insert("robot".to_string(), cfg.robot.clone());
+    meta.insert("state".to_string(), state::name(e.to.state).to_string());
+    meta.insert("cause".to_string(), cause::names(e.to.cause, "|"));
+    meta.insert(
+        "wheel".to_string(),
+        usize::try_from(e.isolated_wheel)
+            .ok()
+            .and_then(|i| cfg.wheels.get(i))
+            .cloned()
+            .unwrap_or_default(),
+    );
+    meta.insert(
+        "scale_error".to_string(),
+        if e.scale_error.is_finite() && e.isolated_wheel >= 0 {
+            format!("{:.4}", e.scale_error)
+        } else {
+            String::new()
+        },
+    );
+    meta.insert(
+        "stop_unix_ns".to_string(),
+        e.at_ns.wrapping_add(wall_offset_ns).to_string(),
+    );
+    meta.insert("config_hash".to_string(), cfg.fingerprint.clone());
     out.write_metadata(&mcap::records::Metadata {
         name: "faultmon".into(),
         metadata: meta,

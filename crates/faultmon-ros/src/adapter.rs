@@ -1126,11 +1126,9 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
     }
     let lock_period_ns = (1e9 / a.lock_rate_hz) as u64;
     let diag_period_ns = (1e9 / a.diagnostics_rate_hz) as u64;
-    let hardware_id = format!(
-        "faultmon {} (shared memory {})",
-        domain.node_name,
-        domain.root_path.as_deref().unwrap_or("default")
-    );
+    // The robot's name, as its fleet keys and flight recordings carry it: Foxglove's
+    // diagnostics panel and the diagnostic aggregator group a fleet's statuses by it.
+    let hardware_id = cfg.robot_name();
     let step_hook = clock_step_hook();
     let reply_topic = format!("rr{}Reply", a.reset_service);
     // The stop topic is twist_mux's highest input, above the lock: a foreign writer there
