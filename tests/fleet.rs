@@ -6,7 +6,10 @@
 //! published schema; the FAULT reaches the view within 1 s of the daemon's state; the killed
 //! robot is UNKNOWN within its lease; a router killed and restarted gets every robot back; and
 //! the faulted robot's black box fetched through zenoh is the file on disk, byte for byte, and
-//! opens with the independent `mcap` reader.
+//! opens with the independent `mcap` reader. The web page (`faultmon-fleet serve`) in a real
+//! headless Chromium: the three robots listed, the faulted one red with its cause within 2 s of
+//! the daemon's FAULT, the killed one UNKNOWN — checked on the DOM — and a screenshot kept in
+//! `target/test-artefacts/fleet-page.png`.
 
 use crate::util::{
     bin, fleet_bin, lab_bin, python_has, root, wait_for, Domain, HangGuard, OutputWithin, Proc,
@@ -54,6 +57,43 @@ fn unix_ms() -> u64 {
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap()
         .as_millis() as u64
+}
+
+/// Headless Chromium (Debian's, which `tests/run` installs) on `url`: `--dump-dom` or
+/// `--screenshot=FILE` in `what`.
+fn chromium(url: &str, what: &str, profile: &std::path::Path) -> String {
+    let out = Command::new("chromium")
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--window-size=1200,400",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(what)
+        .arg(url)
+        .output_within(CHILD_TIMEOUT)
+        .expect("chromium runs");
+    assert!(
+        out.status.success(),
+        "chromium {what}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// The `<tr>` of robot `robot` in a dumped page.
+fn row_of<'a>(dom: &'a str, robot: &str) -> &'a str {
+    let start = dom
+        .find(&format!("<tr id=\"robot-{robot}\""))
+        .unwrap_or_else(|| panic!("no row for {robot} on the page: {dom}"));
+    let end = dom[start..].find("</tr>").map_or(dom.len(), |e| start + e);
+    &dom[start..end]
 }
 
 fn free_port() -> u16 {
@@ -124,6 +164,14 @@ impl Robot {
     }
 }
 
+fn which(tool: &str) -> Option<std::path::PathBuf> {
+    std::env::var_os("PATH").and_then(|p| {
+        std::env::split_paths(&p)
+            .map(|d| d.join(tool))
+            .find(|f| f.is_file())
+    })
+}
+
 fn state_of<'a>(v: &'a Value, robot: &str, kind: &str) -> Option<&'a Value> {
     (v["kind"] == kind && v["robot"] == robot).then_some(v)
 }
@@ -133,9 +181,22 @@ fn three_robots_through_a_router_a_view_and_an_independent_zenoh_peer() {
     if !python_has("zenoh", "eclipse-zenoh==1.10.2") || !python_has("mcap", "mcap==1.3.0") {
         return;
     }
+    if which("chromium").is_none() {
+        crate::util::skip("chromium not installed (tests/run installs Debian's chromium)");
+        return;
+    }
     let _g = HangGuard::new("fleet e2e", 180);
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
     let mut router_proc = router(&endpoint);
+    let web = format!("127.0.0.1:{}", free_port());
+    let _serve = Proc::spawn(
+        "serve",
+        Command::new(fleet_bin())
+            .args(["serve", "--listen", &web, "--connect", &endpoint])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null()),
+    );
+    let url = format!("http://{web}/");
     let r1 = Robot::start("r1", &endpoint, Some("scale:1:-0.3@4"));
     let mut r2 = Robot::start("r2", &endpoint, None);
     let r3 = Robot::start("r3", &endpoint, None);
@@ -183,6 +244,22 @@ fn three_robots_through_a_router_a_view_and_an_independent_zenoh_peer() {
         }
     }
     let fault_unix_ms = fault_unix_ms.expect("r1's daemon reaches FAULT");
+
+    // A browser opened at the daemon's FAULT shows it red, with its cause, within 2 s (the
+    // page stamps when it first drew each robot in FAULT).
+    let profile = r1.d.dir().join("chromium");
+    let dom = chromium(&url, "--dump-dom", &profile);
+    let row = row_of(&dom, "r1");
+    assert!(row.contains("class=\"fault\""), "r1 is not red: {row}");
+    let seen: u64 = row
+        .split("data-fault-seen-ms=\"")
+        .nth(1)
+        .and_then(|r| r.split('"').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no fault stamp on r1's row: {row}"));
+    let page_delay = seen as i64 - fault_unix_ms as i64;
+    eprintln!("fleet: FAULT daemon → web page (a browser opened at the FAULT) {page_delay} ms");
+    assert!(page_delay <= 2000, "the page turned r1 red {page_delay} ms after the FAULT");
 
     // The view: FAULT within 1 s of the daemon's state, with the wheel.
     let shown = wait_for(Duration::from_secs(5), || {
@@ -247,6 +324,27 @@ fn three_robots_through_a_router_a_view_and_an_independent_zenoh_peer() {
         unknown["at_unix_ms"].as_u64().unwrap() as i64 - killed_at as i64
     );
     assert_eq!(unknown["state"], "OK", "its last word is kept");
+
+    // The page: three robots, r1 red with its cause and wheel, r2 UNKNOWN with its last word,
+    // r3 OK; and a screenshot of it for the record.
+    let dom = chromium(&url, "--dump-dom", &profile);
+    let (row1, row2, row3) = (row_of(&dom, "r1"), row_of(&dom, "r2"), row_of(&dom, "r3"));
+    assert!(row1.contains("class=\"fault\"") && row1.contains("wheel") && row1.contains("front_right"), "{row1}");
+    assert!(row2.contains("class=\"unknown\"") && row2.contains("last: OK"), "{row2}");
+    assert!(row3.contains("class=\"ok\""), "{row3}");
+    assert_eq!(dom.matches("<tr id=\"robot-").count(), 3, "{dom}");
+    let artefacts = root().join("target/test-artefacts");
+    std::fs::create_dir_all(&artefacts).unwrap();
+    let shot = artefacts.join("fleet-page.png");
+    let _ = std::fs::remove_file(&shot);
+    chromium(&url, &format!("--screenshot={}", shot.display()), &profile);
+    let png = image::open(&shot).expect("the screenshot is a PNG").to_rgb8();
+    let red = png
+        .pixels()
+        .filter(|p| p.0[0] > 200 && p.0[1] < 80 && p.0[2] < 80)
+        .count();
+    assert!(red > 1000, "the screenshot shows no red row ({red} red pixels)");
+    eprintln!("fleet: page screenshot {}", shot.display());
 
     // The router killed and restarted: every living robot back, at the peer and in the view.
     router_proc.signal(rustix::process::Signal::KILL);

@@ -42,7 +42,8 @@ pub struct Report {
     pub epsilon: Option<f64>,
     /// The smallest probability of the paper's test in the last state, or null.
     pub min_probability: Option<f64>,
-    /// When this state began (UNIX ms; the sidecar's first sight of it if it began before).
+    /// When this state began (UNIX ms; the sidecar's first sight of it if it began before;
+    /// causes that change within the state do not move it).
     pub since_unix_ms: u64,
     /// A FAULT is latched until someone resets it at the robot.
     pub latched: bool,
@@ -206,11 +207,16 @@ impl Reporter {
             attribution: attribution.clone(),
             wheel: wheel.clone(),
         };
+        // News: any change of the headline. `since`: when the state itself last changed (a
+        // FAULT whose causes grow is still the same stop).
         let changed = self.current.as_ref().is_none_or(|(h, _)| *h != headline);
+        let since = match &self.current {
+            Some((h, t)) if h.state == headline.state => *t,
+            _ => now_unix_ms,
+        };
         if changed {
-            self.current = Some((headline, now_unix_ms));
+            self.current = Some((headline, since));
         }
-        let since = self.current.as_ref().map_or(now_unix_ms, |(_, t)| *t);
         let report = Report {
             schema: SCHEMA_ID.to_string(),
             robot: self.robot.clone(),
@@ -308,6 +314,14 @@ mod tests {
         let (rep2, changed) = r.report(&seen, 2000);
         assert!(!changed);
         assert_eq!(rep2.since_unix_ms, 1000);
+        // More causes in the same FAULT: news, the same since.
+        let more = Seen {
+            safety: Some(safety(state::FAULT, cause::FAULT_WHEEL | cause::FAULT_X)),
+            ..seen
+        };
+        let (rep2b, changed) = r.report(&more, 2500);
+        assert!(changed);
+        assert_eq!(rep2b.since_unix_ms, 1000);
         // No believable state: NO_MONITOR, news.
         let (rep3, changed) = r.report(
             &Seen {

@@ -131,8 +131,14 @@ fn refused(code: StatusCode, why: String) -> Response {
     (code, [(header::CONTENT_TYPE, "text/plain; charset=utf-8")], why).into_response()
 }
 
-async fn page() -> Html<&'static str> {
-    Html(PAGE)
+/// The page with the board of this instant in it, so that it shows the fleet at once (the
+/// event stream then keeps it live). The JSON sits in a `<script type="application/json">`
+/// with every `<` escaped, so no string in it can close the element.
+async fn page(State(s): State<Shared>) -> Html<String> {
+    let board = serde_json::to_string(&s.snapshot())
+        .unwrap_or_else(|_| "{\"rows\":[]}".into())
+        .replace('<', "\\u003c");
+    Html(PAGE.replace("/*INITIAL*/", &board))
 }
 
 async fn rows(State(s): State<Shared>) -> Response {
