@@ -453,3 +453,111 @@ fn three_robots_through_a_router_a_view_and_an_independent_zenoh_peer() {
     view.signal(rustix::process::Signal::TERM);
     let _ = (r1, r3, router_proc);
 }
+
+/// The shipped access control (`config/fleet/router-acl.json5`) on the embedded router, with
+/// user/password authentication: robot-1's sidecar is heard by the operations user; robot-2,
+/// authenticated, writing a forged state under robot-1's prefix is refused by the router (the
+/// watcher never sees it), while its writes under its own prefix pass (so the refusal is the
+/// ACL's, not a dead peer); a wrong password does not get in.
+#[test]
+fn the_shipped_acl_lets_each_robot_write_only_under_its_own_prefix() {
+    if !python_has("zenoh", "eclipse-zenoh==1.10.2") {
+        return;
+    }
+    let _g = HangGuard::new("fleet acl", 120);
+    let d = Domain::new("fleet-acl", "", "");
+    let users = d.dir().join("fleet-users.txt");
+    std::fs::write(&users, "robot-1:pw-1\nrobot-2:pw-2\nops:pw-ops\n").unwrap();
+    let acl = d.dir().join("router-acl.json5");
+    let shipped = std::fs::read_to_string(root().join("config/fleet/router-acl.json5")).unwrap();
+    assert!(shipped.contains("/etc/faultmon/fleet-users.txt"));
+    std::fs::write(
+        &acl,
+        shipped.replace("/etc/faultmon/fleet-users.txt", users.to_str().unwrap()),
+    )
+    .unwrap();
+    let creds = d.dir().join("robot-1.json5");
+    let shipped_creds =
+        std::fs::read_to_string(root().join("config/fleet/robot-credentials.json5")).unwrap();
+    std::fs::write(&creds, shipped_creds.replace("change-me", "pw-1")).unwrap();
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let _router = Proc::spawn(
+        "router",
+        Command::new(fleet_bin())
+            .args(["router", "--listen", &endpoint, "--zenoh-config"])
+            .arg(&acl)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null()),
+    );
+    std::fs::write(
+        &d.config_path,
+        format!(
+            "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\nname = \"robot-1\"\n\
+             [daemon]\niceoryx2_root_path = \"{}/\"\niceoryx2_prefix = \"{}\"\n\
+             [fleet]\nconnect = [\"{endpoint}\"]\nzenoh_config = \"{}\"\n",
+            d.root.display(),
+            d.prefix,
+            creds.display()
+        ),
+    )
+    .unwrap();
+    let cfg = d.config_path.to_str().unwrap().to_string();
+    let _daemon = Proc::faultmon("daemon", &["run", "--config", &cfg]);
+    let _sim = Proc::faultmon("sim", &["sim", "--config", &cfg, "--seed", "3"]);
+    let _sidecar = Proc::spawn(
+        "sidecar",
+        Command::new(fleet_bin())
+            .args(["run", "--config", &cfg])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null()),
+    );
+    let peer = |user: &str, password: &str| {
+        let mut c = Command::new("python3");
+        c.arg(root().join("tests/python/fleet_peer.py"))
+            .env("FLEET_USER", user)
+            .env("FLEET_PASSWORD", password)
+            .env("FAULTMON_DIE_WITH_PARENT", "1");
+        c
+    };
+    let mut watcher = peer("ops", "pw-ops")
+        .args(["watch", &endpoint])
+        .arg(root().join("crates/faultmon-fleet/schema/state.schema.json"))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start the watcher");
+    let heard = Lines::collect(watcher.stdout.take().unwrap());
+    assert!(
+        wait_for(Duration::from_secs(20), || heard
+            .find(|v| state_of(v, "robot-1", "state").is_some_and(|v| v["state"] == "OK")))
+        .is_some(),
+        "the operations user never heard robot-1: {:?}",
+        heard.all()
+    );
+    for (key, seq) in [("faultmon/robot-1/state", "999999"), ("faultmon/robot-2/state", "888888")] {
+        let out = peer("robot-2", "pw-2")
+            .args(["put", &endpoint, key, seq])
+            .output_within(CHILD_TIMEOUT)
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    assert!(
+        wait_for(Duration::from_secs(5), || heard.find(|v| v["seq"] == 888888)).is_some(),
+        "robot-2's writes under its own prefix never arrived: the refusal below would prove nothing"
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(
+        heard.find(|v| v["seq"] == 999999).is_none(),
+        "the router let robot-2 write under robot-1's prefix"
+    );
+    let out = peer("ops", "wrong")
+        .args(["put", &endpoint, "faultmon/robot-1/state", "777777"])
+        .output_within(CHILD_TIMEOUT)
+        .unwrap();
+    assert!(!out.status.success(), "a wrong password got in");
+    assert!(heard.find(|v| v["seq"] == 777777).is_none());
+    drop(watcher.stdin.take());
+    let _ = watcher.kill();
+    let _ = watcher.wait();
+}

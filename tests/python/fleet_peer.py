@@ -6,10 +6,12 @@ router, no faultmon code.
                                         the published schema (a mismatch is a line too)
   fleet_peer.py fetch ENDPOINT ROBOT OUT  lists faultmon/ROBOT/stops, fetches the newest
                                         recording into OUT, prints what it did
-  fleet_peer.py put ENDPOINT KEY        puts one forged state on KEY, prints whether zenoh
-                                        accepted it locally
+  fleet_peer.py put ENDPOINT KEY SEQ    puts a forged state (seq SEQ) on KEY ten times
+
+FLEET_USER and FLEET_PASSWORD, when set, authenticate the peer (zenoh's user/password).
 """
 import json
+import os
 import sys
 import threading
 import time
@@ -20,6 +22,10 @@ import zenoh
 def session(endpoint):
     conf = zenoh.Config()
     conf.insert_json5("mode", '"client"')
+    # FLEET_USER / FLEET_PASSWORD: zenoh's user/password authentication (the ACL's subject).
+    if os.environ.get("FLEET_USER"):
+        conf.insert_json5("transport/auth/usrpwd", json.dumps(
+            {"user": os.environ["FLEET_USER"], "password": os.environ["FLEET_PASSWORD"]}))
     conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
     conf.insert_json5("scouting/multicast/enabled", "false")
     return zenoh.open(conf)
@@ -125,10 +131,17 @@ def fetch(endpoint, robot, path):
     return 0 if data is not None else 1
 
 
-def put(endpoint, key):
+def put(endpoint, key, seq):
+    """A forged state document on KEY, marked with SEQ, a few times over a second."""
     s = session(endpoint)
-    s.put(key, json.dumps({"robot": key.split("/")[1], "state": "OK"}))
-    time.sleep(0.5)
+    doc = {"schema": "faultmon.fleet.state/1", "robot": key.split("/")[1], "seq": int(seq),
+           "state": "OK", "causes": [], "attribution": None, "wheel": None, "epsilon": None,
+           "min_probability": None, "since_unix_ms": 0, "latched": False, "resets": 0,
+           "last_stop_time_s": None, "config_hash": "fnv1a64:0000000000000000", "tuning": None,
+           "published_unix_ms": int(time.time() * 1000)}
+    for _ in range(10):
+        s.put(key, json.dumps(doc))
+        time.sleep(0.1)
     s.close()
     out(kind="put", key=key)
 
@@ -140,6 +153,6 @@ if __name__ == "__main__":
     elif cmd == "fetch":
         sys.exit(fetch(sys.argv[2], sys.argv[3], sys.argv[4]))
     elif cmd == "put":
-        put(sys.argv[2], sys.argv[3])
+        put(sys.argv[2], sys.argv[3], sys.argv[4])
     else:
         sys.exit(f"unknown command {cmd}")
