@@ -259,7 +259,10 @@ fn three_robots_through_a_router_a_view_and_an_independent_zenoh_peer() {
         .unwrap_or_else(|| panic!("no fault stamp on r1's row: {row}"));
     let page_delay = seen as i64 - fault_unix_ms as i64;
     eprintln!("fleet: FAULT daemon → web page (a browser opened at the FAULT) {page_delay} ms");
-    assert!(page_delay <= 2000, "the page turned r1 red {page_delay} ms after the FAULT");
+    assert!(
+        page_delay <= 2000,
+        "the page turned r1 red {page_delay} ms after the FAULT"
+    );
 
     // The view: FAULT within 1 s of the daemon's state, with the wheel.
     let shown = wait_for(Duration::from_secs(5), || {
@@ -329,8 +332,14 @@ fn three_robots_through_a_router_a_view_and_an_independent_zenoh_peer() {
     // r3 OK; and a screenshot of it for the record.
     let dom = chromium(&url, "--dump-dom", &profile);
     let (row1, row2, row3) = (row_of(&dom, "r1"), row_of(&dom, "r2"), row_of(&dom, "r3"));
-    assert!(row1.contains("class=\"fault\"") && row1.contains("wheel") && row1.contains("front_right"), "{row1}");
-    assert!(row2.contains("class=\"unknown\"") && row2.contains("last: OK"), "{row2}");
+    assert!(
+        row1.contains("class=\"fault\"") && row1.contains("wheel") && row1.contains("front_right"),
+        "{row1}"
+    );
+    assert!(
+        row2.contains("class=\"unknown\"") && row2.contains("last: OK"),
+        "{row2}"
+    );
     assert!(row3.contains("class=\"ok\""), "{row3}");
     assert_eq!(dom.matches("<tr id=\"robot-").count(), 3, "{dom}");
     let artefacts = root().join("target/test-artefacts");
@@ -338,12 +347,17 @@ fn three_robots_through_a_router_a_view_and_an_independent_zenoh_peer() {
     let shot = artefacts.join("fleet-page.png");
     let _ = std::fs::remove_file(&shot);
     chromium(&url, &format!("--screenshot={}", shot.display()), &profile);
-    let png = image::open(&shot).expect("the screenshot is a PNG").to_rgb8();
+    let png = image::open(&shot)
+        .expect("the screenshot is a PNG")
+        .to_rgb8();
     let red = png
         .pixels()
         .filter(|p| p.0[0] > 200 && p.0[1] < 80 && p.0[2] < 80)
         .count();
-    assert!(red > 1000, "the screenshot shows no red row ({red} red pixels)");
+    assert!(
+        red > 1000,
+        "the screenshot shows no red row ({red} red pixels)"
+    );
     eprintln!("fleet: page screenshot {}", shot.display());
 
     // The router killed and restarted: every living robot back, at the peer and in the view.
@@ -530,17 +544,26 @@ fn the_shipped_acl_lets_each_robot_write_only_under_its_own_prefix() {
     let heard = Lines::collect(watcher.stdout.take().unwrap());
     assert!(
         wait_for(Duration::from_secs(20), || heard
-            .find(|v| state_of(v, "robot-1", "state").is_some_and(|v| v["state"] == "OK")))
+            .find(
+                |v| state_of(v, "robot-1", "state").is_some_and(|v| v["state"] == "OK")
+            ))
         .is_some(),
         "the operations user never heard robot-1: {:?}",
         heard.all()
     );
-    for (key, seq) in [("faultmon/robot-1/state", "999999"), ("faultmon/robot-2/state", "888888")] {
+    for (key, seq) in [
+        ("faultmon/robot-1/state", "999999"),
+        ("faultmon/robot-2/state", "888888"),
+    ] {
         let out = peer("robot-2", "pw-2")
             .args(["put", &endpoint, key, seq])
             .output_within(CHILD_TIMEOUT)
             .unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
     assert!(
         wait_for(Duration::from_secs(5), || heard.find(|v| v["seq"] == 888888)).is_some(),

@@ -128,7 +128,12 @@ fn query(session: &zenoh::Session, key: &str) -> Result<Vec<u8>, String> {
 }
 
 fn refused(code: StatusCode, why: String) -> Response {
-    (code, [(header::CONTENT_TYPE, "text/plain; charset=utf-8")], why).into_response()
+    (
+        code,
+        [(header::CONTENT_TYPE, "text/plain; charset=utf-8")],
+        why,
+    )
+        .into_response()
 }
 
 /// The page with the board of this instant in it, so that it shows the fleet at once (the
@@ -167,7 +172,10 @@ async fn events(
 
 async fn list(State(s): State<Shared>, Path(robot): Path<String>) -> Response {
     if !is_robot_name(&robot) {
-        return refused(StatusCode::BAD_REQUEST, format!("{robot:?} is not a robot's name"));
+        return refused(
+            StatusCode::BAD_REQUEST,
+            format!("{robot:?} is not a robot's name"),
+        );
     }
     let session = s.session.clone();
     let key = format!("faultmon/{robot}/stops");
@@ -180,10 +188,16 @@ async fn list(State(s): State<Shared>, Path(robot): Path<String>) -> Response {
 
 async fn fetch(State(s): State<Shared>, Path((robot, id)): Path<(String, String)>) -> Response {
     if !is_robot_name(&robot) {
-        return refused(StatusCode::BAD_REQUEST, format!("{robot:?} is not a robot's name"));
+        return refused(
+            StatusCode::BAD_REQUEST,
+            format!("{robot:?} is not a robot's name"),
+        );
     }
     if id != "latest" && !stops::is_recording_id(&id) {
-        return refused(StatusCode::BAD_REQUEST, format!("{id:?} is not a recording's id"));
+        return refused(
+            StatusCode::BAD_REQUEST,
+            format!("{id:?} is not a recording's id"),
+        );
     }
     let session = s.session.clone();
     let got = tokio::task::spawn_blocking(move || -> Result<(String, Vec<u8>), String> {
