@@ -10,6 +10,8 @@ use thiserror::Error;
 pub const UNIT: &str = include_str!("../systemd/faultmon.service");
 /// The ROS 2 adapter's unit, as shipped in `systemd/faultmon-ros.service`.
 pub const ROS_UNIT: &str = include_str!("../systemd/faultmon-ros.service");
+/// The fleet sidecar's unit, as shipped in `systemd/faultmon-fleet.service`.
+pub const FLEET_UNIT: &str = include_str!("../systemd/faultmon-fleet.service");
 /// The sysusers.d file.
 pub const SYSUSERS: &str = include_str!("../systemd/faultmon.sysusers");
 /// The tmpfiles.d file.
@@ -27,6 +29,10 @@ pub const UNIT_PATH: &str = "etc/systemd/system/faultmon.service";
 pub const ROS_BINARY_PATH: &str = "usr/local/bin/faultmon-ros";
 /// See [`BINARY_PATH`].
 pub const ROS_UNIT_PATH: &str = "etc/systemd/system/faultmon-ros.service";
+/// See [`BINARY_PATH`].
+pub const FLEET_BINARY_PATH: &str = "usr/local/bin/faultmon-fleet";
+/// See [`BINARY_PATH`].
+pub const FLEET_UNIT_PATH: &str = "etc/systemd/system/faultmon-fleet.service";
 /// See [`BINARY_PATH`].
 pub const SYSUSERS_PATH: &str = "etc/sysusers.d/faultmon.conf";
 /// See [`BINARY_PATH`].
@@ -83,23 +89,63 @@ pub fn installed_config() -> Result<String, faultmon_config::annotated::SetError
     set(&text, "recorder.enabled", "true")
 }
 
-/// Installs under `root`, copying the binary from `exe` (and with `ros`, the ROS 2 adapter
-/// from beside it, and its unit); configs already present are kept. Returns one line per
-/// action.
-pub fn install(root: &Path, exe: &Path, ros: bool) -> Result<Vec<String>, InstallError> {
+/// A companion of the daemon that `install-unit` can install beside it: a binary built beside
+/// this one, and its unit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Companion {
+    /// Its binary's name (beside this one).
+    pub binary: &'static str,
+    /// Where the binary goes.
+    pub binary_path: &'static str,
+    /// Its unit.
+    pub unit: &'static str,
+    /// Where the unit goes.
+    pub unit_path: &'static str,
+    /// The flag that asks for it.
+    pub flag: &'static str,
+}
+
+/// The ROS 2 adapter (`--ros`).
+pub const ROS: Companion = Companion {
+    binary: "faultmon-ros",
+    binary_path: ROS_BINARY_PATH,
+    unit: ROS_UNIT,
+    unit_path: ROS_UNIT_PATH,
+    flag: "--ros",
+};
+
+/// The fleet sidecar (`--fleet`).
+pub const FLEET: Companion = Companion {
+    binary: "faultmon-fleet",
+    binary_path: FLEET_BINARY_PATH,
+    unit: FLEET_UNIT,
+    unit_path: FLEET_UNIT_PATH,
+    flag: "--fleet",
+};
+
+/// Installs under `root`, copying the binary from `exe` (and each companion's binary from
+/// beside it, with its unit); configs already present are kept. Returns one line per action.
+pub fn install(
+    root: &Path,
+    exe: &Path,
+    companions: &[Companion],
+) -> Result<Vec<String>, InstallError> {
     let mut done = Vec::new();
-    if ros {
-        let adapter = exe.with_file_name("faultmon-ros");
-        let bin = std::fs::read(&adapter).map_err(|e| InstallError {
-            path: adapter.clone(),
+    for c in companions {
+        let from = exe.with_file_name(c.binary);
+        let bin = std::fs::read(&from).map_err(|e| InstallError {
+            path: from.clone(),
             source: std::io::Error::new(
                 e.kind(),
-                format!("{e}: --ros installs the adapter from beside this binary; build it first (cargo build --release -p faultmon-ros)"),
+                format!(
+                    "{e}: {} installs {} from beside this binary; build it first (cargo build --release -p {})",
+                    c.flag, c.binary, c.binary
+                ),
             ),
         })?;
         for (rel, content, mode) in [
-            (ROS_BINARY_PATH, bin.as_slice(), 0o755),
-            (ROS_UNIT_PATH, ROS_UNIT.as_bytes(), 0o644),
+            (c.binary_path, bin.as_slice(), 0o755),
+            (c.unit_path, c.unit.as_bytes(), 0o644),
         ] {
             let p = root.join(rel);
             write(&p, content, mode)?;
@@ -148,10 +194,13 @@ pub enum Configs {
 /// What `install-unit` does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Action {
-    /// Install (configs already present are kept); `ros`: the ROS 2 adapter too.
+    /// Install (configs already present are kept); `ros`: the ROS 2 adapter too; `fleet`: the
+    /// fleet sidecar too.
     Install {
         /// The ROS 2 adapter and its unit too.
         ros: bool,
+        /// The fleet sidecar and its unit too.
+        fleet: bool,
     },
     /// Remove what was installed.
     Uninstall(Configs),
@@ -166,6 +215,8 @@ pub fn uninstall(root: &Path, configs: Configs) -> Result<Vec<String>, InstallEr
         UNIT_PATH,
         ROS_BINARY_PATH,
         ROS_UNIT_PATH,
+        FLEET_BINARY_PATH,
+        FLEET_UNIT_PATH,
         SYSUSERS_PATH,
         TMPFILES_PATH,
     ];
@@ -197,9 +248,13 @@ pub fn uninstall(root: &Path, configs: Configs) -> Result<Vec<String>, InstallEr
 pub fn install_unit(root: &Path, action: Action) -> Result<(), InstallError> {
     let lines = match action {
         Action::Uninstall(configs) => uninstall(root, configs)?,
-        Action::Install { ros } => {
+        Action::Install { ros, fleet } => {
             let exe = std::env::current_exe().map_err(io(Path::new("/proc/self/exe")))?;
-            install(root, &exe, ros)?
+            let companions: Vec<Companion> = [(ros, ROS), (fleet, FLEET)]
+                .into_iter()
+                .filter_map(|(on, c)| on.then_some(c))
+                .collect();
+            install(root, &exe, &companions)?
         }
     };
     let remove = matches!(action, Action::Uninstall(_));
@@ -209,12 +264,17 @@ pub fn install_unit(root: &Path, action: Action) -> Result<(), InstallError> {
     if root == Path::new("/") {
         if remove {
             println!(
-                "next: systemctl disable --now faultmon faultmon-ros (before), systemctl daemon-reload (after)"
+                "next: systemctl disable --now faultmon faultmon-ros faultmon-fleet (before), systemctl daemon-reload (after)"
             );
         } else {
             println!("next: systemd-sysusers && systemd-tmpfiles --create && systemctl daemon-reload && systemctl enable --now faultmon");
-            if action == (Action::Install { ros: true }) {
-                println!("      and for ROS 2: systemctl enable --now faultmon-ros (docs/ros2.md: the [ros] mapping and the twist_mux lock)");
+            if let Action::Install { ros, fleet } = action {
+                if ros {
+                    println!("      and for ROS 2: systemctl enable --now faultmon-ros (docs/ros2.md: the [ros] mapping and the twist_mux lock)");
+                }
+                if fleet {
+                    println!("      and for the fleet: set robot.name and [fleet] connect, then systemctl enable --now faultmon-fleet (docs/fleet.md)");
+                }
             }
             println!("      edit /etc/faultmon/faultmon.toml for this robot first (geometry, thresholds): see README, \"Run it on a robot\"");
         }

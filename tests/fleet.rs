@@ -4,7 +4,9 @@
 //! pinned Python `eclipse-zenoh`, `tests/python/fleet_peer.py`, no faultmon code). The peer
 //! sees every robot's state with the right cause and wheel, every document true to the
 //! published schema; the FAULT reaches the view within 1 s of the daemon's state; the killed
-//! robot is UNKNOWN within its lease; a router killed and restarted gets every robot back; and
+//! robot is UNKNOWN within its lease; a router killed and restarted gets every robot back; a
+//! frozen sidecar (SIGSTOP: a robot gone quiet, its socket still open) loses its token by the
+//! lease and comes back on SIGCONT; and
 //! the faulted robot's black box fetched through zenoh is the file on disk, byte for byte, and
 //! opens with the independent `mcap` reader. The web page (`faultmon-fleet serve`) in a real
 //! headless Chromium: the three robots listed, the faulted one red with its cause within 2 s of
@@ -393,6 +395,39 @@ fn three_robots_through_a_router_a_view_and_an_independent_zenoh_peer() {
         latest_r3()
     );
 
+    // r3's sidecar frozen (SIGSTOP: its socket stays open, it sends nothing, as a robot whose
+    // network went quiet): zenoh's lease (1 s here) withdraws its token — the peer, which has
+    // no silence rule of its own, hears it go; SIGCONT brings it back.
+    let sidecar3 = r3.procs.last().expect("r3's sidecar");
+    let frozen_at = unix_ms();
+    sidecar3.signal(rustix::process::Signal::STOP);
+    let lost = wait_for(Duration::from_secs(6), || {
+        peer_lines.find(|v| {
+            v["kind"] == "alive"
+                && v["key"] == "faultmon/r3/alive"
+                && v["alive"] == false
+                && v["at_unix_ms"].as_u64().unwrap_or(0) >= frozen_at
+        })
+    });
+    sidecar3.signal(rustix::process::Signal::CONT);
+    let lost = lost.expect("a frozen sidecar's token is withdrawn by the lease");
+    let lease_delay = lost["at_unix_ms"].as_u64().unwrap() as i64 - frozen_at as i64;
+    eprintln!(
+        "fleet: r3's sidecar frozen → its token gone at the peer {lease_delay} ms (lease 1000 ms)"
+    );
+    assert!(lease_delay <= 4000, "the lease took {lease_delay} ms");
+    let thawed_at = unix_ms();
+    assert!(
+        wait_for(Duration::from_secs(15), || peer_lines.find(|v| {
+            v["kind"] == "alive"
+                && v["key"] == "faultmon/r3/alive"
+                && v["alive"] == true
+                && v["at_unix_ms"].as_u64().unwrap_or(0) >= thawed_at
+        }))
+        .is_some(),
+        "r3 did not come back after SIGCONT"
+    );
+
     // r1's black box through zenoh: the file on disk, byte for byte, readable by mcap.
     let on_disk = wait_for(Duration::from_secs(10), || {
         std::fs::read_dir(&r1.recordings).ok().and_then(|rd| {
@@ -580,6 +615,197 @@ fn the_shipped_acl_lets_each_robot_write_only_under_its_own_prefix() {
         .unwrap();
     assert!(!out.status.success(), "a wrong password got in");
     assert!(heard.find(|v| v["seq"] == 777777).is_none());
+    drop(watcher.stdin.take());
+    let _ = watcher.kill();
+    let _ = watcher.wait();
+}
+
+/// openssl with arguments, in `dir`.
+fn openssl(dir: &std::path::Path, args: &[&str]) {
+    let out = Command::new("openssl")
+        .args(args)
+        .current_dir(dir)
+        .output_within(CHILD_TIMEOUT)
+        .expect("openssl runs");
+    assert!(
+        out.status.success(),
+        "openssl {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// The shipped TLS configs (`config/fleet/router-tls.json5`, `robot-tls.json5`) with a test
+/// certificate authority: the sidecar joins the router over `tls/`, the independent peer hears
+/// it over TLS with the authority; without it (an unknown certificate) and over plain TCP to
+/// the TLS port, nothing gets in.
+#[test]
+fn the_shipped_tls_configs_carry_the_fleet_over_tls_and_nothing_else_gets_in() {
+    if !python_has("zenoh", "eclipse-zenoh==1.10.2") {
+        return;
+    }
+    let _g = HangGuard::new("fleet tls", 120);
+    let d = Domain::new("fleet-tls", "", "");
+    let dir = d.dir().to_path_buf();
+    openssl(
+        &dir,
+        &[
+            "req",
+            "-x509",
+            "-newkey",
+            "rsa:2048",
+            "-nodes",
+            "-keyout",
+            "ca.key",
+            "-out",
+            "ca.crt",
+            "-days",
+            "2",
+            "-subj",
+            "/CN=faultmon test fleet CA",
+        ],
+    );
+    openssl(
+        &dir,
+        &[
+            "req",
+            "-newkey",
+            "rsa:2048",
+            "-nodes",
+            "-keyout",
+            "router.key",
+            "-out",
+            "router.csr",
+            "-subj",
+            "/CN=localhost",
+        ],
+    );
+    std::fs::write(
+        dir.join("san.cnf"),
+        "subjectAltName=DNS:localhost,IP:127.0.0.1\n",
+    )
+    .unwrap();
+    openssl(
+        &dir,
+        &[
+            "x509",
+            "-req",
+            "-in",
+            "router.csr",
+            "-CA",
+            "ca.crt",
+            "-CAkey",
+            "ca.key",
+            "-CAcreateserial",
+            "-out",
+            "router.crt",
+            "-days",
+            "2",
+            "-extfile",
+            "san.cnf",
+        ],
+    );
+    let shipped =
+        |name: &str| std::fs::read_to_string(root().join("config/fleet").join(name)).unwrap();
+    let router_cfg = dir.join("router-tls.json5");
+    std::fs::write(
+        &router_cfg,
+        shipped("router-tls.json5")
+            .replace(
+                "/etc/faultmon/fleet-router.key",
+                dir.join("router.key").to_str().unwrap(),
+            )
+            .replace(
+                "/etc/faultmon/fleet-router.crt",
+                dir.join("router.crt").to_str().unwrap(),
+            ),
+    )
+    .unwrap();
+    let robot_cfg = dir.join("robot-tls.json5");
+    std::fs::write(
+        &robot_cfg,
+        shipped("robot-tls.json5").replace(
+            "/etc/faultmon/fleet-ca.crt",
+            dir.join("ca.crt").to_str().unwrap(),
+        ),
+    )
+    .unwrap();
+    let port = free_port();
+    let tls = format!("tls/127.0.0.1:{port}");
+    let _router = Proc::spawn(
+        "router",
+        Command::new(fleet_bin())
+            .args(["router", "--listen", &tls, "--zenoh-config"])
+            .arg(&router_cfg)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null()),
+    );
+    std::fs::write(
+        &d.config_path,
+        format!(
+            "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\nname = \"tls-robot\"\n\
+             [daemon]\niceoryx2_root_path = \"{}/\"\niceoryx2_prefix = \"{}\"\n\
+             [fleet]\nconnect = [\"{tls}\"]\nzenoh_config = \"{}\"\n",
+            d.root.display(),
+            d.prefix,
+            robot_cfg.display()
+        ),
+    )
+    .unwrap();
+    let cfg = d.config_path.to_str().unwrap().to_string();
+    let _daemon = Proc::faultmon("daemon", &["run", "--config", &cfg]);
+    let _sim = Proc::faultmon("sim", &["sim", "--config", &cfg, "--seed", "3"]);
+    let _sidecar = Proc::spawn(
+        "sidecar",
+        Command::new(fleet_bin())
+            .args(["run", "--config", &cfg])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null()),
+    );
+    let mut watcher = Command::new("python3")
+        .arg(root().join("tests/python/fleet_peer.py"))
+        .args(["watch", &tls])
+        .arg(root().join("crates/faultmon-fleet/schema/state.schema.json"))
+        .env("FLEET_TLS_CA", dir.join("ca.crt"))
+        .env("FAULTMON_DIE_WITH_PARENT", "1")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start the watcher");
+    let heard = Lines::collect(watcher.stdout.take().unwrap());
+    assert!(
+        wait_for(Duration::from_secs(20), || heard.find(|v| state_of(
+            v,
+            "tls-robot",
+            "state"
+        )
+        .is_some_and(|v| v["state"] == "OK")))
+        .is_some(),
+        "the peer never heard the robot over TLS: {:?}",
+        heard.all()
+    );
+    // Without the authority, and over plain TCP to the TLS port: refused.
+    for (endpoint, ca) in [
+        (tls.clone(), false),
+        (format!("tcp/127.0.0.1:{port}"), true),
+    ] {
+        let mut c = Command::new("python3");
+        c.arg(root().join("tests/python/fleet_peer.py")).args([
+            "put",
+            &endpoint,
+            "faultmon/tls-robot/state",
+            "555555",
+        ]);
+        if ca {
+            c.env("FLEET_TLS_CA", dir.join("ca.crt"));
+        }
+        let out = c.output_within(CHILD_TIMEOUT).unwrap();
+        assert!(
+            !out.status.success(),
+            "{endpoint} (authority given: {ca}) got in"
+        );
+    }
+    assert!(heard.find(|v| v["seq"] == 555555).is_none());
     drop(watcher.stdin.take());
     let _ = watcher.kill();
     let _ = watcher.wait();

@@ -173,14 +173,22 @@ fn install_unit_installs_and_uninstalls_under_a_root() {
     let _ = std::fs::remove_dir_all(&stage);
     succeeds(
         Command::new(bin())
-            .args(["install-unit", "--ros", "--root"])
+            .args(["install-unit", "--ros", "--fleet", "--root"])
             .arg(&stage),
     );
     assert_eq!(
         std::fs::read(stage.join("usr/local/bin/faultmon-ros")).unwrap(),
         std::fs::read(crate::util::ros_bin()).unwrap()
     );
+    assert_eq!(
+        std::fs::read(stage.join("usr/local/bin/faultmon-fleet")).unwrap(),
+        std::fs::read(crate::util::fleet_bin()).unwrap()
+    );
     for (rel, src) in [
+        (
+            "etc/systemd/system/faultmon-fleet.service",
+            "systemd/faultmon-fleet.service",
+        ),
         (
             "etc/systemd/system/faultmon-ros.service",
             "systemd/faultmon-ros.service",

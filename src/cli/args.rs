@@ -67,5 +67,8 @@ pub enum Command {
         /// Also the ROS 2 adapter (faultmon-ros, from beside this binary) and its unit.
         #[arg(long)]
         ros: bool,
+        /// Also the fleet sidecar (faultmon-fleet, from beside this binary) and its unit.
+        #[arg(long)]
+        fleet: bool,
     },
 }

@@ -135,10 +135,11 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
             uninstall,
             purge,
             ros,
+            fleet,
         } => {
             use crate::install::{Action, Configs};
             let action = match (uninstall, purge) {
-                (false, _) => Action::Install { ros },
+                (false, _) => Action::Install { ros, fleet },
                 (true, false) => Action::Uninstall(Configs::Keep),
                 (true, true) => Action::Uninstall(Configs::Purge),
             };

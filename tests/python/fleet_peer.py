@@ -8,7 +8,8 @@ router, no faultmon code.
                                         recording into OUT, prints what it did
   fleet_peer.py put ENDPOINT KEY SEQ    puts a forged state (seq SEQ) on KEY ten times
 
-FLEET_USER and FLEET_PASSWORD, when set, authenticate the peer (zenoh's user/password).
+FLEET_USER and FLEET_PASSWORD, when set, authenticate the peer (zenoh's user/password);
+FLEET_TLS_CA names the certificate authority of a tls/ router.
 """
 import json
 import os
@@ -23,6 +24,9 @@ def session(endpoint):
     conf = zenoh.Config()
     conf.insert_json5("mode", '"client"')
     # FLEET_USER / FLEET_PASSWORD: zenoh's user/password authentication (the ACL's subject).
+    # FLEET_TLS_CA: the certificate authority of a tls/ endpoint's router.
+    if os.environ.get("FLEET_TLS_CA"):
+        conf.insert_json5("transport/link/tls/root_ca_certificate", json.dumps(os.environ["FLEET_TLS_CA"]))
     if os.environ.get("FLEET_USER"):
         conf.insert_json5("transport/auth/usrpwd", json.dumps(
             {"user": os.environ["FLEET_USER"], "password": os.environ["FLEET_PASSWORD"]}))

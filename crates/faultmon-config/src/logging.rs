@@ -23,20 +23,26 @@ pub fn init() {
     let layer = tracing_subscriber::fmt::layer()
         .with_writer(std::io::stderr)
         .with_target(false);
+    // `set_global_default`, not `try_init`: where a crate in the build turns on
+    // tracing-subscriber's `tracing-log` feature (zenoh does, for `faultmon-fleet`), `try_init`
+    // would also route every `log` record into this subscriber — the ROS 2 adapter's DDS stack
+    // logs through `log`, and under DDS Security its flood filled the adapter's stderr. The
+    // binaries log through `tracing`; what a library says through `log` stays out, as it did
+    // before a workspace build unified that feature in.
     let _ = if under_systemd {
-        tracing_subscriber::registry()
-            .with(
+        tracing::subscriber::set_global_default(
+            tracing_subscriber::registry().with(
                 layer
                     .without_time()
                     .with_ansi(false)
                     .compact()
                     .with_filter(filter),
-            )
-            .try_init()
+            ),
+        )
     } else {
-        tracing_subscriber::registry()
-            .with(layer.with_filter(filter))
-            .try_init()
+        tracing::subscriber::set_global_default(
+            tracing_subscriber::registry().with(layer.with_filter(filter)),
+        )
     };
     if std::env::var_os("IOX2_LOG_LEVEL").is_none() {
         iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Warn);

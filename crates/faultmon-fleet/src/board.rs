@@ -109,23 +109,32 @@ impl Board {
         let mut v: Vec<Row> = self
             .robots
             .iter()
-            .map(|(name, r)| {
-                let age = r.last.as_ref().map(|(_, at)| now_ms.saturating_sub(*at));
-                let heard = r.alive && age.is_some_and(|a| a <= self.silent_ms);
-                Row {
-                    robot: name.clone(),
-                    shown: match (&r.last, heard) {
-                        (Some((rep, _)), true) => rep.state.clone(),
-                        _ => UNKNOWN.to_string(),
-                    },
-                    last: r.last.as_ref().map(|(rep, _)| rep.clone()),
-                    age_ms: age,
-                    alive: r.alive,
-                }
-            })
+            .map(|(name, r)| self.row_of(name, r, now_ms))
             .collect();
         v.sort_by(|a, b| a.rank().cmp(&b.rank()).then(a.robot.cmp(&b.robot)));
         v
+    }
+
+    /// One robot's row at `now_ms` (what a view redraws when only that robot was heard).
+    pub fn row(&self, robot: &str, now_ms: u64) -> Option<Row> {
+        self.robots
+            .get(robot)
+            .map(|r| self.row_of(robot, r, now_ms))
+    }
+
+    fn row_of(&self, name: &str, r: &Robot, now_ms: u64) -> Row {
+        let age = r.last.as_ref().map(|(_, at)| now_ms.saturating_sub(*at));
+        let heard = r.alive && age.is_some_and(|a| a <= self.silent_ms);
+        Row {
+            robot: name.to_string(),
+            shown: match (&r.last, heard) {
+                (Some((rep, _)), true) => rep.state.clone(),
+                _ => UNKNOWN.to_string(),
+            },
+            last: r.last.as_ref().map(|(rep, _)| rep.clone()),
+            age_ms: age,
+            alive: r.alive,
+        }
     }
 }
 

@@ -61,25 +61,22 @@ pub fn listen(session: &zenoh::Session, tx: mpsc::Sender<Heard>) -> Result<Liste
     })
 }
 
-/// Applies one thing heard to the board. A document that is not a report, or that names
-/// another robot than its key (a robot writing under another's prefix), is refused: the
-/// count of refusals is returned for the caller to show.
-pub fn apply(board: &mut Board, heard: Heard, now_ms: u64) -> bool {
+/// Applies one thing heard to the board; returns the robot it changed. A document that is
+/// not a report, or that names another robot than its key, is refused (`None`).
+pub fn apply(board: &mut Board, heard: Heard, now_ms: u64) -> Option<String> {
     match heard {
         Heard::Alive(robot, alive) => {
             board.on_alive(&robot, alive);
-            true
+            Some(robot)
         }
         Heard::Report(key, bytes) => {
-            let Some(robot) = robot_of_key(&key, "state") else {
-                return false;
-            };
+            let robot = robot_of_key(&key, "state")?.to_string();
             match serde_json::from_slice::<Report>(&bytes) {
                 Ok(r) if r.robot == robot => {
                     board.on_report(r, now_ms);
-                    true
+                    Some(robot)
                 }
-                _ => false,
+                _ => None,
             }
         }
     }
@@ -154,18 +151,32 @@ pub fn run(
     let mut board = Board::new(silent_ms);
     let mut printed: std::collections::BTreeMap<String, serde_json::Value> = Default::default();
     let mut out = std::io::stdout();
-    let mut last_draw = 0u64;
+    let (mut last_sweep, mut last_draw) = (0u64, 0u64);
     while !signals.stop_requested() {
         let heard = rx.recv_timeout(Duration::from_millis(100));
         let now = unix_ms();
-        if let Ok(h) = heard {
-            apply(&mut board, h, now);
-            while let Ok(h) = rx.try_recv() {
-                apply(&mut board, h, now);
+        let mut touched = std::collections::BTreeSet::new();
+        for h in heard
+            .into_iter()
+            .chain(std::iter::from_fn(|| rx.try_recv().ok()))
+        {
+            if let Some(robot) = apply(&mut board, h, now) {
+                touched.insert(robot);
             }
         }
-        let rows = board.rows(now);
+        // Every robot heard from is looked at at once; every row, for what time alone changes
+        // (a robot falling silent), a few times a second: the cost per message is one row,
+        // not the fleet.
         let written = if json {
+            let sweep = now.saturating_sub(last_sweep) >= 250;
+            if sweep {
+                last_sweep = now;
+            }
+            let rows: Vec<Row> = if sweep {
+                board.rows(now)
+            } else {
+                touched.iter().filter_map(|r| board.row(r, now)).collect()
+            };
             let mut w = Ok(());
             for r in &rows {
                 let l = line_of(r);
@@ -179,7 +190,7 @@ pub fn run(
             w.and(out.flush())
         } else if now.saturating_sub(last_draw) >= 500 {
             last_draw = now;
-            write!(out, "\x1b[H\x1b[2J{}", table(&rows, now)).and(out.flush())
+            write!(out, "\x1b[H\x1b[2J{}", table(&board.rows(now), now)).and(out.flush())
         } else {
             Ok(())
         };
