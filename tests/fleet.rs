@@ -107,13 +107,36 @@ fn free_port() -> u16 {
 }
 
 fn router(endpoint: &str) -> Proc {
-    Proc::spawn(
-        "router",
-        Command::new(fleet_bin())
-            .args(["router", "--listen", endpoint])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null()),
-    )
+    router_with(endpoint, None)
+}
+
+/// The embedded router on `endpoint`, with a zenoh config (ACL, TLS) when given.
+fn router_with(endpoint: &str, zenoh_config: Option<&std::path::Path>) -> Proc {
+    let mut c = Command::new(fleet_bin());
+    c.args(["router", "--listen", endpoint]);
+    if let Some(z) = zenoh_config {
+        c.arg("--zenoh-config").arg(z);
+    }
+    Proc::spawn("router", c.stdout(Stdio::null()).stderr(Stdio::null()))
+}
+
+/// The independent peer watching every robot (`fleet_peer.py watch`), with its environment
+/// (credentials, a TLS authority); its lines, collected. Close its stdin to end it.
+fn watcher(endpoint: &str, env: &[(&str, &std::ffi::OsStr)]) -> (std::process::Child, Lines) {
+    let mut c = Command::new("python3");
+    c.arg(root().join("tests/python/fleet_peer.py"))
+        .args(["watch", endpoint])
+        .arg(root().join("crates/faultmon-fleet/schema/state.schema.json"))
+        .env("FAULTMON_DIE_WITH_PARENT", "1")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null());
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    let mut child = c.spawn().expect("start the Python peer");
+    let lines = Lines::collect(child.stdout.take().expect("its stdout"));
+    (child, lines)
 }
 
 /// One simulated robot: its domain, daemon, simulator and sidecar.
@@ -125,8 +148,19 @@ struct Robot {
 }
 
 impl Robot {
+    /// A robot on `endpoint` with a 1 s lease and its recorder on.
     fn start(name: &'static str, endpoint: &str, fault: Option<&str>) -> Robot {
         let d = Domain::new(&format!("fleet-{name}"), "", "");
+        Robot::start_in(
+            name,
+            d,
+            &format!("connect = [\"{endpoint}\"]\nlease_ms = 1000\npublish_interval_s = 1.0\n"),
+            fault,
+        )
+    }
+
+    /// A robot on domain `d` whose `[fleet]` section is `fleet`.
+    fn start_in(name: &'static str, d: Domain, fleet: &str, fault: Option<&str>) -> Robot {
         let recordings = d.dir().join("recordings");
         std::fs::write(
             &d.config_path,
@@ -134,7 +168,7 @@ impl Robot {
                 "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\nname = \"{name}\"\n\
                  [daemon]\niceoryx2_root_path = \"{}/\"\niceoryx2_prefix = \"{}\"\n\
                  [recorder]\nenabled = true\ndirectory = \"{}\"\npost_s = 1.0\n\
-                 [fleet]\nconnect = [\"{endpoint}\"]\nlease_ms = 1000\npublish_interval_s = 1.0\n",
+                 [fleet]\n{fleet}",
                 d.root.display(),
                 d.prefix,
                 recordings.display()
@@ -204,17 +238,7 @@ fn three_robots_through_a_router_a_view_and_an_independent_zenoh_peer() {
     let r3 = Robot::start("r3", &endpoint, None);
     let _ = (bin(), lab_bin());
 
-    let mut peer = Command::new("python3")
-        .arg(root().join("tests/python/fleet_peer.py"))
-        .args(["watch", &endpoint])
-        .arg(root().join("crates/faultmon-fleet/schema/state.schema.json"))
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .env("FAULTMON_DIE_WITH_PARENT", "1")
-        .spawn()
-        .expect("start the Python peer");
-    let peer_lines = Lines::collect(peer.stdout.take().unwrap());
+    let (mut peer, peer_lines) = watcher(&endpoint, &[]);
     let mut view = Proc::spawn(
         "view",
         Command::new(fleet_bin())
@@ -530,35 +554,15 @@ fn the_shipped_acl_lets_each_robot_write_only_under_its_own_prefix() {
         std::fs::read_to_string(root().join("config/fleet/robot-credentials.json5")).unwrap();
     std::fs::write(&creds, shipped_creds.replace("change-me", "pw-1")).unwrap();
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
-    let _router = Proc::spawn(
-        "router",
-        Command::new(fleet_bin())
-            .args(["router", "--listen", &endpoint, "--zenoh-config"])
-            .arg(&acl)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null()),
-    );
-    std::fs::write(
-        &d.config_path,
-        format!(
-            "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\nname = \"robot-1\"\n\
-             [daemon]\niceoryx2_root_path = \"{}/\"\niceoryx2_prefix = \"{}\"\n\
-             [fleet]\nconnect = [\"{endpoint}\"]\nzenoh_config = \"{}\"\n",
-            d.root.display(),
-            d.prefix,
+    let _router = router_with(&endpoint, Some(&acl));
+    let _robot = Robot::start_in(
+        "robot-1",
+        d,
+        &format!(
+            "connect = [\"{endpoint}\"]\nzenoh_config = \"{}\"\n",
             creds.display()
         ),
-    )
-    .unwrap();
-    let cfg = d.config_path.to_str().unwrap().to_string();
-    let _daemon = Proc::faultmon("daemon", &["run", "--config", &cfg]);
-    let _sim = Proc::faultmon("sim", &["sim", "--config", &cfg, "--seed", "3"]);
-    let _sidecar = Proc::spawn(
-        "sidecar",
-        Command::new(fleet_bin())
-            .args(["run", "--config", &cfg])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null()),
+        None,
     );
     let peer = |user: &str, password: &str| {
         let mut c = Command::new("python3");
@@ -568,15 +572,13 @@ fn the_shipped_acl_lets_each_robot_write_only_under_its_own_prefix() {
             .env("FAULTMON_DIE_WITH_PARENT", "1");
         c
     };
-    let mut watcher = peer("ops", "pw-ops")
-        .args(["watch", &endpoint])
-        .arg(root().join("crates/faultmon-fleet/schema/state.schema.json"))
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("start the watcher");
-    let heard = Lines::collect(watcher.stdout.take().unwrap());
+    let (mut watching, heard) = watcher(
+        &endpoint,
+        &[
+            ("FLEET_USER", std::ffi::OsStr::new("ops")),
+            ("FLEET_PASSWORD", std::ffi::OsStr::new("pw-ops")),
+        ],
+    );
     assert!(
         wait_for(Duration::from_secs(20), || heard
             .find(
@@ -615,9 +617,9 @@ fn the_shipped_acl_lets_each_robot_write_only_under_its_own_prefix() {
         .unwrap();
     assert!(!out.status.success(), "a wrong password got in");
     assert!(heard.find(|v| v["seq"] == 777777).is_none());
-    drop(watcher.stdin.take());
-    let _ = watcher.kill();
-    let _ = watcher.wait();
+    drop(watching.stdin.take());
+    let _ = watching.kill();
+    let _ = watching.wait();
 }
 
 /// openssl with arguments, in `dir`.
@@ -731,48 +733,18 @@ fn the_shipped_tls_configs_carry_the_fleet_over_tls_and_nothing_else_gets_in() {
     .unwrap();
     let port = free_port();
     let tls = format!("tls/127.0.0.1:{port}");
-    let _router = Proc::spawn(
-        "router",
-        Command::new(fleet_bin())
-            .args(["router", "--listen", &tls, "--zenoh-config"])
-            .arg(&router_cfg)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null()),
-    );
-    std::fs::write(
-        &d.config_path,
-        format!(
-            "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\nname = \"tls-robot\"\n\
-             [daemon]\niceoryx2_root_path = \"{}/\"\niceoryx2_prefix = \"{}\"\n\
-             [fleet]\nconnect = [\"{tls}\"]\nzenoh_config = \"{}\"\n",
-            d.root.display(),
-            d.prefix,
+    let _router = router_with(&tls, Some(&router_cfg));
+    let ca = dir.join("ca.crt");
+    let _robot = Robot::start_in(
+        "tls-robot",
+        d,
+        &format!(
+            "connect = [\"{tls}\"]\nzenoh_config = \"{}\"\n",
             robot_cfg.display()
         ),
-    )
-    .unwrap();
-    let cfg = d.config_path.to_str().unwrap().to_string();
-    let _daemon = Proc::faultmon("daemon", &["run", "--config", &cfg]);
-    let _sim = Proc::faultmon("sim", &["sim", "--config", &cfg, "--seed", "3"]);
-    let _sidecar = Proc::spawn(
-        "sidecar",
-        Command::new(fleet_bin())
-            .args(["run", "--config", &cfg])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null()),
+        None,
     );
-    let mut watcher = Command::new("python3")
-        .arg(root().join("tests/python/fleet_peer.py"))
-        .args(["watch", &tls])
-        .arg(root().join("crates/faultmon-fleet/schema/state.schema.json"))
-        .env("FLEET_TLS_CA", dir.join("ca.crt"))
-        .env("FAULTMON_DIE_WITH_PARENT", "1")
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("start the watcher");
-    let heard = Lines::collect(watcher.stdout.take().unwrap());
+    let (mut watching, heard) = watcher(&tls, &[("FLEET_TLS_CA", ca.as_os_str())]);
     assert!(
         wait_for(Duration::from_secs(20), || heard.find(|v| state_of(
             v,
@@ -806,7 +778,37 @@ fn the_shipped_tls_configs_carry_the_fleet_over_tls_and_nothing_else_gets_in() {
         );
     }
     assert!(heard.find(|v| v["seq"] == 555555).is_none());
-    drop(watcher.stdin.take());
-    let _ = watcher.kill();
-    let _ = watcher.wait();
+    drop(watching.stdin.take());
+    let _ = watching.kill();
+    let _ = watching.wait();
+}
+
+/// One LAN without a router: the sidecar in peer mode with multicast scouting, and the
+/// independent peer likewise, find each other and the robot is heard.
+#[test]
+fn on_one_lan_multicast_scouting_finds_the_robot_without_a_router() {
+    if !python_has("zenoh", "eclipse-zenoh==1.10.2") {
+        return;
+    }
+    let _g = HangGuard::new("fleet multicast", 90);
+    let name = "lan-robot";
+    let _robot = Robot::start_in(
+        name,
+        Domain::new("fleet-lan", "", ""),
+        "mode = \"peer\"\nmulticast_scouting = true\nlisten = [\"tcp/127.0.0.1:0\"]\n",
+        None,
+    );
+    let (mut watching, heard) = watcher("multicast", &[]);
+    assert!(
+        wait_for(Duration::from_secs(20), || heard
+            .find(
+                |v| state_of(v, name, "state").is_some_and(|v| v["state"] == "OK")
+            ))
+        .is_some(),
+        "the peer never found the robot by multicast: {:?}",
+        heard.all()
+    );
+    drop(watching.stdin.take());
+    let _ = watching.kill();
+    let _ = watching.wait();
 }

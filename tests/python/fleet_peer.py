@@ -9,7 +9,8 @@ router, no faultmon code.
   fleet_peer.py put ENDPOINT KEY SEQ    puts a forged state (seq SEQ) on KEY ten times
 
 FLEET_USER and FLEET_PASSWORD, when set, authenticate the peer (zenoh's user/password);
-FLEET_TLS_CA names the certificate authority of a tls/ router.
+FLEET_TLS_CA names the certificate authority of a tls/ router. ENDPOINT "multicast": a peer that
+finds the others by multicast scouting, no router.
 """
 import json
 import os
@@ -22,6 +23,12 @@ import zenoh
 
 def session(endpoint):
     conf = zenoh.Config()
+    if endpoint == "multicast":
+        # One LAN, no router: a peer that finds the others by UDP multicast scouting.
+        conf.insert_json5("mode", '"peer"')
+        conf.insert_json5("scouting/multicast/enabled", "true")
+        conf.insert_json5("listen/endpoints", '["tcp/127.0.0.1:0"]')
+        return zenoh.open(conf)
     conf.insert_json5("mode", '"client"')
     # FLEET_USER / FLEET_PASSWORD: zenoh's user/password authentication (the ACL's subject).
     # FLEET_TLS_CA: the certificate authority of a tls/ endpoint's router.

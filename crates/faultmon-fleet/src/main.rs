@@ -69,6 +69,14 @@ enum Command {
 /// The default log filter: faultmon's info, zenoh's warnings.
 const QUIET_ZENOH: &str = "info,zenoh=warn,zenoh_transport=warn,zenoh_link_tcp=warn,zenoh_link_commons=warn,zenoh_config=warn,zenoh_runtime=warn,zenoh_util=warn,zenoh_plugin_trait=warn";
 
+/// How a view joins: as the config's `[fleet]` says, or as a client of `connect`.
+fn link_of(config: Option<PathBuf>, connect: Vec<String>) -> Result<Link, FleetError> {
+    Ok(match config {
+        Some(p) => Link::of(&faultmon_config::Config::from_file(&p)?.fleet),
+        None => Link::client(connect),
+    })
+}
+
 fn main() -> ExitCode {
     let args = match faultmon_config::cli::parse_or_exit::<Args>() {
         Ok(a) => a,
@@ -103,11 +111,7 @@ fn main() -> ExitCode {
                 json,
                 silent_ms,
             } => {
-                let link = match config {
-                    Some(p) => Link::of(&faultmon_config::Config::from_file(&p)?.fleet),
-                    None => Link::client(connect),
-                };
-                if let Some(session) = link.open_retrying(&signals)? {
+                if let Some(session) = link_of(config, connect)?.open_retrying(&signals)? {
                     faultmon_fleet::view::run(&session, json, silent_ms, &signals)?;
                 }
             }
@@ -117,11 +121,7 @@ fn main() -> ExitCode {
                 connect,
                 silent_ms,
             } => {
-                let link = match config {
-                    Some(p) => Link::of(&faultmon_config::Config::from_file(&p)?.fleet),
-                    None => Link::client(connect),
-                };
-                if let Some(session) = link.open_retrying(&signals)? {
+                if let Some(session) = link_of(config, connect)?.open_retrying(&signals)? {
                     faultmon_fleet::serve::run(session, listen, silent_ms, &signals)?;
                 }
             }
