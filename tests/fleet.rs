@@ -200,14 +200,6 @@ impl Robot {
     }
 }
 
-fn which(tool: &str) -> Option<std::path::PathBuf> {
-    std::env::var_os("PATH").and_then(|p| {
-        std::env::split_paths(&p)
-            .map(|d| d.join(tool))
-            .find(|f| f.is_file())
-    })
-}
-
 fn state_of<'a>(v: &'a Value, robot: &str, kind: &str) -> Option<&'a Value> {
     (v["kind"] == kind && v["robot"] == robot).then_some(v)
 }
@@ -217,7 +209,7 @@ fn three_robots_through_a_router_a_view_and_an_independent_zenoh_peer() {
     if !python_has("zenoh", "eclipse-zenoh==1.10.2") || !python_has("mcap", "mcap==1.3.0") {
         return;
     }
-    if which("chromium").is_none() {
+    if !crate::util::have("chromium") {
         crate::util::skip("chromium not installed (tests/run installs Debian's chromium)");
         return;
     }

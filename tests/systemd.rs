@@ -3,19 +3,12 @@
 //! exist, WATCHDOG=1 while it makes progress and not when it hangs, STOPPING=1 at SIGTERM).
 
 use crate::util::{
-    bin, root, succeeds, wait_for, Domain, HangGuard, OutputWithin, Proc, CHILD_TIMEOUT,
+    bin, have, root, succeeds, wait_for, Domain, HangGuard, OutputWithin, Proc, CHILD_TIMEOUT,
 };
 use faultmon_client::SafetyClient;
 use std::os::unix::net::UnixDatagram;
 use std::process::Command;
 use std::time::{Duration, Instant};
-
-fn have(tool: &str) -> bool {
-    Command::new(tool)
-        .arg("--version")
-        .output_within(CHILD_TIMEOUT)
-        .is_ok_and(|o| o.status.success())
-}
 
 /// The unit with only the binary's path pointing at the binary under test (verify checks that
 /// ExecStart exists).

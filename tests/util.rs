@@ -457,3 +457,11 @@ pub fn python_has(modules: &str, pip: &str) -> bool {
     }
     ok
 }
+
+/// Whether `tool --version` runs here (a tool a test needs; see [`skip`] when it does not).
+pub fn have(tool: &str) -> bool {
+    std::process::Command::new(tool)
+        .arg("--version")
+        .output_within(CHILD_TIMEOUT)
+        .is_ok_and(|o| o.status.success())
+}

@@ -254,12 +254,7 @@ fn start_recorder(
     if !r.enabled {
         return Ok(None);
     }
-    let dir = r.directory.clone().or_else(|| {
-        std::env::var_os("STATE_DIRECTORY")
-            .filter(|s| !s.is_empty())
-            .map(|s| PathBuf::from(s).join("recordings"))
-    });
-    let Some(dir) = dir else {
+    let Some(dir) = r.resolved_directory() else {
         tracing::warn!("recorder.enabled = true but recorder.directory is empty and $STATE_DIRECTORY is unset: the flight recorder is off");
         return Ok(None);
     };

@@ -29,6 +29,7 @@ pub mod signals;
 mod effective;
 pub mod raw;
 mod validate;
+pub use validate::is_robot_name;
 
 use raw::*;
 
@@ -196,6 +197,22 @@ pub struct RecorderConfig {
     pub max_bytes: u64,
     /// Entries of each input's ring: (pre + post) × max_input_hz.
     pub input_capacity: usize,
+}
+
+impl RecorderConfig {
+    /// Where the recordings go when the recorder is on: `directory`, else `recordings` in
+    /// systemd's `$STATE_DIRECTORY` (`None`: off, or neither is set). The daemon writes there and
+    /// `faultmon-fleet` serves from there: one rule for both.
+    pub fn resolved_directory(&self) -> Option<PathBuf> {
+        if !self.enabled {
+            return None;
+        }
+        self.directory.clone().or_else(|| {
+            std::env::var_os("STATE_DIRECTORY")
+                .filter(|s| !s.is_empty())
+                .map(|s| PathBuf::from(s).join("recordings"))
+        })
+    }
 }
 
 /// The IMU's validated settings (`[imu]` present with a service).

@@ -10,7 +10,7 @@
 //!   download (opens in Foxglove).
 //!
 //! The same [`Board`] as `view`: a robot that cannot be heard is UNKNOWN with its last word and
-//! its age. The robot and id of a URL are checked ([`is_robot_name`],
+//! its age. The robot and id of a URL are checked (`robot.name`'s rule,
 //! [`stops::is_recording_id`]) before they become a zenoh key.
 
 use crate::board::{Board, Row};
@@ -22,6 +22,7 @@ use axum::http::{header, StatusCode};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{Html, IntoResponse, Response};
 use axum::routing::get;
+use faultmon_config::is_robot_name;
 use faultmon_config::signals::Signals;
 use serde::Serialize;
 use std::convert::Infallible;
@@ -100,14 +101,6 @@ impl Shared {
             now_unix_ms: now,
         }
     }
-}
-
-/// Whether `name` can be a robot's key chunk (what `robot.name` allows).
-pub fn is_robot_name(name: &str) -> bool {
-    (1..=64).contains(&name.len())
-        && name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
 }
 
 /// The first reply to `key` (its payload), or the error a queryable answered, or none within

@@ -31,16 +31,6 @@ pub fn prefix(robot: &str) -> String {
     format!("faultmon/{robot}")
 }
 
-/// Where the daemon's recorder writes, as the daemon resolves it (`None`: recorder off).
-pub fn recorder_dir(cfg: &Config) -> Option<PathBuf> {
-    if !cfg.recorder.enabled {
-        return None;
-    }
-    cfg.recorder.directory.clone().or_else(|| {
-        std::env::var_os("STATE_DIRECTORY").map(|d| PathBuf::from(d).join("recordings"))
-    })
-}
-
 /// Runs the sidecar until SIGTERM/SIGINT. `config_text` is the config file's bytes (its hash
 /// and tuning line go into every report).
 pub fn run(cfg: &Config, config_text: &[u8], signals: &Signals) -> Result<(), FleetError> {
@@ -63,7 +53,7 @@ pub fn run(cfg: &Config, config_text: &[u8], signals: &Signals) -> Result<(), Fl
         .map_err(|e| z("declare the liveliness token", e))?;
     let stops = Arc::new(Stops {
         list_key: format!("{prefix}/stops"),
-        dir: recorder_dir(cfg),
+        dir: cfg.recorder.resolved_directory(),
         max_bytes: f.max_stop_bytes,
         limit: Mutex::new(RateLimit::new(f.stop_queries_per_min)),
     });

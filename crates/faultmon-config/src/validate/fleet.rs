@@ -8,7 +8,7 @@ use crate::raw::RawFleet;
 pub(crate) const ROBOT_NAME: &str = "empty (the host's name), or 1 to 64 letters, digits, - and _";
 
 /// Whether `name` is a robot name (the host's name is made one by [`crate::Config::robot_name`]).
-pub(crate) fn is_robot_name(name: &str) -> bool {
+pub fn is_robot_name(name: &str) -> bool {
     (1..=64).contains(&name.len())
         && name
             .chars()

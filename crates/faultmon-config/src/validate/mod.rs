@@ -148,7 +148,8 @@ mod ros;
 
 pub(super) use daemon::{distinct_services, validate_daemon, validate_realtime};
 pub(super) use detectors::validate_detectors;
-pub(super) use fleet::{is_robot_name, validate_fleet, validate_robot_name};
+pub use fleet::is_robot_name;
+pub(super) use fleet::{validate_fleet, validate_robot_name};
 pub(super) use imu::validate_imu;
 pub(super) use recording::validate_recorder;
 pub(super) use robot::{validate_alignment, validate_robot};
