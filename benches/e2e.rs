@@ -458,7 +458,7 @@ fn measure_path(
     let (_q, mut lines) = peer(
         cfg_s,
         "safety",
-        &cfg.daemon.domain.safety_service,
+        &cfg.daemon.domain.safety_service(),
         // Batches make fewer states than samples: the peer stops when they stop coming.
         o.samples * 3,
         o.rate,

@@ -209,6 +209,47 @@ fn second_daemon_on_the_same_services_is_refused() {
 }
 
 #[test]
+fn a_second_daemon_under_its_own_service_prefix_is_heard_only_by_its_own_clients() {
+    let _g = HangGuard::new("service_prefix", 60);
+    let d = Domain::new("prefix", "", "");
+    let first = daemon(&d);
+    let _sim = sim(&d, &["--seed", "3"]);
+    // One robot, one domain, a second monitor with its own names and no inputs of its own.
+    let d2 = d.sibling(
+        "second.toml",
+        "node_name = \"faultmon2\"\nservice_prefix = \"arm/faultmon\"\n\
+         encoder_service = \"arm/encoders\"\npose_service = \"arm/pose\"",
+        "",
+    );
+    let cfg2 = d2.config();
+    assert_eq!(cfg2.daemon.domain.safety_service(), "arm/faultmon/safety");
+    let second = daemon(&d2);
+    let mut c1 = client(&d);
+    let mut c2 = client(&d2);
+    wait_state(&mut c1, 5 * SECOND, |s| s.state == state::OK).expect("the first is OK");
+    // The second hears no inputs: STALE, never the first's OK.
+    let s2 = wait_state(&mut c2, 5 * SECOND, |_| true).expect("the second publishes");
+    assert_eq!(s2.state, state::STALE, "{s2:?}");
+    let start = Instant::now();
+    while start.elapsed() < SECOND {
+        assert!(
+            !c2.motion_allowed(monotonic_ns()),
+            "the second's client saw OK"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(c1.motion_allowed(monotonic_ns()));
+    // Its own safety service is its own: killing the first stops the first's client only.
+    first.signal(Signal::KILL);
+    wait_for(2 * SECOND, || {
+        (!c1.motion_allowed(monotonic_ns())).then_some(())
+    })
+    .expect("the first's client stops");
+    assert!(wait_state(&mut c2, SECOND, |s| s.state == state::STALE).is_some());
+    drop(second);
+}
+
+#[test]
 fn bad_config_exits_64_naming_the_key() {
     let d = Domain::new("badcfg", "heartbeat_ms = 0.0", "");
     let (code, err) = daemon(&d).wait(10 * SECOND);
@@ -233,7 +274,7 @@ fn sighup_reloads_thresholds_and_keeps_the_old_config_when_invalid() {
     std::thread::sleep(Duration::from_millis(500));
     assert!(wait_state(&mut c, SECOND, |s| s.state == state::OK).is_some());
     // A restart-only key changed: refused too.
-    d.write_config("poll_ms = 5.0", "");
+    d.write_config("heartbeat_ms = 10.0", "");
     dm.signal(Signal::HUP);
     std::thread::sleep(Duration::from_millis(500));
     assert!(wait_state(&mut c, SECOND, |s| s.state == state::OK).is_some());
@@ -250,7 +291,7 @@ fn sighup_reloads_thresholds_and_keeps_the_old_config_when_invalid() {
         "{err}"
     );
     assert!(
-        err.contains("daemon.poll_ms changed; it needs a restart"),
+        err.contains("daemon.heartbeat_ms changed; it needs a restart"),
         "{err}"
     );
     assert!(err.contains("config reloaded"), "{err}");

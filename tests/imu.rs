@@ -18,7 +18,8 @@ const SECOND: Duration = Duration::from_secs(1);
 /// heading test active.
 pub const IMU_CONFIG: &str =
     "[detectors]\nactive = [\"cusum\", \"wheel\", \"wheel-seq\", \"heading\"]\n\
-    [imu]\nservice = \"robot/imu\"\ngyro_bias_rad_s = 0.0002\ngyro_noise_density = 0.0005\nattribution_persist = 5\n\
+    [detectors.attribution]\npersist = 5\n\
+    [imu]\nservice = \"robot/imu\"\ngyro_bias_rad_s = 0.0002\ngyro_noise_density = 0.0005\n\
     [imu.heading]\nthreshold = [0.004, 0.07, 0.07]\nsum_std = [0.0028, 0.0098, 0.0101]\n";
 
 fn heading(d: &Domain, pred: impl Fn(&HeadingStatus) -> bool) -> Option<HeadingStatus> {

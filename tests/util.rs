@@ -157,6 +157,19 @@ impl Domain {
         d
     }
 
+    /// A second config in the same domain (same root path and prefix, same directory): for a
+    /// second daemon beside the first.
+    pub fn sibling(&self, file: &str, daemon_extra: &str, extra: &str) -> Domain {
+        let d = Domain {
+            root: self.root.clone(),
+            prefix: self.prefix.clone(),
+            config_path: self.dir.join(file),
+            dir: self.dir.clone(),
+        };
+        d.write_config(daemon_extra, extra);
+        d
+    }
+
     /// Rewrites the config file (same domain).
     pub fn write_config(&self, daemon_extra: &str, extra: &str) {
         let text = format!(

@@ -201,7 +201,7 @@ pub fn relay(cfg: &Config, timeout: Duration) -> Result<(), IpcError> {
     let node = shm::node(&domain, "faultmon-bench-relay")?;
     let safety: Sender<SafetyState> = Sender::open(
         &node,
-        &d.domain.safety_service,
+        &d.domain.safety_service(),
         None,
         SAFETY_LIMITS,
         Publishers::One,

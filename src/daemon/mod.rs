@@ -133,7 +133,7 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         encoders = %d.domain.encoder_service,
         pose = %d.domain.pose_service,
         imu = cfg.imu.as_ref().map_or("none", |i| i.service.as_str()),
-        safety = %d.domain.safety_service,
+        safety = %d.domain.safety_service(),
         wheels = cfg.kinematics.wheel_count(),
         busy_poll = d.busy_poll,
         dead_nodes_cleaned = dead,
@@ -161,7 +161,7 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
     let _reset_guard = waitset
         .attach_notification(&ports.reset.listener)
         .map_err(|e| internal("attach reset", e))?;
-    let tick = Duration::from_nanos(d.poll_ns.min(d.heartbeat_ns));
+    let tick = Duration::from_nanos(d.heartbeat_ns);
     let _tick_guard = waitset
         .attach_interval(tick)
         .map_err(|e| internal("attach interval", e))?;
@@ -190,11 +190,11 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         std::path::PathBuf::from(domain.global.root_path().to_string()),
         std::path::PathBuf::from(domain.global.service_dir().to_string()),
         [
-            d.domain.safety_service.clone(),
-            d.domain.status_service.clone(),
-            d.domain.telemetry_service.clone(),
-            d.domain.recorder_service.clone(),
-            d.domain.heading_service.clone(),
+            d.domain.safety_service(),
+            d.domain.status_service(),
+            d.domain.telemetry_service(),
+            d.domain.recorder_service(),
+            d.domain.heading_service(),
             d.domain.gyro_bias_service(),
         ]
         .to_vec(),

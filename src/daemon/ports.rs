@@ -72,7 +72,7 @@ impl Ports {
 /// Which listeners have a notification waiting, and whether the wake-up interval passed.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub(super) struct Woke {
-    /// The interval (the heartbeat's, or `poll_ms`): every input is read then, so that a
+    /// The heartbeat's interval: every input is read then, so that a
     /// publisher that never notifies is still heard.
     pub(super) tick: bool,
     pub(super) encoders: bool,
@@ -129,35 +129,35 @@ pub(super) fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Port
     // The safety service first: a second daemon fails here, before touching anything else.
     let safety = Sender::open(
         node,
-        &d.domain.safety_service,
+        &d.domain.safety_service(),
         Some(SINGLE_NEED),
         SAFETY_LIMITS,
         Publishers::One,
     )?;
     let status = Sender::open(
         node,
-        &d.domain.status_service,
+        &d.domain.status_service(),
         Some(SINGLE_NEED),
         SAFETY_LIMITS,
         Publishers::One,
     )?;
     let telemetry = Sender::open(
         node,
-        &d.domain.telemetry_service,
+        &d.domain.telemetry_service(),
         Some(SINGLE_NEED),
         SAFETY_LIMITS,
         Publishers::One,
     )?;
     let recorder = Sender::open(
         node,
-        &d.domain.recorder_service,
+        &d.domain.recorder_service(),
         Some(SINGLE_NEED),
         SAFETY_LIMITS,
         Publishers::One,
     )?;
     let heading = Sender::open(
         node,
-        &d.domain.heading_service,
+        &d.domain.heading_service(),
         Some(SINGLE_NEED),
         SAFETY_LIMITS,
         Publishers::One,
@@ -190,7 +190,7 @@ pub(super) fn open_ports(node: &Node<ipc::Service>, cfg: &Config) -> Result<Port
         None,
         input_limits(d.input_buffer),
     )?;
-    let reset = Receiver::open(node, &d.domain.reset_service, None, RESET_LIMITS)?;
+    let reset = Receiver::open(node, &d.domain.reset_service(), None, RESET_LIMITS)?;
     // Another process's service: if it cannot be opened (someone created it with other limits
     // or another type), the daemon runs without it and says so.
     let ros_service = d.domain.ros_status_service();

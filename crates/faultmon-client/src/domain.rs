@@ -18,24 +18,17 @@ pub struct Domain {
     pub prefix: Option<String>,
     /// The daemon's node name; the client's nodes append `-client`, `-status`, `-reset`.
     pub node_name: String,
-    /// Encoder samples.
+    /// The daemon's own services are named under this: `<prefix>/safety`, `/reset`, `/status`,
+    /// `/telemetry`, `/recorder`, `/heading` (and `/heading/bias`, `/status/ros`). One key instead
+    /// of one per service, so that a robot with two daemons renames all of them at once and two
+    /// of them can never meet under one name.
+    pub service_prefix: String,
+    /// Encoder samples (the robot's publisher names it).
     pub encoder_service: String,
-    /// Pose samples.
+    /// Pose samples (the robot's publisher names it).
     pub pose_service: String,
-    /// The safety state.
-    pub safety_service: String,
-    /// Reset requests.
-    pub reset_service: String,
-    /// Diagnostics.
-    pub status_service: String,
-    /// Thresholds and the daemon's latency, next to each status.
-    pub telemetry_service: String,
-    /// The flight recorder's counters, next to each status.
-    pub recorder_service: String,
     /// IMU samples (the optional third source; `[imu].service` of the daemon's config).
     pub imu_service: String,
-    /// The heading test's diagnostics, next to each status.
-    pub heading_service: String,
 }
 
 impl Default for Domain {
@@ -46,18 +39,29 @@ impl Default for Domain {
             root_path: None,
             prefix: None,
             node_name: "faultmon".into(),
+            service_prefix: DEFAULT_SERVICE_PREFIX.into(),
             encoder_service: "robot/encoders".into(),
             pose_service: "robot/pose".into(),
-            safety_service: "faultmon/safety".into(),
-            reset_service: "faultmon/reset".into(),
-            status_service: "faultmon/status".into(),
-            telemetry_service: "faultmon/telemetry".into(),
-            recorder_service: "faultmon/recorder".into(),
             imu_service: "robot/imu".into(),
-            heading_service: "faultmon/heading".into(),
         }
     }
 }
+
+/// The default of `daemon.service_prefix`.
+pub const DEFAULT_SERVICE_PREFIX: &str = "faultmon";
+
+/// The daemon's own services: each one's name under `daemon.service_prefix`, and what it
+/// carries (for error messages and docs). The payload types are in `faultmon-contract`.
+pub const OWN_SERVICES: [(&str, &str); 8] = [
+    ("safety", "the safety state"),
+    ("reset", "reset requests"),
+    ("status", "diagnostics"),
+    ("telemetry", "thresholds and latency"),
+    ("recorder", "the flight recorder's counters"),
+    ("heading", "the heading test's diagnostics"),
+    ("heading/bias", "the gyro bias"),
+    ("status/ros", "the ROS 2 adapter's status"),
+];
 
 /// Longest root path plus prefix accepted (characters, the root path with its trailing `/`).
 /// iceoryx2 puts each event listener's Unix socket under the root path, named with the prefix
@@ -141,32 +145,64 @@ fn check_root_path(root: &str, key: &'static str) -> Result<(), IpcError> {
 }
 
 impl Domain {
-    /// The gyro bias's service: the heading service's name + `/bias` (no key of its own, so that
-    /// the two always travel together).
+    /// The daemon's service `leaf` (one of [`OWN_SERVICES`]) under `service_prefix`.
+    pub fn own_service(&self, leaf: &str) -> String {
+        format!("{}/{leaf}", self.service_prefix)
+    }
+
+    /// The safety state.
+    pub fn safety_service(&self) -> String {
+        self.own_service("safety")
+    }
+
+    /// Reset requests.
+    pub fn reset_service(&self) -> String {
+        self.own_service("reset")
+    }
+
+    /// Diagnostics.
+    pub fn status_service(&self) -> String {
+        self.own_service("status")
+    }
+
+    /// Thresholds and the daemon's latency, next to each status.
+    pub fn telemetry_service(&self) -> String {
+        self.own_service("telemetry")
+    }
+
+    /// The flight recorder's counters, next to each status.
+    pub fn recorder_service(&self) -> String {
+        self.own_service("recorder")
+    }
+
+    /// The heading test's diagnostics, next to each status.
+    pub fn heading_service(&self) -> String {
+        self.own_service("heading")
+    }
+
+    /// The gyro bias, next to the heading test's diagnostics.
     pub fn gyro_bias_service(&self) -> String {
-        format!("{}/bias", self.heading_service)
+        self.own_service("heading/bias")
     }
 
-    /// The ROS 2 adapter's status: the status service's name + `/ros` (`faultmon-ros` publishes
-    /// it, the daemon's recorder and `faultmon-top` read it).
+    /// The ROS 2 adapter's status (`faultmon-ros` publishes it, the daemon's recorder and
+    /// `faultmon-top` read it).
     pub fn ros_status_service(&self) -> String {
-        format!("{}/ros", self.status_service)
+        self.own_service("status/ros")
     }
 
-    /// Every service of the domain with the config key that names it, the IMU's last (its name
-    /// is there whether or not an IMU is configured).
-    pub fn services(&self) -> [(&'static str, &str); 9] {
-        [
-            ("daemon.encoder_service", &self.encoder_service),
-            ("daemon.pose_service", &self.pose_service),
-            ("daemon.safety_service", &self.safety_service),
-            ("daemon.reset_service", &self.reset_service),
-            ("daemon.status_service", &self.status_service),
-            ("daemon.telemetry_service", &self.telemetry_service),
-            ("daemon.recorder_service", &self.recorder_service),
-            ("daemon.heading_service", &self.heading_service),
-            ("imu.service", &self.imu_service),
-        ]
+    /// Every service name of the domain with the config key that names it: the daemon's own
+    /// (all from `daemon.service_prefix`), then the inputs, the IMU's last (its name is there
+    /// whether or not an IMU is configured).
+    pub fn services(&self) -> Vec<(&'static str, String)> {
+        let mut all: Vec<(&'static str, String)> = OWN_SERVICES
+            .iter()
+            .map(|(leaf, _)| ("daemon.service_prefix", self.own_service(leaf)))
+            .collect();
+        all.push(("daemon.encoder_service", self.encoder_service.clone()));
+        all.push(("daemon.pose_service", self.pose_service.clone()));
+        all.push(("imu.service", self.imu_service.clone()));
+        all
     }
 
     /// The iceoryx2 config of this domain: the file of `iceoryx2_config` or iceoryx2's own
@@ -219,7 +255,7 @@ impl Domain {
         ));
         }
         for (key, name) in d.services() {
-            ServiceName::new(name).map_err(|e| {
+            ServiceName::new(&name).map_err(|e| {
                 domain_cause(
                     key,
                     format!("{name:?} is not a valid iceoryx2 service name"),

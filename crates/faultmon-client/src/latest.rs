@@ -29,7 +29,7 @@ impl Latest<HeadingStatus> {
     /// Opens the heading service of the config's domain.
     pub fn open(domain: impl Into<Domain>) -> Result<HeadingClient, IpcError> {
         let d: Domain = domain.into();
-        Latest::open_service(&d, &d.heading_service)
+        Latest::open_service(&d, &d.heading_service())
     }
 }
 
@@ -59,7 +59,7 @@ impl Latest<RecorderStatus> {
     /// Opens the recorder service of the config's domain.
     pub fn open(domain: impl Into<Domain>) -> Result<RecorderClient, IpcError> {
         let d: Domain = domain.into();
-        Latest::open_service(&d, &d.recorder_service)
+        Latest::open_service(&d, &d.recorder_service())
     }
 }
 
@@ -67,7 +67,7 @@ impl Latest<Status> {
     /// Opens the status service of the config's domain.
     pub fn open(domain: impl Into<Domain>) -> Result<StatusClient, IpcError> {
         let d: Domain = domain.into();
-        Latest::open_service(&d, &d.status_service)
+        Latest::open_service(&d, &d.status_service())
     }
 }
 
@@ -75,7 +75,7 @@ impl Latest<Telemetry> {
     /// Opens the telemetry service of the config's domain.
     pub fn open(domain: impl Into<Domain>) -> Result<TelemetryClient, IpcError> {
         let d: Domain = domain.into();
-        Latest::open_service(&d, &d.telemetry_service)
+        Latest::open_service(&d, &d.telemetry_service())
     }
 }
 

@@ -29,7 +29,7 @@ pub fn request_reset(
     let node = ports::node(&d.iceoryx2()?, &format!("{}-reset", d.node_name))?;
     let sender: Sender<ResetRequest> = Sender::open(
         &node,
-        &d.reset_service,
+        &d.reset_service(),
         None,
         RESET_LIMITS,
         Publishers::Shared,

@@ -49,7 +49,7 @@ impl SafetyClient {
     pub fn open(domain: impl Into<Domain>, timeout: Duration) -> Result<SafetyClient, IpcError> {
         let d: Domain = domain.into();
         let node = ports::node(&d.iceoryx2()?, &format!("{}-client", d.node_name))?;
-        let receiver = Receiver::open(&node, &d.safety_service, None, SAFETY_LIMITS)?;
+        let receiver = Receiver::open(&node, &d.safety_service(), None, SAFETY_LIMITS)?;
         Ok(SafetyClient {
             receiver,
             latest: None,

@@ -329,6 +329,15 @@ pub const KEYS: &[Key] = &[
         .also("> detectors.wheel.seq_margin"),
     key("detectors.wheel.seq_threshold", "", v("14.9"), between(1e-6, 1000.0), Live,
         "The sequential wheel test: alarm threshold of its log-likelihood ratio."),
+    // [detectors.attribution]
+    key("detectors.attribution.z", "", v("3.0"), above0(100.0), Live,
+        "A heading pair disagrees when its window sum is this many standard deviations from normal (with [imu])."),
+    key("detectors.attribution.margin", "", v("3.0"), above0(100.0), Live,
+        "The runner-up source's fit must be this many standard deviations worse for a source to be named."),
+    key("detectors.attribution.persist", "verdicts", v("3"), count(1, 1000), Live,
+        "A source is settled when it has been named on this many fault verdicts in a row."),
+    key("detectors.attribution.jump_z", "", v("6.0"), above0(1000.0), Live,
+        "An interval's x or y residual beyond this many σ is a jump no wheel can make: the localization's."),
     // [daemon]
     key("daemon.iceoryx2_config", "", Unset, Allowed::Text("a path: the iceoryx2 config every robot process shares"), Restart,
         "Unset: iceoryx2's own lookup."),
@@ -337,17 +346,10 @@ pub const KEYS: &[Key] = &[
     key("daemon.iceoryx2_prefix", "", Unset, Allowed::Text("1 to 64 characters of [A-Za-z0-9_.-]"), Restart,
         "Overrides global.prefix of the iceoryx2 config."),
     key("daemon.node_name", "", v("\"faultmon\""), SERVICE, Restart, "The daemon's iceoryx2 node name."),
+    key("daemon.service_prefix", "", v("\"faultmon\""), Allowed::Text("a service name without a leading or trailing /: 1 to 187 printable characters"), Restart,
+        "The daemon's own services are <prefix>/safety, /reset, /status, /telemetry, /recorder, /heading."),
     key("daemon.encoder_service", "", v("\"robot/encoders\""), SERVICE, Restart, "Encoder samples come on this service."),
     key("daemon.pose_service", "", v("\"robot/pose\""), SERVICE, Restart, "Pose samples come on this service."),
-    key("daemon.safety_service", "", v("\"faultmon/safety\""), SERVICE, Restart, "The safety state goes out on this service."),
-    key("daemon.reset_service", "", v("\"faultmon/reset\""), SERVICE, Restart, "Reset requests come on this service."),
-    key("daemon.status_service", "", v("\"faultmon/status\""), SERVICE, Restart, "Diagnostics go out on this service."),
-    key("daemon.telemetry_service", "", v("\"faultmon/telemetry\""), SERVICE, Restart,
-        "Thresholds and the daemon's latency go out on this service."),
-    key("daemon.recorder_service", "", v("\"faultmon/recorder\""), SERVICE, Restart,
-        "The flight recorder's counters go out on this service."),
-    key("daemon.heading_service", "", v("\"faultmon/heading\""), SERVICE, Restart,
-        "The heading test's diagnostics go out on this service."),
     key("daemon.encoder_deadline_ms", "ms", v("100.0"), between(1.0, 60_000.0), Live,
         "Encoders silent or invalid this long make the state STALE."),
     key("daemon.pose_deadline_ms", "ms", v("500.0"), between(1.0, 60_000.0), Live,
@@ -362,9 +364,7 @@ pub const KEYS: &[Key] = &[
     key("daemon.restart_interlock", "", v("false"), Allowed::Flag, Restart,
         "true: every start is FAULT (restart-interlock) until a reset."),
     key("daemon.heartbeat_ms", "ms", v("20.0"), between(1.0, 1000.0), Restart,
-        "The safety state is republished at least this often."),
-    key("daemon.poll_ms", "ms", v("20.0"), between(1.0, 1000.0), Restart,
-        "The longest wait for a wake-up before the loop checks its deadlines."),
+        "The safety state is republished, and every input read, at least this often."),
     key("daemon.busy_poll", "", v("false"), Allowed::Flag, Restart,
         "true: spin instead of waiting (a core of its own, for the lowest latency)."),
     key("daemon.status_ms", "ms", v("100.0"), between(50.0, 60_000.0), Live,
@@ -401,14 +401,6 @@ pub const KEYS: &[Key] = &[
     key("imu.bias_tau_moving_s", "s", v("120.0"), above0(86_400.0), Live,
         "Time constant of the bias estimate from the encoder–gyro residual while driving."),
     key("imu.still_travel_m", "m", v("0.0001"), above0(1.0), Live, "Every wheel travelled less than this over an interval: standing still."),
-    key("imu.attribution_z", "", v("3.0"), above0(100.0), Live,
-        "A pair disagrees when its window sum is this many standard deviations from normal."),
-    key("imu.attribution_margin", "", v("3.0"), above0(100.0), Live,
-        "The runner-up source's fit must be this many standard deviations worse for a source to be named."),
-    key("imu.attribution_persist", "verdicts", v("3"), count(1, 1000), Live,
-        "A source is settled when it has been named on this many fault verdicts in a row."),
-    key("imu.jump_z", "", v("6.0"), above0(1000.0), Live,
-        "An interval's x or y residual beyond this many σ is a jump no wheel can make."),
     key("imu.wheel_yaw_ratio", "", v("1.0"), between(0.5, 2.0), Live, "The wheel test's heading channel: the encoders' yaw over the gyro's."),
     key("imu.wheel_heading_noise_rad", "rad", v("0.0"), between(1e-6, 10.0), Live,
         "The heading channel's noise: one chunk's standard deviation of θ_enc − ratio·g.")
@@ -509,6 +501,42 @@ pub const KEYS: &[Key] = &[
     key("fleet.max_stop_bytes", "bytes", v("67108864"), count(4096, 1 << 30), NotDaemon, "A recording larger than this is listed, not sent."),
     key("fleet.stop_queries_per_min", "", v("30"), count(1, 600), NotDaemon, "At most this many recordings are sent per minute."),
 ];
+
+/// A key that no longer exists, and what to write instead. A file that sets one is refused with
+/// that text (exit 64): an old config never runs half-read, and its owner learns the new
+/// spelling from the refusal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Removed {
+    /// The old dotted name.
+    pub name: &'static str,
+    /// What to write instead.
+    pub instead: &'static str,
+}
+
+const OWN_SERVICES_INSTEAD: &str = "the daemon's own services are named from one key now, daemon.service_prefix (default \"faultmon\": faultmon/safety, faultmon/reset, faultmon/status, faultmon/telemetry, faultmon/recorder, faultmon/heading); delete this line, and set service_prefix = \"…\" if yours are not under faultmon/";
+
+/// Every removed key.
+pub const REMOVED: &[Removed] = &[
+    Removed { name: "daemon.safety_service", instead: OWN_SERVICES_INSTEAD },
+    Removed { name: "daemon.reset_service", instead: OWN_SERVICES_INSTEAD },
+    Removed { name: "daemon.status_service", instead: OWN_SERVICES_INSTEAD },
+    Removed { name: "daemon.telemetry_service", instead: OWN_SERVICES_INSTEAD },
+    Removed { name: "daemon.recorder_service", instead: OWN_SERVICES_INSTEAD },
+    Removed { name: "daemon.heading_service", instead: OWN_SERVICES_INSTEAD },
+    Removed {
+        name: "daemon.poll_ms",
+        instead: "the loop has one wake-up interval now, daemon.heartbeat_ms: it reads every input at each heartbeat; delete this line (if poll_ms was the shorter, write its value as heartbeat_ms)",
+    },
+    Removed { name: "imu.attribution_z", instead: "moved: write it as z = … under [detectors.attribution]" },
+    Removed { name: "imu.attribution_margin", instead: "moved: write it as margin = … under [detectors.attribution]" },
+    Removed { name: "imu.attribution_persist", instead: "moved: write it as persist = … under [detectors.attribution]" },
+    Removed { name: "imu.jump_z", instead: "moved: write it as jump_z = … under [detectors.attribution]" },
+];
+
+/// The first removed key the file sets, in the table's order.
+pub fn removed_in(tree: &toml::Value) -> Option<&'static Removed> {
+    REMOVED.iter().find(|r| lookup(tree, r.name).is_some())
+}
 
 /// The key of this dotted name.
 pub fn find(name: &str) -> Option<&'static Key> {

@@ -40,8 +40,8 @@ use faultmon_core::params::{
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 use validate::{
-    validate_alignment, validate_daemon, validate_detectors, validate_imu, validate_realtime,
-    validate_recorder, validate_robot, validate_ros,
+    validate_alignment, validate_attribution, validate_daemon, validate_detectors, validate_imu,
+    validate_realtime, validate_recorder, validate_robot, validate_ros,
 };
 
 /// Why a config file was refused.
@@ -144,10 +144,9 @@ pub struct DaemonConfig {
     pub state_file: Option<PathBuf>,
     /// See [`RawDaemon::restart_interlock`].
     pub restart_interlock: bool,
-    /// Heartbeat interval (ns).
+    /// Heartbeat interval (ns): also the loop's one wake-up interval, at which every input is
+    /// read (for publishers that never notify) and every deadline checked.
     pub heartbeat_ns: u64,
-    /// Poll interval (ns).
-    pub poll_ns: u64,
     /// See [`RawDaemon::busy_poll`].
     pub busy_poll: bool,
     /// Status interval (ns).
@@ -271,6 +270,18 @@ impl Config {
 
     /// Parses and validates TOML text; `origin` names it in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Config, ConfigError> {
+        // A removed key is named with what to write instead, before the parser would call it
+        // merely unknown.
+        if let Some(r) = text
+            .parse::<toml::Table>()
+            .ok()
+            .and_then(|t| keys::removed_in(&toml::Value::Table(t)))
+        {
+            return Err(ConfigError::Invalid {
+                key: r.name.to_string(),
+                message: format!("this key was removed: {}", r.instead),
+            });
+        }
         let raw: RawConfig = toml::from_str(text).map_err(|e| ConfigError::Syntax {
             origin: origin.to_string(),
             message: toml_error_line(text, origin, &e),
@@ -293,8 +304,10 @@ impl Config {
         let alignment = validate_alignment(&raw.alignment)?;
         let detectors = validate_detectors(&raw.detectors)?;
         let mut daemon = validate_daemon(&raw.daemon, raw.alignment.max_pose_interval_ms)?;
+        let attribution = validate_attribution(&raw.detectors.attribution)?;
         let imu = validate_imu(
             &raw.imu,
+            &attribution,
             detectors.active,
             raw.alignment.max_pose_interval_ms,
             detectors.cusum_reference_ns,

@@ -87,16 +87,6 @@ pub struct RawImu {
     pub bias_tau_moving_s: f64,
     /// Every wheel travelled less than this over an interval: standing still (m).
     pub still_travel_m: f64,
-    /// A pair disagrees when its window sum is this many standard deviations from normal.
-    pub attribution_z: f64,
-    /// The runner-up source's fit must be this many standard deviations worse for a source to be
-    /// named.
-    pub attribution_margin: f64,
-    /// A source is settled when it has been named on this many fault verdicts in a row.
-    pub attribution_persist: u32,
-    /// An interval's x or y residual beyond this many standard deviations (`detectors.paper.sigma2`)
-    /// is a jump no wheel can make.
-    pub jump_z: f64,
     /// The sequential wheel test's heading channel: the encoders' yaw over the gyro's.
     pub wheel_yaw_ratio: f64,
     /// Its noise: one chunk's standard deviation of θ_enc − ratio·g (rad); 0: off.
@@ -124,10 +114,6 @@ impl Default for RawImu {
             bias_tau_still_s: 30.0,
             bias_tau_moving_s: 120.0,
             still_travel_m: 1e-4,
-            attribution_z: 3.0,
-            attribution_margin: 3.0,
-            attribution_persist: 3,
-            jump_z: 6.0,
             wheel_yaw_ratio: 1.0,
             wheel_heading_noise_rad: 0.0,
             wheel_heading_margin: 0.03,
@@ -377,22 +363,13 @@ pub struct RawDaemon {
     pub iceoryx2_prefix: Option<String>,
     /// iceoryx2 node name.
     pub node_name: String,
+    /// The daemon's own services are named under this (`<prefix>/safety`, `/reset`, `/status`,
+    /// `/telemetry`, `/recorder`, `/heading`).
+    pub service_prefix: String,
     /// Encoder samples come on this service.
     pub encoder_service: String,
     /// Pose samples come on this service.
     pub pose_service: String,
-    /// The safety state goes out on this service.
-    pub safety_service: String,
-    /// Reset requests come on this service.
-    pub reset_service: String,
-    /// Diagnostics go out on this service.
-    pub status_service: String,
-    /// Thresholds and the daemon's latency go out on this service, next to each status.
-    pub telemetry_service: String,
-    /// The flight recorder's counters go out on this service, next to each status.
-    pub recorder_service: String,
-    /// The heading test's diagnostics go out on this service, next to each status.
-    pub heading_service: String,
     /// Encoders silent or invalid this long make the state STALE (ms).
     pub encoder_deadline_ms: f64,
     /// Poses silent or invalid this long make the state STALE (ms).
@@ -408,10 +385,9 @@ pub struct RawDaemon {
     pub state_file: String,
     /// Start in FAULT after every start, until a reset (the restart interlock).
     pub restart_interlock: bool,
-    /// The safety state is republished at least this often (ms).
+    /// The safety state is republished at least this often, and the loop wakes at least this
+    /// often to read every input (for publishers that never notify) and check its deadlines (ms).
     pub heartbeat_ms: f64,
-    /// Inputs are polled at least this often, for publishers that never notify (ms).
-    pub poll_ms: f64,
     /// Spin on the inputs instead of sleeping in the WaitSet: the wake-up of a sleeping thread
     /// is most of the latency on a VM, so a dedicated core buys it back at 100 % of that core.
     pub busy_poll: bool,
@@ -439,14 +415,9 @@ impl Default for RawDaemon {
             iceoryx2_root_path: None,
             iceoryx2_prefix: None,
             node_name: names.node_name,
+            service_prefix: names.service_prefix,
             encoder_service: names.encoder_service,
             pose_service: names.pose_service,
-            safety_service: names.safety_service,
-            reset_service: names.reset_service,
-            status_service: names.status_service,
-            telemetry_service: names.telemetry_service,
-            recorder_service: names.recorder_service,
-            heading_service: names.heading_service,
             encoder_deadline_ms: 100.0,
             pose_deadline_ms: 500.0,
             observation_deadline_ms: 1000.0,
@@ -454,7 +425,6 @@ impl Default for RawDaemon {
             state_file: String::new(),
             restart_interlock: false,
             heartbeat_ms: 20.0,
-            poll_ms: 20.0,
             busy_poll: false,
             status_ms: 100.0,
             stale_latches: false,
@@ -567,6 +537,8 @@ pub struct RawDetectors {
     pub cusum: RawCusum,
     /// `[detectors.wheel]`.
     pub wheel: RawWheelSpace,
+    /// `[detectors.attribution]`.
+    pub attribution: RawAttribution,
 }
 
 impl Default for RawDetectors {
@@ -579,6 +551,35 @@ impl Default for RawDetectors {
             window: RawWindow::default(),
             cusum: RawCusum::default(),
             wheel: RawWheelSpace::default(),
+            attribution: RawAttribution::default(),
+        }
+    }
+}
+
+/// `[detectors.attribution]`: how a FAULT's source (a wheel's encoder, the localization) is
+/// named from the heading pairs; read only with `[imu]`, the third source it needs.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawAttribution {
+    /// A pair disagrees when its window sum is this many standard deviations from normal.
+    pub z: f64,
+    /// The runner-up source's fit must be this many standard deviations worse for a source to be
+    /// named.
+    pub margin: f64,
+    /// A source is settled when it has been named on this many fault verdicts in a row.
+    pub persist: u32,
+    /// An interval's x or y residual beyond this many standard deviations (`detectors.paper.sigma2`)
+    /// is a jump no wheel can make: the localization's.
+    pub jump_z: f64,
+}
+
+impl Default for RawAttribution {
+    fn default() -> Self {
+        RawAttribution {
+            z: 3.0,
+            margin: 3.0,
+            persist: 3,
+            jump_z: 6.0,
         }
     }
 }

@@ -383,6 +383,16 @@ fn the_docs_key_reference_is_the_table() {
         "<!-- end of the generated key reference -->",
         &(body + "\n"),
     );
+    let removed: String = keys::REMOVED
+        .iter()
+        .map(|r| format!("| `{}` | {} |\n", r.name, r.instead.replace('|', "\\|")))
+        .collect();
+    generated(
+        "docs/configuration.md",
+        "<!-- generated: the removed keys, from faultmon_config::keys::REMOVED -->",
+        "<!-- end of the generated removed keys -->",
+        &format!("\n| removed key | what to write instead |\n|---|---|\n{removed}\n"),
+    );
     let restart: Vec<String> = KEYS
         .iter()
         .filter(|k| k.takes == Takes::Restart)
@@ -438,4 +448,36 @@ fn sighup_refuses_exactly_the_tables_restart_keys() {
         assert_eq!(keys::restart_key(&old.raw, &new.raw), want, "{}", k.name);
     }
     assert!(changed_keys > 80, "{changed_keys} keys changed");
+}
+
+#[test]
+fn a_removed_key_is_refused_naming_it_and_what_to_write() {
+    for r in keys::REMOVED {
+        assert!(
+            keys::find(r.name).is_none(),
+            "{} is removed and in the table",
+            r.name
+        );
+        let (section, leaf) = r.name.rsplit_once('.').unwrap();
+        let text = format!("{ROBOT}[{section}]\n{leaf} = 1.0\n");
+        let e = Config::from_toml(&text, "old.toml").expect_err(r.name);
+        let msg = e.to_string();
+        assert_eq!(error_key(&e).as_deref(), Some(r.name), "{msg}");
+        assert!(msg.contains(r.instead), "{msg}");
+    }
+    // A moved key names a key of the table that takes its place.
+    for r in keys::REMOVED
+        .iter()
+        .filter(|r| r.instead.starts_with("moved"))
+    {
+        let new = r.instead.split("write it as ").nth(1).unwrap();
+        let leaf = new.split(' ').next().unwrap();
+        let section = new.split('[').nth(1).unwrap().trim_end_matches(']');
+        let name = format!("{section}.{leaf}");
+        assert!(
+            keys::find(&name).is_some(),
+            "{}: {name} is not a key",
+            r.name
+        );
+    }
 }

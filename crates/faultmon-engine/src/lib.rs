@@ -431,7 +431,7 @@ impl Engine {
     /// Its arrival lies between `earliest_arrival` (when the loop last read the reset queue)
     /// and `now`; a request stamped after `earliest_arrival + max_future_ms` may have been
     /// stamped after it arrived, and is ignored. A loop that reads the queue promptly (every
-    /// `poll_ms`) loses nothing by it; one that was blocked no longer lets a request stamped
+    /// heartbeat) loses nothing by it; one that was blocked no longer lets a request stamped
     /// ahead of the daemon's clock act once the clock has caught up (the client's repeat of
     /// the request, arriving after its stamp, acts).
     pub fn on_reset(

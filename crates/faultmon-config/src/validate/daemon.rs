@@ -36,7 +36,6 @@ pub(crate) fn validate_daemon(
         }
     }
     let heartbeat_ns = interval_ms("daemon.heartbeat_ms", d.heartbeat_ms, 1000.0)?;
-    let poll_ns = interval_ms("daemon.poll_ms", d.poll_ms, 1000.0)?;
     let encoder_deadline_ns = interval_ms(
         "daemon.encoder_deadline_ms",
         d.encoder_deadline_ms,
@@ -92,16 +91,11 @@ pub(crate) fn validate_daemon(
             root_path: opt_str("daemon.iceoryx2_root_path", &d.iceoryx2_root_path)?,
             prefix: d.iceoryx2_prefix.clone(),
             node_name,
+            service_prefix: service_prefix(&d.service_prefix)?,
             encoder_service: service_name("daemon.encoder_service", &d.encoder_service)?,
             pose_service: service_name("daemon.pose_service", &d.pose_service)?,
-            safety_service: service_name("daemon.safety_service", &d.safety_service)?,
-            reset_service: service_name("daemon.reset_service", &d.reset_service)?,
-            status_service: service_name("daemon.status_service", &d.status_service)?,
-            telemetry_service: service_name("daemon.telemetry_service", &d.telemetry_service)?,
-            recorder_service: service_name("daemon.recorder_service", &d.recorder_service)?,
             // The daemon subscribes to it only with [imu]; `Config::validate` sets it from there.
             imu_service: faultmon_client::Domain::default().imu_service,
-            heading_service: service_name("daemon.heading_service", &d.heading_service)?,
         },
         encoder_deadline_ns,
         pose_deadline_ns,
@@ -110,7 +104,6 @@ pub(crate) fn validate_daemon(
         state_file,
         restart_interlock: d.restart_interlock,
         heartbeat_ns,
-        poll_ns,
         busy_poll: d.busy_poll,
         status_ns: if d.status_ms.is_finite() && (MIN_STATUS_MS..=60_000.0).contains(&d.status_ms) {
             (d.status_ms * 1e6).round() as u64
@@ -129,14 +122,36 @@ pub(crate) fn validate_daemon(
     })
 }
 
+/// The daemon's own services' common part: every name made from it must be a valid service
+/// name, so it is checked with the longest leaf appended.
+fn service_prefix(prefix: &str) -> Result<String, ConfigError> {
+    const KEY: &str = "daemon.service_prefix";
+    if prefix.is_empty() || prefix.starts_with('/') || prefix.ends_with('/') {
+        return Err(ConfigError::Invalid {
+            key: KEY.into(),
+            message: format!("{prefix:?}: must be a service name without a leading or trailing \"/\" (the daemon appends \"/safety\", \"/status\", …)"),
+        });
+    }
+    for (leaf, _) in faultmon_client::OWN_SERVICES {
+        service_name(KEY, &format!("{prefix}/{leaf}"))?;
+    }
+    Ok(prefix.to_string())
+}
+
 /// Every service of the domain must have a name of its own: two that share one meet as one
 /// iceoryx2 service of two payload types, which the daemon could only refuse when it opens it.
+/// The daemon's own are distinct by construction (one prefix, distinct leaves); an input must
+/// not take one of their names.
 pub(crate) fn distinct_services(d: &faultmon_client::Domain, imu: bool) -> Result<(), ConfigError> {
-    let all = d.services();
-    // The IMU's name counts only when an IMU is configured (it is last in the list).
-    let named = &all[..all.len() - usize::from(!imu)];
-    for (i, (key, name)) in named.iter().enumerate() {
-        if let Some((other, _)) = named[..i].iter().find(|(_, n)| n == name) {
+    let mut inputs = vec![
+        ("daemon.encoder_service", d.encoder_service.as_str()),
+        ("daemon.pose_service", d.pose_service.as_str()),
+    ];
+    if imu {
+        inputs.push(("imu.service", d.imu_service.as_str()));
+    }
+    for (i, (key, name)) in inputs.iter().enumerate() {
+        if let Some((other, _)) = inputs[..i].iter().find(|(_, n)| n == name) {
             return Err(ConfigError::Invalid {
                 key: (*key).to_string(),
                 message: format!(
@@ -144,23 +159,15 @@ pub(crate) fn distinct_services(d: &faultmon_client::Domain, imu: bool) -> Resul
                 ),
             });
         }
-    }
-    // Services without a key of their own travel beside another, under its name + a suffix.
-    let derived = [
-        (
-            d.gyro_bias_service(),
-            "the gyro-bias service (daemon.heading_service + \"/bias\")",
-        ),
-        (
-            d.ros_status_service(),
-            "the ROS 2 adapter's status service (daemon.status_service + \"/ros\")",
-        ),
-    ];
-    for (service, what) in &derived {
-        if let Some((key, _)) = named.iter().find(|(_, n)| *n == service) {
+        if let Some((leaf, what)) = faultmon_client::OWN_SERVICES
+            .iter()
+            .find(|(leaf, _)| d.own_service(leaf) == *name)
+        {
             return Err(ConfigError::Invalid {
                 key: (*key).to_string(),
-                message: format!("{service:?} is {what}: every service needs a name of its own"),
+                message: format!(
+                    "{name:?} is the daemon's own service for {what} (daemon.service_prefix + \"/{leaf}\"): every service needs a name of its own"
+                ),
             });
         }
     }

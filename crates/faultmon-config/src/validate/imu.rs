@@ -2,9 +2,29 @@
 
 use super::*;
 
-/// `[imu]`: `None` when absent or its service is empty.
+/// `[detectors.attribution]`, checked with or without an IMU (a bad value is refused, not left
+/// to wait for the day an IMU is added).
+pub(crate) fn validate_attribution(a: &RawAttribution) -> Result<RawAttribution, ConfigError> {
+    Ok(RawAttribution {
+        z: positive("detectors.attribution.z", a.z, 100.0)?,
+        margin: positive("detectors.attribution.margin", a.margin, 100.0)?,
+        persist: if (1..=1000).contains(&a.persist) {
+            a.persist
+        } else {
+            return Err(out_of_range(
+                "detectors.attribution.persist",
+                a.persist,
+                "between 1 and 1000 fault verdicts",
+            ));
+        },
+        jump_z: positive("detectors.attribution.jump_z", a.jump_z, 1000.0)?,
+    })
+}
+
+/// `[imu]`: `None` when absent or its service is empty; `a` is the checked attribution.
 pub(crate) fn validate_imu(
     i: &Option<RawImu>,
+    a: &RawAttribution,
     active: u8,
     max_pose_interval_ms: f64,
     cusum_reference_ns: u64,
@@ -120,18 +140,10 @@ pub(crate) fn validate_imu(
                 |x| x.is_finite() && x > 0.0 && x <= 100.0,
                 "must be > 0 and ≤ 100",
             )?,
-            attribution_z: positive("imu.attribution_z", i.attribution_z, 100.0)?,
-            attribution_margin: positive("imu.attribution_margin", i.attribution_margin, 100.0)?,
-            attribution_persist: if (1..=1000).contains(&i.attribution_persist) {
-                i.attribution_persist
-            } else {
-                return Err(out_of_range(
-                    "imu.attribution_persist",
-                    i.attribution_persist,
-                    "between 1 and 1000 fault verdicts",
-                ));
-            },
-            jump_z: positive("imu.jump_z", i.jump_z, 1000.0)?,
+            attribution_z: a.z,
+            attribution_margin: a.margin,
+            attribution_persist: a.persist,
+            jump_z: a.jump_z,
             wheel_yaw_ratio: within("imu.wheel_yaw_ratio", i.wheel_yaw_ratio, 0.5, 2.0)?,
             wheel_heading_noise_rad: if i.wheel_heading_noise_rad == 0.0 {
                 0.0

@@ -26,7 +26,7 @@ fn positive(key: &str, v: f64, max: f64) -> Result<f64, ConfigError> {
     }
 }
 
-/// The shortest status interval (ms): with `heartbeat_ms = poll_ms = 1` and this, the idle
+/// The shortest status interval (ms): with `heartbeat_ms = 1` and this, the idle
 /// daemon measured 3.9 % of a core on the 2-core development machine (48 % at 1 ms).
 const MIN_STATUS_MS: f64 = 50.0;
 
@@ -150,7 +150,7 @@ pub(super) use daemon::{distinct_services, validate_daemon, validate_realtime};
 pub(super) use detectors::validate_detectors;
 pub use fleet::is_robot_name;
 pub(super) use fleet::{validate_fleet, validate_robot_name};
-pub(super) use imu::validate_imu;
+pub(super) use imu::{validate_attribution, validate_imu};
 pub(super) use recording::validate_recorder;
 pub(super) use robot::{validate_alignment, validate_robot};
 pub(super) use ros::{validate_ros, validate_ros_mapping};
