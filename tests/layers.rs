@@ -7,10 +7,12 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::process::Command;
 
 /// The layers, bottom up: a crate may depend on the crates listed with it, nothing else of ours.
-const ALLOWED: [(&str, &[&str]); 12] = [
+const ALLOWED: [(&str, &[&str]); 13] = [
     ("faultmon-contract", &[]),
     ("faultmon-core", &["faultmon-contract"]),
     ("faultmon-client", &["faultmon-contract"]),
+    // The C surface over the client, nothing else.
+    ("faultmon-client-c", &["faultmon-client"]),
     ("faultmon-ros-map", &["faultmon-core"]),
     (
         "faultmon-config",

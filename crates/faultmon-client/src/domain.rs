@@ -63,6 +63,15 @@ pub const OWN_SERVICES: [(&str, &str); 8] = [
     ("status/ros", "the ROS 2 adapter's status"),
 ];
 
+/// Why `prefix` cannot be `daemon.service_prefix` (`None`: it can): the daemon appends
+/// `/safety`, `/status`, …, so a leading or trailing `/` or an empty prefix would make names
+/// other tools do not expect. Each full name is checked by iceoryx2 too.
+pub fn service_prefix_problem(prefix: &str) -> Option<String> {
+    (prefix.is_empty() || prefix.starts_with('/') || prefix.ends_with('/')).then(|| {
+        format!("{prefix:?}: must be a service name without a leading or trailing \"/\" (the daemon appends \"/safety\", \"/status\", …)")
+    })
+}
+
 /// Longest root path plus prefix accepted (characters, the root path with its trailing `/`).
 /// iceoryx2 puts each event listener's Unix socket under the root path, named with the prefix
 /// and a 37-character hash, and a Unix socket path holds at most 107 bytes: beyond that the
@@ -253,6 +262,9 @@ impl Domain {
                 c.global.prefix.to_string()
             ),
         ));
+        }
+        if let Some(problem) = service_prefix_problem(&d.service_prefix) {
+            return Err(domain_err("daemon.service_prefix", problem));
         }
         for (key, name) in d.services() {
             ServiceName::new(&name).map_err(|e| {

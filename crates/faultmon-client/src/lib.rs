@@ -42,7 +42,7 @@ pub mod ports;
 mod reset;
 mod safety;
 
-pub use domain::{Domain, DEFAULT_SERVICE_PREFIX, OWN_SERVICES};
+pub use domain::{service_prefix_problem, Domain, DEFAULT_SERVICE_PREFIX, OWN_SERVICES};
 pub use faultmon_contract as contract;
 pub use latest::{
     GyroBiasClient, HeadingClient, Latest, RecorderClient, RosStatusClient, StatusClient,

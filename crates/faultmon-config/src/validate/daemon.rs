@@ -126,10 +126,10 @@ pub(crate) fn validate_daemon(
 /// name, so it is checked with the longest leaf appended.
 fn service_prefix(prefix: &str) -> Result<String, ConfigError> {
     const KEY: &str = "daemon.service_prefix";
-    if prefix.is_empty() || prefix.starts_with('/') || prefix.ends_with('/') {
+    if let Some(message) = faultmon_client::service_prefix_problem(prefix) {
         return Err(ConfigError::Invalid {
             key: KEY.into(),
-            message: format!("{prefix:?}: must be a service name without a leading or trailing \"/\" (the daemon appends \"/safety\", \"/status\", …)"),
+            message,
         });
     }
     for (leaf, _) in faultmon_client::OWN_SERVICES {
