@@ -68,8 +68,8 @@ pub struct Engine {
     /// later one where the wheel test itself fired when the first was only a best guess behind a
     /// body-space alarm (which fires first, before the wheel test's window has the evidence).
     isolation: Option<Isolation>,
-    /// The source blamed for the latched fault: the first fault verdict's, replaced once by a
-    /// definite one when the first was ambiguous (the heading evidence grows after the alarm).
+    /// The source blamed for the latched fault, as the newest fault verdict carries it (the
+    /// core settles it: ambiguous until one source persists, then that source until a reset).
     attribution: Option<Attribution>,
     /// The bias's settling has been logged (once per start).
     bias_settled_logged: bool,
@@ -275,13 +275,10 @@ impl Engine {
             }
         }
         if let Some(a) = v.attribution.filter(|_| v.fault) {
-            // The core settles it: ambiguous until one source persists, then that source.
-            let replace = match self.attribution {
-                None => true,
-                Some(Attribution::Ambiguous(_)) => !matches!(a, Attribution::Ambiguous(_)),
-                Some(_) => false,
-            };
-            if replace {
+            // One rule, the core's (`HeadingTest::settle`): its first reading until one source
+            // persists, then that source until a reset. The newest fault verdict carries it, as
+            // the lab's reports read it; the engine only reports each change.
+            if self.attribution != Some(a) {
                 if let Some(first) = self.attribution {
                     tracing::warn!(
                         "attribution settled: {} (the first was {})",
