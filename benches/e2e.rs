@@ -505,6 +505,96 @@ fn measure_path(
     }
 }
 
+/// What every measurement shares: the options, the three configs (WaitSet, busy-poll, with the
+/// flight recorder) and a node on their domain.
+struct Bench {
+    o: Opts,
+    dir: std::path::PathBuf,
+    cfg_s: String,
+    cfg_busy_s: String,
+    cfg_rec_s: String,
+    cfg: Config,
+    node: iceoryx2::node::Node<iceoryx2::service::ipc::Service>,
+    period: u64,
+}
+
+impl Bench {
+    fn new(quick: bool) -> Bench {
+        let mut o = if quick {
+            Opts {
+                samples: 2_000,
+                rate: 1000.0,
+                idle_s: 5.0,
+                scale_s: 2.0,
+                big_obs: 200_000,
+            }
+        } else {
+            Opts {
+                samples: 100_000,
+                rate: 1000.0,
+                idle_s: 60.0,
+                scale_s: 30.0,
+                big_obs: 10_000_000,
+            }
+        };
+        if let Some(n) = std::env::var("FAULTMON_BENCH_SAMPLES")
+            .ok()
+            .and_then(|v| v.parse().ok())
+        {
+            o.samples = n;
+        }
+        let dir = std::env::temp_dir().join(format!("faultmon-bench-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let cfg_path = dir.join("faultmon.toml");
+        let cfg_busy_path = dir.join("faultmon-busy.toml");
+        let cfg_rec_path = dir.join("faultmon-recorder.toml");
+        let recorder = format!(
+            "[recorder]\nenabled = true\ndirectory = \"{}/recordings\"\n",
+            dir.display()
+        );
+        let buffer = std::env::var("FAULTMON_BENCH_BUFFER")
+            .ok()
+            .and_then(|v| v.parse::<usize>().ok())
+            .unwrap_or(65536);
+        for (path, busy, extra) in [
+            (&cfg_path, false, ""),
+            (&cfg_busy_path, true, ""),
+            (&cfg_rec_path, false, recorder.as_str()),
+        ] {
+            std::fs::write(
+                path,
+                format!(
+                    "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n[daemon]\niceoryx2_root_path = \"{}/iox2/\"\niceoryx2_prefix = \"fmbench{}_\"\ninput_buffer = {buffer}\nbusy_poll = {busy}\n{extra}",
+                    dir.display(),
+                    std::process::id(),
+                ),
+            )
+            .expect("write config");
+        }
+        let path = |p: &std::path::Path| p.to_str().expect("utf-8 path").to_string();
+        let cfg = Config::from_file(&cfg_path).expect("bench config");
+        let domain = faultmon_config::ipc::domain_config(&cfg.daemon).expect("domain");
+        let node = shm::node(&domain, "faultmon-bench").expect("node");
+        let period = (1e9 / o.rate) as u64;
+        Bench {
+            o,
+            cfg_s: path(&cfg_path),
+            cfg_busy_s: path(&cfg_busy_path),
+            cfg_rec_s: path(&cfg_rec_path),
+            dir,
+            cfg,
+            node,
+            period,
+        }
+    }
+}
+
+impl Drop for Bench {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if args.iter().any(|a| a == "--peer") {
@@ -514,273 +604,263 @@ fn main() {
         }
         return;
     }
-    let quick = std::env::args().any(|a| a == "--quick");
-    let only_scale = std::env::args().any(|a| a == "--throughput-only");
-    let mut o = if quick {
-        Opts {
-            samples: 2_000,
-            rate: 1000.0,
-            idle_s: 5.0,
-            scale_s: 2.0,
-            big_obs: 200_000,
-        }
-    } else {
-        Opts {
-            samples: 100_000,
-            rate: 1000.0,
-            idle_s: 60.0,
-            scale_s: 30.0,
-            big_obs: 10_000_000,
-        }
-    };
-    if let Some(n) = std::env::var("FAULTMON_BENCH_SAMPLES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-    {
-        o.samples = n;
+    let flag = |f: &str| args.iter().any(|a| a == f);
+    let quick = flag("--quick");
+    let b = Bench::new(quick);
+    if flag("--relay-vs-daemon") {
+        relay_vs_daemon(&b);
+        return;
     }
-    let dir = std::env::temp_dir().join(format!("faultmon-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let cfg_path = dir.join("faultmon.toml");
-    let cfg_busy_path = dir.join("faultmon-busy.toml");
-    let cfg_rec_path = dir.join("faultmon-recorder.toml");
-    let recorder = format!(
-        "[recorder]\nenabled = true\ndirectory = \"{}/recordings\"\n",
-        dir.display()
-    );
-    for (path, busy, extra) in [
-        (&cfg_path, false, ""),
-        (&cfg_busy_path, true, ""),
-        (&cfg_rec_path, false, recorder.as_str()),
-    ] {
-        std::fs::write(
-            path,
-            format!(
-                "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n[daemon]\niceoryx2_root_path = \"{}/iox2/\"\niceoryx2_prefix = \"fmbench{}_\"\ninput_buffer = {}\nbusy_poll = {busy}\n{extra}",
-                dir.display(),
-                std::process::id(),
-                std::env::var("FAULTMON_BENCH_BUFFER").ok().and_then(|v| v.parse::<usize>().ok()).unwrap_or(65536)
-            ),
-        )
-        .expect("write config");
+    if flag("--recorder-only") {
+        recorder_only(&b);
+        return;
     }
-    let cfg_rec_s = cfg_rec_path.to_str().expect("utf-8 path").to_string();
-    let cfg_s = cfg_path.to_str().expect("utf-8 path").to_string();
-    let cfg_busy_s = cfg_busy_path.to_str().expect("utf-8 path").to_string();
-    let cfg = Config::from_file(&cfg_path).expect("bench config");
-    let domain = faultmon_config::ipc::domain_config(&cfg.daemon).expect("domain");
-    let node = shm::node(&domain, "faultmon-bench").expect("node");
-    let period = (1e9 / o.rate) as u64;
     let mut rows: Vec<String> = Vec::new();
+    if !flag("--throughput-only") {
+        latency_rows(&b, &mut rows);
+        rows.push(core_cost_row(&b.cfg));
+        rows.push(idle_row(&b));
+    }
+    throughput_rows(&b, &mut rows);
+    rows.push(core_memory_row(&b.cfg, b.o.big_obs));
+    println!(
+        "\n## faultmon e2e benchmark{}\n",
+        if quick { " (quick)" } else { "" }
+    );
+    for r in rows {
+        println!("{r}");
+    }
+}
 
+/// The daemon's own cost: the same path through a pass-through relay and through the daemon,
+/// interleaved twice (relay, daemon, relay, daemon), every sample credited.
+fn relay_vs_daemon(b: &Bench) {
+    let (o, cfg_s, cfg, node, period) = (&b.o, &b.cfg_s, &b.cfg, &b.node, b.period);
+    let secs = o.samples as f64 / o.rate * 1.3 + 30.0;
+    let mut rows = Vec::new();
+    for round in 0..2 {
+        let r = measure_path(cfg_s, cfg, node, o, period, start_relay(cfg_s, secs));
+        let d = measure_product(cfg_s, cfg, node, o, period);
+        rows.push((round, r.total, d.total, d.telemetry));
+    }
+    println!("| round | relay p50 / p99 / p99.9 (µs) | daemon p50 / p99 / p99.9 (µs) | daemon / relay p50 | p99 | daemon's processing p50 / p99 (µs) |");
+    println!("|---|---|---|---|---|---|");
+    for (round, r, d, t) in rows {
+        let proc = t.map_or("-".to_string(), |t| {
+            format!("{:.1} / {:.1}", us(t.latency_p50_ns), us(t.latency_p99_ns))
+        });
+        println!(
+            "| {} | {:.1} / {:.1} / {:.1} | {:.1} / {:.1} / {:.1} | {:.2} | {:.2} | {proc} |",
+            round + 1,
+            us(r[1]),
+            us(r[2]),
+            us(r[3]),
+            us(d[1]),
+            us(d[2]),
+            us(d[3]),
+            d[1] as f64 / r[1].max(1) as f64,
+            d[2] as f64 / r[2].max(1) as f64,
+        );
+    }
+}
+
+/// The flight recorder's cost alone: the product path with it off and on, between two baseline
+/// hops.
+fn recorder_only(b: &Bench) {
+    let (o, cfg_s, cfg_rec_s, cfg, node, period) =
+        (&b.o, &b.cfg_s, &b.cfg_rec_s, &b.cfg, &b.node, b.period);
+    let base = measure_hop(cfg_s, node, "hop", "bench/hop", o, period);
+    let off1 = measure_product(cfg_s, cfg, node, o, period);
+    let ab = recorder_ab(cfg_s, cfg_rec_s, cfg, node, o, period, off1.total);
+    let base2 = measure_hop(cfg_s, node, "hop", "bench/hop2", o, period);
+    println!("{}", recorder_line(&ab, off1.total, &base, &base2));
+}
+
+/// The baseline hop (1) and the product path (2) — WaitSet wake-ups, the flight recorder on
+/// and off, then the busy-poll mode — with the ratios against the baselines.
+fn latency_rows(b: &Bench, rows: &mut Vec<String>) {
+    let (o, cfg_s, cfg_busy_s, cfg_rec_s, cfg, node, period) = (
+        &b.o,
+        &b.cfg_s,
+        &b.cfg_busy_s,
+        &b.cfg_rec_s,
+        &b.cfg,
+        &b.node,
+        b.period,
+    );
+    let base = measure_hop(cfg_s, node, "hop", "bench/hop", o, period);
+    let product = measure_product(cfg_s, cfg, node, o, period);
+    let (prod, leg1, leg2) = (product.total, product.leg1, product.leg2);
+    // The same path with the flight recorder on (rings, verdict tap, the recorder service),
+    // interleaved with a second run with it off (p99 moves by tens of percent from run to
+    // run on a shared machine), then the baseline hop again.
+    let ab = recorder_ab(cfg_s, cfg_rec_s, cfg, node, o, period, product.total);
+    let recorded = &ab.on[0];
+    let base_again = measure_hop(cfg_s, node, "hop", "bench/hop2", o, period);
+    let base_busy = measure_hop(cfg_s, node, "hop-busy", "bench/hop-busy", o, period);
+    let busy = measure_product(cfg_busy_s, cfg, node, o, period);
+    let (prod_busy, leg1_busy, leg2_busy) = (busy.total, busy.leg1, busy.leg2);
+
+    let fmt = |name: &str, v: &[u64; 5]| {
+        format!(
+            "| {name} | {} | {:.1} | {:.1} | {:.1} | {:.1} |",
+            v[0],
+            us(v[1]),
+            us(v[2]),
+            us(v[3]),
+            us(v[4])
+        )
+    };
+    rows.push(format!("latency, one way, µs, {:.0} Hz inputs:\n\n| path | samples | p50 | p99 | p99.9 | max |\n|---|---|---|---|---|---|", o.rate));
+    rows.push(fmt(
+        "baseline: raw iceoryx2 hop + notify → WaitSet, 64 B",
+        &base,
+    ));
+    rows.push(fmt("product: publisher → faultmon run → consumer", &prod));
+    rows.push(fmt(
+        "  leg 1: publisher → the daemon's publication (its own stamp)",
+        &leg1,
+    ));
+    rows.push(fmt("  leg 2: the daemon's publication → consumer", &leg2));
+    rows.push(fmt(
+        "product with the flight recorder on ([recorder] enabled)",
+        &recorded.total,
+    ));
+    rows.push(fmt("product, recorder off, second run", &ab.off2.total));
+    rows.push(fmt("product, recorder on, second run", &ab.on[1].total));
+    rows.push(fmt("baseline again, after it", &base_again));
+    rows.push(fmt(
+        "busy-poll baseline: raw iceoryx2 hop, receiver spinning, 64 B",
+        &base_busy,
+    ));
+    rows.push(fmt(
+        "busy-poll product: publisher → faultmon run (busy_poll) → consumer in a WaitSet",
+        &prod_busy,
+    ));
+    rows.push(fmt("  leg 1 (busy-poll)", &leg1_busy));
+    rows.push(fmt("  leg 2 (busy-poll)", &leg2_busy));
+    rows.push(fmt(
+        "  earlier measure: only the input a state names (WaitSet)",
+        &product.per_state,
+    ));
+    for (name, p) in [("WaitSet", &product), ("busy-poll", &busy)] {
+        rows.push(format!(
+            "\n{name}: every sample credited to the first state covering it; {} of {} shared their state with another sample (batched), {} sent after the consumer stopped",
+            p.batched, p.total[0] as usize + p.uncredited, p.uncredited
+        ));
+        match &p.telemetry {
+            Some(t) => {
+                // The daemon's input age is leg 1 (to its wake-up) plus its processing.
+                let want50 = p.leg1[1] + t.latency_p50_ns;
+                let want99 = p.leg1[2] + t.latency_p99_ns;
+                rows.push(format!(
+                    "{name}: the daemon's published figures over {} inputs: processing p50 {:.1} / p99 {:.1} / max {:.1} µs; input age p50 {:.1} / p99 {:.1} µs against the bench's leg 1 + processing {:.1} / {:.1} µs (ratio {:.2} / {:.2}; the histogram's resolution is 12.5 %); {} batched, {:.0} wake-ups/s at the end",
+                    t.latency_count,
+                    us(t.latency_p50_ns),
+                    us(t.latency_p99_ns),
+                    us(t.latency_max_ns),
+                    us(t.input_age_p50_ns),
+                    us(t.input_age_p99_ns),
+                    us(want50),
+                    us(want99),
+                    t.input_age_p50_ns as f64 / (want50 as f64).max(1.0),
+                    t.input_age_p99_ns as f64 / (want99 as f64).max(1.0),
+                    t.batched_inputs,
+                    t.wakeups_per_s
+                ));
+            }
+            None => rows.push(format!("{name}: no telemetry from the daemon")),
+        }
+    }
+    let ratio = |a: u64, b: u64| a as f64 / (b as f64).max(1.0);
+    rows.push(format!(
+        "\nproduct / (2 × baseline): p50 {:.2} (target ≤ 1.5), p99 {:.2} (target ≤ 2.0)",
+        ratio(prod[1], 2 * base[1]),
+        ratio(prod[2], 2 * base[2])
+    ));
+    rows.push(recorder_line(&ab, prod, &base, &base_again));
+    rows.push(format!(
+        "busy-poll product / (busy hop + WaitSet hop), its ideal: p50 {:.2}, p99 {:.2}; busy-poll product / product: p50 {:.2}, p99 {:.2}",
+        ratio(prod_busy[1], base_busy[1] + base[1]),
+        ratio(prod_busy[2], base_busy[2] + base[2]),
+        ratio(prod_busy[1], prod[1]),
+        ratio(prod_busy[2], prod[2])
+    ));
+}
+
+/// 3. The core's cost per input sample, in process, on the same drive shape.
+fn core_cost_row(cfg: &Config) -> String {
     let mut sink = |_: &faultmon_core::monitor::Verdict| {};
-    if std::env::args().any(|a| a == "--relay-vs-daemon") {
-        // The daemon's own cost: the same path through a pass-through relay and through the
-        // daemon, interleaved twice (relay, daemon, relay, daemon), every sample credited.
-        let secs = o.samples as f64 / o.rate * 1.3 + 30.0;
-        let mut rows = Vec::new();
-        for round in 0..2 {
-            let r = measure_path(&cfg_s, &cfg, &node, &o, period, start_relay(&cfg_s, secs));
-            let d = measure_product(&cfg_s, &cfg, &node, &o, period);
-            rows.push((round, r.total, d.total, d.telemetry));
+    let mut m = faultmon_core::monitor::Monitor::new(cfg);
+    let n_core = 200_000u64;
+    let t = Instant::now();
+    for k in 1..=n_core {
+        let (a, x) = straight(k as f64 * 0.01);
+        let _ = m.push_encoder(
+            &faultmon_core::align::EncoderSample {
+                stamp_ns: k * 10_000_000,
+                seq: k,
+                position_rad: &a[..4],
+            },
+            &mut sink,
+        );
+        if k % 10 == 0 {
+            let p = faultmon_core::align::PoseSample {
+                stamp_ns: k * 10_000_000,
+                seq: k / 10,
+                x_m: x,
+                y_m: 0.0,
+                theta_rad: 0.0,
+                discontinuity: false,
+            };
+            let _ = m.push_pose(&p, &mut sink);
         }
-        println!("| round | relay p50 / p99 / p99.9 (µs) | daemon p50 / p99 / p99.9 (µs) | daemon / relay p50 | p99 | daemon's processing p50 / p99 (µs) |");
-        println!("|---|---|---|---|---|---|");
-        for (round, r, d, t) in rows {
-            let proc = t.map_or("-".to_string(), |t| {
-                format!("{:.1} / {:.1}", us(t.latency_p50_ns), us(t.latency_p99_ns))
-            });
-            println!(
-                "| {} | {:.1} / {:.1} / {:.1} | {:.1} / {:.1} / {:.1} | {:.2} | {:.2} | {proc} |",
-                round + 1,
-                us(r[1]),
-                us(r[2]),
-                us(r[3]),
-                us(d[1]),
-                us(d[2]),
-                us(d[3]),
-                d[1] as f64 / r[1].max(1) as f64,
-                d[2] as f64 / r[2].max(1) as f64,
-            );
-        }
-        let _ = std::fs::remove_dir_all(&dir);
-        return;
     }
-    if std::env::args().any(|a| a == "--recorder-only") {
-        let base = measure_hop(&cfg_s, &node, "hop", "bench/hop", &o, period);
-        let off1 = measure_product(&cfg_s, &cfg, &node, &o, period);
-        let ab = recorder_ab(&cfg_s, &cfg_rec_s, &cfg, &node, &o, period, off1.total);
-        let base2 = measure_hop(&cfg_s, &node, "hop", "bench/hop2", &o, period);
-        println!("{}", recorder_line(&ab, off1.total, &base, &base2));
-        let _ = std::fs::remove_dir_all(&dir);
-        return;
-    }
-    if !only_scale {
-        // 1. Baseline hop; 2. product path — WaitSet wake-ups, then the busy-poll mode.
-        let base = measure_hop(&cfg_s, &node, "hop", "bench/hop", &o, period);
-        let product = measure_product(&cfg_s, &cfg, &node, &o, period);
-        let (prod, leg1, leg2) = (product.total, product.leg1, product.leg2);
-        // The same path with the flight recorder on (rings, verdict tap, the recorder service),
-        // interleaved with a second run with it off (p99 moves by tens of percent from run to
-        // run on a shared machine), then the baseline hop again.
-        let ab = recorder_ab(&cfg_s, &cfg_rec_s, &cfg, &node, &o, period, product.total);
-        let recorded = &ab.on[0];
-        let base_again = measure_hop(&cfg_s, &node, "hop", "bench/hop2", &o, period);
-        let base_busy = measure_hop(&cfg_s, &node, "hop-busy", "bench/hop-busy", &o, period);
-        let busy = measure_product(&cfg_busy_s, &cfg, &node, &o, period);
-        let (prod_busy, leg1_busy, leg2_busy) = (busy.total, busy.leg1, busy.leg2);
-
-        let fmt = |name: &str, v: &[u64; 5]| {
-            format!(
-                "| {name} | {} | {:.1} | {:.1} | {:.1} | {:.1} |",
-                v[0],
-                us(v[1]),
-                us(v[2]),
-                us(v[3]),
-                us(v[4])
-            )
-        };
-        rows.push(format!("latency, one way, µs, {:.0} Hz inputs:\n\n| path | samples | p50 | p99 | p99.9 | max |\n|---|---|---|---|---|---|", o.rate));
-        rows.push(fmt(
-            "baseline: raw iceoryx2 hop + notify → WaitSet, 64 B",
-            &base,
-        ));
-        rows.push(fmt("product: publisher → faultmon run → consumer", &prod));
-        rows.push(fmt(
-            "  leg 1: publisher → the daemon's publication (its own stamp)",
-            &leg1,
-        ));
-        rows.push(fmt("  leg 2: the daemon's publication → consumer", &leg2));
-        rows.push(fmt(
-            "product with the flight recorder on ([recorder] enabled)",
-            &recorded.total,
-        ));
-        rows.push(fmt("product, recorder off, second run", &ab.off2.total));
-        rows.push(fmt("product, recorder on, second run", &ab.on[1].total));
-        rows.push(fmt("baseline again, after it", &base_again));
-        rows.push(fmt(
-            "busy-poll baseline: raw iceoryx2 hop, receiver spinning, 64 B",
-            &base_busy,
-        ));
-        rows.push(fmt(
-            "busy-poll product: publisher → faultmon run (busy_poll) → consumer in a WaitSet",
-            &prod_busy,
-        ));
-        rows.push(fmt("  leg 1 (busy-poll)", &leg1_busy));
-        rows.push(fmt("  leg 2 (busy-poll)", &leg2_busy));
-        rows.push(fmt(
-            "  earlier measure: only the input a state names (WaitSet)",
-            &product.per_state,
-        ));
-        for (name, p) in [("WaitSet", &product), ("busy-poll", &busy)] {
-            rows.push(format!(
-                "\n{name}: every sample credited to the first state covering it; {} of {} shared their state with another sample (batched), {} sent after the consumer stopped",
-                p.batched, p.total[0] as usize + p.uncredited, p.uncredited
-            ));
-            match &p.telemetry {
-                Some(t) => {
-                    // The daemon's input age is leg 1 (to its wake-up) plus its processing.
-                    let want50 = p.leg1[1] + t.latency_p50_ns;
-                    let want99 = p.leg1[2] + t.latency_p99_ns;
-                    rows.push(format!(
-                        "{name}: the daemon's published figures over {} inputs: processing p50 {:.1} / p99 {:.1} / max {:.1} µs; input age p50 {:.1} / p99 {:.1} µs against the bench's leg 1 + processing {:.1} / {:.1} µs (ratio {:.2} / {:.2}; the histogram's resolution is 12.5 %); {} batched, {:.0} wake-ups/s at the end",
-                        t.latency_count,
-                        us(t.latency_p50_ns),
-                        us(t.latency_p99_ns),
-                        us(t.latency_max_ns),
-                        us(t.input_age_p50_ns),
-                        us(t.input_age_p99_ns),
-                        us(want50),
-                        us(want99),
-                        t.input_age_p50_ns as f64 / (want50 as f64).max(1.0),
-                        t.input_age_p99_ns as f64 / (want99 as f64).max(1.0),
-                        t.batched_inputs,
-                        t.wakeups_per_s
-                    ));
-                }
-                None => rows.push(format!("{name}: no telemetry from the daemon")),
-            }
-        }
-        let ratio = |a: u64, b: u64| a as f64 / (b as f64).max(1.0);
-        rows.push(format!(
-            "\nproduct / (2 × baseline): p50 {:.2} (target ≤ 1.5), p99 {:.2} (target ≤ 2.0)",
-            ratio(prod[1], 2 * base[1]),
-            ratio(prod[2], 2 * base[2])
-        ));
-        rows.push(recorder_line(&ab, prod, &base, &base_again));
-        rows.push(format!(
-            "busy-poll product / (busy hop + WaitSet hop), its ideal: p50 {:.2}, p99 {:.2}; busy-poll product / product: p50 {:.2}, p99 {:.2}",
-            ratio(prod_busy[1], base_busy[1] + base[1]),
-            ratio(prod_busy[2], base_busy[2] + base[2]),
-            ratio(prod_busy[1], prod[1]),
-            ratio(prod_busy[2], prod[2])
-        ));
-
-        // 3. Core cost (in process, same drive shape).
-        let mut m = faultmon_core::monitor::Monitor::new(&cfg);
-        let n_core = 200_000u64;
-        let t = Instant::now();
-        for k in 1..=n_core {
-            let (a, x) = straight(k as f64 * 0.01);
-            let _ = m.push_encoder(
-                &faultmon_core::align::EncoderSample {
-                    stamp_ns: k * 10_000_000,
-                    seq: k,
-                    position_rad: &a[..4],
-                },
-                &mut sink,
-            );
-            if k % 10 == 0 {
-                let p = faultmon_core::align::PoseSample {
-                    stamp_ns: k * 10_000_000,
-                    seq: k / 10,
-                    x_m: x,
-                    y_m: 0.0,
-                    theta_rad: 0.0,
-                    discontinuity: false,
-                };
-                let _ = m.push_pose(&p, &mut sink);
-            }
-        }
-        let ns = t.elapsed().as_nanos() as f64 / (n_core + n_core / 10) as f64;
-        rows.push(format!(
+    let ns = t.elapsed().as_nanos() as f64 / (n_core + n_core / 10) as f64;
+    format!(
         "\ncore cost: {ns:.0} ns per input sample (alignment + all four detectors; target ≤ 200)"
-    ));
+    )
+}
 
-        // 4. Idle cost at 100 Hz / 20 Hz.
-        let daemon = start_daemon(&cfg_s);
-        let pid = daemon.0.id();
-        let mut inputs = Inputs::new(&node, &cfg);
-        let ticks0 = proc_cpu_ticks(pid);
-        let rss0 = rss_kib(pid);
-        let t0 = monotonic_ns();
-        let steps = (o.idle_s * 100.0) as u64;
-        for k in 0..steps {
-            pace(t0, k, 10_000_000);
-            inputs.send(5);
-        }
-        let cpu = (proc_cpu_ticks(pid) - ticks0) as f64
-            / rustix::param::clock_ticks_per_second() as f64
-            / o.idle_s;
-        let rss1 = rss_kib(pid);
-        rows.push(format!(
-        "idle: daemon CPU {:.2} % of one core at 100 Hz encoders / 20 Hz poses over {:.0} s (target ≤ 1 %); resident {} KiB at start, {} KiB after (target ≤ 16 MiB)",
-        cpu * 100.0,
-        o.idle_s,
-        rss0,
-        rss1
-    ));
-        drop(inputs);
-        drop(daemon);
+/// 4. The daemon's cost at 100 Hz encoders / 20 Hz poses: CPU share and resident memory.
+fn idle_row(b: &Bench) -> String {
+    let (o, cfg_s, cfg, node) = (&b.o, &b.cfg_s, &b.cfg, &b.node);
+    let daemon = start_daemon(cfg_s);
+    let pid = daemon.0.id();
+    let mut inputs = Inputs::new(node, cfg);
+    let ticks0 = proc_cpu_ticks(pid);
+    let rss0 = rss_kib(pid);
+    let t0 = monotonic_ns();
+    let steps = (o.idle_s * 100.0) as u64;
+    for k in 0..steps {
+        pace(t0, k, 10_000_000);
+        inputs.send(5);
     }
+    let cpu = (proc_cpu_ticks(pid) - ticks0) as f64
+        / rustix::param::clock_ticks_per_second() as f64
+        / o.idle_s;
+    let rss1 = rss_kib(pid);
+    let row = format!(
+    "idle: daemon CPU {:.2} % of one core at 100 Hz encoders / 20 Hz poses over {:.0} s (target ≤ 1 %); resident {} KiB at start, {} KiB after (target ≤ 16 MiB)",
+    cpu * 100.0,
+    o.idle_s,
+    rss0,
+    rss1
+);
+    drop(inputs);
+    drop(daemon);
+    row
+}
 
-    // 5. Sustained throughput: the highest of these rates without loss.
+/// 5. Sustained throughput: the highest of these rates without loss.
+fn throughput_rows(b: &Bench, rows: &mut Vec<String>) {
+    let (o, cfg_s, cfg, node) = (&b.o, &b.cfg_s, &b.cfg, &b.node);
     let mut best = 0.0;
     for rate in [10_000.0, 50_000.0, 100_000.0, 200_000.0] {
-        let daemon = start_daemon(&cfg_s);
+        let daemon = start_daemon(cfg_s);
         let pid = daemon.0.id();
-        let mut status = faultmon_client::StatusClient::open(&cfg).expect("status");
-        let mut inputs = Inputs::new(&node, &cfg);
+        let mut status = faultmon_client::StatusClient::open(cfg).expect("status");
+        let mut inputs = Inputs::new(node, cfg);
         let per = (1e9 / rate) as u64;
         let ticks0 = proc_cpu_ticks(pid);
         let t0 = monotonic_ns();
@@ -829,13 +909,16 @@ fn main() {
     rows.push(format!(
         "sustained without loss: {best:.0} encoder samples/s (target ≥ 100000)"
     ));
+}
 
-    // 6. The core's memory does not grow: resident size of this process after 10 thousand and
-    //    after `big_obs` observations through one monitor (one pose per encoder sample).
-    let mut m = faultmon_core::monitor::Monitor::new(&cfg);
+/// The core's memory does not grow (6): resident size of this process after 10 thousand and
+/// after `big_obs` observations through one monitor (one pose per encoder sample).
+fn core_memory_row(cfg: &Config, big_obs: u64) -> String {
+    let mut sink = |_: &faultmon_core::monitor::Verdict| {};
+    let mut m = faultmon_core::monitor::Monitor::new(cfg);
     let me = std::process::id();
     let mut rss_small = 0;
-    for k in 1..=o.big_obs {
+    for k in 1..=big_obs {
         let (a, x) = straight(k as f64 * 0.01);
         let _ = m.push_encoder(
             &faultmon_core::align::EncoderSample {
@@ -858,19 +941,10 @@ fn main() {
             rss_small = rss_kib(me);
         }
     }
-    rows.push(format!(
+    format!(
         "core memory: resident {rss_small} KiB after 10000 observations, {} KiB after {} ({} observations counted)",
         rss_kib(me),
-        o.big_obs,
+        big_obs,
         m.counters().observations
-    ));
-
-    println!(
-        "\n## faultmon e2e benchmark{}\n",
-        if quick { " (quick)" } else { "" }
-    );
-    for r in rows {
-        println!("{r}");
-    }
-    let _ = std::fs::remove_dir_all(&dir);
+    )
 }
