@@ -101,7 +101,8 @@ fn kairos_bags_replay_tune_and_calibrate_exactly_as_their_csvs() {
     let cfg =
         faultmon_config::Config::from_file(&root().join("config/examples/rb-kairos.toml")).unwrap();
     let source = faultmon_lab::replay::Source::Bags(amcl.clone(), Box::new(cfg.ros.clone()));
-    faultmon_lab::study::real_study(&cfg, &source, Path::new("rb-kairos.toml")).unwrap();
+    faultmon_lab::experiment::study::real_study(&cfg, &source, Path::new("rb-kairos.toml"))
+        .unwrap();
     let _ = std::fs::remove_dir_all(&dir);
 }
 

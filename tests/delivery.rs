@@ -9,7 +9,7 @@ use crate::util::{
 };
 use faultmon_config::Config;
 use faultmon_lab::replay::{inject, replay_delivered, Delivery};
-use faultmon_lab::run::Injection;
+use faultmon_lab::replay_case::Injection;
 use proptest::prelude::*;
 use std::sync::OnceLock;
 
@@ -82,7 +82,7 @@ proptest! {
             // Bit for bit, NaN included (a verdict without the gyro carries gyro_rad = NaN).
             prop_assert!(format!("{a:?}") == format!("{b:?}"), "{}: at t1 = {}: {:?} vs {:?} under {:?}", rec.name, a.observation.t1_ns, a, b, delivery);
         }
-        let first = |r: &faultmon_lab::run::ReplayResult| r.verdicts.iter().find(|v| v.fault).map(|v| v.observation.t1_ns);
+        let first = |r: &faultmon_lab::replay_case::ReplayResult| r.verdicts.iter().find(|v| v.fault).map(|v| v.observation.t1_ns);
         prop_assert_eq!(first(&base), first(&late));
         prop_assert_eq!(first(&base).is_some(), wheel_fault, "a −20 % wheel is found, normal driving is not");
     }

@@ -6,7 +6,7 @@ use crate::util::{lab_bin, root, succeeds, OutputWithin, CHILD_TIMEOUT};
 use faultmon_config::Config;
 use faultmon_lab::recording::{read_faultmon, write_faultmon, RecordedEncoders, Recording};
 use faultmon_lab::replay::{inject, replay};
-use faultmon_lab::run::Injection;
+use faultmon_lab::replay_case::Injection;
 use faultmon_lab::sim::{Fault, FaultKind, SimParams};
 use std::process::Command;
 
@@ -439,8 +439,13 @@ fn the_committed_real_data_results_are_a_rerun() {
     .unwrap();
     let rerun = format!(
         "{}{}",
-        faultmon_lab::study::generated_header("the real-data study"),
-        faultmon_lab::study::real_study_markdown(&cfg, &recs, &source.describe(), &config_name)
+        faultmon_lab::experiment::report::generated_header("the real-data study"),
+        faultmon_lab::experiment::study::real_study_markdown(
+            &cfg,
+            &recs,
+            &source.describe(),
+            &config_name
+        )
     );
     let committed = std::fs::read_to_string(root().join("docs/results/real-data.md")).unwrap();
     let table = |s: &str| {
@@ -519,7 +524,7 @@ fn the_committed_bias_study_is_a_rerun_never_wrong_and_right_once_settled() {
         &faultmon_lab::sim::SimParams::default(),
         &real,
         &recs,
-        faultmon_lab::study::BIAS_STARTS,
+        faultmon_lab::experiment::driver::BIAS_STARTS,
     )
     .unwrap();
     assert!(
@@ -577,7 +582,7 @@ fn with_the_imu_real_eps_minus_0_1_is_found_within_10_s_and_the_channel_is_tuned
                 trials += 1;
                 let faulty = faultmon_lab::replay::inject(
                     rec,
-                    &faultmon_lab::run::Injection::Scale {
+                    &faultmon_lab::replay_case::Injection::Scale {
                         wheel,
                         eps: -0.1,
                         onset_ns,

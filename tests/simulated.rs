@@ -196,15 +196,18 @@ fn motion_profiles_drive_as_named() {
 #[test]
 fn the_committed_simulated_results_are_a_rerun() {
     let cfg = shipped_config();
-    let study = faultmon_lab::study::Study {
+    let study = faultmon_lab::experiment::study::Study {
         runs: 10,
         fa_hours: 100.0,
         long_onset_s: 3600.0,
         after_s: 1800.0,
     };
-    let rerun =
-        faultmon_lab::study::sim_study(&cfg, &faultmon_lab::sim::SimParams::default(), &study)
-            .expect("the simulated study runs");
+    let rerun = faultmon_lab::experiment::study::sim_study(
+        &cfg,
+        &faultmon_lab::sim::SimParams::default(),
+        &study,
+    )
+    .expect("the simulated study runs");
     let committed =
         std::fs::read_to_string(crate::util::root().join("docs/results/simulated.md")).unwrap();
     let table = |s: &str| {
@@ -225,7 +228,7 @@ fn the_committed_simulated_results_are_a_rerun() {
 #[test]
 fn the_committed_rate_table_is_a_rerun() {
     let cfg = shipped_config();
-    let rerun = faultmon_lab::rates::rates_markdown(
+    let rerun = faultmon_lab::experiment::rates::rates_markdown(
         &cfg,
         &faultmon_lab::sim::SimParams::default(),
         -0.2,
@@ -244,7 +247,7 @@ fn the_committed_rate_table_is_a_rerun() {
     let recs = crate::util::kairos_sessions(&real_cfg, data);
     let rerun = format!(
         "{rerun}\n{}",
-        faultmon_lab::rates::real_rates_markdown(&real_cfg, &recs, -0.2)
+        faultmon_lab::experiment::rates::real_rates_markdown(&real_cfg, &recs, -0.2)
     );
     let committed =
         std::fs::read_to_string(crate::util::root().join("docs/results/rates.md")).unwrap();

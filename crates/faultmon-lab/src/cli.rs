@@ -4,7 +4,8 @@
 //! anything else.
 
 use crate::error::{load, signals, LabError};
-use crate::{calibrate, demo, publishers, replay, soak, study, tune};
+use crate::experiment::{driver, study};
+use crate::{calibrate, demo, publishers, replay, soak, tune};
 use faultmon_config::exit::Exit;
 use std::process::ExitCode;
 
@@ -225,7 +226,7 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
             markdown,
         } => {
             let real_source = bags.source(&load(&real_config)?, real.clone())?;
-            study::run_experiment(&study::ExperimentRequest {
+            driver::run_experiment(&driver::ExperimentRequest {
                 config,
                 size: study::Study {
                     runs,

@@ -12,7 +12,7 @@
 //! gyro kinds need a recording with an IMU.
 
 use crate::recording::Recording;
-use crate::run::Injection;
+use crate::replay_case::Injection;
 use crate::sim::{Fault, FaultKind};
 use std::str::FromStr;
 use thiserror::Error;

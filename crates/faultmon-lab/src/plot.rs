@@ -4,7 +4,7 @@
 //! intervals against the margin, the robot's speed; the injected onset and each detection
 //! marked).
 
-use crate::run::ReplayResult;
+use crate::replay_case::ReplayResult;
 use faultmon_config::Config;
 use faultmon_core::params::DetectorKind;
 use plotters::coord::Shift;

@@ -4,7 +4,7 @@
 use crate::error::LabError;
 use crate::fault_spec::FaultSpec;
 use crate::recording::{RecordedPose, Recording};
-use crate::run::{Injection, ReplayResult};
+use crate::replay_case::{Injection, ReplayResult};
 use faultmon_config::Config;
 use faultmon_core::align::{EncoderSample, ImuSample, PoseSample};
 use faultmon_core::kinematics::MAX_WHEELS;

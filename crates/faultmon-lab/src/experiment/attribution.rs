@@ -4,7 +4,7 @@
 use super::{in_parallel_runs, median, simulate_with};
 use crate::recording::Recording;
 use crate::replay::{inject, replay};
-use crate::run::Injection;
+use crate::replay_case::Injection;
 use crate::sim::{Fault, FaultKind, SimParams};
 use faultmon_config::Config;
 use faultmon_core::detect::heading::Attribution;

@@ -9,7 +9,7 @@
 use super::{median, simulate_with};
 use crate::recording::Recording;
 use crate::replay::{inject, replay};
-use crate::run::Injection;
+use crate::replay_case::Injection;
 use crate::sim::{Fault, SimParams};
 use faultmon_config::Config;
 use faultmon_contract::ambiguous;

@@ -8,7 +8,7 @@
 use super::median;
 use crate::recording::Recording;
 use crate::replay::{attribution_reported, inject, replay_delivered, Delivery};
-use crate::run::{Injection, ReplayResult};
+use crate::replay_case::{Injection, ReplayResult};
 use faultmon_config::Config;
 use faultmon_core::detect::heading::Attribution;
 

@@ -12,8 +12,13 @@ use faultmon_core::params::DetectorKind;
 
 pub mod attribution;
 pub mod bias;
+pub mod driver;
 pub mod latency;
+pub mod rates;
 pub mod real;
+pub mod report;
+pub mod study;
+pub mod suite;
 
 /// What one run found for one detector set.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -4,7 +4,7 @@
 use super::{delay_stats, detect, median, Travel};
 use crate::recording::Recording;
 use crate::replay::{inject, replay};
-use crate::run::Injection;
+use crate::replay_case::Injection;
 use faultmon_config::Config;
 
 /// One row of the real-data injection table.

@@ -7,7 +7,7 @@ use crate::error::LabError;
 use crate::experiment::{delay_stats, false_alarms, median, sim_fault_run};
 use crate::recording::Recording;
 use crate::replay::{inject, replay};
-use crate::run::Injection;
+use crate::replay_case::Injection;
 use crate::sim::{FaultKind, SimParams};
 use faultmon_config::Config;
 

@@ -5,9 +5,9 @@
 //! per hour with `cusum`, `wheel` and `wheel-seq` active; then the same table as the one-robot
 //! study, on the tuned config.
 
+use super::study::{experiment, Study};
 use crate::error::LabError;
 use crate::sim::{MotionProfile, SimParams};
-use crate::study::{experiment, Study};
 use faultmon_config::raw::RawConfig;
 use faultmon_config::Config;
 
