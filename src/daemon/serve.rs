@@ -93,65 +93,8 @@ impl Running<'_> {
             }
             let now = monotonic_ns();
             timing.wake();
-            let mut inputs = 0u32;
+            let inputs = self.read_inputs(read, now, engine, &mut timing, &mut reset_read_at)?;
             let mut rec = self.recorder.as_mut();
-            if read.encoders {
-                while let Some(s) = ports.encoders.receive()? {
-                    engine.on_encoder(&s, now);
-                    timing.input(s.stamp_ns);
-                    inputs += 1;
-                    if let Some(r) = rec.as_deref_mut() {
-                        r.encoder(&s, now);
-                        engine.take_verdicts(|v| r.verdict(v, now));
-                    }
-                }
-            }
-            if read.pose {
-                while let Some(p) = ports.pose.receive()? {
-                    engine.on_pose(&p, now);
-                    timing.input(p.stamp_ns);
-                    inputs += 1;
-                    if let Some(r) = rec.as_deref_mut() {
-                        r.pose(&p, now);
-                        engine.take_verdicts(|v| r.verdict(v, now));
-                    }
-                }
-            }
-            if let (true, Some(imu)) = (read.imu, &ports.imu) {
-                while let Some(s) = imu.receive()? {
-                    engine.on_imu(&s, now);
-                    timing.input(s.stamp_ns);
-                    inputs += 1;
-                    if let Some(r) = rec.as_deref_mut() {
-                        r.imu(&s, now);
-                        engine.take_verdicts(|v| r.verdict(v, now));
-                    }
-                }
-            }
-            if read.reset {
-                // Requests in this batch arrived after the previous read of the queue.
-                let earliest_arrival = reset_read_at;
-                while let Some((r, publisher)) = ports.reset.receive_with_origin()? {
-                    let iso = engine.isolation_now();
-                    let accepted = engine.on_reset(&r, now, earliest_arrival);
-                    timing.input(r.stamp_ns);
-                    inputs += 1;
-                    if let Some(rec) = rec.as_deref_mut() {
-                        rec.reset(&r, publisher, accepted, now, iso);
-                    }
-                }
-                reset_read_at = monotonic_ns();
-            }
-            // The ROS 2 adapter's status: recorded, never judged, read at the interval (bounded
-            // per pass; an error there is not the loop's).
-            if let (true, Some(ros), Some(r)) = (read.tick, &ports.ros_status, rec.as_deref_mut()) {
-                for _ in 0..ROS_STATUS_PER_PASS {
-                    match ros.receive() {
-                        Ok(Some(s)) => r.ros_status(&s, now),
-                        Ok(None) | Err(_) => break,
-                    }
-                }
-            }
             if busy && inputs > 0 {
                 ports.drain_events();
             }
@@ -175,45 +118,9 @@ impl Running<'_> {
                 r.poll(now, || engine.counters());
             }
             self.persist(engine);
-            let status_ns = engine.config().daemon.status_ns;
-            if now.saturating_sub(last_status) >= status_ns {
-                if let Some(p) = &self.persister {
-                    p.verify();
-                    engine.set_latch_faults(p.faults());
-                }
-                let status = engine.status(now, now - last_status);
-                ports.status.send(status)?;
-                let figures = timing.take_interval(now - last_status);
-                ports.telemetry.send(engine.telemetry(&status, &figures))?;
-                let recorded = match self.recorder.as_mut() {
-                    Some(r) => {
-                        r.status(&status);
-                        let mut p = r.publication(&status);
-                        // Verdicts the tap could not hold are missing from the recordings too.
-                        p.ring_overwrites += engine.verdicts_missed();
-                        p
-                    }
-                    None => RecorderStatus {
-                        stamp_ns: status.stamp_ns,
-                        status_seq: status.seq,
-                        ..RecorderStatus::default()
-                    },
-                };
-                ports.recorder.send(recorded)?;
-                ports
-                    .heading
-                    .send(engine.heading_status(&status, now - last_status))?;
-                ports.gyro_bias.send(engine.gyro_bias_status(&status))?;
+            if now.saturating_sub(last_status) >= engine.config().daemon.status_ns {
+                self.publish_status(engine, &mut timing, now, now - last_status)?;
                 last_status = now;
-                // The adapter's status listener is not attached to the WaitSet: empty it here.
-                ports.drain(Woke {
-                    ros_status: true,
-                    ..Woke::default()
-                });
-                if busy {
-                    // Notifications without a sample (a publisher that notifies twice) pile up.
-                    ports.drain_events();
-                }
                 if engine.any_stale(now) && now.saturating_sub(cleaned_at) >= CLEANUP_EVERY_NS {
                     // A silent input may be a crashed publisher: free its slot so its restart
                     // connects.
@@ -224,6 +131,129 @@ impl Running<'_> {
             }
             hooks.progress(&last_state, now);
         }
+    }
+
+    /// Reads the inputs `read` names into the engine, in a fixed order (encoders, poses, IMU,
+    /// resets), each sample handed to the recorder with the verdicts it completed; the ROS 2
+    /// adapter's status at the interval. Returns how many inputs were read.
+    fn read_inputs(
+        &mut self,
+        read: Woke,
+        now: u64,
+        engine: &mut Engine,
+        timing: &mut LoopTiming,
+        reset_read_at: &mut u64,
+    ) -> Result<u32, DaemonError> {
+        let ports = self.ports;
+        let mut inputs = 0u32;
+        let mut rec = self.recorder.as_mut();
+        if read.encoders {
+            while let Some(s) = ports.encoders.receive()? {
+                engine.on_encoder(&s, now);
+                timing.input(s.stamp_ns);
+                inputs += 1;
+                if let Some(r) = rec.as_deref_mut() {
+                    r.encoder(&s, now);
+                    engine.take_verdicts(|v| r.verdict(v, now));
+                }
+            }
+        }
+        if read.pose {
+            while let Some(p) = ports.pose.receive()? {
+                engine.on_pose(&p, now);
+                timing.input(p.stamp_ns);
+                inputs += 1;
+                if let Some(r) = rec.as_deref_mut() {
+                    r.pose(&p, now);
+                    engine.take_verdicts(|v| r.verdict(v, now));
+                }
+            }
+        }
+        if let (true, Some(imu)) = (read.imu, &ports.imu) {
+            while let Some(s) = imu.receive()? {
+                engine.on_imu(&s, now);
+                timing.input(s.stamp_ns);
+                inputs += 1;
+                if let Some(r) = rec.as_deref_mut() {
+                    r.imu(&s, now);
+                    engine.take_verdicts(|v| r.verdict(v, now));
+                }
+            }
+        }
+        if read.reset {
+            // Requests in this batch arrived after the previous read of the queue.
+            let earliest_arrival = *reset_read_at;
+            while let Some((r, publisher)) = ports.reset.receive_with_origin()? {
+                let iso = engine.isolation_now();
+                let accepted = engine.on_reset(&r, now, earliest_arrival);
+                timing.input(r.stamp_ns);
+                inputs += 1;
+                if let Some(rec) = rec.as_deref_mut() {
+                    rec.reset(&r, publisher, accepted, now, iso);
+                }
+            }
+            *reset_read_at = monotonic_ns();
+        }
+        // The ROS 2 adapter's status: recorded, never judged, read at the interval (bounded
+        // per pass; an error there is not the loop's).
+        if let (true, Some(ros), Some(r)) = (read.tick, &ports.ros_status, rec) {
+            for _ in 0..ROS_STATUS_PER_PASS {
+                match ros.receive() {
+                    Ok(Some(s)) => r.ros_status(&s, now),
+                    Ok(None) | Err(_) => break,
+                }
+            }
+        }
+        Ok(inputs)
+    }
+
+    /// The status interval's publications: the persisted latch verified, then status,
+    /// telemetry, the recorder's counters, the heading and the gyro bias, one after the other.
+    fn publish_status(
+        &mut self,
+        engine: &mut Engine,
+        timing: &mut LoopTiming,
+        now: u64,
+        interval_ns: u64,
+    ) -> Result<(), DaemonError> {
+        let ports = self.ports;
+        if let Some(p) = &self.persister {
+            p.verify();
+            engine.set_latch_faults(p.faults());
+        }
+        let status = engine.status(now, interval_ns);
+        ports.status.send(status)?;
+        let figures = timing.take_interval(interval_ns);
+        ports.telemetry.send(engine.telemetry(&status, &figures))?;
+        let recorded = match self.recorder.as_mut() {
+            Some(r) => {
+                r.status(&status);
+                let mut p = r.publication(&status);
+                // Verdicts the tap could not hold are missing from the recordings too.
+                p.ring_overwrites += engine.verdicts_missed();
+                p
+            }
+            None => RecorderStatus {
+                stamp_ns: status.stamp_ns,
+                status_seq: status.seq,
+                ..RecorderStatus::default()
+            },
+        };
+        ports.recorder.send(recorded)?;
+        ports
+            .heading
+            .send(engine.heading_status(&status, interval_ns))?;
+        ports.gyro_bias.send(engine.gyro_bias_status(&status))?;
+        // The adapter's status listener is not attached to the WaitSet: empty it here.
+        ports.drain(Woke {
+            ros_status: true,
+            ..Woke::default()
+        });
+        if engine.config().daemon.busy_poll {
+            // Notifications without a sample (a publisher that notifies twice) pile up.
+            ports.drain_events();
+        }
+        Ok(())
     }
 
     /// Hands the latch to the state file's thread when it changed (only then: no I/O, and no
