@@ -788,33 +788,39 @@ fn latency_rows(b: &Bench, rows: &mut Vec<String>) {
     ));
 }
 
+/// Encoder sample `k` of a straight drive at 100 Hz into `m`, and a pose with every
+/// `pose_every`-th (the verdicts are dropped).
+fn drive_straight(m: &mut faultmon_core::monitor::Monitor, k: u64, pose_every: u64) {
+    let mut sink = |_: &faultmon_core::monitor::Verdict| {};
+    let (a, x) = straight(k as f64 * 0.01);
+    let _ = m.push_encoder(
+        &faultmon_core::align::EncoderSample {
+            stamp_ns: k * 10_000_000,
+            seq: k,
+            position_rad: &a[..4],
+        },
+        &mut sink,
+    );
+    if k % pose_every == 0 {
+        let p = faultmon_core::align::PoseSample {
+            stamp_ns: k * 10_000_000,
+            seq: k / pose_every,
+            x_m: x,
+            y_m: 0.0,
+            theta_rad: 0.0,
+            discontinuity: false,
+        };
+        let _ = m.push_pose(&p, &mut sink);
+    }
+}
+
 /// 3. The core's cost per input sample, in process, on the same drive shape.
 fn core_cost_row(cfg: &Config) -> String {
-    let mut sink = |_: &faultmon_core::monitor::Verdict| {};
     let mut m = faultmon_core::monitor::Monitor::new(cfg);
     let n_core = 200_000u64;
     let t = Instant::now();
     for k in 1..=n_core {
-        let (a, x) = straight(k as f64 * 0.01);
-        let _ = m.push_encoder(
-            &faultmon_core::align::EncoderSample {
-                stamp_ns: k * 10_000_000,
-                seq: k,
-                position_rad: &a[..4],
-            },
-            &mut sink,
-        );
-        if k % 10 == 0 {
-            let p = faultmon_core::align::PoseSample {
-                stamp_ns: k * 10_000_000,
-                seq: k / 10,
-                x_m: x,
-                y_m: 0.0,
-                theta_rad: 0.0,
-                discontinuity: false,
-            };
-            let _ = m.push_pose(&p, &mut sink);
-        }
+        drive_straight(&mut m, k, 10);
     }
     let ns = t.elapsed().as_nanos() as f64 / (n_core + n_core / 10) as f64;
     format!(
@@ -914,29 +920,11 @@ fn throughput_rows(b: &Bench, rows: &mut Vec<String>) {
 /// The core's memory does not grow (6): resident size of this process after 10 thousand and
 /// after `big_obs` observations through one monitor (one pose per encoder sample).
 fn core_memory_row(cfg: &Config, big_obs: u64) -> String {
-    let mut sink = |_: &faultmon_core::monitor::Verdict| {};
     let mut m = faultmon_core::monitor::Monitor::new(cfg);
     let me = std::process::id();
     let mut rss_small = 0;
     for k in 1..=big_obs {
-        let (a, x) = straight(k as f64 * 0.01);
-        let _ = m.push_encoder(
-            &faultmon_core::align::EncoderSample {
-                stamp_ns: k * 10_000_000,
-                seq: k,
-                position_rad: &a[..4],
-            },
-            &mut sink,
-        );
-        let p = faultmon_core::align::PoseSample {
-            stamp_ns: k * 10_000_000,
-            seq: k,
-            x_m: x,
-            y_m: 0.0,
-            theta_rad: 0.0,
-            discontinuity: false,
-        };
-        let _ = m.push_pose(&p, &mut sink);
+        drive_straight(&mut m, k, 1);
         if k == 10_000 {
             rss_small = rss_kib(me);
         }

@@ -4,7 +4,9 @@
 use super::ports::{Ports, Wakers, Woke};
 use super::{internal, DaemonError, Hooks, RunOptions};
 use crate::daemon::latency::LoopTiming;
+use crate::daemon::recorder::Recorder;
 use faultmon_client::clock::monotonic_ns;
+use faultmon_client::ports::Receiver;
 use faultmon_config::signals::Signals;
 use faultmon_config::Config;
 use faultmon_contract::RecorderStatus;
@@ -148,37 +150,20 @@ impl Running<'_> {
         let mut inputs = 0u32;
         let mut rec = self.recorder.as_mut();
         if read.encoders {
-            while let Some(s) = ports.encoders.receive()? {
-                engine.on_encoder(&s, now);
-                timing.input(s.stamp_ns);
-                inputs += 1;
-                if let Some(r) = rec.as_deref_mut() {
-                    r.encoder(&s, now);
-                    engine.take_verdicts(|v| r.verdict(v, now));
-                }
-            }
+            inputs += drain_input(
+                &ports.encoders,
+                &ENCODERS,
+                now,
+                engine,
+                timing,
+                rec.as_deref_mut(),
+            )?;
         }
         if read.pose {
-            while let Some(p) = ports.pose.receive()? {
-                engine.on_pose(&p, now);
-                timing.input(p.stamp_ns);
-                inputs += 1;
-                if let Some(r) = rec.as_deref_mut() {
-                    r.pose(&p, now);
-                    engine.take_verdicts(|v| r.verdict(v, now));
-                }
-            }
+            inputs += drain_input(&ports.pose, &POSES, now, engine, timing, rec.as_deref_mut())?;
         }
         if let (true, Some(imu)) = (read.imu, &ports.imu) {
-            while let Some(s) = imu.receive()? {
-                engine.on_imu(&s, now);
-                timing.input(s.stamp_ns);
-                inputs += 1;
-                if let Some(r) = rec.as_deref_mut() {
-                    r.imu(&s, now);
-                    engine.take_verdicts(|v| r.verdict(v, now));
-                }
-            }
+            inputs += drain_input(imu, &IMU, now, engine, timing, rec.as_deref_mut())?;
         }
         if read.reset {
             // Requests in this batch arrived after the previous read of the queue.
@@ -275,6 +260,54 @@ impl Running<'_> {
             Some(Gone::Service(s)) => Err(DaemonError::ServiceGone(s)),
         }
     }
+}
+
+/// What the loop does with one kind of input sample: the engine's entry, the recorder's, and
+/// where its stamp is.
+struct Input<T> {
+    feed: fn(&mut Engine, &T, u64),
+    record: fn(&mut Recorder, &T, u64),
+    stamp: fn(&T) -> u64,
+}
+
+const ENCODERS: Input<faultmon_contract::EncoderSample> = Input {
+    feed: Engine::on_encoder,
+    record: Recorder::encoder,
+    stamp: |s| s.stamp_ns,
+};
+const POSES: Input<faultmon_contract::PoseSample> = Input {
+    feed: Engine::on_pose,
+    record: Recorder::pose,
+    stamp: |p| p.stamp_ns,
+};
+const IMU: Input<faultmon_contract::ImuSample> = Input {
+    feed: Engine::on_imu,
+    record: Recorder::imu,
+    stamp: |s| s.stamp_ns,
+};
+
+/// Drains one input's subscriber: each sample into the engine, then (when recording) into the
+/// recorder followed by the verdicts it completed, so that the recording keeps the engine's
+/// order. Returns how many samples were read.
+fn drain_input<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
+    port: &Receiver<T>,
+    input: &Input<T>,
+    now: u64,
+    engine: &mut Engine,
+    timing: &mut LoopTiming,
+    mut rec: Option<&mut Recorder>,
+) -> Result<u32, DaemonError> {
+    let mut n = 0u32;
+    while let Some(s) = port.receive()? {
+        (input.feed)(engine, &s, now);
+        timing.input((input.stamp)(&s));
+        n += 1;
+        if let Some(r) = rec.as_deref_mut() {
+            (input.record)(r, &s, now);
+            engine.take_verdicts(|v| r.verdict(v, now));
+        }
+    }
+    Ok(n)
 }
 
 pub(super) fn reload(path: &Path, engine: &mut Engine) {
