@@ -75,6 +75,33 @@ fn the_rust_motor_controller_stops_on_a_fault() {
     stops_on_a_fault("example", &exe);
 }
 
+/// `libfaultmon_client_c.a`: the one `cargo test` built as the tests' dependency (under `deps/`,
+/// with its hash), or the one beside the binaries when the crate itself was built (`cargo build
+/// -p faultmon-client-c`); the newest, when several builds left one.
+fn client_c_archive() -> PathBuf {
+    let mut dir = PathBuf::from(env!("CARGO_BIN_EXE_faultmon"));
+    dir.pop();
+    let is_archive = |n: &str| {
+        n == "libfaultmon_client_c.a"
+            || (n.starts_with("libfaultmon_client_c-") && n.ends_with(".a"))
+    };
+    [dir.clone(), dir.join("deps")]
+        .iter()
+        .filter_map(|d| std::fs::read_dir(d).ok())
+        .flatten()
+        .flatten()
+        .filter(|e| is_archive(&e.file_name().to_string_lossy()))
+        .filter_map(|e| Some((e.metadata().ok()?.modified().ok()?, e.path())))
+        .max()
+        .map(|(_, p)| p)
+        .unwrap_or_else(|| {
+            panic!(
+                "libfaultmon_client_c.a is not built in {} (the workspace's tests depend on faultmon-client-c)",
+                dir.display()
+            )
+        })
+}
+
 /// `crates/faultmon-client-c/examples/motor_controller.c`, compiled here with the system's C
 /// compiler (warnings are errors) against `libfaultmon_client_c.a` as its comment says; the C
 /// controller prints the causes of the state it stopped on, which must be the wheel's FAULT.
@@ -85,14 +112,7 @@ fn the_c_motor_controller_stops_on_a_fault() {
         crate::util::have("cc"),
         "no C compiler (cc): tests/run installs gcc; install it and run again"
     );
-    let mut lib = PathBuf::from(env!("CARGO_BIN_EXE_faultmon"));
-    lib.pop();
-    let lib = lib.join("libfaultmon_client_c.a");
-    assert!(
-        lib.exists(),
-        "{} is not built (the workspace's tests depend on faultmon-client-c)",
-        lib.display()
-    );
+    let lib = client_c_archive();
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let dir = std::env::temp_dir().join(format!("faultmon-c-example-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
