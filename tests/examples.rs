@@ -2,7 +2,7 @@
 //! daemon and a simulated robot (iceoryx2's habit: examples are end-to-end tests).
 
 use crate::daemon_e2e::sim;
-use crate::util::{Domain, HangGuard, OutputWithin, Proc};
+use crate::util::{succeeds, Domain, HangGuard, Proc};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -113,25 +113,20 @@ fn the_c_motor_controller_stops_on_a_fault() {
         "no C compiler (cc): tests/run installs gcc; install it and run again"
     );
     let lib = client_c_archive();
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let root = crate::util::root();
     let dir = std::env::temp_dir().join(format!("faultmon-c-example-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let exe = dir.join("motor_controller");
-    let built = std::process::Command::new("cc")
-        .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-I"])
-        .arg(root.join("crates/faultmon-contract/include"))
-        .arg("-I")
-        .arg(root.join("crates/faultmon-client-c/include"))
-        .arg(root.join("crates/faultmon-client-c/examples/motor_controller.c"))
-        .arg(&lib)
-        .args(["-lpthread", "-ldl", "-lm", "-o"])
-        .arg(&exe)
-        .output_within(Duration::from_secs(120))
-        .expect("run cc");
-    assert!(
-        built.status.success(),
-        "cc failed: {}",
-        String::from_utf8_lossy(&built.stderr)
+    succeeds(
+        std::process::Command::new("cc")
+            .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-I"])
+            .arg(root.join("crates/faultmon-contract/include"))
+            .arg("-I")
+            .arg(root.join("crates/faultmon-client-c/include"))
+            .arg(root.join("crates/faultmon-client-c/examples/motor_controller.c"))
+            .arg(&lib)
+            .args(["-lpthread", "-ldl", "-lm", "-o"])
+            .arg(&exe),
     );
     let out = stops_on_a_fault("example-c", &exe);
     // The last STOP is the FAULT, with a detector's cause bit (the wheel's scale error turns the

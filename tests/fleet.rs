@@ -64,27 +64,22 @@ fn unix_ms() -> u64 {
 /// Headless Chromium (Debian's, which `tests/run` installs) on `url`: `--dump-dom` or
 /// `--screenshot=FILE` in `what`.
 fn chromium(url: &str, what: &str, profile: &std::path::Path) -> String {
-    let out = Command::new("chromium")
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-quic",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--window-size=1200,400",
-        ])
-        .arg(format!("--user-data-dir={}", profile.display()))
-        .arg(what)
-        .arg(url)
-        .output_within(CHILD_TIMEOUT)
-        .expect("chromium runs");
-    assert!(
-        out.status.success(),
-        "chromium {what}: {}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = crate::util::succeeds(
+        Command::new("chromium")
+            .args([
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-quic",
+                "--no-first-run",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                "--window-size=1200,400",
+            ])
+            .arg(format!("--user-data-dir={}", profile.display()))
+            .arg(what)
+            .arg(url),
     );
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
@@ -616,16 +611,7 @@ fn the_shipped_acl_lets_each_robot_write_only_under_its_own_prefix() {
 
 /// openssl with arguments, in `dir`.
 fn openssl(dir: &std::path::Path, args: &[&str]) {
-    let out = Command::new("openssl")
-        .args(args)
-        .current_dir(dir)
-        .output_within(CHILD_TIMEOUT)
-        .expect("openssl runs");
-    assert!(
-        out.status.success(),
-        "openssl {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    crate::util::succeeds(Command::new("openssl").args(args).current_dir(dir));
 }
 
 /// The shipped TLS configs (`config/fleet/router-tls.json5`, `robot-tls.json5`) with a test
