@@ -499,6 +499,8 @@ mod corrupt {
                     .iter()
                     .enumerate()
                     .map(|(k, e)| Timed {
+                        // The engine's numbers put every pose before every encoder sample.
+                        order: 1_000_000 + k as u64,
                         at_ns: e.stamp_ns,
                         value: EncoderSample {
                             stamp_ns: e.stamp_ns,
@@ -514,6 +516,7 @@ mod corrupt {
                     .iter()
                     .enumerate()
                     .map(|(k, p)| Timed {
+                        order: k as u64 + 1,
                         at_ns: p.arrival_ns,
                         value: PoseSample {
                             stamp_ns: p.stamp_ns,
@@ -530,10 +533,12 @@ mod corrupt {
                 resets: vec![],
                 states: vec![
                     Timed {
+                        order: 0,
                         at_ns: 1_400_000_000,
                         value: st(1_400_000_000, state::OK),
                     },
                     Timed {
+                        order: 0,
                         at_ns: 1_500_000_000,
                         value: st(1_500_000_000, state::FAULT),
                     },
@@ -541,6 +546,7 @@ mod corrupt {
                 statuses: vec![],
                 ros: vec![
                     Timed {
+                        order: 0,
                         at_ns: 1_400_000_000,
                         value: faultmon_contract::RosStatus {
                             stamp_ns: 1_399_000_000,
@@ -549,6 +555,7 @@ mod corrupt {
                         },
                     },
                     Timed {
+                        order: 0,
                         at_ns: 1_800_000_000,
                         value: faultmon_contract::RosStatus {
                             stamp_ns: 1_799_000_000,
@@ -578,6 +585,28 @@ mod corrupt {
                 file::Input::Pose(p) if p.y_m == f64::INFINITY
             )));
             assert_eq!(back.event_input_stamp_ns, 1_500_000_000);
+            // The inputs come back in the engine's order, not by arrival.
+            let first_encoder = back
+                .inputs
+                .iter()
+                .position(|(_, i)| matches!(i, file::Input::Encoder(_)));
+            assert_eq!(
+                first_encoder,
+                Some(w.poses.len()),
+                "every pose first, as numbered"
+            );
+            // A file from before the numbers (all 0): by arrival.
+            let mut old = w.clone();
+            old.encoders.iter_mut().for_each(|e| e.order = 0);
+            old.poses.iter_mut().for_each(|p| p.order = 0);
+            let old_file = dir.join("unnumbered.mcap");
+            file::write(&old_file, &old, 0).unwrap();
+            let back_old = file::read(&old_file).unwrap();
+            assert!(
+                back_old.inputs.windows(2).all(|p| p[0].0 <= p[1].0),
+                "by arrival"
+            );
+            assert_eq!(back_old.inputs.len(), back.inputs.len());
             // The ROS 2 adapter's statuses: the stop after the event, the request with its caller.
             assert_eq!(
                 back.stop,

@@ -6,6 +6,7 @@
 
 use faultmon_config::Config;
 use faultmon_contract::{counter, state, EncoderSample, PoseSample};
+use faultmon_engine::events::Event;
 use faultmon_engine::Engine;
 use proptest::prelude::*;
 
@@ -153,7 +154,7 @@ proptest! {
             now += 10 * MS;
             clean(&mut e, &mut k, now, t0);
         }
-        e.on_reset(&faultmon_contract::ResetRequest { stamp_ns: now, seq: 1 }, now, now);
+        e.on_reset(&faultmon_contract::ResetRequest { stamp_ns: now, seq: 1 }, 0, now, now);
         for _ in 0..200 {
             now += 10 * MS;
             clean(&mut e, &mut k, now, t0);
@@ -215,8 +216,6 @@ proptest! {
         let deadline = c.daemon.observation_deadline_ns;
         let floor = (deadline as f64 * c.daemon.evidence_floor) as u64;
         let mut e = Engine::new(c, 0);
-        // Every verdict, to account for the interval time each observation covered.
-        e.tap_verdicts(true);
         let mut covered: std::collections::VecDeque<(u64, u64)> = Default::default();
         let t0 = 10_000 * MS;
         let mut now = t0;
@@ -283,8 +282,11 @@ proptest! {
                     obs = n;
                     last_obs = Some(now);
                 }
-                e.take_verdicts(|v| {
-                    covered.push_back((now, v.observation.t1_ns - v.observation.t0_ns));
+                // Every verdict, to account for the interval time each observation covered.
+                e.take_events(|ev| {
+                    if let Event::Verdict(v) = &ev.event {
+                        covered.push_back((now, v.observation.t1_ns - v.observation.t0_ns));
+                    }
                 });
                 while covered.front().is_some_and(|(t, _)| now - t > deadline) {
                     covered.pop_front();
@@ -509,15 +511,169 @@ fn a_reset_is_judged_against_its_arrival_not_its_processing() {
         stamp_ns: last_read + 301 * MS,
         seq: 1,
     };
-    assert!(!e.on_reset(&ahead, last_read + 366 * MS, last_read));
+    assert!(!e.on_reset(&ahead, 0, last_read + 366 * MS, last_read));
     // The client's repeat of the same request, arriving after its stamp, at a prompt read.
     let read = last_read + 366 * MS;
-    assert!(e.on_reset(&ahead, read + 10 * MS, read));
+    assert!(e.on_reset(&ahead, 0, read + 10 * MS, read));
     // A prompt read (10 ms after the last) accepts a request stamped when it was sent.
     let now = read + 1000 * MS;
     let fresh = ResetRequest {
         stamp_ns: now - 5 * MS,
         seq: 2,
     };
-    assert!(e.on_reset(&fresh, now, now - 10 * MS));
+    assert!(e.on_reset(&fresh, 0, now, now - 10 * MS));
+}
+
+/// Drives `e` through a faulted turning drive with garbage, a reset and a publication every
+/// 10 ms among it, handing each call's events to `out` as it goes.
+fn drive_with_events(
+    e: &mut Engine,
+    out: &mut Vec<faultmon_engine::events::Numbered>,
+) -> (Vec<faultmon_contract::SafetyState>, usize, usize) {
+    let cfg = cfg();
+    let d = faultmon_core::testing::drive(
+        &cfg.kinematics,
+        &[
+            (500, [0.3, 0.0, 0.0]),
+            (500, [0.0, 0.3, 0.4]),
+            (1500, [0.3, -0.1, -0.3]),
+        ],
+        100,
+        10,
+        Some((1, -0.3)),
+    );
+    let mut states = Vec::new();
+    let mut pi = 0;
+    for (k, s) in d.encoders.iter().enumerate() {
+        let now = s.stamp_ns;
+        let mut enc = EncoderSample {
+            stamp_ns: now,
+            seq: k as u64 + 1,
+            wheel_count: 4,
+            _reserved: 0,
+            position_rad: s.angles_rad,
+        };
+        if k % 37 == 0 {
+            enc.wheel_count = 9; // refused: it is in the stream all the same
+        }
+        e.on_encoder(&enc, now);
+        e.take_events(|ev| out.push(*ev));
+        while pi < d.poses.len() && d.poses[pi].stamp_ns <= now {
+            let p = d.poses[pi].pose;
+            e.on_pose(
+                &PoseSample {
+                    stamp_ns: d.poses[pi].stamp_ns,
+                    seq: pi as u64 + 1,
+                    x_m: p.x,
+                    y_m: p.y,
+                    theta_rad: p.theta,
+                    flags: 0,
+                    _reserved: 0,
+                },
+                now,
+            );
+            e.take_events(|ev| out.push(*ev));
+            pi += 1;
+        }
+        if k == 1_200 || k == 1_201 {
+            // The first acts, its duplicate does not.
+            e.on_reset(
+                &faultmon_contract::ResetRequest {
+                    stamp_ns: d.encoders[1_200].stamp_ns,
+                    seq: 1,
+                },
+                42,
+                now,
+                now,
+            );
+            e.take_events(|ev| out.push(*ev));
+        }
+        if k % 10 == 0 {
+            states.push(e.safety_state(now));
+            e.take_events(|ev| out.push(*ev));
+        }
+    }
+    (states, d.encoders.len(), pi)
+}
+
+/// The engine's one stream out holds every input it was given (refused ones too), every verdict
+/// the core made and every state it handed out, numbered without a gap; and the stream's inputs,
+/// fed back in its order at its times into a fresh engine, give the same verdicts and states:
+/// what the flight recorder keeps and its reader replays needs nothing else.
+#[test]
+fn the_event_stream_is_complete_in_order_and_replays_itself() {
+    let mut e = Engine::new(cfg(), 0);
+    let mut events = Vec::new();
+    let (states, encoders, poses) = drive_with_events(&mut e, &mut events);
+    assert_eq!(e.events_missed(), 0);
+    for (k, ev) in events.iter().enumerate() {
+        assert_eq!(ev.order, k as u64 + 1, "numbered without a gap");
+    }
+    let count = |f: fn(&Event) -> bool| events.iter().filter(|ev| f(&ev.event)).count() as u64;
+    assert_eq!(count(|ev| matches!(ev, Event::Encoder(_))), encoders as u64);
+    assert_eq!(count(|ev| matches!(ev, Event::Pose(_))), poses as u64);
+    let c = *e.monitor().counters();
+    assert_eq!(
+        count(|ev| matches!(ev, Event::Verdict(_))),
+        c.observations,
+        "every verdict since the reset… and before it"
+    );
+    assert!(
+        count(|ev| matches!(ev, Event::Verdict(v) if v.fault)) > 0,
+        "the wheel fault is found"
+    );
+    let resets: Vec<bool> = events
+        .iter()
+        .filter_map(|ev| match ev.event {
+            Event::Reset {
+                accepted, origin, ..
+            } => {
+                assert_eq!(origin, 42);
+                Some(accepted)
+            }
+            _ => None,
+        })
+        .collect();
+    assert_eq!(resets, [true, false]);
+    let handed: Vec<_> = events
+        .iter()
+        .filter_map(|ev| match ev.event {
+            Event::State { state, .. } => Some(state),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(
+        handed, states,
+        "every state handed out is in the stream, in order"
+    );
+
+    // The replay: inputs in the stream's order at its times, a publication where one was.
+    let mut r = Engine::new(cfg(), 0);
+    let mut replayed = Vec::new();
+    for ev in &events {
+        match &ev.event {
+            Event::Encoder(s) => r.on_encoder(s, ev.at_ns),
+            Event::Pose(p) => r.on_pose(p, ev.at_ns),
+            Event::Imu(s) => r.on_imu(s, ev.at_ns),
+            Event::Reset {
+                request, origin, ..
+            } => {
+                r.on_reset(request, *origin, ev.at_ns, ev.at_ns);
+            }
+            Event::State { .. } => {
+                r.safety_state(ev.at_ns);
+            }
+            Event::Verdict(_) | Event::Attribution { .. } => {}
+        }
+        r.take_events(|x| replayed.push(*x));
+    }
+    assert_eq!(replayed.len(), events.len());
+    for (a, b) in events.iter().zip(&replayed) {
+        // NaN-bearing verdicts compare by their bits' debug form.
+        assert_eq!(
+            format!("{a:?}"),
+            format!("{b:?}"),
+            "the replay's stream is the original's"
+        );
+    }
 }

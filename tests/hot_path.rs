@@ -33,7 +33,6 @@ fn the_per_sample_path_makes_no_allocation() {
     let probe = std::hint::black_box(vec![1u8; 10]);
     assert!(allocations() > c0 && probe.len() == 10);
     let mut e = Engine::new(cfg, 0);
-    e.tap_verdicts(true);
     let ms = 1_000_000u64;
     let rate = 0.3 * std::f64::consts::FRAC_1_SQRT_2 / 0.1;
     let feed = |e: &mut Engine, rec: &mut Recorder, timing: &mut LoopTiming, k: u64| {
@@ -61,15 +60,13 @@ fn the_per_sample_path_makes_no_allocation() {
         };
         if k % 3 != 0 {
             e.on_imu(&m, now);
-            rec.imu(&m, now);
+            e.take_events(|ev| rec.event(ev));
         }
         e.on_encoder(&s, now);
-        rec.encoder(&s, now);
-        e.take_verdicts(|v| rec.verdict(v, now));
+        e.take_events(|ev| rec.event(ev));
         if k % 3 == 0 {
             e.on_imu(&m, now);
-            rec.imu(&m, now);
-            e.take_verdicts(|v| rec.verdict(v, now));
+            e.take_events(|ev| rec.event(ev));
         }
         // Every 50th sample is garbage: rejected and counted, never allocated for.
         if k % 50 == 0 {
@@ -95,8 +92,7 @@ fn the_per_sample_path_makes_no_allocation() {
                 _reserved: 0,
             };
             e.on_pose(&p, now);
-            rec.pose(&p, now);
-            e.take_verdicts(|v| rec.verdict(v, now));
+            e.take_events(|ev| rec.event(ev));
         }
         // A reset that acted opens a recording; its window closes a second later and goes to
         // the writer from here.
@@ -105,15 +101,16 @@ fn the_per_sample_path_makes_no_allocation() {
                 stamp_ns: now,
                 seq: 1,
             };
-            rec.reset(&r, 7, true, now, e.isolation_now());
+            assert!(e.on_reset(&r, 7, now, now));
+            e.take_events(|ev| rec.event(ev));
         }
         // What the loop does with them: the latency figures, the SafetyState, and every 10th
         // pass the status and telemetry publications.
         timing.wake();
         timing.input(now);
         e.snapshot(now);
-        let state = e.safety_state(now);
-        rec.state(&state, e.isolation_now());
+        std::hint::black_box(e.safety_state(now));
+        e.take_events(|ev| rec.event(ev));
         rec.poll(now, || e.counters());
         timing.published(now, now + 20_000);
         if k % 10 == 0 {

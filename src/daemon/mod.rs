@@ -176,7 +176,6 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
     let start_ns = monotonic_ns();
     let recorder = start_recorder(&cfg, start_ns)?;
     let mut engine = Engine::new(cfg, start_ns);
-    engine.tap_verdicts(recorder.is_some());
     restore_latch(state_file.as_deref(), &mut engine);
     let persister = match state_file {
         Some(p) => Some(

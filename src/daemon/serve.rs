@@ -10,6 +10,7 @@ use faultmon_client::ports::Receiver;
 use faultmon_config::signals::Signals;
 use faultmon_config::Config;
 use faultmon_contract::RecorderStatus;
+use faultmon_engine::events::Event;
 use faultmon_engine::Engine;
 use iceoryx2::prelude::*;
 use std::path::Path;
@@ -50,10 +51,8 @@ impl Running<'_> {
         let ports = self.ports;
         let now = monotonic_ns();
         let first = engine.safety_state(now);
-        ports.safety.send(first)?;
-        if let Some(rec) = self.recorder.as_mut() {
-            rec.state(&first, engine.isolation_now());
-        }
+        deliver(ports, engine, self.recorder.as_mut())?;
+        ports.safety.notify()?;
         self.persist(engine);
         let mut last_publish = now;
         let mut last_status = now;
@@ -96,7 +95,6 @@ impl Running<'_> {
             let now = monotonic_ns();
             timing.wake();
             let inputs = self.read_inputs(read, now, engine, &mut timing, &mut reset_read_at)?;
-            let mut rec = self.recorder.as_mut();
             if busy && inputs > 0 {
                 ports.drain_events();
             }
@@ -108,15 +106,12 @@ impl Running<'_> {
                 // reads it; the notification after it wakes a waiting consumer, a system call that
                 // is the kernel's cost (17 µs at p50 here, the same for the relay the benchmark
                 // compares with: docs/performance.md).
-                ports.safety.send_silently(last_state)?;
+                deliver(ports, engine, self.recorder.as_mut())?;
                 timing.published(now, monotonic_ns());
                 ports.safety.notify()?;
                 last_publish = now;
-                if let Some(r) = rec.as_deref_mut() {
-                    r.state(&last_state, engine.isolation_now());
-                }
             }
-            if let Some(r) = rec {
+            if let Some(r) = self.recorder.as_mut() {
                 r.poll(now, || engine.counters());
             }
             self.persist(engine);
@@ -136,8 +131,8 @@ impl Running<'_> {
     }
 
     /// Reads the inputs `read` names into the engine, in a fixed order (encoders, poses, IMU,
-    /// resets), each sample handed to the recorder with the verdicts it completed; the ROS 2
-    /// adapter's status at the interval. Returns how many inputs were read.
+    /// resets), the engine's events taken after each (to the recorder, in the engine's order);
+    /// the ROS 2 adapter's status at the interval. Returns how many inputs were read.
     fn read_inputs(
         &mut self,
         read: Woke,
@@ -151,6 +146,7 @@ impl Running<'_> {
         let mut rec = self.recorder.as_mut();
         if read.encoders {
             inputs += drain_input(
+                ports,
                 &ports.encoders,
                 &ENCODERS,
                 now,
@@ -160,22 +156,27 @@ impl Running<'_> {
             )?;
         }
         if read.pose {
-            inputs += drain_input(&ports.pose, &POSES, now, engine, timing, rec.as_deref_mut())?;
+            inputs += drain_input(
+                ports,
+                &ports.pose,
+                &POSES,
+                now,
+                engine,
+                timing,
+                rec.as_deref_mut(),
+            )?;
         }
         if let (true, Some(imu)) = (read.imu, &ports.imu) {
-            inputs += drain_input(imu, &IMU, now, engine, timing, rec.as_deref_mut())?;
+            inputs += drain_input(ports, imu, &IMU, now, engine, timing, rec.as_deref_mut())?;
         }
         if read.reset {
             // Requests in this batch arrived after the previous read of the queue.
             let earliest_arrival = *reset_read_at;
             while let Some((r, publisher)) = ports.reset.receive_with_origin()? {
-                let iso = engine.isolation_now();
-                let accepted = engine.on_reset(&r, now, earliest_arrival);
+                engine.on_reset(&r, publisher, now, earliest_arrival);
                 timing.input(r.stamp_ns);
                 inputs += 1;
-                if let Some(rec) = rec.as_deref_mut() {
-                    rec.reset(&r, publisher, accepted, now, iso);
-                }
+                deliver(ports, engine, rec.as_deref_mut())?;
             }
             *reset_read_at = monotonic_ns();
         }
@@ -214,8 +215,8 @@ impl Running<'_> {
             Some(r) => {
                 r.status(&status);
                 let mut p = r.publication(&status);
-                // Verdicts the tap could not hold are missing from the recordings too.
-                p.ring_overwrites += engine.verdicts_missed();
+                // Events the engine's queue could not hold are missing from the recordings too.
+                p.ring_overwrites += engine.events_missed();
                 p
             }
             None => RecorderStatus {
@@ -262,34 +263,29 @@ impl Running<'_> {
     }
 }
 
-/// What the loop does with one kind of input sample: the engine's entry, the recorder's, and
-/// where its stamp is.
+/// What the loop does with one kind of input sample: the engine's entry and where its stamp is.
 struct Input<T> {
     feed: fn(&mut Engine, &T, u64),
-    record: fn(&mut Recorder, &T, u64),
     stamp: fn(&T) -> u64,
 }
 
 const ENCODERS: Input<faultmon_contract::EncoderSample> = Input {
     feed: Engine::on_encoder,
-    record: Recorder::encoder,
     stamp: |s| s.stamp_ns,
 };
 const POSES: Input<faultmon_contract::PoseSample> = Input {
     feed: Engine::on_pose,
-    record: Recorder::pose,
     stamp: |p| p.stamp_ns,
 };
 const IMU: Input<faultmon_contract::ImuSample> = Input {
     feed: Engine::on_imu,
-    record: Recorder::imu,
     stamp: |s| s.stamp_ns,
 };
 
-/// Drains one input's subscriber: each sample into the engine, then (when recording) into the
-/// recorder followed by the verdicts it completed, so that the recording keeps the engine's
-/// order. Returns how many samples were read.
+/// Drains one input's subscriber: each sample into the engine, and the engine's events taken
+/// after each. Returns how many samples were read.
 fn drain_input<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
+    ports: &Ports,
     port: &Receiver<T>,
     input: &Input<T>,
     now: u64,
@@ -302,12 +298,30 @@ fn drain_input<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
         (input.feed)(engine, &s, now);
         timing.input((input.stamp)(&s));
         n += 1;
-        if let Some(r) = rec.as_deref_mut() {
-            (input.record)(r, &s, now);
-            engine.take_verdicts(|v| r.verdict(v, now));
-        }
+        deliver(ports, engine, rec.as_deref_mut())?;
     }
     Ok(n)
+}
+
+/// Takes the engine's events in its order: the states to the safety port (the loop notifies
+/// after its timing), every event to the recorder when recording.
+fn deliver(
+    ports: &Ports,
+    engine: &mut Engine,
+    mut rec: Option<&mut Recorder>,
+) -> Result<(), DaemonError> {
+    let mut sent = Ok(0);
+    engine.take_events(|e| {
+        if let Event::State { state, .. } = &e.event {
+            if sent.is_ok() {
+                sent = ports.safety.send_silently(*state);
+            }
+        }
+        if let Some(r) = rec.as_deref_mut() {
+            r.event(e);
+        }
+    });
+    sent.map(|_| ()).map_err(DaemonError::from)
 }
 
 pub(super) fn reload(path: &Path, engine: &mut Engine) {

@@ -2,11 +2,14 @@
 //!
 //! Checks what the wire contract promises (wheel_count ≤ 8, reserved fields 0, known flag bits,
 //! stamps not in the future), feeds the core, keeps the safety state machine, and logs each
-//! transition once with its cause, isolation and numbers. The caller passes the time; the
-//! per-sample path allocates nothing and logs nothing.
+//! transition once with its cause, isolation and numbers. What it takes in and decides leaves it
+//! as one numbered stream ([`events`]), which the daemon's safety port, the flight recorder and
+//! the recording's replay read alike. The caller passes the time; the per-sample path allocates
+//! nothing and logs nothing.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+use events::{Event, EventQueue, Numbered};
 use faultmon_config::Config;
 use faultmon_contract::{self as contract, cause, evidence, state, SafetyState, MAX_WIRE_WHEELS};
 use faultmon_core::align::Counters;
@@ -17,6 +20,7 @@ use faultmon_core::detect::heading::Attribution;
 use faultmon_core::monitor::{Isolation, Monitor, Verdict};
 use faultmon_core::safety::{InputKind, Judged, SafetyLimits, SafetyMachine, SafetySnapshot};
 
+pub mod events;
 pub mod figures;
 mod reload;
 mod status;
@@ -79,36 +83,8 @@ pub struct Engine {
     /// The counters (and the daemon's refusals) when the last observation completed: what grew
     /// since says why there is no evidence.
     at_last_observation: (Counters, WireCounters),
-    /// The verdicts of the current pass, for the flight recorder (when it taps them).
-    tap: VerdictTap,
-}
-
-/// Verdicts kept for the flight recorder until the loop takes them: fixed-size, so that tapping
-/// allocates nothing; a pass that completes more intervals than it holds (a long catch-up)
-/// counts the rest as missed.
-pub struct VerdictTap {
-    on: bool,
-    buf: [Option<Verdict>; VerdictTap::CAPACITY],
-    len: usize,
-    /// Verdicts that did not fit.
-    pub missed: u64,
-}
-
-impl VerdictTap {
-    /// Verdicts held per pass.
-    pub const CAPACITY: usize = 16;
-
-    fn push(&mut self, v: &Verdict) {
-        if !self.on {
-            return;
-        }
-        if self.len < Self::CAPACITY {
-            self.buf[self.len] = Some(*v);
-            self.len += 1;
-        } else {
-            self.missed += 1;
-        }
-    }
+    /// What happened since the consumer last took it: the one ordered stream out.
+    events: EventQueue,
 }
 
 /// The safety machine's deadlines and latching, from the validated daemon config.
@@ -137,6 +113,33 @@ pub struct LatchRecord {
     pub scale_error: f64,
     /// Observations since the last reset when it latched.
     pub observations: u64,
+}
+
+/// What one push into the core yielded, gathered as its verdicts come.
+struct Pass<'a> {
+    /// The newest verdict.
+    fresh: Option<Verdict>,
+    /// The first fault among them.
+    faulted: Option<Verdict>,
+    /// One of them used the gyro.
+    with_gyro: bool,
+    /// The interval time they cover (ns).
+    covered: u64,
+    events: &'a mut EventQueue,
+    now: u64,
+}
+
+impl Pass<'_> {
+    fn verdict(&mut self, v: &Verdict) {
+        let o = &v.observation;
+        self.covered = self.covered.saturating_add(o.t1_ns.saturating_sub(o.t0_ns));
+        if v.fault && self.faulted.is_none() {
+            self.faulted = Some(*v);
+        }
+        self.with_gyro |= v.heading.is_some_and(|h| h.with_gyro);
+        self.fresh = Some(*v);
+        self.events.push(self.now, Event::Verdict(*v));
+    }
 }
 
 fn cause_names(c: u32) -> String {
@@ -172,31 +175,20 @@ impl Engine {
             imu_rate_base: 0,
             last_observation_ns: 0,
             at_last_observation: (Counters::default(), WireCounters::default()),
-            tap: VerdictTap {
-                on: false,
-                buf: [None; VerdictTap::CAPACITY],
-                len: 0,
-                missed: 0,
-            },
+            events: EventQueue::new(),
         }
     }
 
-    /// Keeps every verdict until [`Engine::take_verdicts`] (the flight recorder's tap).
-    pub fn tap_verdicts(&mut self, on: bool) {
-        self.tap.on = on;
+    /// Hands every event since the last call to `f`, oldest first: the inputs, the verdicts they
+    /// completed, the attribution's changes and the states handed out, in the order they
+    /// happened. Take them after every input, or the queue fills ([`Engine::events_missed`]).
+    pub fn take_events(&mut self, f: impl FnMut(&Numbered)) {
+        self.events.take(f);
     }
 
-    /// Hands the verdicts since the last call to `f`, oldest first.
-    pub fn take_verdicts(&mut self, mut f: impl FnMut(&Verdict)) {
-        for v in self.tap.buf[..self.tap.len].iter().flatten() {
-            f(v);
-        }
-        self.tap.len = 0;
-    }
-
-    /// Verdicts the tap could not hold.
-    pub fn verdicts_missed(&self) -> u64 {
-        self.tap.missed
+    /// Events dropped because they were not taken in time.
+    pub fn events_missed(&self) -> u64 {
+        self.events.missed
     }
 
     /// A FAULT persisted before the restart (`Some(cause bits)`), or a state file that could not
@@ -258,7 +250,7 @@ impl Engine {
         f
     }
 
-    fn take_verdict(&mut self, v: &Verdict) {
+    fn take_verdict(&mut self, v: &Verdict, now: u64) {
         self.safety.on_verdict(v);
         if !self.bias_settled_logged {
             if let Some((after, h)) = self
@@ -279,6 +271,13 @@ impl Engine {
             // persists, then that source until a reset. The newest fault verdict carries it, as
             // the lab's reports read it; the engine only reports each change.
             if self.attribution != Some(a) {
+                self.events.push(
+                    now,
+                    Event::Attribution {
+                        now: a,
+                        before: self.attribution,
+                    },
+                );
                 if let Some(first) = self.attribution {
                     tracing::warn!(
                         "attribution settled: {} (the first was {})",
@@ -316,33 +315,36 @@ impl Engine {
         self.last_verdict = Some(*v);
     }
 
-    /// Runs one push into the core at `now`, taking the verdicts it yields: the first fault among
-    /// them (so that none is missed when a catch-up completes several intervals) and the newest.
-    /// Any verdict is evidence: an observation completed.
+    /// Runs one push of `input` into the core at `now`, taking the verdicts it yields: the first
+    /// fault among them (so that none is missed when a catch-up completes several intervals) and
+    /// the newest. Any verdict is evidence: an observation completed. The stream shows the
+    /// verdicts the arrival clock completed, then the input, then the verdicts it completed.
     fn feed(
         &mut self,
         now: u64,
+        input: Event,
         push: impl FnOnce(&mut Monitor, &mut dyn FnMut(&Verdict)) -> bool,
     ) -> bool {
-        let mut fresh: Option<Verdict> = None;
-        let mut faulted: Option<Verdict> = None;
-        let mut with_gyro = false;
-        let mut covered = 0u64;
-        let tap = &mut self.tap;
-        let mut sink = |v: &Verdict| {
-            let o = &v.observation;
-            covered = covered.saturating_add(o.t1_ns.saturating_sub(o.t0_ns));
-            if v.fault && faulted.is_none() {
-                faulted = Some(*v);
-            }
-            with_gyro |= v.heading.is_some_and(|h| h.with_gyro);
-            fresh = Some(*v);
-            tap.push(v);
+        let mut pass = Pass {
+            fresh: None,
+            faulted: None,
+            with_gyro: false,
+            covered: 0,
+            events: &mut self.events,
+            now,
         };
         // The arrival clock first: observations that waited for the gyro beyond
         // `imu.max_wait_ms` of it go on without (the only use of arrival time in the verdicts).
-        self.monitor.advance_to(now, &mut sink);
-        let ok = push(&mut self.monitor, &mut sink);
+        self.monitor.advance_to(now, &mut |v| pass.verdict(v));
+        pass.events.push(now, input);
+        let ok = push(&mut self.monitor, &mut |v| pass.verdict(v));
+        let Pass {
+            fresh,
+            faulted,
+            with_gyro,
+            covered,
+            ..
+        } = pass;
         if with_gyro {
             self.safety.on_gyro_evidence(now);
         }
@@ -352,7 +354,7 @@ impl Engine {
             self.at_last_observation = (*self.monitor.counters(), self.wire);
         }
         for v in [faulted, fresh].into_iter().flatten() {
-            self.take_verdict(&v);
+            self.take_verdict(&v, now);
         }
         ok
     }
@@ -363,6 +365,7 @@ impl Engine {
         let valid = if n > MAX_WIRE_WHEELS || s._reserved != 0 || self.future(s.stamp_ns, now) {
             self.wire.encoder_refused += 1;
             self.monitor.refuse_encoder(s.seq);
+            self.events.push(now, Event::Encoder(*s));
             false
         } else {
             let core = CoreEncoder {
@@ -370,7 +373,9 @@ impl Engine {
                 seq: s.seq,
                 position_rad: &s.position_rad[..n],
             };
-            self.feed(now, |m, mut sink| m.push_encoder(&core, &mut sink).is_ok())
+            self.feed(now, Event::Encoder(*s), |m, mut sink| {
+                m.push_encoder(&core, &mut sink).is_ok()
+            })
         };
         self.safety
             .on_sample(InputKind::Encoder, judged(valid), now);
@@ -385,6 +390,7 @@ impl Engine {
         {
             self.wire.pose_refused += 1;
             self.monitor.refuse_pose(p.seq);
+            self.events.push(now, Event::Pose(*p));
             false
         } else {
             let core = CorePose {
@@ -395,7 +401,9 @@ impl Engine {
                 theta_rad: p.theta_rad,
                 discontinuity: p.flags & contract::POSE_FLAG_DISCONTINUITY != 0,
             };
-            self.feed(now, |m, mut sink| m.push_pose(&core, &mut sink).is_ok())
+            self.feed(now, Event::Pose(*p), |m, mut sink| {
+                m.push_pose(&core, &mut sink).is_ok()
+            })
         };
         self.safety.on_sample(InputKind::Pose, judged(valid), now);
         self.processed(p.stamp_ns, now);
@@ -407,6 +415,7 @@ impl Engine {
         let valid = if s.flags != 0 || s._reserved != 0 || self.future(s.stamp_ns, now) {
             self.wire.imu_refused += 1;
             self.monitor.refuse_imu(s.seq);
+            self.events.push(now, Event::Imu(*s));
             false
         } else {
             let core = CoreImu {
@@ -415,7 +424,9 @@ impl Engine {
                 angular_velocity_rad_s: s.angular_velocity_rad_s,
                 linear_acceleration_m_s2: s.linear_acceleration_m_s2,
             };
-            self.feed(now, |m, mut sink| m.push_imu(&core, &mut sink).is_ok())
+            self.feed(now, Event::Imu(*s), |m, mut sink| {
+                m.push_imu(&core, &mut sink).is_ok()
+            })
         };
         self.safety.on_sample(InputKind::Imu, judged(valid), now);
         self.processed(s.stamp_ns, now);
@@ -431,12 +442,34 @@ impl Engine {
     /// heartbeat) loses nothing by it; one that was blocked no longer lets a request stamped
     /// ahead of the daemon's clock act once the clock has caught up (the client's repeat of
     /// the request, arriving after its stamp, acts).
+    /// `origin` names the sender for the event stream (0: unknown).
     pub fn on_reset(
+        &mut self,
+        r: &contract::ResetRequest,
+        origin: u128,
+        now: u64,
+        earliest_arrival: u64,
+    ) -> bool {
+        let accepted = self.judge_reset(r, now, earliest_arrival);
+        self.events.push(
+            now,
+            Event::Reset {
+                request: *r,
+                origin,
+                accepted: accepted.is_some(),
+                isolation: accepted.unwrap_or_else(|| self.isolation_now()),
+            },
+        );
+        accepted.is_some()
+    }
+
+    /// [`Engine::on_reset`]'s decision, and when it acts, the isolation it released.
+    fn judge_reset(
         &mut self,
         r: &contract::ResetRequest,
         now: u64,
         earliest_arrival: u64,
-    ) -> bool {
+    ) -> Option<(i32, f64)> {
         let d = &self.cfg.daemon;
         let why = if r.stamp_ns > now {
             Some("stamped after the daemon's clock")
@@ -461,8 +494,9 @@ impl Engine {
                     "reset request ignored ({why})"
                 );
             }
-            return false;
+            return None;
         }
+        let released_isolation = self.isolation_now();
         self.newest_reset_stamp = r.stamp_ns;
         self.last_reset_stamp = r.stamp_ns;
         self.wire.resets += 1;
@@ -485,7 +519,7 @@ impl Engine {
                 "reset accepted: statistics cleared, fault latch released"
             );
         }
-        true
+        Some(released_isolation)
     }
 
     /// Evaluates the state at `now` and logs a transition, once.
@@ -597,6 +631,22 @@ impl Engine {
     /// The next safety-state publication at `now`. Its `input_stamp_ns` is the newest stamp among
     /// the inputs processed since the previous one (unchanged on a heartbeat).
     pub fn safety_state(&mut self, now: u64) -> SafetyState {
+        let s = self.next_state(now);
+        self.hand_out(s, now)
+    }
+
+    /// The last publication before exit: STALE with the shutdown bit (a fault stays FAULT), so a
+    /// consumer stops at once instead of waiting for its timeout.
+    pub fn shutdown_state(&mut self, now: u64) -> SafetyState {
+        let mut s = self.next_state(now);
+        if s.state == state::OK {
+            s.state = state::STALE;
+        }
+        s.cause |= cause::SHUTDOWN;
+        self.hand_out(s, now)
+    }
+
+    fn next_state(&mut self, now: u64) -> SafetyState {
         if let Some(t) = self.batch_newest.take() {
             self.last_input_stamp = t;
         }
@@ -612,15 +662,11 @@ impl Engine {
         }
     }
 
-    /// The last publication before exit: STALE with the shutdown bit (a fault stays FAULT), so a
-    /// consumer stops at once instead of waiting for its timeout.
-    pub fn shutdown_state(&mut self, now: u64) -> SafetyState {
-        let mut s = self.safety_state(now);
-        if s.state == state::OK {
-            s.state = state::STALE;
-        }
-        s.cause |= cause::SHUTDOWN;
-        s
+    /// A state leaves the engine through the stream, as every consumer sees it.
+    fn hand_out(&mut self, state: SafetyState, now: u64) -> SafetyState {
+        let isolation = self.isolation_now();
+        self.events.push(now, Event::State { state, isolation });
+        state
     }
 
     /// True when an input is stale now (the caller then looks for dead peers to clean up).

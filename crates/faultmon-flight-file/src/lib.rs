@@ -192,6 +192,7 @@ fn schemas() -> BTreeMap<&'static str, (&'static str, String)> {
                 "faultmon.EncoderSample",
                 &[
                     ("arrival_ns", "int"),
+                    ("order", "int"),
                     ("stamp_ns", "int"),
                     ("seq", "int"),
                     ("wheel_count", "int"),
@@ -209,6 +210,7 @@ fn schemas() -> BTreeMap<&'static str, (&'static str, String)> {
                 "faultmon.PoseSample",
                 &[
                     ("arrival_ns", "int"),
+                    ("order", "int"),
                     ("stamp_ns", "int"),
                     ("seq", "int"),
                     ("x_m", "num"),
@@ -228,6 +230,7 @@ fn schemas() -> BTreeMap<&'static str, (&'static str, String)> {
                 "faultmon.ImuSample",
                 &[
                     ("arrival_ns", "int"),
+                    ("order", "int"),
                     ("stamp_ns", "int"),
                     ("seq", "int"),
                     ("angular_velocity_rad_s", "nums"),
@@ -246,6 +249,7 @@ fn schemas() -> BTreeMap<&'static str, (&'static str, String)> {
                 "faultmon.ResetRequest",
                 &[
                     ("arrival_ns", "int"),
+                    ("order", "int"),
                     ("stamp_ns", "int"),
                     ("seq", "int"),
                     ("publisher_id", "str"),
@@ -261,6 +265,7 @@ fn schemas() -> BTreeMap<&'static str, (&'static str, String)> {
             schema(
                 "faultmon.SafetyState",
                 &[
+                    ("order", "int"),
                     ("stamp_ns", "int"),
                     ("seq", "int"),
                     ("input_stamp_ns", "int"),
@@ -307,6 +312,7 @@ fn schemas() -> BTreeMap<&'static str, (&'static str, String)> {
             schema(
                 "faultmon.Observation",
                 &[
+                    ("order", "int"),
                     ("made_ns", "int"),
                     ("t0_ns", "int"),
                     ("t1_ns", "int"),

@@ -92,6 +92,14 @@ fn u32k(v: &Value, k: &str, t: &str, i: usize) -> Result<u32, FileError> {
     })
 }
 
+/// A message's number in the engine's stream; 0 when the file predates it.
+fn order(v: &Value, t: &str, i: usize) -> Result<u64, FileError> {
+    match v.get("order") {
+        None => Ok(0),
+        Some(_) => u(v, "order", t, i),
+    }
+}
+
 /// Reads a recording written by [`write()`](super::write()).
 pub fn read(path: &Path) -> Result<Recorded, FileError> {
     let buf = faultmon_client::files::read_bounded(path, faultmon_client::files::cap::BAG_FILE)
@@ -148,7 +156,12 @@ pub fn read(path: &Path) -> Result<Recorded, FileError> {
         for (k, p) in pos.iter().take(MAX_WIRE_WHEELS).enumerate() {
             s.position_rad[k] = f(p, t, i)?;
         }
-        inputs.push((u(v, "arrival_ns", t, i)?, 0u8, Input::Encoder(s)));
+        inputs.push((
+            order(v, t, i)?,
+            u(v, "arrival_ns", t, i)?,
+            0u8,
+            Input::Encoder(s),
+        ));
     }
     for (i, v) in all(topic::POSES).iter().enumerate() {
         let t = topic::POSES;
@@ -161,7 +174,12 @@ pub fn read(path: &Path) -> Result<Recorded, FileError> {
             flags: u32k(v, "flags", t, i)?,
             _reserved: u32k(v, "reserved", t, i)?,
         };
-        inputs.push((u(v, "arrival_ns", t, i)?, 1, Input::Pose(p)));
+        inputs.push((
+            order(v, t, i)?,
+            u(v, "arrival_ns", t, i)?,
+            1,
+            Input::Pose(p),
+        ));
     }
     for (i, v) in all(topic::RESETS).iter().enumerate() {
         let t = topic::RESETS;
@@ -177,7 +195,12 @@ pub fn read(path: &Path) -> Result<Recorded, FileError> {
             publisher,
             accepted: get(v, "accepted", t, i)?.as_bool().unwrap_or(false),
         };
-        inputs.push((u(v, "arrival_ns", t, i)?, 3, Input::Reset(r)));
+        inputs.push((
+            order(v, t, i)?,
+            u(v, "arrival_ns", t, i)?,
+            3,
+            Input::Reset(r),
+        ));
     }
     for (i, v) in all(topic::IMU).iter().enumerate() {
         let t = topic::IMU;
@@ -200,11 +223,12 @@ pub fn read(path: &Path) -> Result<Recorded, FileError> {
             flags: u32k(v, "flags", t, i)?,
             _reserved: u32k(v, "reserved", t, i)?,
         };
-        inputs.push((u(v, "arrival_ns", t, i)?, 2, Input::Imu(s)));
+        inputs.push((order(v, t, i)?, u(v, "arrival_ns", t, i)?, 2, Input::Imu(s)));
     }
-    // The daemon drains encoders, then poses, then the IMU, then resets at each wake-up: at equal arrival
-    // times that is the order they were processed in. The sort is stable within a stream.
-    inputs.sort_by_key(|(at, k, _)| (*at, *k));
+    // The engine's numbers give the order it took the inputs in. A file written before they were
+    // kept has none (all 0): then by arrival, and at equal arrival in the order the daemon of
+    // that time drained its inputs (encoders, poses, IMU, resets); stable within a stream.
+    inputs.sort_by_key(|(order, at, k, _)| (*order, *at, *k));
     let mut states = Vec::new();
     for (i, v) in all(topic::SAFETY).iter().enumerate() {
         let t = topic::SAFETY;
@@ -253,7 +277,7 @@ pub fn read(path: &Path) -> Result<Recorded, FileError> {
     }
     Ok(Recorded {
         config_toml,
-        inputs: inputs.into_iter().map(|(a, _, x)| (a, x)).collect(),
+        inputs: inputs.into_iter().map(|(_, a, _, x)| (a, x)).collect(),
         states,
         trigger: s("trigger"),
         event_at_ns: u(e, "at_ns", t, 0)?,

@@ -13,6 +13,10 @@ use std::sync::Arc;
 pub struct Timed<T> {
     /// When (the daemon's CLOCK_MONOTONIC, ns).
     pub at_ns: u64,
+    /// Its number in the engine's event stream (`faultmon_engine::events`): the order the engine
+    /// took the inputs in and made its verdicts and states. 0: not from the engine (statuses),
+    /// or a file written before the number was kept.
+    pub order: u64,
     /// What.
     pub value: T,
 }
@@ -70,7 +74,7 @@ pub struct Event {
 }
 
 /// One recording's content, handed to the writer. Allocated once with the rings' capacities.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct Window {
     /// The transition.
     pub event: Event,

@@ -102,7 +102,7 @@ pub fn write(path: &Path, w: &Window, wall_offset_ns: u64) -> Result<(), FileErr
             topic::ENCODERS,
             e.at_ns,
             json!({
-                "arrival_ns": e.at_ns, "stamp_ns": s.stamp_ns, "seq": s.seq,
+                "order": e.order, "arrival_ns": e.at_ns, "stamp_ns": s.stamp_ns, "seq": s.seq,
                 "wheel_count": s.wheel_count, "reserved": s._reserved,
                 "position_rad": nums(&s.position_rad[..n]),
             }),
@@ -115,7 +115,7 @@ pub fn write(path: &Path, w: &Window, wall_offset_ns: u64) -> Result<(), FileErr
             topic::POSES,
             e.at_ns,
             json!({
-                "arrival_ns": e.at_ns, "stamp_ns": p.stamp_ns, "seq": p.seq,
+                "order": e.order, "arrival_ns": e.at_ns, "stamp_ns": p.stamp_ns, "seq": p.seq,
                 "x_m": num(p.x_m), "y_m": num(p.y_m), "theta_rad": num(p.theta_rad),
                 "flags": p.flags, "reserved": p._reserved,
             }),
@@ -128,7 +128,7 @@ pub fn write(path: &Path, w: &Window, wall_offset_ns: u64) -> Result<(), FileErr
             topic::IMU,
             e.at_ns,
             json!({
-                "arrival_ns": e.at_ns, "stamp_ns": s.stamp_ns, "seq": s.seq,
+                "order": e.order, "arrival_ns": e.at_ns, "stamp_ns": s.stamp_ns, "seq": s.seq,
                 "angular_velocity_rad_s": nums(&s.angular_velocity_rad_s),
                 "linear_acceleration_m_s2": nums(&s.linear_acceleration_m_s2),
                 "flags": s.flags, "reserved": s._reserved,
@@ -142,13 +142,15 @@ pub fn write(path: &Path, w: &Window, wall_offset_ns: u64) -> Result<(), FileErr
             topic::RESETS,
             e.at_ns,
             json!({
-                "arrival_ns": e.at_ns, "stamp_ns": r.request.stamp_ns, "seq": r.request.seq,
+                "order": e.order, "arrival_ns": e.at_ns, "stamp_ns": r.request.stamp_ns, "seq": r.request.seq,
                 "publisher_id": format!("{:032x}", r.publisher), "accepted": r.accepted,
             }),
         )?;
     }
     for e in &w.states {
-        put(&mut out, topic::SAFETY, e.at_ns, state_json(&e.value))?;
+        let mut v = state_json(&e.value);
+        v["order"] = json!(e.order);
+        put(&mut out, topic::SAFETY, e.at_ns, v)?;
     }
     for e in &w.statuses {
         let s = &e.value;
@@ -199,7 +201,7 @@ pub fn write(path: &Path, w: &Window, wall_offset_ns: u64) -> Result<(), FileErr
             topic::OBSERVATIONS,
             e.at_ns,
             json!({
-                "made_ns": e.at_ns, "t0_ns": v.observation.t0_ns, "t1_ns": v.observation.t1_ns,
+                "order": e.order, "made_ns": e.at_ns, "t0_ns": v.observation.t0_ns, "t1_ns": v.observation.t1_ns,
                 "residual": nums(&v.observation.residual),
                 "paper_p": nums(&v.paper.map(|x| x.p)), "paper_p_thresh": nums(&d.p_thresh),
                 "window_p": nums(&v.window.map(|x| x.p)), "window_p_thresh": nums(&d.window_p_thresh),

@@ -63,7 +63,7 @@ pub fn reproduce(rec: &file::Recorded, origin: &str) -> Result<Reproduction, Lab
                 Input::Reset(r) => {
                     // The recording keeps when a request was read, not when it arrived: read
                     // as if the daemon had been prompt (its verdict on it is recorded beside).
-                    engine.on_reset(&r.request, *at, *at);
+                    engine.on_reset(&r.request, r.publisher, *at, *at);
                 }
             }
             *k += 1;

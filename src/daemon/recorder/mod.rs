@@ -20,6 +20,7 @@ use faultmon_contract::{
     SafetyState, Status, STATUS_COUNTERS,
 };
 use faultmon_core::monitor::Verdict;
+use faultmon_engine::events::{Event as EngineEvent, Numbered};
 use faultmon_flight_file::{Event, RecordedConfig, ResetRecord, Trigger, Window};
 use ring::Ring;
 use std::path::PathBuf;
@@ -182,43 +183,46 @@ impl Recorder {
         })
     }
 
-    /// An encoder sample arrived at `now`.
-    pub fn encoder(&mut self, s: &EncoderSample, now: u64) {
-        self.rings.encoders.push(now, *s);
-    }
-
-    /// A pose sample arrived at `now`.
-    pub fn pose(&mut self, p: &PoseSample, now: u64) {
-        self.rings.poses.push(now, *p);
-    }
-
-    /// An IMU sample arrived at `now`.
-    pub fn imu(&mut self, s: &ImuSample, now: u64) {
-        self.rings.imu.push(now, *s);
-    }
-
-    /// A verdict was made at `now`.
-    pub fn verdict(&mut self, v: &Verdict, now: u64) {
-        self.rings.verdicts.push(now, *v);
+    /// One event of the engine's stream, kept with its number so that the recording's reader
+    /// puts the inputs back in the order the engine took them. A transition into FAULT or
+    /// STALE, and a reset that acted, opens a recording. The attribution's changes are in the
+    /// verdicts that carry them.
+    pub fn event(&mut self, e: &Numbered) {
+        let (at, order) = (e.at_ns, e.order);
+        match e.event {
+            EngineEvent::Encoder(s) => self.rings.encoders.push(at, order, s),
+            EngineEvent::Pose(p) => self.rings.poses.push(at, order, p),
+            EngineEvent::Imu(s) => self.rings.imu.push(at, order, s),
+            EngineEvent::Verdict(v) => self.rings.verdicts.push(at, order, v),
+            EngineEvent::Reset {
+                request,
+                origin,
+                accepted,
+                isolation,
+            } => self.reset(&request, origin, accepted, at, order, isolation),
+            EngineEvent::State { state, isolation } => self.state(&state, order, isolation),
+            EngineEvent::Attribution { .. } => {}
+        }
     }
 
     /// A status was published.
     pub fn status(&mut self, s: &Status) {
-        self.rings.statuses.push(s.stamp_ns, *s);
+        self.rings.statuses.push(s.stamp_ns, 0, *s);
     }
 
     /// A status of the ROS 2 adapter arrived at `now`.
     pub fn ros_status(&mut self, s: &RosStatus, now: u64) {
-        self.rings.ros.push(now, *s);
+        self.rings.ros.push(now, 0, *s);
     }
 
     /// A reset request arrived at `now`; `accepted` when it acted (then a recording starts).
-    pub fn reset(
+    fn reset(
         &mut self,
         r: &ResetRequest,
         publisher: u128,
         accepted: bool,
         now: u64,
+        order: u64,
         iso: (i32, f64),
     ) {
         let rec = ResetRecord {
@@ -226,7 +230,7 @@ impl Recorder {
             publisher,
             accepted,
         };
-        self.rings.resets.push(now, rec);
+        self.rings.resets.push(now, order, rec);
         if accepted {
             let from = self.last_state.map_or_else(zero_state, |l| l.state);
             self.open(Event {
@@ -244,8 +248,8 @@ impl Recorder {
 
     /// A safety state was published; a transition into FAULT or STALE (not the first state
     /// after the start) opens a recording. `iso` is the isolated wheel and its ε̂.
-    pub fn state(&mut self, s: &SafetyState, iso: (i32, f64)) {
-        self.rings.states.push(s.stamp_ns, *s);
+    fn state(&mut self, s: &SafetyState, order: u64, iso: (i32, f64)) {
+        self.rings.states.push(s.stamp_ns, order, *s);
         // The reset's recording shows the state that followed it.
         for p in self.pending.iter_mut().flatten() {
             if p.event.trigger == Trigger::Reset && p.event.to.seq == p.event.from.seq {

@@ -37,9 +37,14 @@ impl<T: Copy> Ring<T> {
         }
     }
 
-    /// Adds an entry, overwriting the oldest when full. Allocates nothing.
-    pub fn push(&mut self, at_ns: u64, value: T) {
-        let e = Timed { at_ns, value };
+    /// Adds an entry (`order`: its number in the engine's stream, 0 for what is not from it),
+    /// overwriting the oldest when full. Allocates nothing.
+    pub fn push(&mut self, at_ns: u64, order: u64, value: T) {
+        let e = Timed {
+            at_ns,
+            order,
+            value,
+        };
         if self.buf.len() < self.cap {
             self.buf.push(e);
         } else {
@@ -90,7 +95,7 @@ mod tests {
     fn keeps_the_newest_in_order_and_counts_what_it_overwrote() {
         let mut r = Ring::new(3);
         for t in 1..=5u64 {
-            r.push(t, t * 10);
+            r.push(t, 0, t * 10);
         }
         let v: Vec<u64> = r.iter().map(|e| e.value).collect();
         assert_eq!(v, [30, 40, 50]);
