@@ -402,3 +402,77 @@ fn the_tests_page_lists_every_suite_and_test() {
     );
     assert!(want.matches("### `").count() >= 20, "{want}");
 }
+
+/// The (service, type name) pairs a text quotes: the C header's comments
+/// (`Service "robot/pose", type name "faultmon.PoseSample.v1"`) or the contract's docs
+/// (`` `"faultmon.PoseSample.v1"` on `robot/pose` ``), each comment read across its lines.
+fn quoted_pairs(text: &str, header: bool) -> BTreeSet<(String, String)> {
+    let flat: String = text
+        .lines()
+        .map(|l| l.trim_start().trim_start_matches("///").trim())
+        .collect::<Vec<_>>()
+        .join(" ");
+    let between = |s: &str, open: &str, close: char| -> Option<String> {
+        let a = s.find(open)? + open.len();
+        Some(s[a..a + s[a..].find(close)?].to_string())
+    };
+    let mut out = BTreeSet::new();
+    if header {
+        for part in flat.split("Service \"").skip(1) {
+            let service = part.split('"').next().unwrap_or("").to_string();
+            if let Some(t) = between(part, "type name \"", '"') {
+                out.insert((service, t));
+            }
+        }
+    } else {
+        for part in flat.split("`\"faultmon.").skip(1) {
+            let t = format!("faultmon.{}", part.split('"').next().unwrap_or(""));
+            // The first backticked name with a `/` inside that part of the sentence.
+            let service = part
+                .split('`')
+                .skip(2)
+                .step_by(2)
+                .take(3)
+                .find(|q| q.contains('/') && !q.starts_with('/'));
+            if let Some(service) = service {
+                out.insert((service.to_string(), t));
+            }
+        }
+    }
+    out
+}
+
+/// The C header and the contract's docs name each service with its type; both must say the same,
+/// and every name must be one the default config derives (`daemon.service_prefix` and the input
+/// keys' defaults, `faultmon_client::Domain`), each of the daemon's own services among them.
+#[test]
+fn the_service_names_in_the_header_and_the_contract_are_the_default_configs() {
+    let read = |p: &str| std::fs::read_to_string(root().join(p)).unwrap();
+    let header = quoted_pairs(&read("crates/faultmon-contract/include/faultmon.h"), true);
+    let docs = quoted_pairs(&read("crates/faultmon-contract/src/lib.rs"), false);
+    assert_eq!(
+        header, docs,
+        "faultmon.h and faultmon-contract's docs disagree on a service or its type"
+    );
+    let d = faultmon_client::Domain::default();
+    let mut derived: BTreeSet<String> = faultmon_client::OWN_SERVICES
+        .iter()
+        .map(|(leaf, _)| d.own_service(leaf))
+        .collect();
+    derived.extend([
+        d.encoder_service.clone(),
+        d.pose_service.clone(),
+        d.imu_service.clone(),
+    ]);
+    let named: BTreeSet<String> = header.iter().map(|(s, _)| s.clone()).collect();
+    assert_eq!(
+        named, derived,
+        "the header names a service the default config does not derive, or misses one"
+    );
+    // The C client's header names the prefix, not the services.
+    let c = read("crates/faultmon-client-c/include/faultmon_client.h");
+    assert!(
+        c.contains(&format!("\"{}/\"", faultmon_client::DEFAULT_SERVICE_PREFIX)),
+        "faultmon_client.h names the default service prefix"
+    );
+}

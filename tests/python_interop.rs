@@ -35,6 +35,8 @@ impl PythonPeer {
         cfg.kinematics.wheels_from_body([1.0, 0.0, 0.0], &mut per_m);
         let n = cfg.kinematics.wheel_count();
         let rates: Vec<String> = per_m[..n].iter().map(|r| format!("{r}")).collect();
+        // The service names as the config derives them: the peer hard-codes none.
+        let names = &cfg.daemon.domain;
         let mut child = Command::new("python3")
             .arg(root().join("tests/python/contract_peer.py"))
             .args([
@@ -46,6 +48,14 @@ impl PythonPeer {
                 &format!("--wheel-rates={}", rates.join(",")),
                 "--seconds",
                 "30",
+                "--encoder-service",
+                &names.encoder_service,
+                "--pose-service",
+                &names.pose_service,
+                "--imu-service",
+                &names.imu_service,
+                "--safety-service",
+                &names.safety_service(),
             ])
             .args(extra)
             .stdout(Stdio::piped())

@@ -3,9 +3,11 @@ contract alone (README, "The message contract"), with the iceoryx2 Python packag
 no faultmon code. The integration test `python_interop` runs it beside the real daemon.
 
 It publishes a robot driving straight ahead: encoders at 100 Hz and poses at 10 Hz (and, with
-`--imu`, IMU samples at 100 Hz on robot/imu), each sample followed by a notification on the event
-service of the same name. From `--fault-at` seconds one wheel reports (1 + eps) of its travel;
-from `--jump-at` seconds the localization is 0.3 m off along x. It reads `faultmon/safety`, judges each state as the
+`--imu`, IMU samples at 100 Hz), each sample followed by a notification on the event service of
+the same name, on the services the test names (`--encoder-service` … `--safety-service`, as the
+daemon's config derives them: this file hard-codes none). From `--fault-at` seconds one wheel
+reports (1 + eps) of its travel; from `--jump-at` seconds the localization is 0.3 m off along x.
+It reads the safety service, judges each state as the
 contract says a motor controller must (`SafetyJudge`, the algorithm in include/faultmon.h), and
 prints `STATE <state> <cause> allowed=<0|1> <min_probability>` whenever one of them changes.
 """
@@ -128,7 +130,12 @@ def main() -> None:
     ap.add_argument("--fault-at", type=float, default=1e9)
     ap.add_argument("--fault-wheel", type=int, default=1)
     ap.add_argument("--eps", type=float, default=-0.3)
-    ap.add_argument("--imu", action="store_true", help="publish faultmon.ImuSample.v1 on robot/imu")
+    ap.add_argument("--imu", action="store_true", help="publish faultmon.ImuSample.v1 on --imu-service")
+    # The service names, as the daemon's config derives them (the test passes them).
+    ap.add_argument("--encoder-service", required=True)
+    ap.add_argument("--pose-service", required=True)
+    ap.add_argument("--imu-service", required=True)
+    ap.add_argument("--safety-service", required=True)
     ap.add_argument("--jump-at", type=float, default=1e9)
     a = ap.parse_args()
     rates = [float(r) for r in a.wheel_rates.split(",")]
@@ -144,11 +151,11 @@ def main() -> None:
         ev = node.service_builder(iox2.ServiceName.new(name)).event().open_or_create()
         return pub, ev.notifier_builder().create()
 
-    enc_pub, enc_note = port("robot/encoders", EncoderSample)
-    pose_pub, pose_note = port("robot/pose", PoseSample)
-    imu_pub, imu_note = port("robot/imu", ImuSample) if a.imu else (None, None)
+    enc_pub, enc_note = port(a.encoder_service, EncoderSample)
+    pose_pub, pose_note = port(a.pose_service, PoseSample)
+    imu_pub, imu_note = port(a.imu_service, ImuSample) if a.imu else (None, None)
     safety = (
-        node.service_builder(iox2.ServiceName.new("faultmon/safety"))
+        node.service_builder(iox2.ServiceName.new(a.safety_service))
         .publish_subscribe(SafetyState)
         .open()
         .subscriber_builder()
