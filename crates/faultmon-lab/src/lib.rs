@@ -31,5 +31,6 @@ pub mod replay_case;
 pub mod sim;
 pub mod soak;
 pub mod supervise;
+pub mod through_engine;
 pub mod tune;
 pub mod tuning;

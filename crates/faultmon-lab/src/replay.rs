@@ -1,14 +1,15 @@
-//! Replays a recording through the same core as the daemon, with optional injected faults, and
+//! Replays a recording through the daemon's own engine ([`crate::through_engine`]), with optional injected faults, and
 //! reports the verdicts: what `faultmon-lab replay`, `faultmon-lab tune` and the real-data tests use.
 
 use crate::error::LabError;
 use crate::fault_spec::FaultSpec;
 use crate::recording::{RecordedPose, Recording};
 use crate::replay_case::{Injection, ReplayResult};
+use crate::through_engine::ThroughEngine;
 use faultmon_config::Config;
-use faultmon_core::align::{EncoderSample, ImuSample, PoseSample};
+use faultmon_core::align::{ImuSample, PoseSample};
 use faultmon_core::kinematics::MAX_WHEELS;
-use faultmon_core::monitor::{Monitor, Verdict};
+use faultmon_core::monitor::Verdict;
 use faultmon_core::params::DetectorKind;
 
 /// Applies an injection to a recording (a copy).
@@ -237,10 +238,10 @@ pub fn replay(cfg: &Config, rec: &Recording) -> ReplayResult {
     replay_delivered(cfg, rec, &Delivery::RECORDED)
 }
 
-/// Feeds the recording to a fresh monitor in the order `delivery` makes the samples arrive (at
-/// equal arrival times in the order of `delivery.ties`).
+/// Feeds the recording to a fresh engine (the daemon's, [`ThroughEngine`]) in the order
+/// `delivery` makes the samples arrive (at equal arrival times in the order of `delivery.ties`).
 pub fn replay_delivered(cfg: &Config, rec: &Recording, delivery: &Delivery) -> ReplayResult {
-    let mut m = Monitor::new(cfg);
+    let mut m = ThroughEngine::new(cfg);
     let n = cfg.kinematics.wheel_count().min(MAX_WHEELS);
     let mut verdicts = Vec::new();
     let mut arrival_ns = Vec::new();
@@ -249,7 +250,6 @@ pub fn replay_delivered(cfg: &Config, rec: &Recording, delivery: &Delivery) -> R
             verdicts.push(*v);
             arrival_ns.push(arrival);
         };
-        m.advance_to(arrival, &mut push);
         match kind {
             Stream::Pose => {
                 let RecordedPose {
@@ -266,7 +266,7 @@ pub fn replay_delivered(cfg: &Config, rec: &Recording, delivery: &Delivery) -> R
                     theta_rad: x[2],
                     discontinuity: flags & 1 != 0,
                 };
-                let _ = m.push_pose(&p, &mut push);
+                m.pose(&p, arrival, &mut push);
             }
             Stream::Imu => {
                 let r = &rec.imu[k];
@@ -276,23 +276,24 @@ pub fn replay_delivered(cfg: &Config, rec: &Recording, delivery: &Delivery) -> R
                     angular_velocity_rad_s: r.angular_velocity_rad_s,
                     linear_acceleration_m_s2: r.linear_acceleration_m_s2,
                 };
-                let _ = m.push_imu(&s, &mut push);
+                m.imu(&s, arrival, &mut push);
             }
             Stream::Encoders => {
                 let e = &rec.encoders[k];
-                let s = EncoderSample {
-                    stamp_ns: e.stamp_ns,
-                    seq: k as u64 + 1,
-                    position_rad: &e.angles_rad[..n],
-                };
-                let _ = m.push_encoder(&s, &mut push);
+                m.encoder(
+                    e.stamp_ns,
+                    k as u64 + 1,
+                    &e.angles_rad[..n],
+                    arrival,
+                    &mut push,
+                );
             }
         }
     }
     let (first, last) = rec.span_ns();
     ReplayResult {
         verdicts,
-        counters: *m.counters(),
+        counters: *m.monitor().counters(),
         span_ns: (first, last),
         arrival_ns,
     }

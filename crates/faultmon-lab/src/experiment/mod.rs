@@ -5,9 +5,10 @@
 //! detector runs on every observation; `fired` says which alarmed).
 
 use crate::sim::{Fault, FaultKind, SimEvent, SimParams, Simulator};
+use crate::through_engine::ThroughEngine;
 use faultmon_config::Config;
-use faultmon_core::align::{EncoderSample, ImuSample, PoseSample};
-use faultmon_core::monitor::{Monitor, Verdict};
+use faultmon_core::align::{ImuSample, PoseSample};
+use faultmon_core::monitor::Verdict;
 use faultmon_core::params::DetectorKind;
 
 pub mod attribution;
@@ -113,23 +114,17 @@ pub fn simulate_with(
 ) {
     let start = 1_000_000_000;
     let mut sim = Simulator::new(&cfg.kinematics, params, faults, start);
-    let mut m = Monitor::new(cfg);
+    let mut m = ThroughEngine::new(cfg);
     let n = sim.wheel_count();
     let (mut es, mut ps, mut is) = (0u64, 0u64, 0u64);
+    // The simulated samples arrive at their stamps.
     sim.run_until(start + (seconds * 1e9) as u64, &mut |e| match e {
         SimEvent::Encoder {
             stamp_ns,
             position_rad,
         } => {
             es += 1;
-            let _ = m.push_encoder(
-                &EncoderSample {
-                    stamp_ns: *stamp_ns,
-                    seq: es,
-                    position_rad: &position_rad[..n],
-                },
-                each,
-            );
+            m.encoder(*stamp_ns, es, &position_rad[..n], *stamp_ns, each);
         }
         SimEvent::Imu {
             stamp_ns,
@@ -143,7 +138,7 @@ pub fn simulate_with(
                 angular_velocity_rad_s: *angular_velocity_rad_s,
                 linear_acceleration_m_s2: *linear_acceleration_m_s2,
             };
-            let _ = m.push_imu(&s, each);
+            m.imu(&s, *stamp_ns, each);
         }
         SimEvent::Pose { stamp_ns, pose, .. } => {
             ps += 1;
@@ -155,7 +150,7 @@ pub fn simulate_with(
                 theta_rad: pose.theta,
                 discontinuity: false,
             };
-            let _ = m.push_pose(&p, each);
+            m.pose(&p, *stamp_ns, each);
         }
     });
 }
