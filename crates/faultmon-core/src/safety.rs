@@ -1,27 +1,11 @@
 //! The safety state machine: OK, FAULT (latched), STALE — pure, every time passed in.
 //!
-//! FAULT latches until a reset (the paper: stop until someone qualified has looked), and stays
-//! FAULT while an input is stale (the staleness bits are added to its cause). STALE is raised
-//! when an input has been silent, or has sent only invalid samples, for longer than its deadline;
-//! before an input's first valid sample it is stale (no news means stop). It clears when fresh
-//! valid data flows again, or latches until reset if configured.
-//!
-//! Valid samples are not evidence by themselves: the evidence is an observation (one aligned
-//! pose interval evaluated by the detectors). While both inputs flow, an observation must
-//! complete within `observation_deadline`, else the state is STALE with
-//! [`cause::NO_EVIDENCE`] — a frozen seq, a discontinuity on every pose, encoders that never
-//! cover the poses: each keeps the samples valid-looking and the evidence absent.
-//!
-//! An observation is worth the interval it covers: a stream that completes one short interval
-//! now and then (every pose but one flagged as a discontinuity) keeps the deadline met and
-//! carries no information. So the observed intervals completed within the deadline must also
-//! cover `evidence_floor` of it, else the state is STALE with `NO_EVIDENCE` too.
-//!
-//! The invariant every path keeps: the state is OK only when every configured input (encoders,
-//! pose, and the IMU when there is one) had a valid sample and an observation completed within
-//! their deadlines, the observations of the last deadline cover the evidence floor, and no fault
-//! is latched. The warning bit is advisory and appears only with
-//! OK; the attribution bits only with FAULT.
+//! The invariant every path keeps: the state is OK only when every configured input had a valid
+//! sample and an observation completed within their deadlines, the observations of the last
+//! deadline cover the evidence floor, and no fault is latched; FAULT latches until a reset (stale
+//! inputs add their bits to its cause); no news is STALE. The warning bit appears only with OK,
+//! the attribution bits only with FAULT. Why each part is there, and the threats it answers:
+//! `docs/safety.md`.
 
 use crate::monitor::Verdict;
 use faultmon_contract::{cause, state};

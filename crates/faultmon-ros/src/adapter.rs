@@ -2,24 +2,9 @@
 //! daemon's services (over iceoryx2, with `faultmon-client`), and between them the pure mapping
 //! of [`crate::inputs`], [`crate::graph`], [`crate::reset_gate`] and [`crate::verdict`].
 //!
-//! The loop is a state (`Loop`: both connections, the pure parts' state, the timers) and its
-//! phases, run in order at each wake-up (`Loop::step`): wake, hear itself, forward the inputs,
-//! check the stop path, watch the commands, judge the daemon's state, collect the problems,
-//! publish (lock, stop topic, report, diagnostics), answer resets, read discovery.
-//!
-//! One thread waits on the subscriptions and the reset service (a mio poll) with a timeout of
-//! the lock's period; a watcher thread wakes it the moment the daemon's state or cause changes
-//! (so a FAULT reaches the lock without waiting for the next message or the period). Each
-//! wake-up drains every subscription (each sample, from its quantity's one writer, is forwarded
-//! and notified at once), judges the newest safety state as a motor controller does, and
-//! publishes the lock when it changed or is due, and the diagnostics when the state changed or
-//! they are due. A reset request is judged at once (disabled, or the robot not standing still:
-//! refused); one that may go is handed to a worker thread (it waits for the daemon's
-//! confirmation) and answered when the worker reports: the loop never waits on it.
-//!
-//! The adapter cannot die silently: it hears its own lock back through a reader of its own, and
-//! feeds systemd's watchdog only while it does; when its DDS has gone deaf it exits non-zero, so
-//! that systemd restarts it (twist_mux locks on the lock's silence meanwhile).
+//! The loop is a state (`Loop`) and its phases, run in order at each wake-up (`Loop::step`); its
+//! threads (the waiter, the state watcher, the reset worker) and how it cannot die silently:
+//! `docs/ros2.md`, "Inside the adapter".
 
 use crate::connection::{
     self as conn, dds_topic, drain, ros_type, CommandSub, Connection, PoseKind, PoseSub,

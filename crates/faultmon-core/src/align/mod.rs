@@ -1,43 +1,11 @@
 //! Stream alignment: turns cumulative wheel angles and localization poses into one observation
-//! per pose interval, `x = encoder motion − localization motion`, over exactly the same interval.
+//! per pose interval, `x = encoder motion − localization motion`, over exactly the same interval,
+//! so that lost samples lose no displacement and nothing is guessed across a gap.
 //!
-//! # How
-//! Each accepted encoder sample carries the encoder odometry integrated up to it (per-step least
-//! squares, composed in SE(2) along constant-velocity arcs). The encoder motion over a pose
-//! interval `[t0, t1]` is `odom(t0)⁻¹ ∘ odom(t1)`, both ends interpolated inside the step that
-//! contains them. Cumulative angles and consecutive poses telescope, so lost samples lose no
-//! displacement: a missing encoder sample only lengthens one step, a missing pose merges two
-//! intervals.
-//!
-//! # What is rejected, and counted in [`Counters`]
-//! Samples: a stamp that does not increase, a non-finite value (or an angle beyond
-//! [`MAX_ABS_ANGLE_RAD`]), a wheel count unlike the config's, a wheel step faster than
-//! `max_wheel_rate_rad_s` (after [`RESYNC_AFTER`] such steps in a row the stream re-anchors on
-//! the new sample: a bad reference must not reject good data forever). Intervals: longer than
-//! `max_pose_interval_ms`; crossing an encoder gap longer than `max_encoder_gap_ms` (no guessing
-//! across gaps); starting before the oldest encoder sample still held; ending at a pose flagged as
-//! a discontinuity (the flagged pose only starts the next interval).
-//!
-//! # Sequence numbers
-//! Every sample received — accepted or rejected — is accounted by its seq, so that each lands in
-//! exactly one of accepted, rejected, lost (a seq gap). A seq equal to the previous one is a
-//! duplicate and is rejected. A seq that goes backwards is a publisher restart (the stream is not
-//! differenced across it), but at most one per [`MIN_RESTART_INTERVAL_NS`] of sample time: a
-//! publisher that "restarts" more often than that is sending invalid input, and those samples are
-//! rejected. A rejected sample never advances the stream, so a frozen or alternating seq yields no
-//! evidence at all — which the safety machine's evidence deadline turns into STALE.
-//!
-//! # Repeated poses
-//! A pose that repeats the previous one exactly is no new estimate: it is merged into the next
-//! interval. Only when the same pose is held for `repeat_hold_ms` is it believed ("the robot has
-//! not moved"), so that a frozen localization while the wheels turn is still seen.
-//!
-//! # Bounded buffers
-//! The encoder history holds `encoder_history` samples; when it is full the oldest is dropped,
-//! and an interval that would need it is rejected (`interval_no_encoder_coverage`). Poses wait
-//! in a queue of `pose_queue` until the encoders cover their stamp; when it is full the oldest
-//! waiting pose is dropped (`pose_queue_overflow`): its interval merges with the next, carrying its
-//! discontinuity flag along.
+//! How the motion is composed, what is rejected and counted in [`Counters`] (stamps, values,
+//! [`MAX_ABS_ANGLE_RAD`], rates with [`RESYNC_AFTER`], intervals), how every seq is accounted
+//! (restarts at most once per `MIN_RESTART_INTERVAL_NS`), repeated poses and the bounded
+//! buffers: `docs/detection.md`, the first section.
 
 use crate::kinematics::{Kinematics, MAX_WHEELS};
 use crate::params::AlignmentParams;

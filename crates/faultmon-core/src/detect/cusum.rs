@@ -1,25 +1,12 @@
-//! Two-sided CUSUM per dimension, its allowance tied to the paper's band.
+//! Two-sided CUSUM per dimension, its allowance tied to the paper's band and given per unit of
+//! time: `S⁺ ← max(0, S⁺ + x − μ+·k)`, `S⁻ ← max(0, S⁻ + μ−·k − x)` with `k = Δt/T`
+//! (`detectors.cusum.reference_interval_s`), the half-width scaled by `min(1, k)`; an alarm when
+//! either exceeds h. Per unit of time, so that the delay does not depend on how often the robot
+//! reports; why the centre and the heading pairs are kept as they are, with the measurements:
+//! `docs/detection.md`, "The delay does not depend on the rates".
 //!
-//! `S⁺ ← max(0, S⁺ + x − μ+·k)`, `S⁻ ← max(0, S⁻ + μ−·k − x)` with `k = Δt/T`, the half-width scaled by `min(1, k)`; an
-//! alarm when either exceeds the threshold h. The allowance is per unit of time: μ± hold for an
-//! observation of the reference interval T (`detectors.cusum.reference_interval_s`, the pose
-//! interval the robot was tuned at), and a shorter observation of Δt is allowed μ±·Δt/T. A
-//! residual x grows with the interval it covers, so with an allowance per observation a
-//! localization that publishes ten times as often leaves a fault's residual below the allowance
-//! at every step and the sum never grows; per unit of time the drift of S under a fault — and so
-//! the delay — does not depend on how often the robot reports. A longer observation (a slower
-//! localization, a repeated pose merged into the next) keeps the allowance's half-width, as
-//! tuned: it is never made less sensitive than its tuning. In body space the band's centre (the
-//! robot's systematic mismatch, per unit of travel) does grow with Δt/T: kept at its tuned value,
-//! the real sessions thinned to 5 Hz poses accumulated that mismatch into a false alarm. The
-//! heading pairs keep their whole band as tuned (`Cusum::with`): scaling their centre cost the
-//! real sessions' heading detections (ε = −0.1 median 11.8 → 13.4 s). Evidence that the mean is inside [μ−, μ+] drains the sums, so the delay after an
-//! onset does not grow with the history before it. h comes from a target false-alarm rate and the
-//! long-run variance of x (see `faultmon_lab::tuning::cusum_threshold`).
-//!
-//! What it reports as a probability: `P_CUSUM = 0.01^(S/h)`, a monotone score that is 1 with
-//! no evidence and crosses 0.01 exactly when the CUSUM alarms. It is not a probability of the
-//! mean; it lets one `min_probability` field rank every detector's evidence.
+//! Its score, `P_CUSUM = 0.01^(S/h)`, is 1 with no evidence and crosses 0.01 exactly when it
+//! alarms: not a probability of the mean, but one `min_probability` ranks every detector by it.
 
 use crate::params::DetectorParams;
 
