@@ -182,244 +182,195 @@ fn schema(title: &str, fields: &[(&str, &str)]) -> String {
     )
 }
 
-fn schemas() -> BTreeMap<&'static str, (&'static str, String)> {
-    let mut m = BTreeMap::new();
-    m.insert(
+/// Every channel: its topic, its schema's title, and its fields with their JSON types (`int`,
+/// `num`, `nums`, `ints`, `str`, `bool`, `obj`, or a schema of its own).
+#[allow(clippy::type_complexity)]
+const SCHEMAS: [(&str, &str, &[(&str, &str)]); 11] = [
+    (
         topic::ENCODERS,
-        (
-            "faultmon.EncoderSample",
-            schema(
-                "faultmon.EncoderSample",
-                &[
-                    ("arrival_ns", "int"),
-                    ("order", "int"),
-                    ("stamp_ns", "int"),
-                    ("seq", "int"),
-                    ("wheel_count", "int"),
-                    ("reserved", "int"),
-                    ("position_rad", "nums"),
-                ],
-            ),
-        ),
-    );
-    m.insert(
+        "faultmon.EncoderSample",
+        &[
+            ("arrival_ns", "int"),
+            ("order", "int"),
+            ("stamp_ns", "int"),
+            ("seq", "int"),
+            ("wheel_count", "int"),
+            ("reserved", "int"),
+            ("position_rad", "nums"),
+        ],
+    ),
+    (
         topic::POSES,
-        (
-            "faultmon.PoseSample",
-            schema(
-                "faultmon.PoseSample",
-                &[
-                    ("arrival_ns", "int"),
-                    ("order", "int"),
-                    ("stamp_ns", "int"),
-                    ("seq", "int"),
-                    ("x_m", "num"),
-                    ("y_m", "num"),
-                    ("theta_rad", "num"),
-                    ("flags", "int"),
-                    ("reserved", "int"),
-                ],
-            ),
-        ),
-    );
-    m.insert(
+        "faultmon.PoseSample",
+        &[
+            ("arrival_ns", "int"),
+            ("order", "int"),
+            ("stamp_ns", "int"),
+            ("seq", "int"),
+            ("x_m", "num"),
+            ("y_m", "num"),
+            ("theta_rad", "num"),
+            ("flags", "int"),
+            ("reserved", "int"),
+        ],
+    ),
+    (
         topic::IMU,
-        (
-            "faultmon.ImuSample",
-            schema(
-                "faultmon.ImuSample",
-                &[
-                    ("arrival_ns", "int"),
-                    ("order", "int"),
-                    ("stamp_ns", "int"),
-                    ("seq", "int"),
-                    ("angular_velocity_rad_s", "nums"),
-                    ("linear_acceleration_m_s2", "nums"),
-                    ("flags", "int"),
-                    ("reserved", "int"),
-                ],
-            ),
-        ),
-    );
-    m.insert(
+        "faultmon.ImuSample",
+        &[
+            ("arrival_ns", "int"),
+            ("order", "int"),
+            ("stamp_ns", "int"),
+            ("seq", "int"),
+            ("angular_velocity_rad_s", "nums"),
+            ("linear_acceleration_m_s2", "nums"),
+            ("flags", "int"),
+            ("reserved", "int"),
+        ],
+    ),
+    (
         topic::RESETS,
-        (
-            "faultmon.ResetRequest",
-            schema(
-                "faultmon.ResetRequest",
-                &[
-                    ("arrival_ns", "int"),
-                    ("order", "int"),
-                    ("stamp_ns", "int"),
-                    ("seq", "int"),
-                    ("publisher_id", "str"),
-                    ("accepted", "bool"),
-                ],
-            ),
-        ),
-    );
-    m.insert(
+        "faultmon.ResetRequest",
+        &[
+            ("arrival_ns", "int"),
+            ("order", "int"),
+            ("stamp_ns", "int"),
+            ("seq", "int"),
+            ("publisher_id", "str"),
+            ("accepted", "bool"),
+        ],
+    ),
+    (
         topic::SAFETY,
-        (
-            "faultmon.SafetyState",
-            schema(
-                "faultmon.SafetyState",
-                &[
-                    ("order", "int"),
-                    ("stamp_ns", "int"),
-                    ("seq", "int"),
-                    ("input_stamp_ns", "int"),
-                    ("state", "int"),
-                    ("state_name", "str"),
-                    ("cause", "int"),
-                    ("cause_names", "str"),
-                    ("min_probability", "num"),
-                ],
-            ),
-        ),
-    );
-    m.insert(
+        "faultmon.SafetyState",
+        &[
+            ("order", "int"),
+            ("stamp_ns", "int"),
+            ("seq", "int"),
+            ("input_stamp_ns", "int"),
+            ("state", "int"),
+            ("state_name", "str"),
+            ("cause", "int"),
+            ("cause_names", "str"),
+            ("min_probability", "num"),
+        ],
+    ),
+    (
         topic::STATUS,
-        (
-            "faultmon.Status",
-            schema(
-                "faultmon.Status",
-                &[
-                    ("stamp_ns", "int"),
-                    ("seq", "int"),
-                    ("state", "int"),
-                    ("cause", "int"),
-                    ("n", "int"),
-                    ("mean", "nums"),
-                    ("p_paper", "nums"),
-                    ("p_window", "nums"),
-                    ("cusum", "nums"),
-                    ("wheel_scale_error", "nums"),
-                    ("wheel_z", "nums"),
-                    ("isolated_wheel", "int"),
-                    ("encoder_rate_hz", "num"),
-                    ("pose_rate_hz", "num"),
-                    ("counters", "obj"),
-                    ("no_evidence_reason", "int"),
-                ],
-            ),
-        ),
-    );
-    m.insert(
+        "faultmon.Status",
+        &[
+            ("stamp_ns", "int"),
+            ("seq", "int"),
+            ("state", "int"),
+            ("cause", "int"),
+            ("n", "int"),
+            ("mean", "nums"),
+            ("p_paper", "nums"),
+            ("p_window", "nums"),
+            ("cusum", "nums"),
+            ("wheel_scale_error", "nums"),
+            ("wheel_z", "nums"),
+            ("isolated_wheel", "int"),
+            ("encoder_rate_hz", "num"),
+            ("pose_rate_hz", "num"),
+            ("counters", "obj"),
+            ("no_evidence_reason", "int"),
+        ],
+    ),
+    (
         topic::OBSERVATIONS,
-        (
-            "faultmon.Observation",
-            schema(
-                "faultmon.Observation",
-                &[
-                    ("order", "int"),
-                    ("made_ns", "int"),
-                    ("t0_ns", "int"),
-                    ("t1_ns", "int"),
-                    ("residual", "nums"),
-                    ("paper_p", "nums"),
-                    ("paper_p_thresh", "nums"),
-                    ("window_p", "nums"),
-                    ("window_p_thresh", "nums"),
-                    ("cusum", "nums"),
-                    ("cusum_threshold", "nums"),
-                    (
-                        "wheel_evaluated",
-                        r#"{"type":"array","items":{"type":"boolean"}}"#,
-                    ),
-                    ("wheel_scale_error", "nums"),
-                    ("wheel_ci_low", "nums"),
-                    ("wheel_ci_high", "nums"),
-                    ("wheel_margin", "num"),
-                    ("wheel_z_excess", "nums"),
-                    ("wheel_z", "num"),
-                    ("wheel_seq", "nums"),
-                    ("wheel_seq_threshold", "num"),
-                    ("fired", "int"),
-                    ("fault", "bool"),
-                    ("cause", "int"),
-                    ("min_probability", "num"),
-                ],
-            ),
-        ),
-    );
-    m.insert(
+        "faultmon.Observation",
+        &[
+            ("order", "int"),
+            ("made_ns", "int"),
+            ("t0_ns", "int"),
+            ("t1_ns", "int"),
+            ("residual", "nums"),
+            ("paper_p", "nums"),
+            ("paper_p_thresh", "nums"),
+            ("window_p", "nums"),
+            ("window_p_thresh", "nums"),
+            ("cusum", "nums"),
+            ("cusum_threshold", "nums"),
+            ("wheel_scale_error", "nums"),
+            ("wheel_ci_low", "nums"),
+            ("wheel_ci_high", "nums"),
+            ("wheel_margin", "num"),
+            ("wheel_z_excess", "nums"),
+            ("wheel_z", "num"),
+            ("wheel_seq", "nums"),
+            ("wheel_seq_threshold", "num"),
+            ("fired", "int"),
+            ("fault", "bool"),
+            ("cause", "int"),
+            ("min_probability", "num"),
+        ],
+    ),
+    (
         topic::EVENT,
-        (
-            "faultmon.Event",
-            schema(
-                "faultmon.Event",
-                &[
-                    ("trigger", "str"),
-                    ("at_ns", "int"),
-                    ("from_state", "str"),
-                    ("state", "str"),
-                    ("cause", "int"),
-                    ("cause_names", "str"),
-                    ("input_stamp_ns", "int"),
-                    ("min_probability", "num"),
-                    ("isolated_wheel", "int"),
-                    ("isolated_wheel_name", "str"),
-                    ("scale_error", "num"),
-                    ("reset_publisher_id", "str"),
-                    ("stop", r#"{"type":["object","null"],"description":"the stop that followed, as faultmon-ros measured it; null: no adapter status in the window, or a reset"}"#),
-                ],
+        "faultmon.Event",
+        &[
+            ("trigger", "str"),
+            ("at_ns", "int"),
+            ("from_state", "str"),
+            ("state", "str"),
+            ("cause", "int"),
+            ("cause_names", "str"),
+            ("input_stamp_ns", "int"),
+            ("min_probability", "num"),
+            ("isolated_wheel", "int"),
+            ("isolated_wheel_name", "str"),
+            ("scale_error", "num"),
+            ("reset_publisher_id", "str"),
+            (
+                "stop",
+                r#"{"type":["object","null"],"description":"the stop that followed, as faultmon-ros measured it; null: no adapter status in the window, or a reset"}"#,
             ),
-        ),
-    );
-    m.insert(
+        ],
+    ),
+    (
         topic::ROS,
-        (
-            "faultmon.RosStatus",
-            schema(
-                "faultmon.RosStatus",
-                &[
-                    ("arrival_ns", "int"),
-                    ("stamp_ns", "int"),
-                    ("seq", "int"),
-                    ("flags", "int"),
-                    ("flag_names", "str"),
-                    ("stop_started_ns", "int"),
-                    ("last_stop_time_s", "num"),
-                    ("last_stop_distance_m", "num"),
-                    ("stops", "int"),
-                    ("stops_overdue", "int"),
-                    ("resets_requested", "int"),
-                    ("resets_confirmed", "int"),
-                    ("last_reset_at_ns", "int"),
-                    ("last_reset_caller", "str"),
-                    ("last_reset_outcome", "str"),
-                    ("problem", "str"),
-                ],
-            ),
-        ),
-    );
-    m.insert(
-        topic::CONFIG,
-        (
-            "faultmon.Config",
-            schema("faultmon.Config", &[("toml", "str")]),
-        ),
-    );
-    m.insert(
+        "faultmon.RosStatus",
+        &[
+            ("arrival_ns", "int"),
+            ("stamp_ns", "int"),
+            ("seq", "int"),
+            ("flags", "int"),
+            ("flag_names", "str"),
+            ("stop_started_ns", "int"),
+            ("last_stop_time_s", "num"),
+            ("last_stop_distance_m", "num"),
+            ("stops", "int"),
+            ("stops_overdue", "int"),
+            ("resets_requested", "int"),
+            ("resets_confirmed", "int"),
+            ("last_reset_at_ns", "int"),
+            ("last_reset_caller", "str"),
+            ("last_reset_outcome", "str"),
+            ("problem", "str"),
+        ],
+    ),
+    (topic::CONFIG, "faultmon.Config", &[("toml", "str")]),
+    (
         topic::WINDOW,
-        (
-            "faultmon.Window",
-            schema(
-                "faultmon.Window",
-                &[
-                    ("from_ns", "int"),
-                    ("to_ns", "int"),
-                    ("daemon_start_ns", "int"),
-                    ("complete_history", "bool"),
-                    ("ring_overwrites", "int"),
-                    ("counters_at_close", "obj"),
-                    ("messages", "obj"),
-                ],
-            ),
-        ),
-    );
-    m
+        "faultmon.Window",
+        &[
+            ("from_ns", "int"),
+            ("to_ns", "int"),
+            ("daemon_start_ns", "int"),
+            ("complete_history", "bool"),
+            ("ring_overwrites", "int"),
+            ("counters_at_close", "obj"),
+            ("messages", "obj"),
+        ],
+    ),
+];
+
+fn schemas() -> BTreeMap<&'static str, (&'static str, String)> {
+    SCHEMAS
+        .iter()
+        .map(|&(t, title, fields)| (t, (title, schema(title, fields))))
+        .collect()
 }
 
 /// A stop as the ROS 2 adapter measured it, found for an event in the adapter's statuses.

@@ -102,6 +102,57 @@ fn order(v: &Value, t: &str, i: usize) -> Result<u64, FileError> {
 
 /// Reads a recording written by [`write()`](super::write()).
 pub fn read(path: &Path) -> Result<Recorded, FileError> {
+    let by_topic = messages(path)?;
+    let take = |t: &'static str| by_topic.get(t).cloned().ok_or(FileError::Missing(t));
+    // A stream without a message in the window has no message to show its channel by.
+    let all = |t: &'static str| by_topic.get(t).map_or(&[][..], Vec::as_slice);
+    let config = take(topic::CONFIG)?;
+    let config_toml = config
+        .first()
+        .and_then(|c| c.get("toml"))
+        .and_then(Value::as_str)
+        .ok_or(FileError::Missing(topic::CONFIG))?
+        .to_string();
+    let mut inputs = Vec::new();
+    encoders(all(topic::ENCODERS), &mut inputs)?;
+    poses(all(topic::POSES), &mut inputs)?;
+    resets(all(topic::RESETS), &mut inputs)?;
+    imu(all(topic::IMU), &mut inputs)?;
+    // The engine's numbers give the order it took the inputs in. A file written before they were
+    // kept has none (all 0): then by arrival, and at equal arrival in the order the daemon of
+    // that time drained its inputs (encoders, poses, IMU, resets); stable within a stream.
+    inputs.sort_by_key(|(order, at, k, _)| (*order, *at, *k));
+    let states = states(all(topic::SAFETY))?;
+    let ev = take(topic::EVENT)?;
+    let e = ev.first().ok_or(FileError::Missing(topic::EVENT))?;
+    let t = topic::EVENT;
+    let win = take(topic::WINDOW)?;
+    let w = win.first().ok_or(FileError::Missing(topic::WINDOW))?;
+    let s = |k: &str| e.get(k).and_then(Value::as_str).unwrap_or("").to_string();
+    let stop = stop(e)?;
+    let ros_resets = ros_resets(all(topic::ROS))?;
+    Ok(Recorded {
+        config_toml,
+        inputs: inputs.into_iter().map(|(_, a, _, x)| (a, x)).collect(),
+        states,
+        trigger: s("trigger"),
+        event_at_ns: u(e, "at_ns", t, 0)?,
+        event_state: s("state"),
+        event_cause: u32k(e, "cause", t, 0)?,
+        event_input_stamp_ns: u(e, "input_stamp_ns", t, 0)?,
+        from_ns: u(w, "from_ns", topic::WINDOW, 0)?,
+        daemon_start_ns: u(w, "daemon_start_ns", topic::WINDOW, 0)?,
+        complete_history: w
+            .get("complete_history")
+            .and_then(Value::as_bool)
+            .unwrap_or(false),
+        stop,
+        ros_resets,
+    })
+}
+
+/// Every message of faultmon's channels, parsed, by topic.
+fn messages(path: &Path) -> Result<BTreeMap<String, Vec<Value>>, FileError> {
     let buf = faultmon_client::files::read_bounded(path, faultmon_client::files::cap::BAG_FILE)
         .map_err(std::io::Error::from)?;
     let mut by_topic: BTreeMap<String, Vec<Value>> = BTreeMap::new();
@@ -123,21 +174,17 @@ pub fn read(path: &Path) -> Result<Recorded, FileError> {
             }
         }
     })?;
-    if let Some(e) = bad {
-        return Err(e);
+    match bad {
+        Some(e) => Err(e),
+        None => Ok(by_topic),
     }
-    let take = |t: &'static str| by_topic.get(t).cloned().ok_or(FileError::Missing(t));
-    // A stream without a message in the window has no message to show its channel by.
-    let all = |t: &'static str| by_topic.get(t).cloned().unwrap_or_default();
-    let config = take(topic::CONFIG)?;
-    let config_toml = config
-        .first()
-        .and_then(|c| c.get("toml"))
-        .and_then(Value::as_str)
-        .ok_or(FileError::Missing(topic::CONFIG))?
-        .to_string();
-    let mut inputs = Vec::new();
-    for (i, v) in all(topic::ENCODERS).iter().enumerate() {
+}
+
+/// An input with its engine number, arrival and drain rank (for files without numbers).
+type Read = (u64, u64, u8, Input);
+
+fn encoders(msgs: &[Value], inputs: &mut Vec<Read>) -> Result<(), FileError> {
+    for (i, v) in msgs.iter().enumerate() {
         let t = topic::ENCODERS;
         let mut s = EncoderSample {
             stamp_ns: u(v, "stamp_ns", t, i)?,
@@ -163,7 +210,11 @@ pub fn read(path: &Path) -> Result<Recorded, FileError> {
             Input::Encoder(s),
         ));
     }
-    for (i, v) in all(topic::POSES).iter().enumerate() {
+    Ok(())
+}
+
+fn poses(msgs: &[Value], inputs: &mut Vec<Read>) -> Result<(), FileError> {
+    for (i, v) in msgs.iter().enumerate() {
         let t = topic::POSES;
         let p = PoseSample {
             stamp_ns: u(v, "stamp_ns", t, i)?,
@@ -181,7 +232,11 @@ pub fn read(path: &Path) -> Result<Recorded, FileError> {
             Input::Pose(p),
         ));
     }
-    for (i, v) in all(topic::RESETS).iter().enumerate() {
+    Ok(())
+}
+
+fn resets(msgs: &[Value], inputs: &mut Vec<Read>) -> Result<(), FileError> {
+    for (i, v) in msgs.iter().enumerate() {
         let t = topic::RESETS;
         let publisher = get(v, "publisher_id", t, i)?
             .as_str()
@@ -202,7 +257,11 @@ pub fn read(path: &Path) -> Result<Recorded, FileError> {
             Input::Reset(r),
         ));
     }
-    for (i, v) in all(topic::IMU).iter().enumerate() {
+    Ok(())
+}
+
+fn imu(msgs: &[Value], inputs: &mut Vec<Read>) -> Result<(), FileError> {
+    for (i, v) in msgs.iter().enumerate() {
         let t = topic::IMU;
         let three = |k: &str| -> Result<[f64; 3], FileError> {
             let a = get(v, k, t, i)?
@@ -225,12 +284,12 @@ pub fn read(path: &Path) -> Result<Recorded, FileError> {
         };
         inputs.push((order(v, t, i)?, u(v, "arrival_ns", t, i)?, 2, Input::Imu(s)));
     }
-    // The engine's numbers give the order it took the inputs in. A file written before they were
-    // kept has none (all 0): then by arrival, and at equal arrival in the order the daemon of
-    // that time drained its inputs (encoders, poses, IMU, resets); stable within a stream.
-    inputs.sort_by_key(|(order, at, k, _)| (*order, *at, *k));
+    Ok(())
+}
+
+fn states(msgs: &[Value]) -> Result<Vec<SafetyState>, FileError> {
     let mut states = Vec::new();
-    for (i, v) in all(topic::SAFETY).iter().enumerate() {
+    for (i, v) in msgs.iter().enumerate() {
         let t = topic::SAFETY;
         states.push(SafetyState {
             stamp_ns: u(v, "stamp_ns", t, i)?,
@@ -241,13 +300,13 @@ pub fn read(path: &Path) -> Result<Recorded, FileError> {
             min_probability: fk(v, "min_probability", t, i)?,
         });
     }
-    let ev = take(topic::EVENT)?;
-    let e = ev.first().ok_or(FileError::Missing(topic::EVENT))?;
+    Ok(states)
+}
+
+/// The stop after the event, as the ROS 2 adapter measured it.
+fn stop(e: &Value) -> Result<Option<super::StopSeen>, FileError> {
     let t = topic::EVENT;
-    let win = take(topic::WINDOW)?;
-    let w = win.first().ok_or(FileError::Missing(topic::WINDOW))?;
-    let s = |k: &str| e.get(k).and_then(Value::as_str).unwrap_or("").to_string();
-    let stop = match e.get("stop") {
+    Ok(match e.get("stop") {
         None | Some(Value::Null) => None,
         Some(v) => Some(super::StopSeen {
             started_ns: u(v, "started_ns", t, 0)?,
@@ -259,10 +318,14 @@ pub fn read(path: &Path) -> Result<Recorded, FileError> {
                 .transpose()?,
             overdue: v.get("overdue").and_then(Value::as_bool).unwrap_or(false),
         }),
-    };
+    })
+}
+
+/// The reset requests over ROS 2, from the adapter's statuses.
+fn ros_resets(msgs: &[Value]) -> Result<Vec<(u64, String, String)>, FileError> {
     let mut ros_resets = Vec::new();
     let mut requested: Option<u64> = None;
-    for (i, v) in all(topic::ROS).iter().enumerate() {
+    for (i, v) in msgs.iter().enumerate() {
         let t = topic::ROS;
         let n = u(v, "resets_requested", t, i)?;
         let text = |k: &str| v.get(k).and_then(Value::as_str).unwrap_or("").to_string();
@@ -275,22 +338,5 @@ pub fn read(path: &Path) -> Result<Recorded, FileError> {
         }
         requested = Some(n);
     }
-    Ok(Recorded {
-        config_toml,
-        inputs: inputs.into_iter().map(|(_, a, _, x)| (a, x)).collect(),
-        states,
-        trigger: s("trigger"),
-        event_at_ns: u(e, "at_ns", t, 0)?,
-        event_state: s("state"),
-        event_cause: u32k(e, "cause", t, 0)?,
-        event_input_stamp_ns: u(e, "input_stamp_ns", t, 0)?,
-        from_ns: u(w, "from_ns", topic::WINDOW, 0)?,
-        daemon_start_ns: u(w, "daemon_start_ns", topic::WINDOW, 0)?,
-        complete_history: w
-            .get("complete_history")
-            .and_then(Value::as_bool)
-            .unwrap_or(false),
-        stop,
-        ros_resets,
-    })
+    Ok(ros_resets)
 }
