@@ -60,6 +60,94 @@ impl From<&Failure> for Exit {
     }
 }
 
+impl From<StreamArg> for publishers::Streams {
+    fn from(s: StreamArg) -> publishers::Streams {
+        match s {
+            StreamArg::Both => publishers::Streams::Both,
+            StreamArg::Encoders => publishers::Streams::Encoders,
+            StreamArg::Pose => publishers::Streams::Pose,
+            StreamArg::Imu => publishers::Streams::Imu,
+        }
+    }
+}
+
+/// A `--…-ms` flag in ns: finite, 0 to 10 s.
+fn ms(flag: &'static str, v: f64) -> Result<u64, LabError> {
+    if v.is_finite() && (0.0..=10_000.0).contains(&v) {
+        Ok((v * 1e6).round() as u64)
+    } else {
+        Err(LabError::Argument {
+            flag,
+            value: v.to_string(),
+            allowed: "between 0 and 10000 ms",
+        })
+    }
+}
+
+/// `play`'s delivery model from its flags, each checked.
+fn delivery(
+    pose_latency_ms: Option<f64>,
+    pose_jitter_ms: f64,
+    encoder_latency_ms: f64,
+    imu_latency_ms: f64,
+    batch: usize,
+    seed: u64,
+) -> Result<replay::Delivery, LabError> {
+    if !(1..=1000).contains(&batch) {
+        return Err(LabError::Argument {
+            flag: "--batch",
+            value: batch.to_string(),
+            allowed: "between 1 and 1000 samples",
+        });
+    }
+    Ok(replay::Delivery {
+        pose_latency_ns: pose_latency_ms
+            .map(|l| ms("--pose-latency-ms", l))
+            .transpose()?,
+        pose_jitter_ns: ms("--pose-jitter-ms", pose_jitter_ms)?,
+        encoder_latency_ns: ms("--encoder-latency-ms", encoder_latency_ms)?,
+        imu_latency_ns: ms("--imu-latency-ms", imu_latency_ms)?,
+        batch,
+        seed,
+        ties: replay::Delivery::RECORDED.ties,
+    })
+}
+
+/// `faultmon-lab play`: the one session named, in real time.
+fn play(
+    cfg: &faultmon_config::Config,
+    data: std::path::PathBuf,
+    session: Option<String>,
+    delivery: &replay::Delivery,
+    lead: std::time::Duration,
+) -> Result<(), LabError> {
+    let names: Vec<String> = session.into_iter().collect();
+    let recs = replay::load_recordings(
+        cfg,
+        &replay::Source::Dir(data),
+        &names,
+        0.0,
+        crate::bag::Purpose::Monitor,
+    )?;
+    let [rec] = recs.as_slice() else {
+        return Err(LabError::Argument {
+            flag: "--session",
+            value: names.join(","),
+            allowed: "one session: name it",
+        });
+    };
+    let r = crate::play::play(cfg, rec, delivery, lead, &signals()?)?;
+    println!(
+        "played {}: {} encoder samples, {} poses, {} IMU samples; worst lateness {:.1} ms",
+        rec.name,
+        r.encoders,
+        r.poses,
+        r.imu,
+        r.worst_lateness_ns as f64 * 1e-6
+    );
+    Ok(())
+}
+
 /// Runs one subcommand.
 pub fn run(cmd: Command) -> Result<Exit, Failure> {
     match cmd {
@@ -88,12 +176,7 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
                 faults: fault,
                 epoch_ns,
                 duration_s: duration,
-                streams: match streams {
-                    StreamArg::Both => publishers::Streams::Both,
-                    StreamArg::Encoders => publishers::Streams::Encoders,
-                    StreamArg::Pose => publishers::Streams::Pose,
-                    StreamArg::Imu => publishers::Streams::Imu,
-                },
+                streams: streams.into(),
                 notify: !no_notify,
                 encoder_hz,
                 pose_hz,
@@ -118,64 +201,16 @@ pub fn run(cmd: Command) -> Result<Exit, Failure> {
         } => {
             faultmon_config::logging::init();
             let cfg = load(&config)?;
-            let ms = |flag: &'static str, v: f64| -> Result<u64, LabError> {
-                if v.is_finite() && (0.0..=10_000.0).contains(&v) {
-                    Ok((v * 1e6).round() as u64)
-                } else {
-                    Err(LabError::Argument {
-                        flag,
-                        value: v.to_string(),
-                        allowed: "between 0 and 10000 ms",
-                    })
-                }
-            };
-            let delivery = replay::Delivery {
-                pose_latency_ns: pose_latency_ms
-                    .map(|l| ms("--pose-latency-ms", l))
-                    .transpose()?,
-                pose_jitter_ns: ms("--pose-jitter-ms", pose_jitter_ms)?,
-                encoder_latency_ns: ms("--encoder-latency-ms", encoder_latency_ms)?,
-                imu_latency_ns: ms("--imu-latency-ms", imu_latency_ms)?,
-                batch: if (1..=1000).contains(&batch) {
-                    batch
-                } else {
-                    return Err(LabError::Argument {
-                        flag: "--batch",
-                        value: batch.to_string(),
-                        allowed: "between 1 and 1000 samples",
-                    }
-                    .into());
-                },
+            let delivery = delivery(
+                pose_latency_ms,
+                pose_jitter_ms,
+                encoder_latency_ms,
+                imu_latency_ms,
+                batch,
                 seed,
-                ties: replay::Delivery::RECORDED.ties,
-            };
-            let lead = std::time::Duration::from_nanos(ms("--lead-ms", lead_ms)?);
-            let names: Vec<String> = session.into_iter().collect();
-            let recs = replay::load_recordings(
-                &cfg,
-                &replay::Source::Dir(data),
-                &names,
-                0.0,
-                crate::bag::Purpose::Monitor,
             )?;
-            let [rec] = recs.as_slice() else {
-                return Err(LabError::Argument {
-                    flag: "--session",
-                    value: names.join(","),
-                    allowed: "one session: name it",
-                }
-                .into());
-            };
-            let r = crate::play::play(&cfg, rec, &delivery, lead, &signals()?)
-                .map_err(LabError::from)?;
-            println!(
-                "played {}: {} encoder samples, {} poses, {} IMU samples; worst lateness {:.1} ms",
-                rec.name,
-                r.encoders,
-                r.poses,
-                r.imu,
-                r.worst_lateness_ns as f64 * 1e-6
-            );
+            let lead = std::time::Duration::from_nanos(ms("--lead-ms", lead_ms)?);
+            play(&cfg, data, session, &delivery, lead)?;
         }
         Command::Demo {
             config,
