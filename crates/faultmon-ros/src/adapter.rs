@@ -1064,8 +1064,85 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
     };
 
     let inputs = Inputs::new(cfg);
-    let wheel_names: Vec<String> = cfg.wheels.iter().map(|w| w.name.clone()).collect();
     let auth = Authorization::from_config(&a.reset);
+    announce(cfg, &c, &inputs, auth);
+    // The configured command sources, watched for the re-arm from the start.
+    for t in &a.rearm_inputs {
+        c.watch_command("ros.adapter.rearm_inputs", t, a.stop_stamped)?;
+    }
+    let (own_topics, own_dds) = own_topics(a);
+    let mut l = Loop {
+        a,
+        ros_cfg,
+        domain,
+        c,
+        shm,
+        safety,
+        status,
+        inputs,
+        watched: watched_inputs(cfg, use_tf, start),
+        resets: Resets::new(a, auth, cfg.daemon.encoder_deadline_ns),
+        armed: Armed::unchecked(),
+        rearm: Rearm::new((a.rearm_ms * 1e6) as u64),
+        meter: StopMeter::new(
+            a.stop_speed_rad_s,
+            cfg.wheels.iter().map(|w| w.radius_m).collect(),
+            (a.stop_timeout_s * 1e9) as u64,
+        ),
+        report: Report::new((1e9 / a.diagnostics_rate_hz) as u64),
+        own_topics,
+        own_dds,
+        events: Events::with_capacity(64),
+        use_tf,
+        wheel_names: cfg.wheels.iter().map(|w| w.name.clone()).collect(),
+        auth,
+        lock_period_ns: (1e9 / a.lock_rate_hz) as u64,
+        diag_period_ns: (1e9 / a.diagnostics_rate_hz) as u64,
+        arm_period: (a.arm_check_s * 1e9) as u64,
+        // The robot's name, as its fleet keys and flight recordings carry it: Foxglove's
+        // diagnostics panel and the diagnostic aggregator group a fleet's statuses by it.
+        hardware_id: cfg.robot_name(),
+        step_hook: clock_step_hook(),
+        watchdog_ns: sd_notify::watchdog_enabled().map(|d| d.as_nanos() as u64 / 2),
+        start,
+        last_echo_ns: None,
+        last_iteration_ns: start,
+        resumed_ns: start,
+        next_lock: 0,
+        next_diag: 0,
+        next_discovery: 0,
+        last_ping: 0,
+        last_locked: None,
+        last_state: None,
+        pose_kind: None,
+        pose_problem: None,
+        changes: Vec::new(),
+        tf_out: Vec::with_capacity(16),
+        tf_chain_reported: 0,
+        send_failures: 0,
+        resets_seen: None,
+        ack_seen: false,
+        st: None,
+    };
+    let _ = sd_notify::notify(&[sd_notify::NotifyState::Ready]);
+    while !signals.stop_requested() {
+        l.step()?;
+    }
+    // Locked on the way out: a stopping adapter must not leave an "unlocked" as its last word.
+    let _ = l.c.lock.publish(Bool { data: true });
+    l.report
+        .set_state(0, Some("faultmon-ros stopped (SIGTERM/SIGINT): locked"));
+    l.shm.report(&mut l.report, monotonic_ns());
+    let _ = sd_notify::notify(&[sd_notify::NotifyState::Stopping]);
+    watching.store(false, std::sync::atomic::Ordering::Relaxed);
+    let _ = watcher.join();
+    tracing::info!("faultmon-ros stopping (lock published true)");
+    Ok(())
+}
+
+/// The start's log lines: what is mapped to what, and how resets over ROS 2 are guarded.
+fn announce(cfg: &Config, c: &Connection, inputs: &Inputs, auth: Authorization) {
+    let (a, ros_cfg) = (&cfg.ros.adapter, &cfg.ros);
     tracing::info!(
         dds_domain = c.domain_id,
         node = %format!("{}/{}", a.namespace.trim_end_matches('/'), a.node_name),
@@ -1085,7 +1162,11 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
             c.domain_id
         );
     }
+}
 
+/// The inputs watched for silence and the wrong type, from the start.
+fn watched_inputs(cfg: &Config, use_tf: bool, start: u64) -> Vec<Watched> {
+    let ros_cfg = &cfg.ros;
     let mut watched = vec![
         Watched::new(
             &ros_cfg.joint_states_topic,
@@ -1109,146 +1190,66 @@ pub fn run(cfg: &Config, signals: &Signals) -> Result<(), AdapterError> {
             start,
         ));
     }
-    let lock_period_ns = (1e9 / a.lock_rate_hz) as u64;
-    let diag_period_ns = (1e9 / a.diagnostics_rate_hz) as u64;
-    // The robot's name, as its fleet keys and flight recordings carry it: Foxglove's
-    // diagnostics panel and the diagnostic aggregator group a fleet's statuses by it.
-    let hardware_id = cfg.robot_name();
-    let step_hook = clock_step_hook();
-    let reply_topic = format!("rr{}Reply", a.reset_service);
-    // The stop topic is twist_mux's highest input, above the lock: a foreign writer there
-    // could drive the robot past every lock, so it is watched like the lock.
-    let own_topics = [
-        OwnTopic::new(&a.lock_topic),
-        OwnTopic::new(&a.stop_topic),
-        OwnTopic::new(&format!("{} (its replies)", a.reset_service)),
-    ];
-    let own_dds = [
-        dds_topic(&a.lock_topic),
-        dds_topic(&a.stop_topic),
-        reply_topic,
-    ];
+    watched
+}
 
-    // The configured command sources, watched for the re-arm from the start.
-    for t in &a.rearm_inputs {
-        c.watch_command("ros.adapter.rearm_inputs", t, a.stop_stamped)?;
+/// The adapter's own topics, as the graph check names them and as DDS does. The stop topic is
+/// twist_mux's highest input, above the lock: a foreign writer there could drive the robot past
+/// every lock, so it is watched like the lock.
+fn own_topics(a: &faultmon_config::raw::RawRosAdapter) -> ([OwnTopic; 3], [String; 3]) {
+    (
+        [
+            OwnTopic::new(&a.lock_topic),
+            OwnTopic::new(&a.stop_topic),
+            OwnTopic::new(&format!("{} (its replies)", a.reset_service)),
+        ],
+        [
+            dds_topic(&a.lock_topic),
+            dds_topic(&a.stop_topic),
+            format!("rr{}Reply", a.reset_service),
+        ],
+    )
+}
+
+impl Resets {
+    fn new(
+        a: &faultmon_config::raw::RawRosAdapter,
+        auth: Authorization,
+        encoder_deadline: u64,
+    ) -> Resets {
+        let (tx, rx) = mpsc::channel::<TriggerResponse>();
+        Resets {
+            auth,
+            still: Standstill::new(
+                a.reset_standstill_rad_s,
+                (a.reset_standstill_s * 1e9) as u64,
+                encoder_deadline,
+            ),
+            waiting: Vec::new(),
+            running: false,
+            tx,
+            rx,
+            log_second: 0,
+            logged_this_second: 0,
+            unlogged: 0,
+        }
     }
-    let events = Events::with_capacity(64);
-    let last_locked: Option<bool> = None;
-    let next_lock = 0u64;
-    let next_diag = 0u64;
-    let last_state: Option<(u32, u32, bool, usize)> = None;
-    let next_discovery = 0u64;
-    let tf_out: Vec<PoseSample> = Vec::with_capacity(16);
-    let tf_chain_reported = 0u64;
-    let (tx, rx) = mpsc::channel::<TriggerResponse>();
-    let encoder_deadline = cfg.daemon.encoder_deadline_ns;
-    let resets = Resets {
-        auth,
-        still: Standstill::new(
-            a.reset_standstill_rad_s,
-            (a.reset_standstill_s * 1e9) as u64,
-            encoder_deadline,
-        ),
-        waiting: Vec::new(),
-        running: false,
-        tx,
-        rx,
-        log_second: 0,
-        logged_this_second: 0,
-        unlogged: 0,
-    };
-    let send_failures = 0u64;
-    let report = Report::new(diag_period_ns);
-    let last_echo_ns: Option<u64> = None;
-    let last_iteration_ns = start;
-    let resumed_ns = start;
-    let pose_kind: Option<PoseKind> = None;
-    let pose_problem: Option<String> = None;
-    let changes: Vec<Change> = Vec::new();
-    let armed = Armed {
-        failures: None,
-        next_check: 0,
-        listing: None,
-        getting: None,
-        mux: None,
-        use_stamped: false,
-        base_writers: Vec::new(),
-        reported: None,
-    };
-    let arm_period = (a.arm_check_s * 1e9) as u64;
-    let rearm = Rearm::new((a.rearm_ms * 1e6) as u64);
-    let meter = StopMeter::new(
-        a.stop_speed_rad_s,
-        cfg.wheels.iter().map(|w| w.radius_m).collect(),
-        (a.stop_timeout_s * 1e9) as u64,
-    );
-    let resets_seen: Option<u64> = None;
-    let ack_seen = false;
-    let st: Option<faultmon_contract::Status> = None;
-    let watchdog_ns = sd_notify::watchdog_enabled().map(|d| d.as_nanos() as u64 / 2);
-    let last_ping = 0u64;
-    let mut l = Loop {
-        a,
-        ros_cfg,
-        domain,
-        c,
-        shm,
-        safety,
-        status,
-        inputs,
-        watched,
-        resets,
-        armed,
-        rearm,
-        meter,
-        report,
-        own_topics,
-        own_dds,
-        events,
-        use_tf,
-        wheel_names,
-        auth,
-        lock_period_ns,
-        diag_period_ns,
-        arm_period,
-        hardware_id,
-        step_hook,
-        watchdog_ns,
-        start,
-        last_echo_ns,
-        last_iteration_ns,
-        resumed_ns,
-        next_lock,
-        next_diag,
-        next_discovery,
-        last_ping,
-        last_locked,
-        last_state,
-        pose_kind,
-        pose_problem,
-        changes,
-        tf_out,
-        tf_chain_reported,
-        send_failures,
-        resets_seen,
-        ack_seen,
-        st,
-    };
-    let _ = sd_notify::notify(&[sd_notify::NotifyState::Ready]);
-    while !signals.stop_requested() {
-        l.step()?;
+}
+
+impl Armed {
+    /// Nothing checked yet: not armed.
+    fn unchecked() -> Armed {
+        Armed {
+            failures: None,
+            next_check: 0,
+            listing: None,
+            getting: None,
+            mux: None,
+            use_stamped: false,
+            base_writers: Vec::new(),
+            reported: None,
+        }
     }
-    // Locked on the way out: a stopping adapter must not leave an "unlocked" as its last word.
-    let _ = l.c.lock.publish(Bool { data: true });
-    l.report
-        .set_state(0, Some("faultmon-ros stopped (SIGTERM/SIGINT): locked"));
-    l.shm.report(&mut l.report, monotonic_ns());
-    let _ = sd_notify::notify(&[sd_notify::NotifyState::Stopping]);
-    watching.store(false, std::sync::atomic::Ordering::Relaxed);
-    let _ = watcher.join();
-    tracing::info!("faultmon-ros stopping (lock published true)");
-    Ok(())
 }
 
 /// Wakes the loop whenever the daemon's state value or cause changes.
