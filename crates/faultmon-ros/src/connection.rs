@@ -227,7 +227,6 @@ impl Connection {
     /// must have passed [`crate::security::preflight`] first.
     pub fn open(cfg: &Config) -> Result<Connection, AdapterError> {
         let a = &cfg.ros.adapter;
-        let r = &cfg.ros;
         let domain_id = match a.domain_id {
             -1 => std::env::var("ROS_DOMAIN_ID")
                 .ok()
@@ -248,104 +247,8 @@ impl Connection {
             .map_err(|e| ros("creating the node", e))?;
         let poll = Poll::new().map_err(|e| ros("creating the poll", e))?;
         let qin = input_qos();
-        let topic =
-            |node: &Node, key: &'static str, t: &str, ty: MessageTypeName, q: &QosProfile| {
-                node.create_topic(&name(key, t)?, ty, q)
-                    .map_err(|e| ros(format!("topic {t}"), e))
-            };
-        let t = topic(
-            &node,
-            "ros.joint_states_topic",
-            &r.joint_states_topic,
-            MessageTypeName::new("sensor_msgs", "JointState"),
-            &qin,
-        )?;
-        let mut wheels: Subscription<JointState> = node
-            .create_subscription(&t, Some(qin.clone()))
-            .map_err(|e| ros("subscribing to the wheels", e))?;
-        poll.registry()
-            .register(&mut wheels, WHEELS, Interest::READABLE)
-            .map_err(|e| ros("registering the wheels", e))?;
-        let mut tf = None;
-        if r.pose_topic == "/tf" {
-            let tf_type = || MessageTypeName::new("tf2_msgs", "TFMessage");
-            let t = topic(&node, "ros.pose_topic", "/tf", tf_type(), &qin)?;
-            let mut dynamic: Subscription<TfMessage> = node
-                .create_subscription(&t, Some(qin.clone()))
-                .map_err(|e| ros("subscribing to /tf", e))?;
-            // tf_static is latched: a late joiner gets it only as reliable and transient-local.
-            let qs = QosProfile::subscription_default()
-                .reliability_reliable(ros2_client::qos::WhenFull::DEFAULT)
-                .durability(ros2_client::qos::Durability::TransientLocal)
-                .history(ros2_client::qos::History::KeepLast { depth: 100 });
-            let t = topic(
-                &node,
-                "ros.tf_static_topic",
-                &r.tf_static_topic,
-                tf_type(),
-                &qs,
-            )?;
-            let mut fixed: Subscription<TfMessage> = node
-                .create_subscription(&t, Some(qs.clone()))
-                .map_err(|e| ros("subscribing to the static transforms", e))?;
-            poll.registry()
-                .register(&mut dynamic, TF, Interest::READABLE)
-                .map_err(|e| ros("registering /tf", e))?;
-            poll.registry()
-                .register(&mut fixed, TF_STATIC, Interest::READABLE)
-                .map_err(|e| ros("registering the static transforms", e))?;
-            tf = Some((dynamic, fixed));
-        }
-        let mut imu = None;
-        if cfg.imu.is_some() {
-            if r.imu_topic.is_empty() {
-                return Err(AdapterError::Config(faultmon_config::ConfigError::Invalid {
-                    key: "ros.imu_topic".into(),
-                    message: "[imu] is configured but ros.imu_topic is empty: name the robot's sensor_msgs/msg/Imu topic".into(),
-                }));
-            }
-            let t = topic(
-                &node,
-                "ros.imu_topic",
-                &r.imu_topic,
-                MessageTypeName::new("sensor_msgs", "Imu"),
-                &qin,
-            )?;
-            let mut s: Subscription<Imu> = node
-                .create_subscription(&t, Some(qin.clone()))
-                .map_err(|e| ros("subscribing to the IMU", e))?;
-            poll.registry()
-                .register(&mut s, IMU, Interest::READABLE)
-                .map_err(|e| ros("registering the IMU", e))?;
-            imu = Some(s);
-        }
-        let qout = output_qos();
-        let t = topic(
-            &node,
-            "ros.adapter.lock_topic",
-            &a.lock_topic,
-            MessageTypeName::new("std_msgs", "Bool"),
-            &qout,
-        )?;
-        let lock: Publisher<Bool> = node
-            .create_publisher(&t, Some(qout.clone()))
-            .map_err(|e| ros("publishing the lock", e))?;
-        let mut lock_echo: Subscription<Bool> = node
-            .create_subscription(&t, Some(qout.clone()))
-            .map_err(|e| ros("hearing the lock back", e))?;
-        poll.registry()
-            .register(&mut lock_echo, LOCK_ECHO, Interest::READABLE)
-            .map_err(|e| ros("registering the lock's echo", e))?;
-        let t = topic(
-            &node,
-            "ros.adapter.diagnostics_topic",
-            &a.diagnostics_topic,
-            MessageTypeName::new("diagnostic_msgs", "DiagnosticArray"),
-            &qout,
-        )?;
-        let diagnostics: Publisher<DiagnosticArray> = node
-            .create_publisher(&t, Some(qout.clone()))
-            .map_err(|e| ros("publishing the diagnostics", e))?;
+        let (wheels, tf, imu) = subscribe_inputs(&mut node, &poll, cfg, &qin)?;
+        let (lock, lock_echo, diagnostics, stop) = outputs(&mut node, &poll, a)?;
         let mapping = match a.service_mapping.as_str() {
             "cyclone" => ServiceMapping::Cyclone,
             "basic" => ServiceMapping::Basic,
@@ -366,58 +269,7 @@ impl Connection {
         poll.registry()
             .register(&mut reset, RESET, Interest::READABLE)
             .map_err(|e| ros("registering the reset service", e))?;
-        let stop = if a.stop_stamped {
-            let t = topic(
-                &node,
-                "ros.adapter.stop_topic",
-                &a.stop_topic,
-                MessageTypeName::new("geometry_msgs", "TwistStamped"),
-                &qout,
-            )?;
-            StopPub::Stamped(
-                node.create_publisher(&t, Some(qout.clone()))
-                    .map_err(|e| ros("publishing the stop command", e))?,
-            )
-        } else {
-            let t = topic(
-                &node,
-                "ros.adapter.stop_topic",
-                &a.stop_topic,
-                MessageTypeName::new("geometry_msgs", "Twist"),
-                &qout,
-            )?;
-            StopPub::Plain(
-                node.create_publisher(&t, Some(qout.clone()))
-                    .map_err(|e| ros("publishing the stop command", e))?,
-            )
-        };
-        let pq = QosProfile::publisher_default()
-            .reliability_reliable(ros2_client::qos::WhenFull::DEFAULT)
-            .history(ros2_client::qos::History::KeepLast { depth: 10 });
-        let service = |s: &str| {
-            name(
-                "ros.adapter.twist_mux_node",
-                &format!("{}/{s}", a.twist_mux_node),
-            )
-        };
-        let list_params = node
-            .create_client(
-                mapping,
-                &service("list_parameters")?,
-                &ServiceTypeName::new("rcl_interfaces", "ListParameters"),
-                pq.clone(),
-                pq.clone(),
-            )
-            .map_err(|e| ros("a client of twist_mux's list_parameters", e))?;
-        let get_params = node
-            .create_client(
-                mapping,
-                &service("get_parameters")?,
-                &ServiceTypeName::new("rcl_interfaces", "GetParameters"),
-                pq.clone(),
-                pq,
-            )
-            .map_err(|e| ros("a client of twist_mux's get_parameters", e))?;
+        let (list_params, get_params) = mux_clients(&mut node, a, mapping)?;
         Ok(Connection {
             ctx,
             node,
@@ -552,4 +404,204 @@ pub fn drain<M: 'static + serde::de::DeserializeOwned>(
             Err(e) => f(Err(format!("undecodable: {e:?}"))),
         }
     }
+}
+
+/// Topic `t` (named by config key `key`) of type `ty`.
+fn make_topic(
+    node: &Node,
+    key: &'static str,
+    t: &str,
+    ty: MessageTypeName,
+    q: &QosProfile,
+) -> Result<ros2_client::dds::rustdds::Topic, AdapterError> {
+    node.create_topic(&name(key, t)?, ty, q)
+        .map_err(|e| ros(format!("topic {t}"), e))
+}
+
+/// A subscription to `topic`, registered with `poll` under `token`; `what` names it in errors.
+fn subscribe<D: for<'de> Deserialize<'de> + 'static>(
+    node: &mut Node,
+    poll: &Poll,
+    topic: &ros2_client::dds::rustdds::Topic,
+    q: &QosProfile,
+    token: Token,
+    what: &str,
+) -> Result<Subscription<D>, AdapterError> {
+    let mut s: Subscription<D> = node
+        .create_subscription(topic, Some(q.clone()))
+        .map_err(|e| ros(format!("subscribing to {what}"), e))?;
+    poll.registry()
+        .register(&mut s, token, Interest::READABLE)
+        .map_err(|e| ros(format!("registering {what}"), e))?;
+    Ok(s)
+}
+
+/// The inputs' subscriptions.
+type InputSubscriptions = (
+    Subscription<JointState>,
+    Option<(Subscription<TfMessage>, Subscription<TfMessage>)>,
+    Option<Subscription<Imu>>,
+);
+
+/// The wheels, the transforms when the pose comes from `/tf` (the pose topic itself is
+/// subscribed once its publishers say its type), and the IMU when `[imu]` is configured.
+fn subscribe_inputs(
+    node: &mut Node,
+    poll: &Poll,
+    cfg: &Config,
+    qin: &QosProfile,
+) -> Result<InputSubscriptions, AdapterError> {
+    let r = &cfg.ros;
+    let t = make_topic(
+        node,
+        "ros.joint_states_topic",
+        &r.joint_states_topic,
+        MessageTypeName::new("sensor_msgs", "JointState"),
+        qin,
+    )?;
+    let wheels = subscribe(node, poll, &t, qin, WHEELS, "the wheels")?;
+    let mut tf = None;
+    if r.pose_topic == "/tf" {
+        let tf_type = || MessageTypeName::new("tf2_msgs", "TFMessage");
+        let t = make_topic(node, "ros.pose_topic", "/tf", tf_type(), qin)?;
+        let dynamic = subscribe(node, poll, &t, qin, TF, "/tf")?;
+        // tf_static is latched: a late joiner gets it only as reliable and transient-local.
+        let qs = QosProfile::subscription_default()
+            .reliability_reliable(ros2_client::qos::WhenFull::DEFAULT)
+            .durability(ros2_client::qos::Durability::TransientLocal)
+            .history(ros2_client::qos::History::KeepLast { depth: 100 });
+        let t = make_topic(
+            node,
+            "ros.tf_static_topic",
+            &r.tf_static_topic,
+            tf_type(),
+            &qs,
+        )?;
+        let fixed = subscribe(node, poll, &t, &qs, TF_STATIC, "the static transforms")?;
+        tf = Some((dynamic, fixed));
+    }
+    let mut imu = None;
+    if cfg.imu.is_some() {
+        if r.imu_topic.is_empty() {
+            return Err(AdapterError::Config(faultmon_config::ConfigError::Invalid {
+                key: "ros.imu_topic".into(),
+                message: "[imu] is configured but ros.imu_topic is empty: name the robot's sensor_msgs/msg/Imu topic".into(),
+            }));
+        }
+        let t = make_topic(
+            node,
+            "ros.imu_topic",
+            &r.imu_topic,
+            MessageTypeName::new("sensor_msgs", "Imu"),
+            qin,
+        )?;
+        imu = Some(subscribe(node, poll, &t, qin, IMU, "the IMU")?);
+    }
+    Ok((wheels, tf, imu))
+}
+
+/// What the adapter publishes.
+type Outputs = (
+    Publisher<Bool>,
+    Subscription<Bool>,
+    Publisher<DiagnosticArray>,
+    StopPub,
+);
+
+/// The lock with the reader that hears it back, the diagnostics, and the stop topic (stamped or
+/// not, as twist_mux is configured).
+fn outputs(
+    node: &mut Node,
+    poll: &Poll,
+    a: &faultmon_config::raw::RawRosAdapter,
+) -> Result<Outputs, AdapterError> {
+    let qout = output_qos();
+    let t = make_topic(
+        node,
+        "ros.adapter.lock_topic",
+        &a.lock_topic,
+        MessageTypeName::new("std_msgs", "Bool"),
+        &qout,
+    )?;
+    let lock: Publisher<Bool> = node
+        .create_publisher(&t, Some(qout.clone()))
+        .map_err(|e| ros("publishing the lock", e))?;
+    let lock_echo = subscribe(node, poll, &t, &qout, LOCK_ECHO, "the lock's echo")?;
+    let t = make_topic(
+        node,
+        "ros.adapter.diagnostics_topic",
+        &a.diagnostics_topic,
+        MessageTypeName::new("diagnostic_msgs", "DiagnosticArray"),
+        &qout,
+    )?;
+    let diagnostics: Publisher<DiagnosticArray> = node
+        .create_publisher(&t, Some(qout.clone()))
+        .map_err(|e| ros("publishing the diagnostics", e))?;
+    let ty = if a.stop_stamped {
+        "TwistStamped"
+    } else {
+        "Twist"
+    };
+    let t = make_topic(
+        node,
+        "ros.adapter.stop_topic",
+        &a.stop_topic,
+        MessageTypeName::new("geometry_msgs", ty),
+        &qout,
+    )?;
+    let stop_err = |e| ros("publishing the stop command", e);
+    let stop = if a.stop_stamped {
+        StopPub::Stamped(
+            node.create_publisher(&t, Some(qout.clone()))
+                .map_err(stop_err)?,
+        )
+    } else {
+        StopPub::Plain(
+            node.create_publisher(&t, Some(qout.clone()))
+                .map_err(stop_err)?,
+        )
+    };
+    Ok((lock, lock_echo, diagnostics, stop))
+}
+
+/// twist_mux's parameter services' clients: list and get.
+type MuxClients = (
+    Client<ListParametersRequest, ListParametersResponse>,
+    Client<GetParametersRequest, GetParametersResponse>,
+);
+
+/// Clients of twist_mux's parameter services, to check how it is wired.
+fn mux_clients(
+    node: &mut Node,
+    a: &faultmon_config::raw::RawRosAdapter,
+    mapping: ServiceMapping,
+) -> Result<MuxClients, AdapterError> {
+    let pq = QosProfile::publisher_default()
+        .reliability_reliable(ros2_client::qos::WhenFull::DEFAULT)
+        .history(ros2_client::qos::History::KeepLast { depth: 10 });
+    let service = |s: &str| {
+        name(
+            "ros.adapter.twist_mux_node",
+            &format!("{}/{s}", a.twist_mux_node),
+        )
+    };
+    let list_params = node
+        .create_client(
+            mapping,
+            &service("list_parameters")?,
+            &ServiceTypeName::new("rcl_interfaces", "ListParameters"),
+            pq.clone(),
+            pq.clone(),
+        )
+        .map_err(|e| ros("a client of twist_mux's list_parameters", e))?;
+    let get_params = node
+        .create_client(
+            mapping,
+            &service("get_parameters")?,
+            &ServiceTypeName::new("rcl_interfaces", "GetParameters"),
+            pq.clone(),
+            pq,
+        )
+        .map_err(|e| ros("a client of twist_mux's get_parameters", e))?;
+    Ok((list_params, get_params))
 }
