@@ -684,6 +684,29 @@ pub fn attribution_reported(
     Some((first_at, newest.attribution))
 }
 
+/// How long after the first fault verdict stamped at or after `from_ns` (its report time, `at`
+/// as for [`attribution_reported`]) the attribution first names `want`, if it ever does: what the
+/// attribution would cost in delay if a report waited for it, the robot driving on (a stopped
+/// robot gives no more evidence).
+pub fn source_named_after(
+    verdicts: &[Verdict],
+    at: impl IntoIterator<Item = u64>,
+    from_ns: u64,
+    want: faultmon_core::detect::heading::Attribution,
+) -> Option<u64> {
+    let mut faults = verdicts
+        .iter()
+        .zip(at)
+        .filter(|(v, _)| v.observation.t1_ns >= from_ns && v.fault);
+    let (first, first_at) = faults.next()?;
+    if first.attribution == Some(want) {
+        return Some(0);
+    }
+    faults
+        .find(|(v, _)| v.attribution == Some(want))
+        .map(|(_, t)| t - first_at)
+}
+
 /// How long after the alarm a report waits for the attribution to settle (ns): about the time a
 /// robot takes to stop, while the evidence still grows.
 pub const ATTRIBUTION_SETTLE_NS: u64 = 2_000_000_000;

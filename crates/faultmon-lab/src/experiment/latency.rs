@@ -7,7 +7,7 @@
 
 use super::median;
 use crate::recording::Recording;
-use crate::replay::{attribution_reported, inject, replay_delivered, Delivery};
+use crate::replay::{attribution_reported, inject, replay_delivered, source_named_after, Delivery};
 use crate::replay_case::{Injection, ReplayResult};
 use faultmon_config::Config;
 use faultmon_core::detect::heading::Attribution;
@@ -136,7 +136,7 @@ fn tables(imu_cfg: &Config, recs: &[Recording]) -> String {
     ));
     for (label, per, source, make) in &cases {
         out.push_str(&format!(
-            "\n### {label}, at 25 % and 50 % of each session\n\n| pose delivery | trials | found | median delay (s, arrival) | source named within 2 s | ambiguous | wrong | none | verdicts as with the recorded timing |\n|---|---|---|---|---|---|---|---|---|\n"
+            "\n### {label}, at 25 % and 50 % of each session\n\n| pose delivery | trials | found | median delay (s, arrival) | source named within 2 s | ambiguous | wrong | none | named later, driving on | its wait after the first FAULT (s, median, max) | verdicts as with the recorded timing |\n|---|---|---|---|---|---|---|---|---|---|---|\n"
         ));
         let mut faulty = Vec::new();
         for rec in recs {
@@ -155,6 +155,8 @@ fn tables(imu_cfg: &Config, recs: &[Recording]) -> String {
         for (label, d) in &deliveries {
             let (mut delays, mut right, mut amb, mut wrong, mut none, mut identical) =
                 (Vec::new(), 0, 0, 0, 0, 0);
+            // Those not named within 2 s: when the source would be named if the robot drove on.
+            let mut waits: Vec<f64> = Vec::new();
             for ((rec, onset), b) in faulty.iter().zip(&base) {
                 let r = replay_delivered(imu_cfg, rec, d);
                 identical += usize::from(same(b, &r));
@@ -169,6 +171,16 @@ fn tables(imu_cfg: &Config, recs: &[Recording]) -> String {
                         Some(_) => wrong += 1,
                         None => none += 1,
                     }
+                    if named != Some(*source) {
+                        if let Some(w) = source_named_after(
+                            &r.verdicts,
+                            r.arrival_ns.iter().copied(),
+                            *onset,
+                            *source,
+                        ) {
+                            waits.push(w as f64 * 1e-9);
+                        }
+                    }
                 }
             }
             let found_n = delays.len();
@@ -177,8 +189,15 @@ fn tables(imu_cfg: &Config, recs: &[Recording]) -> String {
             } else {
                 format!("{:.2}", median(delays))
             };
+            let later = waits.len();
+            let wait = if waits.is_empty() {
+                "—".to_string()
+            } else {
+                let max = waits.iter().copied().fold(0.0, f64::max);
+                format!("{:.1}, {max:.1}", median(waits))
+            };
             out.push_str(&format!(
-                "| {label} | {} | {found_n} | {delay} | {right} | {amb} | {wrong} | {none} | {identical} of {} |\n",
+                "| {label} | {} | {found_n} | {delay} | {right} | {amb} | {wrong} | {none} | {later} | {wait} | {identical} of {} |\n",
                 faulty.len(),
                 faulty.len()
             ));
