@@ -443,50 +443,9 @@ fn input_stamp_is_the_newest_input_of_the_batch() {
 #[test]
 fn the_named_wheel_follows_the_wheel_test_once_it_fires() {
     use faultmon_contract::cause;
-    let cfg = cfg();
-    let mut e = Engine::new(cfg.clone(), 0);
-    // A turning drive that exercises every wheel, front_right (1) reporting 30 % short.
-    let d = faultmon_core::testing::drive(
-        &cfg.kinematics,
-        &[
-            (500, [0.3, 0.0, 0.0]),
-            (500, [0.0, 0.3, 0.4]),
-            (1500, [0.3, -0.1, -0.3]),
-        ],
-        100,
-        10,
-        Some((1, -0.3)),
-    );
-    let mut pi = 0;
-    for (k, s) in d.encoders.iter().enumerate() {
-        let now = s.stamp_ns;
-        e.on_encoder(
-            &EncoderSample {
-                stamp_ns: now,
-                seq: k as u64 + 1,
-                wheel_count: 4,
-                _reserved: 0,
-                position_rad: s.angles_rad,
-            },
-            now,
-        );
-        while pi < d.poses.len() && d.poses[pi].stamp_ns <= now {
-            let p = d.poses[pi].pose;
-            e.on_pose(
-                &PoseSample {
-                    stamp_ns: d.poses[pi].stamp_ns,
-                    seq: pi as u64 + 1,
-                    x_m: p.x,
-                    y_m: p.y,
-                    theta_rad: p.theta,
-                    flags: 0,
-                    _reserved: 0,
-                },
-                now,
-            );
-            pi += 1;
-        }
-    }
+    let mut e = Engine::new(cfg(), 0);
+    let d = turning_drive_with_a_short_wheel();
+    feed_drive(&mut e, &d, |_, _| {}, |_, _, _| {});
     let now = d.encoders.last().unwrap().stamp_ns;
     let st = e.status(now, 100 * MS);
     assert_eq!(st.state, faultmon_contract::state::FAULT, "{st:?}");
@@ -524,15 +483,10 @@ fn a_reset_is_judged_against_its_arrival_not_its_processing() {
     assert!(e.on_reset(&fresh, 0, now, now - 10 * MS));
 }
 
-/// Drives `e` through a faulted turning drive with garbage, a reset and a publication every
-/// 10 ms among it, handing each call's events to `out` as it goes.
-fn drive_with_events(
-    e: &mut Engine,
-    out: &mut Vec<faultmon_engine::events::Numbered>,
-) -> (Vec<faultmon_contract::SafetyState>, usize, usize) {
-    let cfg = cfg();
-    let d = faultmon_core::testing::drive(
-        &cfg.kinematics,
+/// A turning drive that exercises every wheel, front_right (1) reporting 30 % short.
+fn turning_drive_with_a_short_wheel() -> faultmon_core::testing::Drive {
+    faultmon_core::testing::drive(
+        &cfg().kinematics,
         &[
             (500, [0.3, 0.0, 0.0]),
             (500, [0.0, 0.3, 0.4]),
@@ -541,8 +495,17 @@ fn drive_with_events(
         100,
         10,
         Some((1, -0.3)),
-    );
-    let mut states = Vec::new();
+    )
+}
+
+/// Feeds drive `d` to `e` at the samples' stamps: encoder sample `k` as `edit` leaves it, then the
+/// poses it covers, then `after(e, k, now)`.
+fn feed_drive(
+    e: &mut Engine,
+    d: &faultmon_core::testing::Drive,
+    edit: impl Fn(usize, &mut EncoderSample),
+    mut after: impl FnMut(&mut Engine, usize, u64),
+) {
     let mut pi = 0;
     for (k, s) in d.encoders.iter().enumerate() {
         let now = s.stamp_ns;
@@ -553,11 +516,8 @@ fn drive_with_events(
             _reserved: 0,
             position_rad: s.angles_rad,
         };
-        if k % 37 == 0 {
-            enc.wheel_count = 9; // refused: it is in the stream all the same
-        }
+        edit(k, &mut enc);
         e.on_encoder(&enc, now);
-        e.take_events(|ev| out.push(*ev));
         while pi < d.poses.len() && d.poses[pi].stamp_ns <= now {
             let p = d.poses[pi].pose;
             e.on_pose(
@@ -572,28 +532,51 @@ fn drive_with_events(
                 },
                 now,
             );
-            e.take_events(|ev| out.push(*ev));
             pi += 1;
         }
-        if k == 1_200 || k == 1_201 {
-            // The first acts, its duplicate does not.
-            e.on_reset(
-                &faultmon_contract::ResetRequest {
-                    stamp_ns: d.encoders[1_200].stamp_ns,
-                    seq: 1,
-                },
-                42,
-                now,
-                now,
-            );
-            e.take_events(|ev| out.push(*ev));
-        }
-        if k % 10 == 0 {
-            states.push(e.safety_state(now));
-            e.take_events(|ev| out.push(*ev));
-        }
+        after(e, k, now);
     }
-    (states, d.encoders.len(), pi)
+}
+
+/// Drives `e` through the faulted turning drive with garbage, a reset and a publication every
+/// 10 ms among it, handing the events to `out` after each step.
+fn drive_with_events(
+    e: &mut Engine,
+    out: &mut Vec<faultmon_engine::events::Numbered>,
+) -> (Vec<faultmon_contract::SafetyState>, usize, usize) {
+    let d = turning_drive_with_a_short_wheel();
+    let mut states = Vec::new();
+    let reset_stamp = d.encoders[1_200].stamp_ns;
+    feed_drive(
+        e,
+        &d,
+        // Refused: it is in the stream all the same.
+        |k, enc| {
+            if k % 37 == 0 {
+                enc.wheel_count = 9;
+            }
+        },
+        |e, k, now| {
+            if k == 1_200 || k == 1_201 {
+                // The first acts, its duplicate does not.
+                let r = faultmon_contract::ResetRequest {
+                    stamp_ns: reset_stamp,
+                    seq: 1,
+                };
+                e.on_reset(&r, 42, now, now);
+            }
+            if k % 10 == 0 {
+                states.push(e.safety_state(now));
+            }
+            e.take_events(|ev| out.push(*ev));
+        },
+    );
+    let poses = d
+        .poses
+        .iter()
+        .filter(|p| p.stamp_ns <= d.encoders.last().map_or(0, |s| s.stamp_ns))
+        .count();
+    (states, d.encoders.len(), poses)
 }
 
 /// The engine's one stream out holds every input it was given (refused ones too), every verdict
