@@ -69,6 +69,21 @@ fn range(key: &str, v: f64, lo: f64, hi: f64, allowed: &str) -> Result<(), Confi
 }
 
 fn validate_adapter(a: &RawRosAdapter) -> Result<(), ConfigError> {
+    validate_adapter_names(a)?;
+    validate_adapter_rates(a)?;
+    validate_adapter_resets(a)?;
+    validate_adapter_stops(a)?;
+    if a.use_sim_time {
+        return Err(ConfigError::Invalid {
+            key: "ros.adapter.use_sim_time".into(),
+            message: "simulated time (Gazebo's /clock) is not supported: the contract's stamps are the robot computer's monotonic clock, and sim-time stamps are never forwarded as if they were; run the simulation on the system clock (use_sim_time false), or feed faultmon from the simulator over shared memory".into(),
+        });
+    }
+    Ok(())
+}
+
+/// The adapter's names: its topics and services (absolute ROS 2 names), its node, its DDS domain.
+fn validate_adapter_names(a: &RawRosAdapter) -> Result<(), ConfigError> {
     let topic = |key: &str, v: &str| -> Result<(), ConfigError> {
         let ok = v.starts_with('/')
             && v.len() > 1
@@ -122,6 +137,11 @@ fn validate_adapter(a: &RawRosAdapter) -> Result<(), ConfigError> {
             "0 to 232, or -1 for $ROS_DOMAIN_ID",
         ));
     }
+    Ok(())
+}
+
+/// How often it publishes, how it frames services, and the clock it trusts.
+fn validate_adapter_rates(a: &RawRosAdapter) -> Result<(), ConfigError> {
     range(
         "ros.adapter.lock_rate_hz",
         a.lock_rate_hz,
@@ -157,6 +177,11 @@ fn validate_adapter(a: &RawRosAdapter) -> Result<(), ConfigError> {
         1000.0,
         "must be ≥ 10 and ≤ 1000",
     )?;
+    Ok(())
+}
+
+/// Who may reset over ROS 2, and the enclave that says so.
+fn validate_adapter_resets(a: &RawRosAdapter) -> Result<(), ConfigError> {
     match a.reset.as_str() {
         "disabled" | "unauthenticated" => {}
         "sros2" if a.security_enclave.is_empty() => {
@@ -183,6 +208,11 @@ fn validate_adapter(a: &RawRosAdapter) -> Result<(), ConfigError> {
             ),
         });
     }
+    Ok(())
+}
+
+/// Standstill, the stop path's checks and the stop's measurement.
+fn validate_adapter_stops(a: &RawRosAdapter) -> Result<(), ConfigError> {
     range(
         "ros.adapter.reset_standstill_rad_s",
         a.reset_standstill_rad_s,
@@ -225,11 +255,5 @@ fn validate_adapter(a: &RawRosAdapter) -> Result<(), ConfigError> {
         30.0,
         "must be ≥ 0.1 and ≤ 30",
     )?;
-    if a.use_sim_time {
-        return Err(ConfigError::Invalid {
-            key: "ros.adapter.use_sim_time".into(),
-            message: "simulated time (Gazebo's /clock) is not supported: the contract's stamps are the robot computer's monotonic clock, and sim-time stamps are never forwarded as if they were; run the simulation on the system clock (use_sim_time false), or feed faultmon from the simulator over shared memory".into(),
-        });
-    }
     Ok(())
 }
