@@ -672,3 +672,184 @@ mod corrupt {
         }
     }
 }
+
+/// A recording written from a real engine's stream, with every kind of message in it: each
+/// message carries exactly the fields its channel's schema declares (the writer and the schema
+/// table cannot drift apart), and every channel has at least one message.
+#[test]
+fn every_recorded_message_carries_exactly_its_schemas_fields() {
+    use faultmon_engine::events::Event as E;
+    use faultmon_flight_file::{self as file, Timed};
+    let cfg = faultmon_config::Config::from_toml(
+        "[robot]\ngeometry = \"omni4\"\nwheel_radius_m = 0.1\nhalf_length_m = 0.2\nhalf_width_m = 0.2\n[imu]\n",
+        "t",
+    )
+    .unwrap();
+    let mut e = faultmon_engine::Engine::new(cfg.clone(), 0);
+    let d =
+        faultmon_core::testing::drive(&cfg.kinematics, &[(400, [0.3, 0.0, 0.2])], 100, 10, None);
+    let mut w = file::Window {
+        event: file::Event {
+            trigger: file::Trigger::Fault,
+            at_ns: 1,
+            from: e.safety_state(0),
+            to: e.safety_state(0),
+            isolated_wheel: 1,
+            scale_error: -0.2,
+            reset: None,
+        },
+        from_ns: 0,
+        to_ns: u64::MAX,
+        daemon_start_ns: 0,
+        complete_history: true,
+        counters_at_close: [0; faultmon_contract::STATUS_COUNTERS],
+        ring_overwrites: 0,
+        encoders: vec![],
+        poses: vec![],
+        imu: vec![],
+        resets: vec![],
+        states: vec![],
+        statuses: vec![],
+        ros: vec![Timed {
+            at_ns: 1,
+            order: 0,
+            value: faultmon_contract::RosStatus::default(),
+        }],
+        verdicts: vec![],
+        config: std::sync::Arc::new(file::RecordedConfig::of(&cfg)),
+    };
+    let mut pi = 0;
+    let take = |e: &mut faultmon_engine::Engine, w: &mut file::Window| {
+        e.take_events(|ev| {
+            let (at_ns, order) = (ev.at_ns, ev.order);
+            match ev.event {
+                E::Encoder(value) => w.encoders.push(Timed {
+                    at_ns,
+                    order,
+                    value,
+                }),
+                E::Pose(value) => w.poses.push(Timed {
+                    at_ns,
+                    order,
+                    value,
+                }),
+                E::Imu(value) => w.imu.push(Timed {
+                    at_ns,
+                    order,
+                    value,
+                }),
+                E::Verdict(value) => w.verdicts.push(Timed {
+                    at_ns,
+                    order,
+                    value,
+                }),
+                E::State { state, .. } => w.states.push(Timed {
+                    at_ns,
+                    order,
+                    value: state,
+                }),
+                E::Reset {
+                    request,
+                    origin,
+                    accepted,
+                    ..
+                } => w.resets.push(Timed {
+                    at_ns,
+                    order,
+                    value: file::ResetRecord {
+                        request,
+                        publisher: origin,
+                        accepted,
+                    },
+                }),
+                E::Attribution { .. } => {}
+            }
+        })
+    };
+    for (k, s) in d.encoders.iter().enumerate() {
+        let now = s.stamp_ns;
+        e.on_encoder(
+            &faultmon_contract::EncoderSample {
+                stamp_ns: now,
+                seq: k as u64 + 1,
+                wheel_count: 4,
+                _reserved: 0,
+                position_rad: s.angles_rad,
+            },
+            now,
+        );
+        e.on_imu(
+            &faultmon_contract::ImuSample {
+                stamp_ns: now,
+                seq: k as u64 + 1,
+                angular_velocity_rad_s: [0.0, 0.0, 0.2],
+                linear_acceleration_m_s2: [0.0, 0.0, 9.81],
+                flags: 0,
+                _reserved: 0,
+            },
+            now,
+        );
+        while pi < d.poses.len() && d.poses[pi].stamp_ns <= now {
+            let p = d.poses[pi].pose;
+            e.on_pose(
+                &faultmon_contract::PoseSample {
+                    stamp_ns: d.poses[pi].stamp_ns,
+                    seq: pi as u64 + 1,
+                    x_m: p.x,
+                    y_m: p.y,
+                    theta_rad: p.theta,
+                    flags: 0,
+                    _reserved: 0,
+                },
+                now,
+            );
+            pi += 1;
+        }
+        if k == 200 {
+            e.on_reset(
+                &faultmon_contract::ResetRequest {
+                    stamp_ns: now,
+                    seq: 1,
+                },
+                7,
+                now,
+                now,
+            );
+            w.statuses.push(Timed {
+                at_ns: now,
+                order: 0,
+                value: e.status(now, 100_000_000),
+            });
+        }
+        if k % 10 == 0 {
+            e.safety_state(now);
+        }
+        take(&mut e, &mut w);
+    }
+    let dir = std::env::temp_dir().join(format!("faultmon-schema-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("all.mcap");
+    file::write(&path, &w, 0).unwrap();
+    let buf = std::fs::read(&path).unwrap();
+    let mut seen = std::collections::BTreeSet::new();
+    file::mcap_read::for_each_message(&buf, |m| {
+        let want: std::collections::BTreeSet<&str> = file::schema_fields(m.topic)
+            .unwrap_or_else(|| panic!("{}: not a channel of the schema table", m.topic))
+            .into_iter()
+            .collect();
+        let v: serde_json::Value = serde_json::from_slice(m.data).unwrap();
+        let got: std::collections::BTreeSet<&str> =
+            v.as_object().unwrap().keys().map(String::as_str).collect();
+        assert_eq!(
+            got, want,
+            "{}: the message's fields and its schema's",
+            m.topic
+        );
+        seen.insert(m.topic.to_string());
+    })
+    .unwrap();
+    let all: std::collections::BTreeSet<String> =
+        file::topic::ALL.iter().map(|t| t.to_string()).collect();
+    assert_eq!(seen, all, "every channel has a message");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -292,6 +292,10 @@ const SCHEMAS: [(&str, &str, &[(&str, &str)]); 11] = [
             ("window_p_thresh", "nums"),
             ("cusum", "nums"),
             ("cusum_threshold", "nums"),
+            (
+                "wheel_evaluated",
+                r#"{"type":"array","items":{"type":"boolean"},"description":"per wheel: the wheel test evaluated it this observation"}"#,
+            ),
             ("wheel_scale_error", "nums"),
             ("wheel_ci_low", "nums"),
             ("wheel_ci_high", "nums"),
@@ -365,6 +369,15 @@ const SCHEMAS: [(&str, &str, &[(&str, &str)]); 11] = [
         ],
     ),
 ];
+
+/// The fields channel `topic`'s schema declares (`None`: not one of faultmon's channels): what
+/// every message on it carries, no more and no less.
+pub fn schema_fields(topic: &str) -> Option<Vec<&'static str>> {
+    SCHEMAS
+        .iter()
+        .find(|(t, _, _)| *t == topic)
+        .map(|(_, _, fields)| fields.iter().map(|(k, _)| *k).collect())
+}
 
 fn schemas() -> BTreeMap<&'static str, (&'static str, String)> {
     SCHEMAS
