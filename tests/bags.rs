@@ -718,114 +718,68 @@ fn every_recorded_message_carries_exactly_its_schemas_fields() {
         verdicts: vec![],
         config: std::sync::Arc::new(file::RecordedConfig::of(&cfg)),
     };
-    let mut pi = 0;
+    fn timed<T>(ev: &faultmon_engine::events::Numbered, value: T) -> Timed<T> {
+        Timed {
+            at_ns: ev.at_ns,
+            order: ev.order,
+            value,
+        }
+    }
     let take = |e: &mut faultmon_engine::Engine, w: &mut file::Window| {
-        e.take_events(|ev| {
-            let (at_ns, order) = (ev.at_ns, ev.order);
-            match ev.event {
-                E::Encoder(value) => w.encoders.push(Timed {
-                    at_ns,
-                    order,
-                    value,
-                }),
-                E::Pose(value) => w.poses.push(Timed {
-                    at_ns,
-                    order,
-                    value,
-                }),
-                E::Imu(value) => w.imu.push(Timed {
-                    at_ns,
-                    order,
-                    value,
-                }),
-                E::Verdict(value) => w.verdicts.push(Timed {
-                    at_ns,
-                    order,
-                    value,
-                }),
-                E::State { state, .. } => w.states.push(Timed {
-                    at_ns,
-                    order,
-                    value: state,
-                }),
-                E::Reset {
+        e.take_events(|ev| match ev.event {
+            E::Encoder(v) => w.encoders.push(timed(ev, v)),
+            E::Pose(v) => w.poses.push(timed(ev, v)),
+            E::Imu(v) => w.imu.push(timed(ev, v)),
+            E::Verdict(v) => w.verdicts.push(timed(ev, v)),
+            E::State { state, .. } => w.states.push(timed(ev, state)),
+            E::Reset {
+                request,
+                origin,
+                accepted,
+                ..
+            } => w.resets.push(timed(
+                ev,
+                file::ResetRecord {
                     request,
-                    origin,
+                    publisher: origin,
                     accepted,
-                    ..
-                } => w.resets.push(Timed {
-                    at_ns,
-                    order,
-                    value: file::ResetRecord {
-                        request,
-                        publisher: origin,
-                        accepted,
-                    },
-                }),
-                E::Attribution { .. } => {}
-            }
+                },
+            )),
+            E::Attribution { .. } => {}
         })
     };
-    for (k, s) in d.encoders.iter().enumerate() {
-        let now = s.stamp_ns;
-        e.on_encoder(
-            &faultmon_contract::EncoderSample {
-                stamp_ns: now,
-                seq: k as u64 + 1,
-                wheel_count: 4,
-                _reserved: 0,
-                position_rad: s.angles_rad,
-            },
-            now,
-        );
-        e.on_imu(
-            &faultmon_contract::ImuSample {
+    crate::engine_properties::feed_drive(
+        &mut e,
+        &d,
+        |_, _| {},
+        |e, k, now| {
+            let imu = faultmon_contract::ImuSample {
                 stamp_ns: now,
                 seq: k as u64 + 1,
                 angular_velocity_rad_s: [0.0, 0.0, 0.2],
                 linear_acceleration_m_s2: [0.0, 0.0, 9.81],
                 flags: 0,
                 _reserved: 0,
-            },
-            now,
-        );
-        while pi < d.poses.len() && d.poses[pi].stamp_ns <= now {
-            let p = d.poses[pi].pose;
-            e.on_pose(
-                &faultmon_contract::PoseSample {
-                    stamp_ns: d.poses[pi].stamp_ns,
-                    seq: pi as u64 + 1,
-                    x_m: p.x,
-                    y_m: p.y,
-                    theta_rad: p.theta,
-                    flags: 0,
-                    _reserved: 0,
-                },
-                now,
-            );
-            pi += 1;
-        }
-        if k == 200 {
-            e.on_reset(
-                &faultmon_contract::ResetRequest {
+            };
+            e.on_imu(&imu, now);
+            if k == 200 {
+                let r = faultmon_contract::ResetRequest {
                     stamp_ns: now,
                     seq: 1,
-                },
-                7,
-                now,
-                now,
-            );
-            w.statuses.push(Timed {
-                at_ns: now,
-                order: 0,
-                value: e.status(now, 100_000_000),
-            });
-        }
-        if k % 10 == 0 {
-            e.safety_state(now);
-        }
-        take(&mut e, &mut w);
-    }
+                };
+                e.on_reset(&r, 7, now, now);
+                w.statuses.push(Timed {
+                    at_ns: now,
+                    order: 0,
+                    value: e.status(now, 100_000_000),
+                });
+            }
+            if k % 10 == 0 {
+                e.safety_state(now);
+            }
+            take(e, &mut w);
+        },
+    );
     let dir = std::env::temp_dir().join(format!("faultmon-schema-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("all.mcap");

@@ -500,7 +500,7 @@ fn turning_drive_with_a_short_wheel() -> faultmon_core::testing::Drive {
 
 /// Feeds drive `d` to `e` at the samples' stamps: encoder sample `k` as `edit` leaves it, then the
 /// poses it covers, then `after(e, k, now)`.
-fn feed_drive(
+pub(crate) fn feed_drive(
     e: &mut Engine,
     d: &faultmon_core::testing::Drive,
     edit: impl Fn(usize, &mut EncoderSample),
