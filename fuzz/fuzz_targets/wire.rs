@@ -2,11 +2,12 @@
 //! fed to the daemon's engine exactly as the daemon would, with `[imu]` configured and the heading
 //! test active. Properties checked on every input: no panic; every sample counted as accepted or
 //! rejected; never OK while an input (the IMU included) has sent only rejected samples past its
-//! deadline.
+//! deadline; each input in the engine's event stream once, its numbers without a gap.
 #![no_main]
 
 use faultmon_config::Config;
 use faultmon_contract::{counter, state, EncoderSample, ImuSample, PoseSample, ResetRequest};
+use faultmon_engine::events::Event;
 use faultmon_engine::Engine;
 use libfuzzer_sys::fuzz_target;
 use std::sync::OnceLock;
@@ -45,6 +46,7 @@ fuzz_target!(|data: &[u8]| {
     };
     let mut last_obs = None::<u64>;
     let evidence_deadline = cfg.daemon.observation_deadline_ns;
+    let mut next_order = 1u64;
     // Records of 1 tag byte + 2 bytes of time step + payload bytes.
     let mut i = 0;
     while i + 3 <= data.len() {
@@ -111,12 +113,27 @@ fuzz_target!(|data: &[u8]| {
                         stamp_ns: u64_at(p, 0),
                         seq: u64_at(p, 8),
                     },
+                    u128::from(tag),
                     now,
                     earliest,
                 );
                 i += 16;
             }
         }
+        // The engine's stream: the one input just given, numbered right after the last event.
+        let mut inputs_in_stream = 0;
+        e.take_events(|ev| {
+            assert_eq!(
+                ev.order, next_order,
+                "the event stream skipped or repeated a number"
+            );
+            next_order += 1;
+            inputs_in_stream += u32::from(matches!(
+                ev.event,
+                Event::Encoder(_) | Event::Pose(_) | Event::Imu(_) | Event::Reset { .. }
+            ));
+        });
+        assert_eq!(inputs_in_stream, 1, "each input is in the stream once");
         let after = e.status(now, 1).counters;
         if after[counter::ENCODER_ACCEPTED] > before[counter::ENCODER_ACCEPTED] {
             last_enc_ok = Some(now);
