@@ -10,7 +10,6 @@ use faultmon_client::ports::Receiver;
 use faultmon_config::signals::Signals;
 use faultmon_config::Config;
 use faultmon_contract::RecorderStatus;
-use faultmon_engine::events::Event;
 use faultmon_engine::Engine;
 use iceoryx2::prelude::*;
 use std::path::Path;
@@ -51,8 +50,8 @@ impl Running<'_> {
         let ports = self.ports;
         let now = monotonic_ns();
         let first = engine.safety_state(now);
-        deliver(ports, engine, self.recorder.as_mut())?;
-        ports.safety.notify()?;
+        ports.safety.send(first)?;
+        record(engine, self.recorder.as_mut());
         self.persist(engine);
         let mut last_publish = now;
         let mut last_status = now;
@@ -106,9 +105,10 @@ impl Running<'_> {
                 // reads it; the notification after it wakes a waiting consumer, a system call that
                 // is the kernel's cost (17 µs at p50 here, the same for the relay the benchmark
                 // compares with: docs/performance.md).
-                deliver(ports, engine, self.recorder.as_mut())?;
+                ports.safety.send_silently(last_state)?;
                 timing.published(now, monotonic_ns());
                 ports.safety.notify()?;
+                record(engine, self.recorder.as_mut());
                 last_publish = now;
             }
             if let Some(r) = self.recorder.as_mut() {
@@ -146,7 +146,6 @@ impl Running<'_> {
         let mut rec = self.recorder.as_mut();
         if read.encoders {
             inputs += drain_input(
-                ports,
                 &ports.encoders,
                 &ENCODERS,
                 now,
@@ -156,18 +155,10 @@ impl Running<'_> {
             )?;
         }
         if read.pose {
-            inputs += drain_input(
-                ports,
-                &ports.pose,
-                &POSES,
-                now,
-                engine,
-                timing,
-                rec.as_deref_mut(),
-            )?;
+            inputs += drain_input(&ports.pose, &POSES, now, engine, timing, rec.as_deref_mut())?;
         }
         if let (true, Some(imu)) = (read.imu, &ports.imu) {
-            inputs += drain_input(ports, imu, &IMU, now, engine, timing, rec.as_deref_mut())?;
+            inputs += drain_input(imu, &IMU, now, engine, timing, rec.as_deref_mut())?;
         }
         if read.reset {
             // Requests in this batch arrived after the previous read of the queue.
@@ -176,7 +167,7 @@ impl Running<'_> {
                 engine.on_reset(&r, publisher, now, earliest_arrival);
                 timing.input(r.stamp_ns);
                 inputs += 1;
-                deliver(ports, engine, rec.as_deref_mut())?;
+                record(engine, rec.as_deref_mut());
             }
             *reset_read_at = monotonic_ns();
         }
@@ -285,7 +276,6 @@ const IMU: Input<faultmon_contract::ImuSample> = Input {
 /// Drains one input's subscriber: each sample into the engine, and the engine's events taken
 /// after each. Returns how many samples were read.
 fn drain_input<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
-    ports: &Ports,
     port: &Receiver<T>,
     input: &Input<T>,
     now: u64,
@@ -298,30 +288,21 @@ fn drain_input<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
         (input.feed)(engine, &s, now);
         timing.input((input.stamp)(&s));
         n += 1;
-        deliver(ports, engine, rec.as_deref_mut())?;
+        record(engine, rec.as_deref_mut());
     }
     Ok(n)
 }
 
-/// Takes the engine's events in its order: the states to the safety port (the loop notifies
-/// after its timing), every event to the recorder when recording.
-fn deliver(
-    ports: &Ports,
-    engine: &mut Engine,
-    mut rec: Option<&mut Recorder>,
-) -> Result<(), DaemonError> {
-    let mut sent = Ok(0);
+/// Takes the engine's events, handing them to the recorder in the engine's order when recording
+/// (taken either way: the queue is the engine's, bounded). The safety port sends the state
+/// `safety_state` returns, the same value as its `State` event, so a publication never depends
+/// on the queue's room.
+fn record(engine: &mut Engine, mut rec: Option<&mut Recorder>) {
     engine.take_events(|e| {
-        if let Event::State { state, .. } = &e.event {
-            if sent.is_ok() {
-                sent = ports.safety.send_silently(*state);
-            }
-        }
         if let Some(r) = rec.as_deref_mut() {
             r.event(e);
         }
     });
-    sent.map(|_| ()).map_err(DaemonError::from)
 }
 
 pub(super) fn reload(path: &Path, engine: &mut Engine) {

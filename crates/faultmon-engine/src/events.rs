@@ -1,8 +1,8 @@
 //! The engine's one ordered stream out: every input it took in, every verdict, every change of
 //! attribution and every state it published, numbered in the order they happened.
 //!
-//! The daemon's safety port sends the [`Event::State`]s, the flight recorder keeps all of them
-//! with their numbers, and the recording's reader puts the inputs back in that order, so that
+//! The flight recorder keeps every event with its number (the safety port sends the state
+//! `Engine::safety_state` returns, the same value as its [`Event::State`]), and the recording's reader puts the inputs back in that order, so that
 //! no consumer has to know in which order the loop drains its inputs: the engine says it.
 //! Fixed-size, so that the per-sample path allocates nothing; a consumer that does not take the
 //! events between two inputs loses the newest ones, counted in [`EventQueue::missed`].

@@ -3,8 +3,8 @@
 //! Checks what the wire contract promises (wheel_count ≤ 8, reserved fields 0, known flag bits,
 //! stamps not in the future), feeds the core, keeps the safety state machine, and logs each
 //! transition once with its cause, isolation and numbers. What it takes in and decides leaves it
-//! as one numbered stream ([`events`]), which the daemon's safety port, the flight recorder and
-//! the recording's replay read alike. The caller passes the time; the per-sample path allocates
+//! as one numbered stream ([`events`]), which the flight recorder, the recording's replay and the
+//! lab read alike. The caller passes the time; the per-sample path allocates
 //! nothing and logs nothing.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
