@@ -1,9 +1,9 @@
 //! `faultmon run`: the long-running monitor on iceoryx2 shared memory.
 //!
 //! One node; subscribers on the encoder and pose services and their listeners, a listener on
-//! the reset service, all attached to one WaitSet together with an interval (the poll interval,
-//! which also paces heartbeats and housekeeping) — or, with `daemon.busy_poll`, no WaitSet wait
-//! at all: the loop spins on the inputs. Each wake-up (or pass) drains every input into the
+//! the reset service, all attached to one WaitSet together with the heartbeat's deadline (the
+//! only timer: the loop wakes on the inputs' notifications and on it) — or, with
+//! `daemon.busy_poll`, no WaitSet wait at all: the loop spins on the inputs. Each wake-up (or pass) drains every input into the
 //! [`Engine`], publishes a SafetyState when an input was processed, when the state changed, or
 //! when the heartbeat is due, and publishes the status service on its own interval.
 
@@ -109,6 +109,52 @@ fn internal(what: &'static str, e: impl std::error::Error + Send + Sync + 'stati
 /// Runs the daemon until SIGTERM/SIGINT (or `signals.request_stop()`).
 pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Result<(), DaemonError> {
     let cfg = Config::from_file(&opts.config_path)?;
+    let state_file = checked_state_file(&cfg)?;
+    let domain = faultmon_config::ipc::domain_config(&cfg.daemon)?;
+    let dead = cleanup_dead_nodes(&domain);
+    let node = shm::node(&domain, &cfg.daemon.domain.node_name)?;
+    let ports = open_ports(&node, &cfg)?;
+    log_started(opts, &cfg, &domain, dead);
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| internal("create WaitSet", e))?;
+    let attached = Attached::new(
+        &waitset,
+        &ports,
+        Duration::from_nanos(cfg.daemon.heartbeat_ns),
+    )?;
+    apply_realtime(&cfg.realtime)?;
+    let start_ns = monotonic_ns();
+    let recorder = start_recorder(&cfg, start_ns)?;
+    let daemon = cfg.daemon.clone();
+    let mut engine = Engine::new(cfg, start_ns);
+    restore_latch(state_file.as_deref(), &mut engine);
+    let persister = state_file
+        .map(crate::daemon::persist::Persister::start)
+        .transpose()
+        .map_err(|e| internal("start the state file's thread", e))?;
+    let guard = start_domain_guard(&domain, &daemon)?;
+    let mut run = Running {
+        ports: &ports,
+        node: &node,
+        waitset: &waitset,
+        wakers: attached.wakers(),
+        persister,
+        guard,
+        recorder,
+    };
+    let result = run.serve(opts, signals, hooks, &mut engine);
+    // Every exit of the loop, error or not, ends here: tell systemd, publish the last state.
+    hooks.stopping();
+    shut_down(&mut run, &mut engine);
+    // Ports, WaitSet and node are dropped on return: every shared-memory resource is released.
+    result
+}
+
+/// The latch's file (`daemon.state_file`, else `$STATE_DIRECTORY/latch`, else none), its
+/// directory checked before anything starts.
+fn checked_state_file(cfg: &Config) -> Result<Option<PathBuf>, DaemonError> {
     let state_file = crate::daemon::latch::resolve(
         cfg.daemon.state_file.as_deref(),
         std::env::var("STATE_DIRECTORY").ok().as_deref(),
@@ -121,11 +167,11 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         };
         crate::daemon::latch::check_location(p, key)?;
     }
-    let domain = faultmon_config::ipc::domain_config(&cfg.daemon)?;
-    let dead = cleanup_dead_nodes(&domain);
-    let node = shm::node(&domain, &cfg.daemon.domain.node_name)?;
-    let ports = open_ports(&node, &cfg)?;
-    let d = cfg.daemon.clone();
+    Ok(state_file)
+}
+
+fn log_started(opts: &RunOptions, cfg: &Config, domain: &iceoryx2::config::Config, dead: usize) {
+    let d = &cfg.daemon;
     tracing::info!(
         config = %opts.config_path.display(),
         root_path = %domain.global.root_path(),
@@ -139,55 +185,82 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         dead_nodes_cleaned = dead,
         "faultmon started"
     );
+}
 
-    let waitset = WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-        .map_err(|e| internal("create WaitSet", e))?;
-    let _enc_guard = waitset
-        .attach_notification(&ports.encoders.listener)
-        .map_err(|e| internal("attach encoders", e))?;
-    let _pose_guard = waitset
-        .attach_notification(&ports.pose.listener)
-        .map_err(|e| internal("attach pose", e))?;
-    let _imu_guard = match &ports.imu {
-        Some(imu) => Some(
-            waitset
-                .attach_notification(&imu.listener)
-                .map_err(|e| internal("attach imu", e))?,
-        ),
-        None => None,
-    };
-    let _reset_guard = waitset
-        .attach_notification(&ports.reset.listener)
-        .map_err(|e| internal("attach reset", e))?;
-    let tick = Duration::from_nanos(d.heartbeat_ns);
-    let _tick_guard = waitset
-        .attach_interval(tick)
-        .map_err(|e| internal("attach interval", e))?;
+/// The WaitSet's attachments: each input's listener, the reset's, and the heartbeat's deadline.
+/// Held for the loop's life (dropping one detaches it).
+struct Attached<'w, 'p> {
+    encoders: WaitSetGuard<'w, 'p, ipc::Service>,
+    pose: WaitSetGuard<'w, 'p, ipc::Service>,
+    imu: Option<WaitSetGuard<'w, 'p, ipc::Service>>,
+    reset: WaitSetGuard<'w, 'p, ipc::Service>,
+    tick: WaitSetGuard<'w, 'static, ipc::Service>,
+}
 
-    let failures = crate::daemon::realtime::apply(&cfg.realtime);
+impl<'w, 'p> Attached<'w, 'p> {
+    fn new(
+        waitset: &'w WaitSet<ipc::Service>,
+        ports: &'p ports::Ports,
+        tick: Duration,
+    ) -> Result<Self, DaemonError> {
+        let imu = match &ports.imu {
+            Some(imu) => Some(
+                waitset
+                    .attach_notification(&imu.listener)
+                    .map_err(|e| internal("attach imu", e))?,
+            ),
+            None => None,
+        };
+        Ok(Attached {
+            encoders: waitset
+                .attach_notification(&ports.encoders.listener)
+                .map_err(|e| internal("attach encoders", e))?,
+            pose: waitset
+                .attach_notification(&ports.pose.listener)
+                .map_err(|e| internal("attach pose", e))?,
+            imu,
+            reset: waitset
+                .attach_notification(&ports.reset.listener)
+                .map_err(|e| internal("attach reset", e))?,
+            tick: waitset
+                .attach_interval(tick)
+                .map_err(|e| internal("attach interval", e))?,
+        })
+    }
+
+    fn wakers(&self) -> Wakers {
+        Wakers {
+            encoders: WaitSetAttachmentId::from_guard(&self.encoders),
+            pose: WaitSetAttachmentId::from_guard(&self.pose),
+            imu: self.imu.as_ref().map(WaitSetAttachmentId::from_guard),
+            reset: WaitSetAttachmentId::from_guard(&self.reset),
+            tick: WaitSetAttachmentId::from_guard(&self.tick),
+        }
+    }
+}
+
+/// `[realtime]` as far as the system grants it: each option not obtained is a warning, or (with
+/// `realtime.required`) the reason not to start.
+fn apply_realtime(rt: &faultmon_config::raw::RawRealtime) -> Result<(), DaemonError> {
+    let failures = crate::daemon::realtime::apply(rt);
     for f in &failures {
         tracing::warn!("real-time option not obtained: {f}");
     }
-    if cfg.realtime.required && !failures.is_empty() {
+    if rt.required && !failures.is_empty() {
         return Err(DaemonError::Realtime(failures));
     }
-    let start_ns = monotonic_ns();
-    let recorder = start_recorder(&cfg, start_ns)?;
-    let mut engine = Engine::new(cfg, start_ns);
-    restore_latch(state_file.as_deref(), &mut engine);
-    let persister = match state_file {
-        Some(p) => Some(
-            crate::daemon::persist::Persister::start(p)
-                .map_err(|e| internal("start the state file's thread", e))?,
-        ),
-        None => None,
-    };
-    let guard = crate::daemon::domain_guard::DomainGuard::start(
+    Ok(())
+}
+
+/// The thread that stops the daemon when its own services' files or the domain's root vanish.
+fn start_domain_guard(
+    domain: &iceoryx2::config::Config,
+    d: &faultmon_config::DaemonConfig,
+) -> Result<crate::daemon::domain_guard::DomainGuard, DaemonError> {
+    crate::daemon::domain_guard::DomainGuard::start(
         domain.clone(),
-        std::path::PathBuf::from(domain.global.root_path().to_string()),
-        std::path::PathBuf::from(domain.global.service_dir().to_string()),
+        PathBuf::from(domain.global.root_path().to_string()),
+        PathBuf::from(domain.global.service_dir().to_string()),
         [
             d.domain.safety_service(),
             d.domain.status_service(),
@@ -199,28 +272,16 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         .to_vec(),
         Duration::from_nanos(d.status_ns),
     )
-    .map_err(|e| internal("start the domain's guard thread", e))?;
-    let mut run = Running {
-        ports: &ports,
-        node: &node,
-        waitset: &waitset,
-        wakers: Wakers {
-            encoders: WaitSetAttachmentId::from_guard(&_enc_guard),
-            pose: WaitSetAttachmentId::from_guard(&_pose_guard),
-            imu: _imu_guard.as_ref().map(WaitSetAttachmentId::from_guard),
-            reset: WaitSetAttachmentId::from_guard(&_reset_guard),
-            tick: WaitSetAttachmentId::from_guard(&_tick_guard),
-        },
-        persister,
-        guard,
-        recorder,
-    };
-    let result = run.serve(opts, signals, hooks, &mut engine);
-    // Every exit of the loop, error or not, ends here: tell systemd, publish the last state.
-    hooks.stopping();
+    .map_err(|e| internal("start the domain's guard thread", e))
+}
+
+/// The loop's end, whatever ended it: the shutdown state published, the latch verified once more
+/// (a deleted file is rewritten now), open recording windows closed and written, each within the
+/// stop budget systemd gives.
+fn shut_down(run: &mut Running<'_>, engine: &mut Engine) {
     let now = monotonic_ns();
     let last = engine.shutdown_state(now);
-    let sent = ports.safety.send(last);
+    let sent = run.ports.safety.send(last);
     tracing::info!(
         state = faultmon_contract::state::name(last.state),
         cause = %faultmon_contract::cause::names(last.cause, "|"),
@@ -228,7 +289,6 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         "faultmon stopping: published the shutdown state, releasing shared memory"
     );
     if let Some(p) = run.persister.take() {
-        // The latch as it stands, verified once more (a deleted file is rewritten now).
         p.finish(
             engine.persisted_cause(),
             engine.latch_record(),
@@ -236,11 +296,8 @@ pub fn run(opts: &RunOptions, signals: &Signals, hooks: &mut dyn Hooks) -> Resul
         );
     }
     if let Some(rec) = run.recorder.take() {
-        // Open windows are closed now and written (within the stop budget systemd gives).
         rec.finish(now, &engine.counters(), Duration::from_secs(2));
     }
-    // Ports, WaitSet and node are dropped on return: every shared-memory resource is released.
-    result
 }
 
 /// The flight recorder, when `[recorder]` enables it and it has a directory: the configured

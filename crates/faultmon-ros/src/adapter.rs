@@ -341,17 +341,24 @@ impl Loop<'_> {
     /// sample from its quantity's one writer forwarded to the daemon at once.
     fn forward_inputs(&mut self, now: u64) {
         // Inputs: every subscription drained on every wake-up (the poll is edge-triggered).
-        let mut send = |r: Result<(), faultmon_client::IpcError>| {
-            if let Err(e) = r {
-                self.send_failures += 1;
-                if self.send_failures.is_power_of_two() {
-                    tracing::error!(
-                        failures = self.send_failures,
-                        "cannot send to the daemon's input service: {e}"
-                    );
-                }
-            }
-        };
+        self.forward_wheels(now);
+        self.forward_poses(now);
+        self.forward_transforms(now);
+        self.forward_imu(now);
+        for (quantity, writers) in self.inputs.new_conflicts.drain(..) {
+            let list: Vec<String> = writers.iter().map(|w| w.to_string()).collect();
+            tracing::error!(
+                quantity = %quantity,
+                writers = %list.join(", "),
+                "{quantity} has more than one writer ({}): none of its samples is forwarded (the input goes STALE, locked) until one writer remains; a second publisher of the robot's own data is a forgery, a replay or a misconfiguration",
+                list.join(", ")
+            );
+        }
+    }
+
+    /// The joint states: each wheel sample forwarded, watched for standing still (the reset's
+    /// condition) and for the stop's end.
+    fn forward_wheels(&mut self, now: u64) {
         drain(&mut self.c.wheels, |r| match r {
             Ok((js, writer)) => {
                 self.watched[0].heard(now);
@@ -369,7 +376,10 @@ impl Loop<'_> {
                             stop.distance_m
                         );
                         }
-                        send(self.shm.encoders.send(s).map(|_| ()))
+                        sent(
+                            &mut self.send_failures,
+                            self.shm.encoders.send(s).map(|_| ()),
+                        )
                     }
                     // Another part's joints (an arm): counted, nothing wrong.
                     Err(Dropped::OtherJoints) => {}
@@ -389,22 +399,19 @@ impl Loop<'_> {
         if self.inputs.wheels_in_conflict() {
             self.resets.still.clear();
         }
-        let mut pose_msg = |w: &mut Watched,
-                            h: &Header,
-                            p: &msgs::Pose,
-                            cov: Option<&msgs::Covariance>,
-                            writer: Guid,
-                            inputs: &mut Inputs| {
-            w.heard(now);
-            match inputs.pose(h, p, cov, writer, now) {
-                Ok(s) => send(self.shm.pose.send(s).map(|_| ())),
-                Err(d) => report_drop(w, Stream::Pose, &d, inputs, now),
-            }
-        };
+    }
+
+    /// The pose topic, of whichever of its three types it was found with.
+    fn forward_poses(&mut self, now: u64) {
         let w = &mut self.watched[1];
+        let mut to = PoseOut {
+            sender: &self.shm.pose,
+            failures: &mut self.send_failures,
+            now,
+        };
         match &mut self.c.pose {
             Some(PoseSub::Covariance(s)) => drain(s, |r| match r {
-                Ok((m, g)) => pose_msg(
+                Ok((m, g)) => to.pose(
                     w,
                     &m.header,
                     &m.pose.pose,
@@ -415,11 +422,11 @@ impl Loop<'_> {
                 Err(why) => undecodable(w, Stream::Pose, why, &mut self.inputs, now),
             }),
             Some(PoseSub::Stamped(s)) => drain(s, |r| match r {
-                Ok((m, g)) => pose_msg(w, &m.header, &m.pose, None, g, &mut self.inputs),
+                Ok((m, g)) => to.pose(w, &m.header, &m.pose, None, g, &mut self.inputs),
                 Err(why) => undecodable(w, Stream::Pose, why, &mut self.inputs, now),
             }),
             Some(PoseSub::Odometry(s)) => drain(s, |r| match r {
-                Ok((m, g)) => pose_msg(
+                Ok((m, g)) => to.pose(
                     w,
                     &m.header,
                     &m.pose.pose,
@@ -431,79 +438,77 @@ impl Loop<'_> {
             }),
             None => {}
         }
-        if let Some((dynamic, fixed)) = &mut self.c.tf {
-            for (sub, is_static) in [(&mut *fixed, true), (&mut *dynamic, false)] {
-                drain(sub, |r| {
-                    let (m, writer) = match r {
-                        Ok(m) => m,
-                        Err(why) => {
-                            return undecodable(w, Stream::Pose, why, &mut self.inputs, now)
-                        }
-                    };
-                    if !is_static {
-                        w.heard(now);
-                    }
-                    self.tf_out.clear();
-                    let before = self.inputs.counters[Stream::Pose as usize];
-                    match self.inputs.tf(&m, is_static, writer, now, &mut self.tf_out) {
-                        Ok(()) => {
-                            for s in &self.tf_out {
-                                send(self.shm.pose.send(*s).map(|_| ()));
-                            }
-                        }
-                        Err(e) => {
-                            if now.saturating_sub(self.tf_chain_reported) > DROP_LOG_NS {
-                                self.tf_chain_reported = now;
-                                tracing::error!(
-                                    topic = "/tf",
-                                    "the transforms cannot give the pose: {e}"
-                                );
-                            }
+    }
+
+    /// `/tf` and `/tf_static` (with `ros.pose_topic = "/tf"`): the chain's poses forwarded.
+    fn forward_transforms(&mut self, now: u64) {
+        let Some((dynamic, fixed)) = &mut self.c.tf else {
+            return;
+        };
+        let w = &mut self.watched[1];
+        for (sub, is_static) in [(&mut *fixed, true), (&mut *dynamic, false)] {
+            drain(sub, |r| {
+                let (m, writer) = match r {
+                    Ok(m) => m,
+                    Err(why) => return undecodable(w, Stream::Pose, why, &mut self.inputs, now),
+                };
+                if !is_static {
+                    w.heard(now);
+                }
+                self.tf_out.clear();
+                let before = self.inputs.counters[Stream::Pose as usize];
+                match self.inputs.tf(&m, is_static, writer, now, &mut self.tf_out) {
+                    Ok(()) => {
+                        for s in &self.tf_out {
+                            sent(&mut self.send_failures, self.shm.pose.send(*s).map(|_| ()));
                         }
                     }
-                    let after = self.inputs.counters[Stream::Pose as usize];
-                    if after.invalid > before.invalid || after.writers > before.writers {
-                        let d = Dropped::Invalid(
-                        "a transform that is not a rotation, or of an edge with more than one writer".into(),
-                    );
-                        report_drop(w, Stream::Pose, &d, &self.inputs, now);
-                    }
-                });
-            }
-        }
-        if let Some(s) = &mut self.c.imu {
-            drain(s, |r| match r {
-                Ok((m, writer)) => {
-                    self.watched[2].heard(now);
-                    match self.inputs.imu(&m, writer, now) {
-                        Ok(x) => {
-                            if let Some(sender) = &self.shm.imu {
-                                send(sender.send(x).map(|_| ()));
-                            }
-                        }
-                        Err(d) => {
-                            report_drop(&mut self.watched[2], Stream::Imu, &d, &self.inputs, now)
+                    Err(e) => {
+                        if now.saturating_sub(self.tf_chain_reported) > DROP_LOG_NS {
+                            self.tf_chain_reported = now;
+                            tracing::error!(
+                                topic = "/tf",
+                                "the transforms cannot give the pose: {e}"
+                            );
                         }
                     }
                 }
-                Err(why) => undecodable(
-                    &mut self.watched[2],
-                    Stream::Imu,
-                    why,
-                    &mut self.inputs,
-                    now,
-                ),
+                let after = self.inputs.counters[Stream::Pose as usize];
+                if after.invalid > before.invalid || after.writers > before.writers {
+                    let d = Dropped::Invalid(
+                        "a transform that is not a rotation, or of an edge with more than one writer".into(),
+                    );
+                    report_drop(w, Stream::Pose, &d, &self.inputs, now);
+                }
             });
         }
-        for (quantity, writers) in self.inputs.new_conflicts.drain(..) {
-            let list: Vec<String> = writers.iter().map(|w| w.to_string()).collect();
-            tracing::error!(
-                quantity = %quantity,
-                writers = %list.join(", "),
-                "{quantity} has more than one writer ({}): none of its samples is forwarded (the input goes STALE, locked) until one writer remains; a second publisher of the robot's own data is a forgery, a replay or a misconfiguration",
-                list.join(", ")
-            );
-        }
+    }
+
+    /// The IMU topic, when the config has one.
+    fn forward_imu(&mut self, now: u64) {
+        let Some(s) = &mut self.c.imu else {
+            return;
+        };
+        drain(s, |r| match r {
+            Ok((m, writer)) => {
+                self.watched[2].heard(now);
+                match self.inputs.imu(&m, writer, now) {
+                    Ok(x) => {
+                        if let Some(sender) = &self.shm.imu {
+                            sent(&mut self.send_failures, sender.send(x).map(|_| ()));
+                        }
+                    }
+                    Err(d) => report_drop(&mut self.watched[2], Stream::Imu, &d, &self.inputs, now),
+                }
+            }
+            Err(why) => undecodable(
+                &mut self.watched[2],
+                Stream::Imu,
+                why,
+                &mut self.inputs,
+                now,
+            ),
+        });
     }
 
     /// The stop path: twist_mux's parameters, asked for every `arm_check_s`.
@@ -711,32 +716,7 @@ impl Loop<'_> {
         let allowed = ready && !held;
         let latest: Option<SafetyState> = self.safety.latest();
         let live = self.safety.is_live(now);
-        let locked = verdict::locked(allowed);
-        if self.last_locked != Some(locked) || now >= self.next_lock {
-            if let Err(e) = self.c.lock.publish(Bool { data: locked }) {
-                tracing::error!("cannot publish the lock on {}: {e:?}", self.a.lock_topic);
-            }
-            // Zeros on the stop topic beside the lock: the base stops on its next cycle
-            // instead of at its own command timeout. Nothing while motion is allowed.
-            if locked {
-                if let Err(e) = self.c.publish_stop(realtime_ns()) {
-                    tracing::error!(
-                        "cannot publish the stop command on {}: {e}",
-                        self.a.stop_topic
-                    );
-                }
-            }
-            match (self.last_locked, locked) {
-                (Some(false), true) => self.meter.disallowed(now),
-                (Some(true), false) => self.meter.allowed(),
-                _ => {}
-            }
-            if self.last_locked.is_some() && self.last_locked != Some(locked) {
-                tracing::info!(locked, state = %latest.map_or("none", |s| state::name(s.state)), "lock changed");
-            }
-            self.last_locked = Some(locked);
-            self.next_lock = now + self.lock_period_ns;
-        }
+        self.publish_lock(now, allowed, latest.as_ref());
         self.report.set_state(
             report::flags(
                 allowed,
@@ -770,68 +750,117 @@ impl Loop<'_> {
             )
         });
         if key != self.last_state || now >= self.next_diag {
-            let mut stop_values = vec![(
-                "stop_path".to_string(),
-                if !self.a.require_armed {
-                    "not checked (ros.adapter.require_armed = false)".to_string()
-                } else if is_armed {
-                    format!("armed ({})", self.a.twist_mux_node)
-                } else {
-                    "not armed".to_string()
-                },
-            )];
-            if let Some(s) = self.meter.last {
-                stop_values.push((
-                    "last_stop".into(),
-                    format!("{:.3} s, {:.3} m", s.time_s, s.distance_m),
-                ));
-            }
-            stop_values.push((
-                "stops".into(),
-                format!(
-                    "{} complete, {} not complete within {} s",
-                    self.meter.counts.0, self.meter.counts.1, self.a.stop_timeout_s
-                ),
-            ));
-            if let Some(q) = self.rearm.quiet_for(now).filter(|_| held) {
-                stop_values.push((
-                    "rearm".into(),
-                    format!(
-                        "held after a reset: commands quiet for {:.0} of {:.0} ms",
-                        q as f64 * 1e-6,
-                        self.a.rearm_ms
-                    ),
-                ));
-            }
-            let d = verdict::diagnostics(
-                &self.hardware_id,
-                latest.as_ref(),
-                self.st.as_ref(),
-                allowed,
-                live,
-                &verdict::Graph {
-                    problems,
-                    resets: self.auth,
-                    values: &stop_values,
-                },
-                &self.inputs.counters,
-                self.inputs.clock_steps(),
-            );
-            let header = Header {
-                stamp: Time::from_ns(realtime_ns()),
-                frame_id: String::new(),
-            };
-            if let Err(e) = self.c.diagnostics.publish(DiagnosticArray {
-                header,
-                status: vec![d],
-            }) {
-                tracing::error!(
-                    "cannot publish the diagnostics on {}: {e:?}",
-                    self.a.diagnostics_topic
-                );
-            }
+            let stop_values = self.stop_values(now, held, is_armed);
+            self.publish_diagnostics(allowed, live, latest.as_ref(), problems, &stop_values);
             self.last_state = key;
             self.next_diag = now + self.diag_period_ns;
+        }
+    }
+
+    /// The lock, when it changes and every lock period; zeros on the stop topic beside it.
+    fn publish_lock(&mut self, now: u64, allowed: bool, latest: Option<&SafetyState>) {
+        let locked = verdict::locked(allowed);
+        if self.last_locked != Some(locked) || now >= self.next_lock {
+            if let Err(e) = self.c.lock.publish(Bool { data: locked }) {
+                tracing::error!("cannot publish the lock on {}: {e:?}", self.a.lock_topic);
+            }
+            // Zeros on the stop topic beside the lock: the base stops on its next cycle
+            // instead of at its own command timeout. Nothing while motion is allowed.
+            if locked {
+                if let Err(e) = self.c.publish_stop(realtime_ns()) {
+                    tracing::error!(
+                        "cannot publish the stop command on {}: {e}",
+                        self.a.stop_topic
+                    );
+                }
+            }
+            match (self.last_locked, locked) {
+                (Some(false), true) => self.meter.disallowed(now),
+                (Some(true), false) => self.meter.allowed(),
+                _ => {}
+            }
+            if self.last_locked.is_some() && self.last_locked != Some(locked) {
+                tracing::info!(locked, state = %latest.map_or("none", |s| state::name(s.state)), "lock changed");
+            }
+            self.last_locked = Some(locked);
+            self.next_lock = now + self.lock_period_ns;
+        }
+    }
+
+    /// The stop path's lines of the diagnostics: armed or not, the last stop, the counts, the
+    /// re-arm's wait.
+    fn stop_values(&self, now: u64, held: bool, is_armed: bool) -> Vec<(String, String)> {
+        let mut stop_values = vec![(
+            "stop_path".to_string(),
+            if !self.a.require_armed {
+                "not checked (ros.adapter.require_armed = false)".to_string()
+            } else if is_armed {
+                format!("armed ({})", self.a.twist_mux_node)
+            } else {
+                "not armed".to_string()
+            },
+        )];
+        if let Some(s) = self.meter.last {
+            stop_values.push((
+                "last_stop".into(),
+                format!("{:.3} s, {:.3} m", s.time_s, s.distance_m),
+            ));
+        }
+        stop_values.push((
+            "stops".into(),
+            format!(
+                "{} complete, {} not complete within {} s",
+                self.meter.counts.0, self.meter.counts.1, self.a.stop_timeout_s
+            ),
+        ));
+        if let Some(q) = self.rearm.quiet_for(now).filter(|_| held) {
+            stop_values.push((
+                "rearm".into(),
+                format!(
+                    "held after a reset: commands quiet for {:.0} of {:.0} ms",
+                    q as f64 * 1e-6,
+                    self.a.rearm_ms
+                ),
+            ));
+        }
+        stop_values
+    }
+
+    /// The adapter's `/diagnostics` line.
+    fn publish_diagnostics(
+        &mut self,
+        allowed: bool,
+        live: bool,
+        latest: Option<&SafetyState>,
+        problems: &[String],
+        stop_values: &[(String, String)],
+    ) {
+        let d = verdict::diagnostics(
+            &self.hardware_id,
+            latest,
+            self.st.as_ref(),
+            allowed,
+            live,
+            &verdict::Graph {
+                problems,
+                resets: self.auth,
+                values: stop_values,
+            },
+            &self.inputs.counters,
+            self.inputs.clock_steps(),
+        );
+        let header = Header {
+            stamp: Time::from_ns(realtime_ns()),
+            frame_id: String::new(),
+        };
+        if let Err(e) = self.c.diagnostics.publish(DiagnosticArray {
+            header,
+            status: vec![d],
+        }) {
+            tracing::error!(
+                "cannot publish the diagnostics on {}: {e:?}",
+                self.a.diagnostics_topic
+            );
         }
     }
 
@@ -1322,5 +1351,43 @@ fn reset_answer(r: Result<ResetOutcome, faultmon_client::IpcError>) -> TriggerRe
             success: false,
             message: format!("cannot send the reset request: {e}"),
         },
+    }
+}
+
+/// Counts a failed send to the daemon's input services, said at 1, 2, 4, 8… failures.
+fn sent(failures: &mut u64, r: Result<(), faultmon_client::IpcError>) {
+    if let Err(e) = r {
+        *failures += 1;
+        if failures.is_power_of_two() {
+            tracing::error!(
+                failures = *failures,
+                "cannot send to the daemon's input service: {e}"
+            );
+        }
+    }
+}
+
+/// Where a pose message's sample goes: the daemon's pose service.
+struct PoseOut<'a> {
+    sender: &'a Sender<PoseSample>,
+    failures: &'a mut u64,
+    now: u64,
+}
+
+impl PoseOut<'_> {
+    fn pose(
+        &mut self,
+        w: &mut Watched,
+        h: &Header,
+        p: &msgs::Pose,
+        cov: Option<&msgs::Covariance>,
+        writer: Guid,
+        inputs: &mut Inputs,
+    ) {
+        w.heard(self.now);
+        match inputs.pose(h, p, cov, writer, self.now) {
+            Ok(s) => sent(self.failures, self.sender.send(s).map(|_| ())),
+            Err(d) => report_drop(w, Stream::Pose, &d, inputs, self.now),
+        }
     }
 }

@@ -60,6 +60,82 @@ pub(crate) fn validate_imu(
             "between 16 and 1000000 samples",
         ));
     }
+    let gyro = validate_gyro(i)?;
+    let Pairs {
+        mu_minus,
+        mu_plus,
+        threshold,
+    } = validate_pairs(&i.heading)?;
+    let secs = |key: &str, v: f64| positive(key, v, 86_400.0).map(|s| (s * 1e9).round() as u64);
+    Ok(Some(ImuConfig {
+        service,
+        deadline_ns,
+        heading: HeadingParams {
+            history: i.history,
+            max_gap_ns,
+            max_rate_rad_s: positive("imu.max_rate_rad_s", i.max_rate_rad_s, 1000.0)?,
+            max_wait_ns,
+            gyro_scale: gyro.scale,
+            initial_bias_rad_s: i.gyro_bias_rad_s,
+            initial_bias_std_rad_s: i.gyro_bias_std_rad_s,
+            bias_limit_rad_s: gyro.bias_limit,
+            noise_density: positive("imu.gyro_noise_density", i.gyro_noise_density, 1.0)?,
+            bias_tau_still_ns: secs("imu.bias_tau_still_s", i.bias_tau_still_s)?,
+            bias_tau_moving_ns: secs("imu.bias_tau_moving_s", i.bias_tau_moving_s)?,
+            still_travel_m: positive("imu.still_travel_m", i.still_travel_m, 1.0)?,
+            mu_minus,
+            mu_plus,
+            cusum_threshold: threshold,
+            cusum_reference_ns,
+            window_ns: (positive("imu.heading.window_s", i.heading.window_s, 600.0)? * 1e9).round()
+                as u64,
+            window_sum_std: each_pair(
+                "imu.heading.sum_std",
+                i.heading.sum_std,
+                |x| x.is_finite() && x > 0.0 && x <= 100.0,
+                "must be > 0 and ≤ 100",
+            )?,
+            attribution_z: a.z,
+            attribution_margin: a.margin,
+            attribution_persist: a.persist,
+            jump_z: a.jump_z,
+            wheel_yaw_ratio: within("imu.wheel_yaw_ratio", i.wheel_yaw_ratio, 0.5, 2.0)?,
+            wheel_heading_noise_rad: wheel_heading_noise(i.wheel_heading_noise_rad)?,
+            wheel_heading_margin: within(
+                "imu.wheel_heading_margin",
+                i.wheel_heading_margin,
+                0.0,
+                0.5,
+            )?,
+        },
+    }))
+}
+
+fn each_pair(
+    key: &str,
+    vals: [f64; 3],
+    check: impl Fn(f64) -> bool,
+    allowed: &str,
+) -> Result<[f64; 3], ConfigError> {
+    for (k, &v) in vals.iter().enumerate() {
+        if !check(v) {
+            return Err(out_of_range(
+                format!("{key}[{k}] ({})", faultmon_contract::pair::NAMES[k]),
+                v,
+                allowed,
+            ));
+        }
+    }
+    Ok(vals)
+}
+
+/// The gyro's calibration, checked against each other: the bias within its limit.
+struct Gyro {
+    bias_limit: f64,
+    scale: f64,
+}
+
+fn validate_gyro(i: &RawImu) -> Result<Gyro, ConfigError> {
     let bias_limit = positive("imu.bias_limit_rad_s", i.bias_limit_rad_s, 1.0)?;
     if !(i.gyro_bias_rad_s.abs() <= bias_limit) {
         return Err(out_of_range(
@@ -83,7 +159,21 @@ pub(crate) fn validate_imu(
             "must be ≥ 0.1 and ≤ 10",
         ));
     }
-    let h = &i.heading;
+    Ok(Gyro {
+        bias_limit,
+        scale: gyro_scale,
+    })
+}
+
+/// The three pairs' acceptable intervals and thresholds, checked.
+struct Pairs {
+    mu_minus: [f64; 3],
+    mu_plus: [f64; 3],
+    threshold: [f64; 3],
+}
+
+/// `[imu.heading]`'s acceptable interval [μ−, μ+] and threshold of each pair, μ− < μ+.
+fn validate_pairs(h: &RawHeading) -> Result<Pairs, ConfigError> {
     let finite = |key: &str, v: [f64; 3]| {
         each_pair(
             key,
@@ -112,80 +202,23 @@ pub(crate) fn validate_imu(
         |x| x.is_finite() && x > 0.0 && x <= 100.0,
         "must be > 0 and ≤ 100",
     )?;
-    let secs = |key: &str, v: f64| positive(key, v, 86_400.0).map(|s| (s * 1e9).round() as u64);
-    Ok(Some(ImuConfig {
-        service,
-        deadline_ns,
-        heading: HeadingParams {
-            history: i.history,
-            max_gap_ns,
-            max_rate_rad_s: positive("imu.max_rate_rad_s", i.max_rate_rad_s, 1000.0)?,
-            max_wait_ns,
-            gyro_scale,
-            initial_bias_rad_s: i.gyro_bias_rad_s,
-            initial_bias_std_rad_s: i.gyro_bias_std_rad_s,
-            bias_limit_rad_s: bias_limit,
-            noise_density: positive("imu.gyro_noise_density", i.gyro_noise_density, 1.0)?,
-            bias_tau_still_ns: secs("imu.bias_tau_still_s", i.bias_tau_still_s)?,
-            bias_tau_moving_ns: secs("imu.bias_tau_moving_s", i.bias_tau_moving_s)?,
-            still_travel_m: positive("imu.still_travel_m", i.still_travel_m, 1.0)?,
-            mu_minus,
-            mu_plus,
-            cusum_threshold: threshold,
-            cusum_reference_ns,
-            window_ns: (positive("imu.heading.window_s", h.window_s, 600.0)? * 1e9).round() as u64,
-            window_sum_std: each_pair(
-                "imu.heading.sum_std",
-                h.sum_std,
-                |x| x.is_finite() && x > 0.0 && x <= 100.0,
-                "must be > 0 and ≤ 100",
-            )?,
-            attribution_z: a.z,
-            attribution_margin: a.margin,
-            attribution_persist: a.persist,
-            jump_z: a.jump_z,
-            wheel_yaw_ratio: within("imu.wheel_yaw_ratio", i.wheel_yaw_ratio, 0.5, 2.0)?,
-            wheel_heading_noise_rad: if i.wheel_heading_noise_rad == 0.0 {
-                0.0
-            } else {
-                within(
-                    "imu.wheel_heading_noise_rad",
-                    i.wheel_heading_noise_rad,
-                    1e-6,
-                    10.0,
-                )
-                .map_err(|_| {
-                    out_of_range(
-                        "imu.wheel_heading_noise_rad",
-                        i.wheel_heading_noise_rad,
-                        "0 (off) or between 1e-6 and 10",
-                    )
-                })?
-            },
-            wheel_heading_margin: within(
-                "imu.wheel_heading_margin",
-                i.wheel_heading_margin,
-                0.0,
-                0.5,
-            )?,
-        },
-    }))
+    Ok(Pairs {
+        mu_minus,
+        mu_plus,
+        threshold,
+    })
 }
 
-fn each_pair(
-    key: &str,
-    vals: [f64; 3],
-    check: impl Fn(f64) -> bool,
-    allowed: &str,
-) -> Result<[f64; 3], ConfigError> {
-    for (k, &v) in vals.iter().enumerate() {
-        if !check(v) {
-            return Err(out_of_range(
-                format!("{key}[{k}] ({})", faultmon_contract::pair::NAMES[k]),
-                v,
-                allowed,
-            ));
-        }
+/// `imu.wheel_heading_noise_rad`: 0 turns the wheel test's heading channel off.
+fn wheel_heading_noise(v: f64) -> Result<f64, ConfigError> {
+    if v == 0.0 {
+        return Ok(0.0);
     }
-    Ok(vals)
+    within("imu.wheel_heading_noise_rad", v, 1e-6, 10.0).map_err(|_| {
+        out_of_range(
+            "imu.wheel_heading_noise_rad",
+            v,
+            "0 (off) or between 1e-6 and 10",
+        )
+    })
 }
