@@ -386,7 +386,8 @@ impl Detectors {
         );
         let mut wheels = [WheelEstimate::NONE; MAX_WHEELS];
         let est = self.wheel.estimates();
-        wheels[..est.len()].copy_from_slice(est);
+        let est_len = est.len();
+        wheels[..est_len].copy_from_slice(est);
         let heading_fired = heading.is_some_and(|h| h.fired);
         let heading_max = heading.map_or(0.0, |h| h.score.iter().fold(0.0, |a: f64, &b| a.max(b)));
 
@@ -427,16 +428,7 @@ impl Detectors {
                 },
             ),
         ];
-        let mut fired = 0u8;
-        let mut cause = 0u32;
-        for (k, bits) in per_kind {
-            if bits != 0 {
-                fired |= k.bit();
-                if self.cfg.is_active(k) {
-                    cause |= bits;
-                }
-            }
-        }
+        let (fired, cause) = self.fired_and_cause(per_kind);
         let min_probability = probs
             .iter()
             .filter(|(k, _)| self.cfg.is_active(*k))
@@ -452,28 +444,7 @@ impl Detectors {
             None
         };
         let warning = !fault && self.warns(&paper, &window, &cusum, &wheels, heading_max);
-        let attribution = match self.heading.as_mut() {
-            Some(h) => {
-                let a = fault.then(|| {
-                    let sd = self.cfg.sigma2.map(f64::sqrt);
-                    h.settle(&BodyEvidence {
-                        translation_z: (o.residual[0].abs() / sd[0])
-                            .max(o.residual[1].abs() / sd[1]),
-                        single_wheel: isolation.is_some_and(|i| i.confident),
-                        // The wheel test's heading channel firing is heading evidence too.
-                        in_heading: cause & (FAULT_THETA | FAULT_HEADING) != 0
-                            || wheels[..est.len()]
-                                .iter()
-                                .any(|e| e.seq_fired && !e.seq_translation_fired),
-                        channel: strongest_seq(&wheels[..est.len()])
-                            .and_then(|i| self.wheel.channel_window(i)),
-                    })
-                });
-                h.adapt(o, fault, !warning);
-                a
-            }
-            None => None,
-        };
+        let attribution = self.attribute(o, fault, cause, isolation, &wheels[..est_len], warning);
         Verdict {
             observation: *o,
             paper,
@@ -489,6 +460,50 @@ impl Detectors {
             attribution,
             warning,
         }
+    }
+
+    /// Which detectors fired (`fired`, active or not) and the cause bits of the active ones.
+    fn fired_and_cause(&self, per_kind: [(DetectorKind, u32); 6]) -> (u8, u32) {
+        let mut fired = 0u8;
+        let mut cause = 0u32;
+        for (k, bits) in per_kind {
+            if bits != 0 {
+                fired |= k.bit();
+                if self.cfg.is_active(k) {
+                    cause |= bits;
+                }
+            }
+        }
+        (fired, cause)
+    }
+
+    /// The attribution of a fault verdict (`None` without a gyro or without a fault); the
+    /// heading test's bias adapts on every verdict, and only on normal ones.
+    fn attribute(
+        &mut self,
+        o: &Observation,
+        fault: bool,
+        cause: u32,
+        isolation: Option<Isolation>,
+        wheels: &[WheelEstimate],
+        warning: bool,
+    ) -> Option<Attribution> {
+        let h = self.heading.as_mut()?;
+        let a = fault.then(|| {
+            let sd = self.cfg.sigma2.map(f64::sqrt);
+            h.settle(&BodyEvidence {
+                translation_z: (o.residual[0].abs() / sd[0]).max(o.residual[1].abs() / sd[1]),
+                single_wheel: isolation.is_some_and(|i| i.confident),
+                // The wheel test's heading channel firing is heading evidence too.
+                in_heading: cause & (FAULT_THETA | FAULT_HEADING) != 0
+                    || wheels
+                        .iter()
+                        .any(|e| e.seq_fired && !e.seq_translation_fired),
+                channel: strongest_seq(wheels).and_then(|i| self.wheel.channel_window(i)),
+            })
+        });
+        h.adapt(o, fault, !warning);
+        a
     }
 
     /// Whether an active detector has passed `warn_fraction` of its threshold (in log

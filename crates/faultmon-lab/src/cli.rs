@@ -10,6 +10,7 @@ use faultmon_config::exit::Exit;
 use std::process::ExitCode;
 
 pub use crate::cli_args::{BagArgs, Cli, Command, StreamArg};
+use crate::cli_args::{ExperimentArgs, PlayArgs, ReplayArgs, SimArgs, TuneArgs};
 
 impl BagArgs {
     /// The source these arguments and `data` name (see [`replay::source`]).
@@ -152,171 +153,124 @@ fn play(
 pub fn run(cmd: Command) -> Result<Exit, Failure> {
     match cmd {
         Command::Daemon(c) => return Ok(faultmon::cli::run(c)?),
-        Command::Sim {
-            config,
-            seed,
-            profile,
-            fault,
-            epoch_ns,
-            duration,
-            streams,
-            no_notify,
-            encoder_hz,
-            pose_hz,
-            time_scale,
-            oversample,
-            record,
-            still_s,
-        } => {
-            faultmon_config::logging::init();
-            let cfg = load(&config)?;
-            let request = publishers::SimRequest {
-                seed,
-                profile,
-                faults: fault,
-                epoch_ns,
-                duration_s: duration,
-                streams: streams.into(),
-                notify: !no_notify,
-                encoder_hz,
-                pose_hz,
-                time_scale,
-                oversample,
-                record,
-                still_s,
-            };
-            publishers::sim(&cfg, &request, &signals()?)?;
-        }
-        Command::Play {
-            config,
-            data,
-            session,
-            pose_latency_ms,
-            pose_jitter_ms,
-            encoder_latency_ms,
-            imu_latency_ms,
-            batch,
-            seed,
-            lead_ms,
-        } => {
-            faultmon_config::logging::init();
-            let cfg = load(&config)?;
-            let delivery = delivery(
-                pose_latency_ms,
-                pose_jitter_ms,
-                encoder_latency_ms,
-                imu_latency_ms,
-                batch,
-                seed,
-            )?;
-            let lead = std::time::Duration::from_nanos(ms("--lead-ms", lead_ms)?);
-            play(&cfg, data, session, &delivery, lead)?;
-        }
+        Command::Sim(a) => sim(a)?,
+        Command::Play(a) => play_session(a)?,
         Command::Demo {
             config,
             fault,
             duration,
         } => return Ok(demo::demo(&config, &fault, duration)?),
-        Command::Replay {
+        Command::Replay(ReplayArgs {
             recording: Some(file),
             ..
-        } => return Ok(crate::black_box::replay_recording(&file)?),
-        Command::Replay {
-            config,
-            data,
-            bags,
-            recording: None,
-            session,
-            inject,
-            pose_lag_s,
-            every,
-            plot,
-        } => {
-            let cfg = load(&config)?;
-            let opts = replay::ReplayOptions {
-                inject,
-                pose_lag_s,
-                every_s: every,
-                plot,
-            };
-            replay::replay_sessions(&cfg, &bags.source(&cfg, data)?, &session, &opts)?;
-        }
-        Command::Experiment {
-            config,
-            runs,
-            fa_hours,
-            long_onset_s,
-            after_s,
-            real,
-            bags,
-            real_config,
-            imu_config,
-            real_imu_config,
-            figure,
-            profile,
-            suite,
-            rates,
-            bias,
-            latency,
-            markdown,
-        } => {
-            let real_source = bags.source(&load(&real_config)?, real.clone())?;
-            driver::run_experiment(&driver::ExperimentRequest {
-                config,
-                size: study::Study {
-                    runs,
-                    fa_hours,
-                    long_onset_s,
-                    after_s,
-                },
-                profile,
-                suite,
-                rates,
-                bias,
-                latency,
-                figure,
-                imu_config,
-                real_config,
-                real_imu_config,
-                real_source: (!bags.bag.is_empty() || real.exists()).then_some(real_source),
-                real,
-                markdown,
-            })?;
-        }
+        }) => return Ok(crate::black_box::replay_recording(&file)?),
+        Command::Replay(a) => replay_data(a)?,
+        Command::Experiment(a) => experiment(a)?,
         Command::Soak {
             config,
             minutes,
             speed,
         } => return Ok(soak::soak(&config, minutes, speed)?),
-        Command::Tune {
-            config,
-            data,
-            bags,
-            session,
-            false_alarms_per_hour,
-            holdout,
-            min_fault,
-        } => {
-            let cfg = load(&config)?;
-            let holdout = if holdout {
-                tune::LeaveOneOut::Run
-            } else {
-                tune::LeaveOneOut::Skip
-            };
-            let source = bags.source(&cfg, data)?;
-            tune::tune(
-                &cfg,
-                &source,
-                &session,
-                false_alarms_per_hour,
-                holdout,
-                min_fault,
-            )?;
-        }
+        Command::Tune(a) => tune_data(a)?,
         Command::Calibrate { config, data, bags } => {
             let cfg = load(&config)?;
             calibrate::calibrate(&cfg, &bags.source(&cfg, data)?)?;
         }
     }
     Ok(Exit::Success)
+}
+
+/// `faultmon-lab sim`: the simulated robot on the config's services until stopped.
+fn sim(a: SimArgs) -> Result<(), LabError> {
+    faultmon_config::logging::init();
+    let cfg = load(&a.config)?;
+    let request = publishers::SimRequest {
+        seed: a.seed,
+        profile: a.profile,
+        faults: a.fault,
+        epoch_ns: a.epoch_ns,
+        duration_s: a.duration,
+        streams: a.streams.into(),
+        notify: !a.no_notify,
+        encoder_hz: a.encoder_hz,
+        pose_hz: a.pose_hz,
+        time_scale: a.time_scale,
+        oversample: a.oversample,
+        record: a.record,
+        still_s: a.still_s,
+    };
+    publishers::sim(&cfg, &request, &signals()?)
+}
+
+/// `faultmon-lab play`: one recorded session, live, as the delivery model delivers it.
+fn play_session(a: PlayArgs) -> Result<(), LabError> {
+    faultmon_config::logging::init();
+    let cfg = load(&a.config)?;
+    let delivery = delivery(
+        a.pose_latency_ms,
+        a.pose_jitter_ms,
+        a.encoder_latency_ms,
+        a.imu_latency_ms,
+        a.batch,
+        a.seed,
+    )?;
+    let lead = std::time::Duration::from_nanos(ms("--lead-ms", a.lead_ms)?);
+    play(&cfg, a.data, a.session, &delivery, lead)
+}
+
+/// `faultmon-lab replay` of sessions (CSV or bags), with injected faults.
+fn replay_data(a: ReplayArgs) -> Result<(), LabError> {
+    let cfg = load(&a.config)?;
+    let opts = replay::ReplayOptions {
+        inject: a.inject,
+        pose_lag_s: a.pose_lag_s,
+        every_s: a.every,
+        plot: a.plot,
+    };
+    replay::replay_sessions(&cfg, &a.bags.source(&cfg, a.data)?, &a.session, &opts)
+}
+
+/// `faultmon-lab experiment`: the studies and their tables.
+fn experiment(a: ExperimentArgs) -> Result<(), LabError> {
+    let real_source = a.bags.source(&load(&a.real_config)?, a.real.clone())?;
+    driver::run_experiment(&driver::ExperimentRequest {
+        config: a.config,
+        size: study::Study {
+            runs: a.runs,
+            fa_hours: a.fa_hours,
+            long_onset_s: a.long_onset_s,
+            after_s: a.after_s,
+        },
+        profile: a.profile,
+        suite: a.suite,
+        rates: a.rates,
+        bias: a.bias,
+        latency: a.latency,
+        figure: a.figure,
+        imu_config: a.imu_config,
+        real_config: a.real_config,
+        real_imu_config: a.real_imu_config,
+        real_source: (!a.bags.bag.is_empty() || a.real.exists()).then_some(real_source),
+        real: a.real,
+        markdown: a.markdown,
+    })
+}
+
+/// `faultmon-lab tune`: a proposed config from recordings of normal driving.
+fn tune_data(a: TuneArgs) -> Result<(), LabError> {
+    let cfg = load(&a.config)?;
+    let holdout = if a.holdout {
+        tune::LeaveOneOut::Run
+    } else {
+        tune::LeaveOneOut::Skip
+    };
+    let source = a.bags.source(&cfg, a.data)?;
+    tune::tune(
+        &cfg,
+        &source,
+        &a.session,
+        a.false_alarms_per_hour,
+        holdout,
+        a.min_fault,
+    )
 }
