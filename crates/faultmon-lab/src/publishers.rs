@@ -178,28 +178,6 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
         Streams::Imu => "faultmon-sim-imu",
     };
     let node = shm::node(&domain, name)?;
-    let enc: Option<Sender<EncoderSample>> = match opts.streams {
-        Streams::Pose | Streams::Imu => None,
-        _ => Some(input_sender(
-            &node,
-            &cfg.daemon.domain.encoder_service,
-            cfg.daemon.input_buffer,
-        )?),
-    };
-    let pose: Option<Sender<PoseSample>> = match opts.streams {
-        Streams::Encoders | Streams::Imu => None,
-        _ => Some(input_sender(
-            &node,
-            &cfg.daemon.domain.pose_service,
-            cfg.daemon.input_buffer,
-        )?),
-    };
-    let imu: Option<Sender<ImuSample>> = match (opts.streams, &cfg.imu) {
-        (Streams::Both | Streams::Imu, Some(i)) => {
-            Some(input_sender(&node, &i.service, cfg.daemon.input_buffer)?)
-        }
-        _ => None,
-    };
     let epoch = opts.epoch_ns.unwrap_or_else(monotonic_ns);
     let scale = if opts.time_scale.is_finite() && opts.time_scale > 0.0 {
         opts.time_scale
@@ -215,100 +193,16 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
         opts.faults.clone(),
         epoch,
     );
-    let n = sim.wheel_count();
+    let mut out = Outputs::open(&node, cfg, opts, sim.wheel_count())?;
     let end = opts.duration_s.map(|d| epoch + (d * 1e9 / scale) as u64);
-    let mut report = SimReport::default();
-    let (mut enc_seq, mut pose_seq, mut imu_seq) = (0u64, 0u64, 0u64);
     // Fast-forward to the present without publishing (a restarted publisher rejoins the run).
-    sim.run_until(to_sim(monotonic_ns()), &mut |e| match e {
-        SimEvent::Encoder { .. } => enc_seq += 1,
-        SimEvent::Pose { .. } => pose_seq += 1,
-        SimEvent::Imu { .. } => imu_seq += 1,
-    });
+    sim.run_until(to_sim(monotonic_ns()), &mut |e| out.skip(e));
     let mut failure: Option<IpcError> = None;
-    // The previous encoder sample (wall stamp, angles), to interpolate an oversampled flood.
-    let mut last_enc: Option<(u64, [f64; faultmon_core::kinematics::MAX_WHEELS])> = None;
     while !signals.stop_requested() && failure.is_none() {
         let now = monotonic_ns();
         let until = end.map_or(now, |e| now.min(e));
         sim.run_until(to_sim(until), &mut |e| {
-            let sent = match e {
-                SimEvent::Encoder {
-                    stamp_ns,
-                    position_rad,
-                } => {
-                    let k = opts.oversample.max(1);
-                    let (t1, a1) = (to_wall(*stamp_ns), *position_rad);
-                    let (t0, a0) = last_enc.unwrap_or((t1, a1));
-                    last_enc = Some((t1, a1));
-                    let steps = if t1 > t0 { k } else { 1 };
-                    let mut out = None;
-                    for j in 1..=steps {
-                        enc_seq += 1;
-                        let f = f64::from(j) / f64::from(steps);
-                        let mut p = [0.0; MAX_WIRE_WHEELS];
-                        for i in 0..n {
-                            p[i] = a0[i] + (a1[i] - a0[i]) * f;
-                        }
-                        let stamp = t0 + ((t1 - t0) as f64 * f) as u64;
-                        if let Some(s) = enc.as_ref() {
-                            report.encoders += 1;
-                            let v = EncoderSample {
-                                stamp_ns: stamp,
-                                seq: enc_seq,
-                                wheel_count: n as u32,
-                                _reserved: 0,
-                                position_rad: p,
-                            };
-                            let r = publish(s, v, opts.notify);
-                            if r.is_err() {
-                                out = Some(r);
-                            }
-                        }
-                    }
-                    out
-                }
-                SimEvent::Imu {
-                    stamp_ns,
-                    angular_velocity_rad_s,
-                    linear_acceleration_m_s2,
-                } => {
-                    imu_seq += 1;
-                    imu.as_ref().map(|s| {
-                        report.imu += 1;
-                        let v = ImuSample {
-                            stamp_ns: to_wall(*stamp_ns),
-                            seq: imu_seq,
-                            angular_velocity_rad_s: *angular_velocity_rad_s,
-                            linear_acceleration_m_s2: *linear_acceleration_m_s2,
-                            flags: 0,
-                            _reserved: 0,
-                        };
-                        publish(s, v, opts.notify)
-                    })
-                }
-                SimEvent::Pose {
-                    stamp_ns,
-                    pose: est,
-                    ..
-                } => {
-                    pose_seq += 1;
-                    pose.as_ref().map(|s| {
-                        report.poses += 1;
-                        let v = PoseSample {
-                            stamp_ns: to_wall(*stamp_ns),
-                            seq: pose_seq,
-                            x_m: est.x,
-                            y_m: est.y,
-                            theta_rad: est.theta,
-                            flags: 0,
-                            _reserved: 0,
-                        };
-                        publish(s, v, opts.notify)
-                    })
-                }
-            };
-            if let Some(Err(e)) = sent {
+            if let Err(e) = out.send(e, &to_wall) {
                 failure.get_or_insert(e);
             }
         });
@@ -319,7 +213,158 @@ pub fn run(cfg: &Config, opts: &SimOptions, signals: &Signals) -> Result<SimRepo
     }
     match failure {
         Some(e) => Err(e),
-        None => Ok(report),
+        None => Ok(out.report),
+    }
+}
+
+/// The simulator's events as samples on the daemon's input services (those of `streams`),
+/// numbered as they come, skipped ones too.
+struct Outputs {
+    enc: Option<Sender<EncoderSample>>,
+    pose: Option<Sender<PoseSample>>,
+    imu: Option<Sender<ImuSample>>,
+    notify: bool,
+    oversample: u32,
+    wheels: usize,
+    enc_seq: u64,
+    pose_seq: u64,
+    imu_seq: u64,
+    /// The previous encoder sample (wall stamp, angles), to interpolate an oversampled flood.
+    last_enc: Option<(u64, [f64; faultmon_core::kinematics::MAX_WHEELS])>,
+    report: SimReport,
+}
+
+impl Outputs {
+    fn open(
+        node: &iceoryx2::node::Node<iceoryx2::service::ipc::Service>,
+        cfg: &Config,
+        opts: &SimOptions,
+        wheels: usize,
+    ) -> Result<Outputs, IpcError> {
+        let d = &cfg.daemon;
+        let enc = match opts.streams {
+            Streams::Pose | Streams::Imu => None,
+            _ => Some(input_sender(
+                node,
+                &d.domain.encoder_service,
+                d.input_buffer,
+            )?),
+        };
+        let pose = match opts.streams {
+            Streams::Encoders | Streams::Imu => None,
+            _ => Some(input_sender(node, &d.domain.pose_service, d.input_buffer)?),
+        };
+        let imu = match (opts.streams, &cfg.imu) {
+            (Streams::Both | Streams::Imu, Some(i)) => {
+                Some(input_sender(node, &i.service, d.input_buffer)?)
+            }
+            _ => None,
+        };
+        Ok(Outputs {
+            enc,
+            pose,
+            imu,
+            notify: opts.notify,
+            oversample: opts.oversample.max(1),
+            wheels,
+            enc_seq: 0,
+            pose_seq: 0,
+            imu_seq: 0,
+            last_enc: None,
+            report: SimReport::default(),
+        })
+    }
+
+    /// An event of the time before the publisher started: numbered, not sent.
+    fn skip(&mut self, e: &SimEvent) {
+        match e {
+            SimEvent::Encoder { .. } => self.enc_seq += 1,
+            SimEvent::Pose { .. } => self.pose_seq += 1,
+            SimEvent::Imu { .. } => self.imu_seq += 1,
+        }
+    }
+
+    /// One event, its stamp moved to the wall clock by `to_wall`; the first failure of a send.
+    fn send(&mut self, e: &SimEvent, to_wall: &dyn Fn(u64) -> u64) -> Result<(), IpcError> {
+        match e {
+            SimEvent::Encoder {
+                stamp_ns,
+                position_rad,
+            } => self.encoder(to_wall(*stamp_ns), *position_rad),
+            SimEvent::Imu {
+                stamp_ns,
+                angular_velocity_rad_s,
+                linear_acceleration_m_s2,
+            } => {
+                self.imu_seq += 1;
+                let Some(s) = &self.imu else { return Ok(()) };
+                self.report.imu += 1;
+                let v = ImuSample {
+                    stamp_ns: to_wall(*stamp_ns),
+                    seq: self.imu_seq,
+                    angular_velocity_rad_s: *angular_velocity_rad_s,
+                    linear_acceleration_m_s2: *linear_acceleration_m_s2,
+                    flags: 0,
+                    _reserved: 0,
+                };
+                publish(s, v, self.notify).map(|_| ())
+            }
+            SimEvent::Pose {
+                stamp_ns,
+                pose: est,
+                ..
+            } => {
+                self.pose_seq += 1;
+                let Some(s) = &self.pose else { return Ok(()) };
+                self.report.poses += 1;
+                let v = PoseSample {
+                    stamp_ns: to_wall(*stamp_ns),
+                    seq: self.pose_seq,
+                    x_m: est.x,
+                    y_m: est.y,
+                    theta_rad: est.theta,
+                    flags: 0,
+                    _reserved: 0,
+                };
+                publish(s, v, self.notify).map(|_| ())
+            }
+        }
+    }
+
+    /// An encoder sample at wall time `t1` — with `oversample` k, k samples interpolated from
+    /// the previous one (a flood at k times the rate along the same motion).
+    fn encoder(
+        &mut self,
+        t1: u64,
+        a1: [f64; faultmon_core::kinematics::MAX_WHEELS],
+    ) -> Result<(), IpcError> {
+        let (t0, a0) = self.last_enc.unwrap_or((t1, a1));
+        self.last_enc = Some((t1, a1));
+        let steps = if t1 > t0 { self.oversample } else { 1 };
+        let mut out = Ok(());
+        for j in 1..=steps {
+            self.enc_seq += 1;
+            let f = f64::from(j) / f64::from(steps);
+            let mut p = [0.0; MAX_WIRE_WHEELS];
+            for i in 0..self.wheels {
+                p[i] = a0[i] + (a1[i] - a0[i]) * f;
+            }
+            let stamp = t0 + ((t1 - t0) as f64 * f) as u64;
+            if let Some(s) = &self.enc {
+                self.report.encoders += 1;
+                let v = EncoderSample {
+                    stamp_ns: stamp,
+                    seq: self.enc_seq,
+                    wheel_count: self.wheels as u32,
+                    _reserved: 0,
+                    position_rad: p,
+                };
+                if let Err(e) = publish(s, v, self.notify) {
+                    out = Err(e);
+                }
+            }
+        }
+        out
     }
 }
 

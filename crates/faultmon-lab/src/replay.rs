@@ -498,10 +498,25 @@ pub fn report(
     inj: Option<&Injection>,
     every_s: f64,
 ) -> String {
-    use std::fmt::Write as _;
     let mut s = String::new();
-    let (t0, t1) = r.span_ns;
-    let secs = |t: u64| t.saturating_sub(t0) as f64 * 1e-9;
+    let secs = |t: u64| t.saturating_sub(r.span_ns.0) as f64 * 1e-9;
+    report_session(&mut s, cfg, rec, r, inj, &secs);
+    report_timeline(&mut s, cfg, r, every_s, &secs);
+    report_firsts(&mut s, cfg, r, inj, &secs);
+    s
+}
+
+/// The report's head: the session's counts, the IMU's use, the injection.
+fn report_session(
+    s: &mut String,
+    cfg: &Config,
+    rec: &Recording,
+    r: &ReplayResult,
+    inj: Option<&Injection>,
+    secs: &dyn Fn(u64) -> f64,
+) {
+    use std::fmt::Write as _;
+    let t1 = r.span_ns.1;
     let c = &r.counters;
     let _ = writeln!(
         s,
@@ -543,6 +558,17 @@ pub fn report(
     if let Some(i) = inj {
         let _ = writeln!(s, "  injected {:?} at {:.1} s", i, secs(i.onset_ns()));
     }
+}
+
+/// A line every `every_s`: each detector's worst dimension, the worst wheel, the verdict.
+fn report_timeline(
+    s: &mut String,
+    cfg: &Config,
+    r: &ReplayResult,
+    every_s: f64,
+    secs: &dyn Fn(u64) -> f64,
+) {
+    use std::fmt::Write as _;
     let names = cfg.kinematics.names();
     let mut next = every_s;
     for v in &r.verdicts {
@@ -573,6 +599,20 @@ pub fn report(
             );
         }
     }
+}
+
+/// When each detector first fired after the onset, the first warning, and the FAULT's source
+/// against the injection's.
+fn report_firsts(
+    s: &mut String,
+    cfg: &Config,
+    r: &ReplayResult,
+    inj: Option<&Injection>,
+    secs: &dyn Fn(u64) -> f64,
+) {
+    use std::fmt::Write as _;
+    let t0 = r.span_ns.0;
+    let names = cfg.kinematics.names();
     for kind in DetectorKind::ALL {
         let from = inj.map_or(t0, |i| i.onset_ns());
         match r.first_fire(kind, from) {
@@ -646,7 +686,6 @@ pub fn report(
             }
         );
     }
-    s
 }
 
 /// The attribution of the first fault at or after `from_ns` as the daemon reports it
