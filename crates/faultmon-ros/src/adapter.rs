@@ -931,122 +931,137 @@ impl Loop<'_> {
     /// Discovery, every [`DISCOVERY_NS`]: the writers of each quantity, of the adapter's own
     /// topics, and of the pose topic's types; silent topics.
     fn discover(&mut self, now: u64) -> Result<(), AdapterError> {
-        // Discovery: the writers of each quantity, of the adapter's own topics, and of the
-        // pose topic's types.
-        if now >= self.next_discovery {
-            self.next_discovery = now + DISCOVERY_NS;
-            let writers = self.c.writers();
-            self.changes.clear();
-            self.inputs.graph.prune(
-                |g| writers.iter().any(|(_, _, w)| w == g),
-                &mut self.changes,
-            );
-            for ch in &self.changes {
-                match ch {
-                    Change::Resolved { quantity, writer } => tracing::info!(
-                        quantity = %quantity,
-                        writer = %writer,
-                        "{quantity} has one writer again ({writer}): forwarded"
-                    ),
-                    Change::Released { quantity, writer } => tracing::info!(
-                        quantity = %quantity,
-                        writer = %writer,
-                        "the writer of {quantity} left the graph ({writer}): the next one to send is bound"
-                    ),
+        if now < self.next_discovery {
+            return Ok(());
+        }
+        self.next_discovery = now + DISCOVERY_NS;
+        let writers = self.c.writers();
+        self.changes.clear();
+        self.inputs.graph.prune(
+            |g| writers.iter().any(|(_, _, w)| w == g),
+            &mut self.changes,
+        );
+        for ch in &self.changes {
+            match ch {
+                Change::Resolved { quantity, writer } => tracing::info!(
+                    quantity = %quantity,
+                    writer = %writer,
+                    "{quantity} has one writer again ({writer}): forwarded"
+                ),
+                Change::Released { quantity, writer } => tracing::info!(
+                    quantity = %quantity,
+                    writer = %writer,
+                    "the writer of {quantity} left the graph ({writer}): the next one to send is bound"
+                ),
+            }
+        }
+        let base = dds_topic(&self.a.base_command_topic);
+        self.armed.base_writers = writers
+            .iter()
+            .filter(|(topic, _, _)| *topic == base)
+            .map(|(_, _, g)| *g)
+            .collect();
+        self.armed.evaluate(self.a);
+        self.check_own_topics(&writers);
+        self.check_inputs(&writers, now)?;
+        for w in &mut self.watched {
+            match w.silence(now) {
+                Some(Silence::Began) => {
+                    tracing::warn!(topic = %w.topic, "no message on {} for {:.0} s (expected: {}); the daemon goes STALE without it", w.topic, SILENCE_NS as f64 * 1e-9, if w.expects == "a pose" { "a pose".to_string() } else { ros_type(w.expects) })
+                }
+                Some(Silence::Ended) => {
+                    tracing::info!(topic = %w.topic, "messages on {} again", w.topic)
+                }
+                None => {}
+            }
+        }
+        if self.use_tf && now.saturating_sub(self.start) > SILENCE_NS {
+            if let Err(e) = self.inputs.tf_chain() {
+                if now.saturating_sub(self.tf_chain_reported) > DROP_LOG_NS {
+                    self.tf_chain_reported = now;
+                    tracing::error!(topic = "/tf", "no pose from the transforms: the chain ros.map_frame {:?} -> ros.base_frame {:?} does not connect: {e}", self.ros_cfg.map_frame, self.ros_cfg.base_frame);
                 }
             }
-            let base = dds_topic(&self.a.base_command_topic);
-            self.armed.base_writers = writers
+        }
+        Ok(())
+    }
+
+    /// The adapter's own topics: another writer on any of them is a forger.
+    fn check_own_topics(&mut self, writers: &[(String, String, Guid)]) {
+        for (t, dds) in self.own_topics.iter_mut().zip(&self.own_dds) {
+            let on: Vec<Guid> = writers
                 .iter()
-                .filter(|(topic, _, _)| *topic == base)
+                .filter(|(topic, _, _)| topic == dds)
                 .map(|(_, _, g)| *g)
                 .collect();
-            self.armed.evaluate(self.a);
-            for (t, dds) in self.own_topics.iter_mut().zip(&self.own_dds) {
-                let on: Vec<Guid> = writers
-                    .iter()
-                    .filter(|(topic, _, _)| topic == dds)
-                    .map(|(_, _, g)| *g)
-                    .collect();
-                for g in t.update(&on, &[]) {
-                    tracing::error!(topic = %t.topic, writer = %g, "another participant writes {} ({g}): only faultmon-ros may; a twist_mux hears both, so a forged lock can unlock the robot — find and stop that writer (ERROR on /diagnostics while it exists)", t.topic);
+            for g in t.update(&on, &[]) {
+                tracing::error!(topic = %t.topic, writer = %g, "another participant writes {} ({g}): only faultmon-ros may; a twist_mux hears both, so a forged lock can unlock the robot — find and stop that writer (ERROR on /diagnostics while it exists)", t.topic);
+            }
+        }
+    }
+
+    /// The input topics' writers: the pose topic's type found (and subscribed) once announced,
+    /// writers of another type named, a wrong type on any input said.
+    fn check_inputs(
+        &mut self,
+        writers: &[(String, String, Guid)],
+        now: u64,
+    ) -> Result<(), AdapterError> {
+        for (i, w) in self.watched.iter_mut().enumerate() {
+            let dds = dds_topic(&w.topic);
+            let on: Vec<(&str, Guid)> = writers
+                .iter()
+                .filter(|(topic, _, _)| *topic == dds)
+                .map(|(_, ty, g)| (ty.as_str(), *g))
+                .collect();
+            let is_pose = i == 1 && !self.use_tf;
+            if is_pose && self.c.pose.is_none() {
+                if let Some(kind) = on.iter().find_map(|(t, _)| PoseKind::from_dds(t)) {
+                    self.c.subscribe_pose(&w.topic, kind)?;
+                    tracing::info!(topic = %w.topic, r#type = %ros_type(&kind.dds()), "pose topic found");
+                    self.pose_kind = Some(kind);
+                    w.heard(now);
                 }
             }
-            for (i, w) in self.watched.iter_mut().enumerate() {
-                let dds = dds_topic(&w.topic);
-                let on: Vec<(&str, Guid)> = writers
+            if is_pose {
+                // Writers of another pose type are not read: say so, naming them (a squatter
+                // announcing a type first would otherwise blind the monitor silently).
+                let others: Vec<String> = on
                     .iter()
-                    .filter(|(topic, _, _)| *topic == dds)
-                    .map(|(_, ty, g)| (ty.as_str(), *g))
+                    .filter(|(t, _)| Some(*t) != self.pose_kind.map(|k| k.dds()).as_deref())
+                    .map(|(t, g)| format!("{} from {g}", ros_type(t)))
                     .collect();
-                let is_pose = i == 1 && !self.use_tf;
-                if is_pose && self.c.pose.is_none() {
-                    if let Some(kind) = on.iter().find_map(|(t, _)| PoseKind::from_dds(t)) {
-                        self.c.subscribe_pose(&w.topic, kind)?;
-                        tracing::info!(topic = %w.topic, r#type = %ros_type(&kind.dds()), "pose topic found");
-                        self.pose_kind = Some(kind);
-                        w.heard(now);
+                let problem = (!others.is_empty() && self.pose_kind.is_some()).then(|| {
+            format!(
+                "{}: writers of another type are not read ({}); faultmon-ros reads {} there, the type first announced",
+                w.topic,
+                others.join(", "),
+                self.pose_kind.map_or(String::new(), |k| ros_type(&k.dds()))
+            )
+        });
+                if problem != self.pose_problem {
+                    if let Some(p) = &problem {
+                        tracing::error!(topic = %w.topic, "{p}: a restart of faultmon-ros re-reads the type once only the robot's own localization announces it");
                     }
+                    self.pose_problem = problem;
                 }
+            }
+            let wrong = on.iter().map(|(t, _)| *t).find(|t| {
                 if is_pose {
-                    // Writers of another pose type are not read: say so, naming them (a squatter
-                    // announcing a type first would otherwise blind the monitor silently).
-                    let others: Vec<String> = on
-                        .iter()
-                        .filter(|(t, _)| Some(*t) != self.pose_kind.map(|k| k.dds()).as_deref())
-                        .map(|(t, g)| format!("{} from {g}", ros_type(t)))
-                        .collect();
-                    let problem = (!others.is_empty() && self.pose_kind.is_some()).then(|| {
-                    format!(
-                        "{}: writers of another type are not read ({}); faultmon-ros reads {} there, the type first announced",
+                    PoseKind::from_dds(t).is_none()
+                } else {
+                    *t != w.expects
+                }
+            });
+            if let Some(t) = wrong {
+                if w.wrong_type(t) {
+                    tracing::error!(
+                        topic = %w.topic,
+                        "a publisher on {} sends {}, but faultmon-ros reads {} there: its messages cannot be used (locked while the daemon has no evidence)",
                         w.topic,
-                        others.join(", "),
-                        self.pose_kind.map_or(String::new(), |k| ros_type(&k.dds()))
-                    )
-                });
-                    if problem != self.pose_problem {
-                        if let Some(p) = &problem {
-                            tracing::error!(topic = %w.topic, "{p}: a restart of faultmon-ros re-reads the type once only the robot's own localization announces it");
-                        }
-                        self.pose_problem = problem;
-                    }
-                }
-                let wrong = on.iter().map(|(t, _)| *t).find(|t| {
-                    if is_pose {
-                        PoseKind::from_dds(t).is_none()
-                    } else {
-                        *t != w.expects
-                    }
-                });
-                if let Some(t) = wrong {
-                    if w.wrong_type(t) {
-                        tracing::error!(
-                            topic = %w.topic,
-                            "a publisher on {} sends {}, but faultmon-ros reads {} there: its messages cannot be used (locked while the daemon has no evidence)",
-                            w.topic,
-                            ros_type(t),
-                            if is_pose { "geometry_msgs/msg/PoseWithCovarianceStamped, geometry_msgs/msg/PoseStamped or nav_msgs/msg/Odometry (or set ros.pose_topic = \"/tf\")".to_string() } else { ros_type(w.expects) }
-                        );
-                    }
-                }
-            }
-            for w in &mut self.watched {
-                match w.silence(now) {
-                    Some(Silence::Began) => {
-                        tracing::warn!(topic = %w.topic, "no message on {} for {:.0} s (expected: {}); the daemon goes STALE without it", w.topic, SILENCE_NS as f64 * 1e-9, if w.expects == "a pose" { "a pose".to_string() } else { ros_type(w.expects) })
-                    }
-                    Some(Silence::Ended) => {
-                        tracing::info!(topic = %w.topic, "messages on {} again", w.topic)
-                    }
-                    None => {}
-                }
-            }
-            if self.use_tf && now.saturating_sub(self.start) > SILENCE_NS {
-                if let Err(e) = self.inputs.tf_chain() {
-                    if now.saturating_sub(self.tf_chain_reported) > DROP_LOG_NS {
-                        self.tf_chain_reported = now;
-                        tracing::error!(topic = "/tf", "no pose from the transforms: the chain ros.map_frame {:?} -> ros.base_frame {:?} does not connect: {e}", self.ros_cfg.map_frame, self.ros_cfg.base_frame);
-                    }
+                        ros_type(t),
+                        if is_pose { "geometry_msgs/msg/PoseWithCovarianceStamped, geometry_msgs/msg/PoseStamped or nav_msgs/msg/Odometry (or set ros.pose_topic = \"/tf\")".to_string() } else { ros_type(w.expects) }
+                    );
                 }
             }
         }
