@@ -118,6 +118,109 @@ pub struct Kinematics {
     names: Vec<String>,
 }
 
+/// Wheel `i` on its own (finite, a radius, a roller that is not along the wheel) and against
+/// the wheels before it (no second wheel of the same name or the same placement).
+fn check_wheel(i: usize, w: &WheelSpec, before: &[WheelSpec]) -> Result<(), KinematicsError> {
+    finite_or(i, w, w.x_m, "x_m")?;
+    finite_or(i, w, w.y_m, "y_m")?;
+    finite_or(i, w, w.heading_rad, "heading_deg")?;
+    finite_or(i, w, w.roller_rad, "roller_deg")?;
+    if !(w.radius_m.is_finite() && w.radius_m > 0.0) {
+        return Err(KinematicsError::Radius {
+            index: i,
+            name: w.name.clone(),
+            radius: w.radius_m,
+        });
+    }
+    if w.roller_rad.sin().abs() < 0.1 {
+        return Err(KinematicsError::Roller {
+            index: i,
+            name: w.name.clone(),
+            roller_deg: w.roller_rad.to_degrees(),
+        });
+    }
+    for (k, other) in before.iter().enumerate() {
+        let what = if other.name == w.name {
+            Some("same name")
+        } else if (other.x_m - w.x_m).abs() < 1e-9
+            && (other.y_m - w.y_m).abs() < 1e-9
+            && crate::se2::wrap_angle(other.heading_rad - w.heading_rad).abs() < 1e-9
+            && crate::se2::wrap_angle(other.roller_rad - w.roller_rad).abs() < 1e-9
+        {
+            Some("same contact point and directions")
+        } else {
+            None
+        };
+        if let Some(what) = what {
+            return Err(KinematicsError::Duplicate {
+                index: i,
+                name: w.name.clone(),
+                first: k,
+                first_name: other.name.clone(),
+                what,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The least-squares inverse of the wheel matrix `j` over the body's columns `cols`; a matrix
+/// that cannot see some motion is refused, naming that motion (the right-singular vector of
+/// the smallest singular value).
+fn pseudo_inverse(
+    wheels: &[WheelSpec],
+    j: &[[f64; 3]],
+    cols: &[usize],
+) -> Result<DMatrix<f64>, KinematicsError> {
+    let n = j.len();
+    let m = DMatrix::from_fn(n, cols.len(), |r, c| j[r][cols[c]]);
+    let svd = SVD::new(m.clone(), true, true);
+    let smax = svd.singular_values.max();
+    let tol = smax * 1e-9;
+    let rank = svd.singular_values.iter().filter(|&&s| s > tol).count();
+    if rank < cols.len() {
+        // The right-singular vector of the smallest singular value spans the blind motion.
+        let (mut k_min, mut s_min) = (0, f64::INFINITY);
+        for (k, &s) in svd.singular_values.iter().enumerate() {
+            if s < s_min {
+                (k_min, s_min) = (k, s);
+            }
+        }
+        let mut null = [0.0; 3];
+        if let Some(vt) = &svd.v_t {
+            for (c, &col) in cols.iter().enumerate() {
+                null[col] = vt[(k_min, c)];
+            }
+        }
+        return Err(KinematicsError::RankDeficient {
+            wheels: wheels
+                .iter()
+                .map(|w| w.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
+            rank,
+            needed: cols.len(),
+            null_x: null[0],
+            null_y: null[1],
+            null_t: null[2],
+        });
+    }
+    let p = match svd.pseudo_inverse(tol) {
+        Ok(p) => p,
+        Err(_) => {
+            return Err(KinematicsError::RankDeficient {
+                wheels: String::new(),
+                rank,
+                needed: cols.len(),
+                null_x: 0.0,
+                null_y: 0.0,
+                null_t: 0.0,
+            })
+        }
+    };
+    Ok(p)
+}
+
 fn finite_or(
     idx: usize,
     w: &WheelSpec,
@@ -155,46 +258,7 @@ impl Kinematics {
         let mut j = [[0.0; 3]; MAX_WHEELS];
         let mut radius = [0.0; MAX_WHEELS];
         for (i, w) in wheels.iter().enumerate() {
-            finite_or(i, w, w.x_m, "x_m")?;
-            finite_or(i, w, w.y_m, "y_m")?;
-            finite_or(i, w, w.heading_rad, "heading_deg")?;
-            finite_or(i, w, w.roller_rad, "roller_deg")?;
-            if !(w.radius_m.is_finite() && w.radius_m > 0.0) {
-                return Err(KinematicsError::Radius {
-                    index: i,
-                    name: w.name.clone(),
-                    radius: w.radius_m,
-                });
-            }
-            if w.roller_rad.sin().abs() < 0.1 {
-                return Err(KinematicsError::Roller {
-                    index: i,
-                    name: w.name.clone(),
-                    roller_deg: w.roller_rad.to_degrees(),
-                });
-            }
-            for (k, other) in wheels[..i].iter().enumerate() {
-                let what = if other.name == w.name {
-                    Some("same name")
-                } else if (other.x_m - w.x_m).abs() < 1e-9
-                    && (other.y_m - w.y_m).abs() < 1e-9
-                    && crate::se2::wrap_angle(other.heading_rad - w.heading_rad).abs() < 1e-9
-                    && crate::se2::wrap_angle(other.roller_rad - w.roller_rad).abs() < 1e-9
-                {
-                    Some("same contact point and directions")
-                } else {
-                    None
-                };
-                if let Some(what) = what {
-                    return Err(KinematicsError::Duplicate {
-                        index: i,
-                        name: w.name.clone(),
-                        first: k,
-                        first_name: other.name.clone(),
-                        what,
-                    });
-                }
-            }
+            check_wheel(i, w, &wheels[..i])?;
             // n = normal of the free direction s = (cos(h+γ), sin(h+γ)); n·f = −sin γ.
             let free = w.heading_rad + w.roller_rad;
             let (nx, ny) = (-free.sin(), free.cos());
@@ -208,51 +272,7 @@ impl Kinematics {
         } else {
             &[0, 1, 2]
         };
-        let m = DMatrix::from_fn(n, cols.len(), |r, c| j[r][cols[c]]);
-        let svd = SVD::new(m.clone(), true, true);
-        let smax = svd.singular_values.max();
-        let tol = smax * 1e-9;
-        let rank = svd.singular_values.iter().filter(|&&s| s > tol).count();
-        if rank < cols.len() {
-            // The right-singular vector of the smallest singular value spans the blind motion.
-            let (mut k_min, mut s_min) = (0, f64::INFINITY);
-            for (k, &s) in svd.singular_values.iter().enumerate() {
-                if s < s_min {
-                    (k_min, s_min) = (k, s);
-                }
-            }
-            let mut null = [0.0; 3];
-            if let Some(vt) = &svd.v_t {
-                for (c, &col) in cols.iter().enumerate() {
-                    null[col] = vt[(k_min, c)];
-                }
-            }
-            return Err(KinematicsError::RankDeficient {
-                wheels: wheels
-                    .iter()
-                    .map(|w| w.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                rank,
-                needed: cols.len(),
-                null_x: null[0],
-                null_y: null[1],
-                null_t: null[2],
-            });
-        }
-        let p = match svd.pseudo_inverse(tol) {
-            Ok(p) => p,
-            Err(_) => {
-                return Err(KinematicsError::RankDeficient {
-                    wheels: String::new(),
-                    rank,
-                    needed: cols.len(),
-                    null_x: 0.0,
-                    null_y: 0.0,
-                    null_t: 0.0,
-                })
-            }
-        };
+        let p = pseudo_inverse(wheels, &j[..n], cols)?;
         let mut pinv = [[0.0; MAX_WHEELS]; 3];
         for (c, &col) in cols.iter().enumerate() {
             for r in 0..n {
