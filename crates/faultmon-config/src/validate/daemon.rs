@@ -6,6 +6,70 @@ pub(crate) fn validate_daemon(
     d: &RawDaemon,
     max_pose_interval_ms: f64,
 ) -> Result<DaemonConfig, ConfigError> {
+    let heartbeat_ns = interval_ms("daemon.heartbeat_ms", d.heartbeat_ms, 1000.0)?;
+    let encoder_deadline_ns = interval_ms(
+        "daemon.encoder_deadline_ms",
+        d.encoder_deadline_ms,
+        60_000.0,
+    )?;
+    let pose_deadline_ns = interval_ms("daemon.pose_deadline_ms", d.pose_deadline_ms, 60_000.0)?;
+    let observation_deadline_ns = interval_ms(
+        "daemon.observation_deadline_ms",
+        d.observation_deadline_ms,
+        60_000.0,
+    )?;
+    if d.observation_deadline_ms < max_pose_interval_ms {
+        return Err(out_of_range(
+            "daemon.observation_deadline_ms",
+            d.observation_deadline_ms,
+            &format!("must be ≥ alignment.max_pose_interval_ms ({max_pose_interval_ms}): no observation can take longer than that, so a shorter deadline would never be met; about 2× is the usual choice"),
+        ));
+    }
+    if !(0.05..=0.9).contains(&d.evidence_floor) {
+        return Err(out_of_range(
+            "daemon.evidence_floor",
+            d.evidence_floor,
+            "between 0.05 and 0.9 (the fraction of daemon.observation_deadline_ms that the observed intervals must cover)",
+        ));
+    }
+    let state_file = state_file(&d.state_file)?;
+    if !(1..=65_536).contains(&d.input_buffer) {
+        return Err(out_of_range(
+            "daemon.input_buffer",
+            d.input_buffer,
+            "between 1 and 65536 samples",
+        ));
+    }
+    let domain = domain(d)?;
+    Ok(DaemonConfig {
+        domain,
+        encoder_deadline_ns,
+        pose_deadline_ns,
+        observation_deadline_ns,
+        evidence_floor: d.evidence_floor,
+        state_file,
+        restart_interlock: d.restart_interlock,
+        heartbeat_ns,
+        busy_poll: d.busy_poll,
+        status_ns: if d.status_ms.is_finite() && (MIN_STATUS_MS..=60_000.0).contains(&d.status_ms) {
+            (d.status_ms * 1e6).round() as u64
+        } else {
+            return Err(out_of_range(
+                "daemon.status_ms",
+                d.status_ms,
+                &format!("must be ≥ {MIN_STATUS_MS} and ≤ 60000 (each status interval publishes six services and checks the domain's files: at 1 ms the idle daemon took half a core)"),
+            ));
+        },
+        stale_latches: d.stale_latches,
+        max_future_ns: ms_to_ns("daemon.max_future_ms", d.max_future_ms, 60_000.0)?,
+        reset_max_age_ns: ms_to_ns("daemon.reset_max_age_ms", d.reset_max_age_ms, 3_600_000.0)?,
+        reset_ack_ns: interval_ms("daemon.reset_ack_ms", d.reset_ack_ms, 60_000.0)?,
+        input_buffer: d.input_buffer,
+    })
+}
+
+/// The iceoryx2 domain and the service names: the prefix and root path as file names allow.
+fn domain(d: &RawDaemon) -> Result<faultmon_client::Domain, ConfigError> {
     let opt_str = |key: &str, v: &Option<String>| -> Result<Option<String>, ConfigError> {
         match v {
             Some(s) => service_name(key, s).map(Some),
@@ -35,91 +99,37 @@ pub(crate) fn validate_daemon(
             ));
         }
     }
-    let heartbeat_ns = interval_ms("daemon.heartbeat_ms", d.heartbeat_ms, 1000.0)?;
-    let encoder_deadline_ns = interval_ms(
-        "daemon.encoder_deadline_ms",
-        d.encoder_deadline_ms,
-        60_000.0,
-    )?;
-    let pose_deadline_ns = interval_ms("daemon.pose_deadline_ms", d.pose_deadline_ms, 60_000.0)?;
-    let observation_deadline_ns = interval_ms(
-        "daemon.observation_deadline_ms",
-        d.observation_deadline_ms,
-        60_000.0,
-    )?;
-    if d.observation_deadline_ms < max_pose_interval_ms {
-        return Err(out_of_range(
-            "daemon.observation_deadline_ms",
-            d.observation_deadline_ms,
-            &format!("must be ≥ alignment.max_pose_interval_ms ({max_pose_interval_ms}): no observation can take longer than that, so a shorter deadline would never be met; about 2× is the usual choice"),
-        ));
-    }
-    if !(0.05..=0.9).contains(&d.evidence_floor) {
-        return Err(out_of_range(
-            "daemon.evidence_floor",
-            d.evidence_floor,
-            "between 0.05 and 0.9 (the fraction of daemon.observation_deadline_ms that the observed intervals must cover)",
-        ));
-    }
-    let state_file = if d.state_file.is_empty() {
-        None
-    } else if !d.state_file.starts_with('/')
-        || d.state_file.len() > 4000
-        || d.state_file.chars().any(|c| c.is_control())
-        || d.state_file.ends_with('/')
-    {
-        return Err(out_of_range(
-            "daemon.state_file",
-            format!("{:?}", d.state_file),
-            "empty ($STATE_DIRECTORY/latch) or an absolute file path",
-        ));
-    } else {
-        Some(PathBuf::from(&d.state_file))
-    };
-    if !(1..=65_536).contains(&d.input_buffer) {
-        return Err(out_of_range(
-            "daemon.input_buffer",
-            d.input_buffer,
-            "between 1 and 65536 samples",
-        ));
-    }
     let node_name = service_name("daemon.node_name", &d.node_name)?;
-    Ok(DaemonConfig {
-        domain: faultmon_client::Domain {
-            iceoryx2_config: opt_str("daemon.iceoryx2_config", &d.iceoryx2_config)?
-                .map(PathBuf::from),
-            root_path: opt_str("daemon.iceoryx2_root_path", &d.iceoryx2_root_path)?,
-            prefix: d.iceoryx2_prefix.clone(),
-            node_name,
-            service_prefix: service_prefix(&d.service_prefix)?,
-            encoder_service: service_name("daemon.encoder_service", &d.encoder_service)?,
-            pose_service: service_name("daemon.pose_service", &d.pose_service)?,
-            // The daemon subscribes to it only with [imu]; `Config::validate` sets it from there.
-            imu_service: faultmon_client::Domain::default().imu_service,
-        },
-        encoder_deadline_ns,
-        pose_deadline_ns,
-        observation_deadline_ns,
-        evidence_floor: d.evidence_floor,
-        state_file,
-        restart_interlock: d.restart_interlock,
-        heartbeat_ns,
-        busy_poll: d.busy_poll,
-        status_ns: if d.status_ms.is_finite() && (MIN_STATUS_MS..=60_000.0).contains(&d.status_ms) {
-            (d.status_ms * 1e6).round() as u64
-        } else {
-            return Err(out_of_range(
-                "daemon.status_ms",
-                d.status_ms,
-                &format!("must be ≥ {MIN_STATUS_MS} and ≤ 60000 (each status interval publishes six services and checks the domain's files: at 1 ms the idle daemon took half a core)"),
-            ));
-        },
-        stale_latches: d.stale_latches,
-        max_future_ns: ms_to_ns("daemon.max_future_ms", d.max_future_ms, 60_000.0)?,
-        reset_max_age_ns: ms_to_ns("daemon.reset_max_age_ms", d.reset_max_age_ms, 3_600_000.0)?,
-        reset_ack_ns: interval_ms("daemon.reset_ack_ms", d.reset_ack_ms, 60_000.0)?,
-        input_buffer: d.input_buffer,
+    Ok(faultmon_client::Domain {
+        iceoryx2_config: opt_str("daemon.iceoryx2_config", &d.iceoryx2_config)?.map(PathBuf::from),
+        root_path: opt_str("daemon.iceoryx2_root_path", &d.iceoryx2_root_path)?,
+        prefix: d.iceoryx2_prefix.clone(),
+        node_name,
+        service_prefix: service_prefix(&d.service_prefix)?,
+        encoder_service: service_name("daemon.encoder_service", &d.encoder_service)?,
+        pose_service: service_name("daemon.pose_service", &d.pose_service)?,
+        // The daemon subscribes to it only with [imu]; `Config::validate` sets it from there.
+        imu_service: faultmon_client::Domain::default().imu_service,
     })
+}
+
+/// `daemon.state_file`: empty (`$STATE_DIRECTORY/latch`, or none) or an absolute file path.
+fn state_file(path: &str) -> Result<Option<PathBuf>, ConfigError> {
+    if path.is_empty() {
+        Ok(None)
+    } else if !path.starts_with('/')
+        || path.len() > 4000
+        || path.chars().any(|c| c.is_control())
+        || path.ends_with('/')
+    {
+        Err(out_of_range(
+            "daemon.state_file",
+            format!("{:?}", path),
+            "empty ($STATE_DIRECTORY/latch) or an absolute file path",
+        ))
+    } else {
+        Ok(Some(PathBuf::from(path)))
+    }
 }
 
 /// The daemon's own services' common part: every name made from it must be a valid service
