@@ -356,8 +356,23 @@ where
         .into_iter()
         .chain(s.detectors.iter().filter_map(|d| d.1.last().map(|p| p.0)))
         .fold(1.0f64, f64::max);
+    draw_detectors(&panels[0], s, tmax, onset)?;
+    draw_wheels(&panels[1], s, tmax, onset, margin)?;
+    draw_speed(&panels[2], s, tmax, onset)?;
+    root.present()?;
+    Ok(())
+}
 
-    // 1. The detectors against their thresholds.
+/// The run's first panel: the detectors against their thresholds.
+fn draw_detectors<DB: DrawingBackend>(
+    panel: &DrawingArea<DB, Shift>,
+    s: &RunSeries,
+    tmax: f64,
+    onset: Option<f64>,
+) -> Drawn
+where
+    DB::ErrorType: 'static,
+{
     let top = s
         .detectors
         .iter()
@@ -365,7 +380,7 @@ where
         .filter(|v| v.is_finite() && *v < 1e300)
         .fold(1.5f64, f64::max)
         .min(5.0);
-    let mut c = ChartBuilder::on(&panels[0])
+    let mut c = ChartBuilder::on(panel)
         .margin(8)
         .x_label_area_size(30)
         .y_label_area_size(60)
@@ -396,7 +411,20 @@ where
         .border_style(BLACK)
         .draw()?;
 
-    // 2. The wheels' ε̂ with their 95 % intervals, against ±margin.
+    Ok(())
+}
+
+/// The second panel: the wheels' ε̂ with their 95 % intervals, against ±margin.
+fn draw_wheels<DB: DrawingBackend>(
+    panel: &DrawingArea<DB, Shift>,
+    s: &RunSeries,
+    tmax: f64,
+    onset: Option<f64>,
+    margin: f64,
+) -> Drawn
+where
+    DB::ErrorType: 'static,
+{
     let range = s
         .wheels
         .iter()
@@ -404,7 +432,7 @@ where
         .filter(|v| v.is_finite())
         .fold(3.0 * margin, f64::max)
         .min(0.6);
-    let mut c = ChartBuilder::on(&panels[1])
+    let mut c = ChartBuilder::on(panel)
         .margin(8)
         .x_label_area_size(30)
         .y_label_area_size(60)
@@ -449,7 +477,19 @@ where
         .border_style(BLACK)
         .draw()?;
 
-    // 3. The robot's speed (from the localization).
+    Ok(())
+}
+
+/// The third panel: the robot's speed (from the localization).
+fn draw_speed<DB: DrawingBackend>(
+    panel: &DrawingArea<DB, Shift>,
+    s: &RunSeries,
+    tmax: f64,
+    onset: Option<f64>,
+) -> Drawn
+where
+    DB::ErrorType: 'static,
+{
     let vmax = s
         .speed
         .iter()
@@ -457,7 +497,7 @@ where
         .filter(|v| v.is_finite())
         .fold(0.1f64, f64::max)
         .min(10.0);
-    let mut c = ChartBuilder::on(&panels[2])
+    let mut c = ChartBuilder::on(panel)
         .margin(8)
         .x_label_area_size(30)
         .y_label_area_size(60)
@@ -471,6 +511,5 @@ where
         BLUE.stroke_width(1),
     ))?;
     markers(&mut c, onset, &s.detections, (0.0, vmax * 1.1), false)?;
-    root.present()?;
     Ok(())
 }

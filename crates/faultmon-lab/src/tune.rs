@@ -153,7 +153,42 @@ pub fn propose(
     if let Some(&m) = intervals.get(intervals.len() / 2) {
         d.cusum.reference_interval_s = ((m as f64 * 1e-6).round() * 1e-3).clamp(0.001, 10.0);
     }
-    // 2. The paper's way: a conservative band around the measured long-term mean, σ² above the
+    set_band_and_wheel(&mut raw, &s, &noise, min_fault, per_hour, wheels);
+    // 3. Thresholds for the target rate: the CUSUM's from its run length, the window's and the
+    //    wheel test's from a per-evaluation α — and never below 1.5× what normal driving reached.
+    let target_obs = 3600.0 * obs_per_s / per_hour;
+    set_thresholds(&mut raw, recs, &s, obs_per_s, per_hour, target_obs)?;
+    let heading = match base.imu {
+        Some(_) if recs.iter().any(|r| !r.imu.is_empty()) => {
+            Some(tune_heading(&mut raw, recs, target_obs)?)
+        }
+        _ => None,
+    };
+    let tuned = Config::validate(raw.clone()).map_err(TuneError::Invalid)?;
+    Ok(Proposal {
+        raw,
+        hours: seconds / 3600.0,
+        mean: s.mean,
+        variance: s.variance,
+        long_run_variance: s.long_run_variance,
+        wheel_noise: noise,
+        margins: margins(&tuned, recs),
+        heading,
+    })
+}
+
+/// 2. The band and σ² the paper's way, and the wheel tests' margin, noise, travel, smallest
+/// fault and threshold from the wheels' measured noise.
+fn set_band_and_wheel(
+    raw: &mut RawConfig,
+    s: &crate::tuning::NormalSummary,
+    noise: &crate::tuning::WheelNoise,
+    min_fault: Option<f64>,
+    per_hour: f64,
+    wheels: usize,
+) {
+    let d = &mut raw.detectors;
+    // The paper's way: a conservative band around the measured long-term mean, σ² above the
     //    measured variance (the paper: 0.001 for a measured 0.00005–0.00019).
     for k in 0..3 {
         let half = (3.0 * s.mean[k].abs()).max(0.001);
@@ -182,10 +217,20 @@ pub fn propose(
     d.wheel.seq_min_eps = d.wheel.seq_min_eps.max(d.wheel.seq_margin + 0.01).min(0.99);
     d.wheel.seq_threshold =
         crate::tuning::wheel_seq_threshold(per_hour, d.wheel.chunk_s, wheels).min(1000.0);
-    // 3. Thresholds for the target rate: the CUSUM's from its run length, the window's and the
-    //    wheel test's from a per-evaluation α — and never below 1.5× what normal driving reached.
-    let target_obs = 3600.0 * obs_per_s / per_hour;
+}
+
+/// 3. The CUSUM's, the window's and the wheel test's thresholds for `per_hour` false alarms,
+/// each at least 1.5× what the recordings reached under the config so far.
+fn set_thresholds(
+    raw: &mut RawConfig,
+    recs: &[Recording],
+    s: &crate::tuning::NormalSummary,
+    obs_per_s: f64,
+    per_hour: f64,
+    target_obs: f64,
+) -> Result<(), TuneError> {
     let tmp = Config::validate(raw.clone()).map_err(TuneError::Invalid)?;
+    let wheels = tmp.kinematics.wheel_count();
     let mut worst_cusum = [0.0f64; 3];
     let mut worst_z = f64::NEG_INFINITY;
     let mut worst_seq = 0.0f64;
@@ -215,15 +260,12 @@ pub fn propose(
     let z_rate = z_for_alpha(per_test_alpha(per_hour, d.wheel.chunk_s, wheels));
     d.wheel.z = z_rate.max(worst_z + 1.5).min(100.0);
     d.wheel.seq_threshold = d.wheel.seq_threshold.max(1.5 * worst_seq).min(1000.0);
-    let heading = match base.imu {
-        Some(_) if recs.iter().any(|r| !r.imu.is_empty()) => {
-            Some(tune_heading(&mut raw, recs, target_obs)?)
-        }
-        _ => None,
-    };
-    let tuned = Config::validate(raw.clone()).map_err(TuneError::Invalid)?;
-    let margins = recs
-        .iter()
+    Ok(())
+}
+
+/// How close each recording comes to each threshold of the tuned config (1: at the threshold).
+fn margins(tuned: &Config, recs: &[Recording]) -> Vec<Margin> {
+    recs.iter()
         .map(|r| {
             let w = stats(&replay(&tuned, r).verdicts);
             let cu = (0..3)
@@ -237,17 +279,7 @@ pub fn propose(
                 heading: w.heading_score,
             }
         })
-        .collect();
-    Ok(Proposal {
-        raw,
-        hours: seconds / 3600.0,
-        mean: s.mean,
-        variance: s.variance,
-        long_run_variance: s.long_run_variance,
-        wheel_noise: noise,
-        margins,
-        heading,
-    })
+        .collect()
 }
 
 /// The gyro's rate noise density (rad/s/√Hz) from standstill intervals `(rate, Δt)`: the
@@ -278,6 +310,50 @@ fn tune_heading(
     // 1. Scale and bias: the localization's heading change against the raw gyro integral,
     //    recovered from each interval's evaluation (g = scale·∫ω − b̂·Δt with the values in force).
     let cfg = Config::validate(raw.clone()).map_err(TuneError::Invalid)?;
+    let gyro = fit_gyro(&cfg, recs)?;
+    let i = raw.imu.get_or_insert_with(Default::default);
+    i.gyro_scale = gyro.scale.clamp(0.1, 10.0);
+    i.gyro_bias_rad_s = gyro.bias.clamp(-i.bias_limit_rad_s, i.bias_limit_rad_s);
+    let density = noise_density(&gyro.still);
+    if let Some(d) = density {
+        i.gyro_noise_density = d;
+    }
+    let (s, banded) = tune_pairs(raw, recs, target_obs)?;
+    // 3. The sequential wheel test's heading channel: the encoders' yaw against the calibrated
+    //    gyro's, and one chunk's noise and each wheel's apparent scale error on normal driving.
+    let wheel_heading = wheel_heading_channel(&banded, recs);
+    if let Some(w) = &wheel_heading {
+        let i = raw.imu.get_or_insert_with(Default::default);
+        i.wheel_yaw_ratio = w.ratio;
+        i.wheel_heading_noise_rad = w.noise_rad;
+        i.wheel_heading_margin = w.margin;
+    }
+    Ok(HeadingFit {
+        intervals: gyro.intervals,
+        scale: gyro.scale,
+        bias_rad_s: gyro.bias,
+        encoder_ratio: gyro.encoder_ratio,
+        mean: s.mean,
+        long_run_variance: s.long_run_variance,
+        standstill_intervals: gyro.still.len(),
+        noise_density: density,
+        wheel_heading,
+    })
+}
+
+/// The gyro's scale and bias fitted to the localization's heading changes.
+struct GyroFit {
+    scale: f64,
+    bias: f64,
+    intervals: usize,
+    /// The encoders' yaw over the calibrated gyro's.
+    encoder_ratio: f64,
+    /// Standstill intervals: (the gyro's bias-corrected rate, Δt), for its noise density.
+    still: Vec<(f64, f64)>,
+}
+
+/// Least squares of `loc ≈ s·G − b·Δt` over every interval with the gyro.
+fn fit_gyro(cfg: &Config, recs: &[Recording]) -> Result<GyroFit, TuneError> {
     let Some(imu) = &cfg.imu else {
         return Err(TuneError::TooLittleData);
     };
@@ -286,7 +362,6 @@ fn tune_heading(
     let (mut gg, mut gd, mut dd, mut lg, mut ld) = (0.0, 0.0, 0.0, 0.0, 0.0);
     let (mut eg, mut gg_enc) = (0.0, 0.0);
     let mut intervals = 0;
-    // Standstill intervals: (the gyro's bias-corrected rate, Δt), for its noise density.
     let mut still: Vec<(f64, f64)> = Vec::new();
     for r in recs {
         for v in &replay(&cfg, r).verdicts {
@@ -322,15 +397,27 @@ fn tune_heading(
     }
     let scale = (lg * dd - gd * ld) / det;
     let bias = (gd * lg - gg * ld) / det;
-    let i = raw.imu.get_or_insert_with(Default::default);
-    i.gyro_scale = scale.clamp(0.1, 10.0);
-    i.gyro_bias_rad_s = bias.clamp(-i.bias_limit_rad_s, i.bias_limit_rad_s);
-    let density = noise_density(&still);
-    if let Some(d) = density {
-        i.gyro_noise_density = d;
-    }
-    // 2. The pairwise residuals with the calibrated gyro: a band and a threshold per pair, as for
-    //    the body-space CUSUM, never below 1.5× what normal driving reached.
+    Ok(GyroFit {
+        scale,
+        bias,
+        intervals,
+        encoder_ratio: if gg_enc > 0.0 {
+            eg / gg_enc / scale
+        } else {
+            f64::NAN
+        },
+        still,
+    })
+}
+
+/// 2. The pairwise residuals with the calibrated gyro: a band and a threshold per pair, as for
+/// the body-space CUSUM, never below 1.5× what normal driving reached. Returns their summary
+/// and the config so far.
+fn tune_pairs(
+    raw: &mut RawConfig,
+    recs: &[Recording],
+    target_obs: f64,
+) -> Result<(crate::tuning::NormalSummary, Config), TuneError> {
     let cal = Config::validate(raw.clone()).map_err(TuneError::Invalid)?;
     let mut residuals = Vec::new();
     for r in recs {
@@ -377,30 +464,7 @@ fn tune_heading(
     for k in 0..3 {
         i.heading.threshold[k] = i.heading.threshold[k].max(1.5 * worst[k]).min(100.0);
     }
-    // 3. The sequential wheel test's heading channel: the encoders' yaw against the calibrated
-    //    gyro's, and one chunk's noise and each wheel's apparent scale error on normal driving.
-    let wheel_heading = wheel_heading_channel(&banded, recs);
-    if let Some(w) = &wheel_heading {
-        let i = raw.imu.get_or_insert_with(Default::default);
-        i.wheel_yaw_ratio = w.ratio;
-        i.wheel_heading_noise_rad = w.noise_rad;
-        i.wheel_heading_margin = w.margin;
-    }
-    Ok(HeadingFit {
-        intervals,
-        scale,
-        bias_rad_s: bias,
-        encoder_ratio: if gg_enc > 0.0 {
-            eg / gg_enc / scale
-        } else {
-            f64::NAN
-        },
-        mean: s.mean,
-        long_run_variance: s.long_run_variance,
-        standstill_intervals: still.len(),
-        noise_density: density,
-        wheel_heading,
-    })
+    Ok((s, banded))
 }
 
 /// The heading channel's tuned values, and the chunks they come from.

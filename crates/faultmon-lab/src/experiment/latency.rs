@@ -78,11 +78,21 @@ pub fn latency_markdown(
 
 /// The tables of one set of sessions: normal driving, then each fault.
 fn tables(imu_cfg: &Config, recs: &[Recording]) -> String {
+    let deliveries = deliveries();
+    let mut out = normal_table(imu_cfg, recs, &deliveries);
+    for case in fault_cases(imu_cfg.kinematics.wheel_count()) {
+        out.push_str(&fault_table(imu_cfg, recs, &deliveries, &case));
+    }
+    out
+}
+
+/// Normal driving at each delivery: the verdicts against the recorded timing's, and the FAULT
+/// and warning episodes (there should be none).
+fn normal_table(imu_cfg: &Config, recs: &[Recording], deliveries: &[(String, Delivery)]) -> String {
     let mut out = format!(
         "### Normal driving, {} sessions\n\n| pose delivery | verdicts as with the recorded timing | FAULT episodes | warning episodes |\n|---|---|---|---|\n",
         recs.len()
     );
-    let deliveries = deliveries();
     let runs: Vec<Vec<ReplayResult>> = recs
         .iter()
         .map(|r| {
@@ -110,8 +120,16 @@ fn tables(imu_cfg: &Config, recs: &[Recording]) -> String {
             runs.len()
         ));
     }
-    let n = imu_cfg.kinematics.wheel_count();
-    type Make = Box<dyn Fn(u64, usize) -> Injection>;
+    out
+}
+
+/// A fault case of the table: its label, the injections per onset (one per wheel, or one),
+/// the source it should be attributed to, and the injection at an onset on a wheel.
+type Case = (String, usize, Attribution, Make);
+type Make = Box<dyn Fn(u64, usize) -> Injection>;
+
+/// ε = −0.1 and −0.2 on each wheel, and a localization jump.
+fn fault_cases(n: usize) -> Vec<Case> {
     let mut cases: Vec<(String, usize, Attribution, Make)> = Vec::new();
     for eps in [-0.1, -0.2] {
         cases.push((
@@ -134,74 +152,92 @@ fn tables(imu_cfg: &Config, recs: &[Recording]) -> String {
             onset_ns,
         }),
     ));
-    for (label, per, source, make) in &cases {
-        out.push_str(&format!(
-            "\n### {label}, at 25 % and 50 % of each session\n\n| pose delivery | trials | found | median delay (s, arrival) | source named within 2 s | ambiguous | wrong | none | named later, driving on | its wait after the first FAULT (s, median, max) | verdicts as with the recorded timing |\n|---|---|---|---|---|---|---|---|---|---|---|\n"
-        ));
-        let mut faulty = Vec::new();
-        for rec in recs {
-            let (t0, t1) = rec.span_ns();
-            for f in [0.25, 0.5] {
-                let onset = t0 + ((t1 - t0) as f64 * f) as u64;
-                for w in 0..*per {
-                    faulty.push((inject(rec, &make(onset, w)), onset));
-                }
+    cases
+}
+
+/// One fault case at each delivery, injected at 25 % and 50 % of each session.
+fn fault_table(
+    imu_cfg: &Config,
+    recs: &[Recording],
+    deliveries: &[(String, Delivery)],
+    (label, per, source, make): &Case,
+) -> String {
+    let mut out = String::new();
+    out.push_str(&format!(
+        "\n### {label}, at 25 % and 50 % of each session\n\n| pose delivery | trials | found | median delay (s, arrival) | source named within 2 s | ambiguous | wrong | none | named later, driving on | its wait after the first FAULT (s, median, max) | verdicts as with the recorded timing |\n|---|---|---|---|---|---|---|---|---|---|---|\n"
+    ));
+    let mut faulty = Vec::new();
+    for rec in recs {
+        let (t0, t1) = rec.span_ns();
+        for f in [0.25, 0.5] {
+            let onset = t0 + ((t1 - t0) as f64 * f) as u64;
+            for w in 0..*per {
+                faulty.push((inject(rec, &make(onset, w)), onset));
             }
-        }
-        let base: Vec<ReplayResult> = faulty
-            .iter()
-            .map(|(r, _)| replay_delivered(imu_cfg, r, &Delivery::RECORDED))
-            .collect();
-        for (label, d) in &deliveries {
-            let (mut delays, mut right, mut amb, mut wrong, mut none, mut identical) =
-                (Vec::new(), 0, 0, 0, 0, 0);
-            // Those not named within 2 s: when the source would be named if the robot drove on.
-            let mut waits: Vec<f64> = Vec::new();
-            for ((rec, onset), b) in faulty.iter().zip(&base) {
-                let r = replay_delivered(imu_cfg, rec, d);
-                identical += usize::from(same(b, &r));
-                // What the daemon reports 2 s after its FAULT, in arrival time.
-                if let Some((at, named)) =
-                    attribution_reported(&r.verdicts, r.arrival_ns.iter().copied(), *onset)
-                {
-                    delays.push(at.saturating_sub(*onset) as f64 * 1e-9);
-                    match named {
-                        Some(a) if a == *source => right += 1,
-                        Some(Attribution::Ambiguous(_)) => amb += 1,
-                        Some(_) => wrong += 1,
-                        None => none += 1,
-                    }
-                    if named != Some(*source) {
-                        if let Some(w) = source_named_after(
-                            &r.verdicts,
-                            r.arrival_ns.iter().copied(),
-                            *onset,
-                            *source,
-                        ) {
-                            waits.push(w as f64 * 1e-9);
-                        }
-                    }
-                }
-            }
-            let found_n = delays.len();
-            let delay = if delays.is_empty() {
-                "—".to_string()
-            } else {
-                format!("{:.2}", median(delays))
-            };
-            let later = waits.len();
-            let wait = if waits.is_empty() {
-                "—".to_string()
-            } else {
-                let max = waits.iter().copied().fold(0.0, f64::max);
-                format!("{:.1}, {max:.1}", median(waits))
-            };
-            out.push_str(&format!(
-                "| {label} | {} | {found_n} | {delay} | {right} | {amb} | {wrong} | {none} | {later} | {wait} | {identical} of {} |\n",
-                faulty.len(),
-                faulty.len()
-            ));
         }
     }
+    let base: Vec<ReplayResult> = faulty
+        .iter()
+        .map(|(r, _)| replay_delivered(imu_cfg, r, &Delivery::RECORDED))
+        .collect();
+    for (label, d) in deliveries {
+        out.push_str(&fault_row(imu_cfg, &faulty, &base, *source, label, d));
+    }
     out
+}
+
+/// One row of a fault table: the trials at one delivery, against the recorded timing's `base`.
+fn fault_row(
+    imu_cfg: &Config,
+    faulty: &[(Recording, u64)],
+    base: &[ReplayResult],
+    source: Attribution,
+    label: &str,
+    d: &Delivery,
+) -> String {
+    let (mut delays, mut right, mut amb, mut wrong, mut none, mut identical) =
+        (Vec::new(), 0, 0, 0, 0, 0);
+    // Those not named within 2 s: when the source would be named if the robot drove on.
+    let mut waits: Vec<f64> = Vec::new();
+    for ((rec, onset), b) in faulty.iter().zip(&base) {
+        let r = replay_delivered(imu_cfg, rec, d);
+        identical += usize::from(same(b, &r));
+        // What the daemon reports 2 s after its FAULT, in arrival time.
+        if let Some((at, named)) =
+            attribution_reported(&r.verdicts, r.arrival_ns.iter().copied(), *onset)
+        {
+            delays.push(at.saturating_sub(*onset) as f64 * 1e-9);
+            match named {
+                Some(a) if a == source => right += 1,
+                Some(Attribution::Ambiguous(_)) => amb += 1,
+                Some(_) => wrong += 1,
+                None => none += 1,
+            }
+            if named != Some(source) {
+                if let Some(w) =
+                    source_named_after(&r.verdicts, r.arrival_ns.iter().copied(), *onset, source)
+                {
+                    waits.push(w as f64 * 1e-9);
+                }
+            }
+        }
+    }
+    let found_n = delays.len();
+    let delay = if delays.is_empty() {
+        "—".to_string()
+    } else {
+        format!("{:.2}", median(delays))
+    };
+    let later = waits.len();
+    let wait = if waits.is_empty() {
+        "—".to_string()
+    } else {
+        let max = waits.iter().copied().fold(0.0, f64::max);
+        format!("{:.1}, {max:.1}", median(waits))
+    };
+    format!(
+        "| {label} | {} | {found_n} | {delay} | {right} | {amb} | {wrong} | {none} | {later} | {wait} | {identical} of {} |\n",
+        faulty.len(),
+        faulty.len()
+    )
 }
