@@ -177,7 +177,7 @@ pub fn propose(
     })
 }
 
-/// 2. The band and σ² the paper's way, and the wheel tests' margin, noise, travel, smallest
+/// Step 2: the band and σ² the paper's way, and the wheel tests' margin, noise, travel, smallest
 /// fault and threshold from the wheels' measured noise.
 fn set_band_and_wheel(
     raw: &mut RawConfig,
@@ -219,7 +219,7 @@ fn set_band_and_wheel(
         crate::tuning::wheel_seq_threshold(per_hour, d.wheel.chunk_s, wheels).min(1000.0);
 }
 
-/// 3. The CUSUM's, the window's and the wheel test's thresholds for `per_hour` false alarms,
+/// Step 3: the CUSUM's, the window's and the wheel test's thresholds for `per_hour` false alarms,
 /// each at least 1.5× what the recordings reached under the config so far.
 fn set_thresholds(
     raw: &mut RawConfig,
@@ -267,7 +267,7 @@ fn set_thresholds(
 fn margins(tuned: &Config, recs: &[Recording]) -> Vec<Margin> {
     recs.iter()
         .map(|r| {
-            let w = stats(&replay(&tuned, r).verdicts);
+            let w = stats(&replay(tuned, r).verdicts);
             let cu = (0..3)
                 .map(|k| w.cusum[k] / tuned.detectors.cusum_threshold[k])
                 .fold(0.0, f64::max);
@@ -364,7 +364,7 @@ fn fit_gyro(cfg: &Config, recs: &[Recording]) -> Result<GyroFit, TuneError> {
     let mut intervals = 0;
     let mut still: Vec<(f64, f64)> = Vec::new();
     for r in recs {
-        for v in &replay(&cfg, r).verdicts {
+        for v in &replay(cfg, r).verdicts {
             let Some(h) = v.heading.filter(|h| h.with_gyro) else {
                 continue;
             };
@@ -410,7 +410,7 @@ fn fit_gyro(cfg: &Config, recs: &[Recording]) -> Result<GyroFit, TuneError> {
     })
 }
 
-/// 2. The pairwise residuals with the calibrated gyro: a band and a threshold per pair, as for
+/// Step 2 of the heading: the pairwise residuals with the calibrated gyro: a band and a threshold per pair, as for
 /// the body-space CUSUM, never below 1.5× what normal driving reached. Returns their summary
 /// and the config so far.
 fn tune_pairs(

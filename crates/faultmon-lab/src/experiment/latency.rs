@@ -199,7 +199,7 @@ fn fault_row(
         (Vec::new(), 0, 0, 0, 0, 0);
     // Those not named within 2 s: when the source would be named if the robot drove on.
     let mut waits: Vec<f64> = Vec::new();
-    for ((rec, onset), b) in faulty.iter().zip(&base) {
+    for ((rec, onset), b) in faulty.iter().zip(base) {
         let r = replay_delivered(imu_cfg, rec, d);
         identical += usize::from(same(b, &r));
         // What the daemon reports 2 s after its FAULT, in arrival time.
