@@ -620,22 +620,7 @@ pub fn tune(
     leave_one_out: LeaveOneOut,
     min_fault: Option<f64>,
 ) -> Result<(), LabError> {
-    if !(per_hour.is_finite() && per_hour > 0.0) {
-        return Err(LabError::Argument {
-            flag: "--false-alarms-per-hour",
-            value: per_hour.to_string(),
-            allowed: "must be > 0",
-        });
-    }
-    if let Some(m) = min_fault {
-        if !(m.is_finite() && m > 0.0 && m < 0.99) {
-            return Err(LabError::Argument {
-                flag: "--min-fault",
-                value: m.to_string(),
-                allowed: "a wheel scale error |ε| > 0 and < 0.99, e.g. 0.05",
-            });
-        }
-    }
+    check_tune_args(per_hour, min_fault)?;
     let recs =
         crate::replay::load_recordings(cfg, source, sessions, 0.0, crate::bag::Purpose::Monitor)?;
     let p = propose(cfg, &recs, per_hour, min_fault)?;
@@ -654,6 +639,54 @@ pub fn tune(
         &|v| format!("{v:.3e}"),
         p.long_run_variance,
     );
+    print_wheel_noise(cfg, &p, per_hour, min_fault);
+    println!("# margin to a false alarm (max statistic / threshold; < 1 is quiet):");
+    for m in &p.margins {
+        println!(
+            "#   {:<16} CUSUM {:.2}   wheel {:.2}   wheel-seq {:.2}   heading {:.2}",
+            m.session, m.cusum, m.wheel, m.wheel_seq, m.heading
+        );
+    }
+    print_heading(&p, cfg);
+    if leave_one_out == LeaveOneOut::Run && recs.len() > 1 {
+        println!("# leave one session out (tuned on the others, replayed on it):");
+        for h in &holdout(cfg, &recs, per_hour)? {
+            match h.first_fault_s {
+                None => println!("#   {:<16} no false alarm", h.session),
+                Some(t) => println!(
+                    "#   {:<16} {} faulty verdicts (first at {t:.1} s)",
+                    h.session, h.faulty_verdicts
+                ),
+            }
+        }
+    }
+    print!("{}", p.detectors_toml());
+    Ok(())
+}
+
+/// `--false-alarms-per-hour` and `--min-fault` in their ranges.
+fn check_tune_args(per_hour: f64, min_fault: Option<f64>) -> Result<(), LabError> {
+    if !(per_hour.is_finite() && per_hour > 0.0) {
+        return Err(LabError::Argument {
+            flag: "--false-alarms-per-hour",
+            value: per_hour.to_string(),
+            allowed: "must be > 0",
+        });
+    }
+    if let Some(m) = min_fault {
+        if !(m.is_finite() && m > 0.0 && m < 0.99) {
+            return Err(LabError::Argument {
+                flag: "--min-fault",
+                value: m.to_string(),
+                allowed: "a wheel scale error |ε| > 0 and < 0.99, e.g. 0.05",
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The wheel tests' noise, margin and smallest fault worth a stop, with its expected delay.
+fn print_wheel_noise(cfg: &Config, p: &Proposal, per_hour: f64, min_fault: Option<f64>) {
     println!(
         "# wheel chunks: {} of {:.1} s; residual sd {:.4} m per chunk; largest normal |ε̂| {:.3} → seq_margin {:.3} (the smallest fault worth stopping for, detectors.wheel.seq_min_eps, must lie beyond it)",
         p.wheel_noise.chunks,
@@ -662,41 +695,36 @@ pub fn tune(
         p.wheel_noise.max_abs_eps,
         p.raw.detectors.wheel.seq_margin
     );
-    {
-        let w = &p.raw.detectors.wheel;
-        let n = &p.wheel_noise;
-        let min_eps = w.seq_min_eps;
-        if let Some(m) = min_fault {
-            if (min_eps - m).abs() > 1e-12 {
-                println!(
-                    "# --min-fault {m}: inside the robot's own mismatch (seq_margin {:.3}); seq_min_eps raised to {min_eps:.3}: a smaller fault cannot be told from normal driving here",
-                    w.seq_margin
-                );
-            }
+    let w = &p.raw.detectors.wheel;
+    let n = &p.wheel_noise;
+    let min_eps = w.seq_min_eps;
+    if let Some(m) = min_fault {
+        if (min_eps - m).abs() > 1e-12 {
+            println!(
+                "# --min-fault {m}: inside the robot's own mismatch (seq_margin {:.3}); seq_min_eps raised to {min_eps:.3}: a smaller fault cannot be told from normal driving here",
+                w.seq_margin
+            );
         }
-        let delay = crate::tuning::wheel_seq_expected_delay_s(
-            min_eps,
-            w.seq_margin,
-            min_eps,
-            n.sigma_m.max(1e-3),
-            n.mean_sq_travel_m2,
-            w.seq_threshold,
-            w.chunk_s,
-        );
-        println!(
-            "# smallest fault worth a stop: ε = {min_eps:.3} (detectors.wheel.seq_min_eps); expected delay of the sequential wheel test for it: {delay:.0} s of driving like these recordings (wheel travel rms {:.3} m per {:.1} s chunk, Wald's bound with the measured noise); its false-alarm rate: the target, {per_hour} per hour (threshold {:.1})",
-            n.mean_sq_travel_m2.sqrt(),
-            w.chunk_s,
-            w.seq_threshold
-        );
     }
-    println!("# margin to a false alarm (max statistic / threshold; < 1 is quiet):");
-    for m in &p.margins {
-        println!(
-            "#   {:<16} CUSUM {:.2}   wheel {:.2}   wheel-seq {:.2}   heading {:.2}",
-            m.session, m.cusum, m.wheel, m.wheel_seq, m.heading
-        );
-    }
+    let delay = crate::tuning::wheel_seq_expected_delay_s(
+        min_eps,
+        w.seq_margin,
+        min_eps,
+        n.sigma_m.max(1e-3),
+        n.mean_sq_travel_m2,
+        w.seq_threshold,
+        w.chunk_s,
+    );
+    println!(
+        "# smallest fault worth a stop: ε = {min_eps:.3} (detectors.wheel.seq_min_eps); expected delay of the sequential wheel test for it: {delay:.0} s of driving like these recordings (wheel travel rms {:.3} m per {:.1} s chunk, Wald's bound with the measured noise); its false-alarm rate: the target, {per_hour} per hour (threshold {:.1})",
+        n.mean_sq_travel_m2.sqrt(),
+        w.chunk_s,
+        w.seq_threshold
+    );
+}
+
+/// The gyro's calibration and the heading channel, when the recordings have an IMU.
+fn print_heading(p: &Proposal, cfg: &Config) {
     match (&p.heading, &cfg.imu) {
         (Some(h), _) => {
             println!(
@@ -717,18 +745,4 @@ pub fn tune(
         ),
         (None, None) => {}
     }
-    if leave_one_out == LeaveOneOut::Run && recs.len() > 1 {
-        println!("# leave one session out (tuned on the others, replayed on it):");
-        for h in &holdout(cfg, &recs, per_hour)? {
-            match h.first_fault_s {
-                None => println!("#   {:<16} no false alarm", h.session),
-                Some(t) => println!(
-                    "#   {:<16} {} faulty verdicts (first at {t:.1} s)",
-                    h.session, h.faulty_verdicts
-                ),
-            }
-        }
-    }
-    print!("{}", p.detectors_toml());
-    Ok(())
 }
