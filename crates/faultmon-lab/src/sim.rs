@@ -413,14 +413,36 @@ impl Simulator {
         if !collided {
             self.pose = self.pose.compose(&Se2::exp(cmd[0], cmd[1], cmd[2]));
         }
-        // Wheels turn as commanded (against the obstacle too); slip perturbs what they report.
+        let faults: Vec<FaultKind> = self.active(t_s).copied().collect();
+        // The draws keep their order (wheels, localization error, gyro): a seed's run stays the same.
+        let position_rad = self.turn_wheels(&w, &faults);
+        self.drift_localization(dt);
+        let enc = SimEvent::Encoder {
+            stamp_ns,
+            position_rad,
+        };
+        let imu = self.p.imu.then(|| {
+            self.gyro(
+                stamp_ns,
+                if collided { 0.0 } else { cmd[2] / dt },
+                dt,
+                &faults,
+            )
+        });
+        let pose = (self.step % self.encoder_steps_per_pose == 0)
+            .then(|| self.localization(stamp_ns, t_s, &faults));
+        (enc, pose, imu)
+    }
+
+    /// The wheels turn by `w` as commanded (against an obstacle too); slip and the wheel faults
+    /// perturb what they report, quantized to the encoder's ticks.
+    fn turn_wheels(&mut self, w: &[f64; MAX_WHEELS], faults: &[FaultKind]) -> [f64; MAX_WHEELS] {
         let n = self.kin.wheel_count();
         let quantum = 2.0 * std::f64::consts::PI / self.p.ticks_per_rev;
-        let faults: Vec<FaultKind> = self.active(t_s).copied().collect();
         for i in 0..n {
             self.true_angles[i] += w[i];
             let mut d = w[i] * (1.0 + self.p.slip * self.rng.gauss());
-            for f in &faults {
+            for f in faults {
                 match *f {
                     FaultKind::Scale { wheel, eps } if wheel == i => d *= 1.0 + eps,
                     FaultKind::Stuck { wheel } if wheel == i => d = 0.0,
@@ -434,7 +456,11 @@ impl Simulator {
             position_rad[i] = (self.reported[i] / quantum).round() * quantum;
         }
 
-        // Localization error: first-order Gauss–Markov, bounded; rare jumps decaying.
+        position_rad
+    }
+
+    /// The localization's error: first-order Gauss–Markov, bounded; rare jumps, decaying.
+    fn drift_localization(&mut self, dt: f64) {
         let a = (-dt / self.p.pose_noise_tau_s).exp();
         let b = (1.0 - a * a).sqrt();
         let sd = [
@@ -451,72 +477,67 @@ impl Simulator {
             self.jump = [self.p.jump_m * ang.cos(), self.p.jump_m * ang.sin()];
         }
         self.jump = [self.jump[0] * a, self.jump[1] * a];
+    }
 
-        let enc = SimEvent::Encoder {
+    /// The gyro's sample at the body's true yaw rate: bias walk, noise, the gyro faults, the
+    /// quantum; the other axes noise only.
+    fn gyro(&mut self, stamp_ns: u64, true_rate: f64, dt: f64, faults: &[FaultKind]) -> SimEvent {
+        self.gyro_bias += self.p.gyro_bias_walk * dt.sqrt() * self.gyro_rng.gauss();
+        let mut w = true_rate + self.gyro_bias + self.p.gyro_noise_rad_s * self.gyro_rng.gauss();
+        for f in faults {
+            match *f {
+                FaultKind::GyroBias { rate_rad_s } => w += rate_rad_s,
+                FaultKind::GyroScale { eps } => w += eps * true_rate,
+                _ => {}
+            }
+        }
+        let q = self.p.gyro_quantum_rad_s;
+        let quant = |v: f64| if q > 0.0 { (v / q).round() * q } else { v };
+        let noise = |r: &mut Rng| 0.002 * r.gauss();
+        SimEvent::Imu {
             stamp_ns,
-            position_rad,
-        };
-        let imu = self.p.imu.then(|| {
-            let true_rate = if collided { 0.0 } else { cmd[2] / dt };
-            self.gyro_bias += self.p.gyro_bias_walk * dt.sqrt() * self.gyro_rng.gauss();
-            let mut w =
-                true_rate + self.gyro_bias + self.p.gyro_noise_rad_s * self.gyro_rng.gauss();
-            for f in &faults {
-                match *f {
-                    FaultKind::GyroBias { rate_rad_s } => w += rate_rad_s,
-                    FaultKind::GyroScale { eps } => w += eps * true_rate,
-                    _ => {}
+            angular_velocity_rad_s: [
+                quant(noise(&mut self.gyro_rng)),
+                quant(noise(&mut self.gyro_rng)),
+                quant(w),
+            ],
+            linear_acceleration_m_s2: [
+                0.05 * self.gyro_rng.gauss(),
+                0.05 * self.gyro_rng.gauss(),
+                9.80665 + 0.05 * self.gyro_rng.gauss(),
+            ],
+        }
+    }
+
+    /// The localization's pose: the truth with its error, and the localization faults.
+    fn localization(&mut self, stamp_ns: u64, t_s: f64, faults: &[FaultKind]) -> SimEvent {
+        let mut est = Se2::new(
+            self.pose.x + self.pose_err[0] + self.jump[0],
+            self.pose.y + self.pose_err[1] + self.jump[1],
+            self.pose.theta + self.pose_err[2],
+        );
+        for f in faults {
+            match *f {
+                FaultKind::LocalizationJump { dx_m } => est.x += dx_m,
+                FaultKind::LocalizationYawJump { dtheta_rad } => est.theta += dtheta_rad,
+                FaultKind::LocalizationDrift { rate_m_s } => {
+                    let since = self
+                        .faults
+                        .iter()
+                        .find(|g| g.kind == *f)
+                        .map_or(0.0, |g| t_s - g.onset_s);
+                    est.x += rate_m_s * since;
                 }
+                FaultKind::PoseFreeze => est = *self.frozen_pose.get_or_insert(est),
+                _ => {}
             }
-            let q = self.p.gyro_quantum_rad_s;
-            let quant = |v: f64| if q > 0.0 { (v / q).round() * q } else { v };
-            let noise = |r: &mut Rng| 0.002 * r.gauss();
-            SimEvent::Imu {
-                stamp_ns,
-                angular_velocity_rad_s: [
-                    quant(noise(&mut self.gyro_rng)),
-                    quant(noise(&mut self.gyro_rng)),
-                    quant(w),
-                ],
-                linear_acceleration_m_s2: [
-                    0.05 * self.gyro_rng.gauss(),
-                    0.05 * self.gyro_rng.gauss(),
-                    9.80665 + 0.05 * self.gyro_rng.gauss(),
-                ],
-            }
-        });
-        let pose = if self.step % self.encoder_steps_per_pose == 0 {
-            let mut est = Se2::new(
-                self.pose.x + self.pose_err[0] + self.jump[0],
-                self.pose.y + self.pose_err[1] + self.jump[1],
-                self.pose.theta + self.pose_err[2],
-            );
-            for f in &faults {
-                match *f {
-                    FaultKind::LocalizationJump { dx_m } => est.x += dx_m,
-                    FaultKind::LocalizationYawJump { dtheta_rad } => est.theta += dtheta_rad,
-                    FaultKind::LocalizationDrift { rate_m_s } => {
-                        let since = self
-                            .faults
-                            .iter()
-                            .find(|g| g.kind == *f)
-                            .map_or(0.0, |g| t_s - g.onset_s);
-                        est.x += rate_m_s * since;
-                    }
-                    FaultKind::PoseFreeze => est = *self.frozen_pose.get_or_insert(est),
-                    _ => {}
-                }
-            }
-            let latency = (self.p.pose_latency_s * 1e9).round() as u64;
-            Some(SimEvent::Pose {
-                stamp_ns,
-                publish_ns: stamp_ns + latency,
-                pose: est,
-            })
-        } else {
-            None
-        };
-        (enc, pose, imu)
+        }
+        let latency = (self.p.pose_latency_s * 1e9).round() as u64;
+        SimEvent::Pose {
+            stamp_ns,
+            publish_ns: stamp_ns + latency,
+            pose: est,
+        }
     }
 
     /// The controller's body-frame motion for one step of `dt`, within the acceleration limits.
