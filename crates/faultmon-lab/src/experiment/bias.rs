@@ -229,8 +229,24 @@ pub fn bias_markdown(
     recs: &[Recording],
     starts: usize,
 ) -> Result<String, crate::error::LabError> {
-    let n = sim_cfg.kinematics.wheel_count();
     let mut out = String::new();
+    let mut wrong = sim_tables(&mut out, sim_cfg, robot, starts)?;
+    if !recs.is_empty() {
+        wrong += real_table(&mut out, real_cfg, recs);
+    }
+    out.push_str(&format!("\nwrong attributions in every table: {wrong}\n"));
+    Ok(out)
+}
+
+/// The simulated starts, driving at once and after standing still: one row per fault; the
+/// wrong attributions counted.
+fn sim_tables(
+    out: &mut String,
+    sim_cfg: &Config,
+    robot: &SimParams,
+    starts: usize,
+) -> Result<usize, crate::error::LabError> {
+    let n = sim_cfg.kinematics.wheel_count();
     let mut wrong = 0;
     for (still_s, what) in [
         (0.0, "driving from the start"),
@@ -239,7 +255,7 @@ pub fn bias_markdown(
         out.push_str(&format!(
             "\n### Simulated starts {what} (a gyro bias of its own per start, uniform within ±{SIM_SPREAD_RAD_S} rad/s of the tuned one; fault 20–25 s after the start; {starts} starts per fault)\n\n"
         ));
-        table_head(&mut out);
+        table_head(out);
         for (label, source, kind_of) in super::attribution::sim_attribution_cases() {
             let kind_of = &kind_of;
             let runs = crate::parallel::map(
@@ -266,75 +282,83 @@ pub fn bias_markdown(
             )?;
             let row = bias_row(label, source, &runs);
             wrong += row.wrong;
-            table_row(&mut out, &row);
+            table_row(out, &row);
         }
     }
-    if !recs.is_empty() {
-        out.push_str(&format!(
-            "\n### Real sessions with the gyro's bias moved by {:+} and {:+} rad/s from the start ({} sessions; onsets at 25 % and 50 %)\n\n",
-            REAL_OFFSETS_RAD_S[0], REAL_OFFSETS_RAD_S[1], recs.len()
-        ));
-        table_head(&mut out);
-        let wheels = real_cfg.kinematics.wheel_count();
-        type Make = Box<dyn Fn(u64, usize) -> Injection>;
-        let mut cases: Vec<(String, Attribution, usize, Make)> = Vec::new();
-        for eps in [-0.1, -0.2] {
-            cases.push((
-                format!("ε = {eps:+.2} on each wheel"),
-                Attribution::Encoders,
-                wheels,
-                Box::new(move |onset_ns, w| Injection::Scale {
-                    wheel: w,
-                    eps,
-                    onset_ns,
-                }),
-            ));
-        }
+    Ok(wrong)
+}
+
+type Make = Box<dyn Fn(u64, usize) -> Injection>;
+
+/// The real sessions' faults: (label, source, injections per onset, the injection).
+fn real_cases(wheels: usize) -> Vec<(String, Attribution, usize, Make)> {
+    let mut cases: Vec<(String, Attribution, usize, Make)> = Vec::new();
+    for eps in [-0.1, -0.2] {
         cases.push((
-            "localization jump 0.3 m".into(),
-            Attribution::Localization,
-            1,
-            Box::new(|onset_ns, _| Injection::Jump {
-                dx_m: 0.3,
+            format!("ε = {eps:+.2} on each wheel"),
+            Attribution::Encoders,
+            wheels,
+            Box::new(move |onset_ns, w| Injection::Scale {
+                wheel: w,
+                eps,
                 onset_ns,
             }),
         ));
-        cases.push((
-            "localization drift 0.05 m/s".into(),
-            Attribution::Localization,
-            1,
-            Box::new(|onset_ns, _| Injection::Drift {
-                rate_m_s: 0.05,
-                onset_ns,
-            }),
-        ));
-        cases.push((
-            "gyro bias step 0.03 rad/s".into(),
-            Attribution::Imu,
-            1,
-            Box::new(|onset_ns, _| Injection::GyroBias {
-                rate_rad_s: 0.03,
-                onset_ns,
-            }),
-        ));
-        for (label, source, per, make) in &cases {
-            let mut runs = Vec::new();
-            for rec in recs {
-                let (t0, t1) = rec.span_ns();
-                for f in [0.25, 0.5] {
-                    let onset = t0 + ((t1 - t0) as f64 * f) as u64;
-                    for w in 0..*per {
-                        for offset in REAL_OFFSETS_RAD_S {
-                            runs.push(real_bias_run(real_cfg, rec, offset, &make(onset, w)));
-                        }
+    }
+    cases.push((
+        "localization jump 0.3 m".into(),
+        Attribution::Localization,
+        1,
+        Box::new(|onset_ns, _| Injection::Jump {
+            dx_m: 0.3,
+            onset_ns,
+        }),
+    ));
+    cases.push((
+        "localization drift 0.05 m/s".into(),
+        Attribution::Localization,
+        1,
+        Box::new(|onset_ns, _| Injection::Drift {
+            rate_m_s: 0.05,
+            onset_ns,
+        }),
+    ));
+    cases.push((
+        "gyro bias step 0.03 rad/s".into(),
+        Attribution::Imu,
+        1,
+        Box::new(|onset_ns, _| Injection::GyroBias {
+            rate_rad_s: 0.03,
+            onset_ns,
+        }),
+    ));
+    cases
+}
+
+/// The real sessions with the gyro's bias moved: one row per fault; the wrong attributions.
+fn real_table(out: &mut String, real_cfg: &Config, recs: &[Recording]) -> usize {
+    out.push_str(&format!(
+        "\n### Real sessions with the gyro's bias moved by {:+} and {:+} rad/s from the start ({} sessions; onsets at 25 % and 50 %)\n\n",
+        REAL_OFFSETS_RAD_S[0], REAL_OFFSETS_RAD_S[1], recs.len()
+    ));
+    table_head(out);
+    let mut wrong = 0;
+    for (label, source, per, make) in &real_cases(real_cfg.kinematics.wheel_count()) {
+        let mut runs = Vec::new();
+        for rec in recs {
+            let (t0, t1) = rec.span_ns();
+            for f in [0.25, 0.5] {
+                let onset = t0 + ((t1 - t0) as f64 * f) as u64;
+                for w in 0..*per {
+                    for offset in REAL_OFFSETS_RAD_S {
+                        runs.push(real_bias_run(real_cfg, rec, offset, &make(onset, w)));
                     }
                 }
             }
-            let row = bias_row(label.clone(), *source, &runs);
-            wrong += row.wrong;
-            table_row(&mut out, &row);
         }
+        let row = bias_row(label.clone(), *source, &runs);
+        wrong += row.wrong;
+        table_row(out, &row);
     }
-    out.push_str(&format!("\nwrong attributions in every table: {wrong}\n"));
-    Ok(out)
+    wrong
 }
