@@ -67,8 +67,6 @@ pub fn sim_study(
         "| fault | paper's test | default ({active}) | wheel named, ε̂ within ±0.03 |"
     );
     let _ = writeln!(out, "|---|---|---|---|");
-    let mut fig_paper = Vec::new();
-    let mut fig_default = Vec::new();
     // A run whose thread panicked is an error naming its case, never a smaller denominator.
     let run_case = |kind_of: &(dyn Fn(usize) -> FaultKind + Sync), onset: f64, after: f64| {
         crate::parallel::map(
@@ -92,6 +90,49 @@ pub fn sim_study(
             },
         )
     };
+    let (fig_paper, fig_default) = scale_rows(&mut out, &run_case, n, after_s)?;
+    other_rows(&mut out, &run_case, long_onset_s, after_s)?;
+    let run_h = if fa_hours.is_finite() {
+        fa_hours.clamp(0.1, 5.0)
+    } else {
+        5.0
+    };
+    let (fp, fd) = false_alarms(cfg, robot, fa_hours, run_h, 50_000)?;
+    let _ = writeln!(
+        out,
+        "| false alarms in {fa_hours:.0} simulated hours of normal driving | {fp} | {fd} | |"
+    );
+    Ok(SimStudy {
+        markdown: out,
+        paper_points: fig_paper,
+        default_points: fig_default,
+    })
+}
+
+/// One case's runs, one per seed: the fault on wheel `seed mod n` at `onset` s, watched for
+/// `after` s.
+type RunCase<'a> = dyn Fn(
+        &(dyn Fn(usize) -> crate::sim::FaultKind + Sync),
+        f64,
+        f64,
+    ) -> Result<Vec<crate::experiment::FaultRun>, LabError>
+    + 'a;
+
+/// A figure's points: (ε, mean delay, its spread).
+type Points = Vec<(f64, f64, f64)>;
+
+/// The scale faults at 60 s, with the figure's points (ε, mean delay, its spread) of the paper's
+/// test and the default set.
+fn scale_rows(
+    out: &mut String,
+    run_case: &RunCase<'_>,
+    n: usize,
+    after_s: f64,
+) -> Result<(Points, Points), LabError> {
+    use crate::sim::FaultKind;
+    use std::fmt::Write as _;
+    let mut fig_paper = Vec::new();
+    let mut fig_default = Vec::new();
     for eps in [-0.05, -0.1, -0.2, -0.3, -0.4, -0.01, 0.2] {
         let res = run_case(&|w| FaultKind::Scale { wheel: w, eps }, 60.0, after_s)?;
         let paper: Vec<_> = res.iter().map(|r| r.paper).collect();
@@ -119,6 +160,18 @@ pub fn sim_study(
             fig_default.push((eps, dm, dsd));
         }
     }
+    Ok((fig_paper, fig_default))
+}
+
+/// The scale faults after a long history, the collision and the frozen pose.
+fn other_rows(
+    out: &mut String,
+    run_case: &RunCase<'_>,
+    long_onset_s: f64,
+    after_s: f64,
+) -> Result<(), LabError> {
+    use crate::sim::FaultKind;
+    use std::fmt::Write as _;
     for eps in [-0.05, -0.1, -0.2] {
         let res = run_case(
             &|w| FaultKind::Scale { wheel: w, eps },
@@ -148,21 +201,7 @@ pub fn sim_study(
         fmt_det(&paper),
         fmt_det(&def)
     );
-    let run_h = if fa_hours.is_finite() {
-        fa_hours.clamp(0.1, 5.0)
-    } else {
-        5.0
-    };
-    let (fp, fd) = false_alarms(cfg, robot, fa_hours, run_h, 50_000)?;
-    let _ = writeln!(
-        out,
-        "| false alarms in {fa_hours:.0} simulated hours of normal driving | {fp} | {fd} | |"
-    );
-    Ok(SimStudy {
-        markdown: out,
-        paper_points: fig_paper,
-        default_points: fig_default,
-    })
+    Ok(())
 }
 
 /// Runs [`sim_study`], prints its table and, with a `figure` path, writes Figure 3 there (SVG
