@@ -28,6 +28,8 @@ pub enum PlotError {
     },
 }
 
+use plotters::coord::types::RangedCoordf64;
+
 type Drawn = Result<(), Box<dyn std::error::Error + Send + Sync>>;
 
 /// The two formats a figure is written in.
@@ -296,6 +298,46 @@ pub fn replay_figure(
     )
 }
 
+/// One panel's chart over time, `y` its value range and `y_desc` its axis.
+fn time_chart<'a, DB: DrawingBackend>(
+    panel: &'a DrawingArea<DB, Shift>,
+    tmax: f64,
+    (ylo, yhi): (f64, f64),
+    y_desc: &str,
+) -> Result<
+    ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    Box<dyn std::error::Error + Send + Sync>,
+>
+where
+    DB::ErrorType: 'static,
+{
+    let mut c = ChartBuilder::on(panel)
+        .margin(8)
+        .x_label_area_size(30)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..tmax, ylo..yhi)?;
+    c.configure_mesh()
+        .y_desc(y_desc)
+        .x_desc("time (s)")
+        .draw()?;
+    Ok(c)
+}
+
+/// A panel's legend, upper left.
+fn legend<'a, DB: DrawingBackend + 'a>(
+    c: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+) -> Drawn
+where
+    DB::ErrorType: 'static,
+{
+    c.configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
+}
+
 /// Vertical markers: the onset (black, dashed look by width) and each detection (red).
 fn markers<DB: DrawingBackend>(
     chart: &mut ChartContext<
@@ -380,15 +422,7 @@ where
         .filter(|v| v.is_finite() && *v < 1e300)
         .fold(1.5f64, f64::max)
         .min(5.0);
-    let mut c = ChartBuilder::on(panel)
-        .margin(8)
-        .x_label_area_size(30)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..tmax, -1.0..top * 1.05)?;
-    c.configure_mesh()
-        .y_desc("statistic / threshold")
-        .x_desc("time (s)")
-        .draw()?;
+    let mut c = time_chart(panel, tmax, (-1.0, top * 1.05), "statistic / threshold")?;
     for (k, (name, pts)) in s.detectors.iter().enumerate() {
         let color = Palette99::pick(k).to_rgba();
         c.draw_series(LineSeries::new(
@@ -405,11 +439,7 @@ where
     .label("alarm (1)")
     .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], BLACK.mix(0.6)));
     markers(&mut c, onset, &s.detections, (-1.0, top * 1.05), true)?;
-    c.configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
+    legend(&mut c)?;
 
     Ok(())
 }
@@ -432,15 +462,12 @@ where
         .filter(|v| v.is_finite())
         .fold(3.0 * margin, f64::max)
         .min(0.6);
-    let mut c = ChartBuilder::on(panel)
-        .margin(8)
-        .x_label_area_size(30)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..tmax, -range * 1.1..range * 1.1)?;
-    c.configure_mesh()
-        .y_desc("wheel ε̂ (95 % interval)")
-        .x_desc("time (s)")
-        .draw()?;
+    let mut c = time_chart(
+        panel,
+        tmax,
+        (-range * 1.1, range * 1.1),
+        "wheel ε̂ (95 % interval)",
+    )?;
     let clip = |v: f64| v.clamp(-range * 1.1, range * 1.1);
     for (k, (name, pts)) in s.wheels.iter().enumerate() {
         let color = Palette99::pick(k + 4).to_rgba();
@@ -471,11 +498,7 @@ where
         (-range * 1.1, range * 1.1),
         false,
     )?;
-    c.configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
+    legend(&mut c)?;
 
     Ok(())
 }
@@ -497,15 +520,7 @@ where
         .filter(|v| v.is_finite())
         .fold(0.1f64, f64::max)
         .min(10.0);
-    let mut c = ChartBuilder::on(panel)
-        .margin(8)
-        .x_label_area_size(30)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..tmax, 0.0..vmax * 1.1)?;
-    c.configure_mesh()
-        .y_desc("speed (m/s)")
-        .x_desc("time (s)")
-        .draw()?;
+    let mut c = time_chart(panel, tmax, (0.0, vmax * 1.1), "speed (m/s)")?;
     c.draw_series(LineSeries::new(
         s.speed.iter().map(|&(t, v)| (t, v.min(vmax * 1.1))),
         BLUE.stroke_width(1),
