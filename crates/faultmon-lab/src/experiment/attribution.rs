@@ -1,7 +1,7 @@
 //! The attribution study: which source the heading test blames, on the simulated robot and on
 //! recordings, with and without the gyro.
 
-use super::{in_parallel_runs, median, simulate_with};
+use super::{in_parallel_runs, median, simulate_with, MakeInjection};
 use crate::recording::Recording;
 use crate::replay::{inject, replay};
 use crate::replay_case::Injection;
@@ -130,8 +130,7 @@ pub fn real_attribution_study(
         let (t0, t1) = r.span_ns();
         t0 + ((t1 - t0) as f64 * f) as u64
     };
-    type Make = Box<dyn Fn(u64, usize) -> Injection>;
-    let mut cases: Vec<(String, bool, Make)> = Vec::new();
+    let mut cases: Vec<(String, bool, MakeInjection)> = Vec::new();
     for eps in [-0.1, -0.2] {
         cases.push((
             format!("ε = {eps:+.2} on each wheel"),

@@ -6,7 +6,7 @@
 //! whether the bias had settled before the onset (by the heading test's own criterion, read off
 //! the verdicts' bias standard deviation), and when it settled.
 
-use super::{median, simulate_with};
+use super::{median, onsets, simulate_with, MakeInjection};
 use crate::recording::Recording;
 use crate::replay::{inject, replay};
 use crate::replay_case::Injection;
@@ -288,11 +288,9 @@ fn sim_tables(
     Ok(wrong)
 }
 
-type Make = Box<dyn Fn(u64, usize) -> Injection>;
-
 /// The real sessions' faults: (label, source, injections per onset, the injection).
-fn real_cases(wheels: usize) -> Vec<(String, Attribution, usize, Make)> {
-    let mut cases: Vec<(String, Attribution, usize, Make)> = Vec::new();
+fn real_cases(wheels: usize) -> Vec<(String, Attribution, usize, MakeInjection)> {
+    let mut cases: Vec<(String, Attribution, usize, MakeInjection)> = Vec::new();
     for eps in [-0.1, -0.2] {
         cases.push((
             format!("ε = {eps:+.2} on each wheel"),
@@ -346,9 +344,7 @@ fn real_table(out: &mut String, real_cfg: &Config, recs: &[Recording]) -> usize 
     for (label, source, per, make) in &real_cases(real_cfg.kinematics.wheel_count()) {
         let mut runs = Vec::new();
         for rec in recs {
-            let (t0, t1) = rec.span_ns();
-            for f in [0.25, 0.5] {
-                let onset = t0 + ((t1 - t0) as f64 * f) as u64;
+            for onset in onsets(rec) {
                 for w in 0..*per {
                     for offset in REAL_OFFSETS_RAD_S {
                         runs.push(real_bias_run(real_cfg, rec, offset, &make(onset, w)));

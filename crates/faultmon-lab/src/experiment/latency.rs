@@ -5,7 +5,7 @@
 //! deliveries too), so a fault is found as often, named as often, and only as much later as the
 //! poses are late.
 
-use super::median;
+use super::{median, onsets, MakeInjection};
 use crate::recording::Recording;
 use crate::replay::{attribution_reported, inject, replay_delivered, source_named_after, Delivery};
 use crate::replay_case::{Injection, ReplayResult};
@@ -125,12 +125,11 @@ fn normal_table(imu_cfg: &Config, recs: &[Recording], deliveries: &[(String, Del
 
 /// A fault case of the table: its label, the injections per onset (one per wheel, or one),
 /// the source it should be attributed to, and the injection at an onset on a wheel.
-type Case = (String, usize, Attribution, Make);
-type Make = Box<dyn Fn(u64, usize) -> Injection>;
+type Case = (String, usize, Attribution, MakeInjection);
 
 /// ε = −0.1 and −0.2 on each wheel, and a localization jump.
 fn fault_cases(n: usize) -> Vec<Case> {
-    let mut cases: Vec<(String, usize, Attribution, Make)> = Vec::new();
+    let mut cases: Vec<Case> = Vec::new();
     for eps in [-0.1, -0.2] {
         cases.push((
             format!("ε = −{:.2} on each wheel", -eps),
@@ -168,9 +167,7 @@ fn fault_table(
     ));
     let mut faulty = Vec::new();
     for rec in recs {
-        let (t0, t1) = rec.span_ns();
-        for f in [0.25, 0.5] {
-            let onset = t0 + ((t1 - t0) as f64 * f) as u64;
+        for onset in onsets(rec) {
             for w in 0..*per {
                 faulty.push((inject(rec, &make(onset, w)), onset));
             }

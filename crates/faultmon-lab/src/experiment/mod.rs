@@ -212,6 +212,15 @@ pub fn delay_stats(d: &[Detection]) -> (usize, f64, f64, f64) {
     (n, mean, sd, median(xs))
 }
 
+/// A real-data study's injection at an onset (ns) on a wheel.
+pub(crate) type MakeInjection = Box<dyn Fn(u64, usize) -> crate::replay_case::Injection>;
+
+/// The real-data studies' fault onsets: 25 % and 50 % into the session.
+pub(crate) fn onsets(rec: &crate::recording::Recording) -> [u64; 2] {
+    let (t0, t1) = rec.span_ns();
+    [0.25, 0.5].map(|f| t0 + ((t1 - t0) as f64 * f) as u64)
+}
+
 /// The median (NaN of nothing).
 pub(crate) fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);

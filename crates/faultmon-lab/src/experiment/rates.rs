@@ -4,7 +4,7 @@
 //! time, `detectors.cusum.reference_interval_s`), and that no false alarm comes with a rate.
 
 use crate::error::LabError;
-use crate::experiment::{delay_stats, false_alarms, median, sim_fault_run};
+use crate::experiment::{delay_stats, false_alarms, median, onsets, sim_fault_run};
 use crate::recording::Recording;
 use crate::replay::{inject, replay};
 use crate::replay_case::Injection;
@@ -171,9 +171,7 @@ pub fn real_rates_markdown(cfg: &Config, recs: &[Recording], eps: f64) -> String
             let mut delays = Vec::new();
             let mut trials = 0;
             for rec in recs {
-                let (t0, t1) = rec.span_ns();
-                for f in [0.25, 0.5] {
-                    let onset_ns = t0 + ((t1 - t0) as f64 * f) as u64;
+                for onset_ns in onsets(rec) {
                     for wheel in 0..n {
                         trials += 1;
                         let faulty = inject(
