@@ -375,6 +375,7 @@ impl Detectors {
             .filter(|(_, e)| e.with_gyro)
             .map(|(h, e)| HeadingSample {
                 encoder_rad: o.encoder.theta,
+                localization_rad: o.localization.theta,
                 gyro_rad: e.gyro_rad,
                 bias_error_rad_s: h.bias_error_interval(),
             });

@@ -178,6 +178,12 @@ pub enum FaultKind {
         /// Jump (rad).
         dtheta_rad: f64,
     },
+    /// The localization's heading drifts away at `rate_rad_s` from the onset: the fault that
+    /// also corrupts its own word on the gyro's bias.
+    LocalizationYawDrift {
+        /// Drift rate (rad/s).
+        rate_rad_s: f64,
+    },
     /// The gyro's bias steps up by `rate_rad_s`.
     GyroBias {
         /// Added bias (rad/s).
@@ -509,6 +515,14 @@ impl Simulator {
         }
     }
 
+    /// Seconds since the onset of the active fault `f` (0 if it is not one of the run's).
+    fn since(&self, f: &FaultKind, t_s: f64) -> f64 {
+        self.faults
+            .iter()
+            .find(|g| g.kind == *f)
+            .map_or(0.0, |g| t_s - g.onset_s)
+    }
+
     /// The localization's pose: the truth with its error, and the localization faults.
     fn localization(&mut self, stamp_ns: u64, t_s: f64, faults: &[FaultKind]) -> SimEvent {
         let mut est = Se2::new(
@@ -520,13 +534,9 @@ impl Simulator {
             match *f {
                 FaultKind::LocalizationJump { dx_m } => est.x += dx_m,
                 FaultKind::LocalizationYawJump { dtheta_rad } => est.theta += dtheta_rad,
-                FaultKind::LocalizationDrift { rate_m_s } => {
-                    let since = self
-                        .faults
-                        .iter()
-                        .find(|g| g.kind == *f)
-                        .map_or(0.0, |g| t_s - g.onset_s);
-                    est.x += rate_m_s * since;
+                FaultKind::LocalizationDrift { rate_m_s } => est.x += rate_m_s * self.since(f, t_s),
+                FaultKind::LocalizationYawDrift { rate_rad_s } => {
+                    est.theta += rate_rad_s * self.since(f, t_s);
                 }
                 FaultKind::PoseFreeze => est = *self.frozen_pose.get_or_insert(est),
                 _ => {}

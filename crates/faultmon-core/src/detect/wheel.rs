@@ -75,6 +75,9 @@ struct Chunk {
     ht_s: f64,
     /// Σ g over the same intervals, for the attribution.
     hg: f64,
+    /// Σ (θ_loc − g) over the same intervals, for the attribution: what a gyro error moves and a
+    /// wheel's does not.
+    hl: f64,
 }
 
 const ZERO_CHUNK: Chunk = Chunk {
@@ -84,6 +87,7 @@ const ZERO_CHUNK: Chunk = Chunk {
     he: [0.0; MAX_WHEELS],
     ht_s: 0.0,
     hg: 0.0,
+    hl: 0.0,
 };
 
 /// The heading channel of the sequential test (with an IMU): a wheel's scale error turns the
@@ -121,6 +125,8 @@ pub struct ChannelChunk {
     pub g: f64,
     /// The time the gyro covered (s).
     pub t: f64,
+    /// The localization–gyro heading residual `θ_loc − g` (rad).
+    pub l: f64,
 }
 
 /// The heading channel's window on one wheel (the wheel test's chunks, oldest first).
@@ -142,6 +148,7 @@ impl<'a> ChannelWindow<'a> {
             h: c.he[i] / noise,
             g: c.hg,
             t: c.ht_s,
+            l: c.hl,
             rt: c.r[i] * t_scale,
             et: c.e[i] * t_scale,
         })
@@ -154,6 +161,8 @@ impl<'a> ChannelWindow<'a> {
 pub struct HeadingSample {
     /// θ_enc (rad).
     pub encoder_rad: f64,
+    /// θ_loc (rad).
+    pub localization_rad: f64,
     /// g (rad).
     pub gyro_rad: f64,
     /// The interval the gyro's bias error (the true bias less the estimate) may still be in
@@ -314,6 +323,7 @@ impl WheelSpace {
             }
             self.current.ht_s += dt_ns as f64 * 1e-9;
             self.current.hg += h.gyro_rad;
+            self.current.hl += h.localization_rad - h.gyro_rad;
             let (lo, hi) = h.bias_error_rad_s;
             self.bias_error = (self.bias_error.0.min(lo), self.bias_error.1.max(hi));
         }
@@ -651,6 +661,7 @@ mod tests {
                     &t,
                     Some(HeadingSample {
                         encoder_rad: enc,
+                        localization_rad: 0.0,
                         gyro_rad: bias * 0.1,
                         bias_error_rad_s: (-band, band),
                     }),

@@ -306,6 +306,11 @@ pub fn sim_attribution_cases() -> Vec<SimCase> {
         Box::new(|_| FaultKind::LocalizationYawJump { dtheta_rad: 0.05 }),
     ));
     v.push((
+        "localization yaw drift 0.01 rad/s".into(),
+        Attribution::Localization,
+        Box::new(|_| FaultKind::LocalizationYawDrift { rate_rad_s: 0.01 }),
+    ));
+    v.push((
         "localization drift 0.05 m/s".into(),
         Attribution::Localization,
         Box::new(|_| FaultKind::LocalizationDrift { rate_m_s: 0.05 }),

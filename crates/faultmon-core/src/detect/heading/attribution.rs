@@ -146,8 +146,10 @@ impl HeadingTest {
         }
         let agree = self.p.attribution_z * self.p.attribution_z;
         let margin = self.p.attribution_margin * self.p.attribution_margin;
-        let band = self.bias_band_rad_s() / self.p.wheel_heading_noise_rad.max(1e-12);
-        let Some(fit) = channel_fit(chunks, band) else {
+        let noise = self.p.wheel_heading_noise_rad.max(1e-12);
+        let (lo, hi) = self.bias_error_interval();
+        let loc = LocTerm::of(&self.p, chunks.clone());
+        let Some(fit) = channel_fit(chunks, bias_points(lo / noise, hi / noise), loc) else {
             return false;
         };
         // The best of `onsets` onsets is a look-elsewhere: both bars are raised by 2·ln(onsets)
@@ -156,7 +158,11 @@ impl HeadingTest {
         fit.gyro
             .iter()
             .zip(fit.wheel)
-            .all(|(&gyro, (wheel, along))| along >= agree + look && gyro - wheel >= margin + look)
+            .all(|(&gyro, (wheel, along))| {
+                along >= agree + look
+                    && gyro - wheel >= margin + look
+                    && fit.localization - wheel >= margin + look
+            })
     }
 
     /// [`attribute`](Self::attribute) from the pairs' window sums alone.
@@ -187,24 +193,76 @@ impl HeadingTest {
             };
         }
         let named = self.nearest_line(ze, zl);
-        if matches!(named, Attribution::Ambiguous(_)) {
+        if matches!(named, Attribution::Ambiguous(_))
+            && named.reason() != ambiguous::NONE_STANDS_OUT
+        {
             return named;
         }
-        // A bias error β moves both gyro pairs' sums by −β·window: the source must be the same
-        // for every bias in the band, else it rests on a bias not yet known.
-        let s = &self.p.window_sum_std;
-        let band = self.bias_band_rad();
-        let holds = BIAS_SHIFTS
-            .iter()
-            .all(|f| self.nearest_line(ze + f * band / s[0], zl + f * band / s[1]) == named);
-        if holds {
-            named
-        } else if self.bias_settled() {
-            // The bias is known to within the pairs' own noise: the point is at a margin.
-            Attribution::Ambiguous(ambiguous::NONE_STANDS_OUT)
-        } else {
-            Attribution::Ambiguous(ambiguous::BIAS_NOT_SETTLED)
+        // A bias error moves both gyro pairs' sums along the gyro's line: a source is named when
+        // it is the nearest line at every bias its own fault leaves possible, and beats each other
+        // source at every bias that source's fault would leave possible (see `holds`), so that no
+        // source is named on a bias the evidence does not know.
+        let sources = [
+            Attribution::Encoders,
+            Attribution::Localization,
+            Attribution::Imu,
+        ];
+        match sources.into_iter().find(|&a| self.holds(a, ze, zl)) {
+            Some(a) => a,
+            None if matches!(named, Attribution::Ambiguous(_)) => named,
+            None if self.bias_settled() => Attribution::Ambiguous(ambiguous::NONE_STANDS_OUT),
+            None => Attribution::Ambiguous(ambiguous::BIAS_NOT_SETTLED),
         }
+    }
+
+    /// Whether the pairs' sums name `source` whatever the bias: a bias error `e` moves the point
+    /// to `(ze, zl) + e·window·(1/s₀, 1/s₁)`, and the biases possible differ with the hypothesis.
+    /// A fault of the encoders leaves the localization sound, so its word on the bias
+    /// ([`bias_error_interval`](Self::bias_error_interval)) holds; a fault of the localization
+    /// leaves the encoders' word ([`bias_error_interval_encoders`](Self::bias_error_interval_encoders));
+    /// a fault of the gyro is weighed over the whole band (its bias is what failed). `source`
+    /// must be the nearest line at every bias of its own interval, and beat the other source by
+    /// the margin at every bias of that source's.
+    fn holds(&self, source: Attribution, ze: f64, zl: f64) -> bool {
+        let s = &self.p.window_sum_std;
+        let w = self.p.window_ns as f64 * 1e-9;
+        let at = |e: f64| (ze + e * w / s[0], zl + e * w / s[1]);
+        let band = self.bias_band_rad_s();
+        let points = |(lo, hi): (f64, f64)| bias_points(lo, hi);
+        let (own, other) = match source {
+            Attribution::Encoders => (
+                self.bias_error_interval(),
+                Some((
+                    Attribution::Localization,
+                    self.bias_error_interval_encoders(),
+                )),
+            ),
+            Attribution::Localization => (
+                self.bias_error_interval_encoders(),
+                Some((Attribution::Encoders, self.bias_error_interval())),
+            ),
+            _ => ((-band, band), None),
+        };
+        let nearest = points(own).iter().all(|&e| {
+            let (x, y) = at(e);
+            self.nearest_line(x, y) == source
+        });
+        let margin = self.p.attribution_margin * self.p.attribution_margin;
+        // The encoders' line is the first axis (its χ² the second coordinate²), the
+        // localization's the second.
+        let chi = |a: Attribution, (x, y): (f64, f64)| {
+            if a == Attribution::Encoders {
+                y * y
+            } else {
+                x * x
+            }
+        };
+        nearest
+            && other.is_none_or(|(o, interval)| {
+                points(interval)
+                    .iter()
+                    .all(|&e| chi(o, at(e)) - chi(source, at(e)) >= margin)
+            })
     }
 
     /// The source whose line through the origin of the (z_eg, z_lg) plane the point lies nearest
@@ -243,7 +301,7 @@ impl HeadingTest {
 /// Sums over chunks of the channel, indexed by the constants below: Σr², Σr·h, Σh², Σr·g, Σg²,
 /// Σg·t, Σr·t, Σt², Σh·t, and the translation's Σrt², Σrt·et, Σet².
 #[derive(Clone, Copy, Default)]
-struct ChannelSums([f64; 12]);
+struct ChannelSums([f64; 15]);
 
 const RR: usize = 0;
 const RH: usize = 1;
@@ -257,6 +315,9 @@ const HT: usize = 8;
 const TR: usize = 9;
 const TE: usize = 10;
 const EE: usize = 11;
+const L1: usize = 12;
+const T1: usize = 13;
+const G1: usize = 14;
 
 impl ChannelSums {
     fn add(&mut self, c: &ChannelChunk) {
@@ -273,6 +334,9 @@ impl ChannelSums {
             c.rt * c.rt,
             c.rt * c.et,
             c.et * c.et,
+            c.l,
+            c.t,
+            c.g,
         ];
         for (s, t) in self.0.iter_mut().zip(terms) {
             *s += t;
@@ -307,6 +371,10 @@ struct ChannelFit {
     /// The χ² left by the best wheel error `r + β·t = a·h·[chunk ≥ k]`, `rt = a·et·[chunk ≥ k]`
     /// (one scale error, in both), and the χ² the heading's share alone explains at that `k`.
     wheel: [(f64, f64); 1 + BIAS_SHIFTS.len()],
+    /// The χ² left by the localization's fault: its residual then says nothing (nor of the bias,
+    /// which may be anything), the gyro and the wheels are sound, so `r` is a bias error `β·t` of
+    /// any size and the translation's residual stays unexplained.
+    localization: f64,
     /// The onsets tried (the window's chunks).
     onsets: usize,
 }
@@ -315,17 +383,22 @@ struct ChannelFit {
 /// band in the noise's units per second (`None`: no chunks).
 fn channel_fit(
     chunks: impl Iterator<Item = ChannelChunk> + Clone,
-    band: f64,
+    betas: [f64; 1 + BIAS_SHIFTS.len()],
+    loc: Option<LocTerm>,
 ) -> Option<ChannelFit> {
     let mut total = ChannelSums::default();
     for c in chunks.clone() {
         total.add(&c);
     }
-    let mut shifts = [0.0; 1 + BIAS_SHIFTS.len()];
-    shifts[1..].copy_from_slice(&BIAS_SHIFTS);
     let mut fit = ChannelFit {
         gyro: [f64::INFINITY; 1 + BIAS_SHIFTS.len()],
         wheel: [(f64::INFINITY, 0.0); 1 + BIAS_SHIFTS.len()],
+        localization: total[RR] + total[TR]
+            - if total[TT] > 0.0 {
+                total[RT] * total[RT] / total[TT]
+            } else {
+                0.0
+            },
         onsets: 0,
     };
     let mut before = ChannelSums::default();
@@ -333,18 +406,31 @@ fn channel_fit(
         fit.onsets += 1;
         // The fault from this chunk on: `s` holds the sums from here to the newest.
         let s = total.minus(&before);
-        for ((g, w), f) in fit.gyro.iter_mut().zip(fit.wheel.iter_mut()).zip(shifts) {
-            let beta = f * band;
+        for ((g, w), beta) in fit.gyro.iter_mut().zip(fit.wheel.iter_mut()).zip(betas) {
             let rr = total[RR] + 2.0 * beta * total[RT] + beta * beta * total[TT];
             let rg = total[RG] + beta * total[GT];
             let ru = s[RT] + beta * s[TT];
+            // The localization–gyro residual over the window, the bias error taken out, in its
+            // own noise: a gyro error moves it as it moves `r`, a wheel's leaves it alone.
+            let (lz, lg, lu) = match loc {
+                Some(m) => (
+                    (total[L1] + beta * m.noise * total[T1]) / m.std,
+                    m.nu * total[G1] / m.std,
+                    m.nu * s[T1] / m.std,
+                ),
+                None => (0.0, 0.0, 0.0),
+            };
             // A gyro error leaves the translation's residual unexplained.
-            *g = g.min(rr + total[TR] - explained([[total[GG], s[GT]], [s[GT], s[TT]]], [rg, ru]));
+            let a = [
+                [total[GG] + lg * lg, s[GT] + lg * lu],
+                [s[GT] + lg * lu, s[TT] + lu * lu],
+            ];
+            *g = g.min(rr + total[TR] + lz * lz - explained(a, [rg + lg * lz, ru + lu * lz]));
             let rh = s[RH] + beta * s[HT];
             let xx = s[HH] + s[EE];
             if s[HH] > 0.0 && xx > 0.0 {
                 let joint = rh + s[TE];
-                let chi = rr + total[TR] - joint * joint / xx;
+                let chi = rr + total[TR] + lz * lz - joint * joint / xx;
                 if chi < w.0 {
                     *w = (chi, rh * rh / s[HH]);
                 }
@@ -353,6 +439,43 @@ fn channel_fit(
         before.add(&c);
     }
     (fit.onsets > 0).then_some(fit)
+}
+
+/// The localization–gyro residual's place in the channel's fits: the window's sum of it, in
+/// rad, has the standard deviation `std` (its noise is the localization's heading error, which
+/// does not grow with time the way the encoders' does: one `sum_std` of the pair over the
+/// attribution's window, and as a random walk beyond it); `nu` turns the encoders–gyro
+/// residual's units (the channel's noise, through `wheel_yaw_ratio`) into its radians.
+#[derive(Clone, Copy)]
+struct LocTerm {
+    std: f64,
+    nu: f64,
+    noise: f64,
+}
+
+impl LocTerm {
+    fn of(
+        p: &crate::params::HeadingParams,
+        chunks: impl Iterator<Item = ChannelChunk>,
+    ) -> Option<LocTerm> {
+        let span: f64 = chunks.map(|c| c.t).sum();
+        let w = p.window_ns as f64 * 1e-9;
+        let std = p.window_sum_std[1] * (span.max(w) / w).sqrt();
+        let noise = p.wheel_heading_noise_rad;
+        let nu = noise / p.wheel_yaw_ratio;
+        (std > 0.0 && nu.is_finite() && nu > 0.0).then_some(LocTerm { std, nu, noise })
+    }
+}
+
+/// The bias errors a fit is repeated at, within `[lo, hi]`: the one nearest no error, then
+/// [`BIAS_SHIFTS`]`.len()` points from one end to the other.
+pub(super) fn bias_points(lo: f64, hi: f64) -> [f64; 1 + BIAS_SHIFTS.len()] {
+    let mut p = [0.0_f64.clamp(lo.min(hi), hi.max(lo)); 1 + BIAS_SHIFTS.len()];
+    let last = (BIAS_SHIFTS.len() - 1) as f64;
+    for (k, v) in p[1..].iter_mut().enumerate() {
+        *v = lo + (hi - lo) * k as f64 / last;
+    }
+    p
 }
 
 /// The χ² that least squares on two regressors explains (normal matrix `a`, right-hand side

@@ -8,8 +8,8 @@ use crate::params::HeadingParams;
 /// The bias band the attribution must hold across, in standard deviations of the estimate.
 pub const BIAS_SIGMAS: f64 = 3.0;
 
-/// How long the localization's word on the bias is remembered (s): long enough to average its
-/// heading noise, short enough to follow the bias with temperature.
+/// How long the localization's and the encoders' word on the bias is remembered (s): long enough
+/// to average their heading noise, short enough to follow the bias with temperature.
 pub const LOC_BIAS_TAU_S: f64 = 60.0;
 
 /// Shifts of the gyro's sums the attribution is repeated at, as fractions of the band.
@@ -32,23 +32,36 @@ impl HeadingTest {
         BIAS_SIGMAS * self.bias_std()
     }
 
-    /// The interval the bias error (the true bias less the estimate) may still be in (rad/s), for
-    /// the wheel test's heading channel: the band, narrowed to what the localization–gyro
-    /// residual has said of the bias over the last minute or so, three standard deviations of
-    /// that (never narrower than one `sum_std` over the window: the localization's own heading
-    /// mismatch). The localization's heading is independent of the wheels, so a wheel's fault
-    /// cannot move it; when the two disagree outright the band alone is used.
+    /// The interval the bias error (the true bias less the estimate) may still be in (rad/s)
+    /// while the localization is sound: the band, narrowed to what the localization–gyro
+    /// residual has said of the bias over the last minute or so. The localization's heading is
+    /// independent of the wheels, so a wheel's fault cannot move it: this is the interval of the
+    /// wheel test's heading channel and of every hypothesis that blames another source.
     pub fn bias_error_interval(&self) -> (f64, f64) {
+        self.word_interval(self.loc_bias, 1)
+    }
+
+    /// The same while the encoders are sound: the band, narrowed to what the encoders–gyro
+    /// residual has said of the bias. It is what a fault of the localization is weighed with,
+    /// whose own word on the bias would then be the fault's.
+    pub fn bias_error_interval_encoders(&self) -> (f64, f64) {
+        self.word_interval(self.enc_bias, 0)
+    }
+
+    /// A source's word on the bias as an interval of the bias error: three standard deviations of
+    /// the mean of its residual's sums `(Σ(b̂·Δt − r), ΣΔt)` (its noise that of a random walk with
+    /// the pair's `sum_std` over the window), never narrower than one `sum_std` over the window
+    /// (the pair's own mismatch), within the band; the band alone when the two disagree outright
+    /// or the source has not spoken.
+    fn word_interval(&self, (num, den): (f64, f64), pair: usize) -> (f64, f64) {
         let band = self.bias_band_rad_s();
-        let (num, den) = self.loc_bias;
         let w = self.p.window_ns as f64 * 1e-9;
         if !(den > 0.0 && w > 0.0) {
             return (-band, band);
         }
-        let s = self.p.window_sum_std[1];
-        // The residual's noise density (rad²/s) over ΣΔt: a conservative variance with forgetting.
-        let half =
-            (BIAS_SIGMAS * (s * s / w / den).sqrt()).max(s.min(self.p.window_sum_std[0]) / w);
+        let s = self.p.window_sum_std[pair];
+        let half = (BIAS_SIGMAS * (s * s / w / den).sqrt())
+            .max(s.min(self.p.window_sum_std[1 - pair]) / w);
         let centre = num / den - self.bias;
         let (lo, hi) = ((centre - half).max(-band), (centre + half).min(band));
         if lo <= hi && lo.is_finite() && hi.is_finite() {
@@ -56,11 +69,6 @@ impl HeadingTest {
         } else {
             (-band, band)
         }
-    }
-
-    /// How far a bias error at the edge of the band moves a gyro pair's window sum (rad).
-    pub(super) fn bias_band_rad(&self) -> f64 {
-        self.bias_band_rad_s() * self.p.window_ns as f64 * 1e-9
     }
 
     /// The bias is known well enough that its uncertainty moves neither gyro pair's window sum by
@@ -96,14 +104,16 @@ impl HeadingTest {
             .all(|d| d.abs() < self.p.still_travel_m);
         let dt = dt.max(1e-9);
         let forget = 1.0 - (dt / LOC_BIAS_TAU_S).min(1.0);
-        let (num, den) = self.loc_bias;
-        let next = (
-            num * forget + self.bias * dt - self.last.residual[1],
-            den * forget + dt,
-        );
-        if next.0.is_finite() && next.1.is_finite() {
-            self.loc_bias = next;
-        }
+        let word = |(num, den): (f64, f64), r: f64| {
+            let next = (num * forget + self.bias * dt - r, den * forget + dt);
+            if next.0.is_finite() && next.1.is_finite() {
+                next
+            } else {
+                (num, den)
+            }
+        };
+        self.loc_bias = word(self.loc_bias, self.last.residual[1]);
+        self.enc_bias = word(self.enc_bias, self.last.residual[0]);
         let floor = |tau_ns: u64| (dt / (tau_ns as f64 * 1e-9)).min(1.0);
         let (k, r, err) = if still {
             // Standing still: whatever the gyro reads is bias (g already has b̂ removed); its

@@ -81,6 +81,9 @@ pub struct HeadingTest {
     /// localization–gyro residual's sums, `Σ(b̂·Δt − r_lg)` and `ΣΔt` (s), forgetting with
     /// [`LOC_BIAS_TAU_S`].
     loc_bias: (f64, f64),
+    /// The same from the encoders–gyro residual, `Σ(b̂·Δt − r_eg)` and `ΣΔt`: the bias while the
+    /// localization is the source in question.
+    enc_bias: (f64, f64),
     /// The end of the first interval with the gyro, and how long after it the bias settled
     /// (observation time, ns).
     first_gyro_ns: Option<u64>,
@@ -110,6 +113,7 @@ impl HeadingTest {
                 .clamp(-p.bias_limit_rad_s, p.bias_limit_rad_s),
             bias_var: p.initial_bias_std_rad_s * p.initial_bias_std_rad_s,
             loc_bias: (0.0, 0.0),
+            enc_bias: (0.0, 0.0),
             first_gyro_ns: None,
             settled_after_ns: None,
             frozen: false,

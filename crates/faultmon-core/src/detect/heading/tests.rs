@@ -75,8 +75,12 @@ fn consistent_sources_never_fire_and_the_odd_one_out_is_named() {
 fn a_bias_not_yet_known_makes_the_attribution_ambiguous_never_wrong() {
     // The true bias is off the configured one by up to 0.008 rad/s; the test is told it may
     // be off by 0.005 (one standard deviation), and the robot never stands still to learn it.
+    // A fault of the encoders is weighed with the localization's word on the bias (the
+    // localization–gyro residual), a fault of the localization with the encoders' word: here the
+    // localization's fault is there from the first interval, so its own word on the bias is the
+    // fault's. Either is named or left ambiguous, never blamed on another source.
     let fresh = crate::testing::heading();
-    let mut not_settled = 0;
+    let (mut ambiguous_loc, mut named_enc) = (0, 0);
     for (ee, le) in [(0.3, 0.0), (0.1, 0.0), (-0.1, 0.0), (0.0, 0.1), (0.0, -0.1)] {
         let right = if ee != 0.0 {
             Attribution::Encoders
@@ -84,17 +88,18 @@ fn a_bias_not_yet_known_makes_the_attribution_ambiguous_never_wrong() {
             Attribution::Localization
         };
         for b in [-0.008, -0.004, 0.004, 0.008] {
-            let a = run_with(&fresh, ee, le, 0.0, b);
-            match a {
-                Some(Attribution::Ambiguous(r)) => {
-                    not_settled += usize::from(r == ambiguous::BIAS_NOT_SETTLED)
+            match run_with(&fresh, ee, le, 0.0, b) {
+                Some(Attribution::Ambiguous(_)) => ambiguous_loc += usize::from(ee == 0.0),
+                Some(a) => {
+                    assert_eq!(a, right, "ε = ({ee}, {le}), bias {b}");
+                    named_enc += usize::from(ee != 0.0);
                 }
-                Some(a) => assert_eq!(a, right, "ε = ({ee}, {le}), bias {b}"),
                 None => panic!("ε = ({ee}, {le}), bias {b}: not found"),
             }
         }
     }
-    assert!(not_settled >= 4, "{not_settled}");
+    assert!(named_enc >= 6, "{named_enc}");
+    assert!(ambiguous_loc >= 4, "{ambiguous_loc}");
     // Strong evidence is named whatever the bias in the band: a 30 % wheel error is the
     // encoders' at once.
     for b in [-0.008, 0.008] {
@@ -223,7 +228,8 @@ fn translation_only_goes_by_the_body_evidence() {
 /// Nine 1 s chunks of a mecanum wheel's channel: its share of the heading changes sign with
 /// the direction of travel (forward, sideways, back), the body turns a little; `r` gives the
 /// encoders–gyro residual (rad) and the scale error the wheel's translation residual shows
-/// (its travel 0.2 m per chunk, the translation's noise 0.0168 m).
+/// (its travel 0.2 m per chunk, the translation's noise 0.0168 m). The localization–gyro residual
+/// is 0: the localization agrees with the gyro (see [`gyro_chunks`]).
 fn chunks(r: impl Fn(usize, f64, f64) -> (f64, f64)) -> Vec<ChannelChunk> {
     let h = [0.1, -0.12, 0.08, 0.11, -0.09, -0.1, 0.12, 0.1, -0.11];
     let g = [0.05, 0.0, -0.04, 0.1, 0.02, -0.06, 0.0, 0.03, 0.08];
@@ -238,9 +244,20 @@ fn chunks(r: impl Fn(usize, f64, f64) -> (f64, f64)) -> Vec<ChannelChunk> {
                 t: 1.0,
                 rt: s_t * e,
                 et: e,
+                l: 0.0,
             }
         })
         .collect()
+}
+
+/// [`chunks`] of a gyro error: `r` gives the encoders–gyro residual it makes, and the
+/// localization–gyro residual moves by as many radians (the encoders' yaw ratio is 1 here).
+fn gyro_chunks(r: impl Fn(usize, f64, f64) -> (f64, f64)) -> Vec<ChannelChunk> {
+    let mut c = chunks(r);
+    for k in &mut c {
+        k.l = k.r * 0.003;
+    }
+    c
 }
 
 /// A test with a settled bias and the heading channel's noise of the chunks above.
@@ -265,10 +282,20 @@ fn the_wheel_channel_names_the_encoders_only_when_no_gyro_error_fits() {
     // Seen in one chunk only: both models fit it, nothing is named.
     assert!(!names(&from(8, -0.25, 0.0)));
     // The gyro's scale off by 0.2, or its bias stepping by 0.03 rad/s in the window.
-    assert!(!names(&chunks(|_, _, g| (-0.2 * g, 0.0))));
-    assert!(!names(&chunks(|k, _, _| {
+    assert!(!names(&gyro_chunks(|_, _, g| (-0.2 * g, 0.0))));
+    assert!(!names(&gyro_chunks(|k, _, _| {
         (if k >= 5 { -0.03 } else { 0.0 }, 0.0)
     })));
+    // The same heading residual with the localization agreeing with the gyro is no gyro error:
+    // the encoders are named.
+    assert!(names(&chunks(|_, h, g| (-0.2 * g - 0.25 * h, 0.0))));
+    // The localization's heading drifting alone (the encoders agree with the gyro) names no
+    // wheel.
+    let mut drift = chunks(|_, _, _| (0.0, 0.0));
+    for (k, c) in drift.iter_mut().enumerate() {
+        c.l = if k >= 3 { 0.02 } else { 0.0 };
+    }
+    assert!(!names(&drift));
     // No fault; a translation residual alone (the localization's drift) names no wheel.
     assert!(!names(&chunks(|_, _, _| (0.0, 0.0))));
     assert!(!names(&from(3, 0.0, 0.3)));
@@ -286,6 +313,7 @@ fn the_wheel_channel_names_the_encoders_only_when_no_gyro_error_fits() {
             t: 1.0,
             rt: 0.0,
             et: 0.0,
+            l: 0.0,
         })
         .collect();
     assert!(!fresh.channel_names_encoders(straight.iter().copied()));
@@ -317,7 +345,9 @@ fn no_gyro_error_and_no_noise_ever_names_a_wheel_from_the_channel() {
     // 12,000 windows of a mecanum wheel driving at random (its share, the body's turn), each
     // chunk with the gyro's and the translation's noise, and a gyro error of its own: a
     // scale error up to 30 %, a bias step up to 0.05 rad/s from a random chunk, a bias error
-    // within the band, or none. The wheel is always sound, so the encoders are never named
+    // within the band, or none; the localization's heading error is bounded (each chunk's
+    // residual the difference of two errors of 0.02 rad), and the gyro error moves its residual
+    // as it moves the encoders'. The wheel is always sound, so the encoders are never named
     // (without the look-elsewhere correction of the onset, 7 in 40,000 were).
     let t = channel_test();
     let band = t.bias_band_rad_s();
@@ -328,6 +358,7 @@ fn no_gyro_error_and_no_noise_ever_names_a_wheel_from_the_channel() {
         let step = 0.05 * n().clamp(-1.0, 1.0);
         let from = (run / 4) % 9;
         let bias = band * n().clamp(-1.0, 1.0);
+        let mut loc_error = 0.02 * n();
         let chunks: Vec<ChannelChunk> = (0..9)
             .map(|k| {
                 let h = 0.12 * n();
@@ -339,6 +370,9 @@ fn no_gyro_error_and_no_noise_ever_names_a_wheel_from_the_channel() {
                     _ => 0.0,
                 };
                 let e = 0.2 * h.signum() / 0.0168;
+                let next_error = 0.02 * n();
+                let l = next_error - loc_error - gyro_error;
+                loc_error = next_error;
                 ChannelChunk {
                     r: (-gyro_error) / 0.003 + n(),
                     h: h / 0.003,
@@ -346,6 +380,7 @@ fn no_gyro_error_and_no_noise_ever_names_a_wheel_from_the_channel() {
                     t: 1.0,
                     rt: n(),
                     et: e,
+                    l,
                 }
             })
             .collect();
