@@ -2,7 +2,8 @@
 //! and leaves the third alone, so the pairs' window sums (in standard deviations of normal
 //! driving) lie near one source's line; the answer must hold for every bias in the band.
 
-use super::{HeadingTest, BIAS_SHIFTS};
+use super::channel::{bias_points, channel_fit, LocNoise};
+use super::HeadingTest;
 use crate::detect::wheel::{ChannelChunk, ChannelWindow};
 use faultmon_contract::ambiguous;
 use faultmon_contract::cause::{
@@ -148,7 +149,7 @@ impl HeadingTest {
         let margin = self.p.attribution_margin * self.p.attribution_margin;
         let noise = self.p.wheel_heading_noise_rad.max(1e-12);
         let (lo, hi) = self.bias_error_interval();
-        let loc = LocTerm::of(&self.p, chunks.clone());
+        let loc = LocNoise::of(&self.p);
         let Some(fit) = channel_fit(chunks, bias_points(lo / noise, hi / noise), loc) else {
             return false;
         };
@@ -295,209 +296,5 @@ impl HeadingTest {
         } else {
             Attribution::Ambiguous(ambiguous::NONE_STANDS_OUT)
         }
-    }
-}
-
-/// Sums over chunks of the channel, indexed by the constants below: Σr², Σr·h, Σh², Σr·g, Σg²,
-/// Σg·t, Σr·t, Σt², Σh·t, and the translation's Σrt², Σrt·et, Σet².
-#[derive(Clone, Copy, Default)]
-struct ChannelSums([f64; 15]);
-
-const RR: usize = 0;
-const RH: usize = 1;
-const HH: usize = 2;
-const RG: usize = 3;
-const GG: usize = 4;
-const GT: usize = 5;
-const RT: usize = 6;
-const TT: usize = 7;
-const HT: usize = 8;
-const TR: usize = 9;
-const TE: usize = 10;
-const EE: usize = 11;
-const L1: usize = 12;
-const T1: usize = 13;
-const G1: usize = 14;
-
-impl ChannelSums {
-    fn add(&mut self, c: &ChannelChunk) {
-        let terms = [
-            c.r * c.r,
-            c.r * c.h,
-            c.h * c.h,
-            c.r * c.g,
-            c.g * c.g,
-            c.g * c.t,
-            c.r * c.t,
-            c.t * c.t,
-            c.h * c.t,
-            c.rt * c.rt,
-            c.rt * c.et,
-            c.et * c.et,
-            c.l,
-            c.t,
-            c.g,
-        ];
-        for (s, t) in self.0.iter_mut().zip(terms) {
-            *s += t;
-        }
-    }
-
-    fn minus(&self, o: &ChannelSums) -> ChannelSums {
-        let mut d = *self;
-        for (s, t) in d.0.iter_mut().zip(o.0) {
-            *s -= t;
-        }
-        d
-    }
-}
-
-impl std::ops::Index<usize> for ChannelSums {
-    type Output = f64;
-
-    fn index(&self, k: usize) -> &f64 {
-        &self.0[k]
-    }
-}
-
-/// The two models' fits to the channel's window, per bias shift (0 and each of
-/// [`BIAS_SHIFTS`] of the band: a bias error `β` moves `r` by `β·t`, and either model may rest on
-/// any bias within the band).
-struct ChannelFit {
-    /// The χ² left by the best gyro error `r + β·t = b·g + β₁·t·[chunk ≥ k]`, `b` and `β₁` free,
-    /// the step at the best chunk `k` (from the window's first chunk on, `β₁` is a bias error of
-    /// any size).
-    gyro: [f64; 1 + BIAS_SHIFTS.len()],
-    /// The χ² left by the best wheel error `r + β·t = a·h·[chunk ≥ k]`, `rt = a·et·[chunk ≥ k]`
-    /// (one scale error, in both), and the χ² the heading's share alone explains at that `k`.
-    wheel: [(f64, f64); 1 + BIAS_SHIFTS.len()],
-    /// The χ² left by the localization's fault: its residual then says nothing (nor of the bias,
-    /// which may be anything), the gyro and the wheels are sound, so `r` is a bias error `β·t` of
-    /// any size and the translation's residual stays unexplained.
-    localization: f64,
-    /// The onsets tried (the window's chunks).
-    onsets: usize,
-}
-
-/// Fits both models to the window, each fault beginning at any of its chunks; `band` is the bias
-/// band in the noise's units per second (`None`: no chunks).
-fn channel_fit(
-    chunks: impl Iterator<Item = ChannelChunk> + Clone,
-    betas: [f64; 1 + BIAS_SHIFTS.len()],
-    loc: Option<LocTerm>,
-) -> Option<ChannelFit> {
-    let mut total = ChannelSums::default();
-    for c in chunks.clone() {
-        total.add(&c);
-    }
-    let mut fit = ChannelFit {
-        gyro: [f64::INFINITY; 1 + BIAS_SHIFTS.len()],
-        wheel: [(f64::INFINITY, 0.0); 1 + BIAS_SHIFTS.len()],
-        localization: total[RR] + total[TR]
-            - if total[TT] > 0.0 {
-                total[RT] * total[RT] / total[TT]
-            } else {
-                0.0
-            },
-        onsets: 0,
-    };
-    let mut before = ChannelSums::default();
-    for c in chunks {
-        fit.onsets += 1;
-        // The fault from this chunk on: `s` holds the sums from here to the newest.
-        let s = total.minus(&before);
-        for ((g, w), beta) in fit.gyro.iter_mut().zip(fit.wheel.iter_mut()).zip(betas) {
-            let rr = total[RR] + 2.0 * beta * total[RT] + beta * beta * total[TT];
-            let rg = total[RG] + beta * total[GT];
-            let ru = s[RT] + beta * s[TT];
-            // The localization–gyro residual over the window, the bias error taken out, in its
-            // own noise: a gyro error moves it as it moves `r`, a wheel's leaves it alone.
-            let (lz, lg, lu) = match loc {
-                Some(m) => (
-                    (total[L1] + beta * m.noise * total[T1]) / m.std,
-                    m.nu * total[G1] / m.std,
-                    m.nu * s[T1] / m.std,
-                ),
-                None => (0.0, 0.0, 0.0),
-            };
-            // A gyro error leaves the translation's residual unexplained.
-            let a = [
-                [total[GG] + lg * lg, s[GT] + lg * lu],
-                [s[GT] + lg * lu, s[TT] + lu * lu],
-            ];
-            *g = g.min(rr + total[TR] + lz * lz - explained(a, [rg + lg * lz, ru + lu * lz]));
-            let rh = s[RH] + beta * s[HT];
-            let xx = s[HH] + s[EE];
-            if s[HH] > 0.0 && xx > 0.0 {
-                let joint = rh + s[TE];
-                let chi = rr + total[TR] + lz * lz - joint * joint / xx;
-                if chi < w.0 {
-                    *w = (chi, rh * rh / s[HH]);
-                }
-            }
-        }
-        before.add(&c);
-    }
-    (fit.onsets > 0).then_some(fit)
-}
-
-/// The localization–gyro residual's place in the channel's fits: the window's sum of it, in
-/// rad, has the standard deviation `std` (its noise is the localization's heading error, which
-/// does not grow with time the way the encoders' does: one `sum_std` of the pair over the
-/// attribution's window, and as a random walk beyond it); `nu` turns the encoders–gyro
-/// residual's units (the channel's noise, through `wheel_yaw_ratio`) into its radians.
-#[derive(Clone, Copy)]
-struct LocTerm {
-    std: f64,
-    nu: f64,
-    noise: f64,
-}
-
-impl LocTerm {
-    fn of(
-        p: &crate::params::HeadingParams,
-        chunks: impl Iterator<Item = ChannelChunk>,
-    ) -> Option<LocTerm> {
-        let span: f64 = chunks.map(|c| c.t).sum();
-        let w = p.window_ns as f64 * 1e-9;
-        let std = p.window_sum_std[1] * (span.max(w) / w).sqrt();
-        let noise = p.wheel_heading_noise_rad;
-        let nu = noise / p.wheel_yaw_ratio;
-        (std > 0.0 && nu.is_finite() && nu > 0.0).then_some(LocTerm { std, nu, noise })
-    }
-}
-
-/// The bias errors a fit is repeated at, within `[lo, hi]`: the one nearest no error, then
-/// [`BIAS_SHIFTS`]`.len()` points from one end to the other.
-pub(super) fn bias_points(lo: f64, hi: f64) -> [f64; 1 + BIAS_SHIFTS.len()] {
-    let mut p = [0.0_f64.clamp(lo.min(hi), hi.max(lo)); 1 + BIAS_SHIFTS.len()];
-    let last = (BIAS_SHIFTS.len() - 1) as f64;
-    for (k, v) in p[1..].iter_mut().enumerate() {
-        *v = lo + (hi - lo) * k as f64 / last;
-    }
-    p
-}
-
-/// The χ² that least squares on two regressors explains (normal matrix `a`, right-hand side
-/// `b`); a regressor that adds nothing (a singular matrix) is dropped.
-fn explained(a: [[f64; 2]; 2], b: [f64; 2]) -> f64 {
-    let one = |k: usize| {
-        if a[k][k] > 0.0 {
-            b[k] * b[k] / a[k][k]
-        } else {
-            0.0
-        }
-    };
-    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-    let both = if det > 1e-9 * a[0][0] * a[1][1] {
-        (a[1][1] * b[0] * b[0] - 2.0 * a[0][1] * b[0] * b[1] + a[0][0] * b[1] * b[1]) / det
-    } else {
-        0.0
-    };
-    let e = both.max(one(0)).max(one(1));
-    if e.is_finite() {
-        e
-    } else {
-        0.0
     }
 }

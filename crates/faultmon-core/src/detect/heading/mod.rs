@@ -18,6 +18,7 @@ use crate::se2::wrap_angle;
 
 mod attribution;
 mod bias;
+mod channel;
 #[cfg(test)]
 mod tests;
 

@@ -289,6 +289,17 @@ fn the_wheel_channel_names_the_encoders_only_when_no_gyro_error_fits() {
     // The same heading residual with the localization agreeing with the gyro is no gyro error:
     // the encoders are named.
     assert!(names(&chunks(|_, h, g| (-0.2 * g - 0.25 * h, 0.0))));
+    // The encoders' own yaw ratio off by 5 % (their slip while turning) hides neither a wheel's
+    // error nor makes a gyro's scale error one.
+    assert!(names(&chunks(|k, h, g| (
+        0.05 * g + if k >= 3 { -0.25 * h } else { 0.0 },
+        if k >= 3 { -0.25 } else { 0.0 }
+    ))));
+    let mut slipping = gyro_chunks(|_, _, g| (-0.2 * g, 0.0));
+    for c in &mut slipping {
+        c.r += 0.05 * c.g / 0.003;
+    }
+    assert!(!names(&slipping));
     // The localization's heading drifting alone (the encoders agree with the gyro) names no
     // wheel.
     let mut drift = chunks(|_, _, _| (0.0, 0.0));
@@ -347,7 +358,8 @@ fn no_gyro_error_and_no_noise_ever_names_a_wheel_from_the_channel() {
     // scale error up to 30 %, a bias step up to 0.05 rad/s from a random chunk, a bias error
     // within the band, or none; the localization's heading error is bounded (each chunk's
     // residual the difference of two errors of 0.02 rad), and the gyro error moves its residual
-    // as it moves the encoders'. The wheel is always sound, so the encoders are never named
+    // as it moves the encoders'; the encoders' own yaw ratio off by up to 5 %. The wheel is
+    // always sound, so the encoders are never named
     // (without the look-elsewhere correction of the onset, 7 in 40,000 were).
     let t = channel_test();
     let band = t.bias_band_rad_s();
@@ -359,6 +371,8 @@ fn no_gyro_error_and_no_noise_ever_names_a_wheel_from_the_channel() {
         let from = (run / 4) % 9;
         let bias = band * n().clamp(-1.0, 1.0);
         let mut loc_error = 0.02 * n();
+        // The encoders' yaw ratio off by up to 5 %: it moves `r` and not `l`.
+        let slip = 0.05 * n().clamp(-1.0, 1.0);
         let chunks: Vec<ChannelChunk> = (0..9)
             .map(|k| {
                 let h = 0.12 * n();
@@ -374,7 +388,7 @@ fn no_gyro_error_and_no_noise_ever_names_a_wheel_from_the_channel() {
                 let l = next_error - loc_error - gyro_error;
                 loc_error = next_error;
                 ChannelChunk {
-                    r: (-gyro_error) / 0.003 + n(),
+                    r: (slip * g - gyro_error) / 0.003 + n(),
                     h: h / 0.003,
                     g,
                     t: 1.0,
@@ -386,7 +400,7 @@ fn no_gyro_error_and_no_noise_ever_names_a_wheel_from_the_channel() {
             .collect();
         assert!(
             !t.channel_names_encoders(chunks.iter().copied()),
-            "run {run}: kind {kind}, scale {scale:+.3}, step {step:+.3} from {from}, bias {bias:+.4}"
+            "run {run}: kind {kind}, scale {scale:+.3}, step {step:+.3} from {from}, bias {bias:+.4}, slip {slip:+.3}"
         );
     }
 }
