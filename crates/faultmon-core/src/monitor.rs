@@ -500,7 +500,12 @@ impl Detectors {
                     || wheels
                         .iter()
                         .any(|e| e.seq_fired && !e.seq_translation_fired),
-                channel: strongest_seq(wheels).and_then(|i| self.wheel.channel_window(i)),
+                channels: std::array::from_fn(|i| {
+                    wheels
+                        .get(i)
+                        .filter(|e| e.seq_fired)
+                        .and_then(|_| self.wheel.channel_window(i))
+                }),
             })
         });
         h.adapt(o, fault, !warning);
@@ -543,15 +548,6 @@ fn min3(p: [f64; 3]) -> f64 {
 }
 
 /// The wheel with the largest excess over its margin among the evaluated ones.
-/// The wheel whose sequential statistic fired and is largest (`None`: none fired).
-fn strongest_seq(est: &[WheelEstimate]) -> Option<usize> {
-    est.iter()
-        .enumerate()
-        .filter(|(_, e)| e.seq_fired)
-        .max_by(|a, b| a.1.seq.total_cmp(&b.1.seq))
-        .map(|(i, _)| i)
-}
-
 fn isolate(est: &[WheelEstimate], seq_active: bool) -> Option<Isolation> {
     let mut best: Option<(usize, &WheelEstimate)> = None;
     let mut beyond = 0u8;

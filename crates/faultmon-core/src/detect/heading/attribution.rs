@@ -5,6 +5,7 @@
 use super::channel::{bias_points, channel_fit, LocNoise};
 use super::HeadingTest;
 use crate::detect::wheel::{ChannelChunk, ChannelWindow};
+use crate::kinematics::MAX_WHEELS;
 use faultmon_contract::ambiguous;
 use faultmon_contract::cause::{
     SOURCE_AMBIGUOUS, SOURCE_ENCODERS, SOURCE_IMU, SOURCE_LOCALIZATION,
@@ -67,11 +68,12 @@ pub struct BodyEvidence<'a> {
     /// The fault is in the heading too: a heading pair's CUSUM or the body-space θ test fired.
     /// Then weak window sums mean "not yet", never "translation only".
     pub in_heading: bool,
-    /// The wheel test's sequential statistic fired on a wheel: the heading channel's window there,
-    /// which a wheel's fault moves long before the pairs' window sums show it (those are plain
-    /// sums, and a mecanum wheel's share of the heading changes sign with the direction of
-    /// travel).
-    pub channel: Option<ChannelWindow<'a>>,
+    /// The heading channel's window on each wheel whose sequential statistic fired, which a
+    /// wheel's fault moves long before the pairs' window sums show it (those are plain sums, and a
+    /// mecanum wheel's share of the heading changes sign with the direction of travel). Every
+    /// fired wheel, not only the strongest: one wheel's error turns the body, which the
+    /// channels of the others read too, sometimes more strongly than its own.
+    pub channels: [Option<ChannelWindow<'a>>; MAX_WHEELS],
 }
 
 impl HeadingTest {
@@ -121,26 +123,37 @@ impl HeadingTest {
             pairs,
             Attribution::Ambiguous(ambiguous::NONE_STANDS_OUT | ambiguous::BIAS_NOT_SETTLED)
         );
-        match body.channel {
-            Some(w) if undecided && self.channel_names_encoders(w.chunks()) => {
-                Attribution::Encoders
-            }
-            _ => pairs,
+        if !undecided {
+            return pairs;
+        }
+        let fired = body.channels.iter().flatten().count();
+        if body
+            .channels
+            .iter()
+            .flatten()
+            .any(|w| self.channel_names_encoders(w.chunks(), fired))
+        {
+            Attribution::Encoders
+        } else {
+            pairs
         }
     }
 
     /// The channel's window names the encoders: the wheel's share explains the encoders–gyro
-    /// residual by itself (by `attribution_z`), and one scale error of the wheel explains that
-    /// residual and the wheel's translation residual together better (by `attribution_margin`, in
-    /// χ²) than any gyro error can — a scale error and a bias step at any chunk, both fitted
-    /// freely, the translation left as it is — for every bias within the band; and the
-    /// localization–gyro pair's window sum is within `attribution_z` (a gyro error that moves the
-    /// encoders–gyro residual moves it too).
-    /// Either fault may have begun at any chunk of the window; a fault seen in one chunk only fits
-    /// both alike and names nothing.
+    /// residual by itself (by `attribution_z`, beyond the encoders' own slip), and one scale
+    /// error of the wheel explains that residual, the wheel's translation residual and the
+    /// localization–gyro residual together better (by `attribution_margin`, in χ²) than any gyro
+    /// error can and than a fault of the localization can (the models in `channel.rs`), for
+    /// every bias the localization's word leaves possible; and the localization–gyro pair's
+    /// window sum is within `attribution_z`. Either fault may have begun at any chunk of the
+    /// window; a fault seen in one chunk only fits both alike and names nothing.
+    ///
+    /// `wheels` is how many wheels' windows are read for the same fault: the best of them is a
+    /// look-elsewhere too.
     pub(super) fn channel_names_encoders(
         &self,
         chunks: impl Iterator<Item = ChannelChunk> + Clone,
+        wheels: usize,
     ) -> bool {
         if !(self.last.z[1].abs() < self.p.attribution_z) {
             return false;
@@ -153,9 +166,10 @@ impl HeadingTest {
         let Some(fit) = channel_fit(chunks, bias_points(lo / noise, hi / noise), loc) else {
             return false;
         };
-        // The best of `onsets` onsets is a look-elsewhere: both bars are raised by 2·ln(onsets)
-        // in χ² (Bonferroni), so noise alone names a wheel no more often than at one onset.
-        let look = 2.0 * (fit.onsets as f64).ln();
+        // The best of `onsets` onsets on the best of `wheels` wheels is a look-elsewhere: both
+        // bars are raised by 2·ln(onsets·wheels) in χ² (Bonferroni), so noise alone names a
+        // wheel no more often than at one onset on one wheel.
+        let look = 2.0 * ((fit.onsets * wheels.max(1)) as f64).ln();
         fit.gyro
             .iter()
             .zip(fit.wheel)

@@ -2,6 +2,7 @@
 
 use super::*;
 use crate::detect::wheel::ChannelChunk;
+use crate::kinematics::MAX_WHEELS;
 use crate::se2::Se2;
 use faultmon_contract::ambiguous;
 
@@ -23,7 +24,7 @@ fn body() -> BodyEvidence<'static> {
         translation_z: 0.0,
         single_wheel: false,
         in_heading: false,
-        channel: None,
+        channels: [None; MAX_WHEELS],
     }
 }
 
@@ -203,14 +204,14 @@ fn translation_only_goes_by_the_body_evidence() {
         translation_z: 1.0,
         single_wheel: true,
         in_heading: false,
-        channel: None,
+        channels: [None; MAX_WHEELS],
     };
     assert_eq!(t.attribute(&one), Attribution::Encoders);
     let jump = BodyEvidence {
         translation_z: 10.0,
         single_wheel: true,
         in_heading: false,
-        channel: None,
+        channels: [None; MAX_WHEELS],
     };
     assert_eq!(t.attribute(&jump), Attribution::Localization);
     let early = BodyEvidence {
@@ -271,7 +272,7 @@ fn channel_test() -> HeadingTest {
 #[test]
 fn the_wheel_channel_names_the_encoders_only_when_no_gyro_error_fits() {
     let t = channel_test();
-    let names = |c: &[ChannelChunk]| t.channel_names_encoders(c.iter().copied());
+    let names = |c: &[ChannelChunk]| t.channel_names_encoders(c.iter().copied(), 1);
     let from = |k0: usize, s: f64, s_t: f64| {
         chunks(move |k, h, _| if k >= k0 { (s * h, s_t) } else { (0.0, 0.0) })
     };
@@ -327,7 +328,7 @@ fn the_wheel_channel_names_the_encoders_only_when_no_gyro_error_fits() {
             l: 0.0,
         })
         .collect();
-    assert!(!fresh.channel_names_encoders(straight.iter().copied()));
+    assert!(!fresh.channel_names_encoders(straight.iter().copied(), 1));
     // NaN anywhere names nothing.
     let mut bad = from(3, -0.25, -0.25);
     bad[4].r = f64::NAN;
@@ -399,7 +400,7 @@ fn no_gyro_error_and_no_noise_ever_names_a_wheel_from_the_channel() {
             })
             .collect();
         assert!(
-            !t.channel_names_encoders(chunks.iter().copied()),
+            !t.channel_names_encoders(chunks.iter().copied(), 1),
             "run {run}: kind {kind}, scale {scale:+.3}, step {step:+.3} from {from}, bias {bias:+.4}, slip {slip:+.3}"
         );
     }
