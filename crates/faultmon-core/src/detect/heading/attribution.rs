@@ -1,6 +1,7 @@
 //! Which source is the odd one out: a source that goes wrong moves the two pairs it is part of
 //! and leaves the third alone, so the pairs' window sums (in standard deviations of normal
-//! driving) lie near one source's line; the answer must hold for every bias in the band.
+//! driving) lie near one source's line; the answer must hold for every bias the hypotheses
+//! leave possible (each source weighed with the other sources' word on the bias).
 
 use super::channel::{bias_points, channel_fit, LocNoise};
 use super::HeadingTest;

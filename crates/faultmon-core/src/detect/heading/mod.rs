@@ -4,11 +4,12 @@
 //!
 //! Per interval `g = scale·∫ω dt − b̂·Δt` and the residuals `[enc − g, loc − g, enc − loc]` each
 //! feed a two-sided CUSUM; the test fires when any pair's score passes 1. The files: this one
-//! (the test and its evaluation), `bias.rs` (the gyro bias, its uncertainty and when it has
-//! settled), `attribution.rs` (which source is the odd one out, from the pairs' window sums and
-//! the wheel test's heading channel). Why it is built this way — the geometry of the three pairs,
-//! the bias band the attribution must hold across, the translation-only rule — is in
-//! `docs/third-source.md` ("How the test decides").
+//! (the test and its evaluation), `bias.rs` (the gyro bias, its uncertainty, when it has
+//! settled, and what the localization and the encoders each say of it), `attribution.rs` (which
+//! source is the odd one out, from the pairs' window sums and the wheel test's heading channel),
+//! `channel.rs` (the models fitted to that channel). Why it is built this way — the geometry of
+//! the three pairs, the biases each hypothesis must hold across, the translation-only rule — is
+//! in `docs/third-source.md` ("How the test decides").
 
 use super::cusum::{Cusum, CusumDim};
 use super::window::WindowTest;
