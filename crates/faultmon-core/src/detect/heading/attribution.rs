@@ -164,7 +164,7 @@ impl HeadingTest {
         let noise = self.p.wheel_heading_noise_rad.max(1e-12);
         let (lo, hi) = self.bias_error_interval();
         let loc = LocNoise::of(&self.p);
-        let Some(fit) = channel_fit(chunks, bias_points(lo / noise, hi / noise), loc) else {
+        let Some(fit) = channel_fit(chunks, bias_points((lo / noise, hi / noise)), loc) else {
             return false;
         };
         // The best of `onsets` onsets on the best of `wheels` wheels is a look-elsewhere: both
@@ -244,7 +244,6 @@ impl HeadingTest {
         let w = self.p.window_ns as f64 * 1e-9;
         let at = |e: f64| (ze + e * w / s[0], zl + e * w / s[1]);
         let band = self.bias_band_rad_s();
-        let points = |(lo, hi): (f64, f64)| bias_points(lo, hi);
         let (own, other) = match source {
             Attribution::Encoders => (
                 self.bias_error_interval(),
@@ -259,7 +258,7 @@ impl HeadingTest {
             ),
             _ => ((-band, band), None),
         };
-        let nearest = points(own).iter().all(|&e| {
+        let nearest = bias_points(own).iter().all(|&e| {
             let (x, y) = at(e);
             self.nearest_line(x, y) == source
         });
@@ -275,7 +274,7 @@ impl HeadingTest {
         };
         nearest
             && other.is_none_or(|(o, interval)| {
-                points(interval)
+                bias_points(interval)
                     .iter()
                     .all(|&e| chi(o, at(e)) - chi(source, at(e)) >= margin)
             })

@@ -10,10 +10,7 @@ pub const BIAS_SIGMAS: f64 = 3.0;
 
 /// How long the localization's and the encoders' word on the bias is remembered (s): long enough
 /// to average their heading noise, short enough to follow the bias with temperature.
-pub const LOC_BIAS_TAU_S: f64 = 60.0;
-
-/// Shifts of the gyro's sums the attribution is repeated at, as fractions of the band.
-pub(super) const BIAS_SHIFTS: [f64; 8] = [-1.0, -0.75, -0.5, -0.25, 0.25, 0.5, 0.75, 1.0];
+pub const BIAS_WORD_TAU_S: f64 = 60.0;
 
 impl HeadingTest {
     /// The bias estimate (rad/s).
@@ -103,7 +100,7 @@ impl HeadingTest {
             .iter()
             .all(|d| d.abs() < self.p.still_travel_m);
         let dt = dt.max(1e-9);
-        let forget = 1.0 - (dt / LOC_BIAS_TAU_S).min(1.0);
+        let forget = 1.0 - (dt / BIAS_WORD_TAU_S).min(1.0);
         let word = |(num, den): (f64, f64), r: f64| {
             let next = (num * forget + self.bias * dt - r, den * forget + dt);
             if next.0.is_finite() && next.1.is_finite() {

@@ -8,9 +8,13 @@
 //! Every model carries the encoders' own yaw ratio off by `b'` (`b'·g` in `r`: their slip while
 //! turning, normal driving that `wheel_yaw_ratio` only averages), which leaves `l` alone.
 
-use super::BIAS_SHIFTS;
 use crate::detect::wheel::ChannelChunk;
 use crate::params::HeadingParams;
+use nalgebra::{Matrix3, Vector3};
+
+/// The bias errors each fit is repeated at: the one nearest no error, then eight from one end of
+/// the interval to the other.
+pub(super) const BIAS_POINTS: usize = 9;
 
 /// The fits per bias error `β` (in the channel's noise per second; it moves `r` by `β·t` and `l`
 /// by `β·ν·t`), each the least χ² over the onsets.
@@ -18,10 +22,10 @@ pub(super) struct ChannelFit {
     /// The gyro's error: `r = c·g + β₁·t·[k]`, `l = ν·(b·g + β₁·t·[k])` (its scale error `b`
     /// moves both, `c` is it and the encoders' `b'` together; a bias step `β₁` from chunk `k`,
     /// from the first chunk a bias error of any size); the translation unexplained.
-    pub gyro: [f64; 1 + BIAS_SHIFTS.len()],
+    pub gyro: [f64; BIAS_POINTS],
     /// The wheel's error: `r = a·h·[k] + b'·g`, `rt = a·et·[k]` (one scale error in both), `l`
     /// noise; and the χ² the wheel's share explains beyond `b'·g` at that onset.
-    pub wheel: [(f64, f64); 1 + BIAS_SHIFTS.len()],
+    pub wheel: [(f64, f64); BIAS_POINTS],
     /// The localization's fault: `l` then says nothing (nor of the bias), the gyro and the
     /// wheels are sound, so `r = b'·g + β₁·t` with `β₁` any bias error; the translation
     /// unexplained.
@@ -75,7 +79,7 @@ const LT: usize = 15;
 
 impl Sums {
     fn add(&mut self, c: &ChannelChunk, l: f64) {
-        let terms = [
+        self.accumulate([
             c.r * c.r,
             c.r * c.h,
             c.h * c.h,
@@ -92,18 +96,19 @@ impl Sums {
             l * l,
             l * c.g,
             l * c.t,
-        ];
-        for (s, t) in self.0.iter_mut().zip(terms) {
-            *s += t;
-        }
+        ]);
     }
 
     fn minus(&self, o: &Sums) -> Sums {
         let mut d = *self;
-        for (s, t) in d.0.iter_mut().zip(o.0) {
-            *s -= t;
-        }
+        d.accumulate(o.0.map(|t| -t));
         d
+    }
+
+    fn accumulate(&mut self, terms: [f64; 16]) {
+        for (s, t) in self.0.iter_mut().zip(terms) {
+            *s += t;
+        }
     }
 }
 
@@ -118,7 +123,7 @@ impl std::ops::Index<usize> for Sums {
 /// Fits the three models to the window at each bias error of `betas`; `None` without chunks.
 pub(super) fn channel_fit(
     chunks: impl Iterator<Item = ChannelChunk> + Clone,
-    betas: [f64; 1 + BIAS_SHIFTS.len()],
+    betas: [f64; BIAS_POINTS],
     loc: Option<LocNoise>,
 ) -> Option<ChannelFit> {
     // `l` in its chunk noise; `u` = ν/σ, what a unit of `r`'s gyro error moves it by.
@@ -128,8 +133,8 @@ pub(super) fn channel_fit(
         total.add(&c, c.l * scale);
     }
     let mut fit = ChannelFit {
-        gyro: [f64::INFINITY; 1 + BIAS_SHIFTS.len()],
-        wheel: [(f64::INFINITY, 0.0); 1 + BIAS_SHIFTS.len()],
+        gyro: [f64::INFINITY; BIAS_POINTS],
+        wheel: [(f64::INFINITY, 0.0); BIAS_POINTS],
         localization: total[RR] + total[TR]
             - explained(
                 [[total[GG], total[GT]], [total[GT], total[TT]]],
@@ -179,11 +184,10 @@ pub(super) fn channel_fit(
     (fit.onsets > 0).then_some(fit)
 }
 
-/// The bias errors a fit is repeated at, within `[lo, hi]`: the one nearest no error, then
-/// [`BIAS_SHIFTS`]`.len()` points from one end to the other.
-pub(super) fn bias_points(lo: f64, hi: f64) -> [f64; 1 + BIAS_SHIFTS.len()] {
-    let mut p = [0.0_f64.clamp(lo.min(hi), hi.max(lo)); 1 + BIAS_SHIFTS.len()];
-    let last = (BIAS_SHIFTS.len() - 1) as f64;
+/// The [`BIAS_POINTS`] bias errors a fit is repeated at, within `[lo, hi]`.
+pub(super) fn bias_points((lo, hi): (f64, f64)) -> [f64; BIAS_POINTS] {
+    let mut p = [0.0_f64.clamp(lo.min(hi), hi.max(lo)); BIAS_POINTS];
+    let last = (BIAS_POINTS - 2) as f64;
     for (k, v) in p[1..].iter_mut().enumerate() {
         *v = lo + (hi - lo) * k as f64 / last;
     }
@@ -209,40 +213,19 @@ fn explained(a: [[f64; 2]; 2], b: [f64; 2]) -> f64 {
     finite_or_zero(both.max(one(0)).max(one(1)))
 }
 
-/// [`explained`] on three regressors: the full fit when the matrix is well conditioned, else
-/// the best fit on two of them.
+/// [`explained`] on three regressors: the full fit (`bᵀ·a⁻¹·b`) when the matrix is well
+/// conditioned, else the best fit on two of them.
 fn explained3(a: [[f64; 3]; 3], b: [f64; 3]) -> f64 {
     let pair =
         |i: usize, j: usize| explained([[a[i][i], a[i][j]], [a[j][i], a[j][j]]], [b[i], b[j]]);
     let best_pair = pair(0, 1).max(pair(0, 2)).max(pair(1, 2));
-    let det = a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
-        - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
-        + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
-    if !(det > 1e-9 * a[0][0] * a[1][1] * a[2][2]) {
+    // `a` is symmetric, so nalgebra reading the rows as columns changes nothing.
+    let m = Matrix3::from(a);
+    let v = Vector3::from(b);
+    if !(m.determinant() > 1e-9 * a[0][0] * a[1][1] * a[2][2]) {
         return best_pair;
     }
-    // x = a⁻¹·b by the adjugate; the χ² explained is bᵀ·x.
-    let inv = [
-        [
-            a[1][1] * a[2][2] - a[1][2] * a[2][1],
-            a[0][2] * a[2][1] - a[0][1] * a[2][2],
-            a[0][1] * a[1][2] - a[0][2] * a[1][1],
-        ],
-        [
-            a[1][2] * a[2][0] - a[1][0] * a[2][2],
-            a[0][0] * a[2][2] - a[0][2] * a[2][0],
-            a[0][2] * a[1][0] - a[0][0] * a[1][2],
-        ],
-        [
-            a[1][0] * a[2][1] - a[1][1] * a[2][0],
-            a[0][1] * a[2][0] - a[0][0] * a[2][1],
-            a[0][0] * a[1][1] - a[0][1] * a[1][0],
-        ],
-    ];
-    let full: f64 = (0..3)
-        .map(|i| b[i] * (0..3).map(|j| inv[i][j] * b[j]).sum::<f64>())
-        .sum::<f64>()
-        / det;
+    let full = m.try_inverse().map_or(0.0, |inv| v.dot(&(inv * v)));
     finite_or_zero(full.max(best_pair))
 }
 

@@ -24,8 +24,7 @@ mod channel;
 mod tests;
 
 pub use attribution::{Attribution, BodyEvidence};
-use bias::BIAS_SHIFTS;
-pub use bias::{bias_settled_at, BIAS_SIGMAS, LOC_BIAS_TAU_S};
+pub use bias::{bias_settled_at, BIAS_SIGMAS, BIAS_WORD_TAU_S};
 
 /// The heading test's evaluation of one interval.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,7 +80,7 @@ pub struct HeadingTest {
     bias_var: f64,
     /// What the localization says of the bias, for the wheel test's heading channel: the
     /// localization–gyro residual's sums, `Σ(b̂·Δt − r_lg)` and `ΣΔt` (s), forgetting with
-    /// [`LOC_BIAS_TAU_S`].
+    /// [`BIAS_WORD_TAU_S`].
     loc_bias: (f64, f64),
     /// The same from the encoders–gyro residual, `Σ(b̂·Δt − r_eg)` and `ΣΔt`: the bias while the
     /// localization is the source in question.
