@@ -611,4 +611,13 @@ fn with_the_imu_real_eps_minus_0_1_is_found_within_10_s_and_the_channel_is_tuned
     assert!((got.wheel_yaw_ratio - shipped.wheel_yaw_ratio).abs() < 0.005);
     assert!((got.wheel_heading_noise_rad - shipped.wheel_heading_noise_rad).abs() < 1e-4);
     assert!((got.wheel_heading_margin - shipped.wheel_heading_margin).abs() < 1e-3);
+    // The encoders' consistency: tune's chunk noise, rounded up, and no window of normal driving
+    // comes within the look-elsewhere of the attribution's bar.
+    let c = p
+        .heading
+        .and_then(|h| h.consistency)
+        .expect("four mecanum wheels are redundant");
+    let shipped = cfg.raw.detectors.attribution.consistency_noise_m;
+    assert!(shipped >= c.noise_m && shipped - c.noise_m < 1e-4, "{c:?}");
+    assert!(c.chunks >= 100 && c.largest_fit < 0.0, "{c:?}");
 }

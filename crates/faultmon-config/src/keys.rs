@@ -338,6 +338,8 @@ pub const KEYS: &[Key] = &[
         "A source is settled when it has been named on this many fault verdicts in a row."),
     key("detectors.attribution.jump_z", "", v("6.0"), above0(1000.0), Live,
         "An interval's x or y residual beyond this many σ is a jump no wheel can make: the localization's."),
+    key("detectors.attribution.consistency_noise_m", "m", v("0.0"), Allowed::Text("0 (off) or ≥ 1e-6 and ≤ 10"), Live,
+        "One chunk's standard deviation of the wheels' travel no rigid motion explains (more wheels than freedoms); 0: unread."),
     // [daemon]
     key("daemon.iceoryx2_config", "", Unset, Allowed::Text("a path: the iceoryx2 config every robot process shares"), Restart,
         "Unset: iceoryx2's own lookup."),

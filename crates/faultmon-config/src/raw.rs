@@ -571,6 +571,10 @@ pub struct RawAttribution {
     /// An interval's x or y residual beyond this many standard deviations (`detectors.paper.sigma2`)
     /// is a jump no wheel can make: the localization's.
     pub jump_z: f64,
+    /// One chunk's standard deviation (m) of the wheels' travel that no rigid motion explains
+    /// (along one direction of that residual), in normal driving: with more wheels than the body
+    /// has freedoms, a residual beyond it names the encoders. 0: not used.
+    pub consistency_noise_m: f64,
 }
 
 impl Default for RawAttribution {
@@ -580,6 +584,7 @@ impl Default for RawAttribution {
             margin: 3.0,
             persist: 3,
             jump_z: 6.0,
+            consistency_noise_m: 0.0,
         }
     }
 }

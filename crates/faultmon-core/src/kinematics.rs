@@ -336,6 +336,24 @@ impl Kinematics {
         out
     }
 
+    /// The part of the wheels' travel no rigid motion explains, as a matrix on travel (m): row `i`
+    /// of `P = I − R·J·J⁺·R⁻¹` gives wheel `i`'s share of the least-squares residual. With more
+    /// wheels than the body has freedoms, the encoders check one another: a wheel whose reading
+    /// is scaled moves this residual, which neither the localization nor the gyro enters (zero
+    /// for a robot without redundant wheels). Entries past `wheel_count()` are 0.
+    pub fn consistency_projector(&self) -> [[f64; MAX_WHEELS]; MAX_WHEELS] {
+        let mut p = [[0.0; MAX_WHEELS]; MAX_WHEELS];
+        let r = &self.radius;
+        for (i, row) in p.iter_mut().enumerate().take(self.n) {
+            for (k, v) in row.iter_mut().enumerate().take(self.n) {
+                // (J·J⁺)[i][k] in radians, then to metres on wheel i from metres on wheel k.
+                let jj: f64 = (0..3).map(|c| self.j[i][c] * self.pinv[c][k]).sum();
+                *v = f64::from(u8::from(i == k)) - r[i] * jj / r[k];
+            }
+        }
+        p
+    }
+
     /// Wheel angle increments (rad) that the body motion `[dx, dy, dθ]` implies: `J·m`.
     pub fn wheels_from_body(&self, m: [f64; 3], out: &mut [f64; MAX_WHEELS]) {
         for (o, row) in out.iter_mut().zip(self.j[..self.n].iter()) {
@@ -404,6 +422,38 @@ pub mod presets {
 mod tests {
     use super::presets::*;
     use super::*;
+
+    #[test]
+    fn the_consistency_residual_is_zero_for_rigid_motion_and_sees_one_scaled_wheel() {
+        let k = Kinematics::new(&mecanum4(0.125, 0.23, 0.23), Lateral::Free).expect("valid");
+        let p = k.consistency_projector();
+        let apply = |d: &[f64; MAX_WHEELS]| -> [f64; MAX_WHEELS] {
+            std::array::from_fn(|i| (0..MAX_WHEELS).map(|c| p[i][c] * d[c]).sum())
+        };
+        // Any rigid motion: no residual.
+        let mut rad = [0.0; MAX_WHEELS];
+        k.wheels_from_body([0.3, -0.2, 0.4], &mut rad);
+        let travel = std::array::from_fn(|i| rad[i] * k.radii().get(i).copied().unwrap_or(0.0));
+        assert!(apply(&travel).iter().all(|v| v.abs() < 1e-12));
+        // One wheel's extra 0.1 m: a quarter of it on that wheel (one redundant direction of four
+        // wheels), and the projector is idempotent.
+        let mut one = [0.0; MAX_WHEELS];
+        one[2] = 0.1;
+        let res = apply(&one);
+        assert!(
+            (res[2] - 0.025).abs() < 1e-12 && (p[2][2] - 0.25).abs() < 1e-12,
+            "{res:?}"
+        );
+        let again = apply(&res);
+        assert!(res.iter().zip(again).all(|(a, b)| (a - b).abs() < 1e-12));
+        // A differential drive's two wheels have no redundancy.
+        let d = Kinematics::new(&differential(0.1, 0.4), Lateral::Constrained).expect("valid");
+        assert!(d
+            .consistency_projector()
+            .iter()
+            .flatten()
+            .all(|v| v.abs() < 1e-12));
+    }
 
     fn assert_rows(k: &Kinematics, expect: &[[f64; 3]]) {
         for (i, (row, e)) in k.jacobian().iter().zip(expect).enumerate() {

@@ -8,7 +8,7 @@ use crate::align::{
 use crate::detect::cusum::{Cusum, CusumDim, SCORE_AT_ALARM};
 use crate::detect::heading::{Attribution, BodyEvidence, HeadingEval, HeadingTest};
 use crate::detect::paper::{PaperDim, PaperTest};
-use crate::detect::wheel::{HeadingChannel, HeadingSample, WheelEstimate, WheelSpace};
+use crate::detect::wheel::{Consistency, HeadingChannel, HeadingSample, WheelEstimate, WheelSpace};
 use crate::detect::window::{WindowDim, WindowTest};
 use crate::kinematics::{Kinematics, MAX_WHEELS};
 use crate::params::{DetectorKind, DetectorParams, HeadingParams, MonitorSettings};
@@ -111,6 +111,18 @@ fn heading_channel(k: &Kinematics, h: Option<&HeadingParams>) -> HeadingChannel 
     }
 }
 
+/// The encoders' consistency of this geometry for the attribution (off without a gyro, whose
+/// attribution reads it, or with its noise at 0).
+fn consistency(k: &Kinematics, h: Option<&HeadingParams>) -> Consistency {
+    match h.filter(|h| h.consistency_noise_m > 0.0) {
+        Some(h) => Consistency {
+            projector: k.consistency_projector(),
+            noise_m: h.consistency_noise_m,
+        },
+        None => Consistency::default(),
+    }
+}
+
 fn dim_bits(fired: [bool; 3]) -> u32 {
     fired
         .iter()
@@ -126,6 +138,7 @@ impl Monitor {
         let h = cfg.heading();
         let mut wheel = WheelSpace::new(cfg.kinematics().wheel_count(), d);
         wheel.set_heading(heading_channel(cfg.kinematics(), h));
+        wheel.set_consistency(consistency(cfg.kinematics(), h));
         Monitor {
             aligner: Aligner::new(cfg.kinematics().clone(), cfg.alignment().clone()),
             det: Detectors {
@@ -159,6 +172,8 @@ impl Monitor {
         // Whether there is an IMU is fixed at construction (a reload that changes it is refused).
         det.wheel
             .set_heading(heading_channel(cfg.kinematics(), cfg.heading()));
+        det.wheel
+            .set_consistency(consistency(cfg.kinematics(), cfg.heading()));
         if let Some(h) = cfg.heading() {
             if let Some(t) = det.heading.as_mut() {
                 t.set_params(h);
@@ -506,6 +521,7 @@ impl Detectors {
                         .filter(|e| e.seq_fired)
                         .and_then(|_| self.wheel.channel_window(i))
                 }),
+                consistency: self.wheel.consistency_window(),
             })
         });
         h.adapt(o, fault, !warning);

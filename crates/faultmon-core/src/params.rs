@@ -186,6 +186,9 @@ pub struct HeadingParams {
     /// A pose-interval residual in x or y beyond this many single-interval standard deviations is
     /// a jump (which wheels cannot make): with no heading evidence it names the localization.
     pub jump_z: f64,
+    /// One chunk's standard deviation of the wheels' travel no rigid motion explains, along one
+    /// direction of that residual, in normal driving (m); 0: the encoders' consistency is not read.
+    pub consistency_noise_m: f64,
     /// The wheels' heading channel of the sequential wheel test: the encoders' yaw over the
     /// gyro's in normal driving (`r = θ_enc − ratio·g` is what a wheel's scale error moves).
     pub wheel_yaw_ratio: f64,

@@ -73,6 +73,7 @@ pub fn heading() -> crate::params::HeadingParams {
         attribution_margin: 3.0,
         attribution_persist: 3,
         jump_z: 6.0,
+        consistency_noise_m: 0.0,
         wheel_yaw_ratio: 1.0,
         wheel_heading_noise_rad: 0.0,
         wheel_heading_margin: 0.03,

@@ -33,6 +33,26 @@ pub fn inject(rec: &Recording, inj: &Injection) -> Recording {
                 *a = base + (1.0 + eps) * (*a - base);
             }
         }
+        Injection::RigidScale {
+            wheel,
+            eps,
+            onset_ns,
+            shares,
+        } => {
+            let base = rec
+                .encoders
+                .iter()
+                .take_while(|s| s.stamp_ns <= onset_ns)
+                .last()
+                .map_or([0.0; MAX_WHEELS], |s| s.angles_rad);
+            for s in out.encoders.iter_mut().filter(|s| s.stamp_ns > onset_ns) {
+                let extra = eps * (s.angles_rad[wheel] - base[wheel]);
+                s.angles_rad[wheel] += extra;
+                for (a, share) in s.angles_rad.iter_mut().zip(shares) {
+                    *a -= share * extra;
+                }
+            }
+        }
         Injection::Jump { dx_m, onset_ns } => {
             for p in out.poses.iter_mut().filter(|p| p.stamp_ns > onset_ns) {
                 p.pose[0] += dx_m;
@@ -81,6 +101,20 @@ pub fn inject(rec: &Recording, inj: &Injection) -> Recording {
         }
     }
     out
+}
+
+/// What [`Injection::RigidScale`] takes out of each wheel's angle per angle of `wheel`'s extra
+/// travel: the residual no rigid motion explains, `P[k][wheel]·r_wheel/r_k`.
+pub fn consistency_shares(
+    k: &faultmon_core::kinematics::Kinematics,
+    wheel: usize,
+) -> [f64; MAX_WHEELS] {
+    let p = k.consistency_projector();
+    let r = k.radii();
+    std::array::from_fn(|i| match (r.get(i), r.get(wheel)) {
+        (Some(ri), Some(rw)) => p[i][wheel] * rw / ri,
+        _ => 0.0,
+    })
 }
 
 /// When each sample of a recording reaches the monitor: the delivery model of a replay.

@@ -17,6 +17,22 @@ pub enum Injection {
         /// Onset (ns, recording time).
         onset_ns: u64,
     },
+    /// As `Scale`, but the wheels stay consistent: the fault's share of the travel no rigid motion
+    /// explains is taken out of every wheel (`shares[k]`: wheel `k`'s angle per angle of the
+    /// faulty wheel's extra, from [`consistency_shares`](crate::replay::consistency_shares)).
+    /// The encoders then report a rigid motion — the wrong one — as they do when the wheel's
+    /// controller closes its loop on the scaled reading, or when a tyre's radius is off: the
+    /// same body-space evidence as `Scale`, none in the encoders' consistency.
+    RigidScale {
+        /// Wheel index.
+        wheel: usize,
+        /// Relative error.
+        eps: f64,
+        /// Onset (ns, recording time).
+        onset_ns: u64,
+        /// The residual's shares on each wheel.
+        shares: [f64; faultmon_core::kinematics::MAX_WHEELS],
+    },
     /// From `onset_ns` on, the pose stays where it was (the robot "stuck" while the wheels turn).
     FreezePose {
         /// Onset (ns).
@@ -64,6 +80,7 @@ impl Injection {
     pub fn onset_ns(&self) -> u64 {
         match *self {
             Injection::Scale { onset_ns, .. }
+            | Injection::RigidScale { onset_ns, .. }
             | Injection::FreezePose { onset_ns }
             | Injection::Jump { onset_ns, .. }
             | Injection::YawJump { onset_ns, .. }
@@ -77,7 +94,7 @@ impl Injection {
     pub fn source(&self) -> Option<faultmon_core::detect::heading::Attribution> {
         use faultmon_core::detect::heading::Attribution;
         match self {
-            Injection::Scale { .. } => Some(Attribution::Encoders),
+            Injection::Scale { .. } | Injection::RigidScale { .. } => Some(Attribution::Encoders),
             Injection::Jump { .. } | Injection::YawJump { .. } | Injection::Drift { .. } => {
                 Some(Attribution::Localization)
             }

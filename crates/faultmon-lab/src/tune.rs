@@ -56,6 +56,8 @@ pub struct HeadingFit {
     pub noise_density: Option<f64>,
     /// The sequential wheel test's heading channel (`None`: too little driving with the gyro).
     pub wheel_heading: Option<WheelHeadingFit>,
+    /// The encoders' consistency (`None`: no redundant wheel, or too little driving).
+    pub consistency: Option<ConsistencyFit>,
 }
 
 /// How close one session of normal driving came to a false alarm (< 1 is quiet).
@@ -328,6 +330,11 @@ fn tune_heading(
         i.wheel_heading_noise_rad = w.noise_rad;
         i.wheel_heading_margin = w.margin;
     }
+    // 4. The encoders' consistency, which the attribution reads (with redundant wheels only).
+    let consistency = consistency_noise(&banded, recs);
+    if let Some(c) = &consistency {
+        raw.detectors.attribution.consistency_noise_m = c.noise_m;
+    }
     Ok(HeadingFit {
         intervals: gyro.intervals,
         scale: gyro.scale,
@@ -338,6 +345,7 @@ fn tune_heading(
         standstill_intervals: gyro.still.len(),
         noise_density: density,
         wheel_heading,
+        consistency,
     })
 }
 
@@ -544,6 +552,94 @@ fn wheel_heading_channel(cfg: &Config, recs: &[Recording]) -> Option<WheelHeadin
     })
 }
 
+/// The encoders' consistency measured on normal driving.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConsistencyFit {
+    /// One chunk's standard deviation of the residual no rigid motion explains, along one
+    /// direction of it (m): `detectors.attribution.consistency_noise_m`.
+    pub noise_m: f64,
+    /// Chunks measured (those in which some wheel travelled at least 5 cm).
+    pub chunks: usize,
+    /// The largest χ² one wheel's scale error beyond `detectors.wheel.seq_margin` explains in any
+    /// window of normal driving, less the look-elsewhere, against the attribution's bar of `max(z, margin)²`: how near normal
+    /// driving comes to naming the encoders.
+    pub largest_fit: f64,
+}
+
+/// Measures the consistency residual's chunk noise on normal driving (chunks of the wheel test's
+/// length; those in which the robot stood are left out, they would make the noise look smaller
+/// than it is while driving); `None` without a redundant wheel or with fewer than 20 chunks.
+fn consistency_noise(cfg: &Config, recs: &[Recording]) -> Option<ConsistencyFit> {
+    use faultmon_core::detect::heading::beyond_band;
+    use faultmon_core::detect::wheel::scale_band;
+    use faultmon_core::kinematics::MAX_WHEELS;
+    let n = cfg.kinematics.wheel_count().min(MAX_WHEELS);
+    let p = cfg.kinematics.consistency_projector();
+    let redundancy: f64 = (0..n).map(|i| p[i][i]).sum();
+    if redundancy < 0.5 {
+        return None;
+    }
+    let chunk_ns = cfg.detectors.wheel_chunk_ns.max(1);
+    let mut sessions: Vec<Vec<[f64; MAX_WHEELS]>> = Vec::new();
+    for r in recs {
+        let (mut e, mut t, mut chunks) = ([0.0; MAX_WHEELS], 0u64, Vec::new());
+        for v in replay(cfg, r).verdicts {
+            let o = &v.observation;
+            for (a, d) in e.iter_mut().zip(&o.wheel_travel_m).take(n) {
+                *a += d;
+            }
+            t += o.t1_ns - o.t0_ns;
+            if t >= chunk_ns {
+                chunks.push(e);
+                (e, t) = ([0.0; MAX_WHEELS], 0);
+            }
+        }
+        sessions.push(chunks);
+    }
+    let residual = |e: &[f64; MAX_WHEELS]| -> [f64; MAX_WHEELS] {
+        std::array::from_fn(|i| (0..n).map(|k| p[i][k] * e[k]).sum())
+    };
+    let moving = |e: &&[f64; MAX_WHEELS]| e.iter().any(|d| d.abs() >= 0.05);
+    let (mut sq, mut count) = (0.0, 0usize);
+    for e in sessions.iter().flatten().filter(moving) {
+        sq += residual(e).iter().map(|r| r * r).sum::<f64>();
+        count += 1;
+    }
+    if count < 20 {
+        return None;
+    }
+    let noise = (sq / (count as f64 * redundancy)).sqrt();
+    if !(noise.is_finite() && noise > 0.0) {
+        return None;
+    }
+    // The attribution's statistic on every window of normal driving.
+    let window = cfg.detectors.wheel_window_chunks.max(1);
+    let band = scale_band(cfg.detectors.wheel_seq_margin);
+    let mut largest = f64::NEG_INFINITY;
+    for chunks in &sessions {
+        for end in 1..=chunks.len() {
+            let w = &chunks[end.saturating_sub(window)..end];
+            for i in (0..n).filter(|&i| p[i][i] > 1e-9) {
+                let s = p[i][i].sqrt();
+                let (mut qe, mut ee) = (0.0, 0.0);
+                for e in w.iter().rev() {
+                    qe += residual(e)[i] / (noise * s) * (s * e[i] / noise);
+                    ee += (s * e[i] / noise).powi(2);
+                    if ee > 0.0 {
+                        let look = 2.0 * ((w.len() * n) as f64).ln();
+                        largest = largest.max(beyond_band(qe, ee, band) - look);
+                    }
+                }
+            }
+        }
+    }
+    Some(ConsistencyFit {
+        noise_m: noise.clamp(1e-6, 10.0),
+        chunks: count,
+        largest_fit: largest,
+    })
+}
+
 impl Proposal {
     /// The `[detectors]` tables (and `[imu]`, when configured), ready to paste.
     pub fn detectors_toml(&self) -> String {
@@ -734,6 +830,11 @@ fn print_heading(p: &Proposal, cfg: &Config) {
             );
             if let Some(w) = &h.wheel_heading {
                 println!("# the wheel test's heading channel over {} chunks: wheels' yaw = {:.3} × gyro's, chunk noise {:.4} rad, margin ε {:.3} (wheel_yaw_ratio, wheel_heading_noise_rad, wheel_heading_margin)", w.chunks, w.ratio, w.noise_rad, w.margin);
+            }
+            if let Some(c) = &h.consistency {
+                let a = &cfg.raw.detectors.attribution;
+                let z = a.z.max(a.margin);
+                println!("# the encoders' consistency over {} chunks: chunk noise {:.4} m (detectors.attribution.consistency_noise_m); the most a wheel's scale error explains in any window of normal driving is {:.1} in χ² beyond the look-elsewhere, the bar {:.1}", c.chunks, c.noise_m, c.largest_fit, z * z);
             }
             match h.noise_density {
                 Some(d) => println!("# gyro noise density {d:.2e} rad/s/√Hz from {} standstill intervals (gyro_noise_density)", h.standstill_intervals),

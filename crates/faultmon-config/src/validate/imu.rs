@@ -18,6 +18,7 @@ pub(crate) fn validate_attribution(a: &RawAttribution) -> Result<RawAttribution,
             ));
         },
         jump_z: positive("detectors.attribution.jump_z", a.jump_z, 1000.0)?,
+        consistency_noise_m: consistency_noise(a.consistency_noise_m)?,
     })
 }
 
@@ -99,6 +100,7 @@ pub(crate) fn validate_imu(
             attribution_margin: a.margin,
             attribution_persist: a.persist,
             jump_z: a.jump_z,
+            consistency_noise_m: a.consistency_noise_m,
             wheel_yaw_ratio: within("imu.wheel_yaw_ratio", i.wheel_yaw_ratio, 0.5, 2.0)?,
             wheel_heading_noise_rad: wheel_heading_noise(i.wheel_heading_noise_rad)?,
             wheel_heading_margin: within(
@@ -207,6 +209,18 @@ fn validate_pairs(h: &RawHeading) -> Result<Pairs, ConfigError> {
         mu_plus,
         threshold,
     })
+}
+
+/// `detectors.attribution.consistency_noise_m`: 0 leaves the encoders' consistency unread.
+fn consistency_noise(v: f64) -> Result<f64, ConfigError> {
+    if v == 0.0 || (v.is_finite() && (1e-6..=10.0).contains(&v)) {
+        return Ok(v);
+    }
+    Err(out_of_range(
+        "detectors.attribution.consistency_noise_m",
+        v,
+        "0 (off) or between 1e-6 and 10 m",
+    ))
 }
 
 /// `imu.wheel_heading_noise_rad`: 0 turns the wheel test's heading channel off.

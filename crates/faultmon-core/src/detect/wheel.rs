@@ -104,6 +104,80 @@ pub struct HeadingChannel {
     pub margin: f64,
 }
 
+/// The encoders checking one another: with more wheels than the body has freedoms, what no rigid
+/// motion explains ([`Kinematics::consistency_projector`](crate::kinematics::Kinematics::consistency_projector))
+/// is the encoders' alone. The attribution reads it: a localization or gyro fault cannot move it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Consistency {
+    /// The projector on the wheels' travel (m).
+    pub projector: [[f64; MAX_WHEELS]; MAX_WHEELS],
+    /// One chunk's standard deviation of the residual along one direction of the residual space
+    /// in normal driving (m); 0: off.
+    pub noise_m: f64,
+}
+
+impl Default for Consistency {
+    fn default() -> Consistency {
+        Consistency {
+            projector: [[0.0; MAX_WHEELS]; MAX_WHEELS],
+            noise_m: 0.0,
+        }
+    }
+}
+
+/// One chunk of the consistency as the attribution reads it, for one wheel `i`: the residual on
+/// that wheel `q = (P·e)ᵢ / (σ·√Pᵢᵢ)` and its travel `e = √Pᵢᵢ·eᵢ / σ`, both in the residual's
+/// noise `σ` along the wheel's own direction of the residual space. A scale error `s` of the
+/// wheel's reading gives `q = s·e`; no other source enters.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ConsistencyChunk {
+    /// The wheel's residual / its noise.
+    pub q: f64,
+    /// The wheel's travel, scaled alike.
+    pub e: f64,
+}
+
+/// The consistency's window (the wheel test's chunks, oldest first) on every wheel.
+#[derive(Clone, Copy, Debug)]
+pub struct ConsistencyWindow<'a> {
+    space: &'a WheelSpace,
+}
+
+impl<'a> ConsistencyWindow<'a> {
+    /// The number of wheels.
+    pub fn wheels(&self) -> usize {
+        self.space.n
+    }
+
+    /// The scale errors of a wheel's reading that are normal: `detectors.wheel.seq_margin`'s,
+    /// the readings' own mismatch (tyres of slightly different radii, the controllers' tracking).
+    pub fn band(&self) -> (f64, f64) {
+        scale_band(self.space.seq_margin)
+    }
+
+    /// Wheel `i`'s chunks, oldest first (none for a wheel outside every redundant direction).
+    pub fn chunks(&self, i: usize) -> impl Iterator<Item = ConsistencyChunk> + Clone + 'a {
+        let c = &self.space.consistency;
+        let n = self.space.n;
+        let diag = c.projector.get(i).and_then(|row| row.get(i)).copied();
+        let row = c.projector.get(i).copied().unwrap_or([0.0; MAX_WHEELS]);
+        let weight = diag.filter(|&d| d > 1e-9 && c.noise_m > 0.0).map(f64::sqrt);
+        let noise = c.noise_m;
+        self.space
+            .chunks
+            .iter()
+            .filter(move |_| weight.is_some())
+            .map(move |k| {
+                let w = weight.unwrap_or(0.0);
+                let res: f64 = row[..n].iter().zip(&k.e[..n]).map(|(p, e)| p * e).sum();
+                ConsistencyChunk {
+                    q: res / (noise * w),
+                    e: w * k.e.get(i).copied().unwrap_or(0.0) / noise,
+                }
+            })
+    }
+}
+
 /// One chunk of the heading channel as the attribution reads it, for one wheel: the
 /// encoders–gyro heading residual `r = θ_enc − ratio·g` and the wheel's share of the heading `h`
 /// (both in the chunk noise's units), the gyro's heading `g` (rad), the time the gyro covered `t`
@@ -193,6 +267,7 @@ pub struct WheelSpace {
     seq_min_eps: f64,
     seq_threshold: f64,
     heading: HeadingChannel,
+    consistency: Consistency,
     /// The union of the bias-error intervals of the current chunk's intervals (rad/s).
     bias_error: (f64, f64),
 }
@@ -231,6 +306,12 @@ fn step(s: &mut (f64, f64), g_up: f64, g_down: f64) {
     *s = (next(s.0, g_up), next(s.1, g_down));
 }
 
+/// The scale errors `s = ε/(1 + ε)` of a wheel whose ε is within `±margin`: `(s(−margin),
+/// s(margin))`.
+pub fn scale_band(margin: f64) -> (f64, f64) {
+    (s_of_eps(-margin), s_of_eps(margin))
+}
+
 /// ε → s = ε/(1 + ε).
 fn s_of_eps(eps: f64) -> f64 {
     eps / (1.0 + eps)
@@ -265,6 +346,7 @@ impl WheelSpace {
             seq_min_eps: 0.0,
             seq_threshold: 0.0,
             heading: HeadingChannel::default(),
+            consistency: Consistency::default(),
             bias_error: NO_BIAS_ERROR,
         };
         w.set_params(cfg);
@@ -274,6 +356,11 @@ impl WheelSpace {
     /// Turns the heading channel on (`noise_rad > 0`) or off.
     pub fn set_heading(&mut self, h: HeadingChannel) {
         self.heading = h;
+    }
+
+    /// Turns the encoders' consistency on (`noise_m > 0`) or off.
+    pub fn set_consistency(&mut self, c: Consistency) {
+        self.consistency = c;
     }
 
     /// Takes new thresholds (the window length stays as built: a change needs a restart).
@@ -473,6 +560,11 @@ impl WheelSpace {
             space: self,
             wheel: i,
         })
+    }
+
+    /// The encoders' consistency over the window (`None`: off).
+    pub fn consistency_window(&self) -> Option<ConsistencyWindow<'_>> {
+        (self.consistency.noise_m > 0.0).then_some(ConsistencyWindow { space: self })
     }
 
     /// The reported probability that the worst wheel is still inside the margin.

@@ -7,7 +7,10 @@
 
 use super::{median, onsets, MakeInjection};
 use crate::recording::Recording;
-use crate::replay::{attribution_reported, inject, replay_delivered, source_named_after, Delivery};
+use crate::replay::{
+    attribution_reported, consistency_shares, inject, replay_delivered, source_named_after,
+    Delivery,
+};
 use crate::replay_case::{Injection, ReplayResult};
 use faultmon_config::Config;
 use faultmon_core::detect::heading::Attribution;
@@ -80,7 +83,7 @@ pub fn latency_markdown(
 fn tables(imu_cfg: &Config, recs: &[Recording]) -> String {
     let deliveries = deliveries();
     let mut out = normal_table(imu_cfg, recs, &deliveries);
-    for case in fault_cases(imu_cfg.kinematics.wheel_count()) {
+    for case in fault_cases(imu_cfg) {
         out.push_str(&fault_table(imu_cfg, recs, &deliveries, &case));
     }
     out
@@ -127,8 +130,11 @@ fn normal_table(imu_cfg: &Config, recs: &[Recording], deliveries: &[(String, Del
 /// the source it should be attributed to, and the injection at an onset on a wheel.
 type Case = (String, usize, Attribution, MakeInjection);
 
-/// ε = −0.1 and −0.2 on each wheel, and a localization jump.
-fn fault_cases(n: usize) -> Vec<Case> {
+/// ε = −0.1 and −0.2 on each wheel, and a localization jump; then (beyond the cases the table was
+/// built for) the same wheel faults with the wheels kept consistent, where the encoders'
+/// consistency has nothing to say and the heading alone must name them.
+fn fault_cases(cfg: &Config) -> Vec<Case> {
+    let n = cfg.kinematics.wheel_count();
     let mut cases: Vec<Case> = Vec::new();
     for eps in [-0.1, -0.2] {
         cases.push((
@@ -151,6 +157,26 @@ fn fault_cases(n: usize) -> Vec<Case> {
             onset_ns,
         }),
     ));
+    let shares: Vec<_> = (0..n)
+        .map(|w| consistency_shares(&cfg.kinematics, w))
+        .collect();
+    for eps in [-0.1, -0.2] {
+        let shares = shares.clone();
+        cases.push((
+            format!(
+                "ε = −{:.2} on each wheel, the wheels kept consistent (a tyre's radius, or a controller closing its loop on the scaled reading)",
+                -eps
+            ),
+            n,
+            Attribution::Encoders,
+            Box::new(move |onset_ns, wheel| Injection::RigidScale {
+                wheel,
+                eps,
+                onset_ns,
+                shares: shares.get(wheel).copied().unwrap_or_default(),
+            }),
+        ));
+    }
     cases
 }
 

@@ -5,7 +5,7 @@
 
 use super::channel::{bias_points, channel_fit, LocNoise};
 use super::HeadingTest;
-use crate::detect::wheel::{ChannelChunk, ChannelWindow};
+use crate::detect::wheel::{ChannelChunk, ChannelWindow, ConsistencyWindow};
 use crate::kinematics::MAX_WHEELS;
 use faultmon_contract::ambiguous;
 use faultmon_contract::cause::{
@@ -75,6 +75,9 @@ pub struct BodyEvidence<'a> {
     /// fired wheel, not only the strongest: one wheel's error turns the body, which the
     /// channels of the others read too, sometimes more strongly than its own.
     pub channels: [Option<ChannelWindow<'a>>; MAX_WHEELS],
+    /// The encoders checking one another over the same chunks, on every wheel (`None`: no
+    /// redundant wheel, or its noise not configured).
+    pub consistency: Option<ConsistencyWindow<'a>>,
 }
 
 impl HeadingTest {
@@ -116,8 +119,8 @@ impl HeadingTest {
     }
 
     /// The source to blame for a fault from this interval's evidence alone: the pairwise window
-    /// sums and the body evidence — and, while those name no source, the wheel test's heading
-    /// channel.
+    /// sums and the body evidence — and, while those name no source, the encoders' consistency
+    /// and then the wheel test's heading channel.
     pub fn attribute(&self, body: &BodyEvidence<'_>) -> Attribution {
         let pairs = self.attribute_by_pairs(body);
         let undecided = matches!(
@@ -126,6 +129,12 @@ impl HeadingTest {
         );
         if !undecided {
             return pairs;
+        }
+        if body
+            .consistency
+            .is_some_and(|w| self.consistency_names_encoders(&w))
+        {
+            return Attribution::Encoders;
         }
         let fired = body.channels.iter().flatten().count();
         if body

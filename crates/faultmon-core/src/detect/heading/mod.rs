@@ -20,11 +20,13 @@ use crate::se2::wrap_angle;
 mod attribution;
 mod bias;
 mod channel;
+mod consistency;
 #[cfg(test)]
 mod tests;
 
 pub use attribution::{Attribution, BodyEvidence};
 pub use bias::{bias_settled_at, BIAS_SIGMAS, BIAS_WORD_TAU_S};
+pub use consistency::beyond_band;
 
 /// The heading test's evaluation of one interval.
 #[derive(Clone, Copy, Debug, PartialEq)]

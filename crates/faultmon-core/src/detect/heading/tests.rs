@@ -25,6 +25,7 @@ fn body() -> BodyEvidence<'static> {
         single_wheel: false,
         in_heading: false,
         channels: [None; MAX_WHEELS],
+        consistency: None,
     }
 }
 
@@ -205,6 +206,7 @@ fn translation_only_goes_by_the_body_evidence() {
         single_wheel: true,
         in_heading: false,
         channels: [None; MAX_WHEELS],
+        consistency: None,
     };
     assert_eq!(t.attribute(&one), Attribution::Encoders);
     let jump = BodyEvidence {
@@ -212,6 +214,7 @@ fn translation_only_goes_by_the_body_evidence() {
         single_wheel: true,
         in_heading: false,
         channels: [None; MAX_WHEELS],
+        consistency: None,
     };
     assert_eq!(t.attribute(&jump), Attribution::Localization);
     let early = BodyEvidence {
