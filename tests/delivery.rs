@@ -191,7 +191,9 @@ fn real_normal_sessions_through_the_daemon_never_warn_at_any_pose_latency() {
 
 /// `docs/results/latency.md` is `experiment --latency` rerun: at every pose latency the real
 /// and the simulated sessions give the verdicts of the recorded timing, no FAULT or warning on normal driving, the
-/// faults found as often and never blamed on a wrong source.
+/// faults found as often and never blamed on a wrong source, and the source of ≥ 95 % of those
+/// found named within 2 s of the first FAULT (the wheel faults that keep the readings consistent
+/// excepted: the table reports them beside).
 #[test]
 fn the_committed_latency_table_is_a_rerun_and_latency_changes_no_verdict() {
     let recs = sessions();
@@ -206,10 +208,16 @@ fn the_committed_latency_table_is_a_rerun_and_latency_changes_no_verdict() {
         &sim,
         "config/examples/cobot-imu.toml",
     );
-    for row in rerun
-        .lines()
-        .filter(|l| l.starts_with("| ") && l.contains(" ms"))
-    {
+    // The section a row is in: the wheel faults that keep the readings consistent are beyond the
+    // 95 % target (only the heading can name them; docs/third-source.md).
+    let mut section = "";
+    for row in rerun.lines() {
+        if row.starts_with("### ") {
+            section = row;
+        }
+        if !(row.starts_with("| ") && row.contains(" ms")) {
+            continue;
+        }
         let cells: Vec<&str> = row.split('|').map(str::trim).collect();
         let identical = cells.iter().find(|c| c.contains(" of ")).unwrap();
         let (same, of) = identical.split_once(" of ").unwrap();
@@ -218,6 +226,11 @@ fn the_committed_latency_table_is_a_rerun_and_latency_changes_no_verdict() {
             assert_eq!((cells[3], cells[4]), ("0", "0"), "normal driving: {row}");
         } else {
             assert_eq!(cells[7], "0", "a wrong source: {row}");
+            let (found, named): (u32, u32) = (cells[3].parse().unwrap(), cells[5].parse().unwrap());
+            assert!(
+                section.contains("kept consistent") || 100 * named >= 95 * found,
+                "named within 2 s in {named} of {found}: {section} {row}"
+            );
         }
     }
     crate::util::assert_results_page("latency.md", "--latency", &rerun);
