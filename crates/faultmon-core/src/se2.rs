@@ -119,8 +119,8 @@ impl Se2 {
 
 /// A pose that carries its heading's cosine and sine, for integrating odometry: each encoder
 /// step composes one small arc onto it, and rotating (cos, sin) by the step's own rotation
-/// (which [`sinc_cosc`] gives for free) replaces the `sin_cos` of the accumulated heading that
-/// [`Se2::compose`] would need per sample.
+/// (which the arc's `sinc`/`cosc` terms give for free) replaces the `sin_cos` of the accumulated
+/// heading that [`Se2::compose`] would need per sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Chain {
     pose: Se2,

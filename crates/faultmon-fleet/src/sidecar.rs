@@ -3,7 +3,7 @@
 //! It reads the daemon's safety, status and ROS 2 adapter services through `faultmon-client`
 //! (a reader like any other: the daemon neither knows nor waits for it) and offers, under
 //! `faultmon/<robot>/`:
-//! - `state`: the [`Report`](crate::report::Report), on every change of its headline and at
+//! - `state`: the [`Report`], on every change of its headline and at
 //!   least every `fleet.publish_interval_s`;
 //! - `alive`: a liveliness token, which zenoh withdraws when the sidecar dies or its link is
 //!   silent for `fleet.lease_ms` (no heartbeat of ours to judge);

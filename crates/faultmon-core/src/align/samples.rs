@@ -54,7 +54,7 @@ pub enum Rejection {
     #[error("wheel step faster than the plausible maximum")]
     ImplausibleStep,
     /// The seq repeats the previous one, or went backwards again within
-    /// [`MIN_RESTART_INTERVAL_NS`] of the last restart.
+    /// [`MIN_RESTART_INTERVAL_NS`](super::MIN_RESTART_INTERVAL_NS) of the last restart.
     #[error("duplicate seq, or publisher restarts too often")]
     Seq,
 }

@@ -157,24 +157,23 @@ impl<'a> ConsistencyWindow<'a> {
 
     /// Wheel `i`'s chunks, oldest first (none for a wheel outside every redundant direction).
     pub fn chunks(&self, i: usize) -> impl Iterator<Item = ConsistencyChunk> + Clone + 'a {
-        let c = &self.space.consistency;
-        let n = self.space.n;
-        let diag = c.projector.get(i).and_then(|row| row.get(i)).copied();
+        let (c, n) = (&self.space.consistency, self.space.n);
         let row = c.projector.get(i).copied().unwrap_or([0.0; MAX_WHEELS]);
-        let weight = diag.filter(|&d| d > 1e-9 && c.noise_m > 0.0).map(f64::sqrt);
-        let noise = c.noise_m;
-        self.space
-            .chunks
-            .iter()
-            .filter(move |_| weight.is_some())
-            .map(move |k| {
-                let w = weight.unwrap_or(0.0);
-                let res: f64 = row[..n].iter().zip(&k.e[..n]).map(|(p, e)| p * e).sum();
-                ConsistencyChunk {
-                    q: res / (noise * w),
-                    e: w * k.e.get(i).copied().unwrap_or(0.0) / noise,
-                }
+        // The wheel's own direction of the residual space has length √Pᵢᵢ; a wheel outside every
+        // redundant direction (or the consistency off) has none, and no chunks.
+        let scale = row
+            .get(i)
+            .filter(|&&d| d > 1e-9 && c.noise_m > 0.0)
+            .map(|d| (d.sqrt(), c.noise_m));
+        let chunks = self.space.chunks.iter();
+        chunks.filter_map(move |k| {
+            let (w, noise) = scale?;
+            let res: f64 = row[..n].iter().zip(&k.e[..n]).map(|(p, e)| p * e).sum();
+            Some(ConsistencyChunk {
+                q: res / (noise * w),
+                e: w * k.e[i] / noise,
             })
+        })
     }
 }
 

@@ -127,14 +127,16 @@ impl HeadingTest {
             pairs,
             Attribution::Ambiguous(ambiguous::NONE_STANDS_OUT | ambiguous::BIAS_NOT_SETTLED)
         );
-        if !undecided {
-            return pairs;
-        }
-        if body
-            .consistency
-            .is_some_and(|w| self.consistency_names_encoders(&w))
+        // The encoders' consistency needs no gyro: without one yet it still speaks.
+        if (undecided || pairs == Attribution::Ambiguous(ambiguous::NO_GYRO))
+            && body
+                .consistency
+                .is_some_and(|w| self.consistency_names_encoders(&w))
         {
             return Attribution::Encoders;
+        }
+        if !undecided {
+            return pairs;
         }
         let fired = body.channels.iter().flatten().count();
         if body

@@ -112,6 +112,24 @@ mod tests {
             let c = w.consistency_window().expect("on");
             assert!(!h.consistency_names_encoders(&c), "{eps}");
         }
+        // It needs no gyro: a test that has had none since its reset names the encoders from it,
+        // and without it says why it cannot.
+        let (w, h) = window_after(-0.1, 0.0003);
+        let body = |consistency| crate::detect::heading::BodyEvidence {
+            translation_z: 0.0,
+            single_wheel: false,
+            in_heading: false,
+            channels: [None; MAX_WHEELS],
+            consistency,
+        };
+        assert_eq!(
+            h.attribute(&body(w.consistency_window())),
+            crate::detect::heading::Attribution::Encoders
+        );
+        assert_eq!(
+            h.attribute(&body(None)),
+            crate::detect::heading::Attribution::Ambiguous(faultmon_contract::ambiguous::NO_GYRO)
+        );
         // Off without its noise.
         let w = WheelSpace::new(4, &crate::testing::detectors());
         assert!(w.consistency_window().is_none());
