@@ -2,7 +2,7 @@
 //! sample arrives changes how late the monitor concludes, never what. Checked in the core on the
 //! real RB-Kairos sessions (with and without an injected wheel fault) under random latency,
 //! jitter and batching, and across processes: the real normal sessions published live, their
-//! poses late, through the real daemon.
+//! poses late, through the real daemon, and real wheel faults named the encoders by it.
 
 use crate::util::{
     bin_for, kairos_data, kairos_sessions, root, Domain, HangGuard, Proc, CHILD_TIMEOUT,
@@ -99,6 +99,95 @@ fn piped(name: &str, args: &[&str]) -> Proc {
     )
 }
 
+/// A daemon with `base` (the RB-Kairos IMU config) on a domain of its own: the domain, the
+/// config's path and the daemon.
+fn kairos_daemon(tag: &str, base: &str) -> (Domain, String, Proc) {
+    let d = Domain::new(tag, "", "");
+    let text = format!(
+        "{base}\n[daemon]\niceoryx2_root_path = \"{}/\"\niceoryx2_prefix = \"{}\"\nstate_file = \"{}\"\n",
+        d.root.display(),
+        d.prefix,
+        d.dir().join("latch").display()
+    );
+    std::fs::write(&d.config_path, text).unwrap();
+    let cfg = d.config_path.to_str().unwrap().to_string();
+    let daemon = Proc::faultmon("daemon", &["run", "-c", &cfg]);
+    (d, cfg, daemon)
+}
+
+/// Real wheel faults through the real daemon, published live with the poses late, in the two
+/// sessions whose gyro bias has not settled at the onset (where the heading alone left the
+/// source ambiguous at the 2 s mark): the state names the encoders after the FAULT and never
+/// another source. The wait is printed, and bounded loosely (4 s of wall time, on a shared
+/// machine): the 2 s of issue 33 is the latency table's, in the data's own time.
+#[test]
+fn real_wheel_faults_through_the_daemon_name_the_encoders() {
+    if kairos_data().is_none() {
+        return;
+    }
+    let _guard = HangGuard::new("real wheel faults through the daemon", 240);
+    let base = std::fs::read_to_string(root().join("config/examples/rb-kairos-imu.toml")).unwrap();
+    let plans = [
+        ("window_plan_1", "scale:back_left:-0.1@0.5", "50"),
+        ("normal_plan", "scale:front_right:-0.2@0.25", "150"),
+    ];
+    let mut runs = Vec::new();
+    for (name, fault, latency) in plans {
+        let (d, cfg, daemon) = kairos_daemon("named", &base);
+        runs.push((name, fault, latency, d, cfg, daemon));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let mut live = Vec::new();
+    for (name, fault, latency, d, cfg, daemon) in runs {
+        let watch = piped("watch", &["watch", "-c", &cfg, "--duration", "120"]);
+        let play = piped(
+            "play",
+            &[
+                "play",
+                "-c",
+                &cfg,
+                "--session",
+                name,
+                "--inject",
+                fault,
+                "--pose-latency-ms",
+                latency,
+                "--lead-ms",
+                "1500",
+            ],
+        );
+        live.push((name, fault, d, daemon, watch, play));
+    }
+    for (name, fault, d, daemon, watch, play) in live {
+        let (code, err, out) = play.wait_output(CHILD_TIMEOUT);
+        assert_eq!(code, Some(0), "play {name}: {err}");
+        daemon.signal(rustix::process::Signal::TERM);
+        let (_, _) = daemon.wait(CHILD_TIMEOUT);
+        watch.signal(rustix::process::Signal::TERM);
+        let (_, _, states) = watch.wait_output(CHILD_TIMEOUT);
+        let at = |word: &str| {
+            states.lines().find(|l| l.contains(word)).and_then(|l| {
+                l.split_whitespace()
+                    .next()
+                    .and_then(|t| t.parse::<f64>().ok())
+            })
+        };
+        let (Some(fault_s), Some(named_s)) = (at("FAULT"), at("source-encoders")) else {
+            panic!("{name} {fault}: no FAULT naming the encoders\n{states}\n{out}");
+        };
+        for wrong in ["source-localization", "source-imu"] {
+            assert!(!states.contains(wrong), "{name} {fault}: {wrong}\n{states}");
+        }
+        let wait = named_s - fault_s;
+        println!("{name} {fault}: FAULT at {fault_s:.3} s, the encoders named {wait:.3} s later");
+        assert!(
+            (0.0..=4.0).contains(&wait),
+            "{name} {fault}: {wait} s\n{states}"
+        );
+        drop(d);
+    }
+}
+
 /// The four real normal sessions through the real daemon, published live with their poses 0,
 /// 50 and 150 ms after their stamps (amcl on a real robot is 50–150 ms late): never a FAULT and
 /// never the warning bit, once the monitor is OK — and it is OK, on real evidence.
@@ -131,16 +220,7 @@ fn real_normal_sessions_through_the_daemon_never_warn_at_any_pose_latency() {
             if !extra.is_empty() && name != "window_plan" {
                 continue;
             }
-            let d = Domain::new(&format!("lat{latency}"), "", "");
-            let text = format!(
-                "{base}\n[daemon]\niceoryx2_root_path = \"{}/\"\niceoryx2_prefix = \"{}\"\nstate_file = \"{}\"\n",
-                d.root.display(),
-                d.prefix,
-                d.dir().join("latch").display()
-            );
-            std::fs::write(&d.config_path, text).unwrap();
-            let cfg = d.config_path.to_str().unwrap().to_string();
-            let daemon = Proc::faultmon("daemon", &["run", "-c", &cfg]);
+            let (d, cfg, daemon) = kairos_daemon(&format!("lat{latency}"), &base);
             runs.push((latency, extra, name, d, cfg, daemon));
         }
     }

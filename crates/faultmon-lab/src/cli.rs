@@ -119,6 +119,7 @@ fn play(
     cfg: &faultmon_config::Config,
     data: std::path::PathBuf,
     session: Option<String>,
+    inject: Option<&crate::fault_spec::FaultSpec>,
     delivery: &replay::Delivery,
     lead: std::time::Duration,
 ) -> Result<(), LabError> {
@@ -137,6 +138,18 @@ fn play(
             allowed: "one session: name it",
         });
     };
+    let inj = inject
+        .map(|spec| spec.for_recording(rec, cfg.kinematics.names()))
+        .transpose()?;
+    let faulty = inj.as_ref().map(|i| replay::inject(rec, i));
+    let rec = faulty.as_ref().unwrap_or(rec);
+    if let Some(i) = &inj {
+        // Where the fault begins on the wire: the play moves the recording's time zero to now.
+        println!(
+            "injected {i:?}, {:.3} s after the session's first stamp",
+            i.onset_ns().saturating_sub(rec.span_ns().0) as f64 * 1e-9
+        );
+    }
     let r = crate::play::play(cfg, rec, delivery, lead, &signals()?)?;
     println!(
         "played {}: {} encoder samples, {} poses, {} IMU samples; worst lateness {:.1} ms",
@@ -215,7 +228,7 @@ fn play_session(a: PlayArgs) -> Result<(), LabError> {
         a.seed,
     )?;
     let lead = std::time::Duration::from_nanos(ms("--lead-ms", a.lead_ms)?);
-    play(&cfg, a.data, a.session, &delivery, lead)
+    play(&cfg, a.data, a.session, a.inject.as_ref(), &delivery, lead)
 }
 
 /// `faultmon-lab replay` of sessions (CSV or bags), with injected faults.

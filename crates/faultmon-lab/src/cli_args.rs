@@ -203,6 +203,9 @@ pub struct PlayArgs {
     /// beside it is listening.
     #[arg(long, default_value_t = 500.0)]
     pub lead_ms: f64,
+    /// Inject a fault before publishing, as `replay --inject` does (scale:WHEEL:EPS@FRACTION, …).
+    #[arg(long)]
+    pub inject: Option<FaultSpec>,
 }
 
 /// The arguments of `faultmon-lab replay`: see [`Command::Replay`].
