@@ -124,6 +124,8 @@ fn every_bad_value_names_its_key_and_range() {
         ("", "[imu]\nattribution_z = 2.0\n", "imu.attribution_z: this key was removed: moved: write it as z = … under [detectors.attribution]"),
         ("", "[imu]\njump_z = 2.0\n", "imu.jump_z: this key was removed: moved: write it as jump_z = … under [detectors.attribution]"),
         ("", "[detectors.attribution]\npersist = 0\n", "detectors.attribution.persist = 0 is out of range: between 1 and 1000 fault verdicts"),
+        ("", "[detectors.attribution]\nconsistency_noise_m = -0.001\n", "detectors.attribution.consistency_noise_m = -0.001 is out of range: 0 (off) or between 1e-6 and 10 m"),
+        ("", "[detectors.attribution]\nconsistency_noise_m = 1e-9\n", "detectors.attribution.consistency_noise_m = 0.000000001 is out of range"),
         ("", "[detectors.band]\nmu_minus = [0.002, -0.001, -0.001]\n", "detectors.band.mu_minus[0] (x)"),
         ("", "[detectors]\nactive = [\"paper\", \"bogus\"]\n", "detectors.active[1]"),
         ("", "[detectors]\nactive = []\n", "detectors.active"),
