@@ -115,6 +115,18 @@ fn kairos_daemon(tag: &str, base: &str) -> (Domain, String, Proc) {
     (d, cfg, daemon)
 }
 
+/// Waits for a play to end (it must succeed), then stops the daemon and the watcher: the play's
+/// output and the states the watcher printed.
+fn finish(name: &str, play: Proc, daemon: Proc, watch: Proc) -> (String, String) {
+    let (code, err, out) = play.wait_output(CHILD_TIMEOUT);
+    assert_eq!(code, Some(0), "play {name}: {err}");
+    daemon.signal(rustix::process::Signal::TERM);
+    let (_, _) = daemon.wait(CHILD_TIMEOUT);
+    watch.signal(rustix::process::Signal::TERM);
+    let (_, _, states) = watch.wait_output(CHILD_TIMEOUT);
+    (out, states)
+}
+
 /// Real wheel faults through the real daemon, published live with the poses late, in the two
 /// sessions whose gyro bias has not settled at the onset (where the heading alone left the
 /// source ambiguous at the 2 s mark): the state names the encoders after the FAULT and never
@@ -159,12 +171,7 @@ fn real_wheel_faults_through_the_daemon_name_the_encoders() {
         live.push((name, fault, d, daemon, watch, play));
     }
     for (name, fault, d, daemon, watch, play) in live {
-        let (code, err, out) = play.wait_output(CHILD_TIMEOUT);
-        assert_eq!(code, Some(0), "play {name}: {err}");
-        daemon.signal(rustix::process::Signal::TERM);
-        let (_, _) = daemon.wait(CHILD_TIMEOUT);
-        watch.signal(rustix::process::Signal::TERM);
-        let (_, _, states) = watch.wait_output(CHILD_TIMEOUT);
+        let (out, states) = finish(name, play, daemon, watch);
         let at = |word: &str| {
             states.lines().find(|l| l.contains(word)).and_then(|l| {
                 l.split_whitespace()
@@ -246,12 +253,7 @@ fn real_normal_sessions_through_the_daemon_never_warn_at_any_pose_latency() {
     }
     let mut failures = Vec::new();
     for (latency, extra, name, d, daemon, watch, play) in live {
-        let (code, err, out) = play.wait_output(CHILD_TIMEOUT);
-        assert_eq!(code, Some(0), "play {name}: {err}");
-        daemon.signal(rustix::process::Signal::TERM);
-        let (_, _) = daemon.wait(CHILD_TIMEOUT);
-        watch.signal(rustix::process::Signal::TERM);
-        let (_, _, states) = watch.wait_output(CHILD_TIMEOUT);
+        let (out, states) = finish(name, play, daemon, watch);
         let lines: Vec<&str> = states.lines().collect();
         let ok = lines.iter().filter(|l| l.contains(" OK ")).count();
         let bad: Vec<&&str> = lines

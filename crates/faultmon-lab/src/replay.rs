@@ -12,6 +12,15 @@ use faultmon_core::kinematics::MAX_WHEELS;
 use faultmon_core::monitor::Verdict;
 use faultmon_core::params::DetectorKind;
 
+/// The wheel angles of the last encoder sample at or before `t_ns` (zeros before the first).
+fn angles_at(rec: &Recording, t_ns: u64) -> [f64; MAX_WHEELS] {
+    rec.encoders
+        .iter()
+        .take_while(|s| s.stamp_ns <= t_ns)
+        .last()
+        .map_or([0.0; MAX_WHEELS], |s| s.angles_rad)
+}
+
 /// Applies an injection to a recording (a copy).
 pub fn inject(rec: &Recording, inj: &Injection) -> Recording {
     let mut out = rec.clone();
@@ -22,12 +31,7 @@ pub fn inject(rec: &Recording, inj: &Injection) -> Recording {
             onset_ns,
         } => {
             // Scale the travel after the onset: angle(t) = a(onset) + (1 + ε)(a(t) − a(onset)).
-            let base = rec
-                .encoders
-                .iter()
-                .take_while(|s| s.stamp_ns <= onset_ns)
-                .last()
-                .map_or(0.0, |s| s.angles_rad[wheel]);
+            let base = angles_at(rec, onset_ns)[wheel];
             for s in out.encoders.iter_mut().filter(|s| s.stamp_ns > onset_ns) {
                 let a = &mut s.angles_rad[wheel];
                 *a = base + (1.0 + eps) * (*a - base);
@@ -39,12 +43,7 @@ pub fn inject(rec: &Recording, inj: &Injection) -> Recording {
             onset_ns,
             shares,
         } => {
-            let base = rec
-                .encoders
-                .iter()
-                .take_while(|s| s.stamp_ns <= onset_ns)
-                .last()
-                .map_or([0.0; MAX_WHEELS], |s| s.angles_rad);
+            let base = angles_at(rec, onset_ns);
             for s in out.encoders.iter_mut().filter(|s| s.stamp_ns > onset_ns) {
                 let extra = eps * (s.angles_rad[wheel] - base[wheel]);
                 s.angles_rad[wheel] += extra;
